@@ -1,0 +1,307 @@
+//! The whole problem as the controller sees it, and one agent's control law
+//! u_i = û_i + δ_i (5) from what it senses.
+
+use crate::barrier::LocalBarrier;
+use crate::constraint::Constraint;
+use crate::dynamics::Model;
+use crate::factor::{self, Factor};
+use crate::math::{AgentState, Vec3};
+use crate::neighbors::Grid;
+use crate::nominal::{Nominal, NominalInput};
+use crate::params::BarrierParams;
+use crate::safety::safety_terms;
+
+/// One agent's model, constraint and nominal controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentSpec {
+    /// Dynamics (2).
+    pub model: Model,
+    /// Individual constraint c_i (4).
+    pub constraint: Constraint,
+    /// Nominal controller û_i.
+    pub nominal: Nominal,
+    /// Formation offset o_i [m] (zero unless the formation controller is used).
+    pub offset: Vec3,
+    /// Whether the agent is informed of the virtual leader (a_i0 = 1 in (46)).
+    pub informed: bool,
+}
+
+/// How the preserved links E(0) enter the local barriers (SPEC §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LinkMode {
+    /// (i, j) ∈ E(0) enters B_i only: the literal product over (i,j) ∈ E(0) in B_i.
+    #[default]
+    Directed,
+    /// Each link enters both endpoints' B (known to run away at κ = 8 in §5.2).
+    Undirected,
+}
+
+/// Something agent i senses: an agent (index < N) or obstacle (index ≥ N),
+/// indexed in V_o = agents then obstacles, with its state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Neighbor {
+    /// Index in V_o.
+    pub index: u32,
+    /// Its position and velocity.
+    pub state: AgentState,
+}
+
+/// What agent i knows at one instant.
+#[derive(Debug, Clone, Copy)]
+pub struct Perception<'a> {
+    /// Its own state x_i.
+    pub own: AgentState,
+    /// Agents and obstacles with d_ij < R, in increasing index.
+    pub neighbors: &'a [Neighbor],
+    /// The virtual leader, if informed (and sensed).
+    pub leader: Option<AgentState>,
+}
+
+/// Everything one agent computes in a tick: u_i and its diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlOutput {
+    /// û_i.
+    pub u_nominal: Vec3,
+    /// δ_i (21); zero when safety is disabled.
+    pub delta: Vec3,
+    /// u_i = û_i + δ_i (5).
+    pub u: Vec3,
+    /// B_i (20).
+    pub barrier: f64,
+    /// a_i (22b).
+    pub a: f64,
+    /// b_i (22a).
+    pub b: Vec3,
+    /// L_f B_i.
+    pub lf_b: f64,
+    /// c_i(x_i).
+    pub c: f64,
+    /// h_i⁰ (17).
+    pub h0: f64,
+    /// Factors of B_i with non-zero gradient.
+    pub active: u32,
+    /// Some factor of B_i lies in the boundary set (15).
+    pub in_boundary: bool,
+    /// Some factor of B_i is ≤ 0: the agent is outside C_ij.
+    pub outside: bool,
+    /// Preserved links (i, j) whose partner j is not sensed: z̄ cannot be computed.
+    pub lost_links: u32,
+}
+
+/// Why a control could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    /// A sensed state (own, neighbour or leader) has a NaN or infinity.
+    #[error("agent {agent}: non-finite input ({what})")]
+    NonFiniteInput {
+        /// The agent.
+        agent: usize,
+        /// Which input.
+        what: &'static str,
+    },
+    /// The control came out non-finite (the barrier terms overflowed).
+    #[error("agent {agent}: non-finite control (B = {barrier}, a = {a}, ‖b‖ = {b_norm})")]
+    NonFiniteOutput {
+        /// The agent.
+        agent: usize,
+        /// B_i.
+        barrier: f64,
+        /// a_i.
+        a: f64,
+        /// ‖b_i‖.
+        b_norm: f64,
+    },
+}
+
+/// The problem: parameters, agents, obstacles (count) and preserved links.
+#[derive(Debug, Clone, PartialEq)]
+pub struct System {
+    /// Position dimension n (2 or 3).
+    pub dim: usize,
+    /// Barrier parameters.
+    pub params: BarrierParams,
+    /// The agents, in index order.
+    pub agents: Vec<AgentSpec>,
+    /// Number of obstacles N_o (indexed after the agents).
+    pub n_obstacles: usize,
+    /// E(0): the preserved links as ordered pairs (i, j), 0-based.
+    pub links: Vec<(usize, usize)>,
+    /// How links enter B_i.
+    pub link_mode: LinkMode,
+    /// Per agent: the partners j of the links it owns.
+    link_partners: Vec<Vec<usize>>,
+}
+
+impl System {
+    /// Builds the system; link ownership is derived from `links` and `link_mode`.
+    #[must_use]
+    pub fn new(
+        dim: usize,
+        params: BarrierParams,
+        agents: Vec<AgentSpec>,
+        n_obstacles: usize,
+        links: Vec<(usize, usize)>,
+        link_mode: LinkMode,
+    ) -> Self {
+        let mut link_partners = vec![Vec::new(); agents.len()];
+        for &(i, j) in &links {
+            if let Some(v) = link_partners.get_mut(i) {
+                v.push(j);
+            }
+            if link_mode == LinkMode::Undirected {
+                if let Some(v) = link_partners.get_mut(j) {
+                    v.push(i);
+                }
+            }
+        }
+        Self { dim, params, agents, n_obstacles, links, link_mode, link_partners }
+    }
+
+    /// N.
+    #[must_use]
+    pub fn n_agents(&self) -> usize {
+        self.agents.len()
+    }
+
+    /// The partners j of the preserved links whose factor enters B_i.
+    #[must_use]
+    pub fn link_partners(&self, i: usize) -> &[usize] {
+        self.link_partners.get(i).map_or(&[], Vec::as_slice)
+    }
+
+    /// h_i⁰ of agent i at state x.
+    #[must_use]
+    pub fn individual_factor(&self, i: usize, x: &AgentState) -> Factor {
+        factor::individual(&self.params, &self.agents[i].constraint, &x.p, &x.q)
+    }
+
+    /// B_i (20) with preserved links (§5.2), from agent i's own state and its
+    /// sensed neighbours. Returns the barrier and the number of owned links
+    /// whose partner is not sensed.
+    #[must_use]
+    pub fn local_barrier(&self, i: usize, own: &AgentState, neighbors: &[Neighbor]) -> (LocalBarrier, u32) {
+        let p = &self.params;
+        let mut barrier = LocalBarrier::one();
+        barrier.multiply(&self.individual_factor(i, own), p.eps1);
+        // Π_{j ∈ N_i} z¹ × Π_{j ∉ N_i} α ε1: factors with d ≥ r0 equal α ε1
+        // exactly, so only the others are multiplied one by one and the rest
+        // enter as one power. A link entering or leaving at d = R therefore
+        // leaves B_i bit-for-bit unchanged.
+        let mut constant = self.n_agents() + self.n_obstacles - 1;
+        for n in neighbors {
+            let f = factor::collision(p, &(own.p - n.state.p), &(own.q - n.state.q));
+            if !f.is_flat() || f.level < p.eps1 {
+                barrier.multiply(&f, p.eps1);
+                constant = constant.saturating_sub(1);
+            }
+        }
+        barrier.multiply_constant_power(p.far_factor(), constant);
+        let mut lost = 0;
+        for &j in self.link_partners(i) {
+            match neighbors.iter().find(|n| n.index as usize == j) {
+                Some(n) => {
+                    let f = factor::link(p, &(own.p - n.state.p), &(own.q - n.state.q));
+                    barrier.multiply(&f, p.eps1);
+                }
+                None => lost += 1,
+            }
+        }
+        (barrier, lost)
+    }
+
+    /// u_i = û_i + δ_i (5) for agent i from its perception; with `safety`
+    /// false, δ_i ≡ 0 (the `--no-safety` baseline) but every diagnostic is
+    /// still computed.
+    pub fn control(&self, i: usize, perception: &Perception<'_>, safety: bool) -> Result<ControlOutput, ControlError> {
+        let own = &perception.own;
+        if !own.is_finite() {
+            return Err(ControlError::NonFiniteInput { agent: i, what: "own state" });
+        }
+        if perception.neighbors.iter().any(|n| !n.state.is_finite()) {
+            return Err(ControlError::NonFiniteInput { agent: i, what: "neighbour state" });
+        }
+        if perception.leader.is_some_and(|l| !l.is_finite()) {
+            return Err(ControlError::NonFiniteInput { agent: i, what: "leader state" });
+        }
+        let spec = &self.agents[i];
+        let leader = if spec.informed { perception.leader.as_ref() } else { None };
+        let input = NominalInput {
+            own,
+            offset: &spec.offset,
+            neighbors: perception.neighbors,
+            n_agents: self.n_agents(),
+            leader,
+        };
+        let u_nominal = spec.nominal.evaluate(&input, |j| self.agents.get(j).map_or(Vec3::zeros(), |a| a.offset));
+        let (barrier, lost_links) = self.local_barrier(i, own, perception.neighbors);
+        let terms = safety_terms(&barrier, &spec.model, &own.p, &own.q, &u_nominal, self.params.kappa, self.params.gamma);
+        let delta = if safety { terms.delta } else { Vec3::zeros() };
+        let u = u_nominal + delta;
+        if !u.iter().all(|v| v.is_finite()) {
+            return Err(ControlError::NonFiniteOutput {
+                agent: i,
+                barrier: barrier.value,
+                a: terms.a,
+                b_norm: terms.b.norm(),
+            });
+        }
+        let cv = spec.constraint.evaluate(&own.p, &own.q);
+        let h0 = self.individual_factor(i, own).value;
+        Ok(ControlOutput {
+            u_nominal,
+            delta,
+            u,
+            barrier: barrier.value,
+            a: terms.a,
+            b: terms.b,
+            lf_b: terms.lf_b,
+            c: cv.c,
+            h0,
+            active: barrier.active,
+            in_boundary: barrier.in_boundary,
+            outside: barrier.outside,
+            lost_links,
+        })
+    }
+}
+
+/// What sensing found beyond the message capacity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SenseReport {
+    /// Entities within R that did not fit (the farthest ones are dropped).
+    pub dropped: usize,
+}
+
+/// The sensing service's rule (SPEC §5): agent i gets every agent and obstacle
+/// with d_ij < R, nothing at d_ij ≥ R. `grid` is built over agents then
+/// obstacles (V_o order); `states` are their states in the same order. At
+/// most `capacity` entries are kept (the nearest); `out` is in increasing index.
+pub fn sense(
+    params: &BarrierParams,
+    i: usize,
+    states: &[AgentState],
+    grid: &Grid,
+    capacity: usize,
+    out: &mut Vec<Neighbor>,
+) -> SenseReport {
+    out.clear();
+    let mut found: Vec<(f64, usize)> = Vec::new();
+    grid.for_each_within(&states[i].p, params.sensing_range, |j, d| {
+        if j != i {
+            found.push((d, j));
+        }
+    });
+    let mut report = SenseReport::default();
+    if found.len() > capacity {
+        found.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        report.dropped = found.len() - capacity;
+        found.truncate(capacity);
+    }
+    found.sort_unstable_by_key(|&(_, j)| j);
+    out.extend(found.iter().map(|&(_, j)| Neighbor { index: j as u32, state: states[j] }));
+    report
+}
+
+#[cfg(test)]
+#[path = "system_tests.rs"]
+mod tests;

@@ -1,0 +1,141 @@
+//! The sidecar `<csv>.meta.json`: scenario parameters, E(0) links, obstacles.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::PlotError;
+
+/// Raw JSON shape of the sidecar.
+#[derive(Deserialize)]
+struct RawMeta {
+    #[serde(default)]
+    scenario: String,
+    dim: usize,
+    n_agents: usize,
+    r: f64,
+    #[serde(rename = "R")]
+    big_r: f64,
+    #[serde(default)]
+    kappa: Option<f64>,
+    #[serde(default)]
+    edges: Vec<[usize; 2]>,
+    #[serde(default)]
+    obstacles: Vec<RawObstacle>,
+    #[serde(default)]
+    constraint_discs: Vec<RawDisc>,
+}
+
+#[derive(Deserialize)]
+struct RawObstacle {
+    track: Vec<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+struct RawDisc {
+    center: Vec<f64>,
+    radius: f64,
+}
+
+/// An obstacle: position samples `(t, p)` sorted by time.
+#[derive(Debug, Clone)]
+pub(crate) struct Obstacle {
+    pub track: Vec<(f64, [f64; 3])>,
+}
+
+impl Obstacle {
+    /// Position at time `t`: linear interpolation, held constant past the ends.
+    pub fn at(&self, t: f64) -> [f64; 3] {
+        let tr = &self.track;
+        let k = tr.partition_point(|(ts, _)| *ts <= t);
+        if k == 0 {
+            return tr[0].1;
+        }
+        if k == tr.len() {
+            return tr[k - 1].1;
+        }
+        let ((t0, p0), (t1, p1)) = (tr[k - 1], tr[k]);
+        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+        std::array::from_fn(|d| p0[d] + w * (p1[d] - p0[d]))
+    }
+}
+
+/// Validated metadata of a recording.
+#[derive(Debug, Clone)]
+pub(crate) struct Meta {
+    pub scenario: String,
+    pub dim: usize,
+    pub n_agents: usize,
+    pub r: f64,
+    pub big_r: f64,
+    pub kappa: Option<f64>,
+    pub edges: Vec<[usize; 2]>,
+    pub obstacles: Vec<Obstacle>,
+    /// Safe discs `(centre, radius)` in the x–y plane, deduplicated.
+    pub discs: Vec<([f64; 2], f64)>,
+}
+
+impl Meta {
+    /// Reads and validates the sidecar at `path`.
+    pub fn load(path: &Path) -> Result<Self, PlotError> {
+        let text = std::fs::read_to_string(path).map_err(|source| PlotError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let fail = |message: String| PlotError::Meta {
+            path: path.to_path_buf(),
+            message,
+        };
+        let raw: RawMeta = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
+        if raw.dim != 2 && raw.dim != 3 {
+            return Err(fail(format!("dim must be 2 or 3, got {}", raw.dim)));
+        }
+        if raw.n_agents == 0 {
+            return Err(fail("n_agents must be positive".into()));
+        }
+        if let Some([i, j]) = raw.edges.iter().find(|[i, j]| *i.max(j) >= raw.n_agents) {
+            return Err(fail(format!("edge [{i},{j}] names an agent >= n_agents")));
+        }
+        let mut obstacles = Vec::with_capacity(raw.obstacles.len());
+        for (k, o) in raw.obstacles.iter().enumerate() {
+            if o.track.is_empty() {
+                return Err(fail(format!("obstacle {k}: empty track")));
+            }
+            let mut track = Vec::with_capacity(o.track.len());
+            for s in &o.track {
+                if s.len() != raw.dim + 1 || s.iter().any(|v| !v.is_finite()) {
+                    return Err(fail(format!(
+                        "obstacle {k}: sample {s:?} is not {} finite numbers [t, position]",
+                        raw.dim + 1
+                    )));
+                }
+                let mut p = [0.0; 3];
+                p[..raw.dim].copy_from_slice(&s[1..]);
+                track.push((s[0], p));
+            }
+            track.sort_by(|a, b| a.0.total_cmp(&b.0));
+            obstacles.push(Obstacle { track });
+        }
+        let mut discs: Vec<([f64; 2], f64)> = Vec::new();
+        for d in &raw.constraint_discs {
+            if d.center.len() < 2 || !d.radius.is_finite() {
+                return Err(fail(format!("constraint disc {:?}: bad centre", d.center)));
+            }
+            let disc = ([d.center[0], d.center[1]], d.radius);
+            if !discs.contains(&disc) {
+                discs.push(disc);
+            }
+        }
+        Ok(Meta {
+            scenario: raw.scenario,
+            dim: raw.dim,
+            n_agents: raw.n_agents,
+            r: raw.r,
+            big_r: raw.big_r,
+            kappa: raw.kappa,
+            edges: raw.edges,
+            obstacles,
+            discs,
+        })
+    }
+}

@@ -1,0 +1,203 @@
+//! `trajectories.png`: x–y snapshots of all agents (Figs. 2, 4).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::series::{MAX_POINTS, finite_range, padded, stride_indices};
+use super::style::{self, Area, Res};
+use super::{DrawResult, Input};
+
+type Pt = (f64, f64);
+/// Axis box `(x range, y range)`.
+type Bbox = (Pt, Pt);
+
+const PANEL_W: u32 = 700;
+const HEADER_H: u32 = 90;
+
+/// Frame indices of the snapshots: last frame at or before each time.
+fn snapshots(input: &Input, t: &[f64]) -> Vec<usize> {
+    let (t0, t1) = (t[0], t[t.len() - 1]);
+    let times = match &input.options.snapshot_times {
+        Some(v) if !v.is_empty() => v.clone(),
+        _ => (0..4).map(|k| t0 + (t1 - t0) * k as f64 / 3.0).collect(),
+    };
+    times
+        .iter()
+        .map(|&s| t.partition_point(|&ti| ti <= s + 1e-9).saturating_sub(1))
+        .collect()
+}
+
+/// Polyline approximation of a circle.
+fn circle((cx, cy): Pt, r: f64) -> Vec<Pt> {
+    (0..=72)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 72.0;
+            (cx + r * a.cos(), cy + r * a.sin())
+        })
+        .collect()
+}
+
+/// Splits a polyline into the runs of finite points inside `bbox`.
+fn clip(points: impl IntoIterator<Item = Pt>, ((x0, x1), (y0, y1)): Bbox) -> Vec<Vec<Pt>> {
+    let mut out = vec![Vec::new()];
+    for (x, y) in points {
+        if x.is_finite() && y.is_finite() && (x0..=x1).contains(&x) && (y0..=y1).contains(&y) {
+            if let Some(s) = out.last_mut() {
+                s.push((x, y));
+            }
+        } else if out.last().is_some_and(|s| !s.is_empty()) {
+            out.push(Vec::new());
+        }
+    }
+    out.retain(|s| s.len() > 1);
+    out
+}
+
+/// Bounding box of every agent position, obstacle (± r) and safe disc.
+fn data_box(input: &Input) -> Bbox {
+    let m = input.meta;
+    let agents = input.rec.frames.iter().flat_map(|f| f.pos.iter().map(|p| (p[0], p[1])));
+    let obst = m.obstacles.iter().flat_map(|o| o.track.iter()).flat_map(|(_, p)| {
+        [(p[0] - m.r, p[1] - m.r), (p[0] + m.r, p[1] + m.r)]
+    });
+    let discs = m.discs.iter().flat_map(|&(c, r)| [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]);
+    let pts: Vec<Pt> = agents.chain(obst).chain(discs).collect();
+    let xs = finite_range(pts.iter().map(|p| p.0)).unwrap_or((-1.0, 1.0));
+    let ys = finite_range(pts.iter().map(|p| p.1)).unwrap_or((-1.0, 1.0));
+    (padded(xs), padded(ys))
+}
+
+/// Grows the shorter side of `bbox` so that `w`×`h` pixels show it at equal scale.
+fn equal_scale(((x0, x1), (y0, y1)): Bbox, (w, h): (u32, u32)) -> Bbox {
+    let (dx, dy) = (x1 - x0, y1 - y0);
+    let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
+    if dx / w > dy / h {
+        let grow = (dx * h / w - dy) / 2.0;
+        ((x0, x1), (y0 - grow, y1 + grow))
+    } else {
+        let grow = (dy * w / h - dx) / 2.0;
+        ((x0 - grow, x1 + grow), (y0, y1))
+    }
+}
+
+/// Draws the figure title and a one-line key of the symbols.
+fn header(area: &Area<'_>, title: &str, input: &Input) -> Res<()> {
+    area.draw(&Text::new(title.to_string(), (20, 12), style::font(28)))?;
+    let m = input.meta;
+    let y = 62;
+    let mut x = 20;
+    let mut item = |text: String, draw: &dyn Fn(i32) -> Res<()>| -> Res<()> {
+        draw(x)?;
+        area.draw(&Text::new(text.clone(), (x + 26, y - 10), style::font(18)))?;
+        x += 40 + text.chars().count() as i32 * 10;
+        Ok(())
+    };
+    item("agent now / path".into(), &|x| Ok(area.draw(&Circle::new((x + 10, y), 6, BLUE.filled()))?))?;
+    let faint = BLUE.mix(0.35).stroke_width(2);
+    item(format!("sensing radius R = {} m", m.big_r), &|x| {
+        Ok(area.draw(&Circle::new((x + 10, y), 10, faint))?)
+    })?;
+    if !m.obstacles.is_empty() {
+        item(format!("obstacle, circle r = {} m", m.r), &|x| {
+            area.draw(&Circle::new((x + 10, y), 10, RGBColor(200, 200, 200).filled()))?;
+            Ok(area.draw(&Circle::new((x + 10, y), 4, RGBColor(90, 90, 90).filled()))?)
+        })?;
+    }
+    if !m.discs.is_empty() {
+        item("safe disc".into(), &|x| Ok(area.draw(&Circle::new((x + 10, y), 10, GREEN.stroke_width(2)))?))?;
+    }
+    if !m.edges.is_empty() {
+        item("E(0) link".into(), &|x| {
+            Ok(area.draw(&PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5).stroke_width(2)))?)
+        })?;
+    }
+    Ok(())
+}
+
+/// Draws the trajectory figure.
+pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
+    let (m, frames) = (input.meta, &input.rec.frames);
+    let t = input.rec.times();
+    let snaps = snapshots(input, &t);
+    let cols = (snaps.len() as f64).sqrt().ceil().max(1.0) as usize;
+    let rows = snaps.len().div_ceil(cols);
+    let bbox = data_box(input);
+    let aspect = ((bbox.1.1 - bbox.1.0) / (bbox.0.1 - bbox.0.0)).clamp(0.5, 1.3);
+    let panel_h = (f64::from(PANEL_W - 100) * aspect) as u32 + 110;
+    let size = (PANEL_W * cols as u32, HEADER_H + panel_h * rows as u32);
+    let root = BitMapBackend::new(file, size).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, body) = root.split_vertically(HEADER_H);
+    let proj = if m.dim == 3 { ", x–y projection" } else { "" };
+    let title = format!("Trajectories (scenario \"{}\"{proj})", m.scenario);
+    header(&top, &title, input)?;
+    for (panel, &idx) in body.split_evenly((rows, cols)).iter().zip(&snaps) {
+        let tm = frames[idx].t;
+        let build = |b: Bbox| {
+            ChartBuilder::on(panel)
+                .caption(format!("t = {tm:.2} s"), style::font(24))
+                .margin(14)
+                .x_label_area_size(45)
+                .y_label_area_size(65)
+                .build_cartesian_2d(b.0.0..b.0.1, b.1.0..b.1.1)
+        };
+        let dims = build(bbox)?.plotting_area().dim_in_pixel();
+        let bb = equal_scale(bbox, dims);
+        let mut chart = build(bb)?;
+        chart
+            .configure_mesh()
+            .x_desc("x [m]")
+            .y_desc("y [m]")
+            .label_style(style::font(16))
+            .axis_desc_style(style::font(18))
+            .bold_line_style(RGBColor(220, 220, 220))
+            .light_line_style(RGBColor(243, 243, 243))
+            .draw()?;
+        let mut path = |pts: Vec<Pt>, s: ShapeStyle, dashed: bool| -> Res<()> {
+            for seg in clip(pts, bb) {
+                if dashed {
+                    chart.draw_series(DashedLineSeries::new(seg, 10, 6, s))?;
+                } else {
+                    chart.draw_series(LineSeries::new(seg, s))?;
+                }
+            }
+            Ok(())
+        };
+        for &(c, r) in &m.discs {
+            path(circle((c[0], c[1]), r), RGBColor(0, 150, 0).stroke_width(2), true)?;
+        }
+        for o in &m.obstacles {
+            let trail = o.track.iter().filter(|(ts, _)| *ts <= tm).map(|(_, p)| (p[0], p[1]));
+            path(trail.collect(), RGBColor(150, 150, 150).stroke_width(1), false)?;
+        }
+        let idxs = stride_indices(idx, MAX_POINTS);
+        for a in 0..m.n_agents {
+            let pts = idxs.iter().map(|&i| (frames[i].pos[a][0], frames[i].pos[a][1]));
+            path(pts.collect(), style::agent_color(a).stroke_width(1), false)?;
+        }
+        let now: Vec<Pt> = frames[idx].pos.iter().map(|p| (p[0], p[1])).collect();
+        for &[i, j] in &m.edges {
+            path(vec![now[i], now[j]], BLACK.mix(0.5).stroke_width(2), false)?;
+        }
+        for (a, &p) in now.iter().enumerate() {
+            path(circle(p, m.big_r), style::agent_color(a).mix(0.3).stroke_width(1), false)?;
+        }
+        for o in &m.obstacles {
+            let p = o.at(tm);
+            let disc: Vec<Pt> = circle((p[0], p[1]), m.r);
+            chart.draw_series([Polygon::new(disc, RGBColor(200, 200, 200).filled())])?;
+            chart.draw_series([Circle::new((p[0], p[1]), 4, RGBColor(90, 90, 90).filled())])?;
+        }
+        for (a, &p) in now.iter().enumerate() {
+            if p.0.is_finite() && p.1.is_finite() {
+                let color = style::agent_color(a);
+                chart.draw_series([Circle::new(p, 6, color.filled())])?;
+                let label = Text::new(a.to_string(), (8, -22), style::font(17).color(&color));
+                chart.draw_series([EmptyElement::at(p) + label])?;
+            }
+        }
+    }
+    root.present()?;
+    Ok(())
+}
