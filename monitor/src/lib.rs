@@ -1,1 +1,11 @@
+//! The monitor: safety margins and the global certificate from ground truth,
+//! with the same `control` functions the agents use; the summary and the
+//! recording; the live view and plots.
 
+pub mod plot;
+pub mod record;
+pub mod summary;
+pub mod verify;
+
+pub use summary::Summary;
+pub use verify::{Frame, TickRecord, Verifier};

@@ -1,1 +1,178 @@
-fn main() {}
+//! `world`: runs, checks and evaluates scenarios (SPEC §6).
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand, ValueEnum};
+use safeswarm_control::assumption::SearchBudget;
+use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::state_file::Instant;
+use safeswarm_world::outcome::{EXIT_RUNTIME, EXIT_USAGE};
+use safeswarm_world::{Outcome, check, eval, inprocess};
+
+#[derive(Parser)]
+#[command(name = "world", version, about = "The safeswarm world: truth, integration, sensing, and launching runs")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+enum Mode {
+    /// The world waits for every command (deterministic).
+    Lockstep,
+    /// A fixed tick rate; late commands are replaced by the last one.
+    Realtime,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario (exit 0 clean, 3 violation, 4 degraded).
+    Run {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Run the whole loop in this process instead of one process per agent.
+        #[arg(long)]
+        in_process: bool,
+        /// Clock mode of a multi-process run.
+        #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+        mode: Mode,
+        /// Tick rate of the real-time mode [Hz].
+        #[arg(long)]
+        rate_hz: Option<f64>,
+        /// Override the scenario's duration [s].
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Override the scenario's tick [s].
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Write the recording CSV (and FILE.meta.json).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Write the summary JSON here (default: print it on stdout).
+        #[arg(long)]
+        summary: Option<PathBuf>,
+        /// Also spawn a headless monitor.
+        #[arg(long)]
+        monitor: bool,
+        /// Name scoping every iceoryx2 service (default: the scenario name).
+        #[arg(long)]
+        run_name: Option<String>,
+        /// Apply the nominal controller alone (δ ≡ 0): the baseline.
+        #[arg(long)]
+        no_safety: bool,
+    },
+    /// Validate a scenario and estimate the κ that Assumption 1 needs.
+    Check {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Speed bound of the region [m/s].
+        #[arg(long, default_value_t = 1.0)]
+        speed_bound: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Every agent's control at one instant, as JSON.
+    Eval {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// The instant (STATE.json).
+        #[arg(long)]
+        state: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("world: error: {e:#}");
+            let usage = e.chain().any(|c| {
+                c.downcast_ref::<safeswarm_interfaces::LoadError>().is_some()
+                    || c.downcast_ref::<safeswarm_interfaces::state_file::StateFileError>().is_some()
+                    || c.downcast_ref::<UsageError>().is_some()
+            });
+            ExitCode::from(if usage { EXIT_USAGE } else { EXIT_RUNTIME })
+        }
+    }
+}
+
+/// A bad command line that clap cannot see (exit 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct UsageError(String);
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Run { scenario, in_process, mode, rate_hz, duration, dt, record, summary, monitor, run_name, no_safety } => {
+            let sc = Scenario::load(&scenario)?.with_timing(duration, dt)?;
+            let options = inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
+            let (outcome, summ) = if in_process {
+                if mode == Mode::Realtime || rate_hz.is_some() || monitor || run_name.is_some() {
+                    return Err(UsageError("--mode, --rate-hz, --monitor and --run-name apply to multi-process runs, not --in-process".into()).into());
+                }
+                inprocess::run_in_process(&sc, &options)?
+            } else {
+                return Err(UsageError("multi-process runs are not built yet: use --in-process".into()).into());
+            };
+            report(&summ, outcome, summary.as_ref())
+        }
+        Command::Check { scenario, speed_bound, json } => {
+            if !(speed_bound > 0.0 && speed_bound.is_finite()) {
+                return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
+            }
+            let sc = Scenario::load(&scenario)?;
+            let r = check::check(&sc, speed_bound, &SearchBudget::default());
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
+                println!("Assumption 1 (16) over: {}", r.region);
+                for e in &r.estimates {
+                    let need = e.required_kappa.map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
+                    println!("  agent {} (class of {}), {}: {} → {}", e.agent, e.class_size, e.neighbor, need, if e.passes { "passes" } else { "FAILS" });
+                }
+                println!("κ = {}: {}", r.kappa, if r.passes { "passes over the region" } else { "fails somewhere in the region" });
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Eval { scenario, state } => {
+            let sc = Scenario::load(&scenario)?;
+            let instant = Instant::load(&state, &sc)?;
+            let e = eval::evaluate(&sc, &instant);
+            println!("{}", serde_json::to_string_pretty(&e)?);
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {
+    let json = serde_json::to_string_pretty(summary)?;
+    match path {
+        Some(p) => std::fs::write(p, &json).with_context(|| format!("writing the summary {}", p.display()))?,
+        None => println!("{json}"),
+    }
+    let f = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
+    eprintln!(
+        "{}: {} ticks, {:.2} s wall; min d agents {} obstacles {}; min c {}; min margin {}; max ‖u‖ {}; {} safety / {} certificate violations → {}",
+        summary.scenario,
+        summary.ticks,
+        summary.wall_time,
+        f(summary.min_agent_distance),
+        f(summary.min_obstacle_distance),
+        f(summary.min_c),
+        f(summary.min_certificate_margin),
+        f(summary.max_control_norm),
+        summary.safety_violations,
+        summary.certificate_violations,
+        summary.verdict
+    );
+    if let Some(r) = &summary.runaway {
+        eprintln!("runaway: agent {:?} at tick {} (t = {:.3} s): {}", r.agents, r.tick, r.t, r.detail);
+    }
+    Ok(outcome.into())
+}

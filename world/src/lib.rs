@@ -1,1 +1,11 @@
+//! The world: it owns the truth (every agent's state, the obstacles, the
+//! leader), integrates it, runs the sensing service, launches a run and
+//! evaluates it.
 
+pub mod check;
+pub mod eval;
+pub mod inprocess;
+pub mod outcome;
+pub mod truth;
+
+pub use outcome::Outcome;

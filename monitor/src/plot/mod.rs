@@ -79,6 +79,9 @@ pub enum PlotError {
 /// Result type of the internal drawing functions.
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
+/// Signature of one figure's drawing function.
+type DrawFn = fn(&Input, &Path) -> DrawResult;
+
 /// Everything a chart needs: the recording, its metadata and the options.
 struct Input<'a> {
     rec: &'a Recording,
@@ -124,7 +127,7 @@ pub fn plot_recording(
         meta: &meta,
         options,
     };
-    let charts: [(&str, fn(&Input, &Path) -> DrawResult); 5] = [
+    let charts: [(&str, DrawFn); 5] = [
         ("constraints.png", time_charts::constraints),
         ("distances.png", distances::draw),
         ("trajectories.png", trajectories::draw),

@@ -74,8 +74,14 @@ impl Recording {
             tick: find("tick")?,
             t: find("t")?,
             agent: find("agent")?,
-            p: axes.iter().map(|a| find(&format!("p{a}"))).collect::<Result<_, _>>()?,
-            u: axes.iter().map(|a| find(&format!("u{a}"))).collect::<Result<_, _>>()?,
+            p: axes
+                .iter()
+                .map(|a| find(&format!("p{a}")))
+                .collect::<Result<_, _>>()?,
+            u: axes
+                .iter()
+                .map(|a| find(&format!("u{a}")))
+                .collect::<Result<_, _>>()?,
             c: find("c")?,
             ln_h: find("ln_H")?,
             margin: find("certificate_margin")?,

@@ -3,6 +3,9 @@
 /// Upper bound on the points drawn per curve.
 pub(crate) const MAX_POINTS: usize = 2000;
 
+/// Index and value of a bucket's extreme point.
+type Extreme = Option<(usize, f64)>;
+
 /// Min/max decimation of `y(i)` over times `t` to about `max_points` points.
 ///
 /// Each bucket keeps its smallest and largest value (so spikes survive);
@@ -15,7 +18,7 @@ pub(crate) fn decimate(
     let bucket = t.len().div_ceil((max_points / 2).max(1)).max(1);
     let mut segments = Vec::new();
     let mut cur: Vec<(f64, f64)> = Vec::new();
-    let flush = |cur: &mut Vec<(f64, f64)>, lo: Option<(usize, f64)>, hi: Option<(usize, f64)>| {
+    let flush = |cur: &mut Vec<(f64, f64)>, lo: Extreme, hi: Extreme| {
         if let (Some(a), Some(b)) = (lo, hi) {
             let (first, second) = if a.0 <= b.0 { (a, b) } else { (b, a) };
             cur.push((t[first.0], first.1));
@@ -25,10 +28,10 @@ pub(crate) fn decimate(
         }
     };
     for start in (0..t.len()).step_by(bucket) {
-        let (mut lo, mut hi): (Option<(usize, f64)>, Option<(usize, f64)>) = (None, None);
-        for i in start..(start + bucket).min(t.len()) {
+        let (mut lo, mut hi): (Extreme, Extreme) = (None, None);
+        for (i, ti) in t.iter().enumerate().take(start + bucket).skip(start) {
             let v = y(i);
-            if !v.is_finite() || !t[i].is_finite() {
+            if !v.is_finite() || !ti.is_finite() {
                 flush(&mut cur, lo.take(), hi.take());
                 if !cur.is_empty() {
                     segments.push(std::mem::take(&mut cur));
@@ -71,8 +74,9 @@ pub(crate) fn finite_range(values: impl IntoIterator<Item = f64>) -> Option<(f64
         })
 }
 
-/// The `q_lo`..`q_hi` percentile range (in percent) of the finite values and
-/// whether any finite value lies outside it.
+/// Range of the finite values, narrowed to the `q_lo`..`q_hi` percentiles (in
+/// percent) when outliers would stretch it by more than 1.5x; the flag says
+/// whether it was narrowed.
 pub(crate) fn robust_range(values: &[f64], q_lo: f64, q_hi: f64) -> Option<(f64, f64, bool)> {
     let mut v: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
     if v.is_empty() {
@@ -81,8 +85,11 @@ pub(crate) fn robust_range(values: &[f64], q_lo: f64, q_hi: f64) -> Option<(f64,
     v.sort_by(f64::total_cmp);
     let at = |q: f64| v[((q / 100.0 * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
     let (lo, hi) = (at(q_lo), at(q_hi));
-    let clipped = v[0] < lo || v[v.len() - 1] > hi;
-    Some((lo, hi, clipped))
+    let (min, max) = (v[0], v[v.len() - 1]);
+    if max - min <= 1.5 * (hi - lo) {
+        return Some((min, max, false));
+    }
+    Some((lo, hi, true))
 }
 
 /// Widens `(lo, hi)` by 5 % on each side (and to a non-empty span).

@@ -82,16 +82,37 @@ pub(crate) fn chart<'a, 'b>(
         .x_label_area_size(55)
         .y_label_area_size(85)
         .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    mesh(&mut chart, x_desc, y_desc)?;
+    Ok(chart)
+}
+
+/// Draws the axes with labels, compact tick text and a light grid.
+pub(crate) fn mesh(chart: &mut Chart<'_, '_>, x_desc: &str, y_desc: &str) -> Res<()> {
     chart
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
+        .x_label_formatter(&|v| tick_label(*v))
+        .y_label_formatter(&|v| tick_label(*v))
         .label_style(font(17))
         .axis_desc_style(font(20))
         .bold_line_style(RGBColor(215, 215, 215))
         .light_line_style(RGBColor(240, 240, 240))
         .draw()?;
-    Ok(chart)
+    Ok(())
+}
+
+/// Compact axis tick text: at most 3 decimals, scientific for huge/tiny values.
+pub(crate) fn tick_label(v: f64) -> String {
+    let a = v.abs();
+    if a < 1e-12 {
+        "0".into()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
 }
 
 /// Draws curve segments, clamping y into the chart's range.
@@ -102,9 +123,39 @@ pub(crate) fn draw_curve(
 ) -> Res<()> {
     let y = chart.y_range();
     for seg in segments {
-        let pts = seg.iter().map(|&(t, v)| (t, v.clamp(y.start, y.end)));
-        chart.draw_series(LineSeries::new(pts, style))?;
+        let pts: Vec<_> = seg
+            .iter()
+            .map(|&(t, v)| (t, v.clamp(y.start, y.end)))
+            .collect();
+        polyline(chart, &pts, style)?;
     }
+    Ok(())
+}
+
+/// Draws a polyline. Lines wider than 1 px are drawn as separate pixel-distinct
+/// segments: plotters' mitred joins blow up at spikes and repeated points.
+pub(crate) fn polyline(
+    chart: &mut Chart<'_, '_>,
+    pts: &[(f64, f64)],
+    style: ShapeStyle,
+) -> Res<()> {
+    if style.stroke_width <= 1 {
+        chart.draw_series(LineSeries::new(pts.iter().copied(), style))?;
+        return Ok(());
+    }
+    let mut kept: Vec<(f64, f64)> = Vec::with_capacity(pts.len());
+    let mut last = None;
+    for &p in pts {
+        let px = chart.backend_coord(&p);
+        if last != Some(px) {
+            kept.push(p);
+            last = Some(px);
+        }
+    }
+    chart.draw_series(
+        kept.windows(2)
+            .map(|w| PathElement::new(vec![w[0], w[1]], style)),
+    )?;
     Ok(())
 }
 
@@ -153,13 +204,22 @@ pub(crate) fn side_legend(area: &Area<'_>, entries: &[Entry]) -> Res<()> {
     for (k, e) in entries.iter().enumerate() {
         let y = 70 + row * k as i32;
         if k + 1 == max_rows && entries.len() > max_rows {
-            area.draw(&Text::new(format!("… {} more", entries.len() - k), (10, y - 9), font(17)))?;
+            area.draw(&Text::new(
+                format!("… {} more", entries.len() - k),
+                (10, y - 9),
+                font(17),
+            ))?;
             break;
         }
         let style = e.color.stroke_width(3);
         match e.mark {
             Mark::Line => area.draw(&PathElement::new(vec![(8, y), (42, y)], style))?,
-            Mark::Dashed => area.draw(&DashedPathElement::new(vec![(8, y), (42, y)], 8, 5, style))?,
+            Mark::Dashed => area.draw(&plotters::element::DashedPathElement::new(
+                vec![(8, y), (42, y)],
+                8,
+                5,
+                style,
+            ))?,
             Mark::Dot => area.draw(&Circle::new((25, y), 6, e.color.filled()))?,
         }
         area.draw(&Text::new(e.label.clone(), (50, y - 9), font(17)))?;

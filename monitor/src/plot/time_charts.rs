@@ -86,7 +86,9 @@ pub(crate) fn control_norm(input: &Input, file: &Path) -> DrawResult {
     let value: fn(&Frame, usize) -> f64 = |f, a| f.u_norm[a];
     let n = input.meta.n_agents;
     let title = match extreme(&input.rec.frames, n, value, |v, b| v > b) {
-        Some((v, a, t)) => format!("Control norm ‖u_i(t)‖: max {v:.3} m/s² (agent {a}, t = {t:.2} s)"),
+        Some((v, a, t)) => {
+            format!("Control norm ‖u_i(t)‖: max {v:.3} m/s² (agent {a}, t = {t:.2} s)")
+        }
         None => "Control norm ‖u_i(t)‖: no finite values".into(),
     };
     per_agent(input, file, &title, "‖u_i(t)‖  [m/s²]", value, false)
@@ -97,20 +99,35 @@ pub(crate) fn certificate(input: &Input, file: &Path) -> DrawResult {
     let frames = &input.rec.frames;
     let t = input.rec.times();
     let tr = time_range(&t);
-    let root = BitMapBackend::new(file, SIZE).into_drawing_area();
+    let root = BitMapBackend::new(file, (SIZE.0, SIZE.1 * 5 / 4)).into_drawing_area();
     let (main, legend) = style::with_legend(&root)?;
     let panels = main.split_evenly((2, 1));
     let (q_lo, q_hi) = (0.5, 99.5);
     let clip_note = |clipped: bool| {
-        if clipped { format!(", {q_lo}–{q_hi} % range") } else { String::new() }
+        if clipped {
+            format!(", {q_lo}–{q_hi} % range")
+        } else {
+            String::new()
+        }
     };
 
     let ln_h: Vec<f64> = frames.iter().map(|f| f.ln_h).collect();
     let (lo, hi, clipped) = robust_range(&ln_h, q_lo, q_hi).unwrap_or((0.0, 1.0, false));
     let y_desc = format!("ln H{}", clip_note(clipped));
-    let mut chart = style::chart(&panels[0], "Certificate ln H(t)", tr, padded((lo, hi)), "t [s]", &y_desc)?;
+    let mut chart = style::chart(
+        &panels[0],
+        "Certificate ln H(t)",
+        tr,
+        padded((lo, hi)),
+        "t [s]",
+        &y_desc,
+    )?;
     let blue = style::agent_color(0);
-    style::draw_curve(&mut chart, &decimate(&t, |i| ln_h[i], MAX_POINTS), blue.stroke_width(2))?;
+    style::draw_curve(
+        &mut chart,
+        &decimate(&t, |i| ln_h[i], MAX_POINTS),
+        blue.stroke_width(2),
+    )?;
 
     let margin: Vec<f64> = frames.iter().map(|f| f.margin).collect();
     let (lo, hi, clipped) = robust_range(&margin, q_lo, q_hi).unwrap_or((0.0, 1.0, false));
@@ -119,13 +136,20 @@ pub(crate) fn certificate(input: &Input, file: &Path) -> DrawResult {
         Some(k) => format!("κN = {}", k * input.meta.n_agents as f64),
         None => "κN".into(),
     };
-    let title = format!("Margin d(ln H)/dt + {kn}: negative at {negative} of {} ticks", frames.len());
+    let title = format!(
+        "Margin d(ln H)/dt + {kn}: negative at {negative} of {} ticks",
+        frames.len()
+    );
     let y_desc = format!("margin [1/s]{}", clip_note(clipped));
     let y = padded((lo.min(0.0), hi.max(0.0)));
     let mut chart = style::chart(&panels[1], &title, tr, y, "t [s]", &y_desc)?;
     style::hline(&mut chart, 0.0, BLACK.stroke_width(2))?;
     let orange = style::agent_color(1);
-    style::draw_curve(&mut chart, &decimate(&t, |i| margin[i], MAX_POINTS), orange.stroke_width(2))?;
+    style::draw_curve(
+        &mut chart,
+        &decimate(&t, |i| margin[i], MAX_POINTS),
+        orange.stroke_width(2),
+    )?;
 
     let entries = [
         Entry::new("ln H", blue, Mark::Line),

@@ -4,6 +4,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+use super::meta::Meta;
 use super::series::{MAX_POINTS, finite_range, padded, stride_indices};
 use super::style::{self, Area, Res};
 use super::{DrawResult, Input};
@@ -14,6 +15,8 @@ type Bbox = (Pt, Pt);
 
 const PANEL_W: u32 = 700;
 const HEADER_H: u32 = 90;
+/// Colour of the safe-disc outline.
+const DISC: RGBColor = RGBColor(60, 60, 60);
 
 /// Frame indices of the snapshots: last frame at or before each time.
 fn snapshots(input: &Input, t: &[f64]) -> Vec<usize> {
@@ -57,11 +60,20 @@ fn clip(points: impl IntoIterator<Item = Pt>, ((x0, x1), (y0, y1)): Bbox) -> Vec
 /// Bounding box of every agent position, obstacle (± r) and safe disc.
 fn data_box(input: &Input) -> Bbox {
     let m = input.meta;
-    let agents = input.rec.frames.iter().flat_map(|f| f.pos.iter().map(|p| (p[0], p[1])));
-    let obst = m.obstacles.iter().flat_map(|o| o.track.iter()).flat_map(|(_, p)| {
-        [(p[0] - m.r, p[1] - m.r), (p[0] + m.r, p[1] + m.r)]
-    });
-    let discs = m.discs.iter().flat_map(|&(c, r)| [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]);
+    let agents = input
+        .rec
+        .frames
+        .iter()
+        .flat_map(|f| f.pos.iter().map(|p| (p[0], p[1])));
+    let obst = m
+        .obstacles
+        .iter()
+        .flat_map(|o| o.track.iter())
+        .flat_map(|(_, p)| [(p[0] - m.r, p[1] - m.r), (p[0] + m.r, p[1] + m.r)]);
+    let discs = m
+        .discs
+        .iter()
+        .flat_map(|&(c, r)| [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]);
     let pts: Vec<Pt> = agents.chain(obst).chain(discs).collect();
     let xs = finite_range(pts.iter().map(|p| p.0)).unwrap_or((-1.0, 1.0));
     let ys = finite_range(pts.iter().map(|p| p.1)).unwrap_or((-1.0, 1.0));
@@ -82,36 +94,22 @@ fn equal_scale(((x0, x1), (y0, y1)): Bbox, (w, h): (u32, u32)) -> Bbox {
 }
 
 /// Draws the figure title and a one-line key of the symbols.
-fn header(area: &Area<'_>, title: &str, input: &Input) -> Res<()> {
+fn header(area: &Area<'_>, title: &str, m: &Meta) -> Res<()> {
     area.draw(&Text::new(title.to_string(), (20, 12), style::font(28)))?;
-    let m = input.meta;
-    let y = 62;
-    let mut x = 20;
-    let mut item = |text: String, draw: &dyn Fn(i32) -> Res<()>| -> Res<()> {
-        draw(x)?;
-        area.draw(&Text::new(text.clone(), (x + 26, y - 10), style::font(18)))?;
-        x += 40 + text.chars().count() as i32 * 10;
-        Ok(())
-    };
-    item("agent now / path".into(), &|x| Ok(area.draw(&Circle::new((x + 10, y), 6, BLUE.filled()))?))?;
-    let faint = BLUE.mix(0.35).stroke_width(2);
-    item(format!("sensing radius R = {} m", m.big_r), &|x| {
-        Ok(area.draw(&Circle::new((x + 10, y), 10, faint))?)
-    })?;
+    let mut key = format!(
+        "● agent now, line: its path;  faint circle: sensing radius R = {} m",
+        m.big_r
+    );
     if !m.obstacles.is_empty() {
-        item(format!("obstacle, circle r = {} m", m.r), &|x| {
-            area.draw(&Circle::new((x + 10, y), 10, RGBColor(200, 200, 200).filled()))?;
-            Ok(area.draw(&Circle::new((x + 10, y), 4, RGBColor(90, 90, 90).filled()))?)
-        })?;
+        key += &format!(";  grey disc: obstacle, radius r = {} m", m.r);
     }
     if !m.discs.is_empty() {
-        item("safe disc".into(), &|x| Ok(area.draw(&Circle::new((x + 10, y), 10, GREEN.stroke_width(2)))?))?;
+        key += ";  dashed: safe disc";
     }
     if !m.edges.is_empty() {
-        item("E(0) link".into(), &|x| {
-            Ok(area.draw(&PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5).stroke_width(2)))?)
-        })?;
+        key += ";  grey line: E(0) link";
     }
+    area.draw(&Text::new(key, (20, 55), style::font(18)))?;
     Ok(())
 }
 
@@ -131,12 +129,12 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
     let (top, body) = root.split_vertically(HEADER_H);
     let proj = if m.dim == 3 { ", x–y projection" } else { "" };
     let title = format!("Trajectories (scenario \"{}\"{proj})", m.scenario);
-    header(&top, &title, input)?;
+    header(&top, &title, m)?;
     for (panel, &idx) in body.split_evenly((rows, cols)).iter().zip(&snaps) {
         let tm = frames[idx].t;
+        let panel = panel.titled(&format!("t = {tm:.2} s"), style::font(24))?;
         let build = |b: Bbox| {
-            ChartBuilder::on(panel)
-                .caption(format!("t = {tm:.2} s"), style::font(24))
+            ChartBuilder::on(&panel)
                 .margin(14)
                 .x_label_area_size(45)
                 .y_label_area_size(65)
@@ -145,43 +143,48 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
         let dims = build(bbox)?.plotting_area().dim_in_pixel();
         let bb = equal_scale(bbox, dims);
         let mut chart = build(bb)?;
-        chart
-            .configure_mesh()
-            .x_desc("x [m]")
-            .y_desc("y [m]")
-            .label_style(style::font(16))
-            .axis_desc_style(style::font(18))
-            .bold_line_style(RGBColor(220, 220, 220))
-            .light_line_style(RGBColor(243, 243, 243))
-            .draw()?;
+        style::mesh(&mut chart, "x [m]", "y [m]")?;
         let mut path = |pts: Vec<Pt>, s: ShapeStyle, dashed: bool| -> Res<()> {
             for seg in clip(pts, bb) {
                 if dashed {
                     chart.draw_series(DashedLineSeries::new(seg, 10, 6, s))?;
                 } else {
-                    chart.draw_series(LineSeries::new(seg, s))?;
+                    style::polyline(&mut chart, &seg, s)?;
                 }
             }
             Ok(())
         };
         for &(c, r) in &m.discs {
-            path(circle((c[0], c[1]), r), RGBColor(0, 150, 0).stroke_width(2), true)?;
+            path(circle((c[0], c[1]), r), DISC.stroke_width(2), true)?;
         }
         for o in &m.obstacles {
-            let trail = o.track.iter().filter(|(ts, _)| *ts <= tm).map(|(_, p)| (p[0], p[1]));
-            path(trail.collect(), RGBColor(150, 150, 150).stroke_width(1), false)?;
+            let mut trail: Vec<Pt> = o
+                .track
+                .iter()
+                .filter(|(ts, _)| *ts < tm)
+                .map(|(_, p)| (p[0], p[1]))
+                .collect();
+            let p = o.at(tm);
+            trail.push((p[0], p[1]));
+            path(trail, RGBColor(170, 170, 170).stroke_width(1), false)?;
         }
         let idxs = stride_indices(idx, MAX_POINTS);
         for a in 0..m.n_agents {
-            let pts = idxs.iter().map(|&i| (frames[i].pos[a][0], frames[i].pos[a][1]));
-            path(pts.collect(), style::agent_color(a).stroke_width(1), false)?;
+            let pts = idxs
+                .iter()
+                .map(|&i| (frames[i].pos[a][0], frames[i].pos[a][1]));
+            path(pts.collect(), style::agent_color(a).stroke_width(2), false)?;
         }
         let now: Vec<Pt> = frames[idx].pos.iter().map(|p| (p[0], p[1])).collect();
         for &[i, j] in &m.edges {
             path(vec![now[i], now[j]], BLACK.mix(0.5).stroke_width(2), false)?;
         }
         for (a, &p) in now.iter().enumerate() {
-            path(circle(p, m.big_r), style::agent_color(a).mix(0.3).stroke_width(1), false)?;
+            path(
+                circle(p, m.big_r),
+                style::agent_color(a).mix(0.3).stroke_width(1),
+                false,
+            )?;
         }
         for o in &m.obstacles {
             let p = o.at(tm);

@@ -1,0 +1,12 @@
+//! Fixed capacities of the wire messages (SPEC §5). A scenario beyond them is
+//! rejected before anything runs.
+
+/// Most agents in one run.
+pub const MAX_AGENTS: usize = 1024;
+/// Most obstacles in one run.
+pub const MAX_OBSTACLES: usize = 64;
+/// Most agents and obstacles one agent can be told about in one sensing
+/// sample; beyond it the farthest are dropped and the drop is reported.
+pub const MAX_NEIGHBORS: usize = 64;
+/// Most preserved links E(0).
+pub const MAX_LINKS: usize = 4096;

@@ -1,0 +1,279 @@
+//! The raw TOML schema, exactly as written in a scenario file. Every table
+//! denies unknown fields; defaults are named where they apply. Agent and
+//! obstacle numbers are 0-based everywhere (the paper's agent k is index k−1).
+
+use serde::Deserialize;
+
+/// A whole scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Short name; scopes the default run name. Default: the file stem.
+    pub name: Option<String>,
+    /// Free text for readers.
+    pub description: Option<String>,
+    /// Position dimension n: 2 or 3.
+    pub dim: usize,
+    /// Time settings.
+    pub simulation: SimulationFile,
+    /// Barrier and safety-controller parameters.
+    pub barrier: BarrierFile,
+    /// Model, constraint and nominal controller of every agent unless the
+    /// agent overrides them.
+    pub defaults: DefaultsFile,
+    /// Generated agents (circle or random placement); exclusive with `agents`.
+    pub placement: Option<PlacementFile>,
+    /// Explicit agents.
+    #[serde(default)]
+    pub agents: Vec<AgentFile>,
+    /// Obstacles, indexed after the agents.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleFile>,
+    /// Connectivity preservation (45).
+    pub connectivity: Option<ConnectivityFile>,
+    /// Virtual leader (44).
+    pub leader: Option<LeaderFile>,
+}
+
+/// `[simulation]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationFile {
+    /// Duration [s].
+    pub duration: f64,
+    /// Tick length [s] (default 0.001).
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// A control norm above this is a runaway: the run stops and reports it
+    /// (default 1e6).
+    #[serde(default = "default_runaway")]
+    pub runaway_control_norm: f64,
+}
+
+fn default_dt() -> f64 {
+    0.001
+}
+fn default_runaway() -> f64 {
+    1e6
+}
+
+/// `[barrier]`: the parameters of (15)–(22) and (45).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BarrierFile {
+    /// Sensing range R [m].
+    #[serde(rename = "R")]
+    pub sensing_range: f64,
+    /// Minimum collision distance r [m].
+    pub r: f64,
+    /// r0 of (19a) [m], r < r0 < R.
+    pub r0: f64,
+    /// ε of (17).
+    pub eps: f64,
+    /// ε1 of (15), (18).
+    pub eps1: f64,
+    /// α of α_z¹(τ) = ατ.
+    pub alpha: f64,
+    /// γ of (21).
+    pub gamma: f64,
+    /// κ of (16), (22b) [1/s].
+    pub kappa: f64,
+    /// r1 of (45) [m], r < r1 < R; required with `[connectivity]`.
+    pub r1: Option<f64>,
+}
+
+/// `[defaults]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DefaultsFile {
+    /// Dynamics model.
+    pub dynamics: DynamicsFile,
+    /// Individual constraint.
+    pub constraint: ConstraintFile,
+    /// Nominal controller.
+    pub nominal: NominalFile,
+}
+
+/// A dynamics model, tagged by `model`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DynamicsFile {
+    /// (41).
+    DoubleIntegrator,
+    /// f̂ = −c_d‖q‖q, ĝ = g0/(1 + β‖q‖²) I.
+    QuadraticDrag {
+        /// c_d [1/m].
+        drag: f64,
+        /// g0.
+        gain: f64,
+        /// β [s²/m²].
+        gain_fade: f64,
+    },
+}
+
+/// An individual constraint, tagged by `kind`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ConstraintFile {
+    /// c = −2pᵀq + (ρ² − pᵀp), (42)/(45).
+    Disc {
+        /// ρ [m].
+        radius: f64,
+    },
+    /// c = (w − n̂ᵀp) − n̂ᵀq.
+    HalfPlane {
+        /// Outward normal (normalised on load).
+        normal: Vec<f64>,
+        /// w [m].
+        offset: f64,
+    },
+    /// No constraint.
+    None,
+}
+
+/// A nominal controller, tagged by `kind`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum NominalFile {
+    /// (43); each agent needs `swap_with` or `target`.
+    Swap {
+        /// k1.
+        k1: f64,
+        /// k2.
+        k2: f64,
+    },
+    /// (46).
+    Flocking {
+        /// Consensus gain (paper: 2).
+        consensus_gain: f64,
+        /// Leader gain (paper: 2).
+        leader_gain: f64,
+    },
+    /// Formation towards the agents' `offset`s.
+    Formation {
+        /// k_p.
+        kp: f64,
+        /// k_v.
+        kv: f64,
+        /// k_d.
+        kd: f64,
+    },
+    /// Position consensus: formation with zero offsets.
+    Consensus {
+        /// k_p.
+        kp: f64,
+        /// k_v.
+        kv: f64,
+        /// k_d.
+        kd: f64,
+    },
+}
+
+/// `[placement]`: generated agents, at rest.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PlacementFile {
+    /// Evenly on a circle; agent k at angle `angle_offset + 2πk/count`, each
+    /// swapping with its antipode (count even).
+    Circle {
+        /// Number of agents.
+        count: usize,
+        /// Radius [m].
+        radius: f64,
+        /// Angle of agent 0 [rad] (default 0).
+        #[serde(default)]
+        angle_offset: f64,
+    },
+    /// Uniformly at random in the box |p_k| ≤ `extent`, at least
+    /// `min_spacing` from each other and from obstacles, each swapping
+    /// through the origin (target −p(0)).
+    Random {
+        /// Number of agents.
+        count: usize,
+        /// Seed of the generator.
+        seed: u64,
+        /// Half-width of the box [m].
+        extent: f64,
+        /// Minimum spacing [m] (default r0: every pair starts in the internal set).
+        min_spacing: Option<f64>,
+    },
+}
+
+/// One `[[agents]]` entry.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentFile {
+    /// Initial position [m].
+    pub p: Vec<f64>,
+    /// Initial velocity [m/s] (default 0).
+    pub q: Option<Vec<f64>>,
+    /// Swap partner (0-based): target is its initial position.
+    pub swap_with: Option<usize>,
+    /// Explicit swap target [m].
+    pub target: Option<Vec<f64>>,
+    /// Informed of the leader (a_i0 = 1).
+    #[serde(default)]
+    pub informed: bool,
+    /// Formation offset [m].
+    pub offset: Option<Vec<f64>>,
+    /// Overrides `defaults.dynamics`.
+    pub dynamics: Option<DynamicsFile>,
+    /// Overrides `defaults.constraint`.
+    pub constraint: Option<ConstraintFile>,
+    /// Overrides `defaults.nominal`.
+    pub nominal: Option<NominalFile>,
+}
+
+/// One `[[obstacles]]` entry: give `p` (static), `p` and `velocity`, or
+/// `waypoints` and `speed`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleFile {
+    /// Position [m] (at t = 0 when moving at constant velocity).
+    pub p: Option<Vec<f64>>,
+    /// Constant velocity [m/s].
+    pub velocity: Option<Vec<f64>>,
+    /// Waypoint path [m].
+    pub waypoints: Option<Vec<Vec<f64>>>,
+    /// Speed along the waypoints [m/s].
+    pub speed: Option<f64>,
+    /// Return to the first waypoint and repeat (default false).
+    #[serde(default)]
+    pub looped: bool,
+}
+
+/// `[connectivity]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConnectivityFile {
+    /// E(0) as ordered pairs, 0-based.
+    pub links: Vec<[usize; 2]>,
+    /// "directed" (default; the link enters B_i only) or "undirected".
+    #[serde(default)]
+    pub mode: LinkModeFile,
+}
+
+/// How links enter the local barriers.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkModeFile {
+    /// (i, j) enters B_i only.
+    #[default]
+    Directed,
+    /// Both endpoints.
+    Undirected,
+}
+
+/// `[leader]`: the virtual leader (44), ṗ0 = q0, q̇0 = 0.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeaderFile {
+    /// p0(0) [m].
+    pub p: Vec<f64>,
+    /// q0 [m/s].
+    pub q: Vec<f64>,
+    /// Informed agents sense the leader only within R (default false: a
+    /// virtual leader is a broadcast reference, always heard).
+    #[serde(default)]
+    pub range_limited: bool,
+}

@@ -1,0 +1,14 @@
+//! Scenario files (TOML): the raw schema ([`file`]), the checked
+//! [`Scenario`] built from it ([`resolve`]), the placement generator
+//! ([`placement`]) and the errors ([`error`]).
+//!
+//! Parse, then validate once: nothing opens IPC before [`Scenario::load`]
+//! has succeeded.
+
+pub mod error;
+pub mod file;
+pub mod placement;
+pub mod resolve;
+
+pub use error::{LoadError, Problem};
+pub use resolve::{Leader, Scenario};

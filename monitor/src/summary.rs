@@ -1,0 +1,111 @@
+//! The run summary (SPEC §6), written as JSON by `world run --summary`,
+//! `monitor --summary` and `world stress --json`.
+
+use serde::Serialize;
+
+/// One recorded violation or fault.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Event {
+    /// Tick.
+    pub tick: u64,
+    /// Time [s].
+    pub t: f64,
+    /// What: "collision", "obstacle_collision", "constraint", "link_lost",
+    /// "certificate", "discrete_certificate", "assumption1", "runaway", "neighbor_overflow".
+    pub kind: &'static str,
+    /// The agents (and obstacle indices in V_o) involved.
+    pub agents: Vec<usize>,
+    /// The quantity and its value, e.g. "d = 0.29 (r = 0.3)".
+    pub detail: String,
+}
+
+/// Latency percentiles [µs].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct Percentiles {
+    /// Median.
+    pub p50: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// 99.9th percentile.
+    pub p999: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl Percentiles {
+    /// Percentiles of `samples` (sorted in place); zeros when empty.
+    #[must_use]
+    pub fn of(samples: &mut [f64]) -> Self {
+        if samples.is_empty() {
+            return Self::default();
+        }
+        samples.sort_by(f64::total_cmp);
+        let at = |q: f64| samples[((samples.len() - 1) as f64 * q).round() as usize];
+        Self { p50: at(0.5), p90: at(0.9), p99: at(0.99), p999: at(0.999), max: samples[samples.len() - 1] }
+    }
+}
+
+/// The summary of a run or of what a monitor saw. Minima are over the ticks
+/// observed; `null` where nothing was observed or the value is undefined.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Ticks observed.
+    pub ticks: u64,
+    /// First and last tick observed.
+    pub first_tick: Option<u64>,
+    /// Last tick observed.
+    pub last_tick: Option<u64>,
+    /// Simulated time covered [s].
+    pub sim_time: f64,
+    /// Wall-clock time [s].
+    pub wall_time: f64,
+    /// min d_ij over agent pairs [m].
+    pub min_agent_distance: Option<f64>,
+    /// min d_ij over agent–obstacle pairs [m].
+    pub min_obstacle_distance: Option<f64>,
+    /// min over E(0) of d_ij [m] (preserved links).
+    pub min_link_distance: Option<f64>,
+    /// max over E(0) of d_ij [m] (must stay < R).
+    pub max_link_distance: Option<f64>,
+    /// min c_i.
+    pub min_c: Option<f64>,
+    /// min ln H (`null` if H ≤ 0 was seen).
+    #[serde(rename = "min_ln_H")]
+    pub min_ln_h: Option<f64>,
+    /// min of d(ln H)/dt + κN.
+    pub min_certificate_margin: Option<f64>,
+    /// min of ln H(t+dt) − ln H(t) + κ N dt.
+    pub min_discrete_margin: Option<f64>,
+    /// Ticks × items with c_i ≤ 0, d_ij ≤ r, or d_ij ≥ R on E(0).
+    pub safety_violations: u64,
+    /// Ticks with margin ≤ 0 or ln H undefined.
+    pub certificate_violations: u64,
+    /// Ticks with the discrete form violated.
+    pub discrete_certificate_violations: u64,
+    /// Agent-ticks where (16) was required and failed.
+    pub assumption1_violations: u64,
+    /// Agent-ticks where (16) was required.
+    pub assumption1_checks: u64,
+    /// max ‖u_i‖.
+    pub max_control_norm: Option<f64>,
+    /// Commands replaced by the last one (real-time mode), total.
+    pub deadline_misses: u64,
+    /// Deadline misses per agent.
+    pub deadline_misses_per_agent: Vec<u64>,
+    /// max_i ‖p_i − p_i*‖ at the last tick (swap).
+    pub max_goal_error: Option<f64>,
+    /// A runaway stopped the run early.
+    pub runaway: Option<Event>,
+    /// The first violations (at most 200), in order.
+    pub violations: Vec<Event>,
+    /// Faults of processes (dead, hung or lying agents).
+    pub faults: Vec<Event>,
+    /// Round trip per tick [µs] (multi-process runs).
+    pub round_trip_us: Option<Percentiles>,
+    /// "safe", "violated" or "degraded".
+    pub verdict: String,
+}

@@ -1,0 +1,367 @@
+//! The verifier: every tick, from ground truth (all states and the controls
+//! actually applied), with the same `control` functions the agents use —
+//! c_i, distances against r (and R on E(0)), ln H and its margin (SPEC §3),
+//! the discrete form, and Assumption 1's live check. Like ripgrep keeps its
+//! exit status, it keeps checking after a violation and reports at the end.
+//!
+//! Lifecycle: 1. [`Verifier::new`] from the scenario; 2. [`Verifier::observe`]
+//! once per tick, in tick order (gaps allowed: a late monitor); 3.
+//! [`Verifier::summary`] at the end.
+
+use safeswarm_control::assumption::{LiveCheck, live_check};
+use safeswarm_control::certificate::{CertificateScratch, FactorId, certificate, discrete_margin};
+use safeswarm_control::dynamics::Dynamics;
+use safeswarm_control::neighbors::Grid;
+use safeswarm_control::system::{ControlOutput, sense};
+use safeswarm_control::{AgentState, Neighbor, Perception, Vec3};
+use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
+
+use crate::summary::{Event, Summary};
+
+/// Most violation events kept in the summary (all are counted).
+pub const MAX_EVENTS: usize = 200;
+
+/// One tick of ground truth.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a> {
+    /// Tick number k (t = k dt).
+    pub tick: u64,
+    /// Time [s].
+    pub t: f64,
+    /// Agent states x_i(t).
+    pub agents: &'a [AgentState],
+    /// Obstacle states.
+    pub obstacles: &'a [AgentState],
+    /// Leader state.
+    pub leader: Option<AgentState>,
+    /// Controls applied over the next tick.
+    pub controls: &'a [Vec3],
+    /// The nominal part of each applied control (δ = u − û).
+    pub nominal: &'a [Vec3],
+    /// The agents' own control terms, when the caller has them (in-process);
+    /// otherwise the verifier recomputes them from the truth.
+    pub outputs: Option<&'a [ControlOutput]>,
+}
+
+/// Per-agent figures of one tick (the recording's agent row).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AgentRecord {
+    /// c_i.
+    pub c: f64,
+    /// h_i⁰.
+    pub h0: f64,
+    /// B_i.
+    pub barrier: f64,
+    /// ‖δ_i‖ = ‖u − û‖.
+    pub delta_norm: f64,
+    /// Distance to the closest agent or obstacle (∞ if none within R).
+    pub min_d: f64,
+    /// The safety controller is active (δ ≠ 0).
+    pub active: bool,
+}
+
+/// The figures of one tick.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TickRecord {
+    /// Per agent.
+    pub agents: Vec<AgentRecord>,
+    /// ln H.
+    pub ln_h: Option<f64>,
+    /// d(ln H)/dt + κN.
+    pub margin: Option<f64>,
+    /// min d over agent pairs this tick (∞ if none within R).
+    pub min_agent_distance: f64,
+    /// min d over agent–obstacle pairs this tick.
+    pub min_obstacle_distance: f64,
+}
+
+fn push_event(summary: &mut Summary, tick: u64, t: f64, kind: &'static str, agents: Vec<usize>, detail: String) {
+    if summary.violations.len() < MAX_EVENTS {
+        summary.violations.push(Event { tick, t, kind, agents, detail });
+    }
+}
+
+fn fmin(a: Option<f64>, b: f64) -> Option<f64> {
+    Some(a.map_or(b, |a| a.min(b)))
+}
+
+/// Ground-truth verifier.
+#[derive(Debug)]
+pub struct Verifier {
+    scenario: Scenario,
+    states: Vec<AgentState>,
+    acc: Vec<Vec3>,
+    grid: Grid,
+    neighbors: Vec<Neighbor>,
+    outputs: Vec<ControlOutput>,
+    scratch: CertificateScratch,
+    prev: Option<(u64, Option<f64>)>,
+    record: TickRecord,
+    summary: Summary,
+    last_agents: Vec<AgentState>,
+}
+
+impl Verifier {
+    /// A verifier for a scenario.
+    #[must_use]
+    pub fn new(scenario: &Scenario) -> Self {
+        let system = &scenario.system;
+        let n = system.n_agents();
+        Self {
+            scratch: CertificateScratch::new(system),
+            grid: Grid::new(system.params.sensing_range, system.dim == 2),
+            states: Vec::new(),
+            acc: Vec::new(),
+            neighbors: Vec::new(),
+            outputs: Vec::new(),
+            prev: None,
+            record: TickRecord { agents: vec![AgentRecord::default(); n], ..TickRecord::default() },
+            summary: Summary {
+                scenario: scenario.name.clone(),
+                ticks: 0,
+                first_tick: None,
+                last_tick: None,
+                sim_time: 0.0,
+                wall_time: 0.0,
+                min_agent_distance: None,
+                min_obstacle_distance: None,
+                min_link_distance: None,
+                max_link_distance: None,
+                min_c: None,
+                min_ln_h: None,
+                min_certificate_margin: None,
+                min_discrete_margin: None,
+                safety_violations: 0,
+                certificate_violations: 0,
+                discrete_certificate_violations: 0,
+                assumption1_violations: 0,
+                assumption1_checks: 0,
+                max_control_norm: None,
+                deadline_misses: 0,
+                deadline_misses_per_agent: vec![0; n],
+                max_goal_error: None,
+                runaway: None,
+                violations: Vec::new(),
+                faults: Vec::new(),
+                round_trip_us: None,
+                verdict: "safe".into(),
+            },
+            last_agents: Vec::new(),
+            scenario: scenario.clone(),
+        }
+    }
+
+    /// Checks one tick and returns its figures.
+    #[allow(clippy::too_many_lines)]
+    pub fn observe(&mut self, frame: &Frame<'_>) -> &TickRecord {
+        let system = &self.scenario.system;
+        let p = system.params;
+        let n = system.n_agents();
+        let (tick, t) = (frame.tick, frame.t);
+        self.states.clear();
+        self.states.extend_from_slice(frame.agents);
+        self.states.extend_from_slice(frame.obstacles);
+        self.grid.rebuild(self.states.iter().map(|s| s.p));
+        self.acc.clear();
+        for (i, x) in frame.agents.iter().enumerate() {
+            self.acc.push(system.agents[i].model.acceleration(&x.p, &x.q, &frame.controls[i]));
+        }
+        self.acc.extend(frame.obstacles.iter().map(|_| Vec3::zeros()));
+
+        // Per-agent control terms (the agents' own, or recomputed from truth).
+        if frame.outputs.is_none() {
+            self.outputs.clear();
+            for i in 0..n {
+                sense(&p, i, &self.states, &self.grid, MAX_NEIGHBORS, &mut self.neighbors);
+                let leader = frame.leader.filter(|l| {
+                    system.agents[i].informed
+                        && self.scenario.leader.is_some_and(|sl| !sl.range_limited || (l.p - frame.agents[i].p).norm() < p.sensing_range)
+                });
+                let perception = Perception { own: frame.agents[i], neighbors: &self.neighbors, leader };
+                match system.control(i, &perception, true) {
+                    Ok(o) => self.outputs.push(o),
+                    Err(_) => self.outputs.push(ControlOutput {
+                        u_nominal: Vec3::zeros(),
+                        delta: Vec3::zeros(),
+                        u: Vec3::zeros(),
+                        barrier: f64::NAN,
+                        a: f64::NAN,
+                        b: Vec3::zeros(),
+                        lf_b: f64::NAN,
+                        c: f64::NAN,
+                        h0: f64::NAN,
+                        active: 0,
+                        in_boundary: false,
+                        outside: true,
+                        lost_links: 0,
+                    }),
+                }
+            }
+        }
+
+        let mut events: Vec<(&'static str, Vec<usize>, String)> = Vec::new();
+        let mut min_agent = f64::INFINITY;
+        let mut min_obst = f64::INFINITY;
+        for i in 0..n {
+            let x = &frame.agents[i];
+            let c = system.agents[i].constraint.evaluate(&x.p, &x.q).c;
+            let h0 = system.individual_factor(i, x).value;
+            if !(c > 0.0) {
+                events.push(("constraint", vec![i], format!("c = {c:.6}")));
+            }
+            self.summary.min_c = fmin(self.summary.min_c, c);
+            let mut nearest = f64::INFINITY;
+            self.grid.for_each_within(&x.p, p.sensing_range, |j, d| {
+                if j == i {
+                    return;
+                }
+                nearest = nearest.min(d);
+                if j < n {
+                    if j > i {
+                        min_agent = min_agent.min(d);
+                        if !(d > p.r) {
+                            events.push(("collision", vec![i, j], format!("d = {d:.6} (r = {})", p.r)));
+                        }
+                    }
+                } else {
+                    min_obst = min_obst.min(d);
+                    if !(d > p.r) {
+                        events.push(("obstacle_collision", vec![i, j], format!("d = {d:.6} (r = {}), obstacle {}", p.r, j - n)));
+                    }
+                }
+            });
+            let u = frame.controls[i];
+            let un = frame.nominal[i];
+            let delta_norm = (u - un).norm();
+            self.summary.max_control_norm = Some(self.summary.max_control_norm.map_or(u.norm(), |m: f64| m.max(u.norm())));
+            let o = frame.outputs.map_or_else(|| self.outputs[i], |v| v[i]);
+            self.record.agents[i] = AgentRecord { c, h0, barrier: o.barrier, delta_norm, min_d: nearest, active: delta_norm > 0.0 };
+            match live_check(&o, p.kappa) {
+                LiveCheck::NotRequired => {}
+                LiveCheck::Holds => self.summary.assumption1_checks += 1,
+                LiveCheck::Violated { required_kappa } => {
+                    self.summary.assumption1_checks += 1;
+                    self.summary.assumption1_violations += 1;
+                    if self.summary.assumption1_violations <= 20 {
+                        push_event(&mut self.summary, tick, t, "assumption1", vec![i], format!("‖b‖ ≈ 0 and L_f B = {:.4e} ≤ −κB: needs κ > {required_kappa:.3}", o.lf_b));
+                    }
+                }
+            }
+        }
+        for &(i, j) in &system.links {
+            let d = (frame.agents[i].p - frame.agents[j].p).norm();
+            self.summary.min_link_distance = fmin(self.summary.min_link_distance, d);
+            self.summary.max_link_distance = Some(self.summary.max_link_distance.map_or(d, |m: f64| m.max(d)));
+            if !(d < p.sensing_range) {
+                events.push(("link_lost", vec![i, j], format!("d = {d:.6} (R = {})", p.sensing_range)));
+            }
+        }
+        self.summary.safety_violations += events.len() as u64;
+        for (kind, agents, detail) in events {
+            push_event(&mut self.summary, tick, t, kind, agents, detail);
+        }
+        if min_agent.is_finite() {
+            self.summary.min_agent_distance = fmin(self.summary.min_agent_distance, min_agent);
+        }
+        if min_obst.is_finite() {
+            self.summary.min_obstacle_distance = fmin(self.summary.min_obstacle_distance, min_obst);
+        }
+
+        let cert = certificate(system, &self.states, &self.acc, &mut self.scratch);
+        match (cert.ln_h, cert.margin) {
+            (Some(l), Some(m)) => {
+                self.summary.min_ln_h = fmin(self.summary.min_ln_h, l);
+                self.summary.min_certificate_margin = fmin(self.summary.min_certificate_margin, m);
+                if !(m > 0.0) {
+                    self.summary.certificate_violations += 1;
+                    push_event(&mut self.summary, tick, t, "certificate", vec![], format!("d(ln H)/dt + κN = {m:.6e}"));
+                }
+            }
+            _ => {
+                self.summary.certificate_violations += 1;
+                let (agents, what) = match cert.broken {
+                    Some(FactorId::Individual { agent }) => (vec![agent], "h⁰".to_string()),
+                    Some(FactorId::Collision { i, j }) => (vec![i, j], "z¹".to_string()),
+                    Some(FactorId::Link { i, j }) => (vec![i, j], "z̄¹".to_string()),
+                    None => (vec![], "?".to_string()),
+                };
+                push_event(&mut self.summary, tick, t, "certificate", agents, format!("H ≤ 0: factor {what} ≤ 0, ln H undefined"));
+            }
+        }
+        if let Some((prev_tick, prev_ln)) = self.prev {
+            if prev_tick + 1 == tick {
+                if let Some(dm) = discrete_margin(prev_ln, cert.ln_h, p.kappa, n, self.scenario.dt) {
+                    self.summary.min_discrete_margin = fmin(self.summary.min_discrete_margin, dm);
+                    if !(dm >= 0.0) {
+                        self.summary.discrete_certificate_violations += 1;
+                    }
+                }
+            }
+        }
+        self.prev = Some((tick, cert.ln_h));
+
+        self.summary.ticks += 1;
+        self.summary.first_tick.get_or_insert(tick);
+        self.summary.last_tick = Some(tick);
+        self.last_agents.clear();
+        self.last_agents.extend_from_slice(frame.agents);
+        self.record.ln_h = cert.ln_h;
+        self.record.margin = cert.margin;
+        self.record.min_agent_distance = min_agent;
+        self.record.min_obstacle_distance = min_obst;
+        &self.record
+    }
+
+    /// Records a runaway (the run stopped early).
+    pub fn runaway(&mut self, tick: u64, agent: usize, detail: String) {
+        let e = Event { tick, t: tick as f64 * self.scenario.dt, kind: "runaway", agents: vec![agent], detail };
+        self.summary.violations.push(e.clone());
+        self.summary.runaway = Some(e);
+    }
+
+    /// Records a process fault (issue 6) or other degradation.
+    pub fn fault(&mut self, event: Event) {
+        self.summary.faults.push(event);
+    }
+
+    /// Adds deadline misses of one agent.
+    pub fn deadline_miss(&mut self, agent: usize) {
+        self.summary.deadline_misses += 1;
+        if let Some(m) = self.summary.deadline_misses_per_agent.get_mut(agent) {
+            *m += 1;
+        }
+    }
+
+    /// True when anything that makes the verdict "violated" was seen.
+    #[must_use]
+    pub fn violated(&self) -> bool {
+        self.summary.safety_violations > 0 || self.summary.certificate_violations > 0 || self.summary.runaway.is_some()
+    }
+
+    /// The summary so far; `wall_time` [s] is the caller's.
+    #[must_use]
+    pub fn summary(&self, wall_time: f64) -> Summary {
+        let mut s = self.summary.clone();
+        s.wall_time = wall_time;
+        if let (Some(a), Some(b)) = (s.first_tick, s.last_tick) {
+            s.sim_time = (b - a) as f64 * self.scenario.dt;
+        }
+        let goals: Vec<f64> = self
+            .scenario
+            .targets
+            .iter()
+            .zip(&self.last_agents)
+            .filter_map(|(t, x)| t.map(|t| (x.p - t).norm()))
+            .collect();
+        s.max_goal_error = goals.into_iter().reduce(f64::max);
+        s.verdict = if self.violated() {
+            "violated".into()
+        } else if !s.faults.is_empty() {
+            "degraded".into()
+        } else {
+            "safe".into()
+        };
+        s
+    }
+}

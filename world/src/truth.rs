@@ -1,0 +1,97 @@
+//! The world's truth and its step: RK4 with zero-order hold for every agent,
+//! analytic motion for obstacles and the leader. The in-process and the
+//! multi-process runs both step with this code, so lockstep runs agree
+//! exactly.
+
+use safeswarm_control::integrate::rk4_step;
+use safeswarm_control::neighbors::Grid;
+use safeswarm_control::system::{SenseReport, sense};
+use safeswarm_control::{AgentState, Neighbor, Vec3};
+use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
+
+/// Every state at one tick.
+#[derive(Debug, Clone)]
+pub struct Truth {
+    /// Tick k.
+    pub tick: u64,
+    /// Agents then obstacles (V_o order).
+    pub states: Vec<AgentState>,
+    /// The leader, if any.
+    pub leader: Option<AgentState>,
+    n_agents: usize,
+    grid: Grid,
+}
+
+impl Truth {
+    /// The initial truth of a scenario.
+    #[must_use]
+    pub fn new(scenario: &Scenario) -> Self {
+        let mut states = scenario.initial.clone();
+        states.extend(scenario.obstacle_states(0.0));
+        let mut t = Self {
+            tick: 0,
+            states,
+            leader: scenario.leader.map(|l| l.state_at(0.0)),
+            n_agents: scenario.initial.len(),
+            grid: Grid::new(scenario.system.params.sensing_range, scenario.dim() == 2),
+        };
+        t.grid.rebuild(t.states.iter().map(|s| s.p));
+        t
+    }
+
+    /// Time of the current tick [s]: k dt.
+    #[must_use]
+    pub fn time(&self, scenario: &Scenario) -> f64 {
+        self.tick as f64 * scenario.dt
+    }
+
+    /// The agents' states.
+    #[must_use]
+    pub fn agents(&self) -> &[AgentState] {
+        &self.states[..self.n_agents]
+    }
+
+    /// The obstacles' states.
+    #[must_use]
+    pub fn obstacles(&self) -> &[AgentState] {
+        &self.states[self.n_agents..]
+    }
+
+    /// The sensing service (SPEC §5): what agent i is told this tick —
+    /// agents and obstacles with d < R, and the leader if informed (and
+    /// within R when the scenario limits its range).
+    pub fn sense(&self, scenario: &Scenario, i: usize, out: &mut Vec<Neighbor>) -> (Option<AgentState>, SenseReport) {
+        let system = &scenario.system;
+        let report = sense(&system.params, i, &self.states, &self.grid, MAX_NEIGHBORS, out);
+        let leader = match (scenario.leader, self.leader) {
+            (Some(l), Some(x)) if system.agents[i].informed => {
+                let within = (x.p - self.states[i].p).norm() < system.params.sensing_range;
+                (!l.range_limited || within).then_some(x)
+            }
+            _ => None,
+        };
+        (leader, report)
+    }
+
+    /// Advances one tick: every agent by RK4 under its held control, the
+    /// obstacles and the leader to t_{k+1} exactly.
+    pub fn step(&mut self, scenario: &Scenario, controls: &[Vec3]) {
+        for (i, x) in self.states[..self.n_agents].iter_mut().enumerate() {
+            *x = rk4_step(&scenario.system.agents[i].model, x, &controls[i], scenario.dt);
+        }
+        self.tick += 1;
+        let t = self.time(scenario);
+        for (k, o) in scenario.obstacles.iter().enumerate() {
+            self.states[self.n_agents + k] = o.state_at(t);
+        }
+        self.leader = scenario.leader.map(|l| l.state_at(t));
+        self.grid.rebuild(self.states.iter().map(|s| s.p));
+    }
+
+    /// The first agent whose state is not finite.
+    #[must_use]
+    pub fn first_non_finite(&self) -> Option<usize> {
+        self.agents().iter().position(|x| !x.is_finite())
+    }
+}
