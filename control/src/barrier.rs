@@ -26,14 +26,7 @@ impl LocalBarrier {
     /// The empty product: B = 1, ∇B = 0.
     #[must_use]
     pub fn one() -> Self {
-        Self {
-            value: 1.0,
-            d_dp: Vec3::zeros(),
-            d_dq: Vec3::zeros(),
-            in_boundary: false,
-            outside: false,
-            active: 0,
-        }
+        Self { value: 1.0, d_dp: Vec3::zeros(), d_dq: Vec3::zeros(), in_boundary: false, outside: false, active: 0 }
     }
 
     /// B ← B·f, ∇B ← ∇B·f + B·∇f. A flat factor only scales.

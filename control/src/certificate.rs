@@ -147,6 +147,12 @@ pub fn certificate(
 /// The sampled-time form of (11): ln H(t+dt) − ln H(t) + κ N dt, which must
 /// stay ≥ 0. `None` when either value is undefined.
 #[must_use]
-pub fn discrete_margin(ln_h_before: Option<f64>, ln_h_after: Option<f64>, kappa: f64, n_agents: usize, dt: f64) -> Option<f64> {
+pub fn discrete_margin(
+    ln_h_before: Option<f64>,
+    ln_h_after: Option<f64>,
+    kappa: f64,
+    n_agents: usize,
+    dt: f64,
+) -> Option<f64> {
     Some(ln_h_after? - ln_h_before? + kappa * n_agents as f64 * dt)
 }

@@ -46,16 +46,10 @@ impl Constraint {
                 dc_dp: -2.0 * q - 2.0 * p,
                 dc_dq: -2.0 * p,
             },
-            Constraint::HalfPlane { normal, offset } => ConstraintValue {
-                c: (offset - normal.dot(p)) - normal.dot(q),
-                dc_dp: -normal,
-                dc_dq: -normal,
-            },
-            Constraint::None => ConstraintValue {
-                c: f64::INFINITY,
-                dc_dp: Vec3::zeros(),
-                dc_dq: Vec3::zeros(),
-            },
+            Constraint::HalfPlane { normal, offset } => {
+                ConstraintValue { c: (offset - normal.dot(p)) - normal.dot(q), dc_dp: -normal, dc_dq: -normal }
+            }
+            Constraint::None => ConstraintValue { c: f64::INFINITY, dc_dp: Vec3::zeros(), dc_dq: Vec3::zeros() },
         }
     }
 }
@@ -70,10 +64,8 @@ mod tests {
 
     #[test]
     fn gradients_match_finite_differences() {
-        let cs = [
-            Constraint::Disc { radius: 2.0 },
-            Constraint::HalfPlane { normal: Vec3::new(0.6, 0.8, 0.0), offset: 1.5 },
-        ];
+        let cs =
+            [Constraint::Disc { radius: 2.0 }, Constraint::HalfPlane { normal: Vec3::new(0.6, 0.8, 0.0), offset: 1.5 }];
         let p = Vec3::new(0.3, -0.7, 0.2);
         let q = Vec3::new(-0.4, 0.9, 0.1);
         for c in cs {

@@ -60,9 +60,7 @@ impl Dynamics for Model {
     fn gain(&self, _p: &Vec3, q: &Vec3) -> Mat3 {
         match self {
             Model::DoubleIntegrator => Mat3::identity(),
-            Model::QuadraticDrag(m) => {
-                Mat3::identity() * (m.gain / (1.0 + m.gain_fade * q.norm_squared()))
-            }
+            Model::QuadraticDrag(m) => Mat3::identity() * (m.gain / (1.0 + m.gain_fade * q.norm_squared())),
         }
     }
 

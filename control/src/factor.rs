@@ -113,11 +113,7 @@ mod tests {
     const FD_TOL: f64 = 1e-6;
 
     fn rand_vec(rng: &mut ChaCha8Rng, scale: f64) -> Vec3 {
-        Vec3::new(
-            rng.random_range(-scale..scale),
-            rng.random_range(-scale..scale),
-            rng.random_range(-scale..scale),
-        )
+        Vec3::new(rng.random_range(-scale..scale), rng.random_range(-scale..scale), rng.random_range(-scale..scale))
     }
 
     fn check_gradient(f: impl Fn(&Vec3, &Vec3) -> Factor, p: Vec3, q: Vec3) {

@@ -41,15 +41,7 @@ impl Grid {
     /// `planar` skips the z-neighbour cells (all points have z = 0).
     #[must_use]
     pub fn new(cell: f64, planar: bool) -> Self {
-        Self {
-            cell,
-            planar,
-            mask: 0,
-            starts: Vec::new(),
-            entries: Vec::new(),
-            keys: Vec::new(),
-            points: Vec::new(),
-        }
+        Self { cell, planar, mask: 0, starts: Vec::new(), entries: Vec::new(), keys: Vec::new(), points: Vec::new() }
     }
 
     /// Rebuilds the grid over `points` in O(len).

@@ -40,9 +40,7 @@ impl ObstacleMotion {
         match self {
             ObstacleMotion::Static { p } => AgentState::new(*p, Vec3::zeros()),
             ObstacleMotion::ConstantVelocity { p0, v } => AgentState::new(p0 + v * t, *v),
-            ObstacleMotion::Waypoints { points, speed, looped } => {
-                waypoint_state(points, *speed, *looped, t)
-            }
+            ObstacleMotion::Waypoints { points, speed, looped } => waypoint_state(points, *speed, *looped, t),
         }
     }
 }

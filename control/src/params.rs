@@ -28,17 +28,7 @@ pub struct BarrierParams {
 
 impl Default for BarrierParams {
     fn default() -> Self {
-        Self {
-            eps: 1.0,
-            eps1: 1.0,
-            alpha: 1.0,
-            r: 0.3,
-            r0: 1.0,
-            sensing_range: 2.0,
-            r1: 2.5,
-            gamma: 0.1,
-            kappa: 8.0,
-        }
+        Self { eps: 1.0, eps1: 1.0, alpha: 1.0, r: 0.3, r0: 1.0, sensing_range: 2.0, r1: 2.5, gamma: 0.1, kappa: 8.0 }
     }
 }
 

@@ -101,7 +101,9 @@ mod tests {
     #[test]
     fn delta_satisfies_the_lemma_1_identity() {
         // −bᵀδ = a + √(a² + γ‖b‖⁴), the step from (25) to (26).
-        for &(a, b) in &[(-2.0, Vec3::new(0.3, 0.1, 0.0)), (5.0, Vec3::new(-1e-3, 2e-3, 0.0)), (0.0, Vec3::new(1.0, 1.0, 1.0))] {
+        for &(a, b) in
+            &[(-2.0, Vec3::new(0.3, 0.1, 0.0)), (5.0, Vec3::new(-1e-3, 2e-3, 0.0)), (0.0, Vec3::new(1.0, 1.0, 1.0))]
+        {
             let g = 0.1;
             let lhs = -b.dot(&delta(a, &b, g));
             let rhs = a + (a * a + g * b.norm_squared().powi(2)).sqrt();

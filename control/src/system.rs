@@ -148,10 +148,10 @@ impl System {
             if let Some(v) = link_partners.get_mut(i) {
                 v.push(j);
             }
-            if link_mode == LinkMode::Undirected {
-                if let Some(v) = link_partners.get_mut(j) {
-                    v.push(i);
-                }
+            if link_mode == LinkMode::Undirected
+                && let Some(v) = link_partners.get_mut(j)
+            {
+                v.push(i);
             }
         }
         Self { dim, params, agents, n_obstacles, links, link_mode, link_partners }
@@ -234,7 +234,8 @@ impl System {
         };
         let u_nominal = spec.nominal.evaluate(&input, |j| self.agents.get(j).map_or(Vec3::zeros(), |a| a.offset));
         let (barrier, lost_links) = self.local_barrier(i, own, perception.neighbors);
-        let terms = safety_terms(&barrier, &spec.model, &own.p, &own.q, &u_nominal, self.params.kappa, self.params.gamma);
+        let terms =
+            safety_terms(&barrier, &spec.model, &own.p, &own.q, &u_nominal, self.params.kappa, self.params.gamma);
         let delta = if safety { terms.delta } else { Vec3::zeros() };
         let u = u_nominal + delta;
         if !u.iter().all(|v| v.is_finite()) {

@@ -48,8 +48,9 @@ fn random_vec(rng: &mut ChaCha8Rng, dim: usize, s: f64) -> Vec3 {
 fn random_safe_states(system: &System, rng: &mut ChaCha8Rng) -> Vec<AgentState> {
     let n = system.n_agents();
     loop {
-        let mut states: Vec<AgentState> =
-            (0..n).map(|_| AgentState::new(random_vec(rng, system.dim, 1.2), random_vec(rng, system.dim, 0.6))).collect();
+        let mut states: Vec<AgentState> = (0..n)
+            .map(|_| AgentState::new(random_vec(rng, system.dim, 1.2), random_vec(rng, system.dim, 0.6)))
+            .collect();
         states.push(AgentState::new(random_vec(rng, system.dim, 0.8), Vec3::zeros()));
         let mut ok = true;
         let mut boundary = false;
@@ -97,7 +98,10 @@ fn lemma_1_identity_holds_at_random_states() {
                 let fd = (b_plus - b_minus) / (2.0 * h);
                 let p = &system.params;
                 let lemma = -p.kappa * out.barrier + (out.a * out.a + p.gamma * out.b.norm_squared().powi(2)).sqrt();
-                assert!((fd - lemma).abs() <= FD_TOL * (1.0 + fd.abs().max(lemma.abs())), "dim {dim} agent {i}: Ḃ {fd} vs {lemma}");
+                assert!(
+                    (fd - lemma).abs() <= FD_TOL * (1.0 + fd.abs().max(lemma.abs())),
+                    "dim {dim} agent {i}: Ḃ {fd} vs {lemma}"
+                );
                 assert!(fd > -p.kappa * out.barrier, "(24) fails");
                 checked += 1;
             }

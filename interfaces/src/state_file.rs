@@ -75,21 +75,26 @@ pub enum StateFileError {
 impl Instant {
     /// Reads and checks STATE.json against a scenario.
     pub fn load(path: &Path, scenario: &Scenario) -> Result<Self, StateFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| StateFileError::Read { file: path.into(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| StateFileError::Read { file: path.into(), source })?;
         Self::parse(path, &text, scenario)
     }
 
     /// Parses and checks STATE.json text; `path` names it in errors.
     pub fn parse(path: &Path, text: &str, scenario: &Scenario) -> Result<Self, StateFileError> {
-        let raw: StateFileRaw =
-            serde_json::from_str(text).map_err(|e| StateFileError::Parse { file: path.into(), message: e.to_string() })?;
+        let raw: StateFileRaw = serde_json::from_str(text)
+            .map_err(|e| StateFileError::Parse { file: path.into(), message: e.to_string() })?;
         let dim = scenario.dim();
         let mut problems = Vec::new();
         let mut entry = |place: String, e: &StateEntry| -> AgentState {
             let mut get = |what: &str, v: &[f64]| match vec3_from_slice(v) {
                 Some(x) if v.len() == dim && v.iter().all(|c| c.is_finite()) => x,
                 _ => {
-                    problems.push(Problem::new(format!("{place}.{what}"), format!("must have {dim} finite components"), format!("{v:?}")));
+                    problems.push(Problem::new(
+                        format!("{place}.{what}"),
+                        format!("must have {dim} finite components"),
+                        format!("{v:?}"),
+                    ));
                     Default::default()
                 }
             };
@@ -97,19 +102,32 @@ impl Instant {
             let q = get("q", &e.q);
             AgentState::new(p, q)
         };
-        let agents: Vec<AgentState> = raw.agents.iter().enumerate().map(|(i, e)| entry(format!("agents[{i}]"), e)).collect();
-        let obstacles: Option<Vec<AgentState>> =
-            raw.obstacles.as_ref().map(|o| o.iter().enumerate().map(|(k, e)| entry(format!("obstacles[{k}]"), e)).collect());
+        let agents: Vec<AgentState> =
+            raw.agents.iter().enumerate().map(|(i, e)| entry(format!("agents[{i}]"), e)).collect();
+        let obstacles: Option<Vec<AgentState>> = raw
+            .obstacles
+            .as_ref()
+            .map(|o| o.iter().enumerate().map(|(k, e)| entry(format!("obstacles[{k}]"), e)).collect());
         let leader = raw.leader.as_ref().map(|l| entry("leader".into(), l));
         if !raw.t.is_finite() {
             problems.push(Problem::new("t", "must be finite", raw.t));
         }
         if agents.len() != scenario.initial.len() {
-            problems.push(Problem::new("agents", format!("must list the scenario's {} agents", scenario.initial.len()), agents.len()));
+            problems.push(Problem::new(
+                "agents",
+                format!("must list the scenario's {} agents", scenario.initial.len()),
+                agents.len(),
+            ));
         }
-        if let Some(o) = &obstacles {
-            if o.len() != scenario.obstacles.len() {
-                problems.push(Problem::new("obstacles", format!("must list the scenario's {} obstacles", scenario.obstacles.len()), o.len()));
+        if let Some(o) = &obstacles
+            && o.len() != scenario.obstacles.len()
+        {
+            {
+                problems.push(Problem::new(
+                    "obstacles",
+                    format!("must list the scenario's {} obstacles", scenario.obstacles.len()),
+                    o.len(),
+                ));
             }
         }
         if !problems.is_empty() {

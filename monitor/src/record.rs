@@ -6,12 +6,12 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use safeswarm_control::Vec3;
 use safeswarm_control::constraint::Constraint;
-use safeswarm_control::{AgentState, Vec3};
 use safeswarm_interfaces::Scenario;
 use serde::Serialize;
 
-use crate::verify::TickRecord;
+use crate::verify::{Frame, TickRecord};
 
 /// Why the recording failed.
 #[derive(Debug, thiserror::Error)]
@@ -104,18 +104,10 @@ impl Recorder {
     }
 
     /// Appends one tick.
-    pub fn write_tick(
-        &mut self,
-        tick: u64,
-        t: f64,
-        agents: &[AgentState],
-        controls: &[Vec3],
-        nominal: &[Vec3],
-        obstacles: &[AgentState],
-        record: &TickRecord,
-    ) -> Result<(), RecordError> {
+    pub fn write_tick(&mut self, frame: &Frame<'_>, record: &TickRecord) -> Result<(), RecordError> {
         use std::fmt::Write as _;
-        for (i, x) in agents.iter().enumerate() {
+        let (tick, t, controls, nominal) = (frame.tick, frame.t, frame.controls, frame.nominal);
+        for (i, x) in frame.agents.iter().enumerate() {
             self.line.clear();
             let _ = write!(self.line, "{tick},{t},{i}");
             self.push_vec(&x.p);
@@ -124,14 +116,16 @@ impl Recorder {
             self.push_vec(&nominal[i]);
             let a = &record.agents[i];
             let _ = writeln!(self.line, ",{},{},{},{},{},,", a.c, a.h0, a.barrier, a.delta_norm, a.min_d);
-            self.out.write_all(self.line.as_bytes()).map_err(|source| RecordError { path: self.path.clone(), source })?;
+            self.out
+                .write_all(self.line.as_bytes())
+                .map_err(|source| RecordError { path: self.path.clone(), source })?;
         }
         let empty = ",".repeat(4 * self.dim + 5);
         writeln!(self.out, "{tick},{t},-1{empty},{},{}", opt(record.ln_h), opt(record.margin))
             .map_err(|source| RecordError { path: self.path.clone(), source })?;
         // Obstacle tracks for plots: every 10th tick is plenty.
-        if tick % 10 == 0 {
-            for (k, o) in obstacles.iter().enumerate() {
+        if tick.is_multiple_of(10) {
+            for (k, o) in frame.obstacles.iter().enumerate() {
                 let moving = o.q != Vec3::zeros();
                 if moving || self.tracks[k].is_empty() {
                     let mut s = vec![t];
@@ -172,7 +166,8 @@ impl Recorder {
                     })
                     .collect(),
             };
-            let text = serde_json::to_string_pretty(&meta).map_err(|e| RecordError { path: meta_path.clone(), source: e.into() })?;
+            let text = serde_json::to_string_pretty(&meta)
+                .map_err(|e| RecordError { path: meta_path.clone(), source: e.into() })?;
             std::fs::write(&meta_path, text).map_err(|source| RecordError { path: meta_path.clone(), source })?;
             self.meta_written = true;
         }

@@ -99,6 +99,9 @@ pub struct Verifier {
     prev: Option<(u64, Option<f64>)>,
     record: TickRecord,
     summary: Summary,
+    /// Violations active at the previous tick: only onsets become events.
+    active: Vec<(&'static str, Vec<usize>)>,
+    active_next: Vec<(&'static str, Vec<usize>)>,
     last_agents: Vec<AgentState>,
 }
 
@@ -148,6 +151,8 @@ impl Verifier {
                 verdict: "safe".into(),
             },
             last_agents: Vec::new(),
+            active: Vec::new(),
+            active_next: Vec::new(),
             scenario: scenario.clone(),
         }
     }
@@ -176,7 +181,10 @@ impl Verifier {
                 sense(&p, i, &self.states, &self.grid, MAX_NEIGHBORS, &mut self.neighbors);
                 let leader = frame.leader.filter(|l| {
                     system.agents[i].informed
-                        && self.scenario.leader.is_some_and(|sl| !sl.range_limited || (l.p - frame.agents[i].p).norm() < p.sensing_range)
+                        && self
+                            .scenario
+                            .leader
+                            .is_some_and(|sl| !sl.range_limited || (l.p - frame.agents[i].p).norm() < p.sensing_range)
                 });
                 let perception = Perception { own: frame.agents[i], neighbors: &self.neighbors, leader };
                 match system.control(i, &perception, true) {
@@ -227,16 +235,22 @@ impl Verifier {
                 } else {
                     min_obst = min_obst.min(d);
                     if !(d > p.r) {
-                        events.push(("obstacle_collision", vec![i, j], format!("d = {d:.6} (r = {}), obstacle {}", p.r, j - n)));
+                        events.push((
+                            "obstacle_collision",
+                            vec![i, j],
+                            format!("d = {d:.6} (r = {}), obstacle {}", p.r, j - n),
+                        ));
                     }
                 }
             });
             let u = frame.controls[i];
             let un = frame.nominal[i];
             let delta_norm = (u - un).norm();
-            self.summary.max_control_norm = Some(self.summary.max_control_norm.map_or(u.norm(), |m: f64| m.max(u.norm())));
+            self.summary.max_control_norm =
+                Some(self.summary.max_control_norm.map_or(u.norm(), |m: f64| m.max(u.norm())));
             let o = frame.outputs.map_or_else(|| self.outputs[i], |v| v[i]);
-            self.record.agents[i] = AgentRecord { c, h0, barrier: o.barrier, delta_norm, min_d: nearest, active: delta_norm > 0.0 };
+            self.record.agents[i] =
+                AgentRecord { c, h0, barrier: o.barrier, delta_norm, min_d: nearest, active: delta_norm > 0.0 };
             match live_check(&o, p.kappa) {
                 LiveCheck::NotRequired => {}
                 LiveCheck::Holds => self.summary.assumption1_checks += 1,
@@ -244,7 +258,14 @@ impl Verifier {
                     self.summary.assumption1_checks += 1;
                     self.summary.assumption1_violations += 1;
                     if self.summary.assumption1_violations <= 20 {
-                        push_event(&mut self.summary, tick, t, "assumption1", vec![i], format!("‖b‖ ≈ 0 and L_f B = {:.4e} ≤ −κB: needs κ > {required_kappa:.3}", o.lf_b));
+                        push_event(
+                            &mut self.summary,
+                            tick,
+                            t,
+                            "assumption1",
+                            vec![i],
+                            format!("‖b‖ ≈ 0 and L_f B = {:.4e} ≤ −κB: needs κ > {required_kappa:.3}", o.lf_b),
+                        );
                     }
                 }
             }
@@ -258,9 +279,6 @@ impl Verifier {
             }
         }
         self.summary.safety_violations += events.len() as u64;
-        for (kind, agents, detail) in events {
-            push_event(&mut self.summary, tick, t, kind, agents, detail);
-        }
         if min_agent.is_finite() {
             self.summary.min_agent_distance = fmin(self.summary.min_agent_distance, min_agent);
         }
@@ -275,7 +293,7 @@ impl Verifier {
                 self.summary.min_certificate_margin = fmin(self.summary.min_certificate_margin, m);
                 if !(m > 0.0) {
                     self.summary.certificate_violations += 1;
-                    push_event(&mut self.summary, tick, t, "certificate", vec![], format!("d(ln H)/dt + κN = {m:.6e}"));
+                    events.push(("certificate", vec![], format!("d(ln H)/dt + κN = {m:.6e}")));
                 }
             }
             _ => {
@@ -286,20 +304,31 @@ impl Verifier {
                     Some(FactorId::Link { i, j }) => (vec![i, j], "z̄¹".to_string()),
                     None => (vec![], "?".to_string()),
                 };
-                push_event(&mut self.summary, tick, t, "certificate", agents, format!("H ≤ 0: factor {what} ≤ 0, ln H undefined"));
+                events.push(("certificate", agents, format!("H ≤ 0: factor {what} ≤ 0, ln H undefined")));
             }
         }
-        if let Some((prev_tick, prev_ln)) = self.prev {
-            if prev_tick + 1 == tick {
-                if let Some(dm) = discrete_margin(prev_ln, cert.ln_h, p.kappa, n, self.scenario.dt) {
-                    self.summary.min_discrete_margin = fmin(self.summary.min_discrete_margin, dm);
-                    if !(dm >= 0.0) {
-                        self.summary.discrete_certificate_violations += 1;
-                    }
-                }
+        if let Some((prev_tick, prev_ln)) = self.prev
+            && prev_tick + 1 == tick
+            && let Some(dm) = discrete_margin(prev_ln, cert.ln_h, p.kappa, n, self.scenario.dt)
+        {
+            self.summary.min_discrete_margin = fmin(self.summary.min_discrete_margin, dm);
+            if !(dm >= 0.0) {
+                self.summary.discrete_certificate_violations += 1;
             }
         }
         self.prev = Some((tick, cert.ln_h));
+        // Each violation is an event when it starts (or restarts after a
+        // gap in observation); every tick of it is counted above.
+        let contiguous = self.summary.last_tick.is_some_and(|l| l + 1 == tick);
+        self.active_next.clear();
+        for (kind, agents, detail) in events {
+            let key = (kind, agents);
+            if !(contiguous && self.active.contains(&key)) {
+                push_event(&mut self.summary, tick, t, key.0, key.1.clone(), detail);
+            }
+            self.active_next.push(key);
+        }
+        std::mem::swap(&mut self.active, &mut self.active_next);
 
         self.summary.ticks += 1;
         self.summary.first_tick.get_or_insert(tick);

@@ -108,12 +108,29 @@ struct UsageError(String);
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
-        Command::Run { scenario, in_process, mode, rate_hz, duration, dt, record, summary, monitor, run_name, no_safety } => {
+        Command::Run {
+            scenario,
+            in_process,
+            mode,
+            rate_hz,
+            duration,
+            dt,
+            record,
+            summary,
+            monitor,
+            run_name,
+            no_safety,
+        } => {
             let sc = Scenario::load(&scenario)?.with_timing(duration, dt)?;
-            let options = inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
+            let options =
+                inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
             let (outcome, summ) = if in_process {
                 if mode == Mode::Realtime || rate_hz.is_some() || monitor || run_name.is_some() {
-                    return Err(UsageError("--mode, --rate-hz, --monitor and --run-name apply to multi-process runs, not --in-process".into()).into());
+                    return Err(UsageError(
+                        "--mode, --rate-hz, --monitor and --run-name apply to multi-process runs, not --in-process"
+                            .into(),
+                    )
+                    .into());
                 }
                 inprocess::run_in_process(&sc, &options)?
             } else {
@@ -133,10 +150,23 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 println!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
                 println!("Assumption 1 (16) over: {}", r.region);
                 for e in &r.estimates {
-                    let need = e.required_kappa.map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
-                    println!("  agent {} (class of {}), {}: {} → {}", e.agent, e.class_size, e.neighbor, need, if e.passes { "passes" } else { "FAILS" });
+                    let need = e
+                        .required_kappa
+                        .map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
+                    println!(
+                        "  agent {} (class of {}), {}: {} → {}",
+                        e.agent,
+                        e.class_size,
+                        e.neighbor,
+                        need,
+                        if e.passes { "passes" } else { "FAILS" }
+                    );
                 }
-                println!("κ = {}: {}", r.kappa, if r.passes { "passes over the region" } else { "fails somewhere in the region" });
+                println!(
+                    "κ = {}: {}",
+                    r.kappa,
+                    if r.passes { "passes over the region" } else { "fails somewhere in the region" }
+                );
             }
             Ok(ExitCode::SUCCESS)
         }

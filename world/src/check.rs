@@ -83,17 +83,13 @@ pub fn check(scenario: &Scenario, speed_bound: f64, budget: &SearchBudget) -> Ch
             None => classes.push((i, 1)),
         }
     }
-    let extent = scenario
-        .initial
-        .iter()
-        .map(|x| x.p.amax())
-        .fold(0.0_f64, f64::max)
-        .max(match system.agents[0].constraint {
+    let extent =
+        scenario.initial.iter().map(|x| x.p.amax()).fold(0.0_f64, f64::max).max(match system.agents[0].constraint {
             Constraint::Disc { radius } => radius,
             _ => 0.0,
-        })
-        + system.params.r0;
-    let mut kinds = vec![("constraint only".to_string(), RegionNeighbor::None), ("agent".to_string(), RegionNeighbor::Agent)];
+        }) + system.params.r0;
+    let mut kinds =
+        vec![("constraint only".to_string(), RegionNeighbor::None), ("agent".to_string(), RegionNeighbor::Agent)];
     for (k, o) in scenario.obstacles.iter().enumerate() {
         let p = o.state_at(0.0).p;
         kinds.push((format!("obstacle {k} at {:?}", vec3_to_vec(&p, dim)), RegionNeighbor::Obstacle(p)));

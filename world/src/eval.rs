@@ -65,7 +65,9 @@ pub fn evaluate(scenario: &Scenario, instant: &Instant) -> Evaluation {
         sense(&system.params, i, &states, &grid, MAX_NEIGHBORS, &mut nbs);
         let leader = instant.leader.filter(|l| {
             system.agents[i].informed
-                && scenario.leader.is_some_and(|sl| !sl.range_limited || (l.p - states[i].p).norm() < system.params.sensing_range)
+                && scenario
+                    .leader
+                    .is_some_and(|sl| !sl.range_limited || (l.p - states[i].p).norm() < system.params.sensing_range)
         });
         let perception = Perception { own: states[i], neighbors: &nbs, leader };
         let neighbors = nbs.iter().map(|n| n.index as usize).collect();

@@ -50,7 +50,7 @@ impl Progress {
 
     /// Sets the position (cheap; call every tick).
     pub fn set(&mut self, tick: u64, message: impl FnOnce() -> String) {
-        if !self.enabled || tick % 64 != 0 {
+        if !self.enabled || !tick.is_multiple_of(64) {
             return;
         }
         if !self.shown && self.start.elapsed() > Duration::from_secs(1) {
@@ -102,7 +102,14 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
                 Ok(o) => {
                     let norm = o.u.norm();
                     if !(norm <= scenario.runaway_control_norm) {
-                        verifier.runaway(k, i, format!("‖u‖ = {norm:.4e} exceeds runaway_control_norm = {:e}", scenario.runaway_control_norm));
+                        verifier.runaway(
+                            k,
+                            i,
+                            format!(
+                                "‖u‖ = {norm:.4e} exceeds runaway_control_norm = {:e}",
+                                scenario.runaway_control_norm
+                            ),
+                        );
                         break 'ticks;
                     }
                     controls[i] = o.u;
@@ -127,9 +134,9 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
         };
         let record = verifier.observe(&frame);
         if let Some(r) = recorder.as_mut() {
-            r.write_tick(k, t, truth.agents(), &controls, &nominal, truth.obstacles(), record)?;
+            r.write_tick(&frame, record)?;
         }
-        progress.set(k, || String::new());
+        progress.set(k, String::new);
         if k == ticks {
             break;
         }

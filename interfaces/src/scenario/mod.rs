@@ -12,3 +12,6 @@ pub mod resolve;
 
 pub use error::{LoadError, Problem};
 pub use resolve::{Leader, Scenario};
+
+#[cfg(test)]
+mod tests;

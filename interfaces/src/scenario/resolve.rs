@@ -63,7 +63,8 @@ pub struct Scenario {
 impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, LoadError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LoadError::Read { file: path.to_path_buf(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| LoadError::Read { file: path.to_path_buf(), source })?;
         Self::from_toml(path, &text)
     }
 
@@ -72,8 +73,10 @@ impl Scenario {
         if text.trim().is_empty() {
             return Err(LoadError::Parse { file: path.to_path_buf(), message: "the file is empty".into() });
         }
-        let raw: ScenarioFile = toml::from_str(text)
-            .map_err(|e| LoadError::Parse { file: path.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
+        let raw: ScenarioFile = toml::from_str(text).map_err(|e| LoadError::Parse {
+            file: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
         resolve(path, &raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
     }
 
@@ -106,11 +109,7 @@ impl Scenario {
             self.dt = d;
         }
         check_ticks(&mut problems, self.duration, self.dt);
-        if problems.is_empty() {
-            Ok(self)
-        } else {
-            Err(LoadError::Invalid { file: self.source.clone(), problems })
-        }
+        if problems.is_empty() { Ok(self) } else { Err(LoadError::Invalid { file: self.source.clone(), problems }) }
     }
 
     /// A 64-bit FNV-1a hash of everything that determines the trajectory;
@@ -147,7 +146,11 @@ fn check_ticks(problems: &mut Vec<Problem>, duration: f64, dt: f64) {
     if duration > 0.0 && dt > 0.0 && duration.is_finite() && dt.is_finite() {
         let ticks = duration / dt;
         if !(ticks >= 1.0 - 1e-9) {
-            problems.push(Problem::new("simulation.dt", "must not exceed the duration", format!("dt = {dt}, duration = {duration}")));
+            problems.push(Problem::new(
+                "simulation.dt",
+                "must not exceed the duration",
+                format!("dt = {dt}, duration = {duration}"),
+            ));
         } else if ticks > 1e9 {
             problems.push(Problem::new("simulation", "duration/dt must be at most 1e9 ticks", ticks));
         }
@@ -239,12 +242,20 @@ fn barrier(problems: &mut Vec<Problem>, b: &BarrierFile, links: bool) -> Barrier
         positive(problems, name, v);
     }
     if !(b.r < b.r0 && b.r0 < b.sensing_range) {
-        problems.push(Problem::new("barrier.r0", "must satisfy r < r0 < R", format!("r = {}, r0 = {}, R = {}", b.r, b.r0, b.sensing_range)));
+        problems.push(Problem::new(
+            "barrier.r0",
+            "must satisfy r < r0 < R",
+            format!("r = {}, r0 = {}, R = {}", b.r, b.r0, b.sensing_range),
+        ));
     }
     let r1 = match (b.r1, links) {
         (Some(r1), _) => {
             if !(b.r < r1 && r1 < b.sensing_range) {
-                problems.push(Problem::new("barrier.r1", "must satisfy r < r1 < R", format!("r = {}, r1 = {r1}, R = {}", b.r, b.sensing_range)));
+                problems.push(Problem::new(
+                    "barrier.r1",
+                    "must satisfy r < r1 < R",
+                    format!("r = {}, r1 = {r1}, R = {}", b.r, b.sensing_range),
+                ));
             }
             r1
         }
@@ -280,14 +291,24 @@ fn obstacle(problems: &mut Vec<Problem>, k: usize, o: &ObstacleFile, dim: usize)
             if w.len() < 2 {
                 problems.push(Problem::new(format!("{place}.waypoints"), "needs at least 2 points", w.len()));
             }
-            let points = w.iter().enumerate().map(|(i, p)| vector(problems, &format!("{place}.waypoints[{i}]"), p, dim)).collect();
+            let points = w
+                .iter()
+                .enumerate()
+                .map(|(i, p)| vector(problems, &format!("{place}.waypoints[{i}]"), p, dim))
+                .collect();
             ObstacleMotion::Waypoints { points, speed, looped: o.looped }
         }
         _ => {
             problems.push(Problem::new(
                 place,
                 "give exactly one of: p (static); p and velocity; waypoints and speed",
-                format!("p {:?}, velocity {:?}, waypoints {:?}, speed {:?}", o.p.is_some(), o.velocity.is_some(), o.waypoints.is_some(), o.speed),
+                format!(
+                    "p {:?}, velocity {:?}, waypoints {:?}, speed {:?}",
+                    o.p.is_some(),
+                    o.velocity.is_some(),
+                    o.waypoints.is_some(),
+                    o.speed
+                ),
             ));
             ObstacleMotion::Static { p: Vec3::zeros() }
         }
@@ -324,15 +345,20 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
     let d = &raw.defaults;
     let def_model = dynamics(pr, "defaults.dynamics", &d.dynamics);
     let def_constraint = constraint(pr, "defaults.constraint", &d.constraint, dim);
-    let obstacles: Vec<ObstacleMotion> = raw.obstacles.iter().enumerate().map(|(k, o)| obstacle(pr, k, o, dim)).collect();
+    let obstacles: Vec<ObstacleMotion> =
+        raw.obstacles.iter().enumerate().map(|(k, o)| obstacle(pr, k, o, dim)).collect();
     if obstacles.len() > MAX_OBSTACLES {
         pr.push(Problem::new("obstacles", format!("at most {MAX_OBSTACLES} obstacles (capacity)"), obstacles.len()));
     }
 
     let mut pending: Vec<Pending> = Vec::new();
     match (&raw.placement, raw.agents.is_empty()) {
-        (Some(_), false) => pr.push(Problem::new("placement", "give either [placement] or [[agents]], not both", "both")),
-        (None, true) => pr.push(Problem::new("agents", "at least one agent is required ([[agents]] or [placement])", 0)),
+        (Some(_), false) => {
+            pr.push(Problem::new("placement", "give either [placement] or [[agents]], not both", "both"))
+        }
+        (None, true) => {
+            pr.push(Problem::new("agents", "at least one agent is required ([[agents]] or [placement])", 0))
+        }
         (Some(pl), true) => {
             let placed = match *pl {
                 PlacementFile::Circle { count, radius, angle_offset } => {
@@ -341,10 +367,18 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
                         pr.push(Problem::new("placement.angle_offset", "must be finite", angle_offset));
                     }
                     if count < 2 || count % 2 != 0 {
-                        pr.push(Problem::new("placement.count", "must be even and ≥ 2 (agents swap with antipodes)", count));
+                        pr.push(Problem::new(
+                            "placement.count",
+                            "must be even and ≥ 2 (agents swap with antipodes)",
+                            count,
+                        ));
                     }
                     if count > MAX_AGENTS {
-                        pr.push(Problem::new("placement.count", format!("at most {MAX_AGENTS} agents (capacity)"), count));
+                        pr.push(Problem::new(
+                            "placement.count",
+                            format!("at most {MAX_AGENTS} agents (capacity)"),
+                            count,
+                        ));
                         return Err(problems);
                     }
                     placement::circle(count, radius, angle_offset)
@@ -354,7 +388,11 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
                     let spacing = min_spacing.unwrap_or(params.r0);
                     positive(pr, "placement.min_spacing", spacing);
                     if !(1..=MAX_AGENTS).contains(&count) {
-                        pr.push(Problem::new("placement.count", format!("must be between 1 and {MAX_AGENTS} (capacity)"), count));
+                        pr.push(Problem::new(
+                            "placement.count",
+                            format!("must be between 1 and {MAX_AGENTS} (capacity)"),
+                            count,
+                        ));
                     }
                     if !pr.is_empty() {
                         return Err(problems);
@@ -401,7 +439,10 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
                     informed: a.informed,
                     offset: a.offset.as_ref().map_or(Vec3::zeros(), |o| vector(pr, &format!("{place}.offset"), o, dim)),
                     model: a.dynamics.as_ref().map_or(def_model, |m| dynamics(pr, &format!("{place}.dynamics"), m)),
-                    constraint: a.constraint.as_ref().map_or(def_constraint, |c| constraint(pr, &format!("{place}.constraint"), c, dim)),
+                    constraint: a
+                        .constraint
+                        .as_ref()
+                        .map_or(def_constraint, |c| constraint(pr, &format!("{place}.constraint"), c, dim)),
                     nominal: a.nominal.clone().unwrap_or_else(|| d.nominal.clone()),
                 });
             }
@@ -422,7 +463,11 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
             (Some(t), None) => Some(t),
             (None, Some(j)) if j < n && j != i => Some(pending[j].initial.p),
             (None, Some(j)) => {
-                pr.push(Problem::new(format!("{place}.swap_with"), format!("must name another agent (0..{n}, not itself)"), j));
+                pr.push(Problem::new(
+                    format!("{place}.swap_with"),
+                    format!("must name another agent (0..{n}, not itself)"),
+                    j,
+                ));
                 None
             }
             (None, None) => None,
@@ -432,7 +477,13 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
         }
         targets.push(if matches!(a.nominal, NominalFile::Swap { .. }) { target } else { None });
         let nom = nominal(pr, &format!("{place}.nominal"), &a.nominal, target.unwrap_or_default());
-        agents.push(AgentSpec { model: a.model, constraint: a.constraint, nominal: nom, offset: a.offset, informed: a.informed });
+        agents.push(AgentSpec {
+            model: a.model,
+            constraint: a.constraint,
+            nominal: nom,
+            offset: a.offset,
+            informed: a.informed,
+        });
     }
 
     // Links and leader.
@@ -440,14 +491,26 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
         None => (Vec::new(), LinkMode::Directed),
         Some(c) => {
             if c.links.len() > MAX_LINKS {
-                pr.push(Problem::new("connectivity.links", format!("at most {MAX_LINKS} links (capacity)"), c.links.len()));
+                pr.push(Problem::new(
+                    "connectivity.links",
+                    format!("at most {MAX_LINKS} links (capacity)"),
+                    c.links.len(),
+                ));
             }
             let mut links = Vec::new();
             for (k, &[i, j]) in c.links.iter().enumerate() {
                 if i >= n || j >= n || i == j {
-                    pr.push(Problem::new(format!("connectivity.links[{k}]"), format!("must join two different agents in 0..{n}"), format!("[{i}, {j}]")));
+                    pr.push(Problem::new(
+                        format!("connectivity.links[{k}]"),
+                        format!("must join two different agents in 0..{n}"),
+                        format!("[{i}, {j}]"),
+                    ));
                 } else if links.contains(&(i, j)) {
-                    pr.push(Problem::new(format!("connectivity.links[{k}]"), "must not repeat a link", format!("[{i}, {j}]")));
+                    pr.push(Problem::new(
+                        format!("connectivity.links[{k}]"),
+                        "must not repeat a link",
+                        format!("[{i}, {j}]"),
+                    ));
                 } else {
                     links.push((i, j));
                 }
@@ -463,15 +526,19 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
         initial: AgentState::new(vector(pr, "leader.p", &l.p, dim), vector(pr, "leader.q", &l.q, dim)),
         range_limited: l.range_limited,
     });
-    if leader.is_none() {
-        if let Some(i) = agents.iter().position(|a| a.informed) {
-            pr.push(Problem::new(format!("agents[{i}].informed"), "an informed agent needs a [leader]", "no [leader]"));
-        }
+    if leader.is_none()
+        && let Some(i) = agents.iter().position(|a| a.informed)
+    {
+        pr.push(Problem::new(format!("agents[{i}].informed"), "an informed agent needs a [leader]", "no [leader]"));
     }
     let total = n + obstacles.len();
     let far = params.far_factor().powi(i32::try_from(total).unwrap_or(i32::MAX));
     if problems.is_empty() && !(far > 1e-280 && far < 1e280) {
-        problems.push(Problem::new("barrier", "(α ε1)^(N + N_o) must stay within 1e±280 (B_i would under/overflow)", far));
+        problems.push(Problem::new(
+            "barrier",
+            "(α ε1)^(N + N_o) must stay within 1e±280 (B_i would under/overflow)",
+            far,
+        ));
     }
     if !problems.is_empty() {
         return Err(problems);
@@ -482,7 +549,10 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
     if !problems.is_empty() {
         return Err(problems);
     }
-    let name = raw.name.clone().unwrap_or_else(|| path.file_stem().map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned()));
+    let name = raw
+        .name
+        .clone()
+        .unwrap_or_else(|| path.file_stem().map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned()));
     Ok(Scenario {
         name,
         source: path.to_path_buf(),
@@ -500,16 +570,30 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
 /// The initial state must be inside C_ij: h⁰ > 0 for every agent, z⁰ > 0 and
 /// z¹ > 0 for every agent–agent and agent–obstacle pair, z̄⁰ > 0 and z̄¹ > 0
 /// on every preserved link (Theorem 1's hypothesis).
-fn check_initial_state(problems: &mut Vec<Problem>, system: &System, initial: &[AgentState], obstacles: &[ObstacleMotion]) {
+fn check_initial_state(
+    problems: &mut Vec<Problem>,
+    system: &System,
+    initial: &[AgentState],
+    obstacles: &[ObstacleMotion],
+) {
     let p = &system.params;
     let obs: Vec<AgentState> = obstacles.iter().map(|o| o.state_at(0.0)).collect();
     for (i, x) in initial.iter().enumerate() {
         let h = system.individual_factor(i, x);
         if !(h.value > 0.0) {
             let c = system.agents[i].constraint.evaluate(&x.p, &x.q).c;
-            problems.push(Problem::new(format!("agents[{i}]"), "must start inside its constraint (c_i > 0, h⁰ > 0)", format!("c = {c}, h⁰ = {}", h.value)));
+            problems.push(Problem::new(
+                format!("agents[{i}]"),
+                "must start inside its constraint (c_i > 0, h⁰ > 0)",
+                format!("c = {c}, h⁰ = {}", h.value),
+            ));
         }
-        let others = initial.iter().enumerate().skip(i + 1).map(|(j, s)| (format!("agents[{j}]"), s)).chain(obs.iter().enumerate().map(|(k, s)| (format!("obstacles[{k}]"), s)));
+        let others = initial
+            .iter()
+            .enumerate()
+            .skip(i + 1)
+            .map(|(j, s)| (format!("agents[{j}]"), s))
+            .chain(obs.iter().enumerate().map(|(k, s)| (format!("obstacles[{k}]"), s)));
         for (name, s) in others {
             let e = x.p - s.p;
             let f = factor::collision(p, &e, &(x.q - s.q));

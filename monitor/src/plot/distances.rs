@@ -24,8 +24,7 @@ fn pairs(input: &Input) -> Vec<(usize, Other)> {
     }
     let n = m.n_agents;
     let agents = (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, Other::Agent(j))));
-    let obstacles =
-        (0..n).flat_map(|i| (0..m.obstacles.len()).map(move |k| (i, Other::Obstacle(k))));
+    let obstacles = (0..n).flat_map(|i| (0..m.obstacles.len()).map(move |k| (i, Other::Obstacle(k))));
     agents.chain(obstacles).collect()
 }
 
@@ -62,11 +61,7 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
         }
     }
     let linked = !meta.edges.is_empty();
-    let top = if linked {
-        max.max(meta.big_r)
-    } else {
-        max.max(meta.r)
-    };
+    let top = if linked { max.max(meta.big_r) } else { max.max(meta.r) };
     let y = padded(finite_range([0.0, top]).unwrap_or((0.0, 1.0)));
     let title = match min {
         Some((v, p, tm)) => format!(
@@ -90,17 +85,9 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
             Other::Agent(_) => aa,
             Other::Obstacle(_) => ao,
         };
-        style::draw_curve(
-            &mut chart,
-            &segs,
-            color.stroke_width(if per_pair { 2 } else { 1 }),
-        )?;
+        style::draw_curve(&mut chart, &segs, color.stroke_width(if per_pair { 2 } else { 1 }))?;
         if per_pair {
-            entries.push(Entry::new(
-                format!("agents {}", label(&pair).replace("agent ", "")),
-                color,
-                Mark::Line,
-            ));
+            entries.push(Entry::new(format!("agents {}", label(&pair).replace("agent ", "")), color, Mark::Line));
         }
     }
     if !per_pair {
@@ -115,11 +102,7 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
     if linked {
         let green = RGBColor(70, 70, 70);
         style::hline(&mut chart, meta.big_r, green.stroke_width(2))?;
-        entries.push(Entry::new(
-            format!("R = {} m", meta.big_r),
-            green,
-            Mark::Dashed,
-        ));
+        entries.push(Entry::new(format!("R = {} m", meta.big_r), green, Mark::Dashed));
     }
     if let Some((v, _, tm)) = min {
         chart.draw_series([Circle::new((tm, v), 7, BLACK.filled())])?;

@@ -78,14 +78,9 @@ pub(crate) struct Meta {
 impl Meta {
     /// Reads and validates the sidecar at `path`.
     pub fn load(path: &Path) -> Result<Self, PlotError> {
-        let text = std::fs::read_to_string(path).map_err(|source| PlotError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let fail = |message: String| PlotError::Meta {
-            path: path.to_path_buf(),
-            message,
-        };
+        let text =
+            std::fs::read_to_string(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
+        let fail = |message: String| PlotError::Meta { path: path.to_path_buf(), message };
         let raw: RawMeta = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
         if raw.dim != 2 && raw.dim != 3 {
             return Err(fail(format!("dim must be 2 or 3, got {}", raw.dim)));

@@ -100,11 +100,7 @@ fn meta_path(csv: &Path) -> PathBuf {
 /// `distances.png`, `trajectories.png`, `control_norm.png` and
 /// `certificate.png` into `out_dir` (created if missing) and returns their
 /// paths in that order.
-pub fn plot_recording(
-    csv: &Path,
-    out_dir: &Path,
-    options: &PlotOptions,
-) -> Result<Vec<PathBuf>, PlotError> {
+pub fn plot_recording(csv: &Path, out_dir: &Path, options: &PlotOptions) -> Result<Vec<PathBuf>, PlotError> {
     let meta_file = meta_path(csv);
     let meta = Meta::load(&meta_file)?;
     let rec = Recording::load(csv, meta.n_agents)?;
@@ -114,19 +110,9 @@ pub fn plot_recording(
             message: format!("dim is {} but the CSV has dim {}", meta.dim, rec.dim),
         });
     }
-    std::fs::create_dir_all(out_dir).map_err(|source| PlotError::Io {
-        path: out_dir.to_path_buf(),
-        source,
-    })?;
-    style::register_font().map_err(|message| PlotError::Draw {
-        file: out_dir.to_path_buf(),
-        message,
-    })?;
-    let input = Input {
-        rec: &rec,
-        meta: &meta,
-        options,
-    };
+    std::fs::create_dir_all(out_dir).map_err(|source| PlotError::Io { path: out_dir.to_path_buf(), source })?;
+    style::register_font().map_err(|message| PlotError::Draw { file: out_dir.to_path_buf(), message })?;
+    let input = Input { rec: &rec, meta: &meta, options };
     let charts: [(&str, DrawFn); 5] = [
         ("constraints.png", time_charts::constraints),
         ("distances.png", distances::draw),
@@ -137,10 +123,7 @@ pub fn plot_recording(
     let mut written = Vec::with_capacity(charts.len());
     for (name, draw) in charts {
         let file = out_dir.join(name);
-        draw(&input, &file).map_err(|e| PlotError::Draw {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        draw(&input, &file).map_err(|e| PlotError::Draw { file: file.clone(), message: e.to_string() })?;
         written.push(file);
     }
     Ok(written)

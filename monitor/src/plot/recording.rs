@@ -46,15 +46,8 @@ struct Columns {
 impl Recording {
     /// Reads the CSV at `path`; agent ids must be in `0..n_agents` or `-1`.
     pub fn load(path: &Path, n_agents: usize) -> Result<Self, PlotError> {
-        let io = |source| PlotError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
-        let csv_err = |line: usize, message: String| PlotError::Csv {
-            path: path.to_path_buf(),
-            line,
-            message,
-        };
+        let io = |source| PlotError::Io { path: path.to_path_buf(), source };
+        let csv_err = |line: usize, message: String| PlotError::Csv { path: path.to_path_buf(), line, message };
         let file = std::fs::File::open(path).map_err(io)?;
         let mut lines = BufReader::new(file).lines();
         let header = match lines.next() {
@@ -74,14 +67,8 @@ impl Recording {
             tick: find("tick")?,
             t: find("t")?,
             agent: find("agent")?,
-            p: axes
-                .iter()
-                .map(|a| find(&format!("p{a}")))
-                .collect::<Result<_, _>>()?,
-            u: axes
-                .iter()
-                .map(|a| find(&format!("u{a}")))
-                .collect::<Result<_, _>>()?,
+            p: axes.iter().map(|a| find(&format!("p{a}"))).collect::<Result<_, _>>()?,
+            u: axes.iter().map(|a| find(&format!("u{a}"))).collect::<Result<_, _>>()?,
             c: find("c")?,
             ln_h: find("ln_H")?,
             margin: find("certificate_margin")?,
@@ -106,19 +93,11 @@ impl Recording {
             }
             let fields: Vec<&str> = line.split(',').collect();
             if fields.len() != names.len() {
-                return Err(csv_err(
-                    line_no,
-                    format!("expected {} fields, found {}", names.len(), fields.len()),
-                ));
+                return Err(csv_err(line_no, format!("expected {} fields, found {}", names.len(), fields.len())));
             }
             let text = |col: usize| fields[col].trim();
             let bad = |col: usize, what: &str| {
-                let msg = format!(
-                    "column {} (`{}`): cannot parse {:?} as {what}",
-                    col + 1,
-                    names[col],
-                    text(col)
-                );
+                let msg = format!("column {} (`{}`): cannot parse {:?} as {what}", col + 1, names[col], text(col));
                 csv_err(line_no, msg)
             };
             let int = |col: usize| text(col).parse::<i64>().map_err(|_| bad(col, "an integer"));
@@ -130,10 +109,7 @@ impl Recording {
             let t = num(cols.t)?;
             let agent = int(cols.agent)?;
             if frames.last().is_none_or(|f| f.tick != tick) {
-                frames.push(Frame {
-                    tick,
-                    ..blank.clone()
-                });
+                frames.push(Frame { tick, ..blank.clone() });
             }
             let Some(frame) = frames.last_mut() else {
                 continue;
@@ -146,13 +122,10 @@ impl Recording {
                 frame.margin = num(cols.margin)?;
                 continue;
             }
-            let a = usize::try_from(agent)
-                .ok()
-                .filter(|a| *a < n_agents)
-                .ok_or_else(|| {
-                    let msg = format!("agent id {agent} outside 0..{n_agents} (n_agents in meta)");
-                    csv_err(line_no, msg)
-                })?;
+            let a = usize::try_from(agent).ok().filter(|a| *a < n_agents).ok_or_else(|| {
+                let msg = format!("agent id {agent} outside 0..{n_agents} (n_agents in meta)");
+                csv_err(line_no, msg)
+            })?;
             let mut p = [0.0; 3];
             for (d, &col) in cols.p.iter().enumerate() {
                 p[d] = num(col)?;

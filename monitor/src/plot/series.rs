@@ -10,11 +10,7 @@ type Extreme = Option<(usize, f64)>;
 ///
 /// Each bucket keeps its smallest and largest value (so spikes survive);
 /// non-finite values break the curve, so the result is a list of segments.
-pub(crate) fn decimate(
-    t: &[f64],
-    y: impl Fn(usize) -> f64,
-    max_points: usize,
-) -> Vec<Vec<(f64, f64)>> {
+pub(crate) fn decimate(t: &[f64], y: impl Fn(usize) -> f64, max_points: usize) -> Vec<Vec<(f64, f64)>> {
     let bucket = t.len().div_ceil((max_points / 2).max(1)).max(1);
     let mut segments = Vec::new();
     let mut cur: Vec<(f64, f64)> = Vec::new();
@@ -65,13 +61,10 @@ pub(crate) fn stride_indices(last: usize, max_points: usize) -> Vec<usize> {
 
 /// Smallest and largest finite value, or `None` if there is none.
 pub(crate) fn finite_range(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
-    values
-        .into_iter()
-        .filter(|v| v.is_finite())
-        .fold(None, |acc, v| match acc {
-            None => Some((v, v)),
-            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-        })
+    values.into_iter().filter(|v| v.is_finite()).fold(None, |acc, v| match acc {
+        None => Some((v, v)),
+        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+    })
 }
 
 /// Range of the finite values, narrowed to the `q_lo`..`q_hi` percentiles (in
@@ -95,11 +88,7 @@ pub(crate) fn robust_range(values: &[f64], q_lo: f64, q_hi: f64) -> Option<(f64,
 /// Widens `(lo, hi)` by 5 % on each side (and to a non-empty span).
 pub(crate) fn padded((lo, hi): (f64, f64)) -> (f64, f64) {
     let span = hi - lo;
-    let pad = if span > 1e-12 {
-        0.05 * span
-    } else {
-        0.1 * lo.abs().max(1.0)
-    };
+    let pad = if span > 1e-12 { 0.05 * span } else { 0.1 * lo.abs().max(1.0) };
     (lo - pad, hi + pad)
 }
 

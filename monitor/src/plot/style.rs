@@ -17,8 +17,7 @@ pub(crate) const SIZE: (u32, u32) = (1200, 800);
 pub(crate) const LEGEND_W: u32 = 230;
 
 pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
-pub(crate) type Chart<'a, 'b> =
-    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+pub(crate) type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 pub(crate) type Res<T> = Result<T, Box<dyn Error>>;
 
 /// Registers the embedded font as "sans-serif" (once per process).
@@ -116,17 +115,10 @@ pub(crate) fn tick_label(v: f64) -> String {
 }
 
 /// Draws curve segments, clamping y into the chart's range.
-pub(crate) fn draw_curve(
-    chart: &mut Chart<'_, '_>,
-    segments: &[Vec<(f64, f64)>],
-    style: ShapeStyle,
-) -> Res<()> {
+pub(crate) fn draw_curve(chart: &mut Chart<'_, '_>, segments: &[Vec<(f64, f64)>], style: ShapeStyle) -> Res<()> {
     let y = chart.y_range();
     for seg in segments {
-        let pts: Vec<_> = seg
-            .iter()
-            .map(|&(t, v)| (t, v.clamp(y.start, y.end)))
-            .collect();
+        let pts: Vec<_> = seg.iter().map(|&(t, v)| (t, v.clamp(y.start, y.end))).collect();
         polyline(chart, &pts, style)?;
     }
     Ok(())
@@ -134,11 +126,7 @@ pub(crate) fn draw_curve(
 
 /// Draws a polyline. Lines wider than 1 px are drawn as separate pixel-distinct
 /// segments: plotters' mitred joins blow up at spikes and repeated points.
-pub(crate) fn polyline(
-    chart: &mut Chart<'_, '_>,
-    pts: &[(f64, f64)],
-    style: ShapeStyle,
-) -> Res<()> {
+pub(crate) fn polyline(chart: &mut Chart<'_, '_>, pts: &[(f64, f64)], style: ShapeStyle) -> Res<()> {
     if style.stroke_width <= 1 {
         chart.draw_series(LineSeries::new(pts.iter().copied(), style))?;
         return Ok(());
@@ -152,22 +140,14 @@ pub(crate) fn polyline(
             last = Some(px);
         }
     }
-    chart.draw_series(
-        kept.windows(2)
-            .map(|w| PathElement::new(vec![w[0], w[1]], style)),
-    )?;
+    chart.draw_series(kept.windows(2).map(|w| PathElement::new(vec![w[0], w[1]], style)))?;
     Ok(())
 }
 
 /// Dashed horizontal line at `y` across the chart.
 pub(crate) fn hline(chart: &mut Chart<'_, '_>, y: f64, style: ShapeStyle) -> Res<()> {
     let x = chart.x_range();
-    chart.draw_series(DashedLineSeries::new(
-        [(x.start, y), (x.end, y)],
-        12,
-        7,
-        style,
-    ))?;
+    chart.draw_series(DashedLineSeries::new([(x.start, y), (x.end, y)], 12, 7, style))?;
     Ok(())
 }
 
@@ -188,11 +168,7 @@ pub(crate) struct Entry {
 
 impl Entry {
     pub fn new(label: impl Into<String>, color: impl Color, mark: Mark) -> Self {
-        Entry {
-            label: label.into(),
-            color: color.to_rgba(),
-            mark,
-        }
+        Entry { label: label.into(), color: color.to_rgba(), mark }
     }
 }
 
@@ -204,22 +180,15 @@ pub(crate) fn side_legend(area: &Area<'_>, entries: &[Entry]) -> Res<()> {
     for (k, e) in entries.iter().enumerate() {
         let y = 70 + row * k as i32;
         if k + 1 == max_rows && entries.len() > max_rows {
-            area.draw(&Text::new(
-                format!("… {} more", entries.len() - k),
-                (10, y - 9),
-                font(17),
-            ))?;
+            area.draw(&Text::new(format!("… {} more", entries.len() - k), (10, y - 9), font(17)))?;
             break;
         }
         let style = e.color.stroke_width(3);
         match e.mark {
             Mark::Line => area.draw(&PathElement::new(vec![(8, y), (42, y)], style))?,
-            Mark::Dashed => area.draw(&plotters::element::DashedPathElement::new(
-                vec![(8, y), (42, y)],
-                8,
-                5,
-                style,
-            ))?,
+            Mark::Dashed => {
+                area.draw(&plotters::element::DashedPathElement::new(vec![(8, y), (42, y)], 8, 5, style))?
+            }
             Mark::Dot => area.draw(&Circle::new((25, y), 6, e.color.filled()))?,
         }
         area.draw(&Text::new(e.label.clone(), (50, y - 9), font(17)))?;

@@ -10,8 +10,7 @@ struct Scratch(PathBuf);
 
 impl Scratch {
     fn new(name: &str) -> Self {
-        let dir =
-            std::env::temp_dir().join(format!("safeswarm-plot-{name}-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("safeswarm-plot-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         Scratch(dir)
@@ -29,17 +28,8 @@ impl Drop for Scratch {
 /// 3 agents on circles around one obstacle; `dim` 2 or 3; `flock` adds E(0) links.
 fn synthetic(dim: usize, flock: bool) -> (String, String) {
     let (n, ticks, dt) = (3, 500, 0.01);
-    let ax: &[&str] = if dim == 3 {
-        &["x", "y", "z"]
-    } else {
-        &["x", "y"]
-    };
-    let cols = |p: &str| {
-        ax.iter()
-            .map(|a| format!("{p}{a}"))
-            .collect::<Vec<_>>()
-            .join(",")
-    };
+    let ax: &[&str] = if dim == 3 { &["x", "y", "z"] } else { &["x", "y"] };
+    let cols = |p: &str| ax.iter().map(|a| format!("{p}{a}")).collect::<Vec<_>>().join(",");
     let mut csv = format!(
         "tick,t,agent,{},{},{},{},c,h0,B,delta_norm,min_d,ln_H,certificate_margin\n",
         cols("p"),
@@ -59,50 +49,18 @@ fn synthetic(dim: usize, flock: bool) -> (String, String) {
             let u = [-w * w * p[0], -w * w * p[1], 0.0];
             let c = 4.0 - (p[0] * p[0] + p[1] * p[1]) - 2.0 * (p[0] * q[0] + p[1] * q[1]);
             ln_h += c.abs().ln();
-            let v = |x: &[f64; 3]| {
-                x[..dim]
-                    .iter()
-                    .map(f64::to_string)
-                    .collect::<Vec<_>>()
-                    .join(",")
-            };
-            let c_txt = if k == 250 && a == 1 {
-                "NaN".to_string()
-            } else {
-                c.to_string()
-            };
-            let u_txt = if k == 300 && a == 0 {
-                vec!["inf".to_string(); dim].join(",")
-            } else {
-                v(&u)
-            };
-            writeln!(
-                csv,
-                "{k},{t},{a},{},{},{u_txt},{},{c_txt},1,1,0,0.5,,",
-                v(&p),
-                v(&q),
-                v(&u)
-            )
-            .unwrap();
+            let v = |x: &[f64; 3]| x[..dim].iter().map(f64::to_string).collect::<Vec<_>>().join(",");
+            let c_txt = if k == 250 && a == 1 { "NaN".to_string() } else { c.to_string() };
+            let u_txt = if k == 300 && a == 0 { vec!["inf".to_string(); dim].join(",") } else { v(&u) };
+            writeln!(csv, "{k},{t},{a},{},{},{u_txt},{},{c_txt},1,1,0,0.5,,", v(&p), v(&q), v(&u)).unwrap();
         }
-        let margin = if k % 397 == 5 {
-            1e6
-        } else {
-            3.0 * (t * 2.0).sin() + 1.0
-        };
-        let ln_txt = if k == 0 {
-            String::new()
-        } else {
-            ln_h.to_string()
-        };
+        let margin = if k % 397 == 5 { 1e6 } else { 3.0 * (t * 2.0).sin() + 1.0 };
+        let ln_txt = if k == 0 { String::new() } else { ln_h.to_string() };
         writeln!(csv, "{k},{t},-1{empty},{ln_txt},{margin}").unwrap();
     }
     let z = if dim == 3 { ",0.0" } else { "" };
     let (edges, obstacle) = if flock {
-        (
-            "[[0,1],[1,2],[2,0]]",
-            format!("[[0.0,0.0,0.0{z}],[5.0,0.5,0.5{z}]]"),
-        )
+        ("[[0,1],[1,2],[2,0]]", format!("[[0.0,0.0,0.0{z}],[5.0,0.5,0.5{z}]]"))
     } else {
         ("[]", format!("[[0.0,0.2,-0.1{z}]]"))
     };
@@ -129,26 +87,11 @@ fn check_outputs(dim: usize, flock: bool) {
     let path = write(&dir, &csv, Some(&meta));
     let out = dir.0.join("plots");
     let files = plot_recording(&path, &out, &PlotOptions::default()).unwrap();
-    let names: Vec<_> = files
-        .iter()
-        .map(|f| f.file_name().unwrap().to_str().unwrap())
-        .collect();
-    assert_eq!(
-        names,
-        [
-            "constraints.png",
-            "distances.png",
-            "trajectories.png",
-            "control_norm.png",
-            "certificate.png"
-        ]
-    );
+    let names: Vec<_> = files.iter().map(|f| f.file_name().unwrap().to_str().unwrap()).collect();
+    assert_eq!(names, ["constraints.png", "distances.png", "trajectories.png", "control_norm.png", "certificate.png"]);
     for f in &files {
         let bytes = std::fs::read(f).unwrap();
-        assert!(
-            bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
-            "{f:?} is not a PNG"
-        );
+        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "{f:?} is not a PNG");
         assert!(bytes.len() > 10_000, "{f:?} is only {} bytes", bytes.len());
     }
 }
@@ -168,9 +111,7 @@ fn custom_snapshot_times() {
     let dir = Scratch::new("snap");
     let (csv, meta) = synthetic(2, false);
     let path = write(&dir, &csv, Some(&meta));
-    let opts = PlotOptions {
-        snapshot_times: Some(vec![0.0, 1.0, 2.5, 4.0, 99.0, -1.0]),
-    };
+    let opts = PlotOptions { snapshot_times: Some(vec![0.0, 1.0, 2.5, 4.0, 99.0, -1.0]) };
     assert_eq!(plot_recording(&path, &dir.0, &opts).unwrap().len(), 5);
 }
 
@@ -181,9 +122,7 @@ fn missing_column_is_named() {
     let csv = csv.replacen(",c,", ",cc,", 1);
     let path = write(&dir, &csv, Some(&meta));
     match plot_recording(&path, &dir.0, &PlotOptions::default()) {
-        Err(PlotError::Csv {
-            line: 1, message, ..
-        }) => assert!(message.contains("`c`"), "{message}"),
+        Err(PlotError::Csv { line: 1, message, .. }) => assert!(message.contains("`c`"), "{message}"),
         other => panic!("unexpected {other:?}"),
     }
 }
@@ -194,10 +133,7 @@ fn missing_meta_names_path() {
     let (csv, _) = synthetic(2, false);
     let path = write(&dir, &csv, None);
     let err = plot_recording(&path, &dir.0, &PlotOptions::default()).unwrap_err();
-    assert!(
-        matches!(err, PlotError::Io { .. } | PlotError::Meta { .. }),
-        "{err:?}"
-    );
+    assert!(matches!(err, PlotError::Io { .. } | PlotError::Meta { .. }), "{err:?}");
     assert!(err.to_string().contains("run.csv.meta.json"), "{err}");
 }
 

@@ -104,30 +104,15 @@ pub(crate) fn certificate(input: &Input, file: &Path) -> DrawResult {
     let panels = main.split_evenly((2, 1));
     let (q_lo, q_hi) = (0.5, 99.5);
     let clip_note = |clipped: bool| {
-        if clipped {
-            format!(", {q_lo}–{q_hi} % range")
-        } else {
-            String::new()
-        }
+        if clipped { format!(", {q_lo}–{q_hi} % range") } else { String::new() }
     };
 
     let ln_h: Vec<f64> = frames.iter().map(|f| f.ln_h).collect();
     let (lo, hi, clipped) = robust_range(&ln_h, q_lo, q_hi).unwrap_or((0.0, 1.0, false));
     let y_desc = format!("ln H{}", clip_note(clipped));
-    let mut chart = style::chart(
-        &panels[0],
-        "Certificate ln H(t)",
-        tr,
-        padded((lo, hi)),
-        "t [s]",
-        &y_desc,
-    )?;
+    let mut chart = style::chart(&panels[0], "Certificate ln H(t)", tr, padded((lo, hi)), "t [s]", &y_desc)?;
     let blue = style::agent_color(0);
-    style::draw_curve(
-        &mut chart,
-        &decimate(&t, |i| ln_h[i], MAX_POINTS),
-        blue.stroke_width(2),
-    )?;
+    style::draw_curve(&mut chart, &decimate(&t, |i| ln_h[i], MAX_POINTS), blue.stroke_width(2))?;
 
     let margin: Vec<f64> = frames.iter().map(|f| f.margin).collect();
     let (lo, hi, clipped) = robust_range(&margin, q_lo, q_hi).unwrap_or((0.0, 1.0, false));
@@ -136,20 +121,13 @@ pub(crate) fn certificate(input: &Input, file: &Path) -> DrawResult {
         Some(k) => format!("κN = {}", k * input.meta.n_agents as f64),
         None => "κN".into(),
     };
-    let title = format!(
-        "Margin d(ln H)/dt + {kn}: negative at {negative} of {} ticks",
-        frames.len()
-    );
+    let title = format!("Margin d(ln H)/dt + {kn}: negative at {negative} of {} ticks", frames.len());
     let y_desc = format!("margin [1/s]{}", clip_note(clipped));
     let y = padded((lo.min(0.0), hi.max(0.0)));
     let mut chart = style::chart(&panels[1], &title, tr, y, "t [s]", &y_desc)?;
     style::hline(&mut chart, 0.0, BLACK.stroke_width(2))?;
     let orange = style::agent_color(1);
-    style::draw_curve(
-        &mut chart,
-        &decimate(&t, |i| margin[i], MAX_POINTS),
-        orange.stroke_width(2),
-    )?;
+    style::draw_curve(&mut chart, &decimate(&t, |i| margin[i], MAX_POINTS), orange.stroke_width(2))?;
 
     let entries = [
         Entry::new("ln H", blue, Mark::Line),

@@ -25,10 +25,7 @@ fn snapshots(input: &Input, t: &[f64]) -> Vec<usize> {
         Some(v) if !v.is_empty() => v.clone(),
         _ => (0..4).map(|k| t0 + (t1 - t0) * k as f64 / 3.0).collect(),
     };
-    times
-        .iter()
-        .map(|&s| t.partition_point(|&ti| ti <= s + 1e-9).saturating_sub(1))
-        .collect()
+    times.iter().map(|&s| t.partition_point(|&ti| ti <= s + 1e-9).saturating_sub(1)).collect()
 }
 
 /// Polyline approximation of a circle.
@@ -60,20 +57,13 @@ fn clip(points: impl IntoIterator<Item = Pt>, ((x0, x1), (y0, y1)): Bbox) -> Vec
 /// Bounding box of every agent position, obstacle (± r) and safe disc.
 fn data_box(input: &Input) -> Bbox {
     let m = input.meta;
-    let agents = input
-        .rec
-        .frames
-        .iter()
-        .flat_map(|f| f.pos.iter().map(|p| (p[0], p[1])));
+    let agents = input.rec.frames.iter().flat_map(|f| f.pos.iter().map(|p| (p[0], p[1])));
     let obst = m
         .obstacles
         .iter()
         .flat_map(|o| o.track.iter())
         .flat_map(|(_, p)| [(p[0] - m.r, p[1] - m.r), (p[0] + m.r, p[1] + m.r)]);
-    let discs = m
-        .discs
-        .iter()
-        .flat_map(|&(c, r)| [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]);
+    let discs = m.discs.iter().flat_map(|&(c, r)| [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]);
     let pts: Vec<Pt> = agents.chain(obst).chain(discs).collect();
     let xs = finite_range(pts.iter().map(|p| p.0)).unwrap_or((-1.0, 1.0));
     let ys = finite_range(pts.iter().map(|p| p.1)).unwrap_or((-1.0, 1.0));
@@ -96,10 +86,7 @@ fn equal_scale(((x0, x1), (y0, y1)): Bbox, (w, h): (u32, u32)) -> Bbox {
 /// Draws the figure title and a one-line key of the symbols.
 fn header(area: &Area<'_>, title: &str, m: &Meta) -> Res<()> {
     area.draw(&Text::new(title.to_string(), (20, 12), style::font(28)))?;
-    let mut key = format!(
-        "● agent now, line: its path;  faint circle: sensing radius R = {} m",
-        m.big_r
-    );
+    let mut key = format!("● agent now, line: its path;  faint circle: sensing radius R = {} m", m.big_r);
     if !m.obstacles.is_empty() {
         key += &format!(";  grey disc: obstacle, radius r = {} m", m.r);
     }
@@ -158,21 +145,14 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
             path(circle((c[0], c[1]), r), DISC.stroke_width(2), true)?;
         }
         for o in &m.obstacles {
-            let mut trail: Vec<Pt> = o
-                .track
-                .iter()
-                .filter(|(ts, _)| *ts < tm)
-                .map(|(_, p)| (p[0], p[1]))
-                .collect();
+            let mut trail: Vec<Pt> = o.track.iter().filter(|(ts, _)| *ts < tm).map(|(_, p)| (p[0], p[1])).collect();
             let p = o.at(tm);
             trail.push((p[0], p[1]));
             path(trail, RGBColor(170, 170, 170).stroke_width(1), false)?;
         }
         let idxs = stride_indices(idx, MAX_POINTS);
         for a in 0..m.n_agents {
-            let pts = idxs
-                .iter()
-                .map(|&i| (frames[i].pos[a][0], frames[i].pos[a][1]));
+            let pts = idxs.iter().map(|&i| (frames[i].pos[a][0], frames[i].pos[a][1]));
             path(pts.collect(), style::agent_color(a).stroke_width(2), false)?;
         }
         let now: Vec<Pt> = frames[idx].pos.iter().map(|p| (p[0], p[1])).collect();
@@ -180,11 +160,7 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
             path(vec![now[i], now[j]], BLACK.mix(0.5).stroke_width(2), false)?;
         }
         for (a, &p) in now.iter().enumerate() {
-            path(
-                circle(p, m.big_r),
-                style::agent_color(a).mix(0.3).stroke_width(1),
-                false,
-            )?;
+            path(circle(p, m.big_r), style::agent_color(a).mix(0.3).stroke_width(1), false)?;
         }
         for o in &m.obstacles {
             let p = o.at(tm);

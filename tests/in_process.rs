@@ -1,0 +1,230 @@
+//! End-to-end: the `world` binary runs the paper's experiments in process and
+//! reports them as SPEC §4 expects (figures to two significant digits).
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use serde_json::Value;
+
+fn world() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_world"))
+}
+
+fn scenario(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)
+}
+
+/// A unique scratch directory per test, removed on drop.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(test: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("safeswarm-test-{test}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        Self(dir)
+    }
+    fn path(&self, f: &str) -> PathBuf {
+        self.0.join(f)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn run(args: &[&str]) -> (i32, Value, String) {
+    let out = world().args(args).output().expect("world runs");
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let json = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
+    (out.status.code().unwrap_or(-1), json, stderr)
+}
+
+fn f(v: &Value, k: &str) -> f64 {
+    v[k].as_f64().unwrap_or_else(|| panic!("{k} missing in {v}"))
+}
+
+fn two_digits(got: f64, want: f64) -> bool {
+    (got - want).abs() <= 0.05 * want.abs()
+}
+
+#[test]
+fn swap_is_safe_and_reaches_its_targets() {
+    let (code, s, err) = run(&["run", scenario("swap.toml").to_str().unwrap_or_default(), "--in-process"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(s["ticks"], 15001);
+    assert_eq!(s["safety_violations"], 0);
+    assert_eq!(s["certificate_violations"], 0);
+    assert!(f(&s, "min_agent_distance") > 0.3 && f(&s, "min_obstacle_distance") > 0.3 && f(&s, "min_c") > 0.0);
+    assert!(f(&s, "max_goal_error") < 0.07, "{}", s["max_goal_error"]);
+    // SPEC §4's reference: 0.41, 0.34, 0.27, 24.
+    assert!(two_digits(f(&s, "min_agent_distance"), 0.41));
+    assert!(two_digits(f(&s, "min_obstacle_distance"), 0.34));
+    assert!(two_digits(f(&s, "min_c"), 0.27));
+    assert!(two_digits(f(&s, "max_control_norm"), 24.0));
+    assert!(f(&s, "min_certificate_margin") > 0.0);
+}
+
+#[test]
+fn flocking_keeps_links_and_bounded_control() {
+    let (code, s, err) = run(&["run", scenario("flock.toml").to_str().unwrap_or_default(), "--in-process"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(s["safety_violations"], 0);
+    assert!(f(&s, "min_link_distance") > 0.5 && f(&s, "max_link_distance") < 3.5);
+    // SPEC §4's reference: max ‖u‖ 18.7, min pair distance 0.88, min c 0.52.
+    assert!(two_digits(f(&s, "max_control_norm"), 18.7));
+    assert!(two_digits(f(&s, "min_agent_distance"), 0.88));
+    assert!(two_digits(f(&s, "min_c"), 0.52));
+}
+
+#[test]
+fn flocking_velocities_agree_while_the_leader_is_inside() {
+    let dir = Scratch::new("flock-consensus");
+    let rec = dir.path("flock.csv");
+    let (code, _, err) = run(&[
+        "run",
+        scenario("flock.toml").to_str().unwrap_or_default(),
+        "--in-process",
+        "--duration",
+        "2.0",
+        "--record",
+        rec.to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // At t = 2 s, while the leader is inside the disc (it leaves at ≈ 3.8 s),
+    // the velocities agree: their spread falls from 3 m/s at t = 0 to < 0.15.
+    let text = std::fs::read_to_string(&rec).expect("recording");
+    let header: Vec<&str> = text.lines().next().unwrap_or_default().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).expect("column");
+    let (tick, agent, qx, qy) = (col("tick"), col("agent"), col("qx"), col("qy"));
+    let last: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|r| r[tick] == "2000" && r[agent] != "-1")
+        .collect();
+    assert_eq!(last.len(), 8);
+    let v: Vec<(f64, f64)> = last.iter().map(|r| (r[qx].parse().expect("qx"), r[qy].parse().expect("qy"))).collect();
+    let (mx, my) = (v.iter().map(|a| a.0).sum::<f64>() / 8.0, v.iter().map(|a| a.1).sum::<f64>() / 8.0);
+    for (k, (x, y)) in v.iter().enumerate() {
+        assert!((x - mx).hypot(y - my) < 0.15, "agent {k} velocity ({x}, {y}) vs mean ({mx}, {my})");
+    }
+}
+
+#[test]
+fn swap_at_radius_1_8_is_reported_as_a_violation() {
+    let (code, s, _) = run(&["run", scenario("swap-r1.8.toml").to_str().unwrap_or_default(), "--in-process"]);
+    assert_eq!(code, 3);
+    assert!(s["safety_violations"].as_u64().unwrap_or(0) > 0);
+    assert_eq!(s["verdict"], "violated");
+    let first = &s["violations"][0];
+    assert!(first["tick"].as_u64().is_some() && first["kind"].is_string(), "{first}");
+}
+
+#[test]
+fn undirected_flocking_runaway_is_reported_not_crashed() {
+    let (code, s, err) = run(&["run", scenario("flock-undirected.toml").to_str().unwrap_or_default(), "--in-process"]);
+    assert_eq!(code, 3, "{err}");
+    let r = &s["runaway"];
+    assert_eq!(r["agents"][0], 1, "the paper's agent 2: {r}");
+    let t = r["t"].as_f64().unwrap_or(f64::NAN);
+    assert!(t > 0.03 && t < 0.2, "runaway at t = {t}");
+    assert!(err.contains("runaway: agent [1]"), "{err}");
+    assert!(!serde_json::to_string(&s).unwrap_or_default().contains("NaN"));
+}
+
+#[test]
+fn no_safety_baseline_collides() {
+    let (code, s, _) = run(&["run", scenario("swap.toml").to_str().unwrap_or_default(), "--in-process", "--no-safety"]);
+    assert_eq!(code, 3);
+    assert!(s["violations"].as_array().is_some_and(|v| v.iter().any(|e| e["kind"] == "collision")), "{s}");
+}
+
+#[test]
+fn recording_has_the_spec_header_and_a_row_per_agent_per_tick() {
+    let dir = Scratch::new("recording");
+    let rec = dir.path("swap.csv");
+    let (code, _, err) = run(&[
+        "run",
+        scenario("swap.toml").to_str().unwrap_or_default(),
+        "--in-process",
+        "--duration",
+        "0.1",
+        "--record",
+        rec.to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&rec).expect("recording");
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("tick,t,agent,px,py,qx,qy,ux,uy,unx,uny,c,h0,B,delta_norm,min_d,ln_H,certificate_margin")
+    );
+    assert_eq!(lines.count(), 101 * 9);
+    assert!(dir.path("swap.csv.meta.json").exists());
+}
+
+#[test]
+fn eval_reports_every_agent_at_one_instant() {
+    let dir = Scratch::new("eval");
+    let state = dir.path("state.json");
+    let agents: Vec<String> = (0..8)
+        .map(|k| {
+            let th = std::f64::consts::FRAC_PI_4 * f64::from(k);
+            format!("{{\"p\": [{}, {}], \"q\": [0.0, 0.0]}}", 1.6 * th.cos(), 1.6 * th.sin())
+        })
+        .collect();
+    std::fs::write(&state, format!("{{\"t\": 0.0, \"agents\": [{}]}}", agents.join(","))).expect("write");
+    let (code, v, err) = run(&[
+        "eval",
+        scenario("swap.toml").to_str().unwrap_or_default(),
+        "--state",
+        state.to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let a = v["agents"].as_array().expect("agents");
+    assert_eq!(a.len(), 8);
+    for (k, e) in a.iter().enumerate() {
+        assert_eq!(e["id"], k);
+        for key in ["u_nominal", "delta", "u", "B", "a", "b", "neighbors"] {
+            assert!(!e[key].is_null(), "{key}");
+        }
+    }
+    assert!(v["ln_H"].is_number() && v["certificate_margin"].is_number());
+    std::fs::write(&state, "{\"t\": 0.0, \"agents\": [").expect("write");
+    let (code, _, err) = run(&[
+        "eval",
+        scenario("swap.toml").to_str().unwrap_or_default(),
+        "--state",
+        state.to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("state.json") && !err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn check_estimates_kappa_with_a_witness() {
+    let out =
+        world().args(["check", scenario("swap.toml").to_str().unwrap_or_default(), "--json"]).output().expect("runs");
+    assert_eq!(out.status.code(), Some(0));
+    let v: Value = serde_json::from_slice(&out.stdout).expect("json");
+    let rows = v["estimates"].as_array().expect("estimates");
+    let agent = rows.iter().find(|r| r["neighbor"] == "agent").expect("agent row");
+    assert!(agent["required_kappa"].as_f64().is_some_and(|k| k > 0.0));
+    assert!(agent["witness"]["p"].is_array());
+}
+
+#[test]
+fn bad_scenarios_exit_2_with_the_file_named() {
+    let dir = Scratch::new("bad");
+    let bad = dir.path("bad.toml");
+    std::fs::write(&bad, "dim = 2\n[simulation]\nduration = 1.0\n").expect("write");
+    let (code, _, err) = run(&["run", bad.to_str().unwrap_or_default(), "--in-process"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("bad.toml") && err.contains("missing field"), "{err}");
+    let (code, _, err) = run(&["run", dir.path("missing.toml").to_str().unwrap_or_default(), "--in-process"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("missing.toml"), "{err}");
+}
