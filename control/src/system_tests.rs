@@ -189,3 +189,31 @@ fn certificate_rate_matches_a_finite_difference_of_ln_h() {
         assert!((fd - rate).abs() <= 1e-5 * (1.0 + rate.abs()), "{fd} vs {rate}");
     }
 }
+
+#[test]
+fn local_barrier_gradient_matches_finite_differences() {
+    for dim in [2, 3] {
+        let system = test_system(dim, vec![(0, 1), (2, 3)], LinkMode::Directed);
+        let mut rng = ChaCha8Rng::seed_from_u64(21 + dim as u64);
+        for _ in 0..100 {
+            let states = random_safe_states(&system, &mut rng);
+            for i in 0..system.n_agents() {
+                let nbs = neighbors_of(&system, i, &states);
+                let (b, _) = system.local_barrier(i, &states[i], &nbs);
+                let h = 1e-6;
+                for k in 0..dim {
+                    let mut d = Vec3::zeros();
+                    d[k] = h;
+                    let at = |dp: Vec3, dq: Vec3| {
+                        system.local_barrier(i, &AgentState::new(states[i].p + dp, states[i].q + dq), &nbs).0.value
+                    };
+                    let fdp = (at(d, Vec3::zeros()) - at(-d, Vec3::zeros())) / (2.0 * h);
+                    let fdq = (at(Vec3::zeros(), d) - at(Vec3::zeros(), -d)) / (2.0 * h);
+                    let tol = |a: f64, g: f64| FD_TOL * (1.0 + a.abs().max(g.abs()));
+                    assert!((fdp - b.d_dp[k]).abs() <= tol(fdp, b.d_dp[k]), "∂B/∂p[{k}] {fdp} vs {}", b.d_dp[k]);
+                    assert!((fdq - b.d_dq[k]).abs() <= tol(fdq, b.d_dq[k]), "∂B/∂q[{k}] {fdq} vs {}", b.d_dq[k]);
+                }
+            }
+        }
+    }
+}

@@ -10,7 +10,11 @@ use clap::{Parser, Subcommand};
 use safeswarm_monitor::plot::{PlotOptions, plot_recording};
 
 #[derive(Parser)]
-#[command(name = "monitor", version, about = "The safeswarm monitor: safety margins and the certificate from ground truth")]
+#[command(
+    name = "monitor",
+    version,
+    about = "The safeswarm monitor: safety margins and the certificate from ground truth"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
