@@ -179,13 +179,7 @@ impl Verifier {
             self.outputs.clear();
             for i in 0..n {
                 sense(&p, i, &self.states, &self.grid, MAX_NEIGHBORS, &mut self.neighbors);
-                let leader = frame.leader.filter(|l| {
-                    system.agents[i].informed
-                        && self
-                            .scenario
-                            .leader
-                            .is_some_and(|sl| !sl.range_limited || (l.p - frame.agents[i].p).norm() < p.sensing_range)
-                });
+                let leader = self.scenario.sensed_leader(i, &frame.agents[i], frame.leader);
                 let perception = Perception { own: frame.agents[i], neighbors: &self.neighbors, leader };
                 match system.control(i, &perception, true) {
                     Ok(o) => self.outputs.push(o),

@@ -63,12 +63,7 @@ pub fn evaluate(scenario: &Scenario, instant: &Instant) -> Evaluation {
     let mut acc = Vec::new();
     for i in 0..system.n_agents() {
         sense(&system.params, i, &states, &grid, MAX_NEIGHBORS, &mut nbs);
-        let leader = instant.leader.filter(|l| {
-            system.agents[i].informed
-                && scenario
-                    .leader
-                    .is_some_and(|sl| !sl.range_limited || (l.p - states[i].p).norm() < system.params.sensing_range)
-        });
+        let leader = scenario.sensed_leader(i, &states[i], instant.leader);
         let perception = Perception { own: states[i], neighbors: &nbs, leader };
         let neighbors = nbs.iter().map(|n| n.index as usize).collect();
         match system.control(i, &perception, true) {

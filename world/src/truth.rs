@@ -64,13 +64,7 @@ impl Truth {
     pub fn sense(&self, scenario: &Scenario, i: usize, out: &mut Vec<Neighbor>) -> (Option<AgentState>, SenseReport) {
         let system = &scenario.system;
         let report = sense(&system.params, i, &self.states, &self.grid, MAX_NEIGHBORS, out);
-        let leader = match (scenario.leader, self.leader) {
-            (Some(l), Some(x)) if system.agents[i].informed => {
-                let within = (x.p - self.states[i].p).norm() < system.params.sensing_range;
-                (!l.range_limited || within).then_some(x)
-            }
-            _ => None,
-        };
+        let leader = scenario.sensed_leader(i, &self.states[i], self.leader);
         (leader, report)
     }
 

@@ -92,6 +92,18 @@ impl Scenario {
         self.system.dim
     }
 
+    /// What agent i senses of the leader: its state if the agent is informed
+    /// (and, when the scenario limits the leader's range, within R of `own`).
+    /// The one rule used by the world, the verifier and `eval`.
+    #[must_use]
+    pub fn sensed_leader(&self, i: usize, own: &AgentState, leader: Option<AgentState>) -> Option<AgentState> {
+        let spec = self.leader?;
+        let x = leader?;
+        let informed = self.system.agents.get(i).is_some_and(|a| a.informed);
+        let within = (x.p - own.p).norm() < self.system.params.sensing_range;
+        (informed && (!spec.range_limited || within)).then_some(x)
+    }
+
     /// Obstacle states at time t.
     pub fn obstacle_states(&self, t: f64) -> impl Iterator<Item = AgentState> + '_ {
         self.obstacles.iter().map(move |o| o.state_at(t))
