@@ -83,11 +83,18 @@ pub fn check(scenario: &Scenario, speed_bound: f64, budget: &SearchBudget) -> Ch
             None => classes.push((i, 1)),
         }
     }
-    let extent =
-        scenario.initial.iter().map(|x| x.p.amax()).fold(0.0_f64, f64::max).max(match system.agents[0].constraint {
+    // One stated region for every class: the box that holds every start and
+    // every agent's safe disc (not only the first agent's), widened by r0.
+    let starts = scenario.initial.iter().map(|x| x.p.amax()).fold(0.0_f64, f64::max);
+    let discs = system
+        .agents
+        .iter()
+        .map(|a| match a.constraint {
             Constraint::Disc { radius } => radius,
             _ => 0.0,
-        }) + system.params.r0;
+        })
+        .fold(0.0_f64, f64::max);
+    let extent = starts.max(discs) + system.params.r0;
     let mut kinds =
         vec![("constraint only".to_string(), RegionNeighbor::None), ("agent".to_string(), RegionNeighbor::Agent)];
     for (k, o) in scenario.obstacles.iter().enumerate() {
