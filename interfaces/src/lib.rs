@@ -1,9 +1,15 @@
 //! The contract the world, agent and monitor processes share: the scenario
 //! schema and its validation, the STATE.json schema, the wire messages, the
-//! service names and the capacities.
+//! run names, the services and their limits, and the capacities.
 
 pub mod capacity;
+pub mod clock;
+pub mod messages;
+pub mod naming;
+pub mod run_info;
 pub mod scenario;
+pub mod services;
 pub mod state_file;
 
+pub use naming::RunName;
 pub use scenario::{LoadError, Scenario};

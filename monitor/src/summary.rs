@@ -104,6 +104,11 @@ pub struct Summary {
     pub violations: Vec<Event>,
     /// Faults of processes (dead, hung or lying agents).
     pub faults: Vec<Event>,
+    /// Messages rejected: another run's or scenario's hash, a tick from the
+    /// future, NaN fields or an unknown status (never integrated).
+    pub rejected_messages: u64,
+    /// Commands that arrived after their tick (real-time mode; discarded).
+    pub stale_commands: u64,
     /// Round trip per tick [µs] (multi-process runs).
     pub round_trip_us: Option<Percentiles>,
     /// "safe", "violated" or "degraded".

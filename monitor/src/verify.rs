@@ -147,6 +147,8 @@ impl Verifier {
                 runaway: None,
                 violations: Vec::new(),
                 faults: Vec::new(),
+                rejected_messages: 0,
+                stale_commands: 0,
                 round_trip_us: None,
                 verdict: "safe".into(),
             },
@@ -354,6 +356,16 @@ impl Verifier {
         if let Some(m) = self.summary.deadline_misses_per_agent.get_mut(agent) {
             *m += 1;
         }
+    }
+
+    /// Counts a rejected message.
+    pub fn rejected(&mut self) {
+        self.summary.rejected_messages += 1;
+    }
+
+    /// Counts a command that came after its tick.
+    pub fn stale(&mut self) {
+        self.summary.stale_commands += 1;
     }
 
     /// True when anything that makes the verdict "violated" was seen.

@@ -1,11 +1,46 @@
-//! `agent --run-name NAME --id I`: one agent's process (SPEC §5). The
-//! multi-process runtime (issue 3) is not built yet, so this binary refuses
-//! to start rather than pretend: the in-process `world run --in-process`
-//! runs the same control code for every agent.
+//! `agent --run-name NAME --id I`: one agent of a running world (SPEC §6);
+//! normally spawned by `world run`. Exit 0 when the world stops it or on
+//! Ctrl-C, 1 when the world died or a runtime failure, 2 on a bad command line.
 
 use std::process::ExitCode;
 
+use clap::Parser;
+use safeswarm_agent::fault::Fault;
+use safeswarm_agent::{Exit, run};
+use safeswarm_interfaces::RunName;
+
+#[derive(Parser)]
+#[command(name = "agent", version, about = "One safeswarm agent: sense, control, command")]
+struct Cli {
+    /// The run to join.
+    #[arg(long)]
+    run_name: String,
+    /// The agent's id, 0-based in scenario order.
+    #[arg(long)]
+    id: usize,
+    /// Commit a fault (tests): nan@TICK, hang@TICK or exit@TICK.
+    #[arg(long, hide = true)]
+    inject: Option<Fault>,
+}
+
 fn main() -> ExitCode {
-    eprintln!("agent: the multi-process runtime is not built yet; run `world run SCENARIO --in-process`");
-    ExitCode::from(1)
+    let cli = Cli::parse();
+    let name = match RunName::new(&cli.run_name) {
+        Ok(n) => n,
+        Err(e) => {
+            eprintln!("agent: error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(&name, cli.id, cli.inject) {
+        Ok(Exit::Stopped | Exit::Interrupted) => ExitCode::SUCCESS,
+        Ok(Exit::WorldGone) => {
+            eprintln!("agent {}: the world of run {name} is gone; exiting", cli.id);
+            ExitCode::from(1)
+        }
+        Err(e) => {
+            eprintln!("agent: error: {e}");
+            ExitCode::from(1)
+        }
+    }
 }

@@ -7,9 +7,13 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use safeswarm_control::assumption::SearchBudget;
+use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::messages;
+use safeswarm_interfaces::run_info::Overrides;
 use safeswarm_interfaces::state_file::Instant;
 use safeswarm_world::outcome::{EXIT_RUNTIME, EXIT_USAGE};
+use safeswarm_world::runtime::{self, MultiOptions};
 use safeswarm_world::{Outcome, check, eval, inprocess};
 
 #[derive(Parser)]
@@ -63,6 +67,16 @@ enum Command {
         /// Apply the nominal controller alone (δ ≡ 0): the baseline.
         #[arg(long)]
         no_safety: bool,
+        /// Respawn an agent whose process died; it rejoins at the next tick.
+        #[arg(long)]
+        restart_dead: bool,
+        /// Lockstep: how long to wait for one agent's command before it is
+        /// declared hung [ms] (default 1000).
+        #[arg(long)]
+        agent_timeout_ms: Option<u64>,
+        /// Make agent I commit a fault (tests): I:nan@TICK, I:hang@TICK, I:exit@TICK.
+        #[arg(long, hide = true)]
+        inject: Vec<String>,
     },
     /// Validate a scenario and estimate the κ that Assumption 1 needs.
     Check {
@@ -95,6 +109,8 @@ fn main() -> ExitCode {
                 c.downcast_ref::<safeswarm_interfaces::LoadError>().is_some()
                     || c.downcast_ref::<safeswarm_interfaces::state_file::StateFileError>().is_some()
                     || c.downcast_ref::<UsageError>().is_some()
+                    || c.downcast_ref::<runtime::NamespaceError>()
+                        .is_some_and(|e| matches!(e, runtime::NamespaceError::InUse { .. }))
             });
             ExitCode::from(if usage { EXIT_USAGE } else { EXIT_RUNTIME })
         }
@@ -120,21 +136,63 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             monitor,
             run_name,
             no_safety,
+            restart_dead,
+            agent_timeout_ms,
+            inject,
         } => {
             let sc = Scenario::load(&scenario)?.with_timing(duration, dt)?;
             let options =
                 inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
             let (outcome, summ) = if in_process {
-                if mode == Mode::Realtime || rate_hz.is_some() || monitor || run_name.is_some() {
+                if mode == Mode::Realtime
+                    || rate_hz.is_some()
+                    || monitor
+                    || run_name.is_some()
+                    || restart_dead
+                    || agent_timeout_ms.is_some()
+                    || !inject.is_empty()
+                {
                     return Err(UsageError(
-                        "--mode, --rate-hz, --monitor and --run-name apply to multi-process runs, not --in-process"
+                        "--mode, --rate-hz, --monitor, --run-name, --restart-dead and --agent-timeout-ms apply to \
+                         multi-process runs, not --in-process"
                             .into(),
                     )
                     .into());
                 }
                 inprocess::run_in_process(&sc, &options)?
             } else {
-                return Err(UsageError("multi-process runs are not built yet: use --in-process".into()).into());
+                let run = match &run_name {
+                    Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
+                    None => RunName::from_scenario(&sc.name),
+                };
+                if mode == Mode::Lockstep && rate_hz.is_some() {
+                    return Err(UsageError("--rate-hz applies to --mode realtime".into()).into());
+                }
+                if let Some(r) = rate_hz
+                    && !(r > 0.0 && r <= 100_000.0)
+                {
+                    return Err(UsageError(format!("--rate-hz must be in (0, 100000] (got {r})")).into());
+                }
+                let mut o = MultiOptions::new(run);
+                o.mode = match mode {
+                    Mode::Lockstep => messages::Mode::Lockstep,
+                    Mode::Realtime => messages::Mode::Realtime,
+                };
+                o.rate_hz = rate_hz;
+                o.safety = !no_safety;
+                o.record = options.record.clone();
+                o.progress = options.progress;
+                o.overrides = Overrides { duration, dt, agents: None };
+                o.restart_dead = restart_dead;
+                o.agent_faults = parse_injections(&inject, sc.system.n_agents())?;
+                if let Some(ms) = agent_timeout_ms {
+                    o.agent_timeout = std::time::Duration::from_millis(ms);
+                }
+                if monitor {
+                    o.monitor = Some(summary.as_ref().map(|p| p.with_extension("monitor.json")));
+                }
+                let (outcome, summ, _timing) = runtime::run_multi_process(&sc, &o)?;
+                (outcome, summ)
             };
             report(&summ, outcome, summary.as_ref())
         }
@@ -205,4 +263,20 @@ fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&
         eprintln!("runaway: agent {:?} at tick {} (t = {:.3} s): {}", r.agents, r.tick, r.t, r.detail);
     }
     Ok(outcome.into())
+}
+
+/// `--inject I:FAULT` per agent.
+fn parse_injections(inject: &[String], n: usize) -> Result<Vec<Option<String>>, UsageError> {
+    let mut v = vec![None; n];
+    for s in inject {
+        let bad = || UsageError(format!("--inject {s:?}: expected AGENT:nan@TICK, AGENT:hang@TICK or AGENT:exit@TICK"));
+        let (i, f) = s.split_once(':').ok_or_else(bad)?;
+        let i: usize = i.parse().map_err(|_| bad())?;
+        if i >= n {
+            return Err(UsageError(format!("--inject {s:?}: the scenario has agents 0..{n}")));
+        }
+        f.parse::<safeswarm_agent::fault::Fault>().map_err(|e| UsageError(e.to_string()))?;
+        v[i] = Some(f.to_owned());
+    }
+    Ok(v)
 }

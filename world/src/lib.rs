@@ -6,6 +6,7 @@ pub mod check;
 pub mod eval;
 pub mod inprocess;
 pub mod outcome;
+pub mod runtime;
 pub mod truth;
 
 pub use outcome::Outcome;

@@ -48,6 +48,30 @@ pub struct SimulationFile {
     /// (default 1e6).
     #[serde(default = "default_runaway")]
     pub runaway_control_norm: f64,
+    /// What the world applies for an agent whose process died, hung or sent
+    /// invalid data (default "brake").
+    #[serde(default)]
+    pub fault_fallback: Fallback,
+    /// Gain k of the "brake" fallback u = −k q [1/s] (default 2).
+    #[serde(default = "default_brake_gain")]
+    pub brake_gain: f64,
+}
+
+/// The world's fallback for a faulty agent (issue 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Fallback {
+    /// Keep applying its last valid command.
+    Hold,
+    /// Apply u = −k q: decelerate to rest where it is.
+    #[default]
+    Brake,
+    /// Stop the whole run (exit 4).
+    Stop,
+}
+
+fn default_brake_gain() -> f64 {
+    2.0
 }
 
 fn default_dt() -> f64 {

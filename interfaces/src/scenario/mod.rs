@@ -11,6 +11,7 @@ pub mod placement;
 pub mod resolve;
 
 pub use error::{LoadError, Problem};
+pub use file::Fallback;
 pub use resolve::{Leader, Scenario};
 
 #[cfg(test)]

@@ -58,6 +58,10 @@ pub struct Scenario {
     pub dt: f64,
     /// Control norm counted as a runaway.
     pub runaway_control_norm: f64,
+    /// The world's fallback for a faulty agent.
+    pub fallback: Fallback,
+    /// Gain of the brake fallback [1/s].
+    pub brake_gain: f64,
 }
 
 impl Scenario {
@@ -77,6 +81,43 @@ impl Scenario {
             file: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
         })?;
+        resolve(path, &raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
+    }
+
+    /// Reads a scenario file and scales its generated placement to `count`
+    /// agents (`world stress --agents N`): a circle keeps its spacing (the
+    /// radius grows when needed), a random box keeps its density (the extent
+    /// grows with the n-th root of the ratio). The result is validated like
+    /// any file, so a scaling that leaves the safe set is an error.
+    ///
+    /// # Errors
+    /// The file does not load, has explicit `[[agents]]`, or the scaled
+    /// scenario is invalid.
+    pub fn load_scaled(path: &Path, count: usize) -> Result<Self, LoadError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| LoadError::Read { file: path.to_path_buf(), source })?;
+        let mut raw: ScenarioFile = toml::from_str(&text).map_err(|e| LoadError::Parse {
+            file: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let invalid = |rule: &str| LoadError::Invalid {
+            file: path.to_path_buf(),
+            problems: vec![Problem::new("--agents", rule, count)],
+        };
+        match raw.placement.as_mut() {
+            Some(PlacementFile::Circle { count: c, radius, .. }) => {
+                let spacing = 2.0 * *radius * (std::f64::consts::PI / (*c).max(2) as f64).sin();
+                let needed = spacing / (2.0 * (std::f64::consts::PI / count.max(2) as f64).sin());
+                *radius = radius.max(needed);
+                *c = count;
+            }
+            Some(PlacementFile::Random { count: c, extent, .. }) => {
+                let ratio = count as f64 / (*c).max(1) as f64;
+                *extent *= ratio.max(1.0).powf(1.0 / raw.dim.max(1) as f64);
+                *c = count;
+            }
+            None => return Err(invalid("scales only a generated [placement], not explicit [[agents]]")),
+        }
         resolve(path, &raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
     }
 
@@ -130,8 +171,16 @@ impl Scenario {
     #[must_use]
     pub fn hash(&self) -> u64 {
         let text = format!(
-            "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
-            self.system, self.initial, self.obstacles, self.leader, self.targets, self.dt, self.duration
+            "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+            self.system,
+            self.initial,
+            self.obstacles,
+            self.leader,
+            self.targets,
+            self.dt,
+            self.duration,
+            self.fallback,
+            self.brake_gain
         );
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         for b in text.bytes() {
@@ -352,6 +401,7 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
     positive(pr, "simulation.duration", sim.duration);
     positive(pr, "simulation.dt", sim.dt);
     positive(pr, "simulation.runaway_control_norm", sim.runaway_control_norm);
+    positive(pr, "simulation.brake_gain", sim.brake_gain);
     check_ticks(pr, sim.duration, sim.dt);
     let params = barrier(pr, &raw.barrier, raw.connectivity.is_some());
     let d = &raw.defaults;
@@ -576,6 +626,8 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
         duration: sim.duration,
         dt: sim.dt,
         runaway_control_norm: sim.runaway_control_norm,
+        fallback: sim.fault_fallback,
+        brake_gain: sim.brake_gain,
     })
 }
 

@@ -1,0 +1,255 @@
+//! One agent process (SPEC §5): wait for the sensing sample, compute
+//! u_i = û_i + δ_i with `control`, publish the command and its diagnostics.
+//! Blocks on its sensing event in a WaitSet (no spinning); every bounded
+//! wait that times out checks that the world is still alive.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::NodeBuilder;
+use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
+use iceoryx2::waitset::WaitSetRunResult;
+use safeswarm_control::{Neighbor, Perception};
+use safeswarm_interfaces::clock::now_ns;
+use safeswarm_interfaces::messages::{Command, CommandStatus, RunInfo, Sensing, SensingKind};
+use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, presence};
+use safeswarm_interfaces::run_info::{injection, scenario_of};
+use safeswarm_interfaces::services::{self, Access};
+use safeswarm_interfaces::{RunName, Scenario};
+
+use crate::delay::Delay;
+use crate::fault::Fault;
+
+/// How long an agent waits for the world's static data at start.
+pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
+/// Longest single wait: the world's liveness is checked at least this often,
+/// so an agent notices a dead world within a second.
+pub const POLL: Duration = Duration::from_millis(100);
+
+/// Why the agent stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Exit {
+    /// The world ended the run.
+    Stopped,
+    /// Ctrl-C or SIGTERM.
+    Interrupted,
+    /// The world's process is gone.
+    WorldGone,
+}
+
+/// A failure of the agent process.
+#[derive(Debug, thiserror::Error)]
+pub enum AgentError {
+    /// Bad run name.
+    #[error(transparent)]
+    Name(#[from] safeswarm_interfaces::naming::RunNameError),
+    /// An iceoryx2 service.
+    #[error(transparent)]
+    Service(#[from] services::ServiceError),
+    /// Another iceoryx2 failure.
+    #[error("agent {agent}: {what}: {detail}")]
+    Ipc {
+        /// The agent.
+        agent: usize,
+        /// What it was doing.
+        what: &'static str,
+        /// The error.
+        detail: String,
+    },
+    /// No world published the run's static data in time.
+    #[error("agent {agent}: no world is running run {run:?} (no static data within {timeout:?})")]
+    NoWorld {
+        /// The agent.
+        agent: usize,
+        /// The run.
+        run: String,
+        /// How long it waited.
+        timeout: Duration,
+    },
+    /// The scenario could not be rebuilt.
+    #[error("agent {agent}: {source}")]
+    Scenario {
+        /// The agent.
+        agent: usize,
+        /// Why.
+        source: safeswarm_interfaces::run_info::RunInfoError,
+    },
+    /// The id is not an agent of the run.
+    #[error("agent {agent}: the run has agents 0..{n} only")]
+    NoSuchAgent {
+        /// The id given.
+        agent: usize,
+        /// N.
+        n: usize,
+    },
+}
+
+fn ipc(agent: usize, what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> AgentError {
+    move |e| AgentError::Ipc { agent, what, detail: format!("{e:?}") }
+}
+
+/// Runs agent `id` of run `run` until the world stops it, the world dies, or
+/// a termination signal arrives.
+///
+/// # Errors
+/// The run does not exist, its scenario cannot be rebuilt, or iceoryx2 fails.
+pub fn run(run: &RunName, id: usize, fault: Option<Fault>) -> Result<Exit, AgentError> {
+    let config = run.config()?;
+    let node_name = agent_node(id);
+    let node = NodeBuilder::new()
+        .name(&node_name.as_str().try_into().map_err(|e| ipc(id, "naming the node")(&e))?)
+        .config(&config)
+        .create::<ipc::Service>()
+        .map_err(|e| ipc(id, "creating the node")(&e))?;
+
+    let (info, scenario) = static_data(&node, run, id)?;
+    let n = scenario.system.n_agents();
+    if id >= n {
+        return Err(AgentError::NoSuchAgent { agent: id, n });
+    }
+    let safety = info.safety != 0;
+    let mut delay = Delay::new(injection(&info).map_err(|source| AgentError::Scenario { agent: id, source })?, id);
+
+    let sensing = services::sensing(&node, run, id, Access::Open)?;
+    let subscriber = sensing.subscriber_builder().create().map_err(|e| ipc(id, "subscribing to sensing")(&e))?;
+    let wake = services::event(&node, run, &services::sensing_event(id), services::SENSING_LISTENERS, Access::Open)?;
+    let listener = wake.listener_builder().create().map_err(|e| ipc(id, "creating the sensing listener")(&e))?;
+    let command = services::command(&node, run, id, Access::Open)?;
+    let publisher = command.publisher_builder().create().map_err(|e| ipc(id, "creating the command publisher")(&e))?;
+    let done = services::event(&node, run, &services::command_event(id), services::COMMAND_LISTENERS, Access::Open)?;
+    let notifier = done.notifier_builder().create().map_err(|e| ipc(id, "creating the command notifier")(&e))?;
+
+    let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| ipc(id, "creating the WaitSet")(&e))?;
+    let _guard = waitset.attach_notification(&listener).map_err(|e| ipc(id, "attaching the listener")(&e))?;
+
+    let send = |c: Command| -> Result<usize, AgentError> {
+        let n = publisher.send_copy(c).map_err(|e| ipc(id, "sending a command")(&e))?;
+        notifier.notify().map_err(|e| ipc(id, "notifying the world")(&e))?;
+        Ok(n)
+    };
+    let mut greeted = send(Command::empty(u64::MAX, info.hash, CommandStatus::Hello))? > 0;
+
+    let system = &scenario.system;
+    let mut neighbors: Vec<Neighbor> = Vec::with_capacity(safeswarm_interfaces::capacity::MAX_NEIGHBORS);
+    let mut last_alive_check = Instant::now();
+    loop {
+        let result = waitset
+            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)
+            .map_err(|e| ipc(id, "waiting for sensing")(&e))?;
+        if matches!(result, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+            return Ok(Exit::Interrupted);
+        }
+        let _ = listener.try_wait(|_| {});
+        let mut latest: Option<Sensing> = None;
+        while let Some(sample) = subscriber.receive().map_err(|e| ipc(id, "receiving sensing")(&e))? {
+            latest = Some(*sample.payload());
+        }
+        let Some(sample) = latest else {
+            if !greeted {
+                greeted = send(Command::empty(u64::MAX, info.hash, CommandStatus::Hello))? > 0;
+            }
+            if last_alive_check.elapsed() >= POLL {
+                last_alive_check = Instant::now();
+                if !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
+                    return Ok(Exit::WorldGone);
+                }
+            }
+            continue;
+        };
+        let received_ns = now_ns();
+        greeted = true;
+        match SensingKind::from_wire(sample.kind) {
+            Some(SensingKind::Stop) => return Ok(Exit::Stopped),
+            Some(SensingKind::Echo) => {
+                let mut c = Command::empty(sample.tick, info.hash, CommandStatus::Ok);
+                c.received_ns = received_ns;
+                c.sent_ns = now_ns();
+                send(c)?;
+                continue;
+            }
+            Some(SensingKind::Tick) => {}
+            None => {
+                send(Command::empty(sample.tick, info.hash, CommandStatus::Rejected))?;
+                continue;
+            }
+        }
+        if sample.hash != info.hash || !sample.own.is_finite() {
+            send(Command::empty(sample.tick, info.hash, CommandStatus::Rejected))?;
+            continue;
+        }
+        if let Some(f) = fault
+            && f.before_compute(sample.tick)
+        {
+            // A hung agent: it stops answering but stays alive and stoppable.
+            loop {
+                if let Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) =
+                    waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)
+                {
+                    return Ok(Exit::Interrupted);
+                }
+                if !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
+                    return Ok(Exit::WorldGone);
+                }
+            }
+        }
+        neighbors.clear();
+        neighbors.extend(sample.neighbors());
+        let perception = Perception { own: sample.own.into(), neighbors: &neighbors, leader: sample.leader() };
+        let start = now_ns();
+        let outcome = system.control(id, &perception, safety);
+        delay.apply();
+        let compute_ns = now_ns() - start;
+        let mut c = match outcome {
+            Ok(o) => {
+                let mut c = Command::empty(sample.tick, info.hash, CommandStatus::Ok);
+                c.u = o.u.into();
+                c.u_nominal = o.u_nominal.into();
+                c.delta = o.delta.into();
+                c.barrier = o.barrier;
+                c.a = o.a;
+                c.b = o.b.into();
+                c.c = o.c;
+                c.h0 = o.h0;
+                c.active = o.active;
+                c.lost_links = o.lost_links;
+                c
+            }
+            Err(_) => Command::empty(sample.tick, info.hash, CommandStatus::ControlError),
+        };
+        if let Some(f) = fault {
+            f.corrupt(&mut c);
+        }
+        c.received_ns = received_ns;
+        c.compute_ns = compute_ns;
+        c.sent_ns = now_ns();
+        send(c)?;
+    }
+}
+
+/// Reads the run's static data (history 1) and rebuilds its scenario.
+fn static_data(
+    node: &iceoryx2::node::Node<ipc::Service>,
+    run: &RunName,
+    id: usize,
+) -> Result<(RunInfo, Scenario), AgentError> {
+    let start = Instant::now();
+    let no_world = || AgentError::NoWorld { agent: id, run: run.to_string(), timeout: STARTUP_TIMEOUT };
+    let info_service = loop {
+        match services::info(node, run, Access::Open) {
+            Ok(s) => break s,
+            Err(_) if start.elapsed() < STARTUP_TIMEOUT => std::thread::sleep(Duration::from_millis(10)),
+            Err(_) => return Err(no_world()),
+        }
+    };
+    let subscriber = info_service.subscriber_builder().create().map_err(|e| ipc(id, "subscribing to info")(&e))?;
+    let info = loop {
+        if let Some(s) = subscriber.receive().map_err(|e| ipc(id, "receiving info")(&e))? {
+            break *s.payload();
+        }
+        if start.elapsed() >= STARTUP_TIMEOUT {
+            return Err(no_world());
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let scenario = scenario_of(&info).map_err(|source| AgentError::Scenario { agent: id, source })?;
+    Ok((info, scenario))
+}

@@ -1,0 +1,44 @@
+//! The host's monotonic clock, shared by every process: stamps in the wire
+//! messages are comparable across processes.
+
+/// CLOCK_MONOTONIC now [ns].
+#[must_use]
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &raw mut ts) };
+    debug_assert_eq!(rc, 0);
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (an absolute deadline:
+/// no drift however late the caller was woken before; NOTES-iceoryx2 trap 3).
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+        let rc = unsafe {
+            libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &raw const ts, std::ptr::null_mut())
+        };
+        if rc != libc::EINTR {
+            return;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn monotonic_and_sleeps_to_the_deadline() {
+        let a = now_ns();
+        sleep_until_ns(a + 2_000_000);
+        let b = now_ns();
+        assert!(b >= a + 2_000_000, "woke {} ns early", a + 2_000_000 - b);
+        sleep_until_ns(a); // in the past: returns at once
+    }
+}

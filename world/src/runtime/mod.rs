@@ -1,0 +1,94 @@
+//! `world run SCENARIO` without `--in-process` (SPEC §5): the world process
+//! owns the truth and the sensing service; one `agent` process per agent
+//! computes its control; monitors read the truth samples. Lockstep or
+//! real-time clock.
+
+mod children;
+mod namespace;
+mod ports;
+mod ticks;
+mod timer;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+pub use children::Children;
+pub use namespace::{Namespace, NamespaceError};
+use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::messages::Mode;
+use safeswarm_interfaces::run_info::{Injection, Overrides};
+pub use ticks::{Stages, Timing, run_multi_process};
+pub use timer::DeadlineTimer;
+
+/// How long the world waits for every agent to connect by default.
+pub const CONNECT_TIMEOUT: Duration = Duration::from_secs(20);
+/// How long a lockstep world waits for one agent's command before it
+/// declares the agent hung (default of `--agent-timeout-ms`).
+pub const AGENT_TIMEOUT: Duration = Duration::from_secs(1);
+/// Consecutive deadline misses after which a real-time world declares an
+/// agent hung.
+pub const HUNG_AFTER_MISSES: u32 = 200;
+
+/// Options of a multi-process run.
+#[derive(Debug, Clone)]
+pub struct MultiOptions {
+    /// Scopes every service.
+    pub run: RunName,
+    /// Lockstep or real-time.
+    pub mode: Mode,
+    /// Tick rate of the real-time mode [Hz] (default 1/dt).
+    pub rate_hz: Option<f64>,
+    /// Apply δ_i.
+    pub safety: bool,
+    /// `--record FILE.csv`.
+    pub record: Option<PathBuf>,
+    /// Progress bar on a terminal.
+    pub progress: bool,
+    /// Spawn a headless monitor writing its summary here (None: no monitor).
+    pub monitor: Option<Option<PathBuf>>,
+    /// Respawn dead agents.
+    pub restart_dead: bool,
+    /// Duration, dt and agent-count overrides (published to the agents).
+    pub overrides: Overrides,
+    /// Injected compute delay (stress).
+    pub injection: Injection,
+    /// Faults agents are told to commit (tests): `--inject` per agent.
+    pub agent_faults: Vec<Option<String>>,
+    /// Waiting for the agents to connect.
+    pub connect_timeout: Duration,
+    /// Lockstep: waiting for one command before the agent is hung.
+    pub agent_timeout: Duration,
+    /// Directory of the `agent` and `monitor` binaries.
+    pub exe_dir: PathBuf,
+    /// Ticks of the raw iceoryx2 floor to run first (0: none).
+    pub floor_ticks: u64,
+}
+
+impl MultiOptions {
+    /// Defaults for a run of `run`: lockstep, safety on, binaries beside the
+    /// current executable.
+    #[must_use]
+    pub fn new(run: RunName) -> Self {
+        let exe_dir = std::env::current_exe()
+            .ok()
+            .and_then(|p| p.parent().map(std::path::Path::to_path_buf))
+            .unwrap_or_else(|| PathBuf::from("."));
+        Self {
+            run,
+            mode: Mode::Lockstep,
+            rate_hz: None,
+            safety: true,
+            record: None,
+            progress: false,
+            monitor: None,
+            restart_dead: false,
+            overrides: Overrides { duration: None, dt: None, agents: None },
+            injection: Injection::default(),
+            agent_faults: Vec::new(),
+            connect_timeout: CONNECT_TIMEOUT,
+            agent_timeout: AGENT_TIMEOUT,
+            exe_dir,
+            floor_ticks: 0,
+        }
+    }
+}

@@ -1,0 +1,112 @@
+//! Owning a run's iceoryx2 namespace: refuse a name a live world holds,
+//! clear what dead processes of an earlier run left, and leave nothing
+//! behind at the end (NOTES-iceoryx2 traps 4 and 5).
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::config::Config;
+use iceoryx2::node::{Node, NodeBuilder};
+use iceoryx2::prelude::ipc;
+use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::naming::{WORLD_NODE, presence, remove_namespace};
+
+/// How long a new world waits for the leftover processes of a dead world's
+/// run (agents, monitors) to notice and exit before it gives up.
+pub const STALE_GRACE: Duration = Duration::from_secs(3);
+
+/// Why the namespace could not be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum NamespaceError {
+    /// A live world runs under the name.
+    #[error("run name {run:?} is in use by a running world (pid {pid}); pick another with --run-name")]
+    InUse {
+        /// The run.
+        run: String,
+        /// The other world's process id.
+        pid: u32,
+    },
+    /// iceoryx2 failed.
+    #[error("run {run:?}: {detail}")]
+    Ipc {
+        /// The run.
+        run: String,
+        /// What failed.
+        detail: String,
+    },
+}
+
+/// A run's namespace, held by its world.
+#[derive(Debug)]
+pub struct Namespace {
+    /// The run.
+    pub run: RunName,
+    /// Its config.
+    pub config: Config,
+}
+
+impl Namespace {
+    /// Takes the run's namespace: fails if a live world holds it; removes
+    /// dead nodes and, when no process of the run is alive, every leftover
+    /// file.
+    ///
+    /// # Errors
+    /// The name is in use or iceoryx2 fails.
+    pub fn acquire(run: &RunName) -> Result<(Self, Node<ipc::Service>), NamespaceError> {
+        let ipc_err = |detail: String| NamespaceError::Ipc { run: run.to_string(), detail };
+        let config = run.config().map_err(|e| ipc_err(e.to_string()))?;
+        let me = std::process::id();
+        let start = Instant::now();
+        loop {
+            let p = presence(&config, WORLD_NODE);
+            if let Some(&pid) = p.alive.iter().find(|&&pid| pid != me) {
+                return Err(NamespaceError::InUse { run: run.to_string(), pid });
+            }
+            if p.others_alive.is_empty() {
+                remove_namespace(run);
+                break;
+            }
+            // Agents of a dead world exit within a second; a monitor waiting
+            // for the run to start stays and is welcome.
+            if start.elapsed() > STALE_GRACE {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+            if presence(&config, WORLD_NODE).alive.is_empty()
+                && presence(&config, "").others_alive.iter().all(|&pid| is_waiting_monitor(&config, pid))
+            {
+                break;
+            }
+        }
+        let node = NodeBuilder::new()
+            .name(&WORLD_NODE.try_into().map_err(|e| ipc_err(format!("{e:?}")))?)
+            .config(&config)
+            .create::<ipc::Service>()
+            .map_err(|e| ipc_err(format!("creating the world's node: {e:?}")))?;
+        let _ = node.try_cleanup_dead_nodes();
+        Ok((Self { run: run.clone(), config }, node))
+    }
+
+    /// Waits up to `timeout` for every other process of the run to leave,
+    /// then removes the namespace's files if none is left. Returns the
+    /// process ids still attached (their files stay until the next run).
+    #[must_use]
+    pub fn release(self, timeout: Duration) -> Vec<u32> {
+        let start = Instant::now();
+        loop {
+            let left = presence(&self.config, "").others_alive;
+            if left.is_empty() {
+                remove_namespace(&self.run);
+                return left;
+            }
+            if start.elapsed() > timeout {
+                return left;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+/// A monitor started before the world (it waits for the run to appear).
+fn is_waiting_monitor(config: &Config, pid: u32) -> bool {
+    presence(config, safeswarm_interfaces::naming::MONITOR_NODE).alive.contains(&pid)
+}

@@ -1,0 +1,74 @@
+//! The world's side of every service of a run.
+
+use iceoryx2::node::Node;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::ipc;
+use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::messages::{Command, RunInfo, Sensing, TruthEntry, TruthHeader};
+use safeswarm_interfaces::services::{self, Access, ServiceError};
+
+/// Agent i's ports on the world's side.
+#[derive(Debug)]
+pub struct AgentPorts {
+    /// Sensing samples to the agent.
+    pub sensing: Publisher<ipc::Service, Sensing, ()>,
+    /// Wakes the agent.
+    pub wake: Notifier<ipc::Service>,
+    /// Commands from the agent.
+    pub command: Subscriber<ipc::Service, Command, ()>,
+    /// Woken by the agent.
+    pub done: Listener<ipc::Service>,
+}
+
+/// Every port of the world.
+#[derive(Debug)]
+pub struct Ports {
+    /// The run's static data (history 1).
+    pub info: Publisher<ipc::Service, RunInfo, ()>,
+    /// Per agent.
+    pub agents: Vec<AgentPorts>,
+    /// Truth samples to monitors.
+    pub truth: Publisher<ipc::Service, [TruthEntry], TruthHeader>,
+    /// Wakes the monitors.
+    pub truth_wake: Notifier<ipc::Service>,
+}
+
+fn port<E: std::fmt::Debug>(what: String) -> impl FnOnce(E) -> ServiceError {
+    move |e| ServiceError { service: what, detail: format!("creating a port: {e:?}"), exists: false }
+}
+
+impl Ports {
+    /// Creates every service of the run with `n` agents and `entries` truth
+    /// entries, and the world's ports on them.
+    ///
+    /// # Errors
+    /// A service exists already (`exists`) or iceoryx2 fails.
+    pub fn create(node: &Node<ipc::Service>, run: &RunName, n: usize, entries: usize) -> Result<Self, ServiceError> {
+        let info_service = services::info(node, run, Access::Create)?;
+        let info = info_service.publisher_builder().create().map_err(port(run.service("info")))?;
+        let mut agents = Vec::with_capacity(n);
+        for i in 0..n {
+            let s = services::sensing(node, run, i, Access::Create)?;
+            let c = services::command(node, run, i, Access::Create)?;
+            let w =
+                services::event(node, run, &services::sensing_event(i), services::SENSING_LISTENERS, Access::Create)?;
+            let d =
+                services::event(node, run, &services::command_event(i), services::COMMAND_LISTENERS, Access::Create)?;
+            agents.push(AgentPorts {
+                sensing: s.publisher_builder().create().map_err(port(run.service(&format!("sensing/{i}"))))?,
+                wake: w.notifier_builder().create().map_err(port(run.service(&format!("sensing/{i} event"))))?,
+                command: c.subscriber_builder().create().map_err(port(run.service(&format!("command/{i}"))))?,
+                done: d.listener_builder().create().map_err(port(run.service(&format!("command/{i} event"))))?,
+            });
+        }
+        let t = services::truth(node, run, Access::Create)?;
+        let truth =
+            t.publisher_builder().initial_max_slice_len(entries.max(1)).create().map_err(port(run.service("truth")))?;
+        let te = services::event(node, run, services::TRUTH_EVENT, services::TRUTH_LISTENERS, Access::Create)?;
+        let truth_wake = te.notifier_builder().create().map_err(port(run.service("truth event")))?;
+        Ok(Self { info, agents, truth, truth_wake })
+    }
+}

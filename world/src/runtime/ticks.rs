@@ -1,0 +1,745 @@
+//! The world's tick loop of a multi-process run: sense → publish → wait for
+//! the commands (WaitSet over one listener per agent and a deadline timer) →
+//! validate → observe → publish the truth → integrate.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::{CallbackProgression, WaitSetAttachmentId, WaitSetBuilder, ipc};
+use iceoryx2::waitset::WaitSetRunResult;
+use safeswarm_control::{Neighbor, Vec3};
+use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::clock::{now_ns, sleep_until_ns};
+use safeswarm_interfaces::messages::{
+    Command, CommandStatus, Mode, Sensing, SensingKind, TruthEntry, TruthHeader, TruthKind, flags,
+};
+use safeswarm_interfaces::run_info::run_info;
+use safeswarm_interfaces::scenario::Fallback;
+use safeswarm_monitor::record::Recorder;
+use safeswarm_monitor::summary::{Event, Percentiles};
+use safeswarm_monitor::{Frame, Summary, Verifier};
+
+use super::children::Children;
+use super::namespace::{Namespace, NamespaceError};
+use super::ports::Ports;
+use super::timer::DeadlineTimer;
+use super::{HUNG_AFTER_MISSES, MultiOptions};
+use crate::inprocess::Progress;
+use crate::outcome::Outcome;
+use crate::truth::Truth;
+
+/// Longest single WaitSet wait: children are checked for death at least
+/// this often.
+const POLL: Duration = Duration::from_millis(50);
+
+/// Per-stage latency samples of a run [µs] (one per agent and tick for the
+/// agent stages, one per tick for the others).
+#[derive(Debug, Clone, Default)]
+pub struct Stages {
+    /// Sensing published → all commands back, per tick.
+    pub round_trip: Vec<f64>,
+    /// Sensing published → agent received it.
+    pub sense_delivery: Vec<f64>,
+    /// Agent received → agent sent (control plus any injected delay).
+    pub agent_compute: Vec<f64>,
+    /// Agent sent → world received.
+    pub command_delivery: Vec<f64>,
+    /// Validation, observation, truth publication and integration, per tick.
+    pub integration: Vec<f64>,
+    /// Lateness of each tick's start against its schedule (real-time).
+    pub tick_lateness: Vec<f64>,
+}
+
+/// Timing of a run: the run's stages and, when asked for, the raw floor.
+#[derive(Debug, Clone, Default)]
+pub struct Timing {
+    /// The run.
+    pub run: Stages,
+    /// The raw iceoryx2 floor: the same fan-out, agents answering at once.
+    pub floor: Option<Stages>,
+    /// Ticks of the floor whose round trip exceeded the period.
+    pub floor_misses: u64,
+}
+
+/// Health of one agent as the world sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Health {
+    Ok,
+    Hung,
+    Dead,
+    Invalid,
+}
+
+#[derive(Debug, Clone)]
+struct Slot {
+    u: Vec3,
+    u_nominal: Vec3,
+    barrier: f64,
+    active: u32,
+    health: Health,
+    misses: u32,
+    consecutive_misses: u32,
+    greeted: bool,
+}
+
+/// What ended the tick loop early.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    Finished,
+    Interrupted,
+    Runaway,
+    FaultStop,
+}
+
+/// Runs the scenario with one process per agent; returns the outcome, the
+/// world's own summary (from the same verifier as in-process runs) and the
+/// timing.
+///
+/// # Errors
+/// The run name is in use (a [`NamespaceError`] in the chain), iceoryx2
+/// fails, or the agents do not connect.
+#[allow(clippy::too_many_lines)]
+pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Result<(Outcome, Summary, Timing)> {
+    let start = Instant::now();
+    let (namespace, node) = Namespace::acquire(&o.run)?;
+    let n = scenario.system.n_agents();
+    let entries = n + scenario.obstacles.len();
+    let ports = match Ports::create(&node, &o.run, n, entries) {
+        Ok(p) => p,
+        Err(e) if e.exists => {
+            return Err(NamespaceError::InUse { run: o.run.to_string(), pid: 0 }).context(e.to_string());
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let rate_hz = match o.mode {
+        Mode::Lockstep => 0.0,
+        Mode::Realtime => o.rate_hz.unwrap_or(1.0 / scenario.dt),
+    };
+    let info = run_info(scenario, &o.overrides, o.mode, rate_hz, o.safety, &o.injection)?;
+    ports.info.send_copy(info).context("publishing the run's static data")?;
+
+    let mut faults = o.agent_faults.clone();
+    faults.resize(n, None);
+    let mut children = Children::new(&o.exe_dir, &o.run, n, faults);
+    if let Some(summary) = &o.monitor {
+        children.spawn_monitor(summary.as_deref())?;
+    }
+    for i in 0..n {
+        children.spawn_agent(i)?;
+    }
+
+    let result = Loop::new(scenario, o, &ports, &mut children, info.hash, rate_hz).and_then(|mut l| l.run(start));
+
+    // Teardown, whatever happened: stop the agents, end the monitors' view.
+    for a in &ports.agents {
+        let _ = a.sensing.send_copy(Sensing::stop(info.hash));
+        let _ = a.wake.notify();
+    }
+    children.stop_agents(Duration::from_millis(500));
+    let monitor_status = children.stop_monitor(Duration::from_secs(5));
+    drop(ports);
+    drop(node);
+    let left = namespace.release(Duration::from_millis(500));
+    if !left.is_empty() {
+        eprintln!(
+            "world: {} process(es) of run {} still attached (pids {left:?}); their files stay until the next run",
+            left.len(),
+            o.run
+        );
+    }
+    let (outcome, mut summary, timing) = result?;
+    summary.wall_time = start.elapsed().as_secs_f64();
+    if let Some(Some(status)) = o.monitor.as_ref().map(|_| monitor_status)
+        && !status.success()
+        && status.code() != Some(3)
+    {
+        eprintln!("world: the monitor exited with {status}");
+    }
+    Ok((outcome, summary, timing))
+}
+
+struct Loop<'a> {
+    scenario: &'a Scenario,
+    o: &'a MultiOptions,
+    ports: &'a Ports,
+    children: &'a mut Children,
+    hash: u64,
+    period_ns: u64,
+    n: usize,
+    slots: Vec<Slot>,
+    verifier: Verifier,
+    timing: Timing,
+}
+
+impl<'a> Loop<'a> {
+    fn new(
+        scenario: &'a Scenario,
+        o: &'a MultiOptions,
+        ports: &'a Ports,
+        children: &'a mut Children,
+        hash: u64,
+        rate_hz: f64,
+    ) -> anyhow::Result<Self> {
+        let n = scenario.system.n_agents();
+        let slot = Slot {
+            u: Vec3::zeros(),
+            u_nominal: Vec3::zeros(),
+            barrier: 0.0,
+            active: 0,
+            health: Health::Ok,
+            misses: 0,
+            consecutive_misses: 0,
+            greeted: false,
+        };
+        Ok(Self {
+            scenario,
+            o,
+            ports,
+            children,
+            hash,
+            period_ns: if rate_hz > 0.0 { (1e9 / rate_hz).round() as u64 } else { 0 },
+            n,
+            slots: vec![slot; n],
+            verifier: Verifier::new(scenario),
+            timing: Timing::default(),
+        })
+    }
+
+    fn fault(&mut self, tick: u64, i: usize, kind: &'static str, what: &str) {
+        let action = match self.scenario.fallback {
+            Fallback::Hold => "holding its last command",
+            Fallback::Brake => "braking it (u = −k q)",
+            Fallback::Stop => "stopping the run",
+        };
+        let detail = format!("agent {i} {what}; {action}");
+        eprintln!("world: tick {tick}: {detail}");
+        self.verifier.fault(Event { tick, t: tick as f64 * self.scenario.dt, kind, agents: vec![i], detail });
+    }
+
+    #[allow(clippy::too_many_lines)]
+    fn run(&mut self, start: Instant) -> anyhow::Result<(Outcome, Summary, Timing)> {
+        let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| anyhow::anyhow!("WaitSet: {e:?}"))?;
+        let timer = DeadlineTimer::new().context("creating the deadline timer")?;
+        let mut which: HashMap<WaitSetAttachmentId<ipc::Service>, usize> = HashMap::new();
+        let mut guards = Vec::with_capacity(self.n + 1);
+        for (i, a) in self.ports.agents.iter().enumerate() {
+            let g = waitset.attach_notification(&a.done).map_err(|e| anyhow::anyhow!("attaching agent {i}: {e:?}"))?;
+            which.insert(WaitSetAttachmentId::from_guard(&g), i);
+            guards.push(g);
+        }
+        let tg = waitset.attach_notification(&timer).map_err(|e| anyhow::anyhow!("attaching the timer: {e:?}"))?;
+        let timer_id = WaitSetAttachmentId::from_guard(&tg);
+        let mut woken: Vec<usize> = Vec::with_capacity(self.n);
+        let mut timer_fired = false;
+        let mut interrupted = false;
+        // One wait: marks which listeners fired; drains them.
+        let mut wait = |timeout: Duration, woken: &mut Vec<usize>, timer_fired: &mut bool, interrupted: &mut bool| {
+            woken.clear();
+            let r = waitset.wait_and_process_once_with_timeout(
+                |id| {
+                    if id == timer_id {
+                        *timer_fired = true;
+                    } else if let Some(&i) = which.get(&id) {
+                        woken.push(i);
+                    }
+                    CallbackProgression::Continue
+                },
+                timeout,
+            );
+            match r {
+                Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => *interrupted = true,
+                Ok(_) => {}
+                Err(e) => eprintln!("world: WaitSet wait failed: {e:?}"),
+            }
+        };
+
+        // Connection: every agent says hello (or dies trying).
+        let connect_start = Instant::now();
+        while self.slots.iter().any(|s| !s.greeted) {
+            if connect_start.elapsed() > self.o.connect_timeout {
+                let missing: Vec<usize> = (0..self.n).filter(|&i| !self.slots[i].greeted).collect();
+                anyhow::bail!(
+                    "agents {missing:?} did not connect within {:.1} s (run {})",
+                    self.o.connect_timeout.as_secs_f64(),
+                    self.o.run
+                );
+            }
+            wait(POLL, &mut woken, &mut timer_fired, &mut interrupted);
+            if interrupted {
+                anyhow::bail!("interrupted while the agents were connecting");
+            }
+            let _ = self.ports.info.update_connections();
+            for i in 0..self.n {
+                let a = &self.ports.agents[i];
+                let _ = a.done.try_wait(|_| {});
+                while let Ok(Some(s)) = a.command.receive() {
+                    if CommandStatus::from_wire(s.status) == Some(CommandStatus::Hello) && s.hash == self.hash {
+                        self.slots[i].greeted = true;
+                    }
+                }
+                if !self.slots[i].greeted
+                    && let Some(status) = self.children.exited(i)
+                {
+                    anyhow::bail!("agent {i} exited with {status} before connecting (run {})", self.o.run);
+                }
+            }
+        }
+
+        // The raw floor first, on the same processes and ports.
+        if self.o.floor_ticks > 0 {
+            let floor = self.floor(&mut wait, &mut woken, &mut timer_fired, &mut interrupted, &timer)?;
+            self.timing.floor = Some(floor);
+        }
+
+        let scenario = self.scenario;
+        let n = self.n;
+        let ticks = scenario.ticks();
+        let mut truth = Truth::new(scenario);
+        let mut recorder = self.o.record.as_ref().map(|p| Recorder::create(p, scenario)).transpose()?;
+        let mut neighbors: Vec<Neighbor> = Vec::with_capacity(64);
+        let mut controls = vec![Vec3::zeros(); n];
+        let mut nominal = vec![Vec3::zeros(); n];
+        let mut got: Vec<Option<Command>> = vec![None; n];
+        let mut entry_flags = vec![0u32; n];
+        let mut progress = Progress::new(ticks, self.o.progress);
+        let realtime = self.o.mode == Mode::Realtime;
+        let t0 = now_ns() + 1_000_000;
+        let mut stop = Stop::Finished;
+        let mut last_tick = 0;
+        'ticks: for k in 0..=ticks {
+            last_tick = k;
+            let t = truth.time(scenario);
+            let scheduled = t0 + k * self.period_ns;
+            if realtime {
+                sleep_until_ns(scheduled);
+                self.timing.run.tick_lateness.push(now_ns().saturating_sub(scheduled) as f64 / 1e3);
+            }
+            // Sense and publish.
+            let published = now_ns();
+            for i in 0..n {
+                got[i] = None;
+                entry_flags[i] = 0;
+                if self.slots[i].health == Health::Dead {
+                    continue;
+                }
+                let (leader, report) = truth.sense(scenario, i, &mut neighbors);
+                if report.dropped > 0 {
+                    self.verifier.fault(Event {
+                        tick: k,
+                        t,
+                        kind: "neighbor_overflow",
+                        agents: vec![i],
+                        detail: format!("{} entities within R did not fit the sensing sample", report.dropped),
+                    });
+                }
+                let mut s = Sensing::new(k, self.hash, truth.agents()[i], &neighbors, leader);
+                s.sent_ns = now_ns();
+                let a = &self.ports.agents[i];
+                let _ = a.sensing.send_copy(s);
+                let _ = a.wake.notify();
+            }
+            // Wait for the commands.
+            let deadline = if realtime { scheduled + self.period_ns } else { u64::MAX };
+            if realtime {
+                timer.arm(deadline).context("arming the deadline timer")?;
+            }
+            timer_fired = false;
+            let wait_start = Instant::now();
+            let mut pending: Vec<usize> = (0..n).filter(|&i| self.slots[i].health == Health::Ok).collect();
+            let mut last_in = published;
+            while !pending.is_empty() {
+                let timeout = if realtime { POLL } else { POLL.min(self.o.agent_timeout) };
+                wait(timeout, &mut woken, &mut timer_fired, &mut interrupted);
+                if interrupted {
+                    stop = Stop::Interrupted;
+                    break 'ticks;
+                }
+                for &i in &woken {
+                    let _ = self.ports.agents[i].done.try_wait(|_| {});
+                }
+                // Poll every pending subscriber: cheap (shared memory), and
+                // immune to a lost wake-up.
+                let mut runaway = None;
+                pending.retain(|&i| {
+                    let sub = &self.ports.agents[i].command;
+                    while let Ok(Some(s)) = sub.receive() {
+                        let c = *s.payload();
+                        let hello = c.status == CommandStatus::Hello as u32;
+                        if c.hash != self.hash || (c.tick == u64::MAX && !hello) {
+                            self.verifier.rejected();
+                            entry_flags[i] |= flags::REJECTED;
+                            continue;
+                        }
+                        match CommandStatus::from_wire(c.status) {
+                            Some(CommandStatus::Hello) => continue,
+                            Some(CommandStatus::Ok) if c.tick == k => {
+                                if !c.is_finite() {
+                                    self.verifier.rejected();
+                                    entry_flags[i] |= flags::REJECTED;
+                                    runaway.get_or_insert((i, "nan"));
+                                    continue;
+                                }
+                                let arrived = now_ns();
+                                last_in = last_in.max(arrived);
+                                let sense_sent = published;
+                                let st = &mut self.timing.run;
+                                st.sense_delivery.push(c.received_ns.saturating_sub(sense_sent) as f64 / 1e3);
+                                st.agent_compute.push(c.sent_ns.saturating_sub(c.received_ns) as f64 / 1e3);
+                                st.command_delivery.push(arrived.saturating_sub(c.sent_ns) as f64 / 1e3);
+                                got[i] = Some(c);
+                                return false;
+                            }
+                            Some(CommandStatus::ControlError) if c.tick == k => {
+                                runaway = Some((i, "control"));
+                                return false;
+                            }
+                            Some(_) if c.tick < k => self.verifier.stale(),
+                            _ => {
+                                self.verifier.rejected();
+                                entry_flags[i] |= flags::REJECTED;
+                            }
+                        }
+                    }
+                    true
+                });
+                if let Some((i, why)) = runaway {
+                    if why == "control" {
+                        self.verifier.runaway(k, i, "the agent's control could not be computed (non-finite)".into());
+                        stop = Stop::Runaway;
+                        break 'ticks;
+                    }
+                    if self.slots[i].health == Health::Ok {
+                        self.slots[i].health = Health::Invalid;
+                        self.fault(k, i, "agent_invalid", "sent a non-finite command");
+                        pending.retain(|&j| j != i);
+                    }
+                }
+                if realtime && (timer_fired || now_ns() >= deadline) {
+                    break;
+                }
+                if !realtime && wait_start.elapsed() >= self.o.agent_timeout {
+                    break;
+                }
+                if woken.is_empty() {
+                    self.check_deaths(k, &mut pending);
+                }
+            }
+            if !pending.is_empty() {
+                self.check_deaths(k, &mut pending);
+            }
+            // A hung or lying agent rejoins when it answers the current tick
+            // with a valid command; it is not waited for.
+            for i in 0..n {
+                if matches!(self.slots[i].health, Health::Hung | Health::Invalid) {
+                    while let Ok(Some(s)) = self.ports.agents[i].command.receive() {
+                        let c = *s.payload();
+                        if c.hash == self.hash && c.tick == k && c.status == CommandStatus::Ok as u32 && c.is_finite() {
+                            got[i] = Some(c);
+                        } else if c.tick < k {
+                            self.verifier.stale();
+                        }
+                    }
+                    if got[i].is_some() {
+                        let detail = format!("agent {i} answers again; its commands are applied");
+                        eprintln!("world: tick {k}: {detail}");
+                        self.verifier.fault(Event { tick: k, t, kind: "agent_recovered", agents: vec![i], detail });
+                    } else if self.children.exited(i).is_some() {
+                        self.slots[i].health = Health::Dead;
+                        self.fault(k, i, "agent_dead", "died");
+                    }
+                }
+            }
+            if !realtime || pending.len() < n {
+                self.timing.run.round_trip.push(last_in.saturating_sub(published) as f64 / 1e3);
+            }
+            let integrate_start = now_ns();
+            // Misses and hangs.
+            for &i in &pending {
+                if realtime {
+                    let s = &mut self.slots[i];
+                    s.misses += 1;
+                    s.consecutive_misses += 1;
+                    entry_flags[i] |= flags::MISSED;
+                    self.verifier.deadline_miss(i);
+                    if s.consecutive_misses >= HUNG_AFTER_MISSES {
+                        s.health = Health::Hung;
+                        self.fault(k, i, "agent_hung", &format!("missed {HUNG_AFTER_MISSES} deadlines in a row"));
+                    }
+                } else {
+                    self.slots[i].health = Health::Hung;
+                    let ms = self.o.agent_timeout.as_millis();
+                    self.fault(k, i, "agent_hung", &format!("sent no command for tick {k} within {ms} ms"));
+                }
+            }
+            // Controls: the new command, the last one, or the fallback.
+            for i in 0..n {
+                let s = &mut self.slots[i];
+                if let Some(c) = got[i] {
+                    let u = c.u();
+                    let norm = u.norm();
+                    if !(norm <= scenario.runaway_control_norm) {
+                        self.verifier.runaway(
+                            k,
+                            i,
+                            format!(
+                                "‖u‖ = {norm:.4e} exceeds runaway_control_norm = {:e}",
+                                scenario.runaway_control_norm
+                            ),
+                        );
+                        stop = Stop::Runaway;
+                        break 'ticks;
+                    }
+                    s.consecutive_misses = 0;
+                    if s.health != Health::Ok {
+                        s.health = Health::Ok;
+                    }
+                    s.u = u;
+                    s.u_nominal = c.u_nominal.into();
+                    s.barrier = c.barrier;
+                    s.active = c.active;
+                } else if s.health != Health::Ok {
+                    entry_flags[i] |= flags::FAULT;
+                    if s.health == Health::Dead {
+                        entry_flags[i] |= flags::DEAD;
+                    }
+                    match scenario.fallback {
+                        Fallback::Hold => {}
+                        Fallback::Brake => {
+                            s.u = -scenario.brake_gain * truth.agents()[i].q;
+                            s.u_nominal = s.u;
+                        }
+                        Fallback::Stop => stop = Stop::FaultStop,
+                    }
+                }
+                if !self.o.safety {
+                    entry_flags[i] |= flags::NO_SAFETY;
+                }
+                controls[i] = s.u;
+                nominal[i] = s.u_nominal;
+            }
+            let frame = Frame {
+                tick: k,
+                t,
+                agents: truth.agents(),
+                obstacles: truth.obstacles(),
+                leader: truth.leader,
+                controls: &controls,
+                nominal: &nominal,
+                outputs: None,
+            };
+            let record = self.verifier.observe(&frame);
+            if let Some(r) = recorder.as_mut() {
+                r.write_tick(&frame, record)?;
+            }
+            self.publish_truth(&truth, &controls, &nominal, &entry_flags, k, t, TruthKind::Tick, last_in - published);
+            progress.set(k, || format!("{} misses", self.verifier.summary(0.0).deadline_misses));
+            if stop == Stop::FaultStop || k == ticks {
+                break;
+            }
+            if self.o.restart_dead {
+                self.restart_dead(k);
+            }
+            truth.step(scenario, &controls);
+            self.timing.run.integration.push((now_ns() - integrate_start) as f64 / 1e3);
+            if let Some(i) = truth.first_non_finite() {
+                self.verifier.runaway(k + 1, i, "the state became non-finite".into());
+                stop = Stop::Runaway;
+                break;
+            }
+        }
+        progress.finish();
+        // The end marker: monitors finish on it.
+        let t = truth.time(scenario);
+        self.publish_truth(&truth, &controls, &nominal, &entry_flags, last_tick, t, TruthKind::End, 0);
+        if let Some(r) = recorder.as_mut() {
+            r.finish().context("finishing the recording")?;
+        }
+        if stop == Stop::Interrupted {
+            eprintln!("world: interrupted at tick {last_tick}; stopping every process of run {}", self.o.run);
+        }
+        let mut summary = self.verifier.summary(start.elapsed().as_secs_f64());
+        let mut rt = self.timing.run.round_trip.clone();
+        summary.round_trip_us = Some(Percentiles::of(&mut rt));
+        let outcome = if self.verifier.violated() {
+            Outcome::Violated
+        } else if !summary.faults.iter().all(|f| f.kind == "neighbor_overflow") || stop == Stop::Interrupted {
+            Outcome::Degraded
+        } else {
+            Outcome::Clean
+        };
+        if stop == Stop::Interrupted {
+            summary.verdict = "interrupted".into();
+        }
+        Ok((outcome, summary, std::mem::take(&mut self.timing)))
+    }
+
+    /// Marks pending agents whose process has exited as dead.
+    fn check_deaths(&mut self, k: u64, pending: &mut Vec<usize>) {
+        let mut died = Vec::new();
+        pending.retain(|&i| match self.children.exited(i) {
+            Some(status) => {
+                died.push((i, status));
+                false
+            }
+            None => true,
+        });
+        for (i, status) in died {
+            self.slots[i].health = Health::Dead;
+            self.fault(k, i, "agent_dead", &format!("died ({status})"));
+        }
+    }
+
+    /// Respawns dead agents; they rejoin at the next tick.
+    fn restart_dead(&mut self, k: u64) {
+        for i in 0..self.n {
+            if self.slots[i].health == Health::Dead && self.children.pid(i).is_none() {
+                match self.children.spawn_agent(i) {
+                    Ok(()) => {
+                        self.slots[i].health = Health::Hung;
+                        self.slots[i].consecutive_misses = 0;
+                        let detail =
+                            format!("agent {i} restarted (pid {:?}); it rejoins when it answers", self.children.pid(i));
+                        eprintln!("world: tick {k}: {detail}");
+                        self.verifier.fault(Event {
+                            tick: k,
+                            t: k as f64 * self.scenario.dt,
+                            kind: "agent_restarted",
+                            agents: vec![i],
+                            detail,
+                        });
+                    }
+                    Err(e) => eprintln!("world: tick {k}: restarting agent {i} failed: {e}"),
+                }
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn publish_truth(
+        &self,
+        truth: &Truth,
+        controls: &[Vec3],
+        nominal: &[Vec3],
+        entry_flags: &[u32],
+        k: u64,
+        t: f64,
+        kind: TruthKind,
+        round_trip_ns: u64,
+    ) {
+        let agents = truth.agents();
+        let obstacles = truth.obstacles();
+        let Ok(sample) = self.ports.truth.loan_slice_uninit(agents.len() + obstacles.len()) else {
+            return;
+        };
+        let mut sample = sample.write_from_fn(|j| {
+            if j < agents.len() {
+                let s = &self.slots[j];
+                TruthEntry {
+                    body: agents[j].into(),
+                    u: controls[j].into(),
+                    u_nominal: nominal[j].into(),
+                    barrier: s.barrier,
+                    flags: entry_flags[j],
+                    misses: s.misses,
+                    active: s.active,
+                    reserved: 0,
+                }
+            } else {
+                TruthEntry { body: obstacles[j - agents.len()].into(), ..TruthEntry::default() }
+            }
+        });
+        *sample.user_header_mut() = TruthHeader {
+            tick: k,
+            t,
+            hash: self.hash,
+            sent_ns: now_ns(),
+            round_trip_ns,
+            kind: kind as u32,
+            n_agents: agents.len() as u32,
+            n_obstacles: obstacles.len() as u32,
+            has_leader: u32::from(truth.leader.is_some()),
+            leader: truth.leader.map(Into::into).unwrap_or_default(),
+        };
+        let _ = sample.send();
+        let _ = self.ports.truth_wake.notify();
+    }
+
+    /// The raw floor: the same fan-out with `Echo` samples (agents answer at
+    /// once, no control, no integration), at the run's rate.
+    fn floor(
+        &mut self,
+        wait: &mut impl FnMut(Duration, &mut Vec<usize>, &mut bool, &mut bool),
+        woken: &mut Vec<usize>,
+        timer_fired: &mut bool,
+        interrupted: &mut bool,
+        timer: &DeadlineTimer,
+    ) -> anyhow::Result<Stages> {
+        let mut st = Stages::default();
+        let n = self.n;
+        let t0 = now_ns() + 1_000_000;
+        let realtime = self.o.mode == Mode::Realtime;
+        let own = safeswarm_control::AgentState::default();
+        for k in 0..self.o.floor_ticks {
+            let scheduled = t0 + k * self.period_ns;
+            if realtime {
+                sleep_until_ns(scheduled);
+                st.tick_lateness.push(now_ns().saturating_sub(scheduled) as f64 / 1e3);
+            }
+            let published = now_ns();
+            for a in &self.ports.agents {
+                let mut s = Sensing::new(k, self.hash, own, &[], None);
+                s.kind = SensingKind::Echo as u32;
+                s.sent_ns = now_ns();
+                let _ = a.sensing.send_copy(s);
+                let _ = a.wake.notify();
+            }
+            let deadline = if realtime { scheduled + self.period_ns } else { u64::MAX };
+            if realtime {
+                timer.arm(deadline)?;
+            }
+            *timer_fired = false;
+            let mut pending: Vec<usize> = (0..n).collect();
+            let mut last_in = published;
+            let wait_start = Instant::now();
+            while !pending.is_empty() {
+                wait(POLL, woken, timer_fired, interrupted);
+                if *interrupted {
+                    anyhow::bail!("interrupted during the floor measurement");
+                }
+                for &i in woken.iter() {
+                    let _ = self.ports.agents[i].done.try_wait(|_| {});
+                }
+                pending.retain(|&i| {
+                    let mut done = false;
+                    while let Ok(Some(s)) = self.ports.agents[i].command.receive() {
+                        if s.tick == k {
+                            let arrived = now_ns();
+                            last_in = last_in.max(arrived);
+                            st.sense_delivery.push(s.received_ns.saturating_sub(published) as f64 / 1e3);
+                            st.agent_compute.push(s.sent_ns.saturating_sub(s.received_ns) as f64 / 1e3);
+                            st.command_delivery.push(arrived.saturating_sub(s.sent_ns) as f64 / 1e3);
+                            done = true;
+                        }
+                    }
+                    !done
+                });
+                if (realtime && (*timer_fired || now_ns() >= deadline)) || wait_start.elapsed() > self.o.agent_timeout {
+                    break;
+                }
+            }
+            if !pending.is_empty() {
+                self.timing.floor_misses += 1;
+            }
+            st.round_trip.push(last_in.saturating_sub(published) as f64 / 1e3);
+        }
+        // Let late echoes drain so the run starts clean.
+        std::thread::sleep(Duration::from_millis(20));
+        for a in &self.ports.agents {
+            while let Ok(Some(_)) = a.command.receive() {}
+            let _ = a.done.try_wait(|_| {});
+        }
+        Ok(st)
+    }
+}
