@@ -2,9 +2,12 @@
 //! with the same `control` functions the agents use; the summary and the
 //! recording; the live view and plots.
 
+pub mod attach;
+pub mod headless;
 pub mod plot;
 pub mod record;
 pub mod summary;
+pub mod tui;
 pub mod verify;
 
 pub use summary::Summary;

@@ -109,8 +109,50 @@ pub struct Summary {
     pub rejected_messages: u64,
     /// Commands that arrived after their tick (real-time mode; discarded).
     pub stale_commands: u64,
+    /// Truth samples a monitor lost because it fell behind (tick gaps).
+    pub lost_samples: u64,
     /// Round trip per tick [µs] (multi-process runs).
     pub round_trip_us: Option<Percentiles>,
     /// "safe", "violated" or "degraded".
     pub verdict: String,
+}
+
+impl Summary {
+    /// The summary of nothing observed yet.
+    #[must_use]
+    pub fn empty(scenario: &str) -> Self {
+        Self {
+            scenario: scenario.to_owned(),
+            ticks: 0,
+            first_tick: None,
+            last_tick: None,
+            sim_time: 0.0,
+            wall_time: 0.0,
+            min_agent_distance: None,
+            min_obstacle_distance: None,
+            min_link_distance: None,
+            max_link_distance: None,
+            min_c: None,
+            min_ln_h: None,
+            min_certificate_margin: None,
+            min_discrete_margin: None,
+            safety_violations: 0,
+            certificate_violations: 0,
+            discrete_certificate_violations: 0,
+            assumption1_violations: 0,
+            assumption1_checks: 0,
+            max_control_norm: None,
+            deadline_misses: 0,
+            deadline_misses_per_agent: Vec::new(),
+            max_goal_error: None,
+            runaway: None,
+            violations: Vec::new(),
+            faults: Vec::new(),
+            rejected_messages: 0,
+            stale_commands: 0,
+            lost_samples: 0,
+            round_trip_us: None,
+            verdict: "safe".into(),
+        }
+    }
 }

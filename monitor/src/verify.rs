@@ -120,38 +120,7 @@ impl Verifier {
             outputs: Vec::new(),
             prev: None,
             record: TickRecord { agents: vec![AgentRecord::default(); n], ..TickRecord::default() },
-            summary: Summary {
-                scenario: scenario.name.clone(),
-                ticks: 0,
-                first_tick: None,
-                last_tick: None,
-                sim_time: 0.0,
-                wall_time: 0.0,
-                min_agent_distance: None,
-                min_obstacle_distance: None,
-                min_link_distance: None,
-                max_link_distance: None,
-                min_c: None,
-                min_ln_h: None,
-                min_certificate_margin: None,
-                min_discrete_margin: None,
-                safety_violations: 0,
-                certificate_violations: 0,
-                discrete_certificate_violations: 0,
-                assumption1_violations: 0,
-                assumption1_checks: 0,
-                max_control_norm: None,
-                deadline_misses: 0,
-                deadline_misses_per_agent: vec![0; n],
-                max_goal_error: None,
-                runaway: None,
-                violations: Vec::new(),
-                faults: Vec::new(),
-                rejected_messages: 0,
-                stale_commands: 0,
-                round_trip_us: None,
-                verdict: "safe".into(),
-            },
+            summary: Summary { deadline_misses_per_agent: vec![0; n], ..Summary::empty(&scenario.name) },
             last_agents: Vec::new(),
             active: Vec::new(),
             active_next: Vec::new(),
@@ -356,6 +325,21 @@ impl Verifier {
         if let Some(m) = self.summary.deadline_misses_per_agent.get_mut(agent) {
             *m += 1;
         }
+    }
+
+    /// Sets every agent's deadline misses (a monitor reads them from the
+    /// truth samples).
+    pub fn set_deadline_misses(&mut self, per_agent: &[u32]) {
+        for (m, &v) in self.summary.deadline_misses_per_agent.iter_mut().zip(per_agent) {
+            *m = u64::from(v);
+        }
+        self.summary.deadline_misses = self.summary.deadline_misses_per_agent.iter().sum();
+    }
+
+    /// The summary so far, without the end-of-run figures.
+    #[must_use]
+    pub fn current(&self) -> &Summary {
+        &self.summary
     }
 
     /// Counts a rejected message.

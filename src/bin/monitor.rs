@@ -1,23 +1,49 @@
-//! `monitor`: figures from a recording (`monitor plot`). Attaching to a live
-//! run needs the multi-process runtime (issue 3), which this build lacks; the
-//! in-process `world run` runs the same verifier and writes the same
-//! recording and summary.
+//! `monitor [--run-name NAME] [--headless] [--record FILE.csv] [--summary
+//! FILE.json]`: attach to a running world and check safety and the
+//! certificate from its truth (SPEC §6); `monitor plot FILE.csv --out DIR`:
+//! the paper's figures from a recording. Exit 0 clean, 1 the world died or a
+//! runtime failure, 2 bad command line, 3 a violation was observed.
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::{Parser, Subcommand};
+use safeswarm_interfaces::RunName;
+use safeswarm_monitor::attach::{AttachError, AttachOptions, End, attach};
+use safeswarm_monitor::headless::Headless;
 use safeswarm_monitor::plot::{PlotOptions, plot_recording};
+use safeswarm_monitor::tui::Tui;
 
 #[derive(Parser)]
 #[command(
     name = "monitor",
     version,
-    about = "The safeswarm monitor: safety margins and the certificate from ground truth"
+    about = "The safeswarm monitor: safety margins and the certificate from ground truth",
+    args_conflicts_with_subcommands = true
 )]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// The run to attach to (default: "swap", the README's main run).
+    #[arg(long, default_value = "swap")]
+    run_name: String,
+    /// One status line a second on stderr instead of the live view.
+    #[arg(long)]
+    headless: bool,
+    /// Write the recording CSV (and FILE.meta.json) of the ticks seen.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Write the summary JSON of the ticks seen here (default: stdout).
+    #[arg(long)]
+    summary: Option<PathBuf>,
+    /// How long to wait for the run to start [s].
+    #[arg(long, default_value_t = 60.0)]
+    wait_s: f64,
+    /// Wait for the run (kept for `world run --monitor`; waiting is the default).
+    #[arg(long, hide = true)]
+    wait: bool,
 }
 
 #[derive(Subcommand)]
@@ -37,8 +63,8 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
-        Command::Plot { csv, out, times } => match plot_recording(&csv, &out, &PlotOptions { snapshot_times: times }) {
+    if let Some(Command::Plot { csv, out, times }) = cli.command {
+        return match plot_recording(&csv, &out, &PlotOptions { snapshot_times: times }) {
             Ok(files) => {
                 for f in files {
                     println!("{}", f.display());
@@ -49,6 +75,55 @@ fn main() -> ExitCode {
                 eprintln!("monitor: error: {e}");
                 ExitCode::from(2)
             }
-        },
+        };
+    }
+    let run = match RunName::new(&cli.run_name) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("monitor: error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if !(cli.wait_s >= 0.0 && cli.wait_s.is_finite()) {
+        eprintln!("monitor: error: --wait-s must be finite and ≥ 0 (got {})", cli.wait_s);
+        return ExitCode::from(2);
+    }
+    let o = AttachOptions { run, wait: Duration::from_secs_f64(cli.wait_s), record: cli.record };
+    let live = !cli.headless && std::io::stdout().is_terminal() && std::io::stderr().is_terminal();
+    let result = if live {
+        match Tui::new() {
+            Ok(mut t) => attach(&o, &mut t),
+            Err(e) => {
+                eprintln!("monitor: no live view ({e}); running headless");
+                attach(&o, &mut Headless::new())
+            }
+        }
+    } else {
+        attach(&o, &mut Headless::new())
+    };
+    match result {
+        Ok((end, summary)) => {
+            let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
+            match &cli.summary {
+                Some(p) => {
+                    if let Err(e) = std::fs::write(p, &json) {
+                        eprintln!("monitor: error: writing the summary {}: {e}", p.display());
+                        return ExitCode::from(1);
+                    }
+                }
+                None => println!("{json}"),
+            }
+            if summary.verdict == "violated" {
+                ExitCode::from(3)
+            } else if end == End::WorldGone {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        Err(e) => {
+            eprintln!("monitor: error: {e}");
+            ExitCode::from(if matches!(e, AttachError::Name(_)) { 2 } else { 1 })
+        }
     }
 }

@@ -316,6 +316,8 @@ impl<'a> Loop<'a> {
                 sleep_until_ns(scheduled);
                 self.timing.run.tick_lateness.push(now_ns().saturating_sub(scheduled) as f64 / 1e3);
             }
+            // Late joiners get the static data on the next connection update.
+            let _ = self.ports.info.update_connections();
             // Sense and publish.
             let published = now_ns();
             for i in 0..n {

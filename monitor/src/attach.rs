@@ -1,0 +1,315 @@
+//! `monitor [--run-name NAME]`: attach to a running world — before it
+//! starts, mid-run, or beside other monitors — and check every truth sample
+//! with the same verifier as the in-process run. A monitor only reads: it
+//! never slows or alters the run, and it can be killed at any time.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::NodeBuilder;
+use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
+use iceoryx2::waitset::WaitSetRunResult;
+use safeswarm_control::{AgentState, Vec3};
+use safeswarm_interfaces::messages::{RunInfo, TruthKind, flags};
+use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, presence};
+use safeswarm_interfaces::run_info::scenario_of;
+use safeswarm_interfaces::services::{self, Access};
+use safeswarm_interfaces::{RunName, Scenario};
+
+use crate::Summary;
+use crate::record::Recorder;
+use crate::summary::Event;
+use crate::verify::{Frame, TickRecord, Verifier};
+
+/// Longest single wait; the world's liveness is checked this often.
+pub const POLL: Duration = Duration::from_millis(100);
+
+/// Options of an attached monitor.
+#[derive(Debug, Clone)]
+pub struct AttachOptions {
+    /// The run.
+    pub run: RunName,
+    /// How long to wait for the run to appear.
+    pub wait: Duration,
+    /// `--record FILE.csv`.
+    pub record: Option<PathBuf>,
+}
+
+/// How the attachment ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum End {
+    /// The world ended the run.
+    RunEnded,
+    /// The world's process is gone without ending the run.
+    WorldGone,
+    /// Ctrl-C or SIGTERM.
+    Interrupted,
+}
+
+/// What a display is shown each tick.
+#[derive(Debug)]
+pub struct Snapshot<'a> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// Tick and time [s].
+    pub tick: u64,
+    /// Time [s].
+    pub t: f64,
+    /// This tick's figures.
+    pub record: &'a TickRecord,
+    /// Per agent: flags and deadline misses of the truth entry.
+    pub flags: &'a [u32],
+    /// Per agent: deadline misses so far.
+    pub misses: &'a [u32],
+    /// Per agent: active factors the agent reported.
+    pub active: &'a [u32],
+    /// The world's round trip of this tick [µs].
+    pub round_trip_us: f64,
+    /// Truth samples per second received.
+    pub rate_hz: f64,
+    /// Samples lost to a full buffer (tick gaps) so far.
+    pub lost: u64,
+    /// The summary so far.
+    pub summary: &'a Summary,
+}
+
+/// A live display.
+pub trait Display {
+    /// Shows one tick (called for every tick; throttle inside).
+    fn tick(&mut self, s: &Snapshot<'_>);
+    /// The user asked to detach (checked at least every [`POLL`]).
+    fn wants_stop(&mut self) -> bool {
+        false
+    }
+    /// The run is over or the monitor detaches.
+    fn finish(&mut self, end: End, summary: &Summary);
+}
+
+/// A monitor failure.
+#[derive(Debug, thiserror::Error)]
+pub enum AttachError {
+    /// Bad run name.
+    #[error(transparent)]
+    Name(#[from] safeswarm_interfaces::naming::RunNameError),
+    /// No world appeared.
+    #[error(
+        "no world is running run {run:?} (waited {waited:.1} s); start one with `world run SCENARIO --run-name {run}`"
+    )]
+    NoWorld {
+        /// The run.
+        run: String,
+        /// Seconds waited.
+        waited: f64,
+    },
+    /// The scenario could not be rebuilt.
+    #[error(transparent)]
+    Scenario(#[from] safeswarm_interfaces::run_info::RunInfoError),
+    /// A service.
+    #[error(transparent)]
+    Service(#[from] services::ServiceError),
+    /// The recording.
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
+    /// Another iceoryx2 failure.
+    #[error("monitor: {0}")]
+    Ipc(String),
+}
+
+fn ipc<E: std::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> AttachError {
+    move |e| AttachError::Ipc(format!("{what}: {e:?}"))
+}
+
+/// Attaches to the run and verifies until it ends, the world dies, or a
+/// termination signal arrives. Returns how it ended and the summary of the
+/// ticks seen.
+///
+/// # Errors
+/// No world appears in time, the scenario cannot be rebuilt, or iceoryx2 fails.
+#[allow(clippy::too_many_lines)]
+pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
+    let start = Instant::now();
+    let config = o.run.config()?;
+    let node = NodeBuilder::new()
+        .name(&MONITOR_NODE.try_into().map_err(ipc("naming the node"))?)
+        .config(&config)
+        .create::<ipc::Service>()
+        .map_err(ipc("creating the node"))?;
+    let (info, info_sub) = loop {
+        if let Ok(s) = services::info(&node, &o.run, Access::Open) {
+            let sub = s.subscriber_builder().create().map_err(ipc("subscribing to info"))?;
+            let t = Instant::now();
+            let mut got: Option<RunInfo> = None;
+            while got.is_none() && t.elapsed() < Duration::from_secs(2) {
+                if let Some(x) = sub.receive().map_err(ipc("receiving info"))? {
+                    got = Some(*x.payload());
+                } else {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+            }
+            if let Some(i) = got {
+                break (i, sub);
+            }
+        }
+        if start.elapsed() > o.wait {
+            return Err(AttachError::NoWorld { run: o.run.to_string(), waited: start.elapsed().as_secs_f64() });
+        }
+        if node.wait(Duration::from_millis(20)).is_err() {
+            let s = Summary::empty("");
+            display.finish(End::Interrupted, &s);
+            return Ok((End::Interrupted, s));
+        }
+    };
+    drop(info_sub);
+    let scenario = scenario_of(&info)?;
+    let n = scenario.system.n_agents();
+    let truth = services::truth(&node, &o.run, Access::Open)?;
+    let subscriber = truth.subscriber_builder().create().map_err(ipc("subscribing to truth"))?;
+    let event = services::event(&node, &o.run, services::TRUTH_EVENT, services::TRUTH_LISTENERS, Access::Open)?;
+    let listener = event.listener_builder().create().map_err(ipc("creating the truth listener"))?;
+    let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(ipc("creating the WaitSet"))?;
+    let _guard = waitset.attach_notification(&listener).map_err(ipc("attaching the listener"))?;
+
+    let mut verifier = Verifier::new(&scenario);
+    let mut recorder = o.record.as_ref().map(|p| Recorder::create(p, &scenario)).transpose()?;
+    let mut agents: Vec<AgentState> = Vec::with_capacity(n);
+    let mut obstacles: Vec<AgentState> = Vec::new();
+    let mut controls: Vec<Vec3> = Vec::with_capacity(n);
+    let mut nominal: Vec<Vec3> = Vec::with_capacity(n);
+    let mut fl: Vec<u32> = vec![0; n];
+    let mut misses: Vec<u32> = vec![0; n];
+    let mut active: Vec<u32> = vec![0; n];
+    let mut faulted = vec![false; n];
+    let mut last_tick: Option<u64> = None;
+    let mut lost = 0u64;
+    let mut rate = RateMeter::default();
+    let end = 'outer: loop {
+        let r = waitset
+            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)
+            .map_err(ipc("waiting for truth"))?;
+        if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+            break End::Interrupted;
+        }
+        let _ = listener.try_wait(|_| {});
+        if display.wants_stop() {
+            break End::Interrupted;
+        }
+        let mut any = false;
+        while let Some(sample) = subscriber.receive().map_err(ipc("receiving truth"))? {
+            any = true;
+            let h = *sample.user_header();
+            let entries = sample.payload();
+            if h.hash != info.hash || h.n_agents as usize != n || entries.len() != n + h.n_obstacles as usize {
+                verifier.rejected();
+                continue;
+            }
+            if TruthKind::from_wire(h.kind) == Some(TruthKind::End) {
+                break 'outer End::RunEnded;
+            }
+            if last_tick.is_some_and(|l| h.tick <= l) {
+                verifier.rejected();
+                continue;
+            }
+            if let Some(l) = last_tick {
+                lost += h.tick - l - 1;
+            }
+            last_tick = Some(h.tick);
+            agents.clear();
+            controls.clear();
+            nominal.clear();
+            obstacles.clear();
+            for (i, e) in entries.iter().enumerate() {
+                if i < n {
+                    agents.push(e.body.into());
+                    controls.push(e.u.into());
+                    nominal.push(e.u_nominal.into());
+                    fl[i] = e.flags;
+                    misses[i] = e.misses;
+                    active[i] = e.active;
+                    let f = e.flags & flags::FAULT != 0;
+                    if f && !faulted[i] {
+                        verifier.fault(Event {
+                            tick: h.tick,
+                            t: h.t,
+                            kind: if e.flags & flags::DEAD != 0 { "agent_dead" } else { "agent_fault" },
+                            agents: vec![i],
+                            detail: format!("the world applies agent {i}'s fault fallback"),
+                        });
+                    }
+                    faulted[i] = f;
+                } else {
+                    obstacles.push(e.body.into());
+                }
+            }
+            let leader = (h.has_leader != 0).then(|| h.leader.into());
+            if agents.iter().chain(&obstacles).any(|x| !x.is_finite()) {
+                verifier.rejected();
+                continue;
+            }
+            let frame = Frame {
+                tick: h.tick,
+                t: h.t,
+                agents: &agents,
+                obstacles: &obstacles,
+                leader,
+                controls: &controls,
+                nominal: &nominal,
+                outputs: None,
+            };
+            let record = verifier.observe(&frame).clone();
+            if let Some(r) = recorder.as_mut() {
+                r.write_tick(&frame, &record)?;
+            }
+            verifier.set_deadline_misses(&misses);
+            rate.tick();
+            display.tick(&Snapshot {
+                scenario: &scenario,
+                tick: h.tick,
+                t: h.t,
+                record: &record,
+                flags: &fl,
+                misses: &misses,
+                active: &active,
+                round_trip_us: h.round_trip_ns as f64 / 1e3,
+                rate_hz: rate.hz(),
+                lost,
+                summary: verifier.current(),
+            });
+        }
+        if !any && !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
+            break End::WorldGone;
+        }
+    };
+    if let Some(r) = recorder.as_mut() {
+        r.finish()?;
+    }
+    let mut summary = verifier.summary(start.elapsed().as_secs_f64());
+    summary.lost_samples = lost;
+    display.finish(end, &summary);
+    Ok((end, summary))
+}
+
+/// Samples per second over the last second.
+#[derive(Debug, Default)]
+struct RateMeter {
+    window_start: Option<Instant>,
+    count: u64,
+    hz: f64,
+}
+
+impl RateMeter {
+    fn tick(&mut self) {
+        let now = Instant::now();
+        let start = *self.window_start.get_or_insert(now);
+        self.count += 1;
+        let dt = now.duration_since(start).as_secs_f64();
+        if dt >= 1.0 {
+            self.hz = self.count as f64 / dt;
+            self.count = 0;
+            self.window_start = Some(now);
+        }
+    }
+
+    fn hz(&self) -> f64 {
+        self.hz
+    }
+}
