@@ -1,39 +1,10 @@
 //! End-to-end: the `world` binary runs the paper's experiments in process and
 //! reports them as SPEC §4 expects (figures to two significant digits).
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
+use common::{Scratch, scenario, world};
 use serde_json::Value;
-
-fn world() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_world"))
-}
-
-fn scenario(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)
-}
-
-/// A unique scratch directory per test, removed on drop.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(test: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("safeswarm-test-{test}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("scratch dir");
-        Self(dir)
-    }
-    fn path(&self, f: &str) -> PathBuf {
-        self.0.join(f)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn run(args: &[&str]) -> (i32, Value, String) {
     let out = world().args(args).output().expect("world runs");

@@ -92,7 +92,16 @@ fn ipc(agent: usize, what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> Age
 ///
 /// # Errors
 /// The run does not exist, its scenario cannot be rebuilt, or iceoryx2 fails.
-pub fn run(run: &RunName, id: usize, fault: Option<Fault>) -> Result<Exit, AgentError> {
+pub fn run(
+    run: &RunName,
+    id: usize,
+    fault: Option<Fault>,
+    sensing_log: Option<&std::path::Path>,
+) -> Result<Exit, AgentError> {
+    let mut log = sensing_log
+        .map(|p| std::fs::File::create(p).map(std::io::BufWriter::new))
+        .transpose()
+        .map_err(|e| AgentError::Ipc { agent: id, what: "creating the sensing log", detail: e.to_string() })?;
     let config = run.config()?;
     let node_name = agent_node(id);
     let node = NodeBuilder::new()
@@ -193,6 +202,13 @@ pub fn run(run: &RunName, id: usize, fault: Option<Fault>) -> Result<Exit, Agent
         }
         neighbors.clear();
         neighbors.extend(sample.neighbors());
+        if let Some(w) = log.as_mut() {
+            log_sensing(w, &sample, &neighbors).map_err(|e| AgentError::Ipc {
+                agent: id,
+                what: "writing the sensing log",
+                detail: e.to_string(),
+            })?;
+        }
         let perception = Perception { own: sample.own.into(), neighbors: &neighbors, leader: sample.leader() };
         let start = now_ns();
         let outcome = system.control(id, &perception, safety);
@@ -225,6 +241,20 @@ pub fn run(run: &RunName, id: usize, fault: Option<Fault>) -> Result<Exit, Agent
     }
 }
 
+/// One line per received entity: `tick,what,index,distance` (what is
+/// `entity` or `leader`), distance from the agent's own sensed position.
+fn log_sensing(w: &mut impl std::io::Write, s: &Sensing, neighbors: &[Neighbor]) -> std::io::Result<()> {
+    let own: safeswarm_control::AgentState = s.own.into();
+    for nb in neighbors {
+        writeln!(w, "{},entity,{},{:.17e}", s.tick, nb.index, (nb.state.p - own.p).norm())?;
+    }
+    if let Some(l) = s.leader() {
+        writeln!(w, "{},leader,0,{:.17e}", s.tick, (l.p - own.p).norm())?;
+    }
+    writeln!(w, "{},tick,0,0", s.tick)?;
+    w.flush()
+}
+
 /// Reads the run's static data (history 1) and rebuilds its scenario.
 fn static_data(
     node: &iceoryx2::node::Node<ipc::Service>,
@@ -236,7 +266,13 @@ fn static_data(
     let info_service = loop {
         match services::info(node, run, Access::Open) {
             Ok(s) => break s,
-            Err(_) if start.elapsed() < STARTUP_TIMEOUT => std::thread::sleep(Duration::from_millis(10)),
+            Err(_) if start.elapsed() < STARTUP_TIMEOUT => {
+                // Not created yet (the world is starting) or left by a dead world.
+                if start.elapsed() > POLL && presence(node.config(), WORLD_NODE).alive.is_empty() {
+                    return Err(no_world());
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
             Err(_) => return Err(no_world()),
         }
     };
@@ -245,7 +281,9 @@ fn static_data(
         if let Some(s) = subscriber.receive().map_err(|e| ipc(id, "receiving info")(&e))? {
             break *s.payload();
         }
-        if start.elapsed() >= STARTUP_TIMEOUT {
+        // The history arrives when the world next updates its connections;
+        // a world that died meanwhile never will.
+        if start.elapsed() >= STARTUP_TIMEOUT || presence(node.config(), WORLD_NODE).alive.is_empty() {
             return Err(no_world());
         }
         std::thread::sleep(Duration::from_millis(5));

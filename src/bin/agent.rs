@@ -21,6 +21,9 @@ struct Cli {
     /// Commit a fault (tests): nan@TICK, hang@TICK or exit@TICK.
     #[arg(long, hide = true)]
     inject: Option<Fault>,
+    /// Log every received entity and its distance (tests): FILE.csv.
+    #[arg(long, hide = true)]
+    sensing_log: Option<std::path::PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -32,7 +35,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match run(&name, cli.id, cli.inject) {
+    match run(&name, cli.id, cli.inject, cli.sensing_log.as_deref()) {
         Ok(Exit::Stopped | Exit::Interrupted) => ExitCode::SUCCESS,
         Ok(Exit::WorldGone) => {
             eprintln!("agent {}: the world of run {name} is gone; exiting", cli.id);

@@ -77,6 +77,9 @@ enum Command {
         /// Make agent I commit a fault (tests): I:nan@TICK, I:hang@TICK, I:exit@TICK.
         #[arg(long, hide = true)]
         inject: Vec<String>,
+        /// Agents log every entity they receive into DIR/agent-I.csv (tests).
+        #[arg(long, hide = true)]
+        sensing_log_dir: Option<PathBuf>,
     },
     /// Validate a scenario and estimate the κ that Assumption 1 needs.
     Check {
@@ -139,6 +142,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             restart_dead,
             agent_timeout_ms,
             inject,
+            sensing_log_dir,
         } => {
             let sc = Scenario::load(&scenario)?.with_timing(duration, dt)?;
             let options =
@@ -151,6 +155,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                     || restart_dead
                     || agent_timeout_ms.is_some()
                     || !inject.is_empty()
+                    || sensing_log_dir.is_some()
                 {
                     return Err(UsageError(
                         "--mode, --rate-hz, --monitor, --run-name, --restart-dead and --agent-timeout-ms apply to \
@@ -184,6 +189,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 o.progress = options.progress;
                 o.overrides = Overrides { duration, dt, agents: None };
                 o.restart_dead = restart_dead;
+                o.sensing_log_dir = sensing_log_dir;
                 o.agent_faults = parse_injections(&inject, sc.system.n_agents())?;
                 if let Some(ms) = agent_timeout_ms {
                     o.agent_timeout = std::time::Duration::from_millis(ms);

@@ -21,6 +21,8 @@ pub struct Children {
     /// The headless monitor, if launched.
     pub monitor: Option<Child>,
     injections: Vec<Option<String>>,
+    /// Directory for the agents' sensing logs (tests).
+    pub sensing_log_dir: Option<PathBuf>,
 }
 
 fn signal(child: &Child, sig: i32) {
@@ -40,6 +42,7 @@ impl Children {
             agents: (0..n).map(|_| None).collect(),
             monitor: None,
             injections,
+            sensing_log_dir: None,
         }
     }
 
@@ -51,8 +54,12 @@ impl Children {
         let exe = self.exe_dir.join("agent");
         let mut cmd = Command::new(&exe);
         cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string());
-        if let Some(f) = self.injections.get(i).and_then(Option::as_ref) {
+        // A fault is committed once: a restarted agent is healthy.
+        if let Some(f) = self.injections.get_mut(i).and_then(Option::take) {
             cmd.arg("--inject").arg(f);
+        }
+        if let Some(d) = &self.sensing_log_dir {
+            cmd.arg("--sensing-log").arg(d.join(format!("agent-{i}.csv")));
         }
         let child = cmd
             .stdin(Stdio::null())

@@ -62,6 +62,8 @@ pub struct MultiOptions {
     pub exe_dir: PathBuf,
     /// Ticks of the raw iceoryx2 floor to run first (0: none).
     pub floor_ticks: u64,
+    /// Agents log what they receive here (tests).
+    pub sensing_log_dir: Option<PathBuf>,
 }
 
 impl MultiOptions {
@@ -89,6 +91,7 @@ impl MultiOptions {
             agent_timeout: AGENT_TIMEOUT,
             exe_dir,
             floor_ticks: 0,
+            sensing_log_dir: None,
         }
     }
 }

@@ -123,6 +123,7 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
     let mut faults = o.agent_faults.clone();
     faults.resize(n, None);
     let mut children = Children::new(&o.exe_dir, &o.run, n, faults);
+    children.sensing_log_dir.clone_from(&o.sensing_log_dir);
     if let Some(summary) = &o.monitor {
         children.spawn_monitor(summary.as_deref())?;
     }

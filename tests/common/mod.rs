@@ -1,0 +1,116 @@
+//! Shared helpers of the end-to-end tests: the binaries, scratch folders,
+//! unique run names, and the check that a run left no iceoryx2 files.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+/// The `world` binary.
+pub fn world() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_world"))
+}
+
+/// The `monitor` binary.
+pub fn monitor() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_monitor"))
+}
+
+/// A scenario of the repository.
+pub fn scenario(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)
+}
+
+/// A unique scratch directory per test, removed on drop.
+pub struct Scratch(pub PathBuf);
+
+impl Scratch {
+    pub fn new(test: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("safeswarm-test-{test}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        Self(dir)
+    }
+    pub fn path(&self, f: &str) -> PathBuf {
+        self.0.join(f)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A run name no other test (or test process) uses.
+pub fn run_name(test: &str) -> String {
+    format!("t{}-{test}", std::process::id())
+}
+
+/// Files the run left in /dev/shm and its root directory, if any.
+pub fn leftovers(run: &str) -> Vec<String> {
+    let prefix = format!("ssw.{run}.");
+    let mut v: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.filter_map(Result::ok)
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
+        })
+        .unwrap_or_default();
+    let root = std::env::temp_dir().join("safeswarm-iox2").join(run);
+    if root.exists() {
+        v.push(root.to_string_lossy().into_owned());
+    }
+    v
+}
+
+/// Processes (other than this one) whose command line names the run.
+pub fn processes_of(run: &str) -> Vec<u32> {
+    let me = std::process::id();
+    let mut v = Vec::new();
+    if let Ok(d) = std::fs::read_dir("/proc") {
+        for e in d.filter_map(Result::ok) {
+            let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+            if pid == me {
+                continue;
+            }
+            let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else { continue };
+            let args: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
+            let named = args.windows(2).any(|w| w[0] == b"--run-name" && w[1] == run.as_bytes());
+            let zombie = std::fs::read_to_string(e.path().join("stat")).is_ok_and(|s| s.contains(") Z "));
+            if named && !zombie {
+                v.push(pid);
+            }
+        }
+    }
+    v
+}
+
+/// Waits until `cond` holds or `timeout` passes; returns whether it held.
+pub fn wait_for(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    cond()
+}
+
+/// A child killed (and reaped) when the test ends, however it ends.
+pub struct Killed(pub Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Sends a signal to a process.
+pub fn signal(pid: u32, sig: &str) {
+    let _ = Command::new("kill").arg(format!("-{sig}")).arg(pid.to_string()).status();
+}

@@ -1,0 +1,121 @@
+//! End-to-end fault tests with the real processes (issue 6): a lying agent
+//! (NaN), a crashed agent with and without `--restart-dead`, a hung agent
+//! (SIGSTOP). After each: the report says what happened, the exit code is 4
+//! (degraded), and no iceoryx2 files remain.
+
+mod common;
+
+use std::process::Stdio;
+use std::time::Duration;
+
+use common::{Killed, Scratch, leftovers, processes_of, run_name, scenario, signal, wait_for, world};
+use serde_json::Value;
+
+fn run_with(name: &str, dir: &Scratch, extra: &[&str]) -> (i32, Value, String) {
+    let sum = dir.path(&format!("{name}.json"));
+    let out = world()
+        .args(["run", scenario("swap.toml").to_str().unwrap(), "--run-name", name, "--duration", "1.5"])
+        .arg("--summary")
+        .arg(&sum)
+        .args(extra)
+        .output()
+        .expect("world runs");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    let v = std::fs::read_to_string(&sum).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null);
+    (out.status.code().unwrap_or(-1), v, err)
+}
+
+fn faults(v: &Value) -> Vec<(String, u64, u64)> {
+    v["faults"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|e| {
+                    (
+                        e["kind"].as_str().unwrap_or_default().to_owned(),
+                        e["agents"][0].as_u64().unwrap_or(u64::MAX),
+                        e["tick"].as_u64().unwrap_or(u64::MAX),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn assert_clean(run: &str) {
+    assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "left: {:?}", leftovers(run));
+    assert!(processes_of(run).is_empty(), "alive: {:?}", processes_of(run));
+}
+
+#[test]
+fn a_lying_agent_is_rejected_and_braked() {
+    let dir = Scratch::new("fault-nan");
+    let name = run_name("nan");
+    let (code, v, err) = run_with(&name, &dir, &["--inject", "2:nan@500"]);
+    assert_eq!(code, 4, "{err}");
+    assert_eq!(v["verdict"], "degraded");
+    assert!(faults(&v).contains(&("agent_invalid".into(), 2, 500)), "{:?}", faults(&v));
+    assert!(v["rejected_messages"].as_u64().unwrap() >= 1);
+    assert!(err.contains("agent 2 sent a non-finite command"), "{err}");
+    assert_eq!(v["ticks"], 1501, "the other agents ran to the end");
+    assert_clean(&name);
+}
+
+#[test]
+fn a_crashed_agent_is_detected_and_can_be_restarted() {
+    let dir = Scratch::new("fault-crash");
+    let name = run_name("crash");
+    let (code, v, err) = run_with(&name, &dir, &["--inject", "3:exit@300"]);
+    assert_eq!(code, 4, "{err}");
+    let f = faults(&v);
+    assert!(f.iter().any(|(k, a, t)| k == "agent_dead" && *a == 3 && *t >= 300), "{f:?}");
+    assert_eq!(v["ticks"], 1501);
+    assert_clean(&name);
+
+    let name = run_name("restart");
+    let (code, v, err) = run_with(&name, &dir, &["--inject", "3:exit@300", "--restart-dead"]);
+    assert_eq!(code, 4, "{err}");
+    let f = faults(&v);
+    assert!(f.iter().any(|(k, a, _)| k == "agent_restarted" && *a == 3), "{f:?}");
+    assert!(f.iter().any(|(k, a, _)| k == "agent_recovered" && *a == 3), "the restarted agent rejoined: {f:?}");
+    assert_clean(&name);
+}
+
+#[test]
+fn a_hung_agent_is_declared_hung() {
+    let dir = Scratch::new("fault-hang");
+    // Injected hang (the agent stays alive but silent).
+    let name = run_name("hang");
+    let (code, v, err) = run_with(&name, &dir, &["--inject", "1:hang@200", "--agent-timeout-ms", "300"]);
+    assert_eq!(code, 4, "{err}");
+    assert!(faults(&v).contains(&("agent_hung".into(), 1, 200)), "{:?}", faults(&v));
+    assert_clean(&name);
+
+    // A real SIGSTOP mid-run.
+    let name = run_name("sigstop");
+    let sum = dir.path("stop.json");
+    let mut w = Killed(
+        world()
+            .args(["run", scenario("swap.toml").to_str().unwrap(), "--run-name", &name, "--duration", "8"])
+            .args(["--agent-timeout-ms", "300", "--mode", "realtime", "--summary"])
+            .arg(&sum)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let agent5 = || {
+        processes_of(&name).into_iter().find(|p| {
+            std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| c.split(|&b| b == 0).any(|a| a == b"5"))
+        })
+    };
+    assert!(wait_for(Duration::from_secs(20), || agent5().is_some()));
+    std::thread::sleep(Duration::from_millis(1000));
+    signal(agent5().unwrap(), "STOP");
+    assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));
+    assert_eq!(w.0.try_wait().unwrap().and_then(|s| s.code()), Some(4));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
+    assert!(faults(&v).iter().any(|(k, a, _)| k == "agent_hung" && *a == 5), "{:?}", faults(&v));
+    assert!(v["deadline_misses_per_agent"][5].as_u64().unwrap() >= 200);
+    assert_clean(&name);
+}
