@@ -77,6 +77,12 @@ enum Command {
         /// Make agent I commit a fault (tests): I:nan@TICK, I:hang@TICK, I:exit@TICK.
         #[arg(long, hide = true)]
         inject: Vec<String>,
+        /// Scale the scenario's generated placement to N agents.
+        #[arg(long)]
+        agents: Option<usize>,
+        /// Measure the raw iceoryx2 floor over this many ticks first (printed on stderr).
+        #[arg(long, default_value_t = 0)]
+        floor_ticks: u64,
         /// Agents log every entity they receive into DIR/agent-I.csv (tests).
         #[arg(long, hide = true)]
         sensing_log_dir: Option<PathBuf>,
@@ -143,8 +149,10 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             agent_timeout_ms,
             inject,
             sensing_log_dir,
+            agents,
+            floor_ticks,
         } => {
-            let sc = Scenario::load(&scenario)?.with_timing(duration, dt)?;
+            let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents })?;
             let options =
                 inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
             let (outcome, summ) = if in_process {
@@ -187,7 +195,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 o.safety = !no_safety;
                 o.record = options.record.clone();
                 o.progress = options.progress;
-                o.overrides = Overrides { duration, dt, agents: None };
+                o.overrides = Overrides { duration, dt, agents };
+                o.floor_ticks = floor_ticks;
                 o.restart_dead = restart_dead;
                 o.sensing_log_dir = sensing_log_dir;
                 o.agent_faults = parse_injections(&inject, sc.system.n_agents())?;
@@ -197,7 +206,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 if monitor {
                     o.monitor = Some(summary.as_ref().map(|p| p.with_extension("monitor.json")));
                 }
-                let (outcome, summ, _timing) = runtime::run_multi_process(&sc, &o)?;
+                let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o)?;
+                print_timing(&timing);
                 (outcome, summ)
             };
             report(&summ, outcome, summary.as_ref())
@@ -285,4 +295,36 @@ fn parse_injections(inject: &[String], n: usize) -> Result<Vec<Option<String>>, 
         v[i] = Some(f.to_owned());
     }
     Ok(v)
+}
+
+/// The run's round trip beside the raw floor's, on stderr.
+fn print_timing(t: &runtime::Timing) {
+    use safeswarm_monitor::summary::Percentiles;
+    let line = |what: &str, v: &[f64]| {
+        let mut v = v.to_vec();
+        let p = Percentiles::of(&mut v);
+        eprintln!(
+            "{what:>22}: p50 {:8.1} p90 {:8.1} p99 {:8.1} p99.9 {:8.1} max {:8.1} µs ({} samples)",
+            p.p50,
+            p.p90,
+            p.p99,
+            p.p999,
+            p.max,
+            v.len()
+        );
+        p
+    };
+    let run = line("round trip", &t.run.round_trip);
+    if let Some(f) = &t.floor {
+        let floor = line("raw iceoryx2 floor", &f.round_trip);
+        if floor.p50 > 0.0 && floor.p99 > 0.0 {
+            eprintln!(
+                "{:>22}: p50 {:.2}x p99 {:.2}x (floor ticks over the period: {})",
+                "ratio to the floor",
+                run.p50 / floor.p50,
+                run.p99 / floor.p99,
+                t.floor_misses
+            );
+        }
+    }
 }
