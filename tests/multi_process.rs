@@ -268,7 +268,7 @@ fn monitors_attach_mid_run_and_never_disturb_it() {
     for r in &mon_rows {
         // The certificate columns of a tick depend on the previous tick seen;
         // compare the agent rows, which are per-tick.
-        if !r.split(',').nth(2).is_some_and(|a| a == "-1") {
+        if r.split(',').nth(2).is_none_or(|a| a != "-1") {
             assert!(world_rows.contains(*r), "monitor row not in the world's recording: {r}");
         }
     }

@@ -90,7 +90,7 @@ enum Stop {
     Finished,
     Interrupted,
     Runaway,
-    FaultStop,
+    Fallback,
 }
 
 /// Runs the scenario with one process per agent; returns the outcome, the
@@ -434,6 +434,7 @@ impl<'a> Loop<'a> {
             }
             // A hung or lying agent rejoins when it answers the current tick
             // with a valid command; it is not waited for.
+            #[allow(clippy::needless_range_loop)] // i indexes slots, ports, got and children alike
             for i in 0..n {
                 if matches!(self.slots[i].health, Health::Hung | Health::Invalid) {
                     while let Ok(Some(s)) = self.ports.agents[i].command.receive() {
@@ -513,7 +514,7 @@ impl<'a> Loop<'a> {
                             s.u = -scenario.brake_gain * truth.agents()[i].q;
                             s.u_nominal = s.u;
                         }
-                        Fallback::Stop => stop = Stop::FaultStop,
+                        Fallback::Stop => stop = Stop::Fallback,
                     }
                 }
                 if !self.o.safety {
@@ -538,7 +539,7 @@ impl<'a> Loop<'a> {
             }
             self.publish_truth(&truth, &controls, &nominal, &entry_flags, k, t, TruthKind::Tick, last_in - published);
             progress.set(k, || format!("{} misses", self.verifier.summary(0.0).deadline_misses));
-            if stop == Stop::FaultStop || k == ticks {
+            if stop == Stop::Fallback || k == ticks {
                 break;
             }
             if self.o.restart_dead {
