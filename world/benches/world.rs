@@ -5,8 +5,11 @@
 use std::path::Path;
 use std::time::Instant;
 
+use safeswarm_control::Vec3;
 use safeswarm_interfaces::Scenario;
+use safeswarm_monitor::{Frame, Verifier};
 use safeswarm_world::inprocess::{RunOptions, run_in_process};
+use safeswarm_world::truth::Truth;
 
 fn random_scenario(n: usize) -> Scenario {
     let extent = (n as f64).sqrt() * 1.2;
@@ -66,5 +69,31 @@ fn main() {
             per * 1e6,
             per * 1e6 / n as f64
         );
+    }
+    // What an attached monitor does per truth sample: the verifier with the
+    // agents' terms recomputed from truth (outputs: None).
+    for n in [8usize, 64, 256] {
+        let sc = random_scenario(n);
+        let mut truth = Truth::new(&sc);
+        let zeros = vec![Vec3::zeros(); n];
+        let mut verifier = Verifier::new(&sc);
+        let reps = 200u64;
+        let t0 = Instant::now();
+        for k in 0..reps {
+            let frame = Frame {
+                tick: k,
+                t: truth.time(&sc),
+                agents: truth.agents(),
+                obstacles: truth.obstacles(),
+                leader: truth.leader,
+                controls: &zeros,
+                nominal: &zeros,
+                outputs: None,
+            };
+            let _ = verifier.observe(&frame);
+            truth.step(&sc, &zeros);
+        }
+        let per = t0.elapsed().as_secs_f64() / reps as f64;
+        println!("monitor per truth sample N = {n:>4}: {:8.1} µs", per * 1e6);
     }
 }
