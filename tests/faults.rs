@@ -5,10 +5,9 @@
 
 mod common;
 
-use std::process::Stdio;
 use std::time::Duration;
 
-use common::{Killed, Scratch, leftovers, processes_of, run_name, scenario, signal, wait_for, world};
+use common::{Scratch, leftovers, processes_of, run_name, scenario, signal, spawn_realtime, wait_for, world};
 use serde_json::Value;
 
 fn run_with(name: &str, dir: &Scratch, extra: &[&str]) -> (i32, Value, String) {
@@ -94,16 +93,7 @@ fn a_hung_agent_is_declared_hung() {
     // A real SIGSTOP mid-run.
     let name = run_name("sigstop");
     let sum = dir.path("stop.json");
-    let mut w = Killed(
-        world()
-            .args(["run", scenario("swap.toml").to_str().unwrap(), "--run-name", &name, "--duration", "8"])
-            .args(["--agent-timeout-ms", "300", "--mode", "realtime", "--summary"])
-            .arg(&sum)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
+    let mut w = spawn_realtime(&name, "8", &["--agent-timeout-ms", "300", "--summary", sum.to_str().unwrap()]);
     let agent5 = || {
         processes_of(&name).into_iter().find(|p| {
             std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| c.split(|&b| b == 0).any(|a| a == b"5"))

@@ -10,7 +10,9 @@ mod common;
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
-use common::{Killed, Scratch, leftovers, monitor, processes_of, run_name, scenario, signal, wait_for, world};
+use common::{
+    Killed, Scratch, leftovers, monitor, processes_of, run_name, scenario, signal, spawn_realtime, wait_for, world,
+};
 use serde_json::Value;
 
 fn s(p: &std::path::Path) -> &str {
@@ -126,16 +128,7 @@ fn agents_receive_only_what_is_within_r() {
 fn runs_are_isolated_by_name_and_stop_on_ctrl_c() {
     let dir = Scratch::new("mp-names");
     let (a, b) = (run_name("iso-a"), run_name("iso-b"));
-    let long = |name: &str| {
-        world()
-            .args(["run", s(&scenario("swap.toml")), "--run-name", name, "--mode", "realtime", "--duration", "60"])
-            .args(["--summary", s(&dir.path(&format!("{name}.json")))])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("world starts")
-    };
-    let mut wa = Killed(long(&a));
+    let mut wa = spawn_realtime(&a, "60", &["--summary", s(&dir.path(&format!("{a}.json")))]);
     assert!(wait_for(Duration::from_secs(20), || processes_of(&a).len() >= 9), "world and 8 agents of {a} running");
 
     // A lockstep run under another name, meanwhile, is exactly the in-process one.
@@ -190,14 +183,7 @@ fn a_killed_world_is_noticed_and_its_name_reusable() {
     let name = run_name("killed");
     // Killed while its agents start, then killed mid-run.
     for settle in [Duration::ZERO, Duration::from_millis(1500)] {
-        let mut w = Killed(
-            world()
-                .args(["run", s(&scenario("swap.toml")), "--run-name", &name, "--mode", "realtime", "--duration", "60"])
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        );
+        let mut w = spawn_realtime(&name, "60", &[]);
         assert!(wait_for(Duration::from_secs(20), || processes_of(&name).len() >= 9));
         std::thread::sleep(settle);
         signal(w.0.id(), "KILL");
@@ -231,15 +217,7 @@ fn monitors_attach_mid_run_and_never_disturb_it() {
     let dir = Scratch::new("mp-monitor");
     let name = run_name("mon");
     let (wrec, mrec) = (dir.path("world.csv"), dir.path("mon.csv"));
-    let mut w = Killed(
-        world()
-            .args(["run", s(&scenario("swap.toml")), "--run-name", &name, "--mode", "realtime", "--duration", "6"])
-            .args(["--record", s(&wrec), "--summary", s(&dir.path("w.json"))])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
+    let mut w = spawn_realtime(&name, "6", &["--record", s(&wrec), "--summary", s(&dir.path("w.json"))]);
     assert!(wait_for(Duration::from_secs(20), || processes_of(&name).len() >= 9));
     let mon = |rec: Option<&std::path::Path>, summary: &std::path::Path| {
         let mut c = monitor();

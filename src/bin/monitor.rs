@@ -41,9 +41,6 @@ struct Cli {
     /// How long to wait for the run to start [s].
     #[arg(long, default_value_t = 60.0)]
     wait_s: f64,
-    /// Wait for the run (kept for `world run --monitor`; waiting is the default).
-    #[arg(long, hide = true)]
-    wait: bool,
 }
 
 #[derive(Subcommand)]

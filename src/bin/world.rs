@@ -164,10 +164,11 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                     || agent_timeout_ms.is_some()
                     || !inject.is_empty()
                     || sensing_log_dir.is_some()
+                    || floor_ticks > 0
                 {
                     return Err(UsageError(
-                        "--mode, --rate-hz, --monitor, --run-name, --restart-dead and --agent-timeout-ms apply to \
-                         multi-process runs, not --in-process"
+                        "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms and \
+                         --floor-ticks apply to multi-process runs, not --in-process"
                             .into(),
                     )
                     .into());

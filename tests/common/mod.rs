@@ -110,6 +110,21 @@ impl Drop for Killed {
     }
 }
 
+/// A real-time swap run of `duration` seconds under `run` in the background
+/// (output discarded), with `extra` arguments; killed when dropped.
+pub fn spawn_realtime(run: &str, duration: &str, extra: &[&str]) -> Killed {
+    let child = world()
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .args(["--run-name", run, "--mode", "realtime", "--duration", duration])
+        .args(extra)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("world starts");
+    Killed(child)
+}
+
 /// Sends a signal to a process.
 pub fn signal(pid: u32, sig: &str) {
     let _ = Command::new("kill").arg(format!("-{sig}")).arg(pid.to_string()).status();

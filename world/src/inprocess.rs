@@ -100,16 +100,8 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
             let perception = Perception { own: truth.agents()[i], neighbors: &neighbors, leader };
             match system.control(i, &perception, options.safety) {
                 Ok(o) => {
-                    let norm = o.u.norm();
-                    if !(norm <= scenario.runaway_control_norm) {
-                        verifier.runaway(
-                            k,
-                            i,
-                            format!(
-                                "‖u‖ = {norm:.4e} exceeds runaway_control_norm = {:e}",
-                                scenario.runaway_control_norm
-                            ),
-                        );
+                    if let Some(detail) = scenario.runaway(&o.u) {
+                        verifier.runaway(k, i, detail);
                         break 'ticks;
                     }
                     controls[i] = o.u;

@@ -121,6 +121,15 @@ impl Scenario {
         resolve(path, &raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
     }
 
+    /// The runaway rule: a control whose norm is not ≤ `runaway_control_norm`
+    /// (or is NaN) stops the run; returns what to report.
+    #[must_use]
+    pub fn runaway(&self, u: &Vec3) -> Option<String> {
+        let norm = u.norm();
+        (!(norm <= self.runaway_control_norm))
+            .then(|| format!("‖u‖ = {norm:.4e} exceeds runaway_control_norm = {:e}", self.runaway_control_norm))
+    }
+
     /// Number of ticks: round(duration / dt).
     #[must_use]
     pub fn ticks(&self) -> u64 {

@@ -77,7 +77,7 @@ impl Children {
     pub fn spawn_monitor(&mut self, summary: Option<&Path>) -> std::io::Result<()> {
         let exe = self.exe_dir.join("monitor");
         let mut cmd = Command::new(&exe);
-        cmd.arg("--run-name").arg(self.run.as_str()).arg("--headless").arg("--wait");
+        cmd.arg("--run-name").arg(self.run.as_str()).arg("--headless");
         if let Some(s) = summary {
             cmd.arg("--summary").arg(s);
         }

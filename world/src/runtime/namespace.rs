@@ -8,7 +8,7 @@ use iceoryx2::config::Config;
 use iceoryx2::node::{Node, NodeBuilder};
 use iceoryx2::prelude::ipc;
 use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::naming::{WORLD_NODE, presence, remove_namespace};
+use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, presence, remove_namespace};
 
 /// How long a new world waits for the leftover processes of a dead world's
 /// run (agents, monitors) to notice and exit before it gives up.
@@ -57,25 +57,23 @@ impl Namespace {
         let me = std::process::id();
         let start = Instant::now();
         loop {
-            let p = presence(&config, WORLD_NODE);
-            if let Some(&pid) = p.alive.iter().find(|&&pid| pid != me) {
+            if let Some(&pid) = presence(&config, WORLD_NODE).alive.iter().find(|&&pid| pid != me) {
                 return Err(NamespaceError::InUse { run: run.to_string(), pid });
             }
-            if p.others_alive.is_empty() {
-                remove_namespace(run);
+            // Live processes other than monitors are a dead world's agents:
+            // they exit within a second. A monitor waiting for the run to
+            // start stays and is welcome (its files must not be removed).
+            let monitors = presence(&config, MONITOR_NODE);
+            if monitors.others_alive.is_empty() {
+                if monitors.alive.is_empty() {
+                    remove_namespace(run);
+                }
                 break;
             }
-            // Agents of a dead world exit within a second; a monitor waiting
-            // for the run to start stays and is welcome.
             if start.elapsed() > STALE_GRACE {
                 break;
             }
             std::thread::sleep(Duration::from_millis(20));
-            if presence(&config, WORLD_NODE).alive.is_empty()
-                && presence(&config, "").others_alive.iter().all(|&pid| is_waiting_monitor(&config, pid))
-            {
-                break;
-            }
         }
         let node = NodeBuilder::new()
             .name(&WORLD_NODE.try_into().map_err(|e| ipc_err(format!("{e:?}")))?)
@@ -104,9 +102,4 @@ impl Namespace {
             std::thread::sleep(Duration::from_millis(10));
         }
     }
-}
-
-/// A monitor started before the world (it waits for the run to appear).
-fn is_waiting_monitor(config: &Config, pid: u32) -> bool {
-    presence(config, safeswarm_interfaces::naming::MONITOR_NODE).alive.contains(&pid)
 }

@@ -84,6 +84,15 @@ struct Slot {
     greeted: bool,
 }
 
+/// A command that ends its agent's or the run's normal course.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Bad {
+    /// Non-finite values: the agent lies (fault, fallback).
+    NonFinite,
+    /// The agent's control could not be computed: a runaway (stops the run).
+    ControlError,
+}
+
 /// What ended the tick loop early.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Stop {
@@ -364,7 +373,7 @@ impl<'a> Loop<'a> {
                 }
                 // Poll every pending subscriber: cheap (shared memory), and
                 // immune to a lost wake-up.
-                let mut runaway = None;
+                let mut bad = None;
                 pending.retain(|&i| {
                     let sub = &self.ports.agents[i].command;
                     while let Ok(Some(s)) = sub.receive() {
@@ -381,7 +390,7 @@ impl<'a> Loop<'a> {
                                 if !c.is_finite() {
                                     self.verifier.rejected();
                                     entry_flags[i] |= flags::REJECTED;
-                                    runaway.get_or_insert((i, "nan"));
+                                    bad.get_or_insert((i, Bad::NonFinite));
                                     continue;
                                 }
                                 let arrived = now_ns();
@@ -395,7 +404,7 @@ impl<'a> Loop<'a> {
                                 return false;
                             }
                             Some(CommandStatus::ControlError) if c.tick == k => {
-                                runaway = Some((i, "control"));
+                                bad = Some((i, Bad::ControlError));
                                 return false;
                             }
                             Some(_) if c.tick < k => self.verifier.stale(),
@@ -407,8 +416,8 @@ impl<'a> Loop<'a> {
                     }
                     true
                 });
-                if let Some((i, why)) = runaway {
-                    if why == "control" {
+                if let Some((i, why)) = bad {
+                    if why == Bad::ControlError {
                         self.verifier.runaway(k, i, "the agent's control could not be computed (non-finite)".into());
                         stop = Stop::Runaway;
                         break 'ticks;
@@ -455,9 +464,11 @@ impl<'a> Loop<'a> {
                     }
                 }
             }
-            if !realtime || pending.len() < n {
-                self.timing.run.round_trip.push(last_in.saturating_sub(published) as f64 / 1e3);
+            // A tick with missing commands took at least until the world gave up.
+            if !pending.is_empty() {
+                last_in = now_ns();
             }
+            self.timing.run.round_trip.push(last_in.saturating_sub(published) as f64 / 1e3);
             let integrate_start = now_ns();
             // Misses and hangs.
             for &i in &pending {
@@ -482,16 +493,8 @@ impl<'a> Loop<'a> {
                 let s = &mut self.slots[i];
                 if let Some(c) = got[i] {
                     let u = c.u();
-                    let norm = u.norm();
-                    if !(norm <= scenario.runaway_control_norm) {
-                        self.verifier.runaway(
-                            k,
-                            i,
-                            format!(
-                                "‖u‖ = {norm:.4e} exceeds runaway_control_norm = {:e}",
-                                scenario.runaway_control_norm
-                            ),
-                        );
+                    if let Some(detail) = scenario.runaway(&u) {
+                        self.verifier.runaway(k, i, detail);
                         stop = Stop::Runaway;
                         break 'ticks;
                     }
@@ -538,7 +541,7 @@ impl<'a> Loop<'a> {
                 r.write_tick(&frame, record)?;
             }
             self.publish_truth(&truth, &controls, &nominal, &entry_flags, k, t, TruthKind::Tick, last_in - published);
-            progress.set(k, || format!("{} misses", self.verifier.summary(0.0).deadline_misses));
+            progress.set(k, || format!("{} misses", self.verifier.current().deadline_misses));
             if stop == Stop::Fallback || k == ticks {
                 break;
             }
@@ -595,7 +598,9 @@ impl<'a> Loop<'a> {
         }
     }
 
-    /// Respawns dead agents; they rejoin at the next tick.
+    /// Respawns dead agents. In lockstep the world waits (up to the connect
+    /// timeout) for the new process's hello, so it rejoins at the next tick
+    /// however slow its start; in real time it rejoins when it answers.
     fn restart_dead(&mut self, k: u64) {
         for i in 0..self.n {
             if self.slots[i].health == Health::Dead && self.children.pid(i).is_none() {
@@ -613,11 +618,45 @@ impl<'a> Loop<'a> {
                             agents: vec![i],
                             detail,
                         });
+                        if self.o.mode == Mode::Lockstep && self.await_hello(i) {
+                            self.slots[i].health = Health::Ok;
+                            let detail = format!("agent {i} (restarted) connected; it rejoins at tick {}", k + 1);
+                            eprintln!("world: tick {k}: {detail}");
+                            self.verifier.fault(Event {
+                                tick: k,
+                                t: k as f64 * self.scenario.dt,
+                                kind: "agent_recovered",
+                                agents: vec![i],
+                                detail,
+                            });
+                        }
                     }
                     Err(e) => eprintln!("world: tick {k}: restarting agent {i} failed: {e}"),
                 }
             }
         }
+    }
+
+    /// Blocks on agent i's command event until its hello arrives, its
+    /// process exits, or the connect timeout passes.
+    fn await_hello(&mut self, i: usize) -> bool {
+        let start = Instant::now();
+        while start.elapsed() < self.o.connect_timeout {
+            // The new process reads the static data from history, which is
+            // delivered on the world's next connection update.
+            let _ = self.ports.info.update_connections();
+            let a = &self.ports.agents[i];
+            let _ = a.done.timed_wait(|_| {}, POLL);
+            while let Ok(Some(s)) = a.command.receive() {
+                if s.status == CommandStatus::Hello as u32 && s.hash == self.hash {
+                    return true;
+                }
+            }
+            if self.children.exited(i).is_some() {
+                return false;
+            }
+        }
+        false
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -735,6 +774,7 @@ impl<'a> Loop<'a> {
             }
             if !pending.is_empty() {
                 self.timing.floor_misses += 1;
+                last_in = now_ns();
             }
             st.round_trip.push(last_in.saturating_sub(published) as f64 / 1e3);
         }
