@@ -5,13 +5,12 @@
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::node::NodeBuilder;
 use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
 use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{Neighbor, Perception};
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{Command, CommandStatus, RunInfo, Sensing, SensingKind};
-use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, presence};
+use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, create_node, presence};
 use safeswarm_interfaces::run_info::{injection, scenario_of};
 use safeswarm_interfaces::services::{self, Access};
 use safeswarm_interfaces::{RunName, Scenario};
@@ -104,11 +103,8 @@ pub fn run(
         .map_err(|e| AgentError::Ipc { agent: id, what: "creating the sensing log", detail: e.to_string() })?;
     let config = run.config()?;
     let node_name = agent_node(id);
-    let node = NodeBuilder::new()
-        .name(&node_name.as_str().try_into().map_err(|e| ipc(id, "naming the node")(&e))?)
-        .config(&config)
-        .create::<ipc::Service>()
-        .map_err(|e| ipc(id, "creating the node")(&e))?;
+    let name = node_name.as_str().try_into().map_err(|e| ipc(id, "naming the node")(&e))?;
+    let node = create_node(run, &config, &name).map_err(|e| ipc(id, "creating the node")(&e))?;
 
     let (info, scenario) = static_data(&node, run, id)?;
     let n = scenario.system.n_agents();

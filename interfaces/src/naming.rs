@@ -115,6 +115,38 @@ impl std::fmt::Display for RunName {
     }
 }
 
+/// How many times [`create_node`] tries before it gives up.
+pub const NODE_CREATE_ATTEMPTS: u32 = 20;
+
+/// Creates node `name` in the run's namespace.
+///
+/// Runs share the parent directory `$TMPDIR/safeswarm-iox2`, which a world
+/// ending its run removes when it is empty ([`remove_namespace`]). A node of
+/// another run created at that instant finds its directory gone and iceoryx2
+/// reports `InternalError`; so the run's directory is made first and the
+/// creation is retried, [`NODE_CREATE_ATTEMPTS`] times 5 ms apart.
+///
+/// # Errors
+/// iceoryx2 fails on every attempt (the last failure is returned).
+pub fn create_node(
+    run: &RunName,
+    config: &Config,
+    name: &iceoryx2::prelude::NodeName,
+) -> Result<iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>, iceoryx2::node::NodeCreationFailure> {
+    let mut attempt = 1;
+    loop {
+        let _ = std::fs::create_dir_all(run.root_dir());
+        match iceoryx2::node::NodeBuilder::new().name(name).config(config).create::<iceoryx2::prelude::ipc::Service>() {
+            Ok(node) => return Ok(node),
+            Err(e) if attempt >= NODE_CREATE_ATTEMPTS => return Err(e),
+            Err(_) => {
+                attempt += 1;
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+        }
+    }
+}
+
 /// Node name of the world.
 pub const WORLD_NODE: &str = "world";
 /// Node name of a monitor.

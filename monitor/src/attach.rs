@@ -6,12 +6,11 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use iceoryx2::node::NodeBuilder;
 use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
 use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{AgentState, Vec3};
 use safeswarm_interfaces::messages::{RunInfo, TruthKind, flags};
-use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, presence};
+use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence};
 use safeswarm_interfaces::run_info::scenario_of;
 use safeswarm_interfaces::services::{self, Access};
 use safeswarm_interfaces::{RunName, Scenario};
@@ -129,11 +128,8 @@ fn ipc<E: std::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> AttachError 
 pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
     let start = Instant::now();
     let config = o.run.config()?;
-    let node = NodeBuilder::new()
-        .name(&MONITOR_NODE.try_into().map_err(ipc("naming the node"))?)
-        .config(&config)
-        .create::<ipc::Service>()
-        .map_err(ipc("creating the node"))?;
+    let name = MONITOR_NODE.try_into().map_err(ipc("naming the node"))?;
+    let node = create_node(&o.run, &config, &name).map_err(ipc("creating the node"))?;
     let (info, info_sub) = loop {
         if let Ok(s) = services::info(&node, &o.run, Access::Open) {
             let sub = s.subscriber_builder().create().map_err(ipc("subscribing to info"))?;

@@ -5,10 +5,10 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
-use iceoryx2::node::{Node, NodeBuilder};
+use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc;
 use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, presence, remove_namespace};
+use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence, remove_namespace};
 
 /// How long a new world waits for the leftover processes of a dead world's
 /// run (agents, monitors) to notice and exit before it gives up.
@@ -75,11 +75,9 @@ impl Namespace {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
-        let node = NodeBuilder::new()
-            .name(&WORLD_NODE.try_into().map_err(|e| ipc_err(format!("{e:?}")))?)
-            .config(&config)
-            .create::<ipc::Service>()
-            .map_err(|e| ipc_err(format!("creating the world's node: {e:?}")))?;
+        let name = WORLD_NODE.try_into().map_err(|e| ipc_err(format!("{e:?}")))?;
+        let node =
+            create_node(run, &config, &name).map_err(|e| ipc_err(format!("creating the world's node: {e:?}")))?;
         let _ = node.try_cleanup_dead_nodes();
         Ok((Self { run: run.clone(), config }, node))
     }
