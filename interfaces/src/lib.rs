@@ -6,6 +6,7 @@ pub mod capacity;
 pub mod clock;
 pub mod messages;
 pub mod naming;
+pub mod rt;
 pub mod run_info;
 pub mod scenario;
 pub mod services;

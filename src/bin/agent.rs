@@ -24,6 +24,12 @@ struct Cli {
     /// Log every received entity and its distance (tests): FILE.csv.
     #[arg(long, hide = true)]
     sensing_log: Option<std::path::PathBuf>,
+    /// Ask for SCHED_FIFO and locked memory (`world stress --rt`).
+    #[arg(long, hide = true)]
+    rt: bool,
+    /// With --rt: the CPUs to run on, e.g. 1,3.
+    #[arg(long, hide = true, value_delimiter = ',')]
+    rt_cpus: Vec<usize>,
 }
 
 fn main() -> ExitCode {
@@ -35,6 +41,12 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if cli.rt {
+        let g = safeswarm_interfaces::rt::request(safeswarm_interfaces::rt::AGENT_PRIORITY, &cli.rt_cpus);
+        for r in &g.refused {
+            eprintln!("agent {}: warning: real time: {r}", cli.id);
+        }
+    }
     match run(&name, cli.id, cli.inject, cli.sensing_log.as_deref()) {
         Ok(Exit::Stopped | Exit::Interrupted) => ExitCode::SUCCESS,
         Ok(Exit::WorldGone) => {

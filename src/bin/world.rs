@@ -14,7 +14,7 @@ use safeswarm_interfaces::run_info::Overrides;
 use safeswarm_interfaces::state_file::Instant;
 use safeswarm_world::outcome::{EXIT_RUNTIME, EXIT_USAGE};
 use safeswarm_world::runtime::{self, MultiOptions};
-use safeswarm_world::{Outcome, check, eval, inprocess};
+use safeswarm_world::{Outcome, check, eval, inprocess, stress};
 
 #[derive(Parser)]
 #[command(name = "world", version, about = "The safeswarm world: truth, integration, sensing, and launching runs")]
@@ -29,6 +29,14 @@ enum Mode {
     Lockstep,
     /// A fixed tick rate; late commands are replaced by the last one.
     Realtime,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+enum Jitter {
+    /// Uniform on [0, J].
+    Uniform,
+    /// Pareto, shape 2, scale J/2 (mean J), capped at 100 J.
+    Pareto,
 }
 
 #[derive(Subcommand)]
@@ -86,6 +94,48 @@ enum Command {
         /// Agents log every entity they receive into DIR/agent-I.csv (tests).
         #[arg(long, hide = true)]
         sensing_log_dir: Option<PathBuf>,
+    },
+    /// Stress the controller's timing: the real processes at a fixed rate, with
+    /// injected agent delay (exit 0 clean, 3 violation, 4 degraded).
+    Stress {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Tick rate [Hz]; the scenario's dt becomes 1/rate unless --dt is given.
+        #[arg(long)]
+        rate_hz: f64,
+        /// Scale the scenario's generated placement to N agents.
+        #[arg(long)]
+        agents: Option<usize>,
+        /// Injected fixed compute delay per agent and tick [µs]; a list (0,100,500) sweeps.
+        #[arg(long, value_delimiter = ',', default_value = "0")]
+        delay_us: Vec<f64>,
+        /// Injected jitter scale [µs], drawn per agent and tick.
+        #[arg(long, default_value_t = 0.0)]
+        jitter_us: f64,
+        /// Jitter distribution: uniform on [0, J], or pareto (shape 2, scale J/2: mean J, heavy tail, capped at 100 J).
+        #[arg(long, value_enum, default_value_t = Jitter::Uniform)]
+        jitter: Jitter,
+        /// Seed of the jitter (agent i draws from SEED + i).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Override the scenario's duration [s].
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Override dt [s] (default 1/rate).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Length of the raw iceoryx2 floor measured before each run [s] (default: as long as the run; 0: none).
+        #[arg(long)]
+        floor_s: Option<f64>,
+        /// Ask for SCHED_FIFO, locked memory and CPU affinity for every process (a warning where refused).
+        #[arg(long)]
+        rt: bool,
+        /// Print the report as JSON on stdout (one object; a sweep: the rows under "rows").
+        #[arg(long)]
+        json: bool,
+        /// Name scoping every iceoryx2 service (default: stress-SCENARIO).
+        #[arg(long)]
+        run_name: Option<String>,
     },
     /// Validate a scenario and estimate the κ that Assumption 1 needs.
     Check {
@@ -213,6 +263,60 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             };
             report(&summ, outcome, summary.as_ref())
         }
+        Command::Stress {
+            scenario,
+            rate_hz,
+            agents,
+            delay_us,
+            jitter_us,
+            jitter,
+            seed,
+            duration,
+            dt,
+            floor_s,
+            rt,
+            json,
+            run_name,
+        } => {
+            let mut o = stress::StressOptions {
+                run: RunName::from_scenario("stress"),
+                rate_hz,
+                dt,
+                agents,
+                duration,
+                delays_us: delay_us,
+                jitter_us,
+                jitter: match jitter {
+                    Jitter::Uniform => messages::JitterKind::Uniform,
+                    Jitter::Pareto => messages::JitterKind::Pareto,
+                },
+                seed,
+                floor_s,
+                rt,
+                progress: std::io::stderr().is_terminal(),
+                exe_dir: None,
+            };
+            stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
+            let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;
+            o.run = match &run_name {
+                Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
+                None => RunName::from_scenario(&format!("stress-{}", sc.name)),
+            };
+            let settings = o.delays_us.len();
+            let report = stress::stress(&sc, &o, |k, d| {
+                eprintln!("world stress: setting {}/{settings}: delay {d} µs, jitter {jitter_us} µs", k + 1);
+            })?;
+            if json {
+                let text = match report.rows.as_slice() {
+                    [one] => serde_json::to_string_pretty(one)?,
+                    _ => serde_json::to_string_pretty(&report)?,
+                };
+                println!("{text}");
+            } else {
+                print_stress(&report);
+            }
+            Ok(report.outcome().into())
+        }
         Command::Check { scenario, speed_bound, json } => {
             if !(speed_bound > 0.0 && speed_bound.is_finite()) {
                 return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
@@ -327,5 +431,69 @@ fn print_timing(t: &runtime::Timing) {
                 t.floor_misses
             );
         }
+    }
+}
+
+/// The stress report for people: one row per setting, then each setting's
+/// stages, per-agent misses and real-time grants.
+fn print_stress(r: &stress::StressReport) {
+    println!("{}: stress at {} Hz, {} agents", r.scenario_name, r.rows[0].rate_hz, r.rows[0].agents);
+    println!("{}", stress::TABLE_HEADER);
+    for row in &r.rows {
+        println!("{}", stress::table_row(row));
+    }
+    for row in &r.rows {
+        println!("\ndelay {} µs (jitter {} µs, {}), stages [µs]:", row.delay_us, row.jitter_us, row.jitter);
+        let s = &row.stages;
+        let lines = [
+            ("round trip", &s.round_trip),
+            ("sense delivery", &s.sense_delivery),
+            ("agent compute", &s.agent_compute),
+            ("command delivery", &s.command_delivery),
+            ("integration", &s.integration),
+            ("tick lateness", &s.tick_lateness),
+            ("tick-to-tick jitter", &s.tick_jitter),
+        ];
+        for (what, p) in lines {
+            println!(
+                "  {what:>20}: p50 {:8.1} p90 {:8.1} p99 {:8.1} p99.9 {:8.1} max {:8.1}",
+                p.p50, p.p90, p.p99, p.p999, p.max
+            );
+        }
+        if let Some(f) = &row.floor {
+            let p = &f.stages.round_trip;
+            println!(
+                "  {:>20}: p50 {:8.1} p90 {:8.1} p99 {:8.1} p99.9 {:8.1} max {:8.1} ({} ticks, {} over the period)",
+                "raw iceoryx2 floor", p.p50, p.p90, p.p99, p.p999, p.max, f.ticks, f.misses
+            );
+        }
+        println!(
+            "  misses: {} of {} agent-ticks ({:.3} %); per agent {:?}",
+            row.misses.total,
+            row.misses.agent_ticks,
+            100.0 * row.misses.fraction,
+            row.misses.per_agent
+        );
+        if let Some(rt) = &row.rt {
+            let w = &rt.world;
+            println!(
+                "  real time: world {} priority {} on CPUs {:?}, {} KiB locked",
+                w.policy, w.priority, w.cpus, w.locked_kib
+            );
+            for (i, a) in rt.agents.iter().enumerate() {
+                println!(
+                    "             agent {i} {} priority {} on CPUs {:?}, {} KiB locked",
+                    a.policy, a.priority, a.cpus, a.locked_kib
+                );
+            }
+            for refused in &w.refused {
+                println!("  refused: {refused}");
+            }
+        }
+        println!("  verdict: {}", row.summary.verdict);
+    }
+    match r.first_unsafe_delay_us {
+        Some(d) => println!("\nsafety or the certificate first broke at an injected delay of {d} µs"),
+        None => println!("\nsafety and the certificate held at every setting"),
     }
 }

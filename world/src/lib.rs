@@ -7,6 +7,7 @@ pub mod eval;
 pub mod inprocess;
 pub mod outcome;
 pub mod runtime;
+pub mod stress;
 pub mod truth;
 
 pub use outcome::Outcome;

@@ -23,6 +23,9 @@ pub struct Children {
     injections: Vec<Option<String>>,
     /// Directory for the agents' sensing logs (tests).
     pub sensing_log_dir: Option<PathBuf>,
+    /// Real time (`--rt`): agent i asks for `SCHED_FIFO`, locked memory and
+    /// these CPUs.
+    pub agent_rt: Option<Vec<Vec<usize>>>,
 }
 
 fn signal(child: &Child, sig: i32) {
@@ -43,6 +46,7 @@ impl Children {
             monitor: None,
             injections,
             sensing_log_dir: None,
+            agent_rt: None,
         }
     }
 
@@ -57,6 +61,13 @@ impl Children {
         // A fault is committed once: a restarted agent is healthy.
         if let Some(f) = self.injections.get_mut(i).and_then(Option::take) {
             cmd.arg("--inject").arg(f);
+        }
+        if let Some(cpus) = self.agent_rt.as_ref().and_then(|c| c.get(i)) {
+            cmd.arg("--rt");
+            if !cpus.is_empty() {
+                let list: Vec<String> = cpus.iter().map(ToString::to_string).collect();
+                cmd.arg("--rt-cpus").arg(list.join(","));
+            }
         }
         if let Some(d) = &self.sensing_log_dir {
             cmd.arg("--sensing-log").arg(d.join(format!("agent-{i}.csv")));

@@ -17,7 +17,7 @@ pub use namespace::{Namespace, NamespaceError};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::run_info::{Injection, Overrides};
-pub use ticks::{Stages, Timing, run_multi_process};
+pub use ticks::{RtReport, Stages, Timing, run_multi_process};
 pub use timer::DeadlineTimer;
 
 /// How long the world waits for every agent to connect by default.
@@ -64,6 +64,9 @@ pub struct MultiOptions {
     pub floor_ticks: u64,
     /// Agents log what they receive here (tests).
     pub sensing_log_dir: Option<PathBuf>,
+    /// Ask for real-time scheduling, locked memory and CPU placement for the
+    /// world and every agent (`stress --rt`).
+    pub rt: bool,
 }
 
 impl MultiOptions {
@@ -92,6 +95,7 @@ impl MultiOptions {
             exe_dir,
             floor_ticks: 0,
             sensing_log_dir: None,
+            rt: false,
         }
     }
 }

@@ -10,13 +10,13 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::{CallbackProgression, WaitSetAttachmentId, WaitSetBuilder, ipc};
 use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{Neighbor, Vec3};
-use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::clock::{now_ns, sleep_until_ns};
 use safeswarm_interfaces::messages::{
     Command, CommandStatus, Mode, Sensing, SensingKind, TruthEntry, TruthHeader, TruthKind, flags,
 };
 use safeswarm_interfaces::run_info::run_info;
 use safeswarm_interfaces::scenario::Fallback;
+use safeswarm_interfaces::{Scenario, rt};
 use safeswarm_monitor::record::Recorder;
 use safeswarm_monitor::summary::{Event, Percentiles};
 use safeswarm_monitor::{Frame, Summary, Verifier};
@@ -29,6 +29,9 @@ use super::{HUNG_AFTER_MISSES, MultiOptions};
 use crate::inprocess::Progress;
 use crate::outcome::Outcome;
 use crate::truth::Truth;
+
+/// Ticks whose publication times are kept to time late commands.
+const PUBLISHED_RING: usize = 64;
 
 /// Longest single WaitSet wait: children are checked for death at least
 /// this often.
@@ -52,6 +55,16 @@ pub struct Stages {
     pub tick_lateness: Vec<f64>,
 }
 
+impl Stages {
+    /// The three agent stages of one command: sensing sent at `sense_sent`,
+    /// received back at `arrived` [ns on the shared monotonic clock].
+    fn record_agent_stages(&mut self, c: &Command, sense_sent: u64, arrived: u64) {
+        self.sense_delivery.push(c.received_ns.saturating_sub(sense_sent) as f64 / 1e3);
+        self.agent_compute.push(c.sent_ns.saturating_sub(c.received_ns) as f64 / 1e3);
+        self.command_delivery.push(arrived.saturating_sub(c.sent_ns) as f64 / 1e3);
+    }
+}
+
 /// Timing of a run: the run's stages and, when asked for, the raw floor.
 #[derive(Debug, Clone, Default)]
 pub struct Timing {
@@ -61,6 +74,18 @@ pub struct Timing {
     pub floor: Option<Stages>,
     /// Ticks of the floor whose round trip exceeded the period.
     pub floor_misses: u64,
+    /// With `rt`: what the world and each agent were granted.
+    pub rt: Option<RtReport>,
+}
+
+/// The real-time scheduling the processes of a run hold, read back from the
+/// kernel once every agent has connected.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct RtReport {
+    /// The world.
+    pub world: rt::Grant,
+    /// Agent i (`refused` stays empty: agents print their own refusals).
+    pub agents: Vec<rt::Grant>,
 }
 
 /// Health of one agent as the world sees it.
@@ -133,6 +158,15 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
     faults.resize(n, None);
     let mut children = Children::new(&o.exe_dir, &o.run, n, faults);
     children.sensing_log_dir.clone_from(&o.sensing_log_dir);
+    let world_rt = o.rt.then(|| {
+        let (world_cpus, agent_cpus) = rt::placement(&rt::available_cpus(), n);
+        children.agent_rt = Some(agent_cpus);
+        let g = rt::request(rt::WORLD_PRIORITY, &world_cpus);
+        for r in &g.refused {
+            eprintln!("world: warning: real time: {r}");
+        }
+        g
+    });
     if let Some(summary) = &o.monitor {
         children.spawn_monitor(summary.as_deref())?;
     }
@@ -140,7 +174,10 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
         children.spawn_agent(i)?;
     }
 
-    let result = Loop::new(scenario, o, &ports, &mut children, info.hash, rate_hz).and_then(|mut l| l.run(start));
+    let result = Loop::new(scenario, o, &ports, &mut children, info.hash, rate_hz).and_then(|mut l| {
+        l.timing.rt = world_rt.map(|world| RtReport { world, agents: Vec::new() });
+        l.run(start)
+    });
 
     // Teardown, whatever happened: stop the agents, end the monitors' view.
     for a in &ports.agents {
@@ -297,6 +334,10 @@ impl<'a> Loop<'a> {
             }
         }
 
+        if let Some(r) = self.timing.rt.as_mut() {
+            r.agents = (0..self.n).map(|i| self.children.pid(i).map(rt::inspect).unwrap_or_default()).collect();
+        }
+
         // The raw floor first, on the same processes and ports.
         if self.o.floor_ticks > 0 {
             let floor = self.floor(&mut wait, &mut woken, &mut timer_fired, &mut interrupted, &timer)?;
@@ -312,6 +353,11 @@ impl<'a> Loop<'a> {
         let mut controls = vec![Vec3::zeros(); n];
         let mut nominal = vec![Vec3::zeros(); n];
         let mut got: Vec<Option<Command>> = vec![None; n];
+        // Real time: the newest valid command for an earlier tick that
+        // arrived during this one. It becomes the agent's last command.
+        let mut late: Vec<Option<Command>> = vec![None; n];
+        // When each recent tick's sensing went out, for the stages of late commands.
+        let mut published_at = [0u64; PUBLISHED_RING];
         let mut entry_flags = vec![0u32; n];
         let mut progress = Progress::new(ticks, self.o.progress);
         let realtime = self.o.mode == Mode::Realtime;
@@ -330,8 +376,10 @@ impl<'a> Loop<'a> {
             let _ = self.ports.info.update_connections();
             // Sense and publish.
             let published = now_ns();
+            published_at[(k % PUBLISHED_RING as u64) as usize] = published;
             for i in 0..n {
                 got[i] = None;
+                late[i] = None;
                 entry_flags[i] = 0;
                 if self.slots[i].health == Health::Dead {
                     continue;
@@ -395,17 +443,23 @@ impl<'a> Loop<'a> {
                                 }
                                 let arrived = now_ns();
                                 last_in = last_in.max(arrived);
-                                let sense_sent = published;
-                                let st = &mut self.timing.run;
-                                st.sense_delivery.push(c.received_ns.saturating_sub(sense_sent) as f64 / 1e3);
-                                st.agent_compute.push(c.sent_ns.saturating_sub(c.received_ns) as f64 / 1e3);
-                                st.command_delivery.push(arrived.saturating_sub(c.sent_ns) as f64 / 1e3);
+                                self.timing.run.record_agent_stages(&c, published, arrived);
                                 got[i] = Some(c);
                                 return false;
                             }
                             Some(CommandStatus::ControlError) if c.tick == k => {
                                 bad = Some((i, Bad::ControlError));
                                 return false;
+                            }
+                            Some(CommandStatus::Ok) if c.tick < k => {
+                                self.verifier.stale();
+                                if realtime && c.is_finite() && late[i].is_none_or(|l| l.tick < c.tick) {
+                                    if k - c.tick < PUBLISHED_RING as u64 {
+                                        let sense_sent = published_at[(c.tick % PUBLISHED_RING as u64) as usize];
+                                        self.timing.run.record_agent_stages(&c, sense_sent, now_ns());
+                                    }
+                                    late[i] = Some(c);
+                                }
                             }
                             Some(_) if c.tick < k => self.verifier.stale(),
                             _ => {
@@ -475,7 +529,8 @@ impl<'a> Loop<'a> {
                 if realtime {
                     let s = &mut self.slots[i];
                     s.misses += 1;
-                    s.consecutive_misses += 1;
+                    // A late answer is a miss, not silence.
+                    s.consecutive_misses = if late[i].is_some() { 0 } else { s.consecutive_misses + 1 };
                     entry_flags[i] |= flags::MISSED;
                     self.verifier.deadline_miss(i);
                     if s.consecutive_misses >= HUNG_AFTER_MISSES {
@@ -491,7 +546,7 @@ impl<'a> Loop<'a> {
             // Controls: the new command, the last one, or the fallback.
             for i in 0..n {
                 let s = &mut self.slots[i];
-                if let Some(c) = got[i] {
+                if let Some(c) = got[i].or(if s.health == Health::Ok { late[i] } else { None }) {
                     let u = c.u();
                     if let Some(detail) = scenario.runaway(&u) {
                         self.verifier.runaway(k, i, detail);
@@ -760,9 +815,7 @@ impl<'a> Loop<'a> {
                         if s.tick == k {
                             let arrived = now_ns();
                             last_in = last_in.max(arrived);
-                            st.sense_delivery.push(s.received_ns.saturating_sub(published) as f64 / 1e3);
-                            st.agent_compute.push(s.sent_ns.saturating_sub(s.received_ns) as f64 / 1e3);
-                            st.command_delivery.push(arrived.saturating_sub(s.sent_ns) as f64 / 1e3);
+                            st.record_agent_stages(&s, published, arrived);
                             done = true;
                         }
                     }

@@ -1,0 +1,146 @@
+//! Real-time scheduling for `world stress --rt`: `SCHED_FIFO`, locked memory
+//! and CPU affinity. Each is asked for, and what the OS granted is read back
+//! from the kernel (never assumed), so a report can say it.
+
+use serde::Serialize;
+
+/// `SCHED_FIFO` priority of the world (its loop keeps the clock).
+pub const WORLD_PRIORITY: i32 = 20;
+/// `SCHED_FIFO` priority of an agent: below the world's, so the world's
+/// deadline handling preempts agent compute.
+pub const AGENT_PRIORITY: i32 = 10;
+
+/// What one process asked for and what it got.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct Grant {
+    /// The scheduling policy in force: `"SCHED_FIFO"`, `"SCHED_OTHER"`, ….
+    pub policy: String,
+    /// Its static priority (0 for the normal policies).
+    pub priority: i32,
+    /// The CPUs the process may run on.
+    pub cpus: Vec<usize>,
+    /// Locked memory [KiB] (`VmLck` of `/proc/PID/status`).
+    pub locked_kib: u64,
+    /// What was asked for and refused, one line each (empty: all granted).
+    pub refused: Vec<String>,
+}
+
+/// Asks, for the calling process, for `SCHED_FIFO` at `priority`, all its
+/// memory locked (`mlockall(MCL_CURRENT | MCL_FUTURE)`), and the CPUs `cpus`
+/// (none: unchanged). Refusals are collected, not fatal.
+#[must_use]
+pub fn request(priority: i32, cpus: &[usize]) -> Grant {
+    let mut refused = Vec::new();
+    let errno = || std::io::Error::last_os_error();
+    if !cpus.is_empty() {
+        // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET write into it.
+        let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+        for &c in cpus {
+            // SAFETY: `set` is a valid cpu_set_t; CPU_SET ignores out-of-range CPUs.
+            unsafe { libc::CPU_SET(c, &mut set) };
+        }
+        // SAFETY: pid 0 is the calling thread's process; `set` is valid for its size.
+        if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &raw const set) } != 0 {
+            refused.push(format!("CPU affinity {cpus:?}: {}", errno()));
+        }
+    }
+    // SAFETY: mlockall takes flags only.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+        refused.push(format!("locked memory (mlockall): {} (see `ulimit -l`)", errno()));
+    }
+    let param = libc::sched_param { sched_priority: priority };
+    // SAFETY: pid 0 is the calling process; `param` is a valid sched_param.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &raw const param) } != 0 {
+        refused.push(format!("SCHED_FIFO priority {priority}: {} (needs CAP_SYS_NICE or `ulimit -r`)", errno()));
+    }
+    let mut g = inspect(std::process::id());
+    g.refused = refused;
+    g
+}
+
+/// What process `pid` holds now: policy, priority, CPUs and locked memory.
+/// Fields the kernel will not tell stay at their defaults.
+#[must_use]
+pub fn inspect(pid: u32) -> Grant {
+    let pid_t = pid as libc::pid_t;
+    // SAFETY: sched_getscheduler takes a pid and returns a policy or -1.
+    let policy = unsafe { libc::sched_getscheduler(pid_t) };
+    let mut param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: `param` is a valid, writable sched_param.
+    let priority = if unsafe { libc::sched_getparam(pid_t, &raw mut param) } == 0 { param.sched_priority } else { 0 };
+    // SAFETY: cpu_set_t is plain data, written by sched_getaffinity.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    // SAFETY: `set` is valid and writable for its size.
+    let cpus = if unsafe { libc::sched_getaffinity(pid_t, std::mem::size_of::<libc::cpu_set_t>(), &raw mut set) } == 0 {
+        // SAFETY: `set` was filled by the kernel; CPU_ISSET only reads it.
+        (0..libc::CPU_SETSIZE as usize).filter(|&c| unsafe { libc::CPU_ISSET(c, &set) }).collect()
+    } else {
+        Vec::new()
+    };
+    Grant { policy: policy_name(policy).into(), priority, cpus, locked_kib: locked_kib(pid), refused: Vec::new() }
+}
+
+fn policy_name(policy: i32) -> &'static str {
+    match policy & !libc::SCHED_RESET_ON_FORK {
+        libc::SCHED_OTHER => "SCHED_OTHER",
+        libc::SCHED_FIFO => "SCHED_FIFO",
+        libc::SCHED_RR => "SCHED_RR",
+        libc::SCHED_BATCH => "SCHED_BATCH",
+        libc::SCHED_IDLE => "SCHED_IDLE",
+        -1 => "unknown (process gone?)",
+        _ => "other",
+    }
+}
+
+fn locked_kib(pid: u32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmLck:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+/// The CPUs this process may use now, in order.
+#[must_use]
+pub fn available_cpus() -> Vec<usize> {
+    inspect(std::process::id()).cpus
+}
+
+/// The default placement on `cpus`: the world alone on the first CPU, the
+/// agents round-robin over the others (over all of them when there is one).
+/// Returns the world's CPU set and agent i's.
+#[must_use]
+pub fn placement(cpus: &[usize], n_agents: usize) -> (Vec<usize>, Vec<Vec<usize>>) {
+    let Some((&first, rest)) = cpus.split_first() else {
+        return (Vec::new(), vec![Vec::new(); n_agents]);
+    };
+    let pool = if rest.is_empty() { std::slice::from_ref(&first) } else { rest };
+    (vec![first], (0..n_agents).map(|i| vec![pool[i % pool.len()]]).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inspects_the_calling_process() {
+        let g = inspect(std::process::id());
+        assert!(!g.policy.is_empty() && g.policy != "unknown (process gone?)");
+        assert!(!g.cpus.is_empty(), "a running process runs on some CPU");
+    }
+
+    #[test]
+    fn placement_keeps_the_world_alone_when_it_can() {
+        let (w, a) = placement(&[0, 1], 3);
+        assert_eq!(w, vec![0]);
+        assert_eq!(a, vec![vec![1], vec![1], vec![1]]);
+        let (w, a) = placement(&[2, 5, 7], 4);
+        assert_eq!(w, vec![2]);
+        assert_eq!(a, vec![vec![5], vec![7], vec![5], vec![7]]);
+        let (w, a) = placement(&[3], 2);
+        assert_eq!((w, a), (vec![3], vec![vec![3], vec![3]]));
+    }
+}

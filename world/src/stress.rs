@@ -1,0 +1,409 @@
+//! `world stress SCENARIO --rate-hz HZ` (SPEC §5–§6): the real processes in
+//! real-time mode at a fixed rate, with injected agent compute delay and
+//! jitter, the raw iceoryx2 floor measured in the same run, and a report of
+//! the latency by stage, the deadline misses and whether safety held. A
+//! sweep over several delays gives one row per setting.
+
+use serde::Serialize;
+
+use safeswarm_interfaces::messages::{JitterKind, Mode};
+use safeswarm_interfaces::run_info::{Injection, Overrides};
+use safeswarm_interfaces::{RunName, Scenario};
+use safeswarm_monitor::Summary;
+use safeswarm_monitor::summary::Percentiles;
+
+use crate::outcome::Outcome;
+use crate::runtime::{self, MultiOptions, RtReport, Stages, Timing};
+
+/// What to stress.
+#[derive(Debug, Clone)]
+pub struct StressOptions {
+    /// Scopes every service of each run.
+    pub run: RunName,
+    /// Tick rate [Hz]; the scenario's dt becomes 1/rate unless `dt` is given.
+    pub rate_hz: f64,
+    /// Override the scenario's dt [s].
+    pub dt: Option<f64>,
+    /// Scale the scenario to N agents.
+    pub agents: Option<usize>,
+    /// Run length [s of simulated time] (default: the scenario's).
+    pub duration: Option<f64>,
+    /// The fixed injected delays, one run each [µs].
+    pub delays_us: Vec<f64>,
+    /// Jitter scale [µs].
+    pub jitter_us: f64,
+    /// Jitter distribution.
+    pub jitter: JitterKind,
+    /// Seed of the jitter (agent i draws from seed + i).
+    pub seed: u64,
+    /// Length of the raw floor before each run [s] (default: the run's
+    /// length, so the two have the same number of ticks; 0: none).
+    pub floor_s: Option<f64>,
+    /// Real-time scheduling for every process.
+    pub rt: bool,
+    /// Progress bar on a terminal.
+    pub progress: bool,
+    /// Directory of the `agent` binary (default: beside this executable).
+    pub exe_dir: Option<std::path::PathBuf>,
+}
+
+/// p50/p90/p99/p99.9/max of every stage [µs].
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct StageFigures {
+    /// Sensing published → every command back, per tick.
+    pub round_trip: Percentiles,
+    /// Sensing published → agent received it, per agent and tick.
+    pub sense_delivery: Percentiles,
+    /// Agent received → agent sent (control and injected delay).
+    pub agent_compute: Percentiles,
+    /// Agent sent → world received.
+    pub command_delivery: Percentiles,
+    /// The world's own work after the commands: validation, observation,
+    /// truth publication, integration, per tick.
+    pub integration: Percentiles,
+    /// How late each tick started against its schedule.
+    pub tick_lateness: Percentiles,
+    /// Tick-to-tick jitter of the loop: |start interval − period|.
+    pub tick_jitter: Percentiles,
+}
+
+impl StageFigures {
+    /// The percentiles of a run's samples.
+    #[must_use]
+    pub fn of(s: &Stages) -> Self {
+        let p = |v: &[f64]| Percentiles::of(&mut v.to_vec());
+        // Interval_k − period = lateness_k − lateness_(k−1).
+        let jitter: Vec<f64> = s.tick_lateness.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        Self {
+            round_trip: p(&s.round_trip),
+            sense_delivery: p(&s.sense_delivery),
+            agent_compute: p(&s.agent_compute),
+            command_delivery: p(&s.command_delivery),
+            integration: p(&s.integration),
+            tick_lateness: p(&s.tick_lateness),
+            tick_jitter: p(&jitter),
+        }
+    }
+}
+
+/// Deadline misses of a run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Misses {
+    /// Agent-ticks whose command came after the deadline.
+    pub total: u64,
+    /// Agent-ticks of the run.
+    pub agent_ticks: u64,
+    /// total / agent_ticks.
+    pub fraction: f64,
+    /// Per agent, 0-based in scenario order.
+    pub per_agent: Vec<u64>,
+}
+
+/// The raw floor: the same processes and fan-out answering at once.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Floor {
+    /// Ticks measured.
+    pub ticks: u64,
+    /// Ticks whose round trip exceeded the period.
+    pub misses: u64,
+    /// Its stages.
+    pub stages: StageFigures,
+}
+
+/// The run's round trip over the floor's, per percentile.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Ratio {
+    /// p50 ratio.
+    pub p50: f64,
+    /// p90 ratio.
+    pub p90: f64,
+    /// p99 ratio.
+    pub p99: f64,
+    /// p99.9 ratio.
+    pub p999: f64,
+    /// max ratio.
+    pub max: f64,
+}
+
+impl Ratio {
+    fn of(run: &Percentiles, floor: &Percentiles) -> Option<Self> {
+        let r = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
+        (floor.p50 > 0.0).then(|| Self {
+            p50: r(run.p50, floor.p50),
+            p90: r(run.p90, floor.p90),
+            p99: r(run.p99, floor.p99),
+            p999: r(run.p999, floor.p999),
+            max: r(run.max, floor.max),
+        })
+    }
+}
+
+/// One setting of a stress run and what it measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct StressRow {
+    /// Agents N.
+    pub agents: usize,
+    /// Tick rate [Hz].
+    pub rate_hz: f64,
+    /// Tick period [µs].
+    pub period_us: f64,
+    /// Injected fixed delay [µs].
+    pub delay_us: f64,
+    /// Injected jitter scale [µs].
+    pub jitter_us: f64,
+    /// `"uniform"` (on [0, J]) or `"pareto"` (shape 2, scale J/2, capped at 100 J).
+    pub jitter: &'static str,
+    /// Seed of the jitter.
+    pub seed: u64,
+    /// Every field of the run's summary (SPEC §6), `round_trip_us` among them.
+    #[serde(flatten)]
+    pub summary: Summary,
+    /// No collision, no constraint breach, no runaway.
+    pub safety_held: bool,
+    /// The certificate's margin stayed ≥ 0 (no certificate violation).
+    pub certificate_held: bool,
+    /// The run's exit code alone (0, 3 or 4).
+    pub exit_code: u8,
+    /// Deadline misses.
+    pub misses: Misses,
+    /// Every stage's percentiles [µs].
+    pub stages: StageFigures,
+    /// The raw floor measured just before, on the same processes.
+    pub floor: Option<Floor>,
+    /// Round trip over the floor's.
+    pub ratio_to_floor: Option<Ratio>,
+    /// Real-time scheduling granted (with `--rt`).
+    pub rt: Option<RtReport>,
+}
+
+/// A whole stress test: one row per delay.
+#[derive(Debug, Clone, Serialize)]
+pub struct StressReport {
+    /// The scenario's name.
+    pub scenario_name: String,
+    /// One per setting, in the order given.
+    pub rows: Vec<StressRow>,
+    /// The smallest injected delay at which safety or the certificate broke.
+    pub first_unsafe_delay_us: Option<f64>,
+}
+
+impl StressReport {
+    /// The worst outcome over the rows: violation, then degraded, then clean.
+    #[must_use]
+    pub fn outcome(&self) -> Outcome {
+        let codes: Vec<u8> = self.rows.iter().map(|r| r.exit_code).collect();
+        if codes.contains(&Outcome::Violated.code()) {
+            Outcome::Violated
+        } else if codes.contains(&Outcome::Degraded.code()) {
+            Outcome::Degraded
+        } else {
+            Outcome::Clean
+        }
+    }
+}
+
+/// Why a stress test could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum StressError {
+    /// A bad option.
+    #[error("{0}")]
+    Usage(String),
+}
+
+/// The name of a jitter distribution in reports.
+#[must_use]
+pub fn jitter_name(j: JitterKind) -> &'static str {
+    match j {
+        JitterKind::Uniform => "uniform",
+        JitterKind::Pareto => "pareto",
+    }
+}
+
+/// Checks the options that the scenario's own validation cannot see.
+///
+/// # Errors
+/// A rate, delay, jitter or floor length out of range.
+pub fn validate(o: &StressOptions) -> Result<(), StressError> {
+    let bad = |m: String| Err(StressError::Usage(m));
+    if !(o.rate_hz > 0.0 && o.rate_hz <= 100_000.0) {
+        return bad(format!("--rate-hz must be in (0, 100000] (got {})", o.rate_hz));
+    }
+    if o.delays_us.is_empty() {
+        return bad("--delay-us needs at least one value".into());
+    }
+    if let Some(d) = o.delays_us.iter().find(|d| !(d.is_finite() && **d >= 0.0 && **d <= 10e6)) {
+        return bad(format!("--delay-us must be in [0, 10000000] µs (got {d})"));
+    }
+    if !(o.jitter_us.is_finite() && o.jitter_us >= 0.0 && o.jitter_us <= 10e6) {
+        return bad(format!("--jitter-us must be in [0, 10000000] µs (got {})", o.jitter_us));
+    }
+    if let Some(f) = o.floor_s
+        && !(f.is_finite() && f >= 0.0)
+    {
+        return bad(format!("--floor-s must be finite and ≥ 0 (got {f})"));
+    }
+    Ok(())
+}
+
+/// The overrides of a stress run: dt = 1/rate unless given, so that
+/// simulated time runs at wall-clock speed.
+#[must_use]
+pub fn overrides(o: &StressOptions) -> Overrides {
+    Overrides { duration: o.duration, dt: Some(o.dt.unwrap_or(1.0 / o.rate_hz)), agents: o.agents }
+}
+
+/// Runs every setting in turn on `scenario` (already resolved with
+/// [`overrides`]); `before` is told each setting as it starts.
+///
+/// # Errors
+/// A run fails (iceoryx2, the agents, the name in use).
+pub fn stress(
+    scenario: &Scenario,
+    o: &StressOptions,
+    mut before: impl FnMut(usize, f64),
+) -> anyhow::Result<StressReport> {
+    let n = scenario.system.n_agents();
+    let ticks = scenario.ticks() + 1;
+    let floor_ticks = o.floor_s.map_or(ticks, |s| (s * o.rate_hz).round() as u64);
+    let mut rows = Vec::with_capacity(o.delays_us.len());
+    for (k, &delay_us) in o.delays_us.iter().enumerate() {
+        before(k, delay_us);
+        let mut m = MultiOptions::new(o.run.clone());
+        if let Some(d) = &o.exe_dir {
+            m.exe_dir.clone_from(d);
+        }
+        m.mode = Mode::Realtime;
+        m.rate_hz = Some(o.rate_hz);
+        m.progress = o.progress;
+        m.overrides = overrides(o);
+        m.floor_ticks = floor_ticks;
+        m.rt = o.rt;
+        m.injection = Injection { delay_us, jitter_us: o.jitter_us, jitter: o.jitter, seed: o.seed };
+        let (outcome, summary, timing) = runtime::run_multi_process(scenario, &m)?;
+        rows.push(row(o, n, delay_us, outcome, summary, timing));
+    }
+    let first_unsafe_delay_us =
+        rows.iter().filter(|r| !(r.safety_held && r.certificate_held)).map(|r| r.delay_us).min_by(f64::total_cmp);
+    Ok(StressReport { scenario_name: scenario.name.clone(), rows, first_unsafe_delay_us })
+}
+
+fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Summary, t: Timing) -> StressRow {
+    let stages = StageFigures::of(&t.run);
+    let floor = t.floor.as_ref().map(|f| Floor {
+        ticks: f.round_trip.len() as u64,
+        misses: t.floor_misses,
+        stages: StageFigures::of(f),
+    });
+    let ratio_to_floor = floor.as_ref().and_then(|f| Ratio::of(&stages.round_trip, &f.stages.round_trip));
+    let agent_ticks = summary.ticks * n as u64;
+    let misses = Misses {
+        total: summary.deadline_misses,
+        agent_ticks,
+        fraction: if agent_ticks > 0 { summary.deadline_misses as f64 / agent_ticks as f64 } else { 0.0 },
+        per_agent: summary.deadline_misses_per_agent.clone(),
+    };
+    StressRow {
+        agents: n,
+        rate_hz: o.rate_hz,
+        period_us: 1e6 / o.rate_hz,
+        delay_us,
+        jitter_us: o.jitter_us,
+        jitter: jitter_name(o.jitter),
+        seed: o.seed,
+        safety_held: summary.safety_violations == 0 && summary.runaway.is_none(),
+        certificate_held: summary.certificate_violations == 0,
+        exit_code: outcome.code(),
+        summary,
+        misses,
+        stages,
+        floor,
+        ratio_to_floor,
+        rt: t.rt,
+    }
+}
+
+/// The header of [`table_row`].
+pub const TABLE_HEADER: &str = "delay_us  jitter_us      ticks   misses  miss_%   rt_p50   rt_p99  rt_p999   rt_max  \
+                                floor_p50 floor_p99  x_p50  x_p99  safety  certificate";
+
+/// One line per setting [µs], for the sweep's table.
+#[must_use]
+pub fn table_row(r: &StressRow) -> String {
+    let rt = &r.stages.round_trip;
+    let (fp50, fp99) =
+        r.floor.as_ref().map_or((f64::NAN, f64::NAN), |f| (f.stages.round_trip.p50, f.stages.round_trip.p99));
+    let (x50, x99) = r.ratio_to_floor.map_or((f64::NAN, f64::NAN), |x| (x.p50, x.p99));
+    let held = |b| if b { "held" } else { "BROKEN" };
+    format!(
+        "{:>8.0} {:>10.0} {:>10} {:>8} {:>7.3} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>10.1} {:>9.1} {:>6.2} {:>6.2}  {:<6}  {}",
+        r.delay_us,
+        r.jitter_us,
+        r.summary.ticks,
+        r.misses.total,
+        100.0 * r.misses.fraction,
+        rt.p50,
+        rt.p99,
+        rt.p999,
+        rt.max,
+        fp50,
+        fp99,
+        x50,
+        x99,
+        held(r.safety_held),
+        held(r.certificate_held)
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_jitter_is_the_change_of_lateness() {
+        let s = Stages { tick_lateness: vec![10.0, 30.0, 25.0, 25.0], ..Stages::default() };
+        let f = StageFigures::of(&s);
+        assert_eq!(f.tick_jitter.max, 20.0);
+        assert_eq!(f.tick_jitter.p50, 5.0);
+        assert_eq!(f.tick_lateness.max, 30.0);
+    }
+
+    #[test]
+    fn ratio_is_per_percentile_and_absent_without_a_floor() {
+        let run = Percentiles { p50: 300.0, p90: 400.0, p99: 600.0, p999: 900.0, max: 1000.0 };
+        let floor = Percentiles { p50: 200.0, p90: 400.0, p99: 500.0, p999: 900.0, max: 2000.0 };
+        let r = Ratio::of(&run, &floor).expect("a floor");
+        assert_eq!((r.p50, r.p90, r.p99, r.p999, r.max), (1.5, 1.0, 1.2, 1.0, 0.5));
+        assert!(Ratio::of(&run, &Percentiles::default()).is_none());
+    }
+
+    #[test]
+    fn options_are_checked() {
+        let o = StressOptions {
+            run: RunName::new("x").expect("name"),
+            rate_hz: 1000.0,
+            dt: None,
+            agents: None,
+            duration: None,
+            delays_us: vec![0.0],
+            jitter_us: 0.0,
+            jitter: JitterKind::Uniform,
+            seed: 0,
+            floor_s: None,
+            rt: false,
+            progress: false,
+            exe_dir: None,
+        };
+        assert!(validate(&o).is_ok());
+        assert_eq!(overrides(&o).dt, Some(0.001));
+        for bad in [
+            StressOptions { rate_hz: 0.0, ..o.clone() },
+            StressOptions { rate_hz: f64::NAN, ..o.clone() },
+            StressOptions { delays_us: vec![], ..o.clone() },
+            StressOptions { delays_us: vec![0.0, -1.0], ..o.clone() },
+            StressOptions { jitter_us: f64::INFINITY, ..o.clone() },
+            StressOptions { floor_s: Some(-1.0), ..o.clone() },
+        ] {
+            assert!(validate(&bad).is_err());
+        }
+    }
+}
