@@ -199,3 +199,61 @@ fn bad_scenarios_exit_2_with_the_file_named() {
     assert_eq!(code, 2);
     assert!(err.contains("missing.toml"), "{err}");
 }
+
+/// ln H and d(ln H)/dt = margin − κN of every tick of a recording.
+fn certificate_rows(csv: &std::path::Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(csv).expect("recording");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let (agent, ln_h, margin) = (col("agent"), col("ln_H"), col("certificate_margin"));
+    // The swap: κ = 8, N = 8.
+    let kappa_n = 8.0 * 8.0;
+    lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|c| c[agent] == "-1")
+        .map(|c| {
+            let x = |i: usize| c[i].parse::<f64>().unwrap_or_else(|e| panic!("{}: {e}", c[i]));
+            (x(ln_h), x(margin) - kappa_n)
+        })
+        .collect()
+}
+
+#[test]
+fn the_recorded_rate_of_ln_h_is_its_derivative_along_the_recording() {
+    // (ln H(k+1) − ln H(k))/dt − d(ln H)/dt(k) is the forward difference's
+    // error: first order in dt, so it must shrink ~10× with dt. A wrong
+    // rate (a missing factor, a sign, the nominal instead of the applied
+    // control) leaves an error that does not vanish.
+    let dir = Scratch::new("certificate-fd");
+    let mut worst = Vec::new();
+    for (dt, name) in [("0.001", "coarse.csv"), ("0.0001", "fine.csv")] {
+        let rec = dir.path(name);
+        let (code, _, err) = run(&[
+            "run",
+            scenario("swap.toml").to_str().unwrap_or_default(),
+            "--in-process",
+            "--duration",
+            "1.5",
+            "--dt",
+            dt,
+            "--record",
+            rec.to_str().unwrap_or_default(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let rows = certificate_rows(&rec);
+        let dt: f64 = dt.parse().expect("dt");
+        assert_eq!(rows.len(), (1.5 / dt).round() as usize + 1);
+        let max_rate = rows.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
+        assert!(max_rate > 1.0, "the swap's ln H moves: max |rate| {max_rate}");
+        let err = rows.windows(2).map(|w| ((w[1].0 - w[0].0) / dt - w[0].1).abs()).fold(0.0, f64::max);
+        // Integrated, the rate reproduces ln H's change over the run.
+        let change = rows[rows.len() - 1].0 - rows[0].0;
+        let integral: f64 = rows[..rows.len() - 1].iter().map(|r| r.1 * dt).sum();
+        assert!((change - integral).abs() <= 0.01 * change.abs().max(1.0), "dt {dt}: Δ ln H {change} vs ∫ {integral}");
+        worst.push((err, max_rate));
+    }
+    let ((coarse, rate), (fine, _)) = (worst[0], worst[1]);
+    assert!(fine < 0.2 * coarse, "the error is first order in dt: {coarse} at 1 ms, {fine} at 0.1 ms");
+    assert!(fine < 0.005 * rate, "at 0.1 ms the rate agrees within 0.5 % of its range: {fine} vs {rate}");
+}

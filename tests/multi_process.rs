@@ -299,3 +299,33 @@ fn no_safety_is_caught_by_the_monitor() {
     assert!(collision["tick"].as_u64().is_some() && collision["agents"].as_array().unwrap().len() == 2);
     assert_clean(&name);
 }
+
+#[test]
+fn the_undirected_flocking_runaway_is_caught_by_the_monitor() {
+    let dir = Scratch::new("mp-runaway");
+    let name = run_name("runaway");
+    let sum = dir.path("run.json");
+    let (c, e) = run(world().args([
+        "run",
+        s(&scenario("flock-undirected.toml")),
+        "--run-name",
+        &name,
+        "--monitor",
+        "--summary",
+        s(&sum),
+    ]));
+    assert_eq!(c, 3, "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    let w = json(&sum);
+    let m = json(&dir.path("run.monitor.json"));
+    assert_eq!(m["verdict"], "violated", "{m}");
+    // The monitor names the same agent, tick and cause as the world, from
+    // the control in the truth sample.
+    assert!(w["runaway"].is_object(), "{w}");
+    for k in ["tick", "agents", "detail"] {
+        assert_eq!(m["runaway"][k], w["runaway"][k], "{k}: monitor {} world {}", m["runaway"], w["runaway"]);
+    }
+    assert!(m["violations"].as_array().unwrap().iter().any(|v| v["kind"] == "runaway"));
+    assert_eq!(m["ticks"], w["ticks"], "the monitor saw every tick the world observed");
+    assert_clean(&name);
+}

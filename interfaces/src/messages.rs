@@ -374,6 +374,10 @@ pub mod flags {
     pub const REJECTED: u32 = 1 << 3;
     /// The agent is on the nominal controller alone (`--no-safety`).
     pub const NO_SAFETY: u32 = 1 << 4;
+    /// The run stops at this sample: this agent's control ran away (its
+    /// norm above the scenario's `runaway_control_norm`, or not computable:
+    /// NaN) or its state became non-finite. The control is not applied.
+    pub const RUNAWAY: u32 = 1 << 5;
 }
 
 /// One body of a truth sample: an agent (with the control applied over the

@@ -237,6 +237,27 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
                 }
             }
             let leader = (h.has_leader != 0).then(|| h.leader.into());
+            // A runaway: the world flags it and stops; a control beyond the
+            // bound is one whatever the flags say (the same rule as the world's).
+            let runaway = (0..n).find_map(|i| {
+                let detail = scenario.runaway(&controls[i]);
+                (fl[i] & flags::RUNAWAY != 0 || detail.is_some()).then(|| {
+                    let detail = detail.unwrap_or_else(|| {
+                        if agents[i].is_finite() {
+                            "the agent's control could not be computed (non-finite)".into()
+                        } else {
+                            "the state became non-finite".into()
+                        }
+                    });
+                    (i, detail)
+                })
+            });
+            if let Some((i, detail)) = runaway {
+                if verifier.current().runaway.is_none() {
+                    verifier.runaway(h.tick, i, detail);
+                }
+                continue;
+            }
             if agents.iter().chain(&obstacles).any(|x| !x.is_finite()) {
                 verifier.rejected();
                 continue;

@@ -89,7 +89,7 @@ fn draw(frame: &mut Frame<'_>, s: &Snapshot<'_>, hist: [&VecDeque<f64>; 3]) {
     let rows =
         Layout::vertical([Constraint::Length(3), Constraint::Length(5), Constraint::Min(6), Constraint::Length(8)])
             .split(frame.area());
-    let verdict = if sum.safety_violations + sum.certificate_violations > 0 { "VIOLATED" } else { "safe" };
+    let verdict = if sum.violations.is_empty() { "safe" } else { "VIOLATED" };
     let header = format!(
         " {} | tick {} t = {:.3} s | {:.0} ticks/s | round trip {:.0} µs | lost {} | {}   (q: detach)",
         s.scenario.name, s.tick, s.t, s.rate_hz, s.round_trip_us, s.lost, verdict
@@ -213,5 +213,113 @@ impl Display for Tui {
 impl Drop for Tui {
     fn drop(&mut self) {
         ratatui::restore();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use ratatui::Terminal;
+    use ratatui::backend::TestBackend;
+    use safeswarm_control::Vec3;
+    use safeswarm_interfaces::Scenario;
+
+    use super::*;
+    use crate::Verifier;
+    use crate::verify::Frame as TruthFrame;
+
+    fn swap() -> Scenario {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/swap.toml");
+        Scenario::load(&path).expect("the swap loads")
+    }
+
+    /// Renders one snapshot of the swap at its initial state, agent
+    /// `collide` (if any) moved onto its neighbour; returns the buffer.
+    fn render(collide: Option<usize>, flags_of: &[u32], misses: &[u32]) -> ratatui::buffer::Buffer {
+        let sc = swap();
+        let mut agents = sc.initial.clone();
+        if let Some(i) = collide {
+            agents[i].p = agents[i + 1].p + Vec3::new(0.05, 0.0, 0.0);
+        }
+        let obstacles: Vec<_> = sc.obstacle_states(0.0).collect();
+        let zeros = vec![Vec3::zeros(); agents.len()];
+        let mut v = Verifier::new(&sc);
+        let frame = TruthFrame {
+            tick: 7,
+            t: 0.007,
+            agents: &agents,
+            obstacles: &obstacles,
+            leader: None,
+            controls: &zeros,
+            nominal: &zeros,
+            outputs: None,
+        };
+        let record = v.observe(&frame).clone();
+        let active = vec![0; agents.len()];
+        let snap = Snapshot {
+            scenario: &sc,
+            tick: 7,
+            t: 0.007,
+            record: &record,
+            flags: flags_of,
+            misses,
+            active: &active,
+            round_trip_us: 123.0,
+            rate_hz: 999.0,
+            lost: 2,
+            summary: v.current(),
+        };
+        let hist: VecDeque<f64> = (0..50).map(f64::from).collect();
+        let mut term = Terminal::new(TestBackend::new(140, 40)).expect("test terminal");
+        term.draw(|fr| draw(fr, &snap, [&hist, &hist, &hist])).expect("draws");
+        term.backend().buffer().clone()
+    }
+
+    fn lines(b: &ratatui::buffer::Buffer) -> Vec<String> {
+        let w = b.area.width as usize;
+        b.content.chunks(w).map(|row| row.iter().map(ratatui::buffer::Cell::symbol).collect()).collect()
+    }
+
+    /// The table row of agent i.
+    fn agent_row(lines: &[String], i: usize) -> (usize, String) {
+        let header = lines.iter().position(|l| l.contains("closest d")).expect("the agents table");
+        (header + 1 + i, lines[header + 1 + i].clone())
+    }
+
+    #[test]
+    fn a_safe_tick_shows_every_agent_and_the_global_figures() {
+        let misses = [0, 0, 5, 0, 0, 0, 0, 0];
+        let fl = [0, 0, flags::MISSED, 0, 0, flags::FAULT | flags::DEAD, 0, 0];
+        let b = render(None, &fl, &misses);
+        let l = lines(&b);
+        let text = l.join("\n");
+        assert!(l[1].contains("swap") && l[1].contains("tick 7") && l[1].contains("999 ticks/s"), "{}", l[1]);
+        assert!(l[1].contains("round trip 123 µs") && l[1].contains("lost 2") && l[1].contains("safe"), "{}", l[1]);
+        for h in ["c_i", "h⁰_i", "B_i", "closest d", "‖δ_i‖", "safety", "misses", "state"] {
+            assert!(text.contains(h), "column {h} missing:\n{text}");
+        }
+        assert!(text.contains("ln H") && text.contains("margin") && text.contains("min d now"), "{text}");
+        for i in 0..8 {
+            let (_, row) = agent_row(&l, i);
+            assert!(row.trim_start_matches('│').trim_start().starts_with(&i.to_string()), "row {i}: {row}");
+        }
+        assert!(agent_row(&l, 2).1.contains("late") && agent_row(&l, 2).1.contains(" 5 "), "{}", agent_row(&l, 2).1);
+        assert!(agent_row(&l, 5).1.contains("DEAD"));
+        assert!(agent_row(&l, 0).1.contains("ok"));
+        assert!(text.contains("violations: 0 safety, 0 certificate"), "{text}");
+    }
+
+    #[test]
+    fn a_collision_is_red_and_listed() {
+        let b = render(Some(3), &[0; 8], &[0; 8]);
+        let l = lines(&b);
+        let text = l.join("\n");
+        assert!(l[1].contains("VIOLATED"), "{}", l[1]);
+        assert!(text.contains("collision"), "the violation is listed:\n{text}");
+        let (y, _) = agent_row(&l, 3);
+        let x = l[y].chars().position(|c| c == '3').expect("agent 3's id") as u16;
+        assert_eq!(b[(x, y as u16)].fg, Color::Red, "agent 3's row is red");
+        let (y0, row0) = agent_row(&l, 0);
+        let x0 = row0.chars().position(|c| c == '0').expect("agent 0's id") as u16;
+        assert_ne!(b[(x0, y0 as u16)].fg, Color::Red, "a safe agent's row is not");
     }
 }

@@ -473,6 +473,9 @@ impl<'a> Loop<'a> {
                 if let Some((i, why)) = bad {
                     if why == Bad::ControlError {
                         self.verifier.runaway(k, i, "the agent's control could not be computed (non-finite)".into());
+                        controls[i] = Vec3::repeat(f64::NAN);
+                        entry_flags[i] |= flags::RUNAWAY;
+                        self.publish_truth(&truth, &controls, &nominal, &entry_flags, k, t, TruthKind::Tick, 0);
                         stop = Stop::Runaway;
                         break 'ticks;
                     }
@@ -550,6 +553,9 @@ impl<'a> Loop<'a> {
                     let u = c.u();
                     if let Some(detail) = scenario.runaway(&u) {
                         self.verifier.runaway(k, i, detail);
+                        controls[i] = u;
+                        entry_flags[i] |= flags::RUNAWAY;
+                        self.publish_truth(&truth, &controls, &nominal, &entry_flags, k, t, TruthKind::Tick, 0);
                         stop = Stop::Runaway;
                         break 'ticks;
                     }
@@ -607,6 +613,9 @@ impl<'a> Loop<'a> {
             self.timing.run.integration.push((now_ns() - integrate_start) as f64 / 1e3);
             if let Some(i) = truth.first_non_finite() {
                 self.verifier.runaway(k + 1, i, "the state became non-finite".into());
+                entry_flags[i] |= flags::RUNAWAY;
+                let t = truth.time(scenario);
+                self.publish_truth(&truth, &controls, &nominal, &entry_flags, k + 1, t, TruthKind::Tick, 0);
                 stop = Stop::Runaway;
                 break;
             }
