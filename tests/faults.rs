@@ -109,3 +109,33 @@ fn a_hung_agent_is_declared_hung() {
     assert!(v["deadline_misses_per_agent"][5].as_u64().unwrap() >= 200);
     assert_clean(&name);
 }
+
+#[test]
+fn forged_commands_are_rejected_and_never_integrated() {
+    // Agent 3 sends, at tick 400 and before its true command, a forged one
+    // (u = (500, −500)): another scenario's hash, a future tick, or a past
+    // tick. The world must count it and integrate only the true one, so the
+    // recording equals a clean run's, byte for byte.
+    let dir = Scratch::new("fault-forged");
+    let clean_run = run_name("forged-clean");
+    let clean = dir.path("clean.csv");
+    let (code, _, err) = run_with(&clean_run, &dir, &["--record", clean.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let expected = std::fs::read(&clean).expect("clean recording");
+    for (fault, counter) in [("hash", "rejected_messages"), ("future", "rejected_messages"), ("past", "stale_commands")]
+    {
+        let name = run_name(&format!("forged-{fault}"));
+        let rec = dir.path(&format!("{fault}.csv"));
+        let inject = format!("3:{fault}@400");
+        let (code, v, err) = run_with(&name, &dir, &["--inject", &inject, "--record", rec.to_str().unwrap()]);
+        assert_eq!(code, 0, "{fault}: a rejected message alone does not degrade the run: {err}");
+        assert!(v[counter].as_u64() >= Some(1), "{fault}: {counter} = {}", v[counter]);
+        assert!(faults(&v).is_empty(), "{fault}: {:?}", faults(&v));
+        assert!(
+            std::fs::read(&rec).expect("recording") == expected,
+            "{fault}: the forged command changed the trajectory"
+        );
+        assert_clean(&name);
+    }
+    assert_clean(&clean_run);
+}

@@ -1,7 +1,10 @@
 //! Faults an agent can be told to commit, for the fault tests of the world
 //! (issue 6): `agent --inject nan@K` sends NaN from tick K on, `hang@K`
 //! stops answering at tick K (alive, but silent), `exit@K` exits at tick K
-//! as if it crashed.
+//! as if it crashed. `hash@K`, `future@K` and `past@K` send, at tick K only
+//! and before the true command, a forged one the world must reject without
+//! integrating it: another run's or scenario's hash, tick K + 1000, or tick
+//! K − 1; each carries [`FORGED_U`].
 
 use safeswarm_interfaces::messages::Command;
 
@@ -14,11 +17,24 @@ pub enum Fault {
     Hang(u64),
     /// Exit (code 101, like a panic) at tick K.
     Exit(u64),
+    /// At tick K, first a command with a foreign scenario hash.
+    Hash(u64),
+    /// At tick K, first a command for tick K + [`FUTURE_TICKS`].
+    Future(u64),
+    /// At tick K ≥ 1, first a command for tick K − 1.
+    Past(u64),
 }
+
+/// The control a forged command carries [m/s²]: far from anything the
+/// scenario's controller commands, so a trajectory that integrated it shows.
+pub const FORGED_U: [f64; 3] = [500.0, -500.0, 0.0];
+
+/// How far ahead a `future@K` command is dated [ticks].
+pub const FUTURE_TICKS: u64 = 1000;
 
 /// A bad `--inject` value.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("--inject {0:?}: expected nan@TICK, hang@TICK or exit@TICK")]
+#[error("--inject {0:?}: expected nan@TICK, hang@TICK, exit@TICK, hash@TICK, future@TICK or past@TICK")]
 pub struct FaultParseError(pub String);
 
 impl std::str::FromStr for Fault {
@@ -32,6 +48,9 @@ impl std::str::FromStr for Fault {
             "nan" => Ok(Self::Nan(tick)),
             "hang" => Ok(Self::Hang(tick)),
             "exit" => Ok(Self::Exit(tick)),
+            "hash" => Ok(Self::Hash(tick)),
+            "future" => Ok(Self::Future(tick)),
+            "past" if tick >= 1 => Ok(Self::Past(tick)),
             _ => Err(err()),
         }
     }
@@ -45,8 +64,22 @@ impl Fault {
         match self {
             Self::Hang(k) => tick >= k,
             Self::Exit(k) if tick >= k => std::process::exit(101),
-            Self::Exit(_) | Self::Nan(_) => false,
+            Self::Exit(_) | Self::Nan(_) | Self::Hash(_) | Self::Future(_) | Self::Past(_) => false,
         }
+    }
+
+    /// The forged command to send before the true one `c`, at its tick.
+    #[must_use]
+    pub fn forgery(self, c: &Command) -> Option<Command> {
+        let mut f = *c;
+        f.u = FORGED_U;
+        match self {
+            Self::Hash(k) if c.tick == k => f.hash = !c.hash,
+            Self::Future(k) if c.tick == k => f.tick = k + FUTURE_TICKS,
+            Self::Past(k) if c.tick == k => f.tick = k - 1,
+            _ => return None,
+        }
+        Some(f)
     }
 
     /// Corrupts the command of its tick.
@@ -69,5 +102,17 @@ mod tests {
         assert_eq!("hang@0".parse(), Ok(Fault::Hang(0)));
         assert!("nan".parse::<Fault>().is_err());
         assert!("boom@3".parse::<Fault>().is_err());
+        assert_eq!("future@7".parse(), Ok(Fault::Future(7)));
+        assert!("past@0".parse::<Fault>().is_err(), "there is no tick before 0");
+    }
+
+    #[test]
+    fn forgeries_are_sent_at_their_tick_only() {
+        let c = Command::empty(7, 0xabc, safeswarm_interfaces::messages::CommandStatus::Ok);
+        let h = Fault::Hash(7).forgery(&c).expect("at tick 7");
+        assert!(h.hash != c.hash && h.tick == 7 && h.u == FORGED_U);
+        assert_eq!(Fault::Future(7).forgery(&c).map(|f| f.tick), Some(7 + FUTURE_TICKS));
+        assert_eq!(Fault::Past(7).forgery(&c).map(|f| (f.tick, f.hash)), Some((6, 0xabc)));
+        assert!(Fault::Hash(8).forgery(&c).is_none() && Fault::Nan(7).forgery(&c).is_none());
     }
 }

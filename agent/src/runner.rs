@@ -227,11 +227,14 @@ pub fn run(
             }
             Err(_) => Command::empty(sample.tick, info.hash, CommandStatus::ControlError),
         };
-        if let Some(f) = fault {
-            f.corrupt(&mut c);
-        }
         c.received_ns = received_ns;
         c.compute_ns = compute_ns;
+        if let Some(f) = fault {
+            f.corrupt(&mut c);
+            if let Some(forged) = f.forgery(&c) {
+                send(forged)?;
+            }
+        }
         c.sent_ns = now_ns();
         send(c)?;
     }

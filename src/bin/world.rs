@@ -82,7 +82,7 @@ enum Command {
         /// declared hung [ms] (default 1000).
         #[arg(long)]
         agent_timeout_ms: Option<u64>,
-        /// Make agent I commit a fault (tests): I:nan@TICK, I:hang@TICK, I:exit@TICK.
+        /// Make agent I commit a fault (tests): I:F@TICK, F one of nan, hang, exit, hash, future, past.
         #[arg(long, hide = true)]
         inject: Vec<String>,
         /// Scale the scenario's generated placement to N agents.
@@ -390,7 +390,11 @@ fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&
 fn parse_injections(inject: &[String], n: usize) -> Result<Vec<Option<String>>, UsageError> {
     let mut v = vec![None; n];
     for s in inject {
-        let bad = || UsageError(format!("--inject {s:?}: expected AGENT:nan@TICK, AGENT:hang@TICK or AGENT:exit@TICK"));
+        let bad = || {
+            UsageError(format!(
+                "--inject {s:?}: expected AGENT:FAULT@TICK (FAULT: nan, hang, exit, hash, future, past)"
+            ))
+        };
         let (i, f) = s.split_once(':').ok_or_else(bad)?;
         let i: usize = i.parse().map_err(|_| bad())?;
         if i >= n {
