@@ -2,33 +2,18 @@
 //!
 //! `{"t": 0.0, "agents": [{"p": [..], "q": [..]}, ...], "obstacles": [...], "leader": {...}}`;
 //! obstacles and leader are optional (the scenario's are used).
+//!
+//! The file is parsed as JSON first (syntax errors carry line and column),
+//! then read field by field, so that every problem names its path
+//! (`agents[3].q`) and all of them are reported at once.
 
 use std::path::{Path, PathBuf};
 
-use safeswarm_control::AgentState;
 use safeswarm_control::math::vec3_from_slice;
-use serde::Deserialize;
+use safeswarm_control::{AgentState, Vec3};
+use serde_json::{Map, Value};
 
-use crate::scenario::{Problem, Scenario};
-
-/// A position and velocity as written in the file.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StateEntry {
-    /// Position [m].
-    pub p: Vec<f64>,
-    /// Velocity [m/s].
-    pub q: Vec<f64>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct StateFileRaw {
-    t: f64,
-    agents: Vec<StateEntry>,
-    obstacles: Option<Vec<StateEntry>>,
-    leader: Option<StateEntry>,
-}
+use crate::scenario::{Problem, Scenario, error::list};
 
 /// A checked instant.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,14 +32,14 @@ pub struct Instant {
 #[derive(Debug, thiserror::Error)]
 pub enum StateFileError {
     /// Unreadable.
-    #[error("state file {}: cannot read the file: {source}", file.display())]
+    #[error("state file {}: cannot read the file: {error}", file.display())]
     Read {
         /// The file.
         file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, so not also a `source()`).
+        error: std::io::Error,
     },
-    /// Not the schema.
+    /// Empty, or not JSON.
     #[error("state file {}: {message}", file.display())]
     Parse {
         /// The file.
@@ -62,8 +47,8 @@ pub enum StateFileError {
         /// The parser's message with line and column.
         message: String,
     },
-    /// Does not fit the scenario.
-    #[error("state file {}: {}", file.display(), problems.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+    /// Not the schema, or does not fit the scenario.
+    #[error("state file {}: {}", file.display(), list(problems, "; "))]
     Invalid {
         /// The file.
         file: PathBuf,
@@ -72,73 +57,143 @@ pub enum StateFileError {
     },
 }
 
+/// The fields of the top level and of one entry.
+const TOP: &[&str] = &["t", "agents", "obstacles", "leader"];
+const ENTRY: &[&str] = &["p", "q"];
+
 impl Instant {
     /// Reads and checks STATE.json against a scenario.
     pub fn load(path: &Path, scenario: &Scenario) -> Result<Self, StateFileError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| StateFileError::Read { file: path.into(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|error| StateFileError::Read { file: path.into(), error })?;
         Self::parse(path, &text, scenario)
     }
 
     /// Parses and checks STATE.json text; `path` names it in errors.
     pub fn parse(path: &Path, text: &str, scenario: &Scenario) -> Result<Self, StateFileError> {
-        let raw: StateFileRaw = serde_json::from_str(text)
-            .map_err(|e| StateFileError::Parse { file: path.into(), message: e.to_string() })?;
-        let dim = scenario.dim();
-        let mut problems = Vec::new();
-        let mut entry = |place: String, e: &StateEntry| -> AgentState {
-            let mut get = |what: &str, v: &[f64]| match vec3_from_slice(v) {
-                Some(x) if v.len() == dim && v.iter().all(|c| c.is_finite()) => x,
-                _ => {
-                    problems.push(Problem::new(
-                        format!("{place}.{what}"),
-                        format!("must have {dim} finite components"),
-                        format!("{v:?}"),
-                    ));
-                    Default::default()
-                }
-            };
-            let p = get("p", &e.p);
-            let q = get("q", &e.q);
-            AgentState::new(p, q)
+        let parse_error = |message: String| StateFileError::Parse { file: path.into(), message };
+        if text.trim().is_empty() {
+            return Err(parse_error("the file is empty".into()));
+        }
+        let json: Value = serde_json::from_str(text).map_err(|e| parse_error(json_message(text, &e)))?;
+        let mut r = Reader { dim: scenario.dim(), problems: Vec::new() };
+        let Some(top) = r.object("the top level", "", &json, TOP) else {
+            return Err(StateFileError::Invalid { file: path.into(), problems: r.problems });
         };
-        let agents: Vec<AgentState> =
-            raw.agents.iter().enumerate().map(|(i, e)| entry(format!("agents[{i}]"), e)).collect();
-        let obstacles: Option<Vec<AgentState>> = raw
-            .obstacles
-            .as_ref()
-            .map(|o| o.iter().enumerate().map(|(k, e)| entry(format!("obstacles[{k}]"), e)).collect());
-        let leader = raw.leader.as_ref().map(|l| entry("leader".into(), l));
-        if !raw.t.is_finite() {
-            problems.push(Problem::new("t", "must be finite", raw.t));
-        }
-        if agents.len() != scenario.initial.len() {
-            problems.push(Problem::new(
-                "agents",
-                format!("must list the scenario's {} agents", scenario.initial.len()),
-                agents.len(),
-            ));
-        }
-        if let Some(o) = &obstacles
-            && o.len() != scenario.obstacles.len()
-        {
-            {
-                problems.push(Problem::new(
-                    "obstacles",
-                    format!("must list the scenario's {} obstacles", scenario.obstacles.len()),
-                    o.len(),
-                ));
+        let t = r.number("t", top.get("t"));
+        let agents = r.entries("agents", top.get("agents"));
+        let obstacles = top.get("obstacles").and_then(|o| r.entries("obstacles", Some(o)));
+        let leader = top.get("leader").map(|l| r.entry("leader", l));
+        let mut count = |place: &str, what: &str, found: usize, expected: usize| {
+            if found != expected {
+                r.problems.push(Problem::new(place, format!("must list the scenario's {expected} {what}"), found));
             }
+        };
+        if let Some(a) = &agents {
+            count("agents", "agents", a.len(), scenario.initial.len());
         }
-        if !problems.is_empty() {
-            return Err(StateFileError::Invalid { file: path.into(), problems });
+        if let Some(o) = &obstacles {
+            count("obstacles", "obstacles", o.len(), scenario.obstacles.len());
         }
-        let t = raw.t;
+        if !r.problems.is_empty() {
+            return Err(StateFileError::Invalid { file: path.into(), problems: r.problems });
+        }
         Ok(Self {
             t,
-            agents,
+            agents: agents.unwrap_or_default(),
             obstacles: obstacles.unwrap_or_else(|| scenario.obstacle_states(t).collect()),
             leader: leader.or_else(|| scenario.leader.map(|l| l.state_at(t))),
         })
+    }
+}
+
+/// serde_json's message, with the rule behind the two errors a non-finite
+/// number gives (JSON has no NaN or Infinity; 1e999 is out of range).
+fn json_message(text: &str, e: &serde_json::Error) -> String {
+    let at = text.lines().nth(e.line().saturating_sub(1)).and_then(|l| l.get(e.column().saturating_sub(1)..));
+    let word = at.unwrap_or_default().trim_start().trim_start_matches(['-', '+']).to_ascii_lowercase();
+    let non_finite = word.starts_with("nan") || word.starts_with("inf") || e.to_string().contains("out of range");
+    if non_finite { format!("{e}: every number must be finite (JSON has no NaN or Infinity)") } else { e.to_string() }
+}
+
+/// Reads the parsed JSON field by field, collecting every problem.
+struct Reader {
+    dim: usize,
+    problems: Vec<Problem>,
+}
+
+impl Reader {
+    fn fail(&mut self, place: &str, rule: impl Into<String>, got: &Value) {
+        self.problems.push(Problem::new(place, rule, got));
+    }
+
+    /// An object with no fields beyond `fields`; `prefix` leads its fields' paths.
+    fn object<'v>(
+        &mut self,
+        place: &str,
+        prefix: &str,
+        v: &'v Value,
+        fields: &[&str],
+    ) -> Option<&'v Map<String, Value>> {
+        let Some(m) = v.as_object() else {
+            self.fail(place, format!("must be an object with fields {}", fields.join(", ")), v);
+            return None;
+        };
+        for (k, x) in m.iter().filter(|(k, _)| !fields.contains(&k.as_str())) {
+            self.fail(&format!("{prefix}{k}"), format!("unknown field, expected one of {}", fields.join(", ")), x);
+        }
+        Some(m)
+    }
+
+    /// A required finite number.
+    fn number(&mut self, place: &str, v: Option<&Value>) -> f64 {
+        match v.map(|x| (x, x.as_f64())) {
+            Some((_, Some(x))) if x.is_finite() => x,
+            Some((x, _)) => {
+                self.fail(place, "must be a finite number", x);
+                0.0
+            }
+            None => {
+                self.problems.push(Problem::new(place, "is required", "nothing"));
+                0.0
+            }
+        }
+    }
+
+    /// A required vector of `dim` finite numbers.
+    fn vector(&mut self, place: &str, v: Option<&Value>) -> Vec3 {
+        let dim = self.dim;
+        let Some(v) = v else {
+            self.problems.push(Problem::new(place, "is required", "nothing"));
+            return Vec3::zeros();
+        };
+        let numbers: Option<Vec<f64>> =
+            v.as_array().and_then(|a| a.iter().map(|x| x.as_f64().filter(|x| x.is_finite())).collect());
+        match numbers.as_deref().filter(|n| n.len() == dim).and_then(vec3_from_slice) {
+            Some(x) => x,
+            None => {
+                self.fail(place, format!("must be an array of {dim} finite numbers"), v);
+                Vec3::zeros()
+            }
+        }
+    }
+
+    /// `{"p": [..], "q": [..]}`.
+    fn entry(&mut self, place: &str, v: &Value) -> AgentState {
+        let Some(m) = self.object(place, &format!("{place}."), v, ENTRY) else { return AgentState::default() };
+        let p = self.vector(&format!("{place}.p"), m.get("p"));
+        let q = self.vector(&format!("{place}.q"), m.get("q"));
+        AgentState::new(p, q)
+    }
+
+    /// A required array of entries.
+    fn entries(&mut self, place: &str, v: Option<&Value>) -> Option<Vec<AgentState>> {
+        let Some(a) = v.and_then(Value::as_array) else {
+            match v {
+                Some(v) => self.fail(place, "must be an array of {\"p\": [..], \"q\": [..]} objects", v),
+                None => self.problems.push(Problem::new(place, "is required", "nothing")),
+            }
+            return None;
+        };
+        Some(a.iter().enumerate().map(|(i, e)| self.entry(&format!("{place}[{i}]"), e)).collect())
     }
 }

@@ -4,6 +4,12 @@
 use std::fmt;
 use std::path::PathBuf;
 
+/// Most characters of an offending value quoted in a message.
+pub const VALUE_CHARS: usize = 160;
+
+/// Most problems listed in one message; the rest are counted.
+pub const LISTED_PROBLEMS: usize = 10;
+
 /// One broken rule.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Problem {
@@ -16,9 +22,16 @@ pub struct Problem {
 }
 
 impl Problem {
-    /// A problem at `place` breaking `rule` with `value`.
+    /// A problem at `place` breaking `rule` with `value`; a value longer
+    /// than [`VALUE_CHARS`] is cut there (a 10 000-element vector must not
+    /// flood the message).
     pub fn new(place: impl Into<String>, rule: impl Into<String>, value: impl fmt::Display) -> Self {
-        Self { place: place.into(), rule: rule.into(), value: value.to_string() }
+        let mut value = value.to_string();
+        if let Some((cut, _)) = value.char_indices().nth(VALUE_CHARS) {
+            value.truncate(cut);
+            value.push('…');
+        }
+        Self { place: place.into(), rule: rule.into(), value }
     }
 }
 
@@ -32,12 +45,13 @@ impl fmt::Display for Problem {
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
     /// The file could not be read.
-    #[error("scenario {}: cannot read the file: {source}", file.display())]
+    #[error("scenario {}: cannot read the file: {error}", file.display())]
     Read {
         /// The file.
         file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, so not also a `source()`: a
+        /// printed error chain would say it twice).
+        error: std::io::Error,
     },
     /// Not valid TOML, or not the schema (unknown field, missing field, wrong type).
     #[error("scenario {}: {message}", file.display())]
@@ -48,7 +62,7 @@ pub enum LoadError {
         message: String,
     },
     /// Parsed, but some values break the rules.
-    #[error("scenario {}: {} problem(s):\n{}", file.display(), problems.len(), list(problems))]
+    #[error("scenario {}: {} problem(s):\n  - {}", file.display(), problems.len(), list(problems, "\n  - "))]
     Invalid {
         /// The file.
         file: PathBuf,
@@ -57,6 +71,12 @@ pub enum LoadError {
     },
 }
 
-fn list(problems: &[Problem]) -> String {
-    problems.iter().map(|p| format!("  - {p}")).collect::<Vec<_>>().join("\n")
+/// The first [`LISTED_PROBLEMS`] problems joined by `sep`, then how many
+/// more there are.
+pub fn list(problems: &[Problem], sep: &str) -> String {
+    let mut items: Vec<String> = problems.iter().take(LISTED_PROBLEMS).map(ToString::to_string).collect();
+    if problems.len() > LISTED_PROBLEMS {
+        items.push(format!("… and {} more", problems.len() - LISTED_PROBLEMS));
+    }
+    items.join(sep)
 }

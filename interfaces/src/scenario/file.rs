@@ -2,7 +2,8 @@
 //! denies unknown fields; defaults are named where they apply. Agent and
 //! obstacle numbers are 0-based everywhere (the paper's agent k is index k−1).
 
-use serde::Deserialize;
+use serde::de::{self, DeserializeOwned, Error as _};
+use serde::{Deserialize, Deserializer};
 
 /// A whole scenario file.
 #[derive(Debug, Clone, Deserialize)]
@@ -119,108 +120,137 @@ pub struct DefaultsFile {
 }
 
 /// A dynamics model, tagged by `model`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+#[derive(Debug, Clone)]
 pub enum DynamicsFile {
     /// (41).
     DoubleIntegrator,
     /// f̂ = −c_d‖q‖q, ĝ = g0/(1 + β‖q‖²) I.
-    QuadraticDrag {
-        /// c_d [1/m].
-        drag: f64,
-        /// g0.
-        gain: f64,
-        /// β [s²/m²].
-        gain_fade: f64,
-    },
+    QuadraticDrag(QuadraticDragFile),
+}
+
+/// The fields of `model = "quadratic_drag"`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadraticDragFile {
+    /// c_d [1/m].
+    pub drag: f64,
+    /// g0.
+    pub gain: f64,
+    /// β [s²/m²].
+    pub gain_fade: f64,
 }
 
 /// An individual constraint, tagged by `kind`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[derive(Debug, Clone)]
 pub enum ConstraintFile {
     /// c = −2pᵀq + (ρ² − pᵀp), (42)/(45).
-    Disc {
-        /// ρ [m].
-        radius: f64,
-    },
+    Disc(DiscFile),
     /// c = (w − n̂ᵀp) − n̂ᵀq.
-    HalfPlane {
-        /// Outward normal (normalised on load).
-        normal: Vec<f64>,
-        /// w [m].
-        offset: f64,
-    },
+    HalfPlane(HalfPlaneFile),
     /// No constraint.
     None,
 }
 
-/// A nominal controller, tagged by `kind`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum NominalFile {
-    /// (43); each agent needs `swap_with` or `target`.
-    Swap {
-        /// k1.
-        k1: f64,
-        /// k2.
-        k2: f64,
-    },
-    /// (46).
-    Flocking {
-        /// Consensus gain (paper: 2).
-        consensus_gain: f64,
-        /// Leader gain (paper: 2).
-        leader_gain: f64,
-    },
-    /// Formation towards the agents' `offset`s.
-    Formation {
-        /// k_p.
-        kp: f64,
-        /// k_v.
-        kv: f64,
-        /// k_d.
-        kd: f64,
-    },
-    /// Position consensus: formation with zero offsets.
-    Consensus {
-        /// k_p.
-        kp: f64,
-        /// k_v.
-        kv: f64,
-        /// k_d.
-        kd: f64,
-    },
+/// The fields of `kind = "disc"`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiscFile {
+    /// ρ [m].
+    pub radius: f64,
 }
 
-/// `[placement]`: generated agents, at rest.
+/// The fields of `kind = "half_plane"`.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
+pub struct HalfPlaneFile {
+    /// Outward normal (normalised on load).
+    pub normal: Vec<f64>,
+    /// w [m].
+    pub offset: f64,
+}
+
+/// A nominal controller, tagged by `kind`.
+#[derive(Debug, Clone)]
+pub enum NominalFile {
+    /// (43); each agent needs `swap_with` or `target`.
+    Swap(SwapFile),
+    /// (46).
+    Flocking(FlockingFile),
+    /// Formation towards the agents' `offset`s.
+    Formation(FormationFile),
+    /// Position consensus: formation with zero offsets.
+    Consensus(FormationFile),
+}
+
+/// The fields of `kind = "swap"`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwapFile {
+    /// k1.
+    pub k1: f64,
+    /// k2.
+    pub k2: f64,
+}
+
+/// The fields of `kind = "flocking"`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlockingFile {
+    /// Consensus gain (paper: 2).
+    pub consensus_gain: f64,
+    /// Leader gain (paper: 2).
+    pub leader_gain: f64,
+}
+
+/// The fields of `kind = "formation"` and `kind = "consensus"`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FormationFile {
+    /// k_p.
+    pub kp: f64,
+    /// k_v.
+    pub kv: f64,
+    /// k_d.
+    pub kd: f64,
+}
+
+/// `[placement]`: generated agents, at rest, tagged by `kind`.
+#[derive(Debug, Clone)]
 pub enum PlacementFile {
-    /// Evenly on a circle; agent k at angle `angle_offset + 2πk/count`, each
-    /// swapping with its antipode (count even).
-    Circle {
-        /// Number of agents.
-        count: usize,
-        /// Radius [m].
-        radius: f64,
-        /// Angle of agent 0 [rad] (default 0).
-        #[serde(default)]
-        angle_offset: f64,
-    },
-    /// Uniformly at random in the box |p_k| ≤ `extent`, at least
-    /// `min_spacing` from each other and from obstacles, each swapping
-    /// through the origin (target −p(0)).
-    Random {
-        /// Number of agents.
-        count: usize,
-        /// Seed of the generator.
-        seed: u64,
-        /// Half-width of the box [m].
-        extent: f64,
-        /// Minimum spacing [m] (default r0: every pair starts in the internal set).
-        min_spacing: Option<f64>,
-    },
+    /// Evenly on a circle.
+    Circle(CircleFile),
+    /// Uniformly at random in a box.
+    Random(RandomFile),
+}
+
+/// The fields of `kind = "circle"`: agent k at angle `angle_offset +
+/// 2πk/count`, each swapping with its antipode (count even).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CircleFile {
+    /// Number of agents.
+    pub count: usize,
+    /// Radius [m].
+    pub radius: f64,
+    /// Angle of agent 0 [rad] (default 0).
+    #[serde(default)]
+    pub angle_offset: f64,
+}
+
+/// The fields of `kind = "random"`: uniformly at random in the box |p_k| ≤
+/// `extent`, at least `min_spacing` from each other and from obstacles, each
+/// swapping through the origin (target −p(0)).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomFile {
+    /// Number of agents.
+    pub count: usize,
+    /// Seed of the generator.
+    pub seed: u64,
+    /// Half-width of the box [m].
+    pub extent: f64,
+    /// Minimum spacing [m] (default r0: every pair starts in the internal set).
+    pub min_spacing: Option<f64>,
 }
 
 /// One `[[agents]]` entry.
@@ -301,3 +331,60 @@ pub struct LeaderFile {
     #[serde(default)]
     pub range_limited: bool,
 }
+
+// The tagged tables. serde's `#[serde(tag = "...")]` buffers the table and
+// then reports a wrong field type without the field's name ("invalid type:
+// string \"8\", expected usize" under `[placement]`); these impls split off
+// the tag and deserialize the rest through `toml::Value`, which names the key.
+
+/// A table tagged by `tag`: the tag's value and the remaining fields.
+fn split_tag<'de, D: Deserializer<'de>>(d: D, tag: &'static str) -> Result<(String, toml::Table), D::Error> {
+    let mut table = toml::Table::deserialize(d)?;
+    match table.remove(tag) {
+        Some(toml::Value::String(s)) => Ok((s, table)),
+        Some(other) => Err(D::Error::custom(format!("`{tag}` must be a string (got {other})"))),
+        None => Err(D::Error::missing_field(tag)),
+    }
+}
+
+/// One variant's fields; an error names the key it is about.
+fn fields<T: DeserializeOwned, E: de::Error>(rest: toml::Table) -> Result<T, E> {
+    T::deserialize(toml::Value::Table(rest)).map_err(|e| E::custom(e.to_string().trim_end().replace('\n', " ")))
+}
+
+/// A variant without fields: any field is unknown.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NoFields {}
+
+/// `impl Deserialize` for an enum tagged by `$tag`, from one list of
+/// `"value" => Variant` (no fields) or `"value" => Variant(FieldsStruct)`;
+/// the same list names the expected values of an unknown tag.
+macro_rules! tagged {
+    ($ty:ident by $tag:literal { $($value:literal => $variant:ident $(($fields:ty))?),+ $(,)? }) => {
+        impl<'de> Deserialize<'de> for $ty {
+            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                let (value, rest) = split_tag(d, $tag)?;
+                match value.as_str() {
+                    $($value => tagged!(@variant rest, $ty::$variant $(, $fields)?),)+
+                    other => Err(D::Error::unknown_variant(other, &[$($value),+])),
+                }
+            }
+        }
+    };
+    (@variant $rest:ident, $variant:path) => { fields::<NoFields, _>($rest).map(|_| $variant) };
+    (@variant $rest:ident, $variant:path, $fields:ty) => { fields::<$fields, _>($rest).map($variant) };
+}
+
+tagged!(DynamicsFile by "model" {
+    "double_integrator" => DoubleIntegrator,
+    "quadratic_drag" => QuadraticDrag(QuadraticDragFile),
+});
+tagged!(ConstraintFile by "kind" { "disc" => Disc(DiscFile), "half_plane" => HalfPlane(HalfPlaneFile), "none" => None });
+tagged!(NominalFile by "kind" {
+    "swap" => Swap(SwapFile),
+    "flocking" => Flocking(FlockingFile),
+    "formation" => Formation(FormationFile),
+    "consensus" => Consensus(FormationFile),
+});
+tagged!(PlacementFile by "kind" { "circle" => Circle(CircleFile), "random" => Random(RandomFile) });

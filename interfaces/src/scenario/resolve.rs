@@ -67,21 +67,12 @@ pub struct Scenario {
 impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, LoadError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| LoadError::Read { file: path.to_path_buf(), source })?;
-        Self::from_toml(path, &text)
+        Self::from_toml(path, &read(path)?)
     }
 
     /// Parses and validates scenario text; `path` names it in errors.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self, LoadError> {
-        if text.trim().is_empty() {
-            return Err(LoadError::Parse { file: path.to_path_buf(), message: "the file is empty".into() });
-        }
-        let raw: ScenarioFile = toml::from_str(text).map_err(|e| LoadError::Parse {
-            file: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        resolve(path, &raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
+        validate(path, &parse(path, text)?)
     }
 
     /// Reads a scenario file and scales its generated placement to `count`
@@ -94,31 +85,26 @@ impl Scenario {
     /// The file does not load, has explicit `[[agents]]`, or the scaled
     /// scenario is invalid.
     pub fn load_scaled(path: &Path, count: usize) -> Result<Self, LoadError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| LoadError::Read { file: path.to_path_buf(), source })?;
-        let mut raw: ScenarioFile = toml::from_str(&text).map_err(|e| LoadError::Parse {
-            file: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let mut raw = parse(path, &read(path)?)?;
         let invalid = |rule: &str| LoadError::Invalid {
             file: path.to_path_buf(),
             problems: vec![Problem::new("--agents", rule, count)],
         };
         match raw.placement.as_mut() {
-            Some(PlacementFile::Circle { count: c, radius, .. }) => {
+            Some(PlacementFile::Circle(CircleFile { count: c, radius, .. })) => {
                 let spacing = 2.0 * *radius * (std::f64::consts::PI / (*c).max(2) as f64).sin();
                 let needed = spacing / (2.0 * (std::f64::consts::PI / count.max(2) as f64).sin());
                 *radius = radius.max(needed);
                 *c = count;
             }
-            Some(PlacementFile::Random { count: c, extent, .. }) => {
+            Some(PlacementFile::Random(RandomFile { count: c, extent, .. })) => {
                 let ratio = count as f64 / (*c).max(1) as f64;
                 *extent *= ratio.max(1.0).powf(1.0 / raw.dim.max(1) as f64);
                 *c = count;
             }
             None => return Err(invalid("scales only a generated [placement], not explicit [[agents]]")),
         }
-        resolve(path, &raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
+        validate(path, &raw)
     }
 
     /// The runaway rule: a control whose norm is not ≤ `runaway_control_norm`
@@ -200,6 +186,23 @@ impl Scenario {
     }
 }
 
+fn read(path: &Path) -> Result<String, LoadError> {
+    std::fs::read_to_string(path).map_err(|error| LoadError::Read { file: path.to_path_buf(), error })
+}
+
+/// The raw schema: TOML syntax, unknown, missing and mistyped fields.
+fn parse(path: &Path, text: &str) -> Result<ScenarioFile, LoadError> {
+    let message = |m: String| LoadError::Parse { file: path.to_path_buf(), message: m };
+    if text.trim().is_empty() {
+        return Err(message("the file is empty".into()));
+    }
+    toml::from_str(text).map_err(|e| message(e.to_string().trim_end().to_string()))
+}
+
+fn validate(path: &Path, raw: &ScenarioFile) -> Result<Scenario, LoadError> {
+    resolve(path, raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
+}
+
 fn positive(problems: &mut Vec<Problem>, place: &str, v: f64) {
     if !(v > 0.0 && v.is_finite()) {
         problems.push(Problem::new(place, "must be finite and > 0", v));
@@ -243,7 +246,7 @@ fn vector(problems: &mut Vec<Problem>, place: &str, v: &[f64], dim: usize) -> Ve
 fn dynamics(problems: &mut Vec<Problem>, place: &str, d: &DynamicsFile) -> Model {
     match d {
         DynamicsFile::DoubleIntegrator => Model::DoubleIntegrator,
-        DynamicsFile::QuadraticDrag { drag, gain, gain_fade } => {
+        DynamicsFile::QuadraticDrag(QuadraticDragFile { drag, gain, gain_fade }) => {
             non_negative(problems, &format!("{place}.drag"), *drag);
             positive(problems, &format!("{place}.gain"), *gain);
             non_negative(problems, &format!("{place}.gain_fade"), *gain_fade);
@@ -254,11 +257,11 @@ fn dynamics(problems: &mut Vec<Problem>, place: &str, d: &DynamicsFile) -> Model
 
 fn constraint(problems: &mut Vec<Problem>, place: &str, c: &ConstraintFile, dim: usize) -> Constraint {
     match c {
-        ConstraintFile::Disc { radius } => {
+        ConstraintFile::Disc(DiscFile { radius }) => {
             positive(problems, &format!("{place}.radius"), *radius);
             Constraint::Disc { radius: *radius }
         }
-        ConstraintFile::HalfPlane { normal, offset } => {
+        ConstraintFile::HalfPlane(HalfPlaneFile { normal, offset }) => {
             let n = vector(problems, &format!("{place}.normal"), normal, dim);
             if !offset.is_finite() {
                 problems.push(Problem::new(format!("{place}.offset"), "must be finite", offset));
@@ -283,15 +286,15 @@ fn gains(problems: &mut Vec<Problem>, place: &str, named: &[(&str, f64)]) {
 
 fn nominal(problems: &mut Vec<Problem>, place: &str, n: &NominalFile, target: Vec3) -> Nominal {
     match *n {
-        NominalFile::Swap { k1, k2 } => {
+        NominalFile::Swap(SwapFile { k1, k2 }) => {
             gains(problems, place, &[("k1", k1), ("k2", k2)]);
             Nominal::Swap { k1, k2, target }
         }
-        NominalFile::Flocking { consensus_gain, leader_gain } => {
+        NominalFile::Flocking(FlockingFile { consensus_gain, leader_gain }) => {
             gains(problems, place, &[("consensus_gain", consensus_gain), ("leader_gain", leader_gain)]);
             Nominal::Flocking { consensus_gain, leader_gain }
         }
-        NominalFile::Formation { kp, kv, kd } | NominalFile::Consensus { kp, kv, kd } => {
+        NominalFile::Formation(FormationFile { kp, kv, kd }) | NominalFile::Consensus(FormationFile { kp, kv, kd }) => {
             gains(problems, place, &[("kp", kp), ("kv", kv), ("kd", kd)]);
             Nominal::Formation { kp, kv, kd }
         }
@@ -432,7 +435,7 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
         }
         (Some(pl), true) => {
             let placed = match *pl {
-                PlacementFile::Circle { count, radius, angle_offset } => {
+                PlacementFile::Circle(CircleFile { count, radius, angle_offset }) => {
                     positive(pr, "placement.radius", radius);
                     if !angle_offset.is_finite() {
                         pr.push(Problem::new("placement.angle_offset", "must be finite", angle_offset));
@@ -454,7 +457,7 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
                     }
                     placement::circle(count, radius, angle_offset)
                 }
-                PlacementFile::Random { count, seed, extent, min_spacing } => {
+                PlacementFile::Random(RandomFile { count, seed, extent, min_spacing }) => {
                     positive(pr, "placement.extent", extent);
                     let spacing = min_spacing.unwrap_or(params.r0);
                     positive(pr, "placement.min_spacing", spacing);
@@ -543,10 +546,10 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
             }
             (None, None) => None,
         };
-        if matches!(a.nominal, NominalFile::Swap { .. }) && target.is_none() && a.swap_with.is_none() {
+        if matches!(a.nominal, NominalFile::Swap(_)) && target.is_none() && a.swap_with.is_none() {
             pr.push(Problem::new(&place, "the swap controller needs swap_with or target", "neither"));
         }
-        targets.push(if matches!(a.nominal, NominalFile::Swap { .. }) { target } else { None });
+        targets.push(if matches!(a.nominal, NominalFile::Swap(_)) { target } else { None });
         let nom = nominal(pr, &format!("{place}.nominal"), &a.nominal, target.unwrap_or_default());
         agents.push(AgentSpec {
             model: a.model,

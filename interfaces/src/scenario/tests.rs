@@ -282,3 +282,40 @@ fn drag_must_be_non_negative() {
         "≥ 0",
     );
 }
+
+#[test]
+fn wrong_types_in_tagged_tables_name_the_key() {
+    rejects(&with("k1 = 1.0", "k1 = \"fast\""), "expected f64 in `k1`", "line 18");
+}
+
+#[test]
+fn fields_of_a_variant_without_fields_are_unknown() {
+    rejects(&with("integrator\"", "integrator\", drag = 0.1"), "unknown field `drag`", "line 16");
+}
+
+#[test]
+fn a_tag_must_be_a_string() {
+    rejects(&with("kind = \"swap\"", "kind = 3"), "`kind` must be a string", "line 18");
+}
+
+#[test]
+fn long_values_are_cut() {
+    let long = format!("p = [{}]", vec!["1.0"; 500].join(", "));
+    let msg = load(&with("p = [-1.0, 0.0]", &long)).map(|_| ()).unwrap_err().to_string();
+    assert!(msg.contains("agents[0].p: must have 2 components") && msg.contains('…'), "{msg}");
+    assert!(msg.len() < 400, "{} chars: {msg}", msg.len());
+}
+
+#[test]
+fn many_problems_are_counted_not_all_listed() {
+    let text = BASE
+        .replace("p = [-1.0, 0.0]", "p = [-1.0, 0.0, 0.0]\nq = [0.0]\ntarget = [0.0]\noffset = [0.0]")
+        .replace("p = [1.0, 0.0]", "p = [1.0, 0.0, 0.0]\nq = [0.0]\ntarget = [0.0]\noffset = [0.0]")
+        .replace("p = [0.0, 1.5]", "p = [0.0, 1.5, 0.0]")
+        .replace("duration = 1.0", "duration = -1.0")
+        .replace("gamma = 0.1", "gamma = nan")
+        .replace("kappa = 8.0", "kappa = inf");
+    let msg = load(&text).map(|_| ()).unwrap_err().to_string();
+    assert!(msg.contains("14 problem(s)") && msg.contains("… and 4 more"), "{msg}");
+    assert_eq!(msg.lines().count(), 12, "{msg}");
+}
