@@ -60,16 +60,60 @@ fn a_lying_agent_is_rejected_and_braked() {
     assert_clean(&name);
 }
 
+/// The recording's agent rows: (tick, agent, columns).
+fn agent_rows(csv: &std::path::Path) -> Vec<(u64, i64, Vec<f64>)> {
+    std::fs::read_to_string(csv)
+        .expect("recording")
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            let x = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
+            (c[0].parse().expect("tick"), c[2].parse().expect("agent"), c.iter().map(|s| x(s)).collect())
+        })
+        .filter(|r| r.1 >= 0)
+        .collect()
+}
+
 #[test]
 fn a_crashed_agent_is_detected_and_can_be_restarted() {
     let dir = Scratch::new("fault-crash");
+    let clean_name = run_name("crash-clean");
+    let clean = dir.path("clean.csv");
+    let (code, _, err) = run_with(&clean_name, &dir, &["--record", clean.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
     let name = run_name("crash");
-    let (code, v, err) = run_with(&name, &dir, &["--inject", "3:exit@300"]);
+    let rec = dir.path("crash.csv");
+    let (code, v, err) = run_with(&name, &dir, &["--inject", "3:exit@300", "--record", rec.to_str().unwrap()]);
     assert_eq!(code, 4, "{err}");
     let f = faults(&v);
-    assert!(f.iter().any(|(k, a, t)| k == "agent_dead" && *a == 3 && *t >= 300), "{f:?}");
-    assert_eq!(v["ticks"], 1501);
+    assert!(f.iter().any(|(k, a, t)| k == "agent_dead" && *a == 3 && *t == 300), "{f:?}");
+    assert_eq!(v["ticks"], 1501, "the others ran to the end");
+    assert_eq!(v["safety_violations"], 0, "and stayed safe");
+    // Up to the crash, the run is the clean one; from it, agent 3 gets the
+    // brake fallback u = −k q (k = brake_gain = 2 1/s): columns 5, 6 are q,
+    // 7, 8 are u.
+    let (crashed, clean) = (agent_rows(&rec), agent_rows(&clean));
+    assert_eq!(crashed.len(), clean.len());
+    for (a, b) in crashed.iter().zip(&clean) {
+        if a.0 < 300 {
+            assert!(
+                a.2.iter().zip(&b.2).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "tick {} agent {} differs",
+                a.0,
+                a.1
+            );
+        } else if a.1 == 3 {
+            let (q, u) = ([a.2[5], a.2[6]], [a.2[7], a.2[8]]);
+            assert!(
+                (u[0] + 2.0 * q[0]).abs() < 1e-12 && (u[1] + 2.0 * q[1]).abs() < 1e-12,
+                "tick {}: u {u:?} q {q:?}",
+                a.0
+            );
+        }
+    }
     assert_clean(&name);
+    assert_clean(&clean_name);
 
     let name = run_name("restart");
     let (code, v, err) = run_with(&name, &dir, &["--inject", "3:exit@300", "--restart-dead"]);

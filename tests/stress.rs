@@ -78,11 +78,16 @@ fn a_short_stress_run_reports_every_field() {
     for s in STAGES {
         assert_percentiles(&r["stages"][s], s);
     }
+    assert!(r["stages"]["skipped_periods"].is_u64(), "{out}");
     let m = &r["misses"];
     assert_eq!(m["agent_ticks"].as_u64(), Some(301 * 8));
     assert_eq!(m["per_agent"].as_array().map(Vec::len), Some(8), "{m}");
     let per_agent: u64 = m["per_agent"].as_array().into_iter().flatten().filter_map(Value::as_u64).sum();
     assert_eq!(m["total"].as_u64(), Some(per_agent), "the total is the sum over agents");
+    let per_second: u64 = m["per_second"].as_array().into_iter().flatten().filter_map(Value::as_u64).sum();
+    assert_eq!(m["per_second"].as_array().map(Vec::len), Some(1), "301 ticks at 500 Hz: one (partial) second");
+    assert_eq!(per_second, per_agent, "and the sum over seconds");
+    assert!(m["clean_seconds"].as_u64() <= Some(1));
     let floor = &r["floor"];
     assert_eq!(floor["ticks"].as_u64(), Some(150), "0.3 s of floor at 500 Hz");
     assert!(floor["misses"].is_u64());

@@ -471,6 +471,13 @@ fn print_stress(r: &stress::StressReport) {
                 "raw iceoryx2 floor", p.p50, p.p90, p.p99, p.p999, p.max, f.ticks, f.misses
             );
         }
+        println!("  periods skipped by a late loop (re-phased): {}", row.stages.skipped_periods);
+        let worst = row.misses.per_second.iter().max().copied().unwrap_or(0);
+        println!(
+            "  seconds without a miss: {} of {}; worst second: {worst} misses",
+            row.misses.clean_seconds,
+            row.misses.per_second.len()
+        );
         println!(
             "  misses: {} of {} agent-ticks ({:.3} %); per agent {:?}",
             row.misses.total,

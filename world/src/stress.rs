@@ -65,6 +65,9 @@ pub struct StageFigures {
     pub tick_lateness: Percentiles,
     /// Tick-to-tick jitter of the loop: |start interval − period|.
     pub tick_jitter: Percentiles,
+    /// Whole periods skipped because a tick started a period or more late
+    /// (the schedule re-phases rather than running ticks back to back).
+    pub skipped_periods: u64,
 }
 
 impl StageFigures {
@@ -82,6 +85,7 @@ impl StageFigures {
             integration: p(&s.integration),
             tick_lateness: p(&s.tick_lateness),
             tick_jitter: p(&jitter),
+            skipped_periods: s.skipped_periods,
         }
     }
 }
@@ -97,6 +101,11 @@ pub struct Misses {
     pub fraction: f64,
     /// Per agent, 0-based in scenario order.
     pub per_agent: Vec<u64>,
+    /// Per whole second of the run (rate ticks each): whether misses are
+    /// spread (the loop's own cost) or bunched (the machine stalled).
+    pub per_second: Vec<u64>,
+    /// Seconds with no miss at all.
+    pub clean_seconds: u64,
 }
 
 /// The raw floor: the same processes and fan-out answering at once.
@@ -295,12 +304,19 @@ fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Su
         stages: StageFigures::of(f),
     });
     let ratio_to_floor = floor.as_ref().and_then(|f| Ratio::of(&stages.round_trip, &f.stages.round_trip));
-    let agent_ticks = summary.ticks * n as u64;
+    // Every tick the world ran, the last one of a run stopped by a runaway
+    // included (it is not observed, but its deadline passed).
+    let agent_ticks = t.run.tick_misses.len() as u64 * n as u64;
+    let ticks_per_second = (o.rate_hz.round() as usize).max(1);
+    let per_second: Vec<u64> =
+        t.run.tick_misses.chunks(ticks_per_second).map(|c| c.iter().map(|&m| u64::from(m)).sum()).collect();
     let misses = Misses {
         total: summary.deadline_misses,
         agent_ticks,
         fraction: if agent_ticks > 0 { summary.deadline_misses as f64 / agent_ticks as f64 } else { 0.0 },
         per_agent: summary.deadline_misses_per_agent.clone(),
+        per_second: per_second.clone(),
+        clean_seconds: per_second.iter().filter(|&&m| m == 0).count() as u64,
     };
     StressRow {
         agents: n,

@@ -6,6 +6,7 @@
 mod children;
 mod namespace;
 mod ports;
+mod schedule;
 mod ticks;
 mod timer;
 
@@ -17,6 +18,7 @@ pub use namespace::{Namespace, NamespaceError};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::run_info::{Injection, Overrides};
+pub use schedule::Schedule;
 pub use ticks::{RtReport, Stages, Timing, run_multi_process};
 pub use timer::DeadlineTimer;
 

@@ -10,7 +10,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::{CallbackProgression, WaitSetAttachmentId, WaitSetBuilder, ipc};
 use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{Neighbor, Vec3};
-use safeswarm_interfaces::clock::{now_ns, sleep_until_ns};
+use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{
     Command, CommandStatus, Mode, Sensing, SensingKind, TruthEntry, TruthHeader, TruthKind, flags,
 };
@@ -24,6 +24,7 @@ use safeswarm_monitor::{Frame, Summary, Verifier};
 use super::children::Children;
 use super::namespace::{Namespace, NamespaceError};
 use super::ports::Ports;
+use super::schedule::Schedule;
 use super::timer::DeadlineTimer;
 use super::{HUNG_AFTER_MISSES, MultiOptions};
 use crate::inprocess::Progress;
@@ -53,6 +54,11 @@ pub struct Stages {
     pub integration: Vec<f64>,
     /// Lateness of each tick's start against its schedule (real-time).
     pub tick_lateness: Vec<f64>,
+    /// Whole periods skipped because a tick started a period or more late
+    /// (real-time; the schedule re-phases instead of bursting).
+    pub skipped_periods: u64,
+    /// Agents that missed each tick's deadline (real-time).
+    pub tick_misses: Vec<u32>,
 }
 
 impl Stages {
@@ -361,16 +367,17 @@ impl<'a> Loop<'a> {
         let mut entry_flags = vec![0u32; n];
         let mut progress = Progress::new(ticks, self.o.progress);
         let realtime = self.o.mode == Mode::Realtime;
-        let t0 = now_ns() + 1_000_000;
+        let mut schedule = Schedule::new(self.period_ns);
         let mut stop = Stop::Finished;
         let mut last_tick = 0;
         'ticks: for k in 0..=ticks {
             last_tick = k;
             let t = truth.time(scenario);
-            let scheduled = t0 + k * self.period_ns;
+            let mut scheduled = 0;
             if realtime {
-                sleep_until_ns(scheduled);
-                self.timing.run.tick_lateness.push(now_ns().saturating_sub(scheduled) as f64 / 1e3);
+                let (start, late) = schedule.wait(k);
+                scheduled = start;
+                self.timing.run.tick_lateness.push(late as f64 / 1e3);
             }
             // Late joiners get the static data on the next connection update.
             let _ = self.ports.info.update_connections();
@@ -526,6 +533,9 @@ impl<'a> Loop<'a> {
                 last_in = now_ns();
             }
             self.timing.run.round_trip.push(last_in.saturating_sub(published) as f64 / 1e3);
+            if realtime {
+                self.timing.run.tick_misses.push(pending.len() as u32);
+            }
             let integrate_start = now_ns();
             // Misses and hangs.
             for &i in &pending {
@@ -621,6 +631,7 @@ impl<'a> Loop<'a> {
             }
         }
         progress.finish();
+        self.timing.run.skipped_periods = schedule.skipped;
         // The end marker: monitors finish on it.
         let t = truth.time(scenario);
         self.publish_truth(&truth, &controls, &nominal, &entry_flags, last_tick, t, TruthKind::End, 0);
@@ -785,14 +796,15 @@ impl<'a> Loop<'a> {
     ) -> anyhow::Result<Stages> {
         let mut st = Stages::default();
         let n = self.n;
-        let t0 = now_ns() + 1_000_000;
         let realtime = self.o.mode == Mode::Realtime;
+        let mut schedule = Schedule::new(self.period_ns);
         let own = safeswarm_control::AgentState::default();
         for k in 0..self.o.floor_ticks {
-            let scheduled = t0 + k * self.period_ns;
+            let mut scheduled = 0;
             if realtime {
-                sleep_until_ns(scheduled);
-                st.tick_lateness.push(now_ns().saturating_sub(scheduled) as f64 / 1e3);
+                let (start, late) = schedule.wait(k);
+                scheduled = start;
+                st.tick_lateness.push(late as f64 / 1e3);
             }
             let published = now_ns();
             for a in &self.ports.agents {
@@ -839,6 +851,9 @@ impl<'a> Loop<'a> {
                 last_in = now_ns();
             }
             st.round_trip.push(last_in.saturating_sub(published) as f64 / 1e3);
+            if realtime {
+                st.tick_misses.push(pending.len() as u32);
+            }
         }
         // Let late echoes drain so the run starts clean.
         std::thread::sleep(Duration::from_millis(20));
@@ -846,6 +861,7 @@ impl<'a> Loop<'a> {
             while let Ok(Some(_)) = a.command.receive() {}
             let _ = a.done.try_wait(|_| {});
         }
+        st.skipped_periods = schedule.skipped;
         Ok(st)
     }
 }
