@@ -90,7 +90,13 @@ impl Scenario {
             file: path.to_path_buf(),
             problems: vec![Problem::new("--agents", rule, count)],
         };
+        if count == 0 || count > MAX_AGENTS {
+            return Err(invalid(&format!("must be in 1..={MAX_AGENTS} (the agent capacity)")));
+        }
         match raw.placement.as_mut() {
+            Some(PlacementFile::Circle(_)) if count % 2 == 1 => {
+                return Err(invalid("must be even for a circle placement (each agent swaps with its antipode)"));
+            }
             Some(PlacementFile::Circle(CircleFile { count: c, radius, .. })) => {
                 let spacing = 2.0 * *radius * (std::f64::consts::PI / (*c).max(2) as f64).sin();
                 let needed = spacing / (2.0 * (std::f64::consts::PI / count.max(2) as f64).sin());
