@@ -46,7 +46,7 @@ fn assert_percentiles(v: &Value, what: &str) {
 fn a_short_stress_run_reports_every_field() {
     let run = run_name("stress-fields");
     let (code, out, err) = stress(&run, &["--rate-hz", "500", "--duration", "0.6", "--floor-s", "0.3", "--json"]);
-    assert!(code == 0 || code == 3, "exit {code}: {err}");
+    assert_eq!(code, 0, "the swap's first 0.6 s are safe at any delay-free rate: {err}");
     let r = json(&out);
     // Every field SPEC §6 names for a summary, and for stress.
     for f in [
@@ -141,7 +141,9 @@ fn a_sweep_prints_a_row_per_setting() {
         .collect();
     let delays: Vec<&str> = rows.iter().map(|r| r[0]).collect();
     assert_eq!(delays, ["0", "100", "3000"], "{out}");
-    assert!(out.contains("safety and the certificate held") || out.contains("first broke"), "{out}");
+    let all_held = rows.iter().all(|r| r[r.len() - 2] == "held" && r[r.len() - 1] == "held");
+    let verdict = if all_held { "held at every setting" } else { "first broke at an injected delay of" };
+    assert!(out.contains(verdict), "{out}");
 
     let mut json_args = args.to_vec();
     json_args.push("--json");
@@ -152,7 +154,12 @@ fn a_sweep_prints_a_row_per_setting() {
     assert_eq!(delays, [0.0, 100.0, 3000.0]);
     // At 3 ms of a 2 ms period every agent misses.
     assert!(rows[2]["misses"]["per_agent"].as_array().into_iter().flatten().all(|m| m.as_u64() > Some(0)));
-    assert!(r.get("first_unsafe_delay_us").is_some());
+    let broken: Vec<f64> = rows
+        .iter()
+        .filter(|r| r["safety_held"] != true || r["certificate_held"] != true)
+        .filter_map(|r| r["delay_us"].as_f64())
+        .collect();
+    assert_eq!(r["first_unsafe_delay_us"].as_f64(), broken.first().copied(), "{out}");
     assert!(leftovers(&run).is_empty());
 }
 

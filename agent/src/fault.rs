@@ -34,7 +34,9 @@ pub const FUTURE_TICKS: u64 = 1000;
 
 /// A bad `--inject` value.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("--inject {0:?}: expected nan@TICK, hang@TICK, exit@TICK, hash@TICK, future@TICK or past@TICK")]
+#[error(
+    "--inject {0:?}: expected nan@TICK, hang@TICK, exit@TICK, hash@TICK, future@TICK or past@TICK (past needs TICK ≥ 1)"
+)]
 pub struct FaultParseError(pub String);
 
 impl std::str::FromStr for Fault {

@@ -165,7 +165,7 @@ pub fn run(
         match SensingKind::from_wire(sample.kind) {
             Some(SensingKind::Stop) => return Ok(Exit::Stopped),
             Some(SensingKind::Echo) => {
-                let mut c = Command::empty(sample.tick, info.hash, CommandStatus::Ok);
+                let mut c = Command::empty(sample.tick, info.hash, CommandStatus::Echo);
                 c.received_ns = received_ns;
                 c.sent_ns = now_ns();
                 send(c)?;
@@ -231,7 +231,8 @@ pub fn run(
         c.compute_ns = compute_ns;
         if let Some(f) = fault {
             f.corrupt(&mut c);
-            if let Some(forged) = f.forgery(&c) {
+            if let Some(mut forged) = f.forgery(&c) {
+                forged.sent_ns = now_ns();
                 send(forged)?;
             }
         }

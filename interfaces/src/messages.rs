@@ -228,6 +228,8 @@ pub enum CommandStatus {
     ControlError = 2,
     /// The agent rejected the sensing sample (hash or NaN); `u` unused.
     Rejected = 3,
+    /// The answer to an `Echo` sensing sample (the raw floor); `u` unused.
+    Echo = 4,
 }
 
 /// Agent i → world, every tick: u_i = û_i + δ_i (5) and its diagnostics.
@@ -380,6 +382,12 @@ pub mod flags {
     pub const RUNAWAY: u32 = 1 << 5;
 }
 
+/// The runaway detail of an agent whose control could not be computed (the
+/// world and every monitor report it in these words).
+pub const RUNAWAY_CONTROL_ERROR: &str = "the agent's control could not be computed (non-finite)";
+/// The runaway detail of a state that became non-finite.
+pub const RUNAWAY_STATE: &str = "the state became non-finite";
+
 /// One body of a truth sample: an agent (with the control applied over the
 /// next tick) or an obstacle (controls zero).
 #[repr(C)]
@@ -420,7 +428,7 @@ macro_rules! from_wire {
 from_wire!(Mode { Lockstep, Realtime });
 from_wire!(JitterKind { Uniform, Pareto });
 from_wire!(SensingKind { Tick, Stop, Echo });
-from_wire!(CommandStatus { Ok, Hello, ControlError, Rejected });
+from_wire!(CommandStatus { Ok, Hello, ControlError, Rejected, Echo });
 from_wire!(TruthKind { Tick, End });
 
 #[cfg(test)]

@@ -32,21 +32,38 @@ pub struct Grant {
 pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     let mut refused = Vec::new();
     let errno = || std::io::Error::last_os_error();
-    if !cpus.is_empty() {
-        // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET write into it.
+    let _ = available_cpus(); // remember the CPUs we had before pinning
+    let (valid, invalid): (Vec<usize>, Vec<usize>) = cpus.iter().partition(|&&c| c < libc::CPU_SETSIZE as usize);
+    if !invalid.is_empty() {
+        refused.push(format!("CPUs {invalid:?}: beyond the {} a CPU set holds", libc::CPU_SETSIZE));
+    }
+    if !valid.is_empty() {
+        // SAFETY: cpu_set_t is plain data; all-zero is the empty set.
         let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-        for &c in cpus {
-            // SAFETY: `set` is a valid cpu_set_t; CPU_SET ignores out-of-range CPUs.
+        for &c in &valid {
+            // SAFETY: `set` is a valid cpu_set_t and c < CPU_SETSIZE.
             unsafe { libc::CPU_SET(c, &mut set) };
         }
         // SAFETY: pid 0 is the calling thread's process; `set` is valid for its size.
         if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &raw const set) } != 0 {
-            refused.push(format!("CPU affinity {cpus:?}: {}", errno()));
+            refused.push(format!("CPU affinity {valid:?}: {}", errno()));
         }
     }
+    // Future mappings (iceoryx2's shared memory, made later) are locked too
+    // only when the lock limit cannot make them fail.
+    let mut limit = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+    // SAFETY: `limit` is a valid, writable rlimit.
+    let unlimited =
+        unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &raw mut limit) } == 0 && limit.rlim_cur == libc::RLIM_INFINITY;
+    let flags = if unlimited { libc::MCL_CURRENT | libc::MCL_FUTURE } else { libc::MCL_CURRENT };
     // SAFETY: mlockall takes flags only.
-    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+    if unsafe { libc::mlockall(flags) } != 0 {
         refused.push(format!("locked memory (mlockall): {} (see `ulimit -l`)", errno()));
+    } else if !unlimited {
+        refused.push(format!(
+            "locking future mappings: the lock limit is {} KiB (`ulimit -l`); only current memory is locked",
+            limit.rlim_cur / 1024
+        ));
     }
     let param = libc::sched_param { sched_priority: priority };
     // SAFETY: pid 0 is the calling process; `param` is a valid sched_param.
@@ -103,10 +120,13 @@ fn locked_kib(pid: u32) -> u64 {
         .unwrap_or(0)
 }
 
-/// The CPUs this process may use now, in order.
+/// The CPUs this process could use when it first asked (before any
+/// [`request`] pinned it), in order: a sweep of runs places each run on
+/// the same CPUs.
 #[must_use]
 pub fn available_cpus() -> Vec<usize> {
-    inspect(std::process::id()).cpus
+    static FIRST: std::sync::OnceLock<Vec<usize>> = std::sync::OnceLock::new();
+    FIRST.get_or_init(|| inspect(std::process::id()).cpus).clone()
 }
 
 /// The default placement on `cpus`: the world alone on the first CPU, the

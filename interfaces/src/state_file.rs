@@ -81,8 +81,10 @@ impl Instant {
         };
         let t = r.number("t", top.get("t"));
         let agents = r.entries("agents", top.get("agents"));
-        let obstacles = top.get("obstacles").and_then(|o| r.entries("obstacles", Some(o)));
-        let leader = top.get("leader").map(|l| r.entry("leader", l));
+        // `null` is the same as absent (optional fields, SPEC §6).
+        let present = |k: &str| top.get(k).filter(|v| !v.is_null());
+        let obstacles = present("obstacles").and_then(|o| r.entries("obstacles", Some(o)));
+        let leader = present("leader").map(|l| r.entry("leader", l));
         let mut count = |place: &str, what: &str, found: usize, expected: usize| {
             if found != expected {
                 r.problems.push(Problem::new(place, format!("must list the scenario's {expected} {what}"), found));
@@ -195,5 +197,21 @@ impl Reader {
             return None;
         };
         Some(a.iter().enumerate().map(|(i, e)| self.entry(&format!("{place}[{i}]"), e)).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn null_optional_fields_are_absent() {
+        let sc = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/swap.toml")).expect("swap");
+        let agents: Vec<String> =
+            sc.initial.iter().map(|a| format!(r#"{{"p": [{}, {}], "q": [0, 0]}}"#, a.p.x, a.p.y)).collect();
+        let text = format!(r#"{{"t": 1.5, "agents": [{}], "obstacles": null, "leader": null}}"#, agents.join(","));
+        let i = Instant::parse(Path::new("s.json"), &text, &sc).expect("null is absent");
+        assert_eq!(i.obstacles.len(), sc.obstacles.len(), "the scenario's obstacles are used");
+        assert!(i.leader.is_none());
     }
 }

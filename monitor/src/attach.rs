@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
 use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{AgentState, Vec3};
-use safeswarm_interfaces::messages::{RunInfo, TruthKind, flags};
+use safeswarm_interfaces::messages::{RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, RunInfo, TruthKind, flags};
 use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence};
 use safeswarm_interfaces::run_info::scenario_of;
 use safeswarm_interfaces::services::{self, Access};
@@ -240,15 +240,15 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
             // A runaway: the world flags it and stops; a control beyond the
             // bound is one whatever the flags say (the same rule as the world's).
             let runaway = (0..n).find_map(|i| {
-                let detail = scenario.runaway(&controls[i]);
-                (fl[i] & flags::RUNAWAY != 0 || detail.is_some()).then(|| {
-                    let detail = detail.unwrap_or_else(|| {
-                        if agents[i].is_finite() {
-                            "the agent's control could not be computed (non-finite)".into()
-                        } else {
-                            "the state became non-finite".into()
-                        }
-                    });
+                let bound = scenario.runaway(&controls[i]);
+                (fl[i] & flags::RUNAWAY != 0 || bound.is_some()).then(|| {
+                    let detail = if !agents[i].is_finite() {
+                        RUNAWAY_STATE.to_owned()
+                    } else if !controls[i].iter().all(|x| x.is_finite()) {
+                        RUNAWAY_CONTROL_ERROR.to_owned()
+                    } else {
+                        bound.unwrap_or_default()
+                    };
                     (i, detail)
                 })
             });

@@ -34,6 +34,14 @@ pub struct Percentiles {
     pub max: f64,
 }
 
+impl Summary {
+    /// Safety or the certificate was violated, or a control ran away (exit 3).
+    #[must_use]
+    pub fn violated(&self) -> bool {
+        self.safety_violations > 0 || self.certificate_violations > 0 || self.runaway.is_some()
+    }
+}
+
 impl Percentiles {
     /// Percentiles of `samples` (sorted in place); zeros when empty.
     #[must_use]

@@ -89,7 +89,7 @@ fn draw(frame: &mut Frame<'_>, s: &Snapshot<'_>, hist: [&VecDeque<f64>; 3]) {
     let rows =
         Layout::vertical([Constraint::Length(3), Constraint::Length(5), Constraint::Min(6), Constraint::Length(8)])
             .split(frame.area());
-    let verdict = if sum.violations.is_empty() { "safe" } else { "VIOLATED" };
+    let verdict = if sum.violated() { "VIOLATED" } else { "safe" };
     let header = format!(
         " {} | tick {} t = {:.3} s | {:.0} ticks/s | round trip {:.0} µs | lost {} | {}   (q: detach)",
         s.scenario.name, s.tick, s.t, s.rate_hz, s.round_trip_us, s.lost, verdict

@@ -355,7 +355,7 @@ impl Verifier {
     /// True when anything that makes the verdict "violated" was seen.
     #[must_use]
     pub fn violated(&self) -> bool {
-        self.summary.safety_violations > 0 || self.summary.certificate_violations > 0 || self.summary.runaway.is_some()
+        self.summary.violated()
     }
 
     /// The summary so far; `wall_time` [s] is the caller's.

@@ -134,7 +134,7 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
         }
         truth.step(scenario, &controls);
         if let Some(i) = truth.first_non_finite() {
-            verifier.runaway(k + 1, i, "the state became non-finite".into());
+            verifier.runaway(k + 1, i, safeswarm_interfaces::messages::RUNAWAY_STATE.into());
             break;
         }
     }

@@ -63,7 +63,8 @@ pub struct StageFigures {
     pub integration: Percentiles,
     /// How late each tick started against its schedule.
     pub tick_lateness: Percentiles,
-    /// Tick-to-tick jitter of the loop: |start interval − period|.
+    /// Tick-to-tick jitter of the loop: |interval between consecutive tick
+    /// starts − period|, skipped periods included.
     pub tick_jitter: Percentiles,
     /// Whole periods skipped because a tick started a period or more late
     /// (the schedule re-phases rather than running ticks back to back).
@@ -71,12 +72,12 @@ pub struct StageFigures {
 }
 
 impl StageFigures {
-    /// The percentiles of a run's samples.
+    /// The percentiles of a run's samples at a period of `period_us`.
     #[must_use]
-    pub fn of(s: &Stages) -> Self {
+    pub fn of(s: &Stages, period_us: f64) -> Self {
         let p = |v: &[f64]| Percentiles::of(&mut v.to_vec());
-        // Interval_k − period = lateness_k − lateness_(k−1).
-        let jitter: Vec<f64> = s.tick_lateness.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        let jitter: Vec<f64> =
+            s.tick_starts.windows(2).map(|w| ((w[1].saturating_sub(w[0])) as f64 / 1e3 - period_us).abs()).collect();
         Self {
             round_trip: p(&s.round_trip),
             sense_delivery: p(&s.sense_delivery),
@@ -101,10 +102,11 @@ pub struct Misses {
     pub fraction: f64,
     /// Per agent, 0-based in scenario order.
     pub per_agent: Vec<u64>,
-    /// Per whole second of the run (rate ticks each): whether misses are
-    /// spread (the loop's own cost) or bunched (the machine stalled).
+    /// Per second of wall-clock time from the first tick (the last one
+    /// partial): whether misses are spread (the loop's own cost) or bunched
+    /// (the machine stalled).
     pub per_second: Vec<u64>,
-    /// Seconds with no miss at all.
+    /// Complete seconds with no miss at all.
     pub clean_seconds: u64,
 }
 
@@ -211,6 +213,13 @@ impl StressReport {
     }
 }
 
+/// Slowest tick rate of a stress test [Hz].
+pub const MIN_RATE_HZ: f64 = 0.1;
+/// Fastest tick rate of a stress test [Hz].
+pub const MAX_RATE_HZ: f64 = 100_000.0;
+/// Longest raw floor [s] (a day).
+pub const MAX_FLOOR_S: f64 = 86_400.0;
+
 /// Why a stress test could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum StressError {
@@ -234,8 +243,8 @@ pub fn jitter_name(j: JitterKind) -> &'static str {
 /// A rate, delay, jitter or floor length out of range.
 pub fn validate(o: &StressOptions) -> Result<(), StressError> {
     let bad = |m: String| Err(StressError::Usage(m));
-    if !(o.rate_hz > 0.0 && o.rate_hz <= 100_000.0) {
-        return bad(format!("--rate-hz must be in (0, 100000] (got {})", o.rate_hz));
+    if !(MIN_RATE_HZ..=MAX_RATE_HZ).contains(&o.rate_hz) {
+        return bad(format!("--rate-hz must be in [{MIN_RATE_HZ}, {MAX_RATE_HZ}] (got {})", o.rate_hz));
     }
     if o.delays_us.is_empty() {
         return bad("--delay-us needs at least one value".into());
@@ -247,9 +256,9 @@ pub fn validate(o: &StressOptions) -> Result<(), StressError> {
         return bad(format!("--jitter-us must be in [0, 10000000] µs (got {})", o.jitter_us));
     }
     if let Some(f) = o.floor_s
-        && !(f.is_finite() && f >= 0.0)
+        && !(0.0..=MAX_FLOOR_S).contains(&f)
     {
-        return bad(format!("--floor-s must be finite and ≥ 0 (got {f})"));
+        return bad(format!("--floor-s must be in [0, {MAX_FLOOR_S}] s (got {f})"));
     }
     Ok(())
 }
@@ -296,27 +305,42 @@ pub fn stress(
     Ok(StressReport { scenario_name: scenario.name.clone(), rows, first_unsafe_delay_us })
 }
 
+/// Misses per second of wall-clock time from the first tick's start.
+fn misses_per_second(s: &Stages) -> Vec<u64> {
+    let Some(&first) = s.tick_starts.first() else {
+        return Vec::new();
+    };
+    let mut v: Vec<u64> = Vec::new();
+    for (&start, &m) in s.tick_starts.iter().zip(&s.tick_misses) {
+        let sec = ((start - first) / 1_000_000_000) as usize;
+        if v.len() <= sec {
+            v.resize(sec + 1, 0);
+        }
+        v[sec] += u64::from(m);
+    }
+    v
+}
+
 fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Summary, t: Timing) -> StressRow {
-    let stages = StageFigures::of(&t.run);
+    let period_us = 1e6 / o.rate_hz;
+    let stages = StageFigures::of(&t.run, period_us);
     let floor = t.floor.as_ref().map(|f| Floor {
         ticks: f.round_trip.len() as u64,
         misses: t.floor_misses,
-        stages: StageFigures::of(f),
+        stages: StageFigures::of(f, period_us),
     });
     let ratio_to_floor = floor.as_ref().and_then(|f| Ratio::of(&stages.round_trip, &f.stages.round_trip));
     // Every tick the world ran, the last one of a run stopped by a runaway
     // included (it is not observed, but its deadline passed).
     let agent_ticks = t.run.tick_misses.len() as u64 * n as u64;
-    let ticks_per_second = (o.rate_hz.round() as usize).max(1);
-    let per_second: Vec<u64> =
-        t.run.tick_misses.chunks(ticks_per_second).map(|c| c.iter().map(|&m| u64::from(m)).sum()).collect();
+    let per_second = misses_per_second(&t.run);
     let misses = Misses {
         total: summary.deadline_misses,
         agent_ticks,
         fraction: if agent_ticks > 0 { summary.deadline_misses as f64 / agent_ticks as f64 } else { 0.0 },
         per_agent: summary.deadline_misses_per_agent.clone(),
         per_second: per_second.clone(),
-        clean_seconds: per_second.iter().filter(|&&m| m == 0).count() as u64,
+        clean_seconds: per_second.iter().rev().skip(1).filter(|&&m| m == 0).count() as u64,
     };
     StressRow {
         agents: n,
@@ -375,12 +399,23 @@ mod tests {
     use super::*;
 
     #[test]
-    fn tick_jitter_is_the_change_of_lateness() {
-        let s = Stages { tick_lateness: vec![10.0, 30.0, 25.0, 25.0], ..Stages::default() };
-        let f = StageFigures::of(&s);
-        assert_eq!(f.tick_jitter.max, 20.0);
-        assert_eq!(f.tick_jitter.p50, 5.0);
-        assert_eq!(f.tick_lateness.max, 30.0);
+    fn tick_jitter_is_the_interval_error_and_misses_go_by_wall_clock_second() {
+        const MS: u64 = 1_000_000;
+        // Starts at 0, 1.02, 1.99, 5.0 ms (three periods skipped), 6.0 ms; 1 ms period.
+        let starts = vec![0, 1_020_000, 1_990_000, 5 * MS, 6 * MS];
+        let s = Stages {
+            tick_starts: starts,
+            tick_lateness: vec![0.0, 20.0, 0.0, 0.0, 0.0],
+            tick_misses: vec![1, 0, 2, 0, 3],
+            ..Stages::default()
+        };
+        let f = StageFigures::of(&s, 1000.0);
+        let (p50, max) = (f.tick_jitter.p50, f.tick_jitter.max);
+        assert!((max - 2010.0).abs() < 1e-9, "the skip shows as jitter: {max}");
+        assert!((p50 - 30.0).abs() < 1e-9, "{p50}");
+        assert_eq!(misses_per_second(&s), vec![6], "all within the first second");
+        let s = Stages { tick_starts: vec![0, 999 * MS, 1000 * MS, 2500 * MS], tick_misses: vec![1, 1, 4, 0], ..s };
+        assert_eq!(misses_per_second(&s), vec![2, 4, 0]);
     }
 
     #[test]

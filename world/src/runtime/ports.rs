@@ -34,6 +34,8 @@ pub struct Ports {
     pub truth: Publisher<ipc::Service, [TruthEntry], TruthHeader>,
     /// Wakes the monitors.
     pub truth_wake: Notifier<ipc::Service>,
+    /// The truth service (how many monitors subscribe).
+    pub truth_service: services::TruthService,
 }
 
 fn port<E: std::fmt::Debug>(what: String) -> impl FnOnce(E) -> ServiceError {
@@ -69,6 +71,6 @@ impl Ports {
             t.publisher_builder().initial_max_slice_len(entries.max(1)).create().map_err(port(run.service("truth")))?;
         let te = services::event(node, run, services::TRUTH_EVENT, services::TRUTH_LISTENERS, Access::Create)?;
         let truth_wake = te.notifier_builder().create().map_err(port(run.service("truth event")))?;
-        Ok(Self { info, agents, truth, truth_wake })
+        Ok(Self { info, agents, truth, truth_wake, truth_service: t })
     }
 }

@@ -8,11 +8,13 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::{CallbackProgression, WaitSetAttachmentId, WaitSetBuilder, ipc};
+use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{Neighbor, Vec3};
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{
-    Command, CommandStatus, Mode, Sensing, SensingKind, TruthEntry, TruthHeader, TruthKind, flags,
+    Command, CommandStatus, Mode, RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, Sensing, SensingKind, TruthEntry, TruthHeader,
+    TruthKind, flags,
 };
 use safeswarm_interfaces::run_info::run_info;
 use safeswarm_interfaces::scenario::Fallback;
@@ -59,15 +61,28 @@ pub struct Stages {
     pub skipped_periods: u64,
     /// Agents that missed each tick's deadline (real-time).
     pub tick_misses: Vec<u32>,
+    /// When each tick actually began [ns, CLOCK_MONOTONIC] (real-time).
+    pub tick_starts: Vec<u64>,
 }
 
 impl Stages {
-    /// The three agent stages of one command: sensing sent at `sense_sent`,
-    /// received back at `arrived` [ns on the shared monotonic clock].
-    fn record_agent_stages(&mut self, c: &Command, sense_sent: u64, arrived: u64) {
+    /// The agent stages of one command: sensing sent at `sense_sent`,
+    /// received back at `arrived` [ns on the shared monotonic clock]. A late
+    /// command (`arrived` None) is read when the world next looks, not when
+    /// it arrived: its delivery is not a measurement and is left out.
+    fn record_agent_stages(&mut self, c: &Command, sense_sent: u64, arrived: Option<u64>) {
         self.sense_delivery.push(c.received_ns.saturating_sub(sense_sent) as f64 / 1e3);
         self.agent_compute.push(c.sent_ns.saturating_sub(c.received_ns) as f64 / 1e3);
-        self.command_delivery.push(arrived.saturating_sub(c.sent_ns) as f64 / 1e3);
+        if let Some(a) = arrived {
+            self.command_delivery.push(a.saturating_sub(c.sent_ns) as f64 / 1e3);
+        }
+    }
+
+    /// Records that a real-time tick began at `start_ns`, `late_ns` after
+    /// its (re-phased) schedule.
+    fn record_tick_start(&mut self, start_ns: u64, late_ns: u64) {
+        self.tick_lateness.push(late_ns as f64 / 1e3);
+        self.tick_starts.push(start_ns);
     }
 }
 
@@ -113,6 +128,8 @@ struct Slot {
     misses: u32,
     consecutive_misses: u32,
     greeted: bool,
+    /// Tick of the command applied now: a late command is taken only if newer.
+    applied_tick: Option<u64>,
 }
 
 /// A command that ends its agent's or the run's normal course.
@@ -245,6 +262,7 @@ impl<'a> Loop<'a> {
             misses: 0,
             consecutive_misses: 0,
             greeted: false,
+            applied_tick: None,
         };
         Ok(Self {
             scenario,
@@ -340,6 +358,18 @@ impl<'a> Loop<'a> {
             }
         }
 
+        // A monitor the world spawned sees the run from tick 0.
+        if self.o.monitor.is_some() {
+            let start = Instant::now();
+            while self.ports.truth_service.dynamic_config().number_of_subscribers() == 0 {
+                let exited = self.children.monitor.as_mut().is_none_or(|m| !matches!(m.try_wait(), Ok(None)));
+                if exited || start.elapsed() > self.o.connect_timeout {
+                    eprintln!("world: the monitor did not subscribe; the run starts without waiting for it");
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
         if let Some(r) = self.timing.rt.as_mut() {
             r.agents = (0..self.n).map(|i| self.children.pid(i).map(rt::inspect).unwrap_or_default()).collect();
         }
@@ -377,7 +407,7 @@ impl<'a> Loop<'a> {
             if realtime {
                 let (start, late) = schedule.wait(k);
                 scheduled = start;
-                self.timing.run.tick_lateness.push(late as f64 / 1e3);
+                self.timing.run.record_tick_start(start + late, late);
             }
             // Late joiners get the static data on the next connection update.
             let _ = self.ports.info.update_connections();
@@ -450,20 +480,29 @@ impl<'a> Loop<'a> {
                                 }
                                 let arrived = now_ns();
                                 last_in = last_in.max(arrived);
-                                self.timing.run.record_agent_stages(&c, published, arrived);
+                                self.timing.run.record_agent_stages(&c, published, Some(arrived));
                                 got[i] = Some(c);
                                 return false;
                             }
-                            Some(CommandStatus::ControlError) if c.tick == k => {
+                            // Late or not, a failed control is a runaway.
+                            Some(CommandStatus::ControlError) if c.tick <= k => {
                                 bad = Some((i, Bad::ControlError));
                                 return false;
                             }
+                            Some(CommandStatus::Echo) => {}
+                            Some(CommandStatus::Ok) if c.tick < k && realtime && !c.is_finite() => {
+                                self.verifier.rejected();
+                                entry_flags[i] |= flags::REJECTED;
+                                bad.get_or_insert((i, Bad::NonFinite));
+                            }
                             Some(CommandStatus::Ok) if c.tick < k => {
                                 self.verifier.stale();
-                                if realtime && c.is_finite() && late[i].is_none_or(|l| l.tick < c.tick) {
+                                let newer = self.slots[i].applied_tick.is_none_or(|a| a < c.tick)
+                                    && late[i].is_none_or(|l| l.tick < c.tick);
+                                if realtime && newer {
                                     if k - c.tick < PUBLISHED_RING as u64 {
                                         let sense_sent = published_at[(c.tick % PUBLISHED_RING as u64) as usize];
-                                        self.timing.run.record_agent_stages(&c, sense_sent, now_ns());
+                                        self.timing.run.record_agent_stages(&c, sense_sent, None);
                                     }
                                     late[i] = Some(c);
                                 }
@@ -479,10 +518,9 @@ impl<'a> Loop<'a> {
                 });
                 if let Some((i, why)) = bad {
                     if why == Bad::ControlError {
-                        self.verifier.runaway(k, i, "the agent's control could not be computed (non-finite)".into());
                         controls[i] = Vec3::repeat(f64::NAN);
-                        entry_flags[i] |= flags::RUNAWAY;
-                        self.publish_truth(&truth, &controls, &nominal, &entry_flags, k, t, TruthKind::Tick, 0);
+                        let at = (k, t);
+                        self.stop_runaway(&truth, &controls, &nominal, &mut entry_flags, at, i, RUNAWAY_CONTROL_ERROR);
                         stop = Stop::Runaway;
                         break 'ticks;
                     }
@@ -562,13 +600,12 @@ impl<'a> Loop<'a> {
                 if let Some(c) = got[i].or(if s.health == Health::Ok { late[i] } else { None }) {
                     let u = c.u();
                     if let Some(detail) = scenario.runaway(&u) {
-                        self.verifier.runaway(k, i, detail);
                         controls[i] = u;
-                        entry_flags[i] |= flags::RUNAWAY;
-                        self.publish_truth(&truth, &controls, &nominal, &entry_flags, k, t, TruthKind::Tick, 0);
+                        self.stop_runaway(&truth, &controls, &nominal, &mut entry_flags, (k, t), i, &detail);
                         stop = Stop::Runaway;
                         break 'ticks;
                     }
+                    s.applied_tick = Some(c.tick);
                     s.consecutive_misses = 0;
                     if s.health != Health::Ok {
                         s.health = Health::Ok;
@@ -622,10 +659,8 @@ impl<'a> Loop<'a> {
             truth.step(scenario, &controls);
             self.timing.run.integration.push((now_ns() - integrate_start) as f64 / 1e3);
             if let Some(i) = truth.first_non_finite() {
-                self.verifier.runaway(k + 1, i, "the state became non-finite".into());
-                entry_flags[i] |= flags::RUNAWAY;
-                let t = truth.time(scenario);
-                self.publish_truth(&truth, &controls, &nominal, &entry_flags, k + 1, t, TruthKind::Tick, 0);
+                let at = (k + 1, truth.time(scenario));
+                self.stop_runaway(&truth, &controls, &nominal, &mut entry_flags, at, i, RUNAWAY_STATE);
                 stop = Stop::Runaway;
                 break;
             }
@@ -734,6 +769,25 @@ impl<'a> Loop<'a> {
         false
     }
 
+    /// Ends the run on agent i's runaway at (tick, t): records it and
+    /// publishes that tick's truth flagged [`flags::RUNAWAY`] so monitors
+    /// see it (its control is not applied).
+    #[allow(clippy::too_many_arguments)]
+    fn stop_runaway(
+        &mut self,
+        truth: &Truth,
+        controls: &[Vec3],
+        nominal: &[Vec3],
+        entry_flags: &mut [u32],
+        (tick, t): (u64, f64),
+        i: usize,
+        detail: &str,
+    ) {
+        self.verifier.runaway(tick, i, detail.to_owned());
+        entry_flags[i] |= flags::RUNAWAY;
+        self.publish_truth(truth, controls, nominal, entry_flags, tick, t, TruthKind::Tick, 0);
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn publish_truth(
         &self,
@@ -804,7 +858,7 @@ impl<'a> Loop<'a> {
             if realtime {
                 let (start, late) = schedule.wait(k);
                 scheduled = start;
-                st.tick_lateness.push(late as f64 / 1e3);
+                st.record_tick_start(start + late, late);
             }
             let published = now_ns();
             for a in &self.ports.agents {
@@ -833,10 +887,10 @@ impl<'a> Loop<'a> {
                 pending.retain(|&i| {
                     let mut done = false;
                     while let Ok(Some(s)) = self.ports.agents[i].command.receive() {
-                        if s.tick == k {
+                        if s.tick == k && s.status == CommandStatus::Echo as u32 {
                             let arrived = now_ns();
                             last_in = last_in.max(arrived);
-                            st.record_agent_stages(&s, published, arrived);
+                            st.record_agent_stages(&s, published, Some(arrived));
                             done = true;
                         }
                     }
