@@ -42,6 +42,17 @@ impl Summary {
     }
 }
 
+/// `p50 … p90 … p99 … p99.9 … max …`, each in a field of 8 [µs].
+impl std::fmt::Display for Percentiles {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "p50 {:8.1} p90 {:8.1} p99 {:8.1} p99.9 {:8.1} max {:8.1}",
+            self.p50, self.p90, self.p99, self.p999, self.max
+        )
+    }
+}
+
 impl Percentiles {
     /// Percentiles of `samples` (sorted in place); zeros when empty.
     #[must_use]

@@ -412,15 +412,7 @@ fn print_timing(t: &runtime::Timing) {
     let line = |what: &str, v: &[f64]| {
         let mut v = v.to_vec();
         let p = Percentiles::of(&mut v);
-        eprintln!(
-            "{what:>22}: p50 {:8.1} p90 {:8.1} p99 {:8.1} p99.9 {:8.1} max {:8.1} µs ({} samples)",
-            p.p50,
-            p.p90,
-            p.p99,
-            p.p999,
-            p.max,
-            v.len()
-        );
+        eprintln!("{what:>22}: {p} µs ({} samples)", v.len());
         p
     };
     let run = line("round trip", &t.run.round_trip);
@@ -459,17 +451,11 @@ fn print_stress(r: &stress::StressReport) {
             ("tick-to-tick jitter", &s.tick_jitter),
         ];
         for (what, p) in lines {
-            println!(
-                "  {what:>20}: p50 {:8.1} p90 {:8.1} p99 {:8.1} p99.9 {:8.1} max {:8.1}",
-                p.p50, p.p90, p.p99, p.p999, p.max
-            );
+            println!("  {what:>20}: {p}");
         }
         if let Some(f) = &row.floor {
             let p = &f.stages.round_trip;
-            println!(
-                "  {:>20}: p50 {:8.1} p90 {:8.1} p99 {:8.1} p99.9 {:8.1} max {:8.1} ({} ticks, {} over the period)",
-                "raw iceoryx2 floor", p.p50, p.p90, p.p99, p.p999, p.max, f.ticks, f.misses
-            );
+            println!("  {:>20}: {p} ({} ticks, {} over the period)", "raw iceoryx2 floor", f.ticks, f.misses);
         }
         println!("  periods skipped by a late loop (re-phased): {}", row.stages.skipped_periods);
         let worst = row.misses.per_second.iter().max().copied().unwrap_or(0);
