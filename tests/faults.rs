@@ -138,11 +138,7 @@ fn a_hung_agent_is_declared_hung() {
     let name = run_name("sigstop");
     let sum = dir.path("stop.json");
     let mut w = spawn_realtime(&name, "8", &["--agent-timeout-ms", "300", "--summary", sum.to_str().unwrap()]);
-    let agent5 = || {
-        processes_of(&name).into_iter().find(|p| {
-            std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| c.split(|&b| b == 0).any(|a| a == b"5"))
-        })
-    };
+    let agent5 = || agent_pid(&name, "5");
     assert!(wait_for(Duration::from_secs(20), || agent5().is_some()));
     std::thread::sleep(Duration::from_millis(1000));
     signal(agent5().unwrap(), "STOP");
@@ -182,4 +178,44 @@ fn forged_commands_are_rejected_and_never_integrated() {
         assert_clean(&name);
     }
     assert_clean(&clean_run);
+}
+
+/// The process id of agent `id` of run `run`, once it runs.
+fn agent_pid(run: &str, id: &str) -> Option<u32> {
+    processes_of(run).into_iter().find(|p| {
+        std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
+            c.split(|&b| b == 0).collect::<Vec<_>>().windows(2).any(|w| w[0] == b"--id" && w[1] == id.as_bytes())
+        })
+    })
+}
+
+#[test]
+fn a_sigkilled_agent_is_detected_and_can_be_restarted() {
+    let dir = Scratch::new("fault-sigkill");
+    for restart in [false, true] {
+        let name = run_name(if restart { "sigkill-restart" } else { "sigkill" });
+        let sum = dir.path(&format!("{name}.json"));
+        let mut extra = vec!["--summary", sum.to_str().unwrap()];
+        if restart {
+            extra.push("--restart-dead");
+        }
+        let mut w = spawn_realtime(&name, "4", &extra);
+        assert!(wait_for(Duration::from_secs(20), || agent_pid(&name, "5").is_some()), "agent 5 never started");
+        std::thread::sleep(Duration::from_millis(800));
+        let victim = agent_pid(&name, "5").unwrap();
+        signal(victim, "KILL");
+        assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));
+        assert_eq!(w.0.try_wait().unwrap().and_then(|s| s.code()), Some(4), "restart {restart}: degraded");
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
+        let f = faults(&v);
+        assert!(f.iter().any(|(k, a, _)| k == "agent_dead" && *a == 5), "restart {restart}: {f:?}");
+        assert_eq!(v["ticks"], 4001, "the others ran to the end");
+        assert_eq!(v["safety_violations"], 0, "and stayed safe");
+        if restart {
+            assert!(f.iter().any(|(k, a, _)| k == "agent_restarted" && *a == 5), "{f:?}");
+            assert!(f.iter().any(|(k, a, _)| k == "agent_recovered" && *a == 5), "the new agent 5 rejoined: {f:?}");
+            assert!(agent_pid(&name, "5").is_none_or(|p| p != victim));
+        }
+        assert_clean(&name);
+    }
 }
