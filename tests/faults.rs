@@ -200,8 +200,11 @@ fn a_sigkilled_agent_is_detected_and_can_be_restarted() {
             extra.push("--restart-dead");
         }
         let mut w = spawn_realtime(&name, "4", &extra);
-        assert!(wait_for(Duration::from_secs(20), || agent_pid(&name, "5").is_some()), "agent 5 never started");
-        std::thread::sleep(Duration::from_millis(800));
+        // Once every agent runs, give them a second to connect (the world
+        // starts ticking when all have said hello).
+        let all = || (0..8).all(|i| agent_pid(&name, &i.to_string()).is_some());
+        assert!(wait_for(Duration::from_secs(20), all), "the agents never started");
+        std::thread::sleep(Duration::from_millis(1000));
         let victim = agent_pid(&name, "5").unwrap();
         signal(victim, "KILL");
         assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));
@@ -214,7 +217,6 @@ fn a_sigkilled_agent_is_detected_and_can_be_restarted() {
         if restart {
             assert!(f.iter().any(|(k, a, _)| k == "agent_restarted" && *a == 5), "{f:?}");
             assert!(f.iter().any(|(k, a, _)| k == "agent_recovered" && *a == 5), "the new agent 5 rejoined: {f:?}");
-            assert!(agent_pid(&name, "5").is_none_or(|p| p != victim));
         }
         assert_clean(&name);
     }

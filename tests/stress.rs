@@ -85,9 +85,11 @@ fn a_short_stress_run_reports_every_field() {
     let per_agent: u64 = m["per_agent"].as_array().into_iter().flatten().filter_map(Value::as_u64).sum();
     assert_eq!(m["total"].as_u64(), Some(per_agent), "the total is the sum over agents");
     let per_second: u64 = m["per_second"].as_array().into_iter().flatten().filter_map(Value::as_u64).sum();
-    assert_eq!(m["per_second"].as_array().map(Vec::len), Some(1), "301 ticks at 500 Hz: one (partial) second");
+    assert!(m["per_second"].as_array().is_some_and(|s| !s.is_empty()), "{m}");
     assert_eq!(per_second, per_agent, "and the sum over seconds");
-    assert!(m["clean_seconds"].as_u64() <= Some(1));
+    let complete = m["complete_seconds"].as_u64().unwrap_or(u64::MAX);
+    assert_eq!(complete + 1, m["per_second"].as_array().map_or(0, |s| s.len() as u64), "the last second is partial");
+    assert!(m["clean_seconds"].as_u64() <= Some(complete));
     let floor = &r["floor"];
     assert_eq!(floor["ticks"].as_u64(), Some(150), "0.3 s of floor at 500 Hz");
     assert!(floor["misses"].is_u64());

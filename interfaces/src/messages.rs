@@ -440,7 +440,13 @@ mod tests {
         for m in [Mode::Lockstep, Mode::Realtime] {
             assert_eq!(Mode::from_wire(m as u32), Some(m));
         }
-        for s in [CommandStatus::Ok, CommandStatus::Hello, CommandStatus::ControlError, CommandStatus::Rejected] {
+        for s in [
+            CommandStatus::Ok,
+            CommandStatus::Hello,
+            CommandStatus::ControlError,
+            CommandStatus::Rejected,
+            CommandStatus::Echo,
+        ] {
             assert_eq!(CommandStatus::from_wire(s as u32), Some(s));
         }
         assert_eq!(CommandStatus::from_wire(7), None);

@@ -25,9 +25,11 @@ pub struct Grant {
     pub refused: Vec<String>,
 }
 
-/// Asks, for the calling process, for `SCHED_FIFO` at `priority`, all its
-/// memory locked (`mlockall(MCL_CURRENT | MCL_FUTURE)`), and the CPUs `cpus`
-/// (none: unchanged). Refusals are collected, not fatal.
+/// Asks, for the calling process, for `SCHED_FIFO` at `priority`, its
+/// memory locked (`mlockall(MCL_CURRENT | MCL_FUTURE)`; `MCL_CURRENT` alone
+/// under a finite lock limit without `CAP_IPC_LOCK`, so that iceoryx2's later
+/// mappings cannot fail on it), and the CPUs `cpus` (none: unchanged).
+/// Refusals are collected, not fatal.
 #[must_use]
 pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     let mut refused = Vec::new();
@@ -53,8 +55,9 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     // only when the lock limit cannot make them fail.
     let mut limit = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
     // SAFETY: `limit` is a valid, writable rlimit.
-    let unlimited =
-        unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &raw mut limit) } == 0 && limit.rlim_cur == libc::RLIM_INFINITY;
+    let unlimited = (unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &raw mut limit) } == 0
+        && limit.rlim_cur == libc::RLIM_INFINITY)
+        || has_capability(CAP_IPC_LOCK);
     let flags = if unlimited { libc::MCL_CURRENT | libc::MCL_FUTURE } else { libc::MCL_CURRENT };
     // SAFETY: mlockall takes flags only.
     if unsafe { libc::mlockall(flags) } != 0 {
@@ -95,6 +98,19 @@ pub fn inspect(pid: u32) -> Grant {
         Vec::new()
     };
     Grant { policy: policy_name(policy).into(), priority, cpus, locked_kib: locked_kib(pid), refused: Vec::new() }
+}
+
+/// `CAP_IPC_LOCK`: locking memory beyond the limit.
+const CAP_IPC_LOCK: u32 = 14;
+
+/// Whether the calling process holds capability `cap` (in `CapEff`).
+fn has_capability(cap: u32) -> bool {
+    std::fs::read_to_string("/proc/self/status").ok().is_some_and(|s| {
+        s.lines()
+            .find_map(|l| l.strip_prefix("CapEff:"))
+            .and_then(|v| u64::from_str_radix(v.trim(), 16).ok())
+            .is_some_and(|mask| mask & (1 << cap) != 0)
+    })
 }
 
 fn policy_name(policy: i32) -> &'static str {

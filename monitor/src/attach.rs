@@ -158,12 +158,14 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     drop(info_sub);
     let scenario = scenario_of(&info)?;
     let n = scenario.system.n_agents();
-    let truth = services::truth(&node, &o.run, Access::Open)?;
-    let subscriber = truth.subscriber_builder().create().map_err(ipc("subscribing to truth"))?;
+    // Listener first: a world waiting for this monitor starts on its
+    // subscription, and its first wake-up must not be missed.
     let event = services::event(&node, &o.run, services::TRUTH_EVENT, services::TRUTH_LISTENERS, Access::Open)?;
     let listener = event.listener_builder().create().map_err(ipc("creating the truth listener"))?;
     let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(ipc("creating the WaitSet"))?;
     let _guard = waitset.attach_notification(&listener).map_err(ipc("attaching the listener"))?;
+    let truth = services::truth(&node, &o.run, Access::Open)?;
+    let subscriber = truth.subscriber_builder().create().map_err(ipc("subscribing to truth"))?;
 
     let mut verifier = Verifier::new(&scenario);
     let mut recorder = o.record.as_ref().map(|p| Recorder::create(p, &scenario)).transpose()?;

@@ -460,9 +460,8 @@ fn print_stress(r: &stress::StressReport) {
         println!("  periods skipped by a late loop (re-phased): {}", row.stages.skipped_periods);
         let worst = row.misses.per_second.iter().max().copied().unwrap_or(0);
         println!(
-            "  seconds without a miss: {} of {}; worst second: {worst} misses",
-            row.misses.clean_seconds,
-            row.misses.per_second.len()
+            "  seconds without a miss: {} of {} complete; worst second: {worst} misses",
+            row.misses.clean_seconds, row.misses.complete_seconds
         );
         println!(
             "  misses: {} of {} agent-ticks ({:.3} %); per agent {:?}",

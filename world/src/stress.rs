@@ -106,8 +106,11 @@ pub struct Misses {
     /// partial): whether misses are spread (the loop's own cost) or bunched
     /// (the machine stalled).
     pub per_second: Vec<u64>,
-    /// Complete seconds with no miss at all.
+    /// Complete seconds (the last, partial one left out) in which ticks ran
+    /// and none missed; a second without ticks (a stall) is not clean.
     pub clean_seconds: u64,
+    /// Complete seconds of the run.
+    pub complete_seconds: u64,
 }
 
 /// The raw floor: the same processes and fan-out answering at once.
@@ -305,18 +308,19 @@ pub fn stress(
     Ok(StressReport { scenario_name: scenario.name.clone(), rows, first_unsafe_delay_us })
 }
 
-/// Misses per second of wall-clock time from the first tick's start.
-fn misses_per_second(s: &Stages) -> Vec<u64> {
+/// (misses, ticks) per second of wall-clock time from the first tick's start.
+fn misses_per_second(s: &Stages) -> Vec<(u64, u64)> {
     let Some(&first) = s.tick_starts.first() else {
         return Vec::new();
     };
-    let mut v: Vec<u64> = Vec::new();
+    let mut v: Vec<(u64, u64)> = Vec::new();
     for (&start, &m) in s.tick_starts.iter().zip(&s.tick_misses) {
-        let sec = ((start - first) / 1_000_000_000) as usize;
+        let sec = (start.saturating_sub(first) / 1_000_000_000) as usize;
         if v.len() <= sec {
-            v.resize(sec + 1, 0);
+            v.resize(sec + 1, (0, 0));
         }
-        v[sec] += u64::from(m);
+        v[sec].0 += u64::from(m);
+        v[sec].1 += 1;
     }
     v
 }
@@ -330,17 +334,21 @@ fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Su
         stages: StageFigures::of(f, period_us),
     });
     let ratio_to_floor = floor.as_ref().and_then(|f| Ratio::of(&stages.round_trip, &f.stages.round_trip));
-    // Every tick the world ran, the last one of a run stopped by a runaway
-    // included (it is not observed, but its deadline passed).
+    // Every tick whose deadline passed, observed or not (a run stopped by
+    // a runaway in its controls counts that tick; one stopped by a failed
+    // control, not).
     let agent_ticks = t.run.tick_misses.len() as u64 * n as u64;
-    let per_second = misses_per_second(&t.run);
+    let buckets = misses_per_second(&t.run);
+    let per_second: Vec<u64> = buckets.iter().map(|b| b.0).collect();
+    let complete = &buckets[..buckets.len().saturating_sub(1)];
     let misses = Misses {
         total: summary.deadline_misses,
         agent_ticks,
         fraction: if agent_ticks > 0 { summary.deadline_misses as f64 / agent_ticks as f64 } else { 0.0 },
         per_agent: summary.deadline_misses_per_agent.clone(),
-        per_second: per_second.clone(),
-        clean_seconds: per_second.iter().rev().skip(1).filter(|&&m| m == 0).count() as u64,
+        per_second,
+        clean_seconds: complete.iter().filter(|b| b.0 == 0 && b.1 > 0).count() as u64,
+        complete_seconds: complete.len() as u64,
     };
     StressRow {
         agents: n,
@@ -413,9 +421,9 @@ mod tests {
         let (p50, max) = (f.tick_jitter.p50, f.tick_jitter.max);
         assert!((max - 2010.0).abs() < 1e-9, "the skip shows as jitter: {max}");
         assert!((p50 - 30.0).abs() < 1e-9, "{p50}");
-        assert_eq!(misses_per_second(&s), vec![6], "all within the first second");
-        let s = Stages { tick_starts: vec![0, 999 * MS, 1000 * MS, 2500 * MS], tick_misses: vec![1, 1, 4, 0], ..s };
-        assert_eq!(misses_per_second(&s), vec![2, 4, 0]);
+        assert_eq!(misses_per_second(&s), vec![(6, 5)], "all within the first second");
+        let s = Stages { tick_starts: vec![0, 999 * MS, 1000 * MS, 3500 * MS], tick_misses: vec![1, 1, 4, 0], ..s };
+        assert_eq!(misses_per_second(&s), vec![(2, 2), (4, 1), (0, 0), (0, 1)], "a stalled second has no ticks");
     }
 
     #[test]

@@ -358,16 +358,21 @@ impl<'a> Loop<'a> {
             }
         }
 
-        // A monitor the world spawned sees the run from tick 0.
+        // A monitor the world spawned sees the run from tick 0: wait for its
+        // truth subscription (handing it the static data meanwhile).
         if self.o.monitor.is_some() {
             let start = Instant::now();
             while self.ports.truth_service.dynamic_config().number_of_subscribers() == 0 {
+                let _ = self.ports.info.update_connections();
                 let exited = self.children.monitor.as_mut().is_none_or(|m| !matches!(m.try_wait(), Ok(None)));
                 if exited || start.elapsed() > self.o.connect_timeout {
                     eprintln!("world: the monitor did not subscribe; the run starts without waiting for it");
                     break;
                 }
-                std::thread::sleep(Duration::from_millis(2));
+                wait(Duration::from_millis(2), &mut woken, &mut timer_fired, &mut interrupted);
+                if interrupted {
+                    anyhow::bail!("interrupted while waiting for the monitor");
+                }
             }
         }
         if let Some(r) = self.timing.rt.as_mut() {
@@ -389,8 +394,9 @@ impl<'a> Loop<'a> {
         let mut controls = vec![Vec3::zeros(); n];
         let mut nominal = vec![Vec3::zeros(); n];
         let mut got: Vec<Option<Command>> = vec![None; n];
-        // Real time: the newest valid command for an earlier tick that
-        // arrived during this one. It becomes the agent's last command.
+        // Real time: the newest valid command for an earlier tick, newer than
+        // the one applied, that arrived during this one. It becomes the
+        // agent's last command.
         let mut late: Vec<Option<Command>> = vec![None; n];
         // When each recent tick's sensing went out, for the stages of late commands.
         let mut published_at = [0u64; PUBLISHED_RING];
@@ -484,8 +490,12 @@ impl<'a> Loop<'a> {
                                 got[i] = Some(c);
                                 return false;
                             }
-                            // Late or not, a failed control is a runaway.
-                            Some(CommandStatus::ControlError) if c.tick <= k => {
+                            // On time, or late and newer than the applied
+                            // command, a failed control is a runaway.
+                            Some(CommandStatus::ControlError)
+                                if c.tick == k
+                                    || (c.tick < k && self.slots[i].applied_tick.is_none_or(|a| a < c.tick)) =>
+                            {
                                 bad = Some((i, Bad::ControlError));
                                 return false;
                             }
@@ -554,6 +564,10 @@ impl<'a> Loop<'a> {
                             got[i] = Some(c);
                         } else if c.tick < k {
                             self.verifier.stale();
+                        } else if c.status != CommandStatus::Hello as u32 {
+                            // Under its fallback the agent's bad answers
+                            // (NaN, a failed control, a foreign hash) are counted.
+                            self.verifier.rejected();
                         }
                     }
                     if got[i].is_some() {
