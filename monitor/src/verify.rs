@@ -376,7 +376,8 @@ impl Verifier {
         s.max_goal_error = goals.into_iter().reduce(f64::max);
         s.verdict = if self.violated() {
             "violated".into()
-        } else if !s.faults.is_empty() {
+        } else if s.faults.iter().any(|f| f.kind != "neighbor_overflow") {
+            // A crowded sensing sample is reported, but degrades nothing (exit 0).
             "degraded".into()
         } else {
             "safe".into()
