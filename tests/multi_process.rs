@@ -28,6 +28,16 @@ fn json(path: &std::path::Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("summary written")).expect("summary is JSON")
 }
 
+/// `world run SCENARIO --run-name NAME --monitor` with `extra`; returns the
+/// exit code, stderr, and the world's and the spawned monitor's summaries.
+fn run_with_monitor(dir: &Scratch, scenario_file: &str, name: &str, extra: &[&str]) -> (i32, String, Value, Value) {
+    let sum = dir.path("run.json");
+    let (c, e) = run(world()
+        .args(["run", s(&scenario(scenario_file)), "--run-name", name, "--monitor", "--summary", s(&sum)])
+        .args(extra));
+    (c, e, json(&sum), json(&dir.path("run.monitor.json")))
+}
+
 fn assert_clean(run: &str) {
     assert!(
         wait_for(Duration::from_secs(3), || leftovers(run).is_empty()),
@@ -279,19 +289,8 @@ fn monitors_attach_mid_run_and_never_disturb_it() {
 fn no_safety_is_caught_by_the_monitor() {
     let dir = Scratch::new("mp-nosafety");
     let name = run_name("nosafety");
-    let sum = dir.path("run.json");
-    let (c, e) = run(world().args([
-        "run",
-        s(&scenario("swap.toml")),
-        "--run-name",
-        &name,
-        "--no-safety",
-        "--monitor",
-        "--summary",
-        s(&sum),
-    ]));
+    let (c, e, _, m) = run_with_monitor(&dir, "swap.toml", &name, &["--no-safety"]);
     assert_eq!(c, 3, "{e}");
-    let m = json(&dir.path("run.monitor.json"));
     assert_eq!(m["verdict"], "violated");
     let v = m["violations"].as_array().unwrap();
     let collision =
@@ -304,20 +303,9 @@ fn no_safety_is_caught_by_the_monitor() {
 fn the_undirected_flocking_runaway_is_caught_by_the_monitor() {
     let dir = Scratch::new("mp-runaway");
     let name = run_name("runaway");
-    let sum = dir.path("run.json");
-    let (c, e) = run(world().args([
-        "run",
-        s(&scenario("flock-undirected.toml")),
-        "--run-name",
-        &name,
-        "--monitor",
-        "--summary",
-        s(&sum),
-    ]));
+    let (c, e, w, m) = run_with_monitor(&dir, "flock-undirected.toml", &name, &[]);
     assert_eq!(c, 3, "{e}");
     assert!(!e.contains("panicked"), "{e}");
-    let w = json(&sum);
-    let m = json(&dir.path("run.monitor.json"));
     assert_eq!(m["verdict"], "violated", "{m}");
     // The monitor names the same agent, tick and cause as the world, from
     // the control in the truth sample.

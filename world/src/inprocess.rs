@@ -11,7 +11,7 @@ use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{Neighbor, Perception, Vec3};
 use safeswarm_interfaces::Scenario;
 use safeswarm_monitor::record::Recorder;
-use safeswarm_monitor::{Frame, Summary, Verifier};
+use safeswarm_monitor::{Summary, Verifier};
 
 use crate::outcome::Outcome;
 use crate::truth::Truth;
@@ -114,16 +114,7 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
                 }
             }
         }
-        let frame = Frame {
-            tick: k,
-            t,
-            agents: truth.agents(),
-            obstacles: truth.obstacles(),
-            leader: truth.leader,
-            controls: &controls,
-            nominal: &nominal,
-            outputs: Some(&outputs),
-        };
+        let frame = truth.frame((k, t), &controls, &nominal, Some(&outputs));
         let record = verifier.observe(&frame);
         if let Some(r) = recorder.as_mut() {
             r.write_tick(&frame, record)?;

@@ -9,6 +9,7 @@ use safeswarm_control::system::{SenseReport, sense};
 use safeswarm_control::{AgentState, Neighbor, Vec3};
 use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
+use safeswarm_monitor::Frame;
 
 /// Every state at one tick.
 #[derive(Debug, Clone)]
@@ -38,6 +39,29 @@ impl Truth {
         };
         t.grid.rebuild(t.states.iter().map(|s| s.p));
         t
+    }
+
+    /// What the verifier checks at tick k (time t [s]): this truth and the
+    /// controls applied over the next tick; `outputs`, the agents' own
+    /// control terms when the caller has them (in-process).
+    #[must_use]
+    pub fn frame<'a>(
+        &'a self,
+        (k, t): (u64, f64),
+        controls: &'a [Vec3],
+        nominal: &'a [Vec3],
+        outputs: Option<&'a [safeswarm_control::ControlOutput]>,
+    ) -> Frame<'a> {
+        Frame {
+            tick: k,
+            t,
+            agents: self.agents(),
+            obstacles: self.obstacles(),
+            leader: self.leader,
+            controls,
+            nominal,
+            outputs,
+        }
     }
 
     /// Time of the current tick [s]: k dt.

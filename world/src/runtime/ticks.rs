@@ -21,7 +21,7 @@ use safeswarm_interfaces::scenario::Fallback;
 use safeswarm_interfaces::{Scenario, rt};
 use safeswarm_monitor::record::Recorder;
 use safeswarm_monitor::summary::{Event, Percentiles};
-use safeswarm_monitor::{Frame, Summary, Verifier};
+use safeswarm_monitor::{Summary, Verifier};
 
 use super::children::Children;
 use super::namespace::{Namespace, NamespaceError};
@@ -284,7 +284,12 @@ impl<'a> Loop<'a> {
             Fallback::Brake => "braking it (u = −k q)",
             Fallback::Stop => "stopping the run",
         };
-        let detail = format!("agent {i} {what}; {action}");
+        self.report(tick, i, kind, format!("agent {i} {what}; {action}"));
+    }
+
+    /// Logs an event of agent i at `tick` and records it in the summary's
+    /// `faults`.
+    fn report(&mut self, tick: u64, i: usize, kind: &'static str, detail: String) {
         eprintln!("world: tick {tick}: {detail}");
         self.verifier.fault(Event { tick, t: tick as f64 * self.scenario.dt, kind, agents: vec![i], detail });
     }
@@ -571,9 +576,12 @@ impl<'a> Loop<'a> {
                         }
                     }
                     if got[i].is_some() {
-                        let detail = format!("agent {i} answers again; its commands are applied");
-                        eprintln!("world: tick {k}: {detail}");
-                        self.verifier.fault(Event { tick: k, t, kind: "agent_recovered", agents: vec![i], detail });
+                        self.report(
+                            k,
+                            i,
+                            "agent_recovered",
+                            format!("agent {i} answers again; its commands are applied"),
+                        );
                     } else if self.children.exited(i).is_some() {
                         self.slots[i].health = Health::Dead;
                         self.fault(k, i, "agent_dead", "died");
@@ -648,16 +656,7 @@ impl<'a> Loop<'a> {
                 controls[i] = s.u;
                 nominal[i] = s.u_nominal;
             }
-            let frame = Frame {
-                tick: k,
-                t,
-                agents: truth.agents(),
-                obstacles: truth.obstacles(),
-                leader: truth.leader,
-                controls: &controls,
-                nominal: &nominal,
-                outputs: None,
-            };
+            let frame = truth.frame((k, t), &controls, &nominal, None);
             let record = self.verifier.observe(&frame);
             if let Some(r) = recorder.as_mut() {
                 r.write_tick(&frame, record)?;
@@ -732,27 +731,17 @@ impl<'a> Loop<'a> {
                     Ok(()) => {
                         self.slots[i].health = Health::Hung;
                         self.slots[i].consecutive_misses = 0;
-                        let detail =
-                            format!("agent {i} restarted (pid {:?}); it rejoins when it answers", self.children.pid(i));
-                        eprintln!("world: tick {k}: {detail}");
-                        self.verifier.fault(Event {
-                            tick: k,
-                            t: k as f64 * self.scenario.dt,
-                            kind: "agent_restarted",
-                            agents: vec![i],
-                            detail,
-                        });
+                        let pid = self.children.pid(i);
+                        self.report(
+                            k,
+                            i,
+                            "agent_restarted",
+                            format!("agent {i} restarted (pid {pid:?}); it rejoins when it answers"),
+                        );
                         if self.o.mode == Mode::Lockstep && self.await_hello(i) {
                             self.slots[i].health = Health::Ok;
                             let detail = format!("agent {i} (restarted) connected; it rejoins at tick {}", k + 1);
-                            eprintln!("world: tick {k}: {detail}");
-                            self.verifier.fault(Event {
-                                tick: k,
-                                t: k as f64 * self.scenario.dt,
-                                kind: "agent_recovered",
-                                agents: vec![i],
-                                detail,
-                            });
+                            self.report(k, i, "agent_recovered", detail);
                         }
                     }
                     Err(e) => eprintln!("world: tick {k}: restarting agent {i} failed: {e}"),
