@@ -5,15 +5,14 @@
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2::prelude::{CallbackProgression, ipc};
 use safeswarm_control::{Neighbor, Perception};
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{Command, CommandStatus, RunInfo, Sensing, SensingKind};
 use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, create_node, presence};
 use safeswarm_interfaces::run_info::{injection, scenario_of};
 use safeswarm_interfaces::services::{self, Access};
-use safeswarm_interfaces::{RunName, Scenario};
+use safeswarm_interfaces::{RunName, Scenario, signals};
 
 use crate::delay::Delay;
 use crate::fault::Fault;
@@ -29,7 +28,7 @@ pub const POLL: Duration = Duration::from_millis(100);
 pub enum Exit {
     /// The world ended the run.
     Stopped,
-    /// Ctrl-C or SIGTERM.
+    /// SIGINT, SIGTERM or SIGHUP.
     Interrupted,
     /// The world's process is gone.
     WorldGone,
@@ -41,6 +40,9 @@ pub enum AgentError {
     /// Bad run name.
     #[error(transparent)]
     Name(#[from] safeswarm_interfaces::naming::RunNameError),
+    /// The run's directory or names cannot be used.
+    #[error(transparent)]
+    Root(#[from] safeswarm_interfaces::user_root::RootError),
     /// An iceoryx2 service.
     #[error(transparent)]
     Service(#[from] services::ServiceError),
@@ -54,15 +56,17 @@ pub enum AgentError {
         /// The error.
         detail: String,
     },
-    /// No world published the run's static data in time.
-    #[error("agent {agent}: no world is running run {run:?} (no static data within {timeout:?})")]
+    /// No world published the run's static data.
+    #[error("agent {agent}: no world is running run {run:?} ({why}, after {:.1} s)", waited.as_secs_f64())]
     NoWorld {
         /// The agent.
         agent: usize,
         /// The run.
         run: String,
+        /// What showed it.
+        why: &'static str,
         /// How long it waited.
-        timeout: Duration,
+        waited: Duration,
     },
     /// The scenario could not be rebuilt.
     #[error("agent {agent}: {source}")]
@@ -104,7 +108,8 @@ pub fn run(
     let config = run.config()?;
     let node_name = agent_node(id);
     let name = node_name.as_str().try_into().map_err(|e| ipc(id, "naming the node")(&e))?;
-    let node = create_node(run, &config, &name).map_err(|e| ipc(id, "creating the node")(&e))?;
+    let node = create_node(run, &config, &name)
+        .map_err(|e| AgentError::Ipc { agent: id, what: "creating the node", detail: e.to_string() })?;
 
     let (info, scenario) = static_data(&node, run, id)?;
     let n = scenario.system.n_agents();
@@ -123,7 +128,7 @@ pub fn run(
     let done = services::event(&node, run, &services::command_event(id), services::COMMAND_LISTENERS, Access::Open)?;
     let notifier = done.notifier_builder().create().map_err(|e| ipc(id, "creating the command notifier")(&e))?;
 
-    let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| ipc(id, "creating the WaitSet")(&e))?;
+    let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| ipc(id, "creating the WaitSet")(&e))?;
     let _guard = waitset.attach_notification(&listener).map_err(|e| ipc(id, "attaching the listener")(&e))?;
 
     let send = |c: Command| -> Result<usize, AgentError> {
@@ -137,10 +142,11 @@ pub fn run(
     let mut neighbors: Vec<Neighbor> = Vec::with_capacity(safeswarm_interfaces::capacity::MAX_NEIGHBORS);
     let mut last_alive_check = Instant::now();
     loop {
-        let result = waitset
+        waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)
             .map_err(|e| ipc(id, "waiting for sensing")(&e))?;
-        if matches!(result, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+        // A wait cut short by a stop/continue is not a request to stop.
+        if signals::requested().is_some() {
             return Ok(Exit::Interrupted);
         }
         let _ = listener.try_wait(|_| {});
@@ -186,9 +192,8 @@ pub fn run(
         {
             // A hung agent: it stops answering but stays alive and stoppable.
             loop {
-                if let Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) =
-                    waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)
-                {
+                let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
+                if signals::requested().is_some() {
                     return Ok(Exit::Interrupted);
                 }
                 if !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
@@ -256,24 +261,36 @@ fn log_sensing(w: &mut impl std::io::Write, s: &Sensing, neighbors: &[Neighbor])
 }
 
 /// Reads the run's static data (history 1) and rebuilds its scenario.
+/// Gives up after [`STARTUP_TIMEOUT`], or as soon as (after [`POLL`]) no
+/// world process is alive in the run, or on a termination signal.
 fn static_data(
     node: &iceoryx2::node::Node<ipc::Service>,
     run: &RunName,
     id: usize,
 ) -> Result<(RunInfo, Scenario), AgentError> {
     let start = Instant::now();
-    let no_world = || AgentError::NoWorld { agent: id, run: run.to_string(), timeout: STARTUP_TIMEOUT };
+    let no_world = |why| AgentError::NoWorld { agent: id, run: run.to_string(), why, waited: start.elapsed() };
+    let gone = || {
+        if signals::requested().is_some() {
+            Some("interrupted while waiting for it")
+        } else if start.elapsed() >= STARTUP_TIMEOUT {
+            Some("no static data")
+        } else if start.elapsed() > POLL && presence(node.config(), WORLD_NODE).alive.is_empty() {
+            Some("no world process in the run")
+        } else {
+            None
+        }
+    };
     let info_service = loop {
         match services::info(node, run, Access::Open) {
             Ok(s) => break s,
-            Err(_) if start.elapsed() < STARTUP_TIMEOUT => {
-                // Not created yet (the world is starting) or left by a dead world.
-                if start.elapsed() > POLL && presence(node.config(), WORLD_NODE).alive.is_empty() {
-                    return Err(no_world());
+            // Not created yet (the world is starting) or left by a dead world.
+            Err(_) => {
+                if let Some(why) = gone() {
+                    return Err(no_world(why));
                 }
                 std::thread::sleep(Duration::from_millis(10));
             }
-            Err(_) => return Err(no_world()),
         }
     };
     let subscriber = info_service.subscriber_builder().create().map_err(|e| ipc(id, "subscribing to info")(&e))?;
@@ -283,8 +300,8 @@ fn static_data(
         }
         // The history arrives when the world next updates its connections;
         // a world that died meanwhile never will.
-        if start.elapsed() >= STARTUP_TIMEOUT || presence(node.config(), WORLD_NODE).alive.is_empty() {
-            return Err(no_world());
+        if let Some(why) = gone() {
+            return Err(no_world(why));
         }
         std::thread::sleep(Duration::from_millis(5));
     };

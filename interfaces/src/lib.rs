@@ -8,9 +8,12 @@ pub mod messages;
 pub mod naming;
 pub mod rt;
 pub mod run_info;
+pub mod run_lock;
 pub mod scenario;
 pub mod services;
+pub mod signals;
 pub mod state_file;
+pub mod user_root;
 
 pub use naming::RunName;
 pub use scenario::{LoadError, Scenario};

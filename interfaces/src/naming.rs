@@ -1,21 +1,39 @@
 //! Run names and everything they scope (SPEC §6): the iceoryx2 namespace of a
 //! run (its `/dev/shm` prefix and its root directory for node and service
-//! files) and the names of its services.
+//! files), its lock, and the names of its services.
 //!
 //! Each run gets its own iceoryx2 [`Config`], so runs with different names
-//! share nothing, not even the node registry (NOTES-iceoryx2 trap 4).
+//! share nothing, not even the node registry (NOTES-iceoryx2 trap 4). The
+//! prefix and the directory carry the user id and live in the user's own
+//! root ([`crate::user_root`]), so two users' runs of one name never meet.
+//!
+//! iceoryx2 names its event sockets `<root>/<prefix><up to 39 digits>.event`
+//! and a unix socket path holds at most 107 bytes: names longer than
+//! [`SHORT_NAME`] characters are hashed into a short tag, and the user root
+//! is chosen to fit ([`RunName::paths`]).
 
+use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
 use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, SemanticString};
 
-/// Longest run name [characters].
-pub const MAX_RUN_NAME: usize = 48;
+use crate::run_lock::{LockError, Role, RunLock};
+use crate::user_root::{self, RootError};
 
-/// Where every run's iceoryx2 node and service files live, under the
-/// temporary directory: `$TMPDIR/safeswarm-iox2/<run>/`.
-pub const ROOT_DIR_NAME: &str = "safeswarm-iox2";
+/// Longest run name [characters].
+pub const MAX_RUN_NAME: usize = 64;
+
+/// Longest name used as is in file names [characters]; a longer one is
+/// replaced by `+` and 12 hex digits of its FNV-1a hash.
+pub const SHORT_NAME: usize = 12;
+
+/// Most bytes of a unix socket path (`sun_path` is 108 with the NUL).
+pub const SUN_PATH_MAX: usize = 107;
+
+/// What iceoryx2 appends to `<root>/<prefix>` for an event socket: up to
+/// 39 digits and `.event` [bytes].
+pub const SOCKET_SUFFIX: usize = 39 + ".event".len();
 
 /// A bad run name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -27,12 +45,26 @@ pub struct RunNameError {
     pub rule: &'static str,
 }
 
-/// A validated run name: 1–48 characters of `[A-Za-z0-9_-]`, so that it is a
+/// Where a run's files live.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunPaths {
+    /// The directory of the run's node and service files.
+    pub root: PathBuf,
+    /// The run lock ([`RunLock`]).
+    pub lock: PathBuf,
+}
+
+/// A validated run name: 1–64 characters of `[A-Za-z0-9_-]`, so that it is a
 /// valid file name, service name segment and shared-memory prefix, and no
 /// run's prefix is a prefix of another's (the separator `.` is not allowed
-/// in names).
+/// in names, and a hashed tag starts with `+`).
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct RunName(String);
+
+/// FNV-1a, 64 bits: a stable hash (the same in every process and build).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
 
 impl RunName {
     /// Validates a name.
@@ -74,31 +106,59 @@ impl RunName {
         &self.0
     }
 
-    /// The prefix of every shared-memory file of the run in `/dev/shm`.
+    /// The name in file names: itself when at most [`SHORT_NAME`]
+    /// characters, else `+` and 12 hex digits of its hash.
+    #[must_use]
+    pub fn tag(&self) -> String {
+        if self.0.len() <= SHORT_NAME {
+            self.0.clone()
+        } else {
+            format!("+{:012x}", fnv1a(self.0.as_bytes()) >> 16)
+        }
+    }
+
+    /// The prefix of every shared-memory file of the run in `/dev/shm`:
+    /// `ssw.<tag>.<uid>.`.
     #[must_use]
     pub fn shm_prefix(&self) -> String {
-        format!("ssw.{}.", self.0)
+        format!("ssw.{}.{}.", self.tag(), user_root::uid())
+    }
+
+    /// The run's directory and lock in the user root, chosen so that every
+    /// socket path fits [`SUN_PATH_MAX`] (the root is created and checked).
+    ///
+    /// # Errors
+    /// No root fits, or the root is unsafe ([`user_root::choose`]).
+    pub fn paths(&self) -> Result<RunPaths, RootError> {
+        let tag = self.tag();
+        let budget = SUN_PATH_MAX.saturating_sub(SOCKET_SUFFIX + self.shm_prefix().len() + 2 + tag.len());
+        let root = user_root::choose(&self.0, budget)?;
+        Ok(RunPaths { root: root.join(&tag), lock: root.join(format!("{tag}.lock")) })
     }
 
     /// The directory of the run's node and service files.
-    #[must_use]
-    pub fn root_dir(&self) -> PathBuf {
-        std::env::temp_dir().join(ROOT_DIR_NAME).join(&self.0)
+    ///
+    /// # Errors
+    /// As [`RunName::paths`].
+    pub fn root_dir(&self) -> Result<PathBuf, RootError> {
+        Ok(self.paths()?.root)
     }
 
     /// The iceoryx2 configuration of the run: its own prefix and root path.
     ///
     /// # Errors
-    /// The temporary directory's path is not one iceoryx2 accepts.
-    pub fn config(&self) -> Result<Config, RunNameError> {
+    /// As [`RunName::paths`], or iceoryx2 refuses the prefix or the path.
+    pub fn config(&self) -> Result<Config, RootError> {
         let mut config = Config::default();
-        let bad = |rule| RunNameError { name: self.0.clone(), rule };
+        let invalid = |what, value: String| RootError::Invalid { run: self.0.clone(), what, value };
+        let prefix = self.shm_prefix();
         config.global.prefix =
-            FileName::new(self.shm_prefix().as_bytes()).map_err(|_| bad("makes an invalid shared-memory prefix"))?;
-        let mut root = self.root_dir().into_os_string().into_string().map_err(|_| bad("makes a non-UTF-8 path"))?;
+            FileName::new(prefix.as_bytes()).map_err(|_| invalid("the shared-memory prefix", prefix.clone()))?;
+        let root = self.root_dir()?;
+        let mut root = root.into_os_string().into_string().map_err(|r| invalid("the root path", format!("{r:?}")))?;
         root.push('/');
-        let root = iceoryx2::prelude::Path::new(root.as_bytes()).map_err(|_| bad("makes an invalid root path"))?;
-        config.global.set_root_path(&root);
+        let path = iceoryx2::prelude::Path::new(root.as_bytes()).map_err(|_| invalid("the root path", root.clone()))?;
+        config.global.set_root_path(&path);
         Ok(config)
     }
 
@@ -118,33 +178,137 @@ impl std::fmt::Display for RunName {
 /// How many times [`create_node`] tries before it gives up.
 pub const NODE_CREATE_ATTEMPTS: u32 = 20;
 
-/// Creates node `name` in the run's namespace.
+/// A node could not be created.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// The run's paths.
+    #[error(transparent)]
+    Root(#[from] RootError),
+    /// iceoryx2 failed on every attempt.
+    #[error("iceoryx2: {0}")]
+    Ipc(String),
+    /// A file of the run's namespace belongs to someone else.
+    #[error(
+        "{path} belongs to uid {owner}, not to you (uid {me}): another user holds this run's shared-memory names; pick another run name"
+    )]
+    Foreign {
+        /// The file.
+        path: String,
+        /// Its owner.
+        owner: u32,
+        /// The effective user id.
+        me: u32,
+    },
+}
+
+/// Creates node `name` in the run's namespace, with iceoryx2's signal
+/// handling disabled ([`crate::signals`]), and makes the run's shared
+/// memory owner-only.
 ///
-/// Runs share the parent directory `$TMPDIR/safeswarm-iox2`, which a world
-/// ending its run removes when it is empty ([`remove_namespace`]). A node of
-/// another run created at that instant finds its directory gone and iceoryx2
-/// reports `InternalError`; so the run's directory is made first and the
-/// creation is retried, [`NODE_CREATE_ATTEMPTS`] times 5 ms apart.
+/// The run's directory is made first; a node of another process created
+/// while a leaving process removes an empty namespace finds its directory
+/// gone and iceoryx2 reports `InternalError`, so the creation is retried,
+/// [`NODE_CREATE_ATTEMPTS`] times 5 ms apart.
 ///
 /// # Errors
-/// iceoryx2 fails on every attempt (the last failure is returned).
+/// iceoryx2 fails on every attempt (the last failure is returned), or a
+/// file of the namespace belongs to another user.
 pub fn create_node(
     run: &RunName,
     config: &Config,
     name: &iceoryx2::prelude::NodeName,
-) -> Result<iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>, iceoryx2::node::NodeCreationFailure> {
+) -> Result<iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>, NodeError> {
+    let root = run.root_dir()?;
+    if let Some(user_root) = root.parent() {
+        use_as_global(config, user_root);
+    }
     let mut attempt = 1;
-    loop {
-        let _ = std::fs::create_dir_all(run.root_dir());
-        match iceoryx2::node::NodeBuilder::new().name(name).config(config).create::<iceoryx2::prelude::ipc::Service>() {
-            Ok(node) => return Ok(node),
-            Err(e) if attempt >= NODE_CREATE_ATTEMPTS => return Err(e),
+    let node = loop {
+        let _ = std::fs::DirBuilder::new().mode(0o700).create(&root);
+        match iceoryx2::node::NodeBuilder::new()
+            .name(name)
+            .config(config)
+            .signal_handling_mode(crate::signals::MODE)
+            .create::<iceoryx2::prelude::ipc::Service>()
+        {
+            Ok(node) => break node,
+            Err(e) if attempt >= NODE_CREATE_ATTEMPTS => return Err(NodeError::Ipc(format!("{e:?}"))),
             Err(_) => {
                 attempt += 1;
                 std::thread::sleep(std::time::Duration::from_millis(5));
             }
         }
+    };
+    restrict_shared_memory(run)?;
+    Ok(node)
+}
+
+/// Makes every shared-memory file of the run owner-only (mode 0600).
+/// iceoryx2 0.10 creates the `…global_mgmt` segment 0666 whatever its
+/// config says; every other file it creates is already owner-only.
+///
+/// # Errors
+/// A file of the run belongs to another user (squatted names).
+pub fn restrict_shared_memory(run: &RunName) -> Result<(), NodeError> {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let me = user_root::uid();
+    for path in namespace_files(run).0 {
+        let Ok(m) = std::fs::symlink_metadata(&path) else { continue };
+        if m.uid() != me {
+            return Err(NodeError::Foreign { path: path.display().to_string(), owner: m.uid(), me });
+        }
+        if m.mode() & 0o077 != 0 {
+            let _ = std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600));
+        }
     }
+    Ok(())
+}
+
+/// Makes `config` iceoryx2's global configuration too (once per process),
+/// so iceoryx2 never looks for a config file of its own and prints no
+/// warning about it (it reads the global one, e.g., when it cleans up a
+/// dead node). iceoryx2 loads a global config only from a file: it is
+/// written owner-only into the user root, loaded, and removed.
+fn use_as_global(config: &Config, dir: &Path) {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let Ok(text) = toml::to_string(config) else { return };
+        let file = dir.join(format!(".iceoryx2-{}.toml", std::process::id()));
+        let written = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .open(&file)
+            .and_then(|mut f| std::io::Write::write_all(&mut f, text.as_bytes()));
+        if written.is_ok()
+            && let Some(s) = file.to_str()
+            && let Ok(fp) = iceoryx2::prelude::FilePath::new(s.as_bytes())
+        {
+            let _ = Config::setup_global_config_from_file(&fp);
+        }
+        let _ = std::fs::remove_file(&file);
+    });
+}
+
+/// A process that is not the world leaves the run: if no world holds the
+/// run (its lock is free) and no process of the run is alive, it removes
+/// every file of the namespace, as its world would. Call after dropping
+/// every iceoryx2 object. Returns whether it removed them.
+#[must_use]
+pub fn leave(run: &RunName) -> bool {
+    let Ok(paths) = run.paths() else { return false };
+    let lock = match RunLock::try_take(&paths.lock, Role::Cleanup) {
+        Ok(l) => l,
+        Err(LockError::Held { .. } | LockError::Io { .. }) => return false,
+    };
+    let Ok(config) = run.config() else { return false };
+    let p = presence(&config, "");
+    let empty = p.alive.is_empty() && p.others_alive.is_empty();
+    if empty {
+        remove_namespace(run);
+    }
+    drop(lock);
+    empty
 }
 
 /// Node name of the world.
@@ -200,9 +364,9 @@ pub fn presence(config: &Config, node_name: &str) -> Presence {
 }
 
 /// Every file the run's namespace holds: its shared-memory files and its root
-/// directory (which may not exist).
+/// directory (which may not exist, or not be determinable).
 #[must_use]
-pub fn namespace_files(run: &RunName) -> (Vec<PathBuf>, PathBuf) {
+pub fn namespace_files(run: &RunName) -> (Vec<PathBuf>, Option<PathBuf>) {
     let prefix = run.shm_prefix();
     let shm = std::fs::read_dir(Path::new("/dev/shm"))
         .map(|d| {
@@ -212,18 +376,17 @@ pub fn namespace_files(run: &RunName) -> (Vec<PathBuf>, PathBuf) {
                 .collect()
         })
         .unwrap_or_default();
-    (shm, run.root_dir())
+    (shm, run.root_dir().ok())
 }
 
 /// Removes every file of the run's namespace; call only when no process of
-/// the run is alive. Returns how many shared-memory files were removed.
+/// the run is alive (and holding the run lock). Returns how many
+/// shared-memory files were removed. The user root stays.
 pub fn remove_namespace(run: &RunName) -> usize {
     let (shm, root) = namespace_files(run);
     let n = shm.iter().filter(|p| std::fs::remove_file(p).is_ok()).count();
-    let _ = std::fs::remove_dir_all(&root);
-    if let Some(parent) = root.parent() {
-        // Removed only when empty: other runs may live beside it.
-        let _ = std::fs::remove_dir(parent);
+    if let Some(root) = root {
+        let _ = std::fs::remove_dir_all(&root);
     }
     n
 }
@@ -256,5 +419,17 @@ mod tests {
         let (ca, cb) = (a.config().unwrap(), ab.config().unwrap());
         assert_ne!(ca.global.prefix, cb.global.prefix);
         assert_ne!(ca.global.root_path(), cb.global.root_path());
+    }
+
+    #[test]
+    fn long_names_get_short_distinct_tags_and_fitting_sockets() {
+        let long = RunName::new(&"n".repeat(MAX_RUN_NAME)).unwrap();
+        let other = RunName::new(&format!("{}m", "n".repeat(MAX_RUN_NAME - 1))).unwrap();
+        assert!(long.tag().starts_with('+') && long.tag().len() == 13, "{}", long.tag());
+        assert_ne!(long.tag(), other.tag());
+        assert_eq!(RunName::new("short").unwrap().tag(), "short");
+        let root = long.root_dir().unwrap();
+        let socket = root.as_os_str().len() + 1 + long.shm_prefix().len() + SOCKET_SUFFIX;
+        assert!(socket <= SUN_PATH_MAX, "{socket} bytes");
     }
 }

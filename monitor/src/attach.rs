@@ -6,14 +6,13 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2::prelude::{CallbackProgression, ipc};
 use safeswarm_control::{AgentState, Vec3};
 use safeswarm_interfaces::messages::{RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, RunInfo, TruthKind, flags};
 use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence};
 use safeswarm_interfaces::run_info::scenario_of;
 use safeswarm_interfaces::services::{self, Access};
-use safeswarm_interfaces::{RunName, Scenario};
+use safeswarm_interfaces::{RunName, Scenario, signals};
 
 use crate::Summary;
 use crate::record::Recorder;
@@ -41,7 +40,7 @@ pub enum End {
     RunEnded,
     /// The world's process is gone without ending the run.
     WorldGone,
-    /// Ctrl-C or SIGTERM.
+    /// SIGINT, SIGTERM or SIGHUP (or the user detached).
     Interrupted,
 }
 
@@ -90,6 +89,9 @@ pub enum AttachError {
     /// Bad run name.
     #[error(transparent)]
     Name(#[from] safeswarm_interfaces::naming::RunNameError),
+    /// The run's directory or names cannot be used.
+    #[error(transparent)]
+    Root(#[from] safeswarm_interfaces::user_root::RootError),
     /// No world appeared.
     #[error(
         "no world is running run {run:?} (waited {waited:.1} s); start one with `world run SCENARIO --run-name {run}`"
@@ -129,7 +131,7 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     let start = Instant::now();
     let config = o.run.config()?;
     let name = MONITOR_NODE.try_into().map_err(ipc("naming the node"))?;
-    let node = create_node(&o.run, &config, &name).map_err(ipc("creating the node"))?;
+    let node = create_node(&o.run, &config, &name).map_err(|e| AttachError::Ipc(format!("creating the node: {e}")))?;
     let (info, info_sub) = loop {
         if let Ok(s) = services::info(&node, &o.run, Access::Open) {
             let sub = s.subscriber_builder().create().map_err(ipc("subscribing to info"))?;
@@ -149,7 +151,8 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
         if start.elapsed() > o.wait {
             return Err(AttachError::NoWorld { run: o.run.to_string(), waited: start.elapsed().as_secs_f64() });
         }
-        if node.wait(Duration::from_millis(20)).is_err() {
+        std::thread::sleep(Duration::from_millis(20));
+        if signals::requested().is_some() {
             let s = Summary::empty("");
             display.finish(End::Interrupted, &s);
             return Ok((End::Interrupted, s));
@@ -162,7 +165,7 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     // subscription, and its first wake-up must not be missed.
     let event = services::event(&node, &o.run, services::TRUTH_EVENT, services::TRUTH_LISTENERS, Access::Open)?;
     let listener = event.listener_builder().create().map_err(ipc("creating the truth listener"))?;
-    let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(ipc("creating the WaitSet"))?;
+    let waitset = signals::waitset().create::<ipc::Service>().map_err(ipc("creating the WaitSet"))?;
     let _guard = waitset.attach_notification(&listener).map_err(ipc("attaching the listener"))?;
     let truth = services::truth(&node, &o.run, Access::Open)?;
     let subscriber = truth.subscriber_builder().create().map_err(ipc("subscribing to truth"))?;
@@ -181,10 +184,12 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     let mut lost = 0u64;
     let mut rate = RateMeter::default();
     let end = 'outer: loop {
-        let r = waitset
+        waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)
             .map_err(ipc("waiting for truth"))?;
-        if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+        // A wait cut short by a stop/continue (`Interrupt` without a
+        // received signal) is not a request to stop.
+        if signals::requested().is_some() {
             break End::Interrupted;
         }
         let _ = listener.try_wait(|_| {});

@@ -1,6 +1,8 @@
 //! `agent --run-name NAME --id I`: one agent of a running world (SPEC §6);
 //! normally spawned by `world run`. Exit 0 when the world stops it or on
-//! Ctrl-C, 1 when the world died or a runtime failure, 2 on a bad command line.
+//! SIGINT, SIGTERM or SIGHUP, 1 when the world died, no world runs the run,
+//! or a runtime failure, 2 on a bad command line or an unusable run
+//! directory.
 
 use std::process::ExitCode;
 
@@ -34,6 +36,10 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = safeswarm_interfaces::signals::install() {
+        eprintln!("agent: error: installing the signal handlers: {e}");
+        return ExitCode::from(1);
+    }
     let name = match RunName::new(&cli.run_name) {
         Ok(n) => n,
         Err(e) => {
@@ -47,7 +53,10 @@ fn main() -> ExitCode {
             eprintln!("agent {}: warning: real time: {r}", cli.id);
         }
     }
-    match run(&name, cli.id, cli.inject, cli.sensing_log.as_deref()) {
+    let result = run(&name, cli.id, cli.inject, cli.sensing_log.as_deref());
+    // Whatever happened: a world that is gone left its files to the last one out.
+    let _ = safeswarm_interfaces::naming::leave(&name);
+    match result {
         Ok(Exit::Stopped | Exit::Interrupted) => ExitCode::SUCCESS,
         Ok(Exit::WorldGone) => {
             eprintln!("agent {}: the world of run {name} is gone; exiting", cli.id);
@@ -55,7 +64,7 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("agent: error: {e}");
-            ExitCode::from(1)
+            ExitCode::from(if matches!(e, safeswarm_agent::AgentError::Root(_)) { 2 } else { 1 })
         }
     }
 }

@@ -60,6 +60,10 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = safeswarm_interfaces::signals::install() {
+        eprintln!("monitor: error: installing the signal handlers: {e}");
+        return ExitCode::from(1);
+    }
     if let Some(Command::Plot { csv, out, times }) = cli.command {
         return match plot_recording(&csv, &out, &PlotOptions { snapshot_times: times }) {
             Ok(files) => {
@@ -98,6 +102,8 @@ fn main() -> ExitCode {
     } else {
         attach(&o, &mut Headless::new())
     };
+    // Whatever happened: a world that is gone left its files to the last one out.
+    let _ = safeswarm_interfaces::naming::leave(&o.run);
     match result {
         Ok((end, summary)) => {
             let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
@@ -120,7 +126,7 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("monitor: error: {e}");
-            ExitCode::from(if matches!(e, AttachError::Name(_)) { 2 } else { 1 })
+            ExitCode::from(if matches!(e, AttachError::Name(_) | AttachError::Root(_)) { 2 } else { 1 })
         }
     }
 }

@@ -160,6 +160,10 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = safeswarm_interfaces::signals::install() {
+        eprintln!("world: error: installing the signal handlers: {e}");
+        return ExitCode::from(EXIT_RUNTIME);
+    }
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
@@ -169,7 +173,7 @@ fn main() -> ExitCode {
                     || c.downcast_ref::<safeswarm_interfaces::state_file::StateFileError>().is_some()
                     || c.downcast_ref::<UsageError>().is_some()
                     || c.downcast_ref::<runtime::NamespaceError>()
-                        .is_some_and(|e| matches!(e, runtime::NamespaceError::InUse { .. }))
+                        .is_some_and(|e| !matches!(e, runtime::NamespaceError::Ipc { .. }))
             });
             ExitCode::from(if usage { EXIT_USAGE } else { EXIT_RUNTIME })
         }

@@ -1,6 +1,7 @@
-//! Owning a run's iceoryx2 namespace: refuse a name a live world holds,
-//! clear what dead processes of an earlier run left, and leave nothing
-//! behind at the end (NOTES-iceoryx2 traps 4 and 5).
+//! Owning a run's iceoryx2 namespace: take the run lock first (so of two
+//! worlds started at once exactly one proceeds and the other touches
+//! nothing), clear what dead processes of an earlier run left, and leave
+//! nothing behind on any exit (NOTES-iceoryx2 traps 4 and 5).
 
 use std::time::{Duration, Instant};
 
@@ -9,10 +10,21 @@ use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc;
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence, remove_namespace};
+use safeswarm_interfaces::run_lock::{LockError, Role, RunLock};
+use safeswarm_interfaces::user_root::RootError;
 
 /// How long a new world waits for the leftover processes of a dead world's
 /// run (agents, monitors) to notice and exit before it gives up.
 pub const STALE_GRACE: Duration = Duration::from_secs(3);
+
+/// How long a starting world waits for a run lock held by a leaving agent
+/// or monitor (a cleanup takes milliseconds) or by a world that has not
+/// written its pid yet.
+pub const LOCK_PATIENCE: Duration = Duration::from_secs(2);
+
+/// How long a world ending on an error waits for the others to leave
+/// before it removes the files.
+const DROP_GRACE: Duration = Duration::from_millis(500);
 
 /// Why the namespace could not be taken.
 #[derive(Debug, thiserror::Error)]
@@ -25,6 +37,17 @@ pub enum NamespaceError {
         /// The other world's process id.
         pid: u32,
     },
+    /// The run lock is held by a process that did not say who it is.
+    #[error("run name {run:?} is in use: {detail}; pick another with --run-name")]
+    Locked {
+        /// The run.
+        run: String,
+        /// The lock's state.
+        detail: String,
+    },
+    /// The run's directory or names cannot be used.
+    #[error(transparent)]
+    Root(#[from] RootError),
     /// iceoryx2 failed.
     #[error("run {run:?}: {detail}")]
     Ipc {
@@ -35,69 +58,105 @@ pub enum NamespaceError {
     },
 }
 
-/// A run's namespace, held by its world.
+/// A run's namespace, held by its world: the run lock and the world's node.
+/// Dropping it (on an error) stops being the owner cleanly: the node goes,
+/// the files go once the others have left, then the lock.
 #[derive(Debug)]
 pub struct Namespace {
     /// The run.
     pub run: RunName,
     /// Its config.
     pub config: Config,
+    node: Option<Node<ipc::Service>>,
+    lock: Option<RunLock>,
 }
 
 impl Namespace {
-    /// Takes the run's namespace: fails if a live world holds it; removes
-    /// dead nodes and, when no process of the run is alive, every leftover
-    /// file.
+    /// Takes the run lock, then the namespace: removes dead nodes and, when
+    /// no process of the run is alive, every leftover file.
     ///
     /// # Errors
-    /// The name is in use or iceoryx2 fails.
-    pub fn acquire(run: &RunName) -> Result<(Self, Node<ipc::Service>), NamespaceError> {
+    /// The name is in use, its directory is unsafe, or iceoryx2 fails.
+    pub fn acquire(run: &RunName) -> Result<Self, NamespaceError> {
         let ipc_err = |detail: String| NamespaceError::Ipc { run: run.to_string(), detail };
-        let config = run.config().map_err(|e| ipc_err(e.to_string()))?;
-        let me = std::process::id();
-        let start = Instant::now();
-        loop {
-            if let Some(&pid) = presence(&config, WORLD_NODE).alive.iter().find(|&&pid| pid != me) {
+        let paths = run.paths()?;
+        let lock = match RunLock::take_patiently(&paths.lock, Role::World, LOCK_PATIENCE) {
+            Ok(l) => l,
+            Err(LockError::Held { holder: Some((pid, Role::World)), .. }) => {
                 return Err(NamespaceError::InUse { run: run.to_string(), pid });
             }
-            // Live processes other than monitors are a dead world's agents:
-            // they exit within a second. A monitor waiting for the run to
-            // start stays and is welcome (its files must not be removed).
-            let monitors = presence(&config, MONITOR_NODE);
-            if monitors.others_alive.is_empty() {
-                if monitors.alive.is_empty() {
-                    remove_namespace(run);
-                }
-                break;
-            }
-            if start.elapsed() > STALE_GRACE {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
+            Err(e) => return Err(NamespaceError::Locked { run: run.to_string(), detail: e.to_string() }),
+        };
+        let config = run.config()?;
+        clear_leftovers(run, &config);
         let name = WORLD_NODE.try_into().map_err(|e| ipc_err(format!("{e:?}")))?;
-        let node =
-            create_node(run, &config, &name).map_err(|e| ipc_err(format!("creating the world's node: {e:?}")))?;
+        let node = create_node(run, &config, &name).map_err(|e| ipc_err(format!("creating the world's node: {e}")))?;
         let _ = node.try_cleanup_dead_nodes();
-        Ok((Self { run: run.clone(), config }, node))
+        Ok(Self { run: run.clone(), config, node: Some(node), lock: Some(lock) })
     }
 
-    /// Waits up to `timeout` for every other process of the run to leave,
-    /// then removes the namespace's files if none is left. Returns the
-    /// process ids still attached (their files stay until the next run).
+    /// The world's node.
+    ///
+    /// # Panics
+    /// Never: the node is only taken by [`Namespace::release`], which
+    /// consumes the namespace.
     #[must_use]
-    pub fn release(self, timeout: Duration) -> Vec<u32> {
+    pub fn node(&self) -> &Node<ipc::Service> {
+        self.node.as_ref().expect("the node lives until release")
+    }
+
+    /// Drops the world's node, waits up to `timeout` for every other
+    /// process of the run to leave, then removes the namespace's files if
+    /// none is left, and lets the run lock go. Returns the process ids still
+    /// attached (their files stay until the last of them leaves).
+    #[must_use]
+    pub fn release(mut self, timeout: Duration) -> Vec<u32> {
+        self.finish(timeout)
+    }
+
+    fn finish(&mut self, timeout: Duration) -> Vec<u32> {
+        drop(self.node.take());
         let start = Instant::now();
-        loop {
+        let left = loop {
             let left = presence(&self.config, "").others_alive;
             if left.is_empty() {
                 remove_namespace(&self.run);
-                return left;
+                break left;
             }
             if start.elapsed() > timeout {
-                return left;
+                break left;
             }
             std::thread::sleep(Duration::from_millis(10));
+        };
+        drop(self.lock.take());
+        left
+    }
+}
+
+impl Drop for Namespace {
+    fn drop(&mut self) {
+        if self.lock.is_some() {
+            let _ = self.finish(DROP_GRACE);
         }
+    }
+}
+
+/// With the run lock held: waits (up to [`STALE_GRACE`]) for a dead world's
+/// agents to leave, then removes every leftover file unless a monitor is
+/// waiting for the run (its files must stay: it is welcome).
+fn clear_leftovers(run: &RunName, config: &Config) {
+    let start = Instant::now();
+    loop {
+        let monitors = presence(config, MONITOR_NODE);
+        if monitors.others_alive.is_empty() {
+            if monitors.alive.is_empty() {
+                remove_namespace(run);
+            }
+            return;
+        }
+        if start.elapsed() > STALE_GRACE {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
     }
 }

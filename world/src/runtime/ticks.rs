@@ -7,9 +7,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use iceoryx2::port::update_connections::UpdateConnections;
-use iceoryx2::prelude::{CallbackProgression, WaitSetAttachmentId, WaitSetBuilder, ipc};
+use iceoryx2::prelude::{CallbackProgression, WaitSetAttachmentId, ipc};
 use iceoryx2::service::port_factory::PortFactory as _;
-use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{Neighbor, Vec3};
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{
@@ -18,13 +17,13 @@ use safeswarm_interfaces::messages::{
 };
 use safeswarm_interfaces::run_info::run_info;
 use safeswarm_interfaces::scenario::Fallback;
-use safeswarm_interfaces::{Scenario, rt};
+use safeswarm_interfaces::{Scenario, rt, signals};
 use safeswarm_monitor::record::Recorder;
 use safeswarm_monitor::summary::{Event, Percentiles};
 use safeswarm_monitor::{Summary, Verifier};
 
 use super::children::Children;
-use super::namespace::{Namespace, NamespaceError};
+use super::namespace::Namespace;
 use super::ports::Ports;
 use super::schedule::Schedule;
 use super::timer::DeadlineTimer;
@@ -155,21 +154,17 @@ enum Stop {
 /// timing.
 ///
 /// # Errors
-/// The run name is in use (a [`NamespaceError`] in the chain), iceoryx2
+/// The run name is in use (a [`super::NamespaceError`] in the chain), iceoryx2
 /// fails, or the agents do not connect.
 #[allow(clippy::too_many_lines)]
 pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Result<(Outcome, Summary, Timing)> {
     let start = Instant::now();
-    let (namespace, node) = Namespace::acquire(&o.run)?;
+    let namespace = Namespace::acquire(&o.run)?;
     let n = scenario.system.n_agents();
     let entries = n + scenario.obstacles.len();
-    let ports = match Ports::create(&node, &o.run, n, entries) {
-        Ok(p) => p,
-        Err(e) if e.exists => {
-            return Err(NamespaceError::InUse { run: o.run.to_string(), pid: 0 }).context(e.to_string());
-        }
-        Err(e) => return Err(e.into()),
-    };
+    // With the run lock held, a service that exists was left by a dead
+    // world whose processes are still attached.
+    let ports = Ports::create(namespace.node(), &o.run, n, entries)?;
     let rate_hz = match o.mode {
         Mode::Lockstep => 0.0,
         Mode::Realtime => o.rate_hz.unwrap_or(1.0 / scenario.dt),
@@ -210,7 +205,6 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
     children.stop_agents(Duration::from_millis(500));
     let monitor_status = children.stop_monitor(Duration::from_secs(5));
     drop(ports);
-    drop(node);
     let left = namespace.release(Duration::from_millis(500));
     if !left.is_empty() {
         eprintln!(
@@ -296,7 +290,7 @@ impl<'a> Loop<'a> {
 
     #[allow(clippy::too_many_lines)]
     fn run(&mut self, start: Instant) -> anyhow::Result<(Outcome, Summary, Timing)> {
-        let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| anyhow::anyhow!("WaitSet: {e:?}"))?;
+        let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| anyhow::anyhow!("WaitSet: {e:?}"))?;
         let timer = DeadlineTimer::new().context("creating the deadline timer")?;
         let mut which: HashMap<WaitSetAttachmentId<ipc::Service>, usize> = HashMap::new();
         let mut guards = Vec::with_capacity(self.n + 1);
@@ -324,11 +318,12 @@ impl<'a> Loop<'a> {
                 },
                 timeout,
             );
-            match r {
-                Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => *interrupted = true,
-                Ok(_) => {}
-                Err(e) => eprintln!("world: WaitSet wait failed: {e:?}"),
+            if let Err(e) = r {
+                eprintln!("world: WaitSet wait failed: {e:?}");
             }
+            // A wait cut short by a stop/continue is not a request to stop:
+            // only a received SIGINT, SIGTERM or SIGHUP is.
+            *interrupted = signals::requested().is_some();
         };
 
         // Connection: every agent says hello (or dies trying).
@@ -687,7 +682,8 @@ impl<'a> Loop<'a> {
             r.finish().context("finishing the recording")?;
         }
         if stop == Stop::Interrupted {
-            eprintln!("world: interrupted at tick {last_tick}; stopping every process of run {}", self.o.run);
+            let sig = signals::requested().map_or_else(|| "interrupted".to_owned(), signals::name);
+            eprintln!("world: {sig} at tick {last_tick}; stopping every process of run {}", self.o.run);
         }
         let mut summary = self.verifier.summary(start.elapsed().as_secs_f64());
         let mut rt = self.timing.run.round_trip.clone();
@@ -754,7 +750,7 @@ impl<'a> Loop<'a> {
     /// process exits, or the connect timeout passes.
     fn await_hello(&mut self, i: usize) -> bool {
         let start = Instant::now();
-        while start.elapsed() < self.o.connect_timeout {
+        while start.elapsed() < self.o.connect_timeout && signals::requested().is_none() {
             // The new process reads the static data from history, which is
             // delivered on the world's next connection update.
             let _ = self.ports.info.update_connections();
