@@ -48,19 +48,13 @@ pub fn run_name(test: &str) -> String {
     format!("t{}-{test}", std::process::id())
 }
 
-/// Files the run left in /dev/shm and its root directory, if any.
+/// Files the run left in /dev/shm and its root directory, if any (the
+/// namespace's own rule for where they are: the hashed tag, the user root).
 pub fn leftovers(run: &str) -> Vec<String> {
-    let prefix = format!("ssw.{run}.");
-    let mut v: Vec<String> = std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.filter_map(Result::ok)
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(&prefix))
-                .collect()
-        })
-        .unwrap_or_default();
-    let root = std::env::temp_dir().join("safeswarm-iox2").join(run);
-    if root.exists() {
+    let name = safeswarm_interfaces::RunName::new(run).expect("a valid run name");
+    let (shm, root) = safeswarm_interfaces::naming::namespace_files(&name);
+    let mut v: Vec<String> = shm.iter().map(|p| p.to_string_lossy().into_owned()).collect();
+    if let Some(root) = root.filter(|r| r.exists()) {
         v.push(root.to_string_lossy().into_owned());
     }
     v
