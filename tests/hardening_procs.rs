@@ -96,8 +96,14 @@ fn fault_kinds(summary: &serde_json::Value, agent: u64) -> Vec<String> {
 }
 
 fn assert_clean(run: &str) {
-    assert!(wait_for(Duration::from_secs(5), || processes_of(run).is_empty()), "processes left: {:?}", processes_of(run));
+    assert!(
+        wait_for(Duration::from_secs(5), || processes_of(run).is_empty()),
+        "processes left: {:?}",
+        processes_of(run)
+    );
     assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "files left: {:?}", leftovers(run));
+    let lock = safeswarm_interfaces::RunName::new(run).unwrap().paths().unwrap().lock;
+    assert!(!lock.exists(), "the run lock {} is left", lock.display());
 }
 
 fn stderr(o: &Output) -> String {
@@ -123,7 +129,8 @@ fn a_stopped_agent_is_late_then_recovered_not_dead() {
         summary.to_str().unwrap(),
     ]));
     let pid = agent_pid(&run, 3);
-    std::thread::sleep(Duration::from_millis(800));
+    // Early in the run, while the agents are far apart.
+    std::thread::sleep(Duration::from_millis(300));
     signal(pid, "STOP");
     std::thread::sleep(Duration::from_millis(400));
     signal(pid, "CONT");
@@ -133,7 +140,7 @@ fn a_stopped_agent_is_late_then_recovered_not_dead() {
     assert!(kinds.iter().any(|k| k == "agent_hung"), "{kinds:?}\n{}", stderr(&out));
     assert!(kinds.iter().any(|k| k == "agent_recovered"), "{kinds:?}\n{}", stderr(&out));
     assert!(!kinds.iter().any(|k| k == "agent_dead"), "a paused agent is not dead: {kinds:?}");
-    assert_eq!(out.status.code(), Some(4), "degraded by the hang: {}", stderr(&out));
+    assert_eq!(out.status.code(), Some(4), "degraded by the hang: {}\n{s}", stderr(&out));
     assert_clean(&run);
 }
 
@@ -179,9 +186,8 @@ fn a_stopped_world_and_monitor_carry_on() {
 fn of_two_worlds_with_one_name_exactly_one_runs() {
     for round in 0..6 {
         let run = run_name(&format!("race{round}"));
-        let start = |_: u8| {
-            spawn(world().arg("run").arg(scenario("swap.toml")).args(["--run-name", &run, "--duration", "1"]))
-        };
+        let start =
+            |_: u8| spawn(world().arg("run").arg(scenario("swap.toml")).args(["--run-name", &run, "--duration", "1"]));
         let (a, b) = (start(0), start(1));
         let (pa, pb) = (a.pid(), b.pid());
         let (oa, ob) = (finish(a, Duration::from_secs(60)), finish(b, Duration::from_secs(60)));
@@ -243,7 +249,11 @@ fn a_killed_world_leaves_nothing_behind() {
     signal(w.pid(), "KILL");
     drop(w);
     let mout = finish(m, Duration::from_secs(10));
-    assert!(wait_for(Duration::from_secs(10), || processes_of(&run).is_empty()), "agents left: {:?}", processes_of(&run));
+    assert!(
+        wait_for(Duration::from_secs(10), || processes_of(&run).is_empty()),
+        "agents left: {:?}",
+        processes_of(&run)
+    );
     eprintln!("every process of the dead world's run left within {:?}", killed.elapsed());
     assert_eq!(mout.status.code(), Some(1), "{}", stderr(&mout));
     assert_clean(&run);
@@ -408,7 +418,11 @@ fn an_unsafe_user_root_is_refused() {
     };
     let out = go();
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("symbolic link") && stderr(&out).contains(root.to_str().unwrap()), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("symbolic link") && stderr(&out).contains(root.to_str().unwrap()),
+        "{}",
+        stderr(&out)
+    );
     assert_eq!(std::fs::read_dir(&elsewhere).unwrap().count(), 0, "written through the link");
     std::fs::remove_file(&root).unwrap();
     std::fs::create_dir(&root).unwrap();

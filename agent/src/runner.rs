@@ -108,8 +108,11 @@ pub fn run(
     let config = run.config()?;
     let node_name = agent_node(id);
     let name = node_name.as_str().try_into().map_err(|e| ipc(id, "naming the node")(&e))?;
-    let node = create_node(run, &config, &name)
-        .map_err(|e| AgentError::Ipc { agent: id, what: "creating the node", detail: e.to_string() })?;
+    let node = create_node(run, &config, &name).map_err(|e| AgentError::Ipc {
+        agent: id,
+        what: "creating the node",
+        detail: e.to_string(),
+    })?;
 
     let (info, scenario) = static_data(&node, run, id)?;
     let n = scenario.system.n_agents();

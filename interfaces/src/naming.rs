@@ -110,11 +110,7 @@ impl RunName {
     /// characters, else `+` and 12 hex digits of its hash.
     #[must_use]
     pub fn tag(&self) -> String {
-        if self.0.len() <= SHORT_NAME {
-            self.0.clone()
-        } else {
-            format!("+{:012x}", fnv1a(self.0.as_bytes()) >> 16)
-        }
+        if self.0.len() <= SHORT_NAME { self.0.clone() } else { format!("+{:012x}", fnv1a(self.0.as_bytes()) >> 16) }
     }
 
     /// The prefix of every shared-memory file of the run in `/dev/shm`:

@@ -302,6 +302,10 @@ pub fn stress(
         m.injection = Injection { delay_us, jitter_us: o.jitter_us, jitter: o.jitter, seed: o.seed };
         let (outcome, summary, timing) = runtime::run_multi_process(scenario, &m)?;
         rows.push(row(o, n, delay_us, outcome, summary, timing));
+        // SIGINT, SIGTERM or SIGHUP ends the sweep with the rows so far.
+        if safeswarm_interfaces::signals::requested().is_some() {
+            break;
+        }
     }
     let first_unsafe_delay_us =
         rows.iter().filter(|r| !(r.safety_held && r.certificate_held)).map(|r| r.delay_us).min_by(f64::total_cmp);
