@@ -493,4 +493,29 @@ fn another_user_can_neither_join_nor_wedge_a_run() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(json(&summary)["verdict"], "safe");
     assert_clean(&run);
+
+    // Squatting: a file named like nobody's run's shared memory but owned by
+    // root (nobody cannot remove it) makes nobody's world refuse, exit 2.
+    let id = Command::new("id").args(["-u", "nobody"]).output().unwrap();
+    let nobody = String::from_utf8_lossy(&id.stdout).trim().to_owned();
+    let tag = safeswarm_interfaces::RunName::new(&run).unwrap().tag();
+    let squat = Path::new("/dev/shm").join(format!("ssw.{tag}.{nobody}.squat"));
+    std::fs::write(&squat, b"").unwrap();
+    let refused = as_nobody(&[
+        env!("CARGO_BIN_EXE_world"),
+        "run",
+        scenario("swap.toml").to_str().unwrap(),
+        "--run-name",
+        &run,
+        "--duration",
+        "0.3",
+    ])
+    .unwrap();
+    std::fs::remove_file(&squat).unwrap();
+    assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
+    assert!(
+        stderr(&refused).contains(squat.to_str().unwrap()) && stderr(&refused).contains("uid 0"),
+        "{}",
+        stderr(&refused)
+    );
 }

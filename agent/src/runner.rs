@@ -43,6 +43,9 @@ pub enum AgentError {
     /// The run's directory or names cannot be used.
     #[error(transparent)]
     Root(#[from] safeswarm_interfaces::user_root::RootError),
+    /// The agent's node could not be created.
+    #[error("creating the agent's node: {0}")]
+    Node(#[from] safeswarm_interfaces::naming::NodeError),
     /// An iceoryx2 service.
     #[error(transparent)]
     Service(#[from] services::ServiceError),
@@ -108,11 +111,7 @@ pub fn run(
     let config = run.config()?;
     let node_name = agent_node(id);
     let name = node_name.as_str().try_into().map_err(|e| ipc(id, "naming the node")(&e))?;
-    let node = create_node(run, &config, &name).map_err(|e| AgentError::Ipc {
-        agent: id,
-        what: "creating the node",
-        detail: e.to_string(),
-    })?;
+    let node = create_node(run, &config, &name)?;
 
     let (info, scenario) = static_data(&node, run, id)?;
     let n = scenario.system.n_agents();

@@ -215,6 +215,7 @@ pub fn create_node(
     name: &iceoryx2::prelude::NodeName,
 ) -> Result<iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>, NodeError> {
     let root = run.root_dir()?;
+    restrict_shared_memory(run)?;
     if let Some(user_root) = root.parent() {
         use_as_global(config, user_root);
     }

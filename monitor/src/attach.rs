@@ -92,6 +92,9 @@ pub enum AttachError {
     /// The run's directory or names cannot be used.
     #[error(transparent)]
     Root(#[from] safeswarm_interfaces::user_root::RootError),
+    /// The monitor's node could not be created.
+    #[error("creating the monitor's node: {0}")]
+    Node(#[from] safeswarm_interfaces::naming::NodeError),
     /// No world appeared.
     #[error(
         "no world is running run {run:?} (waited {waited:.1} s); start one with `world run SCENARIO --run-name {run}`"
@@ -131,7 +134,7 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     let start = Instant::now();
     let config = o.run.config()?;
     let name = MONITOR_NODE.try_into().map_err(ipc("naming the node"))?;
-    let node = create_node(&o.run, &config, &name).map_err(|e| AttachError::Ipc(format!("creating the node: {e}")))?;
+    let node = create_node(&o.run, &config, &name)?;
     let (info, info_sub) = loop {
         if let Ok(s) = services::info(&node, &o.run, Access::Open) {
             let sub = s.subscriber_builder().create().map_err(ipc("subscribing to info"))?;

@@ -64,7 +64,14 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("agent: error: {e}");
-            ExitCode::from(if matches!(e, safeswarm_agent::AgentError::Root(_)) { 2 } else { 1 })
+            ExitCode::from(if bad_environment(&e) { 2 } else { 1 })
         }
     }
+}
+
+/// An unusable run directory or another user's files: exit 2.
+fn bad_environment(e: &safeswarm_agent::AgentError) -> bool {
+    use safeswarm_agent::AgentError;
+    use safeswarm_interfaces::naming::NodeError;
+    matches!(e, AgentError::Root(_) | AgentError::Node(NodeError::Root(_) | NodeError::Foreign { .. }))
 }

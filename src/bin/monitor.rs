@@ -126,7 +126,16 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("monitor: error: {e}");
-            ExitCode::from(if matches!(e, AttachError::Name(_) | AttachError::Root(_)) { 2 } else { 1 })
+            ExitCode::from(if bad_input(&e) { 2 } else { 1 })
         }
     }
+}
+
+/// A bad run name, an unusable run directory or another user's files: exit 2.
+fn bad_input(e: &AttachError) -> bool {
+    use safeswarm_interfaces::naming::NodeError;
+    matches!(
+        e,
+        AttachError::Name(_) | AttachError::Root(_) | AttachError::Node(NodeError::Root(_) | NodeError::Foreign { .. })
+    )
 }

@@ -9,7 +9,7 @@ use iceoryx2::config::Config;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc;
 use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence, remove_namespace};
+use safeswarm_interfaces::naming::{MONITOR_NODE, NodeError, WORLD_NODE, create_node, presence, remove_namespace};
 use safeswarm_interfaces::run_lock::{LockError, Role, RunLock};
 use safeswarm_interfaces::user_root::RootError;
 
@@ -48,6 +48,9 @@ pub enum NamespaceError {
     /// The run's directory or names cannot be used.
     #[error(transparent)]
     Root(#[from] RootError),
+    /// A file of the run's namespace belongs to another user.
+    #[error("{0}")]
+    Foreign(String),
     /// iceoryx2 failed.
     #[error("run {run:?}: {detail}")]
     Ipc {
@@ -90,7 +93,11 @@ impl Namespace {
         let config = run.config()?;
         clear_leftovers(run, &config);
         let name = WORLD_NODE.try_into().map_err(|e| ipc_err(format!("{e:?}")))?;
-        let node = create_node(run, &config, &name).map_err(|e| ipc_err(format!("creating the world's node: {e}")))?;
+        let node = create_node(run, &config, &name).map_err(|e| match e {
+            NodeError::Root(r) => NamespaceError::Root(r),
+            e @ NodeError::Foreign { .. } => NamespaceError::Foreign(e.to_string()),
+            NodeError::Ipc(d) => ipc_err(format!("creating the world's node: {d}")),
+        })?;
         let _ = node.try_cleanup_dead_nodes();
         Ok(Self { run: run.clone(), config, node: Some(node), lock: Some(lock) })
     }
