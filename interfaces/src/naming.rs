@@ -1,9 +1,9 @@
-//! Run names and everything they scope (SPEC §6): the iceoryx2 namespace of a
+//! Run names and everything they scope (docs/runtime.md): the iceoryx2 namespace of a
 //! run (its `/dev/shm` prefix and its root directory for node and service
 //! files), its lock, and the names of its services.
 //!
 //! Each run gets its own iceoryx2 [`Config`], so runs with different names
-//! share nothing, not even the node registry (NOTES-iceoryx2 trap 4). The
+//! share nothing, not even the node registry (iceoryx2 keeps one per root path). The
 //! prefix and the directory carry the user id and live in the user's own
 //! root ([`crate::user_root`]), so two users' runs of one name never meet.
 //!

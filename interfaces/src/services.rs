@@ -1,7 +1,7 @@
-//! The services of a run and their limits (SPEC §5). Every limit is set from
+//! The services of a run and their limits (docs/runtime.md). Every limit is set from
 //! the documented capacities, because iceoryx2's defaults (2 publishers, 8
 //! subscribers, 20 nodes, buffer 2) are too small for a swarm and an opener
-//! treats the creator's limits as requirements (NOTES-iceoryx2 trap 1). The
+//! treats the creator's limits as requirements. The
 //! world creates every service; agents and monitors open them.
 //!
 //! | service | pattern | payload | writer → readers |
@@ -15,7 +15,7 @@
 //! | `truth` | event | | world wakes the monitors |
 //!
 //! Each event service has one notifier, so no wake-up is lost to the race of
-//! several notifiers on one listener (NOTES-iceoryx2 trap 2).
+//! several notifiers on one listener (iceoryx2 0.10 can lose one then).
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc;

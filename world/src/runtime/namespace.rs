@@ -1,7 +1,8 @@
 //! Owning a run's iceoryx2 namespace: take the run lock first (so of two
 //! worlds started at once exactly one proceeds and the other touches
 //! nothing), clear what dead processes of an earlier run left, and leave
-//! nothing behind on any exit (NOTES-iceoryx2 traps 4 and 5).
+//! nothing behind on any exit (even a clean exit leaves iceoryx2 files, and
+//! a killed node's are removed only by a later node of the namespace).
 
 use std::time::{Duration, Instant};
 

@@ -1,6 +1,6 @@
 //! An absolute-deadline timer a WaitSet can wait on: a Linux timerfd on
 //! CLOCK_MONOTONIC. The WaitSet's own timeouts are rounded up to whole
-//! milliseconds (NOTES-iceoryx2 trap 3); a timerfd wakes it at the
+//! milliseconds (epoll); a timerfd wakes it at the
 //! deadline itself, so the world blocks precisely without spinning.
 
 use iceoryx2::prelude::{FileDescriptor, FileDescriptorBased, SynchronousMultiplexing};
