@@ -180,6 +180,29 @@ fn a_stopped_world_and_monitor_carry_on() {
     assert_clean(&run);
 }
 
+/// Item 1: a lockstep world stopped and continued 20 times for 20 ms
+/// runs to the end, safe (its wait for the commands resumes).
+#[test]
+fn a_stopped_lockstep_world_carries_on() {
+    let run = run_name("stoplock");
+    let dir = Scratch::new("stoplock");
+    let summary = dir.path("s.json");
+    let w = spawn(world().arg("run").arg(scenario("swap.toml")).args(["--run-name", &run, "--summary"]).arg(&summary));
+    agent_pid(&run, 7);
+    for _ in 0..20 {
+        std::thread::sleep(Duration::from_millis(50));
+        signal(w.pid(), "STOP");
+        std::thread::sleep(Duration::from_millis(20));
+        signal(w.pid(), "CONT");
+    }
+    let out = finish(w, Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = json(&summary);
+    assert_eq!(s["verdict"], "safe");
+    assert_eq!(s["ticks"], 15_001, "the whole run");
+    assert_clean(&run);
+}
+
 /// Item 3: two worlds started at once with one run name, six times: exactly
 /// one runs to the end (exit 0), the other exits 2 naming the winner's pid.
 #[test]
