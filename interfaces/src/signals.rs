@@ -30,12 +30,17 @@ extern "C" fn record(sig: libc::c_int) {
 }
 
 /// Installs the handler for SIGINT, SIGTERM and SIGHUP (call first in
-/// `main`, before any iceoryx2 object exists).
+/// `main`, before any iceoryx2 object exists). A signal the process was
+/// started with ignored (`nohup` ignores SIGHUP; a shell ignores SIGINT for
+/// a background job) stays ignored.
 ///
 /// # Errors
 /// The kernel refused a `sigaction`.
 pub fn install() -> std::io::Result<()> {
     for sig in TERMINATING {
+        if ignored(sig)? {
+            continue;
+        }
         // SAFETY: a zeroed sigaction is valid; the handler is an
         // `extern "C" fn(c_int)` that only does an atomic store; no
         // SA_RESTART, so blocking calls return EINTR.
@@ -51,6 +56,19 @@ pub fn install() -> std::io::Result<()> {
         }
     }
     Ok(())
+}
+
+/// Whether `sig` is ignored now.
+fn ignored(sig: i32) -> std::io::Result<bool> {
+    // SAFETY: querying only (a null new action); `old` is a valid out-pointer.
+    let (rc, old) = unsafe {
+        let mut old: libc::sigaction = std::mem::zeroed();
+        (libc::sigaction(sig, std::ptr::null(), &raw mut old), old)
+    };
+    if rc != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(old.sa_sigaction == libc::SIG_IGN)
 }
 
 /// The terminating signal received so far, if any.

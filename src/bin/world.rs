@@ -160,7 +160,10 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Err(e) = safeswarm_interfaces::signals::install() {
+    // Multi-process runs stop cleanly on SIGINT, SIGTERM and SIGHUP; the
+    // rest (in-process runs, check, eval) keep the default: they end at once.
+    let multi_process = matches!(cli.command, Command::Run { in_process: false, .. } | Command::Stress { .. });
+    if multi_process && let Err(e) = safeswarm_interfaces::signals::install() {
         eprintln!("world: error: installing the signal handlers: {e}");
         return ExitCode::from(EXIT_RUNTIME);
     }
