@@ -2,6 +2,7 @@
 //! schema and its validation, the STATE.json schema, the wire messages, the
 //! run names, the services and their limits, and the capacities.
 
+pub mod auth;
 pub mod capacity;
 pub mod clock;
 pub mod messages;

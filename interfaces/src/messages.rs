@@ -232,10 +232,14 @@ pub enum CommandStatus {
     Echo = 4,
 }
 
-/// Agent i → world, every tick: u_i = û_i + δ_i (5) and its diagnostics.
+/// Agent i → world, every tick: u_i = û_i + δ_i (5) and its diagnostics,
+/// sealed by the agent's key ([`crate::auth`]): `mac` covers every field
+/// before it, so the world integrates only what the process it spawned sent.
+///
+/// 200 bytes, no padding: 5 `u64`, 4 `u32`, 16 `f64`, then the MAC.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("safeswarm.Command.v1")]
+#[type_name("safeswarm.Command.v2")]
 pub struct Command {
     /// The sensing tick this answers.
     pub tick: u64,
@@ -271,6 +275,9 @@ pub struct Command {
     pub c: f64,
     /// h_i⁰ (17).
     pub h0: f64,
+    /// SipHash-2-4-128 of every field above (their little-endian bytes in
+    /// order), keyed by the agent's key: `[h1, h2]` ([`crate::auth::Key::mac`]).
+    pub mac: [u64; 2],
 }
 
 impl Command {
@@ -295,6 +302,7 @@ impl Command {
             b: [0.0; 3],
             c: 0.0,
             h0: 0.0,
+            mac: [0; 2],
         }
     }
 
@@ -473,7 +481,19 @@ mod tests {
             unsafe { [RunInfo::type_name(), Sensing::type_name(), Command::type_name(), TruthEntry::type_name()] };
         assert_eq!(
             names,
-            ["safeswarm.RunInfo.v1", "safeswarm.Sensing.v1", "safeswarm.Command.v1", "safeswarm.TruthEntry.v1"]
+            ["safeswarm.RunInfo.v1", "safeswarm.Sensing.v1", "safeswarm.Command.v2", "safeswarm.TruthEntry.v1"]
         );
+    }
+
+    #[test]
+    fn command_layout_is_plain_and_the_mac_comes_last() {
+        // A mirror in another language (Python ctypes, C) relies on this.
+        assert_eq!(std::mem::size_of::<Command>(), 200);
+        assert_eq!(std::mem::align_of::<Command>(), 8);
+        assert_eq!(std::mem::offset_of!(Command, status), 40);
+        assert_eq!(std::mem::offset_of!(Command, pid), 48);
+        assert_eq!(std::mem::offset_of!(Command, u), 56);
+        assert_eq!(std::mem::offset_of!(Command, h0), 176);
+        assert_eq!(std::mem::offset_of!(Command, mac), crate::auth::MAC_INPUT_LEN);
     }
 }

@@ -1,0 +1,356 @@
+//! Who may speak for agent i: only the process the world spawned for it.
+//!
+//! The world gives each agent process it spawns a fresh random 128-bit
+//! [`Key`] through the child's stdin, a pipe it writes once and closes. The
+//! key is never in the command line, the environment or shared memory,
+//! which any process of the same user can read. The agent seals every
+//! [`Command`] (hellos included) with it; the world accepts a command on
+//! agent i's service only if its `pid` is the process it spawned for i and
+//! its `mac` matches ([`Credential::check`]). A restarted agent gets a new
+//! key, so the dead process's key no longer opens anything.
+//!
+//! The MAC is SipHash-2-4 with a 128-bit output (Aumasson & Bernstein 2012),
+//! keyed by the agent's key, over [`MAC_INPUT_LEN`] bytes: every field of
+//! [`Command`] before `mac`, little-endian, in declaration order (the
+//! struct's own bytes on a little-endian host). The tick is in the MAC and
+//! the world applies only commands newer than the one applied, so a
+//! replayed command is never applied twice.
+
+use std::fmt;
+use std::io::Read;
+use std::time::{Duration, Instant};
+
+use siphasher::sip128::SipHasher24;
+
+use crate::messages::Command;
+
+/// Bytes of a key.
+pub const KEY_LEN: usize = 16;
+/// Bytes a command's MAC covers: every field before `mac`.
+pub const MAC_INPUT_LEN: usize = 184;
+/// How long an agent waits for its key on stdin (default 5 s): the world
+/// writes it right after the spawn.
+pub const KEY_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// An agent process's secret. Its `Debug` never shows the bytes.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct Key([u8; KEY_LEN]);
+
+impl fmt::Debug for Key {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("Key(…)")
+    }
+}
+
+/// The key could not be made or read.
+#[derive(Debug, thiserror::Error)]
+pub enum KeyError {
+    /// The operating system gave no randomness.
+    #[error("no randomness for an agent key: {0}")]
+    Random(String),
+    /// The agent was started without `--key-from-stdin`.
+    #[error("not started by a world: no credentials (only `world run` starts agents)")]
+    Missing,
+    /// Stdin is a terminal: a person, not a world, started the agent.
+    #[error("not started by a world: no credentials (stdin is a terminal, not the world's key pipe)")]
+    Terminal,
+    /// Reading stdin failed.
+    #[error("reading the key from stdin: {0}")]
+    Io(#[from] std::io::Error),
+    /// Stdin ended before a whole key.
+    #[error("the key on stdin has {got} bytes, expected {KEY_LEN}")]
+    Short {
+        /// Bytes read.
+        got: usize,
+    },
+    /// Nothing came within the timeout.
+    #[error("no key on stdin within {0:?}")]
+    Timeout(Duration),
+}
+
+impl Key {
+    /// A fresh key from the operating system's random source.
+    ///
+    /// # Errors
+    /// [`KeyError::Random`]: the OS gave no randomness.
+    pub fn generate() -> Result<Self, KeyError> {
+        let mut k = [0u8; KEY_LEN];
+        getrandom::fill(&mut k).map_err(|e| KeyError::Random(e.to_string()))?;
+        Ok(Self(k))
+    }
+
+    /// A key of these bytes.
+    #[must_use]
+    pub fn from_bytes(bytes: [u8; KEY_LEN]) -> Self {
+        Self(bytes)
+    }
+
+    /// Its bytes (to hand over to the child).
+    #[must_use]
+    pub fn bytes(&self) -> &[u8; KEY_LEN] {
+        &self.0
+    }
+
+    /// Reads exactly one key from `r`.
+    ///
+    /// # Errors
+    /// [`KeyError::Short`] if `r` ends first, [`KeyError::Io`] if it fails.
+    pub fn read_from(mut r: impl Read) -> Result<Self, KeyError> {
+        let mut k = [0u8; KEY_LEN];
+        let mut got = 0;
+        while got < KEY_LEN {
+            match r.read(&mut k[got..]) {
+                Ok(0) => return Err(KeyError::Short { got }),
+                Ok(n) => got += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        Ok(Self(k))
+    }
+
+    /// Reads the key the world wrote to this process's stdin, waiting at
+    /// most `timeout` for it (never blocks longer).
+    ///
+    /// # Errors
+    /// Stdin is a terminal, ends early, fails, or stays silent.
+    pub fn from_stdin(timeout: Duration) -> Result<Self, KeyError> {
+        // SAFETY: isatty only inspects the descriptor.
+        if unsafe { libc::isatty(libc::STDIN_FILENO) } == 1 {
+            return Err(KeyError::Terminal);
+        }
+        let start = Instant::now();
+        let ready = || {
+            let left = timeout.saturating_sub(start.elapsed());
+            let mut fd = libc::pollfd { fd: libc::STDIN_FILENO, events: libc::POLLIN, revents: 0 };
+            let ms = i32::try_from(left.as_millis()).unwrap_or(i32::MAX);
+            // SAFETY: one valid pollfd for the duration of the call.
+            let r = unsafe { libc::poll(&raw mut fd, 1, ms) };
+            if r == 0 { Err(std::io::Error::from(std::io::ErrorKind::TimedOut)) } else { Ok(()) }
+        };
+        Self::read_from(Polled { ready, inner: std::io::stdin().lock() }).map_err(|e| match e {
+            KeyError::Io(io) if io.kind() == std::io::ErrorKind::TimedOut => KeyError::Timeout(timeout),
+            e => e,
+        })
+    }
+
+    /// The MAC of `c` under this key: SipHash-2-4-128 of its first
+    /// [`MAC_INPUT_LEN`] bytes, as `[h1, h2]`.
+    #[must_use]
+    pub fn mac(&self, c: &Command) -> [u64; 2] {
+        let h = SipHasher24::new_with_key(&self.0).hash(&mac_input(c));
+        [h.h1, h.h2]
+    }
+
+    /// Seals `c`: sets its MAC (its other fields must be final).
+    pub fn seal(&self, c: &mut Command) {
+        c.mac = self.mac(c);
+    }
+}
+
+/// A reader that waits for `ready` before each read.
+struct Polled<F, R> {
+    ready: F,
+    inner: R,
+}
+
+impl<F: FnMut() -> std::io::Result<()>, R: Read> Read for Polled<F, R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        (self.ready)()?;
+        self.inner.read(buf)
+    }
+}
+
+/// The bytes a command's MAC covers: every field before `mac`,
+/// little-endian, in declaration order.
+#[must_use]
+pub fn mac_input(c: &Command) -> [u8; MAC_INPUT_LEN] {
+    let mut out = [0u8; MAC_INPUT_LEN];
+    let mut at = 0;
+    let mut put = |bytes: &[u8]| {
+        out[at..at + bytes.len()].copy_from_slice(bytes);
+        at += bytes.len();
+    };
+    for v in [c.tick, c.hash, c.received_ns, c.sent_ns, c.compute_ns] {
+        put(&v.to_le_bytes());
+    }
+    for v in [c.status, c.active, c.pid, c.lost_links] {
+        put(&v.to_le_bytes());
+    }
+    let floats = c.u.iter().chain(&c.u_nominal).chain(&c.delta).chain([&c.barrier, &c.a]).chain(&c.b);
+    for v in floats.chain([&c.c, &c.h0]) {
+        put(&v.to_le_bytes());
+    }
+    out
+}
+
+/// What the world knows of the process it spawned for an agent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Credential {
+    /// Its process id.
+    pub pid: u32,
+    /// The key it was given.
+    pub key: Key,
+}
+
+/// Why a command is not from the process the world spawned for the agent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Forgery {
+    /// The world has spawned no process for this agent.
+    #[error("the world started no process for this agent")]
+    NotSpawned,
+    /// Another process (the pid on the wire is not the spawned one).
+    #[error("pid {pid} is not the process the world started for this agent (pid {expected})")]
+    Pid {
+        /// The pid on the wire.
+        pid: u32,
+        /// The spawned process.
+        expected: u32,
+    },
+    /// The MAC does not match the contents (forged or altered).
+    #[error("its MAC does not match its contents (forged or altered)")]
+    Mac,
+}
+
+impl Credential {
+    /// Accepts `c` only if it names this process and its MAC matches
+    /// (compared without an early exit).
+    ///
+    /// # Errors
+    /// The [`Forgery`] found.
+    pub fn check(&self, c: &Command) -> Result<(), Forgery> {
+        if c.pid != self.pid {
+            return Err(Forgery::Pid { pid: c.pid, expected: self.pid });
+        }
+        let m = self.key.mac(c);
+        if ((m[0] ^ c.mac[0]) | (m[1] ^ c.mac[1])) != 0 {
+            return Err(Forgery::Mac);
+        }
+        Ok(())
+    }
+}
+
+/// Checks `c` against the credential of agent i's process, if any.
+///
+/// # Errors
+/// The [`Forgery`] found.
+pub fn check(credential: Option<&Credential>, c: &Command) -> Result<(), Forgery> {
+    credential.ok_or(Forgery::NotSpawned)?.check(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::CommandStatus;
+
+    fn key(b: u8) -> Key {
+        Key::from_bytes(std::array::from_fn(|i| b.wrapping_add(i as u8)))
+    }
+
+    fn command() -> Command {
+        let mut c = Command::empty(41, 0xfeed, CommandStatus::Ok);
+        c.pid = 4242;
+        c.u = [1.5, -0.25, 0.0];
+        c.delta = [0.5, 0.0, 0.0];
+        c.h0 = 0.75;
+        c
+    }
+
+    fn sealed(k: &Key) -> Command {
+        let mut c = command();
+        k.seal(&mut c);
+        c
+    }
+
+    #[test]
+    fn a_sealed_command_passes_its_own_credential() {
+        let k = key(1);
+        let cred = Credential { pid: 4242, key: k };
+        assert_eq!(cred.check(&sealed(&k)), Ok(()));
+        assert_eq!(check(Some(&cred), &sealed(&k)), Ok(()));
+        assert_eq!(check(None, &sealed(&k)), Err(Forgery::NotSpawned));
+    }
+
+    #[test]
+    fn copied_mac_bytes_on_another_u_are_rejected() {
+        let k = key(1);
+        let cred = Credential { pid: 4242, key: k };
+        let genuine = sealed(&k);
+        let mut forged = command();
+        forged.u = [500.0, -500.0, 0.0];
+        forged.mac = genuine.mac;
+        assert_eq!(cred.check(&forged), Err(Forgery::Mac));
+    }
+
+    #[test]
+    fn every_field_is_covered() {
+        let k = key(3);
+        let cred = Credential { pid: 4242, key: k };
+        let edits: [fn(&mut Command); 12] = [
+            |c| c.tick += 1,
+            |c| c.hash ^= 1,
+            |c| c.received_ns += 1,
+            |c| c.sent_ns += 1,
+            |c| c.compute_ns += 1,
+            |c| c.status = CommandStatus::Hello as u32,
+            |c| c.active += 1,
+            |c| c.lost_links += 1,
+            |c| c.u[2] = 1e-300,
+            |c| c.u_nominal[1] = -0.0,
+            |c| c.b[0] = 2.0,
+            |c| c.h0 = f64::from_bits(c.h0.to_bits() ^ 1),
+        ];
+        for (n, edit) in edits.iter().enumerate() {
+            let mut c = sealed(&k);
+            edit(&mut c);
+            assert_eq!(cred.check(&c), Err(Forgery::Mac), "edit {n} went unnoticed");
+        }
+    }
+
+    #[test]
+    fn another_process_or_key_is_rejected() {
+        let k = key(1);
+        let c = sealed(&k);
+        let other_pid = Credential { pid: 4243, key: k };
+        assert_eq!(other_pid.check(&c), Err(Forgery::Pid { pid: 4242, expected: 4243 }));
+        let other_key = Credential { pid: 4242, key: key(2) };
+        assert_eq!(other_key.check(&c), Err(Forgery::Mac));
+        // The pid is in the MAC too: rewriting it breaks the seal.
+        let mut moved = c;
+        moved.pid = 4243;
+        assert_eq!(other_pid.check(&moved), Err(Forgery::Mac));
+    }
+
+    #[test]
+    fn the_mac_is_siphash_2_4_128_of_the_little_endian_fields() {
+        // Pinned: a mirror (Python, C) must compute exactly this.
+        let k = Key::from_bytes(std::array::from_fn(|i| i as u8));
+        let c = command();
+        let input = mac_input(&c);
+        assert_eq!(&input[..8], &41u64.to_le_bytes());
+        assert_eq!(&input[48..52], &4242u32.to_le_bytes());
+        assert_eq!(&input[56..64], &1.5f64.to_le_bytes());
+        assert_eq!(&input[176..184], &0.75f64.to_le_bytes());
+        let h = SipHasher24::new_with_key(k.bytes()).hash(&input);
+        assert_eq!(k.mac(&c), [h.h1, h.h2]);
+        // The SipHash paper's 128-bit test vector for the empty message
+        // (key 00..0f) pins the algorithm itself.
+        let empty = SipHasher24::new_with_key(k.bytes()).hash(&[]);
+        assert_eq!(u128::from(empty.h1) | (u128::from(empty.h2) << 64), 0x930255c71472f66de6a825ba047f81a3);
+    }
+
+    #[test]
+    fn keys_are_fresh_and_never_printed() {
+        let (a, b) = (Key::generate().unwrap(), Key::generate().unwrap());
+        assert_ne!(a, b);
+        assert_eq!(format!("{a:?}"), "Key(…)");
+    }
+
+    #[test]
+    fn a_key_is_read_whole_or_refused() {
+        let bytes: Vec<u8> = (0..20).collect();
+        assert_eq!(Key::read_from(&bytes[..]).unwrap(), Key::from_bytes(std::array::from_fn(|i| i as u8)));
+        assert!(matches!(Key::read_from(&bytes[..15]), Err(KeyError::Short { got: 15 })));
+        assert!(matches!(Key::read_from(&[][..]), Err(KeyError::Short { got: 0 })));
+    }
+}
