@@ -4,7 +4,10 @@
 //! as if it crashed. `hash@K`, `future@K` and `past@K` send, at tick K only
 //! and before the true command, a forged one the world must reject without
 //! integrating it: another run's or scenario's hash, tick K + 1000, or tick
-//! K − 1; each carries [`FORGED_U`].
+//! K − 1; each carries [`FORGED_U`]. `tamper@K` sends, at tick K, the true
+//! command with u = [`FORGED_U`] under the true command's MAC (a forger
+//! that copied a genuine MAC). `hijack@K` commands u = [`FORGED_U`] from
+//! tick K on (what an impostor would send).
 
 use safeswarm_interfaces::messages::Command;
 
@@ -23,6 +26,10 @@ pub enum Fault {
     Future(u64),
     /// At tick K ≥ 1, first a command for tick K − 1.
     Past(u64),
+    /// At tick K, first the true command altered, under its original MAC.
+    Tamper(u64),
+    /// From tick K on, command [`FORGED_U`].
+    Hijack(u64),
 }
 
 /// The control a forged command carries [m/s²]: far from anything the
@@ -35,7 +42,7 @@ pub const FUTURE_TICKS: u64 = 1000;
 /// A bad `--inject` value.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "--inject {0:?}: expected nan@TICK, hang@TICK, exit@TICK, hash@TICK, future@TICK or past@TICK (past needs TICK ≥ 1)"
+    "--inject {0:?}: expected nan@TICK, hang@TICK, exit@TICK, hash@TICK, future@TICK, past@TICK (TICK ≥ 1), tamper@TICK or hijack@TICK"
 )]
 pub struct FaultParseError(pub String);
 
@@ -53,6 +60,8 @@ impl std::str::FromStr for Fault {
             "hash" => Ok(Self::Hash(tick)),
             "future" => Ok(Self::Future(tick)),
             "past" if tick >= 1 => Ok(Self::Past(tick)),
+            "tamper" => Ok(Self::Tamper(tick)),
+            "hijack" => Ok(Self::Hijack(tick)),
             _ => Err(err()),
         }
     }
@@ -66,7 +75,13 @@ impl Fault {
         match self {
             Self::Hang(k) => tick >= k,
             Self::Exit(k) if tick >= k => std::process::exit(101),
-            Self::Exit(_) | Self::Nan(_) | Self::Hash(_) | Self::Future(_) | Self::Past(_) => false,
+            Self::Exit(_)
+            | Self::Nan(_)
+            | Self::Hash(_)
+            | Self::Future(_)
+            | Self::Past(_)
+            | Self::Tamper(_)
+            | Self::Hijack(_) => false,
         }
     }
 
@@ -79,6 +94,7 @@ impl Fault {
             Self::Hash(k) if c.tick == k => f.hash = !c.hash,
             Self::Future(k) if c.tick == k => f.tick = k + FUTURE_TICKS,
             Self::Past(k) if c.tick == k => f.tick = k - 1,
+            Self::Tamper(k) if c.tick == k => {}
             _ => return None,
         }
         Some(f)
@@ -86,10 +102,10 @@ impl Fault {
 
     /// Corrupts the command of its tick.
     pub fn corrupt(self, c: &mut Command) {
-        if let Self::Nan(k) = self
-            && c.tick >= k
-        {
-            c.u = [f64::NAN; 3];
+        match self {
+            Self::Nan(k) if c.tick >= k => c.u = [f64::NAN; 3],
+            Self::Hijack(k) if c.tick >= k => c.u = FORGED_U,
+            _ => {}
         }
     }
 }
@@ -106,6 +122,8 @@ mod tests {
         assert!("boom@3".parse::<Fault>().is_err());
         assert_eq!("future@7".parse(), Ok(Fault::Future(7)));
         assert!("past@0".parse::<Fault>().is_err(), "there is no tick before 0");
+        assert_eq!("tamper@3".parse(), Ok(Fault::Tamper(3)));
+        assert_eq!("hijack@0".parse(), Ok(Fault::Hijack(0)));
     }
 
     #[test]
@@ -116,5 +134,9 @@ mod tests {
         assert_eq!(Fault::Future(7).forgery(&c).map(|f| f.tick), Some(7 + FUTURE_TICKS));
         assert_eq!(Fault::Past(7).forgery(&c).map(|f| (f.tick, f.hash)), Some((6, 0xabc)));
         assert!(Fault::Hash(8).forgery(&c).is_none() && Fault::Nan(7).forgery(&c).is_none());
+        assert_eq!(Fault::Tamper(7).forgery(&c).map(|f| (f.tick, f.hash, f.u)), Some((7, 0xabc, FORGED_U)));
+        let mut hijacked = c;
+        Fault::Hijack(3).corrupt(&mut hijacked);
+        assert_eq!(hijacked.u, FORGED_U);
     }
 }

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
 use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{Neighbor, Perception};
+use safeswarm_interfaces::auth::Key;
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{Command, CommandStatus, RunInfo, Sensing, SensingKind};
 use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, create_node, presence};
@@ -87,13 +88,15 @@ fn ipc(agent: usize, what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> Age
 }
 
 /// Runs agent `id` of run `run` until the world stops it, the world dies, or
-/// a termination signal arrives.
+/// a termination signal arrives. Every command is sealed with `key`, the one
+/// the world handed this process ([`safeswarm_interfaces::auth`]).
 ///
 /// # Errors
 /// The run does not exist, its scenario cannot be rebuilt, or iceoryx2 fails.
 pub fn run(
     run: &RunName,
     id: usize,
+    key: &Key,
     fault: Option<Fault>,
     sensing_log: Option<&std::path::Path>,
 ) -> Result<Exit, AgentError> {
@@ -126,10 +129,15 @@ pub fn run(
     let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| ipc(id, "creating the WaitSet")(&e))?;
     let _guard = waitset.attach_notification(&listener).map_err(|e| ipc(id, "attaching the listener")(&e))?;
 
-    let send = |c: Command| -> Result<usize, AgentError> {
+    // Sends a command as it is (its MAC already set).
+    let send_sealed = |c: Command| -> Result<usize, AgentError> {
         let n = publisher.send_copy(c).map_err(|e| ipc(id, "sending a command")(&e))?;
         notifier.notify().map_err(|e| ipc(id, "notifying the world")(&e))?;
         Ok(n)
+    };
+    let send = |mut c: Command| {
+        key.seal(&mut c);
+        send_sealed(c)
     };
     let mut greeted = send(Command::empty(u64::MAX, info.hash, CommandStatus::Hello))? > 0;
 
@@ -233,7 +241,15 @@ pub fn run(
             f.corrupt(&mut c);
             if let Some(mut forged) = f.forgery(&c) {
                 forged.sent_ns = now_ns();
-                send(forged)?;
+                if let Fault::Tamper(_) = f {
+                    // The true command's MAC on altered contents.
+                    let mut genuine = c;
+                    genuine.sent_ns = forged.sent_ns;
+                    forged.mac = key.mac(&genuine);
+                    send_sealed(forged)?;
+                } else {
+                    send(forged)?;
+                }
             }
         }
         c.sent_ns = now_ns();

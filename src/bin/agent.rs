@@ -1,6 +1,8 @@
 //! `agent --run-name NAME --id I`: one agent of a running world (SPEC §6);
-//! normally spawned by `world run`. Exit 0 when the world stops it or on
-//! Ctrl-C, 1 when the world died or a runtime failure, 2 on a bad command line.
+//! spawned by `world run`, which hands it its key on stdin
+//! (`--key-from-stdin`). Exit 0 when the world stops it or on Ctrl-C, 1 when
+//! the world died or a runtime failure, 2 on a bad command line or when not
+//! started by a world (no credentials).
 
 use std::process::ExitCode;
 
@@ -8,6 +10,7 @@ use clap::Parser;
 use safeswarm_agent::fault::Fault;
 use safeswarm_agent::{Exit, run};
 use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::auth::{KEY_TIMEOUT, Key, KeyError};
 
 #[derive(Parser)]
 #[command(name = "agent", version, about = "One safeswarm agent: sense, control, command")]
@@ -18,7 +21,12 @@ struct Cli {
     /// The agent's id, 0-based in scenario order.
     #[arg(long)]
     id: usize,
-    /// Commit a fault (tests): nan@TICK, hang@TICK or exit@TICK.
+    /// Read this process's key from stdin (how `world run` hands it over);
+    /// without it the agent has no credentials and exits 2.
+    #[arg(long, hide = true)]
+    key_from_stdin: bool,
+    /// Commit a fault (tests): nan@TICK, hang@TICK, exit@TICK, hash@TICK,
+    /// future@TICK, past@TICK, tamper@TICK or hijack@TICK.
     #[arg(long, hide = true)]
     inject: Option<Fault>,
     /// Log every received entity and its distance (tests): FILE.csv.
@@ -41,13 +49,21 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let key = if cli.key_from_stdin { Key::from_stdin(KEY_TIMEOUT) } else { Err(KeyError::Missing) };
+    let key = match key {
+        Ok(k) => k,
+        Err(e) => {
+            eprintln!("agent {}: error: {e}", cli.id);
+            return ExitCode::from(2);
+        }
+    };
     if cli.rt {
         let g = safeswarm_interfaces::rt::request(safeswarm_interfaces::rt::AGENT_PRIORITY, &cli.rt_cpus);
         for r in &g.refused {
             eprintln!("agent {}: warning: real time: {r}", cli.id);
         }
     }
-    match run(&name, cli.id, cli.inject, cli.sensing_log.as_deref()) {
+    match run(&name, cli.id, &key, cli.inject, cli.sensing_log.as_deref()) {
         Ok(Exit::Stopped | Exit::Interrupted) => ExitCode::SUCCESS,
         Ok(Exit::WorldGone) => {
             eprintln!("agent {}: the world of run {name} is gone; exiting", cli.id);

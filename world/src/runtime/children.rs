@@ -1,12 +1,18 @@
 //! The processes a world launches: one `agent` per agent and, on request, a
 //! headless monitor. Whatever way the world exits, they are stopped: asked
 //! (SIGTERM), then killed after a grace period.
+//!
+//! Each agent process gets a fresh key on its stdin (a pipe written once and
+//! closed); the world keeps its pid and key as the agent's [`Credential`]
+//! until the agent is spawned again.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::auth::{Credential, Key};
 
 /// How long stopped children get to exit before SIGKILL.
 pub const GRACE: Duration = Duration::from_millis(800);
@@ -20,6 +26,9 @@ pub struct Children {
     pub agents: Vec<Option<Child>>,
     /// The headless monitor, if launched.
     pub monitor: Option<Child>,
+    /// The last process spawned for each agent (kept after it exits, so
+    /// what it sent before dying still counts as its own).
+    credentials: Vec<Option<Credential>>,
     injections: Vec<Option<String>>,
     /// Directory for the agents' sensing logs (tests).
     pub sensing_log_dir: Option<PathBuf>,
@@ -44,20 +53,23 @@ impl Children {
             run: run.clone(),
             agents: (0..n).map(|_| None).collect(),
             monitor: None,
+            credentials: vec![None; n],
             injections,
             sensing_log_dir: None,
             agent_rt: None,
         }
     }
 
-    /// Spawns agent i (again, after a death).
+    /// Spawns agent i (again, after a death) with a fresh key: from now on
+    /// only this process's commands pass [`Children::credential`].
     ///
     /// # Errors
-    /// The binary cannot be started.
+    /// No key can be made, or the binary cannot be started.
     pub fn spawn_agent(&mut self, i: usize) -> std::io::Result<()> {
+        let key = Key::generate().map_err(std::io::Error::other)?;
         let exe = self.exe_dir.join("agent");
         let mut cmd = Command::new(&exe);
-        cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string());
+        cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string()).arg("--key-from-stdin");
         // A fault is committed once: a restarted agent is healthy.
         if let Some(f) = self.injections.get_mut(i).and_then(Option::take) {
             cmd.arg("--inject").arg(f);
@@ -72,13 +84,29 @@ impl Children {
         if let Some(d) = &self.sensing_log_dir {
             cmd.arg("--sensing-log").arg(d.join(format!("agent-{i}.csv")));
         }
-        let child = cmd
-            .stdin(Stdio::null())
+        let mut child = cmd
+            .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .spawn()
             .map_err(|e| std::io::Error::new(e.kind(), format!("starting {}: {e}", exe.display())))?;
+        self.credentials[i] = Some(Credential { pid: child.id(), key });
+        // The pipe holds far more than a key, so this never blocks; a child
+        // that died at once (broken pipe) is found dead like any other.
+        if let Some(mut stdin) = child.stdin.take()
+            && let Err(e) = stdin.write_all(key.bytes())
+            && e.kind() != std::io::ErrorKind::BrokenPipe
+        {
+            self.agents[i] = Some(child);
+            return Err(std::io::Error::new(e.kind(), format!("handing agent {i} its key: {e}")));
+        }
         self.agents[i] = Some(child);
         Ok(())
+    }
+
+    /// The credential of the last process spawned for agent i.
+    #[must_use]
+    pub fn credential(&self, i: usize) -> Option<&Credential> {
+        self.credentials.get(i).and_then(Option::as_ref)
     }
 
     /// Spawns a headless monitor that writes its summary to `summary`.

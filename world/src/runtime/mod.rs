@@ -4,6 +4,7 @@
 //! real-time clock.
 
 mod children;
+mod gate;
 mod namespace;
 mod ports;
 mod schedule;

@@ -24,6 +24,7 @@ use safeswarm_monitor::summary::{Event, Percentiles};
 use safeswarm_monitor::{Summary, Verifier};
 
 use super::children::Children;
+use super::gate::Gate;
 use super::namespace::{Namespace, NamespaceError};
 use super::ports::Ports;
 use super::schedule::Schedule;
@@ -241,6 +242,7 @@ struct Loop<'a> {
     slots: Vec<Slot>,
     verifier: Verifier,
     timing: Timing,
+    gate: Gate,
 }
 
 impl<'a> Loop<'a> {
@@ -275,6 +277,7 @@ impl<'a> Loop<'a> {
             slots: vec![slot; n],
             verifier: Verifier::new(scenario),
             timing: Timing::default(),
+            gate: Gate::default(),
         })
     }
 
@@ -350,7 +353,8 @@ impl<'a> Loop<'a> {
             for i in 0..self.n {
                 let a = &self.ports.agents[i];
                 let _ = a.done.try_wait(|_| {});
-                while let Ok(Some(s)) = a.command.receive() {
+                let credential = self.children.credential(i);
+                while let Some(s) = self.gate.receive(i, 0, &a.command, credential, &mut self.verifier) {
                     if CommandStatus::from_wire(s.status) == Some(CommandStatus::Hello) && s.hash == self.hash {
                         self.slots[i].greeted = true;
                     }
@@ -471,9 +475,8 @@ impl<'a> Loop<'a> {
                 // immune to a lost wake-up.
                 let mut bad = None;
                 pending.retain(|&i| {
-                    let sub = &self.ports.agents[i].command;
-                    while let Ok(Some(s)) = sub.receive() {
-                        let c = *s.payload();
+                    let (sub, credential) = (&self.ports.agents[i].command, self.children.credential(i));
+                    while let Some(c) = self.gate.receive(i, k, sub, credential, &mut self.verifier) {
                         let hello = c.status == CommandStatus::Hello as u32;
                         if c.hash != self.hash || (c.tick == u64::MAX && !hello) {
                             self.verifier.rejected();
@@ -563,8 +566,8 @@ impl<'a> Loop<'a> {
             #[allow(clippy::needless_range_loop)] // i indexes slots, ports, got and children alike
             for i in 0..n {
                 if matches!(self.slots[i].health, Health::Hung | Health::Invalid) {
-                    while let Ok(Some(s)) = self.ports.agents[i].command.receive() {
-                        let c = *s.payload();
+                    let (sub, credential) = (&self.ports.agents[i].command, self.children.credential(i));
+                    while let Some(c) = self.gate.receive(i, k, sub, credential, &mut self.verifier) {
                         if c.hash == self.hash && c.tick == k && c.status == CommandStatus::Ok as u32 && c.is_finite() {
                             got[i] = Some(c);
                         } else if c.tick < k {
@@ -738,7 +741,7 @@ impl<'a> Loop<'a> {
                             "agent_restarted",
                             format!("agent {i} restarted (pid {pid:?}); it rejoins when it answers"),
                         );
-                        if self.o.mode == Mode::Lockstep && self.await_hello(i) {
+                        if self.o.mode == Mode::Lockstep && self.await_hello(k, i) {
                             self.slots[i].health = Health::Ok;
                             let detail = format!("agent {i} (restarted) connected; it rejoins at tick {}", k + 1);
                             self.report(k, i, "agent_recovered", detail);
@@ -752,7 +755,7 @@ impl<'a> Loop<'a> {
 
     /// Blocks on agent i's command event until its hello arrives, its
     /// process exits, or the connect timeout passes.
-    fn await_hello(&mut self, i: usize) -> bool {
+    fn await_hello(&mut self, k: u64, i: usize) -> bool {
         let start = Instant::now();
         while start.elapsed() < self.o.connect_timeout {
             // The new process reads the static data from history, which is
@@ -760,7 +763,8 @@ impl<'a> Loop<'a> {
             let _ = self.ports.info.update_connections();
             let a = &self.ports.agents[i];
             let _ = a.done.timed_wait(|_| {}, POLL);
-            while let Ok(Some(s)) = a.command.receive() {
+            let credential = self.children.credential(i);
+            while let Some(s) = self.gate.receive(i, k, &a.command, credential, &mut self.verifier) {
                 if s.status == CommandStatus::Hello as u32 && s.hash == self.hash {
                     return true;
                 }
@@ -889,7 +893,8 @@ impl<'a> Loop<'a> {
                 }
                 pending.retain(|&i| {
                     let mut done = false;
-                    while let Ok(Some(s)) = self.ports.agents[i].command.receive() {
+                    let (sub, credential) = (&self.ports.agents[i].command, self.children.credential(i));
+                    while let Some(s) = self.gate.receive(i, k, sub, credential, &mut self.verifier) {
                         if s.tick == k && s.status == CommandStatus::Echo as u32 {
                             let arrived = now_ns();
                             last_in = last_in.max(arrived);
@@ -914,8 +919,9 @@ impl<'a> Loop<'a> {
         }
         // Let late echoes drain so the run starts clean.
         std::thread::sleep(Duration::from_millis(20));
-        for a in &self.ports.agents {
-            while let Ok(Some(_)) = a.command.receive() {}
+        for (i, a) in self.ports.agents.iter().enumerate() {
+            let credential = self.children.credential(i);
+            while self.gate.receive(i, 0, &a.command, credential, &mut self.verifier).is_some() {}
             let _ = a.done.try_wait(|_| {});
         }
         st.skipped_periods = schedule.skipped;
