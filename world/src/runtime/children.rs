@@ -202,3 +202,68 @@ impl Drop for Children {
         stop_all(&mut all);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::os::unix::fs::PermissionsExt as _;
+
+    use safeswarm_interfaces::auth::Forgery;
+    use safeswarm_interfaces::messages::{Command, CommandStatus};
+
+    use super::*;
+
+    /// A stand-in `agent` that stores the key it reads on stdin and its
+    /// arguments, under its pid.
+    fn fake_agent(dir: &Path) {
+        let exe = dir.join("agent");
+        std::fs::write(&exe, "#!/bin/sh\necho \"$@\" > \"$0.args.$$\"\ncat > \"$0.key.$$\"\n").expect("script");
+        std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o700)).expect("chmod");
+    }
+
+    /// Spawns agent 0, waits for it to exit, returns its credential and the
+    /// key it received.
+    fn spawn_and_reap(c: &mut Children, dir: &Path) -> (Credential, Vec<u8>) {
+        c.spawn_agent(0).expect("spawn");
+        let start = Instant::now();
+        while c.exited(0).is_none() {
+            assert!(start.elapsed() < Duration::from_secs(10), "the fake agent did not exit");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let cred = *c.credential(0).expect("credential kept after exit");
+        let args = std::fs::read_to_string(dir.join(format!("agent.args.{}", cred.pid))).expect("args");
+        assert!(args.contains("--key-from-stdin") && args.contains("--id 0"), "{args}");
+        (cred, std::fs::read(dir.join(format!("agent.key.{}", cred.pid))).expect("key file"))
+    }
+
+    fn sealed(cred: &Credential) -> Command {
+        let mut c = Command::empty(5, 9, CommandStatus::Ok);
+        c.pid = cred.pid;
+        cred.key.seal(&mut c);
+        c
+    }
+
+    #[test]
+    fn a_restarted_agent_gets_a_fresh_key_and_the_old_one_stops_working() {
+        let dir = std::env::temp_dir().join(format!("safeswarm-children-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        fake_agent(&dir);
+        let mut c = Children::new(&dir, &RunName::new("keys").expect("name"), 1, vec![None]);
+        assert!(c.credential(0).is_none(), "no credential before a spawn");
+        let (first, got_first) = spawn_and_reap(&mut c, &dir);
+        assert_eq!(got_first, first.key.bytes(), "the child read its key through the pipe");
+        let old = sealed(&first);
+        assert_eq!(first.check(&old), Ok(()));
+        let (second, got_second) = spawn_and_reap(&mut c, &dir);
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(got_second, second.key.bytes());
+        assert_ne!(first.key, second.key, "the restarted agent has a fresh key");
+        assert_ne!(first.pid, second.pid);
+        let now = c.credential(0).expect("credential");
+        assert_eq!(now.check(&sealed(&second)), Ok(()), "the new process's commands pass");
+        assert_eq!(now.check(&old), Err(Forgery::Pid { pid: first.pid, expected: second.pid }));
+        let mut old_key_new_pid = old;
+        old_key_new_pid.pid = second.pid;
+        first.key.seal(&mut old_key_new_pid);
+        assert_eq!(now.check(&old_key_new_pid), Err(Forgery::Mac), "the dead process's key no longer works");
+    }
+}

@@ -74,3 +74,31 @@ impl Ports {
         Ok(Self { info, agents, truth, truth_wake, truth_service: t })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use safeswarm_interfaces::services::{self, Access};
+
+    use super::*;
+    use crate::runtime::Namespace;
+
+    #[test]
+    fn no_other_process_can_publish_sensing_or_read_commands() {
+        // The world holds the one sensing publisher and the one command
+        // subscriber an agent's services allow: an impostor can neither
+        // feed an agent fake sensing nor read the sealed commands.
+        let run = RunName::new(&format!("ports{}", std::process::id())).expect("run name");
+        let (namespace, node) = Namespace::acquire(&run).expect("namespace");
+        let ports = Ports::create(&node, &run, 2, 2).expect("ports");
+        let sensing = services::sensing(&node, &run, 1, Access::Open).expect("open sensing");
+        let second_publisher = sensing.publisher_builder().create();
+        let command = services::command(&node, &run, 1, Access::Open).expect("open command");
+        let second_reader = command.subscriber_builder().create();
+        assert!(second_publisher.is_err(), "a second sensing publisher was created");
+        assert!(second_reader.is_err(), "a second command subscriber was created");
+        drop((second_publisher, second_reader, sensing, command, ports, node));
+        assert!(namespace.release(Duration::from_secs(1)).is_empty());
+    }
+}

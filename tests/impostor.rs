@@ -1,0 +1,133 @@
+//! Who may join a run (issue 10, item 8): an agent started by hand with a
+//! live run's name and a real id is rejected and never integrated; so is a
+//! genuine command altered under its copied MAC; an agent started without
+//! credentials exits 2 and says why.
+
+mod common;
+
+use std::io::Write as _;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::{Killed, Scratch, leftovers, processes_of, run_name, scenario, wait_for, world};
+use serde_json::Value;
+
+/// The `agent` binary.
+fn agent() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_agent"))
+}
+
+/// The in-process recording of the swap for `duration` seconds: what every
+/// multi-process lockstep run must record byte for byte.
+fn reference(dir: &Scratch, duration: &str) -> Vec<u8> {
+    let rec = dir.path("reference.csv");
+    let out = world()
+        .args(["run", scenario("swap.toml").to_str().unwrap(), "--in-process", "--duration", duration])
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .expect("world runs");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::read(&rec).expect("reference recording")
+}
+
+fn summary(path: &std::path::Path) -> Value {
+    std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null)
+}
+
+fn assert_clean(run: &str) {
+    assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "left: {:?}", leftovers(run));
+    assert!(processes_of(run).is_empty(), "alive: {:?}", processes_of(run));
+}
+
+/// The pid of the world's agent `id` of `run` (its command line says so).
+fn agent_pid(run: &str, id: &str) -> Option<u32> {
+    processes_of(run).into_iter().find(|p| {
+        std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
+            c.split(|&b| b == 0).collect::<Vec<_>>().windows(2).any(|w| w[0] == b"--id" && w[1] == id.as_bytes())
+        })
+    })
+}
+
+/// An impostor: the real `agent` binary for agent `id` of `run`, given a
+/// key the world never issued, commanding u = (500, −500) from tick 0.
+fn impostor(run: &str, id: &str, dir: &Scratch) -> Killed {
+    let mut child = agent()
+        .args(["--run-name", run, "--id", id, "--key-from-stdin", "--inject", "hijack@0"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(dir.path("impostor.err")).expect("stderr file"))
+        .spawn()
+        .expect("impostor starts");
+    let mut stdin = child.stdin.take().expect("stdin");
+    stdin.write_all(&[0x5a; 16]).expect("fake key");
+    drop(stdin);
+    Killed(child)
+}
+
+#[test]
+fn an_impostor_agent_is_rejected_and_never_integrated() {
+    let dir = Scratch::new("impostor");
+    let expected = reference(&dir, "15");
+    let run = run_name("impostor");
+    let (rec, sum, err) = (dir.path("run.csv"), dir.path("run.json"), dir.path("world.err"));
+    let mut w = Killed(
+        world()
+            .args(["run", scenario("swap.toml").to_str().unwrap(), "--run-name", &run, "--duration", "15"])
+            .arg("--record")
+            .arg(&rec)
+            .arg("--summary")
+            .arg(&sum)
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&err).expect("stderr file"))
+            .spawn()
+            .expect("world starts"),
+    );
+    assert!(wait_for(Duration::from_secs(30), || agent_pid(&run, "3").is_some()), "agent 3 never started");
+    // Without credentials the binary refuses at once, naming why.
+    let bare = agent().args(["--run-name", &run, "--id", "3"]).output().expect("agent runs");
+    assert_eq!(bare.status.code(), Some(2));
+    let bare_err = String::from_utf8_lossy(&bare.stderr);
+    assert!(bare_err.contains("not started by a world: no credentials"), "{bare_err}");
+    // With a made-up key it joins the services, and is not believed.
+    let mut fake = impostor(&run, "3", &dir);
+    let fake_pid = fake.0.id();
+    assert!(wait_for(Duration::from_secs(120), || matches!(w.0.try_wait(), Ok(Some(_)))), "the run did not end");
+    let code = w.0.try_wait().ok().flatten().and_then(|s| s.code());
+    let log = std::fs::read_to_string(&err).unwrap_or_default();
+    assert_eq!(code, Some(0), "an impostor alone does not degrade the run: {log}");
+    let v = summary(&sum);
+    assert!(v["rejected_messages"].as_u64() >= Some(1), "rejected_messages = {}", v["rejected_messages"]);
+    assert_eq!(v["faults"].as_array().map(Vec::len), Some(0), "{}", v["faults"]);
+    let named = format!("rejected a command on agent 3's service sent as pid {fake_pid}");
+    assert_eq!(log.matches(&named).count(), 1, "logged once, not per message: {log}");
+    assert!(std::fs::read(&rec).expect("recording") == expected, "the impostor's commands changed the trajectory");
+    assert!(wait_for(Duration::from_secs(5), || matches!(fake.0.try_wait(), Ok(Some(_)))), "impostor still runs");
+    assert_clean(&run);
+}
+
+#[test]
+fn an_altered_command_under_a_copied_mac_is_rejected() {
+    // Agent 3 sends, at tick 400 and before its true command, that command
+    // with u = (500, −500) and the true command's MAC bytes.
+    let dir = Scratch::new("impostor-tamper");
+    let expected = reference(&dir, "1.5");
+    let run = run_name("tamper");
+    let (rec, sum) = (dir.path("run.csv"), dir.path("run.json"));
+    let out = world()
+        .args(["run", scenario("swap.toml").to_str().unwrap(), "--run-name", &run, "--duration", "1.5"])
+        .args(["--inject", "3:tamper@400"])
+        .arg("--record")
+        .arg(&rec)
+        .arg("--summary")
+        .arg(&sum)
+        .output()
+        .expect("world runs");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{log}");
+    let v = summary(&sum);
+    assert_eq!(v["rejected_messages"].as_u64(), Some(1), "{v}");
+    assert!(log.contains("its MAC does not match its contents"), "{log}");
+    assert!(std::fs::read(&rec).expect("recording") == expected, "the altered command was integrated");
+    assert_clean(&run);
+}
