@@ -2,11 +2,16 @@
 //! headless monitor. Whatever way the world exits, they are stopped: asked
 //! (SIGTERM), then killed after a grace period.
 //!
-//! Each agent process gets a fresh key on its stdin (a pipe written once and
-//! closed); the world keeps its pid and key as the agent's [`Credential`]
-//! until the agent is spawned again.
+//! Each agent process gets a fresh key on its stdin, one end of a Unix
+//! socket pair the world writes once: unlike a pipe, a socket cannot be
+//! reopened through `/proc/PID/fd` by another process of the same user, so
+//! no one else can read the key before the agent does. The world keeps the
+//! child's pid and key as the agent's [`Credential`] until the agent is
+//! spawned again.
 
 use std::io::Write as _;
+use std::os::fd::OwnedFd;
+use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -84,23 +89,23 @@ impl Children {
         if let Some(d) = &self.sensing_log_dir {
             cmd.arg("--sensing-log").arg(d.join(format!("agent-{i}.csv")));
         }
-        let mut child = cmd
-            .stdin(Stdio::piped())
+        let (mut ours, theirs) = UnixStream::pair()?;
+        let child = cmd
+            .stdin(Stdio::from(OwnedFd::from(theirs)))
             .stdout(Stdio::null())
             .spawn()
             .map_err(|e| std::io::Error::new(e.kind(), format!("starting {}: {e}", exe.display())))?;
+        drop(cmd);
         self.credentials[i] = Some(Credential { pid: child.id(), key });
-        // The pipe holds far more than a key, so this never blocks; a child
-        // that died at once (broken pipe) is found dead like any other.
-        if let Some(mut stdin) = child.stdin.take()
-            && let Err(e) = stdin.write_all(key.bytes())
-            && e.kind() != std::io::ErrorKind::BrokenPipe
-        {
-            self.agents[i] = Some(child);
-            return Err(std::io::Error::new(e.kind(), format!("handing agent {i} its key: {e}")));
-        }
         self.agents[i] = Some(child);
-        Ok(())
+        // The socket buffer holds far more than a key, so this never blocks;
+        // a child that died at once (broken pipe) is found dead like any other.
+        match ours.write_all(key.bytes()) {
+            Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+                Err(std::io::Error::new(e.kind(), format!("handing agent {i} its key: {e}")))
+            }
+            _ => Ok(()),
+        }
     }
 
     /// The credential of the last process spawned for agent i.
@@ -212,11 +217,12 @@ mod tests {
 
     use super::*;
 
-    /// A stand-in `agent` that stores the key it reads on stdin and its
-    /// arguments, under its pid.
+    /// A stand-in `agent` that stores its arguments and, after a moment,
+    /// the key it reads on stdin, under its pid.
     fn fake_agent(dir: &Path) {
         let exe = dir.join("agent");
-        std::fs::write(&exe, "#!/bin/sh\necho \"$@\" > \"$0.args.$$\"\ncat > \"$0.key.$$\"\n").expect("script");
+        let script = "#!/bin/sh\necho \"$@\" > \"$0.args.$$\"\nsleep 0.2\ncat > \"$0.key.$$\"\n";
+        std::fs::write(&exe, script).expect("script");
         std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o700)).expect("chmod");
     }
 
@@ -224,6 +230,11 @@ mod tests {
     /// key it received.
     fn spawn_and_reap(c: &mut Children, dir: &Path) -> (Credential, Vec<u8>) {
         c.spawn_agent(0).expect("spawn");
+        // Another process of the user cannot reopen the key's channel: it is
+        // a socket (ENXIO), not a pipe anyone may open through /proc.
+        let pid = c.pid(0).expect("running");
+        let reopened = std::fs::File::open(format!("/proc/{pid}/fd/0"));
+        assert_eq!(reopened.map(|_| ()).map_err(|e| e.raw_os_error()), Err(Some(libc::ENXIO)));
         let start = Instant::now();
         while c.exited(0).is_none() {
             assert!(start.elapsed() < Duration::from_secs(10), "the fake agent did not exit");
