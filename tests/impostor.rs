@@ -50,13 +50,15 @@ fn agent_pid(run: &str, id: &str) -> Option<u32> {
 }
 
 /// An impostor: the real `agent` binary for agent `id` of `run`, given a
-/// key the world never issued, commanding u = (500, −500) from tick 0.
-fn impostor(run: &str, id: &str, dir: &Scratch) -> Killed {
+/// key the world never issued, with `extra` arguments; its stderr goes to
+/// `err`.
+fn impostor(run: &str, id: &str, extra: &[&str], err: &std::path::Path) -> Killed {
     let mut child = agent()
-        .args(["--run-name", run, "--id", id, "--key-from-stdin", "--inject", "hijack@0"])
+        .args(["--run-name", run, "--id", id, "--key-from-stdin"])
+        .args(extra)
         .stdin(Stdio::piped())
         .stdout(Stdio::null())
-        .stderr(std::fs::File::create(dir.path("impostor.err")).expect("stderr file"))
+        .stderr(std::fs::File::create(err).expect("stderr file"))
         .spawn()
         .expect("impostor starts");
     let mut stdin = child.stdin.take().expect("stdin");
@@ -89,9 +91,12 @@ fn an_impostor_agent_is_rejected_and_never_integrated() {
     assert_eq!(bare.status.code(), Some(2));
     let bare_err = String::from_utf8_lossy(&bare.stderr);
     assert!(bare_err.contains("not started by a world: no credentials"), "{bare_err}");
-    // With a made-up key it joins the services, and is not believed.
-    let mut fake = impostor(&run, "3", &dir);
+    // With a made-up key it joins the services and is not believed: one
+    // that commands u = (500, −500) whatever it senses, and a plain agent
+    // binary, which refuses the world's samples (not sealed with its key).
+    let mut fake = impostor(&run, "3", &["--inject", "hijack@0"], &dir.path("hijack.err"));
     let fake_pid = fake.0.id();
+    let mut plain = impostor(&run, "5", &[], &dir.path("plain.err"));
     assert!(wait_for(Duration::from_secs(120), || matches!(w.0.try_wait(), Ok(Some(_)))), "the run did not end");
     let code = w.0.try_wait().ok().flatten().and_then(|s| s.code());
     let log = std::fs::read_to_string(&err).unwrap_or_default();
@@ -102,7 +107,14 @@ fn an_impostor_agent_is_rejected_and_never_integrated() {
     let named = format!("rejected a command on agent 3's service sent as pid {fake_pid}");
     assert_eq!(log.matches(&named).count(), 1, "logged once, not per message: {log}");
     assert!(std::fs::read(&rec).expect("recording") == expected, "the impostor's commands changed the trajectory");
-    assert!(wait_for(Duration::from_secs(5), || matches!(fake.0.try_wait(), Ok(Some(_)))), "impostor still runs");
+    let plain_err = std::fs::read_to_string(dir.path("plain.err")).unwrap_or_default();
+    assert!(
+        plain_err.contains("ignored a sensing sample") && plain_err.contains("the world did not seal"),
+        "{plain_err}"
+    );
+    for f in [&mut fake, &mut plain] {
+        assert!(wait_for(Duration::from_secs(5), || matches!(f.0.try_wait(), Ok(Some(_)))), "an impostor still runs");
+    }
     assert_clean(&run);
 }
 

@@ -7,7 +7,8 @@
 //! K − 1; each carries [`FORGED_U`]. `tamper@K` sends, at tick K, the true
 //! command with u = [`FORGED_U`] under the true command's MAC (a forger
 //! that copied a genuine MAC). `hijack@K` commands u = [`FORGED_U`] from
-//! tick K on (what an impostor would send).
+//! tick K on and ignores the seal of the sensing samples (what an impostor
+//! started by hand would do).
 
 use safeswarm_interfaces::messages::Command;
 
@@ -98,6 +99,13 @@ impl Fault {
             _ => return None,
         }
         Some(f)
+    }
+
+    /// An impostor (`hijack`) acts on sensing samples the world did not
+    /// seal for it.
+    #[must_use]
+    pub fn ignores_seals(self) -> bool {
+        matches!(self, Self::Hijack(_))
     }
 
     /// Corrupts the command of its tick.

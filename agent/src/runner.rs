@@ -144,6 +144,7 @@ pub fn run(
     let system = &scenario.system;
     let mut neighbors: Vec<Neighbor> = Vec::with_capacity(safeswarm_interfaces::capacity::MAX_NEIGHBORS);
     let mut last_alive_check = Instant::now();
+    let mut forged_seen = false;
     loop {
         let result = waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)
@@ -168,6 +169,16 @@ pub fn run(
             }
             continue;
         };
+        if !key.sealed_sensing(&sample) && !fault.is_some_and(Fault::ignores_seals) {
+            // Not the world's (written into shared memory by another
+            // process): never acted on, answered as rejected.
+            if !forged_seen {
+                eprintln!("agent {id}: ignored a sensing sample (tick {}) the world did not seal", sample.tick);
+                forged_seen = true;
+            }
+            send(Command::empty(sample.tick, info.hash, CommandStatus::Rejected))?;
+            continue;
+        }
         let received_ns = now_ns();
         greeted = true;
         match SensingKind::from_wire(sample.kind) {

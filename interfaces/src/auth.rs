@@ -15,6 +15,11 @@
 //! struct's own bytes on a little-endian host). The tick is in the MAC and
 //! the world applies only commands newer than the one applied, so a
 //! replayed command is never applied twice.
+//!
+//! The other way, the world seals each [`Sensing`] sample with the agent's
+//! key, over the same encoding of its fields up to `neighbors` and the
+//! first `n_neighbors` entries (at most [`MAX_NEIGHBORS`]), so a sample
+//! written into shared memory by anyone else is refused by the agent.
 
 use std::fmt;
 use std::io::Read;
@@ -22,12 +27,17 @@ use std::time::{Duration, Instant};
 
 use siphasher::sip128::SipHasher24;
 
-use crate::messages::Command;
+use crate::capacity::MAX_NEIGHBORS;
+use crate::messages::{Body, Command, Sensing};
 
 /// Bytes of a key.
 pub const KEY_LEN: usize = 16;
 /// Bytes a command's MAC covers: every field before `mac`.
 pub const MAC_INPUT_LEN: usize = 184;
+/// Bytes of a sensing sample's fields before `neighbors`.
+pub const SENSING_HEAD_LEN: usize = 136;
+/// Bytes of one sensed entry.
+pub const SENSED_LEN: usize = 56;
 /// How long an agent waits for its key on stdin (default 5 s): the world
 /// writes it right after the spawn.
 pub const KEY_TIMEOUT: Duration = Duration::from_secs(5);
@@ -146,6 +156,67 @@ impl Key {
     pub fn seal(&self, c: &mut Command) {
         c.mac = self.mac(c);
     }
+
+    /// The MAC of a sensing sample under this key, as `[h1, h2]`.
+    #[must_use]
+    pub fn sensing_mac(&self, s: &Sensing) -> [u64; 2] {
+        let mut buf = [0u8; SENSING_HEAD_LEN + MAX_NEIGHBORS * SENSED_LEN];
+        let len = sensing_input(s, &mut buf);
+        let h = SipHasher24::new_with_key(&self.0).hash(&buf[..len]);
+        [h.h1, h.h2]
+    }
+
+    /// Seals a sensing sample (its other fields must be final).
+    pub fn seal_sensing(&self, s: &mut Sensing) {
+        s.mac = self.sensing_mac(s);
+    }
+
+    /// The sample was sealed with this key and not altered since
+    /// (compared without an early exit).
+    #[must_use]
+    pub fn sealed_sensing(&self, s: &Sensing) -> bool {
+        let m = self.sensing_mac(s);
+        ((m[0] ^ s.mac[0]) | (m[1] ^ s.mac[1])) == 0
+    }
+}
+
+/// Little-endian writer into a fixed buffer.
+struct Put<'a> {
+    out: &'a mut [u8],
+    at: usize,
+}
+
+impl Put<'_> {
+    fn bytes(&mut self, b: &[u8]) {
+        self.out[self.at..self.at + b.len()].copy_from_slice(b);
+        self.at += b.len();
+    }
+
+    fn body(&mut self, b: &Body) {
+        for v in b.p.iter().chain(&b.q) {
+            self.bytes(&v.to_le_bytes());
+        }
+    }
+}
+
+/// Writes the bytes a sensing sample's MAC covers into `out`; returns how
+/// many.
+fn sensing_input(s: &Sensing, out: &mut [u8]) -> usize {
+    let mut w = Put { out, at: 0 };
+    for v in [s.tick, s.hash, s.sent_ns] {
+        w.bytes(&v.to_le_bytes());
+    }
+    for v in [s.kind, s.n_neighbors, s.has_leader, s.reserved] {
+        w.bytes(&v.to_le_bytes());
+    }
+    w.body(&s.own);
+    w.body(&s.leader);
+    for n in &s.neighbors[..(s.n_neighbors as usize).min(MAX_NEIGHBORS)] {
+        w.bytes(&n.index.to_le_bytes());
+        w.bytes(&n.reserved.to_le_bytes());
+        w.body(&n.body);
+    }
+    w.at
 }
 
 /// A reader that waits for `ready` before each read.
@@ -337,6 +408,34 @@ mod tests {
         // (key 00..0f) pins the algorithm itself.
         let empty = SipHasher24::new_with_key(k.bytes()).hash(&[]);
         assert_eq!(u128::from(empty.h1) | (u128::from(empty.h2) << 64), 0x930255c71472f66de6a825ba047f81a3);
+    }
+
+    #[test]
+    fn a_sensing_sample_is_sealed_by_the_key_of_its_agent() {
+        use safeswarm_control::{AgentState, Neighbor, Vec3};
+        let own = AgentState { p: Vec3::new(1.0, 0.0, 0.0), q: Vec3::zeros() };
+        let nb = [Neighbor { index: 2, state: own }];
+        let mut s = Sensing::new(9, 0xfeed, own, &nb, None);
+        let k = key(5);
+        k.seal_sensing(&mut s);
+        assert!(k.sealed_sensing(&s));
+        assert!(!key(6).sealed_sensing(&s), "another agent's key");
+        let mut moved = s;
+        moved.neighbors[0].body.p[1] = 0.1;
+        assert!(!k.sealed_sensing(&moved), "a moved neighbour");
+        let mut more = s;
+        more.n_neighbors = 2;
+        assert!(!k.sealed_sensing(&more), "an added entry");
+        let mut unused = s;
+        unused.neighbors[5].index = 77;
+        assert!(k.sealed_sensing(&unused), "unused entries are not covered");
+        let mut stop = Sensing::stop(0xfeed);
+        stop.mac = s.mac;
+        assert!(!k.sealed_sensing(&stop), "a stop under a copied MAC");
+        let mut b = [0u8; SENSING_HEAD_LEN + MAX_NEIGHBORS * SENSED_LEN];
+        assert_eq!(sensing_input(&s, &mut b), SENSING_HEAD_LEN + SENSED_LEN);
+        assert_eq!(std::mem::offset_of!(Sensing, neighbors), SENSING_HEAD_LEN);
+        assert_eq!(std::mem::size_of::<crate::messages::Sensed>(), SENSED_LEN);
     }
 
     #[test]

@@ -145,10 +145,12 @@ pub struct Sensed {
 
 /// World → agent i, every tick (the sensing service, SPEC §5): its own state,
 /// and only the agents and obstacles with d_ij < R (at most
-/// [`MAX_NEIGHBORS`], the nearest), and the leader if informed.
+/// [`MAX_NEIGHBORS`], the nearest), and the leader if informed. Sealed by
+/// the world with agent i's key ([`crate::auth::Key::seal_sensing`]), so the
+/// agent acts only on what the world sent.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("safeswarm.Sensing.v1")]
+#[type_name("safeswarm.Sensing.v2")]
 pub struct Sensing {
     /// Tick k.
     pub tick: u64,
@@ -170,6 +172,9 @@ pub struct Sensing {
     pub leader: Body,
     /// Sensed entities, in increasing index.
     pub neighbors: [Sensed; MAX_NEIGHBORS],
+    /// SipHash-2-4-128 of every field above except the unused entries of
+    /// `neighbors`, keyed by agent i's key: `[h1, h2]`.
+    pub mac: [u64; 2],
 }
 
 impl Sensing {
@@ -187,6 +192,7 @@ impl Sensing {
             own: own.into(),
             leader: leader.map(Body::from).unwrap_or_default(),
             neighbors: [Sensed::default(); MAX_NEIGHBORS],
+            mac: [0; 2],
         };
         for (slot, n) in s.neighbors.iter_mut().zip(neighbors) {
             *slot = Sensed { index: n.index, reserved: 0, body: n.state.into() };
@@ -481,7 +487,7 @@ mod tests {
             unsafe { [RunInfo::type_name(), Sensing::type_name(), Command::type_name(), TruthEntry::type_name()] };
         assert_eq!(
             names,
-            ["safeswarm.RunInfo.v1", "safeswarm.Sensing.v1", "safeswarm.Command.v2", "safeswarm.TruthEntry.v1"]
+            ["safeswarm.RunInfo.v1", "safeswarm.Sensing.v2", "safeswarm.Command.v2", "safeswarm.TruthEntry.v1"]
         );
     }
 

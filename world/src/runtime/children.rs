@@ -18,6 +18,7 @@ use std::time::{Duration, Instant};
 
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::auth::{Credential, Key};
+use safeswarm_interfaces::messages::Sensing;
 
 /// How long stopped children get to exit before SIGKILL.
 pub const GRACE: Duration = Duration::from_millis(800);
@@ -106,6 +107,16 @@ impl Children {
             }
             _ => Ok(()),
         }
+    }
+
+    /// `s` sealed with the key of agent i's process (unsealed if none was
+    /// spawned: no agent accepts it).
+    #[must_use]
+    pub fn sealed(&self, i: usize, mut s: Sensing) -> Sensing {
+        if let Some(c) = self.credential(i) {
+            c.key.seal_sensing(&mut s);
+        }
+        s
     }
 
     /// The credential of the last process spawned for agent i.

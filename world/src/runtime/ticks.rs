@@ -204,8 +204,8 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
     });
 
     // Teardown, whatever happened: stop the agents, end the monitors' view.
-    for a in &ports.agents {
-        let _ = a.sensing.send_copy(Sensing::stop(info.hash));
+    for (i, a) in ports.agents.iter().enumerate() {
+        let _ = a.sensing.send_copy(children.sealed(i, Sensing::stop(info.hash)));
         let _ = a.wake.notify();
     }
     children.stop_agents(Duration::from_millis(500));
@@ -449,7 +449,7 @@ impl<'a> Loop<'a> {
                 let mut s = Sensing::new(k, self.hash, truth.agents()[i], &neighbors, leader);
                 s.sent_ns = now_ns();
                 let a = &self.ports.agents[i];
-                let _ = a.sensing.send_copy(s);
+                let _ = a.sensing.send_copy(self.children.sealed(i, s));
                 let _ = a.wake.notify();
             }
             // Wait for the commands.
@@ -868,11 +868,11 @@ impl<'a> Loop<'a> {
                 st.record_tick_start(start + late, late);
             }
             let published = now_ns();
-            for a in &self.ports.agents {
+            for (i, a) in self.ports.agents.iter().enumerate() {
                 let mut s = Sensing::new(k, self.hash, own, &[], None);
                 s.kind = SensingKind::Echo as u32;
                 s.sent_ns = now_ns();
-                let _ = a.sensing.send_copy(s);
+                let _ = a.sensing.send_copy(self.children.sealed(i, s));
                 let _ = a.wake.notify();
             }
             let deadline = if realtime { scheduled + self.period_ns } else { u64::MAX };
