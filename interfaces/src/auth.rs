@@ -237,21 +237,18 @@ impl<F: FnMut() -> std::io::Result<()>, R: Read> Read for Polled<F, R> {
 #[must_use]
 pub fn mac_input(c: &Command) -> [u8; MAC_INPUT_LEN] {
     let mut out = [0u8; MAC_INPUT_LEN];
-    let mut at = 0;
-    let mut put = |bytes: &[u8]| {
-        out[at..at + bytes.len()].copy_from_slice(bytes);
-        at += bytes.len();
-    };
+    let mut w = Put { out: &mut out, at: 0 };
     for v in [c.tick, c.hash, c.received_ns, c.sent_ns, c.compute_ns] {
-        put(&v.to_le_bytes());
+        w.bytes(&v.to_le_bytes());
     }
     for v in [c.status, c.active, c.pid, c.lost_links] {
-        put(&v.to_le_bytes());
+        w.bytes(&v.to_le_bytes());
     }
     let floats = c.u.iter().chain(&c.u_nominal).chain(&c.delta).chain([&c.barrier, &c.a]).chain(&c.b);
     for v in floats.chain([&c.c, &c.h0]) {
-        put(&v.to_le_bytes());
+        w.bytes(&v.to_le_bytes());
     }
+    debug_assert_eq!(w.at, MAC_INPUT_LEN);
     out
 }
 

@@ -264,9 +264,19 @@ mod tests {
         c
     }
 
+    /// A scratch directory removed however the test ends.
+    struct Scratch(PathBuf);
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
     #[test]
     fn a_restarted_agent_gets_a_fresh_key_and_the_old_one_stops_working() {
-        let dir = std::env::temp_dir().join(format!("safeswarm-children-{}", std::process::id()));
+        let scratch = Scratch(std::env::temp_dir().join(format!("safeswarm-children-{}", std::process::id())));
+        let dir = scratch.0.clone();
         std::fs::create_dir_all(&dir).expect("dir");
         fake_agent(&dir);
         let mut c = Children::new(&dir, &RunName::new("keys").expect("name"), 1, vec![None]);
@@ -276,7 +286,6 @@ mod tests {
         let old = sealed(&first);
         assert_eq!(first.check(&old), Ok(()));
         let (second, got_second) = spawn_and_reap(&mut c, &dir);
-        let _ = std::fs::remove_dir_all(&dir);
         assert_eq!(got_second, second.key.bytes());
         assert_ne!(first.key, second.key, "the restarted agent has a fresh key");
         assert_ne!(first.pid, second.pid);

@@ -96,9 +96,11 @@ mod tests {
         let second_publisher = sensing.publisher_builder().create();
         let command = services::command(&node, &run, 1, Access::Open).expect("open command");
         let second_reader = command.subscriber_builder().create();
-        assert!(second_publisher.is_err(), "a second sensing publisher was created");
-        assert!(second_reader.is_err(), "a second command subscriber was created");
+        let refused = (second_publisher.is_err(), second_reader.is_err());
         drop((second_publisher, second_reader, sensing, command, ports, node));
+        // Released before any assertion, so a failure leaves no files.
         assert!(namespace.release(Duration::from_secs(1)).is_empty());
+        assert!(refused.0, "a second sensing publisher was created");
+        assert!(refused.1, "a second command subscriber was created");
     }
 }
