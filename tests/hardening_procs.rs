@@ -81,6 +81,12 @@ fn my_uid() -> u32 {
     std::fs::metadata("/proc/self").expect("/proc/self").uid()
 }
 
+/// Waits (bounded) until the run is ticking: its recording has data.
+fn wait_ticking(record: &Path) {
+    let ticking = wait_for(Duration::from_secs(30), || std::fs::metadata(record).is_ok_and(|m| m.len() > 0));
+    assert!(ticking, "the run did not start ticking");
+}
+
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("summary written")).expect("summary is JSON")
 }
@@ -127,10 +133,12 @@ fn a_stopped_agent_is_late_then_recovered_not_dead() {
         "3",
         "--summary",
         summary.to_str().unwrap(),
+        "--record",
+        dir.path("r.csv").to_str().unwrap(),
     ]));
     let pid = agent_pid(&run, 3);
     // Early in the run, while the agents are far apart.
-    std::thread::sleep(Duration::from_millis(300));
+    wait_ticking(&dir.path("r.csv"));
     signal(pid, "STOP");
     std::thread::sleep(Duration::from_millis(400));
     signal(pid, "CONT");
@@ -144,9 +152,9 @@ fn a_stopped_agent_is_late_then_recovered_not_dead() {
     assert_clean(&run);
 }
 
-/// Item 1: the world and an attached monitor, each stopped and continued
-/// three times for 50 ms, run to the end: the world's verdict is safe, and
-/// the monitor sees the run's end (not a Ctrl-C).
+/// Item 1: a (lockstep) world and an attached monitor, each stopped and
+/// continued three times for 50 ms, run to the end: the world's verdict is
+/// safe, and the monitor sees the run's end (not a Ctrl-C).
 #[test]
 fn a_stopped_world_and_monitor_carry_on() {
     let run = run_name("stopworld");
@@ -157,13 +165,15 @@ fn a_stopped_world_and_monitor_carry_on() {
         world()
             .arg("run")
             .arg(scenario("swap.toml"))
-            .args(["--run-name", &run, "--mode", "realtime", "--duration", "3", "--summary"])
+            .args(["--run-name", &run, "--record"])
+            .arg(dir.path("r.csv"))
+            .arg("--summary")
             .arg(&ws),
     );
     let (wpid, mpid) = (w.pid(), m.pid());
-    agent_pid(&run, 0);
+    wait_ticking(&dir.path("r.csv"));
     for _ in 0..3 {
-        std::thread::sleep(Duration::from_millis(300));
+        std::thread::sleep(Duration::from_millis(150));
         signal(wpid, "STOP");
         signal(mpid, "STOP");
         std::thread::sleep(Duration::from_millis(50));
@@ -238,11 +248,12 @@ fn sighup_ends_the_run_like_sigterm() {
         world()
             .arg("run")
             .arg(scenario("swap.toml"))
-            .args(["--run-name", &run, "--mode", "realtime", "--duration", "20", "--summary"])
+            .args(["--run-name", &run, "--mode", "realtime", "--duration", "20", "--record"])
+            .arg(dir.path("r.csv"))
+            .arg("--summary")
             .arg(&summary),
     );
-    agent_pid(&run, 7);
-    std::thread::sleep(Duration::from_millis(500));
+    wait_ticking(&dir.path("r.csv"));
     signal(w.pid(), "HUP");
     let out = finish(w, Duration::from_secs(15));
     assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
@@ -347,7 +358,20 @@ fn a_waiting_monitor_leaves_nothing() {
 fn an_agent_of_no_run_says_so_and_leaves_nothing() {
     let run = run_name("noworld");
     let start = Instant::now();
-    let out = agent().args(["--run-name", &run, "--id", "0"]).output().unwrap();
+    // With a key on stdin, as a world hands it (a made-up one: no world
+    // will check it).
+    let mut a = agent()
+        .args(["--run-name", &run, "--id", "0", "--key-from-stdin"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::io::Write::write_all(&mut a.stdin.take().unwrap(), &[7u8; 16]).unwrap();
+    let out = finish(
+        Proc { out: reader(a.stdout.take()), err: reader(a.stderr.take()), child: Killed(a) },
+        Duration::from_secs(30),
+    );
     let waited = start.elapsed();
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let msg = stderr(&out);
@@ -383,6 +407,7 @@ fn a_world_failing_at_setup_leaves_nothing() {
 fn run_files_are_private_to_their_user() {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
     let run = run_name("private");
+    let dir = Scratch::new("private");
     let w = spawn(world().arg("run").arg(scenario("swap.toml")).args([
         "--run-name",
         &run,
@@ -391,9 +416,11 @@ fn run_files_are_private_to_their_user() {
         "--duration",
         "2",
         "--restart-dead",
+        "--record",
+        dir.path("r.csv").to_str().unwrap(),
     ]));
     let pid = agent_pid(&run, 2);
-    std::thread::sleep(Duration::from_millis(300));
+    wait_ticking(&dir.path("r.csv"));
     let files = leftovers(&run);
     let root = files.iter().find(|f| !f.starts_with("/dev/shm")).expect("the run's directory").clone();
     let parent = Path::new(&root).parent().unwrap().to_owned();

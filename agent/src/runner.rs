@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::{CallbackProgression, ipc};
 use safeswarm_control::{Neighbor, Perception};
+use safeswarm_interfaces::auth::Key;
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{Command, CommandStatus, RunInfo, Sensing, SensingKind};
 use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, create_node, presence};
@@ -94,13 +95,15 @@ fn ipc(agent: usize, what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> Age
 }
 
 /// Runs agent `id` of run `run` until the world stops it, the world dies, or
-/// a termination signal arrives.
+/// a termination signal arrives. Every command is sealed with `key`, the one
+/// the world handed this process ([`safeswarm_interfaces::auth`]).
 ///
 /// # Errors
 /// The run does not exist, its scenario cannot be rebuilt, or iceoryx2 fails.
 pub fn run(
     run: &RunName,
     id: usize,
+    key: &Key,
     fault: Option<Fault>,
     sensing_log: Option<&std::path::Path>,
 ) -> Result<Exit, AgentError> {
@@ -133,16 +136,22 @@ pub fn run(
     let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| ipc(id, "creating the WaitSet")(&e))?;
     let _guard = waitset.attach_notification(&listener).map_err(|e| ipc(id, "attaching the listener")(&e))?;
 
-    let send = |c: Command| -> Result<usize, AgentError> {
+    // Sends a command as it is (its MAC already set).
+    let send_sealed = |c: Command| -> Result<usize, AgentError> {
         let n = publisher.send_copy(c).map_err(|e| ipc(id, "sending a command")(&e))?;
         notifier.notify().map_err(|e| ipc(id, "notifying the world")(&e))?;
         Ok(n)
+    };
+    let send = |mut c: Command| {
+        key.seal(&mut c);
+        send_sealed(c)
     };
     let mut greeted = send(Command::empty(u64::MAX, info.hash, CommandStatus::Hello))? > 0;
 
     let system = &scenario.system;
     let mut neighbors: Vec<Neighbor> = Vec::with_capacity(safeswarm_interfaces::capacity::MAX_NEIGHBORS);
     let mut last_alive_check = Instant::now();
+    let mut forged_seen = false;
     loop {
         waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)
@@ -168,6 +177,16 @@ pub fn run(
             }
             continue;
         };
+        if !key.sealed_sensing(&sample) && !fault.is_some_and(Fault::ignores_seals) {
+            // Not the world's (written into shared memory by another
+            // process): never acted on, answered as rejected.
+            if !forged_seen {
+                eprintln!("agent {id}: ignored a sensing sample (tick {}) the world did not seal", sample.tick);
+                forged_seen = true;
+            }
+            send(Command::empty(sample.tick, info.hash, CommandStatus::Rejected))?;
+            continue;
+        }
         let received_ns = now_ns();
         greeted = true;
         match SensingKind::from_wire(sample.kind) {
@@ -240,7 +259,15 @@ pub fn run(
             f.corrupt(&mut c);
             if let Some(mut forged) = f.forgery(&c) {
                 forged.sent_ns = now_ns();
-                send(forged)?;
+                if let Fault::Tamper(_) = f {
+                    // The true command's MAC on altered contents.
+                    let mut genuine = c;
+                    genuine.sent_ns = forged.sent_ns;
+                    forged.mac = key.mac(&genuine);
+                    send_sealed(forged)?;
+                } else {
+                    send(forged)?;
+                }
             }
         }
         c.sent_ns = now_ns();

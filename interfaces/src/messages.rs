@@ -145,10 +145,12 @@ pub struct Sensed {
 
 /// World → agent i, every tick (the sensing service, SPEC §5): its own state,
 /// and only the agents and obstacles with d_ij < R (at most
-/// [`MAX_NEIGHBORS`], the nearest), and the leader if informed.
+/// [`MAX_NEIGHBORS`], the nearest), and the leader if informed. Sealed by
+/// the world with agent i's key ([`crate::auth::Key::seal_sensing`]), so the
+/// agent acts only on what the world sent.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("safeswarm.Sensing.v1")]
+#[type_name("safeswarm.Sensing.v2")]
 pub struct Sensing {
     /// Tick k.
     pub tick: u64,
@@ -170,6 +172,9 @@ pub struct Sensing {
     pub leader: Body,
     /// Sensed entities, in increasing index.
     pub neighbors: [Sensed; MAX_NEIGHBORS],
+    /// SipHash-2-4-128 of every field above except the unused entries of
+    /// `neighbors`, keyed by agent i's key: `[h1, h2]`.
+    pub mac: [u64; 2],
 }
 
 impl Sensing {
@@ -187,6 +192,7 @@ impl Sensing {
             own: own.into(),
             leader: leader.map(Body::from).unwrap_or_default(),
             neighbors: [Sensed::default(); MAX_NEIGHBORS],
+            mac: [0; 2],
         };
         for (slot, n) in s.neighbors.iter_mut().zip(neighbors) {
             *slot = Sensed { index: n.index, reserved: 0, body: n.state.into() };
@@ -232,10 +238,14 @@ pub enum CommandStatus {
     Echo = 4,
 }
 
-/// Agent i → world, every tick: u_i = û_i + δ_i (5) and its diagnostics.
+/// Agent i → world, every tick: u_i = û_i + δ_i (5) and its diagnostics,
+/// sealed by the agent's key ([`crate::auth`]): `mac` covers every field
+/// before it, so the world integrates only what the process it spawned sent.
+///
+/// 200 bytes, no padding: 5 `u64`, 4 `u32`, 16 `f64`, then the MAC.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("safeswarm.Command.v1")]
+#[type_name("safeswarm.Command.v2")]
 pub struct Command {
     /// The sensing tick this answers.
     pub tick: u64,
@@ -271,6 +281,9 @@ pub struct Command {
     pub c: f64,
     /// h_i⁰ (17).
     pub h0: f64,
+    /// SipHash-2-4-128 of every field above (their little-endian bytes in
+    /// order), keyed by the agent's key: `[h1, h2]` ([`crate::auth::Key::mac`]).
+    pub mac: [u64; 2],
 }
 
 impl Command {
@@ -295,6 +308,7 @@ impl Command {
             b: [0.0; 3],
             c: 0.0,
             h0: 0.0,
+            mac: [0; 2],
         }
     }
 
@@ -473,7 +487,19 @@ mod tests {
             unsafe { [RunInfo::type_name(), Sensing::type_name(), Command::type_name(), TruthEntry::type_name()] };
         assert_eq!(
             names,
-            ["safeswarm.RunInfo.v1", "safeswarm.Sensing.v1", "safeswarm.Command.v1", "safeswarm.TruthEntry.v1"]
+            ["safeswarm.RunInfo.v1", "safeswarm.Sensing.v2", "safeswarm.Command.v2", "safeswarm.TruthEntry.v1"]
         );
+    }
+
+    #[test]
+    fn command_layout_is_plain_and_the_mac_comes_last() {
+        // A mirror in another language (Python ctypes, C) relies on this.
+        assert_eq!(std::mem::size_of::<Command>(), 200);
+        assert_eq!(std::mem::align_of::<Command>(), 8);
+        assert_eq!(std::mem::offset_of!(Command, status), 40);
+        assert_eq!(std::mem::offset_of!(Command, pid), 48);
+        assert_eq!(std::mem::offset_of!(Command, u), 56);
+        assert_eq!(std::mem::offset_of!(Command, h0), 176);
+        assert_eq!(std::mem::offset_of!(Command, mac), crate::auth::MAC_INPUT_LEN);
     }
 }

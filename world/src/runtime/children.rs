@@ -1,12 +1,24 @@
 //! The processes a world launches: one `agent` per agent and, on request, a
 //! headless monitor. Whatever way the world exits, they are stopped: asked
 //! (SIGTERM), then killed after a grace period.
+//!
+//! Each agent process gets a fresh key on its stdin, one end of a Unix
+//! socket pair the world writes once: unlike a pipe, a socket cannot be
+//! reopened through `/proc/PID/fd` by another process of the same user, so
+//! no one else can read the key before the agent does. The world keeps the
+//! child's pid and key as the agent's [`Credential`] until the agent is
+//! spawned again.
 
+use std::io::Write as _;
+use std::os::fd::OwnedFd;
+use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::auth::{Credential, Key};
+use safeswarm_interfaces::messages::Sensing;
 
 /// How long stopped children get to exit before SIGKILL.
 pub const GRACE: Duration = Duration::from_millis(800);
@@ -20,6 +32,9 @@ pub struct Children {
     pub agents: Vec<Option<Child>>,
     /// The headless monitor, if launched.
     pub monitor: Option<Child>,
+    /// The last process spawned for each agent (kept after it exits, so
+    /// what it sent before dying still counts as its own).
+    credentials: Vec<Option<Credential>>,
     injections: Vec<Option<String>>,
     /// Directory for the agents' sensing logs (tests).
     pub sensing_log_dir: Option<PathBuf>,
@@ -44,20 +59,23 @@ impl Children {
             run: run.clone(),
             agents: (0..n).map(|_| None).collect(),
             monitor: None,
+            credentials: vec![None; n],
             injections,
             sensing_log_dir: None,
             agent_rt: None,
         }
     }
 
-    /// Spawns agent i (again, after a death).
+    /// Spawns agent i (again, after a death) with a fresh key: from now on
+    /// only this process's commands pass [`Children::credential`].
     ///
     /// # Errors
-    /// The binary cannot be started.
+    /// No key can be made, or the binary cannot be started.
     pub fn spawn_agent(&mut self, i: usize) -> std::io::Result<()> {
+        let key = Key::generate().map_err(std::io::Error::other)?;
         let exe = self.exe_dir.join("agent");
         let mut cmd = Command::new(&exe);
-        cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string());
+        cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string()).arg("--key-from-stdin");
         // A fault is committed once: a restarted agent is healthy.
         if let Some(f) = self.injections.get_mut(i).and_then(Option::take) {
             cmd.arg("--inject").arg(f);
@@ -72,13 +90,39 @@ impl Children {
         if let Some(d) = &self.sensing_log_dir {
             cmd.arg("--sensing-log").arg(d.join(format!("agent-{i}.csv")));
         }
+        let (mut ours, theirs) = UnixStream::pair()?;
         let child = cmd
-            .stdin(Stdio::null())
+            .stdin(Stdio::from(OwnedFd::from(theirs)))
             .stdout(Stdio::null())
             .spawn()
             .map_err(|e| std::io::Error::new(e.kind(), format!("starting {}: {e}", exe.display())))?;
+        drop(cmd);
+        self.credentials[i] = Some(Credential { pid: child.id(), key });
         self.agents[i] = Some(child);
-        Ok(())
+        // The socket buffer holds far more than a key, so this never blocks;
+        // a child that died at once (broken pipe) is found dead like any other.
+        match ours.write_all(key.bytes()) {
+            Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+                Err(std::io::Error::new(e.kind(), format!("handing agent {i} its key: {e}")))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// `s` sealed with the key of agent i's process (unsealed if none was
+    /// spawned: no agent accepts it).
+    #[must_use]
+    pub fn sealed(&self, i: usize, mut s: Sensing) -> Sensing {
+        if let Some(c) = self.credential(i) {
+            c.key.seal_sensing(&mut s);
+        }
+        s
+    }
+
+    /// The credential of the last process spawned for agent i.
+    #[must_use]
+    pub fn credential(&self, i: usize) -> Option<&Credential> {
+        self.credentials.get(i).and_then(Option::as_ref)
     }
 
     /// Spawns a headless monitor that writes its summary to `summary`.
@@ -172,5 +216,85 @@ impl Drop for Children {
         let mut all: Vec<Child> = self.agents.iter_mut().filter_map(Option::take).collect();
         all.extend(self.monitor.take());
         stop_all(&mut all);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::os::unix::fs::PermissionsExt as _;
+
+    use safeswarm_interfaces::auth::Forgery;
+    use safeswarm_interfaces::messages::{Command, CommandStatus};
+
+    use super::*;
+
+    /// A stand-in `agent` that stores its arguments and, after a moment,
+    /// the key it reads on stdin, under its pid.
+    fn fake_agent(dir: &Path) {
+        let exe = dir.join("agent");
+        let script = "#!/bin/sh\necho \"$@\" > \"$0.args.$$\"\nsleep 0.2\ncat > \"$0.key.$$\"\n";
+        std::fs::write(&exe, script).expect("script");
+        std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o700)).expect("chmod");
+    }
+
+    /// Spawns agent 0, waits for it to exit, returns its credential and the
+    /// key it received.
+    fn spawn_and_reap(c: &mut Children, dir: &Path) -> (Credential, Vec<u8>) {
+        c.spawn_agent(0).expect("spawn");
+        // Another process of the user cannot reopen the key's channel: it is
+        // a socket (ENXIO), not a pipe anyone may open through /proc.
+        let pid = c.pid(0).expect("running");
+        let reopened = std::fs::File::open(format!("/proc/{pid}/fd/0"));
+        assert_eq!(reopened.map(|_| ()).map_err(|e| e.raw_os_error()), Err(Some(libc::ENXIO)));
+        let start = Instant::now();
+        while c.exited(0).is_none() {
+            assert!(start.elapsed() < Duration::from_secs(10), "the fake agent did not exit");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let cred = *c.credential(0).expect("credential kept after exit");
+        let args = std::fs::read_to_string(dir.join(format!("agent.args.{}", cred.pid))).expect("args");
+        assert!(args.contains("--key-from-stdin") && args.contains("--id 0"), "{args}");
+        (cred, std::fs::read(dir.join(format!("agent.key.{}", cred.pid))).expect("key file"))
+    }
+
+    fn sealed(cred: &Credential) -> Command {
+        let mut c = Command::empty(5, 9, CommandStatus::Ok);
+        c.pid = cred.pid;
+        cred.key.seal(&mut c);
+        c
+    }
+
+    /// A scratch directory removed however the test ends.
+    struct Scratch(PathBuf);
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    #[test]
+    fn a_restarted_agent_gets_a_fresh_key_and_the_old_one_stops_working() {
+        let scratch = Scratch(std::env::temp_dir().join(format!("safeswarm-children-{}", std::process::id())));
+        let dir = scratch.0.clone();
+        std::fs::create_dir_all(&dir).expect("dir");
+        fake_agent(&dir);
+        let mut c = Children::new(&dir, &RunName::new("keys").expect("name"), 1, vec![None]);
+        assert!(c.credential(0).is_none(), "no credential before a spawn");
+        let (first, got_first) = spawn_and_reap(&mut c, &dir);
+        assert_eq!(got_first, first.key.bytes(), "the child read its key through the pipe");
+        let old = sealed(&first);
+        assert_eq!(first.check(&old), Ok(()));
+        let (second, got_second) = spawn_and_reap(&mut c, &dir);
+        assert_eq!(got_second, second.key.bytes());
+        assert_ne!(first.key, second.key, "the restarted agent has a fresh key");
+        assert_ne!(first.pid, second.pid);
+        let now = c.credential(0).expect("credential");
+        assert_eq!(now.check(&sealed(&second)), Ok(()), "the new process's commands pass");
+        assert_eq!(now.check(&old), Err(Forgery::Pid { pid: first.pid, expected: second.pid }));
+        let mut old_key_new_pid = old;
+        old_key_new_pid.pid = second.pid;
+        first.key.seal(&mut old_key_new_pid);
+        assert_eq!(now.check(&old_key_new_pid), Err(Forgery::Mac), "the dead process's key no longer works");
     }
 }
