@@ -90,14 +90,15 @@ mod tests {
         // subscriber an agent's services allow: an impostor can neither
         // feed an agent fake sensing nor read the sealed commands.
         let run = RunName::new(&format!("ports{}", std::process::id())).expect("run name");
-        let (namespace, node) = Namespace::acquire(&run).expect("namespace");
-        let ports = Ports::create(&node, &run, 2, 2).expect("ports");
-        let sensing = services::sensing(&node, &run, 1, Access::Open).expect("open sensing");
+        let namespace = Namespace::acquire(&run).expect("namespace");
+        let node = namespace.node();
+        let ports = Ports::create(node, &run, 2, 2).expect("ports");
+        let sensing = services::sensing(node, &run, 1, Access::Open).expect("open sensing");
         let second_publisher = sensing.publisher_builder().create();
-        let command = services::command(&node, &run, 1, Access::Open).expect("open command");
+        let command = services::command(node, &run, 1, Access::Open).expect("open command");
         let second_reader = command.subscriber_builder().create();
         let refused = (second_publisher.is_err(), second_reader.is_err());
-        drop((second_publisher, second_reader, sensing, command, ports, node));
+        drop((second_publisher, second_reader, sensing, command, ports));
         // Released before any assertion, so a failure leaves no files.
         assert!(namespace.release(Duration::from_secs(1)).is_empty());
         assert!(refused.0, "a second sensing publisher was created");
