@@ -268,6 +268,7 @@ fn sighup_ends_the_run_like_sigterm() {
 #[test]
 fn a_killed_world_leaves_nothing_behind() {
     let run = run_name("deadworld");
+    let dir = Scratch::new("deadworld");
     let m = spawn(common::monitor().args(["--run-name", &run, "--headless", "--wait-s", "30"]));
     let w = spawn(world().arg("run").arg(scenario("swap.toml")).args([
         "--run-name",
@@ -276,9 +277,10 @@ fn a_killed_world_leaves_nothing_behind() {
         "realtime",
         "--duration",
         "30",
+        "--record",
+        dir.path("r.csv").to_str().unwrap(),
     ]));
-    agent_pid(&run, 7);
-    std::thread::sleep(Duration::from_millis(500));
+    wait_ticking(&dir.path("r.csv"));
     let killed = Instant::now();
     signal(w.pid(), "KILL");
     drop(w);
