@@ -60,10 +60,6 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Err(e) = safeswarm_interfaces::signals::install() {
-        eprintln!("monitor: error: installing the signal handlers: {e}");
-        return ExitCode::from(1);
-    }
     if let Some(Command::Plot { csv, out, times }) = cli.command {
         return match plot_recording(&csv, &out, &PlotOptions { snapshot_times: times }) {
             Ok(files) => {
@@ -88,6 +84,12 @@ fn main() -> ExitCode {
     if !(cli.wait_s >= 0.0 && cli.wait_s.is_finite()) {
         eprintln!("monitor: error: --wait-s must be finite and ≥ 0 (got {})", cli.wait_s);
         return ExitCode::from(2);
+    }
+    // Attached, SIGINT, SIGTERM and SIGHUP end the attachment with its
+    // summary (`monitor plot` keeps the default: it ends at once).
+    if let Err(e) = safeswarm_interfaces::signals::install() {
+        eprintln!("monitor: error: installing the signal handlers: {e}");
+        return ExitCode::from(1);
     }
     let o = AttachOptions { run, wait: Duration::from_secs_f64(cli.wait_s), record: cli.record };
     let live = !cli.headless && std::io::stdout().is_terminal() && std::io::stderr().is_terminal();
