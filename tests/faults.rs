@@ -7,13 +7,20 @@ mod common;
 
 use std::time::Duration;
 
-use common::{Scratch, leftovers, processes_of, run_name, scenario, signal, spawn_realtime, wait_for, world};
+use common::{
+    Scratch, leftovers, processes_of, run_name, scenario, scenario_with_simulation, signal, spawn_realtime, wait_for,
+    world,
+};
 use serde_json::Value;
 
 fn run_with(name: &str, dir: &Scratch, extra: &[&str]) -> (i32, Value, String) {
+    run_scenario(&scenario("swap.toml"), name, dir, extra)
+}
+
+fn run_scenario(sc: &std::path::Path, name: &str, dir: &Scratch, extra: &[&str]) -> (i32, Value, String) {
     let sum = dir.path(&format!("{name}.json"));
     let out = world()
-        .args(["run", scenario("swap.toml").to_str().unwrap(), "--run-name", name, "--duration", "1.5"])
+        .args(["run", sc.to_str().unwrap(), "--run-name", name, "--duration", "1.5"])
         .arg("--summary")
         .arg(&sum)
         .args(extra)
@@ -78,20 +85,22 @@ fn agent_rows(csv: &std::path::Path) -> Vec<(u64, i64, Vec<f64>)> {
 #[test]
 fn a_crashed_agent_is_detected_and_can_be_restarted() {
     let dir = Scratch::new("fault-crash");
+    let brake = scenario_with_simulation(&dir, "swap.toml", "fault_fallback = \"brake\"");
     let clean_name = run_name("crash-clean");
     let clean = dir.path("clean.csv");
-    let (code, _, err) = run_with(&clean_name, &dir, &["--record", clean.to_str().unwrap()]);
+    let (code, _, err) = run_scenario(&brake, &clean_name, &dir, &["--record", clean.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let name = run_name("crash");
     let rec = dir.path("crash.csv");
-    let (code, v, err) = run_with(&name, &dir, &["--inject", "3:exit@300", "--record", rec.to_str().unwrap()]);
+    let (code, v, err) =
+        run_scenario(&brake, &name, &dir, &["--inject", "3:exit@300", "--record", rec.to_str().unwrap()]);
     assert_eq!(code, 4, "{err}");
     let f = faults(&v);
     assert!(f.iter().any(|(k, a, t)| k == "agent_dead" && *a == 3 && *t == 300), "{f:?}");
     assert_eq!(v["ticks"], 1501, "the others ran to the end");
     assert_eq!(v["safety_violations"], 0, "and stayed safe");
     // Up to the crash, the run is the clean one; from it, agent 3 gets the
-    // brake fallback u = −k q (k = brake_gain = 2 1/s): columns 5, 6 are q,
+    // (explicit) blind brake fallback u = −k q (k = brake_gain = 2 1/s): columns 5, 6 are q,
     // 7, 8 are u.
     let (crashed, clean) = (agent_rows(&rec), agent_rows(&clean));
     assert_eq!(crashed.len(), clean.len());

@@ -213,6 +213,22 @@ impl System {
     /// false, δ_i ≡ 0 (the `--no-safety` baseline) but every diagnostic is
     /// still computed.
     pub fn control(&self, i: usize, perception: &Perception<'_>, safety: bool) -> Result<ControlOutput, ControlError> {
+        let spec = &self.agents[i];
+        self.control_with(i, perception, safety, |input| {
+            spec.nominal.evaluate(input, |j| self.agents.get(j).map_or(Vec3::zeros(), |a| a.offset))
+        })
+    }
+
+    /// u_i = û_i + δ_i (5) for agent i with the nominal û_i given by
+    /// `nominal` instead of the agent's own (the world's safe fallback for
+    /// a faulty agent uses a braking û = −k q); δ_i (21) is the same.
+    pub fn control_with(
+        &self,
+        i: usize,
+        perception: &Perception<'_>,
+        safety: bool,
+        nominal: impl FnOnce(&NominalInput<'_>) -> Vec3,
+    ) -> Result<ControlOutput, ControlError> {
         let own = &perception.own;
         if !own.is_finite() {
             return Err(ControlError::NonFiniteInput { agent: i, what: "own state" });
@@ -232,7 +248,7 @@ impl System {
             n_agents: self.n_agents(),
             leader,
         };
-        let u_nominal = spec.nominal.evaluate(&input, |j| self.agents.get(j).map_or(Vec3::zeros(), |a| a.offset));
+        let u_nominal = nominal(&input);
         let (barrier, lost_links) = self.local_barrier(i, own, perception.neighbors);
         let terms =
             safety_terms(&barrier, &spec.model, &own.p, &own.q, &u_nominal, self.params.kappa, self.params.gamma);

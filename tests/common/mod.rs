@@ -129,3 +129,14 @@ pub fn spawn_realtime(run: &str, duration: &str, extra: &[&str]) -> Killed {
 pub fn signal(pid: u32, sig: &str) {
     let _ = Command::new("kill").arg(format!("-{sig}")).arg(pid.to_string()).status();
 }
+
+/// A copy of the repository's scenario `name` in `dir` with `lines` added
+/// at the top of its `[simulation]` table (e.g. `fault_fallback = "brake"`).
+pub fn scenario_with_simulation(dir: &Scratch, name: &str, lines: &str) -> PathBuf {
+    let text = std::fs::read_to_string(scenario(name)).expect("scenario");
+    assert!(text.contains("\n[simulation]\n"), "{name} has a [simulation] table");
+    let text = text.replacen("\n[simulation]\n", &format!("\n[simulation]\n{lines}\n"), 1);
+    let path = dir.path(name);
+    std::fs::write(&path, text).expect("scenario copy");
+    path
+}

@@ -4,6 +4,7 @@
 
 pub mod check;
 pub mod eval;
+pub mod fallback;
 pub mod inprocess;
 pub mod outcome;
 pub mod runtime;

@@ -50,23 +50,34 @@ pub struct SimulationFile {
     #[serde(default = "default_runaway")]
     pub runaway_control_norm: f64,
     /// What the world applies for an agent whose process died, hung or sent
-    /// invalid data (default "brake").
+    /// invalid data (default "takeover").
     #[serde(default)]
     pub fault_fallback: Fallback,
-    /// Gain k of the "brake" fallback u = −k q [1/s] (default 2).
+    /// Gain k of the braking nominal û = −k q of the "safe" and "brake"
+    /// fallbacks [1/s] (default 2).
     #[serde(default = "default_brake_gain")]
     pub brake_gain: f64,
 }
 
-/// The world's fallback for a faulty agent (issue 6).
+/// The world's fallback for a faulty agent.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Fallback {
+    /// The world computes the agent's own control u = û + δ (5) from the
+    /// truth, with its own nominal and δ (21) from its sensing view within
+    /// R: the run goes on as if the agent had not failed.
+    #[default]
+    Takeover,
+    /// The paper's safety controller over a braking nominal, computed by
+    /// the world from the truth: u = û + δ (5) with û = −k q and δ (21)
+    /// from the agent's sensing view within R. It brings the agent to rest
+    /// and keeps its share of every barrier (but an agent parked where the
+    /// others must pass can jam their controllers).
+    Safe,
+    /// Apply u = −k q blindly: decelerate to rest, ignoring every barrier.
+    Brake,
     /// Keep applying its last valid command.
     Hold,
-    /// Apply u = −k q: decelerate to rest where it is.
-    #[default]
-    Brake,
     /// Stop the whole run (exit 4).
     Stop,
 }

@@ -17,7 +17,6 @@ use safeswarm_interfaces::messages::{
     TruthKind, flags,
 };
 use safeswarm_interfaces::run_info::run_info;
-use safeswarm_interfaces::scenario::Fallback;
 use safeswarm_interfaces::{Scenario, rt};
 use safeswarm_monitor::record::Recorder;
 use safeswarm_monitor::summary::{Event, Percentiles};
@@ -29,6 +28,7 @@ use super::ports::Ports;
 use super::schedule::Schedule;
 use super::timer::DeadlineTimer;
 use super::{HUNG_AFTER_MISSES, MultiOptions};
+use crate::fallback;
 use crate::inprocess::Progress;
 use crate::outcome::Outcome;
 use crate::truth::Truth;
@@ -279,11 +279,7 @@ impl<'a> Loop<'a> {
     }
 
     fn fault(&mut self, tick: u64, i: usize, kind: &'static str, what: &str) {
-        let action = match self.scenario.fallback {
-            Fallback::Hold => "holding its last command",
-            Fallback::Brake => "braking it (u = −k q)",
-            Fallback::Stop => "stopping the run",
-        };
+        let action = fallback::describe(self.scenario.fallback);
         self.report(tick, i, kind, format!("agent {i} {what}; {action}"));
     }
 
@@ -641,13 +637,18 @@ impl<'a> Loop<'a> {
                     if s.health == Health::Dead {
                         entry_flags[i] |= flags::DEAD;
                     }
-                    match scenario.fallback {
-                        Fallback::Hold => {}
-                        Fallback::Brake => {
-                            s.u = -scenario.brake_gain * truth.agents()[i].q;
-                            s.u_nominal = s.u;
+                    match fallback::action(scenario, &truth, i, self.o.safety) {
+                        fallback::Action::Apply(a) => {
+                            (s.u, s.u_nominal) = (a.u, a.u_nominal);
+                            (s.barrier, s.active) = a.barrier.unwrap_or((s.barrier, s.active));
                         }
-                        Fallback::Stop => stop = Stop::Fallback,
+                        fallback::Action::Hold => {}
+                        fallback::Action::StopRun => stop = Stop::Fallback,
+                        fallback::Action::Runaway(detail) => {
+                            self.stop_runaway(&truth, &controls, &nominal, &mut entry_flags, (k, t), i, &detail);
+                            stop = Stop::Runaway;
+                            break 'ticks;
+                        }
                     }
                 }
                 if !self.o.safety {
