@@ -4,6 +4,7 @@
 
 pub mod capacity;
 pub mod clock;
+pub mod input_file;
 pub mod messages;
 pub mod naming;
 pub mod rt;

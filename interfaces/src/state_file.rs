@@ -64,7 +64,8 @@ const ENTRY: &[&str] = &["p", "q"];
 impl Instant {
     /// Reads and checks STATE.json against a scenario.
     pub fn load(path: &Path, scenario: &Scenario) -> Result<Self, StateFileError> {
-        let text = std::fs::read_to_string(path).map_err(|error| StateFileError::Read { file: path.into(), error })?;
+        let text =
+            crate::input_file::read_text(path).map_err(|error| StateFileError::Read { file: path.into(), error })?;
         Self::parse(path, &text, scenario)
     }
 

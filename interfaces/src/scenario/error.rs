@@ -61,6 +61,14 @@ pub enum LoadError {
         /// The parser's message, with line and column.
         message: String,
     },
+    /// Required fields are missing (every one of them).
+    #[error("scenario {}: {} required field(s) missing: {}", file.display(), fields.len(), quoted(fields))]
+    Missing {
+        /// The file.
+        file: PathBuf,
+        /// Their dotted paths (`barrier.kappa`).
+        fields: Vec<String>,
+    },
     /// Parsed, but some values break the rules.
     #[error("scenario {}: {} problem(s):\n  - {}", file.display(), problems.len(), list(problems, "\n  - "))]
     Invalid {
@@ -79,4 +87,31 @@ pub fn list(problems: &[Problem], sep: &str) -> String {
         items.push(format!("… and {} more", problems.len() - LISTED_PROBLEMS));
     }
     items.join(sep)
+}
+
+/// The first [`LISTED_PROBLEMS`] fields, each in backticks, then how many more.
+fn quoted(fields: &[String]) -> String {
+    let mut items: Vec<String> = fields.iter().take(LISTED_PROBLEMS).map(|f| format!("`{f}`")).collect();
+    if fields.len() > LISTED_PROBLEMS {
+        items.push(format!("… and {} more", fields.len() - LISTED_PROBLEMS));
+    }
+    items.join(", ")
+}
+
+/// Most lines of a parser's message kept (heading, gutter, line, caret, rule).
+pub const MESSAGE_LINES: usize = 5;
+
+/// Most characters of one line of a parser's message kept.
+pub const LINE_CHARS: usize = 120;
+
+/// A parser's message cut to [`MESSAGE_LINES`] lines of at most
+/// [`LINE_CHARS`] characters: the echoed source line of a 100 KB line must
+/// not become the message.
+#[must_use]
+pub fn capped(message: &str) -> String {
+    let cut = |l: &str| match l.char_indices().nth(LINE_CHARS) {
+        Some((at, _)) => format!("{}…", &l[..at]),
+        None => l.to_owned(),
+    };
+    message.lines().take(MESSAGE_LINES).map(cut).collect::<Vec<_>>().join("\n")
 }

@@ -8,6 +8,7 @@
 pub mod error;
 pub mod file;
 pub mod placement;
+pub mod required;
 pub mod resolve;
 
 pub use error::{LoadError, Problem};

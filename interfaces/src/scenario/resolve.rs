@@ -193,7 +193,7 @@ impl Scenario {
 }
 
 fn read(path: &Path) -> Result<String, LoadError> {
-    std::fs::read_to_string(path).map_err(|error| LoadError::Read { file: path.to_path_buf(), error })
+    crate::input_file::read_text(path).map_err(|error| LoadError::Read { file: path.to_path_buf(), error })
 }
 
 /// The raw schema: TOML syntax, unknown, missing and mistyped fields.
@@ -202,7 +202,21 @@ fn parse(path: &Path, text: &str) -> Result<ScenarioFile, LoadError> {
     if text.trim().is_empty() {
         return Err(message("the file is empty".into()));
     }
-    toml::from_str(text).map_err(|e| message(e.to_string().trim_end().to_string()))
+    toml::from_str(text).map_err(|e| {
+        let text_of_error = e.to_string();
+        if let Some(fields) = all_missing(text, &text_of_error) {
+            return LoadError::Missing { file: path.to_path_buf(), fields };
+        }
+        message(super::error::capped(text_of_error.trim_end()))
+    })
+}
+
+/// Every missing required field, when serde's error is a missing field
+/// that the lists of [`super::required`] know.
+fn all_missing(text: &str, error: &str) -> Option<Vec<String>> {
+    let name = error.split("missing field `").nth(1)?.split('`').next()?;
+    let fields = super::required::missing(&toml::from_str::<toml::Table>(text).ok()?);
+    fields.iter().any(|f| f.rsplit('.').next() == Some(name)).then_some(fields)
 }
 
 fn validate(path: &Path, raw: &ScenarioFile) -> Result<Scenario, LoadError> {
@@ -212,6 +226,18 @@ fn validate(path: &Path, raw: &ScenarioFile) -> Result<Scenario, LoadError> {
 fn positive(problems: &mut Vec<Problem>, place: &str, v: f64) {
     if !(v > 0.0 && v.is_finite()) {
         problems.push(Problem::new(place, "must be finite and > 0", v));
+    }
+}
+
+/// Largest gain, barrier parameter, drag or placement size accepted (in
+/// its own unit: 1/s, 1/s², m, …): beyond it the barrier terms or the
+/// integration overflow within a tick.
+pub const MAX_PARAMETER: f64 = 1e6;
+
+/// `v` ≤ [`MAX_PARAMETER`] (its sign and finiteness are checked elsewhere).
+fn bounded(problems: &mut Vec<Problem>, place: &str, v: f64) {
+    if v.is_finite() && v.abs() > MAX_PARAMETER {
+        problems.push(Problem::new(place, format!("must be at most {MAX_PARAMETER:e} in magnitude"), format!("{v:e}")));
     }
 }
 
@@ -246,6 +272,11 @@ fn vector(problems: &mut Vec<Problem>, place: &str, v: &[f64], dim: usize) -> Ve
         problems.push(Problem::new(place, "every component must be finite", format!("{v:?}")));
         return Vec3::zeros();
     }
+    if v.iter().any(|x| x.abs() > MAX_PARAMETER) {
+        let rule = format!("every component must be at most {MAX_PARAMETER:e} in magnitude");
+        problems.push(Problem::new(place, rule, format!("{v:?}")));
+        return Vec3::zeros();
+    }
     vec3_from_slice(v).unwrap_or_default()
 }
 
@@ -256,6 +287,9 @@ fn dynamics(problems: &mut Vec<Problem>, place: &str, d: &DynamicsFile) -> Model
             non_negative(problems, &format!("{place}.drag"), *drag);
             positive(problems, &format!("{place}.gain"), *gain);
             non_negative(problems, &format!("{place}.gain_fade"), *gain_fade);
+            for (name, v) in [("drag", drag), ("gain", gain), ("gain_fade", gain_fade)] {
+                bounded(problems, &format!("{place}.{name}"), *v);
+            }
             Model::QuadraticDrag(QuadraticDrag { drag: *drag, gain: *gain, gain_fade: *gain_fade })
         }
     }
@@ -287,6 +321,7 @@ fn constraint(problems: &mut Vec<Problem>, place: &str, c: &ConstraintFile, dim:
 fn gains(problems: &mut Vec<Problem>, place: &str, named: &[(&str, f64)]) {
     for (name, v) in named {
         non_negative(problems, &format!("{place}.{name}"), *v);
+        bounded(problems, &format!("{place}.{name}"), *v);
     }
 }
 
@@ -319,6 +354,7 @@ fn barrier(problems: &mut Vec<Problem>, b: &BarrierFile, links: bool) -> Barrier
         ("barrier.kappa", b.kappa),
     ] {
         positive(problems, name, v);
+        bounded(problems, name, v);
     }
     if !(b.r < b.r0 && b.r0 < b.sensing_range) {
         problems.push(Problem::new(
@@ -367,6 +403,7 @@ fn obstacle(problems: &mut Vec<Problem>, k: usize, o: &ObstacleFile, dim: usize)
         },
         (None, None, Some(w), Some(speed)) => {
             positive(problems, &format!("{place}.speed"), speed);
+            bounded(problems, &format!("{place}.speed"), speed);
             if w.len() < 2 {
                 problems.push(Problem::new(format!("{place}.waypoints"), "needs at least 2 points", w.len()));
             }
@@ -420,6 +457,7 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
     positive(pr, "simulation.dt", sim.dt);
     positive(pr, "simulation.runaway_control_norm", sim.runaway_control_norm);
     positive(pr, "simulation.brake_gain", sim.brake_gain);
+    bounded(pr, "simulation.brake_gain", sim.brake_gain);
     check_ticks(pr, sim.duration, sim.dt);
     let params = barrier(pr, &raw.barrier, raw.connectivity.is_some());
     let d = &raw.defaults;
@@ -443,6 +481,7 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
             let placed = match *pl {
                 PlacementFile::Circle(CircleFile { count, radius, angle_offset }) => {
                     positive(pr, "placement.radius", radius);
+                    bounded(pr, "placement.radius", radius);
                     if !angle_offset.is_finite() {
                         pr.push(Problem::new("placement.angle_offset", "must be finite", angle_offset));
                     }
@@ -465,8 +504,10 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
                 }
                 PlacementFile::Random(RandomFile { count, seed, extent, min_spacing }) => {
                     positive(pr, "placement.extent", extent);
+                    bounded(pr, "placement.extent", extent);
                     let spacing = min_spacing.unwrap_or(params.r0);
                     positive(pr, "placement.min_spacing", spacing);
+                    bounded(pr, "placement.min_spacing", spacing);
                     if !(1..=MAX_AGENTS).contains(&count) {
                         pr.push(Problem::new(
                             "placement.count",

@@ -199,7 +199,20 @@ fn unknown_controller_is_rejected() {
 
 #[test]
 fn missing_fields_are_rejected() {
-    rejects(&with("kappa = 8.0\n", ""), "missing field `kappa`", "barrier");
+    rejects(&with("kappa = 8.0\n", ""), "`barrier.kappa`", "required field(s) missing");
+}
+
+#[test]
+fn every_missing_field_is_named_at_once() {
+    let text = with("kappa = 8.0\n", "").replacen("gamma = 0.1\n", "", 1).replacen("duration = 1.0\n", "", 1);
+    rejects(&text, "3 required field(s) missing: `simulation.duration`, `barrier.gamma`, `barrier.kappa`", "case.toml");
+}
+
+#[test]
+fn huge_parameters_are_bounded() {
+    rejects(&with("gamma = 0.1", "gamma = 1e308"), "barrier.gamma", "at most 1e6 in magnitude (got 1e308)");
+    rejects(&with("kappa = 8.0", "kappa = 1e7"), "barrier.kappa", "at most 1e6");
+    rejects(&with("p = [1.0, 0.0]", "p = [1e300, 0.0]"), "agents[1].p", "at most 1e6");
 }
 
 #[test]
