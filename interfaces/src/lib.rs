@@ -12,6 +12,7 @@ pub mod run_info;
 pub mod scenario;
 pub mod services;
 pub mod state_file;
+pub mod stdout;
 
 pub use naming::RunName;
 pub use scenario::{LoadError, Scenario};

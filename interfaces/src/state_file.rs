@@ -13,6 +13,7 @@ use safeswarm_control::math::vec3_from_slice;
 use safeswarm_control::{AgentState, Vec3};
 use serde_json::{Map, Value};
 
+use crate::scenario::resolve::MAX_PARAMETER;
 use crate::scenario::{Problem, Scenario, error::list};
 
 /// A checked instant.
@@ -76,16 +77,23 @@ impl Instant {
             return Err(parse_error("the file is empty".into()));
         }
         let json: Value = serde_json::from_str(text).map_err(|e| parse_error(json_message(text, &e)))?;
+        serde_json::from_str::<NoDuplicateKeys>(text).map_err(|e| parse_error(e.to_string()))?;
         let mut r = Reader { dim: scenario.dim(), problems: Vec::new() };
         let Some(top) = r.object("the top level", "", &json, TOP) else {
             return Err(StateFileError::Invalid { file: path.into(), problems: r.problems });
         };
         let t = r.number("t", top.get("t"));
+        if t < 0.0 {
+            r.problems.push(Problem::new("t", "must be ≥ 0 (a run starts at t = 0)", t));
+        }
         let agents = r.entries("agents", top.get("agents"));
         // `null` is the same as absent (optional fields, SPEC §6).
         let present = |k: &str| top.get(k).filter(|v| !v.is_null());
         let obstacles = present("obstacles").and_then(|o| r.entries("obstacles", Some(o)));
         let leader = present("leader").map(|l| r.entry("leader", l));
+        if leader.is_some() && scenario.leader.is_none() {
+            r.problems.push(Problem::new("leader", "the scenario has no [leader]", "a leader"));
+        }
         let mut count = |place: &str, what: &str, found: usize, expected: usize| {
             if found != expected {
                 r.problems.push(Problem::new(place, format!("must list the scenario's {expected} {what}"), found));
@@ -116,6 +124,56 @@ fn json_message(text: &str, e: &serde_json::Error) -> String {
     let word = at.unwrap_or_default().trim_start().trim_start_matches(['-', '+']).to_ascii_lowercase();
     let non_finite = word.starts_with("nan") || word.starts_with("inf") || e.to_string().contains("out of range");
     if non_finite { format!("{e}: every number must be finite (JSON has no NaN or Infinity)") } else { e.to_string() }
+}
+
+/// Accepts any JSON but an object with a key twice (serde_json's `Value`
+/// silently keeps the last one).
+struct NoDuplicateKeys;
+
+impl<'de> serde::Deserialize<'de> for NoDuplicateKeys {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(NoDuplicateKeys)
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for NoDuplicateKeys {
+    type Value = NoDuplicateKeys;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("JSON without duplicate keys")
+    }
+    fn visit_bool<E>(self, _: bool) -> Result<Self, E> {
+        Ok(self)
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<Self, E> {
+        Ok(self)
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<Self, E> {
+        Ok(self)
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<Self, E> {
+        Ok(self)
+    }
+    fn visit_str<E>(self, _: &str) -> Result<Self, E> {
+        Ok(self)
+    }
+    fn visit_unit<E>(self) -> Result<Self, E> {
+        Ok(self)
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut a: A) -> Result<Self, A::Error> {
+        while a.next_element::<NoDuplicateKeys>()?.is_some() {}
+        Ok(self)
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut a: A) -> Result<Self, A::Error> {
+        let mut seen = std::collections::HashSet::new();
+        while let Some(k) = a.next_key::<String>()? {
+            if !seen.insert(k.clone()) {
+                return Err(serde::de::Error::custom(format!("duplicate key `{k}`")));
+            }
+            a.next_value::<NoDuplicateKeys>()?;
+        }
+        Ok(self)
+    }
 }
 
 /// Reads the parsed JSON field by field, collecting every problem.
@@ -170,11 +228,15 @@ impl Reader {
             return Vec3::zeros();
         };
         let numbers: Option<Vec<f64>> =
-            v.as_array().and_then(|a| a.iter().map(|x| x.as_f64().filter(|x| x.is_finite())).collect());
+            v.as_array().and_then(|a| a.iter().map(|x| x.as_f64().filter(|x| x.abs() <= MAX_PARAMETER)).collect());
         match numbers.as_deref().filter(|n| n.len() == dim).and_then(vec3_from_slice) {
             Some(x) => x,
             None => {
-                self.fail(place, format!("must be an array of {dim} finite numbers"), v);
+                self.fail(
+                    place,
+                    format!("must be an array of {dim} finite numbers, each at most {MAX_PARAMETER:e}"),
+                    v,
+                );
                 Vec3::zeros()
             }
         }

@@ -58,15 +58,22 @@ enum Command {
     },
 }
 
+/// Longest `--wait-s` [s] (a day).
+const MAX_WAIT_S: f64 = 86_400.0;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Some(Command::Plot { csv, out, times }) = cli.command {
         return match plot_recording(&csv, &out, &PlotOptions { snapshot_times: times }) {
             Ok(files) => {
-                for f in files {
-                    println!("{}", f.display());
+                let list: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+                match safeswarm_interfaces::stdout::print(&list.join("\n"), "the list of figures") {
+                    Ok(()) => ExitCode::SUCCESS,
+                    Err(e) => {
+                        eprintln!("monitor: {e}");
+                        ExitCode::from(1)
+                    }
                 }
-                ExitCode::SUCCESS
             }
             Err(e) => {
                 eprintln!("monitor: error: {e}");
@@ -81,8 +88,9 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if !(cli.wait_s >= 0.0 && cli.wait_s.is_finite()) {
-        eprintln!("monitor: error: --wait-s must be finite and ≥ 0 (got {})", cli.wait_s);
+    if !(0.0..=MAX_WAIT_S).contains(&cli.wait_s) {
+        let got = safeswarm_interfaces::scenario::error::short_number(cli.wait_s);
+        eprintln!("monitor: error: --wait-s must be in [0, {MAX_WAIT_S}] s (got {got})");
         return ExitCode::from(2);
     }
     let o = AttachOptions { run, wait: Duration::from_secs_f64(cli.wait_s), record: cli.record };
@@ -108,7 +116,12 @@ fn main() -> ExitCode {
                         return ExitCode::from(1);
                     }
                 }
-                None => println!("{json}"),
+                None => {
+                    if let Err(e) = safeswarm_interfaces::stdout::print(&json, "the summary") {
+                        eprintln!("monitor: {e}");
+                        return ExitCode::from(1);
+                    }
+                }
             }
             if summary.verdict == "violated" {
                 ExitCode::from(3)

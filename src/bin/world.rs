@@ -16,6 +16,9 @@ use safeswarm_world::outcome::{EXIT_RUNTIME, EXIT_USAGE};
 use safeswarm_world::runtime::{self, MultiOptions};
 use safeswarm_world::{Outcome, check, eval, inprocess, stress};
 
+#[path = "world/bounds.rs"]
+mod bounds;
+
 #[derive(Parser)]
 #[command(name = "world", version, about = "The safeswarm world: truth, integration, sensing, and launching runs")]
 struct Cli {
@@ -162,12 +165,18 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(code) => code,
+        Err(e) if e.chain().any(|c| c.downcast_ref::<bounds::StdoutClosed>().is_some()) => {
+            // `| head` and the like: say so in one line, no backtrace.
+            eprintln!("world: {e:#}");
+            ExitCode::from(EXIT_RUNTIME)
+        }
         Err(e) => {
             eprintln!("world: error: {e:#}");
             let usage = e.chain().any(|c| {
                 c.downcast_ref::<safeswarm_interfaces::LoadError>().is_some()
                     || c.downcast_ref::<safeswarm_interfaces::state_file::StateFileError>().is_some()
                     || c.downcast_ref::<UsageError>().is_some()
+                    || c.downcast_ref::<bounds::BoundError>().is_some()
                     || c.downcast_ref::<runtime::NamespaceError>()
                         .is_some_and(|e| matches!(e, runtime::NamespaceError::InUse { .. }))
             });
@@ -203,6 +212,12 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             floor_ticks,
         } => {
             let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents })?;
+            bounds::writable("--summary", summary.as_deref())?;
+            bounds::writable("--record", record.as_deref())?;
+            bounds::writable("--record", record.as_ref().map(|r| bounds::meta_path(r)).as_deref())?;
+            if monitor && !in_process {
+                bounds::writable("--summary", summary.as_ref().map(|p| p.with_extension("monitor.json")).as_deref())?;
+            }
             let options =
                 inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
             let (outcome, summ) = if in_process {
@@ -232,11 +247,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 if mode == Mode::Lockstep && rate_hz.is_some() {
                     return Err(UsageError("--rate-hz applies to --mode realtime".into()).into());
                 }
-                if let Some(r) = rate_hz
-                    && !(r > 0.0 && r <= 100_000.0)
-                {
-                    return Err(UsageError(format!("--rate-hz must be in (0, 100000] (got {r})")).into());
-                }
+                bounds::run(rate_hz, agent_timeout_ms, floor_ticks)?;
                 let mut o = MultiOptions::new(run);
                 o.mode = match mode {
                     Mode::Lockstep => messages::Mode::Lockstep,
@@ -311,9 +322,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                     [one] => serde_json::to_string_pretty(one)?,
                     _ => serde_json::to_string_pretty(&report)?,
                 };
-                println!("{text}");
+                safeswarm_interfaces::stdout::print(&text, "the stress report")?;
             } else {
-                print_stress(&report);
+                safeswarm_interfaces::stdout::print(&print_stress(&report), "the stress report")?;
             }
             Ok(report.outcome().into())
         }
@@ -323,16 +334,23 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             let sc = Scenario::load(&scenario)?;
             let r = check::check(&sc, speed_bound, &SearchBudget::default());
+            let mut s = String::new();
+            macro_rules! w {
+                ($($t:tt)*) => {{
+                    s.push_str(&format!($($t)*));
+                    s.push('\n');
+                }};
+            }
             if json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
+                w!("{}", serde_json::to_string_pretty(&r)?);
             } else {
-                println!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
-                println!("Assumption 1 (16) over: {}", r.region);
+                w!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
+                w!("Assumption 1 (16) over: {}", r.region);
                 for e in &r.estimates {
                     let need = e
                         .required_kappa
                         .map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
-                    println!(
+                    w!(
                         "  agent {} (class of {}), {}: {} → {}",
                         e.agent,
                         e.class_size,
@@ -341,19 +359,20 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                         if e.passes { "passes" } else { "FAILS" }
                     );
                 }
-                println!(
+                w!(
                     "κ = {}: {}",
                     r.kappa,
                     if r.passes { "passes over the region" } else { "fails somewhere in the region" }
                 );
             }
+            safeswarm_interfaces::stdout::print(s.trim_end(), "the check report")?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
             let instant = Instant::load(&state, &sc)?;
             let e = eval::evaluate(&sc, &instant);
-            println!("{}", serde_json::to_string_pretty(&e)?);
+            safeswarm_interfaces::stdout::print(&serde_json::to_string_pretty(&e)?, "the evaluation")?;
             Ok(ExitCode::SUCCESS)
         }
     }
@@ -363,7 +382,7 @@ fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&
     let json = serde_json::to_string_pretty(summary)?;
     match path {
         Some(p) => std::fs::write(p, &json).with_context(|| format!("writing the summary {}", p.display()))?,
-        None => println!("{json}"),
+        None => safeswarm_interfaces::stdout::print(&json, "the summary")?,
     }
     let f = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
     eprintln!(
@@ -430,16 +449,23 @@ fn print_timing(t: &runtime::Timing) {
     }
 }
 
-/// The stress report for people: one row per setting, then each setting's
+/// The stress report for people (the text printed): one row per setting, then each setting's
 /// stages, per-agent misses and real-time grants.
-fn print_stress(r: &stress::StressReport) {
-    println!("{}: stress at {} Hz, {} agents", r.scenario_name, r.rows[0].rate_hz, r.rows[0].agents);
-    println!("{}", stress::TABLE_HEADER);
+fn print_stress(r: &stress::StressReport) -> String {
+    let mut s = String::new();
+    macro_rules! w {
+        ($($t:tt)*) => {{
+            s.push_str(&format!($($t)*));
+            s.push('\n');
+        }};
+    }
+    w!("{}: stress at {} Hz, {} agents", r.scenario_name, r.rows[0].rate_hz, r.rows[0].agents);
+    w!("{}", stress::TABLE_HEADER);
     for row in &r.rows {
-        println!("{}", stress::table_row(row));
+        w!("{}", stress::table_row(row));
     }
     for row in &r.rows {
-        println!("\ndelay {} µs (jitter {} µs, {}), stages [µs]:", row.delay_us, row.jitter_us, row.jitter);
+        w!("\ndelay {} µs (jitter {} µs, {}), stages [µs]:", row.delay_us, row.jitter_us, row.jitter);
         let s = &row.stages;
         let lines = [
             ("round trip", &s.round_trip),
@@ -451,19 +477,20 @@ fn print_stress(r: &stress::StressReport) {
             ("tick-to-tick jitter", &s.tick_jitter),
         ];
         for (what, p) in lines {
-            println!("  {what:>20}: {p}");
+            w!("  {what:>20}: {p}");
         }
         if let Some(f) = &row.floor {
             let p = &f.stages.round_trip;
-            println!("  {:>20}: {p} ({} ticks, {} over the period)", "raw iceoryx2 floor", f.ticks, f.misses);
+            w!("  {:>20}: {p} ({} ticks, {} over the period)", "raw iceoryx2 floor", f.ticks, f.misses);
         }
-        println!("  periods skipped by a late loop (re-phased): {}", row.stages.skipped_periods);
+        w!("  periods skipped by a late loop (re-phased): {}", row.stages.skipped_periods);
         let worst = row.misses.per_second.iter().max().copied().unwrap_or(0);
-        println!(
+        w!(
             "  seconds without a miss: {} of {} complete; worst second: {worst} misses",
-            row.misses.clean_seconds, row.misses.complete_seconds
+            row.misses.clean_seconds,
+            row.misses.complete_seconds
         );
-        println!(
+        w!(
             "  misses: {} of {} agent-ticks ({:.3} %); per agent {:?}",
             row.misses.total,
             row.misses.agent_ticks,
@@ -472,24 +499,32 @@ fn print_stress(r: &stress::StressReport) {
         );
         if let Some(rt) = &row.rt {
             let w = &rt.world;
-            println!(
+            w!(
                 "  real time: world {} priority {} on CPUs {:?}, {} KiB locked",
-                w.policy, w.priority, w.cpus, w.locked_kib
+                w.policy,
+                w.priority,
+                w.cpus,
+                w.locked_kib
             );
             for (i, a) in rt.agents.iter().enumerate() {
-                println!(
+                w!(
                     "             agent {i} {} priority {} on CPUs {:?}, {} KiB locked",
-                    a.policy, a.priority, a.cpus, a.locked_kib
+                    a.policy,
+                    a.priority,
+                    a.cpus,
+                    a.locked_kib
                 );
             }
             for refused in &w.refused {
-                println!("  refused: {refused}");
+                w!("  refused: {refused}");
             }
         }
-        println!("  verdict: {}", row.summary.verdict);
+        w!("  verdict: {}", row.summary.verdict);
     }
     match r.first_unsafe_delay_us {
-        Some(d) => println!("\nsafety or the certificate first broke at an injected delay of {d} µs"),
-        None => println!("\nsafety and the certificate held at every setting"),
+        Some(d) => w!("\nsafety or the certificate first broke at an injected delay of {d} µs"),
+        None => w!("\nsafety and the certificate held at every setting"),
     }
+    s.truncate(s.trim_end().len());
+    s
 }

@@ -216,9 +216,10 @@ impl StressReport {
     }
 }
 
-/// Slowest tick rate of a stress test [Hz].
-pub const MIN_RATE_HZ: f64 = 0.1;
-/// Fastest tick rate of a stress test [Hz].
+/// Slowest tick rate of a real-time run [Hz]: a tick's deadline sleep
+/// lasts at most a second, so Ctrl-C is honoured within one.
+pub const MIN_RATE_HZ: f64 = 1.0;
+/// Fastest tick rate of a real-time run [Hz].
 pub const MAX_RATE_HZ: f64 = 100_000.0;
 /// Longest raw floor [s] (a day).
 pub const MAX_FLOOR_S: f64 = 86_400.0;
@@ -245,23 +246,24 @@ pub fn jitter_name(j: JitterKind) -> &'static str {
 /// # Errors
 /// A rate, delay, jitter or floor length out of range.
 pub fn validate(o: &StressOptions) -> Result<(), StressError> {
+    use safeswarm_interfaces::scenario::error::short_number;
     let bad = |m: String| Err(StressError::Usage(m));
     if !(MIN_RATE_HZ..=MAX_RATE_HZ).contains(&o.rate_hz) {
-        return bad(format!("--rate-hz must be in [{MIN_RATE_HZ}, {MAX_RATE_HZ}] (got {})", o.rate_hz));
+        return bad(format!("--rate-hz must be in [{MIN_RATE_HZ}, {MAX_RATE_HZ}] (got {})", short_number(o.rate_hz)));
     }
     if o.delays_us.is_empty() {
         return bad("--delay-us needs at least one value".into());
     }
     if let Some(d) = o.delays_us.iter().find(|d| !(d.is_finite() && **d >= 0.0 && **d <= 10e6)) {
-        return bad(format!("--delay-us must be in [0, 10000000] µs (got {d})"));
+        return bad(format!("--delay-us must be in [0, 10000000] µs (got {})", short_number(*d)));
     }
     if !(o.jitter_us.is_finite() && o.jitter_us >= 0.0 && o.jitter_us <= 10e6) {
-        return bad(format!("--jitter-us must be in [0, 10000000] µs (got {})", o.jitter_us));
+        return bad(format!("--jitter-us must be in [0, 10000000] µs (got {})", short_number(o.jitter_us)));
     }
     if let Some(f) = o.floor_s
         && !(0.0..=MAX_FLOOR_S).contains(&f)
     {
-        return bad(format!("--floor-s must be in [0, {MAX_FLOOR_S}] s (got {f})"));
+        return bad(format!("--floor-s must be in [0, {MAX_FLOOR_S}] s (got {})", short_number(f)));
     }
     Ok(())
 }

@@ -115,3 +115,10 @@ pub fn capped(message: &str) -> String {
     };
     message.lines().take(MESSAGE_LINES).map(cut).collect::<Vec<_>>().join("\n")
 }
+
+/// A number as written by people: `0.5`, `1e308` (not 309 digits).
+#[must_use]
+pub fn short_number(v: f64) -> String {
+    let plain = v.to_string();
+    if plain.len() > 16 { format!("{v:e}") } else { plain }
+}

@@ -223,9 +223,11 @@ fn validate(path: &Path, raw: &ScenarioFile) -> Result<Scenario, LoadError> {
     resolve(path, raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
 }
 
+use super::error::short_number;
+
 fn positive(problems: &mut Vec<Problem>, place: &str, v: f64) {
     if !(v > 0.0 && v.is_finite()) {
-        problems.push(Problem::new(place, "must be finite and > 0", v));
+        problems.push(Problem::new(place, "must be finite and > 0", short_number(v)));
     }
 }
 
@@ -237,13 +239,13 @@ pub const MAX_PARAMETER: f64 = 1e6;
 /// `v` ≤ [`MAX_PARAMETER`] (its sign and finiteness are checked elsewhere).
 fn bounded(problems: &mut Vec<Problem>, place: &str, v: f64) {
     if v.is_finite() && v.abs() > MAX_PARAMETER {
-        problems.push(Problem::new(place, format!("must be at most {MAX_PARAMETER:e} in magnitude"), format!("{v:e}")));
+        problems.push(Problem::new(place, format!("must be at most {MAX_PARAMETER:e} in magnitude"), short_number(v)));
     }
 }
 
 fn non_negative(problems: &mut Vec<Problem>, place: &str, v: f64) {
     if !(v >= 0.0 && v.is_finite()) {
-        problems.push(Problem::new(place, "must be finite and ≥ 0", v));
+        problems.push(Problem::new(place, "must be finite and ≥ 0", short_number(v)));
     }
 }
 
@@ -257,7 +259,7 @@ fn check_ticks(problems: &mut Vec<Problem>, duration: f64, dt: f64) {
                 format!("dt = {dt}, duration = {duration}"),
             ));
         } else if ticks > 1e9 {
-            problems.push(Problem::new("simulation", "duration/dt must be at most 1e9 ticks", ticks));
+            problems.push(Problem::new("simulation", "duration/dt must be at most 1e9 ticks", short_number(ticks)));
         }
     }
 }
