@@ -44,7 +44,7 @@ const CASES: &[Case] = &[
     toml("nonexistent.toml",            &["cannot read the file", "No such file"]),
     toml("not_utf8.toml",               &["cannot read the file", "valid UTF-8"]),
     toml("empty.toml",                  &["the file is empty"]),
-    toml("comments_only.toml",          &["missing field `dim`"]),
+    toml("comments_only.toml",          &["required field(s) missing: `dim`, `simulation`, `barrier`, `defaults`"]),
     toml("malformed_toml.toml",         &["line 7", "dim = = 2", "extra `=`"]),
     toml("unclosed_table.toml",         &["line 13", "[barrier", "unclosed table"]),
     toml("duplicate_key.toml",          &["line 16", "r = 0.4", "duplicate key"]),
@@ -53,8 +53,11 @@ const CASES: &[Case] = &[
     toml("unknown_field.toml",          &["line 21", "unknown field `kapa`", "`kappa`"]),
     toml("unknown_table.toml",          &["[simulaton]", "unknown field `simulaton`"]),
     toml("unknown_agent_field.toml",    &["position = [-1.0, -4.0]", "unknown field `position`"]),
-    toml("missing_field.toml",          &["[barrier]", "missing field `kappa`"]),
-    toml("missing_table.toml",          &["missing field `defaults`"]),
+    toml("missing_field.toml",          &["1 required field(s) missing: `barrier.kappa`"]),
+    toml("missing_table.toml",          &["required field(s) missing: `defaults`"]),
+    toml("missing_fields_many.toml",    &["5 required field(s) missing: `simulation.duration`, `barrier.gamma`, \
+                                           `barrier.kappa`, `defaults.nominal.k1`, `defaults.nominal.k2`"]),
+    toml("deeply_nested.toml",          &["line 2", "cannot recurse further", "[[[[…"]),
     toml("wrong_type_string.toml",      &["gamma = \"0.1\"", "invalid type: string \"0.1\", expected f64"]),
     toml("wrong_type_count.toml",       &["[placement]", "string \"8\", expected usize in `count`"]),
     toml("wrong_type_gain.toml",        &["nominal = { kind = \"swap\", k1 = true", "expected f64 in `k1`"]),
@@ -75,6 +78,12 @@ const CASES: &[Case] = &[
     toml("neg_inf_velocity.toml",       &["agents[1].q: every component must be finite", "-inf"]),
     toml("wrong_vector_length.toml",    &["agents[3].p: must have 2 components (dim = 2)"]),
     toml("dt_exceeds_duration.toml",    &["simulation.dt: must not exceed the duration", "dt = 20"]),
+    // Finite but too large to run (a runaway or an overflow at tick 0).
+    toml("huge_gamma.toml",             &["barrier.gamma: must be at most 1e6 in magnitude (got 1e308)"]),
+    toml("huge_kappa.toml",             &["barrier.kappa: must be at most 1e6 in magnitude (got 1e308)"]),
+    toml("huge_k1.toml",                &["defaults.nominal.k1: must be at most 1e6 in magnitude (got 1e308)"]),
+    toml("huge_drag.toml",              &["defaults.dynamics.drag: must be at most 1e6 in magnitude (got 1e308)"]),
+    toml("random_huge_extent.toml",     &["placement.extent: must be at most 1e6 in magnitude (got 1e308)"]),
     // The barrier's ordering r < r0 < R, r < r1 < R.
     toml("r_equals_r0.toml",            &["barrier.r0: must satisfy r < r0 < R", "r = 1, r0 = 1"]),
     toml("r_above_r0.toml",             &["barrier.r0: must satisfy r < r0 < R", "r = 1.5, r0 = 1"]),
@@ -111,6 +120,10 @@ const CASES: &[Case] = &[
     json("state_unknown_field.json",    &["agents[4].velocity: unknown field, expected one of p, q"]),
     json("state_string_time.json",      &["t: must be a finite number (got \"0\")"]),
     json("state_string_component.json", &["agents[6].p: must be an array of 2 finite numbers", "\"x\""]),
+    json("state_duplicate_key.json",    &["duplicate key `t`", "line 3"]),
+    json("state_negative_time.json",    &["t: must be ≥ 0", "(got -1)"]),
+    json("state_leader_without_leader.json", &["leader: the scenario has no [leader]"]),
+    json("state_huge_position.json",    &["agents[2].p: must be an array of 2 finite numbers, each at most 1e6"]),
 ];
 
 /// A message longer than this is not "one short paragraph".
@@ -201,4 +214,174 @@ fn every_fixture_has_a_row_and_every_row_a_fixture() {
     }
     let mut seen = std::collections::HashSet::new();
     assert!(CASES.iter().all(|c| seen.insert(c.file)), "a file has two rows");
+}
+
+/// Longest any rejected invocation may take: a hang (a FIFO opened, a
+/// device read forever, a sleep at 1e-9 Hz) fails the test instead of
+/// wedging it.
+const TIMEOUT: std::time::Duration = std::time::Duration::from_secs(20);
+
+/// Runs `cmd` (stdin, stdout and stderr as set by the caller), killing it
+/// after [`TIMEOUT`]; None if it had to be killed.
+fn output_within(mut cmd: std::process::Command) -> Option<Output> {
+    use std::process::Stdio;
+    let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawns");
+    let start = std::time::Instant::now();
+    while child.try_wait().expect("try_wait").is_none() {
+        if start.elapsed() > TIMEOUT {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Some(child.wait_with_output().expect("output"))
+}
+
+/// One rejected command line: the arguments (`{dir}` is the scratch
+/// directory) and what the message must contain (the file or flag, the rule).
+struct Invocation {
+    monitor: bool,
+    args: &'static [&'static str],
+    expect: &'static [&'static str],
+}
+
+const fn run_args(args: &'static [&'static str], expect: &'static [&'static str]) -> Invocation {
+    Invocation { monitor: false, args, expect }
+}
+
+#[rustfmt::skip]
+const INVOCATIONS: &[Invocation] = &[
+    // Not regular files: each would block in open() or read forever.
+    run_args(&["check", "{dir}/fifo.toml"],                 &["{dir}/fifo.toml", "a FIFO", "only a regular file"]),
+    run_args(&["check", "/dev/zero"],                       &["/dev/zero", "a character device"]),
+    run_args(&["run", "/dev/urandom", "--in-process"],      &["/dev/urandom", "a character device"]),
+    run_args(&["check", "/dev/stdin"],                      &["/dev/stdin", "only a regular file"]),
+    run_args(&["eval", "{swap}", "--state", "/dev/zero"],   &["state file /dev/zero", "a character device"]),
+    run_args(&["check", "{dir}"],                           &["a directory"]),
+    run_args(&["check", "{dir}/big.toml"],                  &["big.toml", "larger than 4194304 bytes"]),
+    run_args(&["check", "{long}"],                          &["at most 1024"]),
+    // Numbers that would not run.
+    run_args(&["run", "{swap}", "--mode", "realtime", "--rate-hz", "1e-9"], &["--rate-hz must be in [1, 100000] Hz (got 1e-9)"]),
+    run_args(&["run", "{swap}", "--agent-timeout-ms", "0"], &["--agent-timeout-ms must be in [10, 600000] ms (got 0)"]),
+    run_args(&["run", "{swap}", "--floor-ticks", "100000000000"], &["--floor-ticks must be at most 10000000"]),
+    run_args(&["stress", "{swap}", "--rate-hz", "0.5"],     &["--rate-hz must be in [1, 100000]"]),
+    run_args(&["run", "{swap}", "--in-process", "--duration", "1e300"], &["duration/dt must be at most 1e9 ticks"]),
+    Invocation { monitor: true, args: &["--wait-s", "1e300"], expect: &["--wait-s must be in [0, 86400] s (got 1e300)"] },
+    // Outputs that cannot be written: refused before the run.
+    run_args(&["run", "{swap}", "--summary", "{dir}/no/such/dir/s.json"], &["--summary", "{dir}/no/such/dir/s.json", "cannot be written"]),
+    run_args(&["run", "{swap}", "--in-process", "--record", "{dir}/no/such/dir/r.csv"], &["--record", "r.csv", "cannot be written"]),
+    run_args(&["run", "{swap}", "--in-process", "--summary", "{dir}"], &["--summary", "is a directory"]),
+];
+
+/// The scratch files the invocations name: a FIFO, a 5 MB scenario, and a
+/// scenario whose absolute path is over 1024 bytes.
+fn inputs(dir: &Scratch) -> String {
+    let fifo = dir.path("fifo.toml");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status().expect("mkfifo runs");
+    assert!(made.success(), "mkfifo {}", fifo.display());
+    std::fs::write(dir.path("big.toml"), vec![b'#'; 5 << 20]).expect("big file");
+    let mut long = dir.0.clone();
+    for k in 0..6 {
+        long.push(format!("{k}{}", "d".repeat(200)));
+    }
+    std::fs::create_dir_all(&long).expect("long path");
+    long.push("swap.toml");
+    std::fs::copy(scenario("swap.toml"), &long).expect("copy");
+    long.to_string_lossy().into_owned()
+}
+
+#[test]
+fn bad_command_lines_and_special_files_exit_2_at_once() {
+    let dir = Scratch::new("bad-input-invocations");
+    let long = inputs(&dir);
+    let swap = scenario("swap.toml").to_string_lossy().into_owned();
+    let d = dir.0.to_string_lossy().into_owned();
+    let fill = |s: &str| s.replace("{dir}", &d).replace("{swap}", &swap).replace("{long}", &long);
+    let mut wrong = Vec::new();
+    for inv in INVOCATIONS {
+        let mut cmd = if inv.monitor { common::monitor() } else { world() };
+        cmd.args(inv.args.iter().map(|a| fill(a))).current_dir(&dir.0).env("RUST_BACKTRACE", "1");
+        let shown = inv.args.join(" ");
+        let Some(out) = output_within(cmd) else {
+            wrong.push(format!("`{shown}`: still running after {TIMEOUT:?} (a hang)"));
+            continue;
+        };
+        let err = String::from_utf8_lossy(&out.stderr);
+        let lines = err.trim_end().lines().count();
+        let mut need = |ok: bool, what: String| {
+            if !ok {
+                wrong.push(format!("`{shown}`: {what}\n--- stderr:\n{err}---"));
+            }
+        };
+        need(out.status.code() == Some(2), format!("exit {:?}, expected 2", out.status.code()));
+        need(out.stdout.is_empty(), "wrote to stdout".into());
+        for s in inv.expect {
+            need(err.contains(&fill(s)), format!("lacks `{}`", fill(s)));
+        }
+        need(!err.to_lowercase().contains("panicked"), "panicked".into());
+        need(
+            lines <= MAX_LINES && err.chars().count() < 4 * MAX_CHARS,
+            format!("{lines} lines: not one short paragraph"),
+        );
+    }
+    let left: Vec<_> = ["s.json", "r.csv", "r.csv.meta.json"].iter().filter(|f| dir.path(f).exists()).collect();
+    assert!(left.is_empty(), "files written by rejected runs: {left:?}");
+    assert!(wrong.is_empty(), "{} of {} invocations failed:\n{}", wrong.len(), INVOCATIONS.len(), wrong.join("\n"));
+}
+
+#[test]
+fn a_closed_or_full_stdout_is_one_line_not_a_panic() {
+    use std::process::Stdio;
+    let dir = Scratch::new("bad-input-stdout");
+    let swap = scenario("swap.toml");
+    let full = || std::fs::OpenOptions::new().write(true).open("/dev/full").expect("/dev/full");
+    // The summary file is written first; only the (absent) stdout part fails.
+    let sum = dir.path("s.json");
+    let state = dir.path("state.json");
+    let agents: Vec<String> = (0..8)
+        .map(|k| {
+            let a = f64::from(k) * std::f64::consts::FRAC_PI_4;
+            format!(r#"{{"p": [{}, {}], "q": [0, 0]}}"#, 1.6 * a.cos(), 1.6 * a.sin())
+        })
+        .collect();
+    std::fs::write(&state, format!(r#"{{"t": 0, "agents": [{}]}}"#, agents.join(", "))).expect("state");
+    let cases: Vec<(&str, Vec<&std::ffi::OsStr>)> = vec![
+        ("check --json", vec!["check".as_ref(), swap.as_os_str(), "--json".as_ref()]),
+        ("eval", vec!["eval".as_ref(), swap.as_os_str(), "--state".as_ref(), state.as_os_str()]),
+        (
+            "run --in-process",
+            vec!["run".as_ref(), swap.as_os_str(), "--in-process".as_ref(), "--duration".as_ref(), "0.1".as_ref()],
+        ),
+    ];
+    for (what, args) in cases {
+        let mut cmd = world();
+        cmd.args(&args).env("RUST_BACKTRACE", "1");
+        let child = cmd.stdout(Stdio::from(full())).stderr(Stdio::piped()).spawn().expect("spawns");
+        let out = child.wait_with_output().expect("ends");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{what}: {err}");
+        assert!(err.contains("stdout is closed or full") && !err.contains("panicked"), "{what}: {err}");
+    }
+    // `| head` that has already left: the pipe's read end is closed.
+    let (reader, writer) = std::io::pipe().expect("pipe");
+    drop(reader);
+    let out = world()
+        .args(["check".as_ref(), swap.as_os_str(), "--json".as_ref()])
+        .stdout(writer)
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("stdout is closed or full (Broken pipe") && !err.contains("panicked"), "{err}");
+    let out = world()
+        .args(["run".as_ref(), swap.as_os_str(), "--in-process".as_ref(), "--duration".as_ref(), "0.1".as_ref()])
+        .arg("--summary")
+        .arg(&sum)
+        .stdout(Stdio::from(full()))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read_to_string(&sum).is_ok_and(|t| t.contains("\"verdict\"")), "the summary file was written");
 }

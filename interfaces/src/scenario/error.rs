@@ -116,9 +116,9 @@ pub fn capped(message: &str) -> String {
     message.lines().take(MESSAGE_LINES).map(cut).collect::<Vec<_>>().join("\n")
 }
 
-/// A number as written by people: `0.5`, `1e308` (not 309 digits).
+/// A number as written by people: `0.5`, `1e308` (not 309 digits), `1e-9`.
 #[must_use]
 pub fn short_number(v: f64) -> String {
-    let plain = v.to_string();
-    if plain.len() > 16 { format!("{v:e}") } else { plain }
+    let tiny_or_huge = v != 0.0 && v.is_finite() && !(1e-4..1e15).contains(&v.abs());
+    if tiny_or_huge { format!("{v:e}") } else { v.to_string() }
 }

@@ -443,6 +443,8 @@ struct Pending {
     model: Model,
     constraint: Constraint,
     nominal: NominalFile,
+    /// The agent gives its own nominal (not `defaults.nominal`).
+    own_nominal: bool,
 }
 
 #[allow(clippy::too_many_lines)]
@@ -543,6 +545,7 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
                     model: def_model,
                     constraint: def_constraint,
                     nominal: d.nominal.clone(),
+                    own_nominal: false,
                 });
             }
         }
@@ -567,6 +570,7 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
                         .as_ref()
                         .map_or(def_constraint, |c| constraint(pr, &format!("{place}.constraint"), c, dim)),
                     nominal: a.nominal.clone().unwrap_or_else(|| d.nominal.clone()),
+                    own_nominal: a.nominal.is_some(),
                 });
             }
         }
@@ -599,7 +603,15 @@ fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
             pr.push(Problem::new(&place, "the swap controller needs swap_with or target", "neither"));
         }
         targets.push(if matches!(a.nominal, NominalFile::Swap(_)) { target } else { None });
-        let nom = nominal(pr, &format!("{place}.nominal"), &a.nominal, target.unwrap_or_default());
+        // A bad default gain is one problem, not one per agent.
+        let nominal_place = if a.own_nominal { format!("{place}.nominal") } else { "defaults.nominal".into() };
+        let mut found = Vec::new();
+        let nom = nominal(&mut found, &nominal_place, &a.nominal, target.unwrap_or_default());
+        for p in found {
+            if !pr.contains(&p) {
+                pr.push(p);
+            }
+        }
         agents.push(AgentSpec {
             model: a.model,
             constraint: a.constraint,
