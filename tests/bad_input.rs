@@ -268,6 +268,8 @@ const INVOCATIONS: &[Invocation] = &[
     run_args(&["stress", "{swap}", "--rate-hz", "0.5"],     &["--rate-hz must be in [1, 100000]"]),
     run_args(&["run", "{swap}", "--in-process", "--duration", "1e300"], &["duration/dt must be at most 1e9 ticks"]),
     Invocation { monitor: true, args: &["--wait-s", "1e300"], expect: &["--wait-s must be in [0, 86400] s (got 1e300)"] },
+    // A 100 000-character value: the message is cut, not echoed whole.
+    run_args(&["run", "{swap}", "--inject", "{huge}"],     &["--inject", "expected AGENT:FAULT@TICK", "…"]),
     // Outputs that cannot be written: refused before the run.
     run_args(&["run", "{swap}", "--summary", "{dir}/no/such/dir/s.json"], &["--summary", "{dir}/no/such/dir/s.json", "cannot be written"]),
     run_args(&["run", "{swap}", "--in-process", "--record", "{dir}/no/such/dir/r.csv"], &["--record", "r.csv", "cannot be written"]),
@@ -297,7 +299,9 @@ fn bad_command_lines_and_special_files_exit_2_at_once() {
     let long = inputs(&dir);
     let swap = scenario("swap.toml").to_string_lossy().into_owned();
     let d = dir.0.to_string_lossy().into_owned();
-    let fill = |s: &str| s.replace("{dir}", &d).replace("{swap}", &swap).replace("{long}", &long);
+    let huge = "x".repeat(100_000);
+    let fill =
+        |s: &str| s.replace("{dir}", &d).replace("{swap}", &swap).replace("{long}", &long).replace("{huge}", &huge);
     let mut wrong = Vec::new();
     for inv in INVOCATIONS {
         let mut cmd = if inv.monitor { common::monitor() } else { world() };

@@ -171,7 +171,10 @@ fn main() -> ExitCode {
             ExitCode::from(EXIT_RUNTIME)
         }
         Err(e) => {
-            eprintln!("world: error: {e:#}");
+            // Every message capped: a user's value can be any length. The
+            // longest message is a scenario's problem list (a heading, 10
+            // problems, "… and N more").
+            eprintln!("world: error: {}", safeswarm_interfaces::scenario::error::cap(&format!("{e:#}"), 12, 400));
             let usage = e.chain().any(|c| {
                 c.downcast_ref::<safeswarm_interfaces::LoadError>().is_some()
                     || c.downcast_ref::<safeswarm_interfaces::state_file::StateFileError>().is_some()

@@ -109,11 +109,24 @@ pub const LINE_CHARS: usize = 120;
 /// not become the message.
 #[must_use]
 pub fn capped(message: &str) -> String {
-    let cut = |l: &str| match l.char_indices().nth(LINE_CHARS) {
-        Some((at, _)) => format!("{}…", &l[..at]),
-        None => l.to_owned(),
+    cap(message, MESSAGE_LINES, LINE_CHARS)
+}
+
+/// `message` cut to `lines` lines of at most about `chars` characters
+/// each: a longer line keeps its first and last `chars / 2` (the value is
+/// cut, the rule after it stays).
+#[must_use]
+pub fn cap(message: &str, lines: usize, chars: usize) -> String {
+    let cut = |l: &str| {
+        let n = l.chars().count();
+        if n <= chars {
+            return l.to_owned();
+        }
+        let head: String = l.chars().take(chars / 2).collect();
+        let tail: String = l.chars().skip(n - chars / 2).collect();
+        format!("{head}…{tail}")
     };
-    message.lines().take(MESSAGE_LINES).map(cut).collect::<Vec<_>>().join("\n")
+    message.lines().take(lines).map(cut).collect::<Vec<_>>().join("\n")
 }
 
 /// A number as written by people: `0.5`, `1e308` (not 309 digits), `1e-9`.
