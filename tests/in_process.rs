@@ -194,7 +194,7 @@ fn bad_scenarios_exit_2_with_the_file_named() {
     std::fs::write(&bad, "dim = 2\n[simulation]\nduration = 1.0\n").expect("write");
     let (code, _, err) = run(&["run", bad.to_str().unwrap_or_default(), "--in-process"]);
     assert_eq!(code, 2);
-    assert!(err.contains("bad.toml") && err.contains("missing field"), "{err}");
+    assert!(err.contains("bad.toml") && err.contains("required field(s) missing: `barrier`, `defaults`"), "{err}");
     let (code, _, err) = run(&["run", dir.path("missing.toml").to_str().unwrap_or_default(), "--in-process"]);
     assert_eq!(code, 2);
     assert!(err.contains("missing.toml"), "{err}");
