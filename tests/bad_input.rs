@@ -268,6 +268,8 @@ const INVOCATIONS: &[Invocation] = &[
     run_args(&["stress", "{swap}", "--rate-hz", "0.5"],     &["--rate-hz must be in [1, 100000]"]),
     run_args(&["run", "{swap}", "--in-process", "--duration", "1e300"], &["duration/dt must be at most 1e9 ticks"]),
     Invocation { monitor: true, args: &["--wait-s", "1e300"], expect: &["--wait-s must be in [0, 86400] s (got 1e300)"] },
+    Invocation { monitor: true, args: &["--summary", "{dir}/no/such/dir/s.json"], expect: &["--summary", "cannot be written"] },
+    Invocation { monitor: true, args: &["--record", "{dir}"], expect: &["--record", "is a directory"] },
     // A 100 000-character value: the message is cut, not echoed whole.
     run_args(&["run", "{swap}", "--inject", "{huge}"],     &["--inject", "expected AGENT:FAULT@TICK", "…"]),
     // Outputs that cannot be written: refused before the run.

@@ -7,6 +7,7 @@ pub mod clock;
 pub mod input_file;
 pub mod messages;
 pub mod naming;
+pub mod output_file;
 pub mod rt;
 pub mod run_info;
 pub mod scenario;

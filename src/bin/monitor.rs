@@ -93,6 +93,13 @@ fn main() -> ExitCode {
         eprintln!("monitor: error: --wait-s must be in [0, {MAX_WAIT_S}] s (got {got})");
         return ExitCode::from(2);
     }
+    let outputs = [("--summary", cli.summary.as_deref()), ("--record", cli.record.as_deref())];
+    for (flag, path) in outputs.into_iter().filter_map(|(f, p)| p.map(|p| (f, p))) {
+        if let Err(e) = safeswarm_interfaces::output_file::check_writable(flag, path) {
+            eprintln!("monitor: error: {e}");
+            return ExitCode::from(2);
+        }
+    }
     let o = AttachOptions { run, wait: Duration::from_secs_f64(cli.wait_s), record: cli.record };
     let live = !cli.headless && std::io::stdout().is_terminal() && std::io::stderr().is_terminal();
     let result = if live {

@@ -99,3 +99,67 @@ pub fn computed(
     let k = scenario.brake_gain;
     system.control_with(i, &perception, safety, |input| -k * input.own.q)
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    fn swap(fallback: Fallback) -> Scenario {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/swap.toml");
+        let mut s = Scenario::load(&path).expect("swap");
+        s.fallback = fallback;
+        s
+    }
+
+    /// The swap's truth after `ticks` ticks of the agents' own control.
+    fn truth_after(s: &Scenario, ticks: u64) -> Truth {
+        let mut truth = Truth::new(s);
+        let mut neighbors = Vec::new();
+        for _ in 0..ticks {
+            let controls: Vec<Vec3> = (0..s.system.n_agents())
+                .map(|i| {
+                    let (leader, _) = truth.sense(s, i, &mut neighbors);
+                    let p = Perception { own: truth.agents()[i], neighbors: &neighbors, leader };
+                    s.system.control(i, &p, true).expect("control").u
+                })
+                .collect();
+            truth.step(s, &controls);
+        }
+        truth
+    }
+
+    #[test]
+    fn takeover_is_the_agents_own_control() {
+        let s = swap(Fallback::Takeover);
+        let truth = truth_after(&s, 3000);
+        let mut neighbors = Vec::new();
+        for i in 0..s.system.n_agents() {
+            let (leader, _) = truth.sense(&s, i, &mut neighbors);
+            let p = Perception { own: truth.agents()[i], neighbors: &neighbors, leader };
+            let own = s.system.control(i, &p, true).expect("control");
+            let Action::Apply(a) = action(&s, &truth, i, true) else { panic!("takeover applies a control") };
+            assert_eq!((a.u, a.u_nominal, a.barrier), (own.u, own.u_nominal, Some((own.barrier, own.active))));
+        }
+    }
+
+    #[test]
+    fn safe_brakes_with_delta_and_brake_ignores_it() {
+        let truth = truth_after(&swap(Fallback::Safe), 3000);
+        let mut corrected = 0;
+        for i in 0..8 {
+            let q = truth.agents()[i].q;
+            let Action::Apply(safe) = action(&swap(Fallback::Safe), &truth, i, true) else { panic!("safe applies") };
+            let Action::Apply(blind) = action(&swap(Fallback::Brake), &truth, i, true) else { panic!("brake applies") };
+            assert_eq!(safe.u_nominal, -2.0 * q, "agent {i}: û = −k q");
+            assert_eq!((blind.u, blind.u_nominal, blind.barrier), (-2.0 * q, -2.0 * q, None), "agent {i}");
+            let o = computed(&swap(Fallback::Safe), &truth, i, true).expect("control");
+            assert_eq!(safe.u, safe.u_nominal + o.delta, "agent {i}: u = û + δ");
+            corrected += usize::from(o.delta.norm() > 0.0);
+        }
+        assert!(corrected > 0, "in the crossing some δ acts");
+        assert_eq!(action(&swap(Fallback::Hold), &truth, 0, true), Action::Hold);
+        assert_eq!(action(&swap(Fallback::Stop), &truth, 0, true), Action::StopRun);
+    }
+}

@@ -52,23 +52,10 @@ pub fn meta_path(record: &Path) -> PathBuf {
     PathBuf::from(format!("{}.meta.json", record.display()))
 }
 
-/// Checks that `path` (given with `flag`) can be written, before the run:
-/// an existing file is opened for writing (not truncated), a new one is
-/// created and removed again.
+/// Checks that `path` (given with `flag`) can be written, before the run.
 ///
 /// # Errors
-/// It cannot be opened or created; the message names the flag and path.
+/// It cannot; the message names the flag, the path and the reason.
 pub fn writable(flag: &str, path: Option<&Path>) -> Result<(), BoundError> {
-    let Some(p) = path else { return Ok(()) };
-    let fail = |e: std::io::Error| BoundError(format!("{flag} {}: cannot be written: {e}", p.display()));
-    if std::fs::metadata(p).is_ok_and(|m| m.is_dir()) {
-        return Err(BoundError(format!("{flag} {}: is a directory", p.display())));
-    }
-    if p.exists() {
-        std::fs::OpenOptions::new().write(true).open(p).map_err(fail)?;
-    } else {
-        std::fs::OpenOptions::new().write(true).create_new(true).open(p).map_err(fail)?;
-        std::fs::remove_file(p).map_err(fail)?;
-    }
-    Ok(())
+    path.map_or(Ok(()), |p| safeswarm_interfaces::output_file::check_writable(flag, p).map_err(BoundError))
 }
