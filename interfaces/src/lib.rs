@@ -5,13 +5,16 @@
 pub mod auth;
 pub mod capacity;
 pub mod clock;
+pub mod input_file;
 pub mod messages;
 pub mod naming;
+pub mod output_file;
 pub mod rt;
 pub mod run_info;
 pub mod scenario;
 pub mod services;
 pub mod state_file;
+pub mod stdout;
 
 pub use naming::RunName;
 pub use scenario::{LoadError, Scenario};
