@@ -5,8 +5,10 @@
 pub mod auth;
 pub mod capacity;
 pub mod clock;
+pub mod input_file;
 pub mod messages;
 pub mod naming;
+pub mod output_file;
 pub mod rt;
 pub mod run_info;
 pub mod run_lock;
@@ -14,6 +16,7 @@ pub mod scenario;
 pub mod services;
 pub mod signals;
 pub mod state_file;
+pub mod stdout;
 pub mod user_root;
 
 pub use naming::RunName;
