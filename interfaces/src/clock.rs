@@ -13,12 +13,14 @@ pub fn now_ns() -> u64 {
 
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (an absolute deadline:
 /// no drift however late the caller was woken before; NOTES-iceoryx2 trap 3).
+/// Returns early when a termination signal was recorded
+/// ([`crate::signals::requested`]): a long deadline never delays Ctrl-C.
 pub fn sleep_until_ns(deadline_ns: u64) {
     let ts = libc::timespec {
         tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
         tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
     };
-    loop {
+    while crate::signals::requested().is_none() {
         // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
         let rc = unsafe {
             libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &raw const ts, std::ptr::null_mut())
