@@ -61,7 +61,8 @@ pub struct Region {
     pub speed_bound: f64,
     /// The neighbour kind.
     pub neighbor: RegionNeighbor,
-    /// Positions are drawn from the box |p_k| ≤ `extent` [m].
+    /// Position bound [m]: the agent's position stays in the ball ‖p_i‖ ≤
+    /// `extent` (drawn there, and the hill climb may not leave it).
     pub extent: f64,
 }
 
@@ -169,6 +170,9 @@ struct Config {
 /// The required κ at a configuration, if the solver reaches L_g B = 0 there
 /// inside the region.
 fn evaluate(system: &System, agent: usize, region: &Region, c: &Config) -> Option<(f64, AgentState)> {
+    if !(c.own.p.norm() <= region.extent) {
+        return None;
+    }
     let n = system.n_agents();
     let index =
         if matches!(region.neighbor, RegionNeighbor::Agent) { ((agent + 1) % n.max(2)) as u32 } else { n as u32 };

@@ -1,4 +1,6 @@
-//! `world`: runs, checks and evaluates scenarios (SPEC §6).
+//! `world`: runs, checks and evaluates scenarios. It is also the program of
+//! the processes it launches (`world agent …`, `world monitor …`, hidden), so
+//! a run needs no other binary, wherever cargo put it.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -137,13 +139,18 @@ enum Command {
         #[arg(long)]
         run_name: Option<String>,
     },
-    /// Validate a scenario and estimate the κ that Assumption 1 needs.
+    /// Validate a scenario and estimate the κ that Assumption 1 needs (exit 0
+    /// passes, 3 the scenario's κ fails somewhere in the region).
     Check {
         /// The scenario file (TOML).
         scenario: PathBuf,
-        /// Speed bound of the region [m/s].
+        /// Speed bound of the region: ‖q_i‖, ‖q_j‖ ≤ V [m/s].
         #[arg(long, default_value_t = 1.0)]
         speed_bound: f64,
+        /// Position bound of the region: ‖p_i‖ ≤ P [m] (default: the box
+        /// holding every start and every safe disc, widened by r0).
+        #[arg(long)]
+        position_bound: Option<f64>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -156,10 +163,21 @@ enum Command {
         #[arg(long)]
         state: PathBuf,
     },
+    /// One agent of a run (what `world run` launches; same as the `agent` binary).
+    #[command(hide = true)]
+    Agent(safeswarm::cli::agent::Args),
+    /// A monitor (what `world run --monitor` launches; same as the `monitor` binary).
+    #[command(hide = true)]
+    Monitor(safeswarm::cli::monitor::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let cli = match cli.command {
+        Command::Agent(a) => return safeswarm::cli::agent::main(a),
+        Command::Monitor(m) => return safeswarm::cli::monitor::main(m),
+        _ => cli,
+    };
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
@@ -294,7 +312,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 floor_s,
                 rt,
                 progress: std::io::stderr().is_terminal(),
-                exe_dir: None,
+                exe: None,
             };
             stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
             let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;
@@ -317,37 +335,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             Ok(report.outcome().into())
         }
-        Command::Check { scenario, speed_bound, json } => {
-            if !(speed_bound > 0.0 && speed_bound.is_finite()) {
-                return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
-            }
-            let sc = Scenario::load(&scenario)?;
-            let r = check::check(&sc, speed_bound, &SearchBudget::default());
-            if json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
-            } else {
-                println!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
-                println!("Assumption 1 (16) over: {}", r.region);
-                for e in &r.estimates {
-                    let need = e
-                        .required_kappa
-                        .map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
-                    println!(
-                        "  agent {} (class of {}), {}: {} → {}",
-                        e.agent,
-                        e.class_size,
-                        e.neighbor,
-                        need,
-                        if e.passes { "passes" } else { "FAILS" }
-                    );
-                }
-                println!(
-                    "κ = {}: {}",
-                    r.kappa,
-                    if r.passes { "passes over the region" } else { "fails somewhere in the region" }
-                );
-            }
-            Ok(ExitCode::SUCCESS)
+        Command::Check { scenario, speed_bound, position_bound, json } => {
+            check_command(&scenario, speed_bound, position_bound, json)
         }
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
@@ -356,7 +345,34 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             println!("{}", serde_json::to_string_pretty(&e)?);
             Ok(ExitCode::SUCCESS)
         }
+        Command::Agent(_) | Command::Monitor(_) => unreachable!("dispatched in main"),
     }
+}
+
+/// `world check`: exit 0 when every estimate passes, 3 when one fails.
+fn check_command(
+    scenario: &std::path::Path,
+    speed_bound: f64,
+    position_bound: Option<f64>,
+    json: bool,
+) -> anyhow::Result<ExitCode> {
+    if !(speed_bound > 0.0 && speed_bound.is_finite()) {
+        return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
+    }
+    if let Some(p) = position_bound
+        && !(p > 0.0 && p.is_finite())
+    {
+        return Err(UsageError(format!("--position-bound must be finite and > 0 (got {p})")).into());
+    }
+    let sc = Scenario::load(scenario)?;
+    let r =
+        check::check(&sc, &check::Bounds { speed: speed_bound, position: position_bound }, &SearchBudget::default());
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        print!("{}", check::text(&r));
+    }
+    Ok(if r.passes { ExitCode::SUCCESS } else { Outcome::Violated.into() })
 }
 
 fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {

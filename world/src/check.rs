@@ -1,6 +1,7 @@
-//! `world check SCENARIO [--speed-bound V] [--json]`: validation (done by
-//! loading) and the offline Assumption 1 / κ estimate (SPEC §4) per agent
-//! class and neighbour kind.
+//! `world check SCENARIO [--speed-bound V] [--position-bound P] [--json]`:
+//! validation (done by loading) and the offline Assumption 1 / κ estimate
+//! (see docs/design.md) per agent class and neighbour kind. The command exits
+//! 3 when the scenario's κ fails the estimate somewhere in the region.
 
 use safeswarm_control::assumption::{Region, RegionNeighbor, SearchBudget, estimate_kappa};
 use safeswarm_control::constraint::Constraint;
@@ -55,6 +56,8 @@ pub struct CheckReport {
     pub kappa: f64,
     /// The region: speed bound [m/s].
     pub speed_bound: f64,
+    /// The region: position bound ‖p_i‖ ≤ P [m].
+    pub position_bound: f64,
     /// The region: one neighbour of each kind, boundary set, ‖q‖ ≤ V.
     pub region: String,
     /// Estimates.
@@ -67,9 +70,36 @@ fn state_out(s: &safeswarm_control::AgentState, dim: usize) -> StateOut {
     StateOut { p: vec3_to_vec(&s.p, dim), q: vec3_to_vec(&s.q, dim) }
 }
 
+/// The region of the estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// ‖q_i‖, ‖q_j‖ ≤ `speed` [m/s] (`world check` default 1).
+    pub speed: f64,
+    /// ‖p_i‖ ≤ `position` [m]; `None`: the box that holds every start and
+    /// every agent's safe disc, widened by r0.
+    pub position: Option<f64>,
+}
+
+/// The default position bound: the box that holds every start and every
+/// agent's safe disc (not only the first agent's), widened by r0 [m].
+fn default_extent(scenario: &Scenario) -> f64 {
+    let system = &scenario.system;
+    let starts = scenario.initial.iter().map(|x| x.p.amax()).fold(0.0_f64, f64::max);
+    let discs = system
+        .agents
+        .iter()
+        .map(|a| match a.constraint {
+            Constraint::Disc { radius } => radius,
+            _ => 0.0,
+        })
+        .fold(0.0_f64, f64::max);
+    starts.max(discs) + system.params.r0
+}
+
 /// Runs the estimator over each agent class and neighbour kind.
 #[must_use]
-pub fn check(scenario: &Scenario, speed_bound: f64, budget: &SearchBudget) -> CheckReport {
+pub fn check(scenario: &Scenario, bounds: &Bounds, budget: &SearchBudget) -> CheckReport {
+    let speed_bound = bounds.speed;
     let system = &scenario.system;
     let dim = scenario.dim();
     let kappa = system.params.kappa;
@@ -83,18 +113,7 @@ pub fn check(scenario: &Scenario, speed_bound: f64, budget: &SearchBudget) -> Ch
             None => classes.push((i, 1)),
         }
     }
-    // One stated region for every class: the box that holds every start and
-    // every agent's safe disc (not only the first agent's), widened by r0.
-    let starts = scenario.initial.iter().map(|x| x.p.amax()).fold(0.0_f64, f64::max);
-    let discs = system
-        .agents
-        .iter()
-        .map(|a| match a.constraint {
-            Constraint::Disc { radius } => radius,
-            _ => 0.0,
-        })
-        .fold(0.0_f64, f64::max);
-    let extent = starts.max(discs) + system.params.r0;
+    let extent = bounds.position.unwrap_or_else(|| default_extent(scenario));
     let mut kinds =
         vec![("constraint only".to_string(), RegionNeighbor::None), ("agent".to_string(), RegionNeighbor::Agent)];
     for (k, o) in scenario.obstacles.iter().enumerate() {
@@ -127,8 +146,27 @@ pub fn check(scenario: &Scenario, speed_bound: f64, budget: &SearchBudget) -> Ch
         ticks: scenario.ticks(),
         kappa,
         speed_bound,
-        region: format!("agent and one neighbour in the boundary set, ‖q‖ ≤ {speed_bound} m/s, |p| ≤ {extent:.2} m"),
+        position_bound: extent,
+        region: format!("agent and one neighbour in the boundary set, ‖q‖ ≤ {speed_bound} m/s, ‖p_i‖ ≤ {extent:.2} m"),
         estimates,
         passes,
     }
+}
+
+/// The report for people: the region, one line per estimate, the verdict.
+#[must_use]
+pub fn text(r: &CheckReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
+    let _ = writeln!(s, "Assumption 1 (16) over: {}", r.region);
+    for e in &r.estimates {
+        let need =
+            e.required_kappa.map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
+        let verdict = if e.passes { "passes" } else { "FAILS" };
+        let _ = writeln!(s, "  agent {} (class of {}), {}: {need} → {verdict}", e.agent, e.class_size, e.neighbor);
+    }
+    let verdict = if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" };
+    let _ = writeln!(s, "κ = {}: {verdict}", r.kappa);
+    s
 }

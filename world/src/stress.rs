@@ -43,8 +43,8 @@ pub struct StressOptions {
     pub rt: bool,
     /// Progress bar on a terminal.
     pub progress: bool,
-    /// Directory of the `agent` binary (default: beside this executable).
-    pub exe_dir: Option<std::path::PathBuf>,
+    /// The children's program, run as `EXE agent …` (default: this executable).
+    pub exe: Option<std::path::PathBuf>,
 }
 
 /// p50/p90/p99/p99.9/max of every stage [µs].
@@ -290,8 +290,8 @@ pub fn stress(
     for (k, &delay_us) in o.delays_us.iter().enumerate() {
         before(k, delay_us);
         let mut m = MultiOptions::new(o.run.clone());
-        if let Some(d) = &o.exe_dir {
-            m.exe_dir.clone_from(d);
+        if let Some(d) = &o.exe {
+            m.exe.clone_from(d);
         }
         m.mode = Mode::Realtime;
         m.rate_hz = Some(o.rate_hz);
@@ -450,7 +450,7 @@ mod tests {
             floor_s: None,
             rt: false,
             progress: false,
-            exe_dir: None,
+            exe: None,
         };
         assert!(validate(&o).is_ok());
         assert_eq!(overrides(&o).dt, Some(0.001));

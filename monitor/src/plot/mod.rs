@@ -28,6 +28,9 @@ pub struct PlotOptions {
     /// Times (seconds) of the trajectory snapshots, one panel each.
     /// `None` selects 4 evenly spaced times including the first and last tick.
     pub snapshot_times: Option<Vec<f64>>,
+    /// Draw each agent's sensing circle of radius R in the trajectory panels
+    /// (default off: they clutter the panels).
+    pub r_circles: bool,
 }
 
 /// Everything that can go wrong while plotting a recording.

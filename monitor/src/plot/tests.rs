@@ -111,7 +111,7 @@ fn custom_snapshot_times() {
     let dir = Scratch::new("snap");
     let (csv, meta) = synthetic(2, false);
     let path = write(&dir, &csv, Some(&meta));
-    let opts = PlotOptions { snapshot_times: Some(vec![0.0, 1.0, 2.5, 4.0, 99.0, -1.0]) };
+    let opts = PlotOptions { snapshot_times: Some(vec![0.0, 1.0, 2.5, 4.0, 99.0, -1.0]), r_circles: true };
     assert_eq!(plot_recording(&path, &dir.0, &opts).unwrap().len(), 5);
 }
 

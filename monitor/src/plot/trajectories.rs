@@ -84,9 +84,12 @@ fn equal_scale(((x0, x1), (y0, y1)): Bbox, (w, h): (u32, u32)) -> Bbox {
 }
 
 /// Draws the figure title and a one-line key of the symbols.
-fn header(area: &Area<'_>, title: &str, m: &Meta) -> Res<()> {
+fn header(area: &Area<'_>, title: &str, m: &Meta, r_circles: bool) -> Res<()> {
     area.draw(&Text::new(title.to_string(), (20, 12), style::font(28)))?;
-    let mut key = format!("● agent now, line: its path;  faint circle: sensing radius R = {} m", m.big_r);
+    let mut key = "● agent now, line: its path".to_string();
+    if r_circles {
+        key += &format!(";  faint circle: sensing radius R = {} m", m.big_r);
+    }
     if !m.obstacles.is_empty() {
         key += &format!(";  grey disc: obstacle, radius r = {} m", m.r);
     }
@@ -116,7 +119,7 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
     let (top, body) = root.split_vertically(HEADER_H);
     let proj = if m.dim == 3 { ", x–y projection" } else { "" };
     let title = format!("Trajectories (scenario \"{}\"{proj})", m.scenario);
-    header(&top, &title, m)?;
+    header(&top, &title, m, input.options.r_circles)?;
     for (panel, &idx) in body.split_evenly((rows, cols)).iter().zip(&snaps) {
         let tm = frames[idx].t;
         let panel = panel.titled(&format!("t = {tm:.2} s"), style::font(24))?;
@@ -159,8 +162,10 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
         for &[i, j] in &m.edges {
             path(vec![now[i], now[j]], BLACK.mix(0.5).stroke_width(2), false)?;
         }
-        for (a, &p) in now.iter().enumerate() {
-            path(circle(p, m.big_r), style::agent_color(a).mix(0.3).stroke_width(1), false)?;
+        if input.options.r_circles {
+            for (a, &p) in now.iter().enumerate() {
+                path(circle(p, m.big_r), style::agent_color(a).mix(0.3).stroke_width(1), false)?;
+            }
         }
         for o in &m.obstacles {
             let p = o.at(tm);

@@ -1,5 +1,6 @@
-//! The processes a world launches: one `agent` per agent and, on request, a
-//! headless monitor. Whatever way the world exits, they are stopped: asked
+//! The processes a world launches: one agent per agent and, on request, a
+//! headless monitor, each as `EXE agent …` / `EXE monitor …` of one
+//! executable (the world's own). Whatever way the world exits, they are stopped: asked
 //! (SIGTERM), then killed after a grace period.
 
 use std::path::{Path, PathBuf};
@@ -14,7 +15,7 @@ pub const GRACE: Duration = Duration::from_millis(800);
 /// The launched processes.
 #[derive(Debug)]
 pub struct Children {
-    exe_dir: PathBuf,
+    exe: PathBuf,
     run: RunName,
     /// Agent processes by id (None once reaped).
     pub agents: Vec<Option<Child>>,
@@ -36,11 +37,11 @@ fn signal(child: &Child, sig: i32) {
 }
 
 impl Children {
-    /// No children yet; binaries are found in `exe_dir`.
+    /// No children yet; they are run as `exe agent …` and `exe monitor …`.
     #[must_use]
-    pub fn new(exe_dir: &Path, run: &RunName, n: usize, injections: Vec<Option<String>>) -> Self {
+    pub fn new(exe: &Path, run: &RunName, n: usize, injections: Vec<Option<String>>) -> Self {
         Self {
-            exe_dir: exe_dir.to_path_buf(),
+            exe: exe.to_path_buf(),
             run: run.clone(),
             agents: (0..n).map(|_| None).collect(),
             monitor: None,
@@ -55,9 +56,9 @@ impl Children {
     /// # Errors
     /// The binary cannot be started.
     pub fn spawn_agent(&mut self, i: usize) -> std::io::Result<()> {
-        let exe = self.exe_dir.join("agent");
-        let mut cmd = Command::new(&exe);
-        cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string());
+        let exe = &self.exe;
+        let mut cmd = Command::new(exe);
+        cmd.arg("agent").arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string());
         // A fault is committed once: a restarted agent is healthy.
         if let Some(f) = self.injections.get_mut(i).and_then(Option::take) {
             cmd.arg("--inject").arg(f);
@@ -86,9 +87,9 @@ impl Children {
     /// # Errors
     /// The binary cannot be started.
     pub fn spawn_monitor(&mut self, summary: Option<&Path>) -> std::io::Result<()> {
-        let exe = self.exe_dir.join("monitor");
-        let mut cmd = Command::new(&exe);
-        cmd.arg("--run-name").arg(self.run.as_str()).arg("--headless");
+        let exe = &self.exe;
+        let mut cmd = Command::new(exe);
+        cmd.arg("monitor").arg("--run-name").arg(self.run.as_str()).arg("--headless");
         if let Some(s) = summary {
             cmd.arg("--summary").arg(s);
         }

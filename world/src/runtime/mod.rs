@@ -60,8 +60,9 @@ pub struct MultiOptions {
     pub connect_timeout: Duration,
     /// Lockstep: waiting for one command before the agent is hung.
     pub agent_timeout: Duration,
-    /// Directory of the `agent` and `monitor` binaries.
-    pub exe_dir: PathBuf,
+    /// The program of the children, run as `EXE agent …` and `EXE monitor …`
+    /// (default: this executable, the `world` binary).
+    pub exe: PathBuf,
     /// Ticks of the raw iceoryx2 floor to run first (0: none).
     pub floor_ticks: u64,
     /// Agents log what they receive here (tests).
@@ -72,14 +73,11 @@ pub struct MultiOptions {
 }
 
 impl MultiOptions {
-    /// Defaults for a run of `run`: lockstep, safety on, binaries beside the
+    /// Defaults for a run of `run`: lockstep, safety on, children run by the
     /// current executable.
     #[must_use]
     pub fn new(run: RunName) -> Self {
-        let exe_dir = std::env::current_exe()
-            .ok()
-            .and_then(|p| p.parent().map(std::path::Path::to_path_buf))
-            .unwrap_or_else(|| PathBuf::from("."));
+        let exe = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("world"));
         Self {
             run,
             mode: Mode::Lockstep,
@@ -94,7 +92,7 @@ impl MultiOptions {
             agent_faults: Vec::new(),
             connect_timeout: CONNECT_TIMEOUT,
             agent_timeout: AGENT_TIMEOUT,
-            exe_dir,
+            exe,
             floor_ticks: 0,
             sensing_log_dir: None,
             rt: false,

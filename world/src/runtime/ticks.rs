@@ -179,7 +179,7 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
 
     let mut faults = o.agent_faults.clone();
     faults.resize(n, None);
-    let mut children = Children::new(&o.exe_dir, &o.run, n, faults);
+    let mut children = Children::new(&o.exe, &o.run, n, faults);
     children.sensing_log_dir.clone_from(&o.sensing_log_dir);
     let world_rt = o.rt.then(|| {
         let (world_cpus, agent_cpus) = rt::placement(&rt::available_cpus(), n);
