@@ -76,6 +76,9 @@ pub struct Snapshot<'a> {
 pub trait Display {
     /// Shows one tick (called for every tick; throttle inside).
     fn tick(&mut self, s: &Snapshot<'_>);
+    /// No world runs `run` yet: the monitor waits up to `wait` for one (said
+    /// once, at once).
+    fn waiting(&mut self, run: &str, wait: Duration);
     /// The user asked to detach (checked at least every [`POLL`]).
     fn wants_stop(&mut self) -> bool {
         false
@@ -130,6 +133,7 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     let config = o.run.config()?;
     let name = MONITOR_NODE.try_into().map_err(ipc("naming the node"))?;
     let node = create_node(&o.run, &config, &name).map_err(ipc("creating the node"))?;
+    let mut said_waiting = false;
     let (info, info_sub) = loop {
         if let Ok(s) = services::info(&node, &o.run, Access::Open) {
             let sub = s.subscriber_builder().create().map_err(ipc("subscribing to info"))?;
@@ -149,7 +153,11 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
         if start.elapsed() > o.wait {
             return Err(AttachError::NoWorld { run: o.run.to_string(), waited: start.elapsed().as_secs_f64() });
         }
-        if node.wait(Duration::from_millis(20)).is_err() {
+        if !said_waiting {
+            display.waiting(o.run.as_str(), o.wait);
+            said_waiting = true;
+        }
+        if node.wait(Duration::from_millis(20)).is_err() || display.wants_stop() {
             let s = Summary::empty("");
             display.finish(End::Interrupted, &s);
             return Ok((End::Interrupted, s));

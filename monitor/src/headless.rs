@@ -1,5 +1,10 @@
 //! The headless display (`monitor --headless`, and whenever stderr is not a
-//! terminal): one status line a second on stderr.
+//! terminal): one status line a second on stderr, and a final report.
+//!
+//! Figures marked "now" are this tick's; "min" figures are minima over the
+//! ticks this monitor has seen, counted from the first one ("since tick N":
+//! a monitor attached mid-run saw nothing before). Deadline misses are the
+//! world's own counts since the run began.
 
 use std::time::{Duration, Instant};
 
@@ -33,20 +38,38 @@ fn fmt(v: Option<f64>) -> String {
     v.map_or_else(|| "-".into(), |x| format!("{x:.4}"))
 }
 
+/// What a monitor says while no world runs its run.
+#[must_use]
+pub fn waiting_line(run: &str, wait: Duration) -> String {
+    format!(
+        "monitor: waiting for run {run:?} (up to {:.0} s; start it with `world run SCENARIO --run-name {run}`; Ctrl-C to stop)",
+        wait.as_secs_f64()
+    )
+}
+
+/// The first tick the figures count from.
+fn since(sum: &Summary) -> String {
+    sum.first_tick.map_or_else(|| "-".into(), |t| t.to_string())
+}
+
 /// One status line.
 #[must_use]
 pub fn status_line(s: &Snapshot<'_>) -> String {
     let sum = s.summary;
     format!(
-        "monitor: tick {} t={:.3} s | {:.0} ticks/s rt {:.0} µs | min d {} obst {} | ln H {} margin {} | {} safety / {} certificate violations, {} misses, {} faults",
+        "monitor: tick {} t={:.3} s | {:.0} ticks/s rt {:.0} µs | now: d {} ln H {} margin {} | min since tick {}: d {} obst {} margin {} (undefined at {} ticks) | {} safety / {} certificate violations | world: {} misses, {} faults",
         s.tick,
         s.t,
         s.rate_hz,
         s.round_trip_us,
-        fmt(sum.min_agent_distance),
-        fmt(sum.min_obstacle_distance),
+        fmt(Some(s.record.min_agent_distance.min(s.record.min_obstacle_distance)).filter(|d| d.is_finite())),
         fmt(s.record.ln_h),
         fmt(s.record.margin),
+        since(sum),
+        fmt(sum.min_agent_distance),
+        fmt(sum.min_obstacle_distance),
+        fmt(sum.min_certificate_margin),
+        sum.certificate_undefined_ticks,
         sum.safety_violations,
         sum.certificate_violations,
         sum.deadline_misses,
@@ -54,7 +77,40 @@ pub fn status_line(s: &Snapshot<'_>) -> String {
     )
 }
 
+/// The final report: how the attachment ended, the ticks the figures cover,
+/// the minima (and where the margin was undefined), the verdict.
+#[must_use]
+pub fn final_report(end: End, summary: &Summary) -> String {
+    let how = match end {
+        End::RunEnded => "the run ended",
+        End::WorldGone => "the world is gone (it died without ending the run)",
+        End::Interrupted => "interrupted",
+    };
+    let span = match (summary.first_tick, summary.last_tick) {
+        (Some(a), Some(b)) => format!("ticks {a}–{b}"),
+        _ => "no ticks".into(),
+    };
+    format!(
+        "monitor: {how}; figures over {span} ({} seen): min d agents {} obstacles {}, min c {}, min margin {} \
+         (over the ticks where H > 0; undefined at {} ticks); {} safety / {} certificate violations → {}\n\
+         monitor: deadline misses are the world's whole-run counts; stale and rejected commands are counted by the world only",
+        summary.ticks,
+        fmt(summary.min_agent_distance),
+        fmt(summary.min_obstacle_distance),
+        fmt(summary.min_c),
+        fmt(summary.min_certificate_margin),
+        summary.certificate_undefined_ticks,
+        summary.safety_violations,
+        summary.certificate_violations,
+        summary.verdict
+    )
+}
+
 impl Display for Headless {
+    fn waiting(&mut self, run: &str, wait: Duration) {
+        eprintln!("{}", waiting_line(run, wait));
+    }
+
     fn tick(&mut self, s: &Snapshot<'_>) {
         let now = Instant::now();
         let last = *self.last.get_or_insert(now);
@@ -65,14 +121,6 @@ impl Display for Headless {
     }
 
     fn finish(&mut self, end: End, summary: &Summary) {
-        let how = match end {
-            End::RunEnded => "the run ended",
-            End::WorldGone => "the world is gone (it died without ending the run)",
-            End::Interrupted => "interrupted",
-        };
-        eprintln!(
-            "monitor: {how}; saw {} ticks: {} safety / {} certificate violations → {}",
-            summary.ticks, summary.safety_violations, summary.certificate_violations, summary.verdict
-        );
+        eprintln!("{}", final_report(end, summary));
     }
 }

@@ -92,11 +92,15 @@ pub struct Summary {
     pub max_link_distance: Option<f64>,
     /// min c_i.
     pub min_c: Option<f64>,
-    /// min ln H (`null` if H ≤ 0 was seen).
+    /// min ln H over the ticks where H > 0 (see `certificate_undefined_ticks`).
     #[serde(rename = "min_ln_H")]
     pub min_ln_h: Option<f64>,
-    /// min of d(ln H)/dt + κN.
+    /// min of d(ln H)/dt + κN over the ticks where it is defined (H > 0).
     pub min_certificate_margin: Option<f64>,
+    /// Ticks where H ≤ 0 (outside the safe set): ln H and the margin are
+    /// undefined there, left out of both minima and counted here (each is
+    /// also a certificate violation).
+    pub certificate_undefined_ticks: u64,
     /// min of ln H(t+dt) − ln H(t) + κ N dt.
     pub min_discrete_margin: Option<f64>,
     /// Ticks × items with c_i ≤ 0, d_ij ≤ r, or d_ij ≥ R on E(0).
@@ -154,6 +158,7 @@ impl Summary {
             min_c: None,
             min_ln_h: None,
             min_certificate_margin: None,
+            certificate_undefined_ticks: 0,
             min_discrete_margin: None,
             safety_violations: 0,
             certificate_violations: 0,

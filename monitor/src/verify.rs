@@ -263,6 +263,7 @@ impl Verifier {
             }
             _ => {
                 self.summary.certificate_violations += 1;
+                self.summary.certificate_undefined_ticks += 1;
                 let (agents, what) = match cert.broken {
                     Some(FactorId::Individual { agent }) => (vec![agent], "h⁰".to_string()),
                     Some(FactorId::Collision { i, j }) => (vec![i, j], "z¹".to_string()),

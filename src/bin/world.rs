@@ -221,6 +221,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             floor_ticks,
         } => {
             let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents })?;
+            for p in summary.iter().chain(&record) {
+                create_parent(p)?;
+            }
             let options =
                 inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
             let (outcome, summ) = if in_process {
@@ -400,6 +403,15 @@ fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&
         eprintln!("runaway: agent {:?} at tick {} (t = {:.3} s): {}", r.agents, r.tick, r.t, r.detail);
     }
     Ok(outcome.into())
+}
+
+/// Creates the folder an output file goes to (`--summary runs/swap.json`).
+fn create_parent(file: &std::path::Path) -> anyhow::Result<()> {
+    match file.parent() {
+        Some(d) if !d.as_os_str().is_empty() => std::fs::create_dir_all(d)
+            .with_context(|| format!("creating the folder {} for {}", d.display(), file.display())),
+        _ => Ok(()),
+    }
 }
 
 /// `--inject I:FAULT` per agent.

@@ -110,7 +110,8 @@ fn finish(end: End, summary: &Summary, path: Option<&PathBuf>, printed_report: b
     let json = serde_json::to_string_pretty(summary).unwrap_or_default();
     match path {
         Some(p) => {
-            if let Err(e) = std::fs::write(p, &json) {
+            let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+            if let Err(e) = dir.map_or(Ok(()), std::fs::create_dir_all).and_then(|()| std::fs::write(p, &json)) {
                 eprintln!("monitor: error: writing the summary {}: {e}", p.display());
                 return ExitCode::from(1);
             }
