@@ -10,7 +10,7 @@ use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
 use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{AgentState, Vec3};
 use safeswarm_interfaces::messages::{RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, RunInfo, TruthKind, flags};
-use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence};
+use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence, remove_namespace};
 use safeswarm_interfaces::run_info::scenario_of;
 use safeswarm_interfaces::services::{self, Access};
 use safeswarm_interfaces::{RunName, Scenario};
@@ -151,6 +151,7 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
             }
         }
         if start.elapsed() > o.wait {
+            leave_unused_namespace(&o.run, &config, node);
             return Err(AttachError::NoWorld { run: o.run.to_string(), waited: start.elapsed().as_secs_f64() });
         }
         if !said_waiting {
@@ -158,6 +159,7 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
             said_waiting = true;
         }
         if node.wait(Duration::from_millis(20)).is_err() || display.wants_stop() {
+            leave_unused_namespace(&o.run, &config, node);
             let s = Summary::empty("");
             display.finish(End::Interrupted, &s);
             return Ok((End::Interrupted, s));
@@ -313,6 +315,16 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     summary.lost_samples = lost;
     display.finish(end, &summary);
     Ok((end, summary))
+}
+
+/// A monitor that leaves before any world came: its node was the namespace's
+/// only user, so the files it created go with it (when another process of
+/// the run is alive, they stay; a world removes what is left at its end).
+fn leave_unused_namespace(run: &RunName, config: &iceoryx2::config::Config, node: iceoryx2::node::Node<ipc::Service>) {
+    drop(node);
+    if presence(config, "").others_alive.is_empty() {
+        remove_namespace(run);
+    }
 }
 
 /// Samples per second over the last second.

@@ -386,7 +386,7 @@ fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&
     }
     let f = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
     eprintln!(
-        "{}: {} ticks, {:.2} s wall; min d agents {} obstacles {}; min c {}; min margin {}; max ‖u‖ {}; {} safety / {} certificate violations → {}",
+        "{}: {} ticks, {:.2} s wall; min d agents {} obstacles {}; min c {}; min margin {} (where H > 0; undefined at {} ticks); max ‖u‖ {}; {} safety / {} certificate violations → {}",
         summary.scenario,
         summary.ticks,
         summary.wall_time,
@@ -394,6 +394,7 @@ fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&
         f(summary.min_obstacle_distance),
         f(summary.min_c),
         f(summary.min_certificate_margin),
+        summary.certificate_undefined_ticks,
         f(summary.max_control_norm),
         summary.safety_violations,
         summary.certificate_violations,

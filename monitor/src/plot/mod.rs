@@ -45,6 +45,15 @@ pub enum PlotError {
         #[source]
         source: std::io::Error,
     },
+    /// The recording's sidecar is missing: the CSV exists but was not
+    /// written by `--record` (which writes both), or the sidecar was moved.
+    #[error("{}: no sidecar {} beside it (`world run --record FILE.csv` writes both)", csv.display(), meta.display())]
+    NoMeta {
+        /// The CSV the user named.
+        csv: PathBuf,
+        /// The sidecar looked for.
+        meta: PathBuf,
+    },
     /// The CSV is malformed (missing column, unparsable number, bad agent id, ...).
     #[error("{}:{line}: {message}", path.display())]
     Csv {
@@ -104,7 +113,13 @@ fn meta_path(csv: &Path) -> PathBuf {
 /// `certificate.png` into `out_dir` (created if missing) and returns their
 /// paths in that order.
 pub fn plot_recording(csv: &Path, out_dir: &Path, options: &PlotOptions) -> Result<Vec<PathBuf>, PlotError> {
+    // The CSV the user named is checked first: a missing recording is
+    // reported as such, not as its missing sidecar.
+    std::fs::File::open(csv).map_err(|source| PlotError::Io { path: csv.to_path_buf(), source })?;
     let meta_file = meta_path(csv);
+    if !meta_file.exists() {
+        return Err(PlotError::NoMeta { csv: csv.to_path_buf(), meta: meta_file });
+    }
     let meta = Meta::load(&meta_file)?;
     let rec = Recording::load(csv, meta.n_agents)?;
     if rec.dim != meta.dim {

@@ -133,8 +133,16 @@ fn missing_meta_names_path() {
     let (csv, _) = synthetic(2, false);
     let path = write(&dir, &csv, None);
     let err = plot_recording(&path, &dir.0, &PlotOptions::default()).unwrap_err();
-    assert!(matches!(err, PlotError::Io { .. } | PlotError::Meta { .. }), "{err:?}");
-    assert!(err.to_string().contains("run.csv.meta.json"), "{err}");
+    assert!(matches!(err, PlotError::NoMeta { .. }), "{err:?}");
+    assert!(err.to_string().contains("run.csv: no sidecar") && err.to_string().contains("run.csv.meta.json"), "{err}");
+}
+
+#[test]
+fn a_missing_csv_is_named_not_its_sidecar() {
+    let dir = Scratch::new("nocsv");
+    let err = plot_recording(&dir.0.join("nope.csv"), &dir.0, &PlotOptions::default()).unwrap_err();
+    assert!(matches!(&err, PlotError::Io { path, .. } if path.ends_with("nope.csv")), "{err:?}");
+    assert!(!err.to_string().contains("meta.json"), "{err}");
 }
 
 #[test]
