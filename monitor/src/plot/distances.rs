@@ -1,12 +1,11 @@
 //! `distances.png`: d_ij(t) for agent–agent and agent–obstacle pairs (Figs. 1, 3).
 
-use std::path::Path;
-
 use plotters::prelude::*;
 
 use super::series::{MAX_POINTS, decimate, dist, finite_range, padded};
 use super::style::{self, Entry, Mark, SIZE};
 use super::time_charts::time_range;
+use super::typeset::Canvas;
 use super::{DrawResult, Input};
 
 /// The partner of agent `i` in a distance pair.
@@ -36,7 +35,7 @@ fn label(&(i, other): &(usize, Other)) -> String {
 }
 
 /// Draws the distance figure.
-pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
+pub(crate) fn draw<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
     let (meta, frames) = (input.meta, &input.rec.frames);
     let t = input.rec.times();
     let pairs = pairs(input);
@@ -65,13 +64,13 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
     let y = padded(finite_range([0.0, top]).unwrap_or((0.0, 1.0)));
     let title = match min {
         Some((v, p, tm)) => format!(
-            "Distances d_ij(t){}: min {v:.4} m ({}, t = {tm:.2} s)",
+            "Distances d_{{ij}}(t){}: min {v:.4} m ({}, t = {tm:.2} s)",
             if linked { " on E(0)" } else { "" },
             label(&pairs[p])
         ),
-        None => "Distances d_ij(t): no pairs".into(),
+        None => "Distances d_{ij}(t): no pairs".into(),
     };
-    let root = BitMapBackend::new(file, SIZE).into_drawing_area();
+    let root = canvas.open(SIZE).into_drawing_area();
     let (main, legend) = style::with_legend(&root)?;
     let mut chart = style::chart(&main, &title, time_range(&t), y, "t [s]", "distance [m]")?;
     let per_pair = linked && pairs.len() <= 12;

@@ -3,8 +3,10 @@
 //! multi-agent systems" (Automatica).
 //!
 //! [`plot_recording`] reads a recording CSV and its `<csv>.meta.json` sidecar
-//! and writes five PNG files: constraint values `c_i(t)`, distances `d_ij(t)`,
-//! trajectory snapshots, control norms `‖u_i(t)‖` and the certificate `ln H`.
+//! and writes five figures, each as PNG and SVG: constraint values `c_i(t)`,
+//! distances `d_ij(t)`, trajectory snapshots, control norms `‖u_i(t)‖` and the
+//! certificate `ln H`. Subscripts are typeset as subscripts (`_{…}` in the
+//! labels).
 
 mod distances;
 mod meta;
@@ -13,6 +15,7 @@ mod series;
 mod style;
 mod time_charts;
 mod trajectories;
+mod typeset;
 
 #[cfg(test)]
 mod tests;
@@ -78,10 +81,10 @@ pub enum PlotError {
         /// The CSV file.
         path: PathBuf,
     },
-    /// Drawing or encoding a PNG failed.
+    /// Drawing or encoding a figure failed.
     #[error("cannot draw {}: {message}", file.display())]
     Draw {
-        /// The PNG being written.
+        /// The figure being written.
         file: PathBuf,
         /// The backend's message.
         message: String,
@@ -91,8 +94,41 @@ pub enum PlotError {
 /// Result type of the internal drawing functions.
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
-/// Signature of one figure's drawing function.
-type DrawFn = fn(&Input, &Path) -> DrawResult;
+/// The five figures.
+#[derive(Debug, Clone, Copy)]
+enum Figure {
+    Constraints,
+    Distances,
+    Trajectories,
+    ControlNorm,
+    Certificate,
+}
+
+impl Figure {
+    const ALL: [Figure; 5] =
+        [Figure::Constraints, Figure::Distances, Figure::Trajectories, Figure::ControlNorm, Figure::Certificate];
+
+    /// The file name without extension.
+    fn name(self) -> &'static str {
+        match self {
+            Figure::Constraints => "constraints",
+            Figure::Distances => "distances",
+            Figure::Trajectories => "trajectories",
+            Figure::ControlNorm => "control_norm",
+            Figure::Certificate => "certificate",
+        }
+    }
+
+    fn draw<C: typeset::Canvas>(self, input: &Input, canvas: &C) -> DrawResult {
+        match self {
+            Figure::Constraints => time_charts::constraints(input, canvas),
+            Figure::Distances => distances::draw(input, canvas),
+            Figure::Trajectories => trajectories::draw(input, canvas),
+            Figure::ControlNorm => time_charts::control_norm(input, canvas),
+            Figure::Certificate => time_charts::certificate(input, canvas),
+        }
+    }
+}
 
 /// Everything a chart needs: the recording, its metadata and the options.
 struct Input<'a> {
@@ -108,10 +144,10 @@ fn meta_path(csv: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Reads `csv` and its sidecar `<csv>.meta.json`, writes `constraints.png`,
-/// `distances.png`, `trajectories.png`, `control_norm.png` and
-/// `certificate.png` into `out_dir` (created if missing) and returns their
-/// paths in that order.
+/// Reads `csv` and its sidecar `<csv>.meta.json`, writes `constraints`,
+/// `distances`, `trajectories`, `control_norm` and `certificate`, each as
+/// `.png` and `.svg`, into `out_dir` (created if missing) and returns their
+/// paths in that order (PNG before SVG).
 pub fn plot_recording(csv: &Path, out_dir: &Path, options: &PlotOptions) -> Result<Vec<PathBuf>, PlotError> {
     // The CSV the user named is checked first: a missing recording is
     // reported as such, not as its missing sidecar.
@@ -131,18 +167,15 @@ pub fn plot_recording(csv: &Path, out_dir: &Path, options: &PlotOptions) -> Resu
     std::fs::create_dir_all(out_dir).map_err(|source| PlotError::Io { path: out_dir.to_path_buf(), source })?;
     style::register_font().map_err(|message| PlotError::Draw { file: out_dir.to_path_buf(), message })?;
     let input = Input { rec: &rec, meta: &meta, options };
-    let charts: [(&str, DrawFn); 5] = [
-        ("constraints.png", time_charts::constraints),
-        ("distances.png", distances::draw),
-        ("trajectories.png", trajectories::draw),
-        ("control_norm.png", time_charts::control_norm),
-        ("certificate.png", time_charts::certificate),
-    ];
-    let mut written = Vec::with_capacity(charts.len());
-    for (name, draw) in charts {
-        let file = out_dir.join(name);
-        draw(&input, &file).map_err(|e| PlotError::Draw { file: file.clone(), message: e.to_string() })?;
-        written.push(file);
+    let mut written = Vec::with_capacity(2 * Figure::ALL.len());
+    for fig in Figure::ALL {
+        let png = out_dir.join(format!("{}.png", fig.name()));
+        let svg = out_dir.join(format!("{}.svg", fig.name()));
+        fig.draw(&input, &typeset::Png(&png))
+            .map_err(|e| PlotError::Draw { file: png.clone(), message: e.to_string() })?;
+        fig.draw(&input, &typeset::Svg(&svg))
+            .map_err(|e| PlotError::Draw { file: svg.clone(), message: e.to_string() })?;
+        written.extend([png, svg]);
     }
     Ok(written)
 }

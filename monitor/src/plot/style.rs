@@ -9,15 +9,19 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 /// DejaVu Sans, embedded so text renders without system fonts.
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+pub(crate) static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 /// Default figure size in pixels.
 pub(crate) const SIZE: (u32, u32) = (1200, 800);
 /// Width of the legend column on the right of a figure.
 pub(crate) const LEGEND_W: u32 = 230;
 
-pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
-pub(crate) type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+/// A backend whose errors can be boxed.
+pub(crate) trait Backend: DrawingBackend<ErrorType: 'static> {}
+impl<DB: DrawingBackend<ErrorType: 'static>> Backend for DB {}
+
+pub(crate) type Area<DB> = DrawingArea<DB, Shift>;
+pub(crate) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 pub(crate) type Res<T> = Result<T, Box<dyn Error>>;
 
 /// Registers the embedded font as "sans-serif" (once per process).
@@ -60,21 +64,21 @@ pub(crate) fn agent_color(i: usize) -> RGBColor {
 }
 
 /// Fills `root` white and splits it into (plot area, legend column).
-pub(crate) fn with_legend<'a>(root: &Area<'a>) -> Res<(Area<'a>, Area<'a>)> {
+pub(crate) fn with_legend<DB: Backend>(root: &Area<DB>) -> Res<(Area<DB>, Area<DB>)> {
     root.fill(&WHITE)?;
     let (w, _) = root.dim_in_pixel();
     Ok(root.split_horizontally(w.saturating_sub(LEGEND_W)))
 }
 
 /// A Cartesian chart with caption, labelled axes and a light grid.
-pub(crate) fn chart<'a, 'b>(
-    area: &'a Area<'b>,
+pub(crate) fn chart<'a, DB: Backend>(
+    area: &'a Area<DB>,
     title: &str,
     x: (f64, f64),
     y: (f64, f64),
     x_desc: &str,
     y_desc: &str,
-) -> Res<Chart<'a, 'b>> {
+) -> Res<Chart<'a, DB>> {
     let mut chart = ChartBuilder::on(area)
         .caption(title, font(26))
         .margin(18)
@@ -86,7 +90,7 @@ pub(crate) fn chart<'a, 'b>(
 }
 
 /// Draws the axes with labels, compact tick text and a light grid.
-pub(crate) fn mesh(chart: &mut Chart<'_, '_>, x_desc: &str, y_desc: &str) -> Res<()> {
+pub(crate) fn mesh<DB: Backend>(chart: &mut Chart<'_, DB>, x_desc: &str, y_desc: &str) -> Res<()> {
     chart
         .configure_mesh()
         .x_desc(x_desc)
@@ -115,7 +119,11 @@ pub(crate) fn tick_label(v: f64) -> String {
 }
 
 /// Draws curve segments, clamping y into the chart's range.
-pub(crate) fn draw_curve(chart: &mut Chart<'_, '_>, segments: &[Vec<(f64, f64)>], style: ShapeStyle) -> Res<()> {
+pub(crate) fn draw_curve<DB: Backend>(
+    chart: &mut Chart<'_, DB>,
+    segments: &[Vec<(f64, f64)>],
+    style: ShapeStyle,
+) -> Res<()> {
     let y = chart.y_range();
     for seg in segments {
         let pts: Vec<_> = seg.iter().map(|&(t, v)| (t, v.clamp(y.start, y.end))).collect();
@@ -126,7 +134,7 @@ pub(crate) fn draw_curve(chart: &mut Chart<'_, '_>, segments: &[Vec<(f64, f64)>]
 
 /// Draws a polyline. Lines wider than 1 px are drawn as separate pixel-distinct
 /// segments: plotters' mitred joins blow up at spikes and repeated points.
-pub(crate) fn polyline(chart: &mut Chart<'_, '_>, pts: &[(f64, f64)], style: ShapeStyle) -> Res<()> {
+pub(crate) fn polyline<DB: Backend>(chart: &mut Chart<'_, DB>, pts: &[(f64, f64)], style: ShapeStyle) -> Res<()> {
     if style.stroke_width <= 1 {
         chart.draw_series(LineSeries::new(pts.iter().copied(), style))?;
         return Ok(());
@@ -145,7 +153,7 @@ pub(crate) fn polyline(chart: &mut Chart<'_, '_>, pts: &[(f64, f64)], style: Sha
 }
 
 /// Dashed horizontal line at `y` across the chart.
-pub(crate) fn hline(chart: &mut Chart<'_, '_>, y: f64, style: ShapeStyle) -> Res<()> {
+pub(crate) fn hline<DB: Backend>(chart: &mut Chart<'_, DB>, y: f64, style: ShapeStyle) -> Res<()> {
     let x = chart.x_range();
     chart.draw_series(DashedLineSeries::new([(x.start, y), (x.end, y)], 12, 7, style))?;
     Ok(())
@@ -173,7 +181,7 @@ impl Entry {
 }
 
 /// Draws `entries` as a column in `area` (rows beyond the height are elided).
-pub(crate) fn side_legend(area: &Area<'_>, entries: &[Entry]) -> Res<()> {
+pub(crate) fn side_legend<DB: Backend>(area: &Area<DB>, entries: &[Entry]) -> Res<()> {
     let (_, h) = area.dim_in_pixel();
     let row = 28;
     let max_rows = ((h as i32 - 80) / row).max(1) as usize;

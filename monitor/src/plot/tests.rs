@@ -88,12 +88,23 @@ fn check_outputs(dim: usize, flock: bool) {
     let out = dir.0.join("plots");
     let files = plot_recording(&path, &out, &PlotOptions::default()).unwrap();
     let names: Vec<_> = files.iter().map(|f| f.file_name().unwrap().to_str().unwrap()).collect();
-    assert_eq!(names, ["constraints.png", "distances.png", "trajectories.png", "control_norm.png", "certificate.png"]);
+    let figures = ["constraints", "distances", "trajectories", "control_norm", "certificate"];
+    let expected: Vec<String> = figures.iter().flat_map(|f| [format!("{f}.png"), format!("{f}.svg")]).collect();
+    assert_eq!(names, expected);
     for f in &files {
         let bytes = std::fs::read(f).unwrap();
-        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "{f:?} is not a PNG");
         assert!(bytes.len() > 10_000, "{f:?} is only {} bytes", bytes.len());
+        if f.extension().is_some_and(|e| e == "png") {
+            assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "{f:?} is not a PNG");
+        } else {
+            let text = String::from_utf8(bytes).expect("SVG is text");
+            assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"), "{f:?} is not an SVG");
+            assert!(!text.contains("_{"), "{f:?}: subscript markup left in the text");
+        }
     }
+    let constraints = std::fs::read_to_string(out.join("constraints.svg")).unwrap();
+    assert!(constraints.contains(">\nConstraint c\n</text>"), "the title's c and its subscript are separate runs");
+    assert!(constraints.contains(">\ni\n</text>"), "the subscript i is its own, smaller text");
 }
 
 #[test]
@@ -112,7 +123,7 @@ fn custom_snapshot_times() {
     let (csv, meta) = synthetic(2, false);
     let path = write(&dir, &csv, Some(&meta));
     let opts = PlotOptions { snapshot_times: Some(vec![0.0, 1.0, 2.5, 4.0, 99.0, -1.0]), r_circles: true };
-    assert_eq!(plot_recording(&path, &dir.0, &opts).unwrap().len(), 5);
+    assert_eq!(plot_recording(&path, &dir.0, &opts).unwrap().len(), 10);
 }
 
 #[test]

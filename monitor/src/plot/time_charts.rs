@@ -1,12 +1,11 @@
 //! Time-series figures: c_i(t), ‖u_i(t)‖ and the ln H certificate.
 
-use std::path::Path;
-
 use plotters::prelude::*;
 
 use super::recording::Frame;
 use super::series::{MAX_POINTS, decimate, finite_range, padded, robust_range};
 use super::style::{self, Entry, Mark, SIZE};
+use super::typeset::Canvas;
 use super::{DrawResult, Input};
 
 /// Time axis range of the recording.
@@ -35,9 +34,9 @@ fn extreme(
 }
 
 /// One curve per agent of `value`, with an optional dashed line at 0.
-fn per_agent(
+fn per_agent<C: Canvas>(
     input: &Input,
-    file: &Path,
+    canvas: &C,
     title: &str,
     y_desc: &str,
     value: fn(&Frame, usize) -> f64,
@@ -49,7 +48,7 @@ fn per_agent(
     let all = frames.iter().flat_map(|f| (0..n).map(move |a| value(f, a)));
     let zero = zero_line.then_some(0.0);
     let y = padded(finite_range(all.chain(zero)).unwrap_or((0.0, 1.0)));
-    let root = BitMapBackend::new(file, SIZE).into_drawing_area();
+    let root = canvas.open(SIZE).into_drawing_area();
     let (main, legend) = style::with_legend(&root)?;
     let mut chart = style::chart(&main, title, time_range(&t), y, "t [s]", y_desc)?;
     let mut entries = Vec::new();
@@ -71,35 +70,35 @@ fn per_agent(
 }
 
 /// `constraints.png`: c_i(t) of every agent with a line at 0 (Fig. 1/3 left).
-pub(crate) fn constraints(input: &Input, file: &Path) -> DrawResult {
+pub(crate) fn constraints<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
     let value: fn(&Frame, usize) -> f64 = |f, a| f.c[a];
     let n = input.meta.n_agents;
     let title = match extreme(&input.rec.frames, n, value, |v, b| v < b) {
-        Some((v, a, t)) => format!("Constraint c_i(t): min {v:.4} (agent {a}, t = {t:.2} s)"),
-        None => "Constraint c_i(t): no finite values".into(),
+        Some((v, a, t)) => format!("Constraint c_{{i}}(t): min {v:.4} (agent {a}, t = {t:.2} s)"),
+        None => "Constraint c_{i}(t): no finite values".into(),
     };
-    per_agent(input, file, &title, "c_i(t)  [m²]", value, true)
+    per_agent(input, canvas, &title, "c_{i}(t)  [m²]", value, true)
 }
 
 /// `control_norm.png`: ‖u_i(t)‖ of every agent (Fig. 5).
-pub(crate) fn control_norm(input: &Input, file: &Path) -> DrawResult {
+pub(crate) fn control_norm<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
     let value: fn(&Frame, usize) -> f64 = |f, a| f.u_norm[a];
     let n = input.meta.n_agents;
     let title = match extreme(&input.rec.frames, n, value, |v, b| v > b) {
         Some((v, a, t)) => {
-            format!("Control norm ‖u_i(t)‖: max {v:.3} m/s² (agent {a}, t = {t:.2} s)")
+            format!("Control norm ‖u_{{i}}(t)‖: max {v:.3} m/s² (agent {a}, t = {t:.2} s)")
         }
-        None => "Control norm ‖u_i(t)‖: no finite values".into(),
+        None => "Control norm ‖u_{i}(t)‖: no finite values".into(),
     };
-    per_agent(input, file, &title, "‖u_i(t)‖  [m/s²]", value, false)
+    per_agent(input, canvas, &title, "‖u_{i}(t)‖  [m/s²]", value, false)
 }
 
 /// `certificate.png`: ln H(t) above the margin d(ln H)/dt + κN (with 0 line).
-pub(crate) fn certificate(input: &Input, file: &Path) -> DrawResult {
+pub(crate) fn certificate<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
     let frames = &input.rec.frames;
     let t = input.rec.times();
     let tr = time_range(&t);
-    let root = BitMapBackend::new(file, (SIZE.0, SIZE.1 * 5 / 4)).into_drawing_area();
+    let root = canvas.open((SIZE.0, SIZE.1 * 5 / 4)).into_drawing_area();
     let (main, legend) = style::with_legend(&root)?;
     let panels = main.split_evenly((2, 1));
     let (q_lo, q_hi) = (0.5, 99.5);
@@ -129,12 +128,10 @@ pub(crate) fn certificate(input: &Input, file: &Path) -> DrawResult {
     let orange = style::agent_color(1);
     style::draw_curve(&mut chart, &decimate(&t, |i| margin[i], MAX_POINTS), orange.stroke_width(2))?;
 
-    let entries = [
-        Entry::new("ln H", blue, Mark::Line),
-        Entry::new("margin", orange, Mark::Line),
-        Entry::new("0", BLACK, Mark::Dashed),
-    ];
-    style::side_legend(&legend, &entries)?;
+    // Each panel's legend beside it: ln H above, the margin and its 0 below.
+    let keys = legend.split_evenly((2, 1));
+    style::side_legend(&keys[0], &[Entry::new("ln H", blue, Mark::Line)])?;
+    style::side_legend(&keys[1], &[Entry::new("margin", orange, Mark::Line), Entry::new("0", BLACK, Mark::Dashed)])?;
     root.present()?;
     Ok(())
 }

@@ -1,12 +1,11 @@
 //! `trajectories.png`: x–y snapshots of all agents (Figs. 2, 4).
 
-use std::path::Path;
-
 use plotters::prelude::*;
 
 use super::meta::Meta;
 use super::series::{MAX_POINTS, finite_range, padded, stride_indices};
 use super::style::{self, Area, Res};
+use super::typeset::Canvas;
 use super::{DrawResult, Input};
 
 type Pt = (f64, f64);
@@ -84,7 +83,7 @@ fn equal_scale(((x0, x1), (y0, y1)): Bbox, (w, h): (u32, u32)) -> Bbox {
 }
 
 /// Draws the figure title and a one-line key of the symbols.
-fn header(area: &Area<'_>, title: &str, m: &Meta, r_circles: bool) -> Res<()> {
+fn header<DB: style::Backend>(area: &Area<DB>, title: &str, m: &Meta, r_circles: bool) -> Res<()> {
     area.draw(&Text::new(title.to_string(), (20, 12), style::font(28)))?;
     let mut key = "● agent now, line: its path".to_string();
     if r_circles {
@@ -104,7 +103,7 @@ fn header(area: &Area<'_>, title: &str, m: &Meta, r_circles: bool) -> Res<()> {
 }
 
 /// Draws the trajectory figure.
-pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
+pub(crate) fn draw<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
     let (m, frames) = (input.meta, &input.rec.frames);
     let t = input.rec.times();
     let snaps = snapshots(input, &t);
@@ -114,7 +113,7 @@ pub(crate) fn draw(input: &Input, file: &Path) -> DrawResult {
     let aspect = ((bbox.1.1 - bbox.1.0) / (bbox.0.1 - bbox.0.0)).clamp(0.5, 1.3);
     let panel_h = (f64::from(PANEL_W - 100) * aspect) as u32 + 110;
     let size = (PANEL_W * cols as u32, HEADER_H + panel_h * rows as u32);
-    let root = BitMapBackend::new(file, size).into_drawing_area();
+    let root = canvas.open(size).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(HEADER_H);
     let proj = if m.dim == 3 { ", x–y projection" } else { "" };
