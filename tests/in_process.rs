@@ -179,8 +179,9 @@ fn eval_reports_every_agent_at_one_instant() {
 fn check_estimates_kappa_with_a_witness() {
     let out =
         world().args(["check", scenario("swap.toml").to_str().unwrap_or_default(), "--json"]).output().expect("runs");
-    assert_eq!(out.status.code(), Some(0));
     let v: Value = serde_json::from_slice(&out.stdout).expect("json");
+    // κ = 8 fails near the disc edge of the default region: exit 3.
+    assert_eq!((out.status.code(), v["passes"].as_bool()), (Some(3), Some(false)));
     let rows = v["estimates"].as_array().expect("estimates");
     let agent = rows.iter().find(|r| r["neighbor"] == "agent").expect("agent row");
     assert!(agent["required_kappa"].as_f64().is_some_and(|k| k > 0.0));
