@@ -1,6 +1,9 @@
-//! The command lines of the `agent` and `monitor` programs, shared by their
-//! thin binaries and by `world`, which runs its own children with them
-//! (`world agent …`, `world monitor …`): a run needs only the `world`
-//! executable, wherever cargo put it.
+//! The `agent` and `monitor` programs as modules (their binaries' own
+//! files), so that `world` can run its children as itself: the world
+//! executable started under the name `agent` or `monitor` (argv[0]) is that
+//! program, and a run needs no other binary, wherever cargo put it.
 
-pub mod cli;
+#[path = "bin/agent.rs"]
+pub mod agent;
+#[path = "bin/monitor.rs"]
+pub mod monitor;

@@ -10,7 +10,7 @@ use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
 use iceoryx2::waitset::WaitSetRunResult;
 use safeswarm_control::{AgentState, Vec3};
 use safeswarm_interfaces::messages::{RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, RunInfo, TruthKind, flags};
-use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence, remove_namespace};
+use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence};
 use safeswarm_interfaces::run_info::scenario_of;
 use safeswarm_interfaces::services::{self, Access};
 use safeswarm_interfaces::{RunName, Scenario};
@@ -129,11 +129,11 @@ fn ipc<E: std::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> AttachError 
 /// No world appears in time, the scenario cannot be rebuilt, or iceoryx2 fails.
 #[allow(clippy::too_many_lines)]
 pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
+    let mut said_waiting = false;
     let start = Instant::now();
     let config = o.run.config()?;
     let name = MONITOR_NODE.try_into().map_err(ipc("naming the node"))?;
     let node = create_node(&o.run, &config, &name).map_err(ipc("creating the node"))?;
-    let mut said_waiting = false;
     let (info, info_sub) = loop {
         if let Ok(s) = services::info(&node, &o.run, Access::Open) {
             let sub = s.subscriber_builder().create().map_err(ipc("subscribing to info"))?;
@@ -150,16 +150,22 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
                 break (i, sub);
             }
         }
-        if start.elapsed() > o.wait {
-            leave_unused_namespace(&o.run, &config, node);
-            return Err(AttachError::NoWorld { run: o.run.to_string(), waited: start.elapsed().as_secs_f64() });
-        }
         if !said_waiting {
             display.waiting(o.run.as_str(), o.wait);
             said_waiting = true;
         }
-        if node.wait(Duration::from_millis(20)).is_err() || display.wants_stop() {
+        // A live view in raw mode gets Ctrl-C as a key, not as a signal.
+        if display.wants_stop() {
             leave_unused_namespace(&o.run, &config, node);
+            let s = Summary::empty("");
+            display.finish(End::Interrupted, &s);
+            return Ok((End::Interrupted, s));
+        }
+        if start.elapsed() > o.wait {
+            leave_unused_namespace(&o.run, &config, node);
+            return Err(AttachError::NoWorld { run: o.run.to_string(), waited: start.elapsed().as_secs_f64() });
+        }
+        if node.wait(Duration::from_millis(20)).is_err() {
             let s = Summary::empty("");
             display.finish(End::Interrupted, &s);
             return Ok((End::Interrupted, s));
@@ -323,7 +329,7 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
 fn leave_unused_namespace(run: &RunName, config: &iceoryx2::config::Config, node: iceoryx2::node::Node<ipc::Service>) {
     drop(node);
     if presence(config, "").others_alive.is_empty() {
-        remove_namespace(run);
+        safeswarm_interfaces::naming::remove_namespace(run);
     }
 }
 

@@ -1,6 +1,6 @@
-//! `world`: runs, checks and evaluates scenarios. It is also the program of
-//! the processes it launches (`world agent …`, `world monitor …`, hidden), so
-//! a run needs no other binary, wherever cargo put it.
+//! `world`: runs, checks and evaluates scenarios (SPEC §6). Started under
+//! the name `agent` or `monitor` it is that program: a run launches its
+//! children as this executable, so it needs no other binary.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -163,21 +163,16 @@ enum Command {
         #[arg(long)]
         state: PathBuf,
     },
-    /// One agent of a run (what `world run` launches; same as the `agent` binary).
-    #[command(hide = true)]
-    Agent(safeswarm::cli::agent::Args),
-    /// A monitor (what `world run --monitor` launches; same as the `monitor` binary).
-    #[command(hide = true)]
-    Monitor(safeswarm::cli::monitor::Args),
 }
 
 fn main() -> ExitCode {
+    match std::env::args_os().next().as_deref().map(std::path::Path::new).and_then(std::path::Path::file_name) {
+        Some(n) if n == "agent" => return safeswarm::agent::main(),
+        Some(n) if n == "monitor" => return safeswarm::monitor::main(),
+        _ => {}
+    }
+
     let cli = Cli::parse();
-    let cli = match cli.command {
-        Command::Agent(a) => return safeswarm::cli::agent::main(a),
-        Command::Monitor(m) => return safeswarm::cli::monitor::main(m),
-        _ => cli,
-    };
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
@@ -339,7 +334,42 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Ok(report.outcome().into())
         }
         Command::Check { scenario, speed_bound, position_bound, json } => {
-            check_command(&scenario, speed_bound, position_bound, json)
+            if !(speed_bound > 0.0 && speed_bound.is_finite()) {
+                return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
+            }
+            if let Some(p) = position_bound
+                && !(p > 0.0 && p.is_finite())
+            {
+                return Err(UsageError(format!("--position-bound must be finite and > 0 (got {p})")).into());
+            }
+            let sc = Scenario::load(&scenario)?;
+            let bounds = check::Bounds { speed: speed_bound, position: position_bound };
+            let r = check::check(&sc, &bounds, &SearchBudget::default());
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
+                println!("Assumption 1 (16) over: {}", r.region);
+                for e in &r.estimates {
+                    let need = e
+                        .required_kappa
+                        .map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
+                    println!(
+                        "  agent {} (class of {}), {}: {} → {}",
+                        e.agent,
+                        e.class_size,
+                        e.neighbor,
+                        need,
+                        if e.passes { "passes" } else { "FAILS" }
+                    );
+                }
+                println!(
+                    "κ = {}: {}",
+                    r.kappa,
+                    if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" }
+                );
+            }
+            Ok(if r.passes { ExitCode::SUCCESS } else { Outcome::Violated.into() })
         }
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
@@ -348,34 +378,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             println!("{}", serde_json::to_string_pretty(&e)?);
             Ok(ExitCode::SUCCESS)
         }
-        Command::Agent(_) | Command::Monitor(_) => unreachable!("dispatched in main"),
     }
-}
-
-/// `world check`: exit 0 when every estimate passes, 3 when one fails.
-fn check_command(
-    scenario: &std::path::Path,
-    speed_bound: f64,
-    position_bound: Option<f64>,
-    json: bool,
-) -> anyhow::Result<ExitCode> {
-    if !(speed_bound > 0.0 && speed_bound.is_finite()) {
-        return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
-    }
-    if let Some(p) = position_bound
-        && !(p > 0.0 && p.is_finite())
-    {
-        return Err(UsageError(format!("--position-bound must be finite and > 0 (got {p})")).into());
-    }
-    let sc = Scenario::load(scenario)?;
-    let r =
-        check::check(&sc, &check::Bounds { speed: speed_bound, position: position_bound }, &SearchBudget::default());
-    if json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
-    } else {
-        print!("{}", check::text(&r));
-    }
-    Ok(if r.passes { ExitCode::SUCCESS } else { Outcome::Violated.into() })
 }
 
 fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {

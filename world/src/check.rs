@@ -152,21 +152,3 @@ pub fn check(scenario: &Scenario, bounds: &Bounds, budget: &SearchBudget) -> Che
         passes,
     }
 }
-
-/// The report for people: the region, one line per estimate, the verdict.
-#[must_use]
-pub fn text(r: &CheckReport) -> String {
-    use std::fmt::Write;
-    let mut s = String::new();
-    let _ = writeln!(s, "{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
-    let _ = writeln!(s, "Assumption 1 (16) over: {}", r.region);
-    for e in &r.estimates {
-        let need =
-            e.required_kappa.map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
-        let verdict = if e.passes { "passes" } else { "FAILS" };
-        let _ = writeln!(s, "  agent {} (class of {}), {}: {need} → {verdict}", e.agent, e.class_size, e.neighbor);
-    }
-    let verdict = if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" };
-    let _ = writeln!(s, "κ = {}: {verdict}", r.kappa);
-    s
-}

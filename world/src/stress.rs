@@ -43,7 +43,7 @@ pub struct StressOptions {
     pub rt: bool,
     /// Progress bar on a terminal.
     pub progress: bool,
-    /// The children's program, run as `EXE agent …` (default: this executable).
+    /// The children's program, started as `agent` (default: this executable).
     pub exe: Option<std::path::PathBuf>,
 }
 

@@ -1,6 +1,5 @@
-//! The processes a world launches: one agent per agent and, on request, a
-//! headless monitor, each as `EXE agent …` / `EXE monitor …` of one
-//! executable (the world's own). Whatever way the world exits, they are stopped: asked
+//! The processes a world launches: one `agent` per agent and, on request, a
+//! headless monitor. Whatever way the world exits, they are stopped: asked
 //! (SIGTERM), then killed after a grace period.
 
 use std::path::{Path, PathBuf};
@@ -37,7 +36,9 @@ fn signal(child: &Child, sig: i32) {
 }
 
 impl Children {
-    /// No children yet; they are run as `exe agent …` and `exe monitor …`.
+    /// No children yet; each is `exe` (the world's own executable) started
+    /// under the name `agent` or `monitor` (argv[0]), which makes it that
+    /// program.
     #[must_use]
     pub fn new(exe: &Path, run: &RunName, n: usize, injections: Vec<Option<String>>) -> Self {
         Self {
@@ -58,7 +59,8 @@ impl Children {
     pub fn spawn_agent(&mut self, i: usize) -> std::io::Result<()> {
         let exe = &self.exe;
         let mut cmd = Command::new(exe);
-        cmd.arg("agent").arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string());
+        std::os::unix::process::CommandExt::arg0(&mut cmd, "agent");
+        cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string());
         // A fault is committed once: a restarted agent is healthy.
         if let Some(f) = self.injections.get_mut(i).and_then(Option::take) {
             cmd.arg("--inject").arg(f);
@@ -89,7 +91,8 @@ impl Children {
     pub fn spawn_monitor(&mut self, summary: Option<&Path>) -> std::io::Result<()> {
         let exe = &self.exe;
         let mut cmd = Command::new(exe);
-        cmd.arg("monitor").arg("--run-name").arg(self.run.as_str()).arg("--headless");
+        std::os::unix::process::CommandExt::arg0(&mut cmd, "monitor");
+        cmd.arg("--run-name").arg(self.run.as_str()).arg("--headless");
         if let Some(s) = summary {
             cmd.arg("--summary").arg(s);
         }

@@ -60,8 +60,8 @@ pub struct MultiOptions {
     pub connect_timeout: Duration,
     /// Lockstep: waiting for one command before the agent is hung.
     pub agent_timeout: Duration,
-    /// The program of the children, run as `EXE agent …` and `EXE monitor …`
-    /// (default: this executable, the `world` binary).
+    /// The program of the children, started under the name `agent` or
+    /// `monitor` (argv[0]; default: this executable, the `world` binary).
     pub exe: PathBuf,
     /// Ticks of the raw iceoryx2 floor to run first (0: none).
     pub floor_ticks: u64,
