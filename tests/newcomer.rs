@@ -126,3 +126,22 @@ fn ticks_outside_the_safe_set_are_counted_beside_the_margin_minimum() {
     assert_eq!(code, 0, "{err}");
     assert_eq!(json(&safe)["certificate_undefined_ticks"], 0);
 }
+
+#[test]
+fn a_monitor_says_from_which_tick_its_figures_count() {
+    let dir = Scratch::new("newcomer-since");
+    let name = run_name("since");
+    let _world = common::spawn_realtime(&name, "2", &[]);
+    let sum = dir.path("monitor.json");
+    let (code, _, err) =
+        run(monitor().args(["--run-name", &name, "--headless", "--wait-s", "20", "--summary", sum.to_str().unwrap()]));
+    assert_eq!(code, 0, "{err}");
+    let v = json(&sum);
+    let (a, b, n) = (v["first_tick"].as_u64().unwrap(), v["last_tick"].as_u64().unwrap(), v["ticks"].as_u64().unwrap());
+    assert!(err.contains(&format!("the run ended; figures over ticks {a}–{b} ({n} seen)")), "{err}");
+    assert!(err.contains(&format!("undefined at {} ticks", v["certificate_undefined_ticks"])), "{err}");
+    for line in err.lines().filter(|l| l.starts_with("monitor: tick")) {
+        assert!(line.contains(&format!("min since tick {a}:")) && line.contains("| now: d "), "{line}");
+    }
+    assert!(wait_for(std::time::Duration::from_secs(10), || leftovers(&name).is_empty()), "{:?}", leftovers(&name));
+}

@@ -124,3 +124,29 @@ impl Display for Headless {
         eprintln!("{}", final_report(end, summary));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_final_report_says_which_ticks_and_where_the_margin_is_undefined() {
+        let mut s = Summary::empty("swap-r1.8");
+        (s.first_tick, s.last_tick, s.ticks) = (Some(120), Some(15_000), 14_881);
+        (s.min_certificate_margin, s.certificate_undefined_ticks, s.certificate_violations) = (Some(25.8), 45, 45);
+        s.verdict = "violated".into();
+        let r = final_report(End::RunEnded, &s);
+        assert!(r.contains("the run ended; figures over ticks 120–15000 (14881 seen)"), "{r}");
+        assert!(r.contains("min margin 25.8000 (over the ticks where H > 0; undefined at 45 ticks)"), "{r}");
+        assert!(r.contains("45 certificate violations → violated"), "{r}");
+        assert!(r.contains("deadline misses are the world's whole-run counts"), "{r}");
+        assert!(final_report(End::WorldGone, &Summary::empty("x")).contains("the world is gone"));
+    }
+
+    #[test]
+    fn the_waiting_line_names_the_run_and_how_to_stop() {
+        let l = waiting_line("demo", Duration::from_secs(60));
+        assert!(l.starts_with("monitor: waiting for run \"demo\" (up to 60 s;"), "{l}");
+        assert!(l.contains("`world run SCENARIO --run-name demo`") && l.ends_with("Ctrl-C to stop)"), "{l}");
+    }
+}
