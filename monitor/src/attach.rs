@@ -127,8 +127,22 @@ fn ipc<E: std::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> AttachError 
 ///
 /// # Errors
 /// No world appears in time, the scenario cannot be rebuilt, or iceoryx2 fails.
-#[allow(clippy::too_many_lines)]
 pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
+    let result = attach_and_verify(o, display);
+    // A world that ended while this monitor still held the run (a live view
+    // kept open until a key) could not remove the run's files: the last
+    // process out does, once no other process of the run is alive.
+    if let Ok(config) = o.run.config()
+        && presence(&config, "").others_alive.is_empty()
+    {
+        safeswarm_interfaces::naming::remove_namespace(&o.run);
+    }
+    result
+}
+
+/// [`attach`] without the final clean-up of the run's files.
+#[allow(clippy::too_many_lines)]
+fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
     let mut said_waiting = false;
     let start = Instant::now();
     let config = o.run.config()?;
@@ -156,13 +170,11 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
         }
         // A live view in raw mode gets Ctrl-C as a key, not as a signal.
         if display.wants_stop() {
-            leave_unused_namespace(&o.run, &config, node);
             let s = Summary::empty("");
             display.finish(End::Interrupted, &s);
             return Ok((End::Interrupted, s));
         }
         if start.elapsed() > o.wait {
-            leave_unused_namespace(&o.run, &config, node);
             return Err(AttachError::NoWorld { run: o.run.to_string(), waited: start.elapsed().as_secs_f64() });
         }
         if node.wait(Duration::from_millis(20)).is_err() {
@@ -321,16 +333,6 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     summary.lost_samples = lost;
     display.finish(end, &summary);
     Ok((end, summary))
-}
-
-/// A monitor that leaves before any world came: its node was the namespace's
-/// only user, so the files it created go with it (when another process of
-/// the run is alive, they stay; a world removes what is left at its end).
-fn leave_unused_namespace(run: &RunName, config: &iceoryx2::config::Config, node: iceoryx2::node::Node<ipc::Service>) {
-    drop(node);
-    if presence(config, "").others_alive.is_empty() {
-        safeswarm_interfaces::naming::remove_namespace(run);
-    }
 }
 
 /// Samples per second over the last second.
