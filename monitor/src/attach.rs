@@ -75,6 +75,9 @@ pub struct Snapshot<'a> {
 pub trait Display {
     /// Shows one tick (called for every tick; throttle inside).
     fn tick(&mut self, s: &Snapshot<'_>);
+    /// No world runs `run` yet: the monitor waits up to `wait` for one (said
+    /// once, at once).
+    fn waiting(&mut self, run: &str, wait: Duration);
     /// The user asked to detach (checked at least every [`POLL`]).
     fn wants_stop(&mut self) -> bool {
         false
@@ -129,8 +132,23 @@ fn ipc<E: std::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> AttachError 
 ///
 /// # Errors
 /// No world appears in time, the scenario cannot be rebuilt, or iceoryx2 fails.
-#[allow(clippy::too_many_lines)]
 pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
+    let result = attach_and_verify(o, display);
+    // A world that ended while this monitor still held the run (a live view
+    // kept open until a key) could not remove the run's files: the last
+    // process out does, once no other process of the run is alive.
+    if let Ok(config) = o.run.config()
+        && presence(&config, "").others_alive.is_empty()
+    {
+        safeswarm_interfaces::naming::remove_namespace(&o.run);
+    }
+    result
+}
+
+/// [`attach`] without the final clean-up of the run's files.
+#[allow(clippy::too_many_lines)]
+fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
+    let mut said_waiting = false;
     let start = Instant::now();
     let config = o.run.config()?;
     let name = MONITOR_NODE.try_into().map_err(ipc("naming the node"))?;
@@ -150,6 +168,16 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
             if let Some(i) = got {
                 break (i, sub);
             }
+        }
+        if !said_waiting {
+            display.waiting(o.run.as_str(), o.wait);
+            said_waiting = true;
+        }
+        // A live view in raw mode gets Ctrl-C as a key, not as a signal.
+        if display.wants_stop() {
+            let s = Summary::empty("");
+            display.finish(End::Interrupted, &s);
+            return Ok((End::Interrupted, s));
         }
         if start.elapsed() > o.wait {
             return Err(AttachError::NoWorld { run: o.run.to_string(), waited: start.elapsed().as_secs_f64() });

@@ -4,6 +4,7 @@
 //! SIGTERM or SIGHUP, 1 when the world died, no world runs the run, or a
 //! runtime failure, 2 on a bad command line, when not started by a world
 //! (no credentials), or on an unusable run directory.
+//! The world runs it as itself named `agent` (this file is also its module).
 
 use std::process::ExitCode;
 
@@ -41,7 +42,9 @@ struct Cli {
     rt_cpus: Vec<usize>,
 }
 
-fn main() -> ExitCode {
+/// The agent's entry point (also the world's, when it runs as `agent`).
+#[must_use]
+pub fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Err(e) = safeswarm_interfaces::signals::install() {
         eprintln!("agent: error: installing the signal handlers: {e}");

@@ -2,7 +2,8 @@
 //! FILE.json]`: attach to a running world and check safety and the
 //! certificate from its truth (SPEC §6); `monitor plot FILE.csv --out DIR`:
 //! the paper's figures from a recording. Exit 0 clean, 1 the world died or a
-//! runtime failure, 2 bad command line, 3 a violation was observed.
+//! runtime failure, 2 bad command line, 3 a violation was observed. The world
+//! runs it as itself named `monitor` (this file is also its module).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -45,7 +46,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// PNG figures like the paper's 1–5 from a recording CSV (and its .meta.json).
+    /// PNG and SVG figures like the paper's 1–5 from a recording CSV (and its .meta.json).
     Plot {
         /// The recording (`world run --record FILE.csv`).
         csv: PathBuf,
@@ -55,16 +56,21 @@ enum Command {
         /// Snapshot times for the trajectory panels [s], comma-separated.
         #[arg(long, value_delimiter = ',')]
         times: Option<Vec<f64>>,
+        /// Draw each agent's sensing circle of radius R in the trajectory panels.
+        #[arg(long)]
+        r_circles: bool,
     },
 }
 
 /// Longest `--wait-s` [s] (a day).
 const MAX_WAIT_S: f64 = 86_400.0;
 
-fn main() -> ExitCode {
+/// The monitor's entry point (also the world's, when it runs as `monitor`).
+#[must_use]
+pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Some(Command::Plot { csv, out, times }) = cli.command {
-        return match plot_recording(&csv, &out, &PlotOptions { snapshot_times: times }) {
+    if let Some(Command::Plot { csv, out, times, r_circles }) = cli.command {
+        return match plot_recording(&csv, &out, &PlotOptions { snapshot_times: times, r_circles }) {
             Ok(files) => {
                 let list: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
                 match safeswarm_interfaces::stdout::print(&list.join("\n"), "the list of figures") {
@@ -126,7 +132,9 @@ fn main() -> ExitCode {
             let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
             match &cli.summary {
                 Some(p) => {
-                    if let Err(e) = std::fs::write(p, &json) {
+                    let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+                    if let Err(e) = dir.map_or(Ok(()), std::fs::create_dir_all).and_then(|()| std::fs::write(p, &json))
+                    {
                         eprintln!("monitor: error: writing the summary {}: {e}", p.display());
                         return ExitCode::from(1);
                     }

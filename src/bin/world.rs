@@ -1,4 +1,6 @@
-//! `world`: runs, checks and evaluates scenarios (SPEC §6).
+//! `world`: runs, checks and evaluates scenarios (SPEC §6). Started under
+//! the name `agent` or `monitor` it is that program: a run launches its
+//! children as this executable, so it needs no other binary.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -140,13 +142,18 @@ enum Command {
         #[arg(long)]
         run_name: Option<String>,
     },
-    /// Validate a scenario and estimate the κ that Assumption 1 needs.
+    /// Validate a scenario and estimate the κ that Assumption 1 needs (exit 0
+    /// passes, 3 the scenario's κ fails somewhere in the region).
     Check {
         /// The scenario file (TOML).
         scenario: PathBuf,
-        /// Speed bound of the region [m/s].
+        /// Speed bound of the region: ‖q_i‖, ‖q_j‖ ≤ V [m/s].
         #[arg(long, default_value_t = 1.0)]
         speed_bound: f64,
+        /// Position bound of the region: ‖p_i‖ ≤ P [m] (default: the box
+        /// holding every start and every safe disc, widened by r0).
+        #[arg(long)]
+        position_bound: Option<f64>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -162,6 +169,12 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    match std::env::args_os().next().as_deref().map(std::path::Path::new).and_then(std::path::Path::file_name) {
+        Some(n) if n == "agent" => return safeswarm::agent::main(),
+        Some(n) if n == "monitor" => return safeswarm::monitor::main(),
+        _ => {}
+    }
+
     let cli = Cli::parse();
     // Multi-process runs stop cleanly on SIGINT, SIGTERM and SIGHUP; the
     // rest (in-process runs, check, eval) keep the default: they end at once.
@@ -315,7 +328,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 floor_s,
                 rt,
                 progress: std::io::stderr().is_terminal(),
-                exe_dir: None,
+                exe: None,
             };
             stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
             let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;
@@ -338,12 +351,18 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             Ok(report.outcome().into())
         }
-        Command::Check { scenario, speed_bound, json } => {
+        Command::Check { scenario, speed_bound, position_bound, json } => {
             if !(speed_bound > 0.0 && speed_bound.is_finite()) {
                 return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
             }
+            if let Some(p) = position_bound
+                && !(p > 0.0 && p.is_finite())
+            {
+                return Err(UsageError(format!("--position-bound must be finite and > 0 (got {p})")).into());
+            }
             let sc = Scenario::load(&scenario)?;
-            let r = check::check(&sc, speed_bound, &SearchBudget::default());
+            let bounds = check::Bounds { speed: speed_bound, position: position_bound };
+            let r = check::check(&sc, &bounds, &SearchBudget::default());
             let mut s = String::new();
             macro_rules! w {
                 ($($t:tt)*) => {{
@@ -372,11 +391,11 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 w!(
                     "κ = {}: {}",
                     r.kappa,
-                    if r.passes { "passes over the region" } else { "fails somewhere in the region" }
+                    if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" }
                 );
             }
             safeswarm_interfaces::stdout::print(s.trim_end(), "the check report")?;
-            Ok(ExitCode::SUCCESS)
+            Ok(if r.passes { ExitCode::SUCCESS } else { Outcome::Violated.into() })
         }
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
@@ -396,7 +415,7 @@ fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&
     }
     let f = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
     eprintln!(
-        "{}: {} ticks, {:.2} s wall; min d agents {} obstacles {}; min c {}; min margin {}; max ‖u‖ {}; {} safety / {} certificate violations → {}",
+        "{}: {} ticks, {:.2} s wall; min d agents {} obstacles {}; min c {}; min margin {} (where H > 0; undefined at {} ticks); max ‖u‖ {}; {} safety / {} certificate violations → {}",
         summary.scenario,
         summary.ticks,
         summary.wall_time,
@@ -404,6 +423,7 @@ fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&
         f(summary.min_obstacle_distance),
         f(summary.min_c),
         f(summary.min_certificate_margin),
+        summary.certificate_undefined_ticks,
         f(summary.max_control_norm),
         summary.safety_violations,
         summary.certificate_violations,

@@ -26,7 +26,7 @@ pub const GRACE: Duration = Duration::from_millis(800);
 /// The launched processes.
 #[derive(Debug)]
 pub struct Children {
-    exe_dir: PathBuf,
+    exe: PathBuf,
     run: RunName,
     /// Agent processes by id (None once reaped).
     pub agents: Vec<Option<Child>>,
@@ -51,11 +51,13 @@ fn signal(child: &Child, sig: i32) {
 }
 
 impl Children {
-    /// No children yet; binaries are found in `exe_dir`.
+    /// No children yet; each is `exe` (the world's own executable) started
+    /// under the name `agent` or `monitor` (argv[0]), which makes it that
+    /// program.
     #[must_use]
-    pub fn new(exe_dir: &Path, run: &RunName, n: usize, injections: Vec<Option<String>>) -> Self {
+    pub fn new(exe: &Path, run: &RunName, n: usize, injections: Vec<Option<String>>) -> Self {
         Self {
-            exe_dir: exe_dir.to_path_buf(),
+            exe: exe.to_path_buf(),
             run: run.clone(),
             agents: (0..n).map(|_| None).collect(),
             monitor: None,
@@ -73,8 +75,9 @@ impl Children {
     /// No key can be made, or the binary cannot be started.
     pub fn spawn_agent(&mut self, i: usize) -> std::io::Result<()> {
         let key = Key::generate().map_err(std::io::Error::other)?;
-        let exe = self.exe_dir.join("agent");
-        let mut cmd = Command::new(&exe);
+        let exe = &self.exe;
+        let mut cmd = Command::new(exe);
+        std::os::unix::process::CommandExt::arg0(&mut cmd, "agent");
         cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string()).arg("--key-from-stdin");
         // A fault is committed once: a restarted agent is healthy.
         if let Some(f) = self.injections.get_mut(i).and_then(Option::take) {
@@ -130,8 +133,9 @@ impl Children {
     /// # Errors
     /// The binary cannot be started.
     pub fn spawn_monitor(&mut self, summary: Option<&Path>) -> std::io::Result<()> {
-        let exe = self.exe_dir.join("monitor");
-        let mut cmd = Command::new(&exe);
+        let exe = &self.exe;
+        let mut cmd = Command::new(exe);
+        std::os::unix::process::CommandExt::arg0(&mut cmd, "monitor");
         cmd.arg("--run-name").arg(self.run.as_str()).arg("--headless");
         if let Some(s) = summary {
             cmd.arg("--summary").arg(s);
