@@ -383,22 +383,21 @@ fn an_agent_of_no_run_says_so_and_leaves_nothing() {
     assert_clean(&run);
 }
 
-/// Item 7: a world that fails during setup (its agent binary is missing)
-/// removes what it created.
+/// Item 7: a world that fails during setup (too few file descriptors for
+/// its services: `ulimit -n 50`) removes what it created.
 #[test]
 fn a_world_failing_at_setup_leaves_nothing() {
-    let dir = Scratch::new("setupfail");
-    let exe = dir.path("world");
-    std::fs::copy(env!("CARGO_BIN_EXE_world"), &exe).unwrap();
     let run = run_name("setupfail");
-    let out = Command::new(&exe)
+    let out = Command::new("prlimit")
+        .arg("--nofile=50")
+        .arg(env!("CARGO_BIN_EXE_world"))
         .arg("run")
         .arg(scenario("swap.toml"))
         .args(["--run-name", &run, "--duration", "0.2"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
-    assert!(stderr(&out).contains("agent"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("iceoryx2 service"), "{}", stderr(&out));
     assert_clean(&run);
 }
 

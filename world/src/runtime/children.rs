@@ -283,7 +283,7 @@ mod tests {
         let dir = scratch.0.clone();
         std::fs::create_dir_all(&dir).expect("dir");
         fake_agent(&dir);
-        let mut c = Children::new(&dir, &RunName::new("keys").expect("name"), 1, vec![None]);
+        let mut c = Children::new(&dir.join("agent"), &RunName::new("keys").expect("name"), 1, vec![None]);
         assert!(c.credential(0).is_none(), "no credential before a spawn");
         let (first, got_first) = spawn_and_reap(&mut c, &dir);
         assert_eq!(got_first, first.key.bytes(), "the child read its key through the pipe");
