@@ -1,8 +1,11 @@
-//! One agent's control computation (sense list given) vs neighbour count.
-//! Prints ns per call; neighbours sit inside r0 so every factor is active.
+//! One agent's control computation u = û + δ (sense list given) against
+//! its neighbour count; neighbours sit inside r0 so every factor is active.
+//! A failed control panics the bench instead of timing a fast error.
+//!
+//!     cargo bench -p safeswarm-control
 
-use std::hint::black_box;
-use std::time::Instant;
+use divan::Bencher;
+use divan::black_box;
 
 use safeswarm_control::constraint::Constraint;
 use safeswarm_control::dynamics::Model;
@@ -11,6 +14,11 @@ use safeswarm_control::system::LinkMode;
 use safeswarm_control::{AgentSpec, AgentState, BarrierParams, Neighbor, Perception, System, Vec3};
 
 fn main() {
+    divan::main();
+}
+
+/// Agent 0 at the origin and `k` neighbours on a spiral between 0.5 and 0.9 m.
+fn setting(k: usize) -> (System, Vec<Neighbor>) {
     let spec = AgentSpec {
         model: Model::DoubleIntegrator,
         constraint: Constraint::Disc { radius: 10.0 },
@@ -18,30 +26,28 @@ fn main() {
         offset: Vec3::zeros(),
         informed: false,
     };
-    println!("control: one agent's u = û + δ (release, this machine)");
-    for k in [1usize, 4, 16, 64] {
-        let system = System::new(2, BarrierParams::default(), vec![spec; k + 1], 0, vec![], LinkMode::Directed);
-        let neighbors: Vec<Neighbor> = (0..k)
-            .map(|j| {
-                let th = std::f64::consts::TAU * j as f64 / k as f64;
-                let d = 0.5 + 0.4 * (j as f64 / k as f64);
-                Neighbor {
-                    index: (j + 1) as u32,
-                    state: AgentState::new(Vec3::new(d * th.cos(), d * th.sin(), 0.0), Vec3::new(0.1, 0.0, 0.0)),
-                }
-            })
-            .collect();
-        let own = AgentState::new(Vec3::zeros(), Vec3::new(0.2, -0.1, 0.0));
-        let perception = Perception { own, neighbors: &neighbors, leader: None };
-        let iters = 2_000_000 / k as u32;
-        let mut best = f64::INFINITY;
-        for _ in 0..5 {
-            let t0 = Instant::now();
-            for _ in 0..iters {
-                black_box(system.control(0, black_box(&perception), true).ok());
+    let system = System::new(2, BarrierParams::default(), vec![spec; k + 1], 0, vec![], LinkMode::Directed);
+    let neighbors = (0..k)
+        .map(|j| {
+            let th = std::f64::consts::TAU * j as f64 / k as f64;
+            let d = 0.5 + 0.4 * (j as f64 / k as f64);
+            Neighbor {
+                index: (j + 1) as u32,
+                state: AgentState::new(Vec3::new(d * th.cos(), d * th.sin(), 0.0), Vec3::new(0.1, 0.0, 0.0)),
             }
-            best = best.min(t0.elapsed().as_secs_f64() * 1e9 / f64::from(iters));
-        }
-        println!("  {k:>3} neighbours: {best:8.1} ns per control (best of 5)");
-    }
+        })
+        .collect();
+    (system, neighbors)
+}
+
+/// One call of `System::control` for agent 0 with `k` neighbours.
+#[divan::bench(args = [1, 4, 16, 64])]
+fn control(bencher: Bencher, k: usize) {
+    let (system, neighbors) = setting(k);
+    let own = AgentState::new(Vec3::zeros(), Vec3::new(0.2, -0.1, 0.0));
+    let perception = Perception { own, neighbors: &neighbors, leader: None };
+    bencher.bench_local(|| match system.control(0, black_box(&perception), true) {
+        Ok(out) => out,
+        Err(e) => panic!("control with {k} neighbours failed: {e}"),
+    });
 }

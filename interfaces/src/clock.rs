@@ -31,6 +31,25 @@ pub fn sleep_until_ns(deadline_ns: u64) {
     }
 }
 
+/// A duration or a stamp on the shared monotonic clock [ns]: latencies are
+/// kept as integer nanoseconds and turned into microseconds only for reports.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Nanos(pub u64);
+
+impl Nanos {
+    /// The time from `earlier` to `later` [ns], 0 if `later` is not after it.
+    #[must_use]
+    pub const fn between(earlier: u64, later: u64) -> Self {
+        Self(later.saturating_sub(earlier))
+    }
+
+    /// In microseconds [µs] (1 µs = 1000 ns).
+    #[must_use]
+    pub fn as_micros_f64(self) -> f64 {
+        self.0 as f64 / 1_000.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -42,5 +61,12 @@ mod tests {
         let b = now_ns();
         assert!(b >= a + 2_000_000, "woke {} ns early", a + 2_000_000 - b);
         sleep_until_ns(a); // in the past: returns at once
+    }
+
+    #[test]
+    fn nanos_are_differences_and_convert_to_micros() {
+        assert_eq!(Nanos::between(1_000, 3_500), Nanos(2_500));
+        assert_eq!(Nanos::between(3_500, 1_000), Nanos(0), "a stamp before the start is no time");
+        assert!((Nanos(2_500).as_micros_f64() - 2.5).abs() < 1e-12);
     }
 }

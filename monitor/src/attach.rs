@@ -324,7 +324,7 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
                 flags: &fl,
                 misses: &misses,
                 active: &active,
-                round_trip_us: h.round_trip_ns as f64 / 1e3,
+                round_trip_us: safeswarm_interfaces::clock::Nanos(h.round_trip_ns).as_micros_f64(),
                 rate_hz: rate.hz(),
                 lost,
                 summary: verifier.current(),

@@ -457,11 +457,9 @@ fn parse_injections(inject: &[String], n: usize) -> Result<Vec<Option<String>>, 
 
 /// The run's round trip beside the raw floor's, on stderr.
 fn print_timing(t: &runtime::Timing) {
-    use safeswarm_monitor::summary::Percentiles;
-    let line = |what: &str, v: &[f64]| {
-        let mut v = v.to_vec();
-        let p = Percentiles::of(&mut v);
-        eprintln!("{what:>22}: {p} µs ({} samples)", v.len());
+    let line = |what: &str, l: &runtime::Latency| {
+        let p = l.percentiles();
+        eprintln!("{what:>22}: {p} µs ({} samples)", l.len());
         p
     };
     let run = line("round trip", &t.run.round_trip);

@@ -1,16 +1,30 @@
-//! In-process figures: the swap's wall time (15 000 ticks) and the per-tick
+//! In-process figures: the swap's wall time (15 000 ticks), the per-tick
 //! time of random safe placements at N = 64, 256, 1024 (sensing, control,
-//! verification and integration of every agent).
+//! verification and integration of every agent), and what an attached
+//! monitor spends per truth sample at N = 8, 64, 256. A failed run panics
+//! the bench instead of being timed as a fast one.
+//!
+//!     cargo bench -p safeswarm-world
 
 use std::path::Path;
-use std::time::Instant;
+
+use divan::Bencher;
+use divan::counter::ItemsCount;
 
 use safeswarm_control::Vec3;
 use safeswarm_interfaces::Scenario;
 use safeswarm_monitor::{Frame, Verifier};
 use safeswarm_world::inprocess::{RunOptions, run_in_process};
+use safeswarm_world::outcome::Outcome;
 use safeswarm_world::truth::Truth;
 
+fn main() {
+    divan::main();
+}
+
+const OPTIONS: RunOptions = RunOptions { safety: true, record: None, progress: false };
+
+/// N agents placed at random (seed 7) in a square of side ~1.2 √N m, 0.5 s.
 fn random_scenario(n: usize) -> Scenario {
     let extent = (n as f64).sqrt() * 1.2;
     let text = format!(
@@ -39,61 +53,56 @@ extent = {extent}
 "#,
         extent * 2.0
     );
-    match Scenario::from_toml(Path::new("bench.toml"), &text) {
-        Ok(s) => s,
-        Err(e) => panic!("bench scenario: {e}"),
+    Scenario::from_toml(Path::new("bench.toml"), &text).unwrap_or_else(|e| panic!("bench scenario: {e}"))
+}
+
+/// A whole in-process run, which must finish clean.
+fn run_clean(scenario: &Scenario) {
+    match run_in_process(scenario, &OPTIONS) {
+        Ok((Outcome::Clean, _)) => {}
+        Ok((outcome, summary)) => panic!("{}: the run ended {outcome:?}: {summary:?}", scenario.name),
+        Err(e) => panic!("{}: the run failed: {e:#}", scenario.name),
     }
 }
 
-fn main() {
-    let options = RunOptions { safety: true, record: None, progress: false };
-    let swap = match Scenario::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap.toml"))) {
-        Ok(s) => s,
-        Err(e) => panic!("{e}"),
-    };
-    let mut best = f64::INFINITY;
-    for _ in 0..3 {
-        let t0 = Instant::now();
-        let _ = run_in_process(&swap, &options);
-        best = best.min(t0.elapsed().as_secs_f64());
-    }
-    println!("in-process swap: 15 000 ticks in {:.3} s ({:.0} ticks/s, best of 3)", best, 15_000.0 / best);
-    for n in [64usize, 256, 1024] {
-        let sc = random_scenario(n);
-        let ticks = sc.ticks() as f64 + 1.0;
-        let t0 = Instant::now();
-        let _ = run_in_process(&sc, &options);
-        let per = t0.elapsed().as_secs_f64() / ticks;
-        println!(
-            "random placement N = {n:>4}: {:8.1} µs per tick ({:.2} µs per agent)",
-            per * 1e6,
-            per * 1e6 / n as f64
-        );
-    }
-    // What an attached monitor does per truth sample: the verifier with the
-    // agents' terms recomputed from truth (outputs: None).
-    for n in [8usize, 64, 256] {
-        let sc = random_scenario(n);
-        let mut truth = Truth::new(&sc);
-        let zeros = vec![Vec3::zeros(); n];
-        let mut verifier = Verifier::new(&sc);
-        let reps = 200u64;
-        let t0 = Instant::now();
-        for k in 0..reps {
-            let frame = Frame {
-                tick: k,
-                t: truth.time(&sc),
-                agents: truth.agents(),
-                obstacles: truth.obstacles(),
-                leader: truth.leader,
-                controls: &zeros,
-                nominal: &zeros,
-                outputs: None,
-            };
-            let _ = verifier.observe(&frame);
-            truth.step(&sc, &zeros);
-        }
-        let per = t0.elapsed().as_secs_f64() / reps as f64;
-        println!("monitor per truth sample N = {n:>4}: {:8.1} µs", per * 1e6);
-    }
+/// The paper's swap (§5.1), 15 000 ticks, in one process.
+#[divan::bench(sample_count = 10, sample_size = 1)]
+fn in_process_swap(bencher: Bencher) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap.toml");
+    let swap = Scenario::load(Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+    bencher.counter(ItemsCount::new(swap.ticks() + 1)).bench_local(|| run_clean(&swap));
+}
+
+/// A random placement of N agents, whole run; the counter is ticks, so the
+/// throughput is ticks/s (per tick = 1 / throughput).
+#[divan::bench(args = [64, 256, 1024], sample_count = 10, sample_size = 1)]
+fn random_placement_run(bencher: Bencher, n: usize) {
+    let sc = random_scenario(n);
+    bencher.counter(ItemsCount::new(sc.ticks() + 1)).bench_local(|| run_clean(&sc));
+}
+
+/// What an attached monitor does per truth sample: the verifier with the
+/// agents' terms recomputed from truth (outputs: None), then a step.
+#[divan::bench(args = [8, 64, 256])]
+fn monitor_per_truth_sample(bencher: Bencher, n: usize) {
+    let sc = random_scenario(n);
+    let mut truth = Truth::new(&sc);
+    let zeros = vec![Vec3::zeros(); n];
+    let mut verifier = Verifier::new(&sc);
+    let mut tick = 0;
+    bencher.bench_local(|| {
+        let frame = Frame {
+            tick,
+            t: truth.time(&sc),
+            agents: truth.agents(),
+            obstacles: truth.obstacles(),
+            leader: truth.leader,
+            controls: &zeros,
+            nominal: &zeros,
+            outputs: None,
+        };
+        divan::black_box(verifier.observe(&frame));
+        truth.step(&sc, &zeros);
+        tick += 1;
+    });
 }

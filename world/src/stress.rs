@@ -47,7 +47,8 @@ pub struct StressOptions {
     pub exe: Option<std::path::PathBuf>,
 }
 
-/// p50/p90/p99/p99.9/max of every stage [µs].
+/// p50/p90/p99/p99.9 (to three significant digits) and the exact max of
+/// every stage [µs].
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct StageFigures {
     /// Sensing published → every command back, per tick.
@@ -72,20 +73,18 @@ pub struct StageFigures {
 }
 
 impl StageFigures {
-    /// The percentiles of a run's samples at a period of `period_us`.
+    /// The percentiles of a run's stages (to the histograms' three
+    /// significant digits; maxima exact).
     #[must_use]
-    pub fn of(s: &Stages, period_us: f64) -> Self {
-        let p = |v: &[f64]| Percentiles::of(&mut v.to_vec());
-        let jitter: Vec<f64> =
-            s.tick_starts.windows(2).map(|w| ((w[1].saturating_sub(w[0])) as f64 / 1e3 - period_us).abs()).collect();
+    pub fn of(s: &Stages) -> Self {
         Self {
-            round_trip: p(&s.round_trip),
-            sense_delivery: p(&s.sense_delivery),
-            agent_compute: p(&s.agent_compute),
-            command_delivery: p(&s.command_delivery),
-            integration: p(&s.integration),
-            tick_lateness: p(&s.tick_lateness),
-            tick_jitter: p(&jitter),
+            round_trip: s.round_trip.percentiles(),
+            sense_delivery: s.sense_delivery.percentiles(),
+            agent_compute: s.agent_compute.percentiles(),
+            command_delivery: s.command_delivery.percentiles(),
+            integration: s.integration.percentiles(),
+            tick_lateness: s.tick_lateness.percentiles(),
+            tick_jitter: s.tick_jitter.percentiles(),
             skipped_periods: s.skipped_periods,
         }
     }
@@ -314,38 +313,20 @@ pub fn stress(
     Ok(StressReport { scenario_name: scenario.name.clone(), rows, first_unsafe_delay_us })
 }
 
-/// (misses, ticks) per second of wall-clock time from the first tick's start.
-fn misses_per_second(s: &Stages) -> Vec<(u64, u64)> {
-    let Some(&first) = s.tick_starts.first() else {
-        return Vec::new();
-    };
-    let mut v: Vec<(u64, u64)> = Vec::new();
-    for (&start, &m) in s.tick_starts.iter().zip(&s.tick_misses) {
-        let sec = (start.saturating_sub(first) / 1_000_000_000) as usize;
-        if v.len() <= sec {
-            v.resize(sec + 1, (0, 0));
-        }
-        v[sec].0 += u64::from(m);
-        v[sec].1 += 1;
-    }
-    v
-}
-
 fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Summary, t: Timing) -> StressRow {
-    let period_us = 1e6 / o.rate_hz;
-    let stages = StageFigures::of(&t.run, period_us);
+    let stages = StageFigures::of(&t.run);
     let floor = t.floor.as_ref().map(|f| Floor {
-        ticks: f.round_trip.len() as u64,
+        ticks: f.round_trip.len(),
         misses: t.floor_misses,
-        stages: StageFigures::of(f, period_us),
+        stages: StageFigures::of(f),
     });
     let ratio_to_floor = floor.as_ref().and_then(|f| Ratio::of(&stages.round_trip, &f.stages.round_trip));
     // Every tick whose deadline passed, observed or not (a run stopped by
     // a runaway in its controls counts that tick; one stopped by a failed
     // control, not).
-    let agent_ticks = t.run.tick_misses.len() as u64 * n as u64;
-    let buckets = misses_per_second(&t.run);
-    let per_second: Vec<u64> = buckets.iter().map(|b| b.0).collect();
+    let agent_ticks = t.run.deadline_ticks * n as u64;
+    let buckets = &t.run.per_second;
+    let per_second: Vec<u64> = buckets.iter().map(|b| b.misses).collect();
     let complete = &buckets[..buckets.len().saturating_sub(1)];
     let misses = Misses {
         total: summary.deadline_misses,
@@ -353,7 +334,7 @@ fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Su
         fraction: if agent_ticks > 0 { summary.deadline_misses as f64 / agent_ticks as f64 } else { 0.0 },
         per_agent: summary.deadline_misses_per_agent.clone(),
         per_second,
-        clean_seconds: complete.iter().filter(|b| b.0 == 0 && b.1 > 0).count() as u64,
+        clean_seconds: complete.iter().filter(|b| b.misses == 0 && b.ticks > 0).count() as u64,
         complete_seconds: complete.len() as u64,
     };
     StressRow {
@@ -411,26 +392,6 @@ pub fn table_row(r: &StressRow) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn tick_jitter_is_the_interval_error_and_misses_go_by_wall_clock_second() {
-        const MS: u64 = 1_000_000;
-        // Starts at 0, 1.02, 1.99, 5.0 ms (three periods skipped), 6.0 ms; 1 ms period.
-        let starts = vec![0, 1_020_000, 1_990_000, 5 * MS, 6 * MS];
-        let s = Stages {
-            tick_starts: starts,
-            tick_lateness: vec![0.0, 20.0, 0.0, 0.0, 0.0],
-            tick_misses: vec![1, 0, 2, 0, 3],
-            ..Stages::default()
-        };
-        let f = StageFigures::of(&s, 1000.0);
-        let (p50, max) = (f.tick_jitter.p50, f.tick_jitter.max);
-        assert!((max - 2010.0).abs() < 1e-9, "the skip shows as jitter: {max}");
-        assert!((p50 - 30.0).abs() < 1e-9, "{p50}");
-        assert_eq!(misses_per_second(&s), vec![(6, 5)], "all within the first second");
-        let s = Stages { tick_starts: vec![0, 999 * MS, 1000 * MS, 3500 * MS], tick_misses: vec![1, 1, 4, 0], ..s };
-        assert_eq!(misses_per_second(&s), vec![(2, 2), (4, 1), (0, 0), (0, 1)], "a stalled second has no ticks");
-    }
 
     #[test]
     fn ratio_is_per_percentile_and_absent_without_a_floor() {

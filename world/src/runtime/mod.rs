@@ -8,6 +8,7 @@ mod gate;
 mod namespace;
 mod ports;
 mod schedule;
+mod stages;
 mod ticks;
 mod timer;
 
@@ -20,7 +21,8 @@ use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::run_info::{Injection, Overrides};
 pub use schedule::Schedule;
-pub use ticks::{RtReport, Stages, Timing, run_multi_process};
+pub use stages::{Latency, MAX_TRACKED, SIGNIFICANT_DIGITS, Second, Stages, Timing};
+pub use ticks::{RtReport, run_multi_process};
 pub use timer::DeadlineTimer;
 
 /// How long the world waits for every agent to connect by default.

@@ -10,7 +10,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::{CallbackProgression, WaitSetAttachmentId, ipc};
 use iceoryx2::service::port_factory::PortFactory as _;
 use safeswarm_control::{Neighbor, Vec3};
-use safeswarm_interfaces::clock::now_ns;
+use safeswarm_interfaces::clock::{Nanos, now_ns};
 use safeswarm_interfaces::messages::{
     Command, CommandStatus, Mode, RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, Sensing, SensingKind, TruthEntry, TruthHeader,
     TruthKind, flags,
@@ -18,7 +18,7 @@ use safeswarm_interfaces::messages::{
 use safeswarm_interfaces::run_info::run_info;
 use safeswarm_interfaces::{Scenario, rt, signals};
 use safeswarm_monitor::record::Recorder;
-use safeswarm_monitor::summary::{Event, Percentiles};
+use safeswarm_monitor::summary::Event;
 use safeswarm_monitor::{Summary, Verifier};
 
 use super::children::Children;
@@ -26,6 +26,7 @@ use super::gate::Gate;
 use super::namespace::Namespace;
 use super::ports::Ports;
 use super::schedule::Schedule;
+use super::stages::{Stages, Timing};
 use super::timer::DeadlineTimer;
 use super::{HUNG_AFTER_MISSES, MultiOptions};
 use crate::fallback;
@@ -39,65 +40,6 @@ const PUBLISHED_RING: usize = 64;
 /// Longest single WaitSet wait: children are checked for death at least
 /// this often.
 const POLL: Duration = Duration::from_millis(50);
-
-/// Per-stage latency samples of a run [µs] (one per agent and tick for the
-/// agent stages, one per tick for the others).
-#[derive(Debug, Clone, Default)]
-pub struct Stages {
-    /// Sensing published → all commands back, per tick.
-    pub round_trip: Vec<f64>,
-    /// Sensing published → agent received it.
-    pub sense_delivery: Vec<f64>,
-    /// Agent received → agent sent (control plus any injected delay).
-    pub agent_compute: Vec<f64>,
-    /// Agent sent → world received.
-    pub command_delivery: Vec<f64>,
-    /// Validation, observation, truth publication and integration, per tick.
-    pub integration: Vec<f64>,
-    /// Lateness of each tick's start against its schedule (real-time).
-    pub tick_lateness: Vec<f64>,
-    /// Whole periods skipped because a tick started a period or more late
-    /// (real-time; the schedule re-phases instead of bursting).
-    pub skipped_periods: u64,
-    /// Agents that missed each tick's deadline (real-time).
-    pub tick_misses: Vec<u32>,
-    /// When each tick actually began [ns, CLOCK_MONOTONIC] (real-time).
-    pub tick_starts: Vec<u64>,
-}
-
-impl Stages {
-    /// The agent stages of one command: sensing sent at `sense_sent`,
-    /// received back at `arrived` [ns on the shared monotonic clock]. A late
-    /// command (`arrived` None) is read when the world next looks, not when
-    /// it arrived: its delivery is not a measurement and is left out.
-    fn record_agent_stages(&mut self, c: &Command, sense_sent: u64, arrived: Option<u64>) {
-        self.sense_delivery.push(c.received_ns.saturating_sub(sense_sent) as f64 / 1e3);
-        self.agent_compute.push(c.sent_ns.saturating_sub(c.received_ns) as f64 / 1e3);
-        if let Some(a) = arrived {
-            self.command_delivery.push(a.saturating_sub(c.sent_ns) as f64 / 1e3);
-        }
-    }
-
-    /// Records that a real-time tick began at `start_ns`, `late_ns` after
-    /// its (re-phased) schedule.
-    fn record_tick_start(&mut self, start_ns: u64, late_ns: u64) {
-        self.tick_lateness.push(late_ns as f64 / 1e3);
-        self.tick_starts.push(start_ns);
-    }
-}
-
-/// Timing of a run: the run's stages and, when asked for, the raw floor.
-#[derive(Debug, Clone, Default)]
-pub struct Timing {
-    /// The run.
-    pub run: Stages,
-    /// The raw iceoryx2 floor: the same fan-out, agents answering at once.
-    pub floor: Option<Stages>,
-    /// Ticks of the floor whose round trip exceeded the period.
-    pub floor_misses: u64,
-    /// With `rt`: what the world and each agent were granted.
-    pub rt: Option<RtReport>,
-}
 
 /// The real-time scheduling the processes of a run hold, read back from the
 /// kernel once every agent has connected.
@@ -260,17 +202,18 @@ impl<'a> Loop<'a> {
             greeted: false,
             applied_tick: None,
         };
+        let period_ns = if rate_hz > 0.0 { (1e9 / rate_hz).round() as u64 } else { 0 };
         Ok(Self {
             scenario,
             o,
             ports,
             children,
             hash,
-            period_ns: if rate_hz > 0.0 { (1e9 / rate_hz).round() as u64 } else { 0 },
+            period_ns,
             n,
             slots: vec![slot; n],
             verifier: Verifier::new(scenario),
-            timing: Timing::default(),
+            timing: Timing { run: Stages::new(Nanos(period_ns)), ..Timing::default() },
             gate: Gate::default(),
         })
     }
@@ -586,9 +529,9 @@ impl<'a> Loop<'a> {
             if !pending.is_empty() {
                 last_in = now_ns();
             }
-            self.timing.run.round_trip.push(last_in.saturating_sub(published) as f64 / 1e3);
+            self.timing.run.round_trip.record(Nanos::between(published, last_in));
             if realtime {
-                self.timing.run.tick_misses.push(pending.len() as u32);
+                self.timing.run.record_tick_misses(pending.len());
             }
             let integrate_start = now_ns();
             // Misses and hangs.
@@ -669,7 +612,7 @@ impl<'a> Loop<'a> {
                 self.restart_dead(k);
             }
             truth.step(scenario, &controls);
-            self.timing.run.integration.push((now_ns() - integrate_start) as f64 / 1e3);
+            self.timing.run.integration.record(Nanos::between(integrate_start, now_ns()));
             if let Some(i) = truth.first_non_finite() {
                 let at = (k + 1, truth.time(scenario));
                 self.stop_runaway(&truth, &controls, &nominal, &mut entry_flags, at, i, RUNAWAY_STATE);
@@ -690,8 +633,7 @@ impl<'a> Loop<'a> {
             eprintln!("world: {sig} at tick {last_tick}; stopping every process of run {}", self.o.run);
         }
         let mut summary = self.verifier.summary(start.elapsed().as_secs_f64());
-        let mut rt = self.timing.run.round_trip.clone();
-        summary.round_trip_us = Some(Percentiles::of(&mut rt));
+        summary.round_trip_us = Some(self.timing.run.round_trip.percentiles());
         let outcome = if self.verifier.violated() {
             Outcome::Violated
         } else if !summary.faults.iter().all(|f| f.kind == "neighbor_overflow") || stop == Stop::Interrupted {
@@ -852,7 +794,7 @@ impl<'a> Loop<'a> {
         interrupted: &mut bool,
         timer: &DeadlineTimer,
     ) -> anyhow::Result<Stages> {
-        let mut st = Stages::default();
+        let mut st = Stages::new(Nanos(self.period_ns));
         let n = self.n;
         let realtime = self.o.mode == Mode::Realtime;
         let mut schedule = Schedule::new(self.period_ns);
@@ -909,9 +851,9 @@ impl<'a> Loop<'a> {
                 self.timing.floor_misses += 1;
                 last_in = now_ns();
             }
-            st.round_trip.push(last_in.saturating_sub(published) as f64 / 1e3);
+            st.round_trip.record(Nanos::between(published, last_in));
             if realtime {
-                st.tick_misses.push(pending.len() as u32);
+                st.record_tick_misses(pending.len());
             }
         }
         // Let late echoes drain so the run starts clean.

@@ -1,0 +1,274 @@
+//! Fixed-memory latency statistics of a run: one histogram per stage over
+//! integer nanoseconds, so that memory does not grow with the run's length
+//! (a 1 h run at 1 kHz with 64 agents would otherwise hold ~230 M samples).
+//! Tick-to-tick jitter is computed as the ticks start, and deadline misses
+//! are counted per wall-clock second (bounded by the run's length in
+//! seconds).
+
+use hdrhistogram::Histogram;
+use safeswarm_interfaces::clock::Nanos;
+use safeswarm_interfaces::messages::Command;
+use safeswarm_monitor::summary::Percentiles;
+
+/// Significant decimal digits a latency histogram keeps: a reported
+/// percentile is within 0.1 % of the sample it stands for.
+pub const SIGNIFICANT_DIGITS: u8 = 3;
+
+/// Longest latency a histogram tells apart (1 h); a longer one is counted
+/// as 1 h. The histogram holds ~33 k counters (~260 KiB) at this range.
+pub const MAX_TRACKED: Nanos = Nanos(3_600_000_000_000);
+
+const NS_PER_S: u64 = 1_000_000_000;
+
+/// The latencies of one stage: a histogram at [`SIGNIFICANT_DIGITS`] and
+/// the exact maximum.
+#[derive(Debug, Clone)]
+pub struct Latency {
+    histogram: Histogram<u64>,
+    max: Nanos,
+}
+
+impl Default for Latency {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Latency {
+    /// An empty histogram from 1 ns to [`MAX_TRACKED`].
+    #[must_use]
+    pub fn new() -> Self {
+        // Constant bounds (1 ≤ low, high ≥ 2 low, digits ≤ 5) never fail;
+        // the unit tests construct one.
+        let histogram = Histogram::new_with_bounds(1, MAX_TRACKED.0, SIGNIFICANT_DIGITS)
+            .unwrap_or_else(|e| unreachable!("constant histogram bounds: {e}"));
+        Self { histogram, max: Nanos(0) }
+    }
+
+    /// Counts one sample (at most [`MAX_TRACKED`]).
+    pub fn record(&mut self, t: Nanos) {
+        let t = t.min(MAX_TRACKED);
+        self.histogram.saturating_record(t.0);
+        self.max = self.max.max(t);
+    }
+
+    /// Samples counted.
+    #[must_use]
+    pub fn len(&self) -> u64 {
+        self.histogram.len()
+    }
+
+    /// No sample counted.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The sample at quantile `q` in [0, 1]: the smallest value that at
+    /// least a fraction q of the samples do not exceed, to
+    /// [`SIGNIFICANT_DIGITS`] and never above the exact maximum.
+    #[must_use]
+    pub fn quantile(&self, q: f64) -> Nanos {
+        Nanos(self.histogram.value_at_quantile(q)).min(self.max)
+    }
+
+    /// p50/p90/p99/p99.9 [µs] to [`SIGNIFICANT_DIGITS`], and the exact
+    /// maximum; zeros when empty.
+    #[must_use]
+    pub fn percentiles(&self) -> Percentiles {
+        if self.is_empty() {
+            return Percentiles::default();
+        }
+        let at = |q| self.quantile(q).as_micros_f64();
+        Percentiles { p50: at(0.5), p90: at(0.9), p99: at(0.99), p999: at(0.999), max: self.max.as_micros_f64() }
+    }
+}
+
+/// The deadline misses of one second of wall-clock time.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Second {
+    /// Agent-ticks whose command missed the deadline.
+    pub misses: u64,
+    /// Ticks that began in this second.
+    pub ticks: u64,
+}
+
+/// Per-stage latency of a run (one sample per agent and tick for the agent
+/// stages, one per tick for the others).
+#[derive(Debug, Clone, Default)]
+pub struct Stages {
+    /// Sensing published → all commands back, per tick.
+    pub round_trip: Latency,
+    /// Sensing published → agent received it.
+    pub sense_delivery: Latency,
+    /// Agent received → agent sent (control plus any injected delay).
+    pub agent_compute: Latency,
+    /// Agent sent → world received.
+    pub command_delivery: Latency,
+    /// Validation, observation, truth publication and integration, per tick.
+    pub integration: Latency,
+    /// Lateness of each tick's start against its schedule (real-time).
+    pub tick_lateness: Latency,
+    /// |interval between consecutive tick starts − period| (real-time),
+    /// skipped periods included.
+    pub tick_jitter: Latency,
+    /// Whole periods skipped because a tick started a period or more late
+    /// (real-time; the schedule re-phases instead of bursting).
+    pub skipped_periods: u64,
+    /// Ticks whose deadline passed, observed or not (real-time).
+    pub deadline_ticks: u64,
+    /// Per second of wall-clock time from the first tick's start (real-time).
+    pub per_second: Vec<Second>,
+    /// The tick period, against which jitter is measured.
+    period: Nanos,
+    /// When the first tick began [ns, CLOCK_MONOTONIC].
+    first_start: Option<u64>,
+    /// When the latest tick began [ns, CLOCK_MONOTONIC].
+    last_start: Option<u64>,
+}
+
+impl Stages {
+    /// No samples yet, at a tick period of `period` (0 in lockstep).
+    #[must_use]
+    pub fn new(period: Nanos) -> Self {
+        Self { period, ..Self::default() }
+    }
+
+    /// The agent stages of one command: sensing sent at `sense_sent`,
+    /// received back at `arrived` [ns on the shared monotonic clock]. A late
+    /// command (`arrived` None) is read when the world next looks, not when
+    /// it arrived: its delivery is not a measurement and is left out.
+    pub fn record_agent_stages(&mut self, c: &Command, sense_sent: u64, arrived: Option<u64>) {
+        self.sense_delivery.record(Nanos::between(sense_sent, c.received_ns));
+        self.agent_compute.record(Nanos::between(c.received_ns, c.sent_ns));
+        if let Some(a) = arrived {
+            self.command_delivery.record(Nanos::between(c.sent_ns, a));
+        }
+    }
+
+    /// Records that a real-time tick began at `start_ns`, `late_ns` after
+    /// its (re-phased) schedule, and its jitter against the previous start.
+    pub fn record_tick_start(&mut self, start_ns: u64, late_ns: u64) {
+        self.tick_lateness.record(Nanos(late_ns));
+        if let Some(last) = self.last_start {
+            self.tick_jitter.record(Nanos(Nanos::between(last, start_ns).0.abs_diff(self.period.0)));
+        }
+        self.last_start = Some(start_ns);
+        self.first_start.get_or_insert(start_ns);
+    }
+
+    /// Records that `missed` agents missed the deadline of the tick that
+    /// began last ([`Self::record_tick_start`]).
+    pub fn record_tick_misses(&mut self, missed: usize) {
+        self.deadline_ticks += 1;
+        let (Some(first), Some(last)) = (self.first_start, self.last_start) else {
+            return;
+        };
+        let sec = usize::try_from((last - first) / NS_PER_S).unwrap_or(usize::MAX);
+        if self.per_second.len() <= sec {
+            self.per_second.resize(sec + 1, Second::default());
+        }
+        self.per_second[sec].misses += missed as u64;
+        self.per_second[sec].ticks += 1;
+    }
+}
+
+/// Timing of a run: the run's stages and, when asked for, the raw floor.
+#[derive(Debug, Clone, Default)]
+pub struct Timing {
+    /// The run.
+    pub run: Stages,
+    /// The raw iceoryx2 floor: the same fan-out, agents answering at once.
+    pub floor: Option<Stages>,
+    /// Ticks of the floor whose round trip exceeded the period.
+    pub floor_misses: u64,
+    /// With `rt`: what the world and each agent were granted.
+    pub rt: Option<super::RtReport>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const US: u64 = 1_000;
+    const MS: u64 = 1_000_000;
+
+    /// `got` is `want` to three significant digits (the histogram reports a
+    /// bucket's highest value).
+    fn assert_near(got: Nanos, want: u64) {
+        assert!(got.0 >= want && got.0 - want <= want / 1000, "{got:?} is not {want} ns to 3 digits");
+    }
+
+    #[test]
+    fn percentiles_keep_three_digits_and_the_exact_max() {
+        let mut l = Latency::new();
+        assert_eq!(l.percentiles(), Percentiles::default(), "empty: zeros");
+        // 1..=1000 µs, one sample each.
+        for v in 1..=1000 {
+            l.record(Nanos(v * US));
+        }
+        l.record(Nanos(123_456_789));
+        assert_eq!(l.len(), 1001);
+        let p = l.percentiles();
+        let near = |got: f64, want: f64| (got - want).abs() <= want * 1e-3;
+        assert!(near(p.p50, 501.0), "{p:?}");
+        assert!(near(p.p90, 901.0), "{p:?}");
+        assert!(near(p.p99, 991.0), "{p:?}");
+        assert!(near(p.p999, 1000.0), "{p:?}");
+        assert!((p.max - 123_456.789).abs() < 1e-9, "the max is exact: {p:?}");
+    }
+
+    #[test]
+    fn memory_is_fixed_and_huge_samples_saturate() {
+        let mut l = Latency::new();
+        let before = l.histogram.distinct_values();
+        for v in 0..200_000u64 {
+            l.record(Nanos(v * 7_919));
+        }
+        l.record(Nanos(u64::MAX));
+        assert_eq!(l.histogram.distinct_values(), before, "no growth with the samples");
+        assert_eq!(l.len(), 200_001);
+        assert_eq!(l.quantile(1.0), MAX_TRACKED, "a sample beyond the range counts as the range's end");
+    }
+
+    #[test]
+    fn jitter_is_the_interval_error_and_misses_go_by_wall_clock_second() {
+        // Starts at 0, 1.02, 1.99, 5.0 ms (three periods skipped), 6.0 ms; 1 ms period.
+        let mut s = Stages::new(Nanos(MS));
+        for (start, late, missed) in
+            [(0, 0, 1), (1_020_000, 20 * US, 0), (1_990_000, 0, 2), (5 * MS, 0, 0), (6 * MS, 0, 3)]
+        {
+            s.record_tick_start(start, late);
+            s.record_tick_misses(missed);
+        }
+        // Intervals' errors: 20, 30, 2010, 0 µs.
+        assert_eq!(s.tick_jitter.len(), 4);
+        assert_eq!(s.tick_jitter.quantile(1.0), Nanos(2_010_000), "the skip shows as jitter");
+        assert_near(s.tick_jitter.quantile(0.5), 20 * US);
+        assert_near(s.tick_jitter.quantile(0.75), 30 * US);
+        assert_eq!(s.tick_lateness.quantile(1.0), Nanos(20 * US));
+        assert_eq!(s.deadline_ticks, 5);
+        assert_eq!(s.per_second, vec![Second { misses: 6, ticks: 5 }], "all within the first second");
+
+        let mut s = Stages::new(Nanos(MS));
+        for (start, missed) in [(0, 1), (999 * MS, 1), (1000 * MS, 4), (3500 * MS, 0)] {
+            s.record_tick_start(start, 0);
+            s.record_tick_misses(missed);
+        }
+        let sec = |misses, ticks| Second { misses, ticks };
+        assert_eq!(s.per_second, vec![sec(2, 2), sec(4, 1), sec(0, 0), sec(0, 1)], "a stalled second has no ticks");
+    }
+
+    #[test]
+    fn agent_stages_are_differences_of_the_stamps() {
+        let mut s = Stages::default();
+        let mut c = Command::empty(0, 0, safeswarm_interfaces::messages::CommandStatus::Ok);
+        (c.received_ns, c.sent_ns) = (1_500, 4_000);
+        s.record_agent_stages(&c, 1_000, Some(4_250));
+        s.record_agent_stages(&c, 1_000, None);
+        assert_eq!((s.sense_delivery.len(), s.agent_compute.len(), s.command_delivery.len()), (2, 2, 1));
+        assert_eq!(s.sense_delivery.quantile(1.0), Nanos(500));
+        assert_eq!(s.agent_compute.quantile(1.0), Nanos(2_500));
+        assert_eq!(s.command_delivery.quantile(1.0), Nanos(250));
+    }
+}
