@@ -1,139 +1,282 @@
 //! End-to-end tests of `world stress`: the real processes in real-time mode.
-//! They assert what the report contains and counts, never a latency figure.
+//! They read the report into typed rows and assert what it contains, counts
+//! and concludes, never a latency figure. Their verdicts are known whatever
+//! the machine's speed: the swap's first 0.6 s without injected delay, and
+//! lanes of agents too far apart to ever sense each other (δ = 0, so a late
+//! command can change a path but never safety).
 
 mod common;
 
-use common::{leftovers, run_name, scenario, world};
-use serde_json::Value;
+use std::path::{Path, PathBuf};
 
-/// Runs `world stress swap.toml` with `args`; returns (exit code, stdout, stderr).
-fn stress(run: &str, args: &[&str]) -> (i32, String, String) {
-    let out = world()
-        .arg("stress")
-        .arg(scenario("swap.toml"))
-        .args(["--run-name", run])
-        .args(args)
-        .output()
-        .expect("world runs");
+use common::{Scratch, leftovers, run_name, scenario, world};
+use serde::Deserialize;
+
+/// p50/p90/p99/p99.9/max [µs].
+#[derive(Debug, Deserialize)]
+struct Percentiles {
+    p50: f64,
+    p90: f64,
+    p99: f64,
+    p999: f64,
+    max: f64,
+}
+
+impl Percentiles {
+    /// Ordered, finite and non-negative.
+    fn check(&self, what: &str) {
+        let v = [self.p50, self.p90, self.p99, self.p999, self.max];
+        assert!(v.iter().all(|x| x.is_finite() && *x >= 0.0), "{what}: {self:?}");
+        assert!(v.windows(2).all(|w| w[0] <= w[1]), "{what} not ordered: {self:?}");
+    }
+}
+
+#[derive(Debug, Deserialize)]
+struct Stages {
+    round_trip: Percentiles,
+    sense_delivery: Percentiles,
+    agent_compute: Percentiles,
+    command_delivery: Percentiles,
+    integration: Percentiles,
+    tick_lateness: Percentiles,
+    tick_jitter: Percentiles,
+    skipped_periods: u64,
+}
+
+impl Stages {
+    fn check(&self, what: &str) {
+        for (name, p) in [
+            ("round_trip", &self.round_trip),
+            ("sense_delivery", &self.sense_delivery),
+            ("agent_compute", &self.agent_compute),
+            ("command_delivery", &self.command_delivery),
+            ("integration", &self.integration),
+            ("tick_lateness", &self.tick_lateness),
+            ("tick_jitter", &self.tick_jitter),
+        ] {
+            p.check(&format!("{what}.{name}"));
+        }
+        assert!(self.round_trip.max > 0.0, "{what}: a round trip takes time: {:?}", self.round_trip);
+    }
+}
+
+#[derive(Debug, Deserialize)]
+struct Misses {
+    total: u64,
+    agent_ticks: u64,
+    fraction: f64,
+    per_agent: Vec<u64>,
+    per_second: Vec<u64>,
+    clean_seconds: u64,
+    complete_seconds: u64,
+}
+
+#[derive(Debug, Deserialize)]
+struct Floor {
+    ticks: u64,
+    misses: u64,
+    stages: Stages,
+}
+
+#[derive(Debug, Deserialize)]
+struct Fault {
+    kind: String,
+}
+
+/// One setting: its options, the run's summary (flattened) and the timing.
+#[derive(Debug, Deserialize)]
+struct Row {
+    agents: usize,
+    rate_hz: f64,
+    period_us: f64,
+    delay_us: f64,
+    jitter_us: f64,
+    jitter: String,
+    seed: u64,
+    scenario: String,
+    ticks: u64,
+    sim_time: f64,
+    wall_time: f64,
+    min_agent_distance: Option<f64>,
+    min_obstacle_distance: Option<f64>,
+    min_c: Option<f64>,
+    #[serde(rename = "min_ln_H")]
+    min_ln_h: Option<f64>,
+    min_certificate_margin: Option<f64>,
+    safety_violations: u64,
+    certificate_violations: u64,
+    assumption1_violations: u64,
+    max_control_norm: Option<f64>,
+    deadline_misses: u64,
+    deadline_misses_per_agent: Vec<u64>,
+    max_goal_error: Option<f64>,
+    runaway: Option<serde_json::Value>,
+    faults: Vec<Fault>,
+    stale_commands: u64,
+    round_trip_us: Percentiles,
+    verdict: String,
+    safety_held: bool,
+    certificate_held: bool,
+    exit_code: u8,
+    misses: Misses,
+    stages: Stages,
+    floor: Option<Floor>,
+    ratio_to_floor: Option<Percentiles>,
+    rt: Option<serde_json::Value>,
+}
+
+impl Row {
+    /// Safe: no violation of any kind, verdict and exit code agreeing.
+    fn assert_safe(&self) {
+        assert_eq!((self.safety_violations, self.certificate_violations), (0, 0), "{self:?}");
+        assert!(self.runaway.is_none(), "{:?}", self.runaway);
+        assert!(self.safety_held && self.certificate_held, "{self:?}");
+        assert_eq!((self.verdict.as_str(), self.exit_code), ("safe", 0), "{self:?}");
+    }
+
+    /// The miss counts agree with one another and with the summary's.
+    fn assert_misses_add_up(&self) {
+        let m = &self.misses;
+        assert_eq!(m.per_agent, self.deadline_misses_per_agent);
+        assert_eq!(m.per_agent.len(), self.agents);
+        assert_eq!(m.total, m.per_agent.iter().sum::<u64>(), "the total is the sum over agents");
+        assert_eq!(m.total, self.deadline_misses);
+        assert_eq!(m.total, m.per_second.iter().sum::<u64>(), "and the sum over seconds");
+        assert_eq!(m.agent_ticks, self.ticks * self.agents as u64, "every tick's deadline passed");
+        assert!((m.fraction - m.total as f64 / m.agent_ticks as f64).abs() < 1e-12, "{m:?}");
+        assert_eq!(m.complete_seconds + 1, m.per_second.len() as u64, "the last second is partial");
+        assert!(m.clean_seconds <= m.complete_seconds);
+    }
+}
+
+#[derive(Debug, Deserialize)]
+struct Report {
+    scenario_name: String,
+    rows: Vec<Row>,
+    first_unsafe_delay_us: Option<f64>,
+}
+
+/// Runs `world stress SCENARIO` with `args`; returns (exit code, stdout, stderr).
+fn stress(path: &Path, run: &str, args: &[&str]) -> (i32, String, String) {
+    let out = world().arg("stress").arg(path).args(["--run-name", run]).args(args).output().expect("world runs");
     let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
     (out.status.code().unwrap_or(-1), text(&out.stdout), text(&out.stderr))
 }
 
-fn json(stdout: &str) -> Value {
-    serde_json::from_str(stdout).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {stdout}"))
+fn parse<T: serde::de::DeserializeOwned>(stdout: &str) -> T {
+    serde_json::from_str(stdout).unwrap_or_else(|e| panic!("stdout is not a report ({e}): {stdout}"))
 }
 
-const PERCENTILES: [&str; 5] = ["p50", "p90", "p99", "p999", "max"];
-const STAGES: [&str; 7] = [
-    "round_trip",
-    "sense_delivery",
-    "agent_compute",
-    "command_delivery",
-    "integration",
-    "tick_lateness",
-    "tick_jitter",
-];
-
-fn assert_percentiles(v: &Value, what: &str) {
-    for p in PERCENTILES {
-        let x = v[p].as_f64().unwrap_or_else(|| panic!("{what}.{p} missing or not a number: {v}"));
-        assert!(x.is_finite() && x >= 0.0, "{what}.{p} = {x}");
+/// Four agents in lanes 5 m apart (beyond R = 2 m), each driven 3 m along
+/// its own lane: nobody ever senses anybody, so δ = 0 and the run is safe
+/// whatever the commands' timing.
+fn lanes(dir: &Scratch) -> PathBuf {
+    let mut text = String::from(
+        r#"name = "lanes"
+dim = 2
+[simulation]
+duration = 1.0
+[barrier]
+R = 2.0
+r = 0.3
+r0 = 1.0
+eps = 1.0
+eps1 = 1.0
+alpha = 1.0
+gamma = 0.1
+kappa = 8.0
+[defaults]
+dynamics = { model = "double_integrator" }
+constraint = { kind = "none" }
+nominal = { kind = "swap", k1 = 1.0, k2 = 1.0 }
+"#,
+    );
+    for i in 0..4 {
+        let y = 5.0 * f64::from(i);
+        text.push_str(&format!("[[agents]]\np = [0.0, {y}]\ntarget = [3.0, {y}]\n"));
     }
-    assert!(v["p50"].as_f64() <= v["p99"].as_f64() && v["p99"].as_f64() <= v["max"].as_f64(), "{what}: {v}");
+    let path = dir.path("lanes.toml");
+    std::fs::write(&path, text).expect("lanes scenario");
+    path
 }
 
 #[test]
 fn a_short_stress_run_reports_every_field() {
     let run = run_name("stress-fields");
-    let (code, out, err) = stress(&run, &["--rate-hz", "500", "--duration", "0.6", "--floor-s", "0.3", "--json"]);
+    let args = ["--rate-hz", "500", "--duration", "0.6", "--floor-s", "0.3", "--json"];
+    let (code, out, err) = stress(&scenario("swap.toml"), &run, &args);
     assert_eq!(code, 0, "the swap's first 0.6 s are safe at any delay-free rate: {err}");
-    let r = json(&out);
-    // Every field SPEC §6 names for a summary, and for stress.
-    for f in [
-        "ticks",
-        "sim_time",
-        "wall_time",
-        "min_agent_distance",
-        "min_obstacle_distance",
-        "min_c",
-        "min_ln_H",
-        "min_certificate_margin",
-        "safety_violations",
-        "certificate_violations",
-        "assumption1_violations",
-        "max_control_norm",
-        "deadline_misses",
-        "max_goal_error",
-        "round_trip_us",
-    ] {
-        assert!(r.get(f).is_some(), "summary field {f} missing: {out}");
+    let r: Row = parse(&out);
+    r.assert_safe();
+    assert_eq!((r.scenario.as_str(), r.agents, r.ticks), ("swap", 8, 301), "0.6 s at 500 Hz is ticks 0..=300");
+    assert_eq!((r.rate_hz, r.period_us, r.delay_us, r.jitter_us), (500.0, 2000.0, 0.0, 0.0));
+    assert_eq!((r.jitter.as_str(), r.seed), ("uniform", 0), "the defaults");
+    assert!((r.sim_time - 0.6).abs() < 1e-9, "dt = 1/rate: {}", r.sim_time);
+    assert!(r.wall_time > 0.0);
+    // The swap starts 1.22 m apart on a circle, inside its disc, among obstacles.
+    let d = r.min_agent_distance.expect("pairs were observed");
+    assert!(d > 0.3 && d <= 1.23, "r < min distance ≤ the start's spacing: {d}");
+    assert!(r.min_obstacle_distance.is_some_and(|d| d > 0.3), "{:?}", r.min_obstacle_distance);
+    assert!(r.min_c.is_some_and(|c| c > 0.0), "{:?}", r.min_c);
+    assert!(r.min_ln_h.is_some_and(f64::is_finite), "{:?}", r.min_ln_h);
+    assert!(r.min_certificate_margin.is_some_and(|m| m >= 0.0), "{:?}", r.min_certificate_margin);
+    assert_eq!(r.assumption1_violations, 0);
+    assert!(r.max_control_norm.is_some_and(|u| u > 0.0), "the agents move");
+    assert!(r.max_goal_error.is_some_and(|e| e > 0.0 && e <= 3.2), "at most the circle's diameter");
+    assert!(r.faults.is_empty(), "{:?}", r.faults);
+    r.round_trip_us.check("round_trip_us");
+    r.stages.check("stages");
+    assert!(r.stages.skipped_periods < r.ticks, "{:?}", r.stages);
+    assert_eq!(r.round_trip_us.max, r.stages.round_trip.max, "the summary's round trip is the stage's");
+    r.assert_misses_add_up();
+    let floor = r.floor.as_ref().expect("--floor-s 0.3: a floor");
+    assert_eq!(floor.ticks, 150, "0.3 s of floor at 500 Hz");
+    assert!(floor.misses <= floor.ticks);
+    floor.stages.check("floor");
+    let x = r.ratio_to_floor.as_ref().expect("a ratio to the floor");
+    for v in [x.p50, x.p90, x.p99, x.p999, x.max] {
+        assert!(v.is_finite() && v > 0.0, "{x:?}");
     }
-    assert_percentiles(&r["round_trip_us"], "round_trip_us");
-    assert_eq!(r["ticks"].as_u64(), Some(301), "0.6 s at 500 Hz is ticks 0..=300");
-    for f in ["agents", "rate_hz", "period_us", "delay_us", "jitter_us", "jitter", "seed", "exit_code"] {
-        assert!(r.get(f).is_some(), "setting field {f} missing: {out}");
-    }
-    assert_eq!(r["period_us"].as_f64(), Some(2000.0));
-    assert!(r["safety_held"].is_boolean() && r["certificate_held"].is_boolean(), "{out}");
-    for s in STAGES {
-        assert_percentiles(&r["stages"][s], s);
-    }
-    assert!(r["stages"]["skipped_periods"].is_u64(), "{out}");
-    let m = &r["misses"];
-    assert_eq!(m["agent_ticks"].as_u64(), Some(301 * 8));
-    assert_eq!(m["per_agent"].as_array().map(Vec::len), Some(8), "{m}");
-    let per_agent: u64 = m["per_agent"].as_array().into_iter().flatten().filter_map(Value::as_u64).sum();
-    assert_eq!(m["total"].as_u64(), Some(per_agent), "the total is the sum over agents");
-    let per_second: u64 = m["per_second"].as_array().into_iter().flatten().filter_map(Value::as_u64).sum();
-    assert!(m["per_second"].as_array().is_some_and(|s| !s.is_empty()), "{m}");
-    assert_eq!(per_second, per_agent, "and the sum over seconds");
-    let complete = m["complete_seconds"].as_u64().unwrap_or(u64::MAX);
-    assert_eq!(complete + 1, m["per_second"].as_array().map_or(0, |s| s.len() as u64), "the last second is partial");
-    assert!(m["clean_seconds"].as_u64() <= Some(complete));
-    let floor = &r["floor"];
-    assert_eq!(floor["ticks"].as_u64(), Some(150), "0.3 s of floor at 500 Hz");
-    assert!(floor["misses"].is_u64());
-    for s in ["round_trip", "sense_delivery", "agent_compute", "command_delivery"] {
-        assert_percentiles(&floor["stages"][s], s);
-    }
-    for p in PERCENTILES {
-        assert!(r["ratio_to_floor"][p].is_number(), "ratio_to_floor.{p}: {out}");
-    }
-    assert!(r["rt"].is_null(), "no --rt, no grant report");
+    assert!((x.p50 - r.stages.round_trip.p50 / floor.stages.round_trip.p50).abs() < 1e-9, "{x:?}");
+    assert!(r.rt.is_none(), "no --rt, no grant report");
     assert!(leftovers(&run).is_empty(), "left behind: {:?}", leftovers(&run));
 }
 
 #[test]
 fn a_delay_longer_than_the_period_misses_for_every_agent() {
+    let dir = Scratch::new("stress-late");
     let run = run_name("stress-late");
     // 200 Hz: a 5 ms period; every agent takes 8 ms.
-    let (code, out, err) =
-        stress(&run, &["--rate-hz", "200", "--duration", "1.5", "--floor-s", "0", "--delay-us", "8000", "--json"]);
-    assert!(code == 0 || code == 3, "misses alone do not degrade a run: exit {code}: {err}");
-    let r = json(&out);
-    let per_agent: Vec<u64> =
-        r["misses"]["per_agent"].as_array().into_iter().flatten().filter_map(Value::as_u64).collect();
-    assert_eq!(per_agent.len(), 8);
-    let ticks = r["ticks"].as_u64().unwrap_or(0);
-    for (i, &m) in per_agent.iter().enumerate() {
+    let args = ["--rate-hz", "200", "--duration", "1.5", "--floor-s", "0", "--delay-us", "8000", "--json"];
+    let (code, out, err) = stress(&lanes(&dir), &run, &args);
+    assert_eq!(code, 0, "misses alone neither degrade nor break a run whose agents never meet: {err}");
+    let r: Row = parse(&out);
+    r.assert_safe();
+    assert_eq!((r.agents, r.ticks), (4, 301), "1.5 s at 200 Hz is ticks 0..=300");
+    r.assert_misses_add_up();
+    for (i, &m) in r.misses.per_agent.iter().enumerate() {
         // Every tick but the few an agent answers on time by chance is late.
-        assert!(m * 10 >= ticks * 9, "agent {i}: {m} misses of {ticks} ticks");
+        assert!(m * 10 >= r.ticks * 9, "agent {i}: {m} misses of {} ticks", r.ticks);
     }
     // The late commands are applied, not silence: nobody is declared hung.
-    let faults = r["faults"].as_array().cloned().unwrap_or_default();
-    assert!(faults.iter().all(|f| f["kind"] != "agent_hung"), "{faults:?}");
-    assert!(r["stale_commands"].as_u64().unwrap_or(0) > 0, "late commands are counted");
-    assert!(r["floor"].is_null(), "--floor-s 0: no floor");
-    let compute = r["stages"]["agent_compute"]["p50"].as_f64().unwrap_or(0.0);
-    assert!(compute >= 8000.0, "the injected delay shows in agent compute: {compute} µs");
+    assert!(r.faults.iter().all(|f| f.kind != "agent_hung"), "{:?}", r.faults);
+    assert!(r.stale_commands > 0, "late commands are counted");
+    assert!(r.floor.is_none() && r.ratio_to_floor.is_none(), "--floor-s 0: no floor");
+    assert!(r.stages.agent_compute.p50 >= 8000.0, "the injected delay shows in agent compute: {:?}", r.stages);
+    let e = r.max_goal_error.expect("a swap has goals");
+    assert!(e > 0.0 && e < 3.0, "each started 3 m from its target and moved towards it: {e}");
+    assert!(r.max_control_norm.is_some_and(|u| u > 0.0), "the late commands move the agents");
+    assert!(leftovers(&run).is_empty(), "left behind: {:?}", leftovers(&run));
 }
 
 #[test]
 fn a_sweep_prints_a_row_per_setting() {
+    let dir = Scratch::new("stress-sweep");
     let run = run_name("stress-sweep");
+    let path = lanes(&dir);
     let args = ["--rate-hz", "500", "--duration", "0.3", "--floor-s", "0.1", "--delay-us", "0,100,3000"];
-    let (code, out, err) = stress(&run, &args);
-    assert!(code == 0 || code == 3, "exit {code}: {err}");
+    let (code, out, err) = stress(&path, &run, &args);
+    assert_eq!(code, 0, "safe at every delay: {err}");
     let lines: Vec<&str> = out.lines().collect();
     let header = lines.iter().position(|l| l.starts_with("delay_us")).unwrap_or_else(|| panic!("no table: {out}"));
     let rows: Vec<Vec<&str>> = lines[header + 1..]
@@ -143,25 +286,27 @@ fn a_sweep_prints_a_row_per_setting() {
         .collect();
     let delays: Vec<&str> = rows.iter().map(|r| r[0]).collect();
     assert_eq!(delays, ["0", "100", "3000"], "{out}");
-    let all_held = rows.iter().all(|r| r[r.len() - 2] == "held" && r[r.len() - 1] == "held");
-    let verdict = if all_held { "held at every setting" } else { "first broke at an injected delay of" };
-    assert!(out.contains(verdict), "{out}");
+    for r in &rows {
+        assert_eq!(r[r.len() - 2..], ["held", "held"], "safety and certificate: {out}");
+    }
+    assert!(out.contains("held at every setting"), "{out}");
 
     let mut json_args = args.to_vec();
     json_args.push("--json");
-    let (_, out, err) = stress(&run, &json_args);
-    let r = json(&out);
-    let rows = r["rows"].as_array().unwrap_or_else(|| panic!("no rows: {out} {err}"));
-    let delays: Vec<f64> = rows.iter().filter_map(|r| r["delay_us"].as_f64()).collect();
+    let (code, out, err) = stress(&path, &run, &json_args);
+    assert_eq!(code, 0, "{err}");
+    let r: Report = parse(&out);
+    assert_eq!(r.scenario_name, "lanes");
+    let delays: Vec<f64> = r.rows.iter().map(|r| r.delay_us).collect();
     assert_eq!(delays, [0.0, 100.0, 3000.0]);
+    for row in &r.rows {
+        row.assert_safe();
+        row.assert_misses_add_up();
+        assert_eq!((row.ticks, row.floor.as_ref().map(|f| f.ticks)), (151, Some(50)), "0.3 s and 0.1 s at 500 Hz");
+    }
     // At 3 ms of a 2 ms period every agent misses.
-    assert!(rows[2]["misses"]["per_agent"].as_array().into_iter().flatten().all(|m| m.as_u64() > Some(0)));
-    let broken: Vec<f64> = rows
-        .iter()
-        .filter(|r| r["safety_held"] != true || r["certificate_held"] != true)
-        .filter_map(|r| r["delay_us"].as_f64())
-        .collect();
-    assert_eq!(r["first_unsafe_delay_us"].as_f64(), broken.first().copied(), "{out}");
+    assert!(r.rows[2].misses.per_agent.iter().all(|&m| m > 0), "{:?}", r.rows[2].misses);
+    assert_eq!(r.first_unsafe_delay_us, None, "{out}");
     assert!(leftovers(&run).is_empty());
 }
 
@@ -177,7 +322,7 @@ fn bad_stress_options_exit_2_with_the_rule() {
         (&["--rate-hz", "1000", "--agents", "0"][..], "--agents: must be in 1..=1024"),
         (&["--rate-hz", "1000", "--agents", "7"][..], "must be even for a circle placement"),
     ] {
-        let (code, _, err) = stress(&run, args);
+        let (code, _, err) = stress(&scenario("swap.toml"), &run, args);
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{err}");

@@ -24,7 +24,10 @@ fn main() {
 
 const OPTIONS: RunOptions = RunOptions { safety: true, record: None, progress: false };
 
-/// N agents placed at random (seed 7) in a square of side ~1.2 √N m, 0.5 s.
+/// N agents placed at random (seed 7, at least 0.6 m apart: inside r0, so
+/// the safety controller is active from the start) in a box of half-side
+/// 1.2 √N m, swapping through the origin slowly enough that the 0.5 s run
+/// stays safe at every N (k1 = 1, k2 = 1 ran away at N = 256 and 1024).
 fn random_scenario(n: usize) -> Scenario {
     let extent = (n as f64).sqrt() * 1.2;
     let text = format!(
@@ -44,12 +47,13 @@ kappa = 8.0
 [defaults]
 dynamics = {{ model = "double_integrator" }}
 constraint = {{ kind = "disc", radius = {} }}
-nominal = {{ kind = "swap", k1 = 1.0, k2 = 1.0 }}
+nominal = {{ kind = "swap", k1 = 0.1, k2 = 0.6 }}
 [placement]
 kind = "random"
 count = {n}
 seed = 7
 extent = {extent}
+min_spacing = 0.6
 "#,
         extent * 2.0
     );
