@@ -83,6 +83,15 @@ struct Fault {
     kind: String,
 }
 
+/// A violation or a runaway.
+#[derive(Debug, Deserialize)]
+struct Event {
+    tick: u64,
+    kind: String,
+    agents: Vec<usize>,
+    detail: String,
+}
+
 /// One setting: its options, the run's summary (flattened) and the timing.
 #[derive(Debug, Deserialize)]
 struct Row {
@@ -110,7 +119,7 @@ struct Row {
     deadline_misses: u64,
     deadline_misses_per_agent: Vec<u64>,
     max_goal_error: Option<f64>,
-    runaway: Option<serde_json::Value>,
+    runaway: Option<Event>,
     faults: Vec<Fault>,
     stale_commands: u64,
     round_trip_us: Percentiles,
@@ -171,8 +180,14 @@ fn parse<T: serde::de::DeserializeOwned>(stdout: &str) -> T {
 /// its own lane: nobody ever senses anybody, so δ = 0 and the run is safe
 /// whatever the commands' timing.
 fn lanes(dir: &Scratch) -> PathBuf {
-    let mut text = String::from(
-        r#"name = "lanes"
+    lanes_scenario(dir, "lanes", 4, "1.0")
+}
+
+/// `agents` agents in lanes 5 m apart (beyond R), each 3 m from its target
+/// along its lane, swapping with gain `k1` [1/s²] (k2 = 1 /s), for 1 s.
+fn lanes_scenario(dir: &Scratch, name: &str, agents: u32, k1: &str) -> PathBuf {
+    let mut text = format!(
+        r#"name = "{name}"
 dim = 2
 [simulation]
 duration = 1.0
@@ -186,16 +201,16 @@ alpha = 1.0
 gamma = 0.1
 kappa = 8.0
 [defaults]
-dynamics = { model = "double_integrator" }
-constraint = { kind = "none" }
-nominal = { kind = "swap", k1 = 1.0, k2 = 1.0 }
-"#,
+dynamics = {{ model = "double_integrator" }}
+constraint = {{ kind = "none" }}
+nominal = {{ kind = "swap", k1 = {k1}, k2 = 1.0 }}
+"#
     );
-    for i in 0..4 {
+    for i in 0..agents {
         let y = 5.0 * f64::from(i);
         text.push_str(&format!("[[agents]]\np = [0.0, {y}]\ntarget = [3.0, {y}]\n"));
     }
-    let path = dir.path("lanes.toml");
+    let path = dir.path(&format!("{name}.toml"));
     std::fs::write(&path, text).expect("lanes scenario");
     path
 }
@@ -307,6 +322,37 @@ fn a_sweep_prints_a_row_per_setting() {
     // At 3 ms of a 2 ms period every agent misses.
     assert!(r.rows[2].misses.per_agent.iter().all(|&m| m > 0), "{:?}", r.rows[2].misses);
     assert_eq!(r.first_unsafe_delay_us, None, "{out}");
+    assert!(leftovers(&run).is_empty());
+}
+
+#[test]
+fn a_sweep_that_runs_away_names_the_first_unsafe_delay() {
+    let dir = Scratch::new("stress-runaway");
+    let run = run_name("stress-runaway");
+    // k1 = 10⁶ 1/s² at 3 m from the target: ‖û‖ = 3·10⁶ m/s² > the runaway
+    // norm 10⁶ with the first command applied, on time or late.
+    let path = lanes_scenario(&dir, "runaway", 2, "1000000.0");
+    let args = ["--rate-hz", "500", "--floor-s", "0", "--delay-us", "0,3000"];
+    let (code, out, err) = stress(&path, &run, &args);
+    assert_eq!(code, 3, "a runaway is a violation: {err}");
+    assert!(out.contains("first broke at an injected delay of 0"), "{out}");
+    let mut json_args = args.to_vec();
+    json_args.push("--json");
+    let (code, out, err) = stress(&path, &run, &json_args);
+    assert_eq!(code, 3, "{err}");
+    let r: Report = parse(&out);
+    assert_eq!(r.rows.len(), 2);
+    for row in &r.rows {
+        assert_eq!((row.exit_code, row.verdict.as_str()), (3, "violated"), "{row:?}");
+        assert!(!row.safety_held, "a runaway breaks safety: {row:?}");
+        assert!(row.certificate_held, "no pair to certify 5 m apart: {row:?}");
+        let e = row.runaway.as_ref().expect("the runaway is reported");
+        assert_eq!(e.kind, "runaway");
+        assert!(e.agents.len() == 1 && e.agents[0] < 2, "{e:?}");
+        assert!(e.detail.contains("‖u‖ = 3.0000e6"), "the first command's norm: {e:?}");
+        assert!(e.tick <= row.ticks + 1, "the run stops at the runaway: {e:?}, {} ticks", row.ticks);
+    }
+    assert_eq!(r.first_unsafe_delay_us, Some(0.0));
     assert!(leftovers(&run).is_empty());
 }
 
