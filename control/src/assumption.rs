@@ -9,8 +9,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::math::{AgentState, Vec3};
+use crate::perception::Neighbor;
 use crate::safety::safety_terms;
-use crate::system::{ControlOutput, Neighbor, System};
+use crate::system::{ControlOutput, System};
 
 /// ‖b_i‖ ≤ `B_TOLERANCE` · B_i counts as "L_g B_i = 0" in the live check
 /// (dimensionless; b has the units of B per unit of control).

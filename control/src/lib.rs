@@ -24,10 +24,12 @@ pub mod neighbors;
 pub mod nominal;
 pub mod obstacle;
 pub mod params;
+pub mod perception;
 pub mod safety;
 pub mod system;
 pub mod truncation;
 
 pub use math::{AgentState, Mat3, Vec3};
 pub use params::BarrierParams;
-pub use system::{AgentSpec, ControlOutput, Neighbor, Perception, System};
+pub use perception::{Neighbor, Perception};
+pub use system::{AgentSpec, ControlOutput, System};

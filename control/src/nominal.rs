@@ -2,7 +2,7 @@
 //! they read only the agent's own state and what it senses within R.
 
 use crate::math::{AgentState, Vec3};
-use crate::system::Neighbor;
+use crate::perception::Neighbor;
 
 /// The nominal controller of one agent.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -9,6 +9,7 @@ use crate::math::{AgentState, Vec3};
 use crate::neighbors::Grid;
 use crate::nominal::{Nominal, NominalInput};
 use crate::params::BarrierParams;
+use crate::perception::{Neighbor, Perception};
 use crate::safety::safety_terms;
 
 /// One agent's model, constraint and nominal controller.
@@ -34,27 +35,6 @@ pub enum LinkMode {
     Directed,
     /// Each link enters both endpoints' B (known to run away at κ = 8 in §5.2).
     Undirected,
-}
-
-/// Something agent i senses: an agent (index < N) or obstacle (index ≥ N),
-/// indexed in V_o = agents then obstacles, with its state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Neighbor {
-    /// Index in V_o.
-    pub index: u32,
-    /// Its position and velocity.
-    pub state: AgentState,
-}
-
-/// What agent i knows at one instant.
-#[derive(Debug, Clone, Copy)]
-pub struct Perception<'a> {
-    /// Its own state x_i.
-    pub own: AgentState,
-    /// Agents and obstacles with d_ij < R, in increasing index.
-    pub neighbors: &'a [Neighbor],
-    /// The virtual leader, if informed (and sensed).
-    pub leader: Option<AgentState>,
 }
 
 /// Everything one agent computes in a tick: u_i and its diagnostics.

@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod file;
+pub mod hash;
 pub mod placement;
 pub mod required;
 pub mod resolve;
@@ -15,5 +16,7 @@ pub use error::{LoadError, Problem};
 pub use file::Fallback;
 pub use resolve::{Leader, Scenario};
 
+#[cfg(test)]
+mod hash_tests;
 #[cfg(test)]
 mod tests;

@@ -166,29 +166,13 @@ impl Scenario {
         if problems.is_empty() { Ok(self) } else { Err(LoadError::Invalid { file: self.source.clone(), problems }) }
     }
 
-    /// A 64-bit FNV-1a hash of everything that determines the trajectory;
-    /// carried by every message so a process attached to another run or
-    /// scenario fails loudly.
+    /// A 64-bit FNV-1a hash of a canonical encoding of everything that
+    /// determines the run (the layout is in [`super::hash`]); carried by
+    /// every message so a process attached to another run or scenario fails
+    /// loudly.
     #[must_use]
     pub fn hash(&self) -> u64 {
-        let text = format!(
-            "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
-            self.system,
-            self.initial,
-            self.obstacles,
-            self.leader,
-            self.targets,
-            self.dt,
-            self.duration,
-            self.fallback,
-            self.brake_gain
-        );
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in text.bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-        h
+        super::hash::scenario_hash(self)
     }
 }
 
