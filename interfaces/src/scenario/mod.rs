@@ -11,6 +11,7 @@ pub mod hash;
 pub mod placement;
 pub mod required;
 pub mod resolve;
+mod resolver;
 
 pub use error::{LoadError, Problem};
 pub use file::Fallback;

@@ -6,17 +6,14 @@ use std::path::{Path, PathBuf};
 
 use safeswarm_control::constraint::Constraint;
 use safeswarm_control::dynamics::{Model, QuadraticDrag};
-use safeswarm_control::factor;
 use safeswarm_control::math::vec3_from_slice;
 use safeswarm_control::nominal::Nominal;
 use safeswarm_control::obstacle::ObstacleMotion;
-use safeswarm_control::system::LinkMode;
-use safeswarm_control::{AgentSpec, AgentState, BarrierParams, System, Vec3};
+use safeswarm_control::{AgentState, BarrierParams, System, Vec3};
 
 use super::error::{LoadError, Problem};
 use super::file::*;
-use super::placement;
-use crate::capacity::{MAX_AGENTS, MAX_LINKS, MAX_OBSTACLES};
+use crate::capacity::MAX_AGENTS;
 
 /// The virtual leader (44).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -204,12 +201,12 @@ fn all_missing(text: &str, error: &str) -> Option<Vec<String>> {
 }
 
 fn validate(path: &Path, raw: &ScenarioFile) -> Result<Scenario, LoadError> {
-    resolve(path, raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
+    super::resolver::resolve(path, raw).map_err(|problems| LoadError::Invalid { file: path.to_path_buf(), problems })
 }
 
 use super::error::short_number;
 
-fn positive(problems: &mut Vec<Problem>, place: &str, v: f64) {
+pub(super) fn positive(problems: &mut Vec<Problem>, place: &str, v: f64) {
     if !(v > 0.0 && v.is_finite()) {
         problems.push(Problem::new(place, "must be finite and > 0", short_number(v)));
     }
@@ -221,19 +218,19 @@ fn positive(problems: &mut Vec<Problem>, place: &str, v: f64) {
 pub const MAX_PARAMETER: f64 = 1e6;
 
 /// `v` ≤ [`MAX_PARAMETER`] (its sign and finiteness are checked elsewhere).
-fn bounded(problems: &mut Vec<Problem>, place: &str, v: f64) {
+pub(super) fn bounded(problems: &mut Vec<Problem>, place: &str, v: f64) {
     if v.is_finite() && v.abs() > MAX_PARAMETER {
         problems.push(Problem::new(place, format!("must be at most {MAX_PARAMETER:e} in magnitude"), short_number(v)));
     }
 }
 
-fn non_negative(problems: &mut Vec<Problem>, place: &str, v: f64) {
+pub(super) fn non_negative(problems: &mut Vec<Problem>, place: &str, v: f64) {
     if !(v >= 0.0 && v.is_finite()) {
         problems.push(Problem::new(place, "must be finite and ≥ 0", short_number(v)));
     }
 }
 
-fn check_ticks(problems: &mut Vec<Problem>, duration: f64, dt: f64) {
+pub(super) fn check_ticks(problems: &mut Vec<Problem>, duration: f64, dt: f64) {
     if duration > 0.0 && dt > 0.0 && duration.is_finite() && dt.is_finite() {
         let ticks = duration / dt;
         if !(ticks >= 1.0 - 1e-9) {
@@ -249,7 +246,7 @@ fn check_ticks(problems: &mut Vec<Problem>, duration: f64, dt: f64) {
 }
 
 /// A vector of length `dim` with finite entries.
-fn vector(problems: &mut Vec<Problem>, place: &str, v: &[f64], dim: usize) -> Vec3 {
+pub(super) fn vector(problems: &mut Vec<Problem>, place: &str, v: &[f64], dim: usize) -> Vec3 {
     if v.len() != dim {
         problems.push(Problem::new(place, format!("must have {dim} components (dim = {dim})"), format!("{v:?}")));
         return Vec3::zeros();
@@ -266,7 +263,7 @@ fn vector(problems: &mut Vec<Problem>, place: &str, v: &[f64], dim: usize) -> Ve
     vec3_from_slice(v).unwrap_or_default()
 }
 
-fn dynamics(problems: &mut Vec<Problem>, place: &str, d: &DynamicsFile) -> Model {
+pub(super) fn dynamics(problems: &mut Vec<Problem>, place: &str, d: &DynamicsFile) -> Model {
     match d {
         DynamicsFile::DoubleIntegrator => Model::DoubleIntegrator,
         DynamicsFile::QuadraticDrag(QuadraticDragFile { drag, gain, gain_fade }) => {
@@ -281,7 +278,7 @@ fn dynamics(problems: &mut Vec<Problem>, place: &str, d: &DynamicsFile) -> Model
     }
 }
 
-fn constraint(problems: &mut Vec<Problem>, place: &str, c: &ConstraintFile, dim: usize) -> Constraint {
+pub(super) fn constraint(problems: &mut Vec<Problem>, place: &str, c: &ConstraintFile, dim: usize) -> Constraint {
     match c {
         ConstraintFile::Disc(DiscFile { radius }) => {
             positive(problems, &format!("{place}.radius"), *radius);
@@ -311,7 +308,7 @@ fn gains(problems: &mut Vec<Problem>, place: &str, named: &[(&str, f64)]) {
     }
 }
 
-fn nominal(problems: &mut Vec<Problem>, place: &str, n: &NominalFile, target: Vec3) -> Nominal {
+pub(super) fn nominal(problems: &mut Vec<Problem>, place: &str, n: &NominalFile, target: Vec3) -> Nominal {
     match *n {
         NominalFile::Swap(SwapFile { k1, k2 }) => {
             gains(problems, place, &[("k1", k1), ("k2", k2)]);
@@ -328,7 +325,7 @@ fn nominal(problems: &mut Vec<Problem>, place: &str, n: &NominalFile, target: Ve
     }
 }
 
-fn barrier(problems: &mut Vec<Problem>, b: &BarrierFile, links: bool) -> BarrierParams {
+pub(super) fn barrier(problems: &mut Vec<Problem>, b: &BarrierFile, links: bool) -> BarrierParams {
     for (name, v) in [
         ("barrier.R", b.sensing_range),
         ("barrier.r", b.r),
@@ -379,7 +376,7 @@ fn barrier(problems: &mut Vec<Problem>, b: &BarrierFile, links: bool) -> Barrier
     }
 }
 
-fn obstacle(problems: &mut Vec<Problem>, k: usize, o: &ObstacleFile, dim: usize) -> ObstacleMotion {
+pub(super) fn obstacle(problems: &mut Vec<Problem>, k: usize, o: &ObstacleFile, dim: usize) -> ObstacleMotion {
     let place = format!("obstacles[{k}]");
     match (&o.p, &o.velocity, &o.waypoints, o.speed) {
         (Some(p), None, None, None) => ObstacleMotion::Static { p: vector(problems, &format!("{place}.p"), p, dim) },
@@ -413,329 +410,6 @@ fn obstacle(problems: &mut Vec<Problem>, k: usize, o: &ObstacleFile, dim: usize)
                 ),
             ));
             ObstacleMotion::Static { p: Vec3::zeros() }
-        }
-    }
-}
-
-/// An agent before its nominal controller is built.
-struct Pending {
-    initial: AgentState,
-    target: Option<Vec3>,
-    swap_with: Option<usize>,
-    informed: bool,
-    offset: Vec3,
-    model: Model,
-    constraint: Constraint,
-    nominal: NominalFile,
-    /// The agent gives its own nominal (not `defaults.nominal`).
-    own_nominal: bool,
-}
-
-#[allow(clippy::too_many_lines)]
-fn resolve(path: &Path, raw: &ScenarioFile) -> Result<Scenario, Vec<Problem>> {
-    let mut problems = Vec::new();
-    let pr = &mut problems;
-    let dim = raw.dim;
-    if dim != 2 && dim != 3 {
-        pr.push(Problem::new("dim", "must be 2 or 3", dim));
-        return Err(problems);
-    }
-    let sim = &raw.simulation;
-    positive(pr, "simulation.duration", sim.duration);
-    positive(pr, "simulation.dt", sim.dt);
-    positive(pr, "simulation.runaway_control_norm", sim.runaway_control_norm);
-    positive(pr, "simulation.brake_gain", sim.brake_gain);
-    bounded(pr, "simulation.brake_gain", sim.brake_gain);
-    check_ticks(pr, sim.duration, sim.dt);
-    let params = barrier(pr, &raw.barrier, raw.connectivity.is_some());
-    let d = &raw.defaults;
-    let def_model = dynamics(pr, "defaults.dynamics", &d.dynamics);
-    let def_constraint = constraint(pr, "defaults.constraint", &d.constraint, dim);
-    let obstacles: Vec<ObstacleMotion> =
-        raw.obstacles.iter().enumerate().map(|(k, o)| obstacle(pr, k, o, dim)).collect();
-    if obstacles.len() > MAX_OBSTACLES {
-        pr.push(Problem::new("obstacles", format!("at most {MAX_OBSTACLES} obstacles (capacity)"), obstacles.len()));
-    }
-
-    let mut pending: Vec<Pending> = Vec::new();
-    match (&raw.placement, raw.agents.is_empty()) {
-        (Some(_), false) => {
-            pr.push(Problem::new("placement", "give either [placement] or [[agents]], not both", "both"))
-        }
-        (None, true) => {
-            pr.push(Problem::new("agents", "at least one agent is required ([[agents]] or [placement])", 0))
-        }
-        (Some(pl), true) => {
-            let placed = match *pl {
-                PlacementFile::Circle(CircleFile { count, radius, angle_offset }) => {
-                    positive(pr, "placement.radius", radius);
-                    bounded(pr, "placement.radius", radius);
-                    if !angle_offset.is_finite() {
-                        pr.push(Problem::new("placement.angle_offset", "must be finite", angle_offset));
-                    }
-                    if count < 2 || count % 2 != 0 {
-                        pr.push(Problem::new(
-                            "placement.count",
-                            "must be even and ≥ 2 (agents swap with antipodes)",
-                            count,
-                        ));
-                    }
-                    if count > MAX_AGENTS {
-                        pr.push(Problem::new(
-                            "placement.count",
-                            format!("at most {MAX_AGENTS} agents (capacity)"),
-                            count,
-                        ));
-                        return Err(problems);
-                    }
-                    placement::circle(count, radius, angle_offset)
-                }
-                PlacementFile::Random(RandomFile { count, seed, extent, min_spacing }) => {
-                    positive(pr, "placement.extent", extent);
-                    bounded(pr, "placement.extent", extent);
-                    let spacing = min_spacing.unwrap_or(params.r0);
-                    positive(pr, "placement.min_spacing", spacing);
-                    bounded(pr, "placement.min_spacing", spacing);
-                    if !(1..=MAX_AGENTS).contains(&count) {
-                        pr.push(Problem::new(
-                            "placement.count",
-                            format!("must be between 1 and {MAX_AGENTS} (capacity)"),
-                            count,
-                        ));
-                    }
-                    if !pr.is_empty() {
-                        return Err(problems);
-                    }
-                    let obs: Vec<Vec3> = obstacles.iter().map(|o| o.state_at(0.0).p).collect();
-                    let eps = params.eps;
-                    match placement::random(dim, count, seed, extent, spacing, &obs, |p| {
-                        def_constraint.evaluate(p, &Vec3::zeros()).c >= eps
-                    }) {
-                        Ok(v) => v,
-                        Err(e) => {
-                            pr.push(Problem::new("placement", "the agents must fit in the box", e));
-                            return Err(problems);
-                        }
-                    }
-                }
-            };
-            for pl in placed {
-                pending.push(Pending {
-                    initial: AgentState::new(pl.p, Vec3::zeros()),
-                    target: Some(pl.target),
-                    swap_with: None,
-                    informed: false,
-                    offset: Vec3::zeros(),
-                    model: def_model,
-                    constraint: def_constraint,
-                    nominal: d.nominal.clone(),
-                    own_nominal: false,
-                });
-            }
-        }
-        (None, false) => {
-            if raw.agents.len() > MAX_AGENTS {
-                pr.push(Problem::new("agents", format!("at most {MAX_AGENTS} agents (capacity)"), raw.agents.len()));
-                return Err(problems);
-            }
-            for (i, a) in raw.agents.iter().enumerate() {
-                let place = format!("agents[{i}]");
-                let p = vector(pr, &format!("{place}.p"), &a.p, dim);
-                let q = a.q.as_ref().map_or(Vec3::zeros(), |q| vector(pr, &format!("{place}.q"), q, dim));
-                pending.push(Pending {
-                    initial: AgentState::new(p, q),
-                    target: a.target.as_ref().map(|t| vector(pr, &format!("{place}.target"), t, dim)),
-                    swap_with: a.swap_with,
-                    informed: a.informed,
-                    offset: a.offset.as_ref().map_or(Vec3::zeros(), |o| vector(pr, &format!("{place}.offset"), o, dim)),
-                    model: a.dynamics.as_ref().map_or(def_model, |m| dynamics(pr, &format!("{place}.dynamics"), m)),
-                    constraint: a
-                        .constraint
-                        .as_ref()
-                        .map_or(def_constraint, |c| constraint(pr, &format!("{place}.constraint"), c, dim)),
-                    nominal: a.nominal.clone().unwrap_or_else(|| d.nominal.clone()),
-                    own_nominal: a.nominal.is_some(),
-                });
-            }
-        }
-    }
-    let n = pending.len();
-
-    // Nominal controllers (swap targets need the partner's initial position).
-    let mut agents = Vec::with_capacity(n);
-    let mut targets = Vec::with_capacity(n);
-    for (i, a) in pending.iter().enumerate() {
-        let place = format!("agents[{i}]");
-        let target = match (a.target, a.swap_with) {
-            (Some(_), Some(_)) => {
-                pr.push(Problem::new(&place, "give swap_with or target, not both", "both"));
-                None
-            }
-            (Some(t), None) => Some(t),
-            (None, Some(j)) if j < n && j != i => Some(pending[j].initial.p),
-            (None, Some(j)) => {
-                pr.push(Problem::new(
-                    format!("{place}.swap_with"),
-                    format!("must name another agent (0..{n}, not itself)"),
-                    j,
-                ));
-                None
-            }
-            (None, None) => None,
-        };
-        if matches!(a.nominal, NominalFile::Swap(_)) && target.is_none() && a.swap_with.is_none() {
-            pr.push(Problem::new(&place, "the swap controller needs swap_with or target", "neither"));
-        }
-        targets.push(if matches!(a.nominal, NominalFile::Swap(_)) { target } else { None });
-        // A bad default gain is one problem, not one per agent.
-        let nominal_place = if a.own_nominal { format!("{place}.nominal") } else { "defaults.nominal".into() };
-        let mut found = Vec::new();
-        let nom = nominal(&mut found, &nominal_place, &a.nominal, target.unwrap_or_default());
-        for p in found {
-            if !pr.contains(&p) {
-                pr.push(p);
-            }
-        }
-        agents.push(AgentSpec {
-            model: a.model,
-            constraint: a.constraint,
-            nominal: nom,
-            offset: a.offset,
-            informed: a.informed,
-        });
-    }
-
-    // Links and leader.
-    let (links, mode) = match &raw.connectivity {
-        None => (Vec::new(), LinkMode::Directed),
-        Some(c) => {
-            if c.links.len() > MAX_LINKS {
-                pr.push(Problem::new(
-                    "connectivity.links",
-                    format!("at most {MAX_LINKS} links (capacity)"),
-                    c.links.len(),
-                ));
-            }
-            let mut links = Vec::new();
-            for (k, &[i, j]) in c.links.iter().enumerate() {
-                if i >= n || j >= n || i == j {
-                    pr.push(Problem::new(
-                        format!("connectivity.links[{k}]"),
-                        format!("must join two different agents in 0..{n}"),
-                        format!("[{i}, {j}]"),
-                    ));
-                } else if links.contains(&(i, j)) {
-                    pr.push(Problem::new(
-                        format!("connectivity.links[{k}]"),
-                        "must not repeat a link",
-                        format!("[{i}, {j}]"),
-                    ));
-                } else {
-                    links.push((i, j));
-                }
-            }
-            let mode = match c.mode {
-                LinkModeFile::Directed => LinkMode::Directed,
-                LinkModeFile::Undirected => LinkMode::Undirected,
-            };
-            (links, mode)
-        }
-    };
-    let leader = raw.leader.as_ref().map(|l| Leader {
-        initial: AgentState::new(vector(pr, "leader.p", &l.p, dim), vector(pr, "leader.q", &l.q, dim)),
-        range_limited: l.range_limited,
-    });
-    if leader.is_none()
-        && let Some(i) = agents.iter().position(|a| a.informed)
-    {
-        pr.push(Problem::new(format!("agents[{i}].informed"), "an informed agent needs a [leader]", "no [leader]"));
-    }
-    let total = n + obstacles.len();
-    let far = params.far_factor().powi(i32::try_from(total).unwrap_or(i32::MAX));
-    if problems.is_empty() && !(far > 1e-280 && far < 1e280) {
-        problems.push(Problem::new(
-            "barrier",
-            "(α ε1)^(N + N_o) must stay within 1e±280 (B_i would under/overflow)",
-            far,
-        ));
-    }
-    if !problems.is_empty() {
-        return Err(problems);
-    }
-    let system = System::new(dim, params, agents, obstacles.len(), links, mode);
-    let initial: Vec<AgentState> = pending.iter().map(|a| a.initial).collect();
-    check_initial_state(&mut problems, &system, &initial, &obstacles);
-    if !problems.is_empty() {
-        return Err(problems);
-    }
-    let name = raw
-        .name
-        .clone()
-        .unwrap_or_else(|| path.file_stem().map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned()));
-    Ok(Scenario {
-        name,
-        source: path.to_path_buf(),
-        system,
-        initial,
-        obstacles,
-        leader,
-        targets,
-        duration: sim.duration,
-        dt: sim.dt,
-        runaway_control_norm: sim.runaway_control_norm,
-        fallback: sim.fault_fallback,
-        brake_gain: sim.brake_gain,
-    })
-}
-
-/// The initial state must be inside C_ij: h⁰ > 0 for every agent, z⁰ > 0 and
-/// z¹ > 0 for every agent–agent and agent–obstacle pair, z̄⁰ > 0 and z̄¹ > 0
-/// on every preserved link (Theorem 1's hypothesis).
-fn check_initial_state(
-    problems: &mut Vec<Problem>,
-    system: &System,
-    initial: &[AgentState],
-    obstacles: &[ObstacleMotion],
-) {
-    let p = &system.params;
-    let obs: Vec<AgentState> = obstacles.iter().map(|o| o.state_at(0.0)).collect();
-    for (i, x) in initial.iter().enumerate() {
-        let h = system.individual_factor(i, x);
-        if !(h.value > 0.0) {
-            let c = system.agents[i].constraint.evaluate(&x.p, &x.q).c;
-            problems.push(Problem::new(
-                format!("agents[{i}]"),
-                "must start inside its constraint (c_i > 0, h⁰ > 0)",
-                format!("c = {c}, h⁰ = {}", h.value),
-            ));
-        }
-        let others = initial
-            .iter()
-            .enumerate()
-            .skip(i + 1)
-            .map(|(j, s)| (format!("agents[{j}]"), s))
-            .chain(obs.iter().enumerate().map(|(k, s)| (format!("obstacles[{k}]"), s)));
-        for (name, s) in others {
-            let e = x.p - s.p;
-            let f = factor::collision(p, &e, &(x.q - s.q));
-            if !(f.level > 0.0 && f.value > 0.0) {
-                problems.push(Problem::new(
-                    format!("agents[{i}] and {name}"),
-                    "must start inside C_ij (d > r, z⁰ > 0, z¹ > 0)",
-                    format!("d = {}, r = {}, z⁰ = {}, z¹ = {}", e.norm(), p.r, f.level, f.value),
-                ));
-            }
-        }
-    }
-    for &(i, j) in &system.links {
-        let e = initial[i].p - initial[j].p;
-        let f = factor::link(p, &e, &(initial[i].q - initial[j].q));
-        if !(f.level > 0.0 && f.value > 0.0) {
-            problems.push(Problem::new(
-                format!("connectivity link [{i}, {j}]"),
-                "must start inside the preserved set (d < R, z̄⁰ > 0, z̄¹ > 0)",
-                format!("d = {}, R = {}, z̄⁰ = {}, z̄¹ = {}", e.norm(), p.sensing_range, f.level, f.value),
-            ));
         }
     }
 }
