@@ -1,23 +1,30 @@
-//! The contract the world, agent and monitor processes share: the scenario
-//! schema and its validation, the STATE.json schema, the wire messages, the
-//! run names, the services and their limits, and the capacities.
+//! The contract the world, agent and monitor processes share over iceoryx2:
+//! the wire messages, the run names, the services and their limits, the
+//! agents' keys, signals and real-time scheduling. The pure schemas (the
+//! scenario, STATE.json, the capacities) live in `safeswarm-scenario` and
+//! are re-exported here under their old paths.
 
 pub mod auth;
-pub mod capacity;
 pub mod clock;
-pub mod input_file;
 pub mod messages;
 pub mod naming;
 pub mod output_file;
 pub mod rt;
 pub mod run_info;
 pub mod run_lock;
-pub mod scenario;
 pub mod services;
 pub mod signals;
-pub mod state_file;
 pub mod stdout;
 pub mod user_root;
+
+pub use safeswarm_scenario::{capacity, input_file, state_file};
+
+/// The scenario schema and its validation (from `safeswarm-scenario`).
+pub mod scenario {
+    pub use safeswarm_scenario::{
+        Fallback, Leader, LoadError, Problem, Scenario, error, file, hash, placement, required, resolve,
+    };
+}
 
 pub use naming::RunName;
 pub use scenario::{LoadError, Scenario};

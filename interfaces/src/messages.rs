@@ -17,7 +17,7 @@ use safeswarm_control::{AgentState, Neighbor, Vec3};
 use crate::capacity::MAX_NEIGHBORS;
 
 /// Capacity of the scenario path in [`RunInfo`] [bytes].
-pub const PATH_CAPACITY: usize = 1024;
+pub use crate::capacity::PATH_CAPACITY;
 
 /// A position and velocity.
 #[repr(C)]

@@ -13,7 +13,7 @@ use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::messages;
 use safeswarm_interfaces::run_info::Overrides;
-use safeswarm_interfaces::state_file::Instant;
+use safeswarm_interfaces::state_file::Snapshot;
 use safeswarm_world::outcome::{EXIT_RUNTIME, EXIT_USAGE};
 use safeswarm_world::runtime::{self, MultiOptions};
 use safeswarm_world::{Outcome, check, eval, inprocess, stress};
@@ -399,7 +399,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
-            let instant = Instant::load(&state, &sc)?;
+            let instant = Snapshot::load(&state, &sc)?;
             let e = eval::evaluate(&sc, &instant);
             safeswarm_interfaces::stdout::print(&serde_json::to_string_pretty(&e)?, "the evaluation")?;
             Ok(ExitCode::SUCCESS)

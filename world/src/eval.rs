@@ -9,7 +9,7 @@ use safeswarm_control::system::sense;
 use safeswarm_control::{AgentState, Perception};
 use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
-use safeswarm_interfaces::state_file::Instant;
+use safeswarm_interfaces::state_file::Snapshot;
 use serde::Serialize;
 
 /// One agent's answer.
@@ -51,11 +51,11 @@ pub struct Evaluation {
 
 /// Evaluates every agent's control at one instant.
 #[must_use]
-pub fn evaluate(scenario: &Scenario, instant: &Instant) -> Evaluation {
+pub fn evaluate(scenario: &Scenario, snapshot: &Snapshot) -> Evaluation {
     let system = &scenario.system;
     let dim = scenario.dim();
-    let mut states: Vec<AgentState> = instant.agents.clone();
-    states.extend(instant.obstacles.iter().copied());
+    let mut states: Vec<AgentState> = snapshot.agents.clone();
+    states.extend(snapshot.obstacles.iter().copied());
     let mut grid = Grid::new(system.params.sensing_range, dim == 2);
     grid.rebuild(states.iter().map(|s| s.p));
     let mut nbs = Vec::new();
@@ -63,7 +63,7 @@ pub fn evaluate(scenario: &Scenario, instant: &Instant) -> Evaluation {
     let mut acc = Vec::new();
     for i in 0..system.n_agents() {
         sense(&system.params, i, &states, &grid, MAX_NEIGHBORS, &mut nbs);
-        let leader = scenario.sensed_leader(i, &states[i], instant.leader);
+        let leader = scenario.sensed_leader(i, &states[i], snapshot.leader);
         let perception = Perception { own: states[i], neighbors: &nbs, leader };
         let neighbors = nbs.iter().map(|n| n.index as usize).collect();
         match system.control(i, &perception, true) {
@@ -97,7 +97,7 @@ pub fn evaluate(scenario: &Scenario, instant: &Instant) -> Evaluation {
             }
         }
     }
-    acc.extend(instant.obstacles.iter().map(|_| safeswarm_control::Vec3::zeros()));
+    acc.extend(snapshot.obstacles.iter().map(|_| safeswarm_control::Vec3::zeros()));
     let mut scratch = CertificateScratch::new(system);
     let cert = certificate(system, &states, &acc, &mut scratch);
     Evaluation { agents, ln_h: cert.ln_h, certificate_margin: cert.margin }

@@ -10,3 +10,6 @@ pub const MAX_OBSTACLES: usize = 64;
 pub const MAX_NEIGHBORS: usize = 64;
 /// Most preserved links E(0).
 pub const MAX_LINKS: usize = 4096;
+/// Capacity of the scenario path in the run's static data (`RunInfo` of
+/// the wire messages) [bytes]: a longer scenario path is refused on load.
+pub const PATH_CAPACITY: usize = 1024;

@@ -1,7 +1,7 @@
 //! Reading a user-named input file (a scenario, a STATE.json) safely: only
 //! a regular file (a FIFO would block in open(), /dev/zero never ends), at
 //! most [`MAX_INPUT_BYTES`], from a path of at most
-//! [`crate::messages::PATH_CAPACITY`] bytes (the run's static data carries
+//! [`crate::capacity::PATH_CAPACITY`] bytes (the run's static data carries
 //! the scenario's absolute path). Every refusal is an `io::Error` whose
 //! message names the rule.
 
@@ -9,7 +9,7 @@ use std::io::{self, Read};
 use std::os::unix::fs::FileTypeExt;
 use std::path::Path;
 
-use crate::messages::PATH_CAPACITY;
+use crate::capacity::PATH_CAPACITY;
 
 /// Largest input file read [bytes] (4 MiB; the largest shipped scenario is
 /// a few KB, a 1024-agent explicit one about 100 KB).

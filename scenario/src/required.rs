@@ -87,9 +87,9 @@ pub fn missing(top: &Table) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::file::ScenarioFile;
+    use crate::file::ScenarioFile;
 
-    const SWAP: &str = include_str!("../../../scenarios/swap.toml");
+    const SWAP: &str = include_str!("../../scenarios/swap.toml");
 
     /// The swap scenario without the line that sets `key` in `[table]`.
     fn without(table: &str, key: &str) -> String {

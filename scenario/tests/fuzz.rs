@@ -1,6 +1,6 @@
 //! Bounded fuzzing of the two readers a user's text reaches: the scenario
 //! parser and validator (`Scenario::from_toml`, what `world run` loads) and
-//! the STATE.json reader (`Instant::parse`, what `world eval` loads). Inputs
+//! the STATE.json reader (`Snapshot::parse`, what `world eval` loads). Inputs
 //! are random bytes and random mutations of valid files (drop, duplicate or
 //! truncate a line, put nan/inf/negative/huge or a wrong type in place of a
 //! number, misspell a key, cut the file short). No input may panic, and every
@@ -12,15 +12,15 @@
 use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Instant as Clock;
+use std::time::Instant;
 
 use proptest::prelude::*;
 use proptest::sample::{Index, select};
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 use safeswarm_control::AgentState;
-use safeswarm_interfaces::capacity::MAX_AGENTS;
-use safeswarm_interfaces::state_file::{Instant, StateFileError};
-use safeswarm_interfaces::{LoadError, Scenario};
+use safeswarm_scenario::capacity::MAX_AGENTS;
+use safeswarm_scenario::state_file::{Snapshot, StateFileError};
+use safeswarm_scenario::{LoadError, Scenario};
 use serde_json::json;
 
 /// Inputs per test unless `PROPTEST_CASES` says otherwise.
@@ -171,7 +171,7 @@ where
     let config = Config { cases, failure_persistence: None, ..Config::default() };
     let mut runner = TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
     let tally = RefCell::new(BTreeMap::<&str, u64>::new());
-    let start = Clock::now();
+    let start = Instant::now();
     let result = runner.run(&strategy, |v| {
         *tally.borrow_mut().entry(test(v)?).or_default() += 1;
         Ok(())
@@ -262,7 +262,7 @@ fn two_scenarios() -> Vec<Scenario> {
 /// Reads STATE.json text against a scenario: an error names the path, a
 /// success lists the scenario's agents and obstacles, all finite.
 fn check_state(s: &Scenario, text: &str) -> Result<&'static str, TestCaseError> {
-    match Instant::parse(Path::new(STATE_PATH), text, s) {
+    match Snapshot::parse(Path::new(STATE_PATH), text, s) {
         Err(e @ StateFileError::Invalid { .. }) => names_path(&e, STATE_PATH, "invalid"),
         Err(e) => names_path(&e, STATE_PATH, "not JSON"),
         Ok(i) => {
@@ -286,7 +286,7 @@ fn fuzz_state_mutations() {
     let scenarios = two_scenarios();
     let valid = state_texts(&scenarios);
     for (t, s) in valid.iter().zip(&scenarios) {
-        Instant::parse(Path::new(STATE_PATH), t, s).expect("the unmutated STATE.json is valid");
+        Snapshot::parse(Path::new(STATE_PATH), t, s).expect("the unmutated STATE.json is valid");
     }
     fuzz("STATE.json, mutations of valid files", mutated(valid), |(k, t)| check_state(&scenarios[k], &t));
 }

@@ -13,12 +13,12 @@ use safeswarm_control::math::vec3_from_slice;
 use safeswarm_control::{AgentState, Vec3};
 use serde_json::{Map, Value};
 
-use crate::scenario::resolve::MAX_PARAMETER;
-use crate::scenario::{Problem, Scenario, error::list};
+use crate::resolve::MAX_PARAMETER;
+use crate::{Problem, Scenario, error::list};
 
-/// A checked instant.
+/// A checked snapshot: the state of every agent, obstacle and the leader at one instant.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Instant {
+pub struct Snapshot {
     /// Time [s].
     pub t: f64,
     /// Agents, in scenario order.
@@ -62,7 +62,7 @@ pub enum StateFileError {
 const TOP: &[&str] = &["t", "agents", "obstacles", "leader"];
 const ENTRY: &[&str] = &["p", "q"];
 
-impl Instant {
+impl Snapshot {
     /// Reads and checks STATE.json against a scenario.
     pub fn load(path: &Path, scenario: &Scenario) -> Result<Self, StateFileError> {
         let text =
@@ -273,7 +273,7 @@ mod tests {
         let agents: Vec<String> =
             sc.initial.iter().map(|a| format!(r#"{{"p": [{}, {}], "q": [0, 0]}}"#, a.p.x, a.p.y)).collect();
         let text = format!(r#"{{"t": 1.5, "agents": [{}], "obstacles": null, "leader": null}}"#, agents.join(","));
-        let i = Instant::parse(Path::new("s.json"), &text, &sc).expect("null is absent");
+        let i = Snapshot::parse(Path::new("s.json"), &text, &sc).expect("null is absent");
         assert_eq!(i.obstacles.len(), sc.obstacles.len(), "the scenario's obstacles are used");
         assert!(i.leader.is_none());
     }
