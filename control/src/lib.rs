@@ -2,7 +2,7 @@
 //!
 //! Everything here follows Wang, Dong, Hong & Johansson, *Distributed
 //! safety-critical control of nonlinear multi-agent systems* (Automatica), with
-//! equation numbers in the docs, and `shared/SPEC.md` where the paper is silent.
+//! equation numbers in the docs, and docs/design.md where the paper is silent.
 //! The agent (which enforces safety), the world (which integrates) and the
 //! monitor (which verifies it) all call these functions, so the math exists once.
 //!

@@ -1,4 +1,4 @@
-//! Fixed capacities of the wire messages (SPEC §5). A scenario beyond them is
+//! Fixed capacities of the wire messages (docs/runtime.md). A scenario beyond them is
 //! rejected before anything runs.
 
 /// Most agents in one run.

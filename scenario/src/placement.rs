@@ -17,7 +17,7 @@ pub struct Placed {
 
 /// `count` agents evenly on a circle of `radius` about the origin, agent k at
 /// angle `angle_offset + 2πk/count`, each swapping with its antipode
-/// k + count/2 (SPEC §4: the swap experiment's start).
+/// k + count/2 (the swap experiment's start).
 #[must_use]
 pub fn circle(count: usize, radius: f64, angle_offset: f64) -> Vec<Placed> {
     let at = |k: usize| {

@@ -376,9 +376,9 @@ pub(super) fn barrier(problems: &mut Vec<Problem>, b: &BarrierFile, links: bool)
     }
 }
 
-pub(super) fn obstacle(problems: &mut Vec<Problem>, k: usize, o: &ObstacleFile, dim: usize) -> ObstacleMotion {
+pub(super) fn obstacle(problems: &mut Vec<Problem>, k: usize, entry: &ObstacleFile, dim: usize) -> ObstacleMotion {
     let place = format!("obstacles[{k}]");
-    match (&o.p, &o.velocity, &o.waypoints, o.speed) {
+    match (&entry.p, &entry.velocity, &entry.waypoints, entry.speed) {
         (Some(p), None, None, None) => ObstacleMotion::Static { p: vector(problems, &format!("{place}.p"), p, dim) },
         (Some(p), Some(v), None, None) => ObstacleMotion::ConstantVelocity {
             p0: vector(problems, &format!("{place}.p"), p, dim),
@@ -395,7 +395,7 @@ pub(super) fn obstacle(problems: &mut Vec<Problem>, k: usize, o: &ObstacleFile, 
                 .enumerate()
                 .map(|(i, p)| vector(problems, &format!("{place}.waypoints[{i}]"), p, dim))
                 .collect();
-            ObstacleMotion::Waypoints { points, speed, looped: o.looped }
+            ObstacleMotion::Waypoints { points, speed, looped: entry.looped }
         }
         _ => {
             problems.push(Problem::new(
@@ -403,10 +403,10 @@ pub(super) fn obstacle(problems: &mut Vec<Problem>, k: usize, o: &ObstacleFile, 
                 "give exactly one of: p (static); p and velocity; waypoints and speed",
                 format!(
                     "p {:?}, velocity {:?}, waypoints {:?}, speed {:?}",
-                    o.p.is_some(),
-                    o.velocity.is_some(),
-                    o.waypoints.is_some(),
-                    o.speed
+                    entry.p.is_some(),
+                    entry.velocity.is_some(),
+                    entry.waypoints.is_some(),
+                    entry.speed
                 ),
             ));
             ObstacleMotion::Static { p: Vec3::zeros() }

@@ -1,4 +1,4 @@
-//! STATE.json (SPEC §6): one instant of the system, for `world eval`.
+//! STATE.json (docs/scenario-format.md): one instant of the system, for `world eval`.
 //!
 //! `{"t": 0.0, "agents": [{"p": [..], "q": [..]}, ...], "obstacles": [...], "leader": {...}}`;
 //! obstacles and leader are optional (the scenario's are used).
@@ -87,7 +87,7 @@ impl Snapshot {
             r.problems.push(Problem::new("t", "must be ≥ 0 (a run starts at t = 0)", t));
         }
         let agents = r.entries("agents", top.get("agents"));
-        // `null` is the same as absent (optional fields, SPEC §6).
+        // `null` is the same as absent (optional fields, docs/scenario-format.md).
         let present = |k: &str| top.get(k).filter(|v| !v.is_null());
         let obstacles = present("obstacles").and_then(|o| r.entries("obstacles", Some(o)));
         let leader = present("leader").map(|l| r.entry("leader", l));
