@@ -14,10 +14,8 @@ use safeswarm_interfaces::run_info::scenario_of;
 use safeswarm_interfaces::services::{self, Access};
 use safeswarm_interfaces::{RunName, Scenario, signals};
 
-use crate::Summary;
-use crate::record::Recorder;
-use crate::summary::Event;
-use crate::verify::{Frame, TickRecord, Verifier};
+use safeswarm_verify::record::Recorder;
+use safeswarm_verify::{Event, EventKind, Frame, Ledger, Summary, TickRecord, Verifier};
 
 /// Longest single wait; the world's liveness is checked this often.
 pub const POLL: Duration = Duration::from_millis(100);
@@ -116,7 +114,7 @@ pub enum AttachError {
     Service(#[from] services::ServiceError),
     /// The recording.
     #[error(transparent)]
-    Record(#[from] crate::record::RecordError),
+    Record(#[from] safeswarm_verify::record::RecordError),
     /// Another iceoryx2 failure.
     #[error("monitor: {0}")]
     Ipc(String),
@@ -202,6 +200,10 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
     let subscriber = truth.subscriber_builder().create().map_err(ipc("subscribing to truth"))?;
 
     let mut verifier = Verifier::new(&scenario);
+    let mut ledger = Ledger::new(n);
+    // The running summary shown: the verifier's, the ledger merged in
+    // (reused, so a tick costs no allocation once it has grown).
+    let mut live = Summary::empty(&scenario.name);
     let mut recorder = o.record.as_ref().map(|p| Recorder::create(p, &scenario)).transpose()?;
     let mut agents: Vec<AgentState> = Vec::with_capacity(n);
     let mut obstacles: Vec<AgentState> = Vec::new();
@@ -233,14 +235,14 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
             let h = *sample.user_header();
             let entries = sample.payload();
             if h.hash != info.hash || h.n_agents as usize != n || entries.len() != n + h.n_obstacles as usize {
-                verifier.rejected();
+                ledger.rejected();
                 continue;
             }
             if TruthKind::from_wire(h.kind) == Some(TruthKind::End) {
                 break 'outer End::RunEnded;
             }
             if last_tick.is_some_and(|l| h.tick <= l) {
-                verifier.rejected();
+                ledger.rejected();
                 continue;
             }
             if let Some(l) = last_tick {
@@ -261,10 +263,10 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
                     active[i] = e.active;
                     let f = e.flags & flags::FAULT != 0;
                     if f && !faulted[i] {
-                        verifier.fault(Event {
+                        ledger.fault(Event {
                             tick: h.tick,
                             t: h.t,
-                            kind: if e.flags & flags::DEAD != 0 { "agent_dead" } else { "agent_fault" },
+                            kind: if e.flags & flags::DEAD != 0 { EventKind::AgentDead } else { EventKind::AgentFault },
                             agents: vec![i],
                             detail: format!("the world applies agent {i}'s fault fallback"),
                         });
@@ -297,7 +299,7 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
                 continue;
             }
             if agents.iter().chain(&obstacles).any(|x| !x.is_finite()) {
-                verifier.rejected();
+                ledger.rejected();
                 continue;
             }
             let frame = Frame {
@@ -314,7 +316,9 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
             if let Some(r) = recorder.as_mut() {
                 r.write_tick(&frame, &record)?;
             }
-            verifier.set_deadline_misses(&misses);
+            ledger.set_deadline_misses(&misses);
+            live.clone_from(verifier.current());
+            ledger.merge_into(&mut live);
             rate.tick();
             display.tick(&Snapshot {
                 scenario: &scenario,
@@ -327,7 +331,7 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
                 round_trip_us: h.round_trip_ns as f64 / 1e3,
                 rate_hz: rate.hz(),
                 lost,
-                summary: verifier.current(),
+                summary: &live,
             });
         }
         if !any && !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
@@ -337,7 +341,7 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
     if let Some(r) = recorder.as_mut() {
         r.finish()?;
     }
-    let mut summary = verifier.summary(start.elapsed().as_secs_f64());
+    let mut summary = ledger.merged(verifier.summary(start.elapsed().as_secs_f64()));
     summary.lost_samples = lost;
     display.finish(end, &summary);
     Ok((end, summary))

@@ -8,8 +8,8 @@
 
 use std::time::{Duration, Instant};
 
-use crate::Summary;
 use crate::attach::{Display, End, Snapshot};
+use safeswarm_verify::Summary;
 
 /// Interval between status lines.
 pub const INTERVAL: Duration = Duration::from_secs(1);

@@ -1,14 +1,8 @@
-//! The monitor: safety margins and the global certificate from ground truth,
-//! with the same `control` functions the agents use; the summary and the
-//! recording; the live view and plots.
+//! The monitor: attaches to a run and checks its truth samples with the
+//! verifier of `safeswarm_verify` (safety margins and the global certificate,
+//! the summary, the recording); the live view and plots.
 
 pub mod attach;
 pub mod headless;
 pub mod plot;
-pub mod record;
-pub mod summary;
 pub mod tui;
-pub mod verify;
-
-pub use summary::Summary;
-pub use verify::{Frame, TickRecord, Verifier};

@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 use ratatui::DefaultTerminal;
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
 
-use crate::Summary;
 use crate::attach::{Display, End, Snapshot};
 use crate::headless::final_report;
+use safeswarm_verify::Summary;
 
 mod draw;
 mod view;

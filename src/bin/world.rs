@@ -407,7 +407,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {
+fn report(summary: &safeswarm_verify::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {
     let json = serde_json::to_string_pretty(summary)?;
     match path {
         Some(p) => std::fs::write(p, &json).with_context(|| format!("writing the summary {}", p.display()))?,
@@ -457,7 +457,7 @@ fn parse_injections(inject: &[String], n: usize) -> Result<Vec<Option<String>>, 
 
 /// The run's round trip beside the raw floor's, on stderr.
 fn print_timing(t: &runtime::Timing) {
-    use safeswarm_monitor::summary::Percentiles;
+    use safeswarm_verify::Percentiles;
     let line = |what: &str, v: &[f64]| {
         let mut v = v.to_vec();
         let p = Percentiles::of(&mut v);

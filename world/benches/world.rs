@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use safeswarm_control::Vec3;
 use safeswarm_interfaces::Scenario;
-use safeswarm_monitor::{Frame, Verifier};
+use safeswarm_verify::{Frame, Verifier};
 use safeswarm_world::inprocess::{RunOptions, run_in_process};
 use safeswarm_world::truth::Truth;
 

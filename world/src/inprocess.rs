@@ -10,8 +10,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{Neighbor, Perception, Vec3};
 use safeswarm_interfaces::Scenario;
-use safeswarm_monitor::record::Recorder;
-use safeswarm_monitor::{Summary, Verifier};
+use safeswarm_verify::record::Recorder;
+use safeswarm_verify::{Event, EventKind, Ledger, Summary, Verifier};
 
 use crate::outcome::Outcome;
 use crate::truth::Truth;
@@ -77,6 +77,7 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
     let ticks = scenario.ticks();
     let mut truth = Truth::new(scenario);
     let mut verifier = Verifier::new(scenario);
+    let mut ledger = Ledger::new(n);
     let mut recorder = options.record.as_ref().map(|p| Recorder::create(p, scenario)).transpose()?;
     let mut neighbors: Vec<Neighbor> = Vec::with_capacity(64);
     let mut outputs: Vec<ControlOutput> = Vec::with_capacity(n);
@@ -89,10 +90,10 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
         for i in 0..n {
             let (leader, report) = truth.sense(scenario, i, &mut neighbors);
             if report.dropped > 0 {
-                verifier.fault(safeswarm_monitor::summary::Event {
+                ledger.fault(Event {
                     tick: k,
                     t,
-                    kind: "neighbor_overflow",
+                    kind: EventKind::NeighborOverflow,
                     agents: vec![i],
                     detail: format!("{} entities within R did not fit the sensing sample", report.dropped),
                 });
@@ -133,7 +134,7 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
     if let Some(r) = recorder.as_mut() {
         r.finish().context("finishing the recording")?;
     }
-    let summary = verifier.summary(start.elapsed().as_secs_f64());
-    let outcome = if verifier.violated() { Outcome::Violated } else { Outcome::Clean };
+    let summary = ledger.merged(verifier.summary(start.elapsed().as_secs_f64()));
+    let outcome = Outcome::of(&summary);
     Ok((outcome, summary))
 }

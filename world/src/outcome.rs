@@ -1,6 +1,8 @@
-//! How a run ended, and its exit code (SPEC §6).
+//! How a run ended, and its exit code.
 
 use std::process::ExitCode;
+
+use safeswarm_verify::Summary;
 
 /// The end of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -14,6 +16,19 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// The outcome a finished run's summary shows: violated, else degraded
+    /// ([`Summary::degraded`]: a neighbour overflow alone is not), else clean.
+    #[must_use]
+    pub fn of(summary: &Summary) -> Self {
+        if summary.violated() {
+            Outcome::Violated
+        } else if summary.degraded() {
+            Outcome::Degraded
+        } else {
+            Outcome::Clean
+        }
+    }
+
     /// The documented exit code.
     #[must_use]
     pub fn code(self) -> u8 {

@@ -9,8 +9,7 @@ use serde::Serialize;
 use safeswarm_interfaces::messages::{JitterKind, Mode};
 use safeswarm_interfaces::run_info::{Injection, Overrides};
 use safeswarm_interfaces::{RunName, Scenario};
-use safeswarm_monitor::Summary;
-use safeswarm_monitor::summary::Percentiles;
+use safeswarm_verify::{Percentiles, Summary};
 
 use crate::outcome::Outcome;
 use crate::runtime::{self, MultiOptions, RtReport, Stages, Timing};

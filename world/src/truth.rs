@@ -9,7 +9,7 @@ use safeswarm_control::system::{SenseReport, sense};
 use safeswarm_control::{AgentState, Neighbor, Vec3};
 use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
-use safeswarm_monitor::Frame;
+use safeswarm_verify::Frame;
 
 /// Every state at one tick.
 #[derive(Debug, Clone)]

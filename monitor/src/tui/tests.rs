@@ -11,8 +11,8 @@ use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::messages::flags;
 
 use super::*;
-use crate::Verifier;
-use crate::verify::Frame as TruthFrame;
+use safeswarm_verify::Frame as TruthFrame;
+use safeswarm_verify::Verifier;
 
 fn swap() -> Scenario {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/swap.toml");

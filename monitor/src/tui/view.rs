@@ -3,8 +3,8 @@
 
 use safeswarm_interfaces::messages::flags;
 
-use crate::Summary;
 use crate::attach::{End, Snapshot};
+use safeswarm_verify::Summary;
 
 /// One agent's row.
 #[derive(Debug, Clone, PartialEq)]
@@ -139,9 +139,7 @@ impl View {
     pub fn verdict(&self) -> &'static str {
         if self.summary.violated() {
             "VIOLATED"
-        } else if self.summary.faults.iter().any(|f| f.kind != "neighbor_overflow")
-            || self.agents.iter().any(|a| matches!(a.state, "FAULT" | "DEAD"))
-        {
+        } else if self.summary.degraded() || self.agents.iter().any(|a| matches!(a.state, "FAULT" | "DEAD")) {
             "DEGRADED"
         } else {
             "SAFE"

@@ -11,7 +11,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
 use safeswarm_interfaces::auth::{self, Credential};
 use safeswarm_interfaces::messages::Command;
-use safeswarm_monitor::Verifier;
+use safeswarm_verify::Ledger;
 
 /// Most sources logged by name; later ones are counted only, so a flood of
 /// pids cannot flood the log or grow the world's memory.
@@ -28,21 +28,21 @@ pub struct Gate {
 
 impl Gate {
     /// The next authentic command on agent i's service at `tick`, if any;
-    /// forged ones before it are counted in `verifier` and dropped.
+    /// forged ones before it are counted in `ledger` and dropped.
     pub fn receive(
         &mut self,
         i: usize,
         tick: u64,
         sub: &Subscriber<ipc::Service, Command, ()>,
         credential: Option<&Credential>,
-        verifier: &mut Verifier,
+        ledger: &mut Ledger,
     ) -> Option<Command> {
         while let Ok(Some(sample)) = sub.receive() {
             let c = *sample.payload();
             match auth::check(credential, &c) {
                 Ok(()) => return Some(c),
                 Err(why) => {
-                    verifier.rejected();
+                    ledger.rejected();
                     self.log(i, tick, c.pid, &why);
                 }
             }

@@ -17,9 +17,8 @@ use safeswarm_interfaces::messages::{
 };
 use safeswarm_interfaces::run_info::run_info;
 use safeswarm_interfaces::{Scenario, rt, signals};
-use safeswarm_monitor::record::Recorder;
-use safeswarm_monitor::summary::{Event, Percentiles};
-use safeswarm_monitor::{Summary, Verifier};
+use safeswarm_verify::record::Recorder;
+use safeswarm_verify::{Event, EventKind, Ledger, Percentiles, Summary, Verifier};
 
 use super::children::Children;
 use super::gate::Gate;
@@ -235,6 +234,7 @@ struct Loop<'a> {
     n: usize,
     slots: Vec<Slot>,
     verifier: Verifier,
+    ledger: Ledger,
     timing: Timing,
     gate: Gate,
 }
@@ -270,21 +270,22 @@ impl<'a> Loop<'a> {
             n,
             slots: vec![slot; n],
             verifier: Verifier::new(scenario),
+            ledger: Ledger::new(n),
             timing: Timing::default(),
             gate: Gate::default(),
         })
     }
 
-    fn fault(&mut self, tick: u64, i: usize, kind: &'static str, what: &str) {
+    fn fault(&mut self, tick: u64, i: usize, kind: EventKind, what: &str) {
         let action = fallback::describe(self.scenario.fallback);
         self.report(tick, i, kind, format!("agent {i} {what}; {action}"));
     }
 
     /// Logs an event of agent i at `tick` and records it in the summary's
     /// `faults`.
-    fn report(&mut self, tick: u64, i: usize, kind: &'static str, detail: String) {
+    fn report(&mut self, tick: u64, i: usize, kind: EventKind, detail: String) {
         eprintln!("world: tick {tick}: {detail}");
-        self.verifier.fault(Event { tick, t: tick as f64 * self.scenario.dt, kind, agents: vec![i], detail });
+        self.ledger.fault(Event { tick, t: tick as f64 * self.scenario.dt, kind, agents: vec![i], detail });
     }
 
     #[allow(clippy::too_many_lines)]
@@ -345,7 +346,7 @@ impl<'a> Loop<'a> {
                 let a = &self.ports.agents[i];
                 let _ = a.done.try_wait(|_| {});
                 let credential = self.children.credential(i);
-                while let Some(s) = self.gate.receive(i, 0, &a.command, credential, &mut self.verifier) {
+                while let Some(s) = self.gate.receive(i, 0, &a.command, credential, &mut self.ledger) {
                     if CommandStatus::from_wire(s.status) == Some(CommandStatus::Hello) && s.hash == self.hash {
                         self.slots[i].greeted = true;
                     }
@@ -429,10 +430,10 @@ impl<'a> Loop<'a> {
                 }
                 let (leader, report) = truth.sense(scenario, i, &mut neighbors);
                 if report.dropped > 0 {
-                    self.verifier.fault(Event {
+                    self.ledger.fault(Event {
                         tick: k,
                         t,
-                        kind: "neighbor_overflow",
+                        kind: EventKind::NeighborOverflow,
                         agents: vec![i],
                         detail: format!("{} entities within R did not fit the sensing sample", report.dropped),
                     });
@@ -467,10 +468,10 @@ impl<'a> Loop<'a> {
                 let mut bad = None;
                 pending.retain(|&i| {
                     let (sub, credential) = (&self.ports.agents[i].command, self.children.credential(i));
-                    while let Some(c) = self.gate.receive(i, k, sub, credential, &mut self.verifier) {
+                    while let Some(c) = self.gate.receive(i, k, sub, credential, &mut self.ledger) {
                         let hello = c.status == CommandStatus::Hello as u32;
                         if c.hash != self.hash || (c.tick == u64::MAX && !hello) {
-                            self.verifier.rejected();
+                            self.ledger.rejected();
                             entry_flags[i] |= flags::REJECTED;
                             continue;
                         }
@@ -478,7 +479,7 @@ impl<'a> Loop<'a> {
                             Some(CommandStatus::Hello) => continue,
                             Some(CommandStatus::Ok) if c.tick == k => {
                                 if !c.is_finite() {
-                                    self.verifier.rejected();
+                                    self.ledger.rejected();
                                     entry_flags[i] |= flags::REJECTED;
                                     bad.get_or_insert((i, Bad::NonFinite));
                                     continue;
@@ -500,12 +501,12 @@ impl<'a> Loop<'a> {
                             }
                             Some(CommandStatus::Echo) => {}
                             Some(CommandStatus::Ok) if c.tick < k && realtime && !c.is_finite() => {
-                                self.verifier.rejected();
+                                self.ledger.rejected();
                                 entry_flags[i] |= flags::REJECTED;
                                 bad.get_or_insert((i, Bad::NonFinite));
                             }
                             Some(CommandStatus::Ok) if c.tick < k => {
-                                self.verifier.stale();
+                                self.ledger.stale();
                                 let newer = self.slots[i].applied_tick.is_none_or(|a| a < c.tick)
                                     && late[i].is_none_or(|l| l.tick < c.tick);
                                 if realtime && newer {
@@ -516,9 +517,9 @@ impl<'a> Loop<'a> {
                                     late[i] = Some(c);
                                 }
                             }
-                            Some(_) if c.tick < k => self.verifier.stale(),
+                            Some(_) if c.tick < k => self.ledger.stale(),
                             _ => {
-                                self.verifier.rejected();
+                                self.ledger.rejected();
                                 entry_flags[i] |= flags::REJECTED;
                             }
                         }
@@ -535,7 +536,7 @@ impl<'a> Loop<'a> {
                     }
                     if self.slots[i].health == Health::Ok {
                         self.slots[i].health = Health::Invalid;
-                        self.fault(k, i, "agent_invalid", "sent a non-finite command");
+                        self.fault(k, i, EventKind::AgentInvalid, "sent a non-finite command");
                         pending.retain(|&j| j != i);
                     }
                 }
@@ -558,27 +559,27 @@ impl<'a> Loop<'a> {
             for i in 0..n {
                 if matches!(self.slots[i].health, Health::Hung | Health::Invalid) {
                     let (sub, credential) = (&self.ports.agents[i].command, self.children.credential(i));
-                    while let Some(c) = self.gate.receive(i, k, sub, credential, &mut self.verifier) {
+                    while let Some(c) = self.gate.receive(i, k, sub, credential, &mut self.ledger) {
                         if c.hash == self.hash && c.tick == k && c.status == CommandStatus::Ok as u32 && c.is_finite() {
                             got[i] = Some(c);
                         } else if c.tick < k {
-                            self.verifier.stale();
+                            self.ledger.stale();
                         } else if c.status != CommandStatus::Hello as u32 {
                             // Under its fallback the agent's bad answers
                             // (NaN, a failed control, a foreign hash) are counted.
-                            self.verifier.rejected();
+                            self.ledger.rejected();
                         }
                     }
                     if got[i].is_some() {
                         self.report(
                             k,
                             i,
-                            "agent_recovered",
+                            EventKind::AgentRecovered,
                             format!("agent {i} answers again; its commands are applied"),
                         );
                     } else if self.children.exited(i).is_some() {
                         self.slots[i].health = Health::Dead;
-                        self.fault(k, i, "agent_dead", "died");
+                        self.fault(k, i, EventKind::AgentDead, "died");
                     }
                 }
             }
@@ -599,15 +600,20 @@ impl<'a> Loop<'a> {
                     // A late answer is a miss, not silence.
                     s.consecutive_misses = if late[i].is_some() { 0 } else { s.consecutive_misses + 1 };
                     entry_flags[i] |= flags::MISSED;
-                    self.verifier.deadline_miss(i);
+                    self.ledger.deadline_miss(i);
                     if s.consecutive_misses >= HUNG_AFTER_MISSES {
                         s.health = Health::Hung;
-                        self.fault(k, i, "agent_hung", &format!("missed {HUNG_AFTER_MISSES} deadlines in a row"));
+                        self.fault(
+                            k,
+                            i,
+                            EventKind::AgentHung,
+                            &format!("missed {HUNG_AFTER_MISSES} deadlines in a row"),
+                        );
                     }
                 } else {
                     self.slots[i].health = Health::Hung;
                     let ms = self.o.agent_timeout.as_millis();
-                    self.fault(k, i, "agent_hung", &format!("sent no command for tick {k} within {ms} ms"));
+                    self.fault(k, i, EventKind::AgentHung, &format!("sent no command for tick {k} within {ms} ms"));
                 }
             }
             // Controls: the new command, the last one, or the fallback.
@@ -661,7 +667,7 @@ impl<'a> Loop<'a> {
                 r.write_tick(&frame, record)?;
             }
             self.publish_truth(&truth, &controls, &nominal, &entry_flags, k, t, TruthKind::Tick, last_in - published);
-            progress.set(k, || format!("{} misses", self.verifier.current().deadline_misses));
+            progress.set(k, || format!("{} misses", self.ledger.deadline_misses()));
             if stop == Stop::Fallback || k == ticks {
                 break;
             }
@@ -689,15 +695,12 @@ impl<'a> Loop<'a> {
             let sig = signals::requested().map_or_else(|| "interrupted".to_owned(), signals::name);
             eprintln!("world: {sig} at tick {last_tick}; stopping every process of run {}", self.o.run);
         }
-        let mut summary = self.verifier.summary(start.elapsed().as_secs_f64());
+        let mut summary = self.ledger.merged(self.verifier.summary(start.elapsed().as_secs_f64()));
         let mut rt = self.timing.run.round_trip.clone();
         summary.round_trip_us = Some(Percentiles::of(&mut rt));
-        let outcome = if self.verifier.violated() {
-            Outcome::Violated
-        } else if !summary.faults.iter().all(|f| f.kind == "neighbor_overflow") || stop == Stop::Interrupted {
-            Outcome::Degraded
-        } else {
-            Outcome::Clean
+        let outcome = match Outcome::of(&summary) {
+            Outcome::Clean if stop == Stop::Interrupted => Outcome::Degraded,
+            outcome => outcome,
         };
         if stop == Stop::Interrupted {
             summary.verdict = "interrupted".into();
@@ -717,7 +720,7 @@ impl<'a> Loop<'a> {
         });
         for (i, status) in died {
             self.slots[i].health = Health::Dead;
-            self.fault(k, i, "agent_dead", &format!("died ({status})"));
+            self.fault(k, i, EventKind::AgentDead, &format!("died ({status})"));
         }
     }
 
@@ -735,13 +738,13 @@ impl<'a> Loop<'a> {
                         self.report(
                             k,
                             i,
-                            "agent_restarted",
+                            EventKind::AgentRestarted,
                             format!("agent {i} restarted (pid {pid:?}); it rejoins when it answers"),
                         );
                         if self.o.mode == Mode::Lockstep && self.await_hello(k, i) {
                             self.slots[i].health = Health::Ok;
                             let detail = format!("agent {i} (restarted) connected; it rejoins at tick {}", k + 1);
-                            self.report(k, i, "agent_recovered", detail);
+                            self.report(k, i, EventKind::AgentRecovered, detail);
                         }
                     }
                     Err(e) => eprintln!("world: tick {k}: restarting agent {i} failed: {e}"),
@@ -761,7 +764,7 @@ impl<'a> Loop<'a> {
             let a = &self.ports.agents[i];
             let _ = a.done.timed_wait(|_| {}, POLL);
             let credential = self.children.credential(i);
-            while let Some(s) = self.gate.receive(i, k, &a.command, credential, &mut self.verifier) {
+            while let Some(s) = self.gate.receive(i, k, &a.command, credential, &mut self.ledger) {
                 if s.status == CommandStatus::Hello as u32 && s.hash == self.hash {
                     return true;
                 }
@@ -891,7 +894,7 @@ impl<'a> Loop<'a> {
                 pending.retain(|&i| {
                     let mut done = false;
                     let (sub, credential) = (&self.ports.agents[i].command, self.children.credential(i));
-                    while let Some(s) = self.gate.receive(i, k, sub, credential, &mut self.verifier) {
+                    while let Some(s) = self.gate.receive(i, k, sub, credential, &mut self.ledger) {
                         if s.tick == k && s.status == CommandStatus::Echo as u32 {
                             let arrived = now_ns();
                             last_in = last_in.max(arrived);
@@ -918,7 +921,7 @@ impl<'a> Loop<'a> {
         std::thread::sleep(Duration::from_millis(20));
         for (i, a) in self.ports.agents.iter().enumerate() {
             let credential = self.children.credential(i);
-            while self.gate.receive(i, 0, &a.command, credential, &mut self.verifier).is_some() {}
+            while self.gate.receive(i, 0, &a.command, credential, &mut self.ledger).is_some() {}
             let _ = a.done.try_wait(|_| {});
         }
         st.skipped_periods = schedule.skipped;

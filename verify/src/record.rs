@@ -1,4 +1,4 @@
-//! The recording (SPEC §6): plain CSV, one row per agent per tick and one row
+//! The recording: plain CSV, one row per agent per tick and one row
 //! per tick with `agent = -1` carrying ln H and the certificate margin, plus a
 //! sidecar `<file>.meta.json` with what plots need (r, R, E(0), obstacles).
 

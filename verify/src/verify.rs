@@ -1,12 +1,13 @@
 //! The verifier: every tick, from ground truth (all states and the controls
 //! actually applied), with the same `control` functions the agents use —
-//! c_i, distances against r (and R on E(0)), ln H and its margin (SPEC §3),
+//! c_i, distances against r (and R on E(0)), ln H and its margin (23),
 //! the discrete form, and Assumption 1's live check. Like ripgrep keeps its
 //! exit status, it keeps checking after a violation and reports at the end.
 //!
 //! Lifecycle: 1. [`Verifier::new`] from the scenario; 2. [`Verifier::observe`]
 //! once per tick, in tick order (gaps allowed: a late monitor); 3.
-//! [`Verifier::summary`] at the end.
+//! [`Verifier::summary`] at the end. The runtime's own fault counters are
+//! not its concern: they are kept in a [`crate::Ledger`] and merged in.
 
 use safeswarm_control::assumption::{LiveCheck, live_check};
 use safeswarm_control::certificate::{CertificateScratch, FactorId, certificate, discrete_margin};
@@ -17,6 +18,7 @@ use safeswarm_control::{AgentState, Neighbor, Perception, Vec3};
 use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
 
+use crate::event::EventKind;
 use crate::summary::{Event, Summary};
 
 /// Most violation events kept in the summary (all are counted).
@@ -76,7 +78,7 @@ pub struct TickRecord {
     pub min_obstacle_distance: f64,
 }
 
-fn push_event(summary: &mut Summary, tick: u64, t: f64, kind: &'static str, agents: Vec<usize>, detail: String) {
+fn push_event(summary: &mut Summary, tick: u64, t: f64, kind: EventKind, agents: Vec<usize>, detail: String) {
     if summary.violations.len() < MAX_EVENTS {
         summary.violations.push(Event { tick, t, kind, agents, detail });
     }
@@ -100,8 +102,8 @@ pub struct Verifier {
     record: TickRecord,
     summary: Summary,
     /// Violations active at the previous tick: only onsets become events.
-    active: Vec<(&'static str, Vec<usize>)>,
-    active_next: Vec<(&'static str, Vec<usize>)>,
+    active: Vec<(EventKind, Vec<usize>)>,
+    active_next: Vec<(EventKind, Vec<usize>)>,
     last_agents: Vec<AgentState>,
 }
 
@@ -120,7 +122,7 @@ impl Verifier {
             outputs: Vec::new(),
             prev: None,
             record: TickRecord { agents: vec![AgentRecord::default(); n], ..TickRecord::default() },
-            summary: Summary { deadline_misses_per_agent: vec![0; n], ..Summary::empty(&scenario.name) },
+            summary: Summary::empty(&scenario.name),
             last_agents: Vec::new(),
             active: Vec::new(),
             active_next: Vec::new(),
@@ -173,7 +175,7 @@ impl Verifier {
             }
         }
 
-        let mut events: Vec<(&'static str, Vec<usize>, String)> = Vec::new();
+        let mut events: Vec<(EventKind, Vec<usize>, String)> = Vec::new();
         let mut min_agent = f64::INFINITY;
         let mut min_obst = f64::INFINITY;
         for i in 0..n {
@@ -181,7 +183,7 @@ impl Verifier {
             let c = system.agents[i].constraint.evaluate(&x.p, &x.q).c;
             let h0 = system.individual_factor(i, x).value;
             if !(c > 0.0) {
-                events.push(("constraint", vec![i], format!("c = {c:.6}")));
+                events.push((EventKind::Constraint, vec![i], format!("c = {c:.6}")));
             }
             self.summary.min_c = fmin(self.summary.min_c, c);
             let mut nearest = f64::INFINITY;
@@ -194,14 +196,14 @@ impl Verifier {
                     if j > i {
                         min_agent = min_agent.min(d);
                         if !(d > p.r) {
-                            events.push(("collision", vec![i, j], format!("d = {d:.6} (r = {})", p.r)));
+                            events.push((EventKind::Collision, vec![i, j], format!("d = {d:.6} (r = {})", p.r)));
                         }
                     }
                 } else {
                     min_obst = min_obst.min(d);
                     if !(d > p.r) {
                         events.push((
-                            "obstacle_collision",
+                            EventKind::ObstacleCollision,
                             vec![i, j],
                             format!("d = {d:.6} (r = {}), obstacle {}", p.r, j - n),
                         ));
@@ -227,7 +229,7 @@ impl Verifier {
                             &mut self.summary,
                             tick,
                             t,
-                            "assumption1",
+                            EventKind::Assumption1,
                             vec![i],
                             format!("‖b‖ ≈ 0 and L_f B = {:.4e} ≤ −κB: needs κ > {required_kappa:.3}", o.lf_b),
                         );
@@ -240,7 +242,7 @@ impl Verifier {
             self.summary.min_link_distance = fmin(self.summary.min_link_distance, d);
             self.summary.max_link_distance = Some(self.summary.max_link_distance.map_or(d, |m: f64| m.max(d)));
             if !(d < p.sensing_range) {
-                events.push(("link_lost", vec![i, j], format!("d = {d:.6} (R = {})", p.sensing_range)));
+                events.push((EventKind::LinkLost, vec![i, j], format!("d = {d:.6} (R = {})", p.sensing_range)));
             }
         }
         self.summary.safety_violations += events.len() as u64;
@@ -258,7 +260,7 @@ impl Verifier {
                 self.summary.min_certificate_margin = fmin(self.summary.min_certificate_margin, m);
                 if !(m > 0.0) {
                     self.summary.certificate_violations += 1;
-                    events.push(("certificate", vec![], format!("d(ln H)/dt + κN = {m:.6e}")));
+                    events.push((EventKind::Certificate, vec![], format!("d(ln H)/dt + κN = {m:.6e}")));
                 }
             }
             _ => {
@@ -270,7 +272,7 @@ impl Verifier {
                     Some(FactorId::Link { i, j }) => (vec![i, j], "z̄¹".to_string()),
                     None => (vec![], "?".to_string()),
                 };
-                events.push(("certificate", agents, format!("H ≤ 0: factor {what} ≤ 0, ln H undefined")));
+                events.push((EventKind::Certificate, agents, format!("H ≤ 0: factor {what} ≤ 0, ln H undefined")));
             }
         }
         if let Some((prev_tick, prev_ln)) = self.prev
@@ -310,47 +312,16 @@ impl Verifier {
 
     /// Records a runaway (the run stopped early).
     pub fn runaway(&mut self, tick: u64, agent: usize, detail: String) {
-        let e = Event { tick, t: tick as f64 * self.scenario.dt, kind: "runaway", agents: vec![agent], detail };
+        let e =
+            Event { tick, t: tick as f64 * self.scenario.dt, kind: EventKind::Runaway, agents: vec![agent], detail };
         self.summary.violations.push(e.clone());
         self.summary.runaway = Some(e);
-    }
-
-    /// Records a process fault (issue 6) or other degradation.
-    pub fn fault(&mut self, event: Event) {
-        self.summary.faults.push(event);
-    }
-
-    /// Adds deadline misses of one agent.
-    pub fn deadline_miss(&mut self, agent: usize) {
-        self.summary.deadline_misses += 1;
-        if let Some(m) = self.summary.deadline_misses_per_agent.get_mut(agent) {
-            *m += 1;
-        }
-    }
-
-    /// Sets every agent's deadline misses (a monitor reads them from the
-    /// truth samples).
-    pub fn set_deadline_misses(&mut self, per_agent: &[u32]) {
-        for (m, &v) in self.summary.deadline_misses_per_agent.iter_mut().zip(per_agent) {
-            *m = u64::from(v);
-        }
-        self.summary.deadline_misses = self.summary.deadline_misses_per_agent.iter().sum();
     }
 
     /// The summary so far, without the end-of-run figures.
     #[must_use]
     pub fn current(&self) -> &Summary {
         &self.summary
-    }
-
-    /// Counts a rejected message.
-    pub fn rejected(&mut self) {
-        self.summary.rejected_messages += 1;
-    }
-
-    /// Counts a command that came after its tick.
-    pub fn stale(&mut self) {
-        self.summary.stale_commands += 1;
     }
 
     /// True when anything that makes the verdict "violated" was seen.
@@ -375,14 +346,7 @@ impl Verifier {
             .filter_map(|(t, x)| t.map(|t| (x.p - t).norm()))
             .collect();
         s.max_goal_error = goals.into_iter().reduce(f64::max);
-        s.verdict = if self.violated() {
-            "violated".into()
-        } else if s.faults.iter().any(|f| f.kind != "neighbor_overflow") {
-            // A crowded sensing sample is reported, but degrades nothing (exit 0).
-            "degraded".into()
-        } else {
-            "safe".into()
-        };
+        s.verdict = s.judge().into();
         s
     }
 }

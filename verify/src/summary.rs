@@ -1,7 +1,9 @@
-//! The run summary (SPEC §6), written as JSON by `world run --summary`,
+//! The run summary, written as JSON by `world run --summary`,
 //! `monitor --summary` and `world stress --json`.
 
 use serde::Serialize;
+
+use crate::event::EventKind;
 
 /// One recorded violation or fault.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -10,9 +12,8 @@ pub struct Event {
     pub tick: u64,
     /// Time [s].
     pub t: f64,
-    /// What: "collision", "obstacle_collision", "constraint", "link_lost",
-    /// "certificate", "discrete_certificate", "assumption1", "runaway", "neighbor_overflow".
-    pub kind: &'static str,
+    /// What (serialized as its name, e.g. "collision", "agent_dead").
+    pub kind: EventKind,
     /// The agents (and obstacle indices in V_o) involved.
     pub agents: Vec<usize>,
     /// The quantity and its value, e.g. "d = 0.29 (r = 0.3)".
@@ -39,6 +40,25 @@ impl Summary {
     #[must_use]
     pub fn violated(&self) -> bool {
         self.safety_violations > 0 || self.certificate_violations > 0 || self.runaway.is_some()
+    }
+
+    /// A fault that degrades the run was recorded ([`EventKind::degrades`]).
+    #[must_use]
+    pub fn degraded(&self) -> bool {
+        self.faults.iter().any(|f| f.kind.degrades())
+    }
+
+    /// The verdict of what is recorded so far: "violated" ([`Self::violated`],
+    /// exit 3), else "degraded" ([`Self::degraded`], exit 4), else "safe".
+    #[must_use]
+    pub fn judge(&self) -> &'static str {
+        if self.violated() {
+            "violated"
+        } else if self.degraded() {
+            "degraded"
+        } else {
+            "safe"
+        }
     }
 }
 

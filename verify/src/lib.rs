@@ -1,0 +1,17 @@
+//! Independent verification of a run: safety margins and the global
+//! certificate from ground truth, with the same `control` functions the
+//! agents use ([`Verifier`]); the runtime's own fault counters, kept apart
+//! ([`Ledger`]); the summary both merge into ([`Summary`]); and the CSV
+//! recording ([`record::Recorder`]). No I/O but the recording's files, no
+//! transport: the world and the monitor both build on it.
+
+pub mod event;
+pub mod ledger;
+pub mod record;
+pub mod summary;
+pub mod verify;
+
+pub use event::EventKind;
+pub use ledger::Ledger;
+pub use summary::{Event, Percentiles, Summary};
+pub use verify::{AgentRecord, Frame, TickRecord, Verifier};
