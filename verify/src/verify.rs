@@ -350,3 +350,6 @@ impl Verifier {
         s
     }
 }
+
+#[cfg(test)]
+mod tests;

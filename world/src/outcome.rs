@@ -50,3 +50,27 @@ impl From<Outcome> for ExitCode {
 pub const EXIT_RUNTIME: u8 = 1;
 /// Exit code of a bad command line or scenario.
 pub const EXIT_USAGE: u8 = 2;
+
+#[cfg(test)]
+mod tests {
+    use safeswarm_verify::{Event, EventKind, Summary};
+
+    use super::Outcome;
+
+    fn with_fault(kind: EventKind) -> Summary {
+        let mut s = Summary::empty("swap");
+        s.faults.push(Event { tick: 3, t: 0.003, kind, agents: vec![2], detail: "agent 2".into() });
+        s
+    }
+
+    #[test]
+    fn the_outcome_follows_the_summary() {
+        assert_eq!(Outcome::of(&Summary::empty("swap")), Outcome::Clean);
+        assert_eq!(Outcome::of(&with_fault(EventKind::NeighborOverflow)), Outcome::Clean);
+        assert_eq!(Outcome::of(&with_fault(EventKind::AgentHung)), Outcome::Degraded);
+        let mut s = with_fault(EventKind::AgentDead);
+        s.certificate_violations = 1;
+        assert_eq!(Outcome::of(&s), Outcome::Violated);
+        assert_eq!([Outcome::Clean, Outcome::Violated, Outcome::Degraded].map(Outcome::code), [0, 3, 4]);
+    }
+}
