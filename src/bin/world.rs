@@ -407,7 +407,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn report(summary: &safeswarm_monitor::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {
+fn report(summary: &safeswarm_verify::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {
     let json = serde_json::to_string_pretty(summary)?;
     match path {
         Some(p) => std::fs::write(p, &json).with_context(|| format!("writing the summary {}", p.display()))?,

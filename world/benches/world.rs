@@ -13,7 +13,7 @@ use divan::counter::ItemsCount;
 
 use safeswarm_control::Vec3;
 use safeswarm_interfaces::Scenario;
-use safeswarm_monitor::{Frame, Verifier};
+use safeswarm_verify::{Frame, Verifier};
 use safeswarm_world::inprocess::{RunOptions, run_in_process};
 use safeswarm_world::outcome::Outcome;
 use safeswarm_world::truth::Truth;

@@ -8,7 +8,7 @@
 use hdrhistogram::Histogram;
 use safeswarm_interfaces::clock::Nanos;
 use safeswarm_interfaces::messages::Command;
-use safeswarm_monitor::summary::Percentiles;
+use safeswarm_verify::Percentiles;
 
 /// Significant decimal digits a latency histogram keeps: a reported
 /// percentile is within 0.1 % of the sample it stands for.
