@@ -56,6 +56,10 @@ pub struct Tui {
     view: Option<View>,
     scroll: usize,
     quit: bool,
+    /// The terminal was given back: restoring it again would leave the
+    /// alternate screen a second time, which moves the cursor back to where
+    /// the view started, so what was printed since (the report) is overwritten.
+    restored: bool,
 }
 
 impl std::fmt::Debug for Tui {
@@ -91,7 +95,15 @@ impl Tui {
     /// The terminal cannot be put in raw mode.
     pub fn new() -> std::io::Result<Self> {
         let terminal = ratatui::try_init()?;
-        Ok(Self { terminal, last: None, history: History::default(), view: None, scroll: 0, quit: false })
+        Ok(Self {
+            terminal,
+            last: None,
+            history: History::default(),
+            view: None,
+            scroll: 0,
+            quit: false,
+            restored: false,
+        })
     }
 
     fn poll_keys(&mut self) {
@@ -112,6 +124,14 @@ impl Tui {
         if let Some(v) = &self.view {
             let (h, scroll) = (&self.history, &mut self.scroll);
             let _ = self.terminal.draw(|fr| *scroll = draw(fr, v, h, *scroll));
+        }
+    }
+
+    /// Gives the terminal back, once.
+    fn restore(&mut self) {
+        if !self.restored {
+            self.restored = true;
+            ratatui::restore();
         }
     }
 
@@ -158,14 +178,14 @@ impl Display for Tui {
             self.redraw();
             Self::wait_for_key();
         }
-        ratatui::restore();
+        self.restore();
         eprintln!("{}", final_report(end, summary));
     }
 }
 
 impl Drop for Tui {
     fn drop(&mut self) {
-        ratatui::restore();
+        self.restore();
     }
 }
 
