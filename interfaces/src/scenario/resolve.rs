@@ -397,6 +397,9 @@ fn barrier(problems: &mut Vec<Problem>, b: &BarrierFile, links: bool) -> Barrier
 
 fn obstacle(problems: &mut Vec<Problem>, k: usize, o: &ObstacleFile, dim: usize) -> ObstacleMotion {
     let place = format!("obstacles[{k}]");
+    if o.looped && o.waypoints.is_none() {
+        problems.push(Problem::new(format!("{place}.looped"), "applies only to a path (waypoints and speed)", true));
+    }
     match (&o.p, &o.velocity, &o.waypoints, o.speed) {
         (Some(p), None, None, None) => ObstacleMotion::Static { p: vector(problems, &format!("{place}.p"), p, dim) },
         (Some(p), Some(v), None, None) => ObstacleMotion::ConstantVelocity {

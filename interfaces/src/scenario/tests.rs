@@ -276,6 +276,11 @@ fn obstacles_take_one_motion() {
 }
 
 #[test]
+fn looped_applies_only_to_a_path() {
+    rejects(&with("p = [0.0, 1.5]", "p = [0.0, 1.5]\nlooped = true"), "obstacles[0].looped", "only to a path");
+}
+
+#[test]
 fn waypoints_need_two_points() {
     rejects(
         &with("p = [0.0, 1.5]", "waypoints = [[0.0, 1.5]]\nspeed = 1.0"),
