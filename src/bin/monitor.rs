@@ -53,7 +53,8 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Snapshot times for the trajectory panels [s], comma-separated.
+        /// Snapshot times for the trajectory panels [s], comma-separated, each
+        /// within the recording (default: 4 evenly spaced, first and last included).
         #[arg(long, value_delimiter = ',')]
         times: Option<Vec<f64>>,
         /// Draw each agent's sensing circle of radius R in the trajectory panels.

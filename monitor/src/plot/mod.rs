@@ -81,6 +81,18 @@ pub enum PlotError {
         /// The CSV file.
         path: PathBuf,
     },
+    /// A `--times` snapshot time is not finite or lies outside the recording.
+    #[error("--times: {time} s is not a time of the recording {} (it covers {first} … {last} s)", csv.display())]
+    Time {
+        /// The recording.
+        csv: PathBuf,
+        /// The time asked for [s].
+        time: f64,
+        /// Its first frame's time [s].
+        first: f64,
+        /// Its last frame's time [s].
+        last: f64,
+    },
     /// Drawing or encoding a figure failed.
     #[error("cannot draw {}: {message}", file.display())]
     Draw {
@@ -144,6 +156,19 @@ fn meta_path(csv: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// Every snapshot time must be finite and within the recording (1 ns of
+/// slack): a time beyond it would silently show the nearest frame instead.
+fn check_times(csv: &Path, rec: &Recording, options: &PlotOptions) -> Result<(), PlotError> {
+    let (Some(first), Some(last)) = (rec.frames.first().map(|f| f.t), rec.frames.last().map(|f| f.t)) else {
+        return Err(PlotError::Empty { path: csv.to_path_buf() });
+    };
+    let within = |s: f64| s >= first - 1e-9 && s <= last + 1e-9;
+    match options.snapshot_times.iter().flatten().find(|&&s| !within(s)) {
+        Some(&time) => Err(PlotError::Time { csv: csv.to_path_buf(), time, first, last }),
+        None => Ok(()),
+    }
+}
+
 /// Reads `csv` and its sidecar `<csv>.meta.json`, writes `constraints`,
 /// `distances`, `trajectories`, `control_norm` and `certificate`, each as
 /// `.png` and `.svg`, into `out_dir` (created if missing) and returns their
@@ -164,6 +189,7 @@ pub fn plot_recording(csv: &Path, out_dir: &Path, options: &PlotOptions) -> Resu
             message: format!("dim is {} but the CSV has dim {}", meta.dim, rec.dim),
         });
     }
+    check_times(csv, &rec, options)?;
     std::fs::create_dir_all(out_dir).map_err(|source| PlotError::Io { path: out_dir.to_path_buf(), source })?;
     style::register_font().map_err(|message| PlotError::Draw { file: out_dir.to_path_buf(), message })?;
     let input = Input { rec: &rec, meta: &meta, options };

@@ -122,8 +122,23 @@ fn custom_snapshot_times() {
     let dir = Scratch::new("snap");
     let (csv, meta) = synthetic(2, false);
     let path = write(&dir, &csv, Some(&meta));
-    let opts = PlotOptions { snapshot_times: Some(vec![0.0, 1.0, 2.5, 4.0, 99.0, -1.0]), r_circles: true };
+    let opts = PlotOptions { snapshot_times: Some(vec![0.0, 1.0, 2.5, 4.0]), r_circles: true };
     assert_eq!(plot_recording(&path, &dir.0, &opts).unwrap().len(), 10);
+}
+
+#[test]
+fn snapshot_times_outside_the_recording_are_refused() {
+    let dir = Scratch::new("snapbad");
+    let (csv, meta) = synthetic(2, false);
+    let path = write(&dir, &csv, Some(&meta));
+    for bad in [99.0, -1.0, f64::NAN, f64::INFINITY] {
+        let opts = PlotOptions { snapshot_times: Some(vec![0.0, bad]), r_circles: false };
+        let e = plot_recording(&path, &dir.0.join("out"), &opts).unwrap_err();
+        assert!(matches!(e, PlotError::Time { .. }), "{bad}: {e}");
+        let msg = e.to_string();
+        assert!(msg.starts_with("--times: ") && msg.contains("run.csv") && msg.contains("covers"), "{msg}");
+        assert!(!dir.0.join("out").exists(), "{bad}: figures written for a refused time");
+    }
 }
 
 #[test]
