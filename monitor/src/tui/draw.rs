@@ -30,20 +30,27 @@ fn bars(h: &VecDeque<f64>) -> Vec<u64> {
     h.iter().map(|&v| if v.is_finite() && hi > lo { (1.0 + 99.0 * (v - lo) / (hi - lo)) as u64 } else { 1 }).collect()
 }
 
-/// The header: verdict first (never cut), then the tick; the run minima
+/// `s` in at most `room` characters (at least one): cut with "…".
+fn fit(s: &str, room: usize) -> String {
+    if s.chars().count() <= room {
+        return s.to_owned();
+    }
+    let keep = room.max(1) - 1;
+    s.chars().take(keep).chain(std::iter::once('…')).collect()
+}
+
+/// The header: verdict first (never cut), then the scenario's name (cut to
+/// what the figures leave of the width), the tick; the run minima
 /// since the first tick seen; the key hints in the top border.
 fn header(frame: &mut Frame<'_>, v: &View, area: Rect) {
     let sum = &v.summary;
-    let line1 = format!(
-        "{} │ {} │ tick {} t = {:.3} s │ {:.0} ticks/s │ rt {:.0} µs │ lost {}",
-        v.verdict(),
-        v.scenario,
-        v.tick,
-        v.t,
-        v.rate_hz,
-        v.round_trip_us,
-        v.lost
+    let figures = format!(
+        "tick {} t {:.3} s │ {:.0} ticks/s │ rt {:.0} µs │ lost {}",
+        v.tick, v.t, v.rate_hz, v.round_trip_us, v.lost
     );
+    let inner = usize::from(area.width.saturating_sub(2));
+    let room = inner.saturating_sub(v.verdict().chars().count() + figures.chars().count() + 6);
+    let line1 = format!("{} │ {} │ {figures}", v.verdict(), fit(&v.scenario, room));
     let since = sum.first_tick.map_or_else(|| "-".into(), |t| t.to_string());
     let line2 = format!(
         "min since tick {since}: d {} c {} margin {} (undefined at {} ticks)",

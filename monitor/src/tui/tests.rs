@@ -128,6 +128,23 @@ fn at_80x24_the_verdict_the_key_hints_and_every_agent_fit() {
 }
 
 #[test]
+fn at_80_columns_a_long_header_cuts_the_scenario_name_not_the_figures() {
+    let fl = [0, 0, 0, 0, 0, flags::FAULT, 0, 0];
+    let mut v = view(None, &fl, &[0; 8], 0);
+    (v.scenario, v.tick, v.t, v.rate_hz, v.round_trip_us, v.lost) =
+        ("swap-r1.8-at-a-longer-radius".into(), 14_628, 14.628, 5127.0, 1650.0, 12_345);
+    let (b, _) = render(&v, (80, 24), 0);
+    let l = lines(&b);
+    assert!(l[1].starts_with("│DEGRADED │ s"), "verdict and the name's start first: {}", l[1]);
+    assert!(l[1].contains('…'), "the name is cut, and says so: {}", l[1]);
+    for part in ["tick 14628", "14.628 s", "5127 ticks/s", "rt 1650 µs", "lost 12345"] {
+        assert!(l[1].contains(part), "{part} missing from the header: {}", l[1]);
+    }
+    let (b, _) = render(&view(None, &fl, &[0; 8], 0), (80, 24), 0);
+    assert!(lines(&b)[1].contains("DEGRADED │ swap │ tick 7"), "a short name is not cut: {}", lines(&b)[1]);
+}
+
+#[test]
 fn a_collision_is_red_listed_and_its_agents_come_first() {
     let (b, _) = render(&view(Some(3), &[0; 8], &[0; 8], 0), (80, 24), 0);
     let l = lines(&b);
