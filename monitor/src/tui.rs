@@ -147,6 +147,13 @@ impl Tui {
     }
 }
 
+/// Whether a sample is drawn: at most one every [`REDRAW`], except the run's
+/// last tick (its end, or a runaway, which stops it), so that the final view
+/// shows the tick the run ended at rather than one up to [`REDRAW`] before.
+fn due(last_draw: Option<Instant>, now: Instant, last_tick: bool) -> bool {
+    last_tick || last_draw.is_none_or(|l| now.duration_since(l) >= REDRAW)
+}
+
 impl Display for Tui {
     fn waiting(&mut self, run: &str, wait: Duration) {
         let _ = self.terminal.draw(|fr| draw_waiting(fr, run, wait));
@@ -154,7 +161,8 @@ impl Display for Tui {
 
     fn tick(&mut self, s: &Snapshot<'_>) {
         let now = Instant::now();
-        if self.last.is_some_and(|l| now.duration_since(l) < REDRAW) {
+        let last_tick = s.tick >= s.scenario.ticks() || s.summary.runaway.is_some();
+        if !due(self.last, now, last_tick) {
             return;
         }
         self.last = Some(now);

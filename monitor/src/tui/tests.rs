@@ -216,3 +216,14 @@ fn keys_detach_and_scroll() {
     assert_eq!(key_of(KeyCode::PageUp, KeyModifiers::NONE), Key::Scroll(-10));
     assert_eq!(key_of(KeyCode::Char('x'), KeyModifiers::NONE), Key::Other);
 }
+
+#[test]
+fn the_runs_last_tick_is_drawn_even_right_after_a_redraw() {
+    let now = std::time::Instant::now();
+    let just = now.checked_sub(Duration::from_millis(1)).unwrap_or(now);
+    assert!(due(None, now, false), "the first sample is drawn");
+    assert!(!due(Some(just), now, false), "redraws are throttled to one every {REDRAW:?}");
+    assert!(due(Some(just), now, true), "the last tick is drawn, throttle or not");
+    let long_ago = now.checked_sub(REDRAW).unwrap_or(now);
+    assert!(due(Some(long_ago), now, false));
+}
