@@ -148,8 +148,8 @@ impl Tui {
 }
 
 /// Whether a sample is drawn: at most one every [`REDRAW`], except the run's
-/// last tick (its end, or a runaway, which stops it), so that the final view
-/// shows the tick the run ended at rather than one up to [`REDRAW`] before.
+/// last tick, so that the final view of a run that ends on time shows the
+/// tick it ended at rather than one up to [`REDRAW`] before.
 fn due(last_draw: Option<Instant>, now: Instant, last_tick: bool) -> bool {
     last_tick || last_draw.is_none_or(|l| now.duration_since(l) >= REDRAW)
 }
@@ -161,7 +161,7 @@ impl Display for Tui {
 
     fn tick(&mut self, s: &Snapshot<'_>) {
         let now = Instant::now();
-        let last_tick = s.tick >= s.scenario.ticks() || s.summary.runaway.is_some();
+        let last_tick = s.tick >= s.scenario.ticks();
         if !due(self.last, now, last_tick) {
             return;
         }
