@@ -13,7 +13,7 @@ use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::messages;
 use safeswarm_interfaces::run_info::Overrides;
-use safeswarm_interfaces::state_file::Instant;
+use safeswarm_interfaces::state_file::Snapshot;
 use safeswarm_world::outcome::{EXIT_RUNTIME, EXIT_USAGE};
 use safeswarm_world::runtime::{self, MultiOptions};
 use safeswarm_world::{Outcome, check, eval, inprocess, stress};
@@ -399,7 +399,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
-            let instant = Instant::load(&state, &sc)?;
+            let instant = Snapshot::load(&state, &sc)?;
             let e = eval::evaluate(&sc, &instant);
             safeswarm_interfaces::stdout::print(&serde_json::to_string_pretty(&e)?, "the evaluation")?;
             Ok(ExitCode::SUCCESS)
@@ -457,11 +457,9 @@ fn parse_injections(inject: &[String], n: usize) -> Result<Vec<Option<String>>, 
 
 /// The run's round trip beside the raw floor's, on stderr.
 fn print_timing(t: &runtime::Timing) {
-    use safeswarm_monitor::summary::Percentiles;
-    let line = |what: &str, v: &[f64]| {
-        let mut v = v.to_vec();
-        let p = Percentiles::of(&mut v);
-        eprintln!("{what:>22}: {p} µs ({} samples)", v.len());
+    let line = |what: &str, l: &runtime::Latency| {
+        let p = l.percentiles();
+        eprintln!("{what:>22}: {p} µs ({} samples)", l.len());
         p
     };
     let run = line("round trip", &t.run.round_trip);
