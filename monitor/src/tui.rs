@@ -56,6 +56,10 @@ pub struct Tui {
     view: Option<View>,
     scroll: usize,
     quit: bool,
+    /// The terminal was given back: restoring it again would leave the
+    /// alternate screen a second time, which moves the cursor back to where
+    /// the view started, so what was printed since (the report) is overwritten.
+    restored: bool,
 }
 
 impl std::fmt::Debug for Tui {
@@ -91,7 +95,15 @@ impl Tui {
     /// The terminal cannot be put in raw mode.
     pub fn new() -> std::io::Result<Self> {
         let terminal = ratatui::try_init()?;
-        Ok(Self { terminal, last: None, history: History::default(), view: None, scroll: 0, quit: false })
+        Ok(Self {
+            terminal,
+            last: None,
+            history: History::default(),
+            view: None,
+            scroll: 0,
+            quit: false,
+            restored: false,
+        })
     }
 
     fn poll_keys(&mut self) {
@@ -115,6 +127,14 @@ impl Tui {
         }
     }
 
+    /// Gives the terminal back, once.
+    fn restore(&mut self) {
+        if !self.restored {
+            self.restored = true;
+            ratatui::restore();
+        }
+    }
+
     /// Blocks until a key is pressed (or the terminal's input is gone).
     fn wait_for_key() {
         loop {
@@ -127,6 +147,13 @@ impl Tui {
     }
 }
 
+/// Whether a sample is drawn: at most one every [`REDRAW`], except the run's
+/// last tick, so that the final view of a run that ends on time shows the
+/// tick it ended at rather than one up to [`REDRAW`] before.
+fn due(last_draw: Option<Instant>, now: Instant, last_tick: bool) -> bool {
+    last_tick || last_draw.is_none_or(|l| now.duration_since(l) >= REDRAW)
+}
+
 impl Display for Tui {
     fn waiting(&mut self, run: &str, wait: Duration) {
         let _ = self.terminal.draw(|fr| draw_waiting(fr, run, wait));
@@ -134,7 +161,8 @@ impl Display for Tui {
 
     fn tick(&mut self, s: &Snapshot<'_>) {
         let now = Instant::now();
-        if self.last.is_some_and(|l| now.duration_since(l) < REDRAW) {
+        let last_tick = s.tick >= s.scenario.ticks();
+        if !due(self.last, now, last_tick) {
             return;
         }
         self.last = Some(now);
@@ -158,14 +186,14 @@ impl Display for Tui {
             self.redraw();
             Self::wait_for_key();
         }
-        ratatui::restore();
+        self.restore();
         eprintln!("{}", final_report(end, summary));
     }
 }
 
 impl Drop for Tui {
     fn drop(&mut self) {
-        ratatui::restore();
+        self.restore();
     }
 }
 

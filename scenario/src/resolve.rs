@@ -378,6 +378,9 @@ pub(super) fn barrier(problems: &mut Vec<Problem>, b: &BarrierFile, links: bool)
 
 pub(super) fn obstacle(problems: &mut Vec<Problem>, k: usize, entry: &ObstacleFile, dim: usize) -> ObstacleMotion {
     let place = format!("obstacles[{k}]");
+    if entry.looped && entry.waypoints.is_none() {
+        problems.push(Problem::new(format!("{place}.looped"), "applies only to a path (waypoints and speed)", true));
+    }
     match (&entry.p, &entry.velocity, &entry.waypoints, entry.speed) {
         (Some(p), None, None, None) => ObstacleMotion::Static { p: vector(problems, &format!("{place}.p"), p, dim) },
         (Some(p), Some(v), None, None) => ObstacleMotion::ConstantVelocity {
