@@ -41,7 +41,10 @@ fn the_main_job_needs_only_the_world_binary_and_writes_under_runs() {
     let (w, m) = (json(&dir.path("runs/swap.json")), json(&dir.path("runs/swap.monitor.json")));
     assert_eq!(w["verdict"], "safe", "{w}");
     assert_eq!(m["verdict"], "safe", "the spawned monitor ran: {m}");
-    assert_eq!(m["ticks"], w["ticks"], "the monitor saw every tick");
+    // A lockstep world does not wait for its monitor: one that falls behind
+    // skips ticks and counts them, so seen + lost is every tick.
+    let seen_and_lost = m["ticks"].as_u64().unwrap() + m["lost_samples"].as_u64().unwrap();
+    assert_eq!(seen_and_lost, 2001, "the monitor accounted for every tick: {m}");
     assert_eq!(w["ticks"], 2001);
     assert!(leftovers(&name).is_empty(), "{:?}", leftovers(&name));
     assert!(wait_for(std::time::Duration::from_secs(5), || processes_of(&name).is_empty()), "children left");
