@@ -16,6 +16,7 @@ pub mod scenario;
 pub mod services;
 pub mod signals;
 pub mod state_file;
+pub mod stderr;
 pub mod stdout;
 pub mod user_root;
 

@@ -6,6 +6,14 @@
 //! (no credentials), or on an unusable run directory.
 //! The world runs it as itself named `agent` (this file is also its module).
 
+/// `eprintln!` that never panics on a closed or full stderr (see
+/// `safeswarm_interfaces::stderr`); it shadows std's in this whole crate.
+macro_rules! eprintln {
+    ($($arg:tt)*) => {
+        safeswarm_interfaces::quiet_eprintln!($($arg)*)
+    };
+}
+
 use std::process::ExitCode;
 
 use clap::Parser;

@@ -5,6 +5,14 @@
 //! runtime failure, 2 bad command line, 3 a violation was observed. The world
 //! runs it as itself named `monitor` (this file is also its module).
 
+/// `eprintln!` that never panics on a closed or full stderr (see
+/// `safeswarm_interfaces::stderr`); it shadows std's in this whole crate.
+macro_rules! eprintln {
+    ($($arg:tt)*) => {
+        safeswarm_interfaces::quiet_eprintln!($($arg)*)
+    };
+}
+
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;

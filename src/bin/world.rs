@@ -2,6 +2,14 @@
 //! the name `agent` or `monitor` it is that program: a run launches its
 //! children as this executable, so it needs no other binary.
 
+/// `eprintln!` that never panics on a closed or full stderr (see
+/// `safeswarm_interfaces::stderr`); it shadows std's in this whole crate.
+macro_rules! eprintln {
+    ($($arg:tt)*) => {
+        safeswarm_interfaces::quiet_eprintln!($($arg)*)
+    };
+}
+
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;

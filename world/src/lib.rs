@@ -2,6 +2,14 @@
 //! leader), integrates it, runs the sensing service, launches a run and
 //! evaluates it.
 
+/// `eprintln!` that never panics on a closed or full stderr (see
+/// `safeswarm_interfaces::stderr`); it shadows std's in this whole crate.
+macro_rules! eprintln {
+    ($($arg:tt)*) => {
+        safeswarm_interfaces::quiet_eprintln!($($arg)*)
+    };
+}
+
 pub mod check;
 pub mod eval;
 pub mod fallback;

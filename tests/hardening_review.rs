@@ -1,0 +1,72 @@
+//! Cases found by reviewing the hardening on the merged binaries: a closed
+//! terminal or a full stderr must not turn a run into a panic (exit 101,
+//! no summary, files left). Every wait is bounded; every run cleans up.
+
+mod common;
+
+use std::fs::File;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use common::{Killed, Scratch, leftovers, monitor, run_name, scenario, wait_for, world};
+use serde_json::Value;
+
+/// The `agent` binary.
+fn agent() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_agent"))
+}
+
+/// `cmd` with stdout discarded and stderr on `/dev/full` (every write to it
+/// fails with ENOSPC, as one to a closed terminal fails with EIO).
+fn with_full_stderr(mut cmd: Command) -> Killed {
+    let full = File::options().write(true).open("/dev/full").expect("/dev/full opens");
+    Killed(cmd.stdout(Stdio::null()).stderr(full).spawn().expect("the binary starts"))
+}
+
+/// The exit code of `child` within `secs` seconds (bounded: fails the test
+/// on a hang; a signal death is `128 + signal`).
+fn code_within(child: &mut Child, secs: u64) -> i32 {
+    use std::os::unix::process::ExitStatusExt;
+    let mut status = None;
+    let ended = wait_for(Duration::from_secs(secs), || {
+        status = child.try_wait().expect("try_wait");
+        status.is_some()
+    });
+    assert!(ended, "the process did not end within {secs} s");
+    let s = status.unwrap();
+    s.code().unwrap_or_else(|| 128 + s.signal().unwrap_or(0))
+}
+
+#[test]
+fn a_run_whose_stderr_fails_still_ends_cleanly_with_its_summary() {
+    let dir = Scratch::new("review-stderr-run");
+    let run = run_name("rv-stderr");
+    let summary = dir.path("summary.json");
+    let mut cmd = world();
+    cmd.arg("run").arg(scenario("swap.toml")).args(["--duration", "0.3", "--run-name", &run, "--summary"]);
+    cmd.arg(&summary);
+    let mut w = with_full_stderr(cmd);
+    assert_eq!(code_within(&mut w.0, 60), 0, "a safe run whose stderr is full exits 0, not 101");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("the summary is written")).unwrap();
+    assert_eq!(v["verdict"], "safe");
+    assert_eq!(v["ticks"], 301);
+    assert!(leftovers(&run).is_empty(), "files left: {:?}", leftovers(&run));
+}
+
+#[test]
+fn a_monitor_and_an_agent_whose_stderr_fails_keep_their_exit_codes() {
+    let run = run_name("rv-stderr-procs");
+    let mut cmd = monitor();
+    cmd.args(["--run-name", &run, "--headless", "--wait-s", "0.2"]);
+    let mut m = with_full_stderr(cmd);
+    assert_eq!(code_within(&mut m.0, 30), 1, "no world within --wait-s: exit 1");
+    let mut cmd = agent();
+    cmd.args(["--run-name", &run, "--id", "0"]);
+    let mut a = with_full_stderr(cmd);
+    assert_eq!(code_within(&mut a.0, 30), 2, "an agent without credentials: exit 2");
+    let mut cmd = world();
+    cmd.args(["run", "/nonexistent/scenario.toml"]);
+    let mut w = with_full_stderr(cmd);
+    assert_eq!(code_within(&mut w.0, 30), 2, "a missing scenario: exit 2");
+    assert!(leftovers(&run).is_empty(), "files left: {:?}", leftovers(&run));
+}
