@@ -70,3 +70,30 @@ fn a_monitor_and_an_agent_whose_stderr_fails_keep_their_exit_codes() {
     assert_eq!(code_within(&mut w.0, 30), 2, "a missing scenario: exit 2");
     assert!(leftovers(&run).is_empty(), "files left: {:?}", leftovers(&run));
 }
+
+#[test]
+fn a_fifo_as_an_output_is_refused_at_once_not_waited_on() {
+    let dir = Scratch::new("review-fifo-output");
+    let fifo = dir.path("out.json");
+    let made = Command::new("mkfifo").arg(&fifo).status().expect("mkfifo runs");
+    assert!(made.success(), "mkfifo {}", fifo.display());
+    let run = run_name("rv-fifo");
+    let mut cmds = Vec::new();
+    for flag in ["--summary", "--record"] {
+        let mut w = world();
+        w.arg("run").arg(scenario("swap.toml")).args(["--duration", "0.2", "--run-name", &run, flag]).arg(&fifo);
+        cmds.push((format!("world run {flag}"), w));
+    }
+    let mut m = monitor();
+    m.args(["--run-name", &run, "--headless", "--wait-s", "0.2", "--summary"]).arg(&fifo);
+    cmds.push(("monitor --summary".into(), m));
+    for (what, mut cmd) in cmds {
+        let err = dir.path("err.txt");
+        let child = cmd.stdout(Stdio::null()).stderr(File::create(&err).unwrap()).spawn().expect("starts");
+        let mut child = Killed(child);
+        assert_eq!(code_within(&mut child.0, 20), 2, "{what}: a FIFO output exits 2");
+        let text = std::fs::read_to_string(&err).unwrap();
+        assert!(text.contains("out.json: is a FIFO") && text.lines().count() <= 6, "{what}: {text}");
+    }
+    assert!(leftovers(&run).is_empty(), "files left: {:?}", leftovers(&run));
+}
