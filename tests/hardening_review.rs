@@ -97,3 +97,35 @@ fn a_fifo_as_an_output_is_refused_at_once_not_waited_on() {
     }
     assert!(leftovers(&run).is_empty(), "files left: {:?}", leftovers(&run));
 }
+
+#[test]
+fn plotting_a_fifo_recording_is_refused_at_once() {
+    let dir = Scratch::new("review-fifo-plot");
+    let rec = dir.path("r.csv");
+    let made = world()
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .args(["--in-process", "--duration", "0.05", "--record"])
+        .arg(&rec)
+        .output()
+        .expect("world runs");
+    assert_eq!(made.status.code(), Some(0), "{}", String::from_utf8_lossy(&made.stderr));
+    std::fs::remove_file(&rec).unwrap();
+    let fifo = Command::new("mkfifo").arg(&rec).status().expect("mkfifo runs");
+    assert!(fifo.success(), "mkfifo {}", rec.display());
+    let err = dir.path("err.txt");
+    let mut plot = Killed(
+        monitor()
+            .arg("plot")
+            .arg(&rec)
+            .arg("--out")
+            .arg(dir.path("figs"))
+            .stdout(Stdio::null())
+            .stderr(File::create(&err).unwrap())
+            .spawn()
+            .expect("monitor plot starts"),
+    );
+    assert_eq!(code_within(&mut plot.0, 20), 2, "a FIFO recording exits 2, not a wait for a writer");
+    let text = std::fs::read_to_string(&err).unwrap();
+    assert!(text.contains("r.csv") && text.contains("a FIFO"), "{text}");
+}

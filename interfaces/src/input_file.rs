@@ -36,6 +36,17 @@ fn kind(t: std::fs::FileType) -> &'static str {
     }
 }
 
+/// Checks that `path` is a regular file (following symbolic links) without
+/// opening it: opening a FIFO blocks until a writer comes. For inputs read
+/// whole by [`read_text`] or streamed (a recording may exceed the cap).
+///
+/// # Errors
+/// The file is missing or not a regular file.
+pub fn regular_file(path: &Path) -> io::Result<()> {
+    let t = std::fs::metadata(path)?.file_type();
+    if t.is_file() { Ok(()) } else { Err(refuse(format!("{}: only a regular file is read", kind(t)))) }
+}
+
 /// The file's text, checked as the module says.
 ///
 /// # Errors
@@ -47,11 +58,7 @@ pub fn read_text(path: &Path) -> io::Result<String> {
     if len > PATH_CAPACITY {
         return Err(refuse(format!("the absolute path is {len} bytes, at most {PATH_CAPACITY} are allowed")));
     }
-    // stat before open: opening a FIFO blocks until a writer comes.
-    let t = std::fs::metadata(path)?.file_type();
-    if !t.is_file() {
-        return Err(refuse(format!("{}: only a regular file is read", kind(t))));
-    }
+    regular_file(path)?;
     let file = std::fs::File::open(path)?;
     let meta = file.metadata()?;
     if !meta.is_file() {

@@ -78,8 +78,8 @@ pub(crate) struct Meta {
 impl Meta {
     /// Reads and validates the sidecar at `path`.
     pub fn load(path: &Path) -> Result<Self, PlotError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
+        let text = safeswarm_interfaces::input_file::read_text(path)
+            .map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
         let fail = |message: String| PlotError::Meta { path: path.to_path_buf(), message };
         let raw: RawMeta = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
         if raw.dim != 2 && raw.dim != 3 {

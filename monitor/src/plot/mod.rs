@@ -151,7 +151,9 @@ fn meta_path(csv: &Path) -> PathBuf {
 pub fn plot_recording(csv: &Path, out_dir: &Path, options: &PlotOptions) -> Result<Vec<PathBuf>, PlotError> {
     // The CSV the user named is checked first: a missing recording is
     // reported as such, not as its missing sidecar.
-    std::fs::File::open(csv).map_err(|source| PlotError::Io { path: csv.to_path_buf(), source })?;
+    // Only regular files: a FIFO would block in open(), /dev/zero never ends.
+    safeswarm_interfaces::input_file::regular_file(csv)
+        .map_err(|source| PlotError::Io { path: csv.to_path_buf(), source })?;
     let meta_file = meta_path(csv);
     if !meta_file.exists() {
         return Err(PlotError::NoMeta { csv: csv.to_path_buf(), meta: meta_file });
