@@ -220,6 +220,7 @@ pub fn create_node(
         use_as_global(config, user_root);
     }
     let mut attempt = 1;
+    quiet_iceoryx2();
     let node = loop {
         let _ = std::fs::DirBuilder::new().mode(0o700).create(&root);
         match iceoryx2::node::NodeBuilder::new()
@@ -285,6 +286,17 @@ fn use_as_global(config: &Config, dir: &Path) {
         }
         let _ = std::fs::remove_file(&file);
     });
+}
+
+/// iceoryx2's own log (stderr, default level Info) is limited to fatal
+/// messages: its warnings (e.g. a 6 KB `[W] BuilderWithServiceType …
+/// Trying to cleanup stale resources` after a killed run) are not
+/// safeswarm's, and every failure they precede is reported by safeswarm
+/// itself. `IOX2_LOG_LEVEL` (Trace, Debug, Info, Warn, Error, Fatal) still
+/// overrides it, for debugging.
+pub fn quiet_iceoryx2() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Fatal));
 }
 
 /// A process that is not the world leaves the run: if no world holds the
@@ -391,6 +403,14 @@ pub fn remove_namespace(run: &RunName) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn creating_a_node_limits_iceoryx2_to_fatal_messages() {
+        // iceoryx2's default is Info (its warnings reach the user's stderr).
+        assert!(std::env::var_os("IOX2_LOG_LEVEL").is_none(), "run without IOX2_LOG_LEVEL");
+        quiet_iceoryx2();
+        assert_eq!(iceoryx2_log::get_log_level(), iceoryx2::prelude::LogLevel::Fatal as u8);
+    }
 
     #[test]
     fn names_are_validated() {
