@@ -42,7 +42,7 @@ fn fmt(v: Option<f64>) -> String {
 #[must_use]
 pub fn waiting_line(run: &str, wait: Duration) -> String {
     format!(
-        "monitor: waiting for run {run:?} (up to {:.0} s; start it with `world run SCENARIO --run-name {run}`; Ctrl-C to stop)",
+        "monitor: waiting for run {run:?} (up to {} s; start it with `world run SCENARIO --run-name {run}`; Ctrl-C to stop)",
         wait.as_secs_f64()
     )
 }
@@ -147,6 +147,8 @@ mod tests {
     fn the_waiting_line_names_the_run_and_how_to_stop() {
         let l = waiting_line("demo", Duration::from_secs(60));
         assert!(l.starts_with("monitor: waiting for run \"demo\" (up to 60 s;"), "{l}");
+        let short = waiting_line("demo", Duration::from_millis(300));
+        assert!(short.contains("(up to 0.3 s;"), "--wait-s 0.3 is not shown as 0 s: {short}");
         assert!(l.contains("`world run SCENARIO --run-name demo`") && l.ends_with("Ctrl-C to stop)"), "{l}");
     }
 }

@@ -158,7 +158,7 @@ pub fn draw(frame: &mut Frame<'_>, v: &View, h: &History, scroll: usize) -> usiz
 /// The screen while no world runs the run yet.
 pub fn draw_waiting(frame: &mut Frame<'_>, run: &str, wait: Duration) {
     let text = vec![
-        Line::from(format!("waiting for run {run:?} (up to {:.0} s)", wait.as_secs_f64())),
+        Line::from(format!("waiting for run {run:?} (up to {} s)", wait.as_secs_f64())),
         Line::from(""),
         Line::from(format!("start it with: world run SCENARIO --run-name {run}")),
         Line::from(""),
