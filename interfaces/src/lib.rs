@@ -14,6 +14,7 @@ pub mod run_info;
 pub mod run_lock;
 pub mod services;
 pub mod signals;
+pub mod stderr;
 pub mod stdout;
 pub mod user_root;
 
