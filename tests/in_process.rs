@@ -1,5 +1,5 @@
 //! End-to-end: the `world` binary runs the paper's experiments in process and
-//! reports them as SPEC §4 expects (figures to two significant digits).
+//! reports them as docs/design.md §14 expects (figures to two significant digits).
 
 mod common;
 
@@ -30,7 +30,7 @@ fn swap_is_safe_and_reaches_its_targets() {
     assert_eq!(s["certificate_violations"], 0);
     assert!(f(&s, "min_agent_distance") > 0.3 && f(&s, "min_obstacle_distance") > 0.3 && f(&s, "min_c") > 0.0);
     assert!(f(&s, "max_goal_error") < 0.07, "{}", s["max_goal_error"]);
-    // SPEC §4's reference: 0.41, 0.34, 0.27, 24.
+    // the reference figures of docs/design.md §14: 0.41, 0.34, 0.27, 24.
     assert!(two_digits(f(&s, "min_agent_distance"), 0.41));
     assert!(two_digits(f(&s, "min_obstacle_distance"), 0.34));
     assert!(two_digits(f(&s, "min_c"), 0.27));
@@ -44,7 +44,7 @@ fn flocking_keeps_links_and_bounded_control() {
     assert_eq!(code, 0, "{err}");
     assert_eq!(s["safety_violations"], 0);
     assert!(f(&s, "min_link_distance") > 0.5 && f(&s, "max_link_distance") < 3.5);
-    // SPEC §4's reference: max ‖u‖ 18.7, min pair distance 0.88, min c 0.52.
+    // the reference figures of docs/design.md §14: max ‖u‖ 18.7, min pair distance 0.88, min c 0.52.
     assert!(two_digits(f(&s, "max_control_norm"), 18.7));
     assert!(two_digits(f(&s, "min_agent_distance"), 0.88));
     assert!(two_digits(f(&s, "min_c"), 0.52));

@@ -1,4 +1,4 @@
-//! The agent process (SPEC §5): one per agent, spawned by `world run`.
+//! The agent process (docs/runtime.md §1): one per agent, spawned by `world run`.
 
 /// `eprintln!` that never panics on a closed or full stderr (see
 /// `safeswarm_interfaces::stderr`); it shadows std's in this whole crate.

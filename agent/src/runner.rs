@@ -1,4 +1,4 @@
-//! One agent process (docs/runtime.md): wait for the sensing sample, compute
+//! One agent process (docs/runtime.md §1): wait for the sensing sample, compute
 //! u_i = û_i + δ_i with `control`, publish the command and its diagnostics.
 //! Blocks on its sensing event in a WaitSet (no spinning); every bounded
 //! wait that times out checks that the world is still alive.

@@ -1,7 +1,7 @@
 //! Assumption 1 (16): where agent i is in the boundary set and
 //! L_g B_i = 0, the drift alone must satisfy L_f B_i > −κ B_i.
 //!
-//! Two tools (SPEC §4): a **live check** of each agent's terms every tick,
+//! Two tools (docs/design.md §10): a **live check** of each agent's terms every tick,
 //! and an **offline estimator** of the smallest κ for which (16) holds over a
 //! stated region, with the worst state found as witness.
 

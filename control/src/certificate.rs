@@ -1,4 +1,4 @@
-//! The global certificate of §4 in log form (SPEC §3):
+//! The global certificate of §4 in log form (docs/design.md §9):
 //!
 //! ```text
 //! H(x) = Π_i ( h_i⁰ Π_{j ∈ V_o, j > i} z_ij¹ ) × Π_{(i,j) ∈ E(0)} z̄_ij¹     (23), (45)

@@ -1,5 +1,5 @@
 //! Classic RK4 over one tick with the control held constant (zero-order
-//! hold), SPEC §4. Agents are decoupled given their controls, so each agent
+//! hold), docs/design.md §11. Agents are decoupled given their controls, so each agent
 //! is integrated on its own.
 
 use crate::dynamics::{Dynamics, Model};

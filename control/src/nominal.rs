@@ -1,4 +1,4 @@
-//! Nominal controllers û_i of (5), paper §5 and SPEC §2. All are distributed:
+//! Nominal controllers û_i of (5), paper §5 and docs/design.md §8. All are distributed:
 //! they read only the agent's own state and what it senses within R.
 
 use crate::math::{AgentState, Vec3};
@@ -8,7 +8,7 @@ use crate::perception::Neighbor;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Nominal {
     /// Position swap (43): û = −k1 (p − p*) − k2 q, with p* the partner's
-    /// **initial** position (SPEC §2).
+    /// **initial** position (docs/design.md §8).
     Swap {
         /// k1 [1/s²] (paper: 1).
         k1: f64,

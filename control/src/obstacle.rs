@@ -1,6 +1,6 @@
 //! Obstacle motion, owned by the world: static, constant velocity, or a
 //! waypoint path at constant speed. Obstacles are indexed after the agents
-//! (§2) and carry their velocity q_j into z¹ (SPEC §1: moving ones have q_j ≠ 0).
+//! (§2) and carry their velocity q_j into z¹ (docs/design.md §1: moving ones have q_j ≠ 0).
 
 use crate::math::{AgentState, Vec3};
 

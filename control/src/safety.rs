@@ -41,7 +41,7 @@ pub fn safety_terms(
 ///
 /// For a < 0 the numerator is evaluated as γ‖b‖⁴ / (√(a² + γ‖b‖⁴) − a), which
 /// equals it algebraically but does not cancel as ‖b‖ → 0, so δ goes to zero
-/// smoothly (SPEC §1); the root is a `hypot`, which neither overflows nor
+/// smoothly (docs/design.md §7); the root is a `hypot`, which neither overflows nor
 /// underflows for extreme a or b.
 #[must_use]
 pub fn delta(a: f64, b: &Vec3, gamma: f64) -> Vec3 {

@@ -27,7 +27,7 @@ pub struct AgentSpec {
     pub informed: bool,
 }
 
-/// How the preserved links E(0) enter the local barriers (SPEC §4).
+/// How the preserved links E(0) enter the local barriers (docs/design.md §6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LinkMode {
     /// (i, j) ∈ E(0) enters B_i only: the literal product over (i,j) ∈ E(0) in B_i.
@@ -269,7 +269,7 @@ pub struct SenseReport {
     pub dropped: usize,
 }
 
-/// The sensing service's rule (SPEC §5): agent i gets every agent and obstacle
+/// The sensing rule (docs/runtime.md §6): agent i gets every agent and obstacle
 /// with d_ij < R, nothing at d_ij ≥ R. `grid` is built over agents then
 /// obstacles (V_o order); `states` are their states in the same order. At
 /// most `capacity` entries are kept (the nearest); `out` is in increasing index.

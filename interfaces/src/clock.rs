@@ -12,7 +12,7 @@ pub fn now_ns() -> u64 {
 }
 
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (an absolute deadline:
-/// no drift however late the caller was woken before; NOTES-iceoryx2 trap 3).
+/// no drift however late the caller was woken before; docs/runtime.md §14, fact 3).
 /// Returns early when a termination signal was recorded
 /// ([`crate::signals::requested`]): a long deadline never delays Ctrl-C.
 pub fn sleep_until_ns(deadline_ns: u64) {

@@ -1,4 +1,4 @@
-//! The wire messages of SPEC §5: `#[repr(C)]`, fixed size (or a slice of a
+//! The wire messages of docs/runtime.md §4: `#[repr(C)]`, fixed size (or a slice of a
 //! fixed-size entry with a documented most length), `ZeroCopySend`, each with
 //! an explicit, versioned type name and carrying the tick and the scenario
 //! hash so that a receiver rejects a sample from another run, another
@@ -50,7 +50,7 @@ impl Body {
     }
 }
 
-/// Clock mode of a run (SPEC §5).
+/// Clock mode of a run (docs/runtime.md §6 and §7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
     /// The world waits for every command.
@@ -69,7 +69,7 @@ pub enum JitterKind {
 }
 
 /// The static data of a run, published once by the world with history 1, so
-/// an agent or monitor that attaches at any time reads it (SPEC §5). The
+/// an agent or monitor that attaches at any time reads it (docs/runtime.md §4). The
 /// scenario itself is read from the file at `path`; its hash must equal
 /// `hash` after the overrides recorded here are applied.
 #[repr(C)]
@@ -143,7 +143,7 @@ pub struct Sensed {
     pub body: Body,
 }
 
-/// World → agent i, every tick (the sensing service, SPEC §5): its own state,
+/// World → agent i, every tick (the sensing service, docs/runtime.md §6): its own state,
 /// and only the agents and obstacles with d_ij < R (at most
 /// [`MAX_NEIGHBORS`], the nearest), and the leader if informed. Sealed by
 /// the world with agent i's key ([`crate::auth::Key::seal_sensing`]), so the

@@ -1,4 +1,4 @@
-//! Run names and everything they scope (docs/runtime.md): the iceoryx2 namespace of a
+//! Run names and everything they scope (docs/runtime.md §2): the iceoryx2 namespace of a
 //! run (its `/dev/shm` prefix and its root directory for node and service
 //! files), its lock, and the names of its services.
 //!

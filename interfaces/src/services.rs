@@ -1,4 +1,4 @@
-//! The services of a run and their limits (docs/runtime.md). Every limit is set from
+//! The services of a run and their limits (docs/runtime.md §3). Every limit is set from
 //! the documented capacities, because iceoryx2's defaults (2 publishers, 8
 //! subscribers, 20 nodes, buffer 2) are too small for a swarm and an opener
 //! treats the creator's limits as requirements. The

@@ -1,4 +1,4 @@
-//! `agent --run-name NAME --id I`: one agent of a running world (SPEC §6);
+//! `agent --run-name NAME --id I`: one agent of a running world (docs/runtime.md §1);
 //! spawned by `world run`, which hands it its key on stdin
 //! (`--key-from-stdin`). Exit 0 when the world stops it or on SIGINT,
 //! SIGTERM or SIGHUP, 1 when the world died, no world runs the run, or a

@@ -1,6 +1,6 @@
 //! `monitor [--run-name NAME] [--headless] [--record FILE.csv] [--summary
 //! FILE.json]`: attach to a running world and check safety and the
-//! certificate from its truth (SPEC §6); `monitor plot FILE.csv --out DIR`:
+//! certificate from its truth (docs/runtime.md §11); `monitor plot FILE.csv --out DIR`:
 //! the paper's figures from a recording. Exit 0 clean, 1 the world died or a
 //! runtime failure, 2 bad command line, 3 a violation was observed. The world
 //! runs it as itself named `monitor` (this file is also its module).

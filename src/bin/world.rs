@@ -1,4 +1,4 @@
-//! `world`: runs, checks and evaluates scenarios (SPEC §6). Started under
+//! `world`: runs, checks and evaluates scenarios (docs/runtime.md §1). Started under
 //! the name `agent` or `monitor` it is that program: a run launches its
 //! children as this executable, so it needs no other binary.
 

@@ -1,6 +1,6 @@
 //! `world check SCENARIO [--speed-bound V] [--position-bound P] [--json]`:
 //! validation (done by loading) and the offline Assumption 1 / κ estimate
-//! (see docs/design.md) per agent class and neighbour kind. The command exits
+//! (see docs/design.md §10) per agent class and neighbour kind. The command exits
 //! 3 when the scenario's κ fails the estimate somewhere in the region.
 
 use safeswarm_control::assumption::{Region, RegionNeighbor, SearchBudget, estimate_kappa};

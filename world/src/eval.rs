@@ -1,5 +1,5 @@
 //! `world eval SCENARIO --state STATE.json`: one instant, every agent's
-//! control and the certificate, as JSON (SPEC §6).
+//! control and the certificate, as JSON (docs/scenario-format.md §10).
 
 use safeswarm_control::certificate::{CertificateScratch, certificate};
 use safeswarm_control::dynamics::Dynamics;

@@ -1,5 +1,5 @@
 //! `world run SCENARIO --in-process`: the whole closed loop in one process
-//! (SPEC §6), with the same sensing, control, integration and verification
+//! (docs/runtime.md §1), with the same sensing, control, integration and verification
 //! code as the multi-process run.
 
 use std::path::PathBuf;

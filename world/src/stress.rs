@@ -1,4 +1,4 @@
-//! `world stress SCENARIO --rate-hz HZ` (SPEC §5–§6): the real processes in
+//! `world stress SCENARIO --rate-hz HZ` (docs/runtime.md §13): the real processes in
 //! real-time mode at a fixed rate, with injected agent compute delay and
 //! jitter, the raw iceoryx2 floor measured in the same run, and a report of
 //! the latency by stage, the deadline misses and whether safety held. A
@@ -167,7 +167,7 @@ pub struct StressRow {
     pub jitter: &'static str,
     /// Seed of the jitter.
     pub seed: u64,
-    /// Every field of the run's summary (SPEC §6), `round_trip_us` among them.
+    /// Every field of the run's summary (docs/runtime.md §12), `round_trip_us` among them.
     #[serde(flatten)]
     pub summary: Summary,
     /// No collision, no constraint breach, no runaway.

@@ -82,7 +82,7 @@ impl Truth {
         &self.states[self.n_agents..]
     }
 
-    /// The sensing service (SPEC §5): what agent i is told this tick —
+    /// The sensing service (docs/runtime.md §6): what agent i is told this tick —
     /// agents and obstacles with d < R, and the leader if informed (and
     /// within R when the scenario limits its range).
     pub fn sense(&self, scenario: &Scenario, i: usize, out: &mut Vec<Neighbor>) -> (Option<AgentState>, SenseReport) {

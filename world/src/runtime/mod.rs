@@ -1,4 +1,4 @@
-//! `world run SCENARIO` without `--in-process` (docs/runtime.md): the world process
+//! `world run SCENARIO` without `--in-process` (docs/runtime.md §1): the world process
 //! owns the truth and the sensing service; one `agent` process per agent
 //! computes its control; monitors read the truth samples. Lockstep or
 //! real-time clock.
