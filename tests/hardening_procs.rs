@@ -503,6 +503,46 @@ fn as_nobody(args: &[&str]) -> Option<Output> {
     Some(out)
 }
 
+/// A folder under /tmp that every user can read (0755), with copies of the
+/// world binary and of scenarios (the checkout may be private); removed on
+/// drop.
+struct Public(std::path::PathBuf);
+
+impl Public {
+    fn new(test: &str) -> Self {
+        use std::os::unix::fs::PermissionsExt as _;
+        let dir = Path::new("/tmp").join(format!("safeswarm-public-{test}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+        Self(dir)
+    }
+
+    /// A copy of the world binary (mode 0755).
+    fn world(&self) -> std::path::PathBuf {
+        use std::os::unix::fs::PermissionsExt as _;
+        let exe = self.0.join("world");
+        std::fs::copy(env!("CARGO_BIN_EXE_world"), &exe).unwrap();
+        std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o755)).unwrap();
+        exe
+    }
+
+    /// A copy of a repository scenario (mode 0644).
+    fn scenario(&self, name: &str) -> std::path::PathBuf {
+        use std::os::unix::fs::PermissionsExt as _;
+        let f = self.0.join(name);
+        std::fs::copy(scenario(name), &f).unwrap();
+        std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o644)).unwrap();
+        f
+    }
+}
+
+impl Drop for Public {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 /// Item 9: another user (nobody) cannot open a root run's shared memory
 /// or list its directory, and runs a run of the same name of its own,
 /// undisturbed and without disturbing it.
@@ -511,6 +551,10 @@ fn another_user_can_neither_join_nor_wedge_a_run() {
     if as_nobody(&["true"]).is_none() {
         return;
     }
+    // nobody needs a world binary and a scenario it can reach: the checkout
+    // and the target folder may sit in a private (0700) folder.
+    let public = Public::new("twousers");
+    let (exe, swap) = (public.world(), public.scenario("swap.toml"));
     let run = run_name("twousers");
     let dir = Scratch::new("twousers");
     let summary = dir.path("s.json");
@@ -529,16 +573,9 @@ fn another_user_can_neither_join_nor_wedge_a_run() {
     assert!(!write.status.success(), "nobody wrote the run's global_mgmt");
     let list = as_nobody(&["ls", &root]).unwrap();
     assert!(!list.status.success(), "nobody listed the run's directory");
-    let theirs = as_nobody(&[
-        env!("CARGO_BIN_EXE_world"),
-        "run",
-        scenario("swap.toml").to_str().unwrap(),
-        "--run-name",
-        &run,
-        "--duration",
-        "0.3",
-    ])
-    .unwrap();
+    let theirs =
+        as_nobody(&[exe.to_str().unwrap(), "run", swap.to_str().unwrap(), "--run-name", &run, "--duration", "0.3"])
+            .unwrap();
     assert_eq!(theirs.status.code(), Some(0), "nobody's own run: {}", stderr(&theirs));
     let out = finish(w, Duration::from_secs(30));
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
@@ -552,16 +589,9 @@ fn another_user_can_neither_join_nor_wedge_a_run() {
     let tag = safeswarm_interfaces::RunName::new(&run).unwrap().tag();
     let squat = Path::new("/dev/shm").join(format!("ssw.{tag}.{nobody}.squat"));
     std::fs::write(&squat, b"").unwrap();
-    let refused = as_nobody(&[
-        env!("CARGO_BIN_EXE_world"),
-        "run",
-        scenario("swap.toml").to_str().unwrap(),
-        "--run-name",
-        &run,
-        "--duration",
-        "0.3",
-    ])
-    .unwrap();
+    let refused =
+        as_nobody(&[exe.to_str().unwrap(), "run", swap.to_str().unwrap(), "--run-name", &run, "--duration", "0.3"])
+            .unwrap();
     std::fs::remove_file(&squat).unwrap();
     assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
     assert!(
