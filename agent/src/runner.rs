@@ -5,6 +5,8 @@
 
 use std::time::{Duration, Instant};
 
+use iceoryx2::config::Config;
+use iceoryx2::node::Node;
 use iceoryx2::prelude::{CallbackProgression, ipc};
 use safeswarm_control::{Neighbor, Perception};
 use safeswarm_interfaces::auth::Key;
@@ -94,6 +96,176 @@ fn ipc(agent: usize, what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> Age
     move |e| AgentError::Ipc { agent, what, detail: format!("{e:?}") }
 }
 
+/// The agent's ports on its own services: sensing in (subscriber and its
+/// wake-up listener), commands out (publisher and the world's notifier).
+struct Link<'k> {
+    id: usize,
+    key: &'k Key,
+    hash: u64,
+    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, Sensing, ()>,
+    listener: iceoryx2::port::listener::Listener<ipc::Service>,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, Command, ()>,
+    notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
+}
+
+impl<'k> Link<'k> {
+    /// Opens agent `id`'s services of the run the world created.
+    fn open(node: &Node<ipc::Service>, run: &RunName, id: usize, key: &'k Key, hash: u64) -> Result<Self, AgentError> {
+        let sensing = services::sensing(node, run, id, Access::Open)?;
+        let subscriber = sensing.subscriber_builder().create().map_err(|e| ipc(id, "subscribing to sensing")(&e))?;
+        let wake = services::event(node, run, &services::sensing_event(id), services::SENSING_LISTENERS, Access::Open)?;
+        let listener = wake.listener_builder().create().map_err(|e| ipc(id, "creating the sensing listener")(&e))?;
+        let command = services::command(node, run, id, Access::Open)?;
+        let publisher =
+            command.publisher_builder().create().map_err(|e| ipc(id, "creating the command publisher")(&e))?;
+        let done = services::event(node, run, &services::command_event(id), services::COMMAND_LISTENERS, Access::Open)?;
+        let notifier = done.notifier_builder().create().map_err(|e| ipc(id, "creating the command notifier")(&e))?;
+        Ok(Self { id, key, hash, subscriber, listener, publisher, notifier })
+    }
+
+    /// Sends a command as it is (its MAC already set); the number of
+    /// receivers (0 before the world subscribed).
+    fn send_sealed(&self, c: Command) -> Result<usize, AgentError> {
+        let n = self.publisher.send_copy(c).map_err(|e| ipc(self.id, "sending a command")(&e))?;
+        self.notifier.notify().map_err(|e| ipc(self.id, "notifying the world")(&e))?;
+        Ok(n)
+    }
+
+    /// Seals `c` with the agent's key and sends it.
+    fn send(&self, mut c: Command) -> Result<usize, AgentError> {
+        self.key.seal(&mut c);
+        self.send_sealed(c)
+    }
+
+    /// Answers tick `tick` with a bare status (hello, rejected, echo …).
+    fn answer(&self, tick: u64, status: CommandStatus) -> Result<usize, AgentError> {
+        self.send(Command::empty(tick, self.hash, status))
+    }
+
+    /// The newest sensing sample waiting, if any (older ones are dropped:
+    /// newest wins).
+    fn latest(&self) -> Result<Option<Sensing>, AgentError> {
+        let _ = self.listener.try_wait(|_| {});
+        let mut latest = None;
+        while let Some(sample) = self.subscriber.receive().map_err(|e| ipc(self.id, "receiving sensing")(&e))? {
+            latest = Some(*sample.payload());
+        }
+        Ok(latest)
+    }
+}
+
+/// What the agent does with a received sample before any control.
+enum Screen {
+    /// A tick to answer with a control; the sample counted as received
+    /// (after its seal was checked) at `received_ns` [ns].
+    Act { received_ns: u64 },
+    /// Answered already (echo, rejected): wait for the next.
+    Answered,
+    /// Not sealed by the world: answered as rejected, and it does not count
+    /// as the world having heard the agent.
+    Forged,
+    /// The world ended the run.
+    Stop,
+}
+
+/// Screens a received sample: only the world's sealed ticks of this run
+/// with finite own state are acted on; an echo is answered at once.
+fn screen(
+    link: &Link<'_>,
+    sample: &Sensing,
+    fault: Option<Fault>,
+    forged_seen: &mut bool,
+) -> Result<Screen, AgentError> {
+    let id = link.id;
+    if !link.key.sealed_sensing(sample) && !fault.is_some_and(Fault::ignores_seals) {
+        // Not the world's (written into shared memory by another process):
+        // never acted on, answered as rejected.
+        if !*forged_seen {
+            eprintln!("agent {id}: ignored a sensing sample (tick {}) the world did not seal", sample.tick);
+            *forged_seen = true;
+        }
+        link.answer(sample.tick, CommandStatus::Rejected)?;
+        return Ok(Screen::Forged);
+    }
+    let received_ns = now_ns();
+    match SensingKind::from_wire(sample.kind) {
+        Some(SensingKind::Stop) => return Ok(Screen::Stop),
+        Some(SensingKind::Echo) => {
+            let mut c = Command::empty(sample.tick, link.hash, CommandStatus::Echo);
+            c.received_ns = received_ns;
+            c.sent_ns = now_ns();
+            link.send(c)?;
+            return Ok(Screen::Answered);
+        }
+        Some(SensingKind::Tick) => {}
+        None => {
+            link.answer(sample.tick, CommandStatus::Rejected)?;
+            return Ok(Screen::Answered);
+        }
+    }
+    if sample.hash != link.hash || !sample.own.is_finite() {
+        link.answer(sample.tick, CommandStatus::Rejected)?;
+        return Ok(Screen::Answered);
+    }
+    Ok(Screen::Act { received_ns })
+}
+
+/// The command for tick `tick` from the control's outcome: u_i, its parts
+/// and diagnostics, or `ControlError` when it could not be computed.
+fn command_of(
+    outcome: Result<safeswarm_control::system::ControlOutput, safeswarm_control::system::ControlError>,
+    tick: u64,
+    hash: u64,
+) -> Command {
+    let Ok(o) = outcome else {
+        return Command::empty(tick, hash, CommandStatus::ControlError);
+    };
+    let mut c = Command::empty(tick, hash, CommandStatus::Ok);
+    c.u = o.u.into();
+    c.u_nominal = o.u_nominal.into();
+    c.delta = o.delta.into();
+    c.barrier = o.barrier;
+    c.a = o.a;
+    c.b = o.b.into();
+    c.c = o.c;
+    c.h0 = o.h0;
+    c.active = o.active;
+    c.lost_links = o.lost_links;
+    c
+}
+
+/// A hung agent (injected fault): it stops answering but stays alive and
+/// stoppable, until a termination signal or the world's death.
+fn hang(waitset: &iceoryx2::waitset::WaitSet<ipc::Service>, config: &Config, world_pid: u32) -> Exit {
+    loop {
+        let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
+        if signals::requested().is_some() {
+            return Exit::Interrupted;
+        }
+        if !presence(config, WORLD_NODE).alive.contains(&world_pid) {
+            return Exit::WorldGone;
+        }
+    }
+}
+
+/// Sends the injected fault's forged command, if it has one for `c`, before
+/// the true one (`tamper` reuses the true command's MAC on altered contents).
+fn send_forgery(link: &Link<'_>, f: Fault, c: &Command) -> Result<(), AgentError> {
+    let Some(mut forged) = f.forgery(c) else {
+        return Ok(());
+    };
+    forged.sent_ns = now_ns();
+    if let Fault::Tamper(_) = f {
+        let mut genuine = *c;
+        genuine.sent_ns = forged.sent_ns;
+        forged.mac = link.key.mac(&genuine);
+        link.send_sealed(forged)?;
+    } else {
+        link.send(forged)?;
+    }
+    Ok(())
+}
+
 /// Runs agent `id` of run `run` until the world stops it, the world dies, or
 /// a termination signal arrives. Every command is sealed with `key`, the one
 /// the world handed this process ([`safeswarm_interfaces::auth`]).
@@ -123,30 +295,10 @@ pub fn run(
     }
     let safety = info.safety != 0;
     let mut delay = Delay::new(injection(&info).map_err(|source| AgentError::Scenario { agent: id, source })?, id);
-
-    let sensing = services::sensing(&node, run, id, Access::Open)?;
-    let subscriber = sensing.subscriber_builder().create().map_err(|e| ipc(id, "subscribing to sensing")(&e))?;
-    let wake = services::event(&node, run, &services::sensing_event(id), services::SENSING_LISTENERS, Access::Open)?;
-    let listener = wake.listener_builder().create().map_err(|e| ipc(id, "creating the sensing listener")(&e))?;
-    let command = services::command(&node, run, id, Access::Open)?;
-    let publisher = command.publisher_builder().create().map_err(|e| ipc(id, "creating the command publisher")(&e))?;
-    let done = services::event(&node, run, &services::command_event(id), services::COMMAND_LISTENERS, Access::Open)?;
-    let notifier = done.notifier_builder().create().map_err(|e| ipc(id, "creating the command notifier")(&e))?;
-
+    let link = Link::open(&node, run, id, key, info.hash)?;
     let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| ipc(id, "creating the WaitSet")(&e))?;
-    let _guard = waitset.attach_notification(&listener).map_err(|e| ipc(id, "attaching the listener")(&e))?;
-
-    // Sends a command as it is (its MAC already set).
-    let send_sealed = |c: Command| -> Result<usize, AgentError> {
-        let n = publisher.send_copy(c).map_err(|e| ipc(id, "sending a command")(&e))?;
-        notifier.notify().map_err(|e| ipc(id, "notifying the world")(&e))?;
-        Ok(n)
-    };
-    let send = |mut c: Command| {
-        key.seal(&mut c);
-        send_sealed(c)
-    };
-    let mut greeted = send(Command::empty(u64::MAX, info.hash, CommandStatus::Hello))? > 0;
+    let _guard = waitset.attach_notification(&link.listener).map_err(|e| ipc(id, "attaching the listener")(&e))?;
+    let mut greeted = link.answer(u64::MAX, CommandStatus::Hello)? > 0;
 
     let system = &scenario.system;
     let mut neighbors: Vec<Neighbor> = Vec::with_capacity(safeswarm_interfaces::capacity::MAX_NEIGHBORS);
@@ -160,14 +312,9 @@ pub fn run(
         if signals::requested().is_some() {
             return Ok(Exit::Interrupted);
         }
-        let _ = listener.try_wait(|_| {});
-        let mut latest: Option<Sensing> = None;
-        while let Some(sample) = subscriber.receive().map_err(|e| ipc(id, "receiving sensing")(&e))? {
-            latest = Some(*sample.payload());
-        }
-        let Some(sample) = latest else {
+        let Some(sample) = link.latest()? else {
             if !greeted {
-                greeted = send(Command::empty(u64::MAX, info.hash, CommandStatus::Hello))? > 0;
+                greeted = link.answer(u64::MAX, CommandStatus::Hello)? > 0;
             }
             if last_alive_check.elapsed() >= POLL {
                 last_alive_check = Instant::now();
@@ -177,50 +324,22 @@ pub fn run(
             }
             continue;
         };
-        if !key.sealed_sensing(&sample) && !fault.is_some_and(Fault::ignores_seals) {
-            // Not the world's (written into shared memory by another
-            // process): never acted on, answered as rejected.
-            if !forged_seen {
-                eprintln!("agent {id}: ignored a sensing sample (tick {}) the world did not seal", sample.tick);
-                forged_seen = true;
-            }
-            send(Command::empty(sample.tick, info.hash, CommandStatus::Rejected))?;
-            continue;
-        }
-        let received_ns = now_ns();
-        greeted = true;
-        match SensingKind::from_wire(sample.kind) {
-            Some(SensingKind::Stop) => return Ok(Exit::Stopped),
-            Some(SensingKind::Echo) => {
-                let mut c = Command::empty(sample.tick, info.hash, CommandStatus::Echo);
-                c.received_ns = received_ns;
-                c.sent_ns = now_ns();
-                send(c)?;
+        let received_ns = match screen(&link, &sample, fault, &mut forged_seen)? {
+            Screen::Stop => return Ok(Exit::Stopped),
+            Screen::Forged => continue,
+            Screen::Answered => {
+                greeted = true;
                 continue;
             }
-            Some(SensingKind::Tick) => {}
-            None => {
-                send(Command::empty(sample.tick, info.hash, CommandStatus::Rejected))?;
-                continue;
+            Screen::Act { received_ns } => {
+                greeted = true;
+                received_ns
             }
-        }
-        if sample.hash != info.hash || !sample.own.is_finite() {
-            send(Command::empty(sample.tick, info.hash, CommandStatus::Rejected))?;
-            continue;
-        }
+        };
         if let Some(f) = fault
             && f.before_compute(sample.tick)
         {
-            // A hung agent: it stops answering but stays alive and stoppable.
-            loop {
-                let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
-                if signals::requested().is_some() {
-                    return Ok(Exit::Interrupted);
-                }
-                if !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
-                    return Ok(Exit::WorldGone);
-                }
-            }
+            return Ok(hang(&waitset, &config, info.world_pid));
         }
         neighbors.clear();
         neighbors.extend(sample.neighbors());
@@ -236,42 +355,15 @@ pub fn run(
         let outcome = system.control(id, &perception, safety);
         delay.apply();
         let compute_ns = now_ns() - start;
-        let mut c = match outcome {
-            Ok(o) => {
-                let mut c = Command::empty(sample.tick, info.hash, CommandStatus::Ok);
-                c.u = o.u.into();
-                c.u_nominal = o.u_nominal.into();
-                c.delta = o.delta.into();
-                c.barrier = o.barrier;
-                c.a = o.a;
-                c.b = o.b.into();
-                c.c = o.c;
-                c.h0 = o.h0;
-                c.active = o.active;
-                c.lost_links = o.lost_links;
-                c
-            }
-            Err(_) => Command::empty(sample.tick, info.hash, CommandStatus::ControlError),
-        };
+        let mut c = command_of(outcome, sample.tick, info.hash);
         c.received_ns = received_ns;
         c.compute_ns = compute_ns;
         if let Some(f) = fault {
             f.corrupt(&mut c);
-            if let Some(mut forged) = f.forgery(&c) {
-                forged.sent_ns = now_ns();
-                if let Fault::Tamper(_) = f {
-                    // The true command's MAC on altered contents.
-                    let mut genuine = c;
-                    genuine.sent_ns = forged.sent_ns;
-                    forged.mac = key.mac(&genuine);
-                    send_sealed(forged)?;
-                } else {
-                    send(forged)?;
-                }
-            }
+            send_forgery(&link, f, &c)?;
         }
         c.sent_ns = now_ns();
-        send(c)?;
+        link.send(c)?;
     }
 }
 
