@@ -13,33 +13,8 @@ use safeswarm_control::{AgentState, Vec3};
 
 use super::{Fallback, Leader, Scenario};
 
-const BASE: &str = r#"
-dim = 2
-[simulation]
-duration = 1.0
-dt = 0.001
-[barrier]
-R = 2.0
-r = 0.3
-r0 = 1.0
-eps = 1.0
-eps1 = 1.0
-alpha = 1.0
-gamma = 0.1
-kappa = 8.0
-[defaults]
-dynamics = { model = "double_integrator" }
-constraint = { kind = "disc", radius = 3.0 }
-nominal = { kind = "swap", k1 = 1.0, k2 = 1.0 }
-[[agents]]
-p = [-1.0, 0.0]
-swap_with = 1
-[[agents]]
-p = [1.0, 0.0]
-swap_with = 0
-[[obstacles]]
-p = [0.0, 1.5]
-"#;
+/// The two-agent scenario the validation tests mutate.
+use super::tests::BASE;
 
 fn base() -> Scenario {
     Scenario::from_toml(Path::new("case.toml"), BASE).expect("valid")

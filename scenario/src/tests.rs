@@ -5,7 +5,9 @@ use std::path::Path;
 
 use super::{LoadError, Scenario};
 
-const BASE: &str = r#"
+/// A valid two-agent scenario, mutated by every case here and by the hash
+/// tests.
+pub(crate) const BASE: &str = r#"
 dim = 2
 [simulation]
 duration = 1.0
