@@ -55,117 +55,13 @@ enum Jitter {
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario (exit 0 clean, 3 violation, 4 degraded).
-    Run {
-        /// The scenario file (TOML).
-        scenario: PathBuf,
-        /// Run the whole loop in this process instead of one process per agent.
-        #[arg(long)]
-        in_process: bool,
-        /// Clock mode of a multi-process run.
-        #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
-        mode: Mode,
-        /// Tick rate of the real-time mode [Hz].
-        #[arg(long)]
-        rate_hz: Option<f64>,
-        /// Override the scenario's duration [s].
-        #[arg(long)]
-        duration: Option<f64>,
-        /// Override the scenario's tick [s].
-        #[arg(long)]
-        dt: Option<f64>,
-        /// Write the recording CSV (and FILE.meta.json).
-        #[arg(long)]
-        record: Option<PathBuf>,
-        /// Write the summary JSON here (default: print it on stdout).
-        #[arg(long)]
-        summary: Option<PathBuf>,
-        /// Also spawn a headless monitor.
-        #[arg(long)]
-        monitor: bool,
-        /// Name scoping every iceoryx2 service (default: the scenario name).
-        #[arg(long)]
-        run_name: Option<String>,
-        /// Apply the nominal controller alone (δ ≡ 0): the baseline.
-        #[arg(long)]
-        no_safety: bool,
-        /// Respawn an agent whose process died; it rejoins at the next tick.
-        #[arg(long)]
-        restart_dead: bool,
-        /// Lockstep: how long to wait for one agent's command before it is
-        /// declared hung [ms] (default 1000).
-        #[arg(long)]
-        agent_timeout_ms: Option<u64>,
-        /// Make agent I commit a fault (tests): I:F@TICK, F one of nan, hang, exit, hash, future, past.
-        #[arg(long, hide = true)]
-        inject: Vec<String>,
-        /// Scale the scenario's generated placement to N agents.
-        #[arg(long)]
-        agents: Option<usize>,
-        /// Measure the raw iceoryx2 floor over this many ticks first (printed on stderr).
-        #[arg(long, default_value_t = 0)]
-        floor_ticks: u64,
-        /// Agents log every entity they receive into DIR/agent-I.csv (tests).
-        #[arg(long, hide = true)]
-        sensing_log_dir: Option<PathBuf>,
-    },
+    Run(RunArgs),
     /// Stress the controller's timing: the real processes at a fixed rate, with
     /// injected agent delay (exit 0 clean, 3 violation, 4 degraded).
-    Stress {
-        /// The scenario file (TOML).
-        scenario: PathBuf,
-        /// Tick rate [Hz]; the scenario's dt becomes 1/rate unless --dt is given.
-        #[arg(long)]
-        rate_hz: f64,
-        /// Scale the scenario's generated placement to N agents.
-        #[arg(long)]
-        agents: Option<usize>,
-        /// Injected fixed compute delay per agent and tick [µs]; a list (0,100,500) sweeps.
-        #[arg(long, value_delimiter = ',', default_value = "0")]
-        delay_us: Vec<f64>,
-        /// Injected jitter scale [µs], drawn per agent and tick.
-        #[arg(long, default_value_t = 0.0)]
-        jitter_us: f64,
-        /// Jitter distribution: uniform on [0, J], or pareto (shape 2, scale J/2: mean J, heavy tail, capped at 100 J).
-        #[arg(long, value_enum, default_value_t = Jitter::Uniform)]
-        jitter: Jitter,
-        /// Seed of the jitter (agent i draws from SEED + i).
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Override the scenario's duration [s].
-        #[arg(long)]
-        duration: Option<f64>,
-        /// Override dt [s] (default 1/rate).
-        #[arg(long)]
-        dt: Option<f64>,
-        /// Length of the raw iceoryx2 floor measured before each run [s] (default: as long as the run; 0: none).
-        #[arg(long)]
-        floor_s: Option<f64>,
-        /// Ask for SCHED_FIFO, locked memory and CPU affinity for every process (a warning where refused).
-        #[arg(long)]
-        rt: bool,
-        /// Print the report as JSON on stdout (one object; a sweep: the rows under "rows").
-        #[arg(long)]
-        json: bool,
-        /// Name scoping every iceoryx2 service (default: stress-SCENARIO).
-        #[arg(long)]
-        run_name: Option<String>,
-    },
+    Stress(StressArgs),
     /// Validate a scenario and estimate the κ that Assumption 1 needs (exit 0
     /// passes, 3 the scenario's κ fails somewhere in the region).
-    Check {
-        /// The scenario file (TOML).
-        scenario: PathBuf,
-        /// Speed bound of the region: ‖q_i‖, ‖q_j‖ ≤ V [m/s].
-        #[arg(long, default_value_t = 1.0)]
-        speed_bound: f64,
-        /// Position bound of the region: ‖p_i‖ ≤ P [m] (default: the box
-        /// holding every start and every safe disc, widened by r0).
-        #[arg(long)]
-        position_bound: Option<f64>,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
-    },
+    Check(CheckArgs),
     /// Every agent's control at one instant, as JSON.
     Eval {
         /// The scenario file (TOML).
@@ -174,6 +70,122 @@ enum Command {
         #[arg(long)]
         state: PathBuf,
     },
+}
+
+/// The arguments of `world run`.
+#[derive(clap::Args)]
+struct RunArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// Run the whole loop in this process instead of one process per agent.
+    #[arg(long)]
+    in_process: bool,
+    /// Clock mode of a multi-process run.
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    mode: Mode,
+    /// Tick rate of the real-time mode [Hz].
+    #[arg(long)]
+    rate_hz: Option<f64>,
+    /// Override the scenario's duration [s].
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Override the scenario's tick [s].
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Write the recording CSV (and FILE.meta.json).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Write the summary JSON here (default: print it on stdout).
+    #[arg(long)]
+    summary: Option<PathBuf>,
+    /// Also spawn a headless monitor.
+    #[arg(long)]
+    monitor: bool,
+    /// Name scoping every iceoryx2 service (default: the scenario name).
+    #[arg(long)]
+    run_name: Option<String>,
+    /// Apply the nominal controller alone (δ ≡ 0): the baseline.
+    #[arg(long)]
+    no_safety: bool,
+    /// Respawn an agent whose process died; it rejoins at the next tick.
+    #[arg(long)]
+    restart_dead: bool,
+    /// Lockstep: how long to wait for one agent's command before it is
+    /// declared hung [ms] (default 1000).
+    #[arg(long)]
+    agent_timeout_ms: Option<u64>,
+    /// Make agent I commit a fault (tests): I:F@TICK, F one of nan, hang, exit, hash, future, past.
+    #[arg(long, hide = true)]
+    inject: Vec<String>,
+    /// Scale the scenario's generated placement to N agents.
+    #[arg(long)]
+    agents: Option<usize>,
+    /// Measure the raw iceoryx2 floor over this many ticks first (printed on stderr).
+    #[arg(long, default_value_t = 0)]
+    floor_ticks: u64,
+    /// Agents log every entity they receive into DIR/agent-I.csv (tests).
+    #[arg(long, hide = true)]
+    sensing_log_dir: Option<PathBuf>,
+}
+
+/// The arguments of `world stress`.
+#[derive(clap::Args)]
+struct StressArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// Tick rate [Hz]; the scenario's dt becomes 1/rate unless --dt is given.
+    #[arg(long)]
+    rate_hz: f64,
+    /// Scale the scenario's generated placement to N agents.
+    #[arg(long)]
+    agents: Option<usize>,
+    /// Injected fixed compute delay per agent and tick [µs]; a list (0,100,500) sweeps.
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    delay_us: Vec<f64>,
+    /// Injected jitter scale [µs], drawn per agent and tick.
+    #[arg(long, default_value_t = 0.0)]
+    jitter_us: f64,
+    /// Jitter distribution: uniform on [0, J], or pareto (shape 2, scale J/2: mean J, heavy tail, capped at 100 J).
+    #[arg(long, value_enum, default_value_t = Jitter::Uniform)]
+    jitter: Jitter,
+    /// Seed of the jitter (agent i draws from SEED + i).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Override the scenario's duration [s].
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Override dt [s] (default 1/rate).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Length of the raw iceoryx2 floor measured before each run [s] (default: as long as the run; 0: none).
+    #[arg(long)]
+    floor_s: Option<f64>,
+    /// Ask for SCHED_FIFO, locked memory and CPU affinity for every process (a warning where refused).
+    #[arg(long)]
+    rt: bool,
+    /// Print the report as JSON on stdout (one object; a sweep: the rows under "rows").
+    #[arg(long)]
+    json: bool,
+    /// Name scoping every iceoryx2 service (default: stress-SCENARIO).
+    #[arg(long)]
+    run_name: Option<String>,
+}
+
+/// The arguments of `world check`.
+#[derive(clap::Args)]
+struct CheckArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// Speed bound of the region: ‖q_i‖, ‖q_j‖ ≤ V [m/s].
+    #[arg(long, default_value_t = 1.0)]
+    speed_bound: f64,
+    /// Position bound of the region: ‖p_i‖ ≤ P [m] (default: the box
+    /// holding every start and every safe disc, widened by r0).
+    #[arg(long)]
+    position_bound: Option<f64>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 fn main() -> ExitCode {
@@ -186,7 +198,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     // Multi-process runs stop cleanly on SIGINT, SIGTERM and SIGHUP; the
     // rest (in-process runs, check, eval) keep the default: they end at once.
-    let multi_process = matches!(cli.command, Command::Run { in_process: false, .. } | Command::Stress { .. });
+    let multi_process =
+        matches!(&cli.command, Command::Run(a) if !a.in_process) || matches!(cli.command, Command::Stress(_));
     if multi_process && let Err(e) = safeswarm_interfaces::signals::install() {
         eprintln!("world: error: installing the signal handlers: {e}");
         return ExitCode::from(EXIT_RUNTIME);
@@ -223,188 +236,9 @@ struct UsageError(String);
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
-        Command::Run {
-            scenario,
-            in_process,
-            mode,
-            rate_hz,
-            duration,
-            dt,
-            record,
-            summary,
-            monitor,
-            run_name,
-            no_safety,
-            restart_dead,
-            agent_timeout_ms,
-            inject,
-            sensing_log_dir,
-            agents,
-            floor_ticks,
-        } => {
-            let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents })?;
-            bounds::writable("--summary", summary.as_deref())?;
-            bounds::writable("--record", record.as_deref())?;
-            bounds::writable("--record", record.as_ref().map(|r| bounds::meta_path(r)).as_deref())?;
-            if monitor && !in_process {
-                bounds::writable("--summary", summary.as_ref().map(|p| p.with_extension("monitor.json")).as_deref())?;
-            }
-            let options =
-                inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
-            let (outcome, summ) = if in_process {
-                if mode == Mode::Realtime
-                    || rate_hz.is_some()
-                    || monitor
-                    || run_name.is_some()
-                    || restart_dead
-                    || agent_timeout_ms.is_some()
-                    || !inject.is_empty()
-                    || sensing_log_dir.is_some()
-                    || floor_ticks > 0
-                {
-                    return Err(UsageError(
-                        "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms and \
-                         --floor-ticks apply to multi-process runs, not --in-process"
-                            .into(),
-                    )
-                    .into());
-                }
-                inprocess::run_in_process(&sc, &options)?
-            } else {
-                let run = match &run_name {
-                    Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
-                    None => RunName::from_scenario(&sc.name),
-                };
-                if mode == Mode::Lockstep && rate_hz.is_some() {
-                    return Err(UsageError("--rate-hz applies to --mode realtime".into()).into());
-                }
-                bounds::run(rate_hz, agent_timeout_ms, floor_ticks)?;
-                let mut o = MultiOptions::new(run);
-                o.mode = match mode {
-                    Mode::Lockstep => messages::Mode::Lockstep,
-                    Mode::Realtime => messages::Mode::Realtime,
-                };
-                o.rate_hz = rate_hz;
-                o.safety = !no_safety;
-                o.record = options.record.clone();
-                o.progress = options.progress;
-                o.overrides = Overrides { duration, dt, agents };
-                o.floor_ticks = floor_ticks;
-                o.restart_dead = restart_dead;
-                o.sensing_log_dir = sensing_log_dir;
-                o.agent_faults = parse_injections(&inject, sc.system.n_agents())?;
-                if let Some(ms) = agent_timeout_ms {
-                    o.agent_timeout = std::time::Duration::from_millis(ms);
-                }
-                if monitor {
-                    o.monitor = Some(summary.as_ref().map(|p| p.with_extension("monitor.json")));
-                }
-                let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o)?;
-                print_timing(&timing);
-                (outcome, summ)
-            };
-            report(&summ, outcome, summary.as_ref())
-        }
-        Command::Stress {
-            scenario,
-            rate_hz,
-            agents,
-            delay_us,
-            jitter_us,
-            jitter,
-            seed,
-            duration,
-            dt,
-            floor_s,
-            rt,
-            json,
-            run_name,
-        } => {
-            let mut o = stress::StressOptions {
-                run: RunName::from_scenario("stress"),
-                rate_hz,
-                dt,
-                agents,
-                duration,
-                delays_us: delay_us,
-                jitter_us,
-                jitter: match jitter {
-                    Jitter::Uniform => messages::JitterKind::Uniform,
-                    Jitter::Pareto => messages::JitterKind::Pareto,
-                },
-                seed,
-                floor_s,
-                rt,
-                progress: std::io::stderr().is_terminal(),
-                exe: None,
-            };
-            stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
-            let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;
-            o.run = match &run_name {
-                Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
-                None => RunName::from_scenario(&format!("stress-{}", sc.name)),
-            };
-            let settings = o.delays_us.len();
-            let report = stress::stress(&sc, &o, |k, d| {
-                eprintln!("world stress: setting {}/{settings}: delay {d} µs, jitter {jitter_us} µs", k + 1);
-            })?;
-            if json {
-                let text = match report.rows.as_slice() {
-                    [one] => serde_json::to_string_pretty(one)?,
-                    _ => serde_json::to_string_pretty(&report)?,
-                };
-                safeswarm_interfaces::stdout::print(&text, "the stress report")?;
-            } else {
-                safeswarm_interfaces::stdout::print(&print_stress(&report), "the stress report")?;
-            }
-            Ok(report.outcome().into())
-        }
-        Command::Check { scenario, speed_bound, position_bound, json } => {
-            if !(speed_bound > 0.0 && speed_bound.is_finite()) {
-                return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
-            }
-            if let Some(p) = position_bound
-                && !(p > 0.0 && p.is_finite())
-            {
-                return Err(UsageError(format!("--position-bound must be finite and > 0 (got {p})")).into());
-            }
-            let sc = Scenario::load(&scenario)?;
-            let bounds = check::Bounds { speed: speed_bound, position: position_bound };
-            let r = check::check(&sc, &bounds, &SearchBudget::default());
-            let mut s = String::new();
-            macro_rules! w {
-                ($($t:tt)*) => {{
-                    s.push_str(&format!($($t)*));
-                    s.push('\n');
-                }};
-            }
-            if json {
-                w!("{}", serde_json::to_string_pretty(&r)?);
-            } else {
-                w!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
-                w!("Assumption 1 (16) over: {}", r.region);
-                for e in &r.estimates {
-                    let need = e
-                        .required_kappa
-                        .map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
-                    w!(
-                        "  agent {} (class of {}), {}: {} → {}",
-                        e.agent,
-                        e.class_size,
-                        e.neighbor,
-                        need,
-                        if e.passes { "passes" } else { "FAILS" }
-                    );
-                }
-                w!(
-                    "κ = {}: {}",
-                    r.kappa,
-                    if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" }
-                );
-            }
-            safeswarm_interfaces::stdout::print(s.trim_end(), "the check report")?;
-            Ok(if r.passes { ExitCode::SUCCESS } else { Outcome::Violated.into() })
-        }
+        Command::Run(args) => run_cmd(args),
+        Command::Stress(args) => stress_cmd(args),
+        Command::Check(args) => check_cmd(args),
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
             let instant = Snapshot::load(&state, &sc)?;
@@ -413,6 +247,196 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `world run`.
+fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
+    let RunArgs {
+        scenario,
+        in_process,
+        mode,
+        rate_hz,
+        duration,
+        dt,
+        record,
+        summary,
+        monitor,
+        run_name,
+        no_safety,
+        restart_dead,
+        agent_timeout_ms,
+        inject,
+        agents,
+        floor_ticks,
+        sensing_log_dir,
+    } = args;
+    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents })?;
+    bounds::writable("--summary", summary.as_deref())?;
+    bounds::writable("--record", record.as_deref())?;
+    bounds::writable("--record", record.as_ref().map(|r| bounds::meta_path(r)).as_deref())?;
+    if monitor && !in_process {
+        bounds::writable("--summary", summary.as_ref().map(|p| p.with_extension("monitor.json")).as_deref())?;
+    }
+    let options = inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
+    let (outcome, summ) = if in_process {
+        if mode == Mode::Realtime
+            || rate_hz.is_some()
+            || monitor
+            || run_name.is_some()
+            || restart_dead
+            || agent_timeout_ms.is_some()
+            || !inject.is_empty()
+            || sensing_log_dir.is_some()
+            || floor_ticks > 0
+        {
+            return Err(UsageError(
+                "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms and \
+                 --floor-ticks apply to multi-process runs, not --in-process"
+                    .into(),
+            )
+            .into());
+        }
+        inprocess::run_in_process(&sc, &options)?
+    } else {
+        let run = match &run_name {
+            Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
+            None => RunName::from_scenario(&sc.name),
+        };
+        if mode == Mode::Lockstep && rate_hz.is_some() {
+            return Err(UsageError("--rate-hz applies to --mode realtime".into()).into());
+        }
+        bounds::run(rate_hz, agent_timeout_ms, floor_ticks)?;
+        let mut o = MultiOptions::new(run);
+        o.mode = match mode {
+            Mode::Lockstep => messages::Mode::Lockstep,
+            Mode::Realtime => messages::Mode::Realtime,
+        };
+        o.rate_hz = rate_hz;
+        o.safety = !no_safety;
+        o.record = options.record.clone();
+        o.progress = options.progress;
+        o.overrides = Overrides { duration, dt, agents };
+        o.floor_ticks = floor_ticks;
+        o.restart_dead = restart_dead;
+        o.sensing_log_dir = sensing_log_dir;
+        o.agent_faults = parse_injections(&inject, sc.system.n_agents())?;
+        if let Some(ms) = agent_timeout_ms {
+            o.agent_timeout = std::time::Duration::from_millis(ms);
+        }
+        if monitor {
+            o.monitor = Some(summary.as_ref().map(|p| p.with_extension("monitor.json")));
+        }
+        let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o)?;
+        print_timing(&timing);
+        (outcome, summ)
+    };
+    report(&summ, outcome, summary.as_ref())
+}
+
+/// `world stress`.
+fn stress_cmd(args: StressArgs) -> anyhow::Result<ExitCode> {
+    let StressArgs {
+        scenario,
+        rate_hz,
+        agents,
+        delay_us,
+        jitter_us,
+        jitter,
+        seed,
+        duration,
+        dt,
+        floor_s,
+        rt,
+        json,
+        run_name,
+    } = args;
+    let mut o = stress::StressOptions {
+        run: RunName::from_scenario("stress"),
+        rate_hz,
+        dt,
+        agents,
+        duration,
+        delays_us: delay_us,
+        jitter_us,
+        jitter: match jitter {
+            Jitter::Uniform => messages::JitterKind::Uniform,
+            Jitter::Pareto => messages::JitterKind::Pareto,
+        },
+        seed,
+        floor_s,
+        rt,
+        progress: std::io::stderr().is_terminal(),
+        exe: None,
+    };
+    stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
+    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;
+    o.run = match &run_name {
+        Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
+        None => RunName::from_scenario(&format!("stress-{}", sc.name)),
+    };
+    let settings = o.delays_us.len();
+    let report = stress::stress(&sc, &o, |k, d| {
+        eprintln!("world stress: setting {}/{settings}: delay {d} µs, jitter {jitter_us} µs", k + 1);
+    })?;
+    if json {
+        let text = match report.rows.as_slice() {
+            [one] => serde_json::to_string_pretty(one)?,
+            _ => serde_json::to_string_pretty(&report)?,
+        };
+        safeswarm_interfaces::stdout::print(&text, "the stress report")?;
+    } else {
+        safeswarm_interfaces::stdout::print(&print_stress(&report), "the stress report")?;
+    }
+    Ok(report.outcome().into())
+}
+
+/// `world check`.
+fn check_cmd(args: CheckArgs) -> anyhow::Result<ExitCode> {
+    let CheckArgs { scenario, speed_bound, position_bound, json } = args;
+    if !(speed_bound > 0.0 && speed_bound.is_finite()) {
+        return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
+    }
+    if let Some(p) = position_bound
+        && !(p > 0.0 && p.is_finite())
+    {
+        return Err(UsageError(format!("--position-bound must be finite and > 0 (got {p})")).into());
+    }
+    let sc = Scenario::load(&scenario)?;
+    let bounds = check::Bounds { speed: speed_bound, position: position_bound };
+    let r = check::check(&sc, &bounds, &SearchBudget::default());
+    let mut s = String::new();
+    macro_rules! w {
+        ($($t:tt)*) => {{
+            s.push_str(&format!($($t)*));
+            s.push('\n');
+        }};
+    }
+    if json {
+        w!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        w!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
+        w!("Assumption 1 (16) over: {}", r.region);
+        for e in &r.estimates {
+            let need = e
+                .required_kappa
+                .map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
+            w!(
+                "  agent {} (class of {}), {}: {} → {}",
+                e.agent,
+                e.class_size,
+                e.neighbor,
+                need,
+                if e.passes { "passes" } else { "FAILS" }
+            );
+        }
+        w!(
+            "κ = {}: {}",
+            r.kappa,
+            if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" }
+        );
+    }
+    safeswarm_interfaces::stdout::print(s.trim_end(), "the check report")?;
+    Ok(if r.passes { ExitCode::SUCCESS } else { Outcome::Violated.into() })
 }
 
 fn report(summary: &safeswarm_verify::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {
