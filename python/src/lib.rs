@@ -1,0 +1,42 @@
+//! `safeswarm._native`: safeswarm's `control` crate for Python (PyO3).
+//!
+//! Nothing here re-implements the math: every figure comes from
+//! `safeswarm_control` (the safety filter u_i = û_i + δ_i (5), (21), the
+//! certificate (23)) and `safeswarm_interfaces` (scenarios, the agents' wire
+//! and its MAC), the same code the world, the agents and the verifier run.
+//! The Python package `safeswarm` re-exports it; its `.pyi` stub documents
+//! every function with units.
+
+use pyo3::prelude::*;
+
+mod arrays;
+mod outputs;
+mod scenario;
+mod swarm;
+mod wire;
+
+pyo3::create_exception!(
+    safeswarm,
+    ScenarioError,
+    pyo3::exceptions::PyValueError,
+    "A scenario file (or a run's static data) does not load: the message names the file, the field and the rule."
+);
+
+pyo3::create_exception!(
+    safeswarm,
+    FilterError,
+    pyo3::exceptions::PyValueError,
+    "The safety filter could not compute a control (non-finite input or output); the message names the agent."
+);
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    m.add("FilterError", m.py().get_type::<FilterError>())?;
+    m.add_class::<scenario::PyScenario>()?;
+    m.add_class::<swarm::Swarm>()?;
+    m.add_class::<swarm::AgentFilter>()?;
+    m.add_class::<swarm::SwarmFilter>()?;
+    m.add_class::<swarm::Certificate>()?;
+    wire::register(m)
+}
