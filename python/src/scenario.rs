@@ -139,6 +139,12 @@ impl PyScenario {
         (out_rows(py, &p, dim), out_rows(py, &q, dim))
     }
 
+    /// The virtual leader's position and velocity at time `t` [s] (44), if any.
+    fn leader_at<'py>(&self, py: Python<'py>, t: f64) -> Option<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let x = self.inner.leader?.state_at(t);
+        Some((out_vector(py, &x.p, self.inner.dim()), out_vector(py, &x.q, self.inner.dim())))
+    }
+
     /// Agent i's nominal controller: a dict with `kind` ("swap",
     /// "flocking" or "formation") and its gains (and the swap's `target` [m]).
     fn nominal<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {

@@ -85,6 +85,16 @@ fn leave(name: &str) -> PyResult<bool> {
     Ok(safeswarm_interfaces::naming::leave(&run_name(name)?))
 }
 
+/// The files run `name` has left in /dev/shm and its root directory
+/// (empty once every process of the run has left).
+#[pyfunction]
+fn leftovers(name: &str) -> PyResult<Vec<String>> {
+    let (shm, root) = safeswarm_interfaces::naming::namespace_files(&run_name(name)?);
+    let mut v: Vec<String> = shm.iter().map(|p| p.to_string_lossy().into_owned()).collect();
+    v.extend(root.filter(|r| r.exists()).map(|r| r.to_string_lossy().into_owned()));
+    Ok(v)
+}
+
 /// One message's type name, size, alignment and field offsets [bytes].
 fn layout<'py, T: ZeroCopySend>(py: Python<'py>, offsets: &[(&str, usize)]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -207,6 +217,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_namespace, m)?)?;
     m.add_function(wrap_pyfunction!(service_name, m)?)?;
     m.add_function(wrap_pyfunction!(leave, m)?)?;
+    m.add_function(wrap_pyfunction!(leftovers, m)?)?;
     m.add_function(wrap_pyfunction!(layouts, m)?)?;
     constants(m)
 }

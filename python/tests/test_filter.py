@@ -1,0 +1,135 @@
+"""The Python filter is the Rust filter: `Swarm` equals `world eval` at
+random states (to 1e-12), whichever way û is given."""
+
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import safeswarm
+from conftest import scenario
+
+TOL = 1e-12
+SCENARIOS = ["swap.toml", "flock.toml", "crossing.toml", "two-agents.toml"]
+
+
+def random_state(sc: safeswarm.Scenario, rng: np.random.Generator, t: float) -> dict:
+    """A state near the scenario's start: positions jittered by ±0.15 m,
+    velocities uniform in ±0.5 m/s; obstacles and leader at time t."""
+    p = sc.initial_positions + rng.uniform(-0.15, 0.15, sc.initial_positions.shape)
+    q = rng.uniform(-0.5, 0.5, p.shape)
+    op, oq = sc.obstacles_at(t)
+    leader = sc.leader_at(t)
+    return {"t": t, "p": p, "q": q, "op": op, "oq": oq, "leader": leader}
+
+
+def world_eval(world: Path, path: Path, state: dict, tmp_path: Path) -> dict:
+    doc = {
+        "t": state["t"],
+        "agents": [{"p": list(p), "q": list(q)} for p, q in zip(state["p"], state["q"])],
+        "obstacles": [{"p": list(p), "q": list(q)} for p, q in zip(state["op"], state["oq"])],
+    }
+    if state["leader"] is not None:
+        doc["leader"] = {"p": list(state["leader"][0]), "q": list(state["leader"][1])}
+    f = tmp_path / "state.json"
+    f.write_text(json.dumps(doc))
+    out = subprocess.run([world, "eval", path, "--state", f], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def leader_args(state: dict) -> dict:
+    if state["leader"] is None:
+        return {}
+    return {"leader_position": state["leader"][0], "leader_velocity": state["leader"][1]}
+
+
+def close(a, b) -> bool:
+    return np.max(np.abs(np.asarray(a, dtype=float) - np.asarray(b, dtype=float)), initial=0.0) <= TOL
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_swarm_filter_equals_world_eval(world: Path, tmp_path: Path, name: str) -> None:
+    sc = safeswarm.Scenario.load(scenario(name))
+    swarm = safeswarm.Swarm.from_scenario(sc)
+    rng = np.random.default_rng(14)
+    compared = 0
+    for k in range(4):
+        state = random_state(sc, rng, t=0.5 * k)
+        ev = world_eval(world, scenario(name), state, tmp_path)
+        f = swarm.filter(state["p"], state["q"], None, state["op"], state["oq"], **leader_args(state))
+        for i, a in enumerate(ev["agents"]):
+            assert "error" not in a, a
+            assert close(f.u[i], a["u"]) and close(f.delta[i], a["delta"]), (name, k, i)
+            assert close(f.u_nominal[i], a["u_nominal"]) and close(f.b[i], a["b"]), (name, k, i)
+            assert abs(f.barrier[i] - a["B"]) <= TOL * max(1.0, abs(a["B"])) and abs(f.a[i] - a["a"]) <= TOL * max(1.0, abs(a["a"]))
+            compared += 1
+        cert = swarm.certificate(state["p"], state["q"], f.u, state["op"], state["oq"])
+        assert (cert.ln_h is None) == (ev["ln_H"] is None)
+        if ev["ln_H"] is not None:
+            assert abs(cert.ln_h - ev["ln_H"]) <= TOL and abs(cert.margin - ev["certificate_margin"]) <= TOL * max(1.0, abs(ev["certificate_margin"]))
+    assert compared == 4 * sc.n_agents
+
+
+def test_python_nominal_through_filter_agent_equals_world_eval(world: Path, tmp_path: Path) -> None:
+    """A swap's û computed in numpy, filtered agent by agent from the
+    neighbours `world eval` says each senses, gives eval's u."""
+    sc = safeswarm.Scenario.load(scenario("swap.toml"))
+    swarm = safeswarm.Swarm.from_scenario(sc)
+    rng = np.random.default_rng(7)
+    state = random_state(sc, rng, 0.0)
+    ev = world_eval(world, scenario("swap.toml"), state, tmp_path)
+    bodies_p = np.vstack([state["p"], state["op"]])
+    bodies_q = np.vstack([state["q"], state["oq"]])
+    deltas = []
+    for i, a in enumerate(ev["agents"]):
+        g = sc.nominal(i)
+        u_hat = -(state["p"][i] - g["target"]) * g["k1"] - state["q"][i] * g["k2"]
+        idx = a["neighbors"]
+        out = swarm.filter_agent(i, state["p"][i], state["q"][i], u_hat, idx, bodies_p[idx].reshape(-1, 2), bodies_q[idx].reshape(-1, 2))
+        assert close(out.u, a["u"]) and close(out.delta, a["delta"]) and close(out.u_nominal, a["u_nominal"]), i
+        deltas.append(np.linalg.norm(out.delta))
+    assert max(deltas) > 0.0, "the states chosen never engage the safety term: the test would not see δ"
+
+
+def test_a_swarm_from_parameters_equals_the_scenarios() -> None:
+    """`Swarm(...)` with the swap's parameters is the swap's filter (for a given û)."""
+    sc = safeswarm.Scenario.load(scenario("swap.toml"))
+    mine = safeswarm.Swarm(8, 2, r=0.3, r0=1.0, sensing_range=2.0, gamma=0.1, kappa=8.0, disc_radius=2.0, n_obstacles=3)
+    theirs = safeswarm.Swarm.from_scenario(sc)
+    rng = np.random.default_rng(3)
+    p = sc.initial_positions * 0.6 + rng.uniform(-0.1, 0.1, (8, 2))
+    q = rng.uniform(-0.5, 0.5, (8, 2))
+    u_hat = rng.uniform(-1, 1, (8, 2))
+    op, oq = sc.obstacles_at(0.0)
+    a = mine.filter(p, q, u_hat, op, oq)
+    b = theirs.filter(p, q, u_hat, op, oq)
+    assert np.array_equal(a.u, b.u) and np.array_equal(a.barrier, b.barrier)
+    assert np.any(a.delta != 0.0)
+
+
+def test_bad_input_names_the_argument() -> None:
+    sc = safeswarm.Scenario.load(scenario("swap.toml"))
+    swarm = safeswarm.Swarm.from_scenario(sc)
+    op, oq = sc.obstacles_at(0.0)
+    with pytest.raises(ValueError, match=r"positions: shape \[7, 2\], expected \(8, 2\)"):
+        swarm.filter(sc.initial_positions[:7], sc.initial_velocities[:7], None, op, oq)
+    with pytest.raises(ValueError, match="obstacle_positions and obstacle_velocities: both required"):
+        swarm.filter(sc.initial_positions, sc.initial_velocities)
+    with pytest.raises(ValueError, match="u_nominal: required"):
+        safeswarm.Swarm(2).filter([[0, 0], [1.5, 0]], [[0, 0], [0, 0]])
+    with pytest.raises(ValueError, match="r0: must satisfy r < r0 < sensing_range"):
+        safeswarm.Swarm(2, r0=3.0)
+    with pytest.raises(safeswarm.FilterError, match="agent 0: non-finite input"):
+        safeswarm.Swarm(2).filter([[np.nan, 0], [1.5, 0]], [[0, 0], [0, 0]], [[0, 0], [0, 0]])
+    with pytest.raises(IndexError, match="agent 9"):
+        swarm.filter_agent(9, [0, 0], [0, 0])
+
+
+def test_a_bad_scenario_file_is_a_scenario_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text((scenario("swap.toml")).read_text().replace("kappa = 8.0", "kappa = -1.0"))
+    with pytest.raises(safeswarm.ScenarioError, match="barrier.kappa"):
+        safeswarm.Scenario.load(bad)
