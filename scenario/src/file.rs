@@ -287,6 +287,9 @@ pub struct AgentFile {
     pub constraint: Option<ConstraintFile>,
     /// Overrides `defaults.nominal`.
     pub nominal: Option<NominalFile>,
+    /// The program run as this agent instead of the world's own (relative:
+    /// to the scenario file's folder); see [`crate::program`].
+    pub agent_bin: Option<std::path::PathBuf>,
 }
 
 /// One `[[obstacles]]` entry: give `p` (static), `p` and `velocity`, or

@@ -14,8 +14,9 @@
 //! Fields: the system (dim, the nine barrier parameters ε, ε1, α, r, r0, R,
 //! r1, γ, κ, the agents, N_o, the links, the link mode), the initial states,
 //! the obstacles, the leader, the targets, duration, dt,
-//! runaway_control_norm, the fallback and the brake gain. The name and the
-//! source path do not change the run and are left out. Each struct is
+//! runaway_control_norm, the fallback and the brake gain. The name, the
+//! source path and the agents' programs are left out: they do not change
+//! the problem being run. Each struct is
 //! destructured without `..`, so a field added later fails to compile here
 //! until it is encoded.
 
@@ -95,6 +96,7 @@ impl Encoder {
             runaway_control_norm,
             fallback,
             brake_gain,
+            agent_bins: _,
         } = s;
         self.system(system);
         self.count(initial.len());

@@ -16,6 +16,7 @@ pub mod file;
 pub mod hash;
 pub mod input_file;
 pub mod placement;
+pub mod program;
 pub mod required;
 pub mod resolve;
 mod resolver;

@@ -59,6 +59,9 @@ pub struct Scenario {
     pub fallback: Fallback,
     /// Gain of the brake fallback [1/s].
     pub brake_gain: f64,
+    /// The program run as agent i (`agent_bin`, absolute; None: the
+    /// world's own executable), per agent.
+    pub agent_bins: Vec<Option<PathBuf>>,
 }
 
 impl Scenario {

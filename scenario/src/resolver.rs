@@ -46,6 +46,8 @@ struct Pending {
     nominal: NominalFile,
     /// The agent gives its own nominal (not `defaults.nominal`).
     own_nominal: bool,
+    /// `agent_bin`, checked.
+    agent_bin: Option<std::path::PathBuf>,
 }
 
 /// `[defaults]`'s model and constraint, checked once.
@@ -93,6 +95,7 @@ impl Resolver<'_> {
         self.stop_if_any()?;
         let system = System::new(self.dim, params, agents, obstacles.len(), links, mode);
         let initial: Vec<AgentState> = pending.iter().map(|a| a.initial).collect();
+        let agent_bins = pending.iter().map(|a| a.agent_bin.clone()).collect();
         check_initial_state(&mut self.problems, &system, &initial, &obstacles);
         self.stop_if_any()?;
         let sim = &raw.simulation;
@@ -109,6 +112,7 @@ impl Resolver<'_> {
             runaway_control_norm: sim.runaway_control_norm,
             fallback: sim.fault_fallback,
             brake_gain: sim.brake_gain,
+            agent_bins,
         })
     }
 
@@ -176,6 +180,7 @@ impl Resolver<'_> {
             constraint: defaults.constraint,
             nominal: nominal.clone(),
             own_nominal: false,
+            agent_bin: None,
         }
     }
 
@@ -258,7 +263,16 @@ impl Resolver<'_> {
             constraint,
             nominal: a.nominal.clone().unwrap_or_else(|| self.raw.defaults.nominal.clone()),
             own_nominal: a.nominal.is_some(),
+            agent_bin: a.agent_bin.as_ref().and_then(|b| self.agent_bin(&place, b)),
         }
+    }
+
+    /// An agent's `agent_bin`, against the scenario's folder.
+    fn agent_bin(&mut self, place: &str, given: &Path) -> Option<std::path::PathBuf> {
+        let folder = self.path.parent().unwrap_or(Path::new(""));
+        crate::program::agent_program(folder, given)
+            .map_err(|rule| self.push(Problem::new(format!("{place}.agent_bin"), rule, given.display())))
+            .ok()
     }
 
     /// Every agent's nominal controller (swap targets need the partner's

@@ -126,6 +126,10 @@ struct RunArgs {
     /// Agents log every entity they receive into DIR/agent-I.csv (tests).
     #[arg(long, hide = true)]
     sensing_log_dir: Option<PathBuf>,
+    /// Start PATH as every agent instead of the world's own agent (same
+    /// arguments and key; relative to the current folder).
+    #[arg(long, value_name = "PATH")]
+    agent_bin: Option<PathBuf>,
 }
 
 /// The arguments of `world stress`.
@@ -269,6 +273,7 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
         agents,
         floor_ticks,
         sensing_log_dir,
+        agent_bin,
     } = args;
     let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents })?;
     bounds::writable("--summary", summary.as_deref())?;
@@ -296,6 +301,7 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
             )
             .into());
         }
+        in_process_programs(&sc, agent_bin.as_deref())?;
         inprocess::run_in_process(&sc, &options)?
     } else {
         let run = match &run_name {
@@ -319,6 +325,10 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
         o.floor_ticks = floor_ticks;
         o.restart_dead = restart_dead;
         o.sensing_log_dir = sensing_log_dir;
+        o.agent_bin = agent_bin
+            .map(|b| safeswarm_interfaces::scenario::program::agent_program(std::path::Path::new(""), &b))
+            .transpose()
+            .map_err(|rule| UsageError(format!("--agent-bin: {rule}")))?;
         o.agent_faults = parse_injections(&inject, sc.system.n_agents())?;
         if let Some(ms) = agent_timeout_ms {
             o.agent_timeout = std::time::Duration::from_millis(ms);
@@ -331,6 +341,20 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
         (outcome, summ)
     };
     report(&summ, outcome, summary.as_ref())
+}
+
+/// An in-process run computes every control itself: a program of the
+/// agents' own (`--agent-bin`, `agent_bin`) needs its own processes.
+fn in_process_programs(sc: &Scenario, agent_bin: Option<&std::path::Path>) -> Result<(), UsageError> {
+    let own = sc.agent_bins.iter().position(Option::is_some);
+    match (agent_bin, own) {
+        (Some(_), _) => Err(UsageError("--agent-bin runs agents as their own processes, not --in-process".into())),
+        (None, Some(i)) => Err(UsageError(format!(
+            "{}: agents[{i}].agent_bin runs the agent as its own process, not --in-process",
+            sc.source.display()
+        ))),
+        (None, None) => Ok(()),
+    }
 }
 
 /// `world stress`.

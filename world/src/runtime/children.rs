@@ -41,6 +41,9 @@ pub struct Children {
     /// Real time (`--rt`): agent i asks for `SCHED_FIFO`, locked memory and
     /// these CPUs.
     pub agent_rt: Option<Vec<Vec<usize>>>,
+    /// The program started for agent i instead of `exe` named `agent`
+    /// (`--agent-bin`, `agent_bin`), with the same arguments and key.
+    pub agent_bins: Vec<Option<PathBuf>>,
 }
 
 fn signal(child: &Child, sig: i32) {
@@ -65,6 +68,7 @@ impl Children {
             injections,
             sensing_log_dir: None,
             agent_rt: None,
+            agent_bins: vec![None; n],
         }
     }
 
@@ -75,9 +79,12 @@ impl Children {
     /// No key can be made, or the binary cannot be started.
     pub fn spawn_agent(&mut self, i: usize) -> std::io::Result<()> {
         let key = Key::generate().map_err(std::io::Error::other)?;
-        let exe = &self.exe;
+        let own = self.agent_bins.get(i).and_then(Option::as_ref);
+        let exe = own.unwrap_or(&self.exe);
         let mut cmd = Command::new(exe);
-        std::os::unix::process::CommandExt::arg0(&mut cmd, "agent");
+        if own.is_none() {
+            std::os::unix::process::CommandExt::arg0(&mut cmd, "agent");
+        }
         cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string()).arg("--key-from-stdin");
         // A fault is committed once: a restarted agent is healthy.
         if let Some(f) = self.injections.get_mut(i).and_then(Option::take) {

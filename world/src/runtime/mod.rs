@@ -66,6 +66,9 @@ pub struct MultiOptions {
     /// The program of the children, started under the name `agent` or
     /// `monitor` (argv[0]; default: this executable, the `world` binary).
     pub exe: PathBuf,
+    /// The program of every agent (`--agent-bin`, checked), before each
+    /// agent's own `agent_bin` (None: the scenario's, else `exe`).
+    pub agent_bin: Option<PathBuf>,
     /// Ticks of the raw iceoryx2 floor to run first (0: none).
     pub floor_ticks: u64,
     /// Agents log what they receive here (tests).
@@ -96,6 +99,7 @@ impl MultiOptions {
             connect_timeout: CONNECT_TIMEOUT,
             agent_timeout: AGENT_TIMEOUT,
             exe,
+            agent_bin: None,
             floor_ticks: 0,
             sensing_log_dir: None,
             rt: false,

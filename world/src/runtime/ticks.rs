@@ -118,6 +118,7 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
     faults.resize(n, None);
     let mut children = Children::new(&o.exe, &o.run, n, faults);
     children.sensing_log_dir.clone_from(&o.sensing_log_dir);
+    children.agent_bins = scenario.agent_bins.iter().map(|b| o.agent_bin.clone().or_else(|| b.clone())).collect();
     let world_rt = o.rt.then(|| {
         let (world_cpus, agent_cpus) = rt::placement(&rt::available_cpus(), n);
         children.agent_rt = Some(agent_cpus);
