@@ -140,7 +140,11 @@ impl PyScenario {
     }
 
     /// The virtual leader's position and velocity at time `t` [s] (44), if any.
-    fn leader_at<'py>(&self, py: Python<'py>, t: f64) -> Option<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn leader_at<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+    ) -> Option<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
         let x = self.inner.leader?.state_at(t);
         Some((out_vector(py, &x.p, self.inner.dim()), out_vector(py, &x.q, self.inner.dim())))
     }

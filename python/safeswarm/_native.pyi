@@ -1,0 +1,228 @@
+"""Type stubs of ``safeswarm._native``, the Rust extension (PyO3) over the
+``control`` and ``interfaces`` crates. Units: positions [m], velocities
+[m/s], controls and accelerations [m/s²], times [s], κ [1/s]."""
+
+import os
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = npt.ArrayLike
+Array = npt.NDArray[np.float64]
+
+class ScenarioError(ValueError):
+    """A scenario file (or a run's static data) does not load; the message
+    names the file, the field and the rule broken."""
+
+class FilterError(ValueError):
+    """A control could not be computed (non-finite input or output); the
+    message names the agent."""
+
+class Scenario:
+    """A scenario file, read and validated as ``world run`` does
+    (docs/scenario-format.md)."""
+
+    @staticmethod
+    def load(path: str | os.PathLike[str]) -> Scenario:
+        """Reads and validates a scenario file. Raises :class:`ScenarioError`."""
+    @staticmethod
+    def from_run_info(info: bytes) -> Scenario:
+        """Rebuilds a run's scenario from the bytes of its ``safeswarm.RunInfo.v1``
+        sample (overrides applied, hash checked). Raises :class:`ScenarioError`."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def source(self) -> os.PathLike[str]: ...
+    @property
+    def n_agents(self) -> int:
+        """N."""
+    @property
+    def n_obstacles(self) -> int:
+        """N_o."""
+    @property
+    def dim(self) -> int:
+        """Position dimension n (2 or 3)."""
+    @property
+    def dt(self) -> float:
+        """Tick [s]."""
+    @property
+    def duration(self) -> float:
+        """Duration [s]."""
+    @property
+    def ticks(self) -> int:
+        """round(duration / dt)."""
+    @property
+    def hash(self) -> int:
+        """The scenario hash every message carries."""
+    @property
+    def params(self) -> dict[str, float]:
+        """Barrier parameters: eps, eps1, alpha, r [m], r0 [m], sensing_range R [m],
+        r1 [m], gamma, kappa [1/s]."""
+    @property
+    def initial_positions(self) -> Array:
+        """x_i(0) positions, (N, dim) [m]."""
+    @property
+    def initial_velocities(self) -> Array:
+        """x_i(0) velocities, (N, dim) [m/s]."""
+    def obstacles_at(self, t: float) -> tuple[Array, Array]:
+        """Obstacle positions [m] and velocities [m/s] at time t [s], (N_o, dim) each."""
+    def leader_at(self, t: float) -> tuple[Array, Array] | None:
+        """The virtual leader's position [m] and velocity [m/s] at t [s] (44), if any."""
+    def nominal(self, i: int) -> dict[str, Any]:
+        """Agent i's nominal controller: ``kind`` ("swap", "flocking", "formation")
+        and its gains (swap: k1 [1/s²], k2 [1/s], target [m])."""
+    def target(self, i: int) -> Array | None:
+        """Agent i's swap target [m], if it swaps."""
+
+class AgentFilter:
+    """One agent's control u_i = û_i + δ_i (5) and its diagnostics."""
+
+    u: Array  #: u_i [m/s²], (dim,)
+    u_nominal: Array  #: û_i [m/s²]
+    delta: Array  #: δ_i (21) [m/s²]
+    barrier: float  #: B_i (20)
+    a: float  #: a_i (22b)
+    b: Array  #: b_i (22a)
+    lf_b: float  #: L_f B_i
+    c: float  #: c_i(x_i) (4)
+    h0: float  #: h_i⁰ (17)
+    active: int  #: factors of B_i with non-zero gradient
+    in_boundary: bool  #: some factor lies in the boundary set (15)
+    outside: bool  #: some factor of B_i is ≤ 0
+    lost_links: int  #: preserved links whose partner is not sensed
+
+class SwarmFilter:
+    """Every agent's control at once (one row per agent)."""
+
+    u: Array  #: (N, dim) [m/s²]
+    u_nominal: Array  #: (N, dim) [m/s²]
+    delta: Array  #: (N, dim) [m/s²]
+    barrier: Array  #: B_i, (N,)
+    a: Array  #: a_i, (N,)
+    b: Array  #: b_i, (N, dim)
+    c: Array  #: c_i, (N,)
+    h0: Array  #: h_i⁰, (N,)
+
+class Certificate:
+    """The certificate (23) at one instant."""
+
+    ln_h: float | None  #: ln H; None when some factor is ≤ 0
+    rate: float | None  #: d(ln H)/dt [1/s]
+    margin: float | None  #: d(ln H)/dt + κN [1/s]; holds iff > 0
+    broken: str | None  #: the first factor found ≤ 0, e.g. "z1[0,3]"
+    near_pairs: int  #: pairs with d < r0
+
+class Swarm:
+    """The safety filter of a swarm (paper eqs. (5), (17)–(22))."""
+
+    def __init__(
+        self,
+        n_agents: int,
+        dim: int = 2,
+        *,
+        r: float = 0.3,
+        r0: float = 1.0,
+        sensing_range: float = 2.0,
+        gamma: float = 0.1,
+        kappa: float = 8.0,
+        eps: float = 1.0,
+        eps1: float = 1.0,
+        alpha: float = 1.0,
+        disc_radius: float | None = None,
+        n_obstacles: int = 0,
+    ) -> None:
+        """``n_agents`` double integrators (41): minimum distance r [m], r0 [m]
+        of (19a), sensing range R [m] (r < r0 < R), γ of (21), κ [1/s] of (16),
+        ε, ε1, α of (15)–(19); ``disc_radius`` ρ [m] adds the constraint (42)
+        ‖p‖ < ρ; ``n_obstacles`` static or moving obstacles. Defaults: the
+        paper's §5.1. Raises ValueError naming a bad parameter."""
+    @staticmethod
+    def from_scenario(scenario: Scenario) -> Swarm:
+        """A scenario's filter: its models, constraints, nominal controllers,
+        obstacles, preserved links and leader."""
+    @property
+    def n_agents(self) -> int: ...
+    @property
+    def n_obstacles(self) -> int: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def params(self) -> dict[str, float]: ...
+    def filter(
+        self,
+        positions: ArrayLike,
+        velocities: ArrayLike,
+        u_nominal: ArrayLike | None = None,
+        obstacle_positions: ArrayLike | None = None,
+        obstacle_velocities: ArrayLike | None = None,
+        leader_position: ArrayLike | None = None,
+        leader_velocity: ArrayLike | None = None,
+        safety: bool = True,
+    ) -> SwarmFilter:
+        """Every agent's u_i from what it senses (bodies with d < R, at most the
+        64 nearest, as in a run). positions [m] and velocities [m/s] (N, dim);
+        u_nominal û (N, dim) [m/s²] (None: the scenario's own controllers);
+        obstacles (N_o, dim); ``safety=False`` sets δ ≡ 0. Raises ValueError on
+        a bad shape, FilterError when a control is not finite."""
+    def filter_agent(
+        self,
+        i: int,
+        position: ArrayLike,
+        velocity: ArrayLike,
+        u_nominal: ArrayLike | None = None,
+        neighbor_indices: list[int] | None = None,
+        neighbor_positions: ArrayLike | None = None,
+        neighbor_velocities: ArrayLike | None = None,
+        leader_position: ArrayLike | None = None,
+        leader_velocity: ArrayLike | None = None,
+        safety: bool = True,
+    ) -> AgentFilter:
+        """Agent i's u_i from its own state (dim,) and the neighbours it senses:
+        indices in V_o (agents 0..N, then obstacles) with their positions [m]
+        and velocities [m/s], (K, dim); û (dim,) [m/s²] or None (the scenario's)."""
+    def certificate(
+        self,
+        positions: ArrayLike,
+        velocities: ArrayLike,
+        u: ArrayLike,
+        obstacle_positions: ArrayLike | None = None,
+        obstacle_velocities: ArrayLike | None = None,
+    ) -> Certificate:
+        """ln H (23) and its margin d(ln H)/dt + κN [1/s] from ground truth, with
+        the accelerations the controls u (N, dim) [m/s²] produce (obstacles at
+        constant velocity)."""
+
+def command_mac(key: bytes, command: bytes) -> tuple[int, int]:
+    """SipHash-2-4-128 MAC (h1, h2) of a ``safeswarm.Command.v2`` under a 16-byte key."""
+
+def sensing_mac(key: bytes, sensing: bytes) -> tuple[int, int]:
+    """The MAC the world seals a ``safeswarm.Sensing.v2`` with under ``key``."""
+
+def sensing_is_sealed(key: bytes, sensing: bytes) -> bool:
+    """The sample was sealed with ``key`` and not altered since."""
+
+def run_namespace(name: str) -> tuple[str, str]:
+    """A run's iceoryx2 shared-memory prefix and root directory (created, mode 0700)."""
+
+def service_name(name: str, service: str) -> str:
+    """``safeswarm/<run>/<service>``."""
+
+def leave(name: str) -> bool:
+    """Leaves a run as a Rust agent does: removes its files if no process of it is alive."""
+
+def leftovers(name: str) -> list[str]:
+    """The files a run left in /dev/shm and its root directory."""
+
+def layouts() -> dict[str, dict[str, Any]]:
+    """Every wire message's Rust ``type_name``, ``size``, ``align`` and field ``offsets`` [bytes]."""
+
+COMMAND_STATUS: dict[str, int]
+SENSING_KIND: dict[str, int]
+MAX_NEIGHBORS: int
+KEY_LEN: int
+PATH_CAPACITY: int
+SENSING_BUFFER: int
+COMMAND_BUFFER: int
+SENSING_LISTENERS: int
+COMMAND_LISTENERS: int
