@@ -303,7 +303,6 @@ class Agent:
         """Drops every port and the node, then leaves the run as a Rust agent does."""
         for port in (self._sensing, self._wake, self._commands, self._done):
             port.delete()
-        self._node.delete() if hasattr(self._node, "delete") else None
         del self._node
         _native.leave(self.run_name)
 

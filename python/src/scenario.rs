@@ -16,6 +16,9 @@ use crate::ScenarioError;
 use crate::arrays::{out_rows, out_vector};
 use crate::wire::from_bytes;
 
+/// A position and a velocity as numpy vectors.
+type StatePair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// A checked scenario.
 #[pyclass(name = "Scenario", module = "safeswarm", frozen)]
 pub struct PyScenario {
@@ -144,7 +147,7 @@ impl PyScenario {
         &self,
         py: Python<'py>,
         t: f64,
-    ) -> Option<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> Option<StatePair<'py>> {
         let x = self.inner.leader?.state_at(t);
         Some((out_vector(py, &x.p, self.inner.dim()), out_vector(py, &x.q, self.inner.dim())))
     }
