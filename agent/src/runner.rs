@@ -350,7 +350,8 @@ pub fn run(
                 detail: e.to_string(),
             })?;
         }
-        let perception = Perception { own: sample.own.into(), neighbors: &neighbors, leader: sample.leader() };
+        let t = sample.tick as f64 * scenario.dt;
+        let perception = Perception { own: sample.own.into(), neighbors: &neighbors, leader: sample.leader(), t };
         let start = now_ns();
         let outcome = system.control(id, &perception, safety);
         delay.apply();

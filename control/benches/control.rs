@@ -45,7 +45,7 @@ fn setting(k: usize) -> (System, Vec<Neighbor>) {
 fn control(bencher: Bencher, k: usize) {
     let (system, neighbors) = setting(k);
     let own = AgentState::new(Vec3::zeros(), Vec3::new(0.2, -0.1, 0.0));
-    let perception = Perception { own, neighbors: &neighbors, leader: None };
+    let perception = Perception { own, neighbors: &neighbors, leader: None, t: 0.0 };
     bencher.bench_local(|| match system.control(0, black_box(&perception), true) {
         Ok(out) => out,
         Err(e) => panic!("control with {k} neighbours failed: {e}"),

@@ -15,7 +15,32 @@ pub trait Dynamics {
     }
 }
 
-/// The models an agent may use; scenarios may mix them.
+/// A user's model registered under its own `kind` (see the scenario
+/// crate's registry): built once per distinct configuration and kept for
+/// the process's life, so the spec stays `Copy`.
+#[derive(Clone, Copy)]
+pub struct CustomModel {
+    /// Its `kind` and canonical parameters (equal keys: the same model).
+    pub key: &'static str,
+    /// f̂ and ĝ.
+    pub dynamics: &'static (dyn Dynamics + Send + Sync),
+}
+
+impl std::fmt::Debug for CustomModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "CustomModel({})", self.key)
+    }
+}
+
+impl PartialEq for CustomModel {
+    fn eq(&self, other: &Self) -> bool {
+        self.key == other.key
+    }
+}
+
+/// The models an agent may use; scenarios may mix them. The built-ins are
+/// matched (static dispatch); a [`Model::Custom`] is called through its
+/// trait object.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Model {
     /// The double integrator (41): f̂ = 0, ĝ = I.
@@ -30,6 +55,8 @@ pub enum Model {
     ///
     /// Both are C¹ (‖q‖q is C¹ at q = 0), as (2) requires.
     QuadraticDrag(QuadraticDrag),
+    /// A user's model under its own `kind`.
+    Custom(CustomModel),
 }
 
 /// Parameters of [`Model::QuadraticDrag`].
@@ -50,17 +77,19 @@ impl Default for QuadraticDrag {
 }
 
 impl Dynamics for Model {
-    fn drift(&self, _p: &Vec3, q: &Vec3) -> Vec3 {
+    fn drift(&self, p: &Vec3, q: &Vec3) -> Vec3 {
         match self {
             Model::DoubleIntegrator => Vec3::zeros(),
             Model::QuadraticDrag(m) => -m.drag * q.norm() * q,
+            Model::Custom(m) => m.dynamics.drift(p, q),
         }
     }
 
-    fn gain(&self, _p: &Vec3, q: &Vec3) -> Mat3 {
+    fn gain(&self, p: &Vec3, q: &Vec3) -> Mat3 {
         match self {
             Model::DoubleIntegrator => Mat3::identity(),
             Model::QuadraticDrag(m) => Mat3::identity() * (m.gain / (1.0 + m.gain_fade * q.norm_squared())),
+            Model::Custom(m) => m.dynamics.gain(p, q),
         }
     }
 
@@ -69,6 +98,7 @@ impl Dynamics for Model {
             // Exactly u: no multiplication by an identity matrix on the hot path.
             Model::DoubleIntegrator => *u,
             Model::QuadraticDrag(_) => self.drift(p, q) + self.gain(p, q) * u,
+            Model::Custom(m) => m.dynamics.acceleration(p, q, u),
         }
     }
 }

@@ -2,19 +2,22 @@
 //! hold), docs/design.md §11. Agents are decoupled given their controls, so each agent
 //! is integrated on its own.
 
-use crate::dynamics::{Dynamics, Model};
+use crate::dynamics::Dynamics;
+#[cfg(test)]
+use crate::dynamics::Model;
 use crate::math::{AgentState, Vec3};
 
 /// ẋ = col(q, f̂(p,q) + ĝ(p,q) u), eq. (2).
 #[must_use]
 #[inline]
-pub fn derivative(model: &Model, x: &AgentState, u: &Vec3) -> AgentState {
+pub fn derivative<D: Dynamics + ?Sized>(model: &D, x: &AgentState, u: &Vec3) -> AgentState {
     AgentState::new(x.q, model.acceleration(&x.p, &x.q, u))
 }
 
-/// One RK4 step of length `dt` [s] under the held control `u`.
+/// One RK4 step of length `dt` [s] under the held control `u`, for any
+/// [`Dynamics`] (statically dispatched).
 #[must_use]
-pub fn rk4_step(model: &Model, x: &AgentState, u: &Vec3, dt: f64) -> AgentState {
+pub fn rk4_step<D: Dynamics + ?Sized>(model: &D, x: &AgentState, u: &Vec3, dt: f64) -> AgentState {
     let add = |a: &AgentState, k: &AgentState, h: f64| AgentState::new(a.p + k.p * h, a.q + k.q * h);
     let k1 = derivative(model, x, u);
     let k2 = derivative(model, &add(x, &k1, dt / 2.0), u);

@@ -18,6 +18,7 @@ pub mod certificate;
 pub mod constraint;
 pub mod dynamics;
 pub mod factor;
+pub mod filter;
 pub mod integrate;
 pub mod math;
 pub mod neighbors;

@@ -3,6 +3,39 @@
 
 use crate::math::{AgentState, Vec3};
 use crate::perception::Neighbor;
+use crate::system::AgentSpec;
+
+/// A nominal controller û_i of (5): any law over what the agent may read
+/// ([`NominalInput`]: its own state, what it senses within R, the leader
+/// when informed, the time, the scenario's static offsets). The safety
+/// controller δ_i (21) makes whatever it returns safe.
+pub trait NominalController {
+    /// û_i [m/s²] (in the agent's input space, m = n).
+    fn nominal(&self, input: &NominalInput<'_>) -> Vec3;
+}
+
+/// A user's nominal controller registered under its own `kind` (see the
+/// scenario crate's registry): built once per distinct configuration and
+/// kept for the process's life, so the spec stays `Copy`.
+#[derive(Clone, Copy)]
+pub struct CustomNominal {
+    /// Its `kind` and canonical parameters (equal keys: the same controller).
+    pub key: &'static str,
+    /// The controller.
+    pub controller: &'static (dyn NominalController + Send + Sync),
+}
+
+impl std::fmt::Debug for CustomNominal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "CustomNominal({})", self.key)
+    }
+}
+
+impl PartialEq for CustomNominal {
+    fn eq(&self, other: &Self) -> bool {
+        self.key == other.key
+    }
+}
 
 /// The nominal controller of one agent.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,6 +70,21 @@ pub enum Nominal {
         /// k_d [1/s], absolute velocity damping.
         kd: f64,
     },
+    /// A user's controller under its own `kind`.
+    Custom(CustomNominal),
+}
+
+/// The formation offsets o_j of the agents (static scenario data, not
+/// state).
+#[derive(Debug, Clone, Copy)]
+pub struct Offsets<'a>(pub(crate) &'a [AgentSpec]);
+
+impl Offsets<'_> {
+    /// o_j [m] of agent j (zero for an index that is not an agent).
+    #[must_use]
+    pub fn of(&self, j: usize) -> Vec3 {
+        self.0.get(j).map_or(Vec3::zeros(), |a| a.offset)
+    }
 }
 
 /// What a nominal controller may read.
@@ -52,6 +100,20 @@ pub struct NominalInput<'a> {
     pub n_agents: usize,
     /// The virtual leader (44), when this agent is informed and senses it.
     pub leader: Option<&'a AgentState>,
+    /// Every agent's formation offset o_j.
+    pub offsets: Offsets<'a>,
+    /// Simulated time t [s].
+    pub t: f64,
+}
+
+impl NominalController for Nominal {
+    #[inline]
+    fn nominal(&self, input: &NominalInput<'_>) -> Vec3 {
+        match self {
+            Nominal::Custom(c) => c.controller.nominal(input),
+            builtin => builtin.evaluate(input, |j| input.offsets.of(j)),
+        }
+    }
 }
 
 impl Nominal {
@@ -80,6 +142,7 @@ impl Nominal {
                 }
                 u
             }
+            Nominal::Custom(c) => c.controller.nominal(input),
         }
     }
 }

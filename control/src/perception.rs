@@ -22,4 +22,6 @@ pub struct Perception<'a> {
     pub neighbors: &'a [Neighbor],
     /// The virtual leader, if informed (and sensed).
     pub leader: Option<AgentState>,
+    /// Simulated time t [s] of the sample.
+    pub t: f64,
 }

@@ -1,7 +1,7 @@
 //! The safety controller (21)–(22) in its cancellation-free form.
 
 use crate::barrier::LocalBarrier;
-use crate::dynamics::{Dynamics, Model};
+use crate::dynamics::Dynamics;
 use crate::math::Vec3;
 
 /// Every term of (21)–(22) for one agent at one instant.
@@ -17,11 +17,12 @@ pub struct SafetyTerms {
     pub delta: Vec3,
 }
 
-/// a_i, b_i (22) and δ_i (21) from B_i, the model, the state and û_i.
+/// a_i, b_i (22) and δ_i (21) from B_i, the model (any [`Dynamics`],
+/// statically dispatched), the state and û_i.
 #[must_use]
-pub fn safety_terms(
+pub fn safety_terms<D: Dynamics + ?Sized>(
     barrier: &LocalBarrier,
-    model: &Model,
+    model: &D,
     p: &Vec3,
     q: &Vec3,
     u_nominal: &Vec3,

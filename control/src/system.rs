@@ -7,7 +7,7 @@ use crate::dynamics::Model;
 use crate::factor::{self, Factor};
 use crate::math::{AgentState, Vec3};
 use crate::neighbors::Grid;
-use crate::nominal::{Nominal, NominalInput};
+use crate::nominal::{Nominal, NominalController, NominalInput, Offsets};
 use crate::params::BarrierParams;
 use crate::perception::{Neighbor, Perception};
 use crate::safety::safety_terms;
@@ -161,21 +161,9 @@ impl System {
     #[must_use]
     pub fn local_barrier(&self, i: usize, own: &AgentState, neighbors: &[Neighbor]) -> (LocalBarrier, u32) {
         let p = &self.params;
-        let mut barrier = LocalBarrier::one();
-        barrier.multiply(&self.individual_factor(i, own), p.eps1);
-        // Π_{j ∈ N_i} z¹ × Π_{j ∉ N_i} α ε1: factors with d ≥ r0 equal α ε1
-        // exactly, so only the others are multiplied one by one and the rest
-        // enter as one power. A link entering or leaving at d = R therefore
-        // leaves B_i bit-for-bit unchanged.
-        let mut constant = self.n_agents() + self.n_obstacles - 1;
-        for n in neighbors {
-            let f = factor::collision(p, &(own.p - n.state.p), &(own.q - n.state.q));
-            if !f.is_flat() || f.level < p.eps1 {
-                barrier.multiply(&f, p.eps1);
-                constant = constant.saturating_sub(1);
-            }
-        }
-        barrier.multiply_constant_power(p.far_factor(), constant);
+        let others = (self.n_agents() + self.n_obstacles).saturating_sub(1);
+        let states = neighbors.iter().map(|n| &n.state);
+        let mut barrier = crate::filter::unlinked_barrier(p, &self.agents[i].constraint, own, states, others);
         let mut lost = 0;
         for &j in self.link_partners(i) {
             match neighbors.iter().find(|n| n.index as usize == j) {
@@ -194,9 +182,7 @@ impl System {
     /// still computed.
     pub fn control(&self, i: usize, perception: &Perception<'_>, safety: bool) -> Result<ControlOutput, ControlError> {
         let spec = &self.agents[i];
-        self.control_with(i, perception, safety, |input| {
-            spec.nominal.evaluate(input, |j| self.agents.get(j).map_or(Vec3::zeros(), |a| a.offset))
-        })
+        self.control_with(i, perception, safety, |input| spec.nominal.nominal(input))
     }
 
     /// u_i = û_i + δ_i (5) for agent i with the nominal û_i given by
@@ -227,6 +213,8 @@ impl System {
             neighbors: perception.neighbors,
             n_agents: self.n_agents(),
             leader,
+            offsets: Offsets(&self.agents),
+            t: perception.t,
         };
         let u_nominal = nominal(&input);
         let (barrier, lost_links) = self.local_barrier(i, own, perception.neighbors);

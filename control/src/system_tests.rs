@@ -85,7 +85,7 @@ fn lemma_1_identity_holds_at_random_states() {
             let states = random_safe_states(&system, &mut rng);
             for i in 0..system.n_agents() {
                 let nbs = neighbors_of(&system, i, &states);
-                let perception = Perception { own: states[i], neighbors: &nbs, leader: None };
+                let perception = Perception { own: states[i], neighbors: &nbs, leader: None, t: 0.0 };
                 let out = system.control(i, &perception, true).expect("finite control");
                 if out.b == Vec3::zeros() {
                     continue;
@@ -115,7 +115,7 @@ fn delta_is_exactly_zero_in_the_internal_set() {
     // Agents far apart and deep inside their constraints.
     let own = AgentState::new(Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.1, 0.0, 0.0));
     let nbs = [Neighbor { index: 1, state: AgentState::new(Vec3::new(1.5, 0.0, 0.0), Vec3::new(-0.2, 0.0, 0.0)) }];
-    let out = system.control(0, &Perception { own, neighbors: &nbs, leader: None }, true).expect("finite");
+    let out = system.control(0, &Perception { own, neighbors: &nbs, leader: None, t: 0.0 }, true).expect("finite");
     assert_eq!(out.b, Vec3::zeros());
     assert_eq!(out.delta, Vec3::zeros());
     assert_eq!(out.u, out.u_nominal);

@@ -8,6 +8,8 @@
 //! - every `bool` as one byte (0 or 1);
 //! - every enum as a one-byte variant tag (the variant's declaration order,
 //!   from 0) followed by its fields;
+//! - a user's registered model or nominal (tag 2, 3) as its key: the
+//!   length of its UTF-8 text as a `u64`, then the bytes;
 //! - every vector as its three components x, y, z; every list prefixed by
 //!   its length; an `Option` as a tag 0 (none) or 1 (some) then the value.
 //!
@@ -157,7 +159,17 @@ impl Encoder {
                 self.tag(1);
                 [*drag, *gain, *gain_fade].into_iter().for_each(|v| self.real(v));
             }
+            Model::Custom(c) => {
+                self.tag(2);
+                self.text(c.key);
+            }
         }
+    }
+
+    /// A string: its length, then its UTF-8 bytes.
+    fn text(&mut self, s: &str) {
+        self.count(s.len());
+        self.bytes.extend_from_slice(s.as_bytes());
     }
 
     fn constraint(&mut self, c: &Constraint) {
@@ -191,6 +203,10 @@ impl Encoder {
             Nominal::Formation { kp, kv, kd } => {
                 self.tag(2);
                 [*kp, *kv, *kd].into_iter().for_each(|v| self.real(v));
+            }
+            Nominal::Custom(c) => {
+                self.tag(3);
+                self.text(c.key);
             }
         }
     }

@@ -153,7 +153,7 @@ impl Verifier {
             for i in 0..n {
                 sense(&p, i, &self.states, &self.grid, MAX_NEIGHBORS, &mut self.neighbors);
                 let leader = self.scenario.sensed_leader(i, &frame.agents[i], frame.leader);
-                let perception = Perception { own: frame.agents[i], neighbors: &self.neighbors, leader };
+                let perception = Perception { own: frame.agents[i], neighbors: &self.neighbors, leader, t };
                 match system.control(i, &perception, true) {
                     Ok(o) => self.outputs.push(o),
                     Err(_) => self.outputs.push(ControlOutput {

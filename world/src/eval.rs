@@ -64,7 +64,7 @@ pub fn evaluate(scenario: &Scenario, snapshot: &Snapshot) -> Evaluation {
     for i in 0..system.n_agents() {
         sense(&system.params, i, &states, &grid, MAX_NEIGHBORS, &mut nbs);
         let leader = scenario.sensed_leader(i, &states[i], snapshot.leader);
-        let perception = Perception { own: states[i], neighbors: &nbs, leader };
+        let perception = Perception { own: states[i], neighbors: &nbs, leader, t: snapshot.t };
         let neighbors = nbs.iter().map(|n| n.index as usize).collect();
         match system.control(i, &perception, true) {
             Ok(o) => {

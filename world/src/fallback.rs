@@ -91,7 +91,7 @@ pub fn computed(
 ) -> Result<ControlOutput, safeswarm_control::system::ControlError> {
     let mut neighbors: Vec<Neighbor> = Vec::new();
     let (leader, _) = truth.sense(scenario, i, &mut neighbors);
-    let perception = Perception { own: truth.agents()[i], neighbors: &neighbors, leader };
+    let perception = Perception { own: truth.agents()[i], neighbors: &neighbors, leader, t: truth.time(scenario) };
     let system = &scenario.system;
     if scenario.fallback == Fallback::Takeover {
         return system.control(i, &perception, safety);
@@ -121,7 +121,7 @@ mod tests {
             let controls: Vec<Vec3> = (0..s.system.n_agents())
                 .map(|i| {
                     let (leader, _) = truth.sense(s, i, &mut neighbors);
-                    let p = Perception { own: truth.agents()[i], neighbors: &neighbors, leader };
+                    let p = Perception { own: truth.agents()[i], neighbors: &neighbors, leader, t: truth.time(s) };
                     s.system.control(i, &p, true).expect("control").u
                 })
                 .collect();
@@ -137,7 +137,7 @@ mod tests {
         let mut neighbors = Vec::new();
         for i in 0..s.system.n_agents() {
             let (leader, _) = truth.sense(&s, i, &mut neighbors);
-            let p = Perception { own: truth.agents()[i], neighbors: &neighbors, leader };
+            let p = Perception { own: truth.agents()[i], neighbors: &neighbors, leader, t: truth.time(&s) };
             let own = s.system.control(i, &p, true).expect("control");
             let Action::Apply(a) = action(&s, &truth, i, true) else { panic!("takeover applies a control") };
             assert_eq!((a.u, a.u_nominal, a.barrier), (own.u, own.u_nominal, Some((own.barrier, own.active))));

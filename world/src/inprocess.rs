@@ -98,7 +98,7 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
                     detail: format!("{} entities within R did not fit the sensing sample", report.dropped),
                 });
             }
-            let perception = Perception { own: truth.agents()[i], neighbors: &neighbors, leader };
+            let perception = Perception { own: truth.agents()[i], neighbors: &neighbors, leader, t };
             match system.control(i, &perception, options.safety) {
                 Ok(o) => {
                     if let Some(detail) = scenario.runaway(&o.u) {
