@@ -50,6 +50,7 @@ class SwapAgent:
             tick.leader_position,
             tick.leader_velocity,
             safety=agent.safety,
+            t=tick.t,
         )
 
 

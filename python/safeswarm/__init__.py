@@ -8,6 +8,8 @@ The math is safeswarm's Rust ``control`` crate (the extension
 - :class:`Swarm` — the filter u_i = û_i + δ_i (5), (21) for one agent
   (:meth:`Swarm.filter_agent`) or every agent at once (:meth:`Swarm.filter`),
   and the certificate ln H (23) with its margin (:meth:`Swarm.certificate`).
+- :func:`safety_filter` — the control crate's plain one-agent filter
+  from arrays (no scenario, no indices).
 - :mod:`safeswarm.wire` — ctypes mirrors of the agents' wire messages.
 - :mod:`safeswarm.agent` — an agent process written in Python.
 """
@@ -20,6 +22,7 @@ from ._native import (
     ScenarioError,
     Swarm,
     SwarmFilter,
+    safety_filter,
 )
 
 __all__ = [
@@ -30,4 +33,5 @@ __all__ = [
     "ScenarioError",
     "Swarm",
     "SwarmFilter",
+    "safety_filter",
 ]

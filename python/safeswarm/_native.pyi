@@ -159,12 +159,14 @@ class Swarm:
         leader_position: ArrayLike | None = None,
         leader_velocity: ArrayLike | None = None,
         safety: bool = True,
+        t: float = 0.0,
     ) -> SwarmFilter:
         """Every agent's u_i from what it senses (bodies with d < R, at most the
         64 nearest, as in a run). positions [m] and velocities [m/s] (N, dim);
         u_nominal û (N, dim) [m/s²] (None: the scenario's own controllers);
         obstacles (N_o, dim); ``safety=False`` sets δ ≡ 0. Raises ValueError on
-        a bad shape, FilterError when a control is not finite."""
+        a bad shape, FilterError when a control is not finite. t [s] is the
+        time a time-varying nominal controller reads."""
     def filter_agent(
         self,
         i: int,
@@ -177,6 +179,7 @@ class Swarm:
         leader_position: ArrayLike | None = None,
         leader_velocity: ArrayLike | None = None,
         safety: bool = True,
+        t: float = 0.0,
     ) -> AgentFilter:
         """Agent i's u_i from its own state (dim,) and the neighbours it senses:
         indices in V_o (agents 0..N, then obstacles) with their positions [m]
@@ -192,6 +195,29 @@ class Swarm:
         """ln H (23) and its margin d(ln H)/dt + κN [1/s] from ground truth, with
         the accelerations the controls u (N, dim) [m/s²] produce (obstacles at
         constant velocity)."""
+
+def safety_filter(
+    own: ArrayLike,
+    sensed: ArrayLike,
+    u_nominal: ArrayLike,
+    *,
+    others: int,
+    r: float = 0.3,
+    r0: float = 1.0,
+    sensing_range: float = 2.0,
+    gamma: float = 0.1,
+    kappa: float = 8.0,
+    eps: float = 1.0,
+    eps1: float = 1.0,
+    alpha: float = 1.0,
+    disc_radius: float | None = None,
+) -> tuple[Array, Array, float, float, Array]:
+    """The control crate's plain filter for one double integrator (41):
+    ``own`` is [p, q] (2·dim,), ``sensed`` one row [p, q] per body within R,
+    (K, 2·dim) (``np.empty((0, 4))`` for none), ``u_nominal`` û (dim,)
+    [m/s²]; ``others`` = N + N_o − 1, every other body of the problem, sensed
+    or not. Returns (u [m/s²], δ [m/s²], B, a, b) of (5), (21), (20),
+    (22b), (22a). No preserved links (use :class:`Swarm`)."""
 
 def command_mac(key: bytes, command: bytes) -> tuple[int, int]:
     """SipHash-2-4-128 MAC (h1, h2) of a ``safeswarm.Command.v2`` under a 16-byte key."""

@@ -81,6 +81,8 @@ class Tick:
 
     #: Tick k.
     tick: int
+    #: Simulated time t = k dt [s].
+    t: float
     #: Own position p_i [m], shape (dim,).
     position: np.ndarray
     #: Own velocity q_i [m/s], shape (dim,).
@@ -98,8 +100,8 @@ class Tick:
     received_ns: int
 
 
-def tick_of(s: Sensing, dim: int, received_ns: int) -> Tick:
-    """A sensing sample's contents as numpy arrays of ``dim`` columns."""
+def tick_of(s: Sensing, dim: int, dt: float, received_ns: int) -> Tick:
+    """A sensing sample's contents as numpy arrays of ``dim`` columns (t = k dt, as the Rust agent's)."""
     n = min(s.n_neighbors, len(s.neighbors))
     entries = [s.neighbors[k] for k in range(n)]
     pos = np.array([e.body.p[:dim] for e in entries], dtype=np.float64).reshape(n, dim)
@@ -107,6 +109,7 @@ def tick_of(s: Sensing, dim: int, received_ns: int) -> Tick:
     leader = s.has_leader != 0
     return Tick(
         tick=s.tick,
+        t=s.tick * dt,
         position=np.array(s.own.p[:dim]),
         velocity=np.array(s.own.q[:dim]),
         neighbor_indices=[e.index for e in entries],
@@ -281,7 +284,7 @@ class Agent:
             if what == "stop":
                 return
             if what == "act":
-                yield tick_of(s, dim, time.monotonic_ns())
+                yield tick_of(s, dim, self.scenario.dt, time.monotonic_ns())
 
     def reply(self, tick: Tick, out: AgentFilter, compute_ns: int = 0) -> None:
         """Sends u_i and its diagnostics for ``tick`` (sealed)."""

@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod outputs;
+mod plain;
 mod scenario;
 mod swarm;
 mod wire;
@@ -38,5 +39,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<swarm::AgentFilter>()?;
     m.add_class::<swarm::SwarmFilter>()?;
     m.add_class::<swarm::Certificate>()?;
+    m.add_function(wrap_pyfunction!(plain::safety_filter, m)?)?;
     wire::register(m)
 }

@@ -143,17 +143,13 @@ impl PyScenario {
     }
 
     /// The virtual leader's position and velocity at time `t` [s] (44), if any.
-    fn leader_at<'py>(
-        &self,
-        py: Python<'py>,
-        t: f64,
-    ) -> Option<StatePair<'py>> {
+    fn leader_at<'py>(&self, py: Python<'py>, t: f64) -> Option<StatePair<'py>> {
         let x = self.inner.leader?.state_at(t);
         Some((out_vector(py, &x.p, self.inner.dim()), out_vector(py, &x.q, self.inner.dim())))
     }
 
     /// Agent i's nominal controller: a dict with `kind` ("swap",
-    /// "flocking" or "formation") and its gains (and the swap's `target` [m]).
+    /// "flocking", "formation", or "custom" with its registry `key`) and its gains (and the swap's `target` [m]).
     fn nominal<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
         agent_index(&self.inner, i)?;
         let d = PyDict::new(py);
@@ -174,6 +170,10 @@ impl PyScenario {
                 d.set_item("kp", kp)?;
                 d.set_item("kv", kv)?;
                 d.set_item("kd", kd)?;
+            }
+            Nominal::Custom(c) => {
+                d.set_item("kind", "custom")?;
+                d.set_item("key", c.key)?;
             }
         }
         Ok(d)

@@ -30,7 +30,7 @@ pub struct Swarm {
 
 /// Checks the parameters as a scenario's `[barrier]` is checked: every
 /// value finite and > 0, and r < r0 < R.
-fn checked_params(p: BarrierParams) -> PyResult<BarrierParams> {
+pub fn checked_params(p: BarrierParams) -> PyResult<BarrierParams> {
     let named = [
         ("r", p.r),
         ("r0", p.r0),
@@ -53,6 +53,15 @@ fn checked_params(p: BarrierParams) -> PyResult<BarrierParams> {
         )));
     }
     Ok(p)
+}
+
+/// The disc constraint (42) of radius ρ [m], or none.
+pub fn disc(radius: Option<f64>) -> PyResult<Constraint> {
+    match radius {
+        Some(radius) if radius > 0.0 && radius.is_finite() => Ok(Constraint::Disc { radius }),
+        Some(radius) => Err(PyValueError::new_err(format!("disc_radius = {radius}: must be finite and > 0"))),
+        None => Ok(Constraint::None),
+    }
 }
 
 fn counted(name: &str, v: usize, lo: usize, hi: usize) -> PyResult<usize> {
@@ -239,7 +248,7 @@ impl Swarm {
     /// Every agent's control at once, each from what it senses (d < R, at
     /// most 64 nearest, as in a run).
     #[pyo3(signature = (positions, velocities, u_nominal = None, obstacle_positions = None,
-                        obstacle_velocities = None, leader_position = None, leader_velocity = None, safety = true))]
+                        obstacle_velocities = None, leader_position = None, leader_velocity = None, safety = true, t = 0.0))]
     #[allow(clippy::too_many_arguments)]
     fn filter<'py>(
         &self,
@@ -252,6 +261,7 @@ impl Swarm {
         leader_position: Option<Vector<'py>>,
         leader_velocity: Option<Vector<'py>>,
         safety: bool,
+        t: f64,
     ) -> PyResult<SwarmFilter> {
         let (n, dim) = (self.system.n_agents(), self.dim());
         let all = self.bodies(&positions, &velocities, obstacle_positions.as_ref(), obstacle_velocities.as_ref())?;
@@ -263,8 +273,8 @@ impl Swarm {
         let mut outs = Vec::with_capacity(n);
         for i in 0..n {
             sense(&self.system.params, i, &all, &grid, MAX_NEIGHBORS, &mut nbs);
-            let perception =
-                Perception { own: all[i], neighbors: &nbs, leader: self.sensed_leader(i, &all[i], leader) };
+            let leader = self.sensed_leader(i, &all[i], leader);
+            let perception = Perception { own: all[i], neighbors: &nbs, leader, t };
             outs.push(self.control(i, &perception, safety, nominal.as_ref().map(|u| u[i]))?);
         }
         Ok(SwarmFilter::new(py, &outs, dim))
@@ -273,7 +283,7 @@ impl Swarm {
     /// Agent i's control from what it senses: its own state and the
     /// neighbours given (indices in V_o: agents 0..N, then obstacles).
     #[pyo3(signature = (i, position, velocity, u_nominal = None, neighbor_indices = None, neighbor_positions = None,
-                        neighbor_velocities = None, leader_position = None, leader_velocity = None, safety = true))]
+                        neighbor_velocities = None, leader_position = None, leader_velocity = None, safety = true, t = 0.0))]
     #[allow(clippy::too_many_arguments)]
     fn filter_agent<'py>(
         &self,
@@ -288,6 +298,7 @@ impl Swarm {
         leader_position: Option<Vector<'py>>,
         leader_velocity: Option<Vector<'py>>,
         safety: bool,
+        t: f64,
     ) -> PyResult<AgentFilter> {
         self.index(i)?;
         let dim = self.dim();
@@ -296,7 +307,7 @@ impl Swarm {
         let nbs = neighbors_of(dim, total, neighbor_indices, neighbor_positions, neighbor_velocities)?;
         let u = u_nominal.map(|u| vector("u_nominal", &u, dim)).transpose()?;
         let leader = self.sensed_leader(i, &own, self.leader_state(leader_position, leader_velocity)?);
-        let out = self.control(i, &Perception { own, neighbors: &nbs, leader }, safety, u)?;
+        let out = self.control(i, &Perception { own, neighbors: &nbs, leader, t }, safety, u)?;
         Ok(AgentFilter::new(py, &out, dim))
     }
 

@@ -59,7 +59,7 @@ def test_swarm_filter_equals_world_eval(world: Path, tmp_path: Path, name: str) 
     for k in range(4):
         state = random_state(sc, rng, t=0.5 * k)
         ev = world_eval(world, scenario(name), state, tmp_path)
-        f = swarm.filter(state["p"], state["q"], None, state["op"], state["oq"], **leader_args(state))
+        f = swarm.filter(state["p"], state["q"], None, state["op"], state["oq"], **leader_args(state), t=state["t"])
         for i, a in enumerate(ev["agents"]):
             assert "error" not in a, a
             assert close(f.u[i], a["u"]) and close(f.delta[i], a["delta"]), (name, k, i)
@@ -133,3 +133,29 @@ def test_a_bad_scenario_file_is_a_scenario_error(tmp_path: Path) -> None:
     bad.write_text((scenario("swap.toml")).read_text().replace("kappa = 8.0", "kappa = -1.0"))
     with pytest.raises(safeswarm.ScenarioError, match="barrier.kappa"):
         safeswarm.Scenario.load(bad)
+
+
+def test_the_plain_safety_filter_is_the_swarms() -> None:
+    """`safety_filter` (the control crate's plain function) equals
+    `Swarm.filter_agent` for the same agent, to the bit."""
+    sc = safeswarm.Scenario.load(scenario("swap.toml"))
+    swarm = safeswarm.Swarm(8, 2, disc_radius=2.0, n_obstacles=3)
+    rng = np.random.default_rng(11)
+    p = sc.initial_positions * 0.5 + rng.uniform(-0.1, 0.1, (8, 2))
+    q = rng.uniform(-0.5, 0.5, (8, 2))
+    u_hat = rng.uniform(-1, 1, (8, 2))
+    op, oq = sc.obstacles_at(0.0)
+    bodies = np.hstack([np.vstack([p, op]), np.vstack([q, oq])])
+    acted = 0
+    for i in range(8):
+        near = [j for j in range(11) if j != i and np.linalg.norm(bodies[j, :2] - p[i]) < 2.0]
+        mine = swarm.filter_agent(i, p[i], q[i], u_hat[i], near, bodies[near, :2], bodies[near, 2:])
+        u, delta, barrier, a, b = safeswarm.safety_filter(
+            np.concatenate([p[i], q[i]]), bodies[near].reshape(-1, 4), u_hat[i], others=10, disc_radius=2.0
+        )
+        assert np.array_equal(u, mine.u) and np.array_equal(delta, mine.delta) and np.array_equal(b, mine.b)
+        assert (barrier, a) == (mine.barrier, mine.a)
+        acted += int(np.any(delta != 0.0))
+    assert acted > 0, "no agent's δ acted: the comparison would not see the safety term"
+    with pytest.raises(ValueError, match=r"own: length 3, expected 4 or 6"):
+        safeswarm.safety_filter([0.0, 0.0, 0.0], np.empty((0, 4)), [0.0, 0.0], others=0)

@@ -1,0 +1,83 @@
+//! `safeswarm.safety_filter`: the control crate's plain safety filter
+//! (`safeswarm_control::filter::safety_filter`) for one agent, from arrays:
+//! no scenario, no indices, no preserved links.
+
+use numpy::PyArray1;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use safeswarm_control::BarrierParams;
+use safeswarm_control::dynamics::Model;
+use safeswarm_control::filter::{FilterParams, safety_filter as plain_filter};
+
+use crate::FilterError;
+use crate::arrays::{Matrix, Vector, vector};
+use crate::swarm::{checked_params, disc};
+
+/// A row `[p, q]` of length 2·dim as `[p_x, p_y, p_z, q_x, q_y, q_z]`.
+fn row(name: &str, v: &[f64], dim: usize) -> PyResult<[f64; 6]> {
+    if v.len() != 2 * dim {
+        return Err(PyValueError::new_err(format!("{name}: length {}, expected {} ([p, q])", v.len(), 2 * dim)));
+    }
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err(FilterError::new_err(format!("{name}: non-finite input")));
+    }
+    let mut out = [0.0; 6];
+    out[..dim].copy_from_slice(&v[..dim]);
+    out[3..3 + dim].copy_from_slice(&v[dim..]);
+    Ok(out)
+}
+
+type Plain<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, f64, f64, Bound<'py, PyArray1<f64>>);
+
+/// u = û + δ (5), δ (21), B (20), a (22b), b (22a) of one double integrator
+/// from its own `[p, q]` and those of every body it senses within R.
+#[pyfunction]
+#[pyo3(signature = (own, sensed, u_nominal, *, others, r = 0.3, r0 = 1.0, sensing_range = 2.0, gamma = 0.1,
+                    kappa = 8.0, eps = 1.0, eps1 = 1.0, alpha = 1.0, disc_radius = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn safety_filter<'py>(
+    py: Python<'py>,
+    own: Vector<'py>,
+    sensed: Matrix<'py>,
+    u_nominal: Vector<'py>,
+    others: usize,
+    r: f64,
+    r0: f64,
+    sensing_range: f64,
+    gamma: f64,
+    kappa: f64,
+    eps: f64,
+    eps1: f64,
+    alpha: f64,
+    disc_radius: Option<f64>,
+) -> PyResult<Plain<'py>> {
+    let own = own.as_array().to_vec();
+    let dim = own.len() / 2;
+    if !(dim == 2 || dim == 3) {
+        return Err(PyValueError::new_err(format!(
+            "own: length {}, expected 4 or 6 ([p, q] in 2-D or 3-D)",
+            own.len()
+        )));
+    }
+    let own = row("own", &own, dim)?;
+    let sensed: Vec<[f64; 6]> = sensed
+        .as_array()
+        .rows()
+        .into_iter()
+        .enumerate()
+        .map(|(k, s)| row(&format!("sensed[{k}]"), &s.to_vec(), dim))
+        .collect::<PyResult<_>>()?;
+    let u_hat = vector("u_nominal", &u_nominal, dim)?;
+    if !u_hat.iter().all(|v| v.is_finite()) {
+        return Err(FilterError::new_err("u_nominal: non-finite input"));
+    }
+    let r1 = 0.5 * (r + sensing_range);
+    let barrier = checked_params(BarrierParams { eps, eps1, alpha, r, r0, sensing_range, r1, gamma, kappa })?;
+    let params = FilterParams { barrier, constraint: disc(disc_radius)?, model: Model::DoubleIntegrator, others };
+    let f = plain_filter(&params, &own, &sensed, u_hat.into());
+    if !f.u.iter().all(|v| v.is_finite()) {
+        return Err(FilterError::new_err(format!("non-finite control (B = {}, a = {})", f.barrier, f.a)));
+    }
+    let vec = |v: [f64; 3]| PyArray1::from_slice(py, &v[..dim]);
+    Ok((vec(f.u), vec(f.delta), f.barrier, f.a, vec(f.b)))
+}
