@@ -52,8 +52,10 @@ def world_run(world: Path, path: Path, run: str, tmp_path: Path, *extra: str) ->
     args = [world, "run", path, "--run-name", run, "--summary", summary, *extra]
     try:
         out = subprocess.run(args, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
-    finally:
-        assert _native.leftovers(run) == [], f"run {run} left files"
+    except subprocess.TimeoutExpired:
+        _native.leave(run)  # the killed world's files, once its agents have left
+        raise
+    assert _native.leftovers(run) == [], f"run {run} left files"
     return out, json.loads(summary.read_text())
 
 
