@@ -240,6 +240,7 @@ class Agent:
         return latest
 
     def _world_alive(self) -> bool:
+        """The world's process (its pid from the static data) still exists."""
         try:
             os.kill(self.info.world_pid, 0)
         except ProcessLookupError:
@@ -319,6 +320,9 @@ def main(step: Any, argv: list[str] | None = None) -> int:
     except AgentStartError as e:
         print(f"agent: error: {e}", file=sys.stderr)
         return e.code
+    except _native.ScenarioError as e:
+        print(f"agent: error: the run's scenario: {e}", file=sys.stderr)
+        return 1
     try:
         for tick in agent.ticks():
             start = time.monotonic_ns()
