@@ -319,6 +319,9 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
             ledger.set_deadline_misses(&misses);
             live.clone_from(verifier.current());
             ledger.merge_into(&mut live);
+            if let Some(r) = recorder.as_mut() {
+                r.write_events(&live)?;
+            }
             rate.tick();
             display.tick(&Snapshot {
                 scenario: &scenario,

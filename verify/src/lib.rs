@@ -2,12 +2,15 @@
 //! certificate from ground truth, with the same `control` functions the
 //! agents use ([`Verifier`]); the runtime's own fault counters, kept apart
 //! ([`Ledger`]); the summary both merge into ([`Summary`]); and the CSV
-//! recording ([`record::Recorder`]). No I/O but the recording's files, no
+//! recording, CSV or MCAP ([`record::Recorder`]). No I/O but the recording's files, no
 //! transport: the world and the monitor both build on it.
 
 pub mod event;
 pub mod ledger;
 pub mod record;
+pub mod record_csv;
+pub mod record_mcap;
+mod record_meta;
 pub mod summary;
 pub mod verify;
 

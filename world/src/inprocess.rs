@@ -119,6 +119,7 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Resu
         let record = verifier.observe(&frame);
         if let Some(r) = recorder.as_mut() {
             r.write_tick(&frame, record)?;
+            r.write_events(verifier.current())?;
         }
         progress.set(k, String::new);
         if k == ticks {

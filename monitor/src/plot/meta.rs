@@ -80,8 +80,13 @@ impl Meta {
     pub fn load(path: &Path) -> Result<Self, PlotError> {
         let text = safeswarm_interfaces::input_file::read_text(path)
             .map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
+        Self::parse(&text, path)
+    }
+
+    /// Validates the metadata JSON `text` read from `path`.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, PlotError> {
         let fail = |message: String| PlotError::Meta { path: path.to_path_buf(), message };
-        let raw: RawMeta = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
+        let raw: RawMeta = serde_json::from_str(text).map_err(|e| fail(e.to_string()))?;
         if raw.dim != 2 && raw.dim != 3 {
             return Err(fail(format!("dim must be 2 or 3, got {}", raw.dim)));
         }

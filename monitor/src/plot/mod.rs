@@ -2,15 +2,17 @@
 //! Hong and Johansson, "Distributed safety-critical control of nonlinear
 //! multi-agent systems" (Automatica).
 //!
-//! [`plot_recording`] reads a recording CSV and its `<csv>.meta.json` sidecar
+//! [`plot_recording`] reads a recording (a CSV and its `<csv>.meta.json`
+//! sidecar, or an MCAP file, by its extension `.mcap`)
 //! and writes five figures, each as PNG and SVG: constraint values `c_i(t)`,
 //! distances `d_ij(t)`, trajectory snapshots, control norms `‖u_i(t)‖` and the
 //! certificate `ln H`. Subscripts are typeset as subscripts (`_{…}` in the
 //! labels).
 
 mod distances;
-mod meta;
-mod recording;
+pub(crate) mod meta;
+pub(crate) mod recording;
+mod recording_mcap;
 mod series;
 mod style;
 mod time_charts;
@@ -156,6 +158,27 @@ fn meta_path(csv: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// Reads a recording, MCAP by its extension `.mcap`, else a CSV and its
+/// sidecar `<csv>.meta.json`.
+pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
+    if safeswarm_verify::record::is_mcap(path) {
+        return recording_mcap::load(path);
+    }
+    let meta_file = meta_path(path);
+    if !meta_file.exists() {
+        return Err(PlotError::NoMeta { csv: path.to_path_buf(), meta: meta_file });
+    }
+    let meta = Meta::load(&meta_file)?;
+    let rec = Recording::load(path, meta.n_agents)?;
+    if rec.dim != meta.dim {
+        return Err(PlotError::Meta {
+            path: meta_file,
+            message: format!("dim is {} but the CSV has dim {}", meta.dim, rec.dim),
+        });
+    }
+    Ok((meta, rec))
+}
+
 /// Every snapshot time must be finite and within the recording (1 ns of
 /// slack): a time beyond it would silently show the nearest frame instead.
 fn check_times(csv: &Path, rec: &Recording, options: &PlotOptions) -> Result<(), PlotError> {
@@ -179,18 +202,7 @@ pub fn plot_recording(csv: &Path, out_dir: &Path, options: &PlotOptions) -> Resu
     // Only regular files: a FIFO would block in open(), /dev/zero never ends.
     safeswarm_interfaces::input_file::regular_file(csv)
         .map_err(|source| PlotError::Io { path: csv.to_path_buf(), source })?;
-    let meta_file = meta_path(csv);
-    if !meta_file.exists() {
-        return Err(PlotError::NoMeta { csv: csv.to_path_buf(), meta: meta_file });
-    }
-    let meta = Meta::load(&meta_file)?;
-    let rec = Recording::load(csv, meta.n_agents)?;
-    if rec.dim != meta.dim {
-        return Err(PlotError::Meta {
-            path: meta_file,
-            message: format!("dim is {} but the CSV has dim {}", meta.dim, rec.dim),
-        });
-    }
+    let (meta, rec) = load(csv)?;
     check_times(csv, &rec, options)?;
     std::fs::create_dir_all(out_dir).map_err(|source| PlotError::Io { path: out_dir.to_path_buf(), source })?;
     style::register_font().map_err(|message| PlotError::Draw { file: out_dir.to_path_buf(), message })?;

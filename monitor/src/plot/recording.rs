@@ -1,4 +1,5 @@
-//! Parsing of the recording CSV into per-tick frames.
+//! Parsing of a recording (CSV, or MCAP: [`super::recording_mcap`]) into
+//! per-tick frames.
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -11,10 +12,59 @@ pub(crate) struct Frame {
     pub tick: i64,
     pub t: f64,
     pub pos: Vec<[f64; 3]>,
+    /// Velocities q_i [m/s].
+    pub vel: Vec<[f64; 3]>,
     pub c: Vec<f64>,
+    pub h0: Vec<f64>,
+    pub barrier: Vec<f64>,
+    pub delta_norm: Vec<f64>,
+    /// Closest agent or obstacle within R (∞ if none) [m].
+    pub min_d: Vec<f64>,
     pub u_norm: Vec<f64>,
     pub ln_h: f64,
     pub margin: f64,
+}
+
+impl Frame {
+    /// A frame of `n` agents with every value NaN.
+    pub fn blank(tick: i64, n: usize) -> Self {
+        let nan = vec![f64::NAN; n];
+        Frame {
+            tick,
+            t: f64::NAN,
+            pos: vec![[f64::NAN; 3]; n],
+            vel: vec![[f64::NAN; 3]; n],
+            c: nan.clone(),
+            h0: nan.clone(),
+            barrier: nan.clone(),
+            delta_norm: nan.clone(),
+            min_d: nan.clone(),
+            u_norm: nan,
+            ln_h: f64::NAN,
+            margin: f64::NAN,
+        }
+    }
+}
+
+/// One agent's row of a tick.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct AgentRow {
+    pub p: [f64; 3],
+    pub q: [f64; 3],
+    pub u_norm: f64,
+    /// c, h⁰, B, ‖δ‖, closest d.
+    pub figures: [f64; 5],
+}
+
+impl AgentRow {
+    /// Stores the row as agent `a` of `frame`.
+    pub fn store(&self, frame: &mut Frame, a: usize) {
+        frame.pos[a] = self.p;
+        frame.vel[a] = self.q;
+        frame.u_norm[a] = self.u_norm;
+        let [c, h0, b, delta, d] = self.figures;
+        (frame.c[a], frame.h0[a], frame.barrier[a], frame.delta_norm[a], frame.min_d[a]) = (c, h0, b, delta, d);
+    }
 }
 
 /// A whole recording.
@@ -33,116 +83,184 @@ impl Recording {
 
 /// Column indices located by header name.
 struct Columns {
+    names: Vec<String>,
+    dim: usize,
     tick: usize,
     t: usize,
     agent: usize,
     p: Vec<usize>,
+    q: Vec<usize>,
     u: Vec<usize>,
-    c: usize,
+    /// c, h0, B, delta_norm, min_d.
+    figures: [usize; 5],
     ln_h: usize,
     margin: usize,
+}
+
+impl Columns {
+    fn of(header: &str, path: &Path) -> Result<Self, PlotError> {
+        let names: Vec<String> = header.trim_end().split(',').map(|s| s.trim().to_owned()).collect();
+        let find = |name: &str| {
+            names.iter().position(|n| n == name).ok_or_else(|| PlotError::Csv {
+                path: path.to_path_buf(),
+                line: 1,
+                message: format!("missing column `{name}` in header"),
+            })
+        };
+        let dim = if names.iter().any(|n| n == "pz") { 3 } else { 2 };
+        let axes = &["x", "y", "z"][..dim];
+        let vector = |v: &str| axes.iter().map(|a| find(&format!("{v}{a}"))).collect::<Result<Vec<_>, _>>();
+        let figures = ["c", "h0", "B", "delta_norm", "min_d"];
+        let figures = [find(figures[0])?, find(figures[1])?, find(figures[2])?, find(figures[3])?, find(figures[4])?];
+        Ok(Self {
+            dim,
+            tick: find("tick")?,
+            t: find("t")?,
+            agent: find("agent")?,
+            p: vector("p")?,
+            q: vector("q")?,
+            u: vector("u")?,
+            figures,
+            ln_h: find("ln_H")?,
+            margin: find("certificate_margin")?,
+            names,
+        })
+    }
+}
+
+/// One line's fields, with errors naming the file, line and column.
+struct Line<'a> {
+    fields: Vec<&'a str>,
+    cols: &'a Columns,
+    path: &'a Path,
+    line_no: usize,
+}
+
+impl Line<'_> {
+    fn bad(&self, col: usize, what: &str) -> PlotError {
+        let text = self.fields[col].trim();
+        let message = format!("column {} (`{}`): cannot parse {text:?} as {what}", col + 1, self.cols.names[col]);
+        PlotError::Csv { path: self.path.to_path_buf(), line: self.line_no, message }
+    }
+
+    fn int(&self, col: usize) -> Result<i64, PlotError> {
+        self.fields[col].trim().parse::<i64>().map_err(|_| self.bad(col, "an integer"))
+    }
+
+    fn num(&self, col: usize) -> Result<f64, PlotError> {
+        match self.fields[col].trim() {
+            "" => Ok(f64::NAN),
+            s => s.parse::<f64>().map_err(|_| self.bad(col, "a number")),
+        }
+    }
+
+    fn vector(&self, cols: &[usize]) -> Result<[f64; 3], PlotError> {
+        let mut v = [0.0; 3];
+        for (d, &col) in cols.iter().enumerate() {
+            v[d] = self.num(col)?;
+        }
+        Ok(v)
+    }
+
+    fn agent_row(&self) -> Result<AgentRow, PlotError> {
+        let u = self.vector(&self.cols.u)?;
+        let mut figures = [0.0; 5];
+        for (k, &col) in self.cols.figures.iter().enumerate() {
+            figures[k] = self.num(col)?;
+        }
+        Ok(AgentRow {
+            p: self.vector(&self.cols.p)?,
+            q: self.vector(&self.cols.q)?,
+            u_norm: u.iter().map(|x| x * x).sum::<f64>().sqrt(),
+            figures,
+        })
+    }
+}
+
+/// Frames in tick order as rows arrive: a row of a new tick starts a frame.
+pub(crate) struct Frames {
+    pub frames: Vec<Frame>,
+    n_agents: usize,
+    pub agent_rows: usize,
+}
+
+impl Frames {
+    pub fn new(n_agents: usize) -> Self {
+        Self { frames: Vec::new(), n_agents, agent_rows: 0 }
+    }
+
+    /// The frame of `tick` (the last one, or a new one), its time set.
+    pub fn at(&mut self, tick: i64, t: f64) -> &mut Frame {
+        if self.frames.last().is_none_or(|f| f.tick != tick) {
+            self.frames.push(Frame::blank(tick, self.n_agents));
+        }
+        let last = self.frames.len() - 1;
+        let frame = &mut self.frames[last];
+        if frame.t.is_nan() {
+            frame.t = t;
+        }
+        frame
+    }
+
+    /// The agent index of an id, if it is one of the recording's.
+    pub fn agent(&self, id: i64) -> Option<usize> {
+        usize::try_from(id).ok().filter(|a| *a < self.n_agents)
+    }
+
+    /// The recording, or [`PlotError::Empty`] without agent rows.
+    pub fn done(mut self, dim: usize, path: &Path) -> Result<Recording, PlotError> {
+        self.frames.retain(|f| f.t.is_finite());
+        if self.agent_rows == 0 || self.frames.is_empty() {
+            return Err(PlotError::Empty { path: path.into() });
+        }
+        Ok(Recording { dim, frames: self.frames })
+    }
 }
 
 impl Recording {
     /// Reads the CSV at `path`; agent ids must be in `0..n_agents` or `-1`.
     pub fn load(path: &Path, n_agents: usize) -> Result<Self, PlotError> {
         let io = |source| PlotError::Io { path: path.to_path_buf(), source };
-        let csv_err = |line: usize, message: String| PlotError::Csv { path: path.to_path_buf(), line, message };
         let file = std::fs::File::open(path).map_err(io)?;
         let mut lines = BufReader::new(file).lines();
         let header = match lines.next() {
             Some(h) => h.map_err(io)?,
             None => return Err(PlotError::Empty { path: path.into() }),
         };
-        let names: Vec<&str> = header.trim_end().split(',').map(str::trim).collect();
-        let find = |name: &str| {
-            names
-                .iter()
-                .position(|n| *n == name)
-                .ok_or_else(|| csv_err(1, format!("missing column `{name}` in header")))
-        };
-        let dim = if names.contains(&"pz") { 3 } else { 2 };
-        let axes = &["x", "y", "z"][..dim];
-        let cols = Columns {
-            tick: find("tick")?,
-            t: find("t")?,
-            agent: find("agent")?,
-            p: axes.iter().map(|a| find(&format!("p{a}"))).collect::<Result<_, _>>()?,
-            u: axes.iter().map(|a| find(&format!("u{a}"))).collect::<Result<_, _>>()?,
-            c: find("c")?,
-            ln_h: find("ln_H")?,
-            margin: find("certificate_margin")?,
-        };
-        let blank = Frame {
-            tick: i64::MIN,
-            t: f64::NAN,
-            pos: vec![[f64::NAN; 3]; n_agents],
-            c: vec![f64::NAN; n_agents],
-            u_norm: vec![f64::NAN; n_agents],
-            ln_h: f64::NAN,
-            margin: f64::NAN,
-        };
-        let mut frames: Vec<Frame> = Vec::new();
-        let mut agent_rows = 0usize;
-        for (idx, line) in lines.enumerate() {
-            let line_no = idx + 2;
-            let line = line.map_err(io)?;
-            let line = line.trim_end();
-            if line.is_empty() {
-                continue;
+        let cols = Columns::of(&header, path)?;
+        let mut frames = Frames::new(n_agents);
+        for (idx, text) in lines.enumerate() {
+            let text = text.map_err(io)?;
+            let text = text.trim_end();
+            if !text.is_empty() {
+                read_line(
+                    &mut frames,
+                    Line { fields: text.split(',').collect(), cols: &cols, path, line_no: idx + 2 },
+                )?;
             }
-            let fields: Vec<&str> = line.split(',').collect();
-            if fields.len() != names.len() {
-                return Err(csv_err(line_no, format!("expected {} fields, found {}", names.len(), fields.len())));
-            }
-            let text = |col: usize| fields[col].trim();
-            let bad = |col: usize, what: &str| {
-                let msg = format!("column {} (`{}`): cannot parse {:?} as {what}", col + 1, names[col], text(col));
-                csv_err(line_no, msg)
-            };
-            let int = |col: usize| text(col).parse::<i64>().map_err(|_| bad(col, "an integer"));
-            let num = |col: usize| match text(col) {
-                "" => Ok(f64::NAN),
-                s => s.parse::<f64>().map_err(|_| bad(col, "a number")),
-            };
-            let tick = int(cols.tick)?;
-            let t = num(cols.t)?;
-            let agent = int(cols.agent)?;
-            if frames.last().is_none_or(|f| f.tick != tick) {
-                frames.push(Frame { tick, ..blank.clone() });
-            }
-            let Some(frame) = frames.last_mut() else {
-                continue;
-            };
-            if frame.t.is_nan() {
-                frame.t = t;
-            }
-            if agent == -1 {
-                frame.ln_h = num(cols.ln_h)?;
-                frame.margin = num(cols.margin)?;
-                continue;
-            }
-            let a = usize::try_from(agent).ok().filter(|a| *a < n_agents).ok_or_else(|| {
-                let msg = format!("agent id {agent} outside 0..{n_agents} (n_agents in meta)");
-                csv_err(line_no, msg)
-            })?;
-            let mut p = [0.0; 3];
-            for (d, &col) in cols.p.iter().enumerate() {
-                p[d] = num(col)?;
-            }
-            frame.pos[a] = p;
-            let mut u2 = 0.0;
-            for &col in &cols.u {
-                u2 += num(col)?.powi(2);
-            }
-            frame.u_norm[a] = u2.sqrt();
-            frame.c[a] = num(cols.c)?;
-            agent_rows += 1;
         }
-        frames.retain(|f| f.t.is_finite());
-        if agent_rows == 0 || frames.is_empty() {
-            return Err(PlotError::Empty { path: path.into() });
-        }
-        Ok(Recording { dim, frames })
+        frames.done(cols.dim, path)
     }
+}
+
+/// Adds one CSV line to the frames.
+fn read_line(frames: &mut Frames, line: Line<'_>) -> Result<(), PlotError> {
+    let cols = line.cols;
+    let fail = |message: String| PlotError::Csv { path: line.path.to_path_buf(), line: line.line_no, message };
+    if line.fields.len() != cols.names.len() {
+        return Err(fail(format!("expected {} fields, found {}", cols.names.len(), line.fields.len())));
+    }
+    let (tick, t, agent) = (line.int(cols.tick)?, line.num(cols.t)?, line.int(cols.agent)?);
+    if agent == -1 {
+        let (ln_h, margin) = (line.num(cols.ln_h)?, line.num(cols.margin)?);
+        let frame = frames.at(tick, t);
+        (frame.ln_h, frame.margin) = (ln_h, margin);
+        return Ok(());
+    }
+    let n = frames.n_agents;
+    let a = frames.agent(agent).ok_or_else(|| fail(format!("agent id {agent} outside 0..{n} (n_agents in meta)")))?;
+    let row = line.agent_row()?;
+    row.store(frames.at(tick, t), a);
+    frames.agent_rows += 1;
+    Ok(())
 }

@@ -608,6 +608,7 @@ impl<'a> Loop<'a> {
             let record = self.verifier.observe(&frame);
             if let Some(r) = recorder.as_mut() {
                 r.write_tick(&frame, record)?;
+                r.write_events(self.verifier.current())?;
             }
             self.publish_truth(&truth, &controls, &nominal, &entry_flags, k, t, TruthKind::Tick, last_in - published);
             progress.set(k, || format!("{} misses", self.ledger.deadline_misses()));

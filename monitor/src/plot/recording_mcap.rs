@@ -1,0 +1,99 @@
+//! Reading an MCAP recording (`--record FILE.mcap`): its `safeswarm`
+//! metadata record (the sidecar's JSON) and the `/agents` and `/certificate`
+//! messages, into the same frames as a CSV.
+
+use std::path::Path;
+
+use mcap::records::Record;
+use serde::Deserialize;
+
+use super::PlotError;
+use super::meta::Meta;
+use super::recording::{AgentRow, Frames, Recording};
+
+/// An `/agents` message (null numbers read as NaN).
+#[derive(Deserialize)]
+struct AgentMsg {
+    tick: i64,
+    t: f64,
+    agent: i64,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    u: Vec<f64>,
+    c: Option<f64>,
+    h0: Option<f64>,
+    #[serde(rename = "B")]
+    barrier: Option<f64>,
+    delta_norm: Option<f64>,
+    min_d: Option<f64>,
+}
+
+/// A `/certificate` message.
+#[derive(Deserialize)]
+struct TickMsg {
+    tick: i64,
+    t: f64,
+    #[serde(rename = "ln_H")]
+    ln_h: Option<f64>,
+    certificate_margin: Option<f64>,
+}
+
+fn vector(v: &[f64]) -> [f64; 3] {
+    std::array::from_fn(|d| v.get(d).copied().unwrap_or(f64::NAN))
+}
+
+fn nan(v: Option<f64>) -> f64 {
+    v.unwrap_or(f64::NAN)
+}
+
+/// Reads the MCAP at `path`: its metadata and its frames.
+pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
+    let bytes = std::fs::read(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
+    let fail = |message: String| PlotError::Meta { path: path.to_path_buf(), message };
+    let meta = meta_record(&bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))?;
+    let meta = meta.ok_or_else(|| fail("no `safeswarm` metadata record (written by `--record FILE.mcap`)".into()))?;
+    let meta = Meta::parse(&meta, path)?;
+    let mut frames = Frames::new(meta.n_agents);
+    let stream = mcap::MessageStream::new(&bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))?;
+    for message in stream {
+        let message = message.map_err(|e| fail(format!("reading a message: {e}")))?;
+        let bad =
+            |e: serde_json::Error| fail(format!("message {} on {}: {e}", message.sequence, message.channel.topic));
+        match message.channel.topic.as_str() {
+            "/agents" => {
+                let m: AgentMsg = serde_json::from_slice(&message.data).map_err(bad)?;
+                let n = meta.n_agents;
+                let a = frames.agent(m.agent).ok_or_else(|| fail(format!("agent id {} outside 0..{n}", m.agent)))?;
+                let u = vector(&m.u);
+                let row = AgentRow {
+                    p: vector(&m.p),
+                    q: vector(&m.q),
+                    u_norm: u[..meta.dim].iter().map(|x| x * x).sum::<f64>().sqrt(),
+                    figures: [nan(m.c), nan(m.h0), nan(m.barrier), nan(m.delta_norm), m.min_d.unwrap_or(f64::INFINITY)],
+                };
+                row.store(frames.at(m.tick, m.t), a);
+                frames.agent_rows += 1;
+            }
+            "/certificate" => {
+                let m: TickMsg = serde_json::from_slice(&message.data).map_err(bad)?;
+                let frame = frames.at(m.tick, m.t);
+                (frame.ln_h, frame.margin) = (nan(m.ln_h), nan(m.certificate_margin));
+            }
+            _ => {}
+        }
+    }
+    let rec = frames.done(meta.dim, path)?;
+    Ok((meta, rec))
+}
+
+/// The JSON of the `safeswarm` metadata record, if the file has one.
+fn meta_record(bytes: &[u8]) -> mcap::McapResult<Option<String>> {
+    for record in mcap::read::LinearReader::new(bytes)? {
+        if let Record::Metadata(m) = record?
+            && m.name == "safeswarm"
+        {
+            return Ok(m.metadata.get("meta").cloned());
+        }
+    }
+    Ok(None)
+}

@@ -1,0 +1,290 @@
+//! The MCAP recording: JSON messages (message encoding `json`, schemas in
+//! JSON Schema, declared in the file) on four channels:
+//!
+//! | topic | schema | one message |
+//! |---|---|---|
+//! | `/agents` | `safeswarm.Agent` | per agent per tick: p, q, u, û, c, h⁰, B, ‖δ‖, closest d |
+//! | `/certificate` | `safeswarm.Tick` | per tick: ln H (23), its margin, the minimum distances, the leader |
+//! | `/obstacles` | `safeswarm.Obstacles` | per tick, when the scenario has obstacles: every p and q |
+//! | `/events` | `safeswarm.Event` | per violation or fault of the summary |
+//!
+//! Each message's log time is its simulated time t = k dt [ns]; its publish
+//! time is the wall clock when it was written [ns since the Unix epoch]. The
+//! metadata record `safeswarm` holds, under key `meta`, the same JSON as a
+//! CSV's sidecar. No compression (the file stays readable by every reader).
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use mcap::records::{MessageHeader, Metadata};
+use safeswarm_control::Vec3;
+use safeswarm_interfaces::Scenario;
+use serde::Serialize;
+
+use crate::record::RecordError;
+use crate::record_meta::{Tracks, meta_json};
+use crate::summary::{Event, Summary};
+use crate::verify::{Frame, TickRecord};
+
+const NUMBER: &str = r#"{"type":["number","null"]}"#;
+const VECTOR: &str = r#"{"type":"array","items":{"type":"number"}}"#;
+
+/// A JSON Schema of an object whose fields are all numbers or vectors.
+fn schema(title: &str, numbers: &[&str], vectors: &[&str], extra: &str) -> String {
+    let mut props: Vec<String> = numbers.iter().map(|n| format!(r#""{n}":{NUMBER}"#)).collect();
+    props.extend(vectors.iter().map(|v| format!(r#""{v}":{VECTOR}"#)));
+    if !extra.is_empty() {
+        props.push(extra.to_owned());
+    }
+    format!(r#"{{"title":"{title}","type":"object","properties":{{{}}}}}"#, props.join(","))
+}
+
+/// One agent at one tick (`/agents`).
+#[derive(Serialize)]
+struct AgentMsg<'a> {
+    tick: u64,
+    t: f64,
+    agent: usize,
+    p: &'a [f64],
+    q: &'a [f64],
+    u: &'a [f64],
+    u_nominal: &'a [f64],
+    c: f64,
+    h0: f64,
+    #[serde(rename = "B")]
+    barrier: f64,
+    delta_norm: f64,
+    /// null when nothing is within R.
+    min_d: f64,
+}
+
+/// The figures of one tick (`/certificate`).
+#[derive(Serialize)]
+struct TickMsg {
+    tick: u64,
+    t: f64,
+    #[serde(rename = "ln_H")]
+    ln_h: Option<f64>,
+    certificate_margin: Option<f64>,
+    min_agent_distance: f64,
+    min_obstacle_distance: f64,
+    leader: Option<Vec<f64>>,
+}
+
+#[derive(Serialize)]
+struct ObstacleMsg {
+    p: Vec<f64>,
+    q: Vec<f64>,
+}
+
+/// The obstacles of one tick (`/obstacles`).
+#[derive(Serialize)]
+struct ObstaclesMsg {
+    tick: u64,
+    t: f64,
+    obstacles: Vec<ObstacleMsg>,
+}
+
+/// A summary event (`/events`).
+#[derive(Serialize)]
+struct EventMsg<'a> {
+    /// "violation" or "fault".
+    class: &'static str,
+    #[serde(flatten)]
+    event: &'a Event,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Channels {
+    agents: u16,
+    tick: u16,
+    obstacles: u16,
+    events: u16,
+}
+
+/// Writes the MCAP as the run goes.
+pub(crate) struct McapRecorder {
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    path: PathBuf,
+    dim: usize,
+    channels: Channels,
+    sequence: [u32; 4],
+    events_written: (usize, usize),
+    tracks: Tracks,
+    scenario: Scenario,
+    buf: Vec<u8>,
+}
+
+fn add_channels(w: &mut mcap::Writer<BufWriter<File>>) -> mcap::McapResult<Channels> {
+    let agent = schema(
+        "safeswarm.Agent",
+        &["tick", "t", "agent", "c", "h0", "B", "delta_norm", "min_d"],
+        &["p", "q", "u", "u_nominal"],
+        "",
+    );
+    let tick = schema(
+        "safeswarm.Tick",
+        &["tick", "t", "ln_H", "certificate_margin", "min_agent_distance", "min_obstacle_distance"],
+        &[],
+        r#""leader":{"type":["array","null"],"items":{"type":"number"}}"#,
+    );
+    let obstacle = format!(r#"{{"type":"object","properties":{{"p":{VECTOR},"q":{VECTOR}}}}}"#);
+    let obstacles = schema(
+        "safeswarm.Obstacles",
+        &["tick", "t"],
+        &[],
+        &format!(r#""obstacles":{{"type":"array","items":{obstacle}}}"#),
+    );
+    let event = schema(
+        "safeswarm.Event",
+        &["tick", "t"],
+        &["agents"],
+        r#""class":{"type":"string"},"kind":{"type":"string"},"detail":{"type":"string"}"#,
+    );
+    let none = BTreeMap::new();
+    let mut channel = |topic: &str, name: &str, s: &str| -> mcap::McapResult<u16> {
+        let id = w.add_schema(name, "jsonschema", s.as_bytes())?;
+        w.add_channel(id, topic, "json", &none)
+    };
+    Ok(Channels {
+        agents: channel("/agents", "safeswarm.Agent", &agent)?,
+        tick: channel("/certificate", "safeswarm.Tick", &tick)?,
+        obstacles: channel("/obstacles", "safeswarm.Obstacles", &obstacles)?,
+        events: channel("/events", "safeswarm.Event", &event)?,
+    })
+}
+
+fn wall_ns() -> u64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+/// Simulated time t [s] as MCAP nanoseconds (negative or non-finite: 0).
+fn sim_ns(t: f64) -> u64 {
+    if t.is_finite() && t > 0.0 { (t * 1e9).round() as u64 } else { 0 }
+}
+
+impl McapRecorder {
+    pub(crate) fn create(path: &Path, scenario: &Scenario) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Io { path: path.to_path_buf(), source })?;
+        let mcap_err = |source| RecordError::Mcap { path: path.to_path_buf(), source };
+        let mut writer = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library(concat!("safeswarm ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::with_capacity(1 << 20, file))
+            .map_err(mcap_err)?;
+        let channels = add_channels(&mut writer).map_err(mcap_err)?;
+        Ok(Self {
+            writer: Some(writer),
+            path: path.to_path_buf(),
+            dim: scenario.dim(),
+            channels,
+            sequence: [0; 4],
+            events_written: (0, 0),
+            tracks: Tracks::new(scenario),
+            scenario: scenario.clone(),
+            buf: Vec::with_capacity(512),
+        })
+    }
+
+    fn mcap_err(&self) -> impl FnOnce(mcap::McapError) -> RecordError + use<> {
+        let path = self.path.clone();
+        move |source| RecordError::Mcap { path, source }
+    }
+
+    fn vec(&self, v: &Vec3) -> Vec<f64> {
+        v.iter().take(self.dim).copied().collect()
+    }
+
+    /// Serializes `msg` and writes it on channel `slot` at simulated time `t`.
+    fn put<T: Serialize>(&mut self, slot: usize, t: f64, msg: &T) -> Result<(), RecordError> {
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, msg)
+            .map_err(|e| RecordError::Io { path: self.path.clone(), source: e.into() })?;
+        let ids = [self.channels.agents, self.channels.tick, self.channels.obstacles, self.channels.events];
+        let header = MessageHeader {
+            channel_id: ids[slot],
+            sequence: self.sequence[slot],
+            log_time: sim_ns(t),
+            publish_time: wall_ns(),
+        };
+        self.sequence[slot] = self.sequence[slot].wrapping_add(1);
+        let err = self.mcap_err();
+        match self.writer.as_mut() {
+            Some(w) => w.write_to_known_channel(&header, &self.buf).map_err(err),
+            None => Ok(()),
+        }
+    }
+
+    pub(crate) fn write_tick(&mut self, frame: &Frame<'_>, record: &TickRecord) -> Result<(), RecordError> {
+        let (tick, t) = (frame.tick, frame.t);
+        for (i, x) in frame.agents.iter().enumerate() {
+            let a = &record.agents[i];
+            let (p, q) = (self.vec(&x.p), self.vec(&x.q));
+            let (u, un) = (self.vec(&frame.controls[i]), self.vec(&frame.nominal[i]));
+            let msg = AgentMsg {
+                tick,
+                t,
+                agent: i,
+                p: &p,
+                q: &q,
+                u: &u,
+                u_nominal: &un,
+                c: a.c,
+                h0: a.h0,
+                barrier: a.barrier,
+                delta_norm: a.delta_norm,
+                min_d: a.min_d,
+            };
+            self.put(0, t, &msg)?;
+        }
+        let leader = frame.leader.map(|l| self.vec(&l.p));
+        let msg = TickMsg {
+            tick,
+            t,
+            ln_h: record.ln_h,
+            certificate_margin: record.margin,
+            min_agent_distance: record.min_agent_distance,
+            min_obstacle_distance: record.min_obstacle_distance,
+            leader,
+        };
+        self.put(1, t, &msg)?;
+        if !frame.obstacles.is_empty() {
+            let obstacles =
+                frame.obstacles.iter().map(|o| ObstacleMsg { p: self.vec(&o.p), q: self.vec(&o.q) }).collect();
+            self.put(2, t, &ObstaclesMsg { tick, t, obstacles })?;
+        }
+        self.tracks.sample(frame);
+        Ok(())
+    }
+
+    pub(crate) fn write_events(&mut self, summary: &Summary) -> Result<(), RecordError> {
+        let (v, f) = self.events_written;
+        for e in summary.violations.iter().skip(v) {
+            self.put(3, e.t, &EventMsg { class: "violation", event: e })?;
+        }
+        for e in summary.faults.iter().skip(f) {
+            self.put(3, e.t, &EventMsg { class: "fault", event: e })?;
+        }
+        self.events_written = (summary.violations.len().max(v), summary.faults.len().max(f));
+        Ok(())
+    }
+
+    pub(crate) fn finish(&mut self) -> Result<PathBuf, RecordError> {
+        let err = self.mcap_err();
+        let Some(mut w) = self.writer.take() else {
+            return Ok(self.path.clone());
+        };
+        let meta = meta_json(&self.scenario, &mut self.tracks)
+            .map_err(|e| RecordError::Io { path: self.path.clone(), source: e.into() })?;
+        let metadata = Metadata { name: "safeswarm".into(), metadata: BTreeMap::from([("meta".to_owned(), meta)]) };
+        w.write_metadata(&metadata).map_err(self.mcap_err())?;
+        w.finish().map_err(err)?;
+        let path = self.path.clone();
+        std::io::Write::flush(&mut w.into_inner()).map_err(|source| RecordError::Io { path, source })?;
+        Ok(self.path.clone())
+    }
+}
