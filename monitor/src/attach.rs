@@ -53,6 +53,12 @@ pub struct Snapshot<'a> {
     pub t: f64,
     /// This tick's figures.
     pub record: &'a TickRecord,
+    /// The agents' states x_i (the truth).
+    pub agents: &'a [AgentState],
+    /// The obstacles' states.
+    pub obstacles: &'a [AgentState],
+    /// The virtual leader's state, if any.
+    pub leader: Option<AgentState>,
     /// Per agent: flags and deadline misses of the truth entry.
     pub flags: &'a [u32],
     /// Per agent: deadline misses so far.
@@ -328,6 +334,9 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
                 tick: h.tick,
                 t: h.t,
                 record: &record,
+                agents: &agents,
+                obstacles: &obstacles,
+                leader,
                 flags: &fl,
                 misses: &misses,
                 active: &active,

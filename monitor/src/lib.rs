@@ -14,3 +14,4 @@ pub mod attach;
 pub mod headless;
 pub mod plot;
 pub mod tui;
+pub mod web;

@@ -20,10 +20,12 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use safeswarm_interfaces::RunName;
-use safeswarm_monitor::attach::{AttachError, AttachOptions, End, attach};
+use safeswarm_monitor::attach::{AttachError, AttachOptions, Display, End, attach};
 use safeswarm_monitor::headless::Headless;
 use safeswarm_monitor::plot::{PlotOptions, plot_recording};
 use safeswarm_monitor::tui::Tui;
+use safeswarm_monitor::web::{self, WebDisplay, WebError};
+use safeswarm_verify::Summary;
 
 #[derive(Parser)]
 #[command(
@@ -47,6 +49,10 @@ struct Cli {
     /// Write the summary JSON of the ticks seen here (default: stdout).
     #[arg(long)]
     summary: Option<PathBuf>,
+    /// Serve the live map in the browser on PORT or IP:PORT (loopback unless
+    /// another address is given; port 0 picks a free one), beside the terminal view.
+    #[arg(long, value_name = "ADDR")]
+    web: Option<String>,
     /// How long to wait for the run to start [s].
     #[arg(long, default_value_t = 60.0)]
     wait_s: f64,
@@ -54,6 +60,14 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Serve the map page over a recording (CSV or MCAP) with a time slider, until Ctrl-C.
+    View {
+        /// The recording (`--record FILE.csv` or `FILE.mcap`).
+        recording: PathBuf,
+        /// Where to serve it: PORT or IP:PORT (default 127.0.0.1:8765; port 0 picks a free one).
+        #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8765")]
+        web: String,
+    },
     /// PNG and SVG figures like the paper's 1–5 from a recording CSV (and its .meta.json).
     Plot {
         /// The recording (`world run --record FILE.csv`).
@@ -78,6 +92,9 @@ const MAX_WAIT_S: f64 = 86_400.0;
 #[must_use]
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(Command::View { recording, web }) = &cli.command {
+        return view(recording, web);
+    }
     if let Some(Command::Plot { csv, out, times, r_circles }) = cli.command {
         return match plot_recording(&csv, &out, &PlotOptions { snapshot_times: times, r_circles }) {
             Ok(files) => {
@@ -122,17 +139,31 @@ pub fn main() -> ExitCode {
         return ExitCode::from(1);
     }
     let o = AttachOptions { run, wait: Duration::from_secs_f64(cli.wait_s), record: cli.record };
+    let web = match cli.web.as_deref().map(web::parse_address).transpose() {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("monitor: error: {e}");
+            return ExitCode::from(e.exit_code());
+        }
+    };
     let live = !cli.headless && std::io::stdout().is_terminal() && std::io::stderr().is_terminal();
     let result = if live {
         match Tui::new() {
-            Ok(mut t) => attach(&o, &mut t),
+            Ok(t) => attach_with(&o, t, web),
             Err(e) => {
                 eprintln!("monitor: no live view ({e}); running headless");
-                attach(&o, &mut Headless::new())
+                attach_with(&o, Headless::new(), web)
             }
         }
     } else {
-        attach(&o, &mut Headless::new())
+        attach_with(&o, Headless::new(), web)
+    };
+    let result = match result {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("monitor: error: {e}");
+            return ExitCode::from(e.exit_code());
+        }
     };
     // Whatever happened: a world that is gone left its files to the last one out.
     let _ = safeswarm_interfaces::naming::leave(&o.run);
@@ -177,4 +208,47 @@ fn bad_input(e: &AttachError) -> bool {
         e,
         AttachError::Name(_) | AttachError::Root(_) | AttachError::Node(NodeError::Root(_) | NodeError::Foreign { .. })
     )
+}
+
+/// Attaches with `display`, and the live map on `web` when asked.
+fn attach_with<D: Display>(
+    o: &AttachOptions,
+    mut display: D,
+    web: Option<std::net::SocketAddr>,
+) -> Result<Result<(End, Summary), AttachError>, WebError> {
+    let Some(addr) = web else {
+        return Ok(attach(o, &mut display));
+    };
+    if let Some(w) = web::exposure_warning(addr) {
+        eprintln!("{w}");
+    }
+    let mut shown = WebDisplay::new(addr, display)?;
+    eprintln!("monitor: live map at http://{}/", shown.addr);
+    Ok(attach(o, &mut shown))
+}
+
+/// `monitor view RECORDING`: serves the replay page until a termination signal.
+fn view(recording: &std::path::Path, addr: &str) -> ExitCode {
+    let served = web::parse_address(addr).map_err(web::ReplayError::from).and_then(|a| {
+        if let Some(w) = web::exposure_warning(a) {
+            eprintln!("{w}");
+        }
+        web::serve_replay(recording, a)
+    });
+    let bound = match served {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("monitor: error: {e}");
+            return ExitCode::from(e.exit_code());
+        }
+    };
+    if let Err(e) = safeswarm_interfaces::signals::install() {
+        eprintln!("monitor: error: installing the signal handlers: {e}");
+        return ExitCode::from(1);
+    }
+    eprintln!("monitor: replay of {} at http://{bound}/ (Ctrl-C to stop)", recording.display());
+    while safeswarm_interfaces::signals::requested().is_none() {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    ExitCode::SUCCESS
 }

@@ -24,6 +24,8 @@ struct RawMeta {
     obstacles: Vec<RawObstacle>,
     #[serde(default)]
     constraint_discs: Vec<RawDisc>,
+    #[serde(default)]
+    targets: Vec<Option<Vec<f64>>>,
 }
 
 #[derive(Deserialize)]
@@ -73,6 +75,8 @@ pub(crate) struct Meta {
     pub obstacles: Vec<Obstacle>,
     /// Safe discs `(centre, radius)` in the x–y plane, deduplicated.
     pub discs: Vec<([f64; 2], f64)>,
+    /// Per agent: its target (x, y), if any (empty in older recordings).
+    pub targets: Vec<Option<[f64; 2]>>,
 }
 
 impl Meta {
@@ -136,6 +140,7 @@ impl Meta {
             edges: raw.edges,
             obstacles,
             discs,
+            targets: raw.targets.iter().map(|t| t.as_ref().filter(|t| t.len() >= 2).map(|t| [t[0], t[1]])).collect(),
         })
     }
 }
