@@ -81,3 +81,176 @@ fn an_mcap_recording_read_by_the_mcap_package_equals_the_csv_of_the_same_run() {
     assert_eq!(plots.status.code(), Some(0), "monitor plot reads MCAP: {}", String::from_utf8_lossy(&plots.stderr));
     assert!(dir.path("fig/trajectories.svg").exists());
 }
+
+#[path = "web/cdp.rs"]
+mod cdp;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Stdio};
+use std::sync::Mutex;
+use std::time::Duration;
+
+use common::{Killed, leftovers, run_name};
+
+/// One browser test at a time: each drives a real-time run, a monitor and
+/// Chromium, on a machine with few cores.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+/// The address a monitor prints (`… at http://IP:PORT/`), within 60 s; its
+/// other stderr lines are drained.
+fn served_url(child: &mut Child) -> String {
+    let stderr = child.stderr.take().expect("stderr piped");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if let Some(at) = line.find("http://") {
+                let _ =
+                    tx.send(line[at..].split_whitespace().next().unwrap_or_default().trim_end_matches('/').to_owned());
+            }
+        }
+    });
+    rx.recv_timeout(Duration::from_secs(60)).expect("the monitor says where it serves the map")
+}
+
+/// A monitor of `run` serving the live map on a free loopback port.
+fn web_monitor(run: &str) -> (Killed, String) {
+    let mut child = common::monitor()
+        .args(["--run-name", run, "--headless", "--web", "127.0.0.1:0", "--wait-s", "60"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("monitor starts");
+    let url = served_url(&mut child);
+    (Killed(child), url)
+}
+
+/// A real-time swap under `run` for `duration` s, recording to `csv`.
+fn realtime_swap(run: &str, duration: &str, csv: &std::path::Path, extra: &[&str]) -> Killed {
+    let child = world()
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .args(["--run-name", run, "--mode", "realtime", "--duration", duration, "--record"])
+        .arg(csv)
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("world starts");
+    Killed(child)
+}
+
+/// The browser, or why the test is skipped.
+fn browser(dir: &Scratch, url: &str) -> Option<cdp::Browser> {
+    match tools::chromium() {
+        Ok(c) => Some(cdp::Browser::open(&c, dir.path("chromium-profile"), url)),
+        Err(why) => {
+            tools::skip("the browser test", &why);
+            None
+        }
+    }
+}
+
+/// Positions (x, y) per agent at `tick` in a recording CSV.
+fn csv_positions(csv: &std::path::Path, tick: u64) -> Vec<[f64; 2]> {
+    let text = std::fs::read_to_string(csv).expect("the CSV");
+    let prefix = format!("{tick},");
+    text.lines()
+        .filter(|l| l.starts_with(&prefix))
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| f[2] != "-1")
+        .map(|f| [f[3].parse().expect("px"), f[4].parse().expect("py")])
+        .collect()
+}
+
+fn drawn_positions(state: &Value) -> Vec<[f64; 2]> {
+    let agents = state["agents"].as_array().expect("drawn agents");
+    agents.iter().map(|a| [a["x"].as_f64().expect("x"), a["y"].as_f64().expect("y")]).collect()
+}
+
+/// Where a test's screenshot goes to be looked at: `target/web-screenshots/`.
+fn save_screenshot(name: &str, png: &[u8]) {
+    assert!(png.starts_with(b"\x89PNG"), "a PNG screenshot");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/web-screenshots");
+    std::fs::create_dir_all(&dir).expect("screenshot folder");
+    std::fs::write(dir.join(name), png).expect("screenshot written");
+}
+
+const STATE: &str = "window.safeswarm ? window.safeswarm.state() : null";
+
+#[test]
+fn the_live_map_draws_every_agent_at_the_truths_position_with_the_verdict() {
+    let _serial = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let dir = Scratch::new("web-live");
+    let run = run_name("web-live");
+    let csv = dir.path("truth.csv");
+    let (monitor, url) = web_monitor(&run);
+    let mut world = realtime_swap(&run, "8", &csv, &[]);
+    let Some(mut b) = browser(&dir, &url) else { return };
+    let ready = |v: &Value| v["ready"] == true && v["agents"].as_array().is_some_and(|a| a.len() == 8);
+    let (state, ok) = b.wait_for(STATE, Duration::from_secs(60), ready);
+    assert!(ok, "the page draws the 8 agents of the swap within 60 s: {state}");
+    std::thread::sleep(Duration::from_millis(500));
+    let (state, _) = b.wait_for(STATE, Duration::from_secs(5), ready);
+    assert_eq!(state["mode"], "live");
+    assert_eq!(state["verdict"], "safe", "the verdict text of a safe run");
+    let png = b.screenshot();
+    save_screenshot("live-map.png", &png);
+    let tick = state["tick"].as_u64().expect("the drawn tick");
+    let status = world.0.wait().expect("the world ends");
+    assert_eq!(status.code(), Some(0), "the swap is safe");
+    assert_eq!(drawn_positions(&state), csv_positions(&csv, tick), "the markers sit at the truth of tick {tick}");
+    drop((b, monitor));
+    assert!(common::wait_for(Duration::from_secs(10), || leftovers(&run).is_empty()), "{:?}", leftovers(&run));
+}
+
+#[test]
+fn a_violation_turns_the_agent_red_and_the_verdict_violated_in_a_no_safety_run() {
+    let _serial = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let dir = Scratch::new("web-red");
+    let run = run_name("web-red");
+    let (monitor, url) = web_monitor(&run);
+    let world = realtime_swap(&run, "10", &dir.path("truth.csv"), &["--no-safety"]);
+    let Some(mut b) = browser(&dir, &url) else { return };
+    let red = |v: &Value| v["agents"].as_array().is_some_and(|a| a.iter().any(|x| x["red"] == true));
+    let (state, ok) = b.wait_for(STATE, Duration::from_secs(90), red);
+    assert!(ok, "an agent turns red within 90 s: {state}");
+    for a in state["agents"].as_array().expect("agents") {
+        let m = a["margin"].as_f64().unwrap_or(f64::NEG_INFINITY);
+        assert_eq!(a["red"] == true, m <= 0.0, "red exactly when the tightest margin is ≤ 0: {a}");
+    }
+    assert!(state["verdict"].as_str().is_some_and(|v| v.starts_with("violated")), "{state}");
+    save_screenshot("live-map-violation.png", &b.screenshot());
+    drop((b, world, monitor));
+    assert!(common::wait_for(Duration::from_secs(10), || leftovers(&run).is_empty()), "{:?}", leftovers(&run));
+}
+
+#[test]
+fn the_replay_page_shows_the_recording_at_the_slider_s_time() {
+    let _serial = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let dir = Scratch::new("web-replay");
+    let csv = dir.path("run.csv");
+    let out =
+        world().arg("run").arg(scenario("two-agents.toml")).arg("--in-process").arg("--record").arg(&csv).output();
+    assert_eq!(out.expect("world runs").status.code(), Some(0));
+    let mut child = common::monitor()
+        .arg("view")
+        .arg(&csv)
+        .args(["--web", "127.0.0.1:0"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("monitor view starts");
+    let url = served_url(&mut child);
+    let _view = Killed(child);
+    let Some(mut b) = browser(&dir, &url) else { return };
+    let (state, ok) = b.wait_for(STATE, Duration::from_secs(30), |v| v["ready"] == true);
+    assert!(ok, "the replay page draws within 30 s: {state}");
+    // 12 001 ticks: every 5th is a frame (at most 3000), the last included.
+    assert_eq!((state["mode"].as_str(), state["frames"].as_u64()), (Some("replay"), Some(2401)));
+    b.eval("window.safeswarm.seek(1200)");
+    let state = b.eval(STATE);
+    assert_eq!(state["tick"], 6000, "frame 1200 is tick 6000");
+    assert_eq!(drawn_positions(&state), csv_positions(&csv, 6000), "the markers at the recording's tick 6000");
+    assert_eq!(state["verdict"], "safe");
+    save_screenshot("replay.png", &b.screenshot());
+}
