@@ -42,7 +42,7 @@ pub fn is_mcap(path: &Path) -> bool {
 }
 
 enum Format {
-    Csv(CsvRecorder),
+    Csv(Box<CsvRecorder>),
     Mcap(Box<McapRecorder>),
 }
 
@@ -61,7 +61,7 @@ impl Recorder {
         let format = if is_mcap(path) {
             Format::Mcap(Box::new(McapRecorder::create(path, scenario)?))
         } else {
-            Format::Csv(CsvRecorder::create(path, scenario)?)
+            Format::Csv(Box::new(CsvRecorder::create(path, scenario)?))
         };
         Ok(Self { format })
     }
