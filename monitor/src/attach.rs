@@ -6,9 +6,11 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::{CallbackProgression, ipc};
+use iceoryx2::prelude::{CallbackProgression, Node, ipc};
 use safeswarm_control::{AgentState, Vec3};
-use safeswarm_interfaces::messages::{RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, RunInfo, TruthKind, flags};
+use safeswarm_interfaces::messages::{
+    RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, RunInfo, TruthEntry, TruthHeader, TruthKind, flags,
+};
 use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence};
 use safeswarm_interfaces::run_info::scenario_of;
 use safeswarm_interfaces::services::{self, Access};
@@ -102,6 +104,9 @@ pub enum AttachError {
     /// The monitor's node could not be created.
     #[error("creating the monitor's node: {0}")]
     Node(#[from] safeswarm_interfaces::naming::NodeError),
+    /// The monitor's node name is not one iceoryx2 accepts.
+    #[error("naming the monitor's node: {0}")]
+    NodeName(#[from] iceoryx2::prelude::SemanticStringError),
     /// No world appeared.
     #[error(
         "no world is running run {run:?} (waited {waited:.1} s); start one with `world run SCENARIO --run-name {run}`"
@@ -121,13 +126,37 @@ pub enum AttachError {
     /// The recording.
     #[error(transparent)]
     Record(#[from] safeswarm_verify::record::RecordError),
-    /// Another iceoryx2 failure.
-    #[error("monitor: {0}")]
-    Ipc(String),
+    /// Subscribing to the run's info or truth.
+    #[error("subscribing to the run's samples: {0}")]
+    Subscribe(#[from] iceoryx2::port::subscriber::SubscriberCreateError),
+    /// Receiving a sample.
+    #[error("receiving a sample: {0}")]
+    Receive(#[from] iceoryx2::port::ReceiveError),
+    /// Creating the truth listener.
+    #[error("creating the truth listener: {0}")]
+    Listener(#[from] iceoryx2::port::listener::ListenerCreateError),
+    /// Creating the WaitSet.
+    #[error("creating the WaitSet: {0}")]
+    WaitSet(#[from] iceoryx2::waitset::WaitSetCreateError),
+    /// Attaching the listener to the WaitSet.
+    #[error("attaching the truth listener to the WaitSet: {0}")]
+    Attach(#[from] iceoryx2::waitset::WaitSetAttachmentError),
+    /// Waiting on the WaitSet.
+    #[error("waiting for truth: {0}")]
+    Wait(#[from] iceoryx2::waitset::WaitSetRunError),
 }
 
-fn ipc<E: std::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> AttachError {
-    move |e| AttachError::Ipc(format!("{what}: {e:?}"))
+impl AttachError {
+    /// The exit code (README, "Exit codes"): 2 for a bad run name, an
+    /// unusable run directory or another user's files (bad input), else 1.
+    #[must_use]
+    pub fn exit_code(&self) -> u8 {
+        use safeswarm_interfaces::naming::NodeError;
+        match self {
+            Self::Name(_) | Self::Root(_) | Self::Node(NodeError::Root(_) | NodeError::Foreign { .. }) => 2,
+            _ => 1,
+        }
+    }
 }
 
 /// Attaches to the run and verifies until it ends, the world dies, or a
@@ -149,29 +178,33 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     result
 }
 
-/// [`attach`] without the final clean-up of the run's files.
-#[allow(clippy::too_many_lines)]
-fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
+/// The run's info, received within 2 s of its service's appearing.
+fn receive_info(node: &Node<ipc::Service>, run: &RunName) -> Result<Option<RunInfo>, AttachError> {
+    let Ok(service) = services::info(node, run, Access::Open) else {
+        return Ok(None);
+    };
+    let sub = service.subscriber_builder().create()?;
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_secs(2) {
+        if let Some(x) = sub.receive()? {
+            return Ok(Some(*x.payload()));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(None)
+}
+
+/// Waits for the run's info; `None` when the user or a signal stopped the wait.
+fn wait_for_info(
+    o: &AttachOptions,
+    node: &Node<ipc::Service>,
+    display: &mut dyn Display,
+    start: Instant,
+) -> Result<Option<RunInfo>, AttachError> {
     let mut said_waiting = false;
-    let start = Instant::now();
-    let config = o.run.config()?;
-    let name = MONITOR_NODE.try_into().map_err(ipc("naming the node"))?;
-    let node = create_node(&o.run, &config, &name)?;
-    let (info, info_sub) = loop {
-        if let Ok(s) = services::info(&node, &o.run, Access::Open) {
-            let sub = s.subscriber_builder().create().map_err(ipc("subscribing to info"))?;
-            let t = Instant::now();
-            let mut got: Option<RunInfo> = None;
-            while got.is_none() && t.elapsed() < Duration::from_secs(2) {
-                if let Some(x) = sub.receive().map_err(ipc("receiving info"))? {
-                    got = Some(*x.payload());
-                } else {
-                    std::thread::sleep(Duration::from_millis(5));
-                }
-            }
-            if let Some(i) = got {
-                break (i, sub);
-            }
+    loop {
+        if let Some(info) = receive_info(node, &o.run)? {
+            return Ok(Some(info));
         }
         if !said_waiting {
             display.waiting(o.run.as_str(), o.wait);
@@ -179,184 +212,257 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
         }
         // A live view in raw mode gets Ctrl-C as a key, not as a signal.
         if display.wants_stop() {
-            let s = Summary::empty("");
-            display.finish(End::Interrupted, &s);
-            return Ok((End::Interrupted, s));
+            return Ok(None);
         }
         if start.elapsed() > o.wait {
             return Err(AttachError::NoWorld { run: o.run.to_string(), waited: start.elapsed().as_secs_f64() });
         }
         std::thread::sleep(Duration::from_millis(20));
         if signals::requested().is_some() {
-            let s = Summary::empty("");
-            display.finish(End::Interrupted, &s);
-            return Ok((End::Interrupted, s));
+            return Ok(None);
         }
+    }
+}
+
+/// [`attach`] without the final clean-up of the run's files.
+fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
+    let start = Instant::now();
+    let config = o.run.config()?;
+    let node = create_node(&o.run, &config, &MONITOR_NODE.try_into()?)?;
+    let Some(info) = wait_for_info(o, &node, display, start)? else {
+        let s = Summary::empty("");
+        display.finish(End::Interrupted, &s);
+        return Ok((End::Interrupted, s));
     };
-    drop(info_sub);
     let scenario = scenario_of(&info)?;
-    let n = scenario.system.n_agents();
+    let mut tracker = Tracker::new(&scenario, info.hash, o)?;
+    let end = follow(&node, o, &config, &info, &mut tracker, display)?;
+    tracker.finish(end, start, display)
+}
+
+/// Follows the truth samples until the run ends, the world dies or a stop.
+fn follow(
+    node: &Node<ipc::Service>,
+    o: &AttachOptions,
+    config: &iceoryx2::config::Config,
+    info: &RunInfo,
+    tracker: &mut Tracker,
+    display: &mut dyn Display,
+) -> Result<End, AttachError> {
     // Listener first: a world waiting for this monitor starts on its
     // subscription, and its first wake-up must not be missed.
-    let event = services::event(&node, &o.run, services::TRUTH_EVENT, services::TRUTH_LISTENERS, Access::Open)?;
-    let listener = event.listener_builder().create().map_err(ipc("creating the truth listener"))?;
-    let waitset = signals::waitset().create::<ipc::Service>().map_err(ipc("creating the WaitSet"))?;
-    let _guard = waitset.attach_notification(&listener).map_err(ipc("attaching the listener"))?;
-    let truth = services::truth(&node, &o.run, Access::Open)?;
-    let subscriber = truth.subscriber_builder().create().map_err(ipc("subscribing to truth"))?;
-
-    let mut verifier = Verifier::new(&scenario);
-    let mut ledger = Ledger::new(n);
-    // The running summary shown: the verifier's, the ledger merged in
-    // (reused, so a tick costs no allocation once it has grown).
-    let mut live = Summary::empty(&scenario.name);
-    let mut recorder = o.record.as_ref().map(|p| Recorder::create(p, &scenario)).transpose()?;
-    let mut agents: Vec<AgentState> = Vec::with_capacity(n);
-    let mut obstacles: Vec<AgentState> = Vec::new();
-    let mut controls: Vec<Vec3> = Vec::with_capacity(n);
-    let mut nominal: Vec<Vec3> = Vec::with_capacity(n);
-    let mut fl: Vec<u32> = vec![0; n];
-    let mut misses: Vec<u32> = vec![0; n];
-    let mut active: Vec<u32> = vec![0; n];
-    let mut faulted = vec![false; n];
-    let mut last_tick: Option<u64> = None;
-    let mut lost = 0u64;
-    let mut rate = RateMeter::default();
-    let end = 'outer: loop {
-        waitset
-            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)
-            .map_err(ipc("waiting for truth"))?;
+    let event = services::event(node, &o.run, services::TRUTH_EVENT, services::TRUTH_LISTENERS, Access::Open)?;
+    let listener = event.listener_builder().create()?;
+    let waitset = signals::waitset().create::<ipc::Service>()?;
+    let _guard = waitset.attach_notification(&listener)?;
+    let truth = services::truth(node, &o.run, Access::Open)?;
+    let subscriber = truth.subscriber_builder().create()?;
+    loop {
+        waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)?;
         // A wait cut short by a stop/continue (`Interrupt` without a
         // received signal) is not a request to stop.
-        if signals::requested().is_some() {
-            break End::Interrupted;
+        if signals::requested().is_some() || display.wants_stop() {
+            return Ok(End::Interrupted);
         }
         let _ = listener.try_wait(|_| {});
-        if display.wants_stop() {
-            break End::Interrupted;
-        }
         let mut any = false;
-        while let Some(sample) = subscriber.receive().map_err(ipc("receiving truth"))? {
+        while let Some(sample) = subscriber.receive()? {
             any = true;
-            let h = *sample.user_header();
-            let entries = sample.payload();
-            if h.hash != info.hash || h.n_agents as usize != n || entries.len() != n + h.n_obstacles as usize {
-                ledger.rejected();
-                continue;
+            if let Some(end) = tracker.on_sample(sample.user_header(), sample.payload(), display)? {
+                return Ok(end);
             }
-            if TruthKind::from_wire(h.kind) == Some(TruthKind::End) {
-                break 'outer End::RunEnded;
-            }
-            if last_tick.is_some_and(|l| h.tick <= l) {
-                ledger.rejected();
-                continue;
-            }
-            if let Some(l) = last_tick {
-                lost += h.tick - l - 1;
-            }
-            last_tick = Some(h.tick);
-            agents.clear();
-            controls.clear();
-            nominal.clear();
-            obstacles.clear();
-            for (i, e) in entries.iter().enumerate() {
-                if i < n {
-                    agents.push(e.body.into());
-                    controls.push(e.u.into());
-                    nominal.push(e.u_nominal.into());
-                    fl[i] = e.flags;
-                    misses[i] = e.misses;
-                    active[i] = e.active;
-                    let f = e.flags & flags::FAULT != 0;
-                    if f && !faulted[i] {
-                        ledger.fault(Event {
-                            tick: h.tick,
-                            t: h.t,
-                            kind: if e.flags & flags::DEAD != 0 { EventKind::AgentDead } else { EventKind::AgentFault },
-                            agents: vec![i],
-                            detail: format!("the world applies agent {i}'s fault fallback"),
-                        });
-                    }
-                    faulted[i] = f;
-                } else {
-                    obstacles.push(e.body.into());
-                }
-            }
-            let leader = (h.has_leader != 0).then(|| h.leader.into());
-            // A runaway: the world flags it and stops; a control beyond the
-            // bound is one whatever the flags say (the same rule as the world's).
-            let runaway = (0..n).find_map(|i| {
-                let bound = scenario.runaway(&controls[i]);
-                (fl[i] & flags::RUNAWAY != 0 || bound.is_some()).then(|| {
-                    let detail = if !agents[i].is_finite() {
-                        RUNAWAY_STATE.to_owned()
-                    } else if !controls[i].iter().all(|x| x.is_finite()) {
-                        RUNAWAY_CONTROL_ERROR.to_owned()
-                    } else {
-                        bound.unwrap_or_default()
-                    };
-                    (i, detail)
-                })
-            });
-            if let Some((i, detail)) = runaway {
-                if verifier.current().runaway.is_none() {
-                    verifier.runaway(h.tick, i, detail);
-                }
-                continue;
-            }
-            if agents.iter().chain(&obstacles).any(|x| !x.is_finite()) {
-                ledger.rejected();
-                continue;
-            }
-            let frame = Frame {
-                tick: h.tick,
-                t: h.t,
-                agents: &agents,
-                obstacles: &obstacles,
-                leader,
-                controls: &controls,
-                nominal: &nominal,
-                outputs: None,
-            };
-            let record = verifier.observe(&frame).clone();
-            if let Some(r) = recorder.as_mut() {
-                r.write_tick(&frame, &record)?;
-            }
-            ledger.set_deadline_misses(&misses);
-            live.clone_from(verifier.current());
-            ledger.merge_into(&mut live);
-            if let Some(r) = recorder.as_mut() {
-                r.write_events(&live)?;
-            }
-            rate.tick();
-            display.tick(&Snapshot {
-                scenario: &scenario,
-                tick: h.tick,
-                t: h.t,
-                record: &record,
-                agents: &agents,
-                obstacles: &obstacles,
-                leader,
-                flags: &fl,
-                misses: &misses,
-                active: &active,
-                round_trip_us: safeswarm_interfaces::clock::Nanos(h.round_trip_ns).as_micros_f64(),
-                rate_hz: rate.hz(),
-                lost,
-                summary: &live,
-            });
         }
-        if !any && !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
-            break End::WorldGone;
+        if !any && !presence(config, WORLD_NODE).alive.contains(&info.world_pid) {
+            return Ok(End::WorldGone);
         }
-    };
-    if let Some(r) = recorder.as_mut() {
-        r.finish()?;
     }
-    let mut summary = ledger.merged(verifier.summary(start.elapsed().as_secs_f64()));
-    summary.lost_samples = lost;
-    display.finish(end, &summary);
-    Ok((end, summary))
+}
+
+/// What the monitor keeps from tick to tick: the verifier, the ledger, the
+/// recording and the last sample unpacked (buffers reused, so a tick costs
+/// no allocation once they have grown).
+struct Tracker {
+    scenario: Scenario,
+    hash: u64,
+    verifier: Verifier,
+    ledger: Ledger,
+    /// The running summary shown: the verifier's, the ledger merged in.
+    live: Summary,
+    recorder: Option<Recorder>,
+    agents: Vec<AgentState>,
+    obstacles: Vec<AgentState>,
+    controls: Vec<Vec3>,
+    nominal: Vec<Vec3>,
+    flags: Vec<u32>,
+    misses: Vec<u32>,
+    active: Vec<u32>,
+    faulted: Vec<bool>,
+    last_tick: Option<u64>,
+    lost: u64,
+    rate: RateMeter,
+}
+
+impl Tracker {
+    fn new(scenario: &Scenario, hash: u64, o: &AttachOptions) -> Result<Self, AttachError> {
+        let n = scenario.system.n_agents();
+        Ok(Self {
+            scenario: scenario.clone(),
+            hash,
+            verifier: Verifier::new(scenario),
+            ledger: Ledger::new(n),
+            live: Summary::empty(&scenario.name),
+            recorder: o.record.as_ref().map(|p| Recorder::create(p, scenario)).transpose()?,
+            agents: Vec::with_capacity(n),
+            obstacles: Vec::new(),
+            controls: Vec::with_capacity(n),
+            nominal: Vec::with_capacity(n),
+            flags: vec![0; n],
+            misses: vec![0; n],
+            active: vec![0; n],
+            faulted: vec![false; n],
+            last_tick: None,
+            lost: 0,
+            rate: RateMeter::default(),
+        })
+    }
+
+    /// Checks one sample; `Some` when it ends the run.
+    fn on_sample(
+        &mut self,
+        h: &TruthHeader,
+        entries: &[TruthEntry],
+        display: &mut dyn Display,
+    ) -> Result<Option<End>, AttachError> {
+        let n = self.flags.len();
+        if h.hash != self.hash || h.n_agents as usize != n || entries.len() != n + h.n_obstacles as usize {
+            self.ledger.rejected();
+            return Ok(None);
+        }
+        if TruthKind::from_wire(h.kind) == Some(TruthKind::End) {
+            return Ok(Some(End::RunEnded));
+        }
+        if self.last_tick.is_some_and(|l| h.tick <= l) {
+            self.ledger.rejected();
+            return Ok(None);
+        }
+        if let Some(l) = self.last_tick {
+            self.lost += h.tick - l - 1;
+        }
+        self.last_tick = Some(h.tick);
+        self.unpack(h, entries);
+        if let Some((i, detail)) = self.runaway() {
+            if self.verifier.current().runaway.is_none() {
+                self.verifier.runaway(h.tick, i, detail);
+            }
+            return Ok(None);
+        }
+        if self.agents.iter().chain(&self.obstacles).any(|x| !x.is_finite()) {
+            self.ledger.rejected();
+            return Ok(None);
+        }
+        self.verify(h, display)?;
+        Ok(None)
+    }
+
+    /// Unpacks a sample's entries; a newly faulted agent goes in the ledger.
+    fn unpack(&mut self, h: &TruthHeader, entries: &[TruthEntry]) {
+        let n = self.flags.len();
+        self.agents.clear();
+        self.controls.clear();
+        self.nominal.clear();
+        self.obstacles.clear();
+        for (i, e) in entries.iter().enumerate() {
+            if i >= n {
+                self.obstacles.push(e.body.into());
+                continue;
+            }
+            self.agents.push(e.body.into());
+            self.controls.push(e.u.into());
+            self.nominal.push(e.u_nominal.into());
+            (self.flags[i], self.misses[i], self.active[i]) = (e.flags, e.misses, e.active);
+            let f = e.flags & flags::FAULT != 0;
+            if f && !self.faulted[i] {
+                self.ledger.fault(Event {
+                    tick: h.tick,
+                    t: h.t,
+                    kind: if e.flags & flags::DEAD != 0 { EventKind::AgentDead } else { EventKind::AgentFault },
+                    agents: vec![i],
+                    detail: format!("the world applies agent {i}'s fault fallback"),
+                });
+            }
+            self.faulted[i] = f;
+        }
+    }
+
+    /// A runaway: the world flags it and stops; a control beyond the bound
+    /// is one whatever the flags say (the same rule as the world's).
+    fn runaway(&self) -> Option<(usize, String)> {
+        (0..self.flags.len()).find_map(|i| {
+            let bound = self.scenario.runaway(&self.controls[i]);
+            (self.flags[i] & flags::RUNAWAY != 0 || bound.is_some()).then(|| {
+                let detail = if !self.agents[i].is_finite() {
+                    RUNAWAY_STATE.to_owned()
+                } else if !self.controls[i].iter().all(|x| x.is_finite()) {
+                    RUNAWAY_CONTROL_ERROR.to_owned()
+                } else {
+                    bound.unwrap_or_default()
+                };
+                (i, detail)
+            })
+        })
+    }
+
+    /// Verifies, records and shows the unpacked sample.
+    fn verify(&mut self, h: &TruthHeader, display: &mut dyn Display) -> Result<(), AttachError> {
+        let frame = Frame {
+            tick: h.tick,
+            t: h.t,
+            agents: &self.agents,
+            obstacles: &self.obstacles,
+            leader: (h.has_leader != 0).then(|| h.leader.into()),
+            controls: &self.controls,
+            nominal: &self.nominal,
+            outputs: None,
+        };
+        let record = self.verifier.observe(&frame).clone();
+        self.ledger.set_deadline_misses(&self.misses);
+        self.live.clone_from(self.verifier.current());
+        self.ledger.merge_into(&mut self.live);
+        if let Some(r) = self.recorder.as_mut() {
+            r.write_tick(&frame, &record)?;
+            r.write_events(&self.live)?;
+        }
+        self.rate.tick();
+        display.tick(&Snapshot {
+            scenario: &self.scenario,
+            tick: h.tick,
+            t: h.t,
+            record: &record,
+            agents: &self.agents,
+            obstacles: &self.obstacles,
+            leader: frame.leader,
+            flags: &self.flags,
+            misses: &self.misses,
+            active: &self.active,
+            round_trip_us: safeswarm_interfaces::clock::Nanos(h.round_trip_ns).as_micros_f64(),
+            rate_hz: self.rate.hz(),
+            lost: self.lost,
+            summary: &self.live,
+        });
+        Ok(())
+    }
+
+    /// The summary of the ticks seen; the recording finished with its events.
+    fn finish(mut self, end: End, start: Instant, display: &mut dyn Display) -> Result<(End, Summary), AttachError> {
+        let mut summary = self.ledger.merged(self.verifier.summary(start.elapsed().as_secs_f64()));
+        summary.lost_samples = self.lost;
+        if let Some(r) = self.recorder.as_mut() {
+            r.write_events(&summary)?;
+            r.finish()?;
+        }
+        display.finish(end, &summary);
+        Ok((end, summary))
+    }
 }
 
 /// Samples per second over the last second.

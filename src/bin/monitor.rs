@@ -196,18 +196,9 @@ pub fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("monitor: error: {e}");
-            ExitCode::from(if bad_input(&e) { 2 } else { 1 })
+            ExitCode::from(e.exit_code())
         }
     }
-}
-
-/// A bad run name, an unusable run directory or another user's files: exit 2.
-fn bad_input(e: &AttachError) -> bool {
-    use safeswarm_interfaces::naming::NodeError;
-    matches!(
-        e,
-        AttachError::Name(_) | AttachError::Root(_) | AttachError::Node(NodeError::Root(_) | NodeError::Foreign { .. })
-    )
 }
 
 /// Attaches with `display`, and the live map on `web` when asked.
