@@ -46,10 +46,7 @@ fn an_mcap_recording_read_by_the_mcap_package_equals_the_csv_of_the_same_run() {
         let out = w.arg("--summary").arg(dir.path("s.json")).output().expect("world runs");
         assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     }
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/web/read_mcap.py");
-    let out = std::process::Command::new(py).arg(script).arg(&mcap).args(["4321", "1"]).output().expect("python");
-    assert!(out.status.success(), "the mcap package reads the file: {}", String::from_utf8_lossy(&out.stderr));
-    let got: Value = serde_json::from_slice(&out.stdout).expect("the reader's JSON");
+    let got = read_mcap(&py, &mcap, 4321, 1);
     let (agent_rows, tick_rows, row) = csv_figures(&csv, 4321, 1);
     assert_eq!(got["counts"]["/agents"], agent_rows, "one /agents message per CSV agent row: {got}");
     assert_eq!(got["counts"]["/certificate"], tick_rows, "one /certificate message per CSV tick row");
@@ -82,6 +79,35 @@ fn an_mcap_recording_read_by_the_mcap_package_equals_the_csv_of_the_same_run() {
     assert!(dir.path("fig/trajectories.svg").exists());
 }
 
+/// Runs `tests/web/read_mcap.py` on `mcap`, sampling agent `agent` at `tick`.
+fn read_mcap(py: &std::path::Path, mcap: &std::path::Path, tick: u64, agent: usize) -> Value {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/web/read_mcap.py");
+    let mut cmd = std::process::Command::new(py);
+    let out = cmd.arg(script).arg(mcap).arg(tick.to_string()).arg(agent.to_string()).output().expect("python runs");
+    assert!(out.status.success(), "the mcap package reads the file: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("the reader's JSON")
+}
+
+#[test]
+fn a_violation_is_an_event_of_the_mcap_recording() {
+    let py = match tools::python_with_mcap() {
+        Ok(p) => p,
+        Err(why) => return tools::skip("the MCAP events read-back", &why),
+    };
+    let dir = Scratch::new("web-mcap-events");
+    let (mcap, summary) = (dir.path("unsafe.mcap"), dir.path("s.json"));
+    let mut w = world();
+    w.arg("run").arg(scenario("two-agents.toml")).args(["--in-process", "--no-safety", "--record"]).arg(&mcap);
+    let out = w.arg("--summary").arg(&summary).output().expect("world runs");
+    assert_eq!(out.status.code(), Some(3), "without the safety controller the agents collide");
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary")).expect("JSON");
+    let violations = s["violations"].as_array().expect("violations").len();
+    assert!(violations > 0);
+    let got = read_mcap(&py, &mcap, 0, 0);
+    assert_eq!(got["counts"]["/events"], violations, "one /events message per violation of the summary: {got}");
+    assert_eq!(got["channels"]["/events"]["schema"], "safeswarm.Event");
+}
+
 #[path = "web/cdp.rs"]
 mod cdp;
 
@@ -112,10 +138,12 @@ fn served_url(child: &mut Child) -> String {
     rx.recv_timeout(Duration::from_secs(60)).expect("the monitor says where it serves the map")
 }
 
-/// A monitor of `run` serving the live map on a free loopback port.
-fn web_monitor(run: &str) -> (Killed, String) {
+/// A monitor of `run` serving the live map on a free loopback port (and
+/// recording to `record`).
+fn web_monitor(run: &str, record: &std::path::Path) -> (Killed, String) {
     let mut child = common::monitor()
-        .args(["--run-name", run, "--headless", "--web", "127.0.0.1:0", "--wait-s", "60"])
+        .args(["--run-name", run, "--headless", "--web", "127.0.0.1:0", "--wait-s", "60", "--record"])
+        .arg(record)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -183,7 +211,8 @@ fn the_live_map_draws_every_agent_at_the_truths_position_with_the_verdict() {
     let dir = Scratch::new("web-live");
     let run = run_name("web-live");
     let csv = dir.path("truth.csv");
-    let (monitor, url) = web_monitor(&run);
+    let monitor_mcap = dir.path("monitor.mcap");
+    let (mut monitor, url) = web_monitor(&run, &monitor_mcap);
     let mut world = realtime_swap(&run, "8", &csv, &[]);
     let Some(mut b) = browser(&dir, &url) else { return };
     let ready = |v: &Value| v["ready"] == true && v["agents"].as_array().is_some_and(|a| a.len() == 8);
@@ -198,8 +227,21 @@ fn the_live_map_draws_every_agent_at_the_truths_position_with_the_verdict() {
     let tick = state["tick"].as_u64().expect("the drawn tick");
     let status = world.0.wait().expect("the world ends");
     assert_eq!(status.code(), Some(0), "the swap is safe");
-    assert_eq!(drawn_positions(&state), csv_positions(&csv, tick), "the markers sit at the truth of tick {tick}");
-    drop((b, monitor));
+    let truth = csv_positions(&csv, tick);
+    assert_eq!(drawn_positions(&state), truth, "the markers sit at the truth of tick {tick}");
+    drop(b);
+    let ended = common::wait_for(Duration::from_secs(30), || monitor.0.try_wait().is_ok_and(|s| s.is_some()));
+    assert!(ended, "the monitor ends with the run");
+    match tools::python_with_mcap() {
+        Ok(py) => {
+            let got = read_mcap(&py, &monitor_mcap, tick, 3);
+            let p = &got["sample"]["p"];
+            assert_eq!([p[0].as_f64(), p[1].as_f64()], [Some(truth[3][0]), Some(truth[3][1])], "{got}");
+            assert_eq!(got["counts"]["/agents"].as_u64(), got["counts"]["/certificate"].as_u64().map(|n| 8 * n));
+        }
+        Err(why) => tools::skip("the monitor's MCAP read-back", &why),
+    }
+    drop(monitor);
     assert!(common::wait_for(Duration::from_secs(10), || leftovers(&run).is_empty()), "{:?}", leftovers(&run));
 }
 
@@ -208,7 +250,7 @@ fn a_violation_turns_the_agent_red_and_the_verdict_violated_in_a_no_safety_run()
     let _serial = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     let dir = Scratch::new("web-red");
     let run = run_name("web-red");
-    let (monitor, url) = web_monitor(&run);
+    let (monitor, url) = web_monitor(&run, &dir.path("monitor.csv"));
     let world = realtime_swap(&run, "10", &dir.path("truth.csv"), &["--no-safety"]);
     let Some(mut b) = browser(&dir, &url) else { return };
     let red = |v: &Value| v["agents"].as_array().is_some_and(|a| a.iter().any(|x| x["red"] == true));
