@@ -96,22 +96,7 @@ pub fn main() -> ExitCode {
         return view(recording, web);
     }
     if let Some(Command::Plot { csv, out, times, r_circles }) = cli.command {
-        return match plot_recording(&csv, &out, &PlotOptions { snapshot_times: times, r_circles }) {
-            Ok(files) => {
-                let list: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-                match safeswarm_interfaces::stdout::print(&list.join("\n"), "the list of figures") {
-                    Ok(()) => ExitCode::SUCCESS,
-                    Err(e) => {
-                        eprintln!("monitor: {e}");
-                        ExitCode::from(1)
-                    }
-                }
-            }
-            Err(e) => {
-                eprintln!("monitor: error: {e}");
-                ExitCode::from(2)
-            }
-        };
+        return plot(&csv, &out, times, r_circles);
     }
     let run = match RunName::new(&cli.run_name) {
         Ok(r) => r,
@@ -168,36 +153,59 @@ pub fn main() -> ExitCode {
     // Whatever happened: a world that is gone left its files to the last one out.
     let _ = safeswarm_interfaces::naming::leave(&o.run);
     match result {
-        Ok((end, summary)) => {
-            let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
-            match &cli.summary {
-                Some(p) => {
-                    let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
-                    if let Err(e) = dir.map_or(Ok(()), std::fs::create_dir_all).and_then(|()| std::fs::write(p, &json))
-                    {
-                        eprintln!("monitor: error: writing the summary {}: {e}", p.display());
-                        return ExitCode::from(1);
-                    }
-                }
-                None => {
-                    if let Err(e) = safeswarm_interfaces::stdout::print(&json, "the summary") {
-                        eprintln!("monitor: {e}");
-                        return ExitCode::from(1);
-                    }
-                }
-            }
-            if summary.verdict == "violated" {
-                ExitCode::from(3)
-            } else if end == End::WorldGone {
-                ExitCode::from(1)
-            } else {
-                ExitCode::SUCCESS
-            }
-        }
+        Ok((end, summary)) => report(end, &summary, cli.summary.as_deref()),
         Err(e) => {
             eprintln!("monitor: error: {e}");
             ExitCode::from(e.exit_code())
         }
+    }
+}
+
+/// `monitor plot`: the figures of a recording, their list on stdout.
+fn plot(csv: &std::path::Path, out: &std::path::Path, times: Option<Vec<f64>>, r_circles: bool) -> ExitCode {
+    match plot_recording(csv, out, &PlotOptions { snapshot_times: times, r_circles }) {
+        Ok(files) => {
+            let list: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+            match safeswarm_interfaces::stdout::print(&list.join("\n"), "the list of figures") {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("monitor: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+        Err(e) => {
+            eprintln!("monitor: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Writes the summary (to `path`, else stdout) and returns the exit code of
+/// the attachment: 3 violated, 1 the world died, else 0.
+fn report(end: End, summary: &Summary, path: Option<&std::path::Path>) -> ExitCode {
+    let json = serde_json::to_string_pretty(summary).unwrap_or_default();
+    match path {
+        Some(p) => {
+            let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+            if let Err(e) = dir.map_or(Ok(()), std::fs::create_dir_all).and_then(|()| std::fs::write(p, &json)) {
+                eprintln!("monitor: error: writing the summary {}: {e}", p.display());
+                return ExitCode::from(1);
+            }
+        }
+        None => {
+            if let Err(e) = safeswarm_interfaces::stdout::print(&json, "the summary") {
+                eprintln!("monitor: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    }
+    if summary.verdict == "violated" {
+        ExitCode::from(3)
+    } else if end == End::WorldGone {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
     }
 }
 

@@ -103,16 +103,22 @@ fn header<DB: style::Backend>(area: &Area<DB>, title: &str, m: &Meta, r_circles:
 }
 
 /// Draws the trajectory figure.
+/// The panels' grid for `n` snapshots: rows, columns, the figure's size
+/// [px] and the data's box.
+fn layout(input: &Input, n: usize) -> (usize, usize, (u32, u32), Bbox) {
+    let cols = (n as f64).sqrt().ceil().max(1.0) as usize;
+    let rows = n.div_ceil(cols);
+    let bbox = data_box(input);
+    let aspect = ((bbox.1.1 - bbox.1.0) / (bbox.0.1 - bbox.0.0)).clamp(0.5, 1.3);
+    let panel_h = (f64::from(PANEL_W - 100) * aspect) as u32 + 110;
+    (rows, cols, (PANEL_W * cols as u32, HEADER_H + panel_h * rows as u32), bbox)
+}
+
 pub(crate) fn draw<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
     let (m, frames) = (input.meta, &input.rec.frames);
     let t = input.rec.times();
     let snaps = snapshots(input, &t);
-    let cols = (snaps.len() as f64).sqrt().ceil().max(1.0) as usize;
-    let rows = snaps.len().div_ceil(cols);
-    let bbox = data_box(input);
-    let aspect = ((bbox.1.1 - bbox.1.0) / (bbox.0.1 - bbox.0.0)).clamp(0.5, 1.3);
-    let panel_h = (f64::from(PANEL_W - 100) * aspect) as u32 + 110;
-    let size = (PANEL_W * cols as u32, HEADER_H + panel_h * rows as u32);
+    let (rows, cols, size, bbox) = layout(input, snaps.len());
     let root = canvas.open(size).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(HEADER_H);

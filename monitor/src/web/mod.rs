@@ -132,3 +132,6 @@ impl<D: Display> Display for WebDisplay<D> {
         self.inner.finish(end, summary);
     }
 }
+
+#[cfg(test)]
+mod tests;
