@@ -294,5 +294,15 @@ fn the_replay_page_shows_the_recording_at_the_slider_s_time() {
     assert_eq!(state["tick"], 6000, "frame 1200 is tick 6000");
     assert_eq!(drawn_positions(&state), csv_positions(&csv, 6000), "the markers at the recording's tick 6000");
     assert_eq!(state["verdict"], "safe");
+    // A click on agent 1's marker shows its row.
+    let one = &state["agents"][1];
+    b.click(one["px"].as_f64().expect("px"), one["py"].as_f64().expect("py"));
+    let (row, shown) = b.wait_for("document.getElementById('agent').innerText", Duration::from_secs(10), |v| {
+        v.as_str().is_some_and(|t| t.contains("c_i"))
+    });
+    assert!(shown, "the clicked agent's row is shown: {row}");
+    let row = row.as_str().unwrap_or_default();
+    assert!(row.starts_with("agent\t1") && row.contains("B_i") && row.contains("‖δ_i‖"), "{row:?}");
+    assert_eq!(b.eval(STATE)["selected"], 1);
     save_screenshot("replay.png", &b.screenshot());
 }

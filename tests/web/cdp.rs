@@ -112,6 +112,15 @@ impl Browser {
         }
     }
 
+    /// A left click at (x, y) CSS pixels of the viewport.
+    pub fn click(&mut self, x: f64, y: f64) {
+        let session = self.session.clone();
+        for kind in ["mousePressed", "mouseReleased"] {
+            let e = json!({ "type": kind, "x": x, "y": y, "button": "left", "clickCount": 1 });
+            self.call(Some(&session), "Input.dispatchMouseEvent", e);
+        }
+    }
+
     /// A PNG of the page.
     pub fn screenshot(&mut self) -> Vec<u8> {
         let session = self.session.clone();
