@@ -195,10 +195,11 @@ fn drawn_positions(state: &Value) -> Vec<[f64; 2]> {
     agents.iter().map(|a| [a["x"].as_f64().expect("x"), a["y"].as_f64().expect("y")]).collect()
 }
 
-/// Where a test's screenshot goes to be looked at: `target/web-screenshots/`.
+/// Where a test's screenshot goes to be looked at: `web-screenshots/` in
+/// cargo's scratch folder for tests (`target/tmp/`).
 fn save_screenshot(name: &str, png: &[u8]) {
     assert!(png.starts_with(b"\x89PNG"), "a PNG screenshot");
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/web-screenshots");
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-screenshots");
     std::fs::create_dir_all(&dir).expect("screenshot folder");
     std::fs::write(dir.join(name), png).expect("screenshot written");
 }
