@@ -24,6 +24,8 @@ struct RawMeta {
     obstacles: Vec<RawObstacle>,
     #[serde(default)]
     constraint_discs: Vec<RawDisc>,
+    #[serde(default)]
+    targets: Vec<Option<Vec<f64>>>,
 }
 
 #[derive(Deserialize)]
@@ -73,6 +75,8 @@ pub(crate) struct Meta {
     pub obstacles: Vec<Obstacle>,
     /// Safe discs `(centre, radius)` in the x–y plane, deduplicated.
     pub discs: Vec<([f64; 2], f64)>,
+    /// Per agent: its target (x, y), if any (empty in older recordings).
+    pub targets: Vec<Option<[f64; 2]>>,
 }
 
 impl Meta {
@@ -80,8 +84,13 @@ impl Meta {
     pub fn load(path: &Path) -> Result<Self, PlotError> {
         let text = safeswarm_interfaces::input_file::read_text(path)
             .map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
+        Self::parse(&text, path)
+    }
+
+    /// Validates the metadata JSON `text` read from `path`.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, PlotError> {
         let fail = |message: String| PlotError::Meta { path: path.to_path_buf(), message };
-        let raw: RawMeta = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
+        let raw: RawMeta = serde_json::from_str(text).map_err(|e| fail(e.to_string()))?;
         if raw.dim != 2 && raw.dim != 3 {
             return Err(fail(format!("dim must be 2 or 3, got {}", raw.dim)));
         }
@@ -131,6 +140,7 @@ impl Meta {
             edges: raw.edges,
             obstacles,
             discs,
+            targets: raw.targets.iter().map(|t| t.as_ref().filter(|t| t.len() >= 2).map(|t| [t[0], t[1]])).collect(),
         })
     }
 }
