@@ -6,6 +6,7 @@
 
 pub mod auth;
 pub mod clock;
+pub mod exit;
 pub mod messages;
 pub mod naming;
 pub mod output_file;

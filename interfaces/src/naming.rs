@@ -181,8 +181,8 @@ pub enum NodeError {
     #[error(transparent)]
     Root(#[from] RootError),
     /// iceoryx2 failed on every attempt.
-    #[error("iceoryx2: {0}")]
-    Ipc(String),
+    #[error("iceoryx2 could not create the node: {0}")]
+    Ipc(#[from] iceoryx2::node::NodeCreationFailure),
     /// A file of the run's namespace belongs to someone else.
     #[error(
         "{path} belongs to uid {owner}, not to you (uid {me}): another user holds this run's shared-memory names; pick another run name"
@@ -230,7 +230,7 @@ pub fn create_node(
             .create::<iceoryx2::prelude::ipc::Service>()
         {
             Ok(node) => break node,
-            Err(e) if attempt >= NODE_CREATE_ATTEMPTS => return Err(NodeError::Ipc(format!("{e:?}"))),
+            Err(e) if attempt >= NODE_CREATE_ATTEMPTS => return Err(NodeError::Ipc(e)),
             Err(_) => {
                 attempt += 1;
                 std::thread::sleep(std::time::Duration::from_millis(5));

@@ -18,9 +18,15 @@
 //! several notifiers on one listener (iceoryx2 0.10 can lose one then).
 
 use iceoryx2::node::Node;
+use iceoryx2::port::listener::ListenerCreateError;
+use iceoryx2::port::notifier::NotifierCreateError;
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::prelude::ipc;
+use iceoryx2::service::builder::event::{EventCreateError, EventOpenError};
+use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeCreateError, PublishSubscribeOpenError};
 use iceoryx2::service::port_factory::{event, publish_subscribe};
-use iceoryx2::service::service_name::ServiceName;
+use iceoryx2::service::service_name::{ServiceName, ServiceNameError};
 
 use crate::capacity::{MAX_AGENTS, MAX_OBSTACLES};
 use crate::messages::{Command, RunInfo, Sensing, TruthEntry, TruthHeader};
@@ -47,16 +53,63 @@ pub type TruthService = publish_subscribe::PortFactory<ipc::Service, [TruthEntry
 /// An event service of the run.
 pub type Event = event::PortFactory<ipc::Service>;
 
-/// A service could not be created or opened.
+/// A service or port could not be created or opened.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("iceoryx2 service {service}: {detail}")]
+#[error("iceoryx2 service {service}: {failure}")]
 pub struct ServiceError {
     /// The service name.
     pub service: String,
-    /// What failed.
-    pub detail: String,
-    /// It exists already (creating).
-    pub exists: bool,
+    /// What iceoryx2 said.
+    #[source]
+    pub failure: ServiceFailure,
+}
+
+/// iceoryx2's reason, per operation.
+#[derive(Debug, Clone, Copy, thiserror::Error)]
+pub enum ServiceFailure {
+    /// The name is not a valid service name.
+    #[error("not a valid service name: {0}")]
+    Name(#[from] ServiceNameError),
+    /// Creating a pub-sub service.
+    #[error("creating it: {0}")]
+    CreatePubSub(#[from] PublishSubscribeCreateError),
+    /// Opening a pub-sub service.
+    #[error("opening it: {0}")]
+    OpenPubSub(#[from] PublishSubscribeOpenError),
+    /// Creating an event service.
+    #[error("creating it: {0}")]
+    CreateEvent(#[from] EventCreateError),
+    /// Opening an event service.
+    #[error("opening it: {0}")]
+    OpenEvent(#[from] EventOpenError),
+    /// Creating a publisher.
+    #[error("creating a publisher: {0}")]
+    Publisher(#[from] PublisherCreateError),
+    /// Creating a subscriber.
+    #[error("creating a subscriber: {0}")]
+    Subscriber(#[from] SubscriberCreateError),
+    /// Creating a notifier.
+    #[error("creating a notifier: {0}")]
+    Notifier(#[from] NotifierCreateError),
+    /// Creating a listener.
+    #[error("creating a listener: {0}")]
+    Listener(#[from] ListenerCreateError),
+}
+
+impl ServiceError {
+    /// The error of service `service` of `run`.
+    pub fn of(run: &RunName, service: &str) -> impl FnOnce(ServiceFailure) -> Self {
+        let service = run.service(service);
+        move |failure| Self { service, failure }
+    }
+
+    /// Whether creating failed because the service exists (left by a dead
+    /// world whose processes are still attached).
+    #[must_use]
+    pub fn exists(&self) -> bool {
+        matches!(self.failure, ServiceFailure::CreatePubSub(PublishSubscribeCreateError::AlreadyExists))
+            || matches!(self.failure, ServiceFailure::CreateEvent(EventCreateError::AlreadyExists))
+    }
 }
 
 /// Create (the world) or open (everyone else).
@@ -70,11 +123,12 @@ pub enum Access {
 
 fn name(run: &RunName, service: &str) -> Result<ServiceName, ServiceError> {
     let full = run.service(service);
-    ServiceName::new(&full).map_err(|e| ServiceError { service: full, detail: format!("{e:?}"), exists: false })
+    ServiceName::new(&full).map_err(|e| ServiceError { service: full, failure: e.into() })
 }
 
-fn failed(run: &RunName, service: &str, e: impl std::fmt::Debug, exists: bool) -> ServiceError {
-    ServiceError { service: run.service(service), detail: format!("{e:?}"), exists }
+fn failed<E: Into<ServiceFailure>>(run: &RunName, service: &str) -> impl FnOnce(E) -> ServiceError {
+    let of = ServiceError::of(run, service);
+    move |e| of(e.into())
 }
 
 /// The run's static data, with history 1 for late joiners.
@@ -92,12 +146,8 @@ pub fn info(node: &Node<ipc::Service>, run: &RunName, access: Access) -> Result<
         .max_subscribers(MAX_AGENTS * AGENT_PORTS + MAX_MONITORS)
         .max_nodes(MAX_AGENTS * AGENT_PORTS + MAX_MONITORS + 1);
     match access {
-        Access::Create => b.create().map_err(|e| {
-            let exists =
-                matches!(e, iceoryx2::service::builder::publish_subscribe::PublishSubscribeCreateError::AlreadyExists);
-            failed(run, s, e, exists)
-        }),
-        Access::Open => b.open().map_err(|e| failed(run, s, e, false)),
+        Access::Create => b.create().map_err(failed(run, s)),
+        Access::Open => b.open().map_err(failed(run, s)),
     }
 }
 
@@ -121,8 +171,8 @@ pub fn sensing(
         .max_subscribers(AGENT_PORTS)
         .max_nodes(AGENT_PORTS + 1);
     match access {
-        Access::Create => b.create().map_err(|e| failed(run, &s, e, false)),
-        Access::Open => b.open().map_err(|e| failed(run, &s, e, false)),
+        Access::Create => b.create().map_err(failed(run, &s)),
+        Access::Open => b.open().map_err(failed(run, &s)),
     }
 }
 
@@ -146,8 +196,8 @@ pub fn command(
         .max_subscribers(1)
         .max_nodes(AGENT_PORTS + 1);
     match access {
-        Access::Create => b.create().map_err(|e| failed(run, &s, e, false)),
-        Access::Open => b.open().map_err(|e| failed(run, &s, e, false)),
+        Access::Create => b.create().map_err(failed(run, &s)),
+        Access::Open => b.open().map_err(failed(run, &s)),
     }
 }
 
@@ -167,8 +217,8 @@ pub fn truth(node: &Node<ipc::Service>, run: &RunName, access: Access) -> Result
         .max_subscribers(MAX_MONITORS)
         .max_nodes(MAX_MONITORS + 1);
     match access {
-        Access::Create => b.create().map_err(|e| failed(run, s, e, false)),
-        Access::Open => b.open().map_err(|e| failed(run, s, e, false)),
+        Access::Create => b.create().map_err(failed(run, s)),
+        Access::Open => b.open().map_err(failed(run, s)),
     }
 }
 
@@ -193,8 +243,8 @@ pub fn event(
         .max_listeners(listeners)
         .max_nodes(listeners + AGENT_PORTS + 1);
     match access {
-        Access::Create => b.create().map_err(|e| failed(run, service, e, false)),
-        Access::Open => b.open().map_err(|e| failed(run, service, e, false)),
+        Access::Create => b.create().map_err(failed(run, service)),
+        Access::Open => b.open().map_err(failed(run, service)),
     }
 }
 

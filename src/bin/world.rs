@@ -221,8 +221,9 @@ fn main() -> ExitCode {
                     || c.downcast_ref::<safeswarm_interfaces::state_file::StateFileError>().is_some()
                     || c.downcast_ref::<UsageError>().is_some()
                     || c.downcast_ref::<bounds::BoundError>().is_some()
-                    || c.downcast_ref::<runtime::NamespaceError>()
-                        .is_some_and(|e| !matches!(e, runtime::NamespaceError::Ipc { .. }))
+                    || c.downcast_ref::<runtime::RunError>().is_some_and(|e| {
+                        safeswarm_interfaces::exit::HasExitCode::exit_code(e) == safeswarm_interfaces::exit::USAGE
+                    })
             });
             ExitCode::from(if usage { EXIT_USAGE } else { EXIT_RUNTIME })
         }

@@ -5,16 +5,15 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use safeswarm_control::Perception;
 use safeswarm_control::system::ControlOutput;
-use safeswarm_control::{Neighbor, Perception, Vec3};
 use safeswarm_interfaces::Scenario;
-use safeswarm_verify::record::Recorder;
-use safeswarm_verify::{Event, EventKind, Ledger, Summary, Verifier};
+use safeswarm_verify::record::RecordError;
+use safeswarm_verify::{Ledger, Summary};
 
+use crate::drive::{Collected, Controls, DriveOptions, Judges, Source, Tick, drive};
 use crate::outcome::Outcome;
-use crate::truth::Truth;
 
 /// Options of a run.
 #[derive(Debug, Clone, Default)]
@@ -69,72 +68,58 @@ impl Progress {
     }
 }
 
+/// The controllers in this process: agent i's control is computed from
+/// its view as soon as it is sensed.
+struct Local<'a> {
+    scenario: &'a Scenario,
+    safety: bool,
+    outputs: Vec<ControlOutput>,
+}
+
+impl Source for Local<'_> {
+    type Error = RecordError;
+
+    fn begin(&mut self, _k: u64) -> Result<(), RecordError> {
+        self.outputs.clear();
+        Ok(())
+    }
+
+    fn sensed(
+        &mut self,
+        _tick: Tick<'_>,
+        i: usize,
+        view: &Perception<'_>,
+        controls: &mut Controls,
+    ) -> Result<(), String> {
+        let o = self.scenario.system.control(i, view, self.safety).map_err(|e| e.to_string())?;
+        if let Some(detail) = self.scenario.runaway(&o.u) {
+            return Err(detail);
+        }
+        controls.u[i] = o.u;
+        controls.nominal[i] = o.u_nominal;
+        self.outputs.push(o);
+        Ok(())
+    }
+
+    fn collect(&mut self, _: Tick<'_>, _: &mut Ledger, _: &mut Controls) -> Result<Collected, RecordError> {
+        Ok(Collected::Go)
+    }
+
+    fn outputs(&self) -> Option<&[ControlOutput]> {
+        Some(&self.outputs)
+    }
+}
+
 /// Runs the scenario in one process; returns the outcome and the summary.
-pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> anyhow::Result<(Outcome, Summary)> {
+///
+/// # Errors
+/// The recording cannot be written.
+pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<(Outcome, Summary), RecordError> {
     let start = Instant::now();
-    let system = &scenario.system;
-    let n = system.n_agents();
-    let ticks = scenario.ticks();
-    let mut truth = Truth::new(scenario);
-    let mut verifier = Verifier::new(scenario);
-    let mut ledger = Ledger::new(n);
-    let mut recorder = options.record.as_ref().map(|p| Recorder::create(p, scenario)).transpose()?;
-    let mut neighbors: Vec<Neighbor> = Vec::with_capacity(64);
-    let mut outputs: Vec<ControlOutput> = Vec::with_capacity(n);
-    let mut controls = vec![Vec3::zeros(); n];
-    let mut nominal = vec![Vec3::zeros(); n];
-    let mut progress = Progress::new(ticks, options.progress);
-    'ticks: for k in 0..=ticks {
-        let t = truth.time(scenario);
-        outputs.clear();
-        for i in 0..n {
-            let (leader, report) = truth.sense(scenario, i, &mut neighbors);
-            if report.dropped > 0 {
-                ledger.fault(Event {
-                    tick: k,
-                    t,
-                    kind: EventKind::NeighborOverflow,
-                    agents: vec![i],
-                    detail: format!("{} entities within R did not fit the sensing sample", report.dropped),
-                });
-            }
-            let perception = Perception { own: truth.agents()[i], neighbors: &neighbors, leader };
-            match system.control(i, &perception, options.safety) {
-                Ok(o) => {
-                    if let Some(detail) = scenario.runaway(&o.u) {
-                        verifier.runaway(k, i, detail);
-                        break 'ticks;
-                    }
-                    controls[i] = o.u;
-                    nominal[i] = o.u_nominal;
-                    outputs.push(o);
-                }
-                Err(e) => {
-                    verifier.runaway(k, i, e.to_string());
-                    break 'ticks;
-                }
-            }
-        }
-        let frame = truth.frame((k, t), &controls, &nominal, Some(&outputs));
-        let record = verifier.observe(&frame);
-        if let Some(r) = recorder.as_mut() {
-            r.write_tick(&frame, record)?;
-        }
-        progress.set(k, String::new);
-        if k == ticks {
-            break;
-        }
-        truth.step(scenario, &controls);
-        if let Some(i) = truth.first_non_finite() {
-            verifier.runaway(k + 1, i, safeswarm_interfaces::messages::RUNAWAY_STATE.into());
-            break;
-        }
-    }
-    progress.finish();
-    if let Some(r) = recorder.as_mut() {
-        r.finish().context("finishing the recording")?;
-    }
-    let summary = ledger.merged(verifier.summary(start.elapsed().as_secs_f64()));
-    let outcome = Outcome::of(&summary);
-    Ok((outcome, summary))
+    let mut local = Local { scenario, safety: options.safety, outputs: Vec::with_capacity(scenario.system.n_agents()) };
+    let mut judges = Judges::new(scenario);
+    let drive_options = DriveOptions { record: options.record.clone(), progress: options.progress };
+    drive(scenario, &mut local, &mut judges, &drive_options)?;
+    let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
+    Ok((Outcome::of(&summary), summary))
 }

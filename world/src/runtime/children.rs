@@ -161,6 +161,12 @@ impl Children {
         }
     }
 
+    /// The run the children belong to.
+    #[must_use]
+    pub fn run(&self) -> &RunName {
+        &self.run
+    }
+
     /// The agent's process id, while it runs.
     #[must_use]
     pub fn pid(&self, i: usize) -> Option<u32> {

@@ -4,23 +4,33 @@
 //! real-time clock.
 
 mod children;
+mod connect;
+mod error;
+mod floor;
 mod gate;
+pub mod link;
 mod namespace;
 mod ports;
+mod remote;
 mod schedule;
+mod session;
 mod stages;
 mod ticks;
 mod timer;
+pub mod waiter;
+mod wire;
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 pub use children::Children;
+pub use error::RunError;
 pub use namespace::{Namespace, NamespaceError};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::run_info::{Injection, Overrides};
 pub use schedule::Schedule;
+pub use session::Session;
 pub use stages::{Latency, MAX_TRACKED, SIGNIFICANT_DIGITS, Second, Stages, Timing};
 pub use ticks::{RtReport, run_multi_process};
 pub use timer::DeadlineTimer;

@@ -8,8 +8,9 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
-use iceoryx2::prelude::ipc;
+use iceoryx2::prelude::{SemanticStringError, ipc};
 use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::exit::{self, HasExitCode};
 use safeswarm_interfaces::naming::{MONITOR_NODE, NodeError, WORLD_NODE, create_node, presence, remove_namespace};
 use safeswarm_interfaces::run_lock::{LockError, Role, RunLock};
 use safeswarm_interfaces::user_root::RootError;
@@ -49,17 +50,31 @@ pub enum NamespaceError {
     /// The run's directory or names cannot be used.
     #[error(transparent)]
     Root(#[from] RootError),
-    /// A file of the run's namespace belongs to another user.
-    #[error("{0}")]
-    Foreign(String),
+    /// The world's node could not be created: another user's file, or
     /// iceoryx2 failed.
-    #[error("run {run:?}: {detail}")]
-    Ipc {
+    #[error("run {run:?}: the world's node: {source}")]
+    Node {
         /// The run.
         run: String,
-        /// What failed.
-        detail: String,
+        /// Why.
+        source: NodeError,
     },
+    /// The world's node name is not accepted by iceoryx2.
+    #[error("the world's node name {WORLD_NODE:?}: {0}")]
+    NodeName(#[from] SemanticStringError),
+}
+
+impl HasExitCode for NamespaceError {
+    /// A name in use or an unusable run directory is bad input (exit 2);
+    /// iceoryx2 failing is a runtime failure (exit 1).
+    fn exit_code(&self) -> u8 {
+        match self {
+            NamespaceError::InUse { .. } | NamespaceError::Locked { .. } => exit::USAGE,
+            NamespaceError::Root(e) => e.exit_code(),
+            NamespaceError::Node { source, .. } => source.exit_code(),
+            NamespaceError::NodeName(_) => exit::RUNTIME,
+        }
+    }
 }
 
 /// A run's namespace, held by its world: the run lock and the world's node.
@@ -82,7 +97,6 @@ impl Namespace {
     /// # Errors
     /// The name is in use, its directory is unsafe, or iceoryx2 fails.
     pub fn acquire(run: &RunName) -> Result<Self, NamespaceError> {
-        let ipc_err = |detail: String| NamespaceError::Ipc { run: run.to_string(), detail };
         let paths = run.paths()?;
         let lock = match RunLock::take_patiently(&paths.lock, Role::World, LOCK_PATIENCE) {
             Ok(l) => l,
@@ -93,11 +107,10 @@ impl Namespace {
         };
         let config = run.config()?;
         clear_leftovers(run, &config);
-        let name = WORLD_NODE.try_into().map_err(|e| ipc_err(format!("{e:?}")))?;
+        let name = WORLD_NODE.try_into()?;
         let node = create_node(run, &config, &name).map_err(|e| match e {
             NodeError::Root(r) => NamespaceError::Root(r),
-            e @ NodeError::Foreign { .. } => NamespaceError::Foreign(e.to_string()),
-            NodeError::Ipc(d) => ipc_err(format!("creating the world's node: {d}")),
+            source => NamespaceError::Node { run: run.to_string(), source },
         })?;
         let _ = node.try_cleanup_dead_nodes();
         Ok(Self { run: run.clone(), config, node: Some(node), lock: Some(lock) })
@@ -144,7 +157,16 @@ impl Namespace {
 impl Drop for Namespace {
     fn drop(&mut self) {
         if self.lock.is_some() {
-            let _ = self.finish(DROP_GRACE);
+            let left = self.finish(DROP_GRACE);
+            if !left.is_empty() {
+                let pids: Vec<String> = left.iter().map(ToString::to_string).collect();
+                eprintln!(
+                    "world: {} process(es) of run {} still attached (pids {}); their files stay until the last of them leaves",
+                    left.len(),
+                    self.run,
+                    pids.join(", ")
+                );
+            }
         }
     }
 }

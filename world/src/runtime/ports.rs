@@ -8,7 +8,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::{Command, RunInfo, Sensing, TruthEntry, TruthHeader};
-use safeswarm_interfaces::services::{self, Access, ServiceError};
+use safeswarm_interfaces::services::{self, Access, ServiceError, ServiceFailure};
 
 /// Agent i's ports on the world's side.
 #[derive(Debug)]
@@ -38,8 +38,8 @@ pub struct Ports {
     pub truth_service: services::TruthService,
 }
 
-fn port<E: std::fmt::Debug>(what: String) -> impl FnOnce(E) -> ServiceError {
-    move |e| ServiceError { service: what, detail: format!("creating a port: {e:?}"), exists: false }
+fn port<E: Into<ServiceFailure>>(what: String) -> impl FnOnce(E) -> ServiceError {
+    move |e| ServiceError { service: what, failure: e.into() }
 }
 
 impl Ports {

@@ -1,0 +1,311 @@
+//! The one tick loop of every run mode: sense → control → observe → step.
+//! Where the controls come from is a [`Source`]: the controllers in this
+//! process ([`crate::inprocess`]), or agent processes over iceoryx2
+//! ([`crate::runtime`]); another transport is another implementation.
+//!
+//! Each tick k (time t = k dt):
+//! 1. [`Source::begin`] (real time: wait for the tick's start);
+//! 2. every agent the source wants sensed gets its view within R (a
+//!    neighbour overflow is logged) through [`Source::sensed`];
+//! 3. [`Source::collect`] fills every agent's control (its own, its last,
+//!    or the world's fallback);
+//! 4. the verifier observes the tick, the recorder writes it, the source
+//!    publishes it ([`Publish::Tick`]);
+//! 5. [`Source::between`], then the truth steps; a non-finite state is a
+//!    runaway.
+//!
+//! A runaway ends the run before its tick is observed (the source publishes
+//! it flagged, [`Publish::Runaway`]); the end is published as [`Publish::End`].
+
+use std::path::PathBuf;
+
+use safeswarm_control::system::ControlOutput;
+use safeswarm_control::{Neighbor, Perception, Vec3};
+use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::messages::RUNAWAY_STATE;
+use safeswarm_verify::record::{RecordError, Recorder};
+use safeswarm_verify::{Event, EventKind, Ledger, Verifier};
+
+use crate::inprocess::Progress;
+use crate::truth::Truth;
+
+/// Every agent's control over the next tick.
+#[derive(Debug, Clone)]
+pub struct Controls {
+    /// u_i.
+    pub u: Vec<Vec3>,
+    /// û_i.
+    pub nominal: Vec<Vec3>,
+}
+
+/// A tick of the run as a source sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct Tick<'a> {
+    /// k.
+    pub k: u64,
+    /// t = k dt [s].
+    pub t: f64,
+    /// The truth at tick k.
+    pub truth: &'a Truth,
+}
+
+/// What the collected controls mean for the run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Collected {
+    /// Every control is set; the run goes on.
+    Go,
+    /// Every control is set; the run ends after this tick (`stop` fallback).
+    Last,
+    /// Agent `agent`'s control ran away (`detail`): the run ends unobserved.
+    Runaway {
+        /// The agent.
+        agent: usize,
+        /// What ran away.
+        detail: String,
+    },
+    /// A terminating signal: the run ends unobserved.
+    Interrupted,
+}
+
+/// What a source publishes of the truth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Publish {
+    /// Tick k, observed.
+    Tick,
+    /// Tick k, where agent i ran away (its control not applied).
+    Runaway(usize),
+    /// The run's end.
+    End,
+}
+
+/// Where the controls come from.
+pub trait Source {
+    /// The run error of this source.
+    type Error: From<RecordError>;
+
+    /// Tick k begins.
+    ///
+    /// # Errors
+    /// The source cannot go on.
+    fn begin(&mut self, k: u64) -> Result<(), Self::Error>;
+
+    /// Whether agent i is sent its sensing this tick (a dead process is not).
+    fn senses(&self, i: usize) -> bool {
+        let _ = i;
+        true
+    }
+
+    /// Agent i's view at the tick; an in-process source computes its
+    /// control at once (`Err`: it ran away, the detail).
+    fn sensed(
+        &mut self,
+        tick: Tick<'_>,
+        i: usize,
+        view: &Perception<'_>,
+        controls: &mut Controls,
+    ) -> Result<(), String>;
+
+    /// Every agent's control for the tick into `controls`.
+    ///
+    /// # Errors
+    /// The source cannot go on.
+    fn collect(
+        &mut self,
+        tick: Tick<'_>,
+        ledger: &mut Ledger,
+        controls: &mut Controls,
+    ) -> Result<Collected, Self::Error>;
+
+    /// The agents' own control terms this tick, when the source has them.
+    fn outputs(&self) -> Option<&[ControlOutput]> {
+        None
+    }
+
+    /// Publishes the truth at (k, t) under `controls`.
+    fn publish(&mut self, tick: Tick<'_>, controls: &Controls, what: Publish) {
+        let _ = (tick, controls, what);
+    }
+
+    /// After tick k was observed, before the truth steps (restarts).
+    fn between(&mut self, k: u64, ledger: &mut Ledger) {
+        let _ = (k, ledger);
+    }
+
+    /// The truth stepped.
+    fn stepped(&mut self) {}
+
+    /// The progress bar's message.
+    fn progress(&self, ledger: &Ledger) -> String {
+        let _ = ledger;
+        String::new()
+    }
+}
+
+/// How a driven run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stop {
+    /// Every tick ran, or the `stop` fallback ended it.
+    Finished,
+    /// A terminating signal.
+    Interrupted,
+    /// A control or a state ran away.
+    Runaway,
+}
+
+/// How and where a driven run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Ended {
+    /// Why.
+    pub stop: Stop,
+    /// The last tick begun.
+    pub last_tick: u64,
+}
+
+/// Options of [`drive`].
+#[derive(Debug, Clone, Default)]
+pub struct DriveOptions {
+    /// `--record FILE.csv`.
+    pub record: Option<PathBuf>,
+    /// Progress bar on a terminal.
+    pub progress: bool,
+}
+
+/// The run's judges: the verifier (ground truth) and the world's ledger.
+#[derive(Debug)]
+pub struct Judges {
+    /// Recomputes the certificate every tick.
+    pub verifier: Verifier,
+    /// The world's own counters and events.
+    pub ledger: Ledger,
+}
+
+impl Judges {
+    /// Fresh judges of `scenario`.
+    #[must_use]
+    pub fn new(scenario: &Scenario) -> Self {
+        Self { verifier: Verifier::new(scenario), ledger: Ledger::new(scenario.system.n_agents()) }
+    }
+}
+
+/// Runs `scenario` with controls from `source`; returns how it ended.
+///
+/// # Errors
+/// The source fails, or the recording cannot be written.
+pub fn drive<S: Source>(
+    scenario: &Scenario,
+    source: &mut S,
+    judges: &mut Judges,
+    options: &DriveOptions,
+) -> Result<Ended, S::Error> {
+    let mut recorder = options.record.as_ref().map(|p| Recorder::create(p, scenario)).transpose()?;
+    let mut run = Driver {
+        scenario,
+        truth: Truth::new(scenario),
+        controls: Controls {
+            u: vec![Vec3::zeros(); scenario.system.n_agents()],
+            nominal: vec![Vec3::zeros(); scenario.system.n_agents()],
+        },
+        neighbors: Vec::with_capacity(64),
+        progress: Progress::new(scenario.ticks(), options.progress),
+    };
+    let mut stop = Stop::Finished;
+    let mut last_tick = 0;
+    for k in 0..=scenario.ticks() {
+        last_tick = k;
+        if let Some(s) = run.tick(k, source, judges, recorder.as_mut())? {
+            stop = s;
+            break;
+        }
+    }
+    run.progress.finish();
+    let end = Tick { k: last_tick, t: run.truth.time(scenario), truth: &run.truth };
+    source.publish(end, &run.controls, Publish::End);
+    if let Some(r) = recorder.as_mut() {
+        r.finish()?;
+    }
+    Ok(Ended { stop, last_tick })
+}
+
+/// The loop's state between ticks.
+struct Driver<'a> {
+    scenario: &'a Scenario,
+    truth: Truth,
+    controls: Controls,
+    neighbors: Vec<Neighbor>,
+    progress: Progress,
+}
+
+impl Driver<'_> {
+    /// Tick k; `Some` ends the run.
+    fn tick<S: Source>(
+        &mut self,
+        k: u64,
+        source: &mut S,
+        judges: &mut Judges,
+        recorder: Option<&mut Recorder>,
+    ) -> Result<Option<Stop>, S::Error> {
+        let scenario = self.scenario;
+        let t = self.truth.time(scenario);
+        source.begin(k)?;
+        if let Some(stop) = self.sense(k, t, source, judges) {
+            return Ok(Some(stop));
+        }
+        let tick = Tick { k, t, truth: &self.truth };
+        let last = match source.collect(tick, &mut judges.ledger, &mut self.controls)? {
+            Collected::Go => false,
+            Collected::Last => true,
+            Collected::Runaway { agent, detail } => {
+                judges.verifier.runaway(k, agent, detail);
+                source.publish(tick, &self.controls, Publish::Runaway(agent));
+                return Ok(Some(Stop::Runaway));
+            }
+            Collected::Interrupted => return Ok(Some(Stop::Interrupted)),
+        };
+        let frame = self.truth.frame((k, t), &self.controls.u, &self.controls.nominal, source.outputs());
+        let record = judges.verifier.observe(&frame);
+        if let Some(r) = recorder {
+            r.write_tick(&frame, record)?;
+        }
+        source.publish(tick, &self.controls, Publish::Tick);
+        self.progress.set(k, || source.progress(&judges.ledger));
+        if last || k == scenario.ticks() {
+            return Ok(Some(Stop::Finished));
+        }
+        source.between(k, &mut judges.ledger);
+        self.truth.step(scenario, &self.controls.u);
+        source.stepped();
+        Ok(self.truth.first_non_finite().map(|i| {
+            judges.verifier.runaway(k + 1, i, RUNAWAY_STATE.into());
+            let after = Tick { k: k + 1, t: self.truth.time(scenario), truth: &self.truth };
+            source.publish(after, &self.controls, Publish::Runaway(i));
+            Stop::Runaway
+        }))
+    }
+
+    /// Hands every agent the source senses its view; `Some` when a control
+    /// ran away.
+    fn sense<S: Source>(&mut self, k: u64, t: f64, source: &mut S, judges: &mut Judges) -> Option<Stop> {
+        for i in 0..self.scenario.system.n_agents() {
+            if !source.senses(i) {
+                continue;
+            }
+            let (leader, report) = self.truth.sense(self.scenario, i, &mut self.neighbors);
+            if report.dropped > 0 {
+                judges.ledger.fault(Event {
+                    tick: k,
+                    t,
+                    kind: EventKind::NeighborOverflow,
+                    agents: vec![i],
+                    detail: format!("{} entities within R did not fit the sensing sample", report.dropped),
+                });
+            }
+            let view = Perception { own: self.truth.agents()[i], neighbors: &self.neighbors, leader };
+            let tick = Tick { k, t, truth: &self.truth };
+            if let Err(detail) = source.sensed(tick, i, &view, &mut self.controls) {
+                judges.verifier.runaway(k, i, detail);
+                return Some(Stop::Runaway);
+            }
+        }
+        None
+    }
+}

@@ -1,0 +1,97 @@
+//! Before the ticks: every agent says hello (or the run fails naming the
+//! silent ones), and a monitor the world spawned subscribes to the truth;
+//! during the ticks, a restarted agent's hello.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::service::port_factory::PortFactory as _;
+use safeswarm_verify::Ledger;
+
+use super::error::RunError;
+use super::link::{AgentLink, LinkEvent};
+use super::wire::Wire;
+
+/// Longest single wait: children are checked for death at least this often.
+pub const POLL: Duration = Duration::from_millis(50);
+
+/// How often the world looks for its monitor's subscription.
+const MONITOR_POLL: Duration = Duration::from_millis(2);
+
+impl Wire<'_> {
+    /// Waits until every agent has said hello.
+    ///
+    /// # Errors
+    /// `timeout` passed ([`RunError::NotConnected`]), an agent exited first,
+    /// or a terminating signal came.
+    pub fn connect(&mut self, links: &mut [AgentLink], ledger: &mut Ledger, timeout: Duration) -> Result<(), RunError> {
+        let start = Instant::now();
+        while links.iter().any(|l| !l.greeted()) {
+            if start.elapsed() > timeout {
+                let missing = (0..links.len()).filter(|&i| !links[i].greeted()).collect();
+                let run = self.children.run().to_string();
+                return Err(RunError::NotConnected { missing, seconds: timeout.as_secs_f64(), run });
+            }
+            if self.waiter.wait(POLL).interrupted {
+                return Err(RunError::Interrupted("the agents were connecting"));
+            }
+            self.update_connections();
+            for (i, link) in links.iter_mut().enumerate() {
+                self.waiter.drain(i);
+                while let Some(c) = self.receive(i, 0, ledger) {
+                    if self.is_hello(&c) {
+                        link.on(LinkEvent::Hello);
+                    }
+                }
+                if !link.greeted()
+                    && let Some(status) = self.children.exited(i)
+                {
+                    let run = self.children.run().to_string();
+                    return Err(RunError::ExitedBeforeConnecting { agent: i, status, run });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A monitor the world spawned sees the run from tick 0: waits (up to
+    /// `timeout`) for its truth subscription, handing it the static data.
+    ///
+    /// # Errors
+    /// A terminating signal came.
+    pub fn await_monitor(&mut self, timeout: Duration) -> Result<(), RunError> {
+        let start = Instant::now();
+        while self.ports.truth_service.dynamic_config().number_of_subscribers() == 0 {
+            self.update_connections();
+            let exited = self.children.monitor.as_mut().is_none_or(|m| !matches!(m.try_wait(), Ok(None)));
+            if exited || start.elapsed() > timeout {
+                eprintln!("world: the monitor did not subscribe; the run starts without waiting for it");
+                break;
+            }
+            if self.waiter.wait(MONITOR_POLL).interrupted {
+                return Err(RunError::Interrupted("waiting for the monitor"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Blocks on agent i's command event until its hello arrives (true),
+    /// its process exits, `timeout` passes or a signal comes.
+    pub fn await_hello(&mut self, i: usize, k: u64, ledger: &mut Ledger, timeout: Duration) -> bool {
+        let start = Instant::now();
+        while start.elapsed() < timeout && safeswarm_interfaces::signals::requested().is_none() {
+            // The new process reads the static data from history, which is
+            // delivered on the world's next connection update.
+            self.update_connections();
+            let _ = self.ports.agents[i].done.timed_wait(|_| {}, POLL);
+            while let Some(c) = self.receive(i, k, ledger) {
+                if self.is_hello(&c) {
+                    return true;
+                }
+            }
+            if self.children.exited(i).is_some() {
+                return false;
+            }
+        }
+        false
+    }
+}

@@ -1,0 +1,80 @@
+//! Why a multi-process run failed, one variant per operation; its exit code
+//! follows the one rule of `safeswarm_interfaces::exit`.
+
+use std::process::ExitStatus;
+
+use iceoryx2::port::SendError;
+use safeswarm_interfaces::exit::{self, HasExitCode};
+use safeswarm_interfaces::run_info::RunInfoError;
+use safeswarm_interfaces::services::ServiceError;
+use safeswarm_verify::record::RecordError;
+
+use super::namespace::NamespaceError;
+use super::waiter::WaiterError;
+
+/// A multi-process run could not start or go on.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The run's namespace could not be taken (a name in use: exit 2).
+    #[error(transparent)]
+    Namespace(#[from] NamespaceError),
+    /// A service or port of the run failed.
+    #[error(transparent)]
+    Service(#[from] ServiceError),
+    /// The run's static data could not be made.
+    #[error(transparent)]
+    RunInfo(#[from] RunInfoError),
+    /// The run's static data could not be published.
+    #[error("publishing the run's static data: {0}")]
+    Publish(#[source] SendError),
+    /// A child process could not be started.
+    #[error("starting a process of the run: {0}")]
+    Spawn(#[source] std::io::Error),
+    /// The WaitSet could not be set up.
+    #[error(transparent)]
+    Waiter(#[from] WaiterError),
+    /// The deadline timer could not be created or armed.
+    #[error("the deadline timer: {0}")]
+    Timer(#[source] std::io::Error),
+    /// Some agents did not say hello in time.
+    #[error("agents {} did not connect within {seconds:.1} s (run {run})", list(missing))]
+    NotConnected {
+        /// The silent agents.
+        missing: Vec<usize>,
+        /// The connect timeout [s].
+        seconds: f64,
+        /// The run.
+        run: String,
+    },
+    /// An agent's process exited before its hello.
+    #[error("agent {agent} exited with {status} before connecting (run {run})")]
+    ExitedBeforeConnecting {
+        /// The agent.
+        agent: usize,
+        /// Its exit status.
+        status: ExitStatus,
+        /// The run.
+        run: String,
+    },
+    /// A terminating signal came before the ticks began.
+    #[error("interrupted while {0}")]
+    Interrupted(&'static str),
+    /// The recording could not be written.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+}
+
+fn list(agents: &[usize]) -> String {
+    agents.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")
+}
+
+impl HasExitCode for RunError {
+    /// A run name in use or an unusable run directory: exit 2; anything
+    /// else is a runtime failure (exit 1).
+    fn exit_code(&self) -> u8 {
+        match self {
+            RunError::Namespace(e) => e.exit_code(),
+            _ => exit::RUNTIME,
+        }
+    }
+}

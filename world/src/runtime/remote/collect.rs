@@ -1,0 +1,276 @@
+//! One tick's commands: wait for them, classify each, step the links, and
+//! apply the command, the agent's last one, or its fallback.
+
+use std::time::Instant;
+
+use safeswarm_control::Vec3;
+use safeswarm_interfaces::clock::{Nanos, now_ns};
+use safeswarm_interfaces::messages::{Command, Mode, RUNAWAY_CONTROL_ERROR, flags};
+use safeswarm_verify::Ledger;
+
+use super::{PUBLISHED_RING, Remote};
+use crate::drive::{Collected, Controls, Tick};
+use crate::fallback;
+use crate::runtime::connect::POLL;
+use crate::runtime::error::RunError;
+use crate::runtime::link::{AgentLink, Expect, Health, LinkEvent, Verdict, classify};
+
+/// What reading one pending agent's commands found.
+enum Read {
+    /// This tick's command came.
+    Got,
+    /// Its control failed (a runaway).
+    Failed,
+    /// Still waited for; `non_finite`: it sent a non-finite command.
+    Waiting { non_finite: bool },
+}
+
+impl Remote<'_> {
+    /// Tick k's controls into `controls`.
+    pub(super) fn collect_commands(
+        &mut self,
+        tick: Tick<'_>,
+        ledger: &mut Ledger,
+        controls: &mut Controls,
+    ) -> Result<Collected, RunError> {
+        let deadline = if self.realtime() { self.clock.scheduled + self.period_ns } else { u64::MAX };
+        if self.realtime() {
+            self.timer.arm(deadline).map_err(RunError::Timer)?;
+        }
+        self.pending.clear();
+        self.pending.extend((0..self.links.len()).filter(|&i| self.links[i].health() == Health::Ok));
+        self.clock.last_in = self.clock.published;
+        if let Some(stop) = self.wait_commands(tick.k, deadline, ledger, controls) {
+            return Ok(stop);
+        }
+        if !self.pending.is_empty() {
+            self.check_deaths(tick.k, ledger);
+        }
+        self.rejoin_faulty(tick.k, ledger);
+        // A tick with missing commands took at least until the world gave up.
+        if !self.pending.is_empty() {
+            self.clock.last_in = now_ns();
+        }
+        self.timing.run.round_trip.record(Nanos::between(self.clock.published, self.clock.last_in));
+        if self.realtime() {
+            self.timing.run.record_tick_misses(self.pending.len());
+        }
+        self.clock.integrate_start = now_ns();
+        self.missed(tick.k, ledger);
+        Ok(self.resolve(tick, controls))
+    }
+
+    /// Waits until every pending command came, the deadline passed (real
+    /// time) or the agent timeout (lockstep); `Some` ends the run.
+    fn wait_commands(
+        &mut self,
+        k: u64,
+        deadline: u64,
+        ledger: &mut Ledger,
+        controls: &mut Controls,
+    ) -> Option<Collected> {
+        let realtime = self.realtime();
+        let wait_start = Instant::now();
+        while !self.pending.is_empty() {
+            let timeout = if realtime { POLL } else { POLL.min(self.o.agent_timeout) };
+            let wake = self.wire.waiter.wait(timeout);
+            if wake.interrupted {
+                return Some(Collected::Interrupted);
+            }
+            if let Some(agent) = self.read_pending(k, ledger) {
+                controls.u[agent] = Vec3::repeat(f64::NAN);
+                return Some(Collected::Runaway { agent, detail: RUNAWAY_CONTROL_ERROR.into() });
+            }
+            if realtime && (wake.timer || now_ns() >= deadline) {
+                break;
+            }
+            if !realtime && wait_start.elapsed() >= self.o.agent_timeout {
+                break;
+            }
+            if wake.agents.is_empty() {
+                self.check_deaths(k, ledger);
+            }
+        }
+        None
+    }
+
+    /// Reads every pending agent's commands (cheap, shared memory, and
+    /// immune to a lost wake-up); returns an agent whose control failed.
+    fn read_pending(&mut self, k: u64, ledger: &mut Ledger) -> Option<usize> {
+        let pending = std::mem::take(&mut self.pending);
+        let mut invalid = Vec::new();
+        for &i in &pending {
+            match self.read_agent(i, k, ledger) {
+                Read::Got => {}
+                Read::Failed => {
+                    self.pending = pending;
+                    return Some(i);
+                }
+                Read::Waiting { non_finite } => {
+                    if non_finite {
+                        invalid.push(i);
+                    } else {
+                        self.pending.push(i);
+                    }
+                }
+            }
+        }
+        for i in invalid {
+            self.on(k, i, LinkEvent::NonFinite, ledger);
+        }
+        None
+    }
+
+    /// Reads agent i's commands until this tick's comes.
+    fn read_agent(&mut self, i: usize, k: u64, ledger: &mut Ledger) -> Read {
+        let mut non_finite = false;
+        while let Some(c) = self.wire.receive(i, k, ledger) {
+            let expect = Expect {
+                tick: k,
+                hash: self.wire.hash,
+                applied: self.links[i].applied_tick(),
+                mode: self.o.mode,
+                healthy: true,
+            };
+            match classify(&c, &expect) {
+                Verdict::OnTime => {
+                    let arrived = now_ns();
+                    self.clock.last_in = self.clock.last_in.max(arrived);
+                    self.timing.run.record_agent_stages(&c, self.clock.published, Some(arrived));
+                    self.got[i] = Some(c);
+                    return Read::Got;
+                }
+                Verdict::ControlFailed => return Read::Failed,
+                v @ (Verdict::NonFinite | Verdict::Rejected) => {
+                    non_finite |= v == Verdict::NonFinite;
+                    ledger.rejected();
+                    self.flags[i] |= flags::REJECTED;
+                }
+                Verdict::Late => {
+                    ledger.stale();
+                    self.keep_late(i, k, c);
+                }
+                Verdict::Stale => ledger.stale(),
+                Verdict::Ignored => {}
+            }
+        }
+        Read::Waiting { non_finite }
+    }
+
+    /// A late command becomes agent i's last one if it is the newest.
+    fn keep_late(&mut self, i: usize, k: u64, c: Command) {
+        if self.late[i].is_some_and(|l| l.tick >= c.tick) {
+            return;
+        }
+        if k - c.tick < PUBLISHED_RING as u64 {
+            let sense_sent = self.published_at[(c.tick % PUBLISHED_RING as u64) as usize];
+            self.timing.run.record_agent_stages(&c, sense_sent, None);
+        }
+        self.late[i] = Some(c);
+    }
+
+    /// Pending agents whose process exited are dead.
+    fn check_deaths(&mut self, k: u64, ledger: &mut Ledger) {
+        let mut died = Vec::new();
+        let children = &mut *self.wire.children;
+        self.pending.retain(|&i| match children.exited(i) {
+            Some(status) => {
+                died.push((i, status));
+                false
+            }
+            None => true,
+        });
+        for (i, status) in died {
+            self.on(k, i, LinkEvent::Exited { status: Some(status.to_string()) }, ledger);
+        }
+    }
+
+    /// A hung or lying agent rejoins when it answers the current tick with
+    /// a valid command; it is not waited for. One that exited is dead.
+    fn rejoin_faulty(&mut self, k: u64, ledger: &mut Ledger) {
+        for i in 0..self.links.len() {
+            if !matches!(self.links[i].health(), Health::Hung | Health::Invalid) {
+                continue;
+            }
+            let expect = Expect { tick: k, hash: self.wire.hash, applied: None, mode: self.o.mode, healthy: false };
+            while let Some(c) = self.wire.receive(i, k, ledger) {
+                match classify(&c, &expect) {
+                    Verdict::OnTime => self.got[i] = Some(c),
+                    Verdict::Stale => ledger.stale(),
+                    Verdict::Rejected => ledger.rejected(),
+                    _ => {}
+                }
+            }
+            if self.got[i].is_some() {
+                self.report(k, i, &AgentLink::recovered(), ledger);
+            } else if self.wire.children.exited(i).is_some() {
+                self.on(k, i, LinkEvent::Exited { status: None }, ledger);
+            }
+        }
+    }
+
+    /// The agents still pending missed the tick: counted (real time), hung
+    /// after too many misses in a row, or at once in lockstep.
+    fn missed(&mut self, k: u64, ledger: &mut Ledger) {
+        let pending = std::mem::take(&mut self.pending);
+        for &i in &pending {
+            let event = match self.o.mode {
+                Mode::Realtime => {
+                    self.flags[i] |= flags::MISSED;
+                    ledger.deadline_miss(i);
+                    LinkEvent::Missed { tick: k, late_answer: self.late[i].is_some() }
+                }
+                Mode::Lockstep => LinkEvent::TimedOut { tick: k, ms: self.o.agent_timeout.as_millis() },
+            };
+            self.on(k, i, event, ledger);
+        }
+        self.pending = pending;
+    }
+
+    /// Every agent's control: its new command, its last one, or the fallback.
+    fn resolve(&mut self, tick: Tick<'_>, controls: &mut Controls) -> Collected {
+        let mut last = false;
+        for i in 0..self.links.len() {
+            let healthy = self.links[i].health() == Health::Ok;
+            if let Some(c) = self.got[i].or(if healthy { self.late[i] } else { None }) {
+                let u = c.u();
+                if let Some(detail) = self.scenario.runaway(&u) {
+                    controls.u[i] = u;
+                    return Collected::Runaway { agent: i, detail };
+                }
+                self.links[i].apply(&c);
+            } else if !healthy {
+                match self.fall_back(tick, i) {
+                    Ok(stop) => last |= stop,
+                    Err(detail) => return Collected::Runaway { agent: i, detail },
+                }
+            }
+            if !self.o.safety {
+                self.flags[i] |= flags::NO_SAFETY;
+            }
+            controls.u[i] = self.links[i].applied.u;
+            controls.nominal[i] = self.links[i].applied.u_nominal;
+        }
+        if last { Collected::Last } else { Collected::Go }
+    }
+
+    /// Applies faulty agent i's fallback; `Ok(true)`: it ends the run after
+    /// this tick; `Err`: it ran away.
+    fn fall_back(&mut self, tick: Tick<'_>, i: usize) -> Result<bool, String> {
+        self.flags[i] |= flags::FAULT;
+        if self.links[i].health() == Health::Dead {
+            self.flags[i] |= flags::DEAD;
+        }
+        let applied = &mut self.links[i].applied;
+        match fallback::action(self.scenario, tick.truth, i, self.o.safety) {
+            fallback::Action::Apply(a) => {
+                (applied.u, applied.u_nominal) = (a.u, a.u_nominal);
+                (applied.barrier, applied.active) = a.barrier.unwrap_or((applied.barrier, applied.active));
+                Ok(false)
+            }
+            fallback::Action::Hold => Ok(false),
+            fallback::Action::StopRun => Ok(true),
+            fallback::Action::Runaway(detail) => Err(detail),
+        }
+    }
+}

@@ -1,0 +1,131 @@
+//! A multi-process run's resources, owned in one place: the namespace (run
+//! lock, node), the world's ports and the children. However the run ends
+//! (finished, failed, interrupted, a panic), dropping the session stops the
+//! agents (a `Stop` sample, then SIGTERM, then SIGKILL), ends the monitors'
+//! view, drops the ports and removes the run's files.
+//!
+//! Lifecycle: 1. [`Session::open`] (lock, services, static data, children);
+//! 2. the run borrows [`Session::ports`] and [`Session::children`];
+//! 3. [`Session::close`] (optional: it returns the monitor's exit status);
+//! 4. drop: ports, then the namespace (its files go once the others left).
+
+use std::process::ExitStatus;
+use std::time::Duration;
+
+use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::messages::{Mode, RunInfo, Sensing};
+use safeswarm_interfaces::rt;
+use safeswarm_interfaces::run_info::run_info;
+
+use super::MultiOptions;
+use super::children::Children;
+use super::error::RunError;
+use super::namespace::Namespace;
+use super::ports::Ports;
+
+/// How long stopped agents get to exit on their own before SIGTERM.
+const AGENT_EXIT: Duration = Duration::from_millis(500);
+/// How long a spawned monitor gets to finish its report.
+const MONITOR_EXIT: Duration = Duration::from_secs(5);
+
+/// The run's namespace, ports and processes.
+#[derive(Debug)]
+pub struct Session {
+    /// The world's ports (dropped before the namespace).
+    pub ports: Ports,
+    /// The agents and the monitor.
+    pub children: Children,
+    /// The static data published (its hash scopes every message).
+    pub info: RunInfo,
+    /// Tick rate [Hz] (0: lockstep).
+    pub rate_hz: f64,
+    /// The world's real-time grant (`--rt`).
+    pub world_rt: Option<rt::Grant>,
+    closed: bool,
+    monitor_status: Option<ExitStatus>,
+    _namespace: Namespace,
+}
+
+impl Session {
+    /// Takes the run's namespace, creates its services, publishes its static
+    /// data and spawns the monitor (if asked) and every agent.
+    ///
+    /// # Errors
+    /// The run name is in use, a service or port fails, the static data
+    /// cannot be made, or a child cannot be started.
+    pub fn open(scenario: &Scenario, o: &MultiOptions) -> Result<Self, RunError> {
+        let namespace = Namespace::acquire(&o.run)?;
+        let n = scenario.system.n_agents();
+        // With the run lock held, a service that exists was left by a dead
+        // world whose processes are still attached.
+        let ports = Ports::create(namespace.node(), &o.run, n, n + scenario.obstacles.len())?;
+        let rate_hz = match o.mode {
+            Mode::Lockstep => 0.0,
+            Mode::Realtime => o.rate_hz.unwrap_or(1.0 / scenario.dt),
+        };
+        let info = run_info(scenario, &o.overrides, o.mode, rate_hz, o.safety, &o.injection)?;
+        ports.info.send_copy(info).map_err(RunError::Publish)?;
+        let mut faults = o.agent_faults.clone();
+        faults.resize(n, None);
+        let children = Children::new(&o.exe, &o.run, n, faults);
+        let mut s = Self {
+            ports,
+            children,
+            info,
+            rate_hz,
+            world_rt: None,
+            closed: false,
+            monitor_status: None,
+            _namespace: namespace,
+        };
+        s.children.sensing_log_dir.clone_from(&o.sensing_log_dir);
+        if o.rt {
+            s.world_rt = Some(s.place(n));
+        }
+        if let Some(summary) = &o.monitor {
+            s.children.spawn_monitor(summary.as_deref()).map_err(RunError::Spawn)?;
+        }
+        for i in 0..n {
+            s.children.spawn_agent(i).map_err(RunError::Spawn)?;
+        }
+        Ok(s)
+    }
+
+    /// Real time: the world's CPUs and priority, and the agents' CPUs.
+    fn place(&mut self, n: usize) -> rt::Grant {
+        let (world_cpus, agent_cpus) = rt::placement(&rt::available_cpus(), n);
+        self.children.agent_rt = Some(agent_cpus);
+        let g = rt::request(rt::WORLD_PRIORITY, &world_cpus);
+        for r in &g.refused {
+            eprintln!("world: warning: real time: {r}");
+        }
+        g
+    }
+
+    /// Stops every agent (a `Stop` sample, then signals) and waits for the
+    /// monitor's report; returns the monitor's exit status (None: no
+    /// monitor, or it had to be killed). Idempotent.
+    pub fn close(&mut self) -> Option<ExitStatus> {
+        if !self.closed {
+            self.closed = true;
+            for (i, a) in self.ports.agents.iter().enumerate() {
+                let _ = a.sensing.send_copy(self.children.sealed(i, Sensing::stop(self.info.hash)));
+                let _ = a.wake.notify();
+            }
+            self.children.stop_agents(AGENT_EXIT);
+            self.monitor_status = self.children.stop_monitor(MONITOR_EXIT);
+        }
+        self.monitor_status
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        let _ = self.close();
+        // Then the fields: the ports, the children (none left), and the
+        // namespace, whose drop removes the run's files.
+    }
+}
+
+#[cfg(test)]
+mod tests;

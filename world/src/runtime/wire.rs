@@ -1,0 +1,59 @@
+//! The world's end of every agent's link over iceoryx2: the ports, the
+//! children's credentials (every command passes the [`Gate`]), and the
+//! [`Waiter`]. The connection, the floor and the ticks all talk through it.
+
+use iceoryx2::port::update_connections::UpdateConnections;
+use safeswarm_interfaces::messages::{Command, CommandStatus, Sensing};
+use safeswarm_verify::Ledger;
+
+use super::children::Children;
+use super::gate::Gate;
+use super::ports::Ports;
+use super::waiter::Waiter;
+
+/// The transport to the agent processes.
+pub struct Wire<'s> {
+    /// The world's ports.
+    pub ports: &'s Ports,
+    /// The agent processes (their keys).
+    pub children: &'s mut Children,
+    /// Blocks for commands, the timer or a signal.
+    pub waiter: Waiter<'s>,
+    /// Drops forged commands.
+    pub gate: Gate,
+    /// The run's scenario hash.
+    pub hash: u64,
+}
+
+impl Wire<'_> {
+    /// Agents.
+    #[must_use]
+    pub fn n(&self) -> usize {
+        self.ports.agents.len()
+    }
+
+    /// The next authentic command of agent i at `tick` (forged ones are
+    /// counted in `ledger` and dropped).
+    pub fn receive(&mut self, i: usize, tick: u64, ledger: &mut Ledger) -> Option<Command> {
+        let credential = self.children.credential(i);
+        self.gate.receive(i, tick, &self.ports.agents[i].command, credential, ledger)
+    }
+
+    /// Sends agent i `s`, sealed with its process's key, and wakes it.
+    pub fn send(&self, i: usize, s: Sensing) {
+        let a = &self.ports.agents[i];
+        let _ = a.sensing.send_copy(self.children.sealed(i, s));
+        let _ = a.wake.notify();
+    }
+
+    /// Hands late joiners the static data (delivered on a connection update).
+    pub fn update_connections(&self) {
+        let _ = self.ports.info.update_connections();
+    }
+
+    /// Whether `c` is a hello of this run.
+    #[must_use]
+    pub fn is_hello(&self, c: &Command) -> bool {
+        c.status == CommandStatus::Hello as u32 && c.hash == self.hash
+    }
+}
