@@ -14,16 +14,19 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use safeswarm_control::assumption::SearchBudget;
+use safeswarm_interfaces::LoadError;
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::exit::{self, HasExitCode};
 use safeswarm_interfaces::messages;
 use safeswarm_interfaces::run_info::Overrides;
 use safeswarm_interfaces::state_file::Snapshot;
-use safeswarm_world::outcome::{EXIT_RUNTIME, EXIT_USAGE};
-use safeswarm_world::runtime::{self, MultiOptions};
+use safeswarm_interfaces::state_file::StateFileError;
+use safeswarm_interfaces::stdout::StdoutClosed;
+use safeswarm_verify::record::RecordError;
+use safeswarm_world::runtime::{self, MultiOptions, RunError};
 use safeswarm_world::{Outcome, check, eval, inprocess, stress};
 
 #[path = "world/bounds.rs"]
@@ -202,30 +205,21 @@ fn main() -> ExitCode {
         matches!(&cli.command, Command::Run(a) if !a.in_process) || matches!(cli.command, Command::Stress(_));
     if multi_process && let Err(e) = safeswarm_interfaces::signals::install() {
         eprintln!("world: error: installing the signal handlers: {e}");
-        return ExitCode::from(EXIT_RUNTIME);
+        return ExitCode::from(exit::RUNTIME);
     }
     match run(cli) {
         Ok(code) => code,
-        Err(e) if e.chain().any(|c| c.downcast_ref::<bounds::StdoutClosed>().is_some()) => {
-            // `| head` and the like: say so in one line, no backtrace.
-            eprintln!("world: {e:#}");
-            ExitCode::from(EXIT_RUNTIME)
+        Err(e @ WorldError::Stdout(_)) => {
+            // `| head` and the like: say so in one line.
+            eprintln!("world: {e}");
+            ExitCode::from(e.exit_code())
         }
         Err(e) => {
             // Every message capped: a user's value can be any length. The
             // longest message is a scenario's problem list (a heading, 10
             // problems, "… and N more").
-            eprintln!("world: error: {}", safeswarm_interfaces::scenario::error::cap(&format!("{e:#}"), 12, 400));
-            let usage = e.chain().any(|c| {
-                c.downcast_ref::<safeswarm_interfaces::LoadError>().is_some()
-                    || c.downcast_ref::<safeswarm_interfaces::state_file::StateFileError>().is_some()
-                    || c.downcast_ref::<UsageError>().is_some()
-                    || c.downcast_ref::<bounds::BoundError>().is_some()
-                    || c.downcast_ref::<runtime::RunError>().is_some_and(|e| {
-                        safeswarm_interfaces::exit::HasExitCode::exit_code(e) == safeswarm_interfaces::exit::USAGE
-                    })
-            });
-            ExitCode::from(if usage { EXIT_USAGE } else { EXIT_RUNTIME })
+            eprintln!("world: error: {}", safeswarm_interfaces::scenario::error::cap(&e.to_string(), 12, 400));
+            ExitCode::from(e.exit_code())
         }
     }
 }
@@ -235,7 +229,71 @@ fn main() -> ExitCode {
 #[error("{0}")]
 struct UsageError(String);
 
-fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+/// Why a `world` command failed; its exit code is [`HasExitCode::exit_code`].
+#[derive(Debug, thiserror::Error)]
+enum WorldError {
+    /// A bad command line (exit 2).
+    #[error(transparent)]
+    Usage(#[from] UsageError),
+    /// A flag out of its bounds (exit 2).
+    #[error(transparent)]
+    Bound(#[from] bounds::BoundError),
+    /// A bad scenario file (exit 2).
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    /// A bad state file (exit 2).
+    #[error(transparent)]
+    State(#[from] StateFileError),
+    /// A multi-process run failed (exit 2 for a run name in use).
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// A stress test failed.
+    #[error(transparent)]
+    Stress(#[from] stress::StressError),
+    /// The recording could not be written.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// Stdout is closed.
+    #[error(transparent)]
+    Stdout(#[from] StdoutClosed),
+    /// A report could not be encoded.
+    #[error("encoding {what} as JSON: {source}")]
+    Json {
+        /// Which report.
+        what: &'static str,
+        /// serde's reason.
+        source: serde_json::Error,
+    },
+    /// The summary file could not be written.
+    #[error("writing the summary {}: {source}", path.display())]
+    Summary {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+impl HasExitCode for WorldError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            WorldError::Usage(_) | WorldError::Bound(_) => exit::USAGE,
+            WorldError::Load(e) => e.exit_code(),
+            WorldError::State(e) => e.exit_code(),
+            WorldError::Run(e) => e.exit_code(),
+            WorldError::Stress(e) => e.exit_code(),
+            WorldError::Stdout(e) => e.exit_code(),
+            WorldError::Record(_) | WorldError::Json { .. } | WorldError::Summary { .. } => exit::RUNTIME,
+        }
+    }
+}
+
+/// The error of encoding `what` as JSON.
+fn json_error(what: &'static str) -> impl FnOnce(serde_json::Error) -> WorldError {
+    move |source| WorldError::Json { what, source }
+}
+
+fn run(cli: Cli) -> Result<ExitCode, WorldError> {
     match cli.command {
         Command::Run(args) => run_cmd(args),
         Command::Stress(args) => stress_cmd(args),
@@ -244,14 +302,17 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             let sc = Scenario::load(&scenario)?;
             let instant = Snapshot::load(&state, &sc)?;
             let e = eval::evaluate(&sc, &instant);
-            safeswarm_interfaces::stdout::print(&serde_json::to_string_pretty(&e)?, "the evaluation")?;
+            safeswarm_interfaces::stdout::print(
+                &serde_json::to_string_pretty(&e).map_err(json_error("the evaluation"))?,
+                "the evaluation",
+            )?;
             Ok(ExitCode::SUCCESS)
         }
     }
 }
 
 /// `world run`.
-fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
+fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
     let RunArgs {
         scenario,
         in_process,
@@ -335,7 +396,7 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// `world stress`.
-fn stress_cmd(args: StressArgs) -> anyhow::Result<ExitCode> {
+fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
     let StressArgs {
         scenario,
         rate_hz,
@@ -381,8 +442,8 @@ fn stress_cmd(args: StressArgs) -> anyhow::Result<ExitCode> {
     })?;
     if json {
         let text = match report.rows.as_slice() {
-            [one] => serde_json::to_string_pretty(one)?,
-            _ => serde_json::to_string_pretty(&report)?,
+            [one] => serde_json::to_string_pretty(one).map_err(json_error("the stress report"))?,
+            _ => serde_json::to_string_pretty(&report).map_err(json_error("the stress report"))?,
         };
         safeswarm_interfaces::stdout::print(&text, "the stress report")?;
     } else {
@@ -392,7 +453,7 @@ fn stress_cmd(args: StressArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// `world check`.
-fn check_cmd(args: CheckArgs) -> anyhow::Result<ExitCode> {
+fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
     let CheckArgs { scenario, speed_bound, position_bound, json } = args;
     if !(speed_bound > 0.0 && speed_bound.is_finite()) {
         return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
@@ -413,7 +474,7 @@ fn check_cmd(args: CheckArgs) -> anyhow::Result<ExitCode> {
         }};
     }
     if json {
-        w!("{}", serde_json::to_string_pretty(&r)?);
+        w!("{}", serde_json::to_string_pretty(&r).map_err(json_error("the check report"))?);
     } else {
         w!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
         w!("Assumption 1 (16) over: {}", r.region);
@@ -440,11 +501,15 @@ fn check_cmd(args: CheckArgs) -> anyhow::Result<ExitCode> {
     Ok(if r.passes { ExitCode::SUCCESS } else { Outcome::Violated.into() })
 }
 
-fn report(summary: &safeswarm_verify::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {
-    let json = serde_json::to_string_pretty(summary)?;
+fn report(
+    summary: &safeswarm_verify::Summary,
+    outcome: Outcome,
+    path: Option<&PathBuf>,
+) -> Result<ExitCode, WorldError> {
+    let text = serde_json::to_string_pretty(summary).map_err(json_error("the summary"))?;
     match path {
-        Some(p) => std::fs::write(p, &json).with_context(|| format!("writing the summary {}", p.display()))?,
-        None => safeswarm_interfaces::stdout::print(&json, "the summary")?,
+        Some(p) => std::fs::write(p, &text).map_err(|source| WorldError::Summary { path: p.clone(), source })?,
+        None => safeswarm_interfaces::stdout::print(&text, "the summary")?,
     }
     let f = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
     eprintln!(

@@ -84,6 +84,36 @@ fn push_event(summary: &mut Summary, tick: u64, t: f64, kind: EventKind, agents:
     }
 }
 
+/// Violations found this tick: kind, agents, detail.
+type Found = Vec<(EventKind, Vec<usize>, String)>;
+
+/// The smallest distances of a tick [m] (∞ if no pair is within R).
+#[derive(Debug, Clone, Copy)]
+struct Nearest {
+    /// Over agent pairs.
+    agent: f64,
+    /// Over agent–obstacle pairs.
+    obstacle: f64,
+}
+
+/// The control terms of an agent whose control cannot be computed from the
+/// truth: B_i, a_i, L_f B_i, c_i and h⁰_i undefined (NaN).
+const UNDEFINED_OUTPUT: ControlOutput = ControlOutput {
+    u_nominal: Vec3::new(0.0, 0.0, 0.0),
+    delta: Vec3::new(0.0, 0.0, 0.0),
+    u: Vec3::new(0.0, 0.0, 0.0),
+    barrier: f64::NAN,
+    a: f64::NAN,
+    b: Vec3::new(0.0, 0.0, 0.0),
+    lf_b: f64::NAN,
+    c: f64::NAN,
+    h0: f64::NAN,
+    active: 0,
+    in_boundary: false,
+    outside: true,
+    lost_links: 0,
+};
+
 fn fmin(a: Option<f64>, b: f64) -> Option<f64> {
     Some(a.map_or(b, |a| a.min(b)))
 }
@@ -130,13 +160,45 @@ impl Verifier {
         }
     }
 
-    /// Checks one tick and returns its figures.
-    #[allow(clippy::too_many_lines)]
+    /// Checks one tick and returns its figures: the agents (c_i, distances,
+    /// Assumption 1), the links, the certificate (23) and its discrete
+    /// form; violations become events at their onset.
     pub fn observe(&mut self, frame: &Frame<'_>) -> &TickRecord {
+        self.load(frame);
+        if frame.outputs.is_none() {
+            self.recompute_outputs(frame);
+        }
+        let mut found: Found = Vec::new();
+        let mut nearest = Nearest { agent: f64::INFINITY, obstacle: f64::INFINITY };
+        for i in 0..self.scenario.system.n_agents() {
+            self.check_agent(frame, i, &mut found, &mut nearest);
+        }
+        self.check_links(frame, &mut found);
+        self.summary.safety_violations += found.len() as u64;
+        if nearest.agent.is_finite() {
+            self.summary.min_agent_distance = fmin(self.summary.min_agent_distance, nearest.agent);
+        }
+        if nearest.obstacle.is_finite() {
+            self.summary.min_obstacle_distance = fmin(self.summary.min_obstacle_distance, nearest.obstacle);
+        }
+        let (ln_h, margin) = self.check_certificate(frame.tick, &mut found);
+        self.onsets(frame, found);
+        self.summary.ticks += 1;
+        self.summary.first_tick.get_or_insert(frame.tick);
+        self.summary.last_tick = Some(frame.tick);
+        self.last_agents.clear();
+        self.last_agents.extend_from_slice(frame.agents);
+        self.record.ln_h = ln_h;
+        self.record.margin = margin;
+        self.record.min_agent_distance = nearest.agent;
+        self.record.min_obstacle_distance = nearest.obstacle;
+        &self.record
+    }
+
+    /// Every state (agents, then obstacles), the grid over them, and each
+    /// agent's acceleration under its applied control.
+    fn load(&mut self, frame: &Frame<'_>) {
         let system = &self.scenario.system;
-        let p = system.params;
-        let n = system.n_agents();
-        let (tick, t) = (frame.tick, frame.t);
         self.states.clear();
         self.states.extend_from_slice(frame.agents);
         self.states.extend_from_slice(frame.obstacles);
@@ -146,113 +208,104 @@ impl Verifier {
             self.acc.push(system.agents[i].model.acceleration(&x.p, &x.q, &frame.controls[i]));
         }
         self.acc.extend(frame.obstacles.iter().map(|_| Vec3::zeros()));
+    }
 
-        // Per-agent control terms (the agents' own, or recomputed from truth).
-        if frame.outputs.is_none() {
-            self.outputs.clear();
-            for i in 0..n {
-                sense(&p, i, &self.states, &self.grid, MAX_NEIGHBORS, &mut self.neighbors);
-                let leader = self.scenario.sensed_leader(i, &frame.agents[i], frame.leader);
-                let perception = Perception { own: frame.agents[i], neighbors: &self.neighbors, leader };
-                match system.control(i, &perception, true) {
-                    Ok(o) => self.outputs.push(o),
-                    Err(_) => self.outputs.push(ControlOutput {
-                        u_nominal: Vec3::zeros(),
-                        delta: Vec3::zeros(),
-                        u: Vec3::zeros(),
-                        barrier: f64::NAN,
-                        a: f64::NAN,
-                        b: Vec3::zeros(),
-                        lf_b: f64::NAN,
-                        c: f64::NAN,
-                        h0: f64::NAN,
-                        active: 0,
-                        in_boundary: false,
-                        outside: true,
-                        lost_links: 0,
-                    }),
-                }
-            }
+    /// The agents' control terms recomputed from the truth (a process
+    /// whose control fails gets NaN terms: its B_i is undefined).
+    fn recompute_outputs(&mut self, frame: &Frame<'_>) {
+        let system = &self.scenario.system;
+        self.outputs.clear();
+        for i in 0..system.n_agents() {
+            sense(&system.params, i, &self.states, &self.grid, MAX_NEIGHBORS, &mut self.neighbors);
+            let leader = self.scenario.sensed_leader(i, &frame.agents[i], frame.leader);
+            let perception = Perception { own: frame.agents[i], neighbors: &self.neighbors, leader };
+            self.outputs.push(system.control(i, &perception, true).unwrap_or(UNDEFINED_OUTPUT));
         }
+    }
 
-        let mut events: Vec<(EventKind, Vec<usize>, String)> = Vec::new();
-        let mut min_agent = f64::INFINITY;
-        let mut min_obst = f64::INFINITY;
-        for i in 0..n {
-            let x = &frame.agents[i];
-            let c = system.agents[i].constraint.evaluate(&x.p, &x.q).c;
-            let h0 = system.individual_factor(i, x).value;
-            if !(c > 0.0) {
-                events.push((EventKind::Constraint, vec![i], format!("c = {c:.6}")));
+    /// Agent i: its constraint c_i, its distances, its record row and the
+    /// live Assumption 1 check.
+    fn check_agent(&mut self, frame: &Frame<'_>, i: usize, found: &mut Found, nearest: &mut Nearest) {
+        let system = &self.scenario.system;
+        let x = &frame.agents[i];
+        let c = system.agents[i].constraint.evaluate(&x.p, &x.q).c;
+        let h0 = system.individual_factor(i, x).value;
+        if !(c > 0.0) {
+            found.push((EventKind::Constraint, vec![i], format!("c = {c:.6}")));
+        }
+        self.summary.min_c = fmin(self.summary.min_c, c);
+        let min_d = self.distances(i, &x.p, found, nearest);
+        let u = frame.controls[i];
+        let delta_norm = (u - frame.nominal[i]).norm();
+        self.summary.max_control_norm = Some(self.summary.max_control_norm.map_or(u.norm(), |m: f64| m.max(u.norm())));
+        let o = frame.outputs.map_or_else(|| self.outputs[i], |v| v[i]);
+        self.record.agents[i] = AgentRecord { c, h0, barrier: o.barrier, delta_norm, min_d, active: delta_norm > 0.0 };
+        self.check_assumption1(frame, i, &o);
+    }
+
+    /// Agent i's distances within R: collisions (d ≤ r) with agents j > i
+    /// and with obstacles; returns its nearest distance (∞ if none).
+    fn distances(&self, i: usize, p_i: &Vec3, found: &mut Found, nearest: &mut Nearest) -> f64 {
+        let p = self.scenario.system.params;
+        let n = self.scenario.system.n_agents();
+        let mut min_d = f64::INFINITY;
+        self.grid.for_each_within(p_i, p.sensing_range, |j, d| {
+            if j == i {
+                return;
             }
-            self.summary.min_c = fmin(self.summary.min_c, c);
-            let mut nearest = f64::INFINITY;
-            self.grid.for_each_within(&x.p, p.sensing_range, |j, d| {
-                if j == i {
-                    return;
-                }
-                nearest = nearest.min(d);
-                if j < n {
-                    if j > i {
-                        min_agent = min_agent.min(d);
-                        if !(d > p.r) {
-                            events.push((EventKind::Collision, vec![i, j], format!("d = {d:.6} (r = {})", p.r)));
-                        }
-                    }
-                } else {
-                    min_obst = min_obst.min(d);
+            min_d = min_d.min(d);
+            if j < n {
+                if j > i {
+                    nearest.agent = nearest.agent.min(d);
                     if !(d > p.r) {
-                        events.push((
-                            EventKind::ObstacleCollision,
-                            vec![i, j],
-                            format!("d = {d:.6} (r = {}), obstacle {}", p.r, j - n),
-                        ));
+                        found.push((EventKind::Collision, vec![i, j], format!("d = {d:.6} (r = {})", p.r)));
                     }
                 }
-            });
-            let u = frame.controls[i];
-            let un = frame.nominal[i];
-            let delta_norm = (u - un).norm();
-            self.summary.max_control_norm =
-                Some(self.summary.max_control_norm.map_or(u.norm(), |m: f64| m.max(u.norm())));
-            let o = frame.outputs.map_or_else(|| self.outputs[i], |v| v[i]);
-            self.record.agents[i] =
-                AgentRecord { c, h0, barrier: o.barrier, delta_norm, min_d: nearest, active: delta_norm > 0.0 };
-            match live_check(&o, p.kappa) {
-                LiveCheck::NotRequired => {}
-                LiveCheck::Holds => self.summary.assumption1_checks += 1,
-                LiveCheck::Violated { required_kappa } => {
-                    self.summary.assumption1_checks += 1;
-                    self.summary.assumption1_violations += 1;
-                    if self.summary.assumption1_violations <= 20 {
-                        push_event(
-                            &mut self.summary,
-                            tick,
-                            t,
-                            EventKind::Assumption1,
-                            vec![i],
-                            format!("‖b‖ ≈ 0 and L_f B = {:.4e} ≤ −κB: needs κ > {required_kappa:.3}", o.lf_b),
-                        );
-                    }
+            } else {
+                nearest.obstacle = nearest.obstacle.min(d);
+                if !(d > p.r) {
+                    let detail = format!("d = {d:.6} (r = {}), obstacle {}", p.r, j - n);
+                    found.push((EventKind::ObstacleCollision, vec![i, j], detail));
+                }
+            }
+        });
+        min_d
+    }
+
+    /// Assumption 1 (16) at agent i's state: counted, the first 20
+    /// violations listed.
+    fn check_assumption1(&mut self, frame: &Frame<'_>, i: usize, o: &ControlOutput) {
+        match live_check(o, self.scenario.system.params.kappa) {
+            LiveCheck::NotRequired => {}
+            LiveCheck::Holds => self.summary.assumption1_checks += 1,
+            LiveCheck::Violated { required_kappa } => {
+                self.summary.assumption1_checks += 1;
+                self.summary.assumption1_violations += 1;
+                if self.summary.assumption1_violations <= 20 {
+                    let detail = format!("‖b‖ ≈ 0 and L_f B = {:.4e} ≤ −κB: needs κ > {required_kappa:.3}", o.lf_b);
+                    push_event(&mut self.summary, frame.tick, frame.t, EventKind::Assumption1, vec![i], detail);
                 }
             }
         }
-        for &(i, j) in &system.links {
+    }
+
+    /// Every link of E(0) stays within R.
+    fn check_links(&mut self, frame: &Frame<'_>, found: &mut Found) {
+        let range = self.scenario.system.params.sensing_range;
+        for &(i, j) in &self.scenario.system.links {
             let d = (frame.agents[i].p - frame.agents[j].p).norm();
             self.summary.min_link_distance = fmin(self.summary.min_link_distance, d);
             self.summary.max_link_distance = Some(self.summary.max_link_distance.map_or(d, |m: f64| m.max(d)));
-            if !(d < p.sensing_range) {
-                events.push((EventKind::LinkLost, vec![i, j], format!("d = {d:.6} (R = {})", p.sensing_range)));
+            if !(d < range) {
+                found.push((EventKind::LinkLost, vec![i, j], format!("d = {d:.6} (R = {range})")));
             }
         }
-        self.summary.safety_violations += events.len() as u64;
-        if min_agent.is_finite() {
-            self.summary.min_agent_distance = fmin(self.summary.min_agent_distance, min_agent);
-        }
-        if min_obst.is_finite() {
-            self.summary.min_obstacle_distance = fmin(self.summary.min_obstacle_distance, min_obst);
-        }
+    }
 
+    /// ln H and its margin d(ln H)/dt + κN (23), and the discrete margin
+    /// against the previous tick; returns (ln H, margin).
+    fn check_certificate(&mut self, tick: u64, found: &mut Found) -> (Option<f64>, Option<f64>) {
+        let system = &self.scenario.system;
         let cert = certificate(system, &self.states, &self.acc, &mut self.scratch);
         match (cert.ln_h, cert.margin) {
             (Some(l), Some(m)) => {
@@ -260,24 +313,25 @@ impl Verifier {
                 self.summary.min_certificate_margin = fmin(self.summary.min_certificate_margin, m);
                 if !(m > 0.0) {
                     self.summary.certificate_violations += 1;
-                    events.push((EventKind::Certificate, vec![], format!("d(ln H)/dt + κN = {m:.6e}")));
+                    found.push((EventKind::Certificate, vec![], format!("d(ln H)/dt + κN = {m:.6e}")));
                 }
             }
             _ => {
                 self.summary.certificate_violations += 1;
                 self.summary.certificate_undefined_ticks += 1;
                 let (agents, what) = match cert.broken {
-                    Some(FactorId::Individual { agent }) => (vec![agent], "h⁰".to_string()),
-                    Some(FactorId::Collision { i, j }) => (vec![i, j], "z¹".to_string()),
-                    Some(FactorId::Link { i, j }) => (vec![i, j], "z̄¹".to_string()),
-                    None => (vec![], "?".to_string()),
+                    Some(FactorId::Individual { agent }) => (vec![agent], "h⁰"),
+                    Some(FactorId::Collision { i, j }) => (vec![i, j], "z¹"),
+                    Some(FactorId::Link { i, j }) => (vec![i, j], "z̄¹"),
+                    None => (vec![], "?"),
                 };
-                events.push((EventKind::Certificate, agents, format!("H ≤ 0: factor {what} ≤ 0, ln H undefined")));
+                found.push((EventKind::Certificate, agents, format!("H ≤ 0: factor {what} ≤ 0, ln H undefined")));
             }
         }
+        let (kappa, n) = (system.params.kappa, system.n_agents());
         if let Some((prev_tick, prev_ln)) = self.prev
             && prev_tick + 1 == tick
-            && let Some(dm) = discrete_margin(prev_ln, cert.ln_h, p.kappa, n, self.scenario.dt)
+            && let Some(dm) = discrete_margin(prev_ln, cert.ln_h, kappa, n, self.scenario.dt)
         {
             self.summary.min_discrete_margin = fmin(self.summary.min_discrete_margin, dm);
             if !(dm >= 0.0) {
@@ -285,29 +339,22 @@ impl Verifier {
             }
         }
         self.prev = Some((tick, cert.ln_h));
-        // Each violation is an event when it starts (or restarts after a
-        // gap in observation); every tick of it is counted above.
-        let contiguous = self.summary.last_tick.is_some_and(|l| l + 1 == tick);
+        (cert.ln_h, cert.margin)
+    }
+
+    /// Each violation is an event when it starts (or restarts after a gap
+    /// in observation); every tick of it is counted by the checks.
+    fn onsets(&mut self, frame: &Frame<'_>, found: Found) {
+        let contiguous = self.summary.last_tick.is_some_and(|l| l + 1 == frame.tick);
         self.active_next.clear();
-        for (kind, agents, detail) in events {
+        for (kind, agents, detail) in found {
             let key = (kind, agents);
             if !(contiguous && self.active.contains(&key)) {
-                push_event(&mut self.summary, tick, t, key.0, key.1.clone(), detail);
+                push_event(&mut self.summary, frame.tick, frame.t, key.0, key.1.clone(), detail);
             }
             self.active_next.push(key);
         }
         std::mem::swap(&mut self.active, &mut self.active_next);
-
-        self.summary.ticks += 1;
-        self.summary.first_tick.get_or_insert(tick);
-        self.summary.last_tick = Some(tick);
-        self.last_agents.clear();
-        self.last_agents.extend_from_slice(frame.agents);
-        self.record.ln_h = cert.ln_h;
-        self.record.margin = cert.margin;
-        self.record.min_agent_distance = min_agent;
-        self.record.min_obstacle_distance = min_obst;
-        &self.record
     }
 
     /// Records a runaway (the run stopped early).

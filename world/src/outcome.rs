@@ -2,6 +2,7 @@
 
 use std::process::ExitCode;
 
+use safeswarm_interfaces::exit;
 use safeswarm_verify::Summary;
 
 /// The end of a run.
@@ -33,9 +34,9 @@ impl Outcome {
     #[must_use]
     pub fn code(self) -> u8 {
         match self {
-            Outcome::Clean => 0,
-            Outcome::Violated => 3,
-            Outcome::Degraded => 4,
+            Outcome::Clean => exit::CLEAN,
+            Outcome::Violated => exit::VIOLATED,
+            Outcome::Degraded => exit::DEGRADED,
         }
     }
 }
@@ -45,11 +46,6 @@ impl From<Outcome> for ExitCode {
         ExitCode::from(o.code())
     }
 }
-
-/// Exit code of a runtime failure.
-pub const EXIT_RUNTIME: u8 = 1;
-/// Exit code of a bad command line or scenario.
-pub const EXIT_USAGE: u8 = 2;
 
 #[cfg(test)]
 mod tests {

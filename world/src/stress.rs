@@ -6,6 +6,7 @@
 
 use serde::Serialize;
 
+use safeswarm_interfaces::exit::{self, HasExitCode};
 use safeswarm_interfaces::messages::{JitterKind, Mode};
 use safeswarm_interfaces::run_info::{Injection, Overrides};
 use safeswarm_interfaces::{RunName, Scenario};
@@ -225,9 +226,21 @@ pub const MAX_FLOOR_S: f64 = 86_400.0;
 /// Why a stress test could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum StressError {
-    /// A bad option.
+    /// A bad option (exit 2).
     #[error("{0}")]
     Usage(String),
+    /// A run of the sweep failed.
+    #[error(transparent)]
+    Run(#[from] runtime::RunError),
+}
+
+impl HasExitCode for StressError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            StressError::Usage(_) => exit::USAGE,
+            StressError::Run(e) => e.exit_code(),
+        }
+    }
 }
 
 /// The name of a jitter distribution in reports.
@@ -282,7 +295,7 @@ pub fn stress(
     scenario: &Scenario,
     o: &StressOptions,
     mut before: impl FnMut(usize, f64),
-) -> anyhow::Result<StressReport> {
+) -> Result<StressReport, StressError> {
     let n = scenario.system.n_agents();
     let ticks = scenario.ticks() + 1;
     let floor_ticks = o.floor_s.map_or(ticks, |s| (s * o.rate_hz).round() as u64);

@@ -6,8 +6,6 @@ use std::path::{Path, PathBuf};
 use safeswarm_interfaces::scenario::error::short_number;
 use safeswarm_world::stress::{MAX_RATE_HZ, MIN_RATE_HZ};
 
-pub use safeswarm_interfaces::stdout::StdoutClosed;
-
 /// Shortest lockstep wait for one agent's command [ms]: below it every
 /// agent is declared hung every tick.
 pub const MIN_AGENT_TIMEOUT_MS: u64 = 10;

@@ -66,9 +66,11 @@ fn classify_table() {
     }
 }
 
-/// Runs `events` from a fresh link; returns the health after each and the
-/// kinds of the faults reported.
-fn trace(events: Vec<LinkEvent>) -> (Vec<Health>, Vec<Option<EventKind>>) {
+/// The health after each event, and the kind of each fault reported.
+type Trace = (Vec<Health>, Vec<Option<EventKind>>);
+
+/// Runs `events` from a fresh link.
+fn trace(events: Vec<LinkEvent>) -> Trace {
     let mut link = AgentLink::default();
     events.into_iter().map(|e| (link.on(e).map(|f| f.kind), link.health())).map(|(f, h)| (h, f)).unzip()
 }
@@ -80,21 +82,21 @@ fn link_transition_table() {
     let applied = |tick| LinkEvent::Applied { tick };
     let exited = LinkEvent::Exited { status: Some("exit status: 1".into()) };
     #[rustfmt::skip]
-    let rows: Vec<(&str, Vec<LinkEvent>, Vec<Health>, Vec<Option<EventKind>>)> = vec![
-        ("greeted", vec![LinkEvent::Hello], vec![Ok], vec![None]),
-        ("on time", vec![LinkEvent::Hello, applied(0)], vec![Ok, Ok], vec![None, None]),
-        ("lockstep hang", vec![applied(0), LinkEvent::TimedOut { tick: 1, ms: 1000 }], vec![Ok, Hung], vec![None, Some(AgentHung)]),
-        ("hung, then recovered", vec![LinkEvent::TimedOut { tick: 1, ms: 10 }, applied(7)], vec![Hung, Ok], vec![Some(AgentHung), None]),
-        ("forged NaN makes it invalid once", vec![LinkEvent::NonFinite, LinkEvent::NonFinite], vec![Invalid, Invalid], vec![Some(AgentInvalid), None]),
-        ("invalid, then recovered", vec![LinkEvent::NonFinite, applied(3)], vec![Invalid, Ok], vec![Some(AgentInvalid), None]),
-        ("dead", vec![applied(0), exited.clone()], vec![Ok, Dead], vec![None, Some(AgentDead)]),
+    let rows: Vec<(&str, Vec<LinkEvent>, Trace)> = vec![
+        ("greeted", vec![LinkEvent::Hello], (vec![Ok], vec![None])),
+        ("on time", vec![LinkEvent::Hello, applied(0)], (vec![Ok, Ok], vec![None, None])),
+        ("lockstep hang", vec![applied(0), LinkEvent::TimedOut { tick: 1, ms: 1000 }], (vec![Ok, Hung], vec![None, Some(AgentHung)])),
+        ("hung, then recovered", vec![LinkEvent::TimedOut { tick: 1, ms: 10 }, applied(7)], (vec![Hung, Ok], vec![Some(AgentHung), None])),
+        ("a lying agent is invalid once", vec![LinkEvent::NonFinite, LinkEvent::NonFinite], (vec![Invalid, Invalid], vec![Some(AgentInvalid), None])),
+        ("invalid, then recovered", vec![LinkEvent::NonFinite, applied(3)], (vec![Invalid, Ok], vec![Some(AgentInvalid), None])),
+        ("dead", vec![applied(0), exited.clone()], (vec![Ok, Dead], vec![None, Some(AgentDead)])),
         ("restarted, rejoined", vec![exited.clone(), LinkEvent::Restarted { pid: Some(42) }, LinkEvent::Rejoined { at: 9 }],
-            vec![Dead, Hung, Ok], vec![Some(AgentDead), Some(AgentRestarted), Some(AgentRecovered)]),
+            (vec![Dead, Hung, Ok], vec![Some(AgentDead), Some(AgentRestarted), Some(AgentRecovered)])),
         ("restarted, answers in real time", vec![exited, LinkEvent::Restarted { pid: None }, applied(12)],
-            vec![Dead, Hung, Ok], vec![Some(AgentDead), Some(AgentRestarted), None]),
+            (vec![Dead, Hung, Ok], vec![Some(AgentDead), Some(AgentRestarted), None])),
     ];
-    for (what, events, health, faults) in rows {
-        assert_eq!(trace(events), (health, faults), "{what}");
+    for (what, events, want) in rows {
+        assert_eq!(trace(events), want, "{what}");
     }
 }
 
