@@ -74,7 +74,7 @@ pub enum KeyError {
         got: usize,
     },
     /// Nothing came within the timeout.
-    #[error("no key on stdin within {0:?}")]
+    #[error("no key on stdin within {} ms", .0.as_millis())]
     Timeout(Duration),
 }
 

@@ -62,3 +62,16 @@ impl HasExitCode for crate::naming::NodeError {
         }
     }
 }
+
+impl HasExitCode for crate::run_info::RunInfoError {
+    /// The world's scenario path that does not fit the static data, or a
+    /// scenario that does not load: bad input; corrupt or changed static
+    /// data seen by another process: a runtime failure.
+    fn exit_code(&self) -> u8 {
+        use crate::run_info::RunInfoError;
+        match self {
+            RunInfoError::Path(_) | RunInfoError::Load(_) => USAGE,
+            RunInfoError::Corrupt(_) | RunInfoError::HashMismatch { .. } => RUNTIME,
+        }
+    }
+}

@@ -151,7 +151,10 @@ impl RunName {
         config.global.prefix =
             FileName::new(prefix.as_bytes()).map_err(|_| invalid("the shared-memory prefix", prefix.clone()))?;
         let root = self.root_dir()?;
-        let mut root = root.into_os_string().into_string().map_err(|r| invalid("the root path", format!("{r:?}")))?;
+        let mut root = root
+            .into_os_string()
+            .into_string()
+            .map_err(|r| invalid("the root path", r.to_string_lossy().into_owned()))?;
         root.push('/');
         let path = iceoryx2::prelude::Path::new(root.as_bytes()).map_err(|_| invalid("the root path", root.clone()))?;
         config.global.set_root_path(&path);

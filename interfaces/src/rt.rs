@@ -25,6 +25,11 @@ pub struct Grant {
     pub refused: Vec<String>,
 }
 
+/// CPUs as "0, 2, 5".
+fn cpu_list(cpus: &[usize]) -> String {
+    cpus.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")
+}
+
 /// Asks, for the calling process, for `SCHED_FIFO` at `priority`, its
 /// memory locked (`mlockall(MCL_CURRENT | MCL_FUTURE)`; `MCL_CURRENT` alone
 /// under a finite lock limit without `CAP_IPC_LOCK`, so that iceoryx2's later
@@ -37,7 +42,7 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     let _ = available_cpus(); // remember the CPUs we had before pinning
     let (valid, invalid): (Vec<usize>, Vec<usize>) = cpus.iter().partition(|&&c| c < libc::CPU_SETSIZE as usize);
     if !invalid.is_empty() {
-        refused.push(format!("CPUs {invalid:?}: beyond the {} a CPU set holds", libc::CPU_SETSIZE));
+        refused.push(format!("CPUs {}: beyond the {} a CPU set holds", cpu_list(&invalid), libc::CPU_SETSIZE));
     }
     if !valid.is_empty() {
         // SAFETY: cpu_set_t is plain data; all-zero is the empty set.
@@ -48,7 +53,7 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
         }
         // SAFETY: pid 0 is the calling thread's process; `set` is valid for its size.
         if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &raw const set) } != 0 {
-            refused.push(format!("CPU affinity {valid:?}: {}", errno()));
+            refused.push(format!("CPU affinity {}: {}", cpu_list(&valid), errno()));
         }
     }
     // Future mappings (iceoryx2's shared memory, made later) are locked too

@@ -311,8 +311,32 @@ fn run(cli: Cli) -> Result<ExitCode, WorldError> {
     }
 }
 
+/// `--in-process` with a flag of multi-process runs is a bad command line.
+fn refuse_multi_process_flags(a: &RunArgs) -> Result<(), UsageError> {
+    if a.mode == Mode::Realtime
+        || a.rate_hz.is_some()
+        || a.monitor
+        || a.run_name.is_some()
+        || a.restart_dead
+        || a.agent_timeout_ms.is_some()
+        || !a.inject.is_empty()
+        || a.sensing_log_dir.is_some()
+        || a.floor_ticks > 0
+    {
+        return Err(UsageError(
+            "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms and \
+             --floor-ticks apply to multi-process runs, not --in-process"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
 /// `world run`.
 fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
+    if args.in_process {
+        refuse_multi_process_flags(&args)?;
+    }
     let RunArgs {
         scenario,
         in_process,
@@ -341,23 +365,6 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
     }
     let options = inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
     let (outcome, summ) = if in_process {
-        if mode == Mode::Realtime
-            || rate_hz.is_some()
-            || monitor
-            || run_name.is_some()
-            || restart_dead
-            || agent_timeout_ms.is_some()
-            || !inject.is_empty()
-            || sensing_log_dir.is_some()
-            || floor_ticks > 0
-        {
-            return Err(UsageError(
-                "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms and \
-                 --floor-ticks apply to multi-process runs, not --in-process"
-                    .into(),
-            )
-            .into());
-        }
         inprocess::run_in_process(&sc, &options)?
     } else {
         let run = match &run_name {

@@ -69,11 +69,12 @@ fn list(agents: &[usize]) -> String {
 }
 
 impl HasExitCode for RunError {
-    /// A run name in use or an unusable run directory: exit 2; anything
-    /// else is a runtime failure (exit 1).
+    /// A run name in use, an unusable run directory or a scenario path
+    /// that does not fit: exit 2; anything else is a runtime failure (exit 1).
     fn exit_code(&self) -> u8 {
         match self {
             RunError::Namespace(e) => e.exit_code(),
+            RunError::RunInfo(e) => e.exit_code(),
             _ => exit::RUNTIME,
         }
     }

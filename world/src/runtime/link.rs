@@ -271,7 +271,7 @@ pub enum Verdict {
     Ignored,
 }
 
-/// The verdict on command `c` (docs/runtime.md §5 on late and stale commands).
+/// The verdict on command `c` (docs/runtime.md §7: which commands count).
 #[must_use]
 pub fn classify(c: &Command, e: &Expect) -> Verdict {
     if !e.healthy {

@@ -120,3 +120,6 @@ impl<'w> Waiter<'w> {
         let _ = self.listeners[i].try_wait(|_| {});
     }
 }
+
+#[cfg(test)]
+mod tests;
