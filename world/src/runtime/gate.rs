@@ -66,3 +66,47 @@ impl Gate {
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use safeswarm_interfaces::RunName;
+    use safeswarm_interfaces::auth::Key;
+    use safeswarm_interfaces::messages::CommandStatus;
+    use safeswarm_interfaces::services::{self, Access};
+
+    use super::*;
+    use crate::runtime::Namespace;
+    use crate::runtime::ports::Ports;
+
+    #[test]
+    fn forged_commands_are_counted_and_dropped_before_the_true_one() {
+        let run = RunName::new(&format!("gate{}", std::process::id())).expect("run name");
+        let namespace = Namespace::acquire(&run).expect("namespace");
+        let ports = Ports::create(namespace.node(), &run, 1, 1).expect("ports");
+        let service = services::command(namespace.node(), &run, 0, Access::Open).expect("command service");
+        let agent = service.publisher_builder().create().expect("publisher");
+        let credential = Credential { pid: 4242, key: Key::generate().expect("key") };
+        let sealed = |pid: u32, key: &Key| {
+            let mut c = Command::empty(7, 1, CommandStatus::Ok);
+            c.pid = pid;
+            key.seal(&mut c);
+            c
+        };
+        let other_key = Key::generate().expect("key");
+        for forged in [sealed(4242, &other_key), sealed(999, &credential.key)] {
+            agent.send_copy(forged).expect("send");
+        }
+        agent.send_copy(sealed(4242, &credential.key)).expect("send");
+        let (mut gate, mut ledger) = (Gate::default(), Ledger::new(1));
+        let first = gate.receive(0, 7, &ports.agents[0].command, Some(&credential), &mut ledger);
+        let after = gate.receive(0, 7, &ports.agents[0].command, Some(&credential), &mut ledger);
+        let rejected = ledger.merged(safeswarm_verify::Summary::empty("gate")).rejected_messages;
+        drop((agent, service, ports));
+        assert!(namespace.release(Duration::from_secs(1)).is_empty());
+        assert_eq!(first.map(|c| c.pid), Some(4242), "the true command comes through");
+        assert!(after.is_none(), "nothing else came: {after:?}");
+        assert_eq!(rejected, 2, "both forgeries counted");
+    }
+}

@@ -2,6 +2,11 @@
 //! owns the truth and the sensing service; one `agent` process per agent
 //! computes its control; monitors read the truth samples. Lockstep or
 //! real-time clock.
+//!
+//! The pieces (docs/runtime.md §16): a [`Session`] owns the namespace, ports
+//! and children; a [`waiter::Waiter`] is the one blocking call; each agent is
+//! a [`link::AgentLink`] whose commands [`link::classify`] judges; the agent
+//! processes are a [`crate::drive::Source`] for the one tick loop.
 
 mod children;
 mod connect;
