@@ -40,12 +40,12 @@ pub enum NamespaceError {
         pid: u32,
     },
     /// The run lock is held by a process that did not say who it is.
-    #[error("run name {run:?} is in use: {detail}; pick another with --run-name")]
+    #[error("run name {run:?} is in use: {source}; pick another with --run-name")]
     Locked {
         /// The run.
         run: String,
         /// The lock's state.
-        detail: String,
+        source: LockError,
     },
     /// The run's directory or names cannot be used.
     #[error(transparent)]
@@ -103,7 +103,7 @@ impl Namespace {
             Err(LockError::Held { holder: Some((pid, Role::World)), .. }) => {
                 return Err(NamespaceError::InUse { run: run.to_string(), pid });
             }
-            Err(e) => return Err(NamespaceError::Locked { run: run.to_string(), detail: e.to_string() }),
+            Err(source) => return Err(NamespaceError::Locked { run: run.to_string(), source }),
         };
         let config = run.config()?;
         clear_leftovers(run, &config);
