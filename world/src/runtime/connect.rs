@@ -82,7 +82,7 @@ impl Wire<'_> {
             // The new process reads the static data from history, which is
             // delivered on the world's next connection update.
             self.update_connections();
-            let _ = self.ports.agents[i].done.timed_wait(|_| {}, POLL);
+            self.waiter.wait_for(i, POLL);
             while let Some(c) = self.receive(i, k, ledger) {
                 if self.is_hello(&c) {
                     return true;

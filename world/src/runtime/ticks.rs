@@ -72,6 +72,7 @@ fn run_session(
     let listeners = session.ports.agents.iter().map(|a| &a.done).collect();
     let waiter = Waiter::new(&waitset, listeners, &timer)?;
     let hash = session.info.hash;
+    let waiter = Box::new(waiter);
     let mut wire = Wire { ports: &session.ports, children: &mut session.children, waiter, gate: Gate::default(), hash };
     let mut judges = Judges::new(scenario);
     let mut links = vec![AgentLink::default(); n];

@@ -1,7 +1,7 @@
 //! The world's one blocking call: a WaitSet over one listener per agent
 //! (each agent's command event has one notifier, so no wake-up is lost) and
 //! the deadline timer. A faster wake-up path (one futex for all agents) is
-//! another type with the same [`Waiter::wait`] answer, a [`Wake`].
+//! another implementation of [`Wakes`], with the same answer, a [`Wake`].
 
 use std::collections::HashMap;
 use std::time::Duration;
@@ -38,6 +38,20 @@ pub struct Wake {
     pub timer: bool,
     /// SIGINT, SIGTERM or SIGHUP was received (a stop/continue is not one).
     pub interrupted: bool,
+}
+
+/// How the world blocks for its agents' commands.
+pub trait Wakes {
+    /// Blocks up to `timeout` for an agent's command, the deadline timer or
+    /// a terminating signal; the agents' pending notifications are consumed.
+    fn wait(&self, timeout: Duration) -> Wake;
+
+    /// Consumes agent i's pending notifications (its samples are read from
+    /// the subscriber, whatever the notification said).
+    fn drain(&self, i: usize);
+
+    /// Blocks up to `timeout` for agent i alone (a restarted agent's hello).
+    fn wait_for(&self, i: usize, timeout: Duration);
 }
 
 /// A WaitSet for a run (signals handled by the world: see
@@ -85,11 +99,13 @@ impl<'w> Waiter<'w> {
         guards.push(g);
         Ok(Self { waitset, which, timer, listeners, _guards: guards })
     }
+}
 
+impl Wakes for Waiter<'_> {
     /// Blocks up to `timeout` (rounded up to whole milliseconds by epoll)
     /// for an agent's event, the timer or a signal; drains the listeners
     /// that fired.
-    pub fn wait(&self, timeout: Duration) -> Wake {
+    fn wait(&self, timeout: Duration) -> Wake {
         let mut wake = Wake::default();
         let r = self.waitset.wait_and_process_once_with_timeout(
             |id| {
@@ -114,10 +130,12 @@ impl<'w> Waiter<'w> {
         wake
     }
 
-    /// Consumes agent i's pending notifications (its samples are read
-    /// from the subscriber, whatever the event said).
-    pub fn drain(&self, i: usize) {
+    fn drain(&self, i: usize) {
         let _ = self.listeners[i].try_wait(|_| {});
+    }
+
+    fn wait_for(&self, i: usize, timeout: Duration) {
+        let _ = self.listeners[i].timed_wait(|_| {}, timeout);
     }
 }
 

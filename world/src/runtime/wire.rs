@@ -9,7 +9,7 @@ use safeswarm_verify::Ledger;
 use super::children::Children;
 use super::gate::Gate;
 use super::ports::Ports;
-use super::waiter::Waiter;
+use super::waiter::Wakes;
 
 /// The transport to the agent processes.
 pub struct Wire<'s> {
@@ -18,7 +18,7 @@ pub struct Wire<'s> {
     /// The agent processes (their keys).
     pub children: &'s mut Children,
     /// Blocks for commands, the timer or a signal.
-    pub waiter: Waiter<'s>,
+    pub waiter: Box<dyn Wakes + 's>,
     /// Drops forged commands.
     pub gate: Gate,
     /// The run's scenario hash.

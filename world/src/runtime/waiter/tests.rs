@@ -7,6 +7,7 @@ use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::services::{self, Access};
 
 use super::*;
+
 use crate::runtime::Namespace;
 use crate::runtime::ports::Ports;
 
