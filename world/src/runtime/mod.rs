@@ -2,25 +2,40 @@
 //! owns the truth and the sensing service; one `agent` process per agent
 //! computes its control; monitors read the truth samples. Lockstep or
 //! real-time clock.
+//!
+//! The pieces (docs/runtime.md §16): a [`Session`] owns the namespace, ports
+//! and children; a [`waiter::Waiter`] is the one blocking call; each agent is
+//! a [`link::AgentLink`] whose commands [`link::classify`] judges; the agent
+//! processes are a [`crate::drive::Source`] for the one tick loop.
 
 mod children;
+mod connect;
+mod error;
+mod floor;
 mod gate;
+pub mod link;
 mod namespace;
 mod ports;
+mod remote;
 mod schedule;
+mod session;
 mod stages;
 mod ticks;
 mod timer;
+pub mod waiter;
+mod wire;
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 pub use children::Children;
+pub use error::RunError;
 pub use namespace::{Namespace, NamespaceError};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::run_info::{Injection, Overrides};
 pub use schedule::Schedule;
+pub use session::Session;
 pub use stages::{Latency, MAX_TRACKED, SIGNIFICANT_DIGITS, Second, Stages, Timing};
 pub use ticks::{RtReport, run_multi_process};
 pub use timer::DeadlineTimer;
