@@ -1,4 +1,9 @@
-//! The agent process (docs/runtime.md §1): one per agent, spawned by `world run`.
+//! The agent as a library (docs/runtime.md §1, docs/extending.md): join a
+//! run with [`AgentNode::connect`], take events with [`AgentNode::recv`],
+//! answer samples with [`AgentNode::reply`]; [`run_with`] is the whole
+//! loop over any [`safeswarm_control::nominal::NominalController`], and
+//! [`main_with`] the whole program (the `agent` binary is
+//! `main_with(|system, id| system.agents[id].nominal)`).
 
 /// `eprintln!` that never panics on a closed or full stderr (see
 /// `safeswarm_interfaces::stderr`); it shadows std's in this whole crate.
@@ -8,8 +13,35 @@ macro_rules! eprintln {
     };
 }
 
+pub mod args;
 pub mod delay;
+pub mod error;
 pub mod fault;
-pub mod runner;
+mod hooks;
+mod link;
+pub mod node;
+mod run;
+mod screen;
+pub mod startup;
 
-pub use runner::{AgentError, Exit, run};
+pub use args::AgentArgs;
+pub use error::{AgentError, ConnectError, RecvError, ReplyError};
+pub use node::{AgentEvent, AgentNode, Sample};
+pub use run::{Exit, main_with, run_with};
+
+impl AgentNode {
+    /// Test hooks (the world's `--inject` and `--sensing-log`): commit
+    /// `fault`, log every received entity into `log`.
+    ///
+    /// # Errors
+    /// The log cannot be created.
+    #[doc(hidden)]
+    pub fn with_test_hooks(
+        mut self,
+        fault: Option<fault::Fault>,
+        log: Option<&std::path::Path>,
+    ) -> Result<Self, ConnectError> {
+        self.hooks = hooks::Hooks::new(fault, log).map_err(ConnectError::Log)?;
+        Ok(self)
+    }
+}

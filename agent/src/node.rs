@@ -1,0 +1,249 @@
+//! The agent as a library (docs/extending.md): [`AgentNode::connect`] joins
+//! a run as agent `id`, [`AgentNode::recv`] waits for the next event (a
+//! sensing sample, the world's stop, the world gone, a termination signal)
+//! and [`AgentNode::reply`] sends the control of a sample. The node keeps
+//! the protocol (hello, echo, seals, stale and forged samples, liveness of
+//! the world) to itself: a user's program sees only its own samples, which
+//! hold what it senses within R.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::config::Config;
+use iceoryx2::node::Node;
+use iceoryx2::prelude::{CallbackProgression, ipc};
+use safeswarm_control::system::{ControlError, ControlOutput};
+use safeswarm_control::{AgentState, Neighbor, Perception, System};
+use safeswarm_interfaces::auth::{KEY_TIMEOUT, Key};
+use safeswarm_interfaces::clock::now_ns;
+use safeswarm_interfaces::messages::{Command, CommandStatus, RunInfo, Sensing};
+use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, create_node, presence};
+use safeswarm_interfaces::run_info::injection;
+use safeswarm_interfaces::{RunName, Scenario, signals};
+
+use crate::delay::Delay;
+use crate::error::{ConnectError, RecvError, ReplyError};
+use crate::hooks::Hooks;
+use crate::link::Link;
+use crate::screen::{Screen, screen};
+
+/// Longest single wait: the world's liveness is checked at least this often,
+/// so an agent notices a dead world within a second.
+pub const POLL: Duration = Duration::from_millis(100);
+
+/// What [`AgentNode::recv`] returns.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AgentEvent {
+    /// A tick's sensing sample, to answer with [`AgentNode::reply`].
+    Sample(Sample),
+    /// The world ended the run.
+    Stop,
+    /// The world's process is gone.
+    WorldGone,
+    /// SIGINT, SIGTERM or SIGHUP.
+    Interrupted,
+}
+
+/// One tick's sensing: all an agent may know at that instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// The tick k.
+    pub tick: u64,
+    /// t = k dt [s].
+    pub t: f64,
+    /// Its own state.
+    pub own: AgentState,
+    /// The agents (index < N) and obstacles within R, in increasing index.
+    pub neighbors: Vec<Neighbor>,
+    /// The virtual leader, for an informed agent that senses it.
+    pub leader: Option<AgentState>,
+    received_ns: u64,
+}
+
+impl Sample {
+    /// The sample as the control law's input.
+    #[must_use]
+    pub fn perception(&self) -> Perception<'_> {
+        Perception { own: self.own, neighbors: &self.neighbors, leader: self.leader, t: self.t }
+    }
+}
+
+/// Agent `id` of a running world.
+pub struct AgentNode {
+    id: usize,
+    config: Config,
+    info: RunInfo,
+    scenario: Scenario,
+    link: Link,
+    waitset: iceoryx2::waitset::WaitSet<ipc::Service>,
+    greeted: bool,
+    forged_seen: bool,
+    delay: Delay,
+    pub(crate) hooks: Hooks,
+    // Last: the ports above are dropped before their node.
+    _node: Node<ipc::Service>,
+}
+
+impl AgentNode {
+    /// Joins run `run` as agent `id` with the key the world hands every
+    /// agent process on stdin (waits at most `KEY_TIMEOUT` for it).
+    ///
+    /// # Errors
+    /// No key (not started by a world), no world runs the run, `id` is not
+    /// one of its agents, or iceoryx2 fails.
+    pub fn connect(run: &RunName, id: usize) -> Result<Self, ConnectError> {
+        Self::connect_with_key(run, id, Key::from_stdin(KEY_TIMEOUT)?)
+    }
+
+    /// [`AgentNode::connect`] with a key already read.
+    ///
+    /// # Errors
+    /// As [`AgentNode::connect`].
+    pub fn connect_with_key(run: &RunName, id: usize, key: Key) -> Result<Self, ConnectError> {
+        let config = run.config()?;
+        let name = agent_node(id).as_str().try_into().map_err(ConnectError::NodeName)?;
+        let node = create_node(run, &config, &name)?;
+        let (info, scenario) = crate::startup::static_data(&node, run)?;
+        let n = scenario.system.n_agents();
+        if id >= n {
+            return Err(ConnectError::NoSuchAgent { n });
+        }
+        let delay = Delay::new(injection(&info)?, id);
+        let link = Link::open(&node, run, id, key, info.hash)?;
+        let waitset = signals::waitset().create::<ipc::Service>()?;
+        let greeted = link.answer(u64::MAX, CommandStatus::Hello)? > 0;
+        let hooks = Hooks::default();
+        Ok(Self { id, config, info, scenario, link, waitset, greeted, forged_seen: false, delay, hooks, _node: node })
+    }
+
+    /// The agent's id.
+    #[must_use]
+    pub fn id(&self) -> usize {
+        self.id
+    }
+
+    /// The problem's parameters and every agent's model, constraint and
+    /// nominal controller (static data; no state).
+    #[must_use]
+    pub fn system(&self) -> &System {
+        &self.scenario.system
+    }
+
+    /// Whether the run applies δ (false under `world run --no-safety`).
+    #[must_use]
+    pub fn safety(&self) -> bool {
+        self.info.safety != 0
+    }
+
+    /// Waits for the next event. Blocks in a WaitSet (no spinning), and
+    /// checks the world's liveness at least every [`POLL`].
+    ///
+    /// # Errors
+    /// iceoryx2 fails.
+    pub fn recv(&mut self) -> Result<AgentEvent, RecvError> {
+        let guard = self.waitset.attach_notification(&self.link.listener)?;
+        let mut last_alive_check = Instant::now();
+        loop {
+            self.waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)?;
+            // A wait cut short by a stop/continue is not a request to stop.
+            if signals::requested().is_some() {
+                return Ok(AgentEvent::Interrupted);
+            }
+            let Some(sample) = self.link.latest()? else {
+                if !self.greeted {
+                    self.greeted = self.link.answer(u64::MAX, CommandStatus::Hello)? > 0;
+                }
+                if last_alive_check.elapsed() >= POLL {
+                    last_alive_check = Instant::now();
+                    if !self.world_alive() {
+                        return Ok(AgentEvent::WorldGone);
+                    }
+                }
+                continue;
+            };
+            let received_ns = match screen(&self.link, self.id, &sample, self.hooks.fault, &mut self.forged_seen)? {
+                Screen::Stop => return Ok(AgentEvent::Stop),
+                Screen::Forged => continue,
+                Screen::Answered => {
+                    self.greeted = true;
+                    continue;
+                }
+                Screen::Act { received_ns } => received_ns,
+            };
+            self.greeted = true;
+            if self.hooks.hangs_at(sample.tick) {
+                return Ok(self.hang());
+            }
+            drop(guard);
+            return Ok(AgentEvent::Sample(self.sample(&sample, received_ns)?));
+        }
+    }
+
+    /// The agent's view of a screened sensing sample.
+    fn sample(&mut self, s: &Sensing, received_ns: u64) -> Result<Sample, RecvError> {
+        let sample = Sample {
+            tick: s.tick,
+            t: s.tick as f64 * self.scenario.dt,
+            own: s.own.into(),
+            neighbors: s.neighbors().collect(),
+            leader: s.leader(),
+            received_ns,
+        };
+        self.hooks.log(&sample)?;
+        Ok(sample)
+    }
+
+    /// Sends the control of `sample`: u and its parts, or `ControlError`
+    /// when it could not be computed. Its compute time is from the
+    /// sample's receipt to now (plus a stress run's injected delay).
+    ///
+    /// # Errors
+    /// iceoryx2 fails.
+    pub fn reply(&mut self, sample: &Sample, outcome: Result<ControlOutput, ControlError>) -> Result<(), ReplyError> {
+        self.delay.apply();
+        let mut c = command_of(outcome, sample.tick, self.link.hash);
+        c.received_ns = sample.received_ns;
+        c.compute_ns = now_ns().saturating_sub(sample.received_ns);
+        self.hooks.before_send(&self.link, &mut c)?;
+        c.sent_ns = now_ns();
+        self.link.send(c)?;
+        Ok(())
+    }
+
+    fn world_alive(&self) -> bool {
+        presence(&self.config, WORLD_NODE).alive.contains(&self.info.world_pid)
+    }
+
+    /// A hung agent (injected fault): it stops answering but stays alive
+    /// and stoppable, until a termination signal or the world's death.
+    fn hang(&self) -> AgentEvent {
+        loop {
+            let _ = self.waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
+            if signals::requested().is_some() {
+                return AgentEvent::Interrupted;
+            }
+            if !self.world_alive() {
+                return AgentEvent::WorldGone;
+            }
+        }
+    }
+}
+
+/// The command for tick `tick` from the control's outcome: u_i, its parts
+/// and diagnostics, or `ControlError` when it could not be computed.
+fn command_of(outcome: Result<ControlOutput, ControlError>, tick: u64, hash: u64) -> Command {
+    let Ok(o) = outcome else {
+        return Command::empty(tick, hash, CommandStatus::ControlError);
+    };
+    let mut c = Command::empty(tick, hash, CommandStatus::Ok);
+    c.u = o.u.into();
+    c.u_nominal = o.u_nominal.into();
+    c.delta = o.delta.into();
+    c.barrier = o.barrier;
+    c.a = o.a;
+    c.b = o.b.into();
+    c.c = o.c;
+    c.h0 = o.h0;
+    c.active = o.active;
+    c.lost_links = o.lost_links;
+    c
+}

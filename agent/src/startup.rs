@@ -1,0 +1,62 @@
+//! The run's static data (history 1) and the scenario rebuilt from it.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::Node;
+use iceoryx2::prelude::ipc;
+use safeswarm_interfaces::messages::RunInfo;
+use safeswarm_interfaces::naming::{WORLD_NODE, presence};
+use safeswarm_interfaces::run_info::scenario_of;
+use safeswarm_interfaces::services::{self, Access};
+use safeswarm_interfaces::{RunName, Scenario, signals};
+
+use crate::error::ConnectError;
+use crate::node::POLL;
+
+/// How long an agent waits for the world's static data at start.
+pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Reads the run's static data and rebuilds its scenario. Gives up after
+/// [`STARTUP_TIMEOUT`], or as soon as (after [`POLL`]) no world process is
+/// alive in the run, or on a termination signal.
+pub(crate) fn static_data(node: &Node<ipc::Service>, run: &RunName) -> Result<(RunInfo, Scenario), ConnectError> {
+    let start = Instant::now();
+    let no_world = |why| ConnectError::NoWorld { run: run.to_string(), why, waited: start.elapsed() };
+    let gone = || {
+        if signals::requested().is_some() {
+            Some("interrupted while waiting for it")
+        } else if start.elapsed() >= STARTUP_TIMEOUT {
+            Some("no static data")
+        } else if start.elapsed() > POLL && presence(node.config(), WORLD_NODE).alive.is_empty() {
+            Some("no world process in the run")
+        } else {
+            None
+        }
+    };
+    let info_service = loop {
+        match services::info(node, run, Access::Open) {
+            Ok(s) => break s,
+            // Not created yet (the world is starting) or left by a dead world.
+            Err(_) => {
+                if let Some(why) = gone() {
+                    return Err(no_world(why));
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+    };
+    let subscriber = info_service.subscriber_builder().create()?;
+    let info = loop {
+        if let Some(s) = subscriber.receive()? {
+            break *s.payload();
+        }
+        // The history arrives when the world next updates its connections;
+        // a world that died meanwhile never will.
+        if let Some(why) = gone() {
+            return Err(no_world(why));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let scenario = scenario_of(&info)?;
+    Ok((info, scenario))
+}
