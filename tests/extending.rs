@@ -144,3 +144,85 @@ fn a_bad_agent_program_is_bad_input() {
     assert_eq!(c, 2, "{e}");
     assert!(e.contains("agents[1].agent_bin runs the agent as its own process, not --in-process"), "{e}");
 }
+
+/// An example program built beside the binaries (`cargo test` builds the
+/// examples into the target folder's `examples/`).
+fn example(name: &str) -> PathBuf {
+    let bin = Path::new(env!("CARGO_BIN_EXE_world"));
+    let exe = bin.parent().expect("the target folder").join("examples").join(name);
+    assert!(exe.is_file(), "{} is built by cargo test (examples are)", exe.display());
+    exe
+}
+
+/// The recorded (û_x, û_y) of `agent` at tick 0.
+fn nominal_at_start(csv: &Path, agent: usize) -> (f64, f64) {
+    let text = std::fs::read_to_string(csv).expect("recording");
+    let row = text.lines().nth(1 + agent).expect("tick 0 rows");
+    let cols: Vec<f64> = row.split(',').take(11).map(|v| v.parse().expect("a number")).collect();
+    assert_eq!((cols[0], cols[2]), (0.0, agent as f64), "row {row}");
+    (cols[9], cols[10])
+}
+
+/// examples/custom_agent.rs as every agent of the swap, with a monitor: safe
+/// by the world's and the monitor's count, positive certificate margin, and
+/// the recorded û is the example's swirl, not the swap's (43).
+#[test]
+fn the_custom_agent_example_runs_safe_with_its_own_nominal() {
+    let dir = Scratch::new("ext-custom-agent");
+    let name = run_name("ext-agent");
+    let csv = dir.path("run.csv");
+    let exe = example("custom_agent");
+    let (_, _, world_summary, monitor_summary) =
+        monitored_run(&dir, &scenario("swap.toml"), &name, &["--agent-bin", s(&exe), "--record", s(&csv)]);
+    assert_safe(&world_summary);
+    assert_safe(&monitor_summary);
+    // Agent 0 starts at rest at (1.6, 0) with goal (−1.6, 0): e = (3.2, 0),
+    // û = −k_p e + k_s J e = (−0.8·3.2, 0.4·3.2); the swap's would be (−3.2, 0).
+    let (ux, uy) = nominal_at_start(&csv, 0);
+    assert!((ux + 0.8 * 3.2).abs() < 1e-12 && (uy - 0.4 * 3.2).abs() < 1e-12, "û = ({ux}, {uy})");
+    assert_clean(&name);
+}
+
+/// What a user's controller is handed is only what is within R: the
+/// example's node logs every entity of every sample its controller gets,
+/// and none is at d ≥ R (the swap starts with antipodes 3.2 m apart, so
+/// some are out of range; the library has no other input).
+#[test]
+fn a_user_controller_never_sees_an_entity_at_or_beyond_r() {
+    let dir = Scratch::new("ext-within-r");
+    let name = run_name("ext-within-r");
+    let logs = dir.path("logs");
+    std::fs::create_dir_all(&logs).expect("logs");
+    let exe = example("custom_agent");
+    let (c, e) = run(world().args(["run", s(&scenario("swap.toml")), "--run-name", &name, "--duration", "3"]).args([
+        "--agent-bin",
+        s(&exe),
+        "--sensing-log-dir",
+        s(&logs),
+        "--summary",
+        s(&dir.path("run.json")),
+    ]));
+    assert_eq!(c, 0, "{e}");
+    let (mut entities, mut ticks) = (0, 0);
+    for i in 0..8 {
+        let text = std::fs::read_to_string(logs.join(format!("agent-{i}.csv"))).expect("agent log");
+        for line in text.lines() {
+            let f: Vec<&str> = line.split(',').collect();
+            match f[1] {
+                "entity" => {
+                    let d: f64 = f[3].parse().expect("distance");
+                    assert!(d < 2.0, "agent {i} was handed entity {} at d = {d} ≥ R = 2", f[2]);
+                    entities += 1;
+                }
+                "tick" => ticks += 1,
+                other => panic!("unexpected entry {other}"),
+            }
+        }
+    }
+    assert!(ticks >= 8 * 3000 && entities > 0, "{ticks} ticks, {entities} entities logged");
+    // At t = 0 each agent has 7 others and 3 obstacles; fewer were handed.
+    let first = std::fs::read_to_string(logs.join("agent-0.csv")).expect("log");
+    let at_start = first.lines().take_while(|l| !l.starts_with("0,tick")).count();
+    assert!(at_start < 10, "agent 0 at t = 0 was handed {at_start} of 10 entities");
+    assert_clean(&name);
+}
