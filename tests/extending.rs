@@ -226,3 +226,56 @@ fn a_user_controller_never_sees_an_entity_at_or_beyond_r() {
     assert!(at_start < 10, "agent 0 at t = 0 was handed {at_start} of 10 entities");
     assert_clean(&name);
 }
+
+/// examples/custom_model.toml, beside the example.
+fn custom_model_scenario() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/custom_model.toml")
+}
+
+/// examples/custom_model.rs registers "fading_thrust" and is the world:
+/// in-process and as real processes (its own agents and a monitor) the
+/// swap with the user's model is safe with a positive certificate margin,
+/// and both runs agree.
+#[test]
+fn the_custom_model_example_runs_safe_in_process_and_multi_process() {
+    let dir = Scratch::new("ext-custom-model");
+    let exe = example("custom_model");
+    let sc = custom_model_scenario();
+    let ip = dir.path("ip.json");
+    let (c, e) = run(Command::new(&exe).args(["run", s(&sc), "--in-process", "--duration", "4", "--summary", s(&ip)]));
+    assert_eq!(c, 0, "{e}");
+    let in_process = json(&ip);
+    assert_safe(&in_process);
+    let name = run_name("ext-model");
+    let sum = dir.path("run.json");
+    let (c, e) = run(Command::new(&exe).args([
+        "run",
+        s(&sc),
+        "--run-name",
+        &name,
+        "--monitor",
+        "--duration",
+        "4",
+        "--summary",
+        s(&sum),
+    ]));
+    assert_eq!(c, 0, "{e}");
+    let (multi, monitor) = (json(&sum), json(&dir.path("run.monitor.json")));
+    assert_safe(&multi);
+    assert_safe(&monitor);
+    assert_eq!(multi["min_agent_distance"], in_process["min_agent_distance"], "lockstep = in-process");
+    assert_clean(&name);
+}
+
+/// Without the registration (the plain `world`), the user's kind is bad
+/// input: exit 2 naming the file, the field and the known kinds.
+#[test]
+fn an_unregistered_kind_is_bad_input_naming_the_known_ones() {
+    let (c, e) = run(world().args(["run", s(&custom_model_scenario()), "--in-process"]));
+    assert_eq!(c, 2, "{e}");
+    for part in
+        ["custom_model.toml", "dynamics", "unknown variant `fading_thrust`", "`double_integrator`", "`quadratic_drag`"]
+    {
+        assert!(e.contains(part), "{part:?} in {e}");
+    }
+}

@@ -23,7 +23,8 @@ pub use safeswarm_scenario::{capacity, input_file, state_file};
 /// The scenario schema and its validation (from `safeswarm-scenario`).
 pub mod scenario {
     pub use safeswarm_scenario::{
-        Fallback, Leader, LoadError, Problem, Scenario, error, file, hash, placement, program, required, resolve,
+        Fallback, Leader, LoadError, Problem, Scenario, error, file, hash, placement, program, registry, required,
+        resolve,
     };
 }
 

@@ -137,6 +137,9 @@ pub enum DynamicsFile {
     DoubleIntegrator,
     /// f̂ = −c_d‖q‖q, ĝ = g0/(1 + β‖q‖²) I.
     QuadraticDrag(QuadraticDragFile),
+    /// Any other name: a kind the program registered (see
+    /// [`crate::registry`]), with its other fields.
+    Registered(String, toml::Table),
 }
 
 /// The fields of `model = "quadratic_drag"`.
@@ -191,6 +194,9 @@ pub enum NominalFile {
     Formation(FormationFile),
     /// Position consensus: formation with zero offsets.
     Consensus(FormationFile),
+    /// Any other name: a kind the program registered (see
+    /// [`crate::registry`]), with its other fields.
+    Registered(String, toml::Table),
 }
 
 /// The fields of `kind = "swap"`.
@@ -375,13 +381,21 @@ struct NoFields {}
 /// `"value" => Variant` (no fields) or `"value" => Variant(FieldsStruct)`;
 /// the same list names the expected values of an unknown tag.
 macro_rules! tagged {
-    ($ty:ident by $tag:literal { $($value:literal => $variant:ident $(($fields:ty))?),+ $(,)? }) => {
+    ($ty:ident by $tag:literal $(else $other:ident if $known:path)? { $($value:literal => $variant:ident $(($fields:ty))?),+ $(,)? }) => {
         impl<'de> Deserialize<'de> for $ty {
             fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                const NAMES: &[&str] = &[$($value),+];
                 let (value, rest) = split_tag(d, $tag)?;
                 match value.as_str() {
                     $($value => tagged!(@variant rest, $ty::$variant $(, $fields)?),)+
-                    other => Err(D::Error::unknown_variant(other, &[$($value),+])),
+                    other => {
+                        $(return match $known(other, NAMES) {
+                            Ok(()) => Ok($ty::$other(other.to_owned(), rest)),
+                            Err(message) => Err(D::Error::custom(message)),
+                        };)?
+                        #[allow(unreachable_code)]
+                        Err(D::Error::unknown_variant(other, NAMES))
+                    }
                 }
             }
         }
@@ -390,12 +404,12 @@ macro_rules! tagged {
     (@variant $rest:ident, $variant:path, $fields:ty) => { fields::<$fields, _>($rest).map($variant) };
 }
 
-tagged!(DynamicsFile by "model" {
+tagged!(DynamicsFile by "model" else Registered if crate::registry::check_model {
     "double_integrator" => DoubleIntegrator,
     "quadratic_drag" => QuadraticDrag(QuadraticDragFile),
 });
 tagged!(ConstraintFile by "kind" { "disc" => Disc(DiscFile), "half_plane" => HalfPlane(HalfPlaneFile), "none" => None });
-tagged!(NominalFile by "kind" {
+tagged!(NominalFile by "kind" else Registered if crate::registry::check_nominal {
     "swap" => Swap(SwapFile),
     "flocking" => Flocking(FlockingFile),
     "formation" => Formation(FormationFile),

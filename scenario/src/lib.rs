@@ -17,6 +17,7 @@ pub mod hash;
 pub mod input_file;
 pub mod placement;
 pub mod program;
+pub mod registry;
 pub mod required;
 pub mod resolve;
 mod resolver;

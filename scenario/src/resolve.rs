@@ -278,7 +278,24 @@ pub(super) fn dynamics(problems: &mut Vec<Problem>, place: &str, d: &DynamicsFil
             }
             Model::QuadraticDrag(QuadraticDrag { drag: *drag, gain: *gain, gain_fade: *gain_fade })
         }
+        DynamicsFile::Registered(kind, fields) => match crate::registry::model(kind, fields) {
+            Some(Ok(m)) => Model::Custom(m),
+            Some(Err(rule)) => {
+                problems.push(Problem::new(place, format!("model {kind:?}: {rule}"), fields_text(fields)));
+                Model::DoubleIntegrator
+            }
+            None => {
+                let rule = format!("`model` must be one of {}", crate::registry::known_models());
+                problems.push(Problem::new(format!("{place}.model"), rule, format!("{kind:?}")));
+                Model::DoubleIntegrator
+            }
+        },
     }
+}
+
+/// A table's fields as `{ a = 1, b = 2 }` for a message.
+fn fields_text(fields: &toml::Table) -> String {
+    toml::Value::Table(fields.clone()).to_string()
 }
 
 pub(super) fn constraint(problems: &mut Vec<Problem>, place: &str, c: &ConstraintFile, dim: usize) -> Constraint {
@@ -313,6 +330,18 @@ fn gains(problems: &mut Vec<Problem>, place: &str, named: &[(&str, f64)]) {
 
 pub(super) fn nominal(problems: &mut Vec<Problem>, place: &str, n: &NominalFile, target: Vec3) -> Nominal {
     match *n {
+        NominalFile::Registered(ref kind, ref fields) => match crate::registry::nominal(kind, fields) {
+            Some(Ok(c)) => Nominal::Custom(c),
+            Some(Err(rule)) => {
+                problems.push(Problem::new(place, format!("kind {kind:?}: {rule}"), fields_text(fields)));
+                Nominal::Swap { k1: 0.0, k2: 0.0, target }
+            }
+            None => {
+                let rule = format!("`kind` must be one of {}", crate::registry::known_nominals());
+                problems.push(Problem::new(format!("{place}.kind"), rule, format!("{kind:?}")));
+                Nominal::Swap { k1: 0.0, k2: 0.0, target }
+            }
+        },
         NominalFile::Swap(SwapFile { k1, k2 }) => {
             gains(problems, place, &[("k1", k1), ("k2", k2)]);
             Nominal::Swap { k1, k2, target }

@@ -192,7 +192,10 @@ struct CheckArgs {
     json: bool,
 }
 
-fn main() -> ExitCode {
+/// The world's entry point (also that of a user's binary built on it):
+/// started as `agent` or `monitor` (argv[0]) it is that program.
+#[must_use]
+pub fn main() -> ExitCode {
     match std::env::args_os().next().as_deref().map(std::path::Path::new).and_then(std::path::Path::file_name) {
         Some(n) if n == "agent" => return safeswarm::agent::main(),
         Some(n) if n == "monitor" => return safeswarm::monitor::main(),
