@@ -31,4 +31,6 @@ pub use state_file::{Snapshot, StateFileError};
 #[cfg(test)]
 mod hash_tests;
 #[cfg(test)]
+mod registry_tests;
+#[cfg(test)]
 mod tests;
