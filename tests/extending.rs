@@ -150,7 +150,11 @@ fn a_bad_agent_program_is_bad_input() {
 fn example(name: &str) -> PathBuf {
     let bin = Path::new(env!("CARGO_BIN_EXE_world"));
     let exe = bin.parent().expect("the target folder").join("examples").join(name);
-    assert!(exe.is_file(), "{} is built by cargo test (examples are)", exe.display());
+    assert!(
+        exe.is_file(),
+        "{} missing: `cargo test --workspace` builds the examples (or: cargo build --release --examples)",
+        exe.display()
+    );
     exe
 }
 
