@@ -17,6 +17,7 @@ pub mod hash;
 pub mod input_file;
 pub mod placement;
 pub mod program;
+pub mod registry;
 pub mod required;
 pub mod resolve;
 mod resolver;
@@ -29,5 +30,7 @@ pub use state_file::{Snapshot, StateFileError};
 
 #[cfg(test)]
 mod hash_tests;
+#[cfg(test)]
+mod registry_tests;
 #[cfg(test)]
 mod tests;
