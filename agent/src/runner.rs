@@ -293,7 +293,7 @@ pub fn run(
     if id >= n {
         return Err(AgentError::NoSuchAgent { agent: id, n });
     }
-    let safety = info.safety != 0;
+    let safety = safeswarm_interfaces::run_info::safety_on(&info);
     let mut delay = Delay::new(injection(&info).map_err(|source| AgentError::Scenario { agent: id, source })?, id);
     let link = Link::open(&node, run, id, key, info.hash)?;
     let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| ipc(id, "creating the WaitSet")(&e))?;

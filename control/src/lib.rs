@@ -26,6 +26,7 @@ pub mod obstacle;
 pub mod params;
 pub mod perception;
 pub mod safety;
+pub mod sampled;
 pub mod system;
 pub mod truncation;
 

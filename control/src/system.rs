@@ -11,6 +11,7 @@ use crate::nominal::{Nominal, NominalInput};
 use crate::params::BarrierParams;
 use crate::perception::{Neighbor, Perception};
 use crate::safety::safety_terms;
+use crate::sampled::SafetyConfig;
 
 /// One agent's model, constraint and nominal controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,6 +109,8 @@ pub struct System {
     pub links: Vec<(usize, usize)>,
     /// How links enter B_i.
     pub link_mode: LinkMode,
+    /// The safety mode and its tick (docs/design.md §15; default paper).
+    pub safety: SafetyConfig,
     /// Per agent: the partners j of the links it owns.
     link_partners: Vec<Vec<usize>>,
 }
@@ -134,7 +137,7 @@ impl System {
                 v.push(i);
             }
         }
-        Self { dim, params, agents, n_obstacles, links, link_mode, link_partners }
+        Self { dim, params, agents, n_obstacles, links, link_mode, safety: SafetyConfig::default(), link_partners }
     }
 
     /// N.
@@ -232,7 +235,7 @@ impl System {
         let (barrier, lost_links) = self.local_barrier(i, own, perception.neighbors);
         let terms =
             safety_terms(&barrier, &spec.model, &own.p, &own.q, &u_nominal, self.params.kappa, self.params.gamma);
-        let delta = if safety { terms.delta } else { Vec3::zeros() };
+        let delta = if safety { self.mode_delta(i, perception, &u_nominal, &barrier, &terms) } else { Vec3::zeros() };
         let u = u_nominal + delta;
         if !u.iter().all(|v| v.is_finite()) {
             return Err(ControlError::NonFiniteOutput {

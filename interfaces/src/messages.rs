@@ -86,7 +86,8 @@ pub struct RunInfo {
     pub n_obstacles: u32,
     /// Clock mode.
     pub mode: u32,
-    /// Whether δ_i is applied (0: `--no-safety`).
+    /// Bit 0: δ_i is applied (0: `--no-safety`); bits 1–2: the `--safety`
+    /// override (0 none, 1 paper, 2 sampled), see `run_info::safety_on`.
     pub safety: u32,
     /// `--agents N` of a stress run (0: the file's agents).
     pub agents_override: u32,

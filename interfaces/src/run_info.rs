@@ -4,6 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
+use safeswarm_control::sampled::SafetyMode;
+
 use crate::Scenario;
 use crate::messages::{JitterKind, Mode, PATH_CAPACITY, RunInfo};
 use crate::scenario::LoadError;
@@ -17,6 +19,8 @@ pub struct Overrides {
     pub dt: Option<f64>,
     /// `--agents N` (stress).
     pub agents: Option<usize>,
+    /// `--safety paper|sampled` (default: the scenario's `[safety] mode`).
+    pub safety_mode: Option<SafetyMode>,
 }
 
 /// The injected compute delay of a stress run.
@@ -72,7 +76,24 @@ pub fn resolve(path: &Path, o: &Overrides) -> Result<Scenario, LoadError> {
         Some(n) => Scenario::load_scaled(path, n)?,
         None => Scenario::load(path)?,
     };
-    s.with_timing(o.duration, o.dt)
+    Ok(s.with_timing(o.duration, o.dt)?.with_safety_mode(o.safety_mode))
+}
+
+/// [`RunInfo::safety`]: bit 0 says whether δ is applied, bits 1–2 carry
+/// the `--safety` override (0 none, 1 paper, 2 sampled).
+fn safety_word(safety: bool, mode: Option<SafetyMode>) -> u32 {
+    let m = match mode {
+        None => 0,
+        Some(SafetyMode::Paper) => 1,
+        Some(SafetyMode::Sampled) => 2,
+    };
+    u32::from(safety) | (m << 1)
+}
+
+/// Whether the run applies δ_i (false: `--no-safety`).
+#[must_use]
+pub fn safety_on(info: &RunInfo) -> bool {
+    info.safety & 1 != 0
 }
 
 /// The static data of a run.
@@ -100,7 +121,7 @@ pub fn run_info(
         n_agents: scenario.system.n_agents() as u32,
         n_obstacles: scenario.obstacles.len() as u32,
         mode: mode as u32,
-        safety: u32::from(safety),
+        safety: safety_word(safety, overrides.safety_mode),
         agents_override: overrides.agents.map_or(0, |n| n as u32),
         duration: overrides.duration.unwrap_or(f64::NAN),
         dt: overrides.dt.unwrap_or(f64::NAN),
@@ -122,6 +143,11 @@ pub fn overrides(info: &RunInfo) -> Overrides {
         duration: opt(info.duration),
         dt: opt(info.dt),
         agents: (info.agents_override != 0).then_some(info.agents_override as usize),
+        safety_mode: match (info.safety >> 1) & 3 {
+            1 => Some(SafetyMode::Paper),
+            2 => Some(SafetyMode::Sampled),
+            _ => None,
+        },
     }
 }
 

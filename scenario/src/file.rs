@@ -34,6 +34,39 @@ pub struct ScenarioFile {
     pub connectivity: Option<ConnectivityFile>,
     /// Virtual leader (44).
     pub leader: Option<LeaderFile>,
+    /// `[safety]`: which δ the agents apply (default: the paper's).
+    pub safety: Option<SafetyFile>,
+}
+
+/// `[safety]` (docs/design.md §15).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafetyFile {
+    /// "paper" (δ of (21), the default) or "sampled" (docs/design.md §15).
+    #[serde(default)]
+    pub mode: SafetyModeFile,
+}
+
+/// `[safety] mode`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SafetyModeFile {
+    /// The paper's δ (21).
+    #[default]
+    Paper,
+    /// The sampled-time δ.
+    Sampled,
+}
+
+impl SafetyModeFile {
+    /// The control crate's mode.
+    #[must_use]
+    pub fn mode(self) -> safeswarm_control::sampled::SafetyMode {
+        match self {
+            Self::Paper => safeswarm_control::sampled::SafetyMode::Paper,
+            Self::Sampled => safeswarm_control::sampled::SafetyMode::Sampled,
+        }
+    }
 }
 
 /// `[simulation]`.

@@ -12,7 +12,9 @@
 //!   its length; an `Option` as a tag 0 (none) or 1 (some) then the value.
 //!
 //! Fields: the system (dim, the nine barrier parameters ε, ε1, α, r, r0, R,
-//! r1, γ, κ, the agents, N_o, the links, the link mode), the initial states,
+//! r1, γ, κ, the agents, N_o, the links, the link mode, then the safety
+//! mode as a tag and the sample age as a count only when the mode is not
+//! "paper" or the age not 0), the initial states,
 //! the obstacles, the leader, the targets, duration, dt,
 //! runaway_control_norm, the fallback and the brake gain. The name and the
 //! source path do not change the run and are left out. Each struct is
@@ -23,6 +25,7 @@ use safeswarm_control::constraint::Constraint;
 use safeswarm_control::dynamics::{Model, QuadraticDrag};
 use safeswarm_control::nominal::Nominal;
 use safeswarm_control::obstacle::ObstacleMotion;
+use safeswarm_control::sampled::{SafetyConfig, SafetyMode};
 use safeswarm_control::system::LinkMode;
 use safeswarm_control::{AgentSpec, AgentState, BarrierParams, System, Vec3};
 
@@ -115,7 +118,7 @@ impl Encoder {
     }
 
     fn system(&mut self, s: &System) {
-        let System { dim, params, agents, n_obstacles, links, link_mode, .. } = s;
+        let System { dim, params, agents, n_obstacles, links, link_mode, safety, .. } = s;
         self.count(*dim);
         self.params(params);
         self.count(agents.len());
@@ -130,6 +133,21 @@ impl Encoder {
             LinkMode::Directed => 0,
             LinkMode::Undirected => 1,
         });
+        self.safety(safety);
+    }
+
+    /// The safety config only when it is not the paper's default, so every
+    /// paper-mode hash stays what it was; dt and the brake gain are encoded
+    /// with the scenario.
+    fn safety(&mut self, s: &SafetyConfig) {
+        let SafetyConfig { mode, dt: _, brake_gain: _, age_ticks } = *s;
+        if mode != SafetyMode::Paper || age_ticks != 0 {
+            self.tag(match mode {
+                SafetyMode::Paper => 0,
+                SafetyMode::Sampled => 1,
+            });
+            self.count(age_ticks as usize);
+        }
     }
 
     fn params(&mut self, p: &BarrierParams) {

@@ -9,6 +9,7 @@ use safeswarm_control::dynamics::{Model, QuadraticDrag};
 use safeswarm_control::math::vec3_from_slice;
 use safeswarm_control::nominal::Nominal;
 use safeswarm_control::obstacle::ObstacleMotion;
+use safeswarm_control::sampled::SafetyMode;
 use safeswarm_control::{AgentState, BarrierParams, System, Vec3};
 
 use super::error::{LoadError, Problem};
@@ -158,9 +159,19 @@ impl Scenario {
         if let Some(d) = dt {
             positive(&mut problems, "--dt", d);
             self.dt = d;
+            self.system.safety.dt = d;
         }
         check_ticks(&mut problems, self.duration, self.dt);
         if problems.is_empty() { Ok(self) } else { Err(LoadError::Invalid { file: self.source.clone(), problems }) }
+    }
+
+    /// Replaces the safety mode (`--safety paper|sampled`).
+    #[must_use]
+    pub fn with_safety_mode(mut self, mode: Option<SafetyMode>) -> Self {
+        if let Some(m) = mode {
+            self.system.safety.mode = m;
+        }
+        self
     }
 
     /// A 64-bit FNV-1a hash of a canonical encoding of everything that

@@ -10,6 +10,7 @@ use safeswarm_control::constraint::Constraint;
 use safeswarm_control::dynamics::Model;
 use safeswarm_control::factor;
 use safeswarm_control::obstacle::ObstacleMotion;
+use safeswarm_control::sampled::SafetyConfig;
 use safeswarm_control::system::LinkMode;
 use safeswarm_control::{AgentSpec, AgentState, BarrierParams, System, Vec3};
 
@@ -91,7 +92,13 @@ impl Resolver<'_> {
         let leader = self.leader(&agents);
         self.far_factor(&params, pending.len() + obstacles.len());
         self.stop_if_any()?;
-        let system = System::new(self.dim, params, agents, obstacles.len(), links, mode);
+        let mut system = System::new(self.dim, params, agents, obstacles.len(), links, mode);
+        system.safety = SafetyConfig {
+            mode: raw.safety.as_ref().map_or_else(Default::default, |s| s.mode.mode()),
+            dt: raw.simulation.dt,
+            brake_gain: raw.simulation.brake_gain,
+            age_ticks: 0,
+        };
         let initial: Vec<AgentState> = pending.iter().map(|a| a.initial).collect();
         check_initial_state(&mut self.problems, &system, &initial, &obstacles);
         self.stop_if_any()?;

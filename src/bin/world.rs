@@ -52,6 +52,23 @@ enum Jitter {
     Pareto,
 }
 
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+enum Safety {
+    /// The paper's δ (21).
+    Paper,
+    /// The sampled-time δ (docs/design.md §15).
+    Sampled,
+}
+
+impl Safety {
+    fn mode(self) -> safeswarm_control::sampled::SafetyMode {
+        match self {
+            Safety::Paper => safeswarm_control::sampled::SafetyMode::Paper,
+            Safety::Sampled => safeswarm_control::sampled::SafetyMode::Sampled,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario (exit 0 clean, 3 violation, 4 degraded).
@@ -126,6 +143,9 @@ struct RunArgs {
     /// Agents log every entity they receive into DIR/agent-I.csv (tests).
     #[arg(long, hide = true)]
     sensing_log_dir: Option<PathBuf>,
+    /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else paper).
+    #[arg(long, value_enum)]
+    safety: Option<Safety>,
 }
 
 /// The arguments of `world stress`.
@@ -169,6 +189,9 @@ struct StressArgs {
     /// Name scoping every iceoryx2 service (default: stress-SCENARIO).
     #[arg(long)]
     run_name: Option<String>,
+    /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else paper).
+    #[arg(long, value_enum)]
+    safety: Option<Safety>,
 }
 
 /// The arguments of `world check`.
@@ -269,8 +292,10 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
         agents,
         floor_ticks,
         sensing_log_dir,
+        safety,
     } = args;
-    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents })?;
+    let safety_mode = safety.map(Safety::mode);
+    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents, safety_mode })?;
     bounds::writable("--summary", summary.as_deref())?;
     bounds::writable("--record", record.as_deref())?;
     bounds::writable("--record", record.as_ref().map(|r| bounds::meta_path(r)).as_deref())?;
@@ -315,7 +340,7 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
         o.safety = !no_safety;
         o.record = options.record.clone();
         o.progress = options.progress;
-        o.overrides = Overrides { duration, dt, agents };
+        o.overrides = Overrides { duration, dt, agents, safety_mode };
         o.floor_ticks = floor_ticks;
         o.restart_dead = restart_dead;
         o.sensing_log_dir = sensing_log_dir;
@@ -349,6 +374,7 @@ fn stress_cmd(args: StressArgs) -> anyhow::Result<ExitCode> {
         rt,
         json,
         run_name,
+        safety,
     } = args;
     let mut o = stress::StressOptions {
         run: RunName::from_scenario("stress"),
@@ -367,6 +393,7 @@ fn stress_cmd(args: StressArgs) -> anyhow::Result<ExitCode> {
         rt,
         progress: std::io::stderr().is_terminal(),
         exe: None,
+        safety_mode: safety.map(Safety::mode),
     };
     stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
     let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;

@@ -44,6 +44,8 @@ pub struct StressOptions {
     pub progress: bool,
     /// The children's program, started as `agent` (default: this executable).
     pub exe: Option<std::path::PathBuf>,
+    /// `--safety paper|sampled` (default: the scenario's mode).
+    pub safety_mode: Option<safeswarm_control::sampled::SafetyMode>,
 }
 
 /// p50/p90/p99/p99.9 (to three significant digits) and the exact max of
@@ -270,7 +272,12 @@ pub fn validate(o: &StressOptions) -> Result<(), StressError> {
 /// simulated time runs at wall-clock speed.
 #[must_use]
 pub fn overrides(o: &StressOptions) -> Overrides {
-    Overrides { duration: o.duration, dt: Some(o.dt.unwrap_or(1.0 / o.rate_hz)), agents: o.agents }
+    Overrides {
+        duration: o.duration,
+        dt: Some(o.dt.unwrap_or(1.0 / o.rate_hz)),
+        agents: o.agents,
+        safety_mode: o.safety_mode,
+    }
 }
 
 /// Runs every setting in turn on `scenario` (already resolved with

@@ -90,7 +90,7 @@ impl MultiOptions {
             progress: false,
             monitor: None,
             restart_dead: false,
-            overrides: Overrides { duration: None, dt: None, agents: None },
+            overrides: Overrides { duration: None, dt: None, agents: None, safety_mode: None },
             injection: Injection::default(),
             agent_faults: Vec::new(),
             connect_timeout: CONNECT_TIMEOUT,

@@ -1,0 +1,214 @@
+//! The safety mode (`[safety] mode`): the paper's continuous-time δ (21), or
+//! the sampled-time δ of docs/design.md §15, which keeps the barrier positive
+//! under the zero-order hold of one tick.
+//!
+//! The sampled δ (docs/design.md §15, eqs. (S1)–(S5)):
+//! 1. the closed form (21), its norm bounded by what one tick can follow (S2);
+//! 2. accepted if the one-tick prediction under the held u meets the
+//!    discrete condition B_i(x_{k+1}) ≥ (1 − κ dt) B_i(x_k) (S1), the
+//!    neighbours predicted at their sensed velocities, shifted by the
+//!    sample's age, with r widened by what they could travel meanwhile (S4);
+//! 3. else the backup: brake within the constraint, û = −k_b q filtered by
+//!    (21) (S3), if it meets (S1);
+//! 4. else whichever of the candidates keeps the predicted B_i largest (S5).
+
+use crate::barrier::LocalBarrier;
+use crate::integrate::rk4_step;
+use crate::math::{AgentState, Vec3};
+use crate::perception::{Neighbor, Perception};
+use crate::safety::{SafetyTerms, safety_terms};
+use crate::system::System;
+
+/// η of (S2): the fraction of B_i that the δ-part of one tick may move B_i
+/// by, ‖b_i‖ ‖δ_i‖ dt ≤ η B_i (dimensionless, 1/2).
+pub const FOLLOW_FRACTION: f64 = 0.5;
+
+/// The scales of δ tried in turn by (S5), from the closed form down to none.
+const BACKTRACK: [f64; 5] = [1.0, 0.5, 0.25, 0.125, 0.0];
+
+/// Which δ the agents apply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SafetyMode {
+    /// The paper's δ (21), exactly (the default and the reference).
+    #[default]
+    Paper,
+    /// The sampled-time δ of docs/design.md §15.
+    Sampled,
+}
+
+impl SafetyMode {
+    /// The scenario/command-line name: "paper" or "sampled".
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Sampled => "sampled",
+        }
+    }
+
+    /// The mode of a name, if it is one.
+    #[must_use]
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "paper" => Some(Self::Paper),
+            "sampled" => Some(Self::Sampled),
+            _ => None,
+        }
+    }
+}
+
+/// The safety mode and what the sampled mode needs to know of the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetyConfig {
+    /// The mode (default paper).
+    pub mode: SafetyMode,
+    /// The tick dt [s] over which u is held (the scenario's, default 0.001).
+    pub dt: f64,
+    /// k_b of the backup û = −k_b q (S3) [1/s] (the scenario's brake gain, default 2).
+    pub brake_gain: f64,
+    /// Age of the neighbours' states when the command is applied [ticks]
+    /// (S4); 0 when sensing and actuation share the tick (default 0).
+    pub age_ticks: u32,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        Self { mode: SafetyMode::Paper, dt: 0.001, brake_gain: 2.0, age_ticks: 0 }
+    }
+}
+
+/// The near-Assumption-1 indicator (S6): a_i > 0, so δ_i is doing real work
+/// against the nominal, and the closed form's δ moves B_i over one tick by
+/// more than η B_i: (a + √(a² + γ‖b‖⁴)) dt > η B_i, where
+/// a + √(a² + γ‖b‖⁴) = ‖b‖ ‖δ‖ cos∠ ≈ 2a when a² ≫ γ‖b‖⁴, i.e. ‖δ‖ ≈ 2a/‖b‖.
+#[must_use]
+pub fn near_assumption1(a: f64, b: &Vec3, barrier: f64, gamma: f64, dt: f64) -> bool {
+    if !(a > 0.0) || !(barrier > 0.0) {
+        return false;
+    }
+    let b2 = b.norm_squared();
+    let push = a + a.hypot(gamma.sqrt() * b2);
+    push * dt > FOLLOW_FRACTION * barrier
+}
+
+/// δ bounded by (S2): ‖δ‖ ≤ η B / (‖b‖ dt).
+fn bounded(delta: Vec3, b: &Vec3, barrier: f64, dt: f64) -> Vec3 {
+    let bn = b.norm();
+    if bn == 0.0 || !(barrier > 0.0) {
+        return delta;
+    }
+    let cap = FOLLOW_FRACTION * barrier / (bn * dt);
+    let norm = delta.norm();
+    if norm > cap { delta * (cap / norm) } else { delta }
+}
+
+impl System {
+    /// δ_i of the configured mode; the paper's is `terms.delta` exactly.
+    pub(crate) fn mode_delta(
+        &self,
+        i: usize,
+        perception: &Perception<'_>,
+        u_nominal: &Vec3,
+        barrier: &LocalBarrier,
+        terms: &SafetyTerms,
+    ) -> Vec3 {
+        match self.safety.mode {
+            SafetyMode::Paper => terms.delta,
+            SafetyMode::Sampled => self.sampled_delta(i, perception, u_nominal, barrier, terms),
+        }
+    }
+
+    /// The sampled δ (S1)–(S5), returned as u − û.
+    fn sampled_delta(
+        &self,
+        i: usize,
+        perception: &Perception<'_>,
+        u_nominal: &Vec3,
+        barrier: &LocalBarrier,
+        terms: &SafetyTerms,
+    ) -> Vec3 {
+        let cfg = &self.safety;
+        let (p, own) = (&self.params, &perception.own);
+        let model = &self.agents[i].model;
+        let predicted = self.predicted_neighbors(perception.neighbors);
+        let target = (1.0 - p.kappa * cfg.dt) * barrier.value;
+        let score = |u: &Vec3| self.predicted_barrier(i, own, &predicted, u);
+        let first = bounded(terms.delta, &terms.b, barrier.value, cfg.dt);
+        let brake = -cfg.brake_gain * own.q;
+        let bt = safety_terms(barrier, model, &own.p, &own.q, &brake, p.kappa, p.gamma);
+        let brake_delta = bounded(bt.delta, &bt.b, barrier.value, cfg.dt);
+        // (S5): the closed form, then the backup, each with δ scaled back by
+        // halves to zero; the first that meets (S1), else the best.
+        let mut best = (f64::NEG_INFINITY, *u_nominal + first);
+        for (base, d) in [(*u_nominal, first), (brake, brake_delta)] {
+            for s in BACKTRACK {
+                let u = base + d * s;
+                let v = score(&u);
+                if v >= target {
+                    return u - u_nominal;
+                }
+                if v > best.0 {
+                    best = (v, u);
+                }
+            }
+        }
+        best.1 - u_nominal
+    }
+
+    /// The neighbours at the instant the held u starts (S4): every sensed
+    /// state moved on by the sample's age at its sensed velocity, and an
+    /// obstacle (which does not react) by one tick more.
+    fn predicted_neighbors(&self, neighbors: &[Neighbor]) -> Vec<Neighbor> {
+        let age = self.safety.dt * f64::from(self.safety.age_ticks);
+        let n = self.n_agents();
+        neighbors
+            .iter()
+            .map(|nb| {
+                let h = if (nb.index as usize) < n { age } else { age + self.safety.dt };
+                Neighbor { index: nb.index, state: AgentState::new(nb.state.p + nb.state.q * h, nb.state.q) }
+            })
+            .collect()
+    }
+
+    /// B_i at the one-tick prediction of agent i under the held u, the
+    /// neighbours predicted; −∞ when the prediction leaves some C_ij.
+    fn predicted_barrier(&self, i: usize, own: &AgentState, predicted: &[Neighbor], u: &Vec3) -> f64 {
+        let next = rk4_step(&self.agents[i].model, own, u, self.safety.dt);
+        let (b, _) = self.local_barrier(i, &next, predicted);
+        if b.outside || !b.value.is_finite() { f64::NEG_INFINITY } else { b.value }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_indicator_needs_a_positive_and_a_push_beyond_one_tick() {
+        let b = Vec3::new(1e-3, 0.0, 0.0);
+        // a > 0, 2a dt = 2·10 · 1e-3 = 0.02 > η B = 0.005: flagged.
+        assert!(near_assumption1(10.0, &b, 0.01, 0.1, 1e-3));
+        // The same with a ≤ 0 is the ordinary regime.
+        assert!(!near_assumption1(-10.0, &b, 0.01, 0.1, 1e-3));
+        // A small push against a large barrier is followable.
+        assert!(!near_assumption1(10.0, &b, 1.0, 0.1, 1e-3));
+    }
+
+    #[test]
+    fn bounded_caps_the_norm_only_beyond_the_bound() {
+        let b = Vec3::new(0.0, 2.0, 0.0);
+        let d = Vec3::new(0.0, -1e6, 0.0);
+        let capped = bounded(d, &b, 0.1, 1e-3);
+        assert!((capped.norm() - FOLLOW_FRACTION * 0.1 / (2.0 * 1e-3)).abs() < 1e-9);
+        let small = Vec3::new(0.0, -1.0, 0.0);
+        assert_eq!(bounded(small, &b, 0.1, 1e-3), small);
+    }
+
+    #[test]
+    fn modes_round_trip_their_names() {
+        for m in [SafetyMode::Paper, SafetyMode::Sampled] {
+            assert_eq!(SafetyMode::parse(m.name()), Some(m));
+        }
+        assert_eq!(SafetyMode::parse("continuous"), None);
+    }
+}
