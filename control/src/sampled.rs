@@ -23,6 +23,11 @@ use crate::system::System;
 /// by, ‖b_i‖ ‖δ_i‖ dt ≤ η B_i (dimensionless, 1/2).
 pub const FOLLOW_FRACTION: f64 = 0.5;
 
+/// η_A of the near-Assumption-1 indicator (S6) (dimensionless, 0.05):
+/// measured, the paper's swap peaks at 0.045 and the r = 1.8 swap passes
+/// 0.05 seventeen ticks before its constraint breaks (docs/design.md §15).
+pub const INDICATOR_FRACTION: f64 = 0.05;
+
 /// The scales of δ tried in turn by (S5), from the closed form down to none.
 const BACKTRACK: [f64; 5] = [1.0, 0.5, 0.25, 0.125, 0.0];
 
@@ -79,7 +84,7 @@ impl Default for SafetyConfig {
 
 /// The near-Assumption-1 indicator (S6): a_i > 0, so δ_i is doing real work
 /// against the nominal, and the closed form's δ moves B_i over one tick by
-/// more than η B_i: (a + √(a² + γ‖b‖⁴)) dt > η B_i, where
+/// more than η_A B_i: (a + √(a² + γ‖b‖⁴)) dt > η_A B_i, where
 /// a + √(a² + γ‖b‖⁴) = ‖b‖ ‖δ‖ cos∠ ≈ 2a when a² ≫ γ‖b‖⁴, i.e. ‖δ‖ ≈ 2a/‖b‖.
 #[must_use]
 pub fn near_assumption1(a: f64, b: &Vec3, barrier: f64, gamma: f64, dt: f64) -> bool {
@@ -88,16 +93,16 @@ pub fn near_assumption1(a: f64, b: &Vec3, barrier: f64, gamma: f64, dt: f64) -> 
     }
     let b2 = b.norm_squared();
     let push = a + a.hypot(gamma.sqrt() * b2);
-    push * dt > FOLLOW_FRACTION * barrier
+    push * dt > INDICATOR_FRACTION * barrier
 }
 
-/// δ bounded by (S2): ‖δ‖ ≤ η B / (‖b‖ dt).
-fn bounded(delta: Vec3, b: &Vec3, barrier: f64, dt: f64) -> Vec3 {
+/// δ bounded by (S2): ‖δ‖ ≤ min(η B / (‖b‖ dt), η ℓ / dt²), where ℓ [m]
+/// is the gap to the nearest sensed neighbour (d − r), ∞ when none is
+/// within r0.
+fn bounded(delta: Vec3, b: &Vec3, barrier: f64, dt: f64, gap: f64) -> Vec3 {
     let bn = b.norm();
-    if bn == 0.0 || !(barrier > 0.0) {
-        return delta;
-    }
-    let cap = FOLLOW_FRACTION * barrier / (bn * dt);
+    let by_barrier = if bn > 0.0 && barrier > 0.0 { FOLLOW_FRACTION * barrier / (bn * dt) } else { f64::INFINITY };
+    let cap = by_barrier.min(FOLLOW_FRACTION * gap.max(0.0) / (dt * dt));
     let norm = delta.norm();
     if norm > cap { delta * (cap / norm) } else { delta }
 }
@@ -133,10 +138,13 @@ impl System {
         let predicted = self.predicted_neighbors(perception.neighbors);
         let target = (1.0 - p.kappa * cfg.dt) * barrier.value;
         let score = |u: &Vec3| self.predicted_barrier(i, own, &predicted, u);
-        let first = bounded(terms.delta, &terms.b, barrier.value, cfg.dt);
+        let gap =
+            predicted.iter().map(|nb| (own.p - nb.state.p).norm()).filter(|d| *d < p.r0).fold(f64::INFINITY, f64::min)
+                - p.r;
+        let first = bounded(terms.delta, &terms.b, barrier.value, cfg.dt, gap);
         let brake = -cfg.brake_gain * own.q;
         let bt = safety_terms(barrier, model, &own.p, &own.q, &brake, p.kappa, p.gamma);
-        let brake_delta = bounded(bt.delta, &bt.b, barrier.value, cfg.dt);
+        let brake_delta = bounded(bt.delta, &bt.b, barrier.value, cfg.dt, gap);
         // (S5): the closed form, then the backup, each with δ scaled back by
         // halves to zero; the first that meets (S1), else the best.
         let mut best = (f64::NEG_INFINITY, *u_nominal + first);
@@ -186,7 +194,7 @@ mod tests {
     #[test]
     fn the_indicator_needs_a_positive_and_a_push_beyond_one_tick() {
         let b = Vec3::new(1e-3, 0.0, 0.0);
-        // a > 0, 2a dt = 2·10 · 1e-3 = 0.02 > η B = 0.005: flagged.
+        // a > 0, 2a dt = 2·10 · 1e-3 = 0.02 > η_A B = 0.0005: flagged.
         assert!(near_assumption1(10.0, &b, 0.01, 0.1, 1e-3));
         // The same with a ≤ 0 is the ordinary regime.
         assert!(!near_assumption1(-10.0, &b, 0.01, 0.1, 1e-3));
@@ -198,10 +206,12 @@ mod tests {
     fn bounded_caps_the_norm_only_beyond_the_bound() {
         let b = Vec3::new(0.0, 2.0, 0.0);
         let d = Vec3::new(0.0, -1e6, 0.0);
-        let capped = bounded(d, &b, 0.1, 1e-3);
+        let capped = bounded(d, &b, 0.1, 1e-3, f64::INFINITY);
         assert!((capped.norm() - FOLLOW_FRACTION * 0.1 / (2.0 * 1e-3)).abs() < 1e-9);
+        // A 1 mm gap caps it harder: η ℓ / dt² = 500.
+        assert!((bounded(d, &b, 0.1, 1e-3, 1e-3).norm() - 500.0).abs() < 1e-9);
         let small = Vec3::new(0.0, -1.0, 0.0);
-        assert_eq!(bounded(small, &b, 0.1, 1e-3), small);
+        assert_eq!(bounded(small, &b, 0.1, 1e-3, f64::INFINITY), small);
     }
 
     #[test]

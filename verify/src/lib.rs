@@ -5,6 +5,7 @@
 //! recording ([`record::Recorder`]). No I/O but the recording's files, no
 //! transport: the world and the monitor both build on it.
 
+pub mod beyond;
 pub mod event;
 pub mod ledger;
 pub mod record;

@@ -133,6 +133,9 @@ pub struct Summary {
     pub assumption1_violations: u64,
     /// Agent-ticks where (16) was required.
     pub assumption1_checks: u64,
+    /// Figures beyond the paper (docs/design.md §15), flattened.
+    #[serde(flatten)]
+    pub beyond: crate::beyond::BeyondPaper,
     /// max ‖u_i‖.
     pub max_control_norm: Option<f64>,
     /// Commands replaced by the last one (real-time mode), total.
@@ -185,6 +188,7 @@ impl Summary {
             discrete_certificate_violations: 0,
             assumption1_violations: 0,
             assumption1_checks: 0,
+            beyond: crate::beyond::BeyondPaper::default(),
             max_control_norm: None,
             deadline_misses: 0,
             deadline_misses_per_agent: Vec::new(),

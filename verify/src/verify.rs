@@ -13,6 +13,7 @@ use safeswarm_control::assumption::{LiveCheck, live_check};
 use safeswarm_control::certificate::{CertificateScratch, FactorId, certificate, discrete_margin};
 use safeswarm_control::dynamics::Dynamics;
 use safeswarm_control::neighbors::Grid;
+use safeswarm_control::sampled::near_assumption1;
 use safeswarm_control::system::{ControlOutput, sense};
 use safeswarm_control::{AgentState, Neighbor, Perception, Vec3};
 use safeswarm_interfaces::Scenario;
@@ -218,6 +219,9 @@ impl Verifier {
             let o = frame.outputs.map_or_else(|| self.outputs[i], |v| v[i]);
             self.record.agents[i] =
                 AgentRecord { c, h0, barrier: o.barrier, delta_norm, min_d: nearest, active: delta_norm > 0.0 };
+            if near_assumption1(o.a, &o.b, o.barrier, p.gamma, self.scenario.dt) {
+                self.summary.beyond.near_assumption1.flag(i, tick);
+            }
             match live_check(&o, p.kappa) {
                 LiveCheck::NotRequired => {}
                 LiveCheck::Holds => self.summary.assumption1_checks += 1,
