@@ -444,9 +444,11 @@ fn check_cmd(args: CheckArgs) -> anyhow::Result<ExitCode> {
         w!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
         w!("Assumption 1 (16) over: {}", r.region);
         for e in &r.estimates {
-            let need = e
-                .required_kappa
-                .map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
+            let need = match e.required_kappa {
+                Some(k) => format!("κ > {k:.3}"),
+                None if e.inconclusive => "inconclusive (no state on L_g B = 0 was sampled)".into(),
+                None => "none (L_g B ≠ 0 throughout: holds vacuously)".into(),
+            };
             w!(
                 "  agent {} (class of {}), {}: {} → {}",
                 e.agent,
@@ -460,6 +462,15 @@ fn check_cmd(args: CheckArgs) -> anyhow::Result<ExitCode> {
             "κ = {}: {}",
             r.kappa,
             if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" }
+        );
+        let b = &r.dt_bound;
+        w!(
+            "tick bound (sampled condition, closing speed {:.3} m/s): dt ≤ {:.3e} s, delay ≤ {:.3e} s; dt = {} s {}",
+            b.closing_speed,
+            b.dt_max,
+            b.delay_max,
+            b.dt,
+            if b.holds { "fits" } else { "EXCEEDS it (warning: one tick can cross a collision factor's band)" }
         );
     }
     safeswarm_interfaces::stdout::print(s.trim_end(), "the check report")?;

@@ -37,6 +37,9 @@ pub struct KappaRow {
     pub witness_neighbor: Option<StateOut>,
     /// States on L_g B = 0 that were examined.
     pub samples: usize,
+    /// No state on L_g B = 0 was found: the estimate says nothing (it is
+    /// not a proof that (16) holds; e.g. `--speed-bound 1e9` finds none).
+    pub inconclusive: bool,
 }
 
 /// The report of `world check`.
@@ -64,6 +67,8 @@ pub struct CheckReport {
     pub estimates: Vec<KappaRow>,
     /// Every estimate passes.
     pub passes: bool,
+    /// The tick bound of the sampled condition (docs/design.md §15, (S7)).
+    pub dt_bound: crate::dt_bound::DtBound,
 }
 
 fn state_out(s: &safeswarm_control::AgentState, dim: usize) -> StateOut {
@@ -134,6 +139,7 @@ pub fn check(scenario: &Scenario, bounds: &Bounds, budget: &SearchBudget) -> Che
                 witness: e.witness.map(|s| state_out(&s, dim)),
                 witness_neighbor: e.witness_neighbor.map(|s| state_out(&s, dim)),
                 samples: e.samples_on_manifold,
+                inconclusive: e.required_kappa.is_none() && e.samples_on_manifold == 0,
             });
         }
     }
@@ -150,5 +156,6 @@ pub fn check(scenario: &Scenario, bounds: &Bounds, budget: &SearchBudget) -> Che
         region: format!("agent and one neighbour in the boundary set, ‖q‖ ≤ {speed_bound} m/s, ‖p_i‖ ≤ {extent:.2} m"),
         estimates,
         passes,
+        dt_bound: crate::dt_bound::dt_bound(scenario, speed_bound),
     }
 }

@@ -11,6 +11,7 @@ macro_rules! eprintln {
 }
 
 pub mod check;
+pub mod dt_bound;
 pub mod eval;
 pub mod fallback;
 pub mod inprocess;
