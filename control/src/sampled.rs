@@ -96,13 +96,14 @@ pub fn near_assumption1(a: f64, b: &Vec3, barrier: f64, gamma: f64, dt: f64) -> 
     push * dt > INDICATOR_FRACTION * barrier
 }
 
-/// δ bounded by (S2): ‖δ‖ ≤ min(η B / (‖b‖ dt), η ℓ / dt²), where ℓ [m]
+/// δ bounded by (S2): ‖δ‖ ≤ min(η B / (‖b‖ dt), η κ ℓ / dt), where ℓ [m]
 /// is the gap to the nearest sensed neighbour (d − r), ∞ when none is
-/// within r0.
-fn bounded(delta: Vec3, b: &Vec3, barrier: f64, dt: f64, gap: f64) -> Vec3 {
+/// within r0: one tick may change the velocity by at most η κ ℓ, what
+/// closes a fraction η of the gap within the barrier's time constant 1/κ.
+fn bounded(delta: Vec3, b: &Vec3, barrier: f64, dt: f64, gap: f64, kappa: f64) -> Vec3 {
     let bn = b.norm();
     let by_barrier = if bn > 0.0 && barrier > 0.0 { FOLLOW_FRACTION * barrier / (bn * dt) } else { f64::INFINITY };
-    let cap = by_barrier.min(FOLLOW_FRACTION * gap.max(0.0) / (dt * dt));
+    let cap = by_barrier.min(FOLLOW_FRACTION * kappa * gap.max(0.0) / dt);
     let norm = delta.norm();
     if norm > cap { delta * (cap / norm) } else { delta }
 }
@@ -141,10 +142,10 @@ impl System {
         let gap =
             predicted.iter().map(|nb| (own.p - nb.state.p).norm()).filter(|d| *d < p.r0).fold(f64::INFINITY, f64::min)
                 - p.r;
-        let first = bounded(terms.delta, &terms.b, barrier.value, cfg.dt, gap);
+        let first = bounded(terms.delta, &terms.b, barrier.value, cfg.dt, gap, p.kappa);
         let brake = -cfg.brake_gain * own.q;
         let bt = safety_terms(barrier, model, &own.p, &own.q, &brake, p.kappa, p.gamma);
-        let brake_delta = bounded(bt.delta, &bt.b, barrier.value, cfg.dt, gap);
+        let brake_delta = bounded(bt.delta, &bt.b, barrier.value, cfg.dt, gap, p.kappa);
         // (S5): the closed form, then the backup, each with δ scaled back by
         // halves to zero; the first that meets (S1), else the best.
         let mut best = (f64::NEG_INFINITY, *u_nominal + first);
@@ -206,12 +207,12 @@ mod tests {
     fn bounded_caps_the_norm_only_beyond_the_bound() {
         let b = Vec3::new(0.0, 2.0, 0.0);
         let d = Vec3::new(0.0, -1e6, 0.0);
-        let capped = bounded(d, &b, 0.1, 1e-3, f64::INFINITY);
+        let capped = bounded(d, &b, 0.1, 1e-3, f64::INFINITY, 8.0);
         assert!((capped.norm() - FOLLOW_FRACTION * 0.1 / (2.0 * 1e-3)).abs() < 1e-9);
-        // A 1 mm gap caps it harder: η ℓ / dt² = 500.
-        assert!((bounded(d, &b, 0.1, 1e-3, 1e-3).norm() - 500.0).abs() < 1e-9);
+        // A 1 cm gap caps it harder: η κ ℓ / dt = 0.5 · 8 · 0.01 / 1e-3 = 40.
+        assert!((bounded(d, &b, 0.1, 1e-3, 1e-2, 8.0).norm() - 40.0).abs() < 1e-9);
         let small = Vec3::new(0.0, -1.0, 0.0);
-        assert_eq!(bounded(small, &b, 0.1, 1e-3, f64::INFINITY), small);
+        assert_eq!(bounded(small, &b, 0.1, 1e-3, f64::INFINITY, 8.0), small);
     }
 
     #[test]
