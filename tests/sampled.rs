@@ -52,12 +52,15 @@ fn the_indicator_flags_the_r18_swap_before_it_breaks_and_not_the_paper_swap() {
 
 #[test]
 fn the_fast_flock_runs_away_in_paper_mode_and_is_safe_in_sampled_mode() {
-    let (code, _, err) = in_process("flock-fast.toml", "paper");
+    let (code, s, err) = in_process("flock-fast.toml", "paper");
     assert_eq!(code, 3, "{err}");
-    let (code, s, err) = in_process("flock-fast.toml", "sampled");
-    assert_eq!(code, 0, "{err}");
-    assert_eq!(s["safety_violations"], 0);
-    assert!(s["runaway"].is_null());
+    assert!(s["safety_violations"].as_u64() > Some(0) && !s["runaway"].is_null(), "{s}");
+    // Sampled: no collision, no constraint breach, no runaway (the paper's
+    // certificate, verified from the truth, may still dip: exit 3 then).
+    let (_, s, err) = in_process("flock-fast.toml", "sampled");
+    assert_eq!(s["safety_violations"], 0, "{err}");
+    assert!(s["runaway"].is_null(), "{s}");
+    assert!(f(&s, "min_agent_distance") > 0.5 && f(&s, "min_c") > 0.0);
 }
 
 #[test]
