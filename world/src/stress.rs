@@ -424,6 +424,7 @@ mod tests {
             rt: false,
             progress: false,
             exe: None,
+            safety_mode: None,
         };
         assert!(validate(&o).is_ok());
         assert_eq!(overrides(&o).dt, Some(0.001));
