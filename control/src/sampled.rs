@@ -209,8 +209,8 @@ mod tests {
         let d = Vec3::new(0.0, -1e6, 0.0);
         let capped = bounded(d, &b, 0.1, 1e-3, f64::INFINITY, 8.0);
         assert!((capped.norm() - FOLLOW_FRACTION * 0.1 / (2.0 * 1e-3)).abs() < 1e-9);
-        // A 1 cm gap caps it harder: η κ ℓ / dt = 0.5 · 8 · 0.01 / 1e-3 = 40.
-        assert!((bounded(d, &b, 0.1, 1e-3, 1e-2, 8.0).norm() - 40.0).abs() < 1e-9);
+        // A 1 mm gap caps it harder: η κ ℓ / dt = 0.5 · 8 · 0.001 / 1e-3 = 4 < 25.
+        assert!((bounded(d, &b, 0.1, 1e-3, 1e-3, 8.0).norm() - 4.0).abs() < 1e-9);
         let small = Vec3::new(0.0, -1.0, 0.0);
         assert_eq!(bounded(small, &b, 0.1, 1e-3, f64::INFINITY, 8.0), small);
     }

@@ -8,6 +8,7 @@ use safeswarm_control::constraint::Constraint;
 use safeswarm_control::dynamics::{Model, QuadraticDrag};
 use safeswarm_control::nominal::Nominal;
 use safeswarm_control::obstacle::ObstacleMotion;
+use safeswarm_control::sampled::SafetyMode;
 use safeswarm_control::system::LinkMode;
 use safeswarm_control::{AgentState, Vec3};
 
@@ -96,6 +97,8 @@ const MUTATIONS: &[Mutation] = &[
     ("fallback hold", |s| s.fallback = Fallback::Hold),
     ("fallback stop", |s| s.fallback = Fallback::Stop),
     ("brake gain", |s| s.brake_gain = 3.0),
+    ("safety mode sampled", |s| s.system.safety.mode = SafetyMode::Sampled),
+    ("sample age", |s| s.system.safety.age_ticks = 3),
 ];
 
 #[test]
