@@ -142,3 +142,14 @@ fn the_agent_processes_apply_the_mode_of_the_command_line() {
     assert_eq!(s["safety_violations"], 0);
     assert!(common::leftovers(&run_name).is_empty(), "{:?}", common::leftovers(&run_name));
 }
+
+#[test]
+fn the_n64_jam_keeps_every_distance_and_no_runaway_in_sampled_mode() {
+    let (_, s, err) = in_process("jam.toml", "sampled");
+    assert_eq!(s["ticks"], 60001, "{err}");
+    assert_eq!(s["safety_violations"], 0, "{err}");
+    assert!(s["runaway"].is_null(), "{s}");
+    assert!(f(&s, "min_agent_distance") > 0.3);
+    // The indicator saw the jam coming.
+    assert!(s["near_assumption1"]["ticks"].as_u64() > Some(0));
+}
