@@ -131,7 +131,7 @@ impl AgentNode {
     /// Whether the run applies δ (false under `world run --no-safety`).
     #[must_use]
     pub fn safety(&self) -> bool {
-        self.info.safety != 0
+        safeswarm_interfaces::run_info::safety_on(&self.info)
     }
 
     /// Waits for the next event. Blocks in a WaitSet (no spinning), and

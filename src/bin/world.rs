@@ -55,6 +55,23 @@ enum Jitter {
     Pareto,
 }
 
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+enum Safety {
+    /// The paper's δ (21).
+    Paper,
+    /// The sampled-time δ (docs/design.md §15).
+    Sampled,
+}
+
+impl Safety {
+    fn mode(self) -> safeswarm_control::sampled::SafetyMode {
+        match self {
+            Safety::Paper => safeswarm_control::sampled::SafetyMode::Paper,
+            Safety::Sampled => safeswarm_control::sampled::SafetyMode::Sampled,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario (exit 0 clean, 3 violation, 4 degraded).
@@ -133,6 +150,9 @@ struct RunArgs {
     /// arguments and key; relative to the current folder).
     #[arg(long, value_name = "PATH")]
     agent_bin: Option<PathBuf>,
+    /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else paper).
+    #[arg(long, value_enum)]
+    safety: Option<Safety>,
 }
 
 /// The arguments of `world stress`.
@@ -176,6 +196,9 @@ struct StressArgs {
     /// Name scoping every iceoryx2 service (default: stress-SCENARIO).
     #[arg(long)]
     run_name: Option<String>,
+    /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else paper).
+    #[arg(long, value_enum)]
+    safety: Option<Safety>,
 }
 
 /// The arguments of `world check`.
@@ -363,8 +386,10 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         floor_ticks,
         sensing_log_dir,
         agent_bin,
+        safety,
     } = args;
-    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents })?;
+    let safety_mode = safety.map(Safety::mode);
+    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents, safety_mode })?;
     bounds::writable("--summary", summary.as_deref())?;
     bounds::writable("--record", record.as_deref())?;
     bounds::writable("--record", record.as_ref().map(|r| bounds::meta_path(r)).as_deref())?;
@@ -393,7 +418,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         o.safety = !no_safety;
         o.record = options.record.clone();
         o.progress = options.progress;
-        o.overrides = Overrides { duration, dt, agents };
+        o.overrides = Overrides { duration, dt, agents, safety_mode };
         o.floor_ticks = floor_ticks;
         o.restart_dead = restart_dead;
         o.sensing_log_dir = sensing_log_dir;
@@ -445,6 +470,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         rt,
         json,
         run_name,
+        safety,
     } = args;
     let mut o = stress::StressOptions {
         run: RunName::from_scenario("stress"),
@@ -463,6 +489,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         rt,
         progress: std::io::stderr().is_terminal(),
         exe: None,
+        safety_mode: safety.map(Safety::mode),
     };
     stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
     let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;
@@ -513,9 +540,11 @@ fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
         w!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
         w!("Assumption 1 (16) over: {}", r.region);
         for e in &r.estimates {
-            let need = e
-                .required_kappa
-                .map_or("none (L_g B ≠ 0 throughout: holds vacuously)".into(), |k| format!("κ > {k:.3}"));
+            let need = match e.required_kappa {
+                Some(k) => format!("κ > {k:.3}"),
+                None if e.inconclusive => "inconclusive (no state on L_g B = 0 was sampled)".into(),
+                None => "none (L_g B ≠ 0 throughout: holds vacuously)".into(),
+            };
             w!(
                 "  agent {} (class of {}), {}: {} → {}",
                 e.agent,
@@ -529,6 +558,15 @@ fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
             "κ = {}: {}",
             r.kappa,
             if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" }
+        );
+        let b = &r.dt_bound;
+        w!(
+            "tick bound (sampled condition, closing speed {:.3} m/s): dt ≤ {:.3e} s, delay ≤ {:.3e} s; dt = {} s {}",
+            b.closing_speed,
+            b.dt_max,
+            b.delay_max,
+            b.dt,
+            if b.holds { "fits" } else { "EXCEEDS it (warning: one tick can cross a collision factor's band)" }
         );
     }
     safeswarm_interfaces::stdout::print(s.trim_end(), "the check report")?;

@@ -12,6 +12,7 @@ macro_rules! eprintln {
 
 pub mod check;
 pub mod drive;
+pub mod dt_bound;
 pub mod eval;
 pub mod fallback;
 pub mod inprocess;

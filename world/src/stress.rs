@@ -45,6 +45,8 @@ pub struct StressOptions {
     pub progress: bool,
     /// The children's program, started as `agent` (default: this executable).
     pub exe: Option<std::path::PathBuf>,
+    /// `--safety paper|sampled` (default: the scenario's mode).
+    pub safety_mode: Option<safeswarm_control::sampled::SafetyMode>,
 }
 
 /// p50/p90/p99/p99.9 (to three significant digits) and the exact max of
@@ -283,7 +285,12 @@ pub fn validate(o: &StressOptions) -> Result<(), StressError> {
 /// simulated time runs at wall-clock speed.
 #[must_use]
 pub fn overrides(o: &StressOptions) -> Overrides {
-    Overrides { duration: o.duration, dt: Some(o.dt.unwrap_or(1.0 / o.rate_hz)), agents: o.agents }
+    Overrides {
+        duration: o.duration,
+        dt: Some(o.dt.unwrap_or(1.0 / o.rate_hz)),
+        agents: o.agents,
+        safety_mode: o.safety_mode,
+    }
 }
 
 /// Runs every setting in turn on `scenario` (already resolved with
@@ -430,6 +437,7 @@ mod tests {
             rt: false,
             progress: false,
             exe: None,
+            safety_mode: None,
         };
         assert!(validate(&o).is_ok());
         assert_eq!(overrides(&o).dt, Some(0.001));
