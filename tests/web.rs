@@ -108,6 +108,29 @@ fn a_violation_is_an_event_of_the_mcap_recording() {
     assert_eq!(got["channels"]["/events"]["schema"], "safeswarm.Event");
 }
 
+/// An agent's fault is the world's, not the verifier's: it reaches the
+/// MCAP's /events at the end of the run, with every violation.
+#[test]
+fn an_agents_fault_is_an_event_of_the_worlds_mcap_recording() {
+    let py = match tools::python_with_mcap() {
+        Ok(p) => p,
+        Err(why) => return tools::skip("the MCAP fault read-back", &why),
+    };
+    let dir = Scratch::new("web-mcap-faults");
+    let (mcap, summary) = (dir.path("fault.mcap"), dir.path("s.json"));
+    let run = run_name("web-fault");
+    let mut w = world();
+    w.arg("run").arg(scenario("two-agents.toml")).args(["--run-name", &run, "--inject", "1:exit@100", "--record"]);
+    let out = w.arg(&mcap).arg("--summary").arg(&summary).output().expect("world runs");
+    assert_eq!(out.status.code(), Some(4), "a dead agent degrades the run: {}", String::from_utf8_lossy(&out.stderr));
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary")).expect("JSON");
+    let events = s["violations"].as_array().expect("violations").len() + s["faults"].as_array().expect("faults").len();
+    assert!(s["faults"].as_array().is_some_and(|f| f.iter().any(|e| e["kind"] == "agent_dead")), "{s}");
+    let got = read_mcap(&py, &mcap, 0, 0);
+    assert_eq!(got["counts"]["/events"], events, "one /events message per violation and fault: {got}");
+    assert!(leftovers(&run).is_empty(), "the run left files");
+}
+
 #[path = "web/cdp.rs"]
 mod cdp;
 

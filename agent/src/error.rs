@@ -10,15 +10,16 @@ use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::SemanticStringError;
 use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 use safeswarm_interfaces::auth::KeyError;
+pub use safeswarm_interfaces::exit::HasExitCode;
 use safeswarm_interfaces::naming::{NodeError, RunNameError};
 use safeswarm_interfaces::run_info::RunInfoError;
 use safeswarm_interfaces::services::ServiceError;
 use safeswarm_interfaces::user_root::RootError;
 
 /// Exit code 1: the world is gone, no world runs the run, or a runtime failure.
-pub const EXIT_RUNTIME: u8 = 1;
+pub const EXIT_RUNTIME: u8 = safeswarm_interfaces::exit::RUNTIME;
 /// Exit code 2: a bad command line, no credentials, an unusable run directory.
-pub const EXIT_USAGE: u8 = 2;
+pub const EXIT_USAGE: u8 = safeswarm_interfaces::exit::USAGE;
 
 /// Joining the run failed.
 #[derive(Debug, thiserror::Error)]
@@ -131,11 +132,10 @@ pub enum AgentError {
     Reply(#[from] ReplyError),
 }
 
-impl ConnectError {
+impl HasExitCode for ConnectError {
     /// 2 for what the user must fix (the command line, no credentials, the
     /// run directory, another user's files), else 1.
-    #[must_use]
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         match self {
             Self::Name(_)
             | Self::Key(_)
@@ -146,11 +146,10 @@ impl ConnectError {
     }
 }
 
-impl AgentError {
+impl HasExitCode for AgentError {
     /// The process's exit code (the README's table): see
-    /// [`ConnectError::exit_code`]; a failure mid-run is 1.
-    #[must_use]
-    pub fn exit_code(&self) -> u8 {
+    /// [`ConnectError`]'s; a failure mid-run is 1.
+    fn exit_code(&self) -> u8 {
         match self {
             Self::Connect(e) => e.exit_code(),
             Self::Recv(_) | Self::Reply(_) => EXIT_RUNTIME,

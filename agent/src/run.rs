@@ -12,7 +12,7 @@ use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::auth::{KEY_TIMEOUT, Key, KeyError};
 
 use crate::args::AgentArgs;
-use crate::error::{AgentError, ConnectError, EXIT_RUNTIME};
+use crate::error::{AgentError, ConnectError, EXIT_RUNTIME, HasExitCode};
 use crate::node::{AgentEvent, AgentNode};
 
 /// Why the agent stopped.

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::{CallbackProgression, Node, ipc};
 use safeswarm_control::{AgentState, Vec3};
+use safeswarm_interfaces::exit::{self, HasExitCode};
 use safeswarm_interfaces::messages::{
     RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, RunInfo, TruthEntry, TruthHeader, TruthKind, flags,
 };
@@ -146,15 +147,14 @@ pub enum AttachError {
     Wait(#[from] iceoryx2::waitset::WaitSetRunError),
 }
 
-impl AttachError {
+impl HasExitCode for AttachError {
     /// The exit code (README, "Exit codes"): 2 for a bad run name, an
     /// unusable run directory or another user's files (bad input), else 1.
-    #[must_use]
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         use safeswarm_interfaces::naming::NodeError;
         match self {
-            Self::Name(_) | Self::Root(_) | Self::Node(NodeError::Root(_) | NodeError::Foreign { .. }) => 2,
-            _ => 1,
+            Self::Name(_) | Self::Root(_) | Self::Node(NodeError::Root(_) | NodeError::Foreign { .. }) => exit::USAGE,
+            _ => exit::RUNTIME,
         }
     }
 }

@@ -20,6 +20,7 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::exit::{self, HasExitCode};
 use safeswarm_monitor::attach::{AttachError, AttachOptions, Display, End, attach};
 use safeswarm_monitor::headless::Headless;
 use safeswarm_monitor::plot::{PlotOptions, plot_recording};
@@ -102,26 +103,26 @@ pub fn main() -> ExitCode {
         Ok(r) => r,
         Err(e) => {
             eprintln!("monitor: error: {e}");
-            return ExitCode::from(2);
+            return ExitCode::from(exit::USAGE);
         }
     };
     if !(0.0..=MAX_WAIT_S).contains(&cli.wait_s) {
         let got = safeswarm_interfaces::scenario::error::short_number(cli.wait_s);
         eprintln!("monitor: error: --wait-s must be in [0, {MAX_WAIT_S}] s (got {got})");
-        return ExitCode::from(2);
+        return ExitCode::from(exit::USAGE);
     }
     let outputs = [("--summary", cli.summary.as_deref()), ("--record", cli.record.as_deref())];
     for (flag, path) in outputs.into_iter().filter_map(|(f, p)| p.map(|p| (f, p))) {
         if let Err(e) = safeswarm_interfaces::output_file::check_writable(flag, path) {
             eprintln!("monitor: error: {e}");
-            return ExitCode::from(2);
+            return ExitCode::from(exit::USAGE);
         }
     }
     // Attached, SIGINT, SIGTERM and SIGHUP end the attachment with its
     // summary (`monitor plot` keeps the default: it ends at once).
     if let Err(e) = safeswarm_interfaces::signals::install() {
         eprintln!("monitor: error: installing the signal handlers: {e}");
-        return ExitCode::from(1);
+        return ExitCode::from(exit::RUNTIME);
     }
     let o = AttachOptions { run, wait: Duration::from_secs_f64(cli.wait_s), record: cli.record };
     let web = match cli.web.as_deref().map(web::parse_address).transpose() {
@@ -170,13 +171,13 @@ fn plot(csv: &std::path::Path, out: &std::path::Path, times: Option<Vec<f64>>, r
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("monitor: {e}");
-                    ExitCode::from(1)
+                    ExitCode::from(exit::RUNTIME)
                 }
             }
         }
         Err(e) => {
             eprintln!("monitor: error: {e}");
-            ExitCode::from(2)
+            ExitCode::from(exit::USAGE)
         }
     }
 }
@@ -190,20 +191,20 @@ fn report(end: End, summary: &Summary, path: Option<&std::path::Path>) -> ExitCo
             let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
             if let Err(e) = dir.map_or(Ok(()), std::fs::create_dir_all).and_then(|()| std::fs::write(p, &json)) {
                 eprintln!("monitor: error: writing the summary {}: {e}", p.display());
-                return ExitCode::from(1);
+                return ExitCode::from(exit::RUNTIME);
             }
         }
         None => {
             if let Err(e) = safeswarm_interfaces::stdout::print(&json, "the summary") {
                 eprintln!("monitor: {e}");
-                return ExitCode::from(1);
+                return ExitCode::from(exit::RUNTIME);
             }
         }
     }
     if summary.verdict == "violated" {
-        ExitCode::from(3)
+        ExitCode::from(exit::VIOLATED)
     } else if end == End::WorldGone {
-        ExitCode::from(1)
+        ExitCode::from(exit::RUNTIME)
     } else {
         ExitCode::SUCCESS
     }
@@ -243,7 +244,7 @@ fn view(recording: &std::path::Path, addr: &str) -> ExitCode {
     };
     if let Err(e) = safeswarm_interfaces::signals::install() {
         eprintln!("monitor: error: installing the signal handlers: {e}");
-        return ExitCode::from(1);
+        return ExitCode::from(exit::RUNTIME);
     }
     eprintln!("monitor: replay of {} at http://{bound}/ (Ctrl-C to stop)", recording.display());
     while safeswarm_interfaces::signals::requested().is_none() {

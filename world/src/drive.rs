@@ -221,6 +221,9 @@ pub fn drive<S: Source>(
     let end = Tick { k: last_tick, t: run.truth.time(scenario), truth: &run.truth };
     source.publish(end, &run.controls, Publish::End);
     if let Some(r) = recorder.as_mut() {
+        // The faults (the world's ledger) and an end-of-run runaway were
+        // not in any tick's events: the MCAP's /events gets them now.
+        r.write_events(&judges.ledger.merged(judges.verifier.current().clone()))?;
         r.finish()?;
     }
     Ok(Ended { stop, last_tick })

@@ -45,11 +45,10 @@ pub enum WebError {
     },
 }
 
-impl WebError {
+impl safeswarm_interfaces::exit::HasExitCode for WebError {
     /// The exit code: 2, bad input (the address is the user's).
-    #[must_use]
-    pub fn exit_code(&self) -> u8 {
-        2
+    fn exit_code(&self) -> u8 {
+        safeswarm_interfaces::exit::USAGE
     }
 }
 

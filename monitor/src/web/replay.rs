@@ -26,11 +26,10 @@ pub enum ReplayError {
     Web(#[from] super::WebError),
 }
 
-impl ReplayError {
+impl safeswarm_interfaces::exit::HasExitCode for ReplayError {
     /// The exit code: 2 (a bad recording or address).
-    #[must_use]
-    pub fn exit_code(&self) -> u8 {
-        2
+    fn exit_code(&self) -> u8 {
+        safeswarm_interfaces::exit::USAGE
     }
 }
 
