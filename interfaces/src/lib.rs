@@ -6,6 +6,7 @@
 
 pub mod auth;
 pub mod clock;
+pub mod futex;
 pub mod messages;
 pub mod naming;
 pub mod output_file;
@@ -17,6 +18,7 @@ pub mod signals;
 pub mod stderr;
 pub mod stdout;
 pub mod user_root;
+pub mod wake;
 
 pub use safeswarm_scenario::{capacity, input_file, state_file};
 

@@ -1,0 +1,373 @@
+//! The one-wake-up tick path (docs/runtime.md, "One wake-up each way"): a
+//! small shared-memory segment per run holding three futex words, so that a
+//! tick costs the world one system call to wake every agent and one wake-up
+//! when the last reply is in, instead of one event notification per agent
+//! each way.
+//!
+//! The samples themselves still travel over the run's iceoryx2 services,
+//! unchanged: the segment only says *when* to look.
+//!
+//! - `tick`: the tick's generation. The world publishes every agent's
+//!   sensing sample, then increments `tick` and wakes all its sleepers with
+//!   one `FUTEX_WAKE` ([`WakeWorld::begin`]). An agent sleeps while `tick`
+//!   still holds the generation it last handled ([`WakeAgent::wait_tick`]).
+//! - `replies`: the generation's low 16 bits and a count of replies in the
+//!   low 16 bits. After publishing its command, an agent counts itself in
+//!   ([`WakeAgent::replied`]); the reply that brings the count to the number
+//!   the world expects (or past it) wakes the world, and only that one.
+//! - `expected`: how many replies the world waits for this tick.
+//!
+//! Nothing in the segment is trusted for safety. A reply count only wakes
+//! the world early; the world then reads and validates every command as
+//! before and, if one is missing, sleeps again until its deadline. A dead,
+//! hung or paused agent that never counts itself in leaves the count short,
+//! and the world's wait ends at the tick's deadline, as it does today. A
+//! same-user process that scribbles on the words can delay or hurry a wake,
+//! never forge or change a command (the commands' MACs are checked).
+//!
+//! No wake-up is lost: every sleeper passes the value it last saw, and the
+//! kernel sleeps only while the word still holds it ([`crate::futex`]).
+
+use std::fs::{File, OpenOptions};
+use std::os::fd::AsRawFd;
+use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+use crate::futex::{Woken, wait_while, wake_all, wake_one};
+use crate::naming::RunName;
+
+/// Identifies a wake segment of this layout ("SSWWAKE1").
+const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE1");
+
+/// Most agents a segment counts (the count has 16 bits).
+pub const MAX_AGENTS: usize = u16::MAX as usize;
+
+/// A word on a cache line of its own, so agents counting replies do not
+/// contend with agents reading the tick word.
+#[repr(C, align(64))]
+struct Line(AtomicU32);
+
+/// The segment's layout: [`MAGIC`], the number of agents, then the words.
+#[repr(C)]
+struct Words {
+    magic: AtomicU64,
+    agents: AtomicU32,
+    tick: Line,
+    replies: Line,
+    expected: Line,
+    stop: Line,
+}
+
+/// The segment cannot be made or used.
+#[derive(Debug, thiserror::Error)]
+pub enum WakeError {
+    /// Creating, opening or sizing the file failed.
+    #[error("wake segment {path}: {what}: {source}")]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// The step that failed.
+        what: &'static str,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not a wake segment this process can trust.
+    #[error("wake segment {path}: {rule}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// The rule it broke.
+        rule: String,
+    },
+    /// More agents than a segment counts.
+    #[error("{agents} agents: a wake segment counts at most {MAX_AGENTS}")]
+    TooMany {
+        /// The run's agents.
+        agents: usize,
+    },
+}
+
+/// The segment's file: `/dev/shm/<run's shared-memory prefix>wake`, so the
+/// run's cleanup removes it with the rest of its namespace.
+#[must_use]
+pub fn path(run: &RunName) -> PathBuf {
+    PathBuf::from(format!("/dev/shm/{}wake", run.shm_prefix()))
+}
+
+/// A mapping of the segment.
+struct Mapping {
+    words: *mut Words,
+}
+
+// SAFETY: the mapping is only reached through atomics.
+unsafe impl Send for Mapping {}
+// SAFETY: as above.
+unsafe impl Sync for Mapping {}
+
+impl Mapping {
+    fn new(file: &File, path: &std::path::Path) -> Result<Self, WakeError> {
+        let len = std::mem::size_of::<Words>();
+        // SAFETY: a fresh shared mapping of a file at least `len` bytes long
+        // (the caller sized or checked it); the pointer is checked below.
+        let ptr = unsafe {
+            libc::mmap(
+                std::ptr::null_mut(),
+                len,
+                libc::PROT_READ | libc::PROT_WRITE,
+                libc::MAP_SHARED,
+                file.as_raw_fd(),
+                0,
+            )
+        };
+        if ptr == libc::MAP_FAILED {
+            let source = std::io::Error::last_os_error();
+            return Err(WakeError::File { path: path.to_owned(), what: "mapping it", source });
+        }
+        Ok(Self { words: ptr.cast() })
+    }
+
+    fn words(&self) -> &Words {
+        // SAFETY: the mapping lives as long as `self` and holds a `Words`
+        // (page-aligned, zero-filled or written by a world).
+        unsafe { &*self.words }
+    }
+}
+
+impl Drop for Mapping {
+    fn drop(&mut self) {
+        // SAFETY: the mapping made in `new`, unmapped once.
+        unsafe { libc::munmap(self.words.cast(), std::mem::size_of::<Words>()) };
+    }
+}
+
+/// Why an agent's [`WakeAgent::wait_tick`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TickWake {
+    /// A new tick: its generation.
+    Tick(u32),
+    /// The world asked every agent to stop.
+    Stop,
+    /// The deadline passed with no new tick.
+    TimedOut,
+    /// A signal arrived.
+    Interrupted,
+}
+
+/// Why the world's [`WakeWorld::wait_replies`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplyWake {
+    /// The reply count may have changed: read the commands.
+    Replies,
+    /// The deadline passed.
+    TimedOut,
+    /// A signal arrived.
+    Interrupted,
+}
+
+/// The world's side: creates the segment and removes it on drop.
+pub struct WakeWorld {
+    map: Mapping,
+    path: PathBuf,
+    generation: u32,
+}
+
+impl WakeWorld {
+    /// Creates the run's segment for `agents` agents (mode 0600, refusing a
+    /// file that already exists or a symbolic link).
+    ///
+    /// # Errors
+    /// Too many agents, or the file cannot be created, sized or mapped.
+    pub fn create(run: &RunName, agents: usize) -> Result<Self, WakeError> {
+        let count = u32::try_from(agents).ok().filter(|_| agents <= MAX_AGENTS).ok_or(WakeError::TooMany { agents })?;
+        let path = path(run);
+        let err = |what| {
+            let path = path.clone();
+            move |source| WakeError::File { path, what, source }
+        };
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .custom_flags(libc::O_NOFOLLOW)
+            .open(&path)
+            .map_err(err("creating it"))?;
+        let world = Self { map: Mapping::new(&sized(file, &path)?, &path)?, path, generation: 0 };
+        let w = world.map.words();
+        w.agents.store(count, Ordering::Relaxed);
+        w.magic.store(MAGIC, Ordering::Release);
+        Ok(world)
+    }
+
+    /// Starts a tick once every agent's sample is published: expects
+    /// `expected` replies, bumps the generation and wakes every agent with
+    /// one system call. Returns the tick's generation.
+    pub fn begin(&mut self, expected: usize) -> u32 {
+        let w = self.map.words();
+        self.generation = self.generation.wrapping_add(1);
+        let expected = u32::try_from(expected.min(MAX_AGENTS)).unwrap_or(u32::from(u16::MAX));
+        // The counters first, then the generation (release): an agent that
+        // sees the new generation counts itself into this tick's counter.
+        w.expected.0.store(expected, Ordering::Relaxed);
+        w.replies.0.store(stamp(self.generation, 0), Ordering::Release);
+        w.tick.0.store(self.generation, Ordering::Release);
+        wake_all(&w.tick.0);
+        self.generation
+    }
+
+    /// The reply word as it is now: pass it to [`WakeWorld::wait_replies`]
+    /// after reading the commands, so a reply between the two is not missed.
+    #[must_use]
+    pub fn replies_seen(&self) -> u32 {
+        self.map.words().replies.0.load(Ordering::Acquire)
+    }
+
+    /// How many replies of this tick are counted in.
+    #[must_use]
+    pub fn replied(&self) -> usize {
+        let r = self.replies_seen();
+        if r >> 16 == self.generation & 0xFFFF { (r & 0xFFFF) as usize } else { 0 }
+    }
+
+    /// Sleeps while the reply word still holds `seen` and the count is
+    /// short, at most until `deadline_ns` (CLOCK_MONOTONIC).
+    pub fn wait_replies(&self, seen: u32, deadline_ns: u64) -> ReplyWake {
+        match wait_while(&self.map.words().replies.0, seen, deadline_ns) {
+            Woken::Changed => ReplyWake::Replies,
+            Woken::TimedOut => ReplyWake::TimedOut,
+            Woken::Interrupted => ReplyWake::Interrupted,
+        }
+    }
+
+    /// Tells every agent to stop and wakes them.
+    pub fn stop(&self) {
+        let w = self.map.words();
+        w.stop.0.store(1, Ordering::Release);
+        w.tick.0.fetch_add(1, Ordering::Release);
+        wake_all(&w.tick.0);
+    }
+}
+
+impl Drop for WakeWorld {
+    fn drop(&mut self) {
+        self.stop();
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// An agent's side: opens the world's segment.
+pub struct WakeAgent {
+    map: Mapping,
+}
+
+impl WakeAgent {
+    /// Opens the run's segment, checking it is the world's: a regular file
+    /// owned by this user with no access for others, of this layout.
+    ///
+    /// # Errors
+    /// The file is missing (the world has not made it yet: retry) or is not
+    /// a segment this process can trust.
+    pub fn open(run: &RunName) -> Result<Self, WakeError> {
+        let path = path(run);
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .custom_flags(libc::O_NOFOLLOW)
+            .open(&path)
+            .map_err(|source| WakeError::File { path: path.clone(), what: "opening it", source })?;
+        check(&file, &path)?;
+        let agent = Self { map: Mapping::new(&file, &path)? };
+        if agent.map.words().magic.load(Ordering::Acquire) != MAGIC {
+            return Err(WakeError::Invalid { path, rule: "not a wake segment of this version".into() });
+        }
+        Ok(agent)
+    }
+
+    /// The generation now: the first `seen` to pass to
+    /// [`WakeAgent::wait_tick`].
+    #[must_use]
+    pub fn generation(&self) -> u32 {
+        self.map.words().tick.0.load(Ordering::Acquire)
+    }
+
+    /// Sleeps until the generation differs from `seen`, the world says stop,
+    /// a signal arrives or `deadline_ns` (CLOCK_MONOTONIC) passes.
+    pub fn wait_tick(&self, seen: u32, deadline_ns: u64) -> TickWake {
+        let w = self.map.words();
+        loop {
+            if w.stop.0.load(Ordering::Acquire) != 0 {
+                return TickWake::Stop;
+            }
+            let now = w.tick.0.load(Ordering::Acquire);
+            if now != seen {
+                return TickWake::Tick(now);
+            }
+            match wait_while(&w.tick.0, seen, deadline_ns) {
+                Woken::Changed => {}
+                Woken::TimedOut => return TickWake::TimedOut,
+                Woken::Interrupted => return TickWake::Interrupted,
+            }
+        }
+    }
+
+    /// Counts this agent's reply to `generation` in, after its command is
+    /// published; wakes the world when the count reaches what it expects.
+    /// A reply to an older generation counts nothing.
+    pub fn replied(&self, generation: u32) {
+        let w = self.map.words();
+        let mut cur = w.replies.0.load(Ordering::Acquire);
+        loop {
+            if cur >> 16 != generation & 0xFFFF || cur & 0xFFFF == 0xFFFF {
+                return;
+            }
+            match w.replies.0.compare_exchange_weak(cur, cur + 1, Ordering::AcqRel, Ordering::Acquire) {
+                Ok(_) => break,
+                Err(now) => cur = now,
+            }
+        }
+        if (cur & 0xFFFF) + 1 >= w.expected.0.load(Ordering::Acquire) {
+            wake_one(&w.replies.0);
+        }
+    }
+}
+
+/// The reply word of `generation` with `count` replies.
+const fn stamp(generation: u32, count: u32) -> u32 {
+    (generation & 0xFFFF) << 16 | count
+}
+
+/// Sizes a fresh segment file.
+fn sized(file: File, path: &std::path::Path) -> Result<File, WakeError> {
+    let len = std::mem::size_of::<Words>() as u64;
+    file.set_len(len).map_err(|source| WakeError::File { path: path.to_owned(), what: "sizing it", source })?;
+    Ok(file)
+}
+
+/// Checks an opened segment: a regular file of this user, mode 0600 at
+/// most, of the layout's size.
+fn check(file: &File, path: &std::path::Path) -> Result<(), WakeError> {
+    let invalid = |rule: String| Err(WakeError::Invalid { path: path.to_owned(), rule });
+    let meta = file.metadata().map_err(|source| WakeError::File {
+        path: path.to_owned(),
+        what: "reading its status",
+        source,
+    })?;
+    if !meta.file_type().is_file() {
+        return invalid("not a regular file".into());
+    }
+    if meta.uid() != crate::user_root::uid() {
+        return invalid(format!("owned by uid {}, not this user", meta.uid()));
+    }
+    if meta.mode() & 0o077 != 0 {
+        return invalid(format!("mode {:o} lets others in (expected 0600)", meta.mode() & 0o777));
+    }
+    if meta.len() != std::mem::size_of::<Words>() as u64 {
+        return invalid(format!("{} bytes, expected {}", meta.len(), std::mem::size_of::<Words>()));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+#[path = "wake_tests.rs"]
+mod tests;

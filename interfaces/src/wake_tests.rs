@@ -1,0 +1,135 @@
+//! The wake segment's protocol with threads standing in for processes: each
+//! holds its own mapping of the file, so the futexes are met through the
+//! shared pages exactly as between processes.
+
+use super::*;
+use crate::clock::now_ns;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// A run name no other test uses.
+fn run(tag: &str) -> RunName {
+    RunName::new(&format!("wake{tag}{}", std::process::id())).expect("a valid name")
+}
+
+/// A deadline far enough away that reaching it means a lost wake-up [ns].
+const LOST: u64 = 10_000_000_000;
+
+#[test]
+fn an_agent_opens_the_worlds_segment_and_the_world_removes_it() {
+    let name = run("open");
+    let world = WakeWorld::create(&name, 3).expect("created");
+    assert!(matches!(WakeWorld::create(&name, 3), Err(WakeError::File { what: "creating it", .. })));
+    let agent = WakeAgent::open(&name).expect("opened");
+    assert_eq!(agent.generation(), 0);
+    drop(world);
+    assert!(!path(&name).exists(), "the world's drop removes the file");
+    assert_eq!(agent.wait_tick(0, now_ns() + LOST), TickWake::Stop, "and tells the agents to stop");
+}
+
+#[test]
+fn a_missing_or_foreign_segment_is_refused() {
+    let name = run("foreign");
+    assert!(matches!(WakeAgent::open(&name), Err(WakeError::File { what: "opening it", .. })));
+    std::fs::write(path(&name), [0u8; 8]).expect("a planted file");
+    let refused = WakeAgent::open(&name);
+    let _ = std::fs::remove_file(path(&name));
+    let Err(WakeError::Invalid { rule, .. }) = refused else { panic!("a planted file must be refused") };
+    assert!(rule.contains("mode") || rule.contains("bytes"), "{rule}");
+}
+
+#[test]
+fn too_many_agents_is_an_error_not_a_wrap() {
+    assert!(matches!(WakeWorld::create(&run("many"), MAX_AGENTS + 1), Err(WakeError::TooMany { .. })));
+}
+
+#[test]
+fn the_last_reply_wakes_the_world_and_a_stale_one_counts_nothing() {
+    let name = run("last");
+    let mut world = WakeWorld::create(&name, 2).expect("created");
+    let agent = WakeAgent::open(&name).expect("opened");
+    let old = world.begin(2);
+    let g = world.begin(2);
+    agent.replied(old);
+    assert_eq!(world.replied(), 0, "a reply to an older tick counts nothing");
+    agent.replied(g);
+    assert_eq!(world.replied(), 1);
+    let seen = world.replies_seen();
+    agent.replied(g);
+    assert_eq!(world.replied(), 2);
+    assert_eq!(world.wait_replies(seen, now_ns() + LOST), ReplyWake::Replies, "the word moved: no sleep");
+}
+
+#[test]
+fn a_short_count_ends_at_the_deadline() {
+    let name = run("short");
+    let mut world = WakeWorld::create(&name, 2).expect("created");
+    let agent = WakeAgent::open(&name).expect("opened");
+    let g = world.begin(2);
+    agent.replied(g);
+    let seen = world.replies_seen();
+    let deadline = now_ns() + 20_000_000;
+    assert_eq!(world.wait_replies(seen, deadline), ReplyWake::TimedOut, "one agent never replied");
+    assert!(now_ns() >= deadline);
+}
+
+/// 64 agents, thousands of ticks, each tick started only when every reply
+/// is in: a single lost wake-up (of an agent or of the world) stalls a tick
+/// until [`LOST`] and fails the test.
+#[test]
+fn no_wake_up_is_lost_over_thousands_of_ticks_at_64_agents() {
+    const AGENTS: usize = 64;
+    const TICKS: u32 = 5_000;
+    let name = run("storm");
+    let mut world = WakeWorld::create(&name, AGENTS).expect("created");
+    let handled: Arc<Vec<AtomicU32>> = Arc::new((0..AGENTS).map(|_| AtomicU32::new(0)).collect());
+    let lost = Arc::new(AtomicBool::new(false));
+    let agents: Vec<_> = (0..AGENTS)
+        .map(|i| {
+            let (handled, lost, agent) =
+                (Arc::clone(&handled), Arc::clone(&lost), WakeAgent::open(&name).expect("opened"));
+            let seen = agent.generation();
+            std::thread::spawn(move || agent_loop(&agent, seen, &handled[i], &lost))
+        })
+        .collect();
+    for tick in 1..=TICKS {
+        let g = world.begin(AGENTS);
+        assert_eq!(g, tick);
+        loop {
+            let seen = world.replies_seen();
+            if handled.iter().all(|h| h.load(Ordering::Acquire) == g) {
+                break;
+            }
+            assert_ne!(
+                world.wait_replies(seen, now_ns() + LOST),
+                ReplyWake::TimedOut,
+                "tick {tick}: the world's wake-up was lost"
+            );
+        }
+    }
+    drop(world);
+    for a in agents {
+        a.join().expect("an agent thread");
+    }
+    assert!(!lost.load(Ordering::Acquire), "an agent's wake-up was lost");
+}
+
+/// An agent, from the generation it saw when it joined: handle each new tick (the stand-in for reading the sample and
+/// publishing the command), then count itself in.
+fn agent_loop(agent: &WakeAgent, mut seen: u32, handled: &AtomicU32, lost: &AtomicBool) {
+    loop {
+        match agent.wait_tick(seen, now_ns() + LOST) {
+            TickWake::Tick(g) => {
+                handled.store(g, Ordering::Release);
+                agent.replied(g);
+                seen = g;
+            }
+            TickWake::Stop => return,
+            TickWake::TimedOut => {
+                lost.store(true, Ordering::Release);
+                return;
+            }
+            TickWake::Interrupted => {}
+        }
+    }
+}
