@@ -23,6 +23,7 @@ pub mod node;
 mod run;
 mod screen;
 pub mod startup;
+mod wake;
 
 pub use args::AgentArgs;
 pub use error::{AgentError, ConnectError, RecvError, ReplyError};

@@ -53,6 +53,13 @@ impl Link {
         self.send_sealed(c)
     }
 
+    /// Seals `c` and publishes it without the world's event (the futex
+    /// wake path counts the reply in instead).
+    pub(crate) fn publish(&self, mut c: Command) -> Result<usize, ReplyError> {
+        self.key.seal(&mut c);
+        Ok(self.publisher.send_copy(c)?)
+    }
+
     /// Answers tick `tick` with a bare status (hello, rejected, echo …).
     pub(crate) fn answer(&self, tick: u64, status: CommandStatus) -> Result<usize, ReplyError> {
         self.send(Command::empty(tick, self.hash, status))

@@ -17,7 +17,8 @@ use safeswarm_interfaces::auth::{KEY_TIMEOUT, Key};
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{Command, CommandStatus, RunInfo, Sensing};
 use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, create_node, presence};
-use safeswarm_interfaces::run_info::injection;
+use safeswarm_interfaces::run_info::{injection, overrides};
+use safeswarm_interfaces::wake::WakePath;
 use safeswarm_interfaces::{RunName, Scenario, signals};
 
 use crate::delay::Delay;
@@ -25,6 +26,7 @@ use crate::error::{ConnectError, RecvError, ReplyError};
 use crate::hooks::Hooks;
 use crate::link::Link;
 use crate::screen::{Screen, screen};
+use crate::wake::{TickWaker, Waited};
 
 /// Longest single wait: the world's liveness is checked at least this often,
 /// so an agent notices a dead world within a second.
@@ -78,6 +80,8 @@ pub struct AgentNode {
     greeted: bool,
     forged_seen: bool,
     delay: Delay,
+    /// The futex wake path (`--wake futex`; None: the events).
+    ticks: Option<TickWaker>,
     pub(crate) hooks: Hooks,
     // Last: the ports above are dropped before their node.
     _node: Node<ipc::Service>,
@@ -112,7 +116,9 @@ impl AgentNode {
         let waitset = signals::waitset().create::<ipc::Service>()?;
         let greeted = link.answer(u64::MAX, CommandStatus::Hello)? > 0;
         let hooks = Hooks::default();
-        Ok(Self { id, config, info, scenario, link, waitset, greeted, forged_seen: false, delay, hooks, _node: node })
+        let ticks = (overrides(&info).wake == WakePath::Futex).then(|| TickWaker::new(run.clone()));
+        let forged_seen = false;
+        Ok(Self { id, config, info, scenario, link, waitset, greeted, forged_seen, delay, ticks, hooks, _node: node })
     }
 
     /// The agent's id.
@@ -134,16 +140,18 @@ impl AgentNode {
         safeswarm_interfaces::run_info::safety_on(&self.info)
     }
 
-    /// Waits for the next event. Blocks in a WaitSet (no spinning), and
-    /// checks the world's liveness at least every [`POLL`].
+    /// Waits for the next event. Blocks in a WaitSet or on the futex tick
+    /// word (no spinning), and checks the world's liveness at least every
+    /// [`POLL`].
     ///
     /// # Errors
-    /// iceoryx2 fails.
+    /// iceoryx2 fails, or the futex wake segment is not the world's.
     pub fn recv(&mut self) -> Result<AgentEvent, RecvError> {
-        let guard = self.waitset.attach_notification(&self.link.listener)?;
         let mut last_alive_check = Instant::now();
         loop {
-            self.waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)?;
+            if self.wait_next()? {
+                return Ok(AgentEvent::Stop);
+            }
             // A wait cut short by a stop/continue is not a request to stop.
             if signals::requested().is_some() {
                 return Ok(AgentEvent::Interrupted);
@@ -173,9 +181,22 @@ impl AgentNode {
             if self.hooks.hangs_at(sample.tick) {
                 return Ok(self.hang());
             }
-            drop(guard);
             return Ok(AgentEvent::Sample(self.sample(&sample, received_ns)?));
         }
+    }
+
+    /// One wait, up to [`POLL`]: on the futex tick word once the ticks have
+    /// begun on that path, else on the sensing listener. `true`: the world
+    /// asked every agent to stop.
+    fn wait_next(&mut self) -> Result<bool, RecvError> {
+        if let Some(t) = self.ticks.as_mut()
+            && let Some(w) = t.wait()?
+        {
+            return Ok(matches!(w, Waited::Stop));
+        }
+        let _guard = self.waitset.attach_notification(&self.link.listener)?;
+        self.waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)?;
+        Ok(false)
     }
 
     /// The agent's view of a screened sensing sample.
@@ -205,7 +226,15 @@ impl AgentNode {
         c.compute_ns = now_ns().saturating_sub(sample.received_ns);
         self.hooks.before_send(&self.link, &mut c)?;
         c.sent_ns = now_ns();
-        self.link.send(c)?;
+        match self.ticks.as_mut() {
+            Some(t) => {
+                self.link.publish(c)?;
+                t.replied(sample.tick)?;
+            }
+            None => {
+                self.link.send(c)?;
+            }
+        }
         Ok(())
     }
 
@@ -216,6 +245,7 @@ impl AgentNode {
     /// A hung agent (injected fault): it stops answering but stays alive
     /// and stoppable, until a termination signal or the world's death.
     fn hang(&self) -> AgentEvent {
+        let _guard = self.waitset.attach_notification(&self.link.listener);
         loop {
             let _ = self.waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
             if signals::requested().is_some() {

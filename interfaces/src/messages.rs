@@ -87,7 +87,8 @@ pub struct RunInfo {
     /// Clock mode.
     pub mode: u32,
     /// Bit 0: δ_i is applied (0: `--no-safety`); bits 1–2: the `--safety`
-    /// override (0 none, 1 paper, 2 sampled), see `run_info::safety_on`.
+    /// override (0 none, 1 paper, 2 sampled); bit 3: the futex wake path
+    /// (`--wake futex`), see `run_info::safety_on` and `run_info::overrides`.
     pub safety: u32,
     /// `--agents N` of a stress run (0: the file's agents).
     pub agents_override: u32,

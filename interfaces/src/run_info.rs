@@ -9,6 +9,7 @@ use safeswarm_control::sampled::SafetyMode;
 use crate::Scenario;
 use crate::messages::{JitterKind, Mode, PATH_CAPACITY, RunInfo};
 use crate::scenario::LoadError;
+use crate::wake::WakePath;
 
 /// What the world was asked for beyond the scenario file.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,6 +22,8 @@ pub struct Overrides {
     pub agents: Option<usize>,
     /// `--safety paper|sampled` (default: the scenario's `[safety] mode`).
     pub safety_mode: Option<SafetyMode>,
+    /// `--wake events|futex`: how a tick wakes the agents (default events).
+    pub wake: WakePath,
 }
 
 /// The injected compute delay of a stress run.
@@ -80,14 +83,15 @@ pub fn resolve(path: &Path, o: &Overrides) -> Result<Scenario, LoadError> {
 }
 
 /// [`RunInfo::safety`]: bit 0 says whether δ is applied, bits 1–2 carry
-/// the `--safety` override (0 none, 1 paper, 2 sampled).
-fn safety_word(safety: bool, mode: Option<SafetyMode>) -> u32 {
+/// the `--safety` override (0 none, 1 paper, 2 sampled), bit 3 the wake
+/// path (0 events, 1 futex).
+fn safety_word(safety: bool, mode: Option<SafetyMode>, wake: WakePath) -> u32 {
     let m = match mode {
         None => 0,
         Some(SafetyMode::Paper) => 1,
         Some(SafetyMode::Sampled) => 2,
     };
-    u32::from(safety) | (m << 1)
+    u32::from(safety) | (m << 1) | (u32::from(wake == WakePath::Futex) << 3)
 }
 
 /// Whether the run applies δ_i (false: `--no-safety`).
@@ -121,7 +125,7 @@ pub fn run_info(
         n_agents: scenario.system.n_agents() as u32,
         n_obstacles: scenario.obstacles.len() as u32,
         mode: mode as u32,
-        safety: safety_word(safety, overrides.safety_mode),
+        safety: safety_word(safety, overrides.safety_mode, overrides.wake),
         agents_override: overrides.agents.map_or(0, |n| n as u32),
         duration: overrides.duration.unwrap_or(f64::NAN),
         dt: overrides.dt.unwrap_or(f64::NAN),
@@ -148,6 +152,7 @@ pub fn overrides(info: &RunInfo) -> Overrides {
             2 => Some(SafetyMode::Sampled),
             _ => None,
         },
+        wake: if info.safety & (1 << 3) != 0 { WakePath::Futex } else { WakePath::Events },
     }
 }
 

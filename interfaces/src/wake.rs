@@ -7,9 +7,10 @@
 //! The samples themselves still travel over the run's iceoryx2 services,
 //! unchanged: the segment only says *when* to look.
 //!
-//! - `tick`: the tick's generation. The world publishes every agent's
-//!   sensing sample, then increments `tick` and wakes all its sleepers with
-//!   one `FUTEX_WAKE` ([`WakeWorld::begin`]). An agent sleeps while `tick`
+//! - `tick`: the tick's generation ([`generation_of`] its tick number). The
+//!   world opens the tick's reply count ([`WakeWorld::prepare`]), publishes
+//!   every agent's sensing sample, then stores the generation in `tick` and
+//!   wakes all its sleepers with one `FUTEX_WAKE` ([`WakeWorld::start`]). An agent sleeps while `tick`
 //!   still holds the generation it last handled ([`WakeAgent::wait_tick`]).
 //! - `replies`: the generation's low 16 bits and a count of replies in the
 //!   low 16 bits. After publishing its command, an agent counts itself in
@@ -36,6 +37,30 @@ use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 use crate::futex::{Woken, wait_while, wake_all, wake_one};
 use crate::naming::RunName;
+
+/// How a tick wakes the agents and the world (`--wake`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum WakePath {
+    /// One iceoryx2 event per agent each way (the default; the raw floor
+    /// always measures this path).
+    #[default]
+    Events,
+    /// One futex wake for every agent, and one for the world when the last
+    /// reply is in (this module).
+    Futex,
+}
+
+impl std::str::FromStr for WakePath {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "events" => Ok(Self::Events),
+            "futex" => Ok(Self::Futex),
+            _ => Err(format!("{s:?} is not a wake path (events or futex)")),
+        }
+    }
+}
 
 /// Identifies a wake segment of this layout ("SSWWAKE1").
 const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE1");
@@ -200,20 +225,26 @@ impl WakeWorld {
         Ok(world)
     }
 
-    /// Starts a tick once every agent's sample is published: expects
-    /// `expected` replies, bumps the generation and wakes every agent with
-    /// one system call. Returns the tick's generation.
-    pub fn begin(&mut self, expected: usize) -> u32 {
+    /// Readies tick `tick` before any of its samples is published: expects
+    /// `expected` replies and opens the tick's reply count (so an agent that
+    /// reads its sample before [`WakeWorld::start`] still counts in). A
+    /// reply to an earlier tick counts nothing from now on. Returns the
+    /// tick's generation ([`generation_of`]).
+    pub fn prepare(&mut self, tick: u64, expected: usize) -> u32 {
         let w = self.map.words();
-        self.generation = self.generation.wrapping_add(1);
+        self.generation = generation_of(tick);
         let expected = u32::try_from(expected.min(MAX_AGENTS)).unwrap_or(u32::from(u16::MAX));
-        // The counters first, then the generation (release): an agent that
-        // sees the new generation counts itself into this tick's counter.
         w.expected.0.store(expected, Ordering::Relaxed);
         w.replies.0.store(stamp(self.generation, 0), Ordering::Release);
+        self.generation
+    }
+
+    /// Starts the prepared tick once every agent's sample is published:
+    /// sets the generation and wakes every agent with one system call.
+    pub fn start(&self) {
+        let w = self.map.words();
         w.tick.0.store(self.generation, Ordering::Release);
         wake_all(&w.tick.0);
-        self.generation
     }
 
     /// The reply word as it is now: pass it to [`WakeWorld::wait_replies`]
@@ -330,6 +361,13 @@ impl WakeAgent {
             wake_one(&w.replies.0);
         }
     }
+}
+
+/// The generation of tick `tick`: never 0 (0 says no tick has started), so
+/// an agent knows from a sample's tick which count to join.
+#[must_use]
+pub const fn generation_of(tick: u64) -> u32 {
+    (tick % u32::MAX as u64) as u32 + 1
 }
 
 /// The reply word of `generation` with `count` replies.

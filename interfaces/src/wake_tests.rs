@@ -7,6 +7,33 @@ use crate::clock::now_ns;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+/// Prepares and starts tick `tick` at once (no samples here).
+fn begin(world: &mut WakeWorld, tick: u64, expected: usize) -> u32 {
+    let g = world.prepare(tick, expected);
+    world.start();
+    g
+}
+
+#[test]
+fn a_reply_before_the_start_counts_into_its_tick() {
+    let name = run("early");
+    let mut world = WakeWorld::create(&name, 1).expect("created");
+    let agent = WakeAgent::open(&name).expect("opened");
+    let g = world.prepare(7, 1);
+    assert_eq!(g, generation_of(7));
+    agent.replied(g);
+    assert_eq!(world.replied(), 1, "an agent that read its sample before the start counts in");
+    world.start();
+    assert_eq!(agent.generation(), g);
+}
+
+#[test]
+fn generations_are_never_zero() {
+    assert_eq!(generation_of(0), 1);
+    assert_ne!(generation_of(u64::from(u32::MAX) - 1), 0);
+    assert_ne!(generation_of(u64::from(u32::MAX)), 0);
+}
+
 /// A run name no other test uses.
 fn run(tag: &str) -> RunName {
     RunName::new(&format!("wake{tag}{}", std::process::id())).expect("a valid name")
@@ -48,8 +75,8 @@ fn the_last_reply_wakes_the_world_and_a_stale_one_counts_nothing() {
     let name = run("last");
     let mut world = WakeWorld::create(&name, 2).expect("created");
     let agent = WakeAgent::open(&name).expect("opened");
-    let old = world.begin(2);
-    let g = world.begin(2);
+    let old = begin(&mut world, 0, 2);
+    let g = begin(&mut world, 1, 2);
     agent.replied(old);
     assert_eq!(world.replied(), 0, "a reply to an older tick counts nothing");
     agent.replied(g);
@@ -65,7 +92,7 @@ fn a_short_count_ends_at_the_deadline() {
     let name = run("short");
     let mut world = WakeWorld::create(&name, 2).expect("created");
     let agent = WakeAgent::open(&name).expect("opened");
-    let g = world.begin(2);
+    let g = begin(&mut world, 0, 2);
     agent.replied(g);
     let seen = world.replies_seen();
     let deadline = now_ns() + 20_000_000;
@@ -93,8 +120,8 @@ fn no_wake_up_is_lost_over_thousands_of_ticks_at_64_agents() {
         })
         .collect();
     for tick in 1..=TICKS {
-        let g = world.begin(AGENTS);
-        assert_eq!(g, tick);
+        let g = begin(&mut world, u64::from(tick), AGENTS);
+        assert_eq!(g, tick + 1);
         loop {
             let seen = world.replies_seen();
             if handled.iter().all(|h| h.load(Ordering::Acquire) == g) {

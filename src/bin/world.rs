@@ -72,6 +72,24 @@ impl Safety {
     }
 }
 
+/// `--wake`: how a tick wakes the agents and the world.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+enum Wake {
+    /// One iceoryx2 event per agent each way.
+    Events,
+    /// One futex wake for every agent, one for the world.
+    Futex,
+}
+
+impl Wake {
+    fn path(self) -> safeswarm_interfaces::wake::WakePath {
+        match self {
+            Wake::Events => safeswarm_interfaces::wake::WakePath::Events,
+            Wake::Futex => safeswarm_interfaces::wake::WakePath::Futex,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario (exit 0 clean, 3 violation, 4 degraded).
@@ -153,6 +171,10 @@ struct RunArgs {
     /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else paper).
     #[arg(long, value_enum)]
     safety: Option<Safety>,
+    /// How a tick wakes the agents: one event per agent each way, or one
+    /// futex wake for all (needs the world's own agents).
+    #[arg(long, value_enum, default_value_t = Wake::Events)]
+    wake: Wake,
 }
 
 /// The arguments of `world stress`.
@@ -199,6 +221,10 @@ struct StressArgs {
     /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else paper).
     #[arg(long, value_enum)]
     safety: Option<Safety>,
+    /// How a tick wakes the agents: one event per agent each way, or one
+    /// futex wake for all (needs the world's own agents).
+    #[arg(long, value_enum, default_value_t = Wake::Events)]
+    wake: Wake,
 }
 
 /// The arguments of `world check`.
@@ -352,10 +378,11 @@ fn refuse_multi_process_flags(a: &RunArgs) -> Result<(), UsageError> {
         || !a.inject.is_empty()
         || a.sensing_log_dir.is_some()
         || a.floor_ticks > 0
+        || a.wake != Wake::Events
     {
         return Err(UsageError(
-            "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms and \
-             --floor-ticks apply to multi-process runs, not --in-process"
+            "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms, \
+             --floor-ticks and --wake apply to multi-process runs, not --in-process"
                 .into(),
         ));
     }
@@ -387,9 +414,13 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         sensing_log_dir,
         agent_bin,
         safety,
+        wake,
     } = args;
     let safety_mode = safety.map(Safety::mode);
-    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents, safety_mode })?;
+    let sc = safeswarm_interfaces::run_info::resolve(
+        &scenario,
+        &Overrides { duration, dt, agents, safety_mode, wake: wake.path() },
+    )?;
     bounds::writable("--summary", summary.as_deref())?;
     bounds::writable("--record", record.as_deref())?;
     bounds::writable("--record", record.as_ref().map(|r| bounds::meta_path(r)).as_deref())?;
@@ -418,7 +449,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         o.safety = !no_safety;
         o.record = options.record.clone();
         o.progress = options.progress;
-        o.overrides = Overrides { duration, dt, agents, safety_mode };
+        o.overrides = Overrides { duration, dt, agents, safety_mode, wake: wake.path() };
         o.floor_ticks = floor_ticks;
         o.restart_dead = restart_dead;
         o.sensing_log_dir = sensing_log_dir;
@@ -471,6 +502,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         json,
         run_name,
         safety,
+        wake,
     } = args;
     let mut o = stress::StressOptions {
         run: RunName::from_scenario("stress"),
@@ -490,6 +522,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         progress: std::io::stderr().is_terminal(),
         exe: None,
         safety_mode: safety.map(Safety::mode),
+        wake: wake.path(),
     };
     stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
     let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;

@@ -47,6 +47,8 @@ pub struct StressOptions {
     pub exe: Option<std::path::PathBuf>,
     /// `--safety paper|sampled` (default: the scenario's mode).
     pub safety_mode: Option<safeswarm_control::sampled::SafetyMode>,
+    /// `--wake events|futex` (default events; the floor measures events).
+    pub wake: safeswarm_interfaces::wake::WakePath,
 }
 
 /// p50/p90/p99/p99.9 (to three significant digits) and the exact max of
@@ -290,6 +292,7 @@ pub fn overrides(o: &StressOptions) -> Overrides {
         dt: Some(o.dt.unwrap_or(1.0 / o.rate_hz)),
         agents: o.agents,
         safety_mode: o.safety_mode,
+        wake: o.wake,
     }
 }
 
@@ -438,6 +441,7 @@ mod tests {
             progress: false,
             exe: None,
             safety_mode: None,
+            wake: safeswarm_interfaces::wake::WakePath::Events,
         };
         assert!(validate(&o).is_ok());
         assert_eq!(overrides(&o).dt, Some(0.001));

@@ -33,6 +33,12 @@ pub enum RunError {
     /// The WaitSet could not be set up.
     #[error(transparent)]
     Waiter(#[from] WaiterError),
+    /// The futex wake segment could not be made (`--wake futex`).
+    #[error(transparent)]
+    Wake(#[from] safeswarm_interfaces::wake::WakeError),
+    /// `--wake futex` with an agent program that is not this world's agent.
+    #[error("{0}")]
+    WakeForeign(String),
     /// The deadline timer could not be created or armed.
     #[error("the deadline timer: {0}")]
     Timer(#[source] std::io::Error),
@@ -75,6 +81,7 @@ impl HasExitCode for RunError {
         match self {
             RunError::Namespace(e) => e.exit_code(),
             RunError::RunInfo(e) => e.exit_code(),
+            RunError::WakeForeign(_) => exit::USAGE,
             _ => exit::RUNTIME,
         }
     }

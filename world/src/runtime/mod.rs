@@ -34,6 +34,7 @@ pub use namespace::{Namespace, NamespaceError};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::run_info::{Injection, Overrides};
+use safeswarm_interfaces::wake::WakePath;
 pub use schedule::Schedule;
 pub use session::Session;
 pub use stages::{Latency, MAX_TRACKED, SIGNIFICANT_DIGITS, Second, Stages, Timing};
@@ -108,7 +109,7 @@ impl MultiOptions {
             progress: false,
             monitor: None,
             restart_dead: false,
-            overrides: Overrides { duration: None, dt: None, agents: None, safety_mode: None },
+            overrides: Overrides { duration: None, dt: None, agents: None, safety_mode: None, wake: WakePath::Events },
             injection: Injection::default(),
             agent_faults: Vec::new(),
             connect_timeout: CONNECT_TIMEOUT,

@@ -6,7 +6,10 @@
 //! fallback. Monitors get every tick's truth.
 
 mod collect;
+mod futex;
 mod publish;
+
+pub use futex::refuse_foreign;
 
 use safeswarm_control::Perception;
 use safeswarm_interfaces::Scenario;
@@ -60,6 +63,8 @@ pub struct Remote<'s> {
     late: Vec<Option<Command>>,
     /// Healthy agents whose command for this tick has not come.
     pending: Vec<usize>,
+    /// The futex wake path's segment and reply word (`--wake futex`).
+    futex: futex::FutexWake,
 }
 
 impl<'s> Remote<'s> {
@@ -89,6 +94,7 @@ impl<'s> Remote<'s> {
             got: vec![None; n],
             late: vec![None; n],
             pending: Vec::with_capacity(n),
+            futex: futex::FutexWake::default(),
         }
     }
 
@@ -148,6 +154,7 @@ impl Source for Remote<'_> {
         }
         // Late joiners get the static data on the next connection update.
         self.wire.update_connections();
+        self.prepare_wake(k)?;
         self.clock.published = now_ns();
         self.published_at[(k % PUBLISHED_RING as u64) as usize] = self.clock.published;
         self.flags.fill(0);
@@ -163,7 +170,11 @@ impl Source for Remote<'_> {
     fn sensed(&mut self, tick: Tick<'_>, i: usize, view: &Perception<'_>, _: &mut Controls) -> Result<(), String> {
         let mut s = Sensing::new(tick.k, self.wire.hash, view.own, view.neighbors, view.leader);
         s.sent_ns = now_ns();
-        self.wire.send(i, s);
+        if self.notifies_events() {
+            self.wire.send(i, s);
+        } else {
+            self.wire.publish(i, s);
+        }
         Ok(())
     }
 

@@ -42,6 +42,7 @@ pub struct RtReport {
 /// agents do not connect.
 pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> Result<(Outcome, Summary, Timing), RunError> {
     let start = Instant::now();
+    super::remote::refuse_foreign(scenario, o)?;
     let mut session = Session::open(scenario, o)?;
     let result = run_session(scenario, o, &mut session, start);
     let monitor_status = session.close();

@@ -41,9 +41,14 @@ impl Wire<'_> {
 
     /// Sends agent i `s`, sealed with its process's key, and wakes it.
     pub fn send(&self, i: usize, s: Sensing) {
-        let a = &self.ports.agents[i];
-        let _ = a.sensing.send_copy(self.children.sealed(i, s));
-        let _ = a.wake.notify();
+        self.publish(i, s);
+        let _ = self.ports.agents[i].wake.notify();
+    }
+
+    /// Sends agent i `s`, sealed, without its event (the futex wake path
+    /// wakes every agent at once).
+    pub fn publish(&self, i: usize, s: Sensing) {
+        let _ = self.ports.agents[i].sensing.send_copy(self.children.sealed(i, s));
     }
 
     /// Hands late joiners the static data (delivered on a connection update).

@@ -33,6 +33,7 @@ impl Remote<'_> {
         ledger: &mut Ledger,
         controls: &mut Controls,
     ) -> Result<Collected, RunError> {
+        self.start_wake();
         let deadline = if self.realtime() { self.clock.scheduled + self.period_ns } else { u64::MAX };
         if self.realtime() {
             self.timer.arm(deadline).map_err(RunError::Timer)?;
@@ -73,7 +74,7 @@ impl Remote<'_> {
         let wait_start = Instant::now();
         while !self.pending.is_empty() {
             let timeout = if realtime { POLL } else { POLL.min(self.o.agent_timeout) };
-            let wake = self.wire.waiter.wait(timeout);
+            let wake = self.wait_once(deadline, timeout);
             if wake.interrupted {
                 return Some(Collected::Interrupted);
             }

@@ -1,0 +1,103 @@
+//! The futex wake path of the ticks (`--wake futex`, docs/runtime.md,
+//! "One wake-up each way"): the tick's reply count is opened before its
+//! samples go out, one `FUTEX_WAKE` starts every agent, and the world sleeps
+//! on the reply word until the last reply, the deadline or the agent
+//! timeout. It only says when to read: every command is still read,
+//! authenticated and classified as on the events path.
+
+use std::time::Duration;
+
+use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::clock::now_ns;
+use safeswarm_interfaces::messages::Mode;
+use safeswarm_interfaces::signals;
+use safeswarm_interfaces::wake::{WakePath, WakeWorld};
+
+use super::Remote;
+use crate::runtime::MultiOptions;
+use crate::runtime::error::RunError;
+use crate::runtime::link::Health;
+use crate::runtime::waiter::Wake;
+
+/// The futex path's state in a [`Remote`].
+#[derive(Default)]
+pub(super) struct FutexWake {
+    /// The segment (made at the first tick, removed on drop).
+    world: Option<WakeWorld>,
+    /// The reply word when the world last read the commands.
+    seen: u32,
+    /// This tick also notifies every agent's event: the first tick, when
+    /// the agents still wait on their events (connection, raw floor).
+    notify_events: bool,
+}
+
+/// `--wake futex` needs agents that count themselves in: refused (exit 2)
+/// with `--agent-bin` or an agent's own `agent_bin`, whose program may
+/// only know the per-agent events.
+///
+/// # Errors
+/// The option and the program that cannot follow it.
+pub fn refuse_foreign(scenario: &Scenario, o: &MultiOptions) -> Result<(), RunError> {
+    if o.overrides.wake != WakePath::Futex {
+        return Ok(());
+    }
+    let own = scenario.agent_bins.iter().position(Option::is_some);
+    match (&o.agent_bin, own) {
+        (Some(_), _) => Err(RunError::WakeForeign(
+            "--wake futex needs the world's own agents: --agent-bin programs wake on the per-agent events (use --wake events)"
+                .into(),
+        )),
+        (None, Some(i)) => Err(RunError::WakeForeign(format!(
+            "{}: agents[{i}].agent_bin wakes on the per-agent events, not --wake futex (use --wake events)",
+            scenario.source.display()
+        ))),
+        (None, None) => Ok(()),
+    }
+}
+
+impl Remote<'_> {
+    /// Futex path: opens tick k's reply count for the healthy agents before
+    /// any sample goes out (the segment is made at the first tick).
+    pub(super) fn prepare_wake(&mut self, k: u64) -> Result<(), RunError> {
+        if self.o.overrides.wake != WakePath::Futex {
+            return Ok(());
+        }
+        self.futex.notify_events = self.futex.world.is_none();
+        if self.futex.world.is_none() {
+            self.futex.world = Some(WakeWorld::create(&self.o.run, self.links.len())?);
+        }
+        let expected = self.links.iter().filter(|l| l.health() == Health::Ok).count();
+        if let Some(w) = self.futex.world.as_mut() {
+            w.prepare(k, expected);
+            self.futex.seen = w.replies_seen();
+        }
+        Ok(())
+    }
+
+    /// Whether agent i's sample goes out with its event.
+    pub(super) fn notifies_events(&self) -> bool {
+        self.futex.world.is_none() || self.futex.notify_events
+    }
+
+    /// Futex path: every sample is out, wake every agent at once.
+    pub(super) fn start_wake(&self) {
+        if let Some(w) = &self.futex.world {
+            w.start();
+        }
+    }
+
+    /// One wait for commands: on the reply word (futex path) until the
+    /// count is in, `deadline` [ns] (real time) or `timeout`; else on the
+    /// per-agent events.
+    pub(super) fn wait_once(&mut self, deadline: u64, timeout: Duration) -> Wake {
+        let Some(w) = &self.futex.world else {
+            return self.wire.waiter.wait(timeout);
+        };
+        let until = (now_ns() + timeout.as_nanos() as u64).min(deadline);
+        let _ = w.wait_replies(self.futex.seen, until);
+        // Read before the commands are: a reply after it moves the word.
+        self.futex.seen = w.replies_seen();
+        let timer = self.o.mode == Mode::Realtime && now_ns() >= deadline;
+        Wake { agents: Vec::new(), timer, interrupted: signals::requested().is_some() }
+    }
+}
