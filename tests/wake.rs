@@ -1,0 +1,184 @@
+//! End-to-end tests of the futex wake path (`--wake futex`): the same
+//! trajectory as in-process, and every fault detected as on the events path
+//! (a dead agent, a stopped one and its recovery, a forged command), with
+//! thousands of ticks at N = 64 and no lost wake-up, and nothing left in
+//! /dev/shm.
+
+mod common;
+
+use std::time::Duration;
+
+use common::{Scratch, leftovers, processes_of, run_name, scenario, signal, spawn_realtime, wait_for, world};
+use serde_json::Value;
+
+/// `world run swap.toml --wake futex` for 1.5 s with `extra`: (exit code,
+/// summary, stderr).
+fn run_futex(name: &str, dir: &Scratch, extra: &[&str]) -> (i32, Value, String) {
+    let sum = dir.path(&format!("{name}.json"));
+    let out = world()
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .args(["--run-name", name, "--duration", "1.5", "--wake", "futex", "--summary"])
+        .arg(&sum)
+        .args(extra)
+        .output()
+        .expect("world runs");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    let v = std::fs::read_to_string(&sum).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null);
+    (out.status.code().unwrap_or(-1), v, err)
+}
+
+/// The summary's faults as (kind, agent).
+fn faults(v: &Value) -> Vec<(String, u64)> {
+    v["faults"].as_array().map_or_else(Vec::new, |a| {
+        a.iter()
+            .map(|e| (e["kind"].as_str().unwrap_or_default().to_owned(), e["agents"][0].as_u64().unwrap_or(u64::MAX)))
+            .collect()
+    })
+}
+
+/// No file of the run (the wake segment included) and no process remains.
+fn assert_clean(run: &str) {
+    let segment = safeswarm_interfaces::wake::path(&safeswarm_interfaces::RunName::new(run).expect("a run name"));
+    assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "left: {:?}", leftovers(run));
+    assert!(!segment.exists(), "the wake segment {} was left", segment.display());
+    assert!(processes_of(run).is_empty(), "alive: {:?}", processes_of(run));
+}
+
+/// The process id of agent `id` of run `run`, once it runs.
+fn agent_pid(run: &str, id: &str) -> Option<u32> {
+    processes_of(run).into_iter().find(|p| {
+        std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
+            c.split(|&b| b == 0).collect::<Vec<_>>().windows(2).any(|w| w[0] == b"--id" && w[1] == id.as_bytes())
+        })
+    })
+}
+
+#[test]
+fn a_futex_lockstep_recording_is_byte_identical_to_in_process() {
+    let dir = Scratch::new("wake-lockstep");
+    let (local, remote) = (dir.path("local.csv"), dir.path("futex.csv"));
+    let out = world()
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .args(["--in-process", "--duration", "1.5", "--summary"])
+        .arg(dir.path("local.json"))
+        .arg("--record")
+        .arg(&local)
+        .output()
+        .expect("world runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let name = run_name("wake-lockstep");
+    let (code, v, err) = run_futex(&name, &dir, &["--record", remote.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(v["ticks"], 1501);
+    assert!(std::fs::read(&local).unwrap() == std::fs::read(&remote).unwrap(), "the recordings differ");
+    assert_clean(&name);
+}
+
+#[test]
+fn a_dead_agent_is_detected_and_the_others_stay_safe() {
+    let dir = Scratch::new("wake-dead");
+    let name = run_name("wake-exit");
+    let (code, v, err) = run_futex(&name, &dir, &["--inject", "3:exit@300"]);
+    assert_eq!(code, 4, "{err}");
+    assert!(faults(&v).contains(&("agent_dead".into(), 3)), "{:?}", faults(&v));
+    assert_eq!(v["ticks"], 1501, "the others ran to the end");
+    assert_eq!(v["safety_violations"], 0);
+    assert_clean(&name);
+
+    let name = run_name("wake-kill");
+    let sum = dir.path("kill.json");
+    let mut w = spawn_realtime(&name, "4", &["--wake", "futex", "--summary", sum.to_str().unwrap()]);
+    let all = || (0..8).all(|i| agent_pid(&name, &i.to_string()).is_some());
+    assert!(wait_for(Duration::from_secs(20), all), "the agents never started");
+    std::thread::sleep(Duration::from_millis(1000));
+    signal(agent_pid(&name, "5").unwrap(), "KILL");
+    assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));
+    assert_eq!(w.0.try_wait().unwrap().and_then(|s| s.code()), Some(4), "degraded");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
+    assert!(faults(&v).contains(&("agent_dead".into(), 5)), "{:?}", faults(&v));
+    assert_eq!(v["ticks"], 4001, "the others ran to the end");
+    assert_eq!(v["safety_violations"], 0, "and stayed safe");
+    assert_clean(&name);
+}
+
+#[test]
+fn a_stopped_agent_is_hung_and_recovers_after_sigcont() {
+    let dir = Scratch::new("wake-stop");
+    let name = run_name("wake-stop");
+    let sum = dir.path("stop.json");
+    let mut w = spawn_realtime(&name, "6", &["--wake", "futex", "--summary", sum.to_str().unwrap()]);
+    let all = || (0..8).all(|i| agent_pid(&name, &i.to_string()).is_some());
+    assert!(wait_for(Duration::from_secs(20), all), "the agents never started");
+    std::thread::sleep(Duration::from_millis(1000));
+    let pid = agent_pid(&name, "5").unwrap();
+    signal(pid, "STOP");
+    std::thread::sleep(Duration::from_millis(1000));
+    signal(pid, "CONT");
+    assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));
+    assert_eq!(w.0.try_wait().unwrap().and_then(|s| s.code()), Some(4), "degraded");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
+    let f = faults(&v);
+    assert!(f.contains(&("agent_hung".into(), 5)), "{f:?}");
+    assert!(f.contains(&("agent_recovered".into(), 5)), "the agent rejoined after SIGCONT: {f:?}");
+    assert_eq!(v["safety_violations"], 0);
+    assert_clean(&name);
+}
+
+#[test]
+fn a_forged_command_is_rejected_on_the_futex_path() {
+    let dir = Scratch::new("wake-forged");
+    let (clean, forged) = (dir.path("clean.csv"), dir.path("forged.csv"));
+    let clean_run = run_name("wake-forged-clean");
+    let (code, _, err) = run_futex(&clean_run, &dir, &["--record", clean.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let name = run_name("wake-forged");
+    let (code, v, err) = run_futex(&name, &dir, &["--inject", "3:hash@400", "--record", forged.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(v["rejected_messages"].as_u64() >= Some(1), "{}", v["rejected_messages"]);
+    assert!(std::fs::read(&clean).unwrap() == std::fs::read(&forged).unwrap(), "the forged command was integrated");
+    assert_clean(&clean_run);
+    assert_clean(&name);
+}
+
+/// 64 agent processes, 3001 lockstep ticks: a lost wake-up of an agent or
+/// of the world would cost the agent timeout and show as a hung agent.
+#[test]
+fn thousands_of_lockstep_ticks_at_64_agents_lose_no_wake_up() {
+    let dir = Scratch::new("wake-64");
+    let name = run_name("wake-64");
+    let sum = dir.path("64.json");
+    let mut child = common::Killed(
+        world()
+            .arg("run")
+            .arg(scenario("stress.toml"))
+            .args(["--run-name", &name, "--agents", "64", "--duration", "3", "--wake", "futex"])
+            .args(["--agent-timeout-ms", "10000", "--summary", sum.to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("world starts"),
+    );
+    assert!(wait_for(Duration::from_secs(600), || matches!(child.0.try_wait(), Ok(Some(_)))), "the run never ended");
+    assert_eq!(child.0.try_wait().unwrap().and_then(|s| s.code()), Some(0));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
+    assert_eq!(v["ticks"], 3001);
+    assert!(faults(&v).is_empty(), "{:?}", faults(&v));
+    assert_clean(&name);
+}
+
+#[test]
+fn futex_refuses_a_foreign_agent_program() {
+    let name = run_name("wake-foreign");
+    let out = world()
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .args(["--run-name", &name, "--wake", "futex", "--agent-bin", "/bin/true"])
+        .output()
+        .expect("world runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--wake futex") && err.contains("--agent-bin"), "{err}");
+    assert_clean(&name);
+}
