@@ -87,6 +87,14 @@ fn a_dead_agent_is_detected_and_the_others_stay_safe() {
     assert_eq!(v["safety_violations"], 0);
     assert_clean(&name);
 
+    let name = run_name("wake-restart");
+    let (code, v, err) = run_futex(&name, &dir, &["--inject", "3:exit@300", "--restart-dead"]);
+    assert_eq!(code, 4, "{err}");
+    let f = faults(&v);
+    assert!(f.contains(&("agent_restarted".into(), 3)), "{f:?}");
+    assert!(f.contains(&("agent_recovered".into(), 3)), "the new agent 3 counts itself in again: {f:?}");
+    assert_clean(&name);
+
     let name = run_name("wake-kill");
     let sum = dir.path("kill.json");
     let mut w = spawn_realtime(&name, "4", &["--wake", "futex", "--summary", sum.to_str().unwrap()]);

@@ -12,8 +12,8 @@
 //!   every agent's sensing sample, then stores the generation in `tick` and
 //!   wakes all its sleepers with one `FUTEX_WAKE` ([`WakeWorld::start`]). An agent sleeps while `tick`
 //!   still holds the generation it last handled ([`WakeAgent::wait_tick`]).
-//! - `replies`: the generation's low 16 bits and a count of replies in the
-//!   low 16 bits. After publishing its command, an agent counts itself in
+//! - `replies`: the generation's low 16 bits in its high half and the count
+//!   of replies in its low half. After publishing its command, an agent counts itself in
 //!   ([`WakeAgent::replied`]); the reply that brings the count to the number
 //!   the world expects (or past it) wakes the world, and only that one.
 //! - `expected`: how many replies the world waits for this tick.
