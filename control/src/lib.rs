@@ -17,6 +17,7 @@ pub mod barrier;
 pub mod certificate;
 pub mod constraint;
 pub mod dynamics;
+pub mod escape;
 pub mod factor;
 pub mod filter;
 pub mod integrate;

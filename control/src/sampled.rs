@@ -74,11 +74,13 @@ pub struct SafetyConfig {
     /// Age of the neighbours' states when the command is applied [ticks]
     /// (S4); 0 when sensing and actuation share the tick (default 0).
     pub age_ticks: u32,
+    /// The corner-case escape (docs/design.md §16; default none).
+    pub escape: crate::escape::Escape,
 }
 
 impl Default for SafetyConfig {
     fn default() -> Self {
-        Self { mode: SafetyMode::Paper, dt: 0.001, brake_gain: 2.0, age_ticks: 0 }
+        Self { mode: SafetyMode::Paper, dt: 0.001, brake_gain: 2.0, age_ticks: 0, escape: crate::escape::Escape::None }
     }
 }
 

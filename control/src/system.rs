@@ -10,7 +10,6 @@ use crate::neighbors::Grid;
 use crate::nominal::{Nominal, NominalController, NominalInput, Offsets};
 use crate::params::BarrierParams;
 use crate::perception::{Neighbor, Perception};
-use crate::safety::safety_terms;
 use crate::sampled::SafetyConfig;
 
 /// One agent's model, constraint and nominal controller.
@@ -219,11 +218,8 @@ impl System {
             offsets: Offsets(&self.agents),
             t: perception.t,
         };
-        let u_nominal = nominal(&input);
         let (barrier, lost_links) = self.local_barrier(i, own, perception.neighbors);
-        let terms =
-            safety_terms(&barrier, &spec.model, &own.p, &own.q, &u_nominal, self.params.kappa, self.params.gamma);
-        let delta = if safety { self.mode_delta(i, perception, &u_nominal, &barrier, &terms) } else { Vec3::zeros() };
+        let (u_nominal, terms, delta) = self.filtered(i, perception, safety, nominal(&input), &barrier);
         let u = u_nominal + delta;
         if !u.iter().all(|v| v.is_finite()) {
             return Err(ControlError::NonFiniteOutput {

@@ -45,6 +45,31 @@ pub struct SafetyFile {
     /// "paper" (δ of (21), the default) or "sampled" (docs/design.md §15).
     #[serde(default)]
     pub mode: SafetyModeFile,
+    /// "none" (the default) or "right-hand" (docs/design.md §16).
+    #[serde(default)]
+    pub escape: EscapeFile,
+}
+
+/// `[safety] escape`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EscapeFile {
+    /// No escape (the paper's controller).
+    #[default]
+    None,
+    /// Turn û to the right while stalled.
+    RightHand,
+}
+
+impl EscapeFile {
+    /// The control crate's escape.
+    #[must_use]
+    pub fn escape(self) -> safeswarm_control::escape::Escape {
+        match self {
+            Self::None => safeswarm_control::escape::Escape::None,
+            Self::RightHand => safeswarm_control::escape::Escape::RightHand,
+        }
+    }
 }
 
 /// `[safety] mode`.

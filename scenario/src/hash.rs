@@ -26,6 +26,7 @@
 
 use safeswarm_control::constraint::Constraint;
 use safeswarm_control::dynamics::{Model, QuadraticDrag};
+use safeswarm_control::escape::Escape;
 use safeswarm_control::nominal::Nominal;
 use safeswarm_control::obstacle::ObstacleMotion;
 use safeswarm_control::sampled::{SafetyConfig, SafetyMode};
@@ -144,13 +145,21 @@ impl Encoder {
     /// paper-mode hash stays what it was; dt and the brake gain are encoded
     /// with the scenario.
     fn safety(&mut self, s: &SafetyConfig) {
-        let SafetyConfig { mode, dt: _, brake_gain: _, age_ticks } = *s;
+        let SafetyConfig { mode, dt: _, brake_gain: _, age_ticks, escape } = *s;
         if mode != SafetyMode::Paper || age_ticks != 0 {
             self.tag(match mode {
                 SafetyMode::Paper => 0,
                 SafetyMode::Sampled => 1,
             });
             self.count(age_ticks as usize);
+        }
+        if escape != Escape::None {
+            // A marker no mode tag uses, so (paper, escape) ≠ (sampled, …).
+            self.tag(2);
+            self.tag(match escape {
+                Escape::None => 0,
+                Escape::RightHand => 1,
+            });
         }
     }
 

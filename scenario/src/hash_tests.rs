@@ -98,6 +98,7 @@ const MUTATIONS: &[Mutation] = &[
     ("fallback stop", |s| s.fallback = Fallback::Stop),
     ("brake gain", |s| s.brake_gain = 3.0),
     ("safety mode sampled", |s| s.system.safety.mode = SafetyMode::Sampled),
+    ("escape right-hand", |s| s.system.safety.escape = safeswarm_control::escape::Escape::RightHand),
     ("sample age", |s| s.system.safety.age_ticks = 3),
 ];
 

@@ -1,5 +1,5 @@
 //! The summary's figures of the sampled-mode work (docs/design.md §15): the
-//! near-Assumption-1 indicator, stalled agents and saturated controls. They
+//! near-Assumption-1 indicator, stalled agents and the time to goals. They
 //! are flattened into the summary's JSON.
 
 use serde::Serialize;
@@ -47,6 +47,10 @@ impl NearAssumption1 {
 pub struct BeyondPaper {
     /// The near-Assumption-1 indicator.
     pub near_assumption1: NearAssumption1,
+    /// Agents stalled short of their goal (docs/design.md §16).
+    pub stalled_agents: Vec<crate::stall::StalledAgent>,
+    /// The first time every agent with a goal was within 0.1 m of it [s].
+    pub time_to_goals: Option<f64>,
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@ use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
 
 use crate::event::EventKind;
+use crate::stall::{AgentSample, StallWatch, largest_goal_error};
 use crate::summary::{Event, Summary};
 
 /// Most violation events kept in the summary (all are counted).
@@ -136,6 +137,7 @@ pub struct Verifier {
     active: Vec<(EventKind, Vec<usize>)>,
     active_next: Vec<(EventKind, Vec<usize>)>,
     last_agents: Vec<AgentState>,
+    stall: StallWatch,
 }
 
 impl Verifier {
@@ -157,6 +159,7 @@ impl Verifier {
             last_agents: Vec::new(),
             active: Vec::new(),
             active_next: Vec::new(),
+            stall: StallWatch::new(n, scenario.dt),
             scenario: scenario.clone(),
         }
     }
@@ -175,6 +178,7 @@ impl Verifier {
             self.check_agent(frame, i, &mut found, &mut nearest);
         }
         self.check_links(frame, &mut found);
+        self.stall.goals(frame.t, largest_goal_error(&self.scenario.targets, frame.agents));
         self.summary.safety_violations += found.len() as u64;
         if nearest.agent.is_finite() {
             self.summary.min_agent_distance = fmin(self.summary.min_agent_distance, nearest.agent);
@@ -243,6 +247,11 @@ impl Verifier {
         self.record.agents[i] = AgentRecord { c, h0, barrier: o.barrier, delta_norm, min_d, active: delta_norm > 0.0 };
         if near_assumption1(o.a, &o.b, o.barrier, system.params.gamma, self.scenario.dt) {
             self.summary.beyond.near_assumption1.flag(i, frame.tick);
+        }
+        if let Some(goal) = self.scenario.targets[i] {
+            let sample =
+                AgentSample { speed: x.q.norm(), nominal: frame.nominal[i].norm(), distance: (x.p - goal).norm() };
+            self.stall.observe(frame.tick, i, &sample);
         }
         self.check_assumption1(frame, i, &o);
     }
@@ -389,14 +398,9 @@ impl Verifier {
         if let (Some(a), Some(b)) = (s.first_tick, s.last_tick) {
             s.sim_time = (b - a) as f64 * self.scenario.dt;
         }
-        let goals: Vec<f64> = self
-            .scenario
-            .targets
-            .iter()
-            .zip(&self.last_agents)
-            .filter_map(|(t, x)| t.map(|t| (x.p - t).norm()))
-            .collect();
-        s.max_goal_error = goals.into_iter().reduce(f64::max);
+        s.max_goal_error = largest_goal_error(&self.scenario.targets, &self.last_agents);
+        s.beyond.stalled_agents = self.stall.stalled().to_vec();
+        s.beyond.time_to_goals = self.stall.time_to_goals();
         s.verdict = s.judge().into();
         s
     }
