@@ -6,7 +6,9 @@
 
 mod common;
 
-use common::{Scratch, scenario, world};
+use std::time::Duration;
+
+use common::{Scratch, leftovers, run_name, scenario, wait_for, world};
 use serde_json::Value;
 
 /// The scenario `file` with `[safety] escape` set to `escape`.
@@ -73,4 +75,20 @@ fn the_escape_does_not_slow_the_paper_swap() {
     let (t0, t1) = (f(&plain, "time_to_goals"), f(&escaped, "time_to_goals"));
     assert!(t1 <= t0, "time to goals {t1} s with the escape, {t0} s without");
     assert_eq!(escaped["safety_violations"], 0);
+}
+
+#[test]
+fn agent_processes_escape_as_the_in_process_run_does() {
+    let dir = Scratch::new("corners-procs");
+    let path = with_escape(&dir, "head-on.toml", "right-hand");
+    let name = run_name("corners-head-on");
+    let out =
+        world().args(["run", path.to_str().unwrap_or_default(), "--run-name", &name]).output().expect("world runs");
+    let clean = wait_for(Duration::from_secs(3), || leftovers(&name).is_empty());
+    assert!(clean, "iceoryx2 files left by run {name}: {:?}", leftovers(&name));
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let procs: Value = serde_json::from_slice(&out.stdout).expect("summary JSON");
+    let alone = in_process(&path, "paper");
+    assert!(f(&procs, "max_goal_error") < 0.1, "{procs}");
+    assert_eq!(procs["time_to_goals"], alone["time_to_goals"]);
 }
