@@ -280,14 +280,20 @@ pub enum Forgery {
     Mac,
 }
 
+/// The pid of a [`Credential`] of an agent on another host: its process is
+/// not this host's to name, so only its key authenticates its commands
+/// (pid 0 is never a process).
+pub const REMOTE_PID: u32 = 0;
+
 impl Credential {
-    /// Accepts `c` only if it names this process and its MAC matches
-    /// (compared without an early exit).
+    /// Accepts `c` only if it names this process (any pid for a remote
+    /// agent, [`REMOTE_PID`]) and its MAC matches (compared without an
+    /// early exit).
     ///
     /// # Errors
     /// The [`Forgery`] found.
     pub fn check(&self, c: &Command) -> Result<(), Forgery> {
-        if c.pid != self.pid {
+        if self.pid != REMOTE_PID && c.pid != self.pid {
             return Err(Forgery::Pid { pid: c.pid, expected: self.pid });
         }
         let m = self.key.mac(c);
@@ -337,6 +343,18 @@ mod tests {
         assert_eq!(cred.check(&sealed(&k)), Ok(()));
         assert_eq!(check(Some(&cred), &sealed(&k)), Ok(()));
         assert_eq!(check(None, &sealed(&k)), Err(Forgery::NotSpawned));
+    }
+
+    #[test]
+    fn a_remote_credential_takes_any_pid_but_still_its_key_only() {
+        let k = key(1);
+        let cred = Credential { pid: REMOTE_PID, key: k };
+        let mut c = command();
+        c.pid = 77;
+        k.seal(&mut c);
+        assert_eq!(cred.check(&c), Ok(()), "the remote host's pid is not ours to check");
+        key(2).seal(&mut c);
+        assert_eq!(cred.check(&c), Err(Forgery::Mac));
     }
 
     #[test]

@@ -12,6 +12,7 @@ pub mod output_file;
 pub mod rt;
 pub mod run_info;
 pub mod run_lock;
+pub mod remote;
 pub mod services;
 pub mod signals;
 pub mod stderr;

@@ -62,6 +62,9 @@ enum Command {
     /// Validate a scenario and estimate the κ that Assumption 1 needs (exit 0
     /// passes, 3 the scenario's κ fails somewhere in the region).
     Check(CheckArgs),
+    /// Run agents of a world on another host here, over Zenoh (that world
+    /// runs with --listen and --remote); exit 0 when the run ended.
+    Join(JoinArgs),
     /// Every agent's control at one instant, as JSON.
     Eval {
         /// The scenario file (TOML).
@@ -126,6 +129,32 @@ struct RunArgs {
     /// Agents log every entity they receive into DIR/agent-I.csv (tests).
     #[arg(long, hide = true)]
     sensing_log_dir: Option<PathBuf>,
+    /// Reach the --remote agents through a bridge listening on tcp/HOST:PORT.
+    #[arg(long, requires = "remote")]
+    listen: Option<String>,
+    /// Agents that run on other hosts (`world join` there), e.g. 4,5,6,7.
+    #[arg(long, requires = "listen")]
+    remote: Option<String>,
+}
+
+/// The arguments of `world join` (docs/runtime.md, "Agents on other hosts").
+#[derive(clap::Args)]
+struct JoinArgs {
+    /// tcp/HOST:PORT the world's bridge listens on (its --listen).
+    #[arg(long)]
+    connect: String,
+    /// The run's name (as on the world's host).
+    #[arg(long)]
+    run_name: String,
+    /// The agents to run here: some of the world's --remote ids, e.g. 4,5,6,7.
+    #[arg(long)]
+    ids: String,
+    /// How long host A's bridge may be gone before the agents here stop [s].
+    #[arg(long, default_value_t = 10.0)]
+    link_timeout_s: f64,
+    /// This host's name for the run (default: --run-name); monitors here use it.
+    #[arg(long)]
+    local_name: Option<String>,
 }
 
 /// The arguments of `world stress`.
@@ -239,6 +268,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => run_cmd(args),
         Command::Stress(args) => stress_cmd(args),
         Command::Check(args) => check_cmd(args),
+        Command::Join(args) => join_cmd(&args),
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
             let instant = Snapshot::load(&state, &sc)?;
@@ -269,6 +299,8 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
         agents,
         floor_ticks,
         sensing_log_dir,
+        listen,
+        remote,
     } = args;
     let sc = safeswarm_interfaces::run_info::resolve(&scenario, &Overrides { duration, dt, agents })?;
     bounds::writable("--summary", summary.as_deref())?;
@@ -278,7 +310,7 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
         bounds::writable("--summary", summary.as_ref().map(|p| p.with_extension("monitor.json")).as_deref())?;
     }
     let options = inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
-    let (outcome, summ) = if in_process {
+    let (outcome, summ, bridge) = if in_process {
         if mode == Mode::Realtime
             || rate_hz.is_some()
             || monitor
@@ -288,15 +320,17 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
             || !inject.is_empty()
             || sensing_log_dir.is_some()
             || floor_ticks > 0
+            || listen.is_some()
         {
             return Err(UsageError(
-                "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms and \
-                 --floor-ticks apply to multi-process runs, not --in-process"
+                "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms, \
+                 --floor-ticks, --listen and --remote apply to multi-process runs, not --in-process"
                     .into(),
             )
             .into());
         }
-        inprocess::run_in_process(&sc, &options)?
+        let (outcome, summ) = inprocess::run_in_process(&sc, &options)?;
+        (outcome, summ, None)
     } else {
         let run = match &run_name {
             Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
@@ -323,14 +357,63 @@ fn run_cmd(args: RunArgs) -> anyhow::Result<ExitCode> {
         if let Some(ms) = agent_timeout_ms {
             o.agent_timeout = std::time::Duration::from_millis(ms);
         }
+        o.remote = remote_of(listen, remote.as_deref(), &o.exe, sc.system.n_agents())?;
         if monitor {
             o.monitor = Some(summary.as_ref().map(|p| p.with_extension("monitor.json")));
         }
         let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o)?;
         print_timing(&timing);
-        (outcome, summ)
+        (outcome, summ, bridge_figures(&timing))
     };
-    report(&summ, outcome, summary.as_ref())
+    report(&summ, bridge, outcome, summary.as_ref())
+}
+
+/// With remote agents, the summary's `bridge`: the round trip of all agents
+/// and of this host's alone [µs], and the bridge's own figures.
+fn bridge_figures(t: &runtime::Timing) -> Option<serde_json::Value> {
+    let local = t.local_round_trip.as_ref()?;
+    let p = |l: &runtime::Latency| serde_json::to_value(l.percentiles()).unwrap_or_default();
+    Some(serde_json::json!({
+        "round_trip": p(&t.run.round_trip),
+        "local_round_trip": p(local),
+        "stage": t.bridge,
+    }))
+}
+
+/// `--listen` and `--remote`: the agents to reach through a bridge.
+fn remote_of(
+    listen: Option<String>,
+    remote: Option<&str>,
+    exe: &std::path::Path,
+    n: usize,
+) -> anyhow::Result<Option<runtime::Remote>> {
+    let (Some(listen), Some(ids)) = (listen, remote) else { return Ok(None) };
+    safeswarm_interfaces::remote::check_endpoint("--listen", &listen).map_err(|e| UsageError(e.0))?;
+    let ids = safeswarm_interfaces::remote::parse_ids("--remote", ids, n).map_err(|e| UsageError(e.0))?;
+    let bridge = runtime::bridge_beside(exe).map_err(|e| UsageError(e.to_string()))?;
+    Ok(Some(runtime::Remote { ids, listen, bridge }))
+}
+
+/// `world join`: becomes the bridge of this host (its exit code is the
+/// command's); the agents it starts are this executable, as `agent`.
+fn join_cmd(a: &JoinArgs) -> anyhow::Result<ExitCode> {
+    RunName::new(&a.run_name).map_err(|e| UsageError(e.to_string()))?;
+    let local = a.local_name.as_deref().unwrap_or(&a.run_name);
+    RunName::new(local).map_err(|e| UsageError(e.to_string()))?;
+    safeswarm_interfaces::remote::check_endpoint("--connect", &a.connect).map_err(|e| UsageError(e.0))?;
+    safeswarm_interfaces::remote::parse_ids("--ids", &a.ids, safeswarm_interfaces::capacity::MAX_AGENTS)
+        .map_err(|e| UsageError(e.0))?;
+    let exe = std::env::current_exe().context("finding this executable")?;
+    let bridge = runtime::bridge_beside(&exe).map_err(|e| UsageError(e.to_string()))?;
+    let mut cmd = std::process::Command::new(&bridge);
+    cmd.args(["join", "--run-name", &a.run_name, "--connect", &a.connect, "--ids", &a.ids])
+        .arg("--link-timeout-s")
+        .arg(a.link_timeout_s.to_string())
+        .args(["--local-name", local])
+        .arg("--agent-exe")
+        .arg(&exe);
+    let e = std::os::unix::process::CommandExt::exec(&mut cmd);
+    Err(anyhow::anyhow!("starting {}: {e}", bridge.display()))
 }
 
 /// `world stress`.
@@ -439,8 +522,21 @@ fn check_cmd(args: CheckArgs) -> anyhow::Result<ExitCode> {
     Ok(if r.passes { ExitCode::SUCCESS } else { Outcome::Violated.into() })
 }
 
-fn report(summary: &safeswarm_verify::Summary, outcome: Outcome, path: Option<&PathBuf>) -> anyhow::Result<ExitCode> {
-    let json = serde_json::to_string_pretty(summary)?;
+fn report(
+    summary: &safeswarm_verify::Summary,
+    bridge: Option<serde_json::Value>,
+    outcome: Outcome,
+    path: Option<&PathBuf>,
+) -> anyhow::Result<ExitCode> {
+    /// The summary's own fields, in their order, then `bridge` when there is one.
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        #[serde(flatten)]
+        summary: &'a safeswarm_verify::Summary,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        bridge: Option<serde_json::Value>,
+    }
+    let json = serde_json::to_string_pretty(&Out { summary, bridge })?;
     match path {
         Some(p) => std::fs::write(p, &json).with_context(|| format!("writing the summary {}", p.display()))?,
         None => safeswarm_interfaces::stdout::print(&json, "the summary")?,

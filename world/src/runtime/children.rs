@@ -75,6 +75,15 @@ impl Children {
     /// No key can be made, or the binary cannot be started.
     pub fn spawn_agent(&mut self, i: usize) -> std::io::Result<()> {
         let key = Key::generate().map_err(std::io::Error::other)?;
+        self.spawn_agent_with(i, key)
+    }
+
+    /// Spawns agent i with `key` (a joining host's bridge: the key host A's
+    /// world made for it).
+    ///
+    /// # Errors
+    /// The binary cannot be started.
+    pub fn spawn_agent_with(&mut self, i: usize, key: Key) -> std::io::Result<()> {
         let exe = &self.exe;
         let mut cmd = Command::new(exe);
         std::os::unix::process::CommandExt::arg0(&mut cmd, "agent");
@@ -110,6 +119,17 @@ impl Children {
             }
             _ => Ok(()),
         }
+    }
+
+    /// Agent i runs on another host (docs/runtime.md, "Agents on other hosts"): a fresh key and
+    /// no process here; the key is for the bridge to hand on.
+    ///
+    /// # Errors
+    /// No key can be made.
+    pub fn remote_agent(&mut self, i: usize) -> std::io::Result<Key> {
+        let key = Key::generate().map_err(std::io::Error::other)?;
+        self.credentials[i] = Some(Credential { pid: safeswarm_interfaces::auth::REMOTE_PID, key });
+        Ok(key)
     }
 
     /// `s` sealed with the key of agent i's process (unsealed if none was

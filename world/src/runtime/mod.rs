@@ -7,6 +7,7 @@ mod children;
 mod gate;
 mod namespace;
 mod ports;
+mod remote;
 mod schedule;
 mod stages;
 mod ticks;
@@ -20,6 +21,7 @@ pub use namespace::{Namespace, NamespaceError};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::run_info::{Injection, Overrides};
+pub use remote::{BRIDGE_BIN, BridgeMissing, Remote, bridge_beside};
 pub use schedule::Schedule;
 pub use stages::{Latency, MAX_TRACKED, SIGNIFICANT_DIGITS, Second, Stages, Timing};
 pub use ticks::{RtReport, run_multi_process};
@@ -73,6 +75,8 @@ pub struct MultiOptions {
     /// Ask for real-time scheduling, locked memory and CPU placement for the
     /// world and every agent (`stress --rt`).
     pub rt: bool,
+    /// Agents on other hosts, reached through a bridge (`--listen`, `--remote`).
+    pub remote: Option<Remote>,
 }
 
 impl MultiOptions {
@@ -99,6 +103,7 @@ impl MultiOptions {
             floor_ticks: 0,
             sensing_log_dir: None,
             rt: false,
+            remote: None,
         }
     }
 }

@@ -184,6 +184,12 @@ pub struct Timing {
     pub floor_misses: u64,
     /// With `rt`: what the world and each agent were granted.
     pub rt: Option<super::RtReport>,
+    /// With remote agents: the round trip of this host's agents alone
+    /// (sensing published → their last command), beside `run.round_trip`.
+    pub local_round_trip: Option<Latency>,
+    /// With remote agents: the bridge's figures (its stage, the link, the
+    /// raw Zenoh floor), as it reported them.
+    pub bridge: Option<serde_json::Value>,
 }
 
 #[cfg(test)]

@@ -130,9 +130,16 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
     if let Some(summary) = &o.monitor {
         children.spawn_monitor(summary.as_deref())?;
     }
+    let remote = o.remote.as_ref().map_or(&[][..], |r| &r.ids[..]);
+    let mut remote_keys = Vec::with_capacity(remote.len());
     for i in 0..n {
-        children.spawn_agent(i)?;
+        if remote.contains(&i) {
+            remote_keys.push(children.remote_agent(i)?);
+        } else {
+            children.spawn_agent(i)?;
+        }
     }
+    let bridge = o.remote.as_ref().map(|r| super::remote::spawn(r, &o.run, &remote_keys)).transpose()?;
 
     let result = Loop::new(scenario, o, &ports, &mut children, info.hash, rate_hz).and_then(|mut l| {
         l.timing.rt = world_rt.map(|world| RtReport { world, agents: Vec::new() });
@@ -145,6 +152,7 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
         let _ = a.wake.notify();
     }
     children.stop_agents(Duration::from_millis(500));
+    let bridge_figures = bridge.and_then(super::remote::Bridge::finish);
     let monitor_status = children.stop_monitor(Duration::from_secs(5));
     drop(ports);
     let left = namespace.release(Duration::from_millis(500));
@@ -155,7 +163,8 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> anyhow::Resul
             o.run
         );
     }
-    let (outcome, mut summary, timing) = result?;
+    let (outcome, mut summary, mut timing) = result?;
+    timing.bridge = bridge_figures;
     summary.wall_time = start.elapsed().as_secs_f64();
     if let Some(Some(status)) = o.monitor.as_ref().map(|_| monitor_status)
         && !status.success()
@@ -214,7 +223,11 @@ impl<'a> Loop<'a> {
             slots: vec![slot; n],
             verifier: Verifier::new(scenario),
             ledger: Ledger::new(n),
-            timing: Timing { run: Stages::new(Nanos(period_ns)), ..Timing::default() },
+            timing: Timing {
+                run: Stages::new(Nanos(period_ns)),
+                local_round_trip: o.remote.as_ref().map(|_| super::Latency::new()),
+                ..Timing::default()
+            },
             gate: Gate::default(),
         })
     }
@@ -332,6 +345,8 @@ impl<'a> Loop<'a> {
         let scenario = self.scenario;
         let n = self.n;
         let ticks = scenario.ticks();
+        let o = self.o;
+        let remote: &[usize] = o.remote.as_ref().map_or(&[], |r| &r.ids);
         let mut truth = Truth::new(scenario);
         let mut recorder = self.o.record.as_ref().map(|p| Recorder::create(p, scenario)).transpose()?;
         let mut neighbors: Vec<Neighbor> = Vec::with_capacity(64);
@@ -396,6 +411,7 @@ impl<'a> Loop<'a> {
             let wait_start = Instant::now();
             let mut pending: Vec<usize> = (0..n).filter(|&i| self.slots[i].health == Health::Ok).collect();
             let mut last_in = published;
+            let mut last_local_in = published;
             while !pending.is_empty() {
                 let timeout = if realtime { POLL } else { POLL.min(self.o.agent_timeout) };
                 wait(timeout, &mut woken, &mut timer_fired, &mut interrupted);
@@ -429,6 +445,9 @@ impl<'a> Loop<'a> {
                                 }
                                 let arrived = now_ns();
                                 last_in = last_in.max(arrived);
+                                if !remote.contains(&i) {
+                                    last_local_in = last_local_in.max(arrived);
+                                }
                                 self.timing.run.record_agent_stages(&c, published, Some(arrived));
                                 got[i] = Some(c);
                                 return false;
@@ -531,6 +550,10 @@ impl<'a> Loop<'a> {
                 last_in = now_ns();
             }
             self.timing.run.round_trip.record(Nanos::between(published, last_in));
+            if let Some(l) = self.timing.local_round_trip.as_mut() {
+                let local_late = pending.iter().any(|i| !remote.contains(i));
+                l.record(Nanos::between(published, if local_late { last_in } else { last_local_in }));
+            }
             if realtime {
                 self.timing.run.record_tick_misses(pending.len());
             }

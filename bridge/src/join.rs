@@ -1,0 +1,385 @@
+//! Host B's bridge (`world join`, `safeswarm-bridge join`): it stands in
+//! for the world on a namespace of host B's own. It asks host A's bridge for
+//! the run (static data, scenario, the remote agents' keys), measures the
+//! raw link floor, creates the run's services for its agents, starts them
+//! (each with its key on stdin, as the world does), and then mirrors:
+//! sensing and truth down from Zenoh, commands up to Zenoh.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::{CallbackProgression, ipc};
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::auth::{KEY_LEN, Key};
+use safeswarm_interfaces::clock::now_ns;
+use safeswarm_interfaces::messages::{Command, PATH_CAPACITY, RunInfo, SensingKind};
+use safeswarm_interfaces::services::{self, Access};
+use safeswarm_interfaces::signals;
+use safeswarm_world::runtime::{Children, Latency, Namespace};
+use zenoh::Wait as _;
+use zenoh::handlers::{FifoChannel, RingChannel};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+
+use crate::link::{self, Keys, Role};
+use crate::ports;
+use crate::wire::{self, Floor, Hello, Stamps};
+use crate::{BridgeError, POLL};
+
+/// What `join` is told.
+#[derive(Debug, Clone)]
+pub struct Join {
+    /// The run, as host A names it.
+    pub run: RunName,
+    /// Host B's namespace for it (default: the run's name; another one lets
+    /// two sides share a host's `/dev/shm`, as the loopback test does).
+    pub local: RunName,
+    /// `tcp/HOST:PORT` of host A's bridge.
+    pub connect: String,
+    /// The agents to run here.
+    pub ids: Vec<usize>,
+    /// The agent program (started under the name `agent`).
+    pub agent_exe: PathBuf,
+    /// Waiting for host A's bridge to answer.
+    pub connect_timeout: Duration,
+    /// How long host A's bridge may be gone before this side stops.
+    pub link_timeout: Duration,
+    /// Round trips of the raw floor.
+    pub floor_pings: u64,
+}
+
+/// The last forwarded sample of each agent: its tick and stamps.
+type Stamped = Arc<Mutex<Vec<Option<(u64, Stamps)>>>>;
+
+/// Runs host B's side until its agents have stopped; returns whether every
+/// agent ended cleanly.
+///
+/// # Errors
+/// Host A does not answer, an id is not remote there, or the services fail.
+pub fn join(o: &Join) -> Result<bool, BridgeError> {
+    let session = link::open(Role::Connect, &o.connect)?;
+    let k = Keys::new(&o.run);
+    let hello = fetch_hello(&session, &k, o.connect_timeout)?;
+    let (info, keys) = check_hello(&hello, &o.ids)?;
+    let floor = measure_floor(&session, &k, o.floor_pings)?;
+    let _ = session.put(k.key("floor"), serde_json::to_vec(&floor).map_err(|e| BridgeError::Ipc(e.to_string()))?).wait();
+    let namespace = Namespace::acquire(&o.local).map_err(|e| BridgeError::Namespace(e.to_string()))?;
+    let scenario = ScenarioCopy::write(&o.local, &hello.scenario)?;
+    let info = local_info(info, &scenario.0)?;
+    let entries = (info.n_agents + info.n_obstacles) as usize;
+    let services = Services::create(namespace.node(), &o.local, &o.ids)?;
+    services.info.publisher_builder().create().map_err(|e| BridgeError::Ipc(format!("info: {e:?}")))?.send_copy(info).map_err(|e| BridgeError::Ipc(format!("info: {e:?}")))?;
+    let stamped: Stamped = Arc::new(Mutex::new(vec![None; o.ids.len()]));
+    let stop = Arc::new(AtomicBool::new(false));
+    let st = stamped.clone();
+    let threads = [
+        spawn(&session, &k, o, &stop, move |s, k, o, stop| sensing_down(s, k, &o.local, &o.ids, stop, &st)),
+        spawn(&session, &k, o, &stop, move |s, k, o, stop| truth_down(s, k, &o.local, entries, stop)),
+    ];
+    let result = Up::new(namespace.node(), &session, &k, o, &stamped).and_then(|mut up| {
+        let mut children = Children::new(&o.agent_exe, &o.local, info.n_agents as usize, vec![None; info.n_agents as usize]);
+        for (&i, key) in o.ids.iter().zip(&keys) {
+            children.spawn_agent_with(i, *key).map_err(|e| BridgeError::Ipc(format!("starting agent {i}: {e}")))?;
+        }
+        let clean = up.run(&session, &k, o, &mut children);
+        children.stop_agents(Duration::from_millis(500));
+        clean
+    });
+    stop.store(true, Ordering::SeqCst);
+    for t in threads {
+        let _ = t.join();
+    }
+    drop(services);
+    let left = namespace.release(Duration::from_millis(500));
+    if !left.is_empty() {
+        eprintln!("safeswarm-bridge: processes {left:?} of run {} still attached", o.local);
+    }
+    let _ = session.close().wait();
+    result
+}
+
+fn spawn<F>(session: &zenoh::Session, k: &Keys, o: &Join, stop: &Arc<AtomicBool>, f: F) -> std::thread::JoinHandle<()>
+where
+    F: FnOnce(&zenoh::Session, &Keys, &Join, &AtomicBool) -> Result<(), BridgeError> + Send + 'static,
+{
+    let (s, k, o, stop) = (session.clone(), k.clone(), o.clone(), stop.clone());
+    std::thread::spawn(move || {
+        if let Err(e) = f(&s, &k, &o, &stop) {
+            eprintln!("safeswarm-bridge: {e}");
+        }
+    })
+}
+
+/// Asks host A's bridge for the run until it answers or `timeout` passes.
+fn fetch_hello(session: &zenoh::Session, k: &Keys, timeout: Duration) -> Result<Hello, BridgeError> {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if signals::requested().is_some() {
+            return Err(BridgeError::Interrupted);
+        }
+        let replies = session.get(k.key("hello")).timeout(Duration::from_millis(500)).wait();
+        if let Ok(replies) = replies {
+            while let Ok(reply) = replies.recv() {
+                if let Ok(s) = reply.result() {
+                    return serde_json::from_slice(&s.payload().to_bytes())
+                        .map_err(|e| BridgeError::Ipc(format!("host A's hello is not valid: {e}")));
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    Err(BridgeError::NoPeer(k.key("hello"), timeout))
+}
+
+/// The static data and the keys of `ids`, each of which must be remote on host A.
+fn check_hello(h: &Hello, ids: &[usize]) -> Result<(RunInfo, Vec<Key>), BridgeError> {
+    let info: RunInfo =
+        wire::from_bytes(&h.info).ok_or_else(|| BridgeError::Ipc("host A's static data has the wrong size".into()))?;
+    let mut keys = Vec::with_capacity(ids.len());
+    for &i in ids {
+        let j = h.remote.iter().position(|&r| r == i).ok_or_else(|| BridgeError::NotRemote(i, h.remote.clone()))?;
+        let hex = h.keys.get(j).ok_or_else(|| BridgeError::Ipc(format!("no key for agent {i}")))?;
+        let bytes = wire::unhex::<KEY_LEN>(hex).ok_or_else(|| BridgeError::Ipc(format!("a bad key for agent {i}")))?;
+        keys.push(Key::from_bytes(bytes));
+    }
+    Ok((info, keys))
+}
+
+/// `pings` round trips of a stamp over the link, one at a time.
+fn measure_floor(session: &zenoh::Session, k: &Keys, pings: u64) -> Result<Floor, BridgeError> {
+    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+    let back = session.declare_subscriber(k.key("pong")).with(FifoChannel::new(16)).wait().map_err(z)?;
+    let out = session.declare_publisher(k.key("ping")).express(true).wait().map_err(z)?;
+    let mut l = Latency::new();
+    // A few unmeasured round trips first: the route is set up on the first.
+    let start = Instant::now();
+    for n in 0..pings + 5 {
+        let t = now_ns();
+        out.put(t.to_le_bytes().to_vec()).wait().map_err(z)?;
+        let deadline = Instant::now() + Duration::from_millis(500);
+        while let Ok(Some(s)) = back.recv_deadline(deadline) {
+            if s.payload().to_bytes().as_ref() == t.to_le_bytes() {
+                if n >= 5 {
+                    l.record(safeswarm_interfaces::clock::Nanos(now_ns() - t));
+                }
+                break;
+            }
+        }
+        if start.elapsed() > Duration::from_secs(30) || signals::requested().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    Ok(Floor { pings: l.len(), round_trip: l.percentiles().into() })
+}
+
+/// The scenario text in a file of this user's run directory, removed on drop.
+struct ScenarioCopy(PathBuf);
+
+impl ScenarioCopy {
+    fn write(run: &RunName, text: &str) -> Result<Self, BridgeError> {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        let dir = run.root_dir().map_err(|e| BridgeError::Ipc(e.to_string()))?;
+        let parent = dir.parent().unwrap_or(&dir).to_path_buf();
+        let path = parent.join(format!("{}.scenario.toml", run.tag()));
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .mode(0o600)
+            .open(&path)
+            .map_err(|e| BridgeError::Ipc(format!("writing {}: {e}", path.display())))?;
+        std::io::Write::write_all(&mut f, text.as_bytes())
+            .map_err(|e| BridgeError::Ipc(format!("writing {}: {e}", path.display())))?;
+        Ok(Self(path))
+    }
+}
+
+impl Drop for ScenarioCopy {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// Host A's static data as host B's agents read it: this bridge is their
+/// world (its pid), the scenario is the local copy.
+fn local_info(mut info: RunInfo, path: &std::path::Path) -> Result<RunInfo, BridgeError> {
+    let p = path.to_str().ok_or_else(|| BridgeError::Ipc("the run directory is not UTF-8".into()))?.as_bytes();
+    if p.len() > PATH_CAPACITY {
+        return Err(BridgeError::Ipc(format!("{} is longer than {PATH_CAPACITY} bytes", path.display())));
+    }
+    info.world_pid = std::process::id();
+    info.path = [0; PATH_CAPACITY];
+    info.path[..p.len()].copy_from_slice(p);
+    info.path_len = p.len() as u32;
+    Ok(info)
+}
+
+/// The services host B's bridge creates (the world's part).
+struct Services {
+    info: PortFactory<ipc::Service, RunInfo, ()>,
+    _keep: Vec<Box<dyn std::any::Any>>,
+}
+
+impl Services {
+    fn create(node: &iceoryx2::node::Node<ipc::Service>, run: &RunName, ids: &[usize]) -> Result<Self, BridgeError> {
+        let e = |e: services::ServiceError| BridgeError::Ipc(e.to_string());
+        let info = services::info(node, run, Access::Create).map_err(e)?;
+        let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();
+        for &i in ids {
+            keep.push(Box::new(services::sensing(node, run, i, Access::Create).map_err(e)?));
+            keep.push(Box::new(services::command(node, run, i, Access::Create).map_err(e)?));
+            let (s, c) = (services::sensing_event(i), services::command_event(i));
+            keep.push(Box::new(services::event(node, run, &s, services::SENSING_LISTENERS, Access::Create).map_err(e)?));
+            keep.push(Box::new(services::event(node, run, &c, services::COMMAND_LISTENERS, Access::Create).map_err(e)?));
+        }
+        keep.push(Box::new(services::truth(node, run, Access::Create).map_err(e)?));
+        let t = services::event(node, run, services::TRUTH_EVENT, services::TRUTH_LISTENERS, Access::Create);
+        keep.push(Box::new(t.map_err(e)?));
+        Ok(Self { info, _keep: keep })
+    }
+}
+
+/// Down: sensing samples from Zenoh to the agents, newest first.
+fn sensing_down(
+    session: &zenoh::Session,
+    k: &Keys,
+    run: &RunName,
+    ids: &[usize],
+    stop: &AtomicBool,
+    stamped: &Stamped,
+) -> Result<(), BridgeError> {
+    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+    let node = ports::node(run, "bridge-down")?;
+    let outs = ids.iter().map(|&i| ports::sensing_out(&node, run, i)).collect::<Result<Vec<_>, _>>()?;
+    let sub = session
+        .declare_subscriber(k.key("s/*"))
+        .with(RingChannel::new(link::SENSING_RING * ids.len().max(1)))
+        .wait()
+        .map_err(z)?;
+    while !stop.load(Ordering::SeqCst) {
+        let Ok(Some(sample)) = sub.recv_timeout(POLL) else { continue };
+        let t2 = now_ns();
+        let j = k.agent_of(sample.key_expr().as_str()).and_then(|i| ids.iter().position(|&x| x == i));
+        let (Some(j), Some((t1, s))) = (j, wire::decode_sensing(&sample.payload().to_bytes())) else { continue };
+        if s.kind == SensingKind::Tick as u32
+            && let Ok(mut v) = stamped.lock()
+        {
+            v[j] = Some((s.tick, Stamps { sent: s.sent_ns, t1, t2, t3: 0 }));
+        }
+        let _ = outs[j].publisher.send_copy(s);
+        let _ = outs[j].wake.notify();
+    }
+    Ok(())
+}
+
+/// Down: truth samples from Zenoh to host B's monitors.
+fn truth_down(
+    session: &zenoh::Session,
+    k: &Keys,
+    run: &RunName,
+    entries: usize,
+    stop: &AtomicBool,
+) -> Result<(), BridgeError> {
+    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+    let node = ports::node(run, "bridge-truth")?;
+    let out = ports::truth_out(&node, run, entries)?;
+    let sub = session.declare_subscriber(k.key("t")).with(RingChannel::new(link::TRUTH_RING)).wait().map_err(z)?;
+    while !stop.load(Ordering::SeqCst) {
+        let Ok(Some(sample)) = sub.recv_timeout(POLL) else { continue };
+        let Some((h, e)) = wire::decode_truth(&sample.payload().to_bytes(), entries) else { continue };
+        let Ok(loan) = out.publisher.loan_slice_uninit(e.len()) else { continue };
+        let mut loan = loan.write_from_fn(|j| e[j]);
+        *loan.user_header_mut() = h;
+        let _ = loan.send();
+        let _ = out.wake.notify();
+    }
+    Ok(())
+}
+
+/// Up: the agents' commands to Zenoh.
+struct Up {
+    ins: Vec<ports::CommandIn>,
+    outs: Vec<zenoh::pubsub::Publisher<'static>>,
+    stamped: Stamped,
+}
+
+impl Up {
+    fn new(
+        node: &iceoryx2::node::Node<ipc::Service>,
+        session: &zenoh::Session,
+        k: &Keys,
+        o: &Join,
+        stamped: &Stamped,
+    ) -> Result<Self, BridgeError> {
+        let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+        let ins = o.ids.iter().map(|&i| ports::command_in(node, &o.local, i)).collect::<Result<Vec<_>, _>>()?;
+        let mut outs = Vec::with_capacity(o.ids.len());
+        for &i in &o.ids {
+            let p = session.declare_publisher(k.command(i)).congestion_control(CongestionControl::Block).express(true);
+            outs.push(p.wait().map_err(z)?);
+        }
+        Ok(Self { ins, outs, stamped: stamped.clone() })
+    }
+
+    fn forward(&self, j: usize, c: &Command) {
+        let t3 = now_ns();
+        let st = self
+            .stamped
+            .lock()
+            .ok()
+            .and_then(|v| v[j])
+            .filter(|(tick, _)| *tick == c.tick)
+            .map_or_else(Stamps::default, |(_, s)| Stamps { t3, ..s });
+        let _ = self.outs[j].put(wire::encode_command(st, c)).wait();
+    }
+
+    /// Until every agent has exited, host A's bridge is gone longer than
+    /// the link timeout, or a signal; returns whether the agents ended cleanly.
+    fn run(&mut self, session: &zenoh::Session, k: &Keys, o: &Join, children: &mut Children) -> Result<bool, BridgeError> {
+        let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+        let peer = session.liveliness().declare_subscriber(k.key("serve")).history(true).with(FifoChannel::new(16)).wait().map_err(z)?;
+        let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| BridgeError::Ipc(format!("{e:?}")))?;
+        let mut guards = Vec::with_capacity(self.ins.len());
+        for c in &self.ins {
+            guards.push(waitset.attach_notification(&c.done).map_err(|e| BridgeError::Ipc(format!("{e:?}")))?);
+        }
+        let mut lost_since: Option<Instant> = None;
+        let mut clean = true;
+        let mut running: Vec<usize> = o.ids.clone();
+        loop {
+            let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
+            if signals::requested().is_some() {
+                return Err(BridgeError::Interrupted);
+            }
+            for (j, c) in self.ins.iter().enumerate() {
+                let _ = c.done.try_wait(|_| {});
+                while let Ok(Some(sample)) = c.sub.receive() {
+                    self.forward(j, sample.payload());
+                }
+            }
+            while let Ok(Some(s)) = peer.try_recv() {
+                lost_since = match s.kind() {
+                    SampleKind::Delete => Some(Instant::now()),
+                    SampleKind::Put => None,
+                };
+            }
+            if lost_since.is_some_and(|t| t.elapsed() > o.link_timeout) {
+                return Err(BridgeError::LinkLost(o.link_timeout));
+            }
+            running.retain(|&i| match children.exited(i) {
+                Some(status) => {
+                    clean &= status.success();
+                    false
+                }
+                None => true,
+            });
+            if running.is_empty() {
+                return Ok(clean);
+            }
+        }
+    }
+}

@@ -1,0 +1,79 @@
+//! Agents on other hosts (docs/runtime.md, "Agents on other hosts"): a
+//! bridge that mirrors a run's iceoryx2 services over Zenoh, so neither the
+//! world's tick loop nor the agents change. Host A's bridge (`serve`) stands
+//! in for the remote agents on the world's services; host B's (`join`)
+//! stands in for the world on a namespace of host B's own and starts the
+//! agents there. Only this crate links Zenoh.
+
+pub mod clock;
+pub mod join;
+pub mod link;
+pub mod ports;
+pub mod serve;
+pub mod wire;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Longest single wait of a bridge's loops: signals, the world's liveness
+/// and the stop flag are checked at least this often.
+pub const POLL: Duration = Duration::from_millis(50);
+
+/// Exit code of a bad command line or a refused id.
+pub const EXIT_USAGE: u8 = 2;
+/// Exit code of a runtime failure (link lost, iceoryx2, the world gone).
+pub const EXIT_RUNTIME: u8 = 1;
+/// Exit code of `join` when an agent ended with a failure.
+pub const EXIT_DEGRADED: u8 = 4;
+
+/// Why a bridge stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    /// The link could not be set up.
+    #[error(transparent)]
+    Link(#[from] link::LinkError),
+    /// The keys on stdin.
+    #[error("reading the remote agents' keys on stdin: {0}")]
+    Keys(String),
+    /// iceoryx2 or the run's files.
+    #[error("{0}")]
+    Ipc(String),
+    /// Host B's namespace could not be taken.
+    #[error("{0}")]
+    Namespace(String),
+    /// `--ids` names an agent host A does not run remotely.
+    #[error("--ids: agent {0} is not remote on host A (its world runs --remote {1:?})")]
+    NotRemote(usize, Vec<usize>),
+    /// Nobody answered.
+    #[error("no bridge answered on {0} within {1:?} (is `world run --listen … --remote …` running there?)")]
+    NoPeer(String, Duration),
+    /// Host A's bridge vanished for too long.
+    #[error("host A's bridge has been gone for more than {0:?}; the agents here are stopped")]
+    LinkLost(Duration),
+    /// The world of the run is gone.
+    #[error("the world of run {0} is gone")]
+    WorldGone(String),
+    /// SIGINT, SIGTERM or SIGHUP.
+    #[error("interrupted")]
+    Interrupted,
+    /// The stats file.
+    #[error("writing {}: {source}", path.display())]
+    Stats {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        source: std::io::Error,
+    },
+}
+
+impl BridgeError {
+    /// The exit code it stands for.
+    #[must_use]
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Self::Link(link::LinkError::Endpoint(_)) | Self::NotRemote(..) => EXIT_USAGE,
+            Self::Namespace(_) => EXIT_USAGE,
+            _ => EXIT_RUNTIME,
+        }
+    }
+}

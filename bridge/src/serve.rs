@@ -1,0 +1,262 @@
+//! Host A's bridge (`safeswarm-bridge serve`, started by `world run
+//! --listen --remote`): it stands in for the remote agents on the world's
+//! services. Up: the world's sensing samples and truth samples go out over
+//! Zenoh as they are published; down: the remote agents' commands come back
+//! and are published on their command services, stamped for the link's
+//! figures ([`crate::clock`]).
+
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::{CallbackProgression, ipc};
+use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::auth::Key;
+use safeswarm_interfaces::clock::now_ns;
+use safeswarm_interfaces::messages::{RunInfo, SensingKind};
+use safeswarm_interfaces::naming::{WORLD_NODE, presence};
+use safeswarm_interfaces::services::{self, Access};
+use safeswarm_interfaces::signals;
+use zenoh::Wait as _;
+use zenoh::handlers::FifoChannel;
+use zenoh::qos::CongestionControl;
+
+use crate::clock::LinkStats;
+use crate::link::{self, Keys, Role};
+use crate::ports;
+use crate::wire::{self, Floor, Hello};
+use crate::{BridgeError, POLL};
+
+/// How long the bridge waits for the world's static data.
+const INFO_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long the bridge lingers after forwarding the last stop, so Zenoh
+/// flushes it.
+const LINGER: Duration = Duration::from_millis(300);
+
+/// What `serve` is told.
+#[derive(Debug, Clone)]
+pub struct Serve {
+    /// The run.
+    pub run: RunName,
+    /// `tcp/HOST:PORT` to listen on.
+    pub listen: String,
+    /// The agents that run elsewhere.
+    pub ids: Vec<usize>,
+    /// Write the link's figures here (JSON) at the end.
+    pub stats: Option<PathBuf>,
+}
+
+/// Runs host A's bridge until every remote agent was sent its stop, the
+/// world is gone, or a signal arrives.
+///
+/// # Errors
+/// The keys, the run's services or the link fail.
+pub fn serve(o: &Serve) -> Result<(), BridgeError> {
+    let keys = read_keys(&o.ids)?;
+    let node = ports::node(&o.run, "bridge")?;
+    let info = static_data(&node, &o.run)?;
+    let path = info.path().ok_or_else(|| BridgeError::Ipc("the run's scenario path is not UTF-8".into()))?;
+    let scenario = std::fs::read_to_string(path).map_err(|e| BridgeError::Ipc(format!("reading {path}: {e}")))?;
+    let hello = Hello {
+        info: wire::bytes_of(&info).to_vec(),
+        scenario,
+        remote: o.ids.clone(),
+        keys: keys.iter().map(|k| wire::hex(k.bytes())).collect(),
+    };
+    let session = link::open(Role::Listen, &o.listen)?;
+    let k = Keys::new(&o.run);
+    let floor = Arc::new(Mutex::new(None));
+    let _side = answer(&session, &k, &hello, &floor)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let down = {
+        let (session, k, run, ids, stop) = (session.clone(), k.clone(), o.run.clone(), o.ids.clone(), stop.clone());
+        std::thread::spawn(move || commands_down(&session, &k, &run, &ids, &stop))
+    };
+    let up = forward_up(&node, &session, &k, o, &info);
+    stop.store(true, Ordering::SeqCst);
+    let stats = down.join().map_err(|_| BridgeError::Ipc("the command thread panicked".into()))??;
+    let floor = floor.lock().ok().and_then(|f| f.clone());
+    write_stats(o.stats.as_ref(), &stats.report(floor))?;
+    let _ = session.close().wait();
+    up
+}
+
+/// The remote agents' keys, one after the other on stdin (unbuffered: the
+/// world writes them all at once, then closes its end).
+fn read_keys(ids: &[usize]) -> Result<Vec<Key>, BridgeError> {
+    use std::os::fd::FromRawFd as _;
+    // SAFETY: isatty only inspects the descriptor.
+    if unsafe { libc::isatty(libc::STDIN_FILENO) } == 1 {
+        return Err(BridgeError::Keys("stdin is a terminal: `serve` is started by `world run --remote`".into()));
+    }
+    // SAFETY: fd 0 stays open for the process's life; ManuallyDrop never closes it.
+    let stdin = std::mem::ManuallyDrop::new(unsafe { std::fs::File::from_raw_fd(libc::STDIN_FILENO) });
+    ids.iter().map(|&i| Key::read_from(&*stdin).map_err(|e| BridgeError::Keys(format!("agent {i}: {e}")))).collect()
+}
+
+/// The run's static data (history 1), waiting for it a bounded time.
+fn static_data(node: &iceoryx2::node::Node<ipc::Service>, run: &RunName) -> Result<RunInfo, BridgeError> {
+    let s = services::info(node, run, Access::Open).map_err(|e| BridgeError::Ipc(e.to_string()))?;
+    let sub = s.subscriber_builder().create().map_err(|e| BridgeError::Ipc(format!("info: {e:?}")))?;
+    let start = Instant::now();
+    loop {
+        if let Ok(Some(sample)) = sub.receive() {
+            return Ok(*sample.payload());
+        }
+        if start.elapsed() > INFO_TIMEOUT || signals::requested().is_some() {
+            return Err(BridgeError::Ipc(format!("no static data from the world of run {run}")));
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// What host A answers on its own, in Zenoh's threads: the hello (static
+/// data, scenario, keys), the ping of the raw floor, the floor's result;
+/// and the liveliness token host B watches.
+fn answer(
+    session: &zenoh::Session,
+    k: &Keys,
+    hello: &Hello,
+    floor: &Arc<Mutex<Option<Floor>>>,
+) -> Result<Vec<Box<dyn std::any::Any>>, BridgeError> {
+    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+    let body = serde_json::to_vec(hello).map_err(|e| BridgeError::Ipc(e.to_string()))?;
+    let q = session
+        .declare_queryable(k.key("hello"))
+        .callback(move |q| {
+            let _ = q.reply(q.key_expr().clone(), body.clone()).wait();
+        })
+        .wait()
+        .map_err(z)?;
+    let pong = session.declare_publisher(k.key("pong")).express(true).wait().map_err(z)?;
+    let ping = session
+        .declare_subscriber(k.key("ping"))
+        .callback(move |s| {
+            let _ = pong.put(s.payload().to_bytes().into_owned()).wait();
+        })
+        .wait()
+        .map_err(z)?;
+    let f = floor.clone();
+    let got = session
+        .declare_subscriber(k.key("floor"))
+        .callback(move |s| {
+            if let (Ok(v), Ok(mut slot)) = (serde_json::from_slice::<Floor>(&s.payload().to_bytes()), f.lock()) {
+                *slot = Some(v);
+            }
+        })
+        .wait()
+        .map_err(z)?;
+    let token = session.liveliness().declare_token(k.key("serve")).wait().map_err(z)?;
+    Ok(vec![Box::new(q), Box::new(ping), Box::new(got), Box::new(token)])
+}
+
+/// Up: sensing and truth samples to Zenoh as the world publishes them.
+fn forward_up(
+    node: &iceoryx2::node::Node<ipc::Service>,
+    session: &zenoh::Session,
+    k: &Keys,
+    o: &Serve,
+    info: &RunInfo,
+) -> Result<(), BridgeError> {
+    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+    let ins = o.ids.iter().map(|&i| ports::sensing_in(node, &o.run, i)).collect::<Result<Vec<_>, _>>()?;
+    let truth = ports::truth_in(node, &o.run)?;
+    let mut outs = Vec::with_capacity(o.ids.len());
+    for &i in &o.ids {
+        let p = session.declare_publisher(k.sensing(i)).congestion_control(CongestionControl::Drop).express(true);
+        outs.push(p.wait().map_err(z)?);
+    }
+    let truth_out =
+        session.declare_publisher(k.key("t")).congestion_control(CongestionControl::Drop).express(true).wait().map_err(z)?;
+    let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| BridgeError::Ipc(format!("{e:?}")))?;
+    let mut guards = Vec::with_capacity(ins.len() + 1);
+    for s in &ins {
+        guards.push(waitset.attach_notification(&s.wake).map_err(|e| BridgeError::Ipc(format!("{e:?}")))?);
+    }
+    guards.push(waitset.attach_notification(&truth.wake).map_err(|e| BridgeError::Ipc(format!("{e:?}")))?);
+    let config = o.run.config().map_err(|e| BridgeError::Ipc(e.to_string()))?;
+    let mut stopped = vec![false; ins.len()];
+    let mut last_alive = Instant::now();
+    loop {
+        let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
+        if signals::requested().is_some() {
+            return Ok(());
+        }
+        for (j, s) in ins.iter().enumerate() {
+            let _ = s.wake.try_wait(|_| {});
+            while let Ok(Some(sample)) = s.sub.receive() {
+                let msg = *sample.payload();
+                stopped[j] |= msg.kind == SensingKind::Stop as u32;
+                let _ = outs[j].put(wire::encode_sensing(now_ns(), &msg)).wait();
+            }
+        }
+        let _ = truth.wake.try_wait(|_| {});
+        while let Ok(Some(sample)) = truth.sub.receive() {
+            let _ = truth_out.put(wire::encode_truth(sample.user_header(), sample.payload())).wait();
+        }
+        if stopped.iter().all(|s| *s) {
+            std::thread::sleep(LINGER);
+            return Ok(());
+        }
+        if last_alive.elapsed() >= POLL {
+            last_alive = Instant::now();
+            if !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
+                return Err(BridgeError::WorldGone(o.run.to_string()));
+            }
+        }
+    }
+}
+
+/// Down: the remote agents' commands from Zenoh onto their services, in
+/// the order they arrive.
+fn commands_down(
+    session: &zenoh::Session,
+    k: &Keys,
+    run: &RunName,
+    ids: &[usize],
+    stop: &AtomicBool,
+) -> Result<LinkStats, BridgeError> {
+    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+    let node = ports::node(run, "bridge-down")?;
+    let outs = ids.iter().map(|&i| ports::command_out(&node, run, i)).collect::<Result<Vec<_>, _>>()?;
+    let sub = session
+        .declare_subscriber(k.key("c/*"))
+        .with(FifoChannel::new(link::COMMAND_FIFO * ids.len().max(1)))
+        .wait()
+        .map_err(z)?;
+    let mut stats = LinkStats::default();
+    let mut foreign = 0u64;
+    while !stop.load(Ordering::SeqCst) {
+        let Ok(Some(sample)) = sub.recv_timeout(POLL) else { continue };
+        let j = k.agent_of(sample.key_expr().as_str()).and_then(|i| ids.iter().position(|&x| x == i));
+        let (Some(j), Some((st, c))) = (j, wire::decode_command(&sample.payload().to_bytes())) else {
+            foreign += 1;
+            if foreign == 1 {
+                eprintln!("safeswarm-bridge: dropped a message on {} (not a command of a remote agent)", sample.key_expr());
+            }
+            continue;
+        };
+        let _ = outs[j].publisher.send_copy(c);
+        let t4 = now_ns();
+        let _ = outs[j].done.notify();
+        stats.record(st, t4);
+    }
+    Ok(stats)
+}
+
+fn write_stats(path: Option<&PathBuf>, r: &crate::clock::Report) -> Result<(), BridgeError> {
+    let json = serde_json::to_string_pretty(r).map_err(|e| BridgeError::Ipc(e.to_string()))?;
+    let p = |x: &wire::Figures| format!("p50 {:.0} / p99 {:.0} / max {:.0} µs", x.p50, x.p99, x.max);
+    eprintln!("safeswarm-bridge: added round trip {} ({} commands)", p(&r.added_round_trip), r.commands);
+    eprintln!("safeswarm-bridge: link round trip {}", p(&r.link_round_trip));
+    if let Some(f) = &r.floor {
+        eprintln!("safeswarm-bridge: raw Zenoh floor {} ({} pings)", p(&f.round_trip), f.pings);
+    }
+    if let Some(path) = path {
+        let mut f = std::fs::File::create(path).map_err(|e| BridgeError::Stats { path: path.clone(), source: e })?;
+        f.write_all(json.as_bytes()).map_err(|e| BridgeError::Stats { path: path.clone(), source: e })?;
+    }
+    Ok(())
+}

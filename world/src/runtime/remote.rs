@@ -1,0 +1,149 @@
+//! Agents on other hosts (docs/runtime.md, "Agents on other hosts"): for
+//! the ids of `--remote` the world starts no agent process but one bridge,
+//! `safeswarm-bridge serve`, beside its own executable. The bridge stands in
+//! for those agents on their services and mirrors them over Zenoh; the tick
+//! loop does not know the difference. The world links no Zenoh: the bridge
+//! is its own program.
+
+use std::io::Write as _;
+use std::os::fd::OwnedFd;
+use std::os::unix::net::UnixStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use safeswarm_interfaces::RunName;
+use safeswarm_interfaces::auth::Key;
+
+/// The bridge program's file name (beside the world's executable).
+pub const BRIDGE_BIN: &str = "safeswarm-bridge";
+
+/// How long the world waits for its bridge to forward the stop and exit.
+pub const BRIDGE_GRACE: Duration = Duration::from_secs(3);
+
+/// Where the remote agents are reached.
+#[derive(Debug, Clone)]
+pub struct Remote {
+    /// The agents on other hosts.
+    pub ids: Vec<usize>,
+    /// `tcp/HOST:PORT` the bridge listens on.
+    pub listen: String,
+    /// The bridge program.
+    pub bridge: PathBuf,
+}
+
+/// The bridge program is not built.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{} is missing: `--listen`/`--remote` and `world join` need the bridge program beside the world's; \
+     build it with `cargo build --release -p safeswarm-bridge`",
+    .0.display()
+)]
+pub struct BridgeMissing(pub PathBuf);
+
+/// The bridge beside `exe`.
+///
+/// # Errors
+/// It is not there (or not a file).
+pub fn bridge_beside(exe: &Path) -> Result<PathBuf, BridgeMissing> {
+    let p = exe.parent().unwrap_or_else(|| Path::new(".")).join(BRIDGE_BIN);
+    if p.is_file() { Ok(p) } else { Err(BridgeMissing(p)) }
+}
+
+/// The running bridge; stopped on drop.
+#[derive(Debug)]
+pub struct Bridge {
+    child: Option<Child>,
+    /// Its figures (JSON), written when it ends.
+    pub stats: PathBuf,
+}
+
+/// Starts the bridge for `remote` with their `keys` (in the order of
+/// `remote.ids`) on its stdin, a socket pair written once (as an agent's).
+///
+/// # Errors
+/// The bridge cannot be started, or its keys not handed over.
+pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key]) -> std::io::Result<Bridge> {
+    let stats = run
+        .root_dir()
+        .map_err(std::io::Error::other)?
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+        .join(format!("{}.bridge.json", run.tag()));
+    let _ = std::fs::remove_file(&stats);
+    let ids: Vec<String> = remote.ids.iter().map(ToString::to_string).collect();
+    let (mut ours, theirs) = UnixStream::pair()?;
+    let child = Command::new(&remote.bridge)
+        .arg("serve")
+        .arg("--run-name")
+        .arg(run.as_str())
+        .arg("--listen")
+        .arg(&remote.listen)
+        .arg("--ids")
+        .arg(ids.join(","))
+        .arg("--stats")
+        .arg(&stats)
+        .stdin(Stdio::from(OwnedFd::from(theirs)))
+        .stdout(Stdio::null())
+        .spawn()
+        .map_err(|e| std::io::Error::new(e.kind(), format!("starting {}: {e}", remote.bridge.display())))?;
+    let bridge = Bridge { child: Some(child), stats };
+    for k in keys {
+        ours.write_all(k.bytes())?;
+    }
+    Ok(bridge)
+}
+
+impl Bridge {
+    /// Waits up to [`BRIDGE_GRACE`] for the bridge to forward the stop and
+    /// exit, then stops it; returns its figures (JSON) if it wrote them.
+    pub fn finish(mut self) -> Option<serde_json::Value> {
+        if let Some(mut c) = self.child.take() {
+            let start = Instant::now();
+            while matches!(c.try_wait(), Ok(None)) && start.elapsed() < BRIDGE_GRACE {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            stop(&mut c);
+        }
+        let text = std::fs::read_to_string(&self.stats).ok();
+        let _ = std::fs::remove_file(&self.stats);
+        text.and_then(|t| serde_json::from_str(&t).ok())
+    }
+}
+
+fn stop(c: &mut Child) {
+    if matches!(c.try_wait(), Ok(None)) {
+        if let Ok(pid) = i32::try_from(c.id()) {
+            // SAFETY: signalling a child we spawned and have not reaped.
+            unsafe { libc::kill(pid, libc::SIGTERM) };
+        }
+        let start = Instant::now();
+        while matches!(c.try_wait(), Ok(None)) && start.elapsed() < super::children::GRACE {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = c.kill();
+    }
+    let _ = c.wait();
+}
+
+impl Drop for Bridge {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            stop(&mut c);
+        }
+        let _ = std::fs::remove_file(&self.stats);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_missing_bridge_names_the_path_and_the_build_command() {
+        let dir = std::env::temp_dir().join(format!("safeswarm-nobridge-{}", std::process::id()));
+        let e = bridge_beside(&dir.join("world")).expect_err("no bridge there").to_string();
+        assert!(e.contains(&dir.join(BRIDGE_BIN).display().to_string()), "{e}");
+        assert!(e.contains("cargo build --release -p safeswarm-bridge"), "{e}");
+    }
+}
