@@ -318,7 +318,11 @@ fn killing_host_b_bridge_mid_run_falls_back_for_its_agents_only() {
     assert_eq!(s["ticks"], 3001, "the run went on to the end: {s}");
     let faults: Vec<(String, u64)> = s["faults"]
         .as_array()
-        .map(|a| a.iter().map(|e| (e["kind"].as_str().unwrap_or("").to_owned(), e["agents"][0].as_u64().unwrap_or(99))).collect())
+        .map(|a| {
+            a.iter()
+                .map(|e| (e["kind"].as_str().unwrap_or("").to_owned(), e["agents"][0].as_u64().unwrap_or(99)))
+                .collect()
+        })
         .unwrap_or_default();
     for i in 4..8 {
         assert!(faults.contains(&("agent_hung".into(), i)), "remote agent {i} was not declared hung: {faults:?}");

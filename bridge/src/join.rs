@@ -10,6 +10,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::{CallbackProgression, ipc};
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use safeswarm_interfaces::RunName;
@@ -65,13 +67,16 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
     let hello = fetch_hello(&session, &k, o.connect_timeout)?;
     let (info, keys) = check_hello(&hello, &o.ids)?;
     let floor = measure_floor(&session, &k, o.floor_pings)?;
-    let _ = session.put(k.key("floor"), serde_json::to_vec(&floor).map_err(|e| BridgeError::Ipc(e.to_string()))?).wait();
+    let _ =
+        session.put(k.key("floor"), serde_json::to_vec(&floor).map_err(|e| BridgeError::Ipc(e.to_string()))?).wait();
     let namespace = Namespace::acquire(&o.local).map_err(|e| BridgeError::Namespace(e.to_string()))?;
     let scenario = ScenarioCopy::write(&o.local, &hello.scenario)?;
     let info = local_info(info, &scenario.0)?;
     let entries = (info.n_agents + info.n_obstacles) as usize;
     let services = Services::create(namespace.node(), &o.local, &o.ids)?;
-    services.info.publisher_builder().create().map_err(|e| BridgeError::Ipc(format!("info: {e:?}")))?.send_copy(info).map_err(|e| BridgeError::Ipc(format!("info: {e:?}")))?;
+    // Kept to the end: a late agent or monitor reads the history from it.
+    let info_out = services.info.publisher_builder().create().map_err(|e| BridgeError::Ipc(format!("info: {e:?}")))?;
+    info_out.send_copy(info).map_err(|e| BridgeError::Ipc(format!("info: {e:?}")))?;
     let stamped: Stamped = Arc::new(Mutex::new(vec![None; o.ids.len()]));
     let stop = Arc::new(AtomicBool::new(false));
     let st = stamped.clone();
@@ -80,11 +85,12 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
         spawn(&session, &k, o, &stop, move |s, k, o, stop| truth_down(s, k, &o.local, entries, stop)),
     ];
     let result = Up::new(namespace.node(), &session, &k, o, &stamped).and_then(|mut up| {
-        let mut children = Children::new(&o.agent_exe, &o.local, info.n_agents as usize, vec![None; info.n_agents as usize]);
+        let mut children =
+            Children::new(&o.agent_exe, &o.local, info.n_agents as usize, vec![None; info.n_agents as usize]);
         for (&i, key) in o.ids.iter().zip(&keys) {
             children.spawn_agent_with(i, *key).map_err(|e| BridgeError::Ipc(format!("starting agent {i}: {e}")))?;
         }
-        let clean = up.run(&session, &k, o, &mut children);
+        let clean = up.run(&session, &k, o, &mut children, &info_out);
         children.stop_agents(Duration::from_millis(500));
         clean
     });
@@ -92,7 +98,7 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
     for t in threads {
         let _ = t.join();
     }
-    drop(services);
+    drop((info_out, services));
     let left = namespace.release(Duration::from_millis(500));
     if !left.is_empty() {
         eprintln!("safeswarm-bridge: processes {left:?} of run {} still attached", o.local);
@@ -233,8 +239,12 @@ impl Services {
             keep.push(Box::new(services::sensing(node, run, i, Access::Create).map_err(e)?));
             keep.push(Box::new(services::command(node, run, i, Access::Create).map_err(e)?));
             let (s, c) = (services::sensing_event(i), services::command_event(i));
-            keep.push(Box::new(services::event(node, run, &s, services::SENSING_LISTENERS, Access::Create).map_err(e)?));
-            keep.push(Box::new(services::event(node, run, &c, services::COMMAND_LISTENERS, Access::Create).map_err(e)?));
+            keep.push(Box::new(
+                services::event(node, run, &s, services::SENSING_LISTENERS, Access::Create).map_err(e)?,
+            ));
+            keep.push(Box::new(
+                services::event(node, run, &c, services::COMMAND_LISTENERS, Access::Create).map_err(e)?,
+            ));
         }
         keep.push(Box::new(services::truth(node, run, Access::Create).map_err(e)?));
         let t = services::event(node, run, services::TRUTH_EVENT, services::TRUTH_LISTENERS, Access::Create);
@@ -339,9 +349,22 @@ impl Up {
 
     /// Until every agent has exited, host A's bridge is gone longer than
     /// the link timeout, or a signal; returns whether the agents ended cleanly.
-    fn run(&mut self, session: &zenoh::Session, k: &Keys, o: &Join, children: &mut Children) -> Result<bool, BridgeError> {
+    fn run(
+        &mut self,
+        session: &zenoh::Session,
+        k: &Keys,
+        o: &Join,
+        children: &mut Children,
+        info: &Publisher<ipc::Service, RunInfo, ()>,
+    ) -> Result<bool, BridgeError> {
         let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
-        let peer = session.liveliness().declare_subscriber(k.key("serve")).history(true).with(FifoChannel::new(16)).wait().map_err(z)?;
+        let peer = session
+            .liveliness()
+            .declare_subscriber(k.key("serve"))
+            .history(true)
+            .with(FifoChannel::new(16))
+            .wait()
+            .map_err(z)?;
         let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| BridgeError::Ipc(format!("{e:?}")))?;
         let mut guards = Vec::with_capacity(self.ins.len());
         for c in &self.ins {
@@ -355,6 +378,8 @@ impl Up {
             if signals::requested().is_some() {
                 return Err(BridgeError::Interrupted);
             }
+            // Late joiners (agents, monitors) get the static data on a connection update.
+            let _ = info.update_connections();
             for (j, c) in self.ins.iter().enumerate() {
                 let _ = c.done.try_wait(|_| {});
                 while let Ok(Some(sample)) = c.sub.receive() {

@@ -10,9 +10,9 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use safeswarm_bridge::{BridgeError, EXIT_DEGRADED, EXIT_RUNTIME, EXIT_USAGE, join, serve};
+use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::capacity::MAX_AGENTS;
 use safeswarm_interfaces::remote::parse_ids;
-use safeswarm_interfaces::RunName;
 
 #[derive(Parser)]
 #[command(name = "safeswarm-bridge", version, about = "Mirrors a safeswarm run's services between hosts over Zenoh")]
@@ -87,7 +87,16 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             serve::serve(&o)?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Join { run_name, connect, ids, agent_exe, local_name, connect_timeout_s, link_timeout_s, floor_pings } => {
+        Command::Join {
+            run_name,
+            connect,
+            ids,
+            agent_exe,
+            local_name,
+            connect_timeout_s,
+            link_timeout_s,
+            floor_pings,
+        } => {
             let name = |n: &str| RunName::new(n).map_err(|e| Failure::Usage(e.to_string()));
             let o = join::Join {
                 run: name(&run_name)?,

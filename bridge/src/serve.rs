@@ -168,8 +168,12 @@ fn forward_up(
         let p = session.declare_publisher(k.sensing(i)).congestion_control(CongestionControl::Drop).express(true);
         outs.push(p.wait().map_err(z)?);
     }
-    let truth_out =
-        session.declare_publisher(k.key("t")).congestion_control(CongestionControl::Drop).express(true).wait().map_err(z)?;
+    let truth_out = session
+        .declare_publisher(k.key("t"))
+        .congestion_control(CongestionControl::Drop)
+        .express(true)
+        .wait()
+        .map_err(z)?;
     let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| BridgeError::Ipc(format!("{e:?}")))?;
     let mut guards = Vec::with_capacity(ins.len() + 1);
     for s in &ins {
@@ -234,7 +238,10 @@ fn commands_down(
         let (Some(j), Some((st, c))) = (j, wire::decode_command(&sample.payload().to_bytes())) else {
             foreign += 1;
             if foreign == 1 {
-                eprintln!("safeswarm-bridge: dropped a message on {} (not a command of a remote agent)", sample.key_expr());
+                eprintln!(
+                    "safeswarm-bridge: dropped a message on {} (not a command of a remote agent)",
+                    sample.key_expr()
+                );
             }
             continue;
         };

@@ -14,12 +14,30 @@ fn bridge(args: &[&str]) -> (Option<i32>, String) {
 #[test]
 fn bad_endpoints_ids_and_names_exit_2_naming_the_flag() {
     let cases: [(&[&str], &str); 5] = [
-        (&["join", "--run-name", "x", "--connect", "10.0.0.1:7447", "--ids", "1", "--agent-exe", "/bin/true"], "--connect"),
-        (&["join", "--run-name", "x", "--connect", "tcp/h:1", "--ids", "1,1", "--agent-exe", "/bin/true"], "listed twice"),
+        (
+            &["join", "--run-name", "x", "--connect", "10.0.0.1:7447", "--ids", "1", "--agent-exe", "/bin/true"],
+            "--connect",
+        ),
+        (
+            &["join", "--run-name", "x", "--connect", "tcp/h:1", "--ids", "1,1", "--agent-exe", "/bin/true"],
+            "listed twice",
+        ),
         (&["join", "--run-name", "a.b", "--connect", "tcp/h:1", "--ids", "1", "--agent-exe", "/bin/true"], "run name"),
         (&["serve", "--run-name", "x", "--listen", "tcp/h:1", "--ids", "q"], "--ids"),
         (
-            &["join", "--run-name", "x", "--connect", "tcp/h:1", "--ids", "1", "--agent-exe", "/bin/true", "--link-timeout-s", "0"],
+            &[
+                "join",
+                "--run-name",
+                "x",
+                "--connect",
+                "tcp/h:1",
+                "--ids",
+                "1",
+                "--agent-exe",
+                "/bin/true",
+                "--link-timeout-s",
+                "0",
+            ],
             "--link-timeout-s",
         ),
     ];

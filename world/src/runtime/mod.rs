@@ -18,10 +18,10 @@ use std::time::Duration;
 
 pub use children::Children;
 pub use namespace::{Namespace, NamespaceError};
+pub use remote::{BRIDGE_BIN, BridgeMissing, Remote, bridge_beside};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::run_info::{Injection, Overrides};
-pub use remote::{BRIDGE_BIN, BridgeMissing, Remote, bridge_beside};
 pub use schedule::Schedule;
 pub use stages::{Latency, MAX_TRACKED, SIGNIFICANT_DIGITS, Second, Stages, Timing};
 pub use ticks::{RtReport, run_multi_process};
