@@ -38,8 +38,7 @@ fn ip(args: &[&str]) -> bool {
 impl Netns {
     /// As root with `ip` and `unshare`: the pair, or `None` (then loopback).
     fn create(test: &str) -> Option<Self> {
-        // SAFETY: geteuid has no preconditions.
-        if unsafe { libc::geteuid() } != 0 {
+        if safeswarm_interfaces::user_root::uid() != 0 {
             return None;
         }
         let tag = format!("{}{test}", std::process::id() % 100_000);
@@ -72,6 +71,8 @@ impl Drop for Netns {
 struct Hosts {
     netns: Option<Netns>,
     dir: Scratch,
+    /// Each side's TMPDIR (short: iceoryx2's socket paths must fit 107 bytes).
+    roots: [Scratch; 2],
     /// Host A's run name and host B's.
     run: String,
     local: String,
@@ -88,9 +89,13 @@ enum Side {
 impl Hosts {
     fn new(test: &str, short: &str, port: u16) -> Self {
         let dir = Scratch::new(&format!("bridge-{test}"));
-        for s in ["a", "b"] {
-            std::fs::create_dir_all(dir.path(s)).expect("side dir");
-        }
+        let root = |side: &str| {
+            let p = PathBuf::from(format!("/tmp/sb{}{short}{side}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&p);
+            std::fs::create_dir_all(&p).expect("side root");
+            Scratch(p)
+        };
+        let roots = [root("a"), root("b")];
         let run = run_name(test);
         let netns = Netns::create(short);
         let (local, endpoint) = match &netns {
@@ -105,12 +110,12 @@ impl Hosts {
                 "not root: loopback TCP, two iceoryx2 namespaces"
             }
         );
-        Self { netns, dir, run, local, endpoint }
+        Self { netns, dir, roots, run, local, endpoint }
     }
 
     /// `program args…` on `side`: in its namespaces, with its own user root.
     fn command(&self, side: Side, program: &Path) -> Command {
-        let root = self.dir.path(if side == Side::A { "a" } else { "b" });
+        let root = &self.roots[usize::from(side == Side::B)].0;
         let mut c = match &self.netns {
             Some(n) => {
                 let mut c = Command::new("ip");
@@ -181,8 +186,15 @@ fn lockstep_swap_with_four_remote_agents_equals_the_in_process_run_byte_for_byte
     let (inproc, remote, sum) = (h.dir.path("in.csv"), h.dir.path("remote.csv"), h.dir.path("remote.json"));
     let swap = scenario("swap.toml");
     let base = ["--duration", "1.5"];
-    let o = common::world().arg("run").arg(&swap).args(base).arg("--in-process").arg("--record").arg(&inproc);
-    let o = o.output().expect("in-process run");
+    let o = common::world()
+        .arg("run")
+        .arg(&swap)
+        .args(base)
+        .arg("--in-process")
+        .arg("--record")
+        .arg(&inproc)
+        .output()
+        .expect("in-process run");
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let world = h
         .world(Side::A)
@@ -273,7 +285,8 @@ fn realtime_runs_at_100_hz_and_1_khz_report_the_bridge_stage_and_host_b_watches(
         assert_eq!(s["safety_violations"], 0, "{s}");
         for stage in ["added_round_trip", "link_round_trip", "sensing_age", "command_age"] {
             let p = &b["stage"][stage];
-            assert!(p["p50"].as_f64() > Some(0.0) && p["p99"] >= p["p50"] && p["max"] >= p["p99"], "{stage}: {b}");
+            let f = |q: &str| p[q].as_f64().unwrap_or(-1.0);
+            assert!(f("p50") > 0.0 && f("p99") >= f("p50") && f("max") >= f("p99"), "{stage}: {b}");
         }
         assert!(b["stage"]["floor"]["pings"].as_u64() > Some(100), "the raw floor was measured: {b}");
         assert!(b["local_round_trip"]["p50"].as_f64() > Some(0.0), "{b}");
