@@ -192,8 +192,14 @@ fn forward_up(
             let _ = s.wake.try_wait(|_| {});
             while let Ok(Some(sample)) = s.sub.receive() {
                 let msg = *sample.payload();
-                stopped[j] |= msg.kind == SensingKind::Stop as u32;
-                let _ = outs[j].put(wire::encode_sensing(now_ns(), &msg)).wait();
+                let bytes = wire::encode_sensing(now_ns(), &msg);
+                if msg.kind == SensingKind::Stop as u32 {
+                    // The end of the run must arrive: never dropped on congestion.
+                    stopped[j] = true;
+                    let _ = session.put(k.sensing(o.ids[j]), bytes).congestion_control(CongestionControl::Block).wait();
+                } else {
+                    let _ = outs[j].put(bytes).wait();
+                }
             }
         }
         let _ = truth.wake.try_wait(|_| {});
