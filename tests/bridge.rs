@@ -351,17 +351,75 @@ fn killing_host_b_bridge_mid_run_falls_back_for_its_agents_only() {
     assert_eq!(s["verdict"], "degraded", "{s}");
     assert_eq!(s["safety_violations"], 0, "{s}");
     assert_eq!(s["ticks"], 3001, "the run went on to the end: {s}");
-    let faults: Vec<(String, u64)> = s["faults"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .map(|e| (e["kind"].as_str().unwrap_or("").to_owned(), e["agents"][0].as_u64().unwrap_or(99)))
-                .collect()
-        })
-        .unwrap_or_default();
+    let faults = faults(&s);
     for i in 4..8 {
         assert!(faults.contains(&("agent_hung".into(), i)), "remote agent {i} was not declared hung: {faults:?}");
     }
     assert!(faults.iter().all(|(_, i)| *i >= 4), "a local agent was touched: {faults:?}");
+    h.assert_clean();
+}
+
+/// The link goes (`up` false) or comes back: host A's veth end down or up
+/// (namespaces), or host B's bridge `pid` stopped or continued (loopback).
+fn set_link(h: &Hosts, pid: u32, up: bool) {
+    match &h.netns {
+        Some(n) => {
+            let dev = format!("sv{}fa", std::process::id() % 100_000);
+            assert!(ip(&["-n", &n.a, "link", "set", &dev, if up { "up" } else { "down" }]), "veth {dev} up: {up}");
+        }
+        None => common::signal(pid, if up { "CONT" } else { "STOP" }),
+    }
+}
+
+/// The faults of a summary: (kind, first agent).
+fn faults(s: &Value) -> Vec<(String, u64)> {
+    let one = |e: &Value| (e["kind"].as_str().unwrap_or("").to_owned(), e["agents"][0].as_u64().unwrap_or(99));
+    s["faults"].as_array().map(|a| a.iter().map(one).collect()).unwrap_or_default()
+}
+
+#[test]
+fn a_link_that_drops_and_comes_back_resumes_the_remote_agents() {
+    let h = Hosts::new("flap", "f", 7450);
+    let (sum, rec) = (h.dir.path("flap.json"), h.dir.path("flap.csv"));
+    // 100 Hz for 10 s: down 2.2 s, hung after 200 missed deadlines (2 s), then
+    // back (TCP retransmits within its backoff, about a second here).
+    let world = h
+        .world(Side::A)
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .args(["--mode", "realtime", "--rate-hz", "100", "--duration", "1.0"])
+        .args(["--run-name", &h.run, "--listen", &h.endpoint, "--remote", "4,5,6,7"])
+        .arg("--record")
+        .arg(&rec)
+        .arg("--summary")
+        .arg(&sum)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("world starts");
+    let world = Killed(world);
+    let join = h.join("4,5,6,7");
+    let grown = wait_for(Duration::from_secs(60), || std::fs::metadata(&rec).is_ok_and(|m| m.len() > 16 * 1024));
+    assert!(grown, "the run did not start");
+    set_link(&h, join.0.id(), false);
+    std::thread::sleep(Duration::from_millis(2200));
+    set_link(&h, join.0.id(), true);
+    let out = world.wait_output();
+    let (code, join_err) = finish(join);
+    let err = text(&out);
+    assert_eq!(code, Some(0), "host B's side ended with the run: {join_err}");
+    let s = summary(&sum);
+    // Degraded (4), or 3 when the 2 s of held commands before the agents
+    // were declared hung broke the certificate (as `world stress` shows for
+    // delays of 20 ms and more); never a collision.
+    let broke = s["certificate_violations"].as_u64() > Some(0);
+    assert_eq!(out.status.code(), Some(if broke { 3 } else { 4 }), "{err}\njoin: {join_err}");
+    let f = faults(&s);
+    for i in 4..8 {
+        assert!(f.contains(&("agent_hung".into(), i)), "agent {i} not hung while the link was down: {f:?}");
+        assert!(f.contains(&("agent_recovered".into(), i)), "agent {i} did not resume: {f:?}\n{err}");
+    }
+    assert!(f.iter().all(|(_, i)| *i >= 4), "a local agent was touched: {f:?}");
+    assert_eq!(s["safety_violations"], 0, "{s}");
     h.assert_clean();
 }
