@@ -200,6 +200,8 @@ fn lockstep_swap_with_four_remote_agents_equals_the_in_process_run_byte_for_byte
     let h = Hosts::new("lockstep", "l", 7447);
     let (inproc, remote, sum) = (h.dir.path("in.csv"), h.dir.path("remote.csv"), h.dir.path("remote.json"));
     let swap = scenario("swap.toml");
+    // A long agent timeout: a stall of the loaded machine must not put an
+    // agent under its fallback (that would show in the recording's flags).
     let base = ["--duration", "1.5"];
     let o = common::world()
         .arg("run")
@@ -217,6 +219,7 @@ fn lockstep_swap_with_four_remote_agents_equals_the_in_process_run_byte_for_byte
         .arg(&swap)
         .args(base)
         .args(["--run-name", &h.run, "--listen", &h.endpoint, "--remote", "4,5,6,7"])
+        .args(["--agent-timeout-ms", "20000"])
         .arg("--record")
         .arg(&remote)
         .arg("--summary")

@@ -4,9 +4,11 @@
 //! endpoint the user gives, the other connecting to it.
 //!
 //! Quality of service, chosen for a control loop:
-//! - sensing and truth: `CongestionControl::Drop` and express (not batched):
-//!   when the link is congested a sample is dropped rather than queued, and
-//!   the receiver keeps only the newest ([`SENSING_RING`] per agent);
+//! - sensing in real time, and truth: `CongestionControl::Drop` and express
+//!   (not batched): when the link is congested a sample is dropped rather
+//!   than queued, and the receiver keeps only the newest ([`SENSING_RING`]
+//!   per agent); sensing in lockstep: `Block` (the world waits for every
+//!   command, so no sample may be lost; one per agent is in flight);
 //! - commands: `CongestionControl::Block` (TCP is reliable; a full queue
 //!   holds the sender rather than losing a command), express, received
 //!   into a bounded FIFO of [`COMMAND_FIFO`] per agent.

@@ -15,7 +15,7 @@ use iceoryx2::prelude::{CallbackProgression, ipc};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::auth::Key;
 use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::{RunInfo, SensingKind};
+use safeswarm_interfaces::messages::{Mode, RunInfo, SensingKind};
 use safeswarm_interfaces::naming::{WORLD_NODE, presence};
 use safeswarm_interfaces::services::{self, Access};
 use safeswarm_interfaces::signals;
@@ -163,9 +163,13 @@ fn forward_up(
     let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
     let ins = o.ids.iter().map(|&i| ports::sensing_in(node, &o.run, i)).collect::<Result<Vec<_>, _>>()?;
     let truth = ports::truth_in(node, &o.run)?;
+    // Real time: newest wins, a congested link drops a sample. Lockstep
+    // waits for every command, so no sample may be dropped: Block.
+    let lockstep = Mode::from_wire(info.mode) == Some(Mode::Lockstep);
+    let congestion = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
     let mut outs = Vec::with_capacity(o.ids.len());
     for &i in &o.ids {
-        let p = session.declare_publisher(k.sensing(i)).congestion_control(CongestionControl::Drop).express(true);
+        let p = session.declare_publisher(k.sensing(i)).congestion_control(congestion).express(true);
         outs.push(p.wait().map_err(z)?);
     }
     let truth_out = session
