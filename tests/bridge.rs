@@ -36,9 +36,10 @@ fn ip(args: &[&str]) -> bool {
 }
 
 impl Netns {
-    /// As root with `ip` and `unshare`: the pair, or `None` (then loopback).
+    /// As root with `ip` and `unshare`: the pair, or `None` (then loopback;
+    /// `SAFESWARM_BRIDGE_LOOPBACK=1` asks for loopback as root too).
     fn create(test: &str) -> Option<Self> {
-        if safeswarm_interfaces::user_root::uid() != 0 {
+        if safeswarm_interfaces::user_root::uid() != 0 || std::env::var_os("SAFESWARM_BRIDGE_LOOPBACK").is_some() {
             return None;
         }
         let tag = format!("{}{test}", std::process::id() % 100_000);
