@@ -427,3 +427,26 @@ fn a_link_that_drops_and_comes_back_resumes_the_remote_agents() {
     assert_eq!(s["safety_violations"], 0, "{s}");
     h.assert_clean();
 }
+
+#[test]
+fn bad_remote_flags_and_a_missing_bridge_exit_2_naming_them() {
+    let swap = scenario("swap.toml");
+    let cases: [(&[&str], &str); 3] = [
+        (&["--listen", "tcp/x", "--remote", "4"], "--listen \"tcp/x\": expected tcp/HOST:PORT"),
+        (&["--listen", "tcp/127.0.0.1:1", "--remote", "9"], "--remote \"9\": agent 9 is not in the run"),
+        (&["--listen", "tcp/127.0.0.1:1", "--remote", "4,4"], "listed twice"),
+    ];
+    for (args, what) in cases {
+        let o = common::world().arg("run").arg(&swap).args(args).output().expect("world runs");
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(text(&o).contains(what), "{args:?}: {}", text(&o));
+    }
+    // A world binary with no bridge beside it says how to build one.
+    let dir = Scratch::new("bridge-missing");
+    let lone = dir.path("world");
+    std::fs::copy(env!("CARGO_BIN_EXE_world"), &lone).expect("copy of the world");
+    let join = ["join", "--connect", "tcp/127.0.0.1:1", "--run-name", "x", "--ids", "1"];
+    let o = Command::new(&lone).args(join).output().expect("world runs");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("cargo build --release -p safeswarm-bridge"), "{}", text(&o));
+}
