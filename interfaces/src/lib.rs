@@ -10,6 +10,7 @@ pub mod exit;
 pub mod messages;
 pub mod naming;
 pub mod output_file;
+pub mod remote;
 pub mod rt;
 pub mod run_info;
 pub mod run_lock;

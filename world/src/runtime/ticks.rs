@@ -45,8 +45,10 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> Result<(Outco
     let mut session = Session::open(scenario, o)?;
     let result = run_session(scenario, o, &mut session, start);
     let monitor_status = session.close();
+    let bridge = session.take_bridge_figures();
     drop(session);
-    let (outcome, mut summary, timing) = result?;
+    let (outcome, mut summary, mut timing) = result?;
+    timing.bridge = bridge;
     summary.wall_time = start.elapsed().as_secs_f64();
     if o.monitor.is_some()
         && let Some(status) = monitor_status
@@ -80,7 +82,11 @@ fn run_session(
     if o.monitor.is_some() {
         wire.await_monitor(o.connect_timeout)?;
     }
-    let mut timing = Timing { run: Stages::new(Nanos(period_ns)), ..Timing::default() };
+    let mut timing = Timing {
+        run: Stages::new(Nanos(period_ns)),
+        local_round_trip: o.remote.as_ref().map(|_| super::Latency::new()),
+        ..Timing::default()
+    };
     timing.rt = session.world_rt.clone().map(|world| RtReport {
         world,
         agents: (0..n).map(|i| wire.children.pid(i).map(rt::inspect).unwrap_or_default()).collect(),
