@@ -385,13 +385,15 @@ fn faults(s: &Value) -> Vec<(String, u64)> {
 fn a_link_that_drops_and_comes_back_resumes_the_remote_agents() {
     let h = Hosts::new("flap", "f", 7450);
     let (sum, rec) = (h.dir.path("flap.json"), h.dir.path("flap.csv"));
-    // 100 Hz for 10 s: down 2.2 s, hung after 200 missed deadlines (2 s), then
-    // back (TCP retransmits within its backoff, about a second here).
+    // 100 Hz for 20 s: down 2.2 s, hung after 200 missed deadlines (2 s), then
+    // back (TCP retransmits within its backoff, about a second here). The
+    // link drops once the recording's first buffer (1 MiB, some 650 ticks)
+    // reached its file, which leaves over 1000 ticks to resume in.
     let world = h
         .world(Side::A)
         .arg("run")
         .arg(scenario("swap.toml"))
-        .args(["--mode", "realtime", "--rate-hz", "100", "--duration", "1.0"])
+        .args(["--mode", "realtime", "--rate-hz", "100", "--duration", "2.0"])
         .args(["--run-name", &h.run, "--listen", &h.endpoint, "--remote", "4,5,6,7"])
         .arg("--record")
         .arg(&rec)
@@ -403,7 +405,7 @@ fn a_link_that_drops_and_comes_back_resumes_the_remote_agents() {
         .expect("world starts");
     let world = Killed(world);
     let join = h.join("4,5,6,7");
-    let grown = wait_for(Duration::from_secs(60), || std::fs::metadata(&rec).is_ok_and(|m| m.len() > 16 * 1024));
+    let grown = wait_for(Duration::from_secs(60), || std::fs::metadata(&rec).is_ok_and(|m| m.len() > 0));
     assert!(grown, "the run did not start");
     set_link(&h, join.0.id(), false);
     std::thread::sleep(Duration::from_millis(2200));
