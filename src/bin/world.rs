@@ -31,6 +31,8 @@ use safeswarm_world::{Outcome, check, eval, inprocess, stress};
 
 #[path = "world/bounds.rs"]
 mod bounds;
+#[path = "world/hosts.rs"]
+mod hosts;
 
 #[derive(Parser)]
 #[command(name = "world", version, about = "The safeswarm world: truth, integration, sensing, and launching runs")]
@@ -100,6 +102,9 @@ enum Command {
     /// Validate a scenario and estimate the κ that Assumption 1 needs (exit 0
     /// passes, 3 the scenario's κ fails somewhere in the region).
     Check(CheckArgs),
+    /// Run agents of a world on another host here, over Zenoh (that world
+    /// runs with --listen and --remote); exit 0 when the run ended.
+    Join(hosts::JoinArgs),
     /// Every agent's control at one instant, as JSON.
     Eval {
         /// The scenario file (TOML).
@@ -175,6 +180,12 @@ struct RunArgs {
     /// futex wake for all (needs the world's own agents).
     #[arg(long, value_enum, default_value_t = Wake::Events)]
     wake: Wake,
+    /// Reach the --remote agents through a bridge listening on tcp/HOST:PORT.
+    #[arg(long, requires = "remote")]
+    listen: Option<String>,
+    /// Agents that run on other hosts (`world join` there), e.g. 4,5,6,7.
+    #[arg(long, requires = "listen")]
+    remote: Option<String>,
 }
 
 /// The arguments of `world stress`.
@@ -303,6 +314,9 @@ enum WorldError {
     /// A multi-process run failed (exit 2 for a run name in use).
     #[error(transparent)]
     Run(#[from] RunError),
+    /// `world join` could not start the bridge.
+    #[error(transparent)]
+    Join(#[from] hosts::JoinError),
     /// A stress test failed.
     #[error(transparent)]
     Stress(#[from] stress::StressError),
@@ -339,7 +353,9 @@ impl HasExitCode for WorldError {
             WorldError::Run(e) => e.exit_code(),
             WorldError::Stress(e) => e.exit_code(),
             WorldError::Stdout(e) => e.exit_code(),
-            WorldError::Record(_) | WorldError::Json { .. } | WorldError::Summary { .. } => exit::RUNTIME,
+            WorldError::Record(_) | WorldError::Join(_) | WorldError::Json { .. } | WorldError::Summary { .. } => {
+                exit::RUNTIME
+            }
         }
     }
 }
@@ -354,6 +370,7 @@ fn run(cli: Cli) -> Result<ExitCode, WorldError> {
         Command::Run(args) => run_cmd(args),
         Command::Stress(args) => stress_cmd(args),
         Command::Check(args) => check_cmd(args),
+        Command::Join(args) => hosts::join_cmd(&args),
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
             let instant = Snapshot::load(&state, &sc)?;
@@ -379,10 +396,11 @@ fn refuse_multi_process_flags(a: &RunArgs) -> Result<(), UsageError> {
         || a.sensing_log_dir.is_some()
         || a.floor_ticks > 0
         || a.wake != Wake::Events
+        || a.listen.is_some()
     {
         return Err(UsageError(
             "--mode, --rate-hz, --monitor, --run-name, --restart-dead, --agent-timeout-ms, \
-             --floor-ticks and --wake apply to multi-process runs, not --in-process"
+             --floor-ticks, --wake, --listen and --remote apply to multi-process runs, not --in-process"
                 .into(),
         ));
     }
@@ -415,6 +433,8 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         agent_bin,
         safety,
         wake,
+        listen,
+        remote,
     } = args;
     let safety_mode = safety.map(Safety::mode);
     let sc = safeswarm_interfaces::run_info::resolve(
@@ -428,9 +448,10 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         bounds::writable("--summary", summary.as_ref().map(|p| p.with_extension("monitor.json")).as_deref())?;
     }
     let options = inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
-    let (outcome, summ) = if in_process {
+    let (outcome, summ, bridge) = if in_process {
         in_process_programs(&sc, agent_bin.as_deref())?;
-        inprocess::run_in_process(&sc, &options)?
+        let (outcome, summ) = inprocess::run_in_process(&sc, &options)?;
+        (outcome, summ, None)
     } else {
         let run = match &run_name {
             Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
@@ -461,14 +482,15 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         if let Some(ms) = agent_timeout_ms {
             o.agent_timeout = std::time::Duration::from_millis(ms);
         }
+        o.remote = hosts::remote_of(listen, remote.as_deref(), &o.exe, sc.system.n_agents())?;
         if monitor {
             o.monitor = Some(summary.as_ref().map(|p| p.with_extension("monitor.json")));
         }
         let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o)?;
         print_timing(&timing);
-        (outcome, summ)
+        (outcome, summ, hosts::bridge_figures(&timing))
     };
-    report(&summ, outcome, summary.as_ref())
+    report(&summ, bridge, outcome, summary.as_ref())
 }
 
 /// An in-process run computes every control itself: a program of the
@@ -608,10 +630,12 @@ fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
 
 fn report(
     summary: &safeswarm_verify::Summary,
+    bridge: Option<serde_json::Value>,
     outcome: Outcome,
     path: Option<&PathBuf>,
 ) -> Result<ExitCode, WorldError> {
-    let text = serde_json::to_string_pretty(summary).map_err(json_error("the summary"))?;
+    let text =
+        serde_json::to_string_pretty(&hosts::WithBridge { summary, bridge }).map_err(json_error("the summary"))?;
     match path {
         Some(p) => std::fs::write(p, &text).map_err(|source| WorldError::Summary { path: p.clone(), source })?,
         None => safeswarm_interfaces::stdout::print(&text, "the summary")?,

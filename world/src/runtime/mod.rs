@@ -13,6 +13,7 @@ mod connect;
 mod error;
 mod floor;
 mod gate;
+mod hosts;
 pub mod link;
 mod namespace;
 mod ports;
@@ -30,6 +31,7 @@ use std::time::Duration;
 
 pub use children::Children;
 pub use error::RunError;
+pub use hosts::{BRIDGE_BIN, BridgeMissing, Remote, bridge_beside};
 pub use namespace::{Namespace, NamespaceError};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
@@ -92,6 +94,8 @@ pub struct MultiOptions {
     /// Ask for real-time scheduling, locked memory and CPU placement for the
     /// world and every agent (`stress --rt`).
     pub rt: bool,
+    /// Agents on other hosts, reached through a bridge (`--listen`, `--remote`).
+    pub remote: Option<Remote>,
 }
 
 impl MultiOptions {
@@ -119,6 +123,7 @@ impl MultiOptions {
             floor_ticks: 0,
             sensing_log_dir: None,
             rt: false,
+            remote: None,
         }
     }
 }

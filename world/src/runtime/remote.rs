@@ -39,6 +39,8 @@ struct Clock {
     published: u64,
     /// The last command came (or the world gave up).
     last_in: u64,
+    /// The last command of this host's agents came (with `--remote`).
+    last_local_in: u64,
     /// The world began applying the controls.
     integrate_start: u64,
 }

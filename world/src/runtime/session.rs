@@ -20,6 +20,7 @@ use safeswarm_interfaces::run_info::run_info;
 use super::MultiOptions;
 use super::children::Children;
 use super::error::RunError;
+use super::hosts::{self, Bridge};
 use super::namespace::Namespace;
 use super::ports::Ports;
 
@@ -43,6 +44,10 @@ pub struct Session {
     pub world_rt: Option<rt::Grant>,
     closed: bool,
     monitor_status: Option<ExitStatus>,
+    /// With `--remote`: the bridge to the other hosts (docs/runtime.md §19),
+    /// then its figures once it ended.
+    bridge: Option<Bridge>,
+    bridge_figures: Option<serde_json::Value>,
     _namespace: Namespace,
 }
 
@@ -76,6 +81,8 @@ impl Session {
             world_rt: None,
             closed: false,
             monitor_status: None,
+            bridge: None,
+            bridge_figures: None,
             _namespace: namespace,
         };
         s.children.sensing_log_dir.clone_from(&o.sensing_log_dir);
@@ -86,10 +93,31 @@ impl Session {
         if let Some(summary) = &o.monitor {
             s.children.spawn_monitor(summary.as_deref()).map_err(RunError::Spawn)?;
         }
-        for i in 0..n {
-            s.children.spawn_agent(i).map_err(RunError::Spawn)?;
-        }
+        s.spawn_agents(o, n)?;
         Ok(s)
+    }
+
+    /// Spawns the agents of this host and, for those of `--remote`, a key
+    /// each and the bridge that hands them on.
+    fn spawn_agents(&mut self, o: &MultiOptions, n: usize) -> Result<(), RunError> {
+        let remote = o.remote.as_ref().map_or(&[][..], |r| &r.ids[..]);
+        let mut keys = Vec::with_capacity(remote.len());
+        for i in 0..n {
+            if remote.contains(&i) {
+                keys.push(self.children.remote_agent(i).map_err(RunError::Spawn)?);
+            } else {
+                self.children.spawn_agent(i).map_err(RunError::Spawn)?;
+            }
+        }
+        if let Some(r) = &o.remote {
+            self.bridge = Some(hosts::spawn(r, &o.run, &keys).map_err(RunError::Spawn)?);
+        }
+        Ok(())
+    }
+
+    /// The bridge's figures (JSON), once [`Session::close`] ended it.
+    pub fn take_bridge_figures(&mut self) -> Option<serde_json::Value> {
+        self.bridge_figures.take()
     }
 
     /// Real time: the world's CPUs and priority, and the agents' CPUs.
@@ -114,6 +142,7 @@ impl Session {
                 let _ = a.wake.notify();
             }
             self.children.stop_agents(AGENT_EXIT);
+            self.bridge_figures = self.bridge.take().and_then(Bridge::finish);
             self.monitor_status = self.children.stop_monitor(MONITOR_EXIT);
         }
         self.monitor_status

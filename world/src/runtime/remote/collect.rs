@@ -41,6 +41,7 @@ impl Remote<'_> {
         self.pending.clear();
         self.pending.extend((0..self.links.len()).filter(|&i| self.links[i].health() == Health::Ok));
         self.clock.last_in = self.clock.published;
+        self.clock.last_local_in = self.clock.published;
         if let Some(stop) = self.wait_commands(tick.k, deadline, ledger, controls) {
             return Ok(stop);
         }
@@ -53,6 +54,7 @@ impl Remote<'_> {
             self.clock.last_in = now_ns();
         }
         self.timing.run.round_trip.record(Nanos::between(self.clock.published, self.clock.last_in));
+        self.record_local_round_trip();
         if self.realtime() {
             self.timing.run.record_tick_misses(self.pending.len());
         }
@@ -137,6 +139,9 @@ impl Remote<'_> {
                 Verdict::OnTime => {
                     let arrived = now_ns();
                     self.clock.last_in = self.clock.last_in.max(arrived);
+                    if !self.is_remote(i) {
+                        self.clock.last_local_in = self.clock.last_local_in.max(arrived);
+                    }
                     self.timing.run.record_agent_stages(&c, self.clock.published, Some(arrived));
                     self.got[i] = Some(c);
                     return Read::Got;
@@ -156,6 +161,21 @@ impl Remote<'_> {
             }
         }
         Read::Waiting { non_finite }
+    }
+
+    /// Agent i runs on another host (`--remote`).
+    fn is_remote(&self, i: usize) -> bool {
+        self.o.remote.as_ref().is_some_and(|r| r.ids.contains(&i))
+    }
+
+    /// With `--remote`: the round trip of this host's agents alone (a local
+    /// agent still pending took until the world gave up).
+    fn record_local_round_trip(&mut self) {
+        let local_late = self.pending.iter().any(|&i| !self.is_remote(i));
+        let end = if local_late { self.clock.last_in } else { self.clock.last_local_in };
+        if let Some(l) = self.timing.local_round_trip.as_mut() {
+            l.record(Nanos::between(self.clock.published, end));
+        }
     }
 
     /// A late command becomes agent i's last one if it is the newest.
