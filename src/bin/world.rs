@@ -441,12 +441,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         &scenario,
         &Overrides { duration, dt, agents, safety_mode, wake: wake.path() },
     )?;
-    bounds::writable("--summary", summary.as_deref())?;
-    bounds::writable("--record", record.as_deref())?;
-    bounds::writable("--record", record.as_ref().map(|r| bounds::meta_path(r)).as_deref())?;
-    if monitor && !in_process {
-        bounds::writable("--summary", summary.as_ref().map(|p| p.with_extension("monitor.json")).as_deref())?;
-    }
+    outputs_writable(summary.as_ref(), record.as_ref(), monitor && !in_process)?;
     let options = inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
     let (outcome, summ, bridge) = if in_process {
         in_process_programs(&sc, agent_bin.as_deref())?;
@@ -491,6 +486,22 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         (outcome, summ, hosts::bridge_figures(&timing))
     };
     report(&summ, bridge, outcome, summary.as_ref())
+}
+
+/// Every file `world run` will write can be written: the summary, the
+/// recording and its sidecar, and an attached monitor's summary.
+fn outputs_writable(
+    summary: Option<&PathBuf>,
+    record: Option<&PathBuf>,
+    monitor: bool,
+) -> Result<(), bounds::BoundError> {
+    bounds::writable("--summary", summary.map(PathBuf::as_path))?;
+    bounds::writable("--record", record.map(PathBuf::as_path))?;
+    bounds::writable("--record", record.map(|r| bounds::meta_path(r)).as_deref())?;
+    if monitor {
+        bounds::writable("--summary", summary.map(|p| p.with_extension("monitor.json")).as_deref())?;
+    }
+    Ok(())
 }
 
 /// An in-process run computes every control itself: a program of the
