@@ -8,8 +8,8 @@ mod common;
 use std::time::Duration;
 
 use common::{
-    Scratch, leftovers, processes_of, run_name, scenario, scenario_with_simulation, signal, spawn_realtime, wait_for,
-    world,
+    Scratch, agent_pid, leftovers, processes_of, run_name, scenario, scenario_with_simulation, signal, spawn_realtime,
+    wait_for, world,
 };
 use serde_json::Value;
 
@@ -187,15 +187,6 @@ fn forged_commands_are_rejected_and_never_integrated() {
         assert_clean(&name);
     }
     assert_clean(&clean_run);
-}
-
-/// The process id of agent `id` of run `run`, once it runs.
-fn agent_pid(run: &str, id: &str) -> Option<u32> {
-    processes_of(run).into_iter().find(|p| {
-        std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
-            c.split(|&b| b == 0).collect::<Vec<_>>().windows(2).any(|w| w[0] == b"--id" && w[1] == id.as_bytes())
-        })
-    })
 }
 
 #[test]

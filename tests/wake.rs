@@ -8,7 +8,9 @@ mod common;
 
 use std::time::Duration;
 
-use common::{Scratch, leftovers, processes_of, run_name, scenario, signal, spawn_realtime, wait_for, world};
+use common::{
+    Scratch, agent_pid, leftovers, processes_of, run_name, scenario, signal, spawn_realtime, wait_for, world,
+};
 use serde_json::Value;
 
 /// `world run swap.toml --wake futex` for 1.5 s with `extra`: (exit code,
@@ -43,15 +45,6 @@ fn assert_clean(run: &str) {
     assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "left: {:?}", leftovers(run));
     assert!(!segment.exists(), "the wake segment {} was left", segment.display());
     assert!(processes_of(run).is_empty(), "alive: {:?}", processes_of(run));
-}
-
-/// The process id of agent `id` of run `run`, once it runs.
-fn agent_pid(run: &str, id: &str) -> Option<u32> {
-    processes_of(run).into_iter().find(|p| {
-        std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
-            c.split(|&b| b == 0).collect::<Vec<_>>().windows(2).any(|w| w[0] == b"--id" && w[1] == id.as_bytes())
-        })
-    })
 }
 
 #[test]

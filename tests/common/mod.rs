@@ -134,3 +134,12 @@ pub fn scenario_with_simulation(dir: &Scratch, name: &str, lines: &str) -> PathB
     std::fs::write(&path, text).expect("scenario copy");
     path
 }
+
+/// The process id of agent `id` of run `run`, once it runs.
+pub fn agent_pid(run: &str, id: &str) -> Option<u32> {
+    processes_of(run).into_iter().find(|p| {
+        std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
+            c.split(|&b| b == 0).collect::<Vec<_>>().windows(2).any(|w| w[0] == b"--id" && w[1] == id.as_bytes())
+        })
+    })
+}
