@@ -236,7 +236,7 @@ fn custom_model_scenario() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/custom_model.toml")
 }
 
-/// examples/custom_model.rs registers "fading_thrust" and is the world:
+/// examples/custom_model/ registers "fading_thrust" and is the world:
 /// in-process and as real processes (its own agents and a monitor) the
 /// swap with the user's model is safe with a positive certificate margin,
 /// and both runs agree.
