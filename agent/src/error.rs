@@ -8,7 +8,6 @@ use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::SemanticStringError;
-use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 use safeswarm_interfaces::auth::KeyError;
 pub use safeswarm_interfaces::exit::HasExitCode;
 use safeswarm_interfaces::naming::{NodeError, RunNameError};
@@ -54,9 +53,6 @@ pub enum ConnectError {
     /// The command notifier.
     #[error("creating the command notifier: {0}")]
     Notifier(#[from] NotifierCreateError),
-    /// The WaitSet the agent sleeps in.
-    #[error("creating the WaitSet: {0}")]
-    WaitSet(#[from] WaitSetCreateError),
     /// Reading the run's static data.
     #[error("receiving the run's static data: {0}")]
     Receive(#[from] ReceiveError),
@@ -90,12 +86,9 @@ pub enum ConnectError {
 /// Waiting for or reading a sensing sample failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RecvError {
-    /// Attaching the sensing listener to the WaitSet.
-    #[error("attaching the sensing listener: {0}")]
-    Attach(#[from] WaitSetAttachmentError),
-    /// Waiting in the WaitSet.
+    /// Sleeping on the sensing listener's descriptor.
     #[error("waiting for sensing: {0}")]
-    Wait(#[from] WaitSetRunError),
+    Wait(std::io::Error),
     /// Taking a sample.
     #[error("receiving sensing: {0}")]
     Receive(#[from] ReceiveError),

@@ -10,13 +10,14 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
-use iceoryx2::prelude::{CallbackProgression, ipc};
+use iceoryx2::prelude::ipc;
 use safeswarm_control::system::{ControlError, ControlOutput};
 use safeswarm_control::{AgentState, Neighbor, Perception, System};
 use safeswarm_interfaces::auth::{KEY_TIMEOUT, Key};
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{Command, CommandStatus, RunInfo, Sensing};
 use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, create_node, presence};
+use safeswarm_interfaces::readable::wait_readable;
 use safeswarm_interfaces::run_info::{injection, overrides};
 use safeswarm_interfaces::wake::WakePath;
 use safeswarm_interfaces::{RunName, Scenario, signals};
@@ -76,7 +77,6 @@ pub struct AgentNode {
     info: RunInfo,
     scenario: Scenario,
     link: Link,
-    waitset: iceoryx2::waitset::WaitSet<ipc::Service>,
     greeted: bool,
     forged_seen: bool,
     delay: Delay,
@@ -113,12 +113,11 @@ impl AgentNode {
         }
         let delay = Delay::new(injection(&info)?, id);
         let link = Link::open(&node, run, id, key, info.hash)?;
-        let waitset = signals::waitset().create::<ipc::Service>()?;
         let greeted = link.answer(u64::MAX, CommandStatus::Hello)? > 0;
         let hooks = Hooks::default();
         let ticks = (overrides(&info).wake == WakePath::Futex).then(|| TickWaker::new(run.clone()));
         let forged_seen = false;
-        Ok(Self { id, config, info, scenario, link, waitset, greeted, forged_seen, delay, ticks, hooks, _node: node })
+        Ok(Self { id, config, info, scenario, link, greeted, forged_seen, delay, ticks, hooks, _node: node })
     }
 
     /// The agent's id.
@@ -140,7 +139,7 @@ impl AgentNode {
         safeswarm_interfaces::run_info::safety_on(&self.info)
     }
 
-    /// Waits for the next event. Blocks in a WaitSet or on the futex tick
+    /// Waits for the next event. Blocks on the sensing listener or the futex tick
     /// word (no spinning), and checks the world's liveness at least every
     /// [`POLL`].
     ///
@@ -194,8 +193,7 @@ impl AgentNode {
         {
             return Ok(matches!(w, Waited::Stop));
         }
-        let _guard = self.waitset.attach_notification(&self.link.listener)?;
-        self.waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL)?;
+        wait_readable(&self.link.listener, POLL).map_err(RecvError::Wait)?;
         Ok(false)
     }
 
@@ -245,9 +243,9 @@ impl AgentNode {
     /// A hung agent (injected fault): it stops answering but stays alive
     /// and stoppable, until a termination signal or the world's death.
     fn hang(&self) -> AgentEvent {
-        let _guard = self.waitset.attach_notification(&self.link.listener);
         loop {
-            let _ = self.waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
+            let _ = wait_readable(&self.link.listener, POLL);
+            let _ = self.link.listener.try_wait(|_| {});
             if signals::requested().is_some() {
                 return AgentEvent::Interrupted;
             }

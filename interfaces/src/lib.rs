@@ -11,6 +11,7 @@ pub mod futex;
 pub mod messages;
 pub mod naming;
 pub mod output_file;
+pub mod readable;
 pub mod remote;
 pub mod rt;
 pub mod run_info;
