@@ -29,6 +29,7 @@ pub mod params;
 pub mod perception;
 pub mod safety;
 pub mod sampled;
+pub mod saturation;
 pub mod system;
 pub mod truncation;
 

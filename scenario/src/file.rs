@@ -48,6 +48,9 @@ pub struct SafetyFile {
     /// "none" (the default) or "right-hand" (docs/design.md §16).
     #[serde(default)]
     pub escape: EscapeFile,
+    /// Every agent's actuator bound ‖u_i‖ ≤ u_max [m/s²] unless the agent
+    /// gives its own (docs/design.md §17); default none (unbounded).
+    pub u_max: Option<f64>,
 }
 
 /// `[safety] escape`.
@@ -354,6 +357,8 @@ pub struct AgentFile {
     /// The program run as this agent instead of the world's own (relative:
     /// to the scenario file's folder); see [`crate::program`].
     pub agent_bin: Option<std::path::PathBuf>,
+    /// This agent's actuator bound [m/s²], overriding `safety.u_max`.
+    pub u_max: Option<f64>,
 }
 
 /// One `[[obstacles]]` entry: give `p` (static), `p` and `velocity`, or

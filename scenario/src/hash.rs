@@ -18,7 +18,8 @@
 //! mode as a tag and the sample age as a count only when the mode is not
 //! "paper" or the age not 0), the initial states,
 //! the obstacles, the leader, the targets, duration, dt,
-//! runaway_control_norm, the fallback and the brake gain. The name, the
+//! runaway_control_norm, the fallback and the brake gain, then, only when
+//! some agent has one, the actuator bounds u_max (a list of options). The name, the
 //! source path and the agents' programs are left out: they do not change
 //! the problem being run. Each struct is
 //! destructured without `..`, so a field added later fails to compile here
@@ -103,6 +104,7 @@ impl Encoder {
             fallback,
             brake_gain,
             agent_bins: _,
+            u_max,
         } = s;
         self.system(system);
         self.count(initial.len());
@@ -120,6 +122,19 @@ impl Encoder {
         }
         self.fallback(*fallback);
         self.real(*brake_gain);
+        self.u_max(u_max);
+    }
+
+    /// The actuator bounds only when some agent has one, so every hash of
+    /// a scenario without `u_max` stays what it was.
+    fn u_max(&mut self, u_max: &[Option<f64>]) {
+        if u_max.iter().any(Option::is_some) {
+            self.count(u_max.len());
+            for u in u_max {
+                self.tag(u8::from(u.is_some()));
+                u.iter().for_each(|u| self.real(*u));
+            }
+        }
     }
 
     fn system(&mut self, s: &System) {

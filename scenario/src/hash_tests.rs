@@ -100,6 +100,8 @@ const MUTATIONS: &[Mutation] = &[
     ("safety mode sampled", |s| s.system.safety.mode = SafetyMode::Sampled),
     ("escape right-hand", |s| s.system.safety.escape = safeswarm_control::escape::Escape::RightHand),
     ("sample age", |s| s.system.safety.age_ticks = 3),
+    ("u_max agent 0", |s| s.u_max[0] = Some(5.0)),
+    ("u_max agent 0 other value", |s| s.u_max[0] = Some(6.0)),
 ];
 
 #[test]

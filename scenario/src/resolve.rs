@@ -63,6 +63,9 @@ pub struct Scenario {
     /// The program run as agent i (`agent_bin`, absolute; None: the
     /// world's own executable), per agent.
     pub agent_bins: Vec<Option<PathBuf>>,
+    /// The actuator bound ‖u_i‖ ≤ u_max [m/s²] the world clips every
+    /// applied control to, per agent (None: unbounded, the paper's).
+    pub u_max: Vec<Option<f64>>,
 }
 
 impl Scenario {
@@ -175,6 +178,21 @@ impl Scenario {
             self.system.safety.mode = m;
         }
         self
+    }
+
+    /// Bounds every agent's actuator to ‖u_i‖ ≤ `u_max` [m/s²] (a sweep's
+    /// setting); `place` names the value in the error.
+    ///
+    /// # Errors
+    /// `u_max` is not finite and > 0.
+    pub fn with_u_max(mut self, place: &str, u_max: f64) -> Result<Self, LoadError> {
+        let mut problems = Vec::new();
+        positive(&mut problems, place, u_max);
+        if !problems.is_empty() {
+            return Err(LoadError::Invalid { file: self.source.clone(), problems });
+        }
+        self.u_max.iter_mut().for_each(|u| *u = Some(u_max));
+        Ok(self)
     }
 
     /// A 64-bit FNV-1a hash of a canonical encoding of everything that

@@ -91,6 +91,7 @@ impl Resolver<'_> {
         let pending = self.pending(&params, &defaults, &obstacles)?;
         let (agents, targets) = self.nominals(&pending);
         let (links, mode) = self.links(pending.len());
+        let u_max = self.u_max(pending.len());
         let leader = self.leader(&agents);
         self.far_factor(&params, pending.len() + obstacles.len());
         self.stop_if_any()?;
@@ -121,7 +122,27 @@ impl Resolver<'_> {
             fallback: sim.fault_fallback,
             brake_gain: sim.brake_gain,
             agent_bins,
+            u_max,
         })
+    }
+
+    /// Every agent's actuator bound: its own `u_max`, else `safety.u_max`,
+    /// else none; each given value finite and > 0 [m/s²].
+    fn u_max(&mut self, n: usize) -> Vec<Option<f64>> {
+        let raw = self.raw;
+        let default = raw.safety.as_ref().and_then(|s| s.u_max);
+        if let Some(v) = default {
+            positive(&mut self.problems, "safety.u_max", v);
+        }
+        (0..n)
+            .map(|i| match raw.agents.get(i).and_then(|a| a.u_max) {
+                Some(v) => {
+                    positive(&mut self.problems, &format!("agents[{i}].u_max"), v);
+                    Some(v)
+                }
+                None => default,
+            })
+            .collect()
     }
 
     /// `[simulation]`: duration, dt, runaway norm and brake gain.

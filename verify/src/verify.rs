@@ -14,6 +14,7 @@ use safeswarm_control::certificate::{CertificateScratch, FactorId, certificate, 
 use safeswarm_control::dynamics::Dynamics;
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::sampled::near_assumption1;
+use safeswarm_control::saturation::{at_bound, barrier_rate_margin};
 use safeswarm_control::system::{ControlOutput, sense};
 use safeswarm_control::{AgentState, Neighbor, Perception, Vec3};
 use safeswarm_interfaces::Scenario;
@@ -254,6 +255,23 @@ impl Verifier {
             self.stall.observe(frame.tick, i, &sample);
         }
         self.check_assumption1(frame, i, &o);
+        self.check_saturation(frame, i, &o);
+    }
+
+    /// Agent i's bounded actuator (docs/design.md §17): a tick whose
+    /// applied u is at u_max is saturated, and unsafe when the paper's
+    /// condition (16) fails at it, Ḃ_i + κB_i < 0.
+    fn check_saturation(&mut self, frame: &Frame<'_>, i: usize, o: &ControlOutput) {
+        let Some(u_max) = self.scenario.u_max[i] else { return };
+        let u = frame.controls[i];
+        if !at_bound(&u, u_max) {
+            return;
+        }
+        let beyond = &mut self.summary.beyond;
+        beyond.saturated_ticks.flag(i, frame.tick);
+        if barrier_rate_margin(o, &u, self.scenario.system.params.kappa) < 0.0 {
+            beyond.saturated_unsafe.flag(i, frame.tick);
+        }
     }
 
     /// Agent i's distances within R: collisions (d ≤ r) with agents j > i
@@ -401,6 +419,7 @@ impl Verifier {
         s.max_goal_error = largest_goal_error(&self.scenario.targets, &self.last_agents);
         s.beyond.stalled_agents = self.stall.stalled().to_vec();
         s.beyond.time_to_goals = self.stall.time_to_goals();
+        s.beyond.safety_lost = s.safety_violations > 0 || s.runaway.is_some();
         s.verdict = s.judge().into();
         s
     }

@@ -8,7 +8,7 @@
 //! 2. every agent the source wants sensed gets its view within R (a
 //!    neighbour overflow is logged) through [`Source::sensed`];
 //! 3. [`Source::collect`] fills every agent's control (its own, its last,
-//!    or the world's fallback);
+//!    or the world's fallback), clipped to the agent's `u_max` if it has one;
 //! 4. the verifier observes the tick, the recorder writes it, the source
 //!    publishes it ([`Publish::Tick`]);
 //! 5. [`Source::between`], then the truth steps; a non-finite state is a
@@ -229,6 +229,18 @@ pub fn drive<S: Source>(
     Ok(Ended { stop, last_tick })
 }
 
+/// Every applied control clipped to its agent's actuator bound,
+/// ‖u_i‖ ≤ u_max_i, direction kept (docs/design.md §17): once, here, so the
+/// in-process run, the agent processes and every fallback agree. An agent
+/// without a bound keeps its u bit for bit.
+fn clip_to_bounds(u: &mut [Vec3], u_max: &[Option<f64>]) {
+    for (u, bound) in u.iter_mut().zip(u_max) {
+        if let Some(m) = bound {
+            *u = safeswarm_control::saturation::clip(u, *m);
+        }
+    }
+}
+
 /// The loop's state between ticks.
 struct Driver<'a> {
     scenario: &'a Scenario,
@@ -264,6 +276,7 @@ impl Driver<'_> {
             }
             Collected::Interrupted => return Ok(Some(Stop::Interrupted)),
         };
+        clip_to_bounds(&mut self.controls.u, &scenario.u_max);
         let frame = self.truth.frame((k, t), &self.controls.u, &self.controls.nominal, source.outputs());
         let record = judges.verifier.observe(&frame);
         if let Some(r) = recorder {
@@ -311,5 +324,19 @@ impl Driver<'_> {
             }
         }
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_bounded_agents_are_clipped() {
+        let mut u = vec![Vec3::new(3.0, 4.0, 0.0), Vec3::new(3.0, 4.0, 0.0), Vec3::new(0.3, 0.4, 0.0)];
+        clip_to_bounds(&mut u, &[None, Some(1.0), Some(1.0)]);
+        assert_eq!(u[0], Vec3::new(3.0, 4.0, 0.0));
+        assert!((u[1] - Vec3::new(0.6, 0.8, 0.0)).norm() <= 1e-15);
+        assert_eq!(u[2], Vec3::new(0.3, 0.4, 0.0));
     }
 }

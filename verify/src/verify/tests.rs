@@ -101,3 +101,53 @@ fn the_verifier_keeps_no_fault_counters() {
     assert_eq!((s.rejected_messages, s.stale_commands, s.deadline_misses), (0, 0, 0));
     assert!(s.deadline_misses_per_agent.is_empty(), "the ledger sets them: {:?}", s.deadline_misses_per_agent);
 }
+
+/// One tick of the swap with agent 0's applied u and its control terms
+/// L_f B = −κB + `lf_shift`, b = (−1, 0, 0), B = 1 (so Ḃ + κB = lf_shift + u_x);
+/// agent 0 bounded by `u_max`, the others unbounded.
+fn saturation_of(u0: Vec3, u_max: Option<f64>, lf_shift: f64) -> (u64, u64) {
+    let mut sc = swap();
+    sc.u_max = vec![None; sc.initial.len()];
+    sc.u_max[0] = u_max;
+    let kappa = sc.system.params.kappa;
+    let mut outputs = vec![super::UNDEFINED_OUTPUT; sc.initial.len()];
+    outputs[0].lf_b = -kappa + lf_shift;
+    outputs[0].b = Vec3::new(-1.0, 0.0, 0.0);
+    outputs[0].barrier = 1.0;
+    let mut controls = vec![Vec3::new(50.0, 0.0, 0.0); sc.initial.len()];
+    controls[0] = u0;
+    let obstacles: Vec<_> = sc.obstacle_states(0.0).collect();
+    let zeros = vec![Vec3::zeros(); sc.initial.len()];
+    let mut v = Verifier::new(&sc);
+    v.observe(&Frame {
+        tick: 7,
+        t: 7.0 * sc.dt,
+        agents: &sc.initial,
+        obstacles: &obstacles,
+        leader: None,
+        controls: &controls,
+        nominal: &zeros,
+        outputs: Some(&outputs),
+    });
+    let b = &v.current().beyond;
+    for f in [&b.saturated_ticks, &b.saturated_unsafe] {
+        assert!(f.agents.iter().all(|a| a.agent == 0 && a.first_tick == 7), "{f:?}");
+    }
+    (b.saturated_ticks.ticks, b.saturated_unsafe.ticks)
+}
+
+#[test]
+fn saturated_ticks_and_saturated_unsafe_from_the_applied_control() {
+    // (u_0, u_max_0, L_f B + κB, (saturated, unsafe))
+    let table = [
+        (Vec3::new(1.0, 0.0, 0.0), Some(2.0), -1.0, (0, 0)),
+        (Vec3::new(2.0, 0.0, 0.0), Some(2.0), -1.0, (1, 0)),
+        (Vec3::new(-2.0, 0.0, 0.0), Some(2.0), -1.0, (1, 1)),
+        (Vec3::new(0.0, 2.0, 0.0), Some(2.0), -1.0, (1, 1)),
+        (Vec3::new(0.0, 2.0, 0.0), Some(2.0), 0.0, (1, 0)),
+        (Vec3::new(-2.0, 0.0, 0.0), None, -1.0, (0, 0)),
+    ];
+    for (u, u_max, shift, expect) in table {
+        assert_eq!(saturation_of(u, u_max, shift), expect, "u = {u:?}, u_max = {u_max:?}, shift {shift}");
+    }
+}
