@@ -33,6 +33,8 @@ use safeswarm_world::{Outcome, check, eval, inprocess, stress};
 mod bounds;
 #[path = "world/hosts.rs"]
 mod hosts;
+#[path = "world/sweep.rs"]
+mod sweep;
 
 #[derive(Parser)]
 #[command(name = "world", version, about = "The safeswarm world: truth, integration, sensing, and launching runs")]
@@ -102,6 +104,9 @@ enum Command {
     /// Validate a scenario and estimate the κ that Assumption 1 needs (exit 0
     /// passes, 3 the scenario's κ fails somewhere in the region).
     Check(CheckArgs),
+    /// Run a scenario in process once per actuator bound u_max and find the
+    /// smallest that keeps it safe (exit 0; 3 when none of the list does).
+    SweepUmax(sweep::SweepArgs),
     /// Run agents of a world on another host here, over Zenoh (that world
     /// runs with --listen and --remote); exit 0 when the run ended.
     Join(hosts::JoinArgs),
@@ -320,6 +325,9 @@ enum WorldError {
     /// A stress test failed.
     #[error(transparent)]
     Stress(#[from] stress::StressError),
+    /// A u_max sweep failed.
+    #[error(transparent)]
+    Sweep(#[from] safeswarm_world::sweep::SweepError),
     /// The recording could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),
@@ -352,6 +360,7 @@ impl HasExitCode for WorldError {
             WorldError::State(e) => e.exit_code(),
             WorldError::Run(e) => e.exit_code(),
             WorldError::Stress(e) => e.exit_code(),
+            WorldError::Sweep(e) => e.exit_code(),
             WorldError::Stdout(e) => e.exit_code(),
             WorldError::Record(_) | WorldError::Join(_) | WorldError::Json { .. } | WorldError::Summary { .. } => {
                 exit::RUNTIME
@@ -371,6 +380,7 @@ fn run(cli: Cli) -> Result<ExitCode, WorldError> {
         Command::Stress(args) => stress_cmd(args),
         Command::Check(args) => check_cmd(args),
         Command::Join(args) => hosts::join_cmd(&args),
+        Command::SweepUmax(args) => sweep::sweep_cmd(args),
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
             let instant = Snapshot::load(&state, &sc)?;

@@ -19,6 +19,7 @@ pub mod inprocess;
 pub mod outcome;
 pub mod runtime;
 pub mod stress;
+pub mod sweep;
 pub mod truth;
 
 pub use outcome::Outcome;
