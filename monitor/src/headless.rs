@@ -57,7 +57,7 @@ fn since(sum: &Summary) -> String {
 pub fn status_line(s: &Snapshot<'_>) -> String {
     let sum = s.summary;
     format!(
-        "monitor: tick {} t={:.3} s | {:.0} ticks/s rt {:.0} µs | now: d {} ln H {} margin {} | min since tick {}: d {} obst {} margin {} (undefined at {} ticks) | {} safety / {} certificate violations | world: {} misses, {} faults",
+        "monitor: tick {} t={:.3} s | {:.0} ticks/s rt {:.0} µs | now: d {} ln H {} margin {} | min since tick {}: d {} obst {} margin {} (undefined at {} ticks) | {} safety / {} certificate violations | near Assumption 1: {} now, {} agents | world: {} misses, {} faults",
         s.tick,
         s.t,
         s.rate_hz,
@@ -72,9 +72,23 @@ pub fn status_line(s: &Snapshot<'_>) -> String {
         sum.certificate_undefined_ticks,
         sum.safety_violations,
         sum.certificate_violations,
+        s.record.agents.iter().filter(|a| a.near_assumption1).count(),
+        sum.beyond.near_assumption1.agents.len(),
         sum.deadline_misses,
         sum.faults.len(),
     )
+}
+
+/// The final report's near-Assumption-1 line (docs/design.md §15, (S6)):
+/// every flagged agent with its first tick, or that none was.
+#[must_use]
+pub fn near_report(summary: &Summary) -> String {
+    let near = &summary.beyond.near_assumption1;
+    if near.agents.is_empty() {
+        return "monitor: near Assumption 1: no agent flagged".into();
+    }
+    let agents: Vec<String> = near.agents.iter().map(|a| format!("{} from tick {}", a.agent, a.first_tick)).collect();
+    format!("monitor: near Assumption 1: {} agent-ticks flagged, agents {}", near.ticks, agents.join(", "))
 }
 
 /// The final report: how the attachment ended, the ticks the figures cover,
@@ -93,7 +107,7 @@ pub fn final_report(end: End, summary: &Summary) -> String {
     format!(
         "monitor: {how}; figures over {span} ({} seen): min d agents {} obstacles {}, min c {}, min margin {} \
          (over the ticks where H > 0; undefined at {} ticks); {} safety / {} certificate violations → {}\n\
-         monitor: deadline misses are the world's whole-run counts; stale and rejected commands are counted by the world only",
+         monitor: deadline misses are the world's whole-run counts; stale and rejected commands are counted by the world only\n{}",
         summary.ticks,
         fmt(summary.min_agent_distance),
         fmt(summary.min_obstacle_distance),
@@ -102,7 +116,8 @@ pub fn final_report(end: End, summary: &Summary) -> String {
         summary.certificate_undefined_ticks,
         summary.safety_violations,
         summary.certificate_violations,
-        summary.verdict
+        summary.verdict,
+        near_report(summary),
     )
 }
 
@@ -141,6 +156,15 @@ mod tests {
         assert!(r.contains("45 certificate violations → violated"), "{r}");
         assert!(r.contains("deadline misses are the world's whole-run counts"), "{r}");
         assert!(final_report(End::WorldGone, &Summary::empty("x")).contains("the world is gone"));
+        assert!(r.ends_with("monitor: near Assumption 1: no agent flagged"), "{r}");
+        s.beyond.near_assumption1.flag(6, 10311);
+        s.beyond.near_assumption1.flag(6, 10312);
+        s.beyond.near_assumption1.flag(1, 10320);
+        let r = final_report(End::RunEnded, &s);
+        assert!(
+            r.ends_with("near Assumption 1: 3 agent-ticks flagged, agents 6 from tick 10311, 1 from tick 10320"),
+            "{r}"
+        );
     }
 
     #[test]

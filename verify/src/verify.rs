@@ -64,6 +64,8 @@ pub struct AgentRecord {
     pub min_d: f64,
     /// The safety controller is active (δ ≠ 0).
     pub active: bool,
+    /// The near-Assumption-1 indicator (S6) flags the agent this tick.
+    pub near_assumption1: bool,
 }
 
 /// The figures of one tick.
@@ -245,10 +247,13 @@ impl Verifier {
         let delta_norm = (u - frame.nominal[i]).norm();
         self.summary.max_control_norm = Some(self.summary.max_control_norm.map_or(u.norm(), |m: f64| m.max(u.norm())));
         let o = frame.outputs.map_or_else(|| self.outputs[i], |v| v[i]);
-        self.record.agents[i] = AgentRecord { c, h0, barrier: o.barrier, delta_norm, min_d, active: delta_norm > 0.0 };
-        if near_assumption1(o.a, &o.b, o.barrier, system.params.gamma, self.scenario.dt) {
+        let near = near_assumption1(o.a, &o.b, o.barrier, system.params.gamma, self.scenario.dt);
+        if near {
             self.summary.beyond.near_assumption1.flag(i, frame.tick);
         }
+        let active = delta_norm > 0.0;
+        self.record.agents[i] =
+            AgentRecord { c, h0, barrier: o.barrier, delta_norm, min_d, active, near_assumption1: near };
         if let Some(goal) = self.scenario.targets[i] {
             let sample =
                 AgentSample { speed: x.q.norm(), nominal: frame.nominal[i].norm(), distance: (x.p - goal).norm() };

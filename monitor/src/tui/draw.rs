@@ -66,10 +66,13 @@ fn header(frame: &mut Frame<'_>, v: &View, area: Rect) {
         Some(End::Interrupted) => " interrupted ".to_string(),
     };
     let alarm = if v.verdict() == "SAFE" { Color::Green } else { Color::Red };
+    let near =
+        if sum.beyond.near_assumption1.ticks > 0 { Style::default().fg(Color::Yellow) } else { Style::default() };
     let block = Block::default()
         .borders(Borders::ALL)
         .title("safeswarm monitor")
-        .title_top(Line::from(hint).right_aligned().style(Style::default().add_modifier(Modifier::BOLD)));
+        .title_top(Line::from(hint).right_aligned().style(Style::default().add_modifier(Modifier::BOLD)))
+        .title_bottom(Line::from(v.near_line()).style(near));
     let text = vec![Line::styled(line1, Style::default().fg(alarm).add_modifier(Modifier::BOLD)), Line::from(line2)];
     frame.render_widget(Paragraph::new(text).block(block), area);
 }
@@ -96,8 +99,13 @@ fn agents(frame: &mut Frame<'_>, v: &View, area: Rect, scroll: usize) -> usize {
     let scroll = scroll.min(n.saturating_sub(visible));
     let shown = &v.agents[scroll..n.min(scroll + visible)];
     let rows = shown.iter().map(|a| {
-        let style =
-            if a.alarm { Style::default().fg(Color::Red).add_modifier(Modifier::BOLD) } else { Style::default() };
+        let style = if a.alarm {
+            Style::default().fg(Color::Red).add_modifier(Modifier::BOLD)
+        } else if a.near_now {
+            Style::default().fg(Color::Yellow)
+        } else {
+            Style::default()
+        };
         Row::new(vec![
             Cell::from(a.id.to_string()),
             Cell::from(format!("{:.4}", a.c)),
@@ -108,15 +116,17 @@ fn agents(frame: &mut Frame<'_>, v: &View, area: Rect, scroll: usize) -> usize {
             Cell::from(if a.active { "active" } else { "-" }),
             Cell::from(a.misses.to_string()),
             Cell::from(a.state),
+            Cell::from(a.near_mark()),
         ])
         .style(style)
     });
-    let widths = [5, 8, 8, 10, 9, 8, 6, 6, 5].map(Constraint::Length);
+    let widths = [5, 8, 8, 10, 9, 8, 6, 6, 5, 4].map(Constraint::Length);
     let more = if shown.len() < n { "  ↑↓: scroll" } else { "" };
-    let title = format!("agents, worst first: {}–{} of {n}{more}", scroll + 1, scroll + shown.len());
+    let title =
+        format!("agents, worst first: {}–{} of {n}{more}  A1: near Assumption 1", scroll + 1, scroll + shown.len());
     let table = Table::new(rows, widths)
         .header(
-            Row::new(vec!["agent", "c_i", "h⁰_i", "B_i", "closest d", "‖δ_i‖", "safety", "misses", "state"])
+            Row::new(vec!["agent", "c_i", "h⁰_i", "B_i", "closest d", "‖δ_i‖", "safety", "misses", "state", "A1"])
                 .style(Style::default().add_modifier(Modifier::BOLD)),
         )
         .block(Block::default().borders(Borders::ALL).title(title));

@@ -230,3 +230,31 @@ fn the_runs_last_tick_is_drawn_even_right_after_a_redraw() {
     let long_ago = now.checked_sub(REDRAW).unwrap_or(now);
     assert!(due(Some(long_ago), now, false));
 }
+
+#[test]
+fn the_near_assumption1_flag_is_in_the_agent_table_and_counted_in_the_header() {
+    let quiet = view(None, &[0; 8], &[0; 8], 0);
+    let l = lines(&render(&quiet, (80, 24), 0).0);
+    assert!(l[3].contains("near Assumption 1: none flagged"), "header's bottom border: {}", l[3]);
+    let mut v = quiet.clone();
+    v.summary.beyond.near_assumption1.flag(3, 5);
+    v.summary.beyond.near_assumption1.flag(6, 6);
+    for a in &mut v.agents {
+        a.near_now = a.id == 3;
+        a.near_since = [3, 6].contains(&a.id).then_some(if a.id == 3 { 5 } else { 6 });
+    }
+    let (b, _) = render(&v, (80, 24), 0);
+    let l = lines(&b);
+    assert!(l[3].contains("near Assumption 1: 1 now, 2 flagged since tick 5"), "{}", l[3]);
+    let row = |id: usize| {
+        l.iter().find(|x| x.trim_start_matches('│').split_whitespace().next() == Some(&id.to_string())).cloned()
+    };
+    let (r3, r6, r0) = (row(3).expect("agent 3"), row(6).expect("agent 6"), row(0).expect("agent 0"));
+    assert!(r3.trim_end_matches('│').trim_end().ends_with("NEAR"), "{r3}");
+    assert!(r6.trim_end_matches('│').trim_end().ends_with("was"), "{r6}");
+    assert!(r0.trim_end_matches('│').trim_end().ends_with('-'), "{r0}");
+    assert!(l.iter().all(|x| x.chars().count() <= 80));
+    let y = l.iter().position(|x| x == &r3).expect("row of agent 3");
+    let x = r3.find("NEAR").map(|k| r3[..k].chars().count()).expect("NEAR");
+    assert_eq!(b[(x as u16, y as u16)].fg, Color::Yellow, "a flagged agent's row is yellow");
+}

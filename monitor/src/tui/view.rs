@@ -29,6 +29,25 @@ pub struct AgentRow {
     pub state: &'static str,
     /// Unsafe (c ≤ 0 or d ≤ r) or faulty: drawn red, listed first.
     pub alarm: bool,
+    /// The near-Assumption-1 indicator (docs/design.md §15, (S6)) flags
+    /// the agent this tick.
+    pub near_now: bool,
+    /// The first tick the indicator flagged the agent (among the ticks
+    /// seen), if it did.
+    pub near_since: Option<u64>,
+}
+
+impl AgentRow {
+    /// The agent table's near-Assumption-1 cell: "NEAR" (flagged this
+    /// tick), "was" (flagged before), "-" (never).
+    #[must_use]
+    pub fn near_mark(&self) -> &'static str {
+        match (self.near_now, self.near_since) {
+            (true, _) => "NEAR",
+            (false, Some(_)) => "was",
+            (false, None) => "-",
+        }
+    }
 }
 
 impl AgentRow {
@@ -87,6 +106,7 @@ impl View {
     #[must_use]
     pub fn of(s: &Snapshot<'_>) -> Self {
         let r = s.scenario.system.params.r;
+        let near = &s.summary.beyond.near_assumption1;
         let mut agents: Vec<AgentRow> = s
             .record
             .agents
@@ -105,6 +125,8 @@ impl View {
                     misses: s.misses.get(i).copied().unwrap_or(0),
                     state: state_of(fl),
                     alarm: !(a.c > 0.0) || !(a.min_d > r) || fl & flags::FAULT != 0,
+                    near_now: a.near_assumption1,
+                    near_since: near.agents.iter().find(|f| f.agent == i).map(|f| f.first_tick),
                 }
             })
             .collect();
@@ -131,6 +153,20 @@ impl View {
     pub fn end(&mut self, end: End, summary: &Summary) {
         self.ended = Some(end);
         self.summary = summary.clone();
+    }
+
+    /// The header's near-Assumption-1 line: how many agents the indicator
+    /// flags now and has flagged (since which tick).
+    #[must_use]
+    pub fn near_line(&self) -> String {
+        let near = &self.summary.beyond.near_assumption1;
+        let now = self.agents.iter().filter(|a| a.near_now).count();
+        match near.first_tick {
+            Some(first) => {
+                format!(" near Assumption 1: {now} now, {} flagged since tick {first} ", near.agents.len())
+            }
+            None => " near Assumption 1: none flagged ".into(),
+        }
     }
 
     /// "SAFE", "VIOLATED" or "DEGRADED" (an agent's fault, seen in the

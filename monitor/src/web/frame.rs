@@ -108,6 +108,12 @@ pub struct MapAgent {
     pub misses: u32,
     /// "ok", "late", "FAULT", "DEAD" (a replay: "-").
     pub state: &'static str,
+    /// The near-Assumption-1 indicator (docs/design.md §15, (S6)) flags the
+    /// agent this tick (a replay: null, the recording does not keep it).
+    pub near_assumption1: Option<bool>,
+    /// The first tick the indicator flagged the agent, if it did (a
+    /// replay: null).
+    pub near_since: Option<u64>,
 }
 
 /// One drawn instant.
@@ -139,6 +145,9 @@ pub struct MapFrame {
     pub round_trip_us: Option<f64>,
     /// Deadline misses of all agents (the world's counts).
     pub deadline_misses: u64,
+    /// Agents the near-Assumption-1 indicator has flagged so far (a
+    /// replay: null).
+    pub near_assumption1_agents: Option<usize>,
 }
 
 fn states_xy(states: &[AgentState]) -> Vec<[f64; 2]> {
@@ -165,6 +174,8 @@ impl MapFrame {
                 min_d: r.min_d,
                 misses: r.misses,
                 state: r.state,
+                near_assumption1: Some(r.near_now),
+                near_since: r.near_since,
             })
             .collect();
         let sum = s.summary;
@@ -182,6 +193,7 @@ impl MapFrame {
             rate_hz: Some(s.rate_hz),
             round_trip_us: Some(s.round_trip_us),
             deadline_misses: sum.deadline_misses,
+            near_assumption1_agents: Some(sum.beyond.near_assumption1.agents.len()),
         }
     }
 }

@@ -85,8 +85,10 @@
     ctx.fillStyle = "#000"; ctx.font = "11px sans-serif";
     ctx.fillText(String(i), v.px(a.p[0]) + 6, v.py(a.p[1]) - 6);
     if (i === S.selected) circle(v, a.p, S.info.r, "#000", null);
+    // The near-Assumption-1 indicator: a dashed amber ring while flagged.
+    if (a.near_assumption1) circle(v, a.p, S.info.r * 0.8, "#e69500", null, [4, 2]);
     return { id: i, x: a.p[0], y: a.p[1], px: v.px(a.p[0]), py: v.py(a.p[1]), colour: col,
-             red: col === "#d62728", margin: tightest(a) };
+             red: col === "#d62728", margin: tightest(a), near: a.near_assumption1 === true };
   }
 
   function draw() {
@@ -124,6 +126,11 @@
   }
 
   function rows(table, pairs) { table.innerHTML = pairs.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join(""); }
+  function nearText(a) {
+    if (a.near_assumption1 === null) return "– (replay)";
+    if (a.near_assumption1) return `NOW (since tick ${a.near_since})`;
+    return a.near_since === null ? "no" : `was, from tick ${a.near_since}`;
+  }
   function drawSide(f) {
     const vd = $("verdict");
     vd.textContent = S.ended ? `${f.verdict} (${S.ended})` : f.verdict; vd.dataset.verdict = f.verdict;
@@ -131,11 +138,13 @@
       ["ln H", fmt(f.ln_h)], ["certificate margin", fmt(f.margin)],
       ["violations (safety / certificate)", `${f.violations[0]} / ${f.violations[1]}`],
       ["tick rate", f.rate_hz === null ? "– (replay)" : `${fmt(f.rate_hz, 0)} ticks/s`],
-      ["round trip", f.round_trip_us === null ? "–" : `${fmt(f.round_trip_us, 0)} µs`], ["deadline misses", String(f.deadline_misses)]]);
+      ["round trip", f.round_trip_us === null ? "–" : `${fmt(f.round_trip_us, 0)} µs`], ["deadline misses", String(f.deadline_misses)],
+      ["agents near Assumption 1", f.near_assumption1_agents === null ? "– (replay)" : String(f.near_assumption1_agents)]]);
     chart("chart-d", "min_d", S.info.r); chart("chart-h", "ln_h"); chart("chart-m", "margin", 0);
     const a = f.agents[S.selected];
     if (a) rows($("agent"), [["agent", String(S.selected)], ["c_i", fmt(a.c)], ["h⁰_i", fmt(a.h0)], ["B_i", fmt(a.B)],
-      ["‖δ_i‖", fmt(a.delta)], ["closest d", fmt(a.min_d)], ["tightest margin", fmt(tightest(a))], ["misses", String(a.misses)], ["state", a.state]]);
+      ["‖δ_i‖", fmt(a.delta)], ["closest d", fmt(a.min_d)], ["tightest margin", fmt(tightest(a))], ["misses", String(a.misses)], ["state", a.state],
+      ["near Assumption 1", nearText(a)]]);
   }
 
   function show(f, replayIndex) {

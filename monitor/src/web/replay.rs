@@ -82,6 +82,8 @@ fn map_frame(f: &Frame, meta: &Meta, tally: &Tally) -> MapFrame {
             min_d: f.min_d[a],
             misses: 0,
             state: "-",
+            near_assumption1: None,
+            near_since: None,
         })
         .collect();
     let min_d = f.min_d.iter().copied().fold(f64::INFINITY, f64::min);
@@ -99,6 +101,7 @@ fn map_frame(f: &Frame, meta: &Meta, tally: &Tally) -> MapFrame {
         rate_hz: None,
         round_trip_us: None,
         deadline_misses: 0,
+        near_assumption1_agents: None,
     }
 }
 
