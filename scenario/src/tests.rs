@@ -339,3 +339,22 @@ fn many_problems_are_counted_not_all_listed() {
     assert!(msg.contains("14 problem(s)") && msg.contains("… and 4 more"), "{msg}");
     assert_eq!(msg.lines().count(), 12, "{msg}");
 }
+
+#[test]
+fn u_max_defaults_to_none_and_an_agent_overrides_the_safety_table() {
+    assert_eq!(load(BASE).expect("valid").u_max, vec![None, None]);
+    let text = format!("{}\n[safety]\nu_max = 5.0\n", with("swap_with = 1\n", "swap_with = 1\nu_max = 2.5\n"));
+    assert_eq!(load(&text).expect("valid").u_max, vec![Some(2.5), Some(5.0)]);
+    // (the file's tail, the place named)
+    let table = [
+        ("[safety]\nu_max = 0.0", "safety.u_max"),
+        ("[safety]\nu_max = -3.0", "safety.u_max"),
+        ("[safety]\nu_max = nan", "safety.u_max"),
+        ("[safety]\nu_max = inf", "safety.u_max"),
+    ];
+    for (tail, place) in table {
+        rejects(&format!("{BASE}\n{tail}\n"), place, "finite and > 0");
+    }
+    rejects(&with("swap_with = 0\n", "swap_with = 0\nu_max = -1.0\n"), "agents[1].u_max", "finite and > 0");
+    rejects(&format!("{BASE}\n[safety]\nu_max = \"fast\"\n"), "u_max", "invalid type");
+}
