@@ -4,7 +4,8 @@
 //! `saturated_ticks` and `saturated_unsafe`, a scenario without the field
 //! runs exactly as before, bad values are refused naming the file and the
 //! field, `world sweep-umax` finds the smallest safe bound, and a headless
-//! monitor reports the indicator's flags from the truth.
+//! monitor reports the indicator's flags from the truth (its final report,
+//! its summary and its map's frames).
 
 mod common;
 
@@ -175,26 +176,64 @@ fn agent_processes_are_clipped_by_the_world_as_in_process() {
     assert!(leftovers(&name).is_empty(), "{:?}", leftovers(&name));
 }
 
-/// A headless monitor on run `name`, then a lockstep `world run` of
-/// `file` for `duration` s under it; the monitor's stderr and summary, and
-/// the world's summary.
-fn monitored(dir: &Scratch, file: &str, duration: &str) -> (String, Value, Value) {
+/// What a monitor said: its stderr, its summary, and the last map frame
+/// its `--web` stream sent.
+struct Monitored {
+    stderr: String,
+    summary: Value,
+    frame: Value,
+}
+
+/// The last `{"frame": …}` of the map's event stream at `url` until the
+/// monitor closes it.
+fn last_frame(url: &str) -> std::thread::JoinHandle<Value> {
+    let addr = url.trim_start_matches("http://").to_owned();
+    std::thread::spawn(move || {
+        let mut stream = std::net::TcpStream::connect(&addr).expect("the map's server");
+        stream.set_read_timeout(Some(Duration::from_secs(60))).expect("a read timeout");
+        std::io::Write::write_all(&mut stream, b"GET /stream HTTP/1.1\r\nHost: x\r\n\r\n").expect("request");
+        let mut last = Value::Null;
+        for line in std::io::BufRead::lines(std::io::BufReader::new(stream)).map_while(Result::ok) {
+            let frame = line.strip_prefix("data: ").and_then(|d| serde_json::from_str::<Value>(d).ok());
+            if let Some(f) = frame.filter(|f| !f["frame"].is_null()) {
+                last = f["frame"].clone();
+            }
+        }
+        last
+    })
+}
+
+/// A headless monitor with the map on run `name`, then a lockstep `world
+/// run` of `file` for `duration` s under it; what the monitor said, and the
+/// world's summary.
+fn monitored(dir: &Scratch, file: &str, duration: &str) -> (Monitored, Value) {
     let name = run_name(&format!("umax-mon-{}", file.trim_end_matches(".toml").replace('.', "")));
     let (msum, wsum) = (dir.path(&format!("{file}.monitor.json")), dir.path(&format!("{file}.world.json")));
     let mut m = Killed(
         common::monitor()
-            .args(["--run-name", &name, "--headless", "--wait-s", "60", "--summary", s(&msum)])
+            .args(["--run-name", &name, "--headless", "--web", "127.0.0.1:0", "--wait-s", "60"])
+            .args(["--summary", s(&msum)])
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
             .expect("monitor starts"),
     );
-    let mut pipe = m.0.stderr.take().expect("piped stderr");
+    let pipe = m.0.stderr.take().expect("piped stderr");
+    let (tx, rx) = std::sync::mpsc::channel();
     let reader = std::thread::spawn(move || {
         let mut text = String::new();
-        let _ = std::io::Read::read_to_string(&mut pipe, &mut text);
+        for line in std::io::BufRead::lines(std::io::BufReader::new(pipe)).map_while(Result::ok) {
+            if let Some(at) = line.find("http://") {
+                let _ =
+                    tx.send(line[at..].split_whitespace().next().unwrap_or_default().trim_end_matches('/').to_owned());
+            }
+            text.push_str(&line);
+            text.push('\n');
+        }
         text
     });
+    let url = rx.recv_timeout(Duration::from_secs(60)).expect("the monitor says where it serves the map");
+    let frames = last_frame(&url);
     let (code, _, err) = run(world()
         .args(["run", s(&scenario(file)), "--run-name", &name, "--duration", duration])
         .args(["--summary", s(&wsum)]));
@@ -208,28 +247,35 @@ fn monitored(dir: &Scratch, file: &str, duration: &str) -> (String, Value, Value
     assert_eq!(status.and_then(|s| s.code()), Some(if code == 0 { 0 } else { 3 }), "{stderr}");
     assert!(leftovers(&name).is_empty() && processes_of(&name).is_empty(), "{name} left something");
     let read = |p: &Path| serde_json::from_slice::<Value>(&std::fs::read(p).expect("summary")).expect("JSON");
-    (stderr, read(&msum), read(&wsum))
+    let frame = frames.join().expect("the map's stream");
+    (Monitored { stderr, summary: read(&msum), frame }, read(&wsum))
 }
 
 #[test]
 fn the_monitor_reports_the_near_assumption1_flag_for_the_r18_swap_and_not_for_the_paper_swap() {
     let dir = Scratch::new("umax-monitor");
-    let (stderr, mon, wor) = monitored(&dir, "swap-r1.8.toml", "10.4");
-    let near = &mon["near_assumption1"];
+    let (mon, wor) = monitored(&dir, "swap-r1.8.toml", "11");
+    let near = &mon.summary["near_assumption1"];
     let first = u(near, "first_tick");
     let broke = first_of(&wor, "constraint").expect("the r = 1.8 swap breaks c_6");
     assert!(first < broke, "flagged at {first}, broke at {broke}");
-    let agents: Vec<String> = near["agents"]
-        .as_array()
-        .expect("flagged agents")
-        .iter()
-        .map(|a| format!("{} from tick {}", u(a, "agent"), u(a, "first_tick")))
-        .collect();
+    let flagged = near["agents"].as_array().expect("flagged agents");
+    let agents: Vec<String> =
+        flagged.iter().map(|a| format!("{} from tick {}", u(a, "agent"), u(a, "first_tick"))).collect();
     assert!(!agents.is_empty());
     let line = format!("near Assumption 1: {} agent-ticks flagged, agents {}", u(near, "ticks"), agents.join(", "));
-    assert!(stderr.contains(&line), "the final report says {line:?}:\n{stderr}");
-    assert_eq!(mon["near_assumption1"], wor["near_assumption1"], "the monitor saw what the world's verifier saw");
-    let (stderr, mon, _) = monitored(&dir, "swap.toml", "15");
-    assert_eq!(mon["near_assumption1"]["ticks"], 0, "{}", mon["near_assumption1"]);
-    assert!(stderr.contains("monitor: near Assumption 1: no agent flagged"), "{stderr}");
+    assert!(mon.stderr.contains(&line), "the final report says {line:?}:\n{}", mon.stderr);
+    assert_eq!(mon.summary["near_assumption1"], wor["near_assumption1"], "the monitor saw what the world saw");
+    // The map's frames: the count, and each flagged agent's first tick.
+    assert_eq!(mon.frame["near_assumption1_agents"].as_u64(), Some(flagged.len() as u64), "{}", mon.frame);
+    for a in flagged {
+        let drawn = &mon.frame["agents"][u(a, "agent") as usize];
+        assert_eq!(drawn["near_since"], a["first_tick"], "{drawn}");
+    }
+    let (mon, _) = monitored(&dir, "swap.toml", "15");
+    assert_eq!(mon.summary["near_assumption1"]["ticks"], 0, "{}", mon.summary["near_assumption1"]);
+    assert!(mon.stderr.contains("monitor: near Assumption 1: no agent flagged"), "{}", mon.stderr);
+    assert_eq!(mon.frame["near_assumption1_agents"], 0, "{}", mon.frame);
+    let agents = mon.frame["agents"].as_array().expect("the map's agents");
+    assert!(agents.len() == 8 && agents.iter().all(|a| a["near_assumption1"] == false && a["near_since"].is_null()));
 }
