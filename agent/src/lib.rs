@@ -13,6 +13,7 @@ macro_rules! eprintln {
     };
 }
 
+pub mod age;
 pub mod args;
 pub mod delay;
 pub mod error;

@@ -11,16 +11,18 @@ use std::time::{Duration, Instant};
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::{CallbackProgression, ipc};
+use safeswarm_control::sampled::SafetyMode;
 use safeswarm_control::system::{ControlError, ControlOutput};
 use safeswarm_control::{AgentState, Neighbor, Perception, System};
 use safeswarm_interfaces::auth::{KEY_TIMEOUT, Key};
 use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::{Command, CommandStatus, RunInfo, Sensing};
+use safeswarm_interfaces::messages::{Command, CommandStatus, Mode, RunInfo, Sensing};
 use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, create_node, presence};
 use safeswarm_interfaces::run_info::{injection, overrides};
 use safeswarm_interfaces::wake::WakePath;
 use safeswarm_interfaces::{RunName, Scenario, signals};
 
+use crate::age::{AgeEstimator, Timing};
 use crate::delay::Delay;
 use crate::error::{ConnectError, RecvError, ReplyError};
 use crate::hooks::Hooks;
@@ -58,6 +60,9 @@ pub struct Sample {
     pub neighbors: Vec<Neighbor>,
     /// The virtual leader, for an informed agent that senses it.
     pub leader: Option<AgentState>,
+    /// The age and hold the agent assumes for this sample's command
+    /// (docs/design.md §17; always on time in lockstep).
+    pub timing: Timing,
     received_ns: u64,
 }
 
@@ -80,6 +85,7 @@ pub struct AgentNode {
     greeted: bool,
     forged_seen: bool,
     delay: Delay,
+    age: AgeEstimator,
     /// The futex wake path (`--wake futex`; None: the events).
     ticks: Option<TickWaker>,
     pub(crate) hooks: Hooks,
@@ -118,7 +124,22 @@ impl AgentNode {
         let hooks = Hooks::default();
         let ticks = (overrides(&info).wake == WakePath::Futex).then(|| TickWaker::new(run.clone()));
         let forged_seen = false;
-        Ok(Self { id, config, info, scenario, link, waitset, greeted, forged_seen, delay, ticks, hooks, _node: node })
+        let age = AgeEstimator::new(info.mode == Mode::Realtime as u32);
+        Ok(Self {
+            id,
+            config,
+            info,
+            scenario,
+            link,
+            waitset,
+            greeted,
+            forged_seen,
+            delay,
+            age,
+            ticks,
+            hooks,
+            _node: node,
+        })
     }
 
     /// The agent's id.
@@ -148,9 +169,15 @@ impl AgentNode {
     /// iceoryx2 fails, or the futex wake segment is not the world's.
     pub fn recv(&mut self) -> Result<AgentEvent, RecvError> {
         let mut last_alive_check = Instant::now();
+        // Real time: look before waiting, so the sample's age is known
+        // (a sample already waiting was published before the last reply).
+        let (mut look_first, mut waited) = (self.age.is_realtime(), false);
         loop {
-            if self.wait_next()? {
-                return Ok(AgentEvent::Stop);
+            if !std::mem::take(&mut look_first) {
+                waited = true;
+                if self.wait_next()? {
+                    return Ok(AgentEvent::Stop);
+                }
             }
             // A wait cut short by a stop/continue is not a request to stop.
             if signals::requested().is_some() {
@@ -181,7 +208,7 @@ impl AgentNode {
             if self.hooks.hangs_at(sample.tick) {
                 return Ok(self.hang());
             }
-            return Ok(AgentEvent::Sample(self.sample(&sample, received_ns)?));
+            return Ok(AgentEvent::Sample(self.sample(&sample, received_ns, waited)?));
         }
     }
 
@@ -199,14 +226,23 @@ impl AgentNode {
         Ok(false)
     }
 
-    /// The agent's view of a screened sensing sample.
-    fn sample(&mut self, s: &Sensing, received_ns: u64) -> Result<Sample, RecvError> {
+    /// The agent's view of a screened sensing sample; in sampled mode its
+    /// age and hold enter the system's safety config.
+    fn sample(&mut self, s: &Sensing, received_ns: u64, waited: bool) -> Result<Sample, RecvError> {
+        let timing = self.age.on_sample(s.tick, waited);
+        let safety = &mut self.scenario.system.safety;
+        if safety.mode == SafetyMode::Sampled {
+            safety.age_ticks = timing.age_ticks;
+            safety.hold_ticks = timing.hold_ticks;
+            safety.u_in_force = self.age.u_in_force();
+        }
         let sample = Sample {
             tick: s.tick,
             t: s.tick as f64 * self.scenario.dt,
             own: s.own.into(),
             neighbors: s.neighbors().collect(),
             leader: s.leader(),
+            timing,
             received_ns,
         };
         self.hooks.log(&sample)?;
@@ -221,6 +257,9 @@ impl AgentNode {
     /// iceoryx2 fails.
     pub fn reply(&mut self, sample: &Sample, outcome: Result<ControlOutput, ControlError>) -> Result<(), ReplyError> {
         self.delay.apply();
+        if let Ok(o) = &outcome {
+            self.age.on_reply(o.u);
+        }
         let mut c = command_of(outcome, sample.tick, self.link.hash);
         c.received_ns = sample.received_ns;
         c.compute_ns = now_ns().saturating_sub(sample.received_ns);

@@ -13,9 +13,9 @@
 //! 4. else whichever of the candidates keeps the predicted B_i largest (S5).
 
 use crate::barrier::LocalBarrier;
-use crate::integrate::rk4_step;
-use crate::math::{AgentState, Vec3};
-use crate::perception::{Neighbor, Perception};
+use crate::hold::Score;
+use crate::math::Vec3;
+use crate::perception::Perception;
 use crate::safety::{SafetyTerms, safety_terms};
 use crate::system::System;
 
@@ -71,16 +71,32 @@ pub struct SafetyConfig {
     pub dt: f64,
     /// k_b of the backup û = −k_b q (S3) [1/s] (the scenario's brake gain, default 2).
     pub brake_gain: f64,
-    /// Age of the neighbours' states when the command is applied [ticks]
-    /// (S4); 0 when sensing and actuation share the tick (default 0).
+    /// Age of the sample when the command starts to apply [ticks] (S4),
+    /// (S8); 0 when sensing and actuation share the tick (default 0). Set
+    /// per command by the agent (docs/design.md §17); sampled mode only.
     pub age_ticks: u32,
+    /// How long the command stays in force [ticks] (S9); replaces the one
+    /// tick of (S1)–(S2) (default 1). Set per command by the agent.
+    pub hold_ticks: u32,
+    /// The control in force while the sample ages [m/s²]: the agent's
+    /// previous command, under which its own state is predicted (S8)
+    /// (default 0).
+    pub u_in_force: Vec3,
     /// The corner-case escape (docs/design.md §16; default none).
     pub escape: crate::escape::Escape,
 }
 
 impl Default for SafetyConfig {
     fn default() -> Self {
-        Self { mode: SafetyMode::Paper, dt: 0.001, brake_gain: 2.0, age_ticks: 0, escape: crate::escape::Escape::None }
+        Self {
+            mode: SafetyMode::Paper,
+            dt: 0.001,
+            brake_gain: 2.0,
+            age_ticks: 0,
+            hold_ticks: 1,
+            u_in_force: Vec3::zeros(),
+            escape: crate::escape::Escape::None,
+        }
     }
 }
 
@@ -126,7 +142,8 @@ impl System {
         }
     }
 
-    /// The sampled δ (S1)–(S5), returned as u − û.
+    /// The sampled δ (S1)–(S5), over the command's hold (S9)–(S11),
+    /// returned as u − û.
     fn sampled_delta(
         &self,
         i: usize,
@@ -138,24 +155,34 @@ impl System {
         let cfg = &self.safety;
         let (p, own) = (&self.params, &perception.own);
         let model = &self.agents[i].model;
-        let predicted = self.predicted_neighbors(perception.neighbors);
-        let target = (1.0 - p.kappa * cfg.dt) * barrier.value;
-        let score = |u: &Vec3| self.predicted_barrier(i, own, &predicted, u);
-        let gap =
-            predicted.iter().map(|nb| (own.p - nb.state.p).norm()).filter(|d| *d < p.r0).fold(f64::INFINITY, f64::min)
-                - p.r;
-        let first = bounded(terms.delta, &terms.b, barrier.value, cfg.dt, gap, p.kappa);
-        let brake = -cfg.brake_gain * own.q;
-        let bt = safety_terms(barrier, model, &own.p, &own.q, &brake, p.kappa, p.gamma);
-        let brake_delta = bounded(bt.delta, &bt.b, barrier.value, cfg.dt, gap, p.kappa);
-        // (S5): the closed form, then the backup, each with δ scaled back by
-        // halves to zero; the first that meets (S1), else the best.
-        let mut best = (f64::NEG_INFINITY, *u_nominal + first);
-        for (base, d) in [(*u_nominal, first), (brake, brake_delta)] {
+        let hold = self.hold(perception.neighbors);
+        let target = hold.target(barrier.value);
+        let score = |u: &Vec3| self.hold_score(i, own, &hold, u);
+        let gap = hold.steps[0]
+            .iter()
+            .map(|nb| (own.p - nb.state.p).norm())
+            .filter(|d| *d < p.r0)
+            .fold(f64::INFINITY, f64::min)
+            - p.r;
+        let span = hold.span(cfg.dt);
+        let filtered = |base: Vec3| {
+            let t = safety_terms(barrier, model, &own.p, &own.q, &base, p.kappa, p.gamma);
+            (base, bounded(t.delta, &t.b, barrier.value, span, gap, p.kappa))
+        };
+        let first = bounded(terms.delta, &terms.b, barrier.value, span, gap, p.kappa);
+        let mut families = vec![(*u_nominal, first), filtered(-cfg.brake_gain * own.q)];
+        if hold.is_long() {
+            // (S11): to rest at the end of the hold.
+            families.push(filtered(-own.q / span));
+        }
+        // (S5): the closed form, then the backups, each with δ scaled back
+        // by halves to zero; the first that meets (S1), else the best.
+        let mut best = (Score::NONE, *u_nominal + first);
+        for (base, d) in families {
             for s in BACKTRACK {
                 let u = base + d * s;
                 let v = score(&u);
-                if v >= target {
+                if v.value >= target {
                     return u - u_nominal;
                 }
                 if v > best.0 {
@@ -164,29 +191,6 @@ impl System {
             }
         }
         best.1 - u_nominal
-    }
-
-    /// The neighbours at the instant the held u starts (S4): every sensed
-    /// state moved on by the sample's age at its sensed velocity, and an
-    /// obstacle (which does not react) by one tick more.
-    fn predicted_neighbors(&self, neighbors: &[Neighbor]) -> Vec<Neighbor> {
-        let age = self.safety.dt * f64::from(self.safety.age_ticks);
-        let n = self.n_agents();
-        neighbors
-            .iter()
-            .map(|nb| {
-                let h = if (nb.index as usize) < n { age } else { age + self.safety.dt };
-                Neighbor { index: nb.index, state: AgentState::new(nb.state.p + nb.state.q * h, nb.state.q) }
-            })
-            .collect()
-    }
-
-    /// B_i at the one-tick prediction of agent i under the held u, the
-    /// neighbours predicted; −∞ when the prediction leaves some C_ij.
-    fn predicted_barrier(&self, i: usize, own: &AgentState, predicted: &[Neighbor], u: &Vec3) -> f64 {
-        let next = rk4_step(&self.agents[i].model, own, u, self.safety.dt);
-        let (b, _) = self.local_barrier(i, &next, predicted);
-        if b.outside || !b.value.is_finite() { f64::NEG_INFINITY } else { b.value }
     }
 }
 

@@ -207,6 +207,24 @@ impl System {
         if perception.leader.is_some_and(|l| !l.is_finite()) {
             return Err(ControlError::NonFiniteInput { agent: i, what: "leader state" });
         }
+        match safety.then(|| self.aged(i, perception)).flatten() {
+            Some(aged) => self.control_checked(i, &aged.perception(), safety, nominal),
+            None => self.control_checked(i, perception, safety, nominal),
+        }
+    }
+
+    /// [`System::control_with`] on a checked perception: in sampled mode
+    /// with a sample age, the perception moved on to the tick the command
+    /// starts to apply (docs/design.md §17), so B_i, c_i and h_i⁰ in the
+    /// output are of that predicted instant.
+    fn control_checked(
+        &self,
+        i: usize,
+        perception: &Perception<'_>,
+        safety: bool,
+        nominal: impl FnOnce(&NominalInput<'_>) -> Vec3,
+    ) -> Result<ControlOutput, ControlError> {
+        let own = &perception.own;
         let spec = &self.agents[i];
         let leader = if spec.informed { perception.leader.as_ref() } else { None };
         let input = NominalInput {

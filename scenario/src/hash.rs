@@ -145,7 +145,9 @@ impl Encoder {
     /// paper-mode hash stays what it was; dt and the brake gain are encoded
     /// with the scenario.
     fn safety(&mut self, s: &SafetyConfig) {
-        let SafetyConfig { mode, dt: _, brake_gain: _, age_ticks, escape } = *s;
+        // The hold and the control in force are the agent's per-command
+        // estimates (docs/design.md §17), never part of a scenario.
+        let SafetyConfig { mode, dt: _, brake_gain: _, age_ticks, hold_ticks: _, u_in_force: _, escape } = *s;
         if mode != SafetyMode::Paper || age_ticks != 0 {
             self.tag(match mode {
                 SafetyMode::Paper => 0,

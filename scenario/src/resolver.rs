@@ -99,8 +99,8 @@ impl Resolver<'_> {
             mode: raw.safety.as_ref().map_or_else(Default::default, |s| s.mode.mode()),
             dt: raw.simulation.dt,
             brake_gain: raw.simulation.brake_gain,
-            age_ticks: 0,
             escape: raw.safety.as_ref().map_or_else(Default::default, |s| s.escape.escape()),
+            ..SafetyConfig::default()
         };
         let initial: Vec<AgentState> = pending.iter().map(|a| a.initial).collect();
         let agent_bins = pending.iter().map(|a| a.agent_bin.clone()).collect();

@@ -1,0 +1,174 @@
+//! The sample's age and the command's hold in sampled mode
+//! (docs/design.md §17, eqs. (S8)–(S11)).
+//!
+//! Under a delay of A ticks the command computed from the sample of tick k
+//! starts to apply at tick k + A and stays in force for H ticks. The
+//! sampled rule then
+//! - moves the whole perception on to tick k + A (S8): the agent's own state
+//!   under the control in force meanwhile (its previous command), every
+//!   sensed agent, obstacle and the leader at its sensed velocity;
+//! - asks the discrete condition (S1) at every tick of the hold (S10), the
+//!   neighbours moving on at their sensed velocities (S9);
+//! - bounds δ by what the whole hold can follow, H dt in place of dt in (S2).
+//!
+//! With A = 0 and H = 1 every expression reduces to (S1)–(S2) exactly, bit
+//! for bit, and in paper mode nothing here runs.
+
+use crate::integrate::rk4_step;
+use crate::math::{AgentState, Vec3};
+use crate::perception::{Neighbor, Perception};
+use crate::sampled::SafetyMode;
+use crate::system::System;
+
+/// Largest age or hold honoured [ticks] (10 s at 1 kHz): beyond it the
+/// prediction would cost more than the tick it predicts is worth.
+pub const MAX_TICKS: u32 = 10_000;
+
+/// A perception moved on by the sample's age (S8), owning what it predicts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Aged {
+    /// The agent's own state at tick k + A.
+    pub own: AgentState,
+    /// The sensed agents and obstacles at tick k + A.
+    pub neighbors: Vec<Neighbor>,
+    /// The leader at tick k + A.
+    pub leader: Option<AgentState>,
+    /// t + A dt [s].
+    pub t: f64,
+}
+
+impl Aged {
+    /// The prediction as the control law's input.
+    #[must_use]
+    pub fn perception(&self) -> Perception<'_> {
+        Perception { own: self.own, neighbors: &self.neighbors, leader: self.leader, t: self.t }
+    }
+}
+
+/// Moves a state on by `h` [s] at its own velocity: p + q h, q.
+fn drift(x: &AgentState, h: f64) -> AgentState {
+    AgentState::new(x.p + x.q * h, x.q)
+}
+
+/// What (S10) checks the held command against over its hold: the
+/// neighbours at each tick of the hold (S9) and the weights ρ^(H−s),
+/// ρ = max(0, 1 − κ dt).
+#[derive(Debug, Clone)]
+pub(crate) struct Hold {
+    /// `steps[s − 1]`: the neighbours at the start of hold tick s = 1 … H.
+    pub(crate) steps: Vec<Vec<Neighbor>>,
+    /// `weights[s − 1]` = ρ^(H−s).
+    weights: Vec<f64>,
+    rho: f64,
+}
+
+impl Hold {
+    /// ρ^H B: the value (S10) asks the weighted minimum to reach.
+    pub(crate) fn target(&self, barrier: f64) -> f64 {
+        self.weights[0] * self.rho * barrier
+    }
+
+    /// H dt [s]: the time the held command lasts.
+    pub(crate) fn span(&self, dt: f64) -> f64 {
+        dt * self.steps.len() as f64
+    }
+
+    /// The hold is longer than one tick.
+    pub(crate) fn is_long(&self) -> bool {
+        self.steps.len() > 1
+    }
+}
+
+impl System {
+    /// The hold length H ≥ 1 [ticks] of the configured mode (1 in paper mode).
+    fn hold_ticks(&self) -> u32 {
+        match self.safety.mode {
+            SafetyMode::Paper => 1,
+            SafetyMode::Sampled => self.safety.hold_ticks.clamp(1, MAX_TICKS),
+        }
+    }
+
+    /// (S8): the perception moved on to the tick its command starts to
+    /// apply; `None` in paper mode or at age 0 (nothing to predict).
+    #[must_use]
+    pub fn aged(&self, i: usize, perception: &Perception<'_>) -> Option<Aged> {
+        let cfg = &self.safety;
+        if cfg.mode == SafetyMode::Paper || cfg.age_ticks == 0 {
+            return None;
+        }
+        let ticks = cfg.age_ticks.min(MAX_TICKS);
+        let age = cfg.dt * f64::from(ticks);
+        let model = &self.agents[i].model;
+        let mut own = perception.own;
+        for _ in 0..ticks {
+            own = rk4_step(model, &own, &cfg.u_in_force, cfg.dt);
+        }
+        let neighbors =
+            perception.neighbors.iter().map(|nb| Neighbor { index: nb.index, state: drift(&nb.state, age) }).collect();
+        let leader = perception.leader.map(|l| drift(&l, age));
+        Some(Aged { own, neighbors, leader, t: perception.t + age })
+    }
+
+    /// (S9): the neighbours at the start of each tick s = 1 … H of the
+    /// hold: an agent at p + q (s − 1) dt (the tick it moves in is its own
+    /// part, as in (S1)), an obstacle, which does not react, at p + q s dt.
+    pub(crate) fn hold(&self, neighbors: &[Neighbor]) -> Hold {
+        let (dt, n) = (self.safety.dt, self.n_agents());
+        let ticks = self.hold_ticks();
+        let steps = (1..=ticks)
+            .map(|s| {
+                let at = |nb: &Neighbor| {
+                    let h = if (nb.index as usize) < n { dt * f64::from(s - 1) } else { dt * f64::from(s) };
+                    Neighbor { index: nb.index, state: drift(&nb.state, h) }
+                };
+                neighbors.iter().map(at).collect()
+            })
+            .collect();
+        let rho = (1.0 - self.params.kappa * dt).max(0.0);
+        let mut weights = vec![1.0; ticks as usize];
+        for s in (0..weights.len().saturating_sub(1)).rev() {
+            weights[s] = weights[s + 1] * rho;
+        }
+        Hold { steps, weights, rho }
+    }
+
+    /// (S10): min over the hold's ticks s of ρ^(H−s) B_i(x̂_i(s), x̂_N(s)),
+    /// agent i moved on by RK4 under the held `u`, with the number of ticks
+    /// it stays inside every C_ij; the value is −∞ when some tick leaves
+    /// one. The held u meets (S10) when the value is ≥ ρ^H B_i.
+    pub(crate) fn hold_score(&self, i: usize, own: &AgentState, hold: &Hold, u: &Vec3) -> Score {
+        let model = &self.agents[i].model;
+        let mut x = *own;
+        let mut score = Score { inside: 0, value: f64::INFINITY };
+        for (neighbors, w) in hold.steps.iter().zip(&hold.weights) {
+            x = rk4_step(model, &x, u, self.safety.dt);
+            let (b, _) = self.local_barrier(i, &x, neighbors);
+            if b.outside || !b.value.is_finite() {
+                score.value = f64::NEG_INFINITY;
+                return score;
+            }
+            score.inside += 1;
+            score.value = score.value.min(b.value * w);
+        }
+        score
+    }
+}
+
+/// How a held command fares over its hold (S10), ordered: more ticks
+/// inside first, then the larger weighted minimum of B_i (S5).
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
+pub(crate) struct Score {
+    /// Ticks of the hold before the prediction leaves some C_ij (H: never).
+    pub(crate) inside: u32,
+    /// min_s ρ^(H−s) B_i(s); −∞ when it leaves.
+    pub(crate) value: f64,
+}
+
+impl Score {
+    /// Nothing yet: below every candidate's score.
+    pub(crate) const NONE: Self = Self { inside: 0, value: f64::NEG_INFINITY };
+}
+
+#[cfg(test)]
+#[path = "hold_tests.rs"]
+mod tests;
