@@ -6,11 +6,14 @@
 //! 1. the closed form (21), its norm bounded by what one tick can follow (S2);
 //! 2. accepted if the one-tick prediction under the held u meets the
 //!    discrete condition B_i(x_{k+1}) ≥ (1 − κ dt) B_i(x_k) (S1), the
-//!    neighbours predicted at their sensed velocities, shifted by the
-//!    sample's age, with r widened by what they could travel meanwhile (S4);
+//!    obstacles moved on by the tick; under a delay, at every tick of the
+//!    command's hold, from the instant it starts to apply, (S8)–(S10)
+//!    (`crate::hold`, docs/design.md §17);
 //! 3. else the backup: brake within the constraint, û = −k_b q filtered by
-//!    (21) (S3), if it meets (S1);
-//! 4. else whichever of the candidates keeps the predicted B_i largest (S5).
+//!    (21) (S3), and under a hold longer than one tick a stop within the
+//!    hold (S11), if it meets (S1);
+//! 4. else whichever of the candidates stays inside longest and keeps the
+//!    predicted B_i largest (S5).
 
 use crate::barrier::LocalBarrier;
 use crate::hold::Score;
@@ -171,9 +174,11 @@ impl System {
         };
         let first = bounded(terms.delta, &terms.b, barrier.value, span, gap, p.kappa);
         let mut families = vec![(*u_nominal, first), filtered(-cfg.brake_gain * own.q)];
-        if hold.is_long() {
-            // (S11): to rest at the end of the hold.
-            families.push(filtered(-own.q / span));
+        // (S11): to rest at the end of the hold, but no faster than the
+        // barrier's time constant 1/κ.
+        let stop_gain = (1.0 / span).min(p.kappa);
+        if hold.is_long() && stop_gain > cfg.brake_gain {
+            families.push(filtered(-stop_gain * own.q));
         }
         // (S5): the closed form, then the backups, each with δ scaled back
         // by halves to zero; the first that meets (S1), else the best.
