@@ -11,7 +11,7 @@
 
 mod common;
 
-use common::{leftovers, run_name, scenario, world};
+use common::{Scratch, leftovers, run_name, scenario, world};
 use serde::Deserialize;
 
 /// The injected delay [µs]: 100 ticks at 1 kHz.
@@ -76,4 +76,31 @@ fn paper_mode_meets_an_obstacle_under_100_ms_of_delay() {
     let closest = row.min_agent_distance.expect("agents").min(row.min_obstacle_distance.expect("obstacles"));
     assert!(closest < R, "closest {closest} against r = {R}");
     assert_eq!(code, 3, "a violation exits 3");
+}
+
+#[test]
+fn lockstep_agents_are_on_time_so_sampled_mode_is_the_in_process_run_byte_for_byte() {
+    // The in-process run never has an age or a hold; the agent processes in
+    // lockstep must estimate age 0, hold 1 and so compute the same. The
+    // r = 1.8 swap passes its critical instant (t = 10.33 s) within 11 s.
+    let dir = Scratch::new("delay-lockstep");
+    let run = run_name("delay-lockstep");
+    let record = |name: &str, extra: &[&str]| {
+        let path = dir.path(name);
+        let out = world()
+            .arg("run")
+            .arg(scenario("swap-r1.8.toml"))
+            .args(["--safety", "sampled", "--duration", "11", "--record"])
+            .arg(&path)
+            .args(extra)
+            .output()
+            .expect("world runs");
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        std::fs::read(&path).expect("recording")
+    };
+    let processes = record("multi.csv", &["--run-name", &run]);
+    assert!(leftovers(&run).is_empty(), "the run left {:?}", leftovers(&run));
+    let in_process = record("in-process.csv", &["--in-process"]);
+    assert!(processes.len() > 1_000_000, "a whole recording: {} bytes", processes.len());
+    assert!(processes == in_process, "the recordings differ");
 }
