@@ -1,200 +1,17 @@
 //! Agents on other hosts over Zenoh (docs/runtime.md §19):
 //! host A runs `world run --listen --remote`, host B `world join`.
 //!
-//! As root the two hosts are two network namespaces joined by a veth pair
-//! (10.231.0.1 and 10.231.0.2, inside them only), each side in a private
-//! mount namespace with its own tmpfs `/dev/shm` and its own user root for
-//! iceoryx2: they share nothing but the Zenoh link. Otherwise the sides talk
-//! over loopback TCP with two iceoryx2 namespaces (separate user roots, and
-//! host B names its namespace differently, as `/dev/shm` is shared). Each
-//! test prints which it ran.
+//! The two hosts on one machine: tests/common/hosts.rs.
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use common::{Killed, Scratch, leftovers, run_name, scenario, wait_for};
+use common::hosts::{Hosts, Side, bridge_bin, faults, finish, ip, spawn_quiet, summary, text};
+use common::{Killed, Scratch, scenario, wait_for};
 use serde_json::Value;
-
-/// The bridge program, beside the world binary.
-fn bridge_bin() -> PathBuf {
-    let p = Path::new(env!("CARGO_BIN_EXE_world")).with_file_name("safeswarm-bridge");
-    assert!(p.is_file(), "{} is missing: build it with `cargo build --release -p safeswarm-bridge`", p.display());
-    p
-}
-
-/// Two network namespaces and their veth pair; removed on drop.
-struct Netns {
-    a: String,
-    b: String,
-}
-
-fn ip(args: &[&str]) -> bool {
-    Command::new("ip").args(args).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success())
-}
-
-impl Netns {
-    /// As root with `ip` and `unshare`: the pair, or `None` (then loopback;
-    /// `SAFESWARM_BRIDGE_LOOPBACK=1` asks for loopback as root too).
-    fn create(test: &str) -> Option<Self> {
-        if safeswarm_interfaces::user_root::uid() != 0 || std::env::var_os("SAFESWARM_BRIDGE_LOOPBACK").is_some() {
-            return None;
-        }
-        let tag = format!("{}{test}", std::process::id() % 100_000);
-        let n = Self { a: format!("ssw{tag}a"), b: format!("ssw{tag}b") };
-        let (va, vb) = (format!("sv{tag}a"), format!("sv{tag}b"));
-        let ok = ip(&["netns", "add", &n.a])
-            && ip(&["netns", "add", &n.b])
-            && ip(&["link", "add", &va, "type", "veth", "peer", "name", &vb])
-            && ip(&["link", "set", &va, "netns", &n.a])
-            && ip(&["link", "set", &vb, "netns", &n.b])
-            && ip(&["-n", &n.a, "addr", "add", "10.231.0.1/24", "dev", &va])
-            && ip(&["-n", &n.b, "addr", "add", "10.231.0.2/24", "dev", &vb])
-            && ip(&["-n", &n.a, "link", "set", &va, "up"])
-            && ip(&["-n", &n.b, "link", "set", &vb, "up"])
-            && ip(&["-n", &n.a, "link", "set", "lo", "up"])
-            && ip(&["-n", &n.b, "link", "set", "lo", "up"]);
-        // On failure the drop removes what was made (the veth goes with its namespace).
-        ok.then_some(n)
-    }
-}
-
-impl Drop for Netns {
-    fn drop(&mut self) {
-        ip(&["netns", "del", &self.a]);
-        ip(&["netns", "del", &self.b]);
-    }
-}
-
-/// The two hosts of one test.
-struct Hosts {
-    netns: Option<Netns>,
-    dir: Scratch,
-    /// Each side's TMPDIR (short: iceoryx2's socket paths must fit 107 bytes).
-    roots: [Scratch; 2],
-    /// Host A's run name and host B's.
-    run: String,
-    local: String,
-    endpoint: String,
-}
-
-/// One side.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Side {
-    A,
-    B,
-}
-
-impl Hosts {
-    fn new(test: &str, short: &str, port: u16) -> Self {
-        let dir = Scratch::new(&format!("bridge-{test}"));
-        let root = |side: &str| {
-            let p = PathBuf::from(format!("/tmp/sb{}{short}{side}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&p);
-            std::fs::create_dir_all(&p).expect("side root");
-            Scratch(p)
-        };
-        let roots = [root("a"), root("b")];
-        let run = run_name(test);
-        let netns = Netns::create(short);
-        let (local, endpoint) = match &netns {
-            Some(_) => (run.clone(), format!("tcp/10.231.0.1:{port}")),
-            None => (format!("{run}-b"), format!("tcp/127.0.0.1:{}", port_free())),
-        };
-        eprintln!(
-            "bridge test {test}: {}",
-            if netns.is_some() {
-                "two network namespaces over a veth pair, private /dev/shm each"
-            } else {
-                "not root: loopback TCP, two iceoryx2 namespaces"
-            }
-        );
-        Self { netns, dir, roots, run, local, endpoint }
-    }
-
-    /// `program args…` on `side`: in its namespaces, with its own user root.
-    fn command(&self, side: Side, program: &Path) -> Command {
-        let root = &self.roots[usize::from(side == Side::B)].0;
-        let mut c = match &self.netns {
-            Some(n) => {
-                let mut c = Command::new("ip");
-                c.args(["netns", "exec", if side == Side::A { &n.a } else { &n.b }]);
-                c.args(["unshare", "--mount", "--propagation", "private", "sh", "-c"]);
-                c.arg("mount -t tmpfs -o mode=1777 tmpfs /dev/shm && exec \"$0\" \"$@\"");
-                c.arg(program);
-                c
-            }
-            None => Command::new(program),
-        };
-        c.env("TMPDIR", root).env_remove("XDG_RUNTIME_DIR");
-        c
-    }
-
-    /// `program` on host B beside the running process `pid` (its network
-    /// and mount namespaces: its `/dev/shm`).
-    fn beside(&self, pid: u32, program: &Path) -> Command {
-        let mut c = match &self.netns {
-            Some(_) => {
-                let mut c = Command::new("nsenter");
-                c.args(["--target", &pid.to_string(), "--net", "--mount"]).arg(program);
-                c
-            }
-            None => Command::new(program),
-        };
-        c.env("TMPDIR", &self.roots[1].0).env_remove("XDG_RUNTIME_DIR");
-        c
-    }
-
-    fn world(&self, side: Side) -> Command {
-        self.command(side, Path::new(env!("CARGO_BIN_EXE_world")))
-    }
-
-    /// `world join` for `ids` on host B, in the background.
-    fn join(&self, ids: &str) -> Killed {
-        let _ = bridge_bin();
-        let child = self
-            .world(Side::B)
-            .args(["join", "--connect", &self.endpoint, "--run-name", &self.run, "--ids", ids])
-            .args(["--local-name", &self.local, "--link-timeout-s", "5"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("world join starts");
-        Killed(child)
-    }
-
-    /// No file of either side's namespace is left in this host's `/dev/shm`.
-    fn assert_clean(&self) {
-        let shm = |r: &str| leftovers(r).into_iter().filter(|f| f.starts_with("/dev/shm")).collect::<Vec<_>>();
-        assert!(wait_for(Duration::from_secs(3), || shm(&self.run).is_empty() && shm(&self.local).is_empty()));
-    }
-}
-
-/// A TCP port nobody listens on now (loopback mode).
-fn port_free() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("a free port")
-}
-
-fn summary(path: &Path) -> Value {
-    std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null)
-}
-
-/// Waits (bounded) for `join` to exit; its exit code and stderr.
-fn finish(mut join: Killed) -> (Option<i32>, String) {
-    let done = wait_for(Duration::from_secs(20), || matches!(join.0.try_wait(), Ok(Some(_))));
-    let code = if done { join.0.wait().ok().and_then(|s| s.code()) } else { None };
-    let mut err = String::new();
-    if let Some(mut e) = join.0.stderr.take() {
-        let _ = std::io::Read::read_to_string(&mut e, &mut err);
-    }
-    (code, err)
-}
-
-fn text(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 #[test]
 fn lockstep_swap_with_four_remote_agents_equals_the_in_process_run_byte_for_byte() {
@@ -214,22 +31,15 @@ fn lockstep_swap_with_four_remote_agents_equals_the_in_process_run_byte_for_byte
         .output()
         .expect("in-process run");
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let world = h
-        .world(Side::A)
-        .arg("run")
-        .arg(&swap)
-        .args(base)
-        .args(["--run-name", &h.run, "--listen", &h.endpoint, "--remote", "4,5,6,7"])
-        .args(["--agent-timeout-ms", "20000"])
-        .arg("--record")
-        .arg(&remote)
-        .arg("--summary")
-        .arg(&sum)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("world starts");
-    let world = Killed(world);
+    let world = spawn_quiet(
+        h.world_a("run", &swap)
+            .args(base)
+            .args(["--agent-timeout-ms", "20000"])
+            .arg("--record")
+            .arg(&remote)
+            .arg("--summary")
+            .arg(&sum),
+    );
     let join = h.join("4,5,6,7");
     let out = world.wait_output();
     let (code, join_err) = finish(join);
@@ -240,21 +50,7 @@ fn lockstep_swap_with_four_remote_agents_equals_the_in_process_run_byte_for_byte
     let s = summary(&sum);
     assert_eq!(s["rejected_messages"], 0, "{s}");
     assert!(s["bridge"]["stage"]["commands"].as_u64() >= Some(4 * 1500), "{s}");
-    h.assert_clean();
-}
-
-impl Killed {
-    /// Waits (bounded: the test fails after 120 s) and collects the output.
-    fn wait_output(mut self) -> Output {
-        let ok = wait_for(Duration::from_secs(120), || matches!(self.0.try_wait(), Ok(Some(_))));
-        assert!(ok, "the world did not finish within 120 s");
-        let status = self.0.wait().expect("status");
-        let mut stderr = Vec::new();
-        if let Some(mut e) = self.0.stderr.take() {
-            let _ = std::io::Read::read_to_end(&mut e, &mut stderr);
-        }
-        Output { status, stdout: Vec::new(), stderr }
-    }
+    h.assert_clean(&[]);
 }
 
 /// A real-time run of the swap with 4 remote agents at `rate` Hz for
@@ -262,34 +58,23 @@ impl Killed {
 /// world's summary and the monitor's.
 fn realtime(h: &Hosts, rate: &str, duration: &str) -> (Value, Value) {
     let (sum, msum) = (h.dir.path(&format!("rt{rate}.json")), h.dir.path(&format!("rt{rate}.monitor.json")));
-    let world = h
-        .world(Side::A)
-        .arg("run")
-        .arg(scenario("swap.toml"))
-        .args(["--mode", "realtime", "--rate-hz", rate, "--duration", duration])
-        .args(["--run-name", &h.run, "--listen", &h.endpoint, "--remote", "4,5,6,7"])
-        .arg("--summary")
-        .arg(&sum)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("world starts");
-    let world = Killed(world);
+    let world = spawn_quiet(
+        h.world_a("run", &scenario("swap.toml"))
+            .args(["--mode", "realtime", "--rate-hz", rate, "--duration", duration])
+            .arg("--summary")
+            .arg(&sum),
+    );
     let join = h.join("4,5,6,7");
     // Past `ip netns exec`, `unshare` and `world join`, all of which exec:
     // the process is the bridge, in host B's namespaces.
     let exe = format!("/proc/{}/exe", join.0.id());
     let bridge = bridge_bin();
     assert!(wait_for(Duration::from_secs(10), || std::fs::read_link(&exe).is_ok_and(|p| p == bridge)));
-    let monitor = h
-        .beside(join.0.id(), Path::new(env!("CARGO_BIN_EXE_monitor")))
-        .args(["--run-name", &h.local, "--headless", "--wait-s", "30", "--summary"])
-        .arg(&msum)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("monitor starts");
-    let monitor = Killed(monitor);
+    let monitor = spawn_quiet(
+        h.beside(join.0.id(), Path::new(env!("CARGO_BIN_EXE_monitor")))
+            .args(["--run-name", &h.local, "--headless", "--wait-s", "30", "--summary"])
+            .arg(&msum),
+    );
     let out = world.wait_output();
     let (code, join_err) = finish(join);
     let m = monitor.wait_output();
@@ -321,28 +106,21 @@ fn realtime_runs_at_100_hz_and_1_khz_report_the_bridge_stage_and_host_b_watches(
         assert!(m["ticks"].as_u64() > Some(0) && m["ticks"].as_u64() <= s["ticks"].as_u64(), "monitor {m}\nworld {s}");
         assert_eq!(m["safety_violations"], 0, "{m}");
     }
-    h.assert_clean();
+    h.assert_clean(&[]);
 }
 
 #[test]
 fn killing_host_b_bridge_mid_run_falls_back_for_its_agents_only() {
     let h = Hosts::new("kill", "k", 7449);
     let (sum, rec) = (h.dir.path("kill.json"), h.dir.path("kill.csv"));
-    let world = h
-        .world(Side::A)
-        .arg("run")
-        .arg(scenario("swap.toml"))
-        .args(["--duration", "3", "--agent-timeout-ms", "300"])
-        .args(["--run-name", &h.run, "--listen", &h.endpoint, "--remote", "4,5,6,7"])
-        .arg("--record")
-        .arg(&rec)
-        .arg("--summary")
-        .arg(&sum)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("world starts");
-    let world = Killed(world);
+    let world = spawn_quiet(
+        h.world_a("run", &scenario("swap.toml"))
+            .args(["--duration", "3", "--agent-timeout-ms", "300"])
+            .arg("--record")
+            .arg(&rec)
+            .arg("--summary")
+            .arg(&sum),
+    );
     let mut join = h.join("4,5,6,7");
     // Mid-run: the recording has grown past its first buffers (ticks flow).
     let grown = wait_for(Duration::from_secs(60), || std::fs::metadata(&rec).is_ok_and(|m| m.len() > 64 * 1024));
@@ -360,7 +138,7 @@ fn killing_host_b_bridge_mid_run_falls_back_for_its_agents_only() {
         assert!(faults.contains(&("agent_hung".into(), i)), "remote agent {i} was not declared hung: {faults:?}");
     }
     assert!(faults.iter().all(|(_, i)| *i >= 4), "a local agent was touched: {faults:?}");
-    h.assert_clean();
+    h.assert_clean(&[]);
 }
 
 /// The link goes (`up` false) or comes back: host A's veth end down or up
@@ -368,17 +146,11 @@ fn killing_host_b_bridge_mid_run_falls_back_for_its_agents_only() {
 fn set_link(h: &Hosts, pid: u32, up: bool) {
     match &h.netns {
         Some(n) => {
-            let dev = format!("sv{}fa", std::process::id() % 100_000);
-            assert!(ip(&["-n", &n.a, "link", "set", &dev, if up { "up" } else { "down" }]), "veth {dev} up: {up}");
+            let dev = &n.dev_a;
+            assert!(ip(&["-n", &n.a, "link", "set", dev, if up { "up" } else { "down" }]), "veth {dev} up: {up}");
         }
         None => common::signal(pid, if up { "CONT" } else { "STOP" }),
     }
-}
-
-/// The faults of a summary: (kind, first agent).
-fn faults(s: &Value) -> Vec<(String, u64)> {
-    let one = |e: &Value| (e["kind"].as_str().unwrap_or("").to_owned(), e["agents"][0].as_u64().unwrap_or(99));
-    s["faults"].as_array().map(|a| a.iter().map(one).collect()).unwrap_or_default()
 }
 
 #[test]
@@ -389,21 +161,14 @@ fn a_link_that_drops_and_comes_back_resumes_the_remote_agents() {
     // back (TCP retransmits within its backoff, about a second here). The
     // link drops once the recording's first buffer (1 MiB, some 650 ticks)
     // reached its file, which leaves over 1000 ticks to resume in.
-    let world = h
-        .world(Side::A)
-        .arg("run")
-        .arg(scenario("swap.toml"))
-        .args(["--mode", "realtime", "--rate-hz", "100", "--duration", "2.0"])
-        .args(["--run-name", &h.run, "--listen", &h.endpoint, "--remote", "4,5,6,7"])
-        .arg("--record")
-        .arg(&rec)
-        .arg("--summary")
-        .arg(&sum)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("world starts");
-    let world = Killed(world);
+    let world = spawn_quiet(
+        h.world_a("run", &scenario("swap.toml"))
+            .args(["--mode", "realtime", "--rate-hz", "100", "--duration", "2.0"])
+            .arg("--record")
+            .arg(&rec)
+            .arg("--summary")
+            .arg(&sum),
+    );
     let join = h.join("4,5,6,7");
     let grown = wait_for(Duration::from_secs(60), || std::fs::metadata(&rec).is_ok_and(|m| m.len() > 0));
     assert!(grown, "the run did not start");
@@ -427,7 +192,7 @@ fn a_link_that_drops_and_comes_back_resumes_the_remote_agents() {
     }
     assert!(f.iter().all(|(_, i)| *i >= 4), "a local agent was touched: {f:?}");
     assert_eq!(s["safety_violations"], 0, "{s}");
-    h.assert_clean();
+    h.assert_clean(&[]);
 }
 
 #[test]

@@ -67,7 +67,7 @@ type Stamped = Arc<Mutex<Vec<Option<(u64, Stamps)>>>>;
 pub fn join(o: &Join) -> Result<bool, BridgeError> {
     let session = link::open(Role::Connect, &o.connect)?;
     let k = Keys::new(&o.run);
-    let hello = fetch_hello(&session, &k, o.connect_timeout)?;
+    let hello = fetch_hello(&session, &k, "hello", o.connect_timeout)?;
     let (info, keys) = check_hello(&hello, &o.ids)?;
     let floor = measure_floor(&session, &k, o.floor_pings)?;
     let _ =
@@ -123,14 +123,20 @@ where
     })
 }
 
-/// Asks host A's bridge for the run until it answers or `timeout` passes.
-fn fetch_hello(session: &zenoh::Session, k: &Keys, timeout: Duration) -> Result<Hello, BridgeError> {
+/// Asks host A's bridge for the run (its queryable `what`: `hello` with the
+/// remote agents' keys, `watch` without) until it answers or `timeout` passes.
+pub(crate) fn fetch_hello(
+    session: &zenoh::Session,
+    k: &Keys,
+    what: &str,
+    timeout: Duration,
+) -> Result<Hello, BridgeError> {
     let start = Instant::now();
     while start.elapsed() < timeout {
         if signals::requested().is_some() {
             return Err(BridgeError::Interrupted);
         }
-        let replies = session.get(k.key("hello")).timeout(Duration::from_millis(500)).wait();
+        let replies = session.get(k.key(what)).timeout(Duration::from_millis(500)).wait();
         if let Ok(replies) = replies {
             while let Ok(reply) = replies.recv() {
                 if let Ok(s) = reply.result() {
@@ -141,7 +147,7 @@ fn fetch_hello(session: &zenoh::Session, k: &Keys, timeout: Duration) -> Result<
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-    Err(BridgeError::NoPeer(k.key("hello"), timeout))
+    Err(BridgeError::NoPeer(k.key(what), timeout))
 }
 
 /// The static data and the keys of `ids`, each of which must be remote on host A.
@@ -187,10 +193,10 @@ fn measure_floor(session: &zenoh::Session, k: &Keys, pings: u64) -> Result<Floor
 }
 
 /// The scenario text in a file of this user's run directory, removed on drop.
-struct ScenarioCopy(PathBuf);
+pub(crate) struct ScenarioCopy(pub(crate) PathBuf);
 
 impl ScenarioCopy {
-    fn write(run: &RunName, text: &str) -> Result<Self, BridgeError> {
+    pub(crate) fn write(run: &RunName, text: &str) -> Result<Self, BridgeError> {
         use std::os::unix::fs::OpenOptionsExt as _;
         let dir = run.root_dir().map_err(|e| BridgeError::Ipc(e.to_string()))?;
         let parent = dir.parent().unwrap_or(&dir).to_path_buf();
@@ -216,7 +222,7 @@ impl Drop for ScenarioCopy {
 
 /// Host A's static data as host B's agents read it: this bridge is their
 /// world (its pid), the scenario is the local copy.
-fn local_info(mut info: RunInfo, path: &std::path::Path) -> Result<RunInfo, BridgeError> {
+pub(crate) fn local_info(mut info: RunInfo, path: &std::path::Path) -> Result<RunInfo, BridgeError> {
     let p = path.to_str().ok_or_else(|| BridgeError::Ipc("the run directory is not UTF-8".into()))?.as_bytes();
     if p.len() > PATH_CAPACITY {
         return Err(BridgeError::Ipc(format!("{} is longer than {PATH_CAPACITY} bytes", path.display())));
@@ -229,13 +235,14 @@ fn local_info(mut info: RunInfo, path: &std::path::Path) -> Result<RunInfo, Brid
 }
 
 /// The services host B's bridge creates (the world's part).
-struct Services {
-    info: PortFactory<ipc::Service, RunInfo, ()>,
+pub(crate) struct Services {
+    pub(crate) info: PortFactory<ipc::Service, RunInfo, ()>,
     _keep: Vec<Box<dyn std::any::Any>>,
 }
 
 impl Services {
-    fn create(node: &iceoryx2::node::Node<ipc::Service>, run: &RunName, ids: &[usize]) -> Result<Self, BridgeError> {
+    /// The static data, the truth and, for each of `ids`, sensing and commands.
+    pub(crate) fn create(node: &iceoryx2::node::Node<ipc::Service>, run: &RunName, ids: &[usize]) -> Result<Self, BridgeError> {
         let e = |e: services::ServiceError| BridgeError::Ipc(e.to_string());
         let info = services::info(node, run, Access::Create).map_err(e)?;
         let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();
@@ -291,7 +298,7 @@ fn sensing_down(
 }
 
 /// Down: truth samples from Zenoh to host B's monitors.
-fn truth_down(
+pub(crate) fn truth_down(
     session: &zenoh::Session,
     k: &Keys,
     run: &RunName,

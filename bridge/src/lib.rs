@@ -3,13 +3,15 @@
 //! world's tick loop nor the agents change. Host A's bridge (`serve`) stands
 //! in for the remote agents on the world's services; host B's (`join`)
 //! stands in for the world on a namespace of host B's own and starts the
-//! agents there. Only this crate links Zenoh.
+//! agents there; a monitor's (`watch`) mirrors the truth alone. Only this
+//! crate links Zenoh.
 
 pub mod clock;
 pub mod join;
 pub mod link;
 pub mod ports;
 pub mod serve;
+pub mod watch;
 pub mod wire;
 
 use std::path::PathBuf;

@@ -1,6 +1,7 @@
 //! `safeswarm-bridge`: mirrors a run's services between hosts over Zenoh
 //! (docs/runtime.md §19). `world run --listen
-//! --remote` starts `serve`; `world join` starts `join`. Exit codes: 0 done,
+//! --remote` starts `serve`; `world join` starts `join`; `monitor --connect`
+//! starts `watch` (docs/runtime.md §20). Exit codes: 0 done,
 //! 1 runtime failure (link lost, the world gone), 2 bad command line or an
 //! id host A does not run remotely, 4 (join) an agent ended with a failure.
 
@@ -9,7 +10,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
-use safeswarm_bridge::{BridgeError, EXIT_DEGRADED, EXIT_RUNTIME, EXIT_USAGE, join, serve};
+use safeswarm_bridge::{BridgeError, EXIT_DEGRADED, EXIT_RUNTIME, EXIT_USAGE, join, serve, watch};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::capacity::MAX_AGENTS;
 use safeswarm_interfaces::remote::parse_ids;
@@ -69,6 +70,25 @@ enum Command {
         #[arg(long, default_value_t = 500)]
         floor_pings: u64,
     },
+    /// Any host: mirror a run's truth for a monitor here (started by
+    /// `monitor --connect`; prints one line once the run's data is there).
+    Watch {
+        /// The run, as host A names it.
+        #[arg(long)]
+        run_name: String,
+        /// tcp/HOST:PORT of host A's bridge.
+        #[arg(long)]
+        connect: String,
+        /// This host's namespace for the mirrored run.
+        #[arg(long)]
+        local_name: String,
+        /// Waiting for host A's bridge [s].
+        #[arg(long, default_value_t = 20.0)]
+        connect_timeout_s: f64,
+        /// How long host A's bridge may be gone before this bridge stops [s].
+        #[arg(long, default_value_t = 10.0)]
+        link_timeout_s: f64,
+    },
 }
 
 fn seconds(flag: &str, s: f64) -> Result<Duration, String> {
@@ -118,6 +138,18 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             };
             let clean = join::join(&o)?;
             Ok(if clean { ExitCode::SUCCESS } else { ExitCode::from(EXIT_DEGRADED) })
+        }
+        Command::Watch { run_name, connect, local_name, connect_timeout_s, link_timeout_s } => {
+            let name = |n: &str| RunName::new(n).map_err(|e| Failure::Usage(e.to_string()));
+            let o = watch::Watch {
+                run: name(&run_name)?,
+                local: name(&local_name)?,
+                connect,
+                connect_timeout: seconds("--connect-timeout-s", connect_timeout_s).map_err(Failure::Usage)?,
+                link_timeout: seconds("--link-timeout-s", link_timeout_s).map_err(Failure::Usage)?,
+            };
+            watch::watch(&o)?;
+            Ok(ExitCode::SUCCESS)
         }
     }
 }

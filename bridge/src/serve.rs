@@ -15,7 +15,7 @@ use iceoryx2::prelude::{CallbackProgression, ipc};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::auth::Key;
 use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::{Mode, RunInfo, SensingKind};
+use safeswarm_interfaces::messages::{Mode, RunInfo, SensingKind, TruthKind};
 use safeswarm_interfaces::naming::{WORLD_NODE, presence};
 use safeswarm_interfaces::services::{self, Access};
 use safeswarm_interfaces::signals;
@@ -122,14 +122,16 @@ fn answer(
     floor: &Arc<Mutex<Option<Floor>>>,
 ) -> Result<Vec<Box<dyn std::any::Any>>, BridgeError> {
     let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
-    let body = serde_json::to_vec(hello).map_err(|e| BridgeError::Ipc(e.to_string()))?;
-    let q = session
-        .declare_queryable(k.key("hello"))
-        .callback(move |q| {
+    let reply = |what: &str, h: &Hello| -> Result<_, BridgeError> {
+        let body = serde_json::to_vec(h).map_err(|e| BridgeError::Ipc(e.to_string()))?;
+        let q = session.declare_queryable(k.key(what)).callback(move |q| {
             let _ = q.reply(q.key_expr().clone(), body.clone()).wait();
-        })
-        .wait()
-        .map_err(z)?;
+        });
+        q.wait().map_err(z)
+    };
+    let q = reply("hello", hello)?;
+    // A monitor's bridge (`watch`) gets the run without the agents' keys.
+    let w = reply("watch", &Hello { keys: Vec::new(), ..hello.clone() })?;
     let pong = session.declare_publisher(k.key("pong")).express(true).wait().map_err(z)?;
     let ping = session
         .declare_subscriber(k.key("ping"))
@@ -149,7 +151,7 @@ fn answer(
         .wait()
         .map_err(z)?;
     let token = session.liveliness().declare_token(k.key("serve")).wait().map_err(z)?;
-    Ok(vec![Box::new(q), Box::new(ping), Box::new(got), Box::new(token)])
+    Ok(vec![Box::new(q), Box::new(w), Box::new(ping), Box::new(got), Box::new(token)])
 }
 
 /// Up: sensing and truth samples to Zenoh as the world publishes them.
@@ -208,7 +210,13 @@ fn forward_up(
         }
         let _ = truth.wake.try_wait(|_| {});
         while let Ok(Some(sample)) = truth.sub.receive() {
-            let _ = truth_out.put(wire::encode_truth(sample.user_header(), sample.payload())).wait();
+            let bytes = wire::encode_truth(sample.user_header(), sample.payload());
+            if TruthKind::from_wire(sample.user_header().kind) == Some(TruthKind::End) {
+                // The end of the run must reach the monitors: never dropped.
+                let _ = session.put(k.key("t"), bytes).congestion_control(CongestionControl::Block).wait();
+            } else {
+                let _ = truth_out.put(bytes).wait();
+            }
         }
         if stopped.iter().all(|s| *s) {
             std::thread::sleep(LINGER);

@@ -1,5 +1,6 @@
 //! `monitor [--run-name NAME] [--headless] [--record FILE.csv] [--summary
-//! FILE.json]`: attach to a running world and check safety and the
+//! FILE.json] [--connect tcp/HOST:PORT]`: attach to a running world (on
+//! another host with `--connect`, docs/runtime.md §20) and check safety and the
 //! certificate from its truth (docs/runtime.md §11); `monitor plot FILE.csv --out DIR`:
 //! the paper's figures from a recording. Exit 0 clean, 1 the world died or a
 //! runtime failure, 2 bad command line, 3 a violation was observed. The world
@@ -12,6 +13,9 @@ macro_rules! eprintln {
         safeswarm_interfaces::quiet_eprintln!($($arg)*)
     };
 }
+
+#[path = "monitor/connect.rs"]
+mod connect;
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -57,6 +61,14 @@ struct Cli {
     /// How long to wait for the run to start [s].
     #[arg(long, default_value_t = 60.0)]
     wait_s: f64,
+    /// Watch a run of another host through its world's bridge at
+    /// tcp/HOST:PORT (`world run --listen`): a bridge of this monitor's own
+    /// mirrors its truth here.
+    #[arg(long, value_name = "tcp/HOST:PORT")]
+    connect: Option<String>,
+    /// With --connect: this host's name of the mirrored run (default RUN-mPID).
+    #[arg(long, requires = "connect")]
+    local_name: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -124,7 +136,17 @@ pub fn main() -> ExitCode {
         eprintln!("monitor: error: installing the signal handlers: {e}");
         return ExitCode::from(exit::RUNTIME);
     }
-    let o = AttachOptions { run, wait: Duration::from_secs_f64(cli.wait_s), record: cli.record };
+    let wait = Duration::from_secs_f64(cli.wait_s);
+    let connected = match cli.connect.as_deref().map(|c| connect::connect(&run, c, cli.local_name.as_deref(), wait)) {
+        None => None,
+        Some(Ok(c)) => Some(c),
+        Some(Err(e)) => {
+            eprintln!("monitor: error: {e}");
+            return ExitCode::from(e.exit_code());
+        }
+    };
+    let run = connected.as_ref().map_or(run, |c| c.local.clone());
+    let o = AttachOptions { run, wait, record: cli.record };
     let web = match cli.web.as_deref().map(web::parse_address).transpose() {
         Ok(w) => w,
         Err(e) => {
@@ -151,7 +173,11 @@ pub fn main() -> ExitCode {
             return ExitCode::from(e.exit_code());
         }
     };
-    // Whatever happened: a world that is gone left its files to the last one out.
+    // Whatever happened: a world that is gone left its files to the last
+    // one out; with --connect, this monitor's bridge removes the mirror's.
+    if let Some(c) = connected {
+        c.end();
+    }
     let _ = safeswarm_interfaces::naming::leave(&o.run);
     match result {
         Ok((end, summary)) => report(end, &summary, cli.summary.as_deref()),

@@ -220,6 +220,8 @@ struct StressArgs {
     /// Length of the raw iceoryx2 floor measured before each run [s] (default: as long as the run; 0: none).
     #[arg(long)]
     floor_s: Option<f64>,
+    #[command(flatten)]
+    hosts: hosts::StressRemoteArgs,
     /// Ask for SCHED_FIFO, locked memory and CPU affinity for every process (a warning where refused).
     #[arg(long)]
     rt: bool,
@@ -483,7 +485,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         }
         let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o)?;
         print_timing(&timing);
-        (outcome, summ, hosts::bridge_figures(&timing))
+        (outcome, summ, runtime::bridge_figures(&timing))
     };
     report(&summ, bridge, outcome, summary.as_ref())
 }
@@ -531,6 +533,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         duration,
         dt,
         floor_s,
+        hosts,
         rt,
         json,
         run_name,
@@ -554,11 +557,14 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         rt,
         progress: std::io::stderr().is_terminal(),
         exe: None,
+        remote: None,
         safety_mode: safety.map(Safety::mode),
         wake: wake.path(),
     };
     stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
     let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;
+    o.remote = hosts::remote_of(hosts.listen, hosts.remote.as_deref(), &std::env::current_exe().map_err(hosts::JoinError::OwnPath)?, sc.system.n_agents())?;
+    stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
     o.run = match &run_name {
         Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
         None => RunName::from_scenario(&format!("stress-{}", sc.name)),
@@ -749,6 +755,7 @@ fn print_stress(r: &stress::StressReport) -> String {
             let p = &f.stages.round_trip;
             w!("  {:>20}: {p} ({} ticks, {} over the period)", "raw iceoryx2 floor", f.ticks, f.misses);
         }
+        row.bridge.iter().flat_map(hosts::bridge_lines).for_each(|l| w!("{l}"));
         w!("  periods skipped by a late loop (re-phased): {}", row.stages.skipped_periods);
         let worst = row.misses.per_second.iter().max().copied().unwrap_or(0);
         w!(

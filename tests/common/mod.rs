@@ -143,3 +143,7 @@ pub fn agent_pid(run: &str, id: &str) -> Option<u32> {
         })
     })
 }
+
+/// Two hosts on one machine (network namespaces, or loopback TCP) for the
+/// tests of agents on other hosts.
+pub mod hosts;

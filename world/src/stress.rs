@@ -45,6 +45,9 @@ pub struct StressOptions {
     pub progress: bool,
     /// The children's program, started as `agent` (default: this executable).
     pub exe: Option<std::path::PathBuf>,
+    /// Agents on other hosts through a bridge (`--listen`, `--remote`):
+    /// one setting only, as each run needs host B's `world join`.
+    pub remote: Option<runtime::Remote>,
     /// `--safety paper|sampled` (default: the scenario's mode).
     pub safety_mode: Option<safeswarm_control::sampled::SafetyMode>,
     /// `--wake events|futex` (default events; the floor measures events).
@@ -189,6 +192,10 @@ pub struct StressRow {
     pub floor: Option<Floor>,
     /// Round trip over the floor's.
     pub ratio_to_floor: Option<Ratio>,
+    /// With remote agents: the summary's `bridge` object (this host's
+    /// round trip beside all agents', the bridge's stage; docs/runtime.md §19).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bridge: Option<serde_json::Value>,
     /// Real-time scheduling granted (with `--rt`).
     pub rt: Option<RtReport>,
 }
@@ -269,6 +276,9 @@ pub fn validate(o: &StressOptions) -> Result<(), StressError> {
     if o.delays_us.is_empty() {
         return bad("--delay-us needs at least one value".into());
     }
+    if o.remote.is_some() && o.delays_us.len() > 1 {
+        return bad("--remote runs one setting (host B joins each run): give one --delay-us value".into());
+    }
     if let Some(d) = o.delays_us.iter().find(|d| !(d.is_finite() && **d >= 0.0 && **d <= 10e6)) {
         return bad(format!("--delay-us must be in [0, 10000000] µs (got {})", short_number(*d)));
     }
@@ -322,6 +332,7 @@ pub fn stress(
         m.overrides = overrides(o);
         m.floor_ticks = floor_ticks;
         m.rt = o.rt;
+        m.remote.clone_from(&o.remote);
         m.injection = Injection { delay_us, jitter_us: o.jitter_us, jitter: o.jitter, seed: o.seed };
         let (outcome, summary, timing) = runtime::run_multi_process(scenario, &m)?;
         rows.push(row(o, n, delay_us, outcome, summary, timing));
@@ -337,6 +348,7 @@ pub fn stress(
 
 fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Summary, t: Timing) -> StressRow {
     let stages = StageFigures::of(&t.run);
+    let bridge = runtime::bridge_figures(&t);
     let floor = t.floor.as_ref().map(|f| Floor {
         ticks: f.round_trip.len(),
         misses: t.floor_misses,
@@ -375,6 +387,7 @@ fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Su
         stages,
         floor,
         ratio_to_floor,
+        bridge,
         rt: t.rt,
     }
 }
@@ -440,6 +453,7 @@ mod tests {
             rt: false,
             progress: false,
             exe: None,
+            remote: None,
             safety_mode: None,
             wake: safeswarm_interfaces::wake::WakePath::Events,
         };
@@ -452,6 +466,15 @@ mod tests {
             StressOptions { delays_us: vec![0.0, -1.0], ..o.clone() },
             StressOptions { jitter_us: f64::INFINITY, ..o.clone() },
             StressOptions { floor_s: Some(-1.0), ..o.clone() },
+            StressOptions {
+                delays_us: vec![0.0, 1.0],
+                remote: Some(runtime::Remote {
+                    ids: vec![1],
+                    listen: "tcp/127.0.0.1:1".into(),
+                    bridge: std::path::PathBuf::from("/nonexistent"),
+                }),
+                ..o.clone()
+            },
         ] {
             assert!(validate(&bad).is_err());
         }

@@ -57,21 +57,9 @@ pub struct WithBridge<'a> {
     /// The world's summary.
     #[serde(flatten)]
     pub summary: &'a safeswarm_verify::Summary,
-    /// With remote agents: [`bridge_figures`].
+    /// With remote agents: [`runtime::bridge_figures`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bridge: Option<serde_json::Value>,
-}
-
-/// With remote agents, the summary's `bridge`: the round trip of all agents
-/// and of this host's alone [µs], and the bridge's own figures.
-pub fn bridge_figures(t: &runtime::Timing) -> Option<serde_json::Value> {
-    let local = t.local_round_trip.as_ref()?;
-    let p = |l: &runtime::Latency| serde_json::to_value(l.percentiles()).unwrap_or_default();
-    Some(serde_json::json!({
-        "round_trip": p(&t.run.round_trip),
-        "local_round_trip": p(local),
-        "stage": t.bridge,
-    }))
 }
 
 /// `--listen` and `--remote`: the agents to reach through a bridge.
@@ -122,4 +110,37 @@ pub fn join_cmd(a: &JoinArgs) -> Result<ExitCode, WorldError> {
     }
     let source = std::os::unix::process::CommandExt::exec(&mut cmd);
     Err(JoinError::Exec { path: bridge, source }.into())
+}
+
+/// `world stress --listen tcp/HOST:PORT --remote IDS`: some agents on
+/// other hosts (`world join` there), as `world run`'s flags.
+#[derive(clap::Args)]
+pub struct StressRemoteArgs {
+    /// Reach the --remote agents through a bridge listening on tcp/HOST:PORT.
+    #[arg(long, requires = "remote")]
+    pub listen: Option<String>,
+    /// Agents that run on other hosts (`world join` there), e.g. 4,5,6,7; one setting only.
+    #[arg(long, requires = "listen")]
+    pub remote: Option<String>,
+}
+
+/// The bridge's stage of a stress row, for people: this host's agents'
+/// round trip beside all agents', what the bridge adds per remote
+/// agent-tick, the Zenoh round trip alone and the raw Zenoh floor [µs].
+#[must_use]
+pub fn bridge_lines(bridge: &serde_json::Value) -> Vec<String> {
+    let f = |v: &serde_json::Value| {
+        let q = |k: &str| v[k].as_f64().map_or_else(|| "-".to_owned(), |x| format!("{x:.1}"));
+        format!("p50 {} p99 {} max {} µs", q("p50"), q("p99"), q("max"))
+    };
+    let stage = &bridge["stage"];
+    let mut v = vec![
+        format!("  {:>20}: {}", "host A's agents", f(&bridge["local_round_trip"])),
+        format!("  {:>20}: {} ({} commands)", "bridge stage", f(&stage["added_round_trip"]), stage["commands"]),
+        format!("  {:>20}: {}", "Zenoh link alone", f(&stage["link_round_trip"])),
+    ];
+    if stage["floor"].is_object() {
+        v.push(format!("  {:>20}: {} ({} pings)", "raw Zenoh floor", f(&stage["floor"]["round_trip"]), stage["floor"]["pings"]));
+    }
+    v
 }

@@ -54,8 +54,8 @@ pub fn bridge_beside(exe: &Path) -> Result<PathBuf, BridgeMissing> {
 #[derive(Debug)]
 pub struct Bridge {
     child: Option<Child>,
-    /// Its figures (JSON), written when it ends.
-    pub stats: PathBuf,
+    /// Its figures (JSON), written when it ends (`serve` only).
+    pub stats: Option<PathBuf>,
 }
 
 /// Starts the bridge for `remote` with their `keys` (in the order of
@@ -87,7 +87,7 @@ pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key]) -> std::io::Result<Br
         .stdout(Stdio::null())
         .spawn()
         .map_err(|e| std::io::Error::new(e.kind(), format!("starting {}: {e}", remote.bridge.display())))?;
-    let bridge = Bridge { child: Some(child), stats };
+    let bridge = Bridge { child: Some(child), stats: Some(stats) };
     for k in keys {
         ours.write_all(k.bytes())?;
     }
@@ -105,8 +105,9 @@ impl Bridge {
             }
             stop(&mut c);
         }
-        let text = std::fs::read_to_string(&self.stats).ok();
-        let _ = std::fs::remove_file(&self.stats);
+        let stats = self.stats.take()?;
+        let text = std::fs::read_to_string(&stats).ok();
+        let _ = std::fs::remove_file(&stats);
         text.and_then(|t| serde_json::from_str(&t).ok())
     }
 }
@@ -131,8 +132,61 @@ impl Drop for Bridge {
         if let Some(mut c) = self.child.take() {
             stop(&mut c);
         }
-        let _ = std::fs::remove_file(&self.stats);
+        if let Some(s) = &self.stats {
+            let _ = std::fs::remove_file(s);
+        }
     }
+}
+
+/// A monitor's own bridge (`safeswarm-bridge watch`, docs/runtime.md §20):
+/// it mirrors run `run`'s static data and truth from host A's bridge at
+/// `connect` into this host's namespace `local`, waiting up to `wait` for
+/// host A. Its stdout (returned) prints one line once the run's data is
+/// there, and ends when the bridge does; the bridge stops on drop.
+///
+/// # Errors
+/// The bridge cannot be started.
+pub fn spawn_watch(
+    bridge: &Path,
+    run: &RunName,
+    local: &RunName,
+    connect: &str,
+    wait: Duration,
+) -> std::io::Result<(Bridge, std::process::ChildStdout)> {
+    let mut child = Command::new(bridge)
+        .args(["watch", "--run-name", run.as_str(), "--local-name", local.as_str(), "--connect", connect])
+        .arg("--connect-timeout-s")
+        .arg(wait.as_secs_f64().max(0.1).to_string())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .spawn()
+        .map_err(|e| std::io::Error::new(e.kind(), format!("starting {}: {e}", bridge.display())))?;
+    let out = child.stdout.take().ok_or_else(|| std::io::Error::other("the bridge's stdout"))?;
+    Ok((Bridge { child: Some(child), stats: None }, out))
+}
+
+impl Bridge {
+    /// Stops the bridge (SIGTERM, then SIGKILL after a grace) and returns
+    /// its exit code, if it exited with one.
+    pub fn end(mut self) -> Option<i32> {
+        let mut c = self.child.take()?;
+        stop(&mut c);
+        c.wait().ok().and_then(|s| s.code())
+    }
+}
+
+/// With remote agents, the summary's `bridge` object (docs/runtime.md §19):
+/// the round trip of all agents and of this host's alone [µs], and the
+/// bridge's own figures (`stage`) as it reported them.
+#[must_use]
+pub fn bridge_figures(t: &super::Timing) -> Option<serde_json::Value> {
+    let local = t.local_round_trip.as_ref()?;
+    let p = |l: &super::Latency| serde_json::to_value(l.percentiles()).unwrap_or_default();
+    Some(serde_json::json!({
+        "round_trip": p(&t.run.round_trip),
+        "local_round_trip": p(local),
+        "stage": t.bridge,
+    }))
 }
 
 #[cfg(test)]

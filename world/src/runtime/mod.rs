@@ -31,7 +31,7 @@ use std::time::Duration;
 
 pub use children::Children;
 pub use error::RunError;
-pub use hosts::{BRIDGE_BIN, BridgeMissing, Remote, bridge_beside};
+pub use hosts::{BRIDGE_BIN, Bridge, BridgeMissing, Remote, bridge_beside, bridge_figures, spawn_watch};
 pub use namespace::{Namespace, NamespaceError};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::Mode;
