@@ -6,11 +6,11 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 
-use common::hosts::{Hosts, Side, bridge_bin, faults, finish, ip, spawn_quiet, summary, text};
-use common::{Killed, Scratch, scenario, wait_for};
+use common::hosts::{Hosts, bridge_bin, faults, finish, ip, spawn_quiet, summary, text};
+use common::{Scratch, scenario, wait_for};
 use serde_json::Value;
 
 #[test]

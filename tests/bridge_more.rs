@@ -97,14 +97,18 @@ fn monitor_connect_refuses_a_bad_endpoint_and_gives_up_on_a_silent_one() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("--connect \"10.0.0.1:7447\": expected tcp/HOST:PORT"), "{}", text(&o));
     let silent = format!("tcp/127.0.0.1:{}", port_free());
-    let o = monitor().args(["--run-name", "x", "--connect", &silent, "--headless", "--wait-s", "1"]).output().expect("runs");
+    let o = monitor()
+        .args(["--run-name", "x", "--connect", &silent, "--headless", "--wait-s", "1"])
+        .output()
+        .expect("runs");
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("no bridge answered"), "{}", text(&o));
 }
 
 /// One `bridge stage` line of the stress report: (p50, p99, max) [µs].
 fn stage_line(report: &str, what: &str) -> (f64, f64, f64) {
-    let line = report.lines().find(|l| l.trim_start().starts_with(what)).unwrap_or_else(|| panic!("no {what}: {report}"));
+    let line =
+        report.lines().find(|l| l.trim_start().starts_with(what)).unwrap_or_else(|| panic!("no {what}: {report}"));
     let num = |k: &str| -> f64 {
         let rest = line.split(k).nth(1).unwrap_or_else(|| panic!("{k} in {line}"));
         rest.split_whitespace().next().and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{k} in {line}"))

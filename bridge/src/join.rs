@@ -242,7 +242,11 @@ pub(crate) struct Services {
 
 impl Services {
     /// The static data, the truth and, for each of `ids`, sensing and commands.
-    pub(crate) fn create(node: &iceoryx2::node::Node<ipc::Service>, run: &RunName, ids: &[usize]) -> Result<Self, BridgeError> {
+    pub(crate) fn create(
+        node: &iceoryx2::node::Node<ipc::Service>,
+        run: &RunName,
+        ids: &[usize],
+    ) -> Result<Self, BridgeError> {
         let e = |e: services::ServiceError| BridgeError::Ipc(e.to_string());
         let info = services::info(node, run, Access::Create).map_err(e)?;
         let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();

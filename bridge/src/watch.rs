@@ -60,8 +60,8 @@ pub fn watch(o: &Watch) -> Result<(), BridgeError> {
 
 fn mirror(o: &Watch, session: &zenoh::Session, k: &Keys, parent: libc::pid_t) -> Result<(), BridgeError> {
     let hello = join::fetch_hello(session, k, "watch", o.connect_timeout)?;
-    let info: RunInfo =
-        wire::from_bytes(&hello.info).ok_or_else(|| BridgeError::Ipc("host A's static data has the wrong size".into()))?;
+    let info: RunInfo = wire::from_bytes(&hello.info)
+        .ok_or_else(|| BridgeError::Ipc("host A's static data has the wrong size".into()))?;
     let namespace = Namespace::acquire(&o.local).map_err(|e| BridgeError::Namespace(e.to_string()))?;
     let scenario = ScenarioCopy::write(&o.local, &hello.scenario)?;
     let info = join::local_info(info, &scenario.0)?;
@@ -75,7 +75,8 @@ fn mirror(o: &Watch, session: &zenoh::Session, k: &Keys, parent: libc::pid_t) ->
         std::thread::spawn(move || join::truth_down(&s, &k, &local, entries, &stop))
     };
     // The monitor waits for this line before it attaches.
-    let said = writeln!(std::io::stdout(), "run {} mirrored as {}", o.run, o.local).and_then(|()| std::io::stdout().flush());
+    let said =
+        writeln!(std::io::stdout(), "run {} mirrored as {}", o.run, o.local).and_then(|()| std::io::stdout().flush());
     let result = match said {
         Ok(()) => follow(session, k, o, &info_out, parent),
         Err(e) => Err(BridgeError::Ipc(format!("telling the monitor: {e}"))),

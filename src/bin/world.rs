@@ -563,7 +563,12 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
     };
     stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
     let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;
-    o.remote = hosts::remote_of(hosts.listen, hosts.remote.as_deref(), &std::env::current_exe().map_err(hosts::JoinError::OwnPath)?, sc.system.n_agents())?;
+    o.remote = hosts::remote_of(
+        hosts.listen,
+        hosts.remote.as_deref(),
+        &std::env::current_exe().map_err(hosts::JoinError::OwnPath)?,
+        sc.system.n_agents(),
+    )?;
     stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
     o.run = match &run_name {
         Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,

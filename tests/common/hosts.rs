@@ -188,8 +188,12 @@ impl Hosts {
     /// this host's `/dev/shm`.
     pub fn assert_clean(&self, others: &[&str]) {
         let shm = |r: &str| leftovers(r).into_iter().filter(|f| f.starts_with("/dev/shm")).collect::<Vec<_>>();
-        let names: Vec<&str> = [self.run.as_str(), self.local.as_str()].into_iter().chain(others.iter().copied()).collect();
-        assert!(wait_for(Duration::from_secs(3), || names.iter().all(|n| shm(n).is_empty())), "files left of {names:?}");
+        let names: Vec<&str> =
+            [self.run.as_str(), self.local.as_str()].into_iter().chain(others.iter().copied()).collect();
+        assert!(
+            wait_for(Duration::from_secs(3), || names.iter().all(|n| shm(n).is_empty())),
+            "files left of {names:?}"
+        );
     }
 }
 

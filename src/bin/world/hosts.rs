@@ -140,7 +140,12 @@ pub fn bridge_lines(bridge: &serde_json::Value) -> Vec<String> {
         format!("  {:>20}: {}", "Zenoh link alone", f(&stage["link_round_trip"])),
     ];
     if stage["floor"].is_object() {
-        v.push(format!("  {:>20}: {} ({} pings)", "raw Zenoh floor", f(&stage["floor"]["round_trip"]), stage["floor"]["pings"]));
+        v.push(format!(
+            "  {:>20}: {} ({} pings)",
+            "raw Zenoh floor",
+            f(&stage["floor"]["round_trip"]),
+            stage["floor"]["pings"]
+        ));
     }
     v
 }
