@@ -13,7 +13,9 @@ fn bridge(args: &[&str]) -> (Option<i32>, String) {
 
 #[test]
 fn bad_endpoints_ids_and_names_exit_2_naming_the_flag() {
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 7] = [
+        (&["watch", "--run-name", "x", "--connect", "tcp/h:1", "--local-name", "a.b"], "run name"),
+        (&["watch", "--run-name", "x", "--connect", "tcp/h", "--local-name", "y"], "--connect"),
         (
             &["join", "--run-name", "x", "--connect", "10.0.0.1:7447", "--ids", "1", "--agent-exe", "/bin/true"],
             "--connect",

@@ -30,7 +30,7 @@ pub enum ConnectError {
     #[error("{0}")]
     Spawn(std::io::Error),
     /// The bridge ended before the run's data came (its message is above).
-    #[error("the bridge to {endpoint} ended (exit {code:?}) before run {run}'s data came")]
+    #[error("the bridge to {endpoint} ended ({}) before run {run}'s data came", exit_text(*.code))]
     Ended {
         /// Host A's bridge.
         endpoint: String,
@@ -39,6 +39,11 @@ pub enum ConnectError {
         /// The bridge's exit code.
         code: Option<i32>,
     },
+}
+
+/// `exit N`, or how else the bridge ended.
+fn exit_text(code: Option<i32>) -> String {
+    code.map_or_else(|| "killed by a signal".to_owned(), |c| format!("exit {c}"))
 }
 
 impl ConnectError {
