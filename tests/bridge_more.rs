@@ -122,7 +122,9 @@ fn stage_line(report: &str, what: &str) -> (f64, f64, f64) {
 fn stress_over_the_bridge_at_100_hz_reports_the_bridge_stage() {
     let h = Hosts::new("stress", "s", 7453);
     let run = |json: bool| {
-        let mut c = h.world_a("stress", &scenario("swap.toml"));
+        // The stress scenario's agents barely move in 2 s: safe however late
+        // the loaded machine makes their commands.
+        let mut c = h.world_a("stress", &scenario("stress.toml"));
         c.args(["--rate-hz", "100", "--duration", "2", "--floor-s", "0.5"]);
         if json {
             c.arg("--json");
