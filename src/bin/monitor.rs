@@ -137,13 +137,9 @@ pub fn main() -> ExitCode {
         return ExitCode::from(exit::RUNTIME);
     }
     let wait = Duration::from_secs_f64(cli.wait_s);
-    let connected = match cli.connect.as_deref().map(|c| connect::connect(&run, c, cli.local_name.as_deref(), wait)) {
-        None => None,
-        Some(Ok(c)) => Some(c),
-        Some(Err(e)) => {
-            eprintln!("monitor: error: {e}");
-            return ExitCode::from(e.exit_code());
-        }
+    let connected = match connect::start(&run, cli.connect.as_deref(), cli.local_name.as_deref(), wait) {
+        Ok(c) => c,
+        Err(code) => return code,
     };
     let run = connected.as_ref().map_or(run, |c| c.local.clone());
     let o = AttachOptions { run, wait, record: cli.record };
@@ -175,9 +171,7 @@ pub fn main() -> ExitCode {
     };
     // Whatever happened: a world that is gone left its files to the last
     // one out; with --connect, this monitor's bridge removes the mirror's.
-    if let Some(c) = connected {
-        c.end();
-    }
+    connected.into_iter().for_each(connect::Connected::end);
     let _ = safeswarm_interfaces::naming::leave(&o.run);
     match result {
         Ok((end, summary)) => report(end, &summary, cli.summary.as_deref()),

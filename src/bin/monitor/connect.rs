@@ -87,6 +87,24 @@ pub fn connect(run: &RunName, endpoint: &str, local: Option<&str>, wait: Duratio
     Ok(Connected { bridge, local, _out: out })
 }
 
+/// `--connect`, when given: [`connect`], its error said on stderr and
+/// turned into the monitor's exit code.
+///
+/// # Errors
+/// The exit code of a failed [`connect`].
+pub fn start(
+    run: &RunName,
+    endpoint: Option<&str>,
+    local: Option<&str>,
+    wait: Duration,
+) -> Result<Option<Connected>, std::process::ExitCode> {
+    let Some(endpoint) = endpoint else { return Ok(None) };
+    connect(run, endpoint, local, wait).map(Some).map_err(|e| {
+        safeswarm_interfaces::quiet_eprintln!("monitor: error: {e}");
+        std::process::ExitCode::from(e.exit_code())
+    })
+}
+
 impl Connected {
     /// Stops the bridge (the run's mirrored files go with it).
     pub fn end(self) {
