@@ -10,7 +10,7 @@ mod common;
 use std::path::Path;
 
 use common::hosts::{Hosts, Side, example, finish, port_free, spawn_quiet, summary, text};
-use common::scenario;
+use common::{Killed, scenario};
 use serde_json::Value;
 
 /// The recorded (û_x, û_y) of `agent` at tick 0.
@@ -56,24 +56,34 @@ fn join_with_agent_bin_runs_the_users_program_as_the_remote_agents_and_the_run_i
     h.assert_clean(&[]);
 }
 
+/// A path as an argument.
+fn s(p: &Path) -> &str {
+    p.to_str().expect("a UTF-8 path")
+}
+
+/// The lockstep swap on host A with `world_args` (agents 4–7 remote, a
+/// long agent timeout: a stall of the loaded machine must not put an agent
+/// under its fallback), and a monitor on host B with `--connect` writing
+/// its summary to `msum`; the world, the monitor and the mirror's name.
+fn watched(h: &Hosts, world_args: &[&str], msum: &Path) -> (Killed, Killed, String) {
+    let mirror = format!("{}-m", h.run);
+    let world =
+        spawn_quiet(h.world_a("run", &scenario("swap.toml")).args(["--agent-timeout-ms", "20000"]).args(world_args));
+    let monitor = spawn_quiet(
+        h.command(Side::B, Path::new(env!("CARGO_BIN_EXE_monitor")))
+            .args(["--run-name", &h.run, "--connect", &h.endpoint, "--local-name", &mirror])
+            .args(["--headless", "--wait-s", "30", "--summary", s(msum)]),
+    );
+    (world, monitor, mirror)
+}
+
 /// A monitor on host B with `--connect`: its own bridge mirrors the truth
 /// into a namespace of its own; it sees the run to its end, safe.
 #[test]
 fn a_monitor_connected_from_host_b_sees_the_run_to_its_end_safe() {
     let h = Hosts::new("connect", "c", 7452);
     let (sum, msum) = (h.dir.path("world.json"), h.dir.path("monitor.json"));
-    let mirror = format!("{}-m", h.run);
-    let world = spawn_quiet(
-        h.world_a("run", &scenario("swap.toml"))
-            .args(["--duration", "1.5", "--agent-timeout-ms", "20000", "--summary"])
-            .arg(&sum),
-    );
-    let monitor = spawn_quiet(
-        h.command(Side::B, Path::new(env!("CARGO_BIN_EXE_monitor")))
-            .args(["--run-name", &h.run, "--connect", &h.endpoint, "--local-name", &mirror])
-            .args(["--headless", "--wait-s", "30", "--summary"])
-            .arg(&msum),
-    );
+    let (world, monitor, mirror) = watched(&h, &["--duration", "1.5", "--summary", s(&sum)], &msum);
     let join = h.join("4,5,6,7");
     let out = world.wait_output();
     let (code, join_err) = finish(join);
@@ -164,4 +174,45 @@ fn stress_with_remote_agents_refuses_a_sweep() {
         .expect("world runs");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("--remote runs one setting"), "{}", text(&o));
+}
+
+/// The child processes of `pid`.
+fn children_of(pid: u32) -> Vec<u32> {
+    let Ok(d) = std::fs::read_dir("/proc") else { return Vec::new() };
+    d.filter_map(Result::ok)
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|p| {
+            let stat = std::fs::read_to_string(format!("/proc/{p}/stat")).unwrap_or_default();
+            // pid (comm) state ppid …: the fields after the last ')'.
+            stat.rsplit(')').next().and_then(|r| r.split_whitespace().nth(1)).and_then(|v| v.parse().ok()) == Some(pid)
+        })
+        .collect()
+}
+
+/// The connected monitor's bridge killed mid-run: the monitor says its world
+/// is gone (exit 1) and removes the mirror's files; the run itself goes on
+/// to its end, safe, untouched (it never depended on the watcher).
+#[test]
+fn killing_the_monitors_bridge_ends_the_monitor_and_leaves_the_run_safe() {
+    let h = Hosts::new("watchkill", "w", 7454);
+    let (sum, rec, msum) = (h.dir.path("world.json"), h.dir.path("world.csv"), h.dir.path("monitor.json"));
+    let (world, monitor, mirror) = watched(&h, &["--duration", "3", "--record", s(&rec), "--summary", s(&sum)], &msum);
+    let join = h.join("4,5,6,7");
+    // Mid-run: the recording has grown past its first buffers (ticks flow).
+    let grown = common::wait_for(std::time::Duration::from_secs(60), || {
+        std::fs::metadata(&rec).is_ok_and(|m| m.len() > 64 * 1024)
+    });
+    assert!(grown, "the run did not start");
+    let bridge = children_of(monitor.0.id());
+    assert_eq!(bridge.len(), 1, "the monitor's one child is its bridge: {bridge:?}");
+    common::signal(bridge[0], "KILL");
+    let m = monitor.wait_output();
+    assert_eq!(m.status.code(), Some(1), "the monitor whose bridge died: {}", text(&m));
+    let out = world.wait_output();
+    let (code, join_err) = finish(join);
+    assert_eq!(out.status.code(), Some(0), "world: {}\njoin: {join_err}", text(&out));
+    assert_eq!(code, Some(0), "join: {join_err}");
+    let s = summary(&sum);
+    assert_eq!((s["verdict"].as_str(), s["ticks"].as_u64()), (Some("safe"), Some(3001)), "{s}");
+    h.assert_clean(&[&mirror]);
 }
