@@ -221,3 +221,40 @@ fn a_sigkilled_agent_is_detected_and_can_be_restarted() {
         assert_clean(&name);
     }
 }
+
+/// A real-time run whose every agent hangs still stops on SIGTERM: with no
+/// command left to wait for, the world checks for the signal each tick
+/// (before the fix it raced through the remaining ticks, its deadline
+/// sleeps ending at once once a signal was recorded, and ended "clean").
+#[test]
+fn sigterm_stops_a_run_whose_every_agent_hangs() {
+    let dir = Scratch::new("fault-allhang");
+    let name = run_name("allhang");
+    let (sum, log) = (dir.path("s.json"), dir.path("err.txt"));
+    let mut cmd = world();
+    cmd.arg("run").arg(scenario("swap.toml"));
+    cmd.args(["--run-name", &name, "--mode", "realtime", "--duration", "600", "--agent-timeout-ms", "200"]);
+    for i in 0..8 {
+        cmd.args(["--inject", &format!("{i}:hang@100")]);
+    }
+    let err = std::fs::File::create(&log).expect("log file");
+    let child = cmd.arg("--summary").arg(&sum).stdout(std::process::Stdio::null()).stderr(err).spawn().expect("starts");
+    let mut w = common::Killed(child);
+    let taken_over = || std::fs::read_to_string(&log).map_or(0, |t| t.matches("taking over its control").count());
+    assert!(wait_for(Duration::from_secs(60), || taken_over() == 8), "{}", std::fs::read_to_string(&log).unwrap());
+    signal(w.0.id(), "TERM");
+    assert!(
+        wait_for(Duration::from_secs(30), || matches!(w.0.try_wait(), Ok(Some(_)))),
+        "the world did not stop on SIGTERM"
+    );
+    let code = w.0.try_wait().unwrap().and_then(|s| s.code());
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
+    assert_eq!(v["verdict"], "interrupted", "{v}");
+    // The exit-code rule: a violation (here the certificate, while the hung
+    // agents' last commands were held until their time-out) outranks the
+    // interruption's 4.
+    let violated = v["safety_violations"].as_u64() > Some(0) || v["certificate_violations"].as_u64() > Some(0);
+    assert_eq!(code, Some(if violated { 3 } else { 4 }), "{v}");
+    assert!(v["ticks"].as_u64() < Some(300_000), "ticks {}", v["ticks"]);
+    assert_clean(&name);
+}

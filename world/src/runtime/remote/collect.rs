@@ -6,6 +6,7 @@ use std::time::Instant;
 use safeswarm_control::Vec3;
 use safeswarm_interfaces::clock::{Nanos, now_ns};
 use safeswarm_interfaces::messages::{Command, Mode, RUNAWAY_CONTROL_ERROR, flags};
+use safeswarm_interfaces::signals;
 use safeswarm_verify::Ledger;
 
 use super::{PUBLISHED_RING, Remote};
@@ -72,6 +73,13 @@ impl Remote<'_> {
         ledger: &mut Ledger,
         controls: &mut Controls,
     ) -> Option<Collected> {
+        // Checked every tick, not only when a wait is cut short: with no
+        // agent left to wait for (all hung or dead) nothing else would see
+        // the signal, and the schedule's sleeps return at once once one is
+        // recorded, so the run would race to its end.
+        if signals::requested().is_some() {
+            return Some(Collected::Interrupted);
+        }
         let realtime = self.realtime();
         let wait_start = Instant::now();
         while !self.pending.is_empty() {
