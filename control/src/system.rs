@@ -38,7 +38,7 @@ pub enum LinkMode {
 }
 
 /// Everything one agent computes in a tick: u_i and its diagnostics.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ControlOutput {
     /// û_i.
     pub u_nominal: Vec3,

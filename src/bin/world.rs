@@ -123,6 +123,10 @@ struct RunArgs {
     /// Run the whole loop in this process instead of one process per agent.
     #[arg(long)]
     in_process: bool,
+    /// Worker threads of the in-process per-agent sensing and control
+    /// (default: every core; 1: sequential).
+    #[arg(long, requires = "in_process", value_parser = clap::value_parser!(u16).range(1..=safeswarm_world::parallel::MAX_THREADS as i64))]
+    threads: Option<u16>,
     /// Clock mode of a multi-process run.
     #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
     mode: Mode,
@@ -323,6 +327,9 @@ enum WorldError {
     /// The recording could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// An in-process run failed (exit 2 for a thread count out of bounds).
+    #[error(transparent)]
+    InProcess(#[from] inprocess::InProcessError),
     /// Stdout is closed.
     #[error(transparent)]
     Stdout(#[from] StdoutClosed),
@@ -351,6 +358,7 @@ impl HasExitCode for WorldError {
             WorldError::Load(e) => e.exit_code(),
             WorldError::State(e) => e.exit_code(),
             WorldError::Run(e) => e.exit_code(),
+            WorldError::InProcess(e) => e.exit_code(),
             WorldError::Stress(e) => e.exit_code(),
             WorldError::Stdout(e) => e.exit_code(),
             WorldError::Record(_) | WorldError::Join(_) | WorldError::Json { .. } | WorldError::Summary { .. } => {
@@ -415,6 +423,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
     let RunArgs {
         scenario,
         in_process,
+        threads,
         mode,
         rate_hz,
         duration,
@@ -442,11 +451,17 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         &Overrides { duration, dt, agents, safety_mode, wake: wake.path() },
     )?;
     outputs_writable(summary.as_ref(), record.as_ref(), monitor && !in_process)?;
-    let options = inprocess::RunOptions { safety: !no_safety, record, progress: std::io::stderr().is_terminal() };
+    let options = inprocess::RunOptions {
+        safety: !no_safety,
+        record,
+        progress: std::io::stderr().is_terminal(),
+        threads: threads.map(usize::from),
+    };
     let (outcome, summ, bridge) = if in_process {
         in_process_programs(&sc, agent_bin.as_deref())?;
-        let (outcome, summ) = inprocess::run_in_process(&sc, &options)?;
-        (outcome, summ, None)
+        let run = inprocess::run_in_process(&sc, &options)?;
+        print_parallel(&run);
+        (run.outcome, run.summary, None)
     } else {
         let run = match &run_name {
             Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
@@ -486,6 +501,17 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         (outcome, summ, hosts::bridge_figures(&timing))
     };
     report(&summ, bridge, outcome, summary.as_ref())
+}
+
+/// How an in-process run used its threads (stderr).
+fn print_parallel(run: &inprocess::InProcessRun) {
+    eprintln!(
+        "in-process: {} thread(s); {} of {} ticks sensed and controlled in parallel (from {} agents)",
+        run.threads,
+        run.parallel_ticks,
+        run.summary.ticks,
+        safeswarm_world::parallel::PARALLEL_MIN_AGENTS
+    );
 }
 
 /// Every file `world run` will write can be written: the summary, the

@@ -1,10 +1,12 @@
 //! In-process figures: the swap's wall time (15 000 ticks), the per-tick
-//! time of random safe placements at N = 64, 256, 1024 (sensing, control,
-//! verification and integration of every agent), and what an attached
-//! monitor spends per truth sample at N = 8, 64, 256. A failed run panics
-//! the bench instead of being timed as a fast one.
+//! time of random safe placements at N = 64, 256, 1024, 4096 (sensing,
+//! control, verification and integration of every agent) with 1 and 2
+//! threads for the per-agent stage, and what an attached monitor spends per
+//! truth sample at N = 8, 64, 256. A failed run panics the bench instead of
+//! being timed as a fast one.
 //!
 //!     cargo bench -p safeswarm-world
+//!     cargo bench -p safeswarm-world --bench world -- random
 
 use std::path::Path;
 
@@ -22,7 +24,10 @@ fn main() {
     divan::main();
 }
 
-const OPTIONS: RunOptions = RunOptions { safety: true, record: None, progress: false };
+/// A run with `threads` worker threads for the per-agent stage.
+const fn options(threads: usize) -> RunOptions {
+    RunOptions { safety: true, record: None, progress: false, threads: Some(threads) }
+}
 
 /// N agents placed at random (seed 7, at least 0.6 m apart: inside r0, so
 /// the safety controller is active from the start) in a box of half-side
@@ -60,11 +65,11 @@ min_spacing = 0.6
     Scenario::from_toml(Path::new("bench.toml"), &text).unwrap_or_else(|e| panic!("bench scenario: {e}"))
 }
 
-/// A whole in-process run, which must finish clean.
-fn run_clean(scenario: &Scenario) {
-    match run_in_process(scenario, &OPTIONS) {
-        Ok((Outcome::Clean, _)) => {}
-        Ok((outcome, summary)) => panic!("{}: the run ended {outcome:?}: {summary:?}", scenario.name),
+/// A whole in-process run with `threads` threads, which must finish clean.
+fn run_clean(scenario: &Scenario, threads: usize) {
+    match run_in_process(scenario, &options(threads)) {
+        Ok(run) if run.outcome == Outcome::Clean => {}
+        Ok(run) => panic!("{}: the run ended {:?}: {:?}", scenario.name, run.outcome, run.summary),
         Err(e) => panic!("{}: the run failed: {e:#}", scenario.name),
     }
 }
@@ -74,15 +79,17 @@ fn run_clean(scenario: &Scenario) {
 fn in_process_swap(bencher: Bencher) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap.toml");
     let swap = Scenario::load(Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
-    bencher.counter(ItemsCount::new(swap.ticks() + 1)).bench_local(|| run_clean(&swap));
+    bencher.counter(ItemsCount::new(swap.ticks() + 1)).bench_local(|| run_clean(&swap, 1));
 }
 
-/// A random placement of N agents, whole run; the counter is ticks, so the
-/// throughput is ticks/s (per tick = 1 / throughput).
-#[divan::bench(args = [64, 256, 1024], sample_count = 10, sample_size = 1)]
-fn random_placement_run(bencher: Bencher, n: usize) {
+/// A random placement of N agents, whole run, with `THREADS` threads for
+/// the per-agent stage (sequential below the parallel threshold); the
+/// counter is ticks, so the throughput is ticks/s (per tick = 1 /
+/// throughput). The 1- and 2-thread figures of one run are comparable.
+#[divan::bench(consts = [1, 2], args = [64, 256, 1024, 4096], sample_count = 10, sample_size = 1)]
+fn random_placement_run<const THREADS: usize>(bencher: Bencher, n: usize) {
     let sc = random_scenario(n);
-    bencher.counter(ItemsCount::new(sc.ticks() + 1)).bench_local(|| run_clean(&sc));
+    bencher.counter(ItemsCount::new(sc.ticks() + 1)).bench_local(|| run_clean(&sc, THREADS));
 }
 
 /// What an attached monitor does per truth sample: the verifier with the

@@ -78,6 +78,16 @@ pub enum Publish {
     End,
 }
 
+/// What sensing and controlling agent i gave at a tick, when the source
+/// does both itself ([`Source::sense_all`]).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Sensed {
+    /// Entities within R that did not fit its sensing sample.
+    pub dropped: usize,
+    /// Its control ran away: the detail.
+    pub runaway: Option<String>,
+}
+
 /// Where the controls come from.
 pub trait Source {
     /// The run error of this source.
@@ -104,6 +114,15 @@ pub trait Source {
         view: &Perception<'_>,
         controls: &mut Controls,
     ) -> Result<(), String>;
+
+    /// Senses and controls every agent itself (in parallel): `Some`, one
+    /// entry per agent in index order, up to and including the first whose
+    /// control ran away, its controls set in `controls`; `None` (the
+    /// default): the driver senses the agents one by one ([`Source::sensed`]).
+    fn sense_all(&mut self, tick: Tick<'_>, controls: &mut Controls) -> Option<&[Sensed]> {
+        let _ = (tick, controls);
+        None
+    }
 
     /// Every agent's control for the tick into `controls`.
     ///
@@ -289,20 +308,22 @@ impl Driver<'_> {
     /// Hands every agent the source senses its view; `Some` when a control
     /// ran away.
     fn sense<S: Source>(&mut self, k: u64, t: f64, source: &mut S, judges: &mut Judges) -> Option<Stop> {
+        if let Some(all) = source.sense_all(Tick { k, t, truth: &self.truth }, &mut self.controls) {
+            for (i, s) in all.iter().enumerate() {
+                overflow(judges, (k, t), i, s.dropped);
+                if let Some(detail) = &s.runaway {
+                    judges.verifier.runaway(k, i, detail.clone());
+                    return Some(Stop::Runaway);
+                }
+            }
+            return None;
+        }
         for i in 0..self.scenario.system.n_agents() {
             if !source.senses(i) {
                 continue;
             }
             let (leader, report) = self.truth.sense(self.scenario, i, &mut self.neighbors);
-            if report.dropped > 0 {
-                judges.ledger.fault(Event {
-                    tick: k,
-                    t,
-                    kind: EventKind::NeighborOverflow,
-                    agents: vec![i],
-                    detail: format!("{} entities within R did not fit the sensing sample", report.dropped),
-                });
-            }
+            overflow(judges, (k, t), i, report.dropped);
             let view = Perception { own: self.truth.agents()[i], neighbors: &self.neighbors, leader, t };
             let tick = Tick { k, t, truth: &self.truth };
             if let Err(detail) = source.sensed(tick, i, &view, &mut self.controls) {
@@ -311,5 +332,19 @@ impl Driver<'_> {
             }
         }
         None
+    }
+}
+
+/// Logs that `dropped` entities within R did not fit agent i's sensing
+/// sample at tick (k, t), if any did.
+fn overflow(judges: &mut Judges, (k, t): (u64, f64), i: usize, dropped: usize) {
+    if dropped > 0 {
+        judges.ledger.fault(Event {
+            tick: k,
+            t,
+            kind: EventKind::NeighborOverflow,
+            agents: vec![i],
+            detail: format!("{dropped} entities within R did not fit the sensing sample"),
+        });
     }
 }

@@ -12,8 +12,11 @@ use safeswarm_interfaces::Scenario;
 use safeswarm_verify::record::RecordError;
 use safeswarm_verify::{Ledger, Summary};
 
-use crate::drive::{Collected, Controls, DriveOptions, Judges, Source, Tick, drive};
+use safeswarm_interfaces::exit::{self, HasExitCode};
+
+use crate::drive::{Collected, Controls, DriveOptions, Judges, Sensed, Source, Tick, drive};
 use crate::outcome::Outcome;
+use crate::parallel::{Parallel, ThreadsError, control_of, thread_count};
 
 /// Options of a run.
 #[derive(Debug, Clone, Default)]
@@ -24,6 +27,9 @@ pub struct RunOptions {
     pub record: Option<PathBuf>,
     /// Show a progress bar on a terminal (after the first second).
     pub progress: bool,
+    /// Worker threads of the per-agent sensing and control (`--threads`;
+    /// `None`: every core; 1: sequential, no pool).
+    pub threads: Option<usize>,
 }
 
 /// A progress bar that appears only on a terminal and only once the run has
@@ -69,18 +75,23 @@ impl Progress {
 }
 
 /// The controllers in this process: agent i's control is computed from
-/// its view as soon as it is sensed.
+/// its view as soon as it is sensed, or every agent's on the pool
+/// ([`Parallel`]) when the run has one and enough agents.
 struct Local<'a> {
     scenario: &'a Scenario,
     safety: bool,
     outputs: Vec<ControlOutput>,
+    parallel: Parallel,
+    sensed: Vec<Sensed>,
 }
 
 impl Source for Local<'_> {
-    type Error = RecordError;
+    type Error = InProcessError;
 
-    fn begin(&mut self, _k: u64) -> Result<(), RecordError> {
-        self.outputs.clear();
+    fn begin(&mut self, _k: u64) -> Result<(), InProcessError> {
+        if !self.parallel.applies(self.scenario.system.n_agents()) {
+            self.outputs.clear();
+        }
         Ok(())
     }
 
@@ -91,17 +102,34 @@ impl Source for Local<'_> {
         view: &Perception<'_>,
         controls: &mut Controls,
     ) -> Result<(), String> {
-        let o = self.scenario.system.control(i, view, self.safety).map_err(|e| e.to_string())?;
-        if let Some(detail) = self.scenario.runaway(&o.u) {
-            return Err(detail);
-        }
+        let o = control_of((self.scenario, self.safety), i, view)?;
         controls.u[i] = o.u;
         controls.nominal[i] = o.u_nominal;
         self.outputs.push(o);
         Ok(())
     }
 
-    fn collect(&mut self, _: Tick<'_>, _: &mut Ledger, _: &mut Controls) -> Result<Collected, RecordError> {
+    fn sense_all(&mut self, tick: Tick<'_>, controls: &mut Controls) -> Option<&[Sensed]> {
+        let n = self.scenario.system.n_agents();
+        if !self.parallel.applies(n) {
+            return None;
+        }
+        self.outputs.resize(n, ControlOutput::default());
+        self.sensed.resize(n, Sensed::default());
+        self.parallel.sense_and_control((self.scenario, self.safety), tick, &mut self.outputs, &mut self.sensed);
+        let mut count = n;
+        for (i, (o, s)) in self.outputs.iter().zip(&self.sensed).enumerate() {
+            if s.runaway.is_some() {
+                count = i + 1;
+                break;
+            }
+            controls.u[i] = o.u;
+            controls.nominal[i] = o.u_nominal;
+        }
+        Some(&self.sensed[..count])
+    }
+
+    fn collect(&mut self, _: Tick<'_>, _: &mut Ledger, _: &mut Controls) -> Result<Collected, InProcessError> {
         Ok(Collected::Go)
     }
 
@@ -110,16 +138,63 @@ impl Source for Local<'_> {
     }
 }
 
-/// Runs the scenario in one process; returns the outcome and the summary.
+/// Why an in-process run could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum InProcessError {
+    /// The recording cannot be written.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// The worker threads could not be had.
+    #[error(transparent)]
+    Threads(#[from] ThreadsError),
+}
+
+impl HasExitCode for InProcessError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            InProcessError::Threads(ThreadsError::OutOfRange(_)) => exit::USAGE,
+            InProcessError::Record(_) | InProcessError::Threads(ThreadsError::Pool { .. }) => exit::RUNTIME,
+        }
+    }
+}
+
+/// What an in-process run gave.
+#[derive(Debug, Clone)]
+pub struct InProcessRun {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Its summary.
+    pub summary: Summary,
+    /// The thread count it ran with.
+    pub threads: usize,
+    /// Ticks whose sensing and control ran on the worker threads (0 with
+    /// one thread or fewer than [`crate::parallel::PARALLEL_MIN_AGENTS`] agents).
+    pub parallel_ticks: u64,
+}
+
+/// Runs the scenario in one process.
 ///
 /// # Errors
-/// The recording cannot be written.
-pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<(Outcome, Summary), RecordError> {
+/// The thread count is out of bounds or its threads cannot be started, or
+/// the recording cannot be written.
+pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<InProcessRun, InProcessError> {
     let start = Instant::now();
-    let mut local = Local { scenario, safety: options.safety, outputs: Vec::with_capacity(scenario.system.n_agents()) };
+    let parallel = Parallel::new(thread_count(options.threads)?)?;
+    let mut local = Local {
+        scenario,
+        safety: options.safety,
+        outputs: Vec::with_capacity(scenario.system.n_agents()),
+        parallel,
+        sensed: Vec::new(),
+    };
     let mut judges = Judges::new(scenario);
     let drive_options = DriveOptions { record: options.record.clone(), progress: options.progress };
     drive(scenario, &mut local, &mut judges, &drive_options)?;
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
-    Ok((Outcome::of(&summary), summary))
+    Ok(InProcessRun {
+        outcome: Outcome::of(&summary),
+        summary,
+        threads: local.parallel.threads(),
+        parallel_ticks: local.parallel.ticks(),
+    })
 }

@@ -17,6 +17,7 @@ pub mod eval;
 pub mod fallback;
 pub mod inprocess;
 pub mod outcome;
+pub mod parallel;
 pub mod runtime;
 pub mod stress;
 pub mod truth;

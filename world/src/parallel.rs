@@ -1,0 +1,151 @@
+//! The per-agent stage of an in-process tick on a pool of worker threads
+//! (docs/runtime.md §20): agent i's view and control depend only on the
+//! tick's truth, so they are computed in any order, each into its own
+//! slot, and read back in agent order. The run is bit-identical whatever
+//! the thread count; below [`PARALLEL_MIN_AGENTS`] agents the tick stays
+//! sequential (the pool's wake-ups would cost more than they save).
+
+use std::num::NonZeroUsize;
+
+use rayon::prelude::*;
+use safeswarm_control::Perception;
+use safeswarm_control::system::ControlOutput;
+use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
+
+use crate::drive::{Sensed, Tick};
+
+/// Fewest agents for which a tick's sensing and control run on the pool
+/// (at 64 agents the whole stage takes about 15 µs on this machine, the
+/// order of waking a worker twice).
+pub const PARALLEL_MIN_AGENTS: usize = 256;
+
+/// Most worker threads of an in-process run.
+pub const MAX_THREADS: usize = 256;
+
+/// Fewest agents a worker takes at a time (fewer, smaller jobs cost more
+/// in scheduling than the work they share out).
+const MIN_AGENTS_PER_JOB: usize = 32;
+
+/// Why the worker threads could not be had.
+#[derive(Debug, thiserror::Error)]
+pub enum ThreadsError {
+    /// The count asked for is out of bounds.
+    #[error("the thread count must be in [1, {MAX_THREADS}] (got {0})")]
+    OutOfRange(usize),
+    /// The OS would not start the threads.
+    #[error("starting {threads} worker threads: {source}")]
+    Pool {
+        /// How many.
+        threads: usize,
+        /// rayon's reason.
+        source: rayon::ThreadPoolBuildError,
+    },
+}
+
+/// The thread count of a run: `requested`, or every core the OS gives this
+/// process when `None` (1 if it cannot tell).
+///
+/// # Errors
+/// `requested` is 0 or above [`MAX_THREADS`].
+pub fn thread_count(requested: Option<usize>) -> Result<usize, ThreadsError> {
+    match requested {
+        None => Ok(std::thread::available_parallelism().map_or(1, NonZeroUsize::get).min(MAX_THREADS)),
+        Some(t) if (1..=MAX_THREADS).contains(&t) => Ok(t),
+        Some(t) => Err(ThreadsError::OutOfRange(t)),
+    }
+}
+
+/// The worker threads of a run (none with one thread: today's sequential
+/// path, no pool at all) and how many ticks they computed.
+pub struct Parallel {
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+    ticks: u64,
+}
+
+impl Parallel {
+    /// `threads` workers (1: none).
+    ///
+    /// # Errors
+    /// `threads` is out of bounds, or the OS would not start them.
+    pub fn new(threads: usize) -> Result<Self, ThreadsError> {
+        let threads = thread_count(Some(threads))?;
+        let pool = (threads > 1)
+            .then(|| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|k| format!("control-{k}"))
+                    .build()
+                    .map_err(|source| ThreadsError::Pool { threads, source })
+            })
+            .transpose()?;
+        Ok(Self { pool, threads, ticks: 0 })
+    }
+
+    /// The thread count.
+    #[must_use]
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Ticks whose sensing and control ran on the pool so far.
+    #[must_use]
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// Whether a tick of `n_agents` runs on the pool.
+    #[must_use]
+    pub fn applies(&self, n_agents: usize) -> bool {
+        self.pool.is_some() && n_agents >= PARALLEL_MIN_AGENTS
+    }
+
+    /// Senses and controls every agent of the tick on the pool: agent i's
+    /// control into `outputs[i]` (unchanged if it ran away), what it found
+    /// into `sensed[i]`. Both hold one slot per agent. Does nothing
+    /// without a pool.
+    pub fn sense_and_control(
+        &mut self,
+        (scenario, safety): (&Scenario, bool),
+        tick: Tick<'_>,
+        outputs: &mut [ControlOutput],
+        sensed: &mut [Sensed],
+    ) {
+        let Some(pool) = &self.pool else { return };
+        self.ticks += 1;
+        pool.install(|| {
+            outputs
+                .par_iter_mut()
+                .zip(sensed.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_AGENTS_PER_JOB)
+                .for_each_init(
+                    || Vec::with_capacity(MAX_NEIGHBORS),
+                    |neighbors, (i, (out, s))| {
+                        let (leader, report) = tick.truth.sense(scenario, i, neighbors);
+                        let view = Perception { own: tick.truth.agents()[i], neighbors, leader, t: tick.t };
+                        s.dropped = report.dropped;
+                        s.runaway = control_of((scenario, safety), i, &view).map(|o| *out = o).err();
+                    },
+                );
+        });
+    }
+}
+
+/// Agent i's control from its view, or why it ran away (a non-finite
+/// input or output, or a control beyond the scenario's bound).
+///
+/// # Errors
+/// The control ran away: the detail.
+pub fn control_of(
+    (scenario, safety): (&Scenario, bool),
+    i: usize,
+    view: &Perception<'_>,
+) -> Result<ControlOutput, String> {
+    let o = scenario.system.control(i, view, safety).map_err(|e| e.to_string())?;
+    match scenario.runaway(&o.u) {
+        Some(detail) => Err(detail),
+        None => Ok(o),
+    }
+}
