@@ -114,13 +114,15 @@ fn one_and_two_threads_record_the_same_bytes() {
 #[test]
 fn a_runaway_is_the_same_agent_at_the_same_tick_with_two_threads() {
     let dir = Scratch::new("parallel-runaway");
-    // The swap's controls grow past 0.5 m/s² at some agents: the first in
-    // index order of the first such tick must be reported, as sequentially.
-    let scenario = random_scenario(&dir, "parallel-runaway", 0.5);
+    // Agents 3, 11, 122, 128 and more start with ‖u‖ > 4 m/s², in the jobs
+    // of different workers: the first in index order must be reported, as
+    // sequentially.
+    let scenario = random_scenario(&dir, "parallel-runaway", 4.0);
     let one = run(&scenario, &dir, "1");
     let runaway = &one.summary["runaway"];
     let tick = runaway["tick"].as_u64().unwrap_or_else(|| panic!("no runaway: {:?}", one.summary));
     let (one, _) = both(&scenario, &dir, &format!("{} of {tick}", tick + 1));
+    assert_eq!(runaway["agents"], serde_json::json!([3]), "{:?}", one.summary);
     assert_ne!(one.code, 0, "{}", one.stderr);
     assert!(one.stderr.contains("runaway: agent"), "{}", one.stderr);
 }

@@ -10,6 +10,8 @@
 //! the controls actually applied. Pairs at d ≥ r0 contribute the constant
 //! ln(α ε1) and no rate.
 
+use rayon::prelude::*;
+
 use crate::factor::{self, Factor};
 use crate::math::{AgentState, Vec3};
 use crate::neighbors::Grid;
@@ -54,17 +56,41 @@ pub struct Certificate {
     pub near_pairs: usize,
 }
 
+/// Fewest agents a worker takes at a time in [`certificate_on`].
+const MIN_AGENTS_PER_JOB: usize = 32;
+
 /// Scratch space reused across ticks.
 #[derive(Debug, Clone)]
 pub struct CertificateScratch {
     grid: Grid,
+    /// Per agent i, its collision terms (the parallel form).
+    terms: Vec<Vec<Term>>,
 }
 
 impl CertificateScratch {
     /// Scratch for a system.
     #[must_use]
     pub fn new(system: &System) -> Self {
-        Self { grid: Grid::new(system.params.sensing_range, system.dim == 2) }
+        Self { grid: Grid::new(system.params.sensing_range, system.dim == 2), terms: Vec::new() }
+    }
+}
+
+/// One factor f's share of ln H and of its rate (ln f, ḟ / f), or its id
+/// when f ≤ 0.
+#[derive(Debug, Clone, Copy)]
+enum Term {
+    Defined { ln: f64, rate: f64 },
+    Broken(FactorId),
+}
+
+impl Term {
+    /// Factor `id` of value f and rate ḟ.
+    fn of(id: FactorId, f: &Factor, rate: f64) -> Self {
+        if f.value > 0.0 && f.level > 0.0 {
+            Term::Defined { ln: f.value.ln(), rate: rate / f.value }
+        } else {
+            Term::Broken(id)
+        }
     }
 }
 
@@ -76,13 +102,45 @@ struct Sum {
 
 impl Sum {
     fn add(&mut self, id: FactorId, f: &Factor, rate: f64) {
-        if f.value > 0.0 && f.level > 0.0 {
-            self.ln += f.value.ln();
-            self.rate += rate / f.value;
-        } else if self.broken.is_none() {
-            self.broken = Some(id);
+        self.push(Term::of(id, f, rate));
+    }
+
+    /// Adds the terms in order (the sums are not associative: the order is
+    /// the result's).
+    fn push(&mut self, term: Term) {
+        match term {
+            Term::Defined { ln, rate } => {
+                self.ln += ln;
+                self.rate += rate;
+            }
+            Term::Broken(id) => {
+                if self.broken.is_none() {
+                    self.broken = Some(id);
+                }
+            }
         }
     }
+}
+
+/// Agent i's collision factors z_ij¹ with every j > i within r0, in the
+/// grid's order, into `visit`.
+fn collisions_of(
+    system: &System,
+    (states, accelerations): (&[AgentState], &[Vec3]),
+    grid: &Grid,
+    i: usize,
+    mut visit: impl FnMut(Term),
+) {
+    let p = &system.params;
+    let (si, ai) = (&states[i], &accelerations[i]);
+    grid.for_each_within(&si.p, p.r0, |j, _| {
+        if j <= i {
+            return;
+        }
+        let v = si.q - states[j].q;
+        let f = factor::collision(p, &(si.p - states[j].p), &v);
+        visit(Term::of(FactorId::Collision { i, j }, &f, factor::pair_rate(&f, &v, &(ai - accelerations[j]))));
+    });
 }
 
 /// Evaluates H's log, its rate and the margin. `states` holds the agents then
@@ -95,6 +153,64 @@ pub fn certificate(
     accelerations: &[Vec3],
     scratch: &mut CertificateScratch,
 ) -> Certificate {
+    certificate_by(system, (states, accelerations), scratch, None)
+}
+
+/// [`certificate`] with the pair factors of the agents computed on `pool`
+/// and summed in agent order: the same bits as [`certificate`].
+#[must_use]
+pub fn certificate_on(
+    pool: &rayon::ThreadPool,
+    system: &System,
+    states: &[AgentState],
+    accelerations: &[Vec3],
+    scratch: &mut CertificateScratch,
+) -> Certificate {
+    certificate_by(system, (states, accelerations), scratch, Some(pool))
+}
+
+/// Every collision term of every agent into `sum`, on `pool` if given;
+/// returns how many there were (the pairs with d < r0).
+fn collisions(
+    system: &System,
+    truth: (&[AgentState], &[Vec3]),
+    scratch: &mut CertificateScratch,
+    pool: Option<&rayon::ThreadPool>,
+    sum: &mut Sum,
+) -> usize {
+    let n = system.n_agents();
+    let mut near = 0usize;
+    let Some(pool) = pool else {
+        for i in 0..n {
+            collisions_of(system, truth, &scratch.grid, i, |t| {
+                near += 1;
+                sum.push(t);
+            });
+        }
+        return near;
+    };
+    scratch.terms.resize_with(n, Vec::new);
+    let grid = &scratch.grid;
+    pool.install(|| {
+        scratch.terms.par_iter_mut().enumerate().with_min_len(MIN_AGENTS_PER_JOB).for_each(|(i, terms)| {
+            terms.clear();
+            collisions_of(system, truth, grid, i, |t| terms.push(t));
+        });
+    });
+    for terms in &scratch.terms {
+        near += terms.len();
+        terms.iter().for_each(|t| sum.push(*t));
+    }
+    near
+}
+
+/// The certificate, its pair factors on `pool` if given.
+fn certificate_by(
+    system: &System,
+    (states, accelerations): (&[AgentState], &[Vec3]),
+    scratch: &mut CertificateScratch,
+    pool: Option<&rayon::ThreadPool>,
+) -> Certificate {
     let p = &system.params;
     let n = system.n_agents();
     let total = n + system.n_obstacles;
@@ -105,19 +221,7 @@ pub fn certificate(
         sum.add(FactorId::Individual { agent: i }, &f, f.d_dp.dot(&states[i].q) + f.d_dq.dot(&accelerations[i]));
     }
     scratch.grid.rebuild(states.iter().map(|s| s.p));
-    let mut near = 0usize;
-    for i in 0..n {
-        let (si, ai) = (&states[i], &accelerations[i]);
-        scratch.grid.for_each_within(&si.p, p.r0, |j, _| {
-            if j <= i {
-                return;
-            }
-            let v = si.q - states[j].q;
-            let f = factor::collision(p, &(si.p - states[j].p), &v);
-            near += 1;
-            sum.add(FactorId::Collision { i, j }, &f, factor::pair_rate(&f, &v, &(ai - accelerations[j])));
-        });
-    }
+    let near = collisions(system, (states, accelerations), scratch, pool, &mut sum);
     let pairs = n * n.saturating_sub(1) / 2 + n * system.n_obstacles;
     let far = pairs - near;
     if far > 0 {

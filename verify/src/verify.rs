@@ -10,7 +10,10 @@
 //! not its concern: they are kept in a [`crate::Ledger`] and merged in.
 
 use safeswarm_control::assumption::{LiveCheck, live_check};
-use safeswarm_control::certificate::{CertificateScratch, FactorId, certificate, discrete_margin};
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use safeswarm_control::certificate::{CertificateScratch, FactorId, certificate, certificate_on, discrete_margin};
 use safeswarm_control::dynamics::Dynamics;
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::sampled::near_assumption1;
@@ -138,6 +141,10 @@ pub struct Verifier {
     active_next: Vec<(EventKind, Vec<usize>)>,
     last_agents: Vec<AgentState>,
     stall: StallWatch,
+    /// Worker threads of the per-agent searches and the certificate's pairs.
+    pool: Option<Arc<rayon::ThreadPool>>,
+    /// Per agent, every (j, d_ij) within R this tick (with a pool).
+    hits: Vec<Vec<(usize, f64)>>,
 }
 
 impl Verifier {
@@ -161,7 +168,16 @@ impl Verifier {
             active_next: Vec::new(),
             stall: StallWatch::new(n, scenario.dt),
             scenario: scenario.clone(),
+            pool: None,
+            hits: Vec::new(),
         }
+    }
+
+    /// Runs every agent's neighbour search and the certificate's pair
+    /// factors on `pool` from now on, each agent's into its own slot, read
+    /// back in agent order: the same figures, bit for bit.
+    pub fn set_pool(&mut self, pool: Arc<rayon::ThreadPool>) {
+        self.pool = Some(pool);
     }
 
     /// Checks one tick and returns its figures: the agents (c_i, distances,
@@ -169,6 +185,7 @@ impl Verifier {
     /// form; violations become events at their onset.
     pub fn observe(&mut self, frame: &Frame<'_>) -> &TickRecord {
         self.load(frame);
+        self.search();
         if frame.outputs.is_none() {
             self.recompute_outputs(frame);
         }
@@ -213,6 +230,21 @@ impl Verifier {
             self.acc.push(system.agents[i].model.acceleration(&x.p, &x.q, &frame.controls[i]));
         }
         self.acc.extend(frame.obstacles.iter().map(|_| Vec3::zeros()));
+    }
+
+    /// With a pool: every agent's (j, d_ij) within R, in the grid's order.
+    fn search(&mut self) {
+        let Some(pool) = &self.pool else { return };
+        let (grid, states) = (&self.grid, &self.states);
+        let range = self.scenario.system.params.sensing_range;
+        self.hits.resize_with(self.scenario.system.n_agents(), Vec::new);
+        let hits = &mut self.hits;
+        pool.install(|| {
+            hits.par_iter_mut().enumerate().with_min_len(32).for_each(|(i, h)| {
+                h.clear();
+                grid.for_each_within(&states[i].p, range, |j, d| h.push((j, d)));
+            });
+        });
     }
 
     /// The agents' control terms recomputed from the truth (a process
@@ -262,7 +294,7 @@ impl Verifier {
         let p = self.scenario.system.params;
         let n = self.scenario.system.n_agents();
         let mut min_d = f64::INFINITY;
-        self.grid.for_each_within(p_i, p.sensing_range, |j, d| {
+        let mut visit = |j: usize, d: f64| {
             if j == i {
                 return;
             }
@@ -281,7 +313,11 @@ impl Verifier {
                     found.push((EventKind::ObstacleCollision, vec![i, j], detail));
                 }
             }
-        });
+        };
+        match self.pool {
+            Some(_) => self.hits[i].iter().for_each(|&(j, d)| visit(j, d)),
+            None => self.grid.for_each_within(p_i, p.sensing_range, &mut visit),
+        }
         min_d
     }
 
@@ -319,7 +355,10 @@ impl Verifier {
     /// against the previous tick; returns (ln H, margin).
     fn check_certificate(&mut self, tick: u64, found: &mut Found) -> (Option<f64>, Option<f64>) {
         let system = &self.scenario.system;
-        let cert = certificate(system, &self.states, &self.acc, &mut self.scratch);
+        let cert = match &self.pool {
+            Some(pool) => certificate_on(pool, system, &self.states, &self.acc, &mut self.scratch),
+            None => certificate(system, &self.states, &self.acc, &mut self.scratch),
+        };
         match (cert.ln_h, cert.margin) {
             (Some(l), Some(m)) => {
                 self.summary.min_ln_h = fmin(self.summary.min_ln_h, l);

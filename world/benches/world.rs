@@ -13,8 +13,12 @@ use std::path::Path;
 use divan::Bencher;
 use divan::counter::ItemsCount;
 
-use safeswarm_control::Vec3;
+use safeswarm_control::nominal::Nominal;
+use safeswarm_control::system::{AgentSpec, System};
+use safeswarm_control::{AgentState, Vec3};
 use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::capacity::MAX_AGENTS;
+use safeswarm_interfaces::scenario::placement;
 use safeswarm_verify::{Frame, Verifier};
 use safeswarm_world::inprocess::{RunOptions, run_in_process};
 use safeswarm_world::outcome::Outcome;
@@ -33,6 +37,7 @@ const fn options(threads: usize) -> RunOptions {
 /// the safety controller is active from the start) in a box of half-side
 /// 1.2 √N m, swapping through the origin slowly enough that the 0.5 s run
 /// stays safe at every N (k1 = 1, k2 = 1 ran away at N = 256 and 1024).
+/// Beyond the wire's agent capacity, see [`beyond_capacity`].
 fn random_scenario(n: usize) -> Scenario {
     let extent = (n as f64).sqrt() * 1.2;
     let text = format!(
@@ -55,14 +60,39 @@ constraint = {{ kind = "disc", radius = {} }}
 nominal = {{ kind = "swap", k1 = 0.1, k2 = 0.6 }}
 [placement]
 kind = "random"
-count = {n}
+count = {}
 seed = 7
 extent = {extent}
 min_spacing = 0.6
 "#,
-        extent * 2.0
+        extent * 2.0,
+        n.min(MAX_AGENTS)
     );
-    Scenario::from_toml(Path::new("bench.toml"), &text).unwrap_or_else(|e| panic!("bench scenario: {e}"))
+    let sc = Scenario::from_toml(Path::new("bench.toml"), &text).unwrap_or_else(|e| panic!("bench scenario: {e}"));
+    if n > MAX_AGENTS { beyond_capacity(sc, n, extent) } else { sc }
+}
+
+/// A scenario file holds at most the wire's [`MAX_AGENTS`] agents (1024);
+/// an in-process run has no wire, so N = 4096 is built through the library:
+/// the file's placement rule ([`placement::random`], seed 7, 0.6 m apart,
+/// swap targets −p(0)) and `template`'s agent, N times.
+fn beyond_capacity(template: Scenario, n: usize, extent: f64) -> Scenario {
+    let s = &template.system;
+    let spec = s.agents[0];
+    let inside = |p: &Vec3| spec.constraint.evaluate(p, &Vec3::zeros()).c >= s.params.eps;
+    let placed =
+        placement::random(s.dim, n, 7, extent, 0.6, &[], inside).unwrap_or_else(|e| panic!("placing {n} agents: {e}"));
+    let Nominal::Swap { k1, k2, .. } = spec.nominal else { panic!("the bench's agents swap") };
+    let agents = placed.iter().map(|a| AgentSpec { nominal: Nominal::Swap { k1, k2, target: a.target }, ..spec });
+    let mut system = System::new(s.dim, s.params, agents.collect(), 0, Vec::new(), s.link_mode);
+    system.safety = s.safety;
+    Scenario {
+        system,
+        initial: placed.iter().map(|a| AgentState::new(a.p, Vec3::zeros())).collect(),
+        targets: placed.iter().map(|a| Some(a.target)).collect(),
+        agent_bins: vec![None; n],
+        ..template
+    }
 }
 
 /// A whole in-process run with `threads` threads, which must finish clean.

@@ -188,6 +188,9 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<InPro
         sensed: Vec::new(),
     };
     let mut judges = Judges::new(scenario);
+    if let Some(pool) = local.parallel.pool_for(scenario.system.n_agents()) {
+        judges.verifier.set_pool(pool);
+    }
     let drive_options = DriveOptions { record: options.record.clone(), progress: options.progress };
     drive(scenario, &mut local, &mut judges, &drive_options)?;
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));

@@ -1,11 +1,13 @@
 //! The per-agent stage of an in-process tick on a pool of worker threads
 //! (docs/runtime.md §20): agent i's view and control depend only on the
 //! tick's truth, so they are computed in any order, each into its own
-//! slot, and read back in agent order. The run is bit-identical whatever
+//! slot, and read back in agent order (the verifier's neighbour searches
+//! and certificate pairs run on the same pool, the same way). The run is bit-identical whatever
 //! the thread count; below [`PARALLEL_MIN_AGENTS`] agents the tick stays
 //! sequential (the pool's wake-ups would cost more than they save).
 
 use std::num::NonZeroUsize;
+use std::sync::Arc;
 
 use rayon::prelude::*;
 use safeswarm_control::Perception;
@@ -59,7 +61,7 @@ pub fn thread_count(requested: Option<usize>) -> Result<usize, ThreadsError> {
 /// The worker threads of a run (none with one thread: today's sequential
 /// path, no pool at all) and how many ticks they computed.
 pub struct Parallel {
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<Arc<rayon::ThreadPool>>,
     threads: usize,
     ticks: u64,
 }
@@ -77,6 +79,7 @@ impl Parallel {
                     .num_threads(threads)
                     .thread_name(|k| format!("control-{k}"))
                     .build()
+                    .map(Arc::new)
                     .map_err(|source| ThreadsError::Pool { threads, source })
             })
             .transpose()?;
@@ -99,6 +102,12 @@ impl Parallel {
     #[must_use]
     pub fn applies(&self, n_agents: usize) -> bool {
         self.pool.is_some() && n_agents >= PARALLEL_MIN_AGENTS
+    }
+
+    /// The pool, when a run of `n_agents` uses it (for the verifier).
+    #[must_use]
+    pub fn pool_for(&self, n_agents: usize) -> Option<Arc<rayon::ThreadPool>> {
+        self.pool.clone().filter(|_| self.applies(n_agents))
     }
 
     /// Senses and controls every agent of the tick on the pool: agent i's
