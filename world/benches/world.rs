@@ -36,10 +36,15 @@ const fn options(threads: usize) -> RunOptions {
 /// N agents placed at random (seed 7, at least 0.6 m apart: inside r0, so
 /// the safety controller is active from the start) in a box of half-side
 /// 1.2 √N m, swapping through the origin slowly enough that the 0.5 s run
-/// stays safe at every N (k1 = 1, k2 = 1 ran away at N = 256 and 1024).
-/// Beyond the wire's agent capacity, see [`beyond_capacity`].
+/// stays safe at every N (k1 = 1, k2 = 1 ran away at N = 256 and 1024):
+/// k1 = 0.1 up to N = 1024, then k1 = 0.1 √(1024 / N), so that the
+/// farthest agents start no faster than at N = 1024 (at N = 4096 with
+/// k1 = 0.1 two agents met at tick 211 under ‖u‖ ≈ 5·10⁵ m/s², a tick too
+/// coarse for such controls). Beyond the wire's agent capacity, see
+/// [`beyond_capacity`].
 fn random_scenario(n: usize) -> Scenario {
     let extent = (n as f64).sqrt() * 1.2;
+    let k1 = 0.1 * (MAX_AGENTS as f64 / n as f64).sqrt().min(1.0);
     let text = format!(
         r#"
 dim = 2
@@ -57,7 +62,7 @@ kappa = 8.0
 [defaults]
 dynamics = {{ model = "double_integrator" }}
 constraint = {{ kind = "disc", radius = {} }}
-nominal = {{ kind = "swap", k1 = 0.1, k2 = 0.6 }}
+nominal = {{ kind = "swap", k1 = {k1}, k2 = 0.6 }}
 [placement]
 kind = "random"
 count = {}
