@@ -13,7 +13,9 @@ use safeswarm_control::assumption::{LiveCheck, live_check};
 use std::sync::Arc;
 
 use rayon::prelude::*;
-use safeswarm_control::certificate::{CertificateScratch, FactorId, certificate, certificate_on, discrete_margin};
+use safeswarm_control::certificate::{
+    Certificate, CertificateScratch, FactorId, certificate, certificate_on, discrete_margin,
+};
 use safeswarm_control::dynamics::Dynamics;
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::sampled::near_assumption1;
@@ -185,7 +187,7 @@ impl Verifier {
     /// form; violations become events at their onset.
     pub fn observe(&mut self, frame: &Frame<'_>) -> &TickRecord {
         self.load(frame);
-        self.search();
+        let certified = self.search();
         if frame.outputs.is_none() {
             self.recompute_outputs(frame);
         }
@@ -203,7 +205,7 @@ impl Verifier {
         if nearest.obstacle.is_finite() {
             self.summary.min_obstacle_distance = fmin(self.summary.min_obstacle_distance, nearest.obstacle);
         }
-        let (ln_h, margin) = self.check_certificate(frame.tick, &mut found);
+        let (ln_h, margin) = self.check_certificate(frame.tick, certified, &mut found);
         self.onsets(frame, found);
         self.summary.ticks += 1;
         self.summary.first_tick.get_or_insert(frame.tick);
@@ -232,19 +234,21 @@ impl Verifier {
         self.acc.extend(frame.obstacles.iter().map(|_| Vec3::zeros()));
     }
 
-    /// With a pool: every agent's (j, d_ij) within R, in the grid's order.
-    fn search(&mut self) {
-        let Some(pool) = &self.pool else { return };
-        let (grid, states) = (&self.grid, &self.states);
-        let range = self.scenario.system.params.sensing_range;
-        self.hits.resize_with(self.scenario.system.n_agents(), Vec::new);
+    /// With a pool: every agent's (j, d_ij) within R, in the grid's order,
+    /// and the certificate (23), in one wake-up of the workers.
+    fn search(&mut self) -> Option<Certificate> {
+        let pool = self.pool.clone()?;
+        let system = &self.scenario.system;
+        let (grid, states, acc, scratch) = (&self.grid, &self.states, &self.acc, &mut self.scratch);
+        self.hits.resize_with(system.n_agents(), Vec::new);
         let hits = &mut self.hits;
-        pool.install(|| {
+        Some(pool.install(|| {
             hits.par_iter_mut().enumerate().with_min_len(32).for_each(|(i, h)| {
                 h.clear();
-                grid.for_each_within(&states[i].p, range, |j, d| h.push((j, d)));
+                grid.for_each_within(&states[i].p, system.params.sensing_range, |j, d| h.push((j, d)));
             });
-        });
+            certificate_on(&pool, system, states, acc, scratch)
+        }))
     }
 
     /// The agents' control terms recomputed from the truth (a process
@@ -351,14 +355,17 @@ impl Verifier {
         }
     }
 
-    /// ln H and its margin d(ln H)/dt + κN (23), and the discrete margin
-    /// against the previous tick; returns (ln H, margin).
-    fn check_certificate(&mut self, tick: u64, found: &mut Found) -> (Option<f64>, Option<f64>) {
+    /// ln H and its margin d(ln H)/dt + κN (23) (`certified`: already
+    /// computed on the pool), and the discrete margin against the previous
+    /// tick; returns (ln H, margin).
+    fn check_certificate(
+        &mut self,
+        tick: u64,
+        certified: Option<Certificate>,
+        found: &mut Found,
+    ) -> (Option<f64>, Option<f64>) {
         let system = &self.scenario.system;
-        let cert = match &self.pool {
-            Some(pool) => certificate_on(pool, system, &self.states, &self.acc, &mut self.scratch),
-            None => certificate(system, &self.states, &self.acc, &mut self.scratch),
-        };
+        let cert = certified.unwrap_or_else(|| certificate(system, &self.states, &self.acc, &mut self.scratch));
         match (cert.ln_h, cert.margin) {
             (Some(l), Some(m)) => {
                 self.summary.min_ln_h = fmin(self.summary.min_ln_h, l);
