@@ -158,3 +158,29 @@ pub fn control_of(
         None => Ok(o),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_thread_count_is_every_core_or_within_its_bounds() {
+        assert!(thread_count(None).is_ok_and(|t| (1..=MAX_THREADS).contains(&t)));
+        assert_eq!(thread_count(Some(1)).ok(), Some(1));
+        assert_eq!(thread_count(Some(MAX_THREADS)).ok(), Some(MAX_THREADS));
+        for bad in [0, MAX_THREADS + 1] {
+            let e = thread_count(Some(bad)).map_err(|e| e.to_string());
+            assert_eq!(e, Err(format!("the thread count must be in [1, {MAX_THREADS}] (got {bad})")));
+        }
+    }
+
+    #[test]
+    fn the_pool_takes_a_tick_from_the_threshold_and_never_with_one_thread() {
+        let one = Parallel::new(1).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!one.applies(4096) && one.pool_for(4096).is_none());
+        let two = Parallel::new(2).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!two.applies(PARALLEL_MIN_AGENTS - 1) && two.pool_for(PARALLEL_MIN_AGENTS - 1).is_none());
+        assert!(two.applies(PARALLEL_MIN_AGENTS) && two.pool_for(PARALLEL_MIN_AGENTS).is_some());
+        assert_eq!((two.threads(), two.ticks()), (2, 0));
+    }
+}
