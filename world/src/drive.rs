@@ -117,8 +117,9 @@ pub trait Source {
 
     /// Senses and controls every agent itself (in parallel): `Some`, one
     /// entry per agent in index order, up to and including the first whose
-    /// control ran away, its controls set in `controls`; `None` (the
-    /// default): the driver senses the agents one by one ([`Source::sensed`]).
+    /// control ran away, its controls set in `controls` (every agent is
+    /// sensed: such a source has no dead process); `None` (the default):
+    /// the driver senses the agents one by one ([`Source::sensed`]).
     fn sense_all(&mut self, tick: Tick<'_>, controls: &mut Controls) -> Option<&[Sensed]> {
         let _ = (tick, controls);
         None
