@@ -20,6 +20,7 @@ pub mod outcome;
 pub mod parallel;
 pub mod runtime;
 pub mod stress;
+pub mod sweep;
 pub mod truth;
 
 pub use outcome::Outcome;
