@@ -96,6 +96,7 @@ fn beyond_capacity(template: Scenario, n: usize, extent: f64) -> Scenario {
         initial: placed.iter().map(|a| AgentState::new(a.p, Vec3::zeros())).collect(),
         targets: placed.iter().map(|a| Some(a.target)).collect(),
         agent_bins: vec![None; n],
+        u_max: vec![template.u_max[0]; n],
         ..template
     }
 }
