@@ -89,7 +89,7 @@ impl Source for Local<'_> {
     type Error = InProcessError;
 
     fn begin(&mut self, _k: u64) -> Result<(), InProcessError> {
-        if !self.parallel.applies(self.scenario.system.n_agents()) {
+        if !self.parallel.applies() {
             self.outputs.clear();
         }
         Ok(())
@@ -111,7 +111,7 @@ impl Source for Local<'_> {
 
     fn sense_all(&mut self, tick: Tick<'_>, controls: &mut Controls) -> Option<&[Sensed]> {
         let n = self.scenario.system.n_agents();
-        if !self.parallel.applies(n) {
+        if !self.parallel.applies() {
             return None;
         }
         self.outputs.resize(n, ControlOutput::default());
@@ -179,7 +179,7 @@ pub struct InProcessRun {
 /// the recording cannot be written.
 pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<InProcessRun, InProcessError> {
     let start = Instant::now();
-    let parallel = Parallel::new(thread_count(options.threads)?)?;
+    let parallel = Parallel::new(thread_count(options.threads)?, scenario.system.n_agents())?;
     let mut local = Local {
         scenario,
         safety: options.safety,
@@ -188,7 +188,7 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<InPro
         sensed: Vec::new(),
     };
     let mut judges = Judges::new(scenario);
-    if let Some(pool) = local.parallel.pool_for(scenario.system.n_agents()) {
+    if let Some(pool) = local.parallel.pool() {
         judges.verifier.set_pool(pool);
     }
     let drive_options = DriveOptions { record: options.record.clone(), progress: options.progress };

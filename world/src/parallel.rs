@@ -58,8 +58,9 @@ pub fn thread_count(requested: Option<usize>) -> Result<usize, ThreadsError> {
     }
 }
 
-/// The worker threads of a run (none with one thread: today's sequential
-/// path, no pool at all) and how many ticks they computed.
+/// The worker threads of a run (none with one thread or fewer than
+/// [`PARALLEL_MIN_AGENTS`] agents: the sequential path, no pool at all) and
+/// how many ticks they computed.
 pub struct Parallel {
     pool: Option<Arc<rayon::ThreadPool>>,
     threads: usize,
@@ -67,13 +68,14 @@ pub struct Parallel {
 }
 
 impl Parallel {
-    /// `threads` workers (1: none).
+    /// `threads` workers for a run of `n_agents` (none with 1 thread or
+    /// below the threshold).
     ///
     /// # Errors
     /// `threads` is out of bounds, or the OS would not start them.
-    pub fn new(threads: usize) -> Result<Self, ThreadsError> {
+    pub fn new(threads: usize, n_agents: usize) -> Result<Self, ThreadsError> {
         let threads = thread_count(Some(threads))?;
-        let pool = (threads > 1)
+        let pool = (threads > 1 && n_agents >= PARALLEL_MIN_AGENTS)
             .then(|| {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
@@ -98,16 +100,16 @@ impl Parallel {
         self.ticks
     }
 
-    /// Whether a tick of `n_agents` runs on the pool.
+    /// Whether the run's ticks run on the pool.
     #[must_use]
-    pub fn applies(&self, n_agents: usize) -> bool {
-        self.pool.is_some() && n_agents >= PARALLEL_MIN_AGENTS
+    pub fn applies(&self) -> bool {
+        self.pool.is_some()
     }
 
-    /// The pool, when a run of `n_agents` uses it (for the verifier).
+    /// The pool, if the run has one (for the verifier).
     #[must_use]
-    pub fn pool_for(&self, n_agents: usize) -> Option<Arc<rayon::ThreadPool>> {
-        self.pool.clone().filter(|_| self.applies(n_agents))
+    pub fn pool(&self) -> Option<Arc<rayon::ThreadPool>> {
+        self.pool.clone()
     }
 
     /// Senses and controls every agent of the tick on the pool: agent i's
@@ -176,11 +178,13 @@ mod tests {
 
     #[test]
     fn the_pool_takes_a_tick_from_the_threshold_and_never_with_one_thread() {
-        let one = Parallel::new(1).unwrap_or_else(|e| panic!("{e}"));
-        assert!(!one.applies(4096) && one.pool_for(4096).is_none());
-        let two = Parallel::new(2).unwrap_or_else(|e| panic!("{e}"));
-        assert!(!two.applies(PARALLEL_MIN_AGENTS - 1) && two.pool_for(PARALLEL_MIN_AGENTS - 1).is_none());
-        assert!(two.applies(PARALLEL_MIN_AGENTS) && two.pool_for(PARALLEL_MIN_AGENTS).is_some());
-        assert_eq!((two.threads(), two.ticks()), (2, 0));
+        let pool = |threads, n| Parallel::new(threads, n).unwrap_or_else(|e| panic!("{e}"));
+        let one = pool(1, 4096);
+        assert!(!one.applies() && one.pool().is_none());
+        let small = pool(2, PARALLEL_MIN_AGENTS - 1);
+        assert!(!small.applies() && small.pool().is_none());
+        let two = pool(2, PARALLEL_MIN_AGENTS);
+        assert!(two.applies() && two.pool().is_some());
+        assert_eq!((small.threads(), two.threads(), two.ticks()), (2, 2, 0));
     }
 }
