@@ -1,4 +1,4 @@
-//! The in-process per-agent stage on worker threads (docs/runtime.md §20):
+//! The in-process per-agent stage on worker threads (docs/runtime.md §21):
 //! one thread and two record the same bytes and the same summary, a
 //! runaway is the same agent at the same tick, and the thread count is a
 //! checked flag. Every scenario has at least the parallel threshold of

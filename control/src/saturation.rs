@@ -29,7 +29,9 @@ pub fn at_bound(u: &Vec3, u_max: f64) -> bool {
 /// Ḃ_i + κB_i at the applied u, agent i's own motion with its neighbours
 /// held (24): L_f B_i + L_g B_i u = L_f B_i − b_iᵀu by (22a), so
 ///
-///     Ḃ_i + κ B_i = L_f B_i − b_iᵀ u + κ B_i  (= −a_i − b_iᵀ(u − û_i) by (22b)).
+/// ```text
+/// Ḃ_i + κ B_i = L_f B_i − b_iᵀ u + κ B_i  (= −a_i − b_iᵀ(u − û_i) by (22b)).
+/// ```
 ///
 /// The paper's condition (16) holds at u when this is ≥ 0; at u = û + δ of
 /// (21) it equals √(a_i² + γ‖b_i‖⁴) ≥ 0 (Lemma 1). NaN when B_i is

@@ -1,5 +1,5 @@
 //! The per-agent stage of an in-process tick on a pool of worker threads
-//! (docs/runtime.md §20): agent i's view and control depend only on the
+//! (docs/runtime.md §21): agent i's view and control depend only on the
 //! tick's truth, so they are computed in any order, each into its own
 //! slot, and read back in agent order (the verifier's neighbour searches
 //! and certificate pairs run on the same pool, the same way). The run is bit-identical whatever
