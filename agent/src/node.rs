@@ -124,20 +124,7 @@ impl AgentNode {
         let ticks = (overrides(&info).wake == WakePath::Futex).then(|| TickWaker::new(run.clone()));
         let forged_seen = false;
         let age = AgeEstimator::new(info.mode == Mode::Realtime as u32);
-        Ok(Self {
-            id,
-            config,
-            info,
-            scenario,
-            link,
-            greeted,
-            forged_seen,
-            delay,
-            age,
-            ticks,
-            hooks,
-            _node: node,
-        })
+        Ok(Self { id, config, info, scenario, link, greeted, forged_seen, delay, age, ticks, hooks, _node: node })
     }
 
     /// The agent's id.
