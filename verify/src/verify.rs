@@ -10,7 +10,12 @@
 //! not its concern: they are kept in a [`crate::Ledger`] and merged in.
 
 use safeswarm_control::assumption::{LiveCheck, live_check};
-use safeswarm_control::certificate::{CertificateScratch, FactorId, certificate, discrete_margin};
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use safeswarm_control::certificate::{
+    Certificate, CertificateScratch, FactorId, certificate, certificate_on, discrete_margin,
+};
 use safeswarm_control::dynamics::Dynamics;
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::sampled::near_assumption1;
@@ -141,6 +146,10 @@ pub struct Verifier {
     active_next: Vec<(EventKind, Vec<usize>)>,
     last_agents: Vec<AgentState>,
     stall: StallWatch,
+    /// Worker threads of the per-agent searches and the certificate's pairs.
+    pool: Option<Arc<rayon::ThreadPool>>,
+    /// Per agent, every (j, d_ij) within R this tick (with a pool).
+    hits: Vec<Vec<(usize, f64)>>,
 }
 
 impl Verifier {
@@ -164,7 +173,16 @@ impl Verifier {
             active_next: Vec::new(),
             stall: StallWatch::new(n, scenario.dt),
             scenario: scenario.clone(),
+            pool: None,
+            hits: Vec::new(),
         }
+    }
+
+    /// Runs every agent's neighbour search and the certificate's pair
+    /// factors on `pool` from now on, each agent's into its own slot, read
+    /// back in agent order: the same figures, bit for bit.
+    pub fn set_pool(&mut self, pool: Arc<rayon::ThreadPool>) {
+        self.pool = Some(pool);
     }
 
     /// Checks one tick and returns its figures: the agents (c_i, distances,
@@ -172,6 +190,7 @@ impl Verifier {
     /// form; violations become events at their onset.
     pub fn observe(&mut self, frame: &Frame<'_>) -> &TickRecord {
         self.load(frame);
+        let certified = self.search();
         if frame.outputs.is_none() {
             self.recompute_outputs(frame);
         }
@@ -189,7 +208,7 @@ impl Verifier {
         if nearest.obstacle.is_finite() {
             self.summary.min_obstacle_distance = fmin(self.summary.min_obstacle_distance, nearest.obstacle);
         }
-        let (ln_h, margin) = self.check_certificate(frame.tick, &mut found);
+        let (ln_h, margin) = self.check_certificate(frame.tick, certified, &mut found);
         self.onsets(frame, found);
         self.summary.ticks += 1;
         self.summary.first_tick.get_or_insert(frame.tick);
@@ -216,6 +235,23 @@ impl Verifier {
             self.acc.push(system.agents[i].model.acceleration(&x.p, &x.q, &frame.controls[i]));
         }
         self.acc.extend(frame.obstacles.iter().map(|_| Vec3::zeros()));
+    }
+
+    /// With a pool: every agent's (j, d_ij) within R, in the grid's order,
+    /// and the certificate (23), in one wake-up of the workers.
+    fn search(&mut self) -> Option<Certificate> {
+        let pool = self.pool.clone()?;
+        let system = &self.scenario.system;
+        let (grid, states, acc, scratch) = (&self.grid, &self.states, &self.acc, &mut self.scratch);
+        self.hits.resize_with(system.n_agents(), Vec::new);
+        let hits = &mut self.hits;
+        Some(pool.install(|| {
+            hits.par_iter_mut().enumerate().with_min_len(32).for_each(|(i, h)| {
+                h.clear();
+                grid.for_each_within(&states[i].p, system.params.sensing_range, |j, d| h.push((j, d)));
+            });
+            certificate_on(&pool, system, states, acc, scratch)
+        }))
     }
 
     /// The agents' control terms recomputed from the truth (a process
@@ -285,7 +321,7 @@ impl Verifier {
         let p = self.scenario.system.params;
         let n = self.scenario.system.n_agents();
         let mut min_d = f64::INFINITY;
-        self.grid.for_each_within(p_i, p.sensing_range, |j, d| {
+        let mut visit = |j: usize, d: f64| {
             if j == i {
                 return;
             }
@@ -304,7 +340,11 @@ impl Verifier {
                     found.push((EventKind::ObstacleCollision, vec![i, j], detail));
                 }
             }
-        });
+        };
+        match self.pool {
+            Some(_) => self.hits[i].iter().for_each(|&(j, d)| visit(j, d)),
+            None => self.grid.for_each_within(p_i, p.sensing_range, &mut visit),
+        }
         min_d
     }
 
@@ -338,11 +378,17 @@ impl Verifier {
         }
     }
 
-    /// ln H and its margin d(ln H)/dt + κN (23), and the discrete margin
-    /// against the previous tick; returns (ln H, margin).
-    fn check_certificate(&mut self, tick: u64, found: &mut Found) -> (Option<f64>, Option<f64>) {
+    /// ln H and its margin d(ln H)/dt + κN (23) (`certified`: already
+    /// computed on the pool), and the discrete margin against the previous
+    /// tick; returns (ln H, margin).
+    fn check_certificate(
+        &mut self,
+        tick: u64,
+        certified: Option<Certificate>,
+        found: &mut Found,
+    ) -> (Option<f64>, Option<f64>) {
         let system = &self.scenario.system;
-        let cert = certificate(system, &self.states, &self.acc, &mut self.scratch);
+        let cert = certified.unwrap_or_else(|| certificate(system, &self.states, &self.acc, &mut self.scratch));
         match (cert.ln_h, cert.margin) {
             (Some(l), Some(m)) => {
                 self.summary.min_ln_h = fmin(self.summary.min_ln_h, l);

@@ -1,18 +1,24 @@
 //! In-process figures: the swap's wall time (15 000 ticks), the per-tick
-//! time of random safe placements at N = 64, 256, 1024 (sensing, control,
-//! verification and integration of every agent), and what an attached
-//! monitor spends per truth sample at N = 8, 64, 256. A failed run panics
-//! the bench instead of being timed as a fast one.
+//! time of random safe placements at N = 64, 256, 1024, 4096 (sensing,
+//! control, verification and integration of every agent) with 1 and 2
+//! threads for the per-agent stage, and what an attached monitor spends per
+//! truth sample at N = 8, 64, 256. A failed run panics the bench instead of
+//! being timed as a fast one.
 //!
 //!     cargo bench -p safeswarm-world
+//!     cargo bench -p safeswarm-world --bench world -- random
 
 use std::path::Path;
 
 use divan::Bencher;
 use divan::counter::ItemsCount;
 
-use safeswarm_control::Vec3;
+use safeswarm_control::nominal::Nominal;
+use safeswarm_control::system::{AgentSpec, System};
+use safeswarm_control::{AgentState, Vec3};
 use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::capacity::MAX_AGENTS;
+use safeswarm_interfaces::scenario::placement;
 use safeswarm_verify::{Frame, Verifier};
 use safeswarm_world::inprocess::{RunOptions, run_in_process};
 use safeswarm_world::outcome::Outcome;
@@ -22,14 +28,23 @@ fn main() {
     divan::main();
 }
 
-const OPTIONS: RunOptions = RunOptions { safety: true, record: None, progress: false };
+/// A run with `threads` worker threads for the per-agent stage.
+const fn options(threads: usize) -> RunOptions {
+    RunOptions { safety: true, record: None, progress: false, threads: Some(threads) }
+}
 
 /// N agents placed at random (seed 7, at least 0.6 m apart: inside r0, so
 /// the safety controller is active from the start) in a box of half-side
 /// 1.2 √N m, swapping through the origin slowly enough that the 0.5 s run
-/// stays safe at every N (k1 = 1, k2 = 1 ran away at N = 256 and 1024).
+/// stays safe at every N (k1 = 1, k2 = 1 ran away at N = 256 and 1024):
+/// k1 = 0.1 up to N = 1024, then k1 = 0.1 √(1024 / N), so that the
+/// farthest agents start no faster than at N = 1024 (at N = 4096 with
+/// k1 = 0.1 two agents met at tick 211 under ‖u‖ ≈ 5·10⁵ m/s², a tick too
+/// coarse for such controls). Beyond the wire's agent capacity, see
+/// [`beyond_capacity`].
 fn random_scenario(n: usize) -> Scenario {
     let extent = (n as f64).sqrt() * 1.2;
+    let k1 = 0.1 * (MAX_AGENTS as f64 / n as f64).sqrt().min(1.0);
     let text = format!(
         r#"
 dim = 2
@@ -47,24 +62,50 @@ kappa = 8.0
 [defaults]
 dynamics = {{ model = "double_integrator" }}
 constraint = {{ kind = "disc", radius = {} }}
-nominal = {{ kind = "swap", k1 = 0.1, k2 = 0.6 }}
+nominal = {{ kind = "swap", k1 = {k1}, k2 = 0.6 }}
 [placement]
 kind = "random"
-count = {n}
+count = {}
 seed = 7
 extent = {extent}
 min_spacing = 0.6
 "#,
-        extent * 2.0
+        extent * 2.0,
+        n.min(MAX_AGENTS)
     );
-    Scenario::from_toml(Path::new("bench.toml"), &text).unwrap_or_else(|e| panic!("bench scenario: {e}"))
+    let sc = Scenario::from_toml(Path::new("bench.toml"), &text).unwrap_or_else(|e| panic!("bench scenario: {e}"));
+    if n > MAX_AGENTS { beyond_capacity(sc, n, extent) } else { sc }
 }
 
-/// A whole in-process run, which must finish clean.
-fn run_clean(scenario: &Scenario) {
-    match run_in_process(scenario, &OPTIONS) {
-        Ok((Outcome::Clean, _)) => {}
-        Ok((outcome, summary)) => panic!("{}: the run ended {outcome:?}: {summary:?}", scenario.name),
+/// A scenario file holds at most the wire's [`MAX_AGENTS`] agents (1024);
+/// an in-process run has no wire, so N = 4096 is built through the library:
+/// the file's placement rule ([`placement::random`], seed 7, 0.6 m apart,
+/// swap targets −p(0)) and `template`'s agent, N times.
+fn beyond_capacity(template: Scenario, n: usize, extent: f64) -> Scenario {
+    let s = &template.system;
+    let spec = s.agents[0];
+    let inside = |p: &Vec3| spec.constraint.evaluate(p, &Vec3::zeros()).c >= s.params.eps;
+    let placed =
+        placement::random(s.dim, n, 7, extent, 0.6, &[], inside).unwrap_or_else(|e| panic!("placing {n} agents: {e}"));
+    let Nominal::Swap { k1, k2, .. } = spec.nominal else { panic!("the bench's agents swap") };
+    let agents = placed.iter().map(|a| AgentSpec { nominal: Nominal::Swap { k1, k2, target: a.target }, ..spec });
+    let mut system = System::new(s.dim, s.params, agents.collect(), 0, Vec::new(), s.link_mode);
+    system.safety = s.safety;
+    Scenario {
+        system,
+        initial: placed.iter().map(|a| AgentState::new(a.p, Vec3::zeros())).collect(),
+        targets: placed.iter().map(|a| Some(a.target)).collect(),
+        agent_bins: vec![None; n],
+        u_max: vec![template.u_max[0]; n],
+        ..template
+    }
+}
+
+/// A whole in-process run with `threads` threads, which must finish clean.
+fn run_clean(scenario: &Scenario, threads: usize) {
+    match run_in_process(scenario, &options(threads)) {
+        Ok(run) if run.outcome == Outcome::Clean => {}
+        Ok(run) => panic!("{}: the run ended {:?}: {:?}", scenario.name, run.outcome, run.summary),
         Err(e) => panic!("{}: the run failed: {e:#}", scenario.name),
     }
 }
@@ -74,15 +115,17 @@ fn run_clean(scenario: &Scenario) {
 fn in_process_swap(bencher: Bencher) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap.toml");
     let swap = Scenario::load(Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
-    bencher.counter(ItemsCount::new(swap.ticks() + 1)).bench_local(|| run_clean(&swap));
+    bencher.counter(ItemsCount::new(swap.ticks() + 1)).bench_local(|| run_clean(&swap, 1));
 }
 
-/// A random placement of N agents, whole run; the counter is ticks, so the
-/// throughput is ticks/s (per tick = 1 / throughput).
-#[divan::bench(args = [64, 256, 1024], sample_count = 10, sample_size = 1)]
-fn random_placement_run(bencher: Bencher, n: usize) {
+/// A random placement of N agents, whole run, with `THREADS` threads for
+/// the per-agent stage (sequential below the parallel threshold); the
+/// counter is ticks, so the throughput is ticks/s (per tick = 1 /
+/// throughput). The 1- and 2-thread figures of one run are comparable.
+#[divan::bench(consts = [1, 2], args = [64, 256, 1024, 4096], sample_count = 10, sample_size = 1)]
+fn random_placement_run<const THREADS: usize>(bencher: Bencher, n: usize) {
     let sc = random_scenario(n);
-    bencher.counter(ItemsCount::new(sc.ticks() + 1)).bench_local(|| run_clean(&sc));
+    bencher.counter(ItemsCount::new(sc.ticks() + 1)).bench_local(|| run_clean(&sc, THREADS));
 }
 
 /// What an attached monitor does per truth sample: the verifier with the

@@ -6,10 +6,9 @@
 use safeswarm_interfaces::exit::{self, HasExitCode};
 use safeswarm_interfaces::{LoadError, Scenario};
 use safeswarm_verify::Summary;
-use safeswarm_verify::record::RecordError;
 use serde::Serialize;
 
-use crate::inprocess::{RunOptions, run_in_process};
+use crate::inprocess::{InProcessError, RunOptions, run_in_process};
 
 /// Why a sweep failed.
 #[derive(Debug, thiserror::Error)]
@@ -20,9 +19,10 @@ pub enum SweepError {
     /// A bound is not finite and > 0.
     #[error(transparent)]
     Value(#[from] LoadError),
-    /// A run failed (only a recording can fail, and the sweep records none).
+    /// A run failed (the sweep records nothing: its worker threads could
+    /// not be started).
     #[error(transparent)]
-    Run(#[from] RecordError),
+    Run(#[from] InProcessError),
 }
 
 impl HasExitCode for SweepError {
@@ -30,7 +30,7 @@ impl HasExitCode for SweepError {
         match self {
             SweepError::Empty => exit::USAGE,
             SweepError::Value(e) => e.exit_code(),
-            SweepError::Run(_) => exit::RUNTIME,
+            SweepError::Run(e) => e.exit_code(),
         }
     }
 }
@@ -118,11 +118,11 @@ pub fn sweep_umax(
     let mut bounded = bounded;
     bounded.sort_by(|a, b| a.0.total_cmp(&b.0));
     bounded.dedup_by(|a, b| a.0 == b.0);
-    let options = RunOptions { safety: true, record: None, progress: false };
+    let options = RunOptions { safety: true, record: None, progress: false, threads: None };
     let mut rows = Vec::with_capacity(bounded.len());
     for (k, (v, sc)) in bounded.iter().enumerate() {
         on_run(k, *v);
-        let (_, summary) = run_in_process(sc, &options)?;
+        let summary = run_in_process(sc, &options)?.summary;
         rows.push(SweepRow::of(*v, &summary));
     }
     Ok(SweepReport {
