@@ -5,6 +5,7 @@
 
 mod common;
 
+use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -244,15 +245,21 @@ fn sighup_ends_the_run_like_sigterm() {
     let run = run_name("sighup");
     let dir = Scratch::new("sighup");
     let summary = dir.path("s.json");
-    let w = spawn(
-        world()
-            .arg("run")
-            .arg(scenario("swap.toml"))
-            .args(["--run-name", &run, "--mode", "realtime", "--duration", "20", "--record"])
-            .arg(dir.path("r.csv"))
-            .arg("--summary")
-            .arg(&summary),
-    );
+    let mut cmd = world();
+    cmd.arg("run").arg(scenario("swap.toml"));
+    cmd.args(["--run-name", &run, "--mode", "realtime", "--duration", "20", "--record"]).arg(dir.path("r.csv"));
+    cmd.arg("--summary").arg(&summary);
+    // A world started with SIGHUP ignored keeps it ignored (`nohup`), and a
+    // test suite run under nohup passes that on: this world gets the
+    // default disposition whatever the suite inherited.
+    // SAFETY: only signal(2), async-signal-safe, between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::signal(libc::SIGHUP, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    let w = spawn(&mut cmd);
     wait_ticking(&dir.path("r.csv"));
     signal(w.pid(), "HUP");
     let out = finish(w, Duration::from_secs(15));

@@ -161,6 +161,13 @@ impl System {
         let hold = self.hold(perception.neighbors);
         let target = hold.target(barrier.value);
         let score = |u: &Vec3| self.hold_score(i, own, &hold, u);
+        // (S13): B_i above its all-clear level 1, the nominal alone meeting
+        // (16) (a_i ≤ 0) and (S1) over the hold: no δ. The closed form's
+        // γ-part is small there, but it grows as ‖b_i‖³ with B_i, and each
+        // kick raises B_i: it feeds itself (docs/design.md §19).
+        if barrier.value > 4.0 && terms.a <= 0.0 && score(u_nominal).value >= target {
+            return Vec3::zeros();
+        }
         let gap = hold.steps[0]
             .iter()
             .map(|nb| (own.p - nb.state.p).norm())
@@ -224,6 +231,47 @@ mod tests {
         assert!((bounded(d, &b, 0.1, 1e-3, 1e-3, 8.0).norm() - 4.0).abs() < 1e-9);
         let small = Vec3::new(0.0, -1.0, 0.0);
         assert_eq!(bounded(small, &b, 0.1, 1e-3, f64::INFINITY, 8.0), small);
+    }
+
+    /// (S13): far above the all-clear level (B_i > 4, the nominal meeting
+    /// (16) and (S1)) sampled mode adds no δ where the paper's γ-part does;
+    /// at a small B_i it keeps the closed form.
+    #[test]
+    fn no_delta_far_above_the_all_clear_level() {
+        use crate::constraint::Constraint;
+        use crate::dynamics::Model;
+        use crate::math::AgentState;
+        use crate::nominal::Nominal;
+        use crate::params::BarrierParams;
+        use crate::perception::{Neighbor, Perception};
+        use crate::system::{AgentSpec, LinkMode};
+        let spec = AgentSpec {
+            model: Model::DoubleIntegrator,
+            constraint: Constraint::Disc { radius: 10.0 },
+            nominal: Nominal::Swap { k1: 0.01, k2: 0.2, target: Vec3::zeros() },
+            offset: Vec3::zeros(),
+            informed: false,
+        };
+        let mut system = System::new(2, BarrierParams::default(), vec![spec; 2], 0, vec![], LinkMode::Directed);
+        system.safety = SafetyConfig { mode: SafetyMode::Sampled, ..SafetyConfig::default() };
+        let mut paper = system.clone();
+        paper.safety.mode = SafetyMode::Paper;
+        let at = |gap: f64, speed: f64| {
+            let own = AgentState::new(Vec3::zeros(), Vec3::new(-speed, 0.0, 0.0));
+            let nb =
+                [Neighbor { index: 1, state: AgentState::new(Vec3::new(gap, 0.0, 0.0), Vec3::new(speed, 0.0, 0.0)) }];
+            let p = Perception { own, neighbors: &nb, leader: None, t: 0.0 };
+            (system.control(0, &p, true).expect("finite"), paper.control(0, &p, true).expect("finite"))
+        };
+        // Separating fast inside r0: B_i far above 1, a_i < 0.
+        let (s, p) = at(0.5, 3.0);
+        assert!(s.barrier > 4.0 && s.a <= 0.0, "B {} a {}", s.barrier, s.a);
+        assert!(p.delta.norm() > 0.0, "the paper's γ-part is not zero");
+        assert_eq!(s.delta, Vec3::zeros());
+        // Closing slowly: B_i below 1, the closed form (bounded) as before.
+        let (s, p) = at(0.5, -0.1);
+        assert!(s.barrier < 1.0, "B {}", s.barrier);
+        assert_eq!(s.delta, p.delta);
     }
 
     #[test]
