@@ -211,7 +211,7 @@ fn bad_remote_flags_and_a_missing_bridge_exit_2_naming_them() {
     // A world binary with no bridge beside it says how to build one.
     let dir = Scratch::new("bridge-missing");
     let lone = dir.path("world");
-    std::fs::copy(env!("CARGO_BIN_EXE_world"), &lone).expect("copy of the world");
+    common::install_executable(Path::new(env!("CARGO_BIN_EXE_world")), &lone, 0o700);
     let join = ["join", "--connect", "tcp/127.0.0.1:1", "--run-name", "x", "--ids", "1"];
     let o = Command::new(&lone).args(join).output().expect("world runs");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));

@@ -44,8 +44,7 @@ fn wrapper_program(dir: &Scratch, name: &str) -> PathBuf {
         dir.0.display(),
         env!("CARGO_BIN_EXE_world")
     );
-    std::fs::write(&exe, script).expect("script");
-    std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o700)).expect("chmod");
+    common::install_script(&script, &exe);
     exe
 }
 

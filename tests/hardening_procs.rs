@@ -527,10 +527,8 @@ impl Public {
 
     /// A copy of the world binary (mode 0755).
     fn world(&self) -> std::path::PathBuf {
-        use std::os::unix::fs::PermissionsExt as _;
         let exe = self.0.join("world");
-        std::fs::copy(env!("CARGO_BIN_EXE_world"), &exe).unwrap();
-        std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o755)).unwrap();
+        common::install_executable(Path::new(env!("CARGO_BIN_EXE_world")), &exe, 0o755);
         exe
     }
 

@@ -24,7 +24,7 @@ fn the_main_job_needs_only_the_world_binary_and_writes_under_runs() {
     let dir = Scratch::new("newcomer-alone");
     // The world binary alone in a folder: no `agent` or `monitor` beside it.
     let exe = dir.path("world");
-    std::fs::copy(env!("CARGO_BIN_EXE_world"), &exe).expect("copying the world binary");
+    common::install_executable(std::path::Path::new(env!("CARGO_BIN_EXE_world")), &exe, 0o700);
     let name = run_name("alone");
     let (code, _, err) = run(Command::new(&exe).current_dir(&dir.0).args([
         "run",

@@ -3,7 +3,7 @@
 
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
@@ -147,3 +147,22 @@ pub fn agent_pid(run: &str, id: &str) -> Option<u32> {
 /// Two hosts on one machine (network namespaces, or loopback TCP) for the
 /// tests of agents on other hosts.
 pub mod hosts;
+
+/// Copies `from` to an executable `to` (mode `mode`) without this process
+/// ever holding `to` open for writing: `install` writes it in a child. A
+/// file the test process wrote itself can be open, for an instant, in a
+/// child another test thread is forking, and exec'ing it then fails with
+/// ETXTBSY ("Text file busy").
+pub fn install_executable(from: &Path, to: &Path, mode: u32) {
+    let status =
+        Command::new("install").arg("-m").arg(format!("{mode:o}")).arg(from).arg(to).status().expect("install(1) runs");
+    assert!(status.success(), "install {} {}: {status}", from.display(), to.display());
+}
+
+/// A script with `text` as an executable `to` (mode 0700), written as by
+/// [`install_executable`] (the source beside it is never executed).
+pub fn install_script(text: &str, to: &Path) {
+    let source = to.with_extension("source");
+    std::fs::write(&source, text).expect("script source");
+    install_executable(&source, to, 0o700);
+}
