@@ -470,24 +470,16 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         threads: threads.map(usize::from),
     };
     let (outcome, summ, bridge) = if in_process {
-        in_process_programs(&sc, agent_bin.as_deref())?;
-        let run = inprocess::run_in_process(&sc, &options)?;
-        print_parallel(&run);
+        let run = in_process_run(&sc, &options, agent_bin.as_deref())?;
         (run.outcome, run.summary, None)
     } else {
-        let run = match &run_name {
-            Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
-            None => RunName::from_scenario(&sc.name),
-        };
+        let run = run_name_of(run_name.as_deref(), &sc.name)?;
         if mode == Mode::Lockstep && rate_hz.is_some() {
             return Err(UsageError("--rate-hz applies to --mode realtime".into()).into());
         }
         bounds::run(rate_hz, agent_timeout_ms, floor_ticks)?;
         let mut o = MultiOptions::new(run);
-        o.mode = match mode {
-            Mode::Lockstep => messages::Mode::Lockstep,
-            Mode::Realtime => messages::Mode::Realtime,
-        };
+        o.mode = wire_mode(mode);
         o.rate_hz = rate_hz;
         o.safety = !no_safety;
         o.record = options.record.clone();
@@ -513,6 +505,34 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         (outcome, summ, runtime::bridge_figures(&timing))
     };
     report(&summ, bridge, outcome, summary.as_ref())
+}
+
+/// `world run --in-process`: the run, and how it used its threads (stderr).
+fn in_process_run(
+    sc: &safeswarm_interfaces::Scenario,
+    options: &inprocess::RunOptions,
+    agent_bin: Option<&std::path::Path>,
+) -> Result<inprocess::InProcessRun, WorldError> {
+    in_process_programs(sc, agent_bin)?;
+    let run = inprocess::run_in_process(sc, options)?;
+    print_parallel(&run);
+    Ok(run)
+}
+
+/// `--run-name`, else the scenario's name made a run name.
+fn run_name_of(given: Option<&str>, scenario: &str) -> Result<RunName, UsageError> {
+    match given {
+        Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string())),
+        None => Ok(RunName::from_scenario(scenario)),
+    }
+}
+
+/// The run mode as the wire names it.
+fn wire_mode(mode: Mode) -> messages::Mode {
+    match mode {
+        Mode::Lockstep => messages::Mode::Lockstep,
+        Mode::Realtime => messages::Mode::Realtime,
+    }
 }
 
 /// How an in-process run used its threads (stderr).
