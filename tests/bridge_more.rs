@@ -10,17 +10,8 @@ mod common;
 use std::path::Path;
 
 use common::hosts::{Hosts, Side, example, finish, port_free, spawn_quiet, summary, text};
-use common::{Killed, scenario};
+use common::{Killed, nominal_at_start, scenario};
 use serde_json::Value;
-
-/// The recorded (û_x, û_y) of `agent` at tick 0.
-fn nominal_at_start(csv: &Path, agent: usize) -> (f64, f64) {
-    let text = std::fs::read_to_string(csv).expect("recording");
-    let row = text.lines().nth(1 + agent).expect("tick 0 rows");
-    let cols: Vec<f64> = row.split(',').take(11).map(|v| v.parse().expect("a number")).collect();
-    assert_eq!((cols[0], cols[2]), (0.0, agent as f64), "row {row}");
-    (cols[9], cols[10])
-}
 
 /// `world join --agent-bin examples/custom_agent`: host B's four agents are
 /// the user's program (its swirl is in the recorded û of agent 4, a local

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use common::{Scratch, leftovers, processes_of, run_name, scenario, wait_for, world};
+use common::{Scratch, leftovers, nominal_at_start, processes_of, run_name, scenario, wait_for, world};
 use serde_json::Value;
 
 fn s(p: &Path) -> &str {
@@ -155,15 +155,6 @@ fn example(name: &str) -> PathBuf {
         exe.display()
     );
     exe
-}
-
-/// The recorded (û_x, û_y) of `agent` at tick 0.
-fn nominal_at_start(csv: &Path, agent: usize) -> (f64, f64) {
-    let text = std::fs::read_to_string(csv).expect("recording");
-    let row = text.lines().nth(1 + agent).expect("tick 0 rows");
-    let cols: Vec<f64> = row.split(',').take(11).map(|v| v.parse().expect("a number")).collect();
-    assert_eq!((cols[0], cols[2]), (0.0, agent as f64), "row {row}");
-    (cols[9], cols[10])
 }
 
 /// examples/custom_agent.rs as every agent of the swap, with a monitor: safe

@@ -372,14 +372,7 @@ impl Up {
         children: &mut Children,
         info: &Publisher<ipc::Service, RunInfo, ()>,
     ) -> Result<bool, BridgeError> {
-        let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
-        let peer = session
-            .liveliness()
-            .declare_subscriber(k.key("serve"))
-            .history(true)
-            .with(FifoChannel::new(16))
-            .wait()
-            .map_err(z)?;
+        let peer = link::serve_presence(session, k)?;
         let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| BridgeError::Ipc(format!("{e:?}")))?;
         let mut guards = Vec::with_capacity(self.ins.len());
         for c in &self.ins {

@@ -116,6 +116,25 @@ impl Keys {
     }
 }
 
+/// Host A's bridge coming and going: a liveliness subscriber on its
+/// `serve` token, with its current state first (history), 16 changes
+/// buffered.
+///
+/// # Errors
+/// Zenoh refuses the subscriber.
+pub fn serve_presence(
+    session: &zenoh::Session,
+    k: &Keys,
+) -> Result<zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>, crate::BridgeError> {
+    session
+        .liveliness()
+        .declare_subscriber(k.key("serve"))
+        .history(true)
+        .with(zenoh::handlers::FifoChannel::new(16))
+        .wait()
+        .map_err(|e| crate::BridgeError::Link(LinkError::Zenoh(e.to_string())))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -21,7 +21,6 @@ use safeswarm_interfaces::messages::RunInfo;
 use safeswarm_interfaces::signals;
 use safeswarm_world::runtime::Namespace;
 use zenoh::Wait as _;
-use zenoh::handlers::FifoChannel;
 use zenoh::sample::SampleKind;
 
 use crate::join::{self, ScenarioCopy, Services};
@@ -100,14 +99,7 @@ fn follow(
     info: &Publisher<ipc::Service, RunInfo, ()>,
     parent: libc::pid_t,
 ) -> Result<(), BridgeError> {
-    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
-    let peer = session
-        .liveliness()
-        .declare_subscriber(k.key("serve"))
-        .history(true)
-        .with(FifoChannel::new(16))
-        .wait()
-        .map_err(z)?;
+    let peer = link::serve_presence(session, k)?;
     let mut lost_since: Option<Instant> = None;
     loop {
         if let Ok(Some(s)) = peer.recv_timeout(POLL) {

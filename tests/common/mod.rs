@@ -166,3 +166,12 @@ pub fn install_script(text: &str, to: &Path) {
     std::fs::write(&source, text).expect("script source");
     install_executable(&source, to, 0o700);
 }
+
+/// The recorded (û_x, û_y) of `agent` at tick 0.
+pub fn nominal_at_start(csv: &Path, agent: usize) -> (f64, f64) {
+    let text = std::fs::read_to_string(csv).expect("recording");
+    let row = text.lines().nth(1 + agent).expect("tick 0 rows");
+    let cols: Vec<f64> = row.split(',').take(11).map(|v| v.parse().expect("a number")).collect();
+    assert_eq!((cols[0], cols[2]), (0.0, agent as f64), "row {row}");
+    (cols[9], cols[10])
+}
