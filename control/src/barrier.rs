@@ -30,6 +30,7 @@ impl LocalBarrier {
     }
 
     /// B ← B·f, ∇B ← ∇B·f + B·∇f. A flat factor only scales.
+    #[inline]
     pub fn multiply(&mut self, f: &Factor, eps1: f64) {
         if f.is_flat() {
             self.value *= f.value;

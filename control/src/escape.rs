@@ -68,6 +68,7 @@ impl crate::System {
     /// û_i, the terms of (22) and δ_i of the configured mode, with the
     /// escape (E1) applied when configured and the agent's own view (E0)
     /// says it is stalled: then û_i is turned and filtered afresh.
+    #[inline]
     pub(crate) fn filtered(
         &self,
         i: usize,

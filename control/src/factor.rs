@@ -2,7 +2,7 @@
 //! and the preserved-link factor z̄¹ (45), each with its gradient with respect
 //! to agent i's **own** state (x_j held fixed).
 
-use crate::constraint::Constraint;
+use crate::constraint::{Constraint, ConstraintValue};
 use crate::math::Vec3;
 use crate::params::BarrierParams;
 use crate::truncation::{chi, chi_d1, chi_d2};
@@ -29,16 +29,27 @@ impl Factor {
     }
 
     /// True when the gradient is exactly zero (the internal set, Remark 3).
+    /// Component by component: on the hot path of B_i (20), where a matrix
+    /// comparison through iterators cost a third of the control's time.
     #[must_use]
+    #[inline]
     pub fn is_flat(&self) -> bool {
-        self.d_dp == Vec3::zeros() && self.d_dq == Vec3::zeros()
+        let (p, q) = (&self.d_dp, &self.d_dq);
+        p.x == 0.0 && p.y == 0.0 && p.z == 0.0 && q.x == 0.0 && q.y == 0.0 && q.z == 0.0
     }
 }
 
 /// h_i⁰ = χ(c_i/ε), eq. (17), with ∂h⁰/∂x_i = χ'(c/ε)/ε · ∇c_i.
 #[must_use]
 pub fn individual(params: &BarrierParams, constraint: &Constraint, p: &Vec3, q: &Vec3) -> Factor {
-    let cv = constraint.evaluate(p, q);
+    individual_of(params, &constraint.evaluate(p, q))
+}
+
+/// h_i⁰ (17) from c_i and ∇c_i already evaluated (a caller that needs c_i
+/// too evaluates the constraint once).
+#[must_use]
+#[inline]
+pub fn individual_of(params: &BarrierParams, cv: &ConstraintValue) -> Factor {
     let tau = cv.c / params.eps;
     let h = chi(params.eps1, tau);
     let k = chi_d1(params.eps1, tau) / params.eps;

@@ -16,6 +16,7 @@ use crate::safety::safety_terms;
 /// B_i (20) without preserved links: h⁰_i × Π z¹ over the sensed states ×
 /// (α ε1) for each of the `others` entities not sensed or at d ≥ r0 (whose
 /// factor is that constant exactly). Factors multiply in the order given.
+#[inline]
 pub(crate) fn unlinked_barrier<'a>(
     p: &BarrierParams,
     constraint: &Constraint,

@@ -91,6 +91,7 @@ impl System {
     /// (S8): the perception moved on to the tick its command starts to
     /// apply; `None` in paper mode or at age 0 (nothing to predict).
     #[must_use]
+    #[inline]
     pub fn aged(&self, i: usize, perception: &Perception<'_>) -> Option<Aged> {
         let cfg = &self.safety;
         if cfg.mode == SafetyMode::Paper || cfg.age_ticks == 0 {

@@ -131,6 +131,7 @@ fn bounded(delta: Vec3, b: &Vec3, barrier: f64, dt: f64, gap: f64, kappa: f64) -
 
 impl System {
     /// δ_i of the configured mode; the paper's is `terms.delta` exactly.
+    #[inline]
     pub(crate) fn mode_delta(
         &self,
         i: usize,

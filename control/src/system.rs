@@ -161,6 +161,7 @@ impl System {
     /// sensed neighbours. Returns the barrier and the number of owned links
     /// whose partner is not sensed.
     #[must_use]
+    #[inline]
     pub fn local_barrier(&self, i: usize, own: &AgentState, neighbors: &[Neighbor]) -> (LocalBarrier, u32) {
         let p = &self.params;
         let others = (self.n_agents() + self.n_obstacles).saturating_sub(1);
@@ -248,7 +249,7 @@ impl System {
             });
         }
         let cv = spec.constraint.evaluate(&own.p, &own.q);
-        let h0 = self.individual_factor(i, own).value;
+        let h0 = factor::individual_of(&self.params, &cv).value;
         Ok(ControlOutput {
             u_nominal,
             delta,
