@@ -15,6 +15,8 @@ use crate::error::{ConnectError, RecvError, ReplyError};
 pub(crate) struct Link {
     pub(crate) key: Key,
     pub(crate) hash: u64,
+    /// This process's id, as every command carries it.
+    pub(crate) pid: u32,
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, Sensing, ()>,
     pub(crate) listener: iceoryx2::port::listener::Listener<ipc::Service>,
     publisher: iceoryx2::port::publisher::Publisher<ipc::Service, Command, ()>,
@@ -36,7 +38,7 @@ impl Link {
         let publisher = services::command(node, run, id, Access::Open)?.publisher_builder().create()?;
         let done = services::event(node, run, &services::command_event(id), services::COMMAND_LISTENERS, Access::Open)?;
         let notifier = done.notifier_builder().create()?;
-        Ok(Self { key, hash, subscriber, listener, publisher, notifier })
+        Ok(Self { key, hash, pid: std::process::id(), subscriber, listener, publisher, notifier })
     }
 
     /// Sends a command as it is (its MAC already set); the number of
@@ -62,13 +64,22 @@ impl Link {
 
     /// Answers tick `tick` with a bare status (hello, rejected, echo …).
     pub(crate) fn answer(&self, tick: u64, status: CommandStatus) -> Result<usize, ReplyError> {
-        self.send(Command::empty(tick, self.hash, status))
+        self.send(self.blank(tick, status))
+    }
+
+    /// A command of this agent with every figure zero.
+    pub(crate) fn blank(&self, tick: u64, status: CommandStatus) -> Command {
+        Command::from_pid(tick, self.hash, status, self.pid)
     }
 
     /// The newest sensing sample waiting, if any (older ones are dropped:
-    /// newest wins).
-    pub(crate) fn latest(&self) -> Result<Option<Sensing>, RecvError> {
-        let _ = self.listener.try_wait(|_| {});
+    /// newest wins). `drain`: empty the sensing listener too (the events
+    /// path; on the futex path no event comes after the first tick, and
+    /// draining would cost two system calls a tick).
+    pub(crate) fn latest(&self, drain: bool) -> Result<Option<Sensing>, RecvError> {
+        if drain {
+            let _ = self.listener.try_wait(|_| {});
+        }
         let mut latest = None;
         while let Some(sample) = self.subscriber.receive()? {
             latest = Some(*sample.payload());

@@ -168,7 +168,7 @@ impl AgentNode {
             if signals::requested().is_some() {
                 return Ok(AgentEvent::Interrupted);
             }
-            let Some(sample) = self.link.latest()? else {
+            let Some(sample) = self.link.latest(!self.on_tick_word())? else {
                 if !self.greeted {
                     self.greeted = self.link.answer(u64::MAX, CommandStatus::Hello)? > 0;
                 }
@@ -195,6 +195,12 @@ impl AgentNode {
             }
             return Ok(AgentEvent::Sample(self.sample(&sample, received_ns, waited)?));
         }
+    }
+
+    /// Whether this agent sleeps on the futex tick word (its sensing
+    /// events are no longer sent).
+    fn on_tick_word(&self) -> bool {
+        self.ticks.as_ref().is_some_and(TickWaker::on_segment)
     }
 
     /// One wait, up to [`POLL`]: on the futex tick word once the ticks have
@@ -244,7 +250,7 @@ impl AgentNode {
         if let Ok(o) = &outcome {
             self.age.on_reply(o.u);
         }
-        let mut c = command_of(outcome, sample.tick, self.link.hash);
+        let mut c = command_of(outcome, self.link.blank(sample.tick, CommandStatus::Ok));
         c.received_ns = sample.received_ns;
         c.compute_ns = now_ns().saturating_sub(sample.received_ns);
         self.hooks.before_send(&self.link, &mut c)?;
@@ -281,13 +287,15 @@ impl AgentNode {
     }
 }
 
-/// The command for tick `tick` from the control's outcome: u_i, its parts
-/// and diagnostics, or `ControlError` when it could not be computed.
-fn command_of(outcome: Result<ControlOutput, ControlError>, tick: u64, hash: u64) -> Command {
+/// The command `blank` (status ok) filled from the control's outcome: u_i,
+/// its parts and diagnostics, or `ControlError` when it could not be
+/// computed.
+fn command_of(outcome: Result<ControlOutput, ControlError>, mut blank: Command) -> Command {
     let Ok(o) = outcome else {
-        return Command::empty(tick, hash, CommandStatus::ControlError);
+        blank.status = CommandStatus::ControlError as u32;
+        return blank;
     };
-    let mut c = Command::empty(tick, hash, CommandStatus::Ok);
+    let mut c = blank;
     c.u = o.u.into();
     c.u_nominal = o.u_nominal.into();
     c.delta = o.delta.into();

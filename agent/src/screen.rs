@@ -3,7 +3,7 @@
 //! an echo is answered at once, anything else as rejected.
 
 use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::{Command, CommandStatus, Sensing, SensingKind};
+use safeswarm_interfaces::messages::{CommandStatus, Sensing, SensingKind};
 
 use crate::error::ReplyError;
 use crate::fault::Fault;
@@ -45,7 +45,7 @@ pub(crate) fn screen(
     match SensingKind::from_wire(sample.kind) {
         Some(SensingKind::Stop) => return Ok(Screen::Stop),
         Some(SensingKind::Echo) => {
-            let mut c = Command::empty(sample.tick, link.hash, CommandStatus::Echo);
+            let mut c = link.blank(sample.tick, CommandStatus::Echo);
             c.received_ns = received_ns;
             c.sent_ns = now_ns();
             link.send(c)?;

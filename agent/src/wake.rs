@@ -49,6 +49,12 @@ impl TickWaker {
         Ok(self.segment.as_ref())
     }
 
+    /// Whether the agent sleeps on the tick word (the segment is open), so
+    /// its sensing events are no longer sent.
+    pub(crate) fn on_segment(&self) -> bool {
+        self.segment.is_some()
+    }
+
     /// Waits up to [`POLL`] for the next tick; `None`: the ticks have not
     /// begun (the world makes the segment just before its first tick's
     /// samples), wait on the events instead. The first call on the segment

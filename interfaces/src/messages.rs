@@ -289,9 +289,16 @@ pub struct Command {
 }
 
 impl Command {
-    /// A command with every figure zero.
+    /// A command with every figure zero, from this process.
     #[must_use]
     pub fn empty(tick: u64, hash: u64, status: CommandStatus) -> Self {
+        Self::from_pid(tick, hash, status, std::process::id())
+    }
+
+    /// [`Command::empty`] from process `pid` (an agent knows its own: one
+    /// `getpid` at start instead of one per command).
+    #[must_use]
+    pub fn from_pid(tick: u64, hash: u64, status: CommandStatus, pid: u32) -> Self {
         Self {
             tick,
             hash,
@@ -300,7 +307,7 @@ impl Command {
             compute_ns: 0,
             status: status as u32,
             active: 0,
-            pid: std::process::id(),
+            pid,
             lost_links: 0,
             u: [0.0; 3],
             u_nominal: [0.0; 3],

@@ -261,13 +261,27 @@ impl WakeWorld {
         if r >> 16 == self.generation & 0xFFFF { (r & 0xFFFF) as usize } else { 0 }
     }
 
-    /// Sleeps while the reply word still holds `seen` and the count is
-    /// short, at most until `deadline_ns` (CLOCK_MONOTONIC).
+    /// Sleeps until the count is in (the expected number of replies or
+    /// more, the word moved on from `seen`, the value it held when the
+    /// world last read the commands), at most until `deadline_ns`
+    /// (CLOCK_MONOTONIC). A reply short of the count does not end the
+    /// sleep: the world reads every command once, when the last is in,
+    /// not once for every few (at N = 64 that re-read every pending
+    /// agent's subscriber many times a tick). Each pass through the loop
+    /// follows a reply (the word moved), so it never spins.
     pub fn wait_replies(&self, seen: u32, deadline_ns: u64) -> ReplyWake {
-        match wait_while(&self.map.words().replies.0, seen, deadline_ns) {
-            Woken::Changed => ReplyWake::Replies,
-            Woken::TimedOut => ReplyWake::TimedOut,
-            Woken::Interrupted => ReplyWake::Interrupted,
+        let w = self.map.words();
+        loop {
+            let now = w.replies.0.load(Ordering::Acquire);
+            let count = if now >> 16 == self.generation & 0xFFFF { now & 0xFFFF } else { 0 };
+            if now != seen && count >= w.expected.0.load(Ordering::Acquire) {
+                return ReplyWake::Replies;
+            }
+            match wait_while(&w.replies.0, now, deadline_ns) {
+                Woken::Changed => {}
+                Woken::TimedOut => return ReplyWake::TimedOut,
+                Woken::Interrupted => return ReplyWake::Interrupted,
+            }
         }
     }
 

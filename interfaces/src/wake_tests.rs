@@ -88,6 +88,32 @@ fn the_last_reply_wakes_the_world_and_a_stale_one_counts_nothing() {
 }
 
 #[test]
+fn a_reply_short_of_the_count_does_not_wake_the_world() {
+    let name = run("early");
+    let mut world = WakeWorld::create(&name, 3).expect("created");
+    let agent = WakeAgent::open(&name).expect("opened");
+    let g = begin(&mut world, 0, 3);
+    let seen = world.replies_seen();
+    agent.replied(g);
+    agent.replied(g);
+    assert_eq!(world.replied(), 2, "the word moved twice since `seen`");
+    let deadline = now_ns() + 20_000_000;
+    assert_eq!(world.wait_replies(seen, deadline), ReplyWake::TimedOut, "two of three is not the count");
+    assert!(now_ns() >= deadline);
+    agent.replied(g);
+    assert_eq!(world.wait_replies(seen, now_ns() + LOST), ReplyWake::Replies, "the third reply is");
+    let read = world.replies_seen();
+    let deadline = now_ns() + 20_000_000;
+    assert_eq!(world.wait_replies(read, deadline), ReplyWake::TimedOut, "read already: nothing new");
+    agent.replied(g);
+    assert_eq!(
+        world.wait_replies(read, now_ns() + LOST),
+        ReplyWake::Replies,
+        "a reply beyond the count (a hung agent back) is"
+    );
+}
+
+#[test]
 fn a_short_count_ends_at_the_deadline() {
     let name = run("short");
     let mut world = WakeWorld::create(&name, 2).expect("created");

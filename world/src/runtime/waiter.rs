@@ -38,6 +38,9 @@ pub struct Wake {
     pub timer: bool,
     /// SIGINT, SIGTERM or SIGHUP was received (a stop/continue is not one).
     pub interrupted: bool,
+    /// The futex path's reply count moved: some agent answered (which one
+    /// is not known until the commands are read).
+    pub replies: bool,
 }
 
 /// How the world blocks for its agents' commands.

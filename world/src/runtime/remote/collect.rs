@@ -98,7 +98,11 @@ impl Remote<'_> {
             if !realtime && wait_start.elapsed() >= self.o.agent_timeout {
                 break;
             }
-            if wake.agents.is_empty() {
+            // Woken by nothing (a time-out): look for dead agents. Not when
+            // replies came: at N = 64 that was a wait4 per pending agent
+            // each time a few more replies were in, a fifth of the world's
+            // time.
+            if wake.agents.is_empty() && !wake.replies {
                 self.check_deaths(k, ledger);
             }
         }

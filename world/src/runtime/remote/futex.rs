@@ -11,7 +11,7 @@ use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::signals;
-use safeswarm_interfaces::wake::{WakePath, WakeWorld};
+use safeswarm_interfaces::wake::{ReplyWake, WakePath, WakeWorld};
 
 use super::Remote;
 use crate::runtime::MultiOptions;
@@ -94,10 +94,10 @@ impl Remote<'_> {
             return self.wire.waiter.wait(timeout);
         };
         let until = (now_ns() + timeout.as_nanos() as u64).min(deadline);
-        let _ = w.wait_replies(self.futex.seen, until);
+        let replies = matches!(w.wait_replies(self.futex.seen, until), ReplyWake::Replies);
         // Read before the commands are: a reply after it moves the word.
         self.futex.seen = w.replies_seen();
         let timer = self.o.mode == Mode::Realtime && now_ns() >= deadline;
-        Wake { agents: Vec::new(), timer, interrupted: signals::requested().is_some() }
+        Wake { agents: Vec::new(), timer, interrupted: signals::requested().is_some(), replies }
     }
 }

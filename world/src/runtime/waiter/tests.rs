@@ -40,7 +40,7 @@ fn a_wake_names_the_agents_that_notified_and_the_timer() {
     assert!(namespace.release(Duration::from_secs(1)).is_empty());
     let (idle, woken, drained, deadline) = seen;
     assert_eq!(idle, Wake::default(), "nothing happened");
-    assert_eq!(woken, Wake { agents: vec![1], timer: false, interrupted: false });
+    assert_eq!(woken, Wake { agents: vec![1], timer: false, interrupted: false, replies: false });
     assert_eq!(drained, Wake::default(), "the listener was drained");
-    assert_eq!(deadline, Wake { agents: vec![], timer: true, interrupted: false });
+    assert_eq!(deadline, Wake { agents: vec![], timer: true, interrupted: false, replies: false });
 }
