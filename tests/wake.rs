@@ -183,3 +183,66 @@ fn futex_refuses_a_foreign_agent_program() {
     assert!(err.contains("--wake futex") && err.contains("--agent-bin"), "{err}");
     assert_clean(&name);
 }
+
+/// `--rt --rt-place shared`: agents 0..3 run off the world's CPU and are
+/// woken as soon as their samples are out (wave 0), agents 3..6 share the
+/// world's CPU and are woken after the rest (wave 1). Every agent of both
+/// waves answers its ticks (an agent whose wave were never woken would
+/// miss every tick: it reads only when its 100 ms poll ends), and a killed
+/// agent of the first wave is found dead while the others stay safe.
+#[test]
+fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
+    let dir = Scratch::new("wake-waves");
+    let name = run_name("wake-waves");
+    let report = dir.path("waves.json");
+    let mut child = common::Killed(
+        world()
+            .arg("stress")
+            .arg(scenario("stress.toml"))
+            .args(["--run-name", &name, "--rate-hz", "200", "--agents", "6", "--duration", "3", "--floor-s", "0"])
+            .args(["--rt", "--rt-place", "shared", "--wake", "futex", "--json"])
+            .stdout(std::fs::File::create(&report).expect("report file"))
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("world starts"),
+    );
+    let all = || (0..6).all(|i| agent_pid(&name, &i.to_string()).is_some());
+    assert!(wait_for(Duration::from_secs(20), all), "the agents never started");
+    std::thread::sleep(Duration::from_millis(1000));
+    signal(agent_pid(&name, "1").expect("agent 1"), "KILL");
+    assert!(wait_for(Duration::from_secs(60), || matches!(child.0.try_wait(), Ok(Some(_)))), "the run never ended");
+    assert_eq!(child.0.try_wait().unwrap().and_then(|s| s.code()), Some(4), "degraded");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(faults(&v).contains(&("agent_dead".into(), 1)), "{:?}", faults(&v));
+    assert_eq!(faults(&v).len(), 1, "no other fault: {:?}", faults(&v));
+    assert_eq!(v["ticks"], 601, "the others ran to the end");
+    assert_eq!(v["safety_violations"], 0, "and stayed safe");
+    let per_agent: Vec<u64> =
+        v["misses"]["per_agent"].as_array().unwrap().iter().map(|m| m.as_u64().unwrap()).collect();
+    for (i, m) in per_agent.iter().enumerate().filter(|(i, _)| *i != 1) {
+        assert!(*m < 300, "agent {i} missed {m} of 601 ticks: its wave was not woken ({per_agent:?})");
+    }
+    let rt = &v["rt"];
+    assert_eq!(rt["placement"], "shared");
+    let cpus: Vec<&Value> = rt["agents"].as_array().unwrap().iter().map(|a| &a["cpus"]).collect();
+    if safeswarm_interfaces::rt::available_cpus().len() >= 2 {
+        for (i, c) in cpus.iter().enumerate().filter(|(i, _)| *i != 1) {
+            let on_world = *c == &rt["world"]["cpus"];
+            assert_eq!(on_world, i >= 3, "agent {i} on CPUs {c} (the world's: {})", rt["world"]["cpus"]);
+        }
+    }
+    assert_clean(&name);
+}
+
+#[test]
+fn rt_place_without_rt_is_refused() {
+    let out = world()
+        .arg("stress")
+        .arg(scenario("stress.toml"))
+        .args(["--rate-hz", "100", "--duration", "1", "--rt-place", "together"])
+        .output()
+        .expect("world runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--rt-place together") && err.contains("needs --rt"), "{err}");
+}

@@ -121,7 +121,7 @@ impl AgentNode {
         let link = Link::open(&node, run, id, key, info.hash)?;
         let greeted = link.answer(u64::MAX, CommandStatus::Hello)? > 0;
         let hooks = Hooks::default();
-        let ticks = (overrides(&info).wake == WakePath::Futex).then(|| TickWaker::new(run.clone()));
+        let ticks = (overrides(&info).wake == WakePath::Futex).then(|| TickWaker::new(run.clone(), id));
         let forged_seen = false;
         let age = AgeEstimator::new(info.mode == Mode::Realtime as u32);
         Ok(Self { id, config, info, scenario, link, greeted, forged_seen, delay, age, ticks, hooks, _node: node })

@@ -23,14 +23,16 @@ pub(crate) enum Waited {
 /// The futex path's state of one agent.
 pub(crate) struct TickWaker {
     run: RunName,
+    id: usize,
     segment: Option<WakeAgent>,
     seen: Option<u32>,
 }
 
 impl TickWaker {
-    /// For run `run` (the segment is opened once the world has made it).
-    pub(crate) fn new(run: RunName) -> Self {
-        Self { run, segment: None, seen: None }
+    /// For agent `id` of run `run` (the segment is opened once the world
+    /// has made it).
+    pub(crate) fn new(run: RunName, id: usize) -> Self {
+        Self { run, id, segment: None, seen: None }
     }
 
     /// The segment, opened on first use; `None` while the world has not
@@ -40,7 +42,7 @@ impl TickWaker {
     /// The file exists but is not a segment this agent can trust.
     fn segment(&mut self) -> Result<Option<&WakeAgent>, WakeError> {
         if self.segment.is_none() {
-            match WakeAgent::open(&self.run) {
+            match WakeAgent::open(&self.run, self.id) {
                 Ok(s) => self.segment = Some(s),
                 Err(WakeError::File { source, .. }) if source.kind() == ErrorKind::NotFound => return Ok(None),
                 Err(e) => return Err(e),

@@ -150,16 +150,62 @@ pub fn available_cpus() -> Vec<usize> {
     FIRST.get_or_init(|| inspect(std::process::id()).cpus).clone()
 }
 
-/// The default placement on `cpus`: the world alone on the first CPU, the
-/// agents round-robin over the others (over all of them when there is one).
-/// Returns the world's CPU set and agent i's.
+/// Where real time puts the agents relative to the world
+/// (`world stress --rt-place`). The world always has the first CPU and
+/// outranks every agent ([`WORLD_PRIORITY`] > [`AGENT_PRIORITY`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Placement {
+    /// The world alone on the first CPU, the agents round-robin over the
+    /// others (over all of them when there is one). The default.
+    #[default]
+    Apart,
+    /// The agents over every CPU, the world's included: the first
+    /// [`shared_split`] round-robin over the other CPUs, the rest on the
+    /// world's, which runs them while the world sleeps (the world preempts
+    /// them when it wakes). The futex path wakes the others first.
+    Shared,
+    /// The world and every agent on the first CPU: no wake-up crosses a
+    /// CPU (on this project's VMs, waking a halted vCPU takes 35–50 µs).
+    Together,
+}
+
+impl Placement {
+    /// The option's name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Apart => "apart",
+            Self::Shared => "shared",
+            Self::Together => "together",
+        }
+    }
+}
+
+/// The placement on `cpus`: the world on the first CPU, the agents as
+/// `place` says. Returns the world's CPU set and agent i's.
 #[must_use]
-pub fn placement(cpus: &[usize], n_agents: usize) -> (Vec<usize>, Vec<Vec<usize>>) {
+pub fn placement(cpus: &[usize], n_agents: usize, place: Placement) -> (Vec<usize>, Vec<Vec<usize>>) {
     let Some((&first, rest)) = cpus.split_first() else {
         return (Vec::new(), vec![Vec::new(); n_agents]);
     };
-    let pool = if rest.is_empty() { std::slice::from_ref(&first) } else { rest };
+    if place == Placement::Shared && !rest.is_empty() {
+        let split = shared_split(cpus.len(), n_agents);
+        let at = |i: usize| if i < split { vec![rest[i % rest.len()]] } else { vec![first] };
+        return (vec![first], (0..n_agents).map(at).collect());
+    }
+    let pool = match place {
+        Placement::Apart if !rest.is_empty() => rest,
+        Placement::Apart | Placement::Shared | Placement::Together => std::slice::from_ref(&first),
+    };
     (vec![first], (0..n_agents).map(|i| vec![pool[i % pool.len()]]).collect())
+}
+
+/// With [`Placement::Shared`] on `n_cpus` CPUs: agents `0..split` run on
+/// the CPUs other than the world's, the last ⌊N / n_cpus⌋ on the world's
+/// (its fair share). N when there is one CPU (nothing to split).
+#[must_use]
+pub fn shared_split(n_cpus: usize, n_agents: usize) -> usize {
+    if n_cpus < 2 { n_agents } else { n_agents - n_agents / n_cpus }
 }
 
 #[cfg(test)]
@@ -175,13 +221,27 @@ mod tests {
 
     #[test]
     fn placement_keeps_the_world_alone_when_it_can() {
-        let (w, a) = placement(&[0, 1], 3);
+        let (w, a) = placement(&[0, 1], 3, Placement::Apart);
         assert_eq!(w, vec![0]);
         assert_eq!(a, vec![vec![1], vec![1], vec![1]]);
-        let (w, a) = placement(&[2, 5, 7], 4);
+        let (w, a) = placement(&[2, 5, 7], 4, Placement::Apart);
         assert_eq!(w, vec![2]);
         assert_eq!(a, vec![vec![5], vec![7], vec![5], vec![7]]);
-        let (w, a) = placement(&[3], 2);
+        let (w, a) = placement(&[3], 2, Placement::Apart);
         assert_eq!((w, a), (vec![3], vec![vec![3], vec![3]]));
+    }
+
+    #[test]
+    fn shared_and_together_place_agents_on_the_worlds_cpu() {
+        let (w, a) = placement(&[0, 1], 3, Placement::Shared);
+        assert_eq!(w, vec![0]);
+        assert_eq!(a, vec![vec![1], vec![1], vec![0]], "the last ⌊3 / 2⌋ on the world's CPU");
+        let (_, a) = placement(&[4, 5, 6], 7, Placement::Shared);
+        assert_eq!(a, [5, 6, 5, 6, 5, 4, 4].map(|c| vec![c]));
+        assert_eq!(shared_split(1, 5), 5);
+        let (w, a) = placement(&[2, 5, 7], 2, Placement::Together);
+        assert_eq!((w, a), (vec![2], vec![vec![2], vec![2]]));
+        let (w, a) = placement(&[], 1, Placement::Shared);
+        assert_eq!((w, a), (vec![], vec![vec![]]));
     }
 }

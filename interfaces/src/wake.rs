@@ -7,11 +7,17 @@
 //! The samples themselves still travel over the run's iceoryx2 services,
 //! unchanged: the segment only says *when* to look.
 //!
-//! - `tick`: the tick's generation ([`generation_of`] its tick number). The
+//! - `tick`: two words, one per wave, each the tick's generation
+//!   ([`generation_of`] its tick number). Agents `0..split` sleep on wave
+//!   0's, the rest on wave 1's (`split` is written once, at creation). The
 //!   world opens the tick's reply count ([`WakeWorld::prepare`]), publishes
-//!   every agent's sensing sample, then stores the generation in `tick` and
-//!   wakes all its sleepers with one `FUTEX_WAKE` ([`WakeWorld::start`]). An agent sleeps while `tick`
-//!   still holds the generation it last handled ([`WakeAgent::wait_tick`]).
+//!   a wave's sensing samples, then stores the generation in its word and
+//!   wakes all its sleepers with one `FUTEX_WAKE` ([`WakeWorld::start`]): at
+//!   most two system calls a tick, whatever the number of agents. An agent
+//!   sleeps while its word still holds the generation it last handled
+//!   ([`WakeAgent::wait_tick`]). With `--rt-place shared` wave 1 is the
+//!   agents on the world's CPU, so the other CPU's agents start while the
+//!   world still publishes the rest (docs/runtime.md §18).
 //! - `replies`: the generation's low 16 bits in its high half and the count
 //!   of replies in its low half. After publishing its command, an agent counts itself in
 //!   ([`WakeAgent::replied`]); the reply that brings the count to the number
@@ -62,8 +68,11 @@ impl std::str::FromStr for WakePath {
     }
 }
 
-/// Identifies a wake segment of this layout ("SSWWAKE1").
-const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE1");
+/// Identifies a wake segment of this layout ("SSWWAKE2": two waves).
+const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE2");
+
+/// Tick words: wave 0 (agents below the split) and wave 1 (the rest).
+pub const WAVES: usize = 2;
 
 /// Most agents a segment counts (the count has 16 bits).
 pub const MAX_AGENTS: usize = u16::MAX as usize;
@@ -78,7 +87,9 @@ struct Line(AtomicU32);
 struct Words {
     magic: AtomicU64,
     agents: AtomicU32,
-    tick: Line,
+    /// Agents `0..split` are wave 0, the rest wave 1.
+    split: AtomicU32,
+    tick: [Line; WAVES],
     replies: Line,
     expected: Line,
     stop: Line,
@@ -198,12 +209,13 @@ pub struct WakeWorld {
 }
 
 impl WakeWorld {
-    /// Creates the run's segment for `agents` agents (mode 0600, refusing a
-    /// file that already exists or a symbolic link).
+    /// Creates the run's segment for `agents` agents, agents `0..split` in
+    /// wave 0 and the rest in wave 1 (mode 0600, refusing a file that
+    /// already exists or a symbolic link).
     ///
     /// # Errors
     /// Too many agents, or the file cannot be created, sized or mapped.
-    pub fn create(run: &RunName, agents: usize) -> Result<Self, WakeError> {
+    pub fn create(run: &RunName, agents: usize, split: usize) -> Result<Self, WakeError> {
         let count = u32::try_from(agents).ok().filter(|_| agents <= MAX_AGENTS).ok_or(WakeError::TooMany { agents })?;
         let path = path(run);
         let err = |what| {
@@ -221,6 +233,7 @@ impl WakeWorld {
         let world = Self { map: Mapping::new(&sized(file, &path)?, &path)?, path, generation: 0 };
         let w = world.map.words();
         w.agents.store(count, Ordering::Relaxed);
+        w.split.store(u32::try_from(split.min(agents)).unwrap_or(count), Ordering::Relaxed);
         w.magic.store(MAGIC, Ordering::Release);
         Ok(world)
     }
@@ -239,12 +252,25 @@ impl WakeWorld {
         self.generation
     }
 
-    /// Starts the prepared tick once every agent's sample is published:
-    /// sets the generation and wakes every agent with one system call.
+    /// Starts the prepared tick for every wave: [`WakeWorld::start_wave`]
+    /// 0 and 1.
     pub fn start(&self) {
-        let w = self.map.words();
-        w.tick.0.store(self.generation, Ordering::Release);
-        wake_all(&w.tick.0);
+        (0..WAVES).for_each(|wave| self.start_wave(wave));
+    }
+
+    /// Starts the prepared tick for `wave` once its agents' samples are
+    /// published: sets the generation in its word and wakes its agents with
+    /// one system call.
+    pub fn start_wave(&self, wave: usize) {
+        let word = &self.map.words().tick[wave % WAVES].0;
+        word.store(self.generation, Ordering::Release);
+        wake_all(word);
+    }
+
+    /// Agents `0..split()` are wave 0.
+    #[must_use]
+    pub fn split(&self) -> usize {
+        self.map.words().split.load(Ordering::Relaxed) as usize
     }
 
     /// The reply word as it is now: pass it to [`WakeWorld::wait_replies`]
@@ -289,8 +315,10 @@ impl WakeWorld {
     pub fn stop(&self) {
         let w = self.map.words();
         w.stop.0.store(1, Ordering::Release);
-        w.tick.0.fetch_add(1, Ordering::Release);
-        wake_all(&w.tick.0);
+        for t in &w.tick {
+            t.0.fetch_add(1, Ordering::Release);
+            wake_all(&t.0);
+        }
     }
 }
 
@@ -304,16 +332,19 @@ impl Drop for WakeWorld {
 /// An agent's side: opens the world's segment.
 pub struct WakeAgent {
     map: Mapping,
+    /// The wave this agent sleeps in.
+    wave: usize,
 }
 
 impl WakeAgent {
-    /// Opens the run's segment, checking it is the world's: a regular file
-    /// owned by this user with no access for others, of this layout.
+    /// Opens the run's segment for agent `id`, checking it is the world's:
+    /// a regular file owned by this user with no access for others, of this
+    /// layout.
     ///
     /// # Errors
     /// The file is missing (the world has not made it yet: retry) or is not
     /// a segment this process can trust.
-    pub fn open(run: &RunName) -> Result<Self, WakeError> {
+    pub fn open(run: &RunName, id: usize) -> Result<Self, WakeError> {
         let path = path(run);
         let file = OpenOptions::new()
             .read(true)
@@ -322,10 +353,11 @@ impl WakeAgent {
             .open(&path)
             .map_err(|source| WakeError::File { path: path.clone(), what: "opening it", source })?;
         check(&file, &path)?;
-        let agent = Self { map: Mapping::new(&file, &path)? };
+        let mut agent = Self { map: Mapping::new(&file, &path)?, wave: 0 };
         if agent.map.words().magic.load(Ordering::Acquire) != MAGIC {
             return Err(WakeError::Invalid { path, rule: "not a wake segment of this version".into() });
         }
+        agent.wave = usize::from(id >= agent.map.words().split.load(Ordering::Relaxed) as usize);
         Ok(agent)
     }
 
@@ -333,7 +365,7 @@ impl WakeAgent {
     /// [`WakeAgent::wait_tick`].
     #[must_use]
     pub fn generation(&self) -> u32 {
-        self.map.words().tick.0.load(Ordering::Acquire)
+        self.map.words().tick[self.wave].0.load(Ordering::Acquire)
     }
 
     /// Sleeps until the generation differs from `seen`, the world says stop,
@@ -344,11 +376,12 @@ impl WakeAgent {
             if w.stop.0.load(Ordering::Acquire) != 0 {
                 return TickWake::Stop;
             }
-            let now = w.tick.0.load(Ordering::Acquire);
+            let word = &w.tick[self.wave].0;
+            let now = word.load(Ordering::Acquire);
             if now != seen {
                 return TickWake::Tick(now);
             }
-            match wait_while(&w.tick.0, seen, deadline_ns) {
+            match wait_while(word, seen, deadline_ns) {
                 Woken::Changed => {}
                 Woken::TimedOut => return TickWake::TimedOut,
                 Woken::Interrupted => return TickWake::Interrupted,

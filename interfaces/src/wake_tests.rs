@@ -17,8 +17,8 @@ fn begin(world: &mut WakeWorld, tick: u64, expected: usize) -> u32 {
 #[test]
 fn a_reply_before_the_start_counts_into_its_tick() {
     let name = run("early");
-    let mut world = WakeWorld::create(&name, 1).expect("created");
-    let agent = WakeAgent::open(&name).expect("opened");
+    let mut world = WakeWorld::create(&name, 1, 1).expect("created");
+    let agent = WakeAgent::open(&name, 0).expect("opened");
     let g = world.prepare(7, 1);
     assert_eq!(g, generation_of(7));
     agent.replied(g);
@@ -45,9 +45,9 @@ const LOST: u64 = 10_000_000_000;
 #[test]
 fn an_agent_opens_the_worlds_segment_and_the_world_removes_it() {
     let name = run("open");
-    let world = WakeWorld::create(&name, 3).expect("created");
-    assert!(matches!(WakeWorld::create(&name, 3), Err(WakeError::File { what: "creating it", .. })));
-    let agent = WakeAgent::open(&name).expect("opened");
+    let world = WakeWorld::create(&name, 3, 3).expect("created");
+    assert!(matches!(WakeWorld::create(&name, 3, 3), Err(WakeError::File { what: "creating it", .. })));
+    let agent = WakeAgent::open(&name, 0).expect("opened");
     assert_eq!(agent.generation(), 0);
     drop(world);
     assert!(!path(&name).exists(), "the world's drop removes the file");
@@ -57,9 +57,9 @@ fn an_agent_opens_the_worlds_segment_and_the_world_removes_it() {
 #[test]
 fn a_missing_or_foreign_segment_is_refused() {
     let name = run("foreign");
-    assert!(matches!(WakeAgent::open(&name), Err(WakeError::File { what: "opening it", .. })));
+    assert!(matches!(WakeAgent::open(&name, 0), Err(WakeError::File { what: "opening it", .. })));
     std::fs::write(path(&name), [0u8; 8]).expect("a planted file");
-    let refused = WakeAgent::open(&name);
+    let refused = WakeAgent::open(&name, 0);
     let _ = std::fs::remove_file(path(&name));
     let Err(WakeError::Invalid { rule, .. }) = refused else { panic!("a planted file must be refused") };
     assert!(rule.contains("mode") || rule.contains("bytes"), "{rule}");
@@ -67,14 +67,14 @@ fn a_missing_or_foreign_segment_is_refused() {
 
 #[test]
 fn too_many_agents_is_an_error_not_a_wrap() {
-    assert!(matches!(WakeWorld::create(&run("many"), MAX_AGENTS + 1), Err(WakeError::TooMany { .. })));
+    assert!(matches!(WakeWorld::create(&run("many"), MAX_AGENTS + 1, 0), Err(WakeError::TooMany { .. })));
 }
 
 #[test]
 fn the_last_reply_wakes_the_world_and_a_stale_one_counts_nothing() {
     let name = run("last");
-    let mut world = WakeWorld::create(&name, 2).expect("created");
-    let agent = WakeAgent::open(&name).expect("opened");
+    let mut world = WakeWorld::create(&name, 2, 2).expect("created");
+    let agent = WakeAgent::open(&name, 0).expect("opened");
     let old = begin(&mut world, 0, 2);
     let g = begin(&mut world, 1, 2);
     agent.replied(old);
@@ -88,10 +88,29 @@ fn the_last_reply_wakes_the_world_and_a_stale_one_counts_nothing() {
 }
 
 #[test]
+fn each_wave_starts_on_its_own_word_and_stop_reaches_both() {
+    let name = run("waves");
+    let mut world = WakeWorld::create(&name, 3, 2).expect("created");
+    assert_eq!(world.split(), 2);
+    let (first, second) = (WakeAgent::open(&name, 1).expect("opened"), WakeAgent::open(&name, 2).expect("opened"));
+    let (seen_first, seen_second) = (first.generation(), second.generation());
+    let g = world.prepare(4, 3);
+    world.start_wave(0);
+    assert_eq!(first.wait_tick(seen_first, now_ns() + LOST), TickWake::Tick(g), "agent 1 is in wave 0");
+    let deadline = now_ns() + 20_000_000;
+    assert_eq!(second.wait_tick(seen_second, deadline), TickWake::TimedOut, "agent 2 waits for wave 1");
+    world.start_wave(1);
+    assert_eq!(second.wait_tick(seen_second, now_ns() + LOST), TickWake::Tick(g));
+    world.stop();
+    assert_eq!(first.wait_tick(g, now_ns() + LOST), TickWake::Stop);
+    assert_eq!(second.wait_tick(g, now_ns() + LOST), TickWake::Stop);
+}
+
+#[test]
 fn a_reply_short_of_the_count_does_not_wake_the_world() {
     let name = run("early");
-    let mut world = WakeWorld::create(&name, 3).expect("created");
-    let agent = WakeAgent::open(&name).expect("opened");
+    let mut world = WakeWorld::create(&name, 3, 3).expect("created");
+    let agent = WakeAgent::open(&name, 0).expect("opened");
     let g = begin(&mut world, 0, 3);
     let seen = world.replies_seen();
     agent.replied(g);
@@ -116,8 +135,8 @@ fn a_reply_short_of_the_count_does_not_wake_the_world() {
 #[test]
 fn a_short_count_ends_at_the_deadline() {
     let name = run("short");
-    let mut world = WakeWorld::create(&name, 2).expect("created");
-    let agent = WakeAgent::open(&name).expect("opened");
+    let mut world = WakeWorld::create(&name, 2, 2).expect("created");
+    let agent = WakeAgent::open(&name, 0).expect("opened");
     let g = begin(&mut world, 0, 2);
     agent.replied(g);
     let seen = world.replies_seen();
@@ -126,21 +145,21 @@ fn a_short_count_ends_at_the_deadline() {
     assert!(now_ns() >= deadline);
 }
 
-/// 64 agents, thousands of ticks, each tick started only when every reply
-/// is in: a single lost wake-up (of an agent or of the world) stalls a tick
-/// until [`LOST`] and fails the test.
+/// 64 agents in two waves of 32, thousands of ticks, each tick started only
+/// when every reply is in: a single lost wake-up (of an agent or of the
+/// world) stalls a tick until [`LOST`] and fails the test.
 #[test]
 fn no_wake_up_is_lost_over_thousands_of_ticks_at_64_agents() {
     const AGENTS: usize = 64;
     const TICKS: u32 = 5_000;
     let name = run("storm");
-    let mut world = WakeWorld::create(&name, AGENTS).expect("created");
+    let mut world = WakeWorld::create(&name, AGENTS, AGENTS / 2).expect("created");
     let handled: Arc<Vec<AtomicU32>> = Arc::new((0..AGENTS).map(|_| AtomicU32::new(0)).collect());
     let lost = Arc::new(AtomicBool::new(false));
     let agents: Vec<_> = (0..AGENTS)
         .map(|i| {
             let (handled, lost, agent) =
-                (Arc::clone(&handled), Arc::clone(&lost), WakeAgent::open(&name).expect("opened"));
+                (Arc::clone(&handled), Arc::clone(&lost), WakeAgent::open(&name, i).expect("opened"));
             let seen = agent.generation();
             std::thread::spawn(move || agent_loop(&agent, seen, &handled[i], &lost))
         })

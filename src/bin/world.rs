@@ -94,6 +94,28 @@ impl Wake {
     }
 }
 
+/// `--rt-place`: where real time puts the agents relative to the world.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+enum RtPlace {
+    /// The world alone on the first CPU, the agents on the others.
+    Apart,
+    /// The agents on every CPU, the world's included (the world outranks them).
+    Shared,
+    /// The world and every agent on the first CPU.
+    Together,
+}
+
+impl RtPlace {
+    fn placement(self) -> safeswarm_interfaces::rt::Placement {
+        use safeswarm_interfaces::rt::Placement;
+        match self {
+            RtPlace::Apart => Placement::Apart,
+            RtPlace::Shared => Placement::Shared,
+            RtPlace::Together => Placement::Together,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario (exit 0 clean, 3 violation, 4 degraded).
@@ -234,6 +256,10 @@ struct StressArgs {
     /// Ask for SCHED_FIFO, locked memory and CPU affinity for every process (a warning where refused).
     #[arg(long)]
     rt: bool,
+    /// With --rt: the world alone on the first CPU and the agents on the others (apart), the agents on every
+    /// CPU, the world's included (shared), or everything on the first CPU (together).
+    #[arg(long, value_enum, default_value = "apart")]
+    rt_place: RtPlace,
     /// Print the report as JSON on stdout (one object; a sweep: the rows under "rows").
     #[arg(long)]
     json: bool,
@@ -591,6 +617,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         floor_s,
         hosts,
         rt,
+        rt_place,
         json,
         run_name,
         safety,
@@ -611,6 +638,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         seed,
         floor_s,
         rt,
+        rt_place: rt_place.placement(),
         progress: std::io::stderr().is_terminal(),
         exe: None,
         remote: None,
@@ -834,7 +862,8 @@ fn print_stress(r: &stress::StressReport) -> String {
         if let Some(rt) = &row.rt {
             let w = &rt.world;
             w!(
-                "  real time: world {} priority {} on CPUs {:?}, {} KiB locked",
+                "  real time ({}): world {} priority {} on CPUs {:?}, {} KiB locked",
+                rt.placement,
                 w.policy,
                 w.priority,
                 w.cpus,

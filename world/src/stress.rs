@@ -41,6 +41,8 @@ pub struct StressOptions {
     pub floor_s: Option<f64>,
     /// Real-time scheduling for every process.
     pub rt: bool,
+    /// Where real time puts the agents (`--rt-place`; needs `rt`).
+    pub rt_place: safeswarm_interfaces::rt::Placement,
     /// Progress bar on a terminal.
     pub progress: bool,
     /// The children's program, started as `agent` (default: this executable).
@@ -290,6 +292,9 @@ pub fn validate(o: &StressOptions) -> Result<(), StressError> {
     {
         return bad(format!("--floor-s must be in [0, {MAX_FLOOR_S}] s (got {})", short_number(f)));
     }
+    if !o.rt && o.rt_place != safeswarm_interfaces::rt::Placement::Apart {
+        return bad(format!("--rt-place {} places real-time processes: it needs --rt", o.rt_place.name()));
+    }
     Ok(())
 }
 
@@ -332,6 +337,7 @@ pub fn stress(
         m.overrides = overrides(o);
         m.floor_ticks = floor_ticks;
         m.rt = o.rt;
+        m.rt_place = o.rt_place;
         m.remote.clone_from(&o.remote);
         m.injection = Injection { delay_us, jitter_us: o.jitter_us, jitter: o.jitter, seed: o.seed };
         let (outcome, summary, timing) = runtime::run_multi_process(scenario, &m)?;
@@ -451,6 +457,7 @@ mod tests {
             seed: 0,
             floor_s: None,
             rt: false,
+            rt_place: safeswarm_interfaces::rt::Placement::Apart,
             progress: false,
             exe: None,
             remote: None,

@@ -94,6 +94,8 @@ pub struct MultiOptions {
     /// Ask for real-time scheduling, locked memory and CPU placement for the
     /// world and every agent (`stress --rt`).
     pub rt: bool,
+    /// Where real time puts the agents (`stress --rt-place`).
+    pub rt_place: safeswarm_interfaces::rt::Placement,
     /// Agents on other hosts, reached through a bridge (`--listen`, `--remote`).
     pub remote: Option<Remote>,
 }
@@ -123,6 +125,7 @@ impl MultiOptions {
             floor_ticks: 0,
             sensing_log_dir: None,
             rt: false,
+            rt_place: safeswarm_interfaces::rt::Placement::Apart,
             remote: None,
         }
     }

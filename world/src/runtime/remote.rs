@@ -170,6 +170,7 @@ impl Source for Remote<'_> {
     }
 
     fn sensed(&mut self, tick: Tick<'_>, i: usize, view: &Perception<'_>, _: &mut Controls) -> Result<(), String> {
+        self.before_sample(i);
         let mut s = Sensing::new(tick.k, self.wire.hash, view.own, view.neighbors, view.leader);
         s.sent_ns = now_ns();
         if self.notifies_events() {

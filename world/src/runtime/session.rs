@@ -88,7 +88,7 @@ impl Session {
         s.children.sensing_log_dir.clone_from(&o.sensing_log_dir);
         s.children.agent_bins = scenario.agent_bins.iter().map(|b| o.agent_bin.clone().or_else(|| b.clone())).collect();
         if o.rt {
-            s.world_rt = Some(s.place(n));
+            s.world_rt = Some(s.place(n, o.rt_place));
         }
         if let Some(summary) = &o.monitor {
             s.children.spawn_monitor(summary.as_deref()).map_err(RunError::Spawn)?;
@@ -121,8 +121,8 @@ impl Session {
     }
 
     /// Real time: the world's CPUs and priority, and the agents' CPUs.
-    fn place(&mut self, n: usize) -> rt::Grant {
-        let (world_cpus, agent_cpus) = rt::placement(&rt::available_cpus(), n);
+    fn place(&mut self, n: usize, place: rt::Placement) -> rt::Grant {
+        let (world_cpus, agent_cpus) = rt::placement(&rt::available_cpus(), n, place);
         self.children.agent_rt = Some(agent_cpus);
         let g = rt::request(rt::WORLD_PRIORITY, &world_cpus);
         for r in &g.refused {

@@ -27,6 +27,8 @@ use crate::outcome::Outcome;
 /// kernel once every agent has connected.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct RtReport {
+    /// `--rt-place`: apart, shared or together.
+    pub placement: &'static str,
     /// The world.
     pub world: rt::Grant,
     /// Agent i (`refused` stays empty: agents print their own refusals).
@@ -89,6 +91,7 @@ fn run_session(
         ..Timing::default()
     };
     timing.rt = session.world_rt.clone().map(|world| RtReport {
+        placement: o.rt_place.name(),
         world,
         agents: (0..n).map(|i| wire.children.pid(i).map(rt::inspect).unwrap_or_default()).collect(),
     });

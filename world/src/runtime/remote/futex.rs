@@ -10,6 +10,7 @@ use std::time::Duration;
 use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::Mode;
+use safeswarm_interfaces::rt::{self, Placement};
 use safeswarm_interfaces::signals;
 use safeswarm_interfaces::wake::{ReplyWake, WakePath, WakeWorld};
 
@@ -29,6 +30,11 @@ pub(super) struct FutexWake {
     /// This tick also notifies every agent's event: the first tick, when
     /// the agents still wait on their events (connection, raw floor).
     notify_events: bool,
+    /// Agents `0..split` are wave 0, started as soon as their samples are
+    /// out (`--rt --rt-place shared`: the agents off the world's CPU).
+    split: usize,
+    /// This tick's wave 0 has been started.
+    first_started: bool,
 }
 
 /// `--wake futex` needs agents that count themselves in: refused (exit 2)
@@ -64,8 +70,15 @@ impl Remote<'_> {
         }
         self.futex.notify_events = self.futex.world.is_none();
         if self.futex.world.is_none() {
-            self.futex.world = Some(WakeWorld::create(&self.o.run, self.links.len())?);
+            let n = self.links.len();
+            let split = match (self.o.rt, self.o.rt_place) {
+                (true, Placement::Shared) => rt::shared_split(rt::available_cpus().len(), n),
+                _ => n,
+            };
+            self.futex.world = Some(WakeWorld::create(&self.o.run, n, split)?);
+            self.futex.split = split;
         }
+        self.futex.first_started = false;
         let expected = self.links.iter().filter(|l| l.health() == Health::Ok).count();
         if let Some(w) = self.futex.world.as_mut() {
             w.prepare(k, expected);
@@ -79,10 +92,29 @@ impl Remote<'_> {
         self.futex.world.is_none() || self.futex.notify_events
     }
 
-    /// Futex path: every sample is out, wake every agent at once.
-    pub(super) fn start_wake(&self) {
+    /// Futex path, before agent i's sample goes out: once the samples of
+    /// wave 0 (agents `0..split`) are all out, wake them, so they run on
+    /// their CPUs while the world publishes the rest.
+    pub(super) fn before_sample(&mut self, i: usize) {
+        if i >= self.futex.split && !self.futex.first_started {
+            self.start_first_wave();
+        }
+    }
+
+    fn start_first_wave(&mut self) {
         if let Some(w) = &self.futex.world {
-            w.start();
+            w.start_wave(0);
+            self.futex.first_started = true;
+        }
+    }
+
+    /// Futex path: every sample is out, wake the agents not woken yet.
+    pub(super) fn start_wake(&mut self) {
+        if !self.futex.first_started {
+            self.start_first_wave();
+        }
+        if let Some(w) = self.futex.world.as_ref().filter(|_| self.futex.split < self.links.len()) {
+            w.start_wave(1);
         }
     }
 
