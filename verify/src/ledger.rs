@@ -22,9 +22,14 @@ impl Ledger {
         Self { deadline_misses_per_agent: vec![0; n_agents], ..Self::default() }
     }
 
-    /// Records a process fault or another degradation, in order.
+    /// Records a process fault or another degradation: in tick order, and
+    /// within one tick by first agent (the order in which one tick's
+    /// commands were read is not deterministic; this is). Events of one
+    /// agent in one tick keep the order they came in.
     pub fn fault(&mut self, event: Event) {
-        self.faults.push(event);
+        let key = |e: &Event| (e.tick, e.agents.first().copied().unwrap_or(usize::MAX));
+        let at = self.faults.iter().rposition(|e| key(e) <= key(&event)).map_or(0, |p| p + 1);
+        self.faults.insert(at, event);
     }
 
     /// The faults so far, in order.
@@ -108,6 +113,36 @@ mod tests {
         assert_eq!(s.deadline_misses, 3);
         assert_eq!(s.faults, vec![event(EventKind::AgentHung)]);
         assert_eq!(s.verdict, "degraded");
+    }
+
+    #[test]
+    fn one_ticks_faults_are_listed_by_agent_whatever_their_arrival() {
+        let at = |tick: u64, agent: usize, kind: EventKind| Event {
+            tick,
+            t: tick as f64 * 0.001,
+            kind,
+            agents: vec![agent],
+            detail: format!("agent {agent}"),
+        };
+        let mut l = Ledger::new(6);
+        l.fault(at(4, 3, EventKind::AgentHung));
+        l.fault(at(5, 5, EventKind::AgentInvalid));
+        l.fault(at(5, 2, EventKind::AgentInvalid));
+        l.fault(at(5, 2, EventKind::AgentDead));
+        l.fault(at(5, 0, EventKind::AgentHung));
+        l.fault(at(6, 1, EventKind::AgentDead));
+        let order: Vec<(u64, usize, EventKind)> = l.faults().iter().map(|e| (e.tick, e.agents[0], e.kind)).collect();
+        assert_eq!(
+            order,
+            vec![
+                (4, 3, EventKind::AgentHung),
+                (5, 0, EventKind::AgentHung),
+                (5, 2, EventKind::AgentInvalid),
+                (5, 2, EventKind::AgentDead),
+                (5, 5, EventKind::AgentInvalid),
+                (6, 1, EventKind::AgentDead),
+            ]
+        );
     }
 
     #[test]
