@@ -34,9 +34,8 @@ fn two_agents_lying_in_one_tick_are_both_invalid_not_hung() {
         .collect();
     assert_eq!(out.status.code(), Some(4), "{err}");
     let invalid = |i: u64| ("agent_invalid".to_owned(), i, 300);
-    // Faults of one tick are listed in the order the commands arrived.
-    let mut faults = faults;
-    faults.sort_by_key(|f| f.1);
+    // Faults of one tick are listed by agent, whatever order the commands
+    // were read in (the summary is deterministic).
     assert_eq!(faults, vec![invalid(2), invalid(5)], "{err}");
     assert_eq!(v["ticks"], 1001, "the others ran to the end");
     assert_eq!(v["safety_violations"], 0, "the takeover fallback keeps the swap safe");
