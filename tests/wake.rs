@@ -182,6 +182,20 @@ fn futex_refuses_a_foreign_agent_program() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--wake futex") && err.contains("--agent-bin"), "{err}");
     assert_clean(&name);
+
+    // Agents behind a bridge wake on its events only: refused before any
+    // process or port is made.
+    let name = run_name("wake-remote");
+    let out = world()
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .args(["--run-name", &name, "--wake", "futex", "--listen", "tcp/127.0.0.1:17447", "--remote", "1"])
+        .output()
+        .expect("world runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--wake futex") && err.contains("--remote"), "{err}");
+    assert_clean(&name);
 }
 
 /// `--rt --rt-place shared`: agents 0..3 run off the world's CPU and are

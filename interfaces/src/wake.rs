@@ -41,6 +41,7 @@ use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
+use crate::clock::now_ns;
 use crate::futex::{Woken, wait_while, wake_all, wake_one};
 use crate::naming::RunName;
 
@@ -211,31 +212,39 @@ pub struct WakeWorld {
 impl WakeWorld {
     /// Creates the run's segment for `agents` agents, agents `0..split` in
     /// wave 0 and the rest in wave 1 (mode 0600, refusing a file that
-    /// already exists or a symbolic link).
+    /// already exists or a symbolic link). The segment is made and filled
+    /// under a temporary name and linked into place whole, so an agent
+    /// never opens it half made.
     ///
     /// # Errors
-    /// Too many agents, or the file cannot be created, sized or mapped.
+    /// Too many agents, or the file cannot be created, sized, mapped or
+    /// linked into place.
     pub fn create(run: &RunName, agents: usize, split: usize) -> Result<Self, WakeError> {
         let count = u32::try_from(agents).ok().filter(|_| agents <= MAX_AGENTS).ok_or(WakeError::TooMany { agents })?;
         let path = path(run);
-        let err = |what| {
-            let path = path.clone();
-            move |source| WakeError::File { path, what, source }
-        };
+        let tmp = PathBuf::from(format!("{}.new", path.display()));
         let file = OpenOptions::new()
             .read(true)
             .write(true)
             .create_new(true)
             .mode(0o600)
             .custom_flags(libc::O_NOFOLLOW)
-            .open(&path)
-            .map_err(err("creating it"))?;
-        let world = Self { map: Mapping::new(&sized(file, &path)?, &path)?, path, generation: 0 };
-        let w = world.map.words();
-        w.agents.store(count, Ordering::Relaxed);
-        w.split.store(u32::try_from(split.min(agents)).unwrap_or(count), Ordering::Relaxed);
-        w.magic.store(MAGIC, Ordering::Release);
-        Ok(world)
+            .open(&tmp)
+            .map_err(|source| WakeError::File { path: tmp.clone(), what: "creating it", source })?;
+        let map = sized(file, &tmp).and_then(|f| Mapping::new(&f, &tmp));
+        let linked = map.and_then(|map| {
+            let w = map.words();
+            w.agents.store(count, Ordering::Relaxed);
+            w.split.store(u32::try_from(split.min(agents)).unwrap_or(count), Ordering::Relaxed);
+            w.magic.store(MAGIC, Ordering::Release);
+            std::fs::hard_link(&tmp, &path).map(|()| map).map_err(|source| WakeError::File {
+                path: path.clone(),
+                what: "creating it",
+                source,
+            })
+        });
+        let _ = std::fs::remove_file(&tmp);
+        Ok(Self { map: linked?, path, generation: 0 })
     }
 
     /// Readies tick `tick` before any of its samples is published: expects
@@ -273,6 +282,13 @@ impl WakeWorld {
         self.map.words().split.load(Ordering::Relaxed) as usize
     }
 
+    /// One agent counted in `expected` will not reply this tick (it died
+    /// mid-tick): the count is in one reply sooner.
+    pub fn expect_fewer(&self) {
+        let e = &self.map.words().expected.0;
+        let _ = e.fetch_update(Ordering::AcqRel, Ordering::Acquire, |v| v.checked_sub(1));
+    }
+
     /// The reply word as it is now: pass it to [`WakeWorld::wait_replies`]
     /// after reading the commands, so a reply between the two is not missed.
     #[must_use]
@@ -298,6 +314,11 @@ impl WakeWorld {
     pub fn wait_replies(&self, seen: u32, deadline_ns: u64) -> ReplyWake {
         let w = self.map.words();
         loop {
+            // Also bounds the loop if the futex call keeps failing at once
+            // (an unexpected errno reads as "changed").
+            if now_ns() >= deadline_ns {
+                return ReplyWake::TimedOut;
+            }
             let now = w.replies.0.load(Ordering::Acquire);
             let count = if now >> 16 == self.generation & 0xFFFF { now & 0xFFFF } else { 0 };
             if now != seen && count >= w.expected.0.load(Ordering::Acquire) {
@@ -375,6 +396,9 @@ impl WakeAgent {
         loop {
             if w.stop.0.load(Ordering::Acquire) != 0 {
                 return TickWake::Stop;
+            }
+            if now_ns() >= deadline_ns {
+                return TickWake::TimedOut;
             }
             let word = &w.tick[self.wave].0;
             let now = word.load(Ordering::Acquire);

@@ -108,7 +108,7 @@ fn each_wave_starts_on_its_own_word_and_stop_reaches_both() {
 
 #[test]
 fn a_reply_short_of_the_count_does_not_wake_the_world() {
-    let name = run("early");
+    let name = run("shortcount");
     let mut world = WakeWorld::create(&name, 3, 3).expect("created");
     let agent = WakeAgent::open(&name, 0).expect("opened");
     let g = begin(&mut world, 0, 3);
@@ -130,6 +130,19 @@ fn a_reply_short_of_the_count_does_not_wake_the_world() {
         ReplyWake::Replies,
         "a reply beyond the count (a hung agent back) is"
     );
+}
+
+#[test]
+fn an_agent_dead_mid_tick_is_not_waited_for() {
+    let name = run("fewer");
+    let mut world = WakeWorld::create(&name, 3, 3).expect("created");
+    let agent = WakeAgent::open(&name, 0).expect("opened");
+    let g = begin(&mut world, 0, 3);
+    let seen = world.replies_seen();
+    agent.replied(g);
+    agent.replied(g);
+    world.expect_fewer();
+    assert_eq!(world.wait_replies(seen, now_ns() + LOST), ReplyWake::Replies, "two of the two still expected");
 }
 
 #[test]

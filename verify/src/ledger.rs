@@ -25,7 +25,10 @@ impl Ledger {
     /// Records a process fault or another degradation: in tick order, and
     /// within one tick by first agent (the order in which one tick's
     /// commands were read is not deterministic; this is). Events of one
-    /// agent in one tick keep the order they came in.
+    /// agent in one tick keep the order they came in. Callers record in
+    /// tick order, so a new event only moves before others of its own
+    /// tick: a reader that streams the list (the MCAP recorder) may treat
+    /// earlier ticks as final.
     pub fn fault(&mut self, event: Event) {
         let key = |e: &Event| (e.tick, e.agents.first().copied().unwrap_or(usize::MAX));
         let at = self.faults.iter().rposition(|e| key(e) <= key(&event)).map_or(0, |p| p + 1);

@@ -214,6 +214,7 @@ impl Remote<'_> {
             None => true,
         });
         for (i, status) in died {
+            self.expect_fewer_replies();
             self.on(k, i, LinkEvent::Exited { status: Some(status.to_string()) }, ledger);
         }
     }

@@ -39,13 +39,20 @@ pub(super) struct FutexWake {
 
 /// `--wake futex` needs agents that count themselves in: refused (exit 2)
 /// with `--agent-bin` or an agent's own `agent_bin`, whose program may
-/// only know the per-agent events.
+/// only know the per-agent events, and with `--remote`, whose agents'
+/// bridge relays events only.
 ///
 /// # Errors
 /// The option and the program that cannot follow it.
 pub fn refuse_foreign(scenario: &Scenario, o: &MultiOptions) -> Result<(), RunError> {
     if o.overrides.wake != WakePath::Futex {
         return Ok(());
+    }
+    if o.remote.is_some() {
+        return Err(RunError::WakeForeign(
+            "--wake futex needs every agent on this host: agents behind --remote wake on the bridge's events (use --wake events)"
+                .into(),
+        ));
     }
     let own = scenario.agent_bins.iter().position(Option::is_some);
     match (&o.agent_bin, own) {
@@ -85,6 +92,14 @@ impl Remote<'_> {
             self.futex.seen = w.replies_seen();
         }
         Ok(())
+    }
+
+    /// Futex path: a pending agent died mid-tick, so the others' last reply
+    /// completes the count (else the world would sleep to the deadline).
+    pub(super) fn expect_fewer_replies(&self) {
+        if let Some(w) = &self.futex.world {
+            w.expect_fewer();
+        }
     }
 
     /// Whether agent i's sample goes out with its event.
