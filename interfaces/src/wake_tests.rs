@@ -106,15 +106,22 @@ fn each_wave_starts_on_its_own_word_and_stop_reaches_both() {
     assert_eq!(second.wait_tick(g, now_ns() + LOST), TickWake::Stop);
 }
 
-#[test]
-fn a_reply_short_of_the_count_does_not_wake_the_world() {
-    let name = run("shortcount");
+/// A tick expecting three replies, two of them in: the world, the agent,
+/// the generation and the reply word before the two.
+fn two_of_three(tag: &str) -> (WakeWorld, WakeAgent, u32, u32) {
+    let name = run(tag);
     let mut world = WakeWorld::create(&name, 3, 3).expect("created");
     let agent = WakeAgent::open(&name, 0).expect("opened");
     let g = begin(&mut world, 0, 3);
     let seen = world.replies_seen();
     agent.replied(g);
     agent.replied(g);
+    (world, agent, g, seen)
+}
+
+#[test]
+fn a_reply_short_of_the_count_does_not_wake_the_world() {
+    let (world, agent, g, seen) = two_of_three("shortcount");
     assert_eq!(world.replied(), 2, "the word moved twice since `seen`");
     let deadline = now_ns() + 20_000_000;
     assert_eq!(world.wait_replies(seen, deadline), ReplyWake::TimedOut, "two of three is not the count");
@@ -134,13 +141,7 @@ fn a_reply_short_of_the_count_does_not_wake_the_world() {
 
 #[test]
 fn an_agent_dead_mid_tick_is_not_waited_for() {
-    let name = run("fewer");
-    let mut world = WakeWorld::create(&name, 3, 3).expect("created");
-    let agent = WakeAgent::open(&name, 0).expect("opened");
-    let g = begin(&mut world, 0, 3);
-    let seen = world.replies_seen();
-    agent.replied(g);
-    agent.replied(g);
+    let (world, _agent, _, seen) = two_of_three("fewer");
     world.expect_fewer();
     assert_eq!(world.wait_replies(seen, now_ns() + LOST), ReplyWake::Replies, "two of the two still expected");
 }
