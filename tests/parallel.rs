@@ -9,7 +9,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{Scratch, world};
+use common::{PAPER_BARRIER, Scratch, world};
 use safeswarm_world::parallel::PARALLEL_MIN_AGENTS;
 use serde_json::Value;
 
@@ -27,15 +27,7 @@ dim = 2
 [simulation]
 duration = 0.2
 runaway_control_norm = {runaway_control_norm}
-[barrier]
-R = 2.0
-r = 0.3
-r0 = 1.0
-eps = 1.0
-eps1 = 1.0
-alpha = 1.0
-gamma = 0.1
-kappa = 8.0
+{PAPER_BARRIER}
 [defaults]
 dynamics = {{ model = "double_integrator" }}
 constraint = {{ kind = "disc", radius = {radius} }}

@@ -9,7 +9,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{Scratch, leftovers, run_name, scenario, world};
+use common::{PAPER_BARRIER, Scratch, leftovers, run_name, scenario, world};
 use serde::Deserialize;
 
 /// p50/p90/p99/p99.9/max [µs].
@@ -191,15 +191,7 @@ fn lanes_scenario(dir: &Scratch, name: &str, agents: u32, k1: &str) -> PathBuf {
 dim = 2
 [simulation]
 duration = 1.0
-[barrier]
-R = 2.0
-r = 0.3
-r0 = 1.0
-eps = 1.0
-eps1 = 1.0
-alpha = 1.0
-gamma = 0.1
-kappa = 8.0
+{PAPER_BARRIER}
 [defaults]
 dynamics = {{ model = "double_integrator" }}
 constraint = {{ kind = "none" }}

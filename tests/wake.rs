@@ -30,6 +30,14 @@ fn run_futex(name: &str, dir: &Scratch, extra: &[&str]) -> (i32, Value, String) 
     (out.status.code().unwrap_or(-1), v, err)
 }
 
+/// `world SUBCOMMAND scenarios/stress.toml ARGS…` started in the
+/// background, stdout to `stdout`, stderr discarded; killed if dropped.
+fn spawn_on_stress(subcommand: &str, args: &[&str], stdout: std::process::Stdio) -> common::Killed {
+    let mut cmd = world();
+    cmd.arg(subcommand).arg(scenario("stress.toml")).args(args);
+    common::Killed(cmd.stdout(stdout).stderr(std::process::Stdio::null()).spawn().expect("world starts"))
+}
+
 /// The summary's faults as (kind, agent).
 fn faults(v: &Value) -> Vec<(String, u64)> {
     v["faults"].as_array().map_or_else(Vec::new, |a| {
@@ -150,17 +158,9 @@ fn thousands_of_lockstep_ticks_at_64_agents_lose_no_wake_up() {
     let dir = Scratch::new("wake-64");
     let name = run_name("wake-64");
     let sum = dir.path("64.json");
-    let mut child = common::Killed(
-        world()
-            .arg("run")
-            .arg(scenario("stress.toml"))
-            .args(["--run-name", &name, "--agents", "64", "--duration", "3", "--wake", "futex"])
-            .args(["--agent-timeout-ms", "10000", "--summary", sum.to_str().unwrap()])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .expect("world starts"),
-    );
+    let run = ["--run-name", &name, "--agents", "64", "--duration", "3", "--wake", "futex"];
+    let summary = ["--agent-timeout-ms", "10000", "--summary", sum.to_str().unwrap()];
+    let mut child = spawn_on_stress("run", &[&run[..], &summary].concat(), std::process::Stdio::null());
     assert!(wait_for(Duration::from_secs(600), || matches!(child.0.try_wait(), Ok(Some(_)))), "the run never ended");
     assert_eq!(child.0.try_wait().unwrap().and_then(|s| s.code()), Some(0));
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
@@ -209,17 +209,10 @@ fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
     let dir = Scratch::new("wake-waves");
     let name = run_name("wake-waves");
     let report = dir.path("waves.json");
-    let mut child = common::Killed(
-        world()
-            .arg("stress")
-            .arg(scenario("stress.toml"))
-            .args(["--run-name", &name, "--rate-hz", "200", "--agents", "6", "--duration", "3", "--floor-s", "0"])
-            .args(["--rt", "--rt-place", "shared", "--wake", "futex", "--json"])
-            .stdout(std::fs::File::create(&report).expect("report file"))
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .expect("world starts"),
-    );
+    let run = ["--run-name", &name, "--rate-hz", "200", "--agents", "6", "--duration", "3", "--floor-s", "0"];
+    let waves = ["--rt", "--rt-place", "shared", "--wake", "futex", "--json"];
+    let out = std::fs::File::create(&report).expect("report file");
+    let mut child = spawn_on_stress("stress", &[&run[..], &waves].concat(), out.into());
     let all = || (0..6).all(|i| agent_pid(&name, &i.to_string()).is_some());
     assert!(wait_for(Duration::from_secs(20), all), "the agents never started");
     std::thread::sleep(Duration::from_millis(1000));

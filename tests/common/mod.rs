@@ -17,6 +17,18 @@ pub fn monitor() -> Command {
     Command::new(env!("CARGO_BIN_EXE_monitor"))
 }
 
+/// The paper's barrier parameters (§5.1) as a scenario's `[barrier]`
+/// table, for the scenarios tests write.
+pub const PAPER_BARRIER: &str = "[barrier]
+R = 2.0
+r = 0.3
+r0 = 1.0
+eps = 1.0
+eps1 = 1.0
+alpha = 1.0
+gamma = 0.1
+kappa = 8.0";
+
 /// A scenario of the repository.
 pub fn scenario(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)
