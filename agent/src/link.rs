@@ -76,14 +76,18 @@ impl Link {
     /// newest wins). `drain`: empty the sensing listener too (the events
     /// path; on the futex path no event comes after the first tick, and
     /// draining would cost two system calls a tick).
+    ///
+    /// Only the newest is copied, and only its slots in use
+    /// ([`Sensing::copy_in_use`]): a whole copy read all 3.7 KB, cold after
+    /// a context switch, which cost the agent 2 µs a tick at N = 64.
     pub(crate) fn latest(&self, drain: bool) -> Result<Option<Sensing>, RecvError> {
         if drain {
             let _ = self.listener.try_wait(|_| {});
         }
         let mut latest = None;
         while let Some(sample) = self.subscriber.receive()? {
-            latest = Some(*sample.payload());
+            latest = Some(sample);
         }
-        Ok(latest)
+        Ok(latest.map(|s| s.payload().copy_in_use()))
     }
 }

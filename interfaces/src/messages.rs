@@ -11,6 +11,8 @@
 //! are CLOCK_MONOTONIC nanoseconds ([`crate::clock::now_ns`]), which every
 //! process on the host shares.
 
+use std::mem::MaybeUninit;
+
 use iceoryx2::prelude::ZeroCopySend;
 use safeswarm_control::{AgentState, Neighbor, Vec3};
 
@@ -180,26 +182,58 @@ pub struct Sensing {
 }
 
 impl Sensing {
-    /// A sample of tick k.
+    /// A sample of tick k (its unused neighbour slots zero).
     #[must_use]
     pub fn new(tick: u64, hash: u64, own: AgentState, neighbors: &[Neighbor], leader: Option<AgentState>) -> Self {
-        let mut s = Self {
-            tick,
-            hash,
-            sent_ns: 0,
-            kind: SensingKind::Tick as u32,
-            n_neighbors: neighbors.len().min(MAX_NEIGHBORS) as u32,
-            has_leader: u32::from(leader.is_some()),
-            reserved: 0,
-            own: own.into(),
-            leader: leader.map(Body::from).unwrap_or_default(),
-            neighbors: [Sensed::default(); MAX_NEIGHBORS],
-            mac: [0; 2],
-        };
-        for (slot, n) in s.neighbors.iter_mut().zip(neighbors) {
-            *slot = Sensed { index: n.index, reserved: 0, body: n.state.into() };
+        let mut slot = MaybeUninit::<Self>::zeroed();
+        // SAFETY: every byte is initialized (zero), and zero is a valid value
+        // of every field.
+        unsafe { Self::write_in_use(&mut slot, tick, hash, own, neighbors, leader) };
+        // SAFETY: as above; `write_in_use` wrote only valid values.
+        unsafe { slot.assume_init() }
+    }
+
+    /// Writes a sample of tick k into `slot` where it is, e.g. a loaned
+    /// sample in shared memory: every field (`sent_ns` and `mac` 0) and the
+    /// first `neighbors.len()` slots (at most [`MAX_NEIGHBORS`]). The other
+    /// slots are not touched: building the sample elsewhere and copying it
+    /// would write all 3.7 KB (and clear them first), for entries no reader
+    /// and no seal looks at (they keep what the slot held before).
+    ///
+    /// # Safety
+    /// Every byte of `slot` must be initialized: zeroed, or shared memory
+    /// that was zero when it was made and is only ever written with
+    /// `Sensing` values (any bytes are valid values of its fields).
+    pub unsafe fn write_in_use<'a>(
+        slot: &'a mut MaybeUninit<Self>,
+        tick: u64,
+        hash: u64,
+        own: AgentState,
+        neighbors: &[Neighbor],
+        leader: Option<AgentState>,
+    ) -> &'a mut Self {
+        let p = slot.as_mut_ptr();
+        let used = neighbors.len().min(MAX_NEIGHBORS);
+        // SAFETY: `p` points to a `Sensing` (the caller's slot); each write
+        // is to one of its fields or to one of its first `used` slots.
+        unsafe {
+            (&raw mut (*p).tick).write(tick);
+            (&raw mut (*p).hash).write(hash);
+            (&raw mut (*p).sent_ns).write(0);
+            (&raw mut (*p).kind).write(SensingKind::Tick as u32);
+            (&raw mut (*p).n_neighbors).write(used as u32);
+            (&raw mut (*p).has_leader).write(u32::from(leader.is_some()));
+            (&raw mut (*p).reserved).write(0);
+            (&raw mut (*p).own).write(own.into());
+            (&raw mut (*p).leader).write(leader.map(Body::from).unwrap_or_default());
+            let first = (&raw mut (*p).neighbors).cast::<Sensed>();
+            for (j, n) in neighbors[..used].iter().enumerate() {
+                first.add(j).write(Sensed { index: n.index, reserved: 0, body: n.state.into() });
+            }
+            (&raw mut (*p).mac).write([0; 2]);
+            // The caller vouches for the bytes not written here.
+            slot.assume_init_mut()
         }
-        s
     }
 
     /// The stop sample.
@@ -221,6 +255,36 @@ impl Sensing {
     #[must_use]
     pub fn leader(&self) -> Option<AgentState> {
         (self.has_leader != 0).then(|| self.leader.into())
+    }
+
+    /// A copy of what is in use: every field and the first `n_neighbors`
+    /// slots (clamped to the capacity); the other slots are zero. For a
+    /// sample in shared memory: copied once, before its seal is checked, so
+    /// no other process can change it between the check and its use, and
+    /// the unused slots (most of the 3.7 KB) are never read.
+    #[must_use]
+    pub fn copy_in_use(&self) -> Self {
+        // Read once: the count bounds the copy and is what the copy carries.
+        // SAFETY: `self` is a valid reference; a volatile read keeps the
+        // compiler from reading the count again after another process
+        // changed it.
+        let n_neighbors = unsafe { std::ptr::read_volatile(&raw const self.n_neighbors) };
+        let used = (n_neighbors as usize).min(MAX_NEIGHBORS);
+        let mut s = Self {
+            tick: self.tick,
+            hash: self.hash,
+            sent_ns: self.sent_ns,
+            kind: self.kind,
+            n_neighbors,
+            has_leader: self.has_leader,
+            reserved: self.reserved,
+            own: self.own,
+            leader: self.leader,
+            neighbors: [Sensed::default(); MAX_NEIGHBORS],
+            mac: self.mac,
+        };
+        s.neighbors[..used].copy_from_slice(&self.neighbors[..used]);
+        s
     }
 }
 
@@ -457,6 +521,28 @@ from_wire!(TruthKind { Tick, End });
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sample_written_in_place_touches_only_what_is_in_use() {
+        let own = AgentState { p: Vec3::new(1.0, 2.0, 0.0), q: Vec3::new(0.0, 0.5, 0.0) };
+        let nb: Vec<Neighbor> = (0..2).map(|j| Neighbor { index: j + 4, state: own }).collect();
+        // A slot that held an earlier sample with more entries and a seal.
+        let mut before = Sensing::new(3, 9, AgentState::default(), &[nb[0]; 5], Some(own));
+        before.sent_ns = 77;
+        before.mac = [1, 2];
+        let mut slot = MaybeUninit::new(before);
+        // SAFETY: the slot holds a whole sample.
+        let s = *unsafe { Sensing::write_in_use(&mut slot, 8, 11, own, &nb, None) };
+        let fresh = Sensing::new(8, 11, own, &nb, None);
+        assert_eq!(
+            (s.tick, s.hash, s.sent_ns, s.kind, s.n_neighbors, s.has_leader, s.mac),
+            (8, 11, 0, fresh.kind, 2, 0, [0, 0])
+        );
+        assert_eq!((s.own, s.leader), (fresh.own, Body::default()));
+        assert_eq!(s.neighbors[..2], fresh.neighbors[..2]);
+        assert_eq!(s.neighbors[2..5], before.neighbors[2..5], "slots past the count are left as they were");
+        assert!(fresh.neighbors[2..].iter().all(|n| *n == Sensed::default()), "a new sample's unused slots are zero");
+    }
 
     #[test]
     fn enums_round_trip_and_reject_unknown_values() {

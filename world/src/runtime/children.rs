@@ -143,10 +143,16 @@ impl Children {
     /// spawned: no agent accepts it).
     #[must_use]
     pub fn sealed(&self, i: usize, mut s: Sensing) -> Sensing {
-        if let Some(c) = self.credential(i) {
-            c.key.seal_sensing(&mut s);
-        }
+        self.seal(i, &mut s);
         s
+    }
+
+    /// Seals `s` in place with the key of agent i's process (as
+    /// [`Children::sealed`]).
+    pub fn seal(&self, i: usize, s: &mut Sensing) {
+        if let Some(c) = self.credential(i) {
+            c.key.seal_sensing(s);
+        }
     }
 
     /// The credential of the last process spawned for agent i.

@@ -171,13 +171,12 @@ impl Source for Remote<'_> {
 
     fn sensed(&mut self, tick: Tick<'_>, i: usize, view: &Perception<'_>, _: &mut Controls) -> Result<(), String> {
         self.before_sample(i);
-        let mut s = Sensing::new(tick.k, self.wire.hash, view.own, view.neighbors, view.leader);
-        s.sent_ns = now_ns();
-        if self.notifies_events() {
-            self.wire.send(i, s);
-        } else {
-            self.wire.publish(i, s);
-        }
+        let hash = self.wire.hash;
+        // SAFETY: the slot is in the sensing service's shared memory, zero
+        // when iceoryx2 made it and only ever written with samples.
+        self.wire.publish_in_place(i, self.notifies_events(), |slot| unsafe {
+            Sensing::write_in_use(slot, tick.k, hash, view.own, view.neighbors, view.leader)
+        });
         Ok(())
     }
 

@@ -2,7 +2,10 @@
 //! children's credentials (every command passes the [`Gate`]), and the
 //! [`Waiter`]. The connection, the floor and the ticks all talk through it.
 
+use std::mem::MaybeUninit;
+
 use iceoryx2::port::update_connections::UpdateConnections;
+use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{Command, CommandStatus, Sensing};
 use safeswarm_verify::Ledger;
 
@@ -49,6 +52,27 @@ impl Wire<'_> {
     /// wakes every agent at once).
     pub fn publish(&self, i: usize, s: Sensing) {
         let _ = self.ports.agents[i].sensing.send_copy(self.children.sealed(i, s));
+    }
+
+    /// Sends agent i the sample `write` makes in a loaned slot of its
+    /// sensing service (written where the agent reads it, no copy), stamped
+    /// `sent_ns` and sealed; with its event when `notify`.
+    pub fn publish_in_place(
+        &self,
+        i: usize,
+        notify: bool,
+        write: impl FnOnce(&mut MaybeUninit<Sensing>) -> &mut Sensing,
+    ) {
+        let port = &self.ports.agents[i];
+        let Ok(mut slot) = port.sensing.loan_uninit() else { return };
+        let s = write(slot.payload_mut());
+        s.sent_ns = now_ns();
+        self.children.seal(i, s);
+        // SAFETY: `write` returned the slot's payload as a valid `Sensing`.
+        let _ = unsafe { slot.assume_init() }.send();
+        if notify {
+            let _ = port.wake.notify();
+        }
     }
 
     /// Hands late joiners the static data (delivered on a connection update).
