@@ -72,15 +72,16 @@ impl Link {
         Command::from_pid(tick, self.hash, status, self.pid)
     }
 
-    /// The newest sensing sample waiting, if any (older ones are dropped:
-    /// newest wins). `drain`: empty the sensing listener too (the events
-    /// path; on the futex path no event comes after the first tick, and
-    /// draining would cost two system calls a tick).
+    /// Copies the newest sensing sample waiting, if any, into `into`
+    /// (older ones are dropped: newest wins); whether there was one.
+    /// `drain`: empty the sensing listener too (the events path; on the
+    /// futex path no event comes after the first tick, and draining would
+    /// cost two system calls a tick).
     ///
-    /// Only the newest is copied, and only its slots in use
-    /// ([`Sensing::copy_in_use`]): a whole copy read all 3.7 KB, cold after
-    /// a context switch, which cost the agent 2 µs a tick at N = 64.
-    pub(crate) fn latest(&self, drain: bool) -> Result<Option<Sensing>, RecvError> {
+    /// Only the newest is copied, and only its fields and slots in use
+    /// ([`Sensing::copy_in_use`]) into the agent's own reused buffer: a
+    /// whole copy touched all 3.7 KB twice, cold after a context switch.
+    pub(crate) fn latest(&self, drain: bool, into: &mut Sensing) -> Result<bool, RecvError> {
         if drain {
             let _ = self.listener.try_wait(|_| {});
         }
@@ -88,6 +89,6 @@ impl Link {
         while let Some(sample) = self.subscriber.receive()? {
             latest = Some(sample);
         }
-        Ok(latest.map(|s| s.payload().copy_in_use()))
+        Ok(latest.map(|s| s.payload().copy_in_use(into)).is_some())
     }
 }

@@ -75,6 +75,20 @@ impl Sample {
     }
 }
 
+/// What a screened sensing sample tells the controller.
+struct View {
+    tick: u64,
+    own: AgentState,
+    neighbors: Vec<Neighbor>,
+    leader: Option<AgentState>,
+}
+
+impl View {
+    fn of(s: &Sensing) -> Self {
+        Self { tick: s.tick, own: s.own.into(), neighbors: s.neighbors().collect(), leader: s.leader() }
+    }
+}
+
 /// Agent `id` of a running world.
 pub struct AgentNode {
     id: usize,
@@ -88,6 +102,8 @@ pub struct AgentNode {
     age: AgeEstimator,
     /// The futex wake path (`--wake futex`; None: the events).
     ticks: Option<TickWaker>,
+    /// The last sensing sample taken, reused ([`Link::latest`]).
+    sensing: Box<Sensing>,
     pub(crate) hooks: Hooks,
     // Last: the ports above are dropped before their node.
     _node: Node<ipc::Service>,
@@ -124,7 +140,22 @@ impl AgentNode {
         let ticks = (overrides(&info).wake == WakePath::Futex).then(|| TickWaker::new(run.clone(), id));
         let forged_seen = false;
         let age = AgeEstimator::new(info.mode == Mode::Realtime as u32);
-        Ok(Self { id, config, info, scenario, link, greeted, forged_seen, delay, age, ticks, hooks, _node: node })
+        let sensing = Box::new(Sensing::stop(info.hash));
+        Ok(Self {
+            id,
+            config,
+            info,
+            scenario,
+            link,
+            greeted,
+            forged_seen,
+            delay,
+            age,
+            ticks,
+            sensing,
+            hooks,
+            _node: node,
+        })
     }
 
     /// The agent's id.
@@ -168,7 +199,7 @@ impl AgentNode {
             if signals::requested().is_some() {
                 return Ok(AgentEvent::Interrupted);
             }
-            let Some(sample) = self.link.latest(!self.on_tick_word())? else {
+            if !self.link.latest(!self.on_tick_word(), &mut self.sensing)? {
                 if !self.greeted {
                     self.greeted = self.link.answer(u64::MAX, CommandStatus::Hello)? > 0;
                 }
@@ -179,8 +210,9 @@ impl AgentNode {
                     }
                 }
                 continue;
-            };
-            let received_ns = match screen(&self.link, self.id, &sample, self.hooks.fault, &mut self.forged_seen)? {
+            }
+            let sample = &*self.sensing;
+            let received_ns = match screen(&self.link, self.id, sample, self.hooks.fault, &mut self.forged_seen)? {
                 Screen::Stop => return Ok(AgentEvent::Stop),
                 Screen::Forged => continue,
                 Screen::Answered => {
@@ -193,7 +225,8 @@ impl AgentNode {
             if self.hooks.hangs_at(sample.tick) {
                 return Ok(self.hang());
             }
-            return Ok(AgentEvent::Sample(self.sample(&sample, received_ns, waited)?));
+            let view = View::of(sample);
+            return Ok(AgentEvent::Sample(self.sample(view, received_ns, waited)?));
         }
     }
 
@@ -218,7 +251,7 @@ impl AgentNode {
 
     /// The agent's view of a screened sensing sample; in sampled mode its
     /// age and hold enter the system's safety config.
-    fn sample(&mut self, s: &Sensing, received_ns: u64, waited: bool) -> Result<Sample, RecvError> {
+    fn sample(&mut self, s: View, received_ns: u64, waited: bool) -> Result<Sample, RecvError> {
         let timing = self.age.on_sample(s.tick, waited);
         let safety = &mut self.scenario.system.safety;
         if safety.mode == SafetyMode::Sampled {
@@ -229,9 +262,9 @@ impl AgentNode {
         let sample = Sample {
             tick: s.tick,
             t: s.tick as f64 * self.scenario.dt,
-            own: s.own.into(),
-            neighbors: s.neighbors().collect(),
-            leader: s.leader(),
+            own: s.own,
+            neighbors: s.neighbors,
+            leader: s.leader,
             timing,
             received_ns,
         };

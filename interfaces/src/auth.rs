@@ -454,7 +454,7 @@ mod tests {
     }
 
     #[test]
-    fn a_copy_of_what_is_in_use_keeps_the_seal_and_clears_the_rest() {
+    fn a_copy_of_what_is_in_use_keeps_the_seal_and_leaves_the_rest() {
         use safeswarm_control::{AgentState, Neighbor, Vec3};
         let own = AgentState { p: Vec3::new(1.0, 2.0, 0.0), q: Vec3::new(0.5, 0.0, 0.0) };
         let nb: Vec<Neighbor> = (0..3).map(|j| Neighbor { index: j + 1, state: own }).collect();
@@ -463,7 +463,9 @@ mod tests {
         let k = key(3);
         k.seal_sensing(&mut s);
         s.neighbors[10].index = 99;
-        let c = s.copy_in_use();
+        // The reused copy holds an older sample with more entries.
+        let mut c = Sensing::new(2, 1, AgentState::default(), &[nb[0]; 6], None);
+        s.copy_in_use(&mut c);
         assert!(k.sealed_sensing(&c), "the copy verifies under the same key");
         let mut b = [0u8; SENSING_HEAD_LEN + MAX_NEIGHBORS * SENSED_LEN];
         assert_eq!(sensing_input(&c, &mut b), SENSING_HEAD_LEN + 3 * SENSED_LEN);
@@ -471,13 +473,20 @@ mod tests {
             (c.tick, c.hash, c.sent_ns, c.kind, c.n_neighbors, c.has_leader, c.mac),
             (7, 0xbeef, 123, s.kind, 3, 1, s.mac)
         );
+        assert_eq!((c.own, c.leader), (s.own, s.leader));
         assert_eq!(c.neighbors[..3], s.neighbors[..3]);
+        assert_eq!(
+            c.neighbors[3..6],
+            [crate::messages::Sensed { index: 1, reserved: 0, body: own.into() }; 3],
+            "slots past the count keep the older sample's"
+        );
         assert_eq!(c.neighbors[10], crate::messages::Sensed::default(), "an unused slot is not copied");
         let mut over = s;
         over.n_neighbors = u32::MAX;
-        let c = over.copy_in_use();
+        over.copy_in_use(&mut c);
         assert_eq!(c.n_neighbors, u32::MAX, "the count is kept as sent (the seal covers it)");
         assert_eq!(c.neighbors[..], over.neighbors[..], "clamped to the capacity");
+        assert!(!k.sealed_sensing(&c), "and a changed count fails the seal");
     }
 
     #[test]

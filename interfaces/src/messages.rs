@@ -257,34 +257,26 @@ impl Sensing {
         (self.has_leader != 0).then(|| self.leader.into())
     }
 
-    /// A copy of what is in use: every field and the first `n_neighbors`
-    /// slots (clamped to the capacity); the other slots are zero. For a
-    /// sample in shared memory: copied once, before its seal is checked, so
-    /// no other process can change it between the check and its use, and
-    /// the unused slots (most of the 3.7 KB) are never read.
-    #[must_use]
-    pub fn copy_in_use(&self) -> Self {
+    /// Copies what is in use into `dst`: every field and the first
+    /// `n_neighbors` slots (clamped to the capacity); `dst`'s other slots
+    /// keep what they held. For a sample in shared memory: copied once,
+    /// before its seal is checked, so no other process can change it
+    /// between the check and its use; the unused slots (most of the 3.7
+    /// KB) are neither read nor written, and `dst` is reused, so a tick
+    /// touches a few cache lines where a whole copy touched 58, cold after
+    /// a context switch.
+    pub fn copy_in_use(&self, dst: &mut Self) {
         // Read once: the count bounds the copy and is what the copy carries.
         // SAFETY: `self` is a valid reference; a volatile read keeps the
         // compiler from reading the count again after another process
         // changed it.
         let n_neighbors = unsafe { std::ptr::read_volatile(&raw const self.n_neighbors) };
         let used = (n_neighbors as usize).min(MAX_NEIGHBORS);
-        let mut s = Self {
-            tick: self.tick,
-            hash: self.hash,
-            sent_ns: self.sent_ns,
-            kind: self.kind,
-            n_neighbors,
-            has_leader: self.has_leader,
-            reserved: self.reserved,
-            own: self.own,
-            leader: self.leader,
-            neighbors: [Sensed::default(); MAX_NEIGHBORS],
-            mac: self.mac,
-        };
-        s.neighbors[..used].copy_from_slice(&self.neighbors[..used]);
-        s
+        (dst.tick, dst.hash, dst.sent_ns) = (self.tick, self.hash, self.sent_ns);
+        (dst.kind, dst.n_neighbors, dst.has_leader, dst.reserved) =
+            (self.kind, n_neighbors, self.has_leader, self.reserved);
+        (dst.own, dst.leader, dst.mac) = (self.own, self.leader, self.mac);
+        dst.neighbors[..used].copy_from_slice(&self.neighbors[..used]);
     }
 }
 
