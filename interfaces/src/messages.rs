@@ -11,8 +11,6 @@
 //! are CLOCK_MONOTONIC nanoseconds ([`crate::clock::now_ns`]), which every
 //! process on the host shares.
 
-use std::mem::MaybeUninit;
-
 use iceoryx2::prelude::ZeroCopySend;
 use safeswarm_control::{AgentState, Neighbor, Vec3};
 
@@ -185,55 +183,46 @@ impl Sensing {
     /// A sample of tick k (its unused neighbour slots zero).
     #[must_use]
     pub fn new(tick: u64, hash: u64, own: AgentState, neighbors: &[Neighbor], leader: Option<AgentState>) -> Self {
-        let mut slot = MaybeUninit::<Self>::zeroed();
-        // SAFETY: every byte is initialized (zero), and zero is a valid value
-        // of every field.
-        unsafe { Self::write_in_use(&mut slot, tick, hash, own, neighbors, leader) };
-        // SAFETY: as above; `write_in_use` wrote only valid values.
-        unsafe { slot.assume_init() }
+        let mut s = Self {
+            tick: 0,
+            hash: 0,
+            sent_ns: 0,
+            kind: 0,
+            n_neighbors: 0,
+            has_leader: 0,
+            reserved: 0,
+            own: Body::default(),
+            leader: Body::default(),
+            neighbors: [Sensed::default(); MAX_NEIGHBORS],
+            mac: [0; 2],
+        };
+        s.set_in_use(tick, hash, own, neighbors, leader);
+        s
     }
 
-    /// Writes a sample of tick k into `slot` where it is, e.g. a loaned
-    /// sample in shared memory: every field (`sent_ns` and `mac` 0) and the
-    /// first `neighbors.len()` slots (at most [`MAX_NEIGHBORS`]). The other
-    /// slots are not touched: building the sample elsewhere and copying it
-    /// would write all 3.7 KB (and clear them first), for entries no reader
-    /// and no seal looks at (they keep what the slot held before).
-    ///
-    /// # Safety
-    /// Every byte of `slot` must be initialized: zeroed, or shared memory
-    /// that was zero when it was made and is only ever written with
-    /// `Sensing` values (any bytes are valid values of its fields).
-    pub unsafe fn write_in_use<'a>(
-        slot: &'a mut MaybeUninit<Self>,
+    /// Makes `self` a sample of tick k, as [`Sensing::new`] would, writing
+    /// every field (`sent_ns` and `mac` 0) but only the first
+    /// `neighbors.len()` slots (at most [`MAX_NEIGHBORS`]): the other slots
+    /// keep what they held, and nothing reads them (the count bounds every
+    /// reader and the seal). For a buffer reused from tick to tick, so a
+    /// tick touches a few cache lines of it instead of all 3.7 KB.
+    pub fn set_in_use(
+        &mut self,
         tick: u64,
         hash: u64,
         own: AgentState,
         neighbors: &[Neighbor],
         leader: Option<AgentState>,
-    ) -> &'a mut Self {
-        let p = slot.as_mut_ptr();
+    ) {
         let used = neighbors.len().min(MAX_NEIGHBORS);
-        // SAFETY: `p` points to a `Sensing` (the caller's slot); each write
-        // is to one of its fields or to one of its first `used` slots.
-        unsafe {
-            (&raw mut (*p).tick).write(tick);
-            (&raw mut (*p).hash).write(hash);
-            (&raw mut (*p).sent_ns).write(0);
-            (&raw mut (*p).kind).write(SensingKind::Tick as u32);
-            (&raw mut (*p).n_neighbors).write(used as u32);
-            (&raw mut (*p).has_leader).write(u32::from(leader.is_some()));
-            (&raw mut (*p).reserved).write(0);
-            (&raw mut (*p).own).write(own.into());
-            (&raw mut (*p).leader).write(leader.map(Body::from).unwrap_or_default());
-            let first = (&raw mut (*p).neighbors).cast::<Sensed>();
-            for (j, n) in neighbors[..used].iter().enumerate() {
-                first.add(j).write(Sensed { index: n.index, reserved: 0, body: n.state.into() });
-            }
-            (&raw mut (*p).mac).write([0; 2]);
-            // The caller vouches for the bytes not written here.
-            slot.assume_init_mut()
+        (self.tick, self.hash, self.sent_ns, self.kind) = (tick, hash, 0, SensingKind::Tick as u32);
+        (self.n_neighbors, self.has_leader, self.reserved) = (used as u32, u32::from(leader.is_some()), 0);
+        self.own = own.into();
+        self.leader = leader.map(Body::from).unwrap_or_default();
+        for (slot, n) in self.neighbors.iter_mut().zip(&neighbors[..used]) {
+            *slot = Sensed { index: n.index, reserved: 0, body: n.state.into() };
         }
+        self.mac = [0; 2];
     }
 
     /// The stop sample.
@@ -515,16 +504,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_sample_written_in_place_touches_only_what_is_in_use() {
+    fn a_reused_sample_is_rewritten_only_where_it_is_in_use() {
         let own = AgentState { p: Vec3::new(1.0, 2.0, 0.0), q: Vec3::new(0.0, 0.5, 0.0) };
         let nb: Vec<Neighbor> = (0..2).map(|j| Neighbor { index: j + 4, state: own }).collect();
-        // A slot that held an earlier sample with more entries and a seal.
+        // A buffer that held an earlier sample with more entries and a seal.
         let mut before = Sensing::new(3, 9, AgentState::default(), &[nb[0]; 5], Some(own));
         before.sent_ns = 77;
         before.mac = [1, 2];
-        let mut slot = MaybeUninit::new(before);
-        // SAFETY: the slot holds a whole sample.
-        let s = *unsafe { Sensing::write_in_use(&mut slot, 8, 11, own, &nb, None) };
+        let mut s = before;
+        s.set_in_use(8, 11, own, &nb, None);
         let fresh = Sensing::new(8, 11, own, &nb, None);
         assert_eq!(
             (s.tick, s.hash, s.sent_ns, s.kind, s.n_neighbors, s.has_leader, s.mac),

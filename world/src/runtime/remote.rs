@@ -14,7 +14,7 @@ pub use futex::refuse_foreign;
 use safeswarm_control::Perception;
 use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::clock::{Nanos, now_ns};
-use safeswarm_interfaces::messages::{Command, Mode, Sensing};
+use safeswarm_interfaces::messages::{Command, Mode};
 use safeswarm_verify::{Event, Ledger};
 
 use super::MultiOptions;
@@ -171,12 +171,8 @@ impl Source for Remote<'_> {
 
     fn sensed(&mut self, tick: Tick<'_>, i: usize, view: &Perception<'_>, _: &mut Controls) -> Result<(), String> {
         self.before_sample(i);
-        let hash = self.wire.hash;
-        // SAFETY: the slot is in the sensing service's shared memory, zero
-        // when iceoryx2 made it and only ever written with samples.
-        self.wire.publish_in_place(i, self.notifies_events(), |slot| unsafe {
-            Sensing::write_in_use(slot, tick.k, hash, view.own, view.neighbors, view.leader)
-        });
+        let (hash, notify) = (self.wire.hash, self.notifies_events());
+        self.wire.publish_in_place(i, notify, |s| s.set_in_use(tick.k, hash, view.own, view.neighbors, view.leader));
         Ok(())
     }
 

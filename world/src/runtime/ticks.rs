@@ -6,6 +6,7 @@
 use std::time::Instant;
 
 use safeswarm_interfaces::clock::Nanos;
+use safeswarm_interfaces::messages::Sensing;
 use safeswarm_interfaces::{Scenario, rt, signals};
 use safeswarm_verify::Summary;
 
@@ -78,7 +79,9 @@ fn run_session(
     let waiter = Waiter::new(&waitset, listeners, &timer)?;
     let hash = session.info.hash;
     let waiter = Box::new(waiter);
-    let mut wire = Wire { ports: &session.ports, children: &mut session.children, waiter, gate: Gate::default(), hash };
+    let scratch = Box::new(Sensing::stop(hash));
+    let mut wire =
+        Wire { ports: &session.ports, children: &mut session.children, waiter, gate: Gate::default(), hash, scratch };
     let mut judges = Judges::new(scenario);
     let mut links = vec![AgentLink::default(); n];
     wire.connect(&mut links, &mut judges.ledger, o.connect_timeout)?;

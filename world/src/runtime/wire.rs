@@ -2,8 +2,6 @@
 //! children's credentials (every command passes the [`Gate`]), and the
 //! [`Waiter`]. The connection, the floor and the ticks all talk through it.
 
-use std::mem::MaybeUninit;
-
 use iceoryx2::port::update_connections::UpdateConnections;
 use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::{Command, CommandStatus, Sensing};
@@ -26,6 +24,8 @@ pub struct Wire<'s> {
     pub gate: Gate,
     /// The run's scenario hash.
     pub hash: u64,
+    /// The sample being made, reused ([`Wire::publish_in_place`]).
+    pub scratch: Box<Sensing>,
 }
 
 impl Wire<'_> {
@@ -54,22 +54,29 @@ impl Wire<'_> {
         let _ = self.ports.agents[i].sensing.send_copy(self.children.sealed(i, s));
     }
 
-    /// Sends agent i the sample `write` makes in a loaned slot of its
-    /// sensing service (written where the agent reads it, no copy), stamped
-    /// `sent_ns` and sealed; with its event when `notify`.
-    pub fn publish_in_place(
-        &self,
-        i: usize,
-        notify: bool,
-        write: impl FnOnce(&mut MaybeUninit<Sensing>) -> &mut Sensing,
-    ) {
-        let port = &self.ports.agents[i];
-        let Ok(mut slot) = port.sensing.loan_uninit() else { return };
-        let s = write(slot.payload_mut());
+    /// Sends agent i the sample `fill` makes, sealed with its process's
+    /// key; with its event when `notify`. `fill` writes the world's own
+    /// reused buffer ([`Sensing::set_in_use`]); the buffer is stamped and
+    /// sealed there, where no other process can write, and only then are
+    /// its fields and slots in use copied into a loaned slot of agent i's
+    /// service ([`Sensing::copy_in_use`]): no 3.7 KB build and copy per
+    /// sample, and nothing read back from shared memory is sealed.
+    pub fn publish_in_place(&mut self, i: usize, notify: bool, fill: impl FnOnce(&mut Sensing)) {
+        let s = &mut *self.scratch;
+        fill(s);
         s.sent_ns = now_ns();
         self.children.seal(i, s);
-        // SAFETY: `write` returned the slot's payload as a valid `Sensing`.
-        let _ = unsafe { slot.assume_init() }.send();
+        let port = &self.ports.agents[i];
+        if let Ok(slot) = port.sensing.loan_uninit() {
+            // SAFETY: the slot is in the shared memory of agent i's sensing
+            // service, zero when iceoryx2 made it (a new file) and written
+            // since only by this, its one publisher, with whole samples: its
+            // bytes are initialized, and any bytes are valid values of the
+            // sample's integer and float fields (no padding).
+            let mut slot = unsafe { slot.assume_init() };
+            s.copy_in_use(slot.payload_mut());
+            let _ = slot.send();
+        }
         if notify {
             let _ = port.wake.notify();
         }
