@@ -509,19 +509,32 @@ mod tests {
         let nb: Vec<Neighbor> = (0..2).map(|j| Neighbor { index: j + 4, state: own }).collect();
         // A buffer that held an earlier sample with more entries and a seal.
         let mut before = Sensing::new(3, 9, AgentState::default(), &[nb[0]; 5], Some(own));
-        before.sent_ns = 77;
-        before.mac = [1, 2];
+        (before.sent_ns, before.mac, before.reserved) = (77, [1, 2], 7);
         let mut s = before;
         s.set_in_use(8, 11, own, &nb, None);
-        let fresh = Sensing::new(8, 11, own, &nb, None);
-        assert_eq!(
-            (s.tick, s.hash, s.sent_ns, s.kind, s.n_neighbors, s.has_leader, s.mac),
-            (8, 11, 0, fresh.kind, 2, 0, [0, 0])
-        );
-        assert_eq!((s.own, s.leader), (fresh.own, Body::default()));
-        assert_eq!(s.neighbors[..2], fresh.neighbors[..2]);
+        assert_eq!((s.tick, s.hash, s.sent_ns, s.kind, s.n_neighbors), (8, 11, 0, SensingKind::Tick as u32, 2));
+        assert_eq!((s.has_leader, s.reserved, s.mac), (0, 0, [0, 0]));
+        assert_eq!((s.own, s.leader), (Body::from(own), Body::default()));
+        let want = |index| Sensed { index, reserved: 0, body: own.into() };
+        assert_eq!(s.neighbors[..2], [want(4), want(5)]);
         assert_eq!(s.neighbors[2..5], before.neighbors[2..5], "slots past the count are left as they were");
+        let fresh = Sensing::new(8, 11, own, &nb, Some(own));
+        assert_eq!(
+            (fresh.has_leader, fresh.leader, fresh.neighbors[..2].to_vec()),
+            (1, Body::from(own), vec![want(4), want(5)])
+        );
         assert!(fresh.neighbors[2..].iter().all(|n| *n == Sensed::default()), "a new sample's unused slots are zero");
+    }
+
+    #[test]
+    fn sensing_has_no_padding() {
+        // Every byte is a field, so any bytes in shared memory are a valid
+        // sample (the world's loaned slots rely on it).
+        let fields =
+            3 * 8 + 4 * 4 + 2 * std::mem::size_of::<Body>() + MAX_NEIGHBORS * std::mem::size_of::<Sensed>() + 16;
+        assert_eq!(std::mem::size_of::<Sensing>(), fields);
+        assert_eq!(std::mem::size_of::<Sensed>(), 4 + 4 + std::mem::size_of::<Body>());
+        assert_eq!(std::mem::size_of::<Body>(), 6 * 8);
     }
 
     #[test]

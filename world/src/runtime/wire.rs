@@ -68,11 +68,12 @@ impl Wire<'_> {
         self.children.seal(i, s);
         let port = &self.ports.agents[i];
         if let Ok(slot) = port.sensing.loan_uninit() {
-            // SAFETY: the slot is in the shared memory of agent i's sensing
-            // service, zero when iceoryx2 made it (a new file) and written
-            // since only by this, its one publisher, with whole samples: its
-            // bytes are initialized, and any bytes are valid values of the
-            // sample's integer and float fields (no padding).
+            // SAFETY: the slot is mapped shared memory, so its bytes are
+            // initialized (the kernel zeroes a new file; whatever any process
+            // wrote since is still bytes), and every bit pattern is a valid
+            // `Sensing`: integer and float fields only, no padding
+            // (`messages::tests::sensing_has_no_padding`). Nothing here is
+            // read: `copy_in_use` only writes it.
             let mut slot = unsafe { slot.assume_init() };
             s.copy_in_use(slot.payload_mut());
             let _ = slot.send();
