@@ -171,31 +171,27 @@ fn thousands_of_lockstep_ticks_at_64_agents_lose_no_wake_up() {
 
 #[test]
 fn futex_refuses_a_foreign_agent_program() {
-    let name = run_name("wake-foreign");
-    let out = world()
-        .arg("run")
-        .arg(scenario("swap.toml"))
-        .args(["--run-name", &name, "--wake", "futex", "--agent-bin", "/bin/true"])
-        .output()
-        .expect("world runs");
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--wake futex") && err.contains("--agent-bin"), "{err}");
-    assert_clean(&name);
-
-    // Agents behind a bridge wake on its events only: refused before any
-    // process or port is made.
-    let name = run_name("wake-remote");
-    let out = world()
-        .arg("run")
-        .arg(scenario("swap.toml"))
-        .args(["--run-name", &name, "--wake", "futex", "--listen", "tcp/127.0.0.1:17447", "--remote", "1"])
-        .output()
-        .expect("world runs");
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--wake futex") && err.contains("--remote"), "{err}");
-    assert_clean(&name);
+    // A foreign program knows only the events, and agents behind a bridge
+    // wake on its events only: both refused before any process or port is
+    // made.
+    let cases: [(&str, &[&str], &str); 2] = [
+        ("wake-foreign", &["--agent-bin", "/bin/true"], "--agent-bin"),
+        ("wake-remote", &["--listen", "tcp/127.0.0.1:17447", "--remote", "1"], "--remote"),
+    ];
+    for (tag, args, flag) in cases {
+        let name = run_name(tag);
+        let out = world()
+            .arg("run")
+            .arg(scenario("swap.toml"))
+            .args(["--run-name", &name, "--wake", "futex"])
+            .args(args)
+            .output()
+            .expect("world runs");
+        assert_eq!(out.status.code(), Some(2), "{flag}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--wake futex") && err.contains(flag), "{err}");
+        assert_clean(&name);
+    }
 }
 
 /// `--rt --rt-place shared`: agents 0..3 run off the world's CPU and are
