@@ -227,6 +227,11 @@ fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
     }
     let rt = &v["rt"];
     assert_eq!(rt["placement"], "shared");
+    assert_eq!(rt["idle"]["asked"], "poll", "--rt holds idle CPUs polling by default");
+    // SAFETY: geteuid takes no arguments and cannot fail.
+    if unsafe { libc::geteuid() } == 0 && std::path::Path::new(safeswarm_interfaces::idle::DEVICE).exists() {
+        assert_eq!((&rt["idle"]["held_us"], &rt["idle"]["refused"]), (&Value::from(0), &Value::Null), "{rt}");
+    }
     let cpus: Vec<&Value> = rt["agents"].as_array().unwrap().iter().map(|a| &a["cpus"]).collect();
     if safeswarm_interfaces::rt::available_cpus().len() >= 2 {
         for (i, c) in cpus.iter().enumerate().filter(|(i, _)| *i != 1) {
@@ -238,14 +243,17 @@ fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
 }
 
 #[test]
-fn rt_place_without_rt_is_refused() {
-    let out = world()
-        .arg("stress")
-        .arg(scenario("stress.toml"))
-        .args(["--rate-hz", "100", "--duration", "1", "--rt-place", "together"])
-        .output()
-        .expect("world runs");
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--rt-place together") && err.contains("needs --rt"), "{err}");
+fn rt_options_without_rt_are_refused() {
+    for option in [["--rt-place", "together"], ["--rt-idle", "sleep"]] {
+        let out = world()
+            .arg("stress")
+            .arg(scenario("stress.toml"))
+            .args(["--rate-hz", "100", "--duration", "1"])
+            .args(option)
+            .output()
+            .expect("world runs");
+        assert_eq!(out.status.code(), Some(2), "{option:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&option.join(" ")) && err.contains("needs --rt"), "{option:?}: {err}");
+    }
 }

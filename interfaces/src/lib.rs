@@ -1,6 +1,6 @@
 //! The contract the world, agent and monitor processes share over iceoryx2:
 //! the wire messages, the run names, the services and their limits, the
-//! agents' keys, signals and real-time scheduling. The pure schemas (the
+//! agents' keys, signals, real-time scheduling and idle CPUs. The pure schemas (the
 //! scenario, STATE.json, the capacities) live in `safeswarm-scenario` and
 //! are re-exported here under their old paths.
 
@@ -8,6 +8,7 @@ pub mod auth;
 pub mod clock;
 pub mod exit;
 pub mod futex;
+pub mod idle;
 pub mod messages;
 pub mod naming;
 pub mod output_file;

@@ -105,6 +105,25 @@ enum RtPlace {
     Together,
 }
 
+/// `--rt-idle`.
+#[derive(Clone, Copy, ValueEnum)]
+enum RtIdle {
+    /// Idle CPUs poll: the run holds the kernel's CPU wake-up latency at 0 µs.
+    Poll,
+    /// Idle CPUs sleep in whatever states the machine chooses.
+    Sleep,
+}
+
+impl RtIdle {
+    fn idle(self) -> safeswarm_interfaces::idle::Idle {
+        use safeswarm_interfaces::idle::Idle;
+        match self {
+            RtIdle::Poll => Idle::Poll,
+            RtIdle::Sleep => Idle::Sleep,
+        }
+    }
+}
+
 impl RtPlace {
     fn placement(self) -> safeswarm_interfaces::rt::Placement {
         use safeswarm_interfaces::rt::Placement;
@@ -260,6 +279,10 @@ struct StressArgs {
     /// CPU, the world's included (shared), or everything on the first CPU (together).
     #[arg(long, value_enum, default_value = "apart")]
     rt_place: RtPlace,
+    /// With --rt: idle CPUs poll instead of halting (the kernel's CPU wake-up latency held at 0 µs through
+    /// /dev/cpu_dma_latency for the run, as cyclictest does; needs root), or sleep as the machine chooses.
+    #[arg(long, value_enum, default_value = "poll")]
+    rt_idle: RtIdle,
     /// Print the report as JSON on stdout (one object; a sweep: the rows under "rows").
     #[arg(long)]
     json: bool,
@@ -618,6 +641,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         hosts,
         rt,
         rt_place,
+        rt_idle,
         json,
         run_name,
         safety,
@@ -639,6 +663,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         floor_s,
         rt,
         rt_place: rt_place.placement(),
+        rt_idle: rt_idle.idle(),
         progress: std::io::stderr().is_terminal(),
         exe: None,
         remote: None,
@@ -877,6 +902,11 @@ fn print_stress(r: &stress::StressReport) -> String {
                     a.cpus,
                     a.locked_kib
                 );
+            }
+            match (&rt.idle.refused, rt.idle.held_us) {
+                (Some(refused), _) => w!("  refused: {refused}"),
+                (None, Some(us)) => w!("  idle CPUs: {} (wake-up latency held at {us} µs)", rt.idle.asked),
+                (None, None) => w!("  idle CPUs: {} (the machine's idle states)", rt.idle.asked),
             }
             for refused in &w.refused {
                 w!("  refused: {refused}");

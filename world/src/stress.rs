@@ -43,6 +43,8 @@ pub struct StressOptions {
     pub rt: bool,
     /// Where real time puts the agents (`--rt-place`; needs `rt`).
     pub rt_place: safeswarm_interfaces::rt::Placement,
+    /// What idle CPUs do (`--rt-idle`; `sleep` needs `rt`).
+    pub rt_idle: safeswarm_interfaces::idle::Idle,
     /// Progress bar on a terminal.
     pub progress: bool,
     /// The children's program, started as `agent` (default: this executable).
@@ -295,6 +297,9 @@ pub fn validate(o: &StressOptions) -> Result<(), StressError> {
     if !o.rt && o.rt_place != safeswarm_interfaces::rt::Placement::Apart {
         return bad(format!("--rt-place {} places real-time processes: it needs --rt", o.rt_place.name()));
     }
+    if !o.rt && o.rt_idle != safeswarm_interfaces::idle::Idle::Poll {
+        return bad(format!("--rt-idle {} says what idle CPUs do in real time: it needs --rt", o.rt_idle.name()));
+    }
     Ok(())
 }
 
@@ -338,6 +343,7 @@ pub fn stress(
         m.floor_ticks = floor_ticks;
         m.rt = o.rt;
         m.rt_place = o.rt_place;
+        m.rt_idle = o.rt_idle;
         m.remote.clone_from(&o.remote);
         m.injection = Injection { delay_us, jitter_us: o.jitter_us, jitter: o.jitter, seed: o.seed };
         let (outcome, summary, timing) = runtime::run_multi_process(scenario, &m)?;
@@ -458,6 +464,7 @@ mod tests {
             floor_s: None,
             rt: false,
             rt_place: safeswarm_interfaces::rt::Placement::Apart,
+            rt_idle: safeswarm_interfaces::idle::Idle::Poll,
             progress: false,
             exe: None,
             remote: None,

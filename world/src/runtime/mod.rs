@@ -96,6 +96,8 @@ pub struct MultiOptions {
     pub rt: bool,
     /// Where real time puts the agents (`stress --rt-place`).
     pub rt_place: safeswarm_interfaces::rt::Placement,
+    /// What idle CPUs do during a real-time run (`stress --rt-idle`).
+    pub rt_idle: safeswarm_interfaces::idle::Idle,
     /// Agents on other hosts, reached through a bridge (`--listen`, `--remote`).
     pub remote: Option<Remote>,
 }
@@ -126,6 +128,7 @@ impl MultiOptions {
             sensing_log_dir: None,
             rt: false,
             rt_place: safeswarm_interfaces::rt::Placement::Apart,
+            rt_idle: safeswarm_interfaces::idle::Idle::Poll,
             remote: None,
         }
     }

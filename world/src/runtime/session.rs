@@ -13,6 +13,7 @@ use std::process::ExitStatus;
 use std::time::Duration;
 
 use safeswarm_interfaces::Scenario;
+use safeswarm_interfaces::idle::{self, IdleGrant, IdleHold};
 use safeswarm_interfaces::messages::{Mode, RunInfo, Sensing};
 use safeswarm_interfaces::rt;
 use safeswarm_interfaces::run_info::run_info;
@@ -42,6 +43,10 @@ pub struct Session {
     pub rate_hz: f64,
     /// The world's real-time grant (`--rt`).
     pub world_rt: Option<rt::Grant>,
+    /// What idle CPUs do for the run (`--rt`, `--rt-idle`), and the
+    /// request held until the session drops.
+    pub idle_rt: Option<IdleGrant>,
+    _idle: Option<IdleHold>,
     closed: bool,
     monitor_status: Option<ExitStatus>,
     /// With `--remote`: the bridge to the other hosts (docs/runtime.md §19),
@@ -79,6 +84,8 @@ impl Session {
             info,
             rate_hz,
             world_rt: None,
+            idle_rt: None,
+            _idle: None,
             closed: false,
             monitor_status: None,
             bridge: None,
@@ -89,6 +96,7 @@ impl Session {
         s.children.agent_bins = scenario.agent_bins.iter().map(|b| o.agent_bin.clone().or_else(|| b.clone())).collect();
         if o.rt {
             s.world_rt = Some(s.place(n, o.rt_place));
+            s.hold_idle(o.rt_idle);
         }
         if let Some(summary) = &o.monitor {
             s.children.spawn_monitor(summary.as_deref()).map_err(RunError::Spawn)?;
@@ -129,6 +137,16 @@ impl Session {
             eprintln!("world: warning: real time: {r}");
         }
         g
+    }
+
+    /// Real time: asks for what idle CPUs do (`--rt-idle`) for as long as
+    /// the session lives; a refusal is a warning.
+    fn hold_idle(&mut self, idle: idle::Idle) {
+        let (hold, grant) = idle::request(idle);
+        if let Some(r) = &grant.refused {
+            eprintln!("world: warning: real time: {r}");
+        }
+        (self._idle, self.idle_rt) = (hold, Some(grant));
     }
 
     /// Stops every agent (a `Stop` sample, then signals) and waits for the

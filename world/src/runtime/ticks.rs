@@ -6,6 +6,7 @@
 use std::time::Instant;
 
 use safeswarm_interfaces::clock::Nanos;
+use safeswarm_interfaces::idle::IdleGrant;
 use safeswarm_interfaces::messages::Sensing;
 use safeswarm_interfaces::{Scenario, rt, signals};
 use safeswarm_verify::Summary;
@@ -34,6 +35,8 @@ pub struct RtReport {
     pub world: rt::Grant,
     /// Agent i (`refused` stays empty: agents print their own refusals).
     pub agents: Vec<rt::Grant>,
+    /// What idle CPUs did (`--rt-idle`).
+    pub idle: IdleGrant,
 }
 
 /// Runs the scenario with one process per agent; returns the outcome, the
@@ -97,6 +100,7 @@ fn run_session(
         placement: o.rt_place.name(),
         world,
         agents: (0..n).map(|i| wire.children.pid(i).map(rt::inspect).unwrap_or_default()).collect(),
+        idle: session.idle_rt.clone().unwrap_or_default(),
     });
     if o.floor_ticks > 0 {
         let fo = FloorOptions { ticks: o.floor_ticks, mode: o.mode, period_ns, agent_timeout: o.agent_timeout };
