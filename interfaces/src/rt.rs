@@ -83,6 +83,32 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     g
 }
 
+/// The calling thread leaves real time: the normal policy (`SCHED_OTHER`)
+/// on every CPU the process could use when it first asked
+/// ([`available_cpus`]), for work that must never delay a real-time process
+/// (the verifier beside the world's tick loop). A thread that never was
+/// real-time is left as it is. Returns what was refused.
+#[must_use]
+pub fn leave_real_time() -> Vec<String> {
+    let mut refused = Vec::new();
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: pid 0 is the calling thread; `param` is a valid sched_param.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &raw const param) } != 0 {
+        refused.push(format!("SCHED_OTHER: {}", std::io::Error::last_os_error()));
+    }
+    // SAFETY: cpu_set_t is plain data; all-zero is the empty set.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    for c in available_cpus().into_iter().filter(|&c| c < libc::CPU_SETSIZE as usize) {
+        // SAFETY: `set` is a valid cpu_set_t and c < CPU_SETSIZE.
+        unsafe { libc::CPU_SET(c, &mut set) };
+    }
+    // SAFETY: pid 0 is the calling thread; `set` is valid for its size.
+    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &raw const set) } != 0 {
+        refused.push(format!("CPU affinity {}: {}", cpu_list(&available_cpus()), std::io::Error::last_os_error()));
+    }
+    refused
+}
+
 /// What process `pid` holds now: policy, priority, CPUs and locked memory.
 /// Fields the kernel will not tell stay at their defaults.
 #[must_use]
@@ -217,6 +243,31 @@ mod tests {
         let g = inspect(std::process::id());
         assert!(!g.policy.is_empty() && g.policy != "unknown (process gone?)");
         assert!(!g.cpus.is_empty(), "a running process runs on some CPU");
+    }
+
+    /// A thread that was pinned to one CPU at `SCHED_FIFO` (when the OS
+    /// allows it) is back at the normal policy on every CPU afterwards.
+    #[test]
+    fn a_thread_leaves_real_time() {
+        let cpus = available_cpus();
+        std::thread::spawn(move || {
+            // SAFETY: as in `request`, for the calling thread only.
+            unsafe {
+                let mut set: libc::cpu_set_t = std::mem::zeroed();
+                libc::CPU_SET(cpus[0], &mut set);
+                assert_eq!(libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &raw const set), 0);
+                let fifo = libc::sched_param { sched_priority: 1 };
+                let _ = libc::sched_setscheduler(0, libc::SCHED_FIFO, &raw const fifo);
+            }
+            assert!(leave_real_time().is_empty(), "lowering one's own policy is always allowed");
+            // SAFETY: gettid takes no arguments and cannot fail.
+            let tid = unsafe { libc::gettid() } as u32;
+            let g = inspect(tid);
+            assert_eq!((g.policy.as_str(), g.priority), ("SCHED_OTHER", 0));
+            assert_eq!(g.cpus, cpus);
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]

@@ -9,8 +9,9 @@
 //!    neighbour overflow is logged) through [`Source::sensed`];
 //! 3. [`Source::collect`] fills every agent's control (its own, its last,
 //!    or the world's fallback), clipped to the agent's `u_max` if it has one;
-//! 4. the verifier observes the tick, the recorder writes it, the source
-//!    publishes it ([`Publish::Tick`]);
+//! 4. the verifier observes the tick and the recorder writes it (in the
+//!    loop, or queued to a thread beside it: [`crate::judging`]), the
+//!    source publishes it ([`Publish::Tick`]);
 //! 5. [`Source::between`], then the truth steps; a non-finite state is a
 //!    runaway.
 //!
@@ -27,6 +28,8 @@ use safeswarm_verify::record::{RecordError, Recorder};
 use safeswarm_verify::{Event, EventKind, Ledger, Verifier};
 
 use crate::inprocess::Progress;
+use crate::judging::Judging;
+pub use crate::judging::Observe;
 use crate::truth::Truth;
 
 /// Every agent's control over the next tick.
@@ -188,6 +191,8 @@ pub struct DriveOptions {
     pub record: Option<PathBuf>,
     /// Progress bar on a terminal.
     pub progress: bool,
+    /// Where the verifier and the recorder look at each tick.
+    pub observe: Observe,
 }
 
 /// The run's judges: the verifier (ground truth) and the world's ledger.
@@ -218,6 +223,60 @@ pub fn drive<S: Source>(
     options: &DriveOptions,
 ) -> Result<Ended, S::Error> {
     let mut recorder = options.record.as_ref().map(|p| Recorder::create(p, scenario)).transpose()?;
+    let Judges { verifier, ledger } = judges;
+    let beside = match options.observe {
+        Observe::Beside => drive_beside(scenario, source, ledger, verifier, recorder.as_mut(), options),
+        Observe::InLoop => None,
+    };
+    let ended = match beside {
+        Some(ended) => ended,
+        None => drive_ticks(scenario, source, ledger, Judging::in_loop(verifier, recorder.as_mut()), options),
+    }?;
+    if let Some(r) = recorder.as_mut() {
+        // The faults (the world's ledger) and an end-of-run runaway were
+        // not in any tick's events: the MCAP's /events gets them now.
+        r.write_events(&ledger.merged(verifier.current().clone()))?;
+        r.finish()?;
+    }
+    Ok(ended)
+}
+
+/// The run with its judges on a thread beside the loop; `None` (and a
+/// warning) when no thread could be started, before any tick ran.
+fn drive_beside<S: Source>(
+    scenario: &Scenario,
+    source: &mut S,
+    ledger: &mut Ledger,
+    verifier: &mut Verifier,
+    recorder: Option<&mut Recorder>,
+    options: &DriveOptions,
+) -> Option<Result<Ended, S::Error>> {
+    std::thread::scope(|s| {
+        let (judging, thread) = match Judging::beside(s, verifier, recorder) {
+            Ok(j) => j,
+            Err(e) => {
+                eprintln!("world: warning: no thread for the verifier ({e}): it runs in the tick loop");
+                return None;
+            }
+        };
+        let ended = drive_ticks(scenario, source, ledger, judging, options);
+        let failed = thread.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        Some(match failed {
+            Some(e) if ended.is_ok() => Err(e.into()),
+            _ => ended,
+        })
+    })
+}
+
+/// Every tick of the run with `judging` (dropped at the end, which ends a
+/// thread beside the loop once it has judged every tick), then the end.
+fn drive_ticks<S: Source>(
+    scenario: &Scenario,
+    source: &mut S,
+    ledger: &mut Ledger,
+    mut judging: Judging<'_>,
+    options: &DriveOptions,
+) -> Result<Ended, S::Error> {
     let mut run = Driver {
         scenario,
         truth: Truth::new(scenario),
@@ -232,7 +291,7 @@ pub fn drive<S: Source>(
     let mut last_tick = 0;
     for k in 0..=scenario.ticks() {
         last_tick = k;
-        if let Some(s) = run.tick(k, source, judges, recorder.as_mut())? {
+        if let Some(s) = run.tick(k, source, ledger, &mut judging)? {
             stop = s;
             break;
         }
@@ -240,12 +299,6 @@ pub fn drive<S: Source>(
     run.progress.finish();
     let end = Tick { k: last_tick, t: run.truth.time(scenario), truth: &run.truth };
     source.publish(end, &run.controls, Publish::End);
-    if let Some(r) = recorder.as_mut() {
-        // The faults (the world's ledger) and an end-of-run runaway were
-        // not in any tick's events: the MCAP's /events gets them now.
-        r.write_events(&judges.ledger.merged(judges.verifier.current().clone()))?;
-        r.finish()?;
-    }
     Ok(Ended { stop, last_tick })
 }
 
@@ -276,21 +329,21 @@ impl Driver<'_> {
         &mut self,
         k: u64,
         source: &mut S,
-        judges: &mut Judges,
-        recorder: Option<&mut Recorder>,
+        ledger: &mut Ledger,
+        judging: &mut Judging<'_>,
     ) -> Result<Option<Stop>, S::Error> {
         let scenario = self.scenario;
         let t = self.truth.time(scenario);
         source.begin(k)?;
-        if let Some(stop) = self.sense(k, t, source, judges) {
+        if let Some(stop) = self.sense(k, t, source, ledger, judging) {
             return Ok(Some(stop));
         }
         let tick = Tick { k, t, truth: &self.truth };
-        let last = match source.collect(tick, &mut judges.ledger, &mut self.controls)? {
+        let last = match source.collect(tick, ledger, &mut self.controls)? {
             Collected::Go => false,
             Collected::Last => true,
             Collected::Runaway { agent, detail } => {
-                judges.verifier.runaway(k, agent, detail);
+                judging.runaway(k, agent, detail);
                 source.publish(tick, &self.controls, Publish::Runaway(agent));
                 return Ok(Some(Stop::Runaway));
             }
@@ -298,21 +351,17 @@ impl Driver<'_> {
         };
         clip_to_bounds(&mut self.controls.u, &scenario.u_max);
         let frame = self.truth.frame((k, t), &self.controls.u, &self.controls.nominal, source.outputs());
-        let record = judges.verifier.observe(&frame);
-        if let Some(r) = recorder {
-            r.write_tick(&frame, record)?;
-            r.write_events(judges.verifier.current())?;
-        }
+        judging.observe(&frame)?;
         source.publish(tick, &self.controls, Publish::Tick);
-        self.progress.set(k, || source.progress(&judges.ledger));
+        self.progress.set(k, || source.progress(ledger));
         if last || k == scenario.ticks() {
             return Ok(Some(Stop::Finished));
         }
-        source.between(k, &mut judges.ledger);
+        source.between(k, ledger);
         self.truth.step(scenario, &self.controls.u);
         source.stepped();
         Ok(self.truth.first_non_finite().map(|i| {
-            judges.verifier.runaway(k + 1, i, RUNAWAY_STATE.into());
+            judging.runaway(k + 1, i, RUNAWAY_STATE.into());
             let after = Tick { k: k + 1, t: self.truth.time(scenario), truth: &self.truth };
             source.publish(after, &self.controls, Publish::Runaway(i));
             Stop::Runaway
@@ -321,12 +370,19 @@ impl Driver<'_> {
 
     /// Hands every agent the source senses its view; `Some` when a control
     /// ran away.
-    fn sense<S: Source>(&mut self, k: u64, t: f64, source: &mut S, judges: &mut Judges) -> Option<Stop> {
+    fn sense<S: Source>(
+        &mut self,
+        k: u64,
+        t: f64,
+        source: &mut S,
+        ledger: &mut Ledger,
+        judging: &mut Judging<'_>,
+    ) -> Option<Stop> {
         if let Some(all) = source.sense_all(Tick { k, t, truth: &self.truth }, &mut self.controls) {
             for (i, s) in all.iter().enumerate() {
-                overflow(judges, (k, t), i, s.dropped);
+                overflow(ledger, (k, t), i, s.dropped);
                 if let Some(detail) = &s.runaway {
-                    judges.verifier.runaway(k, i, detail.clone());
+                    judging.runaway(k, i, detail.clone());
                     return Some(Stop::Runaway);
                 }
             }
@@ -337,11 +393,11 @@ impl Driver<'_> {
                 continue;
             }
             let (leader, report) = self.truth.sense(self.scenario, i, &mut self.neighbors);
-            overflow(judges, (k, t), i, report.dropped);
+            overflow(ledger, (k, t), i, report.dropped);
             let view = Perception { own: self.truth.agents()[i], neighbors: &self.neighbors, leader, t };
             let tick = Tick { k, t, truth: &self.truth };
             if let Err(detail) = source.sensed(tick, i, &view, &mut self.controls) {
-                judges.verifier.runaway(k, i, detail);
+                judging.runaway(k, i, detail);
                 return Some(Stop::Runaway);
             }
         }
@@ -351,9 +407,9 @@ impl Driver<'_> {
 
 /// Logs that `dropped` entities within R did not fit agent i's sensing
 /// sample at tick (k, t), if any did.
-fn overflow(judges: &mut Judges, (k, t): (u64, f64), i: usize, dropped: usize) {
+fn overflow(ledger: &mut Ledger, (k, t): (u64, f64), i: usize, dropped: usize) {
     if dropped > 0 {
-        judges.ledger.fault(Event {
+        ledger.fault(Event {
             tick: k,
             t,
             kind: EventKind::NeighborOverflow,

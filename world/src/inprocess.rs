@@ -14,7 +14,7 @@ use safeswarm_verify::{Ledger, Summary};
 
 use safeswarm_interfaces::exit::{self, HasExitCode};
 
-use crate::drive::{Collected, Controls, DriveOptions, Judges, Sensed, Source, Tick, drive};
+use crate::drive::{Collected, Controls, DriveOptions, Judges, Observe, Sensed, Source, Tick, drive};
 use crate::outcome::Outcome;
 use crate::parallel::{Parallel, ThreadsError, control_of, thread_count};
 
@@ -191,7 +191,8 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<InPro
     if let Some(pool) = local.parallel.pool() {
         judges.verifier.set_pool(pool);
     }
-    let drive_options = DriveOptions { record: options.record.clone(), progress: options.progress };
+    let drive_options =
+        DriveOptions { record: options.record.clone(), progress: options.progress, observe: Observe::InLoop };
     drive(scenario, &mut local, &mut judges, &drive_options)?;
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
     Ok(InProcessRun {

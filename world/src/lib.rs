@@ -16,6 +16,7 @@ pub mod dt_bound;
 pub mod eval;
 pub mod fallback;
 pub mod inprocess;
+pub mod judging;
 pub mod outcome;
 pub mod parallel;
 pub mod runtime;

@@ -105,7 +105,8 @@ pub struct Stages {
     pub agent_compute: Latency,
     /// Agent sent → world received.
     pub command_delivery: Latency,
-    /// Validation, observation, truth publication and integration, per tick.
+    /// Validation, handing the tick to the verifier (which runs beside the
+    /// loop), truth publication and integration, per tick.
     pub integration: Latency,
     /// Lateness of each tick's start against its schedule (real-time).
     pub tick_lateness: Latency,

@@ -22,7 +22,7 @@ use super::stages::{Stages, Timing};
 use super::timer::DeadlineTimer;
 use super::waiter::{self, Waiter};
 use super::wire::Wire;
-use crate::drive::{DriveOptions, Ended, Judges, Stop, drive};
+use crate::drive::{DriveOptions, Ended, Judges, Observe, Stop, drive};
 use crate::outcome::Outcome;
 
 /// The real-time scheduling the processes of a run hold, read back from the
@@ -108,7 +108,7 @@ fn run_session(
         (timing.floor, timing.floor_misses) = (Some(f.stages), f.misses);
     }
     let mut remote = Remote::new(scenario, o, wire, links, (&timer, period_ns), timing);
-    let drive_options = DriveOptions { record: o.record.clone(), progress: o.progress };
+    let drive_options = DriveOptions { record: o.record.clone(), progress: o.progress, observe: Observe::Beside };
     let ended = drive(scenario, &mut remote, &mut judges, &drive_options)?;
     remote.timing.run.skipped_periods = remote.skipped_periods();
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
