@@ -116,15 +116,8 @@ mod tests {
     /// The swap's truth after `ticks` ticks of the agents' own control.
     fn truth_after(s: &Scenario, ticks: u64) -> Truth {
         let mut truth = Truth::new(s);
-        let mut neighbors = Vec::new();
         for _ in 0..ticks {
-            let controls: Vec<Vec3> = (0..s.system.n_agents())
-                .map(|i| {
-                    let (leader, _) = truth.sense(s, i, &mut neighbors);
-                    let p = Perception { own: truth.agents()[i], neighbors: &neighbors, leader, t: truth.time(s) };
-                    s.system.control(i, &p, true).expect("control").u
-                })
-                .collect();
+            let controls = truth.own_controls(s);
             truth.step(s, &controls);
         }
         truth

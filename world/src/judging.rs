@@ -211,7 +211,6 @@ fn judge(
 mod tests {
     use std::path::{Path, PathBuf};
 
-    use safeswarm_control::Perception;
     use safeswarm_interfaces::Scenario;
     use safeswarm_verify::Summary;
 
@@ -225,15 +224,9 @@ mod tests {
     /// Judges `ticks` ticks of the swap under its own control (and a
     /// runaway note at the end); returns every error `observe` gave.
     fn feed(s: &Scenario, judging: &mut Judging<'_>, ticks: u64) -> Vec<RecordError> {
-        let (mut truth, mut neighbors, mut errors) = (Truth::new(s), Vec::new(), Vec::new());
+        let (mut truth, mut errors) = (Truth::new(s), Vec::new());
         for k in 0..ticks {
-            let u: Vec<Vec3> = (0..s.system.n_agents())
-                .map(|i| {
-                    let (leader, _) = truth.sense(s, i, &mut neighbors);
-                    let p = Perception { own: truth.agents()[i], neighbors: &neighbors, leader, t: truth.time(s) };
-                    s.system.control(i, &p, true).expect("control").u
-                })
-                .collect();
+            let u = truth.own_controls(s);
             let nominal = vec![Vec3::zeros(); u.len()];
             errors.extend(judging.observe(&truth.frame((k, truth.time(s)), &u, &nominal, None)).err());
             truth.step(s, &u);

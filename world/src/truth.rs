@@ -112,4 +112,22 @@ impl Truth {
     pub fn first_non_finite(&self) -> Option<usize> {
         self.agents().iter().position(|x| !x.is_finite())
     }
+
+    /// Tests: every agent's own safe control u = û + δ (5) at this tick.
+    #[cfg(test)]
+    pub(crate) fn own_controls(&self, scenario: &Scenario) -> Vec<Vec3> {
+        let mut neighbors = Vec::new();
+        (0..scenario.system.n_agents())
+            .map(|i| {
+                let (leader, _) = self.sense(scenario, i, &mut neighbors);
+                let p = safeswarm_control::Perception {
+                    own: self.agents()[i],
+                    neighbors: &neighbors,
+                    leader,
+                    t: self.time(scenario),
+                };
+                scenario.system.control(i, &p, true).expect("control").u
+            })
+            .collect()
+    }
 }
