@@ -228,9 +228,15 @@ fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
     let rt = &v["rt"];
     assert_eq!(rt["placement"], "shared");
     assert_eq!(rt["idle"]["asked"], "poll", "--rt holds idle CPUs polling by default");
+    let device = safeswarm_interfaces::idle::DEVICE;
     // SAFETY: geteuid takes no arguments and cannot fail.
-    if unsafe { libc::geteuid() } == 0 && std::path::Path::new(safeswarm_interfaces::idle::DEVICE).exists() {
+    let can = unsafe { libc::geteuid() } == 0
+        && std::path::Path::new(device).exists()
+        && std::fs::read_to_string(safeswarm_interfaces::idle::DRIVER).is_ok_and(|d| d.trim() != "none");
+    if can {
         assert_eq!((&rt["idle"]["held_us"], &rt["idle"]["refused"]), (&Value::from(0), &Value::Null), "{rt}");
+    } else {
+        assert!(rt["idle"]["refused"].as_str().is_some_and(|r| r.contains(device)), "{rt}");
     }
     let cpus: Vec<&Value> = rt["agents"].as_array().unwrap().iter().map(|a| &a["cpus"]).collect();
     if safeswarm_interfaces::rt::available_cpus().len() >= 2 {
@@ -239,6 +245,24 @@ fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
             assert_eq!(on_world, i >= 3, "agent {i} on CPUs {c} (the world's: {})", rt["world"]["cpus"]);
         }
     }
+    assert_clean(&name);
+}
+
+/// `--rt --rt-idle sleep` asks the kernel for nothing and says so.
+#[test]
+fn rt_idle_sleep_makes_no_request() {
+    let name = run_name("wake-idle-sleep");
+    let out = world()
+        .arg("stress")
+        .arg(scenario("stress.toml"))
+        .args(["--run-name", &name, "--rate-hz", "200", "--agents", "2", "--duration", "0.3", "--floor-s", "0"])
+        .args(["--rt", "--rt-idle", "sleep", "--json"])
+        .output()
+        .expect("world runs");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).expect("a JSON report");
+    let idle = &v["rt"]["idle"];
+    assert_eq!(idle, &serde_json::json!({"asked": "sleep", "held_us": null, "driver": null, "refused": null}));
     assert_clean(&name);
 }
 

@@ -56,7 +56,11 @@ pub struct IdleGrant {
     /// The wake-up latency the kernel holds while the run holds its request
     /// [µs] (read back from [`DEVICE`]); None with `sleep` or when refused.
     pub held_us: Option<i32>,
-    /// Why the request was refused (None: granted, or nothing asked).
+    /// The kernel's cpuidle driver (None: it has none, so the request
+    /// has no effect: idle CPUs halt whatever it says).
+    pub driver: Option<String>,
+    /// Why the request was refused or has no effect (None: granted, or
+    /// nothing asked).
     pub refused: Option<String>,
 }
 
@@ -76,26 +80,55 @@ pub fn request(idle: Idle) -> (Option<IdleHold>, IdleGrant) {
     if idle == Idle::Sleep {
         return (None, grant);
     }
+    grant.driver = cpuidle_driver();
+    if grant.driver.is_none() {
+        grant.refused = Some(format!(
+            "idle CPUs polling: the kernel has no cpuidle driver ({DRIVER}), so idle CPUs halt whatever {DEVICE} says"
+        ));
+        return (None, grant);
+    }
     match hold(POLL_LATENCY_US) {
         Ok((hold, held)) => {
             grant.held_us = Some(held);
             (Some(hold), grant)
         }
-        Err(e) => {
-            grant.refused = Some(format!("idle CPUs polling ({DEVICE}): {e} (needs root)"));
+        Err((step, e)) => {
+            let root = if e.kind() == std::io::ErrorKind::PermissionDenied { " (root only)" } else { "" };
+            grant.refused = Some(format!("idle CPUs polling: {step} {DEVICE}: {e}{root}"));
             (None, grant)
         }
     }
 }
 
+/// Where the kernel names its cpuidle driver.
+pub const DRIVER: &str = "/sys/devices/system/cpu/cpuidle/current_driver";
+
+/// The cpuidle driver's name; None when there is none (`none`, or no
+/// such file).
+fn cpuidle_driver() -> Option<String> {
+    let name = std::fs::read_to_string(DRIVER).ok()?.trim().to_owned();
+    (!name.is_empty() && name != "none").then_some(name)
+}
+
 /// Holds a wake-up latency of `latency_us`; returns the hold and the
-/// latency the kernel now holds (the smallest any process asks for).
-fn hold(latency_us: i32) -> std::io::Result<(IdleHold, i32)> {
-    let mut device = OpenOptions::new().read(true).write(true).open(DEVICE)?;
-    device.write_all(&latency_us.to_ne_bytes())?;
+/// latency the kernel now holds (the smallest any process asks for), or
+/// the step that failed.
+fn hold(latency_us: i32) -> Result<(IdleHold, i32), (&'static str, std::io::Error)> {
+    let mut device = OpenOptions::new().read(true).write(true).open(DEVICE).map_err(|e| ("opening", e))?;
+    device.write_all(&latency_us.to_ne_bytes()).map_err(|e| ("writing 0 µs to", e))?;
     let mut now = [0u8; 4];
-    device.read_exact(&mut now)?;
+    device.read_exact(&mut now).map_err(|e| ("reading back", e))?;
     Ok((IdleHold { _device: device }, i32::from_ne_bytes(now)))
+}
+
+/// The wake-up latency the kernel holds now [µs] (read from [`DEVICE`]).
+///
+/// # Errors
+/// The device cannot be opened or read.
+pub fn held_now() -> std::io::Result<i32> {
+    let mut now = [0u8; 4];
+    File::open(DEVICE)?.read_exact(&mut now)?;
+    Ok(i32::from_ne_bytes(now))
 }
 
 #[cfg(test)]
@@ -111,18 +144,25 @@ mod tests {
     fn sleep_asks_for_nothing() {
         let (hold, grant) = request(Idle::Sleep);
         assert!(hold.is_none());
-        assert_eq!(grant, IdleGrant { asked: "sleep", held_us: None, refused: None });
+        assert_eq!(grant, IdleGrant { asked: "sleep", held_us: None, driver: None, refused: None });
     }
 
-    /// As root on a kernel with the device, the request is held at 0 µs
-    /// while the hold lives; otherwise it is refused, naming the device.
+    /// As root on a kernel with a cpuidle driver and the device, the
+    /// request is held at 0 µs while the hold lives and released with it;
+    /// otherwise it is refused, naming the device.
     #[test]
-    fn poll_holds_a_zero_latency_or_says_why_not() {
+    fn poll_holds_a_zero_latency_until_dropped_or_says_why_not() {
+        let before = held_now().ok();
         let (hold, grant) = request(Idle::Poll);
         assert_eq!(grant.asked, "poll");
-        if is_root() && std::path::Path::new(DEVICE).exists() {
+        if is_root() && before.is_some() && cpuidle_driver().is_some() {
             assert!(hold.is_some(), "{grant:?}");
-            assert_eq!((grant.held_us, grant.refused), (Some(0), None), "the smallest request is ours, 0");
+            assert_eq!((grant.held_us, &grant.refused), (Some(0), &None), "the smallest request is ours, 0");
+            drop(hold);
+            // Another process's request may still hold 0: then only "no
+            // lower than before" can be said of ours.
+            let after = held_now().expect("readable");
+            assert!(before == Some(0) || after > 0, "our request outlived its hold: {after} µs");
         } else {
             assert!(hold.is_none() && grant.held_us.is_none(), "{grant:?}");
             assert!(grant.refused.as_deref().is_some_and(|r| r.contains(DEVICE)), "{grant:?}");

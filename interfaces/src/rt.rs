@@ -86,11 +86,17 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
 /// The calling thread leaves real time: the normal policy (`SCHED_OTHER`)
 /// on every CPU the process could use when it first asked
 /// ([`available_cpus`]), for work that must never delay a real-time process
-/// (the verifier beside the world's tick loop). A thread that never was
-/// real-time is left as it is. Returns what was refused.
+/// (the verifier beside the world's tick loop). A thread that is not
+/// real-time (`SCHED_FIFO` or `SCHED_RR`) is left as it is. Returns what
+/// was refused.
 #[must_use]
 pub fn leave_real_time() -> Vec<String> {
     let mut refused = Vec::new();
+    // SAFETY: pid 0 is the calling thread; returns a policy or -1.
+    let policy = unsafe { libc::sched_getscheduler(0) } & !libc::SCHED_RESET_ON_FORK;
+    if policy != libc::SCHED_FIFO && policy != libc::SCHED_RR {
+        return refused;
+    }
     let param = libc::sched_param { sched_priority: 0 };
     // SAFETY: pid 0 is the calling thread; `param` is a valid sched_param.
     if unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &raw const param) } != 0 {

@@ -905,7 +905,11 @@ fn print_stress(r: &stress::StressReport) -> String {
             }
             match (&rt.idle.refused, rt.idle.held_us) {
                 (Some(refused), _) => w!("  refused: {refused}"),
-                (None, Some(us)) => w!("  idle CPUs: {} (wake-up latency held at {us} µs)", rt.idle.asked),
+                (None, Some(us)) => w!(
+                    "  idle CPUs: {} (wake-up latency held at {us} µs, cpuidle driver {})",
+                    rt.idle.asked,
+                    rt.idle.driver.as_deref().unwrap_or("none")
+                ),
                 (None, None) => w!("  idle CPUs: {} (the machine's idle states)", rt.idle.asked),
             }
             for refused in &w.refused {

@@ -251,8 +251,9 @@ fn drive_beside<S: Source>(
     recorder: Option<&mut Recorder>,
     options: &DriveOptions,
 ) -> Option<Result<Ended, S::Error>> {
+    let channel = crate::judging::channel(scenario.system.n_agents(), scenario.obstacles.len());
     std::thread::scope(|s| {
-        let (judging, thread) = match Judging::beside(s, verifier, recorder) {
+        let (judging, thread) = match Judging::beside(s, &channel, verifier, recorder) {
             Ok(j) => j,
             Err(e) => {
                 eprintln!("world: warning: no thread for the verifier ({e}): it runs in the tick loop");

@@ -4,22 +4,29 @@
 //! ([`Observe::Beside`], agent processes; docs/runtime.md §18, "The
 //! verifier beside the loop").
 //!
-//! Beside the loop, each tick's frame is copied into a buffer of its own
-//! and queued, in order, to a thread that owns the verifier and the
-//! recorder for the run's length; it runs at normal priority on every CPU
-//! the process had, so with `--rt` it takes only time no real-time process
-//! wants, and the loop never waits for the verification or the file I/O of
-//! a tick. The queue holds at most [`QUEUE`] ticks: a verifier that falls
-//! that far behind makes the loop wait (no tick is ever left unjudged).
-//! The verifier sees the same frames in the same order either way, so its
-//! summary and the recording are the same bit for bit.
+//! Beside the loop, each tick's frame is copied into a buffer made before
+//! the first tick and queued, in order, to a thread that owns the verifier
+//! and the recorder for the run's length. The thread leaves real time
+//! ([`safeswarm_interfaces::rt::leave_real_time`]), so under `--rt` it
+//! takes only time no real-time process wants, and the loop never waits
+//! for the verification or the file I/O of a tick. The two sides share no
+//! lock: the queues are lock-free ([`ArrayQueue`]) and each side sleeps on
+//! a futex word the other moves, woken only when it sleeps, so the
+//! real-time loop can never wait for a lock held by a thread an agent has
+//! preempted. The queue holds at most [`QUEUE`] ticks: a verifier that
+//! falls that far behind makes the loop wait (no tick is ever left
+//! unjudged). The verifier sees the same frames in the same order either
+//! way, so its summary and the recording are the same bit for bit.
 
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::thread::{Scope, ScopedJoinHandle};
 
+use crossbeam_queue::ArrayQueue;
 use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{AgentState, Vec3};
+use safeswarm_interfaces::clock::now_ns;
+use safeswarm_interfaces::futex::{wait_while, wake_one};
 use safeswarm_verify::Verifier;
 use safeswarm_verify::record::{RecordError, Recorder};
 use safeswarm_verify::verify::Frame;
@@ -30,6 +37,10 @@ pub const QUEUE: usize = 64;
 /// The stack of the thread beside the loop [bytes] (locked with the rest
 /// of the world's memory under `--rt`; the verifier does not recurse).
 const STACK: usize = 1 << 20;
+
+/// Longest single sleep of either side [ns]; each then looks again (a
+/// bound, not a poll: every wake-up that matters is a futex wake).
+const NAP_NS: u64 = 100_000_000;
 
 /// Where the judges of a run look at its ticks.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -55,6 +66,17 @@ pub(crate) struct OwnedFrame {
 }
 
 impl OwnedFrame {
+    /// A buffer with room for `agents` agents and `obstacles` obstacles.
+    fn with_room(agents: usize, obstacles: usize) -> Self {
+        Self {
+            agents: Vec::with_capacity(agents),
+            obstacles: Vec::with_capacity(obstacles),
+            controls: Vec::with_capacity(agents),
+            nominal: Vec::with_capacity(agents),
+            ..Self::default()
+        }
+    }
+
     /// Overwrites this buffer with `f` (no allocation once it has held a
     /// frame of the same size).
     fn fill(&mut self, f: &Frame<'_>) {
@@ -95,12 +117,148 @@ pub(crate) enum Note {
     Runaway { tick: u64, agent: usize, detail: String },
 }
 
+/// What the loop and the thread beside it share.
+pub(crate) struct Channel {
+    /// Loop → thread, in tick order.
+    notes: ArrayQueue<Note>,
+    /// Thread → loop: buffers to fill again.
+    spare: ArrayQueue<Box<OwnedFrame>>,
+    /// Moved by the loop after each note (and when it hangs up); the thread
+    /// sleeps on it.
+    posted: AtomicU32,
+    /// Moved by the thread after each note it took (and when it ends); the
+    /// loop sleeps on it when the queue is full.
+    taken: AtomicU32,
+    /// The thread is (about to be) asleep on `posted`.
+    thread_sleeps: AtomicBool,
+    /// The loop is (about to be) asleep on `taken`.
+    loop_sleeps: AtomicBool,
+    /// The loop has ended: the thread drains the queue and ends.
+    hung_up: AtomicBool,
+    /// The thread has ended (also when it panicked).
+    gone: AtomicBool,
+    /// A recording failure the loop has not been told of; `has_failed`
+    /// says when to look, so neither side locks `failed` in a healthy run.
+    has_failed: AtomicBool,
+    failed: Mutex<Option<RecordError>>,
+}
+
+impl Channel {
+    fn new(agents: usize, obstacles: usize) -> Self {
+        let spare = ArrayQueue::new(QUEUE + 2);
+        while spare.push(Box::new(OwnedFrame::with_room(agents, obstacles))).is_ok() {}
+        Self {
+            notes: ArrayQueue::new(QUEUE),
+            spare,
+            posted: AtomicU32::new(0),
+            taken: AtomicU32::new(0),
+            thread_sleeps: AtomicBool::new(false),
+            loop_sleeps: AtomicBool::new(false),
+            hung_up: AtomicBool::new(false),
+            gone: AtomicBool::new(false),
+            has_failed: AtomicBool::new(false),
+            failed: Mutex::new(None),
+        }
+    }
+
+    /// The failure not yet reported, if any (locks only after one).
+    fn take_failure(&self) -> Option<RecordError> {
+        if !self.has_failed.swap(false, Ordering::AcqRel) {
+            return None;
+        }
+        self.failed.lock().ok().and_then(|mut f| f.take())
+    }
+
+    fn fail(&self, e: RecordError) {
+        if let Ok(mut f) = self.failed.lock() {
+            *f = Some(e);
+        }
+        self.has_failed.store(true, Ordering::Release);
+    }
+
+    /// Loop: queues `note`, waiting while the queue is full.
+    ///
+    /// # Panics
+    /// The thread ended before the loop (it panicked): the run must not go
+    /// on unjudged, so the loop ends too (the scope re-raises the panic).
+    fn post(&self, mut note: Note) {
+        loop {
+            assert!(!self.gone.load(Ordering::Acquire), "world: the verifier's thread ended before the run");
+            match self.notes.push(note) {
+                Ok(()) => break,
+                Err(back) => note = back,
+            }
+            let seen = self.taken.load(Ordering::SeqCst);
+            self.loop_sleeps.store(true, Ordering::SeqCst);
+            if self.notes.is_full() && !self.gone.load(Ordering::SeqCst) {
+                let _ = wait_while(&self.taken, seen, now_ns() + NAP_NS);
+            }
+            self.loop_sleeps.store(false, Ordering::SeqCst);
+        }
+        self.posted.fetch_add(1, Ordering::SeqCst);
+        if self.thread_sleeps.load(Ordering::SeqCst) {
+            wake_one(&self.posted);
+        }
+    }
+
+    /// Loop: no more notes.
+    fn hang_up(&self) {
+        self.hung_up.store(true, Ordering::SeqCst);
+        self.posted.fetch_add(1, Ordering::SeqCst);
+        wake_one(&self.posted);
+    }
+
+    /// Thread: the next note, sleeping while there is none; None once the
+    /// loop has hung up and every note is taken.
+    fn next(&self) -> Option<Note> {
+        loop {
+            if let Some(note) = self.notes.pop() {
+                self.taken.fetch_add(1, Ordering::SeqCst);
+                if self.loop_sleeps.load(Ordering::SeqCst) {
+                    wake_one(&self.taken);
+                }
+                return Some(note);
+            }
+            if self.hung_up.load(Ordering::SeqCst) {
+                return self.notes.pop();
+            }
+            let seen = self.posted.load(Ordering::SeqCst);
+            self.thread_sleeps.store(true, Ordering::SeqCst);
+            if self.notes.is_empty() && !self.hung_up.load(Ordering::SeqCst) {
+                let _ = wait_while(&self.posted, seen, now_ns() + NAP_NS);
+            }
+            self.thread_sleeps.store(false, Ordering::SeqCst);
+        }
+    }
+}
+
+/// Marks the thread gone when it ends, however it ends (a panic too), and
+/// wakes a loop waiting for room.
+struct Gone<'c>(&'c Channel);
+
+impl Drop for Gone<'_> {
+    fn drop(&mut self) {
+        self.0.gone.store(true, Ordering::SeqCst);
+        self.0.taken.fetch_add(1, Ordering::SeqCst);
+        wake_one(&self.0.taken);
+    }
+}
+
 /// The loop's side of the judges.
 pub(crate) enum Judging<'j> {
     /// The verifier and the recorder, called in the loop.
     InLoop { verifier: &'j mut Verifier, recorder: Option<&'j mut Recorder> },
-    /// The queue to the thread beside the loop.
-    Beside { notes: SyncSender<Note>, spare: Receiver<Box<OwnedFrame>>, failed: Arc<Mutex<Option<RecordError>>> },
+    /// The queue to the thread beside the loop (hung up on drop).
+    Beside(Hangs<'j>),
+}
+
+/// The loop's end of a [`Channel`]: hangs up when dropped.
+pub(crate) struct Hangs<'c>(&'c Channel);
+
+impl Drop for Hangs<'_> {
+    fn drop(&mut self) {
+        self.0.hang_up();
+    }
 }
 
 /// The thread beside the loop; its join gives the recording's failure
@@ -113,43 +271,43 @@ impl<'j> Judging<'j> {
         Self::InLoop { verifier, recorder }
     }
 
-    /// Judging on a thread of `scope` beside the loop (named `verifier`);
-    /// the thread ends once the returned `Judging` is dropped and it has
-    /// judged every tick queued.
+    /// Judging over `channel` (see [`channel`]) on a thread of `scope`
+    /// beside the loop (named `verifier`); the thread ends once the
+    /// returned `Judging` is dropped and it has judged every tick queued.
     ///
     /// # Errors
     /// The OS would not start a thread.
     pub(crate) fn beside<'scope, 'env>(
         scope: &'scope Scope<'scope, 'env>,
+        channel: &'scope Channel,
         verifier: &'scope mut Verifier,
         recorder: Option<&'scope mut Recorder>,
-    ) -> std::io::Result<(Self, JudgeThread<'scope>)> {
-        let (notes, inbox) = sync_channel(QUEUE);
-        let (give_back, spare) = sync_channel(QUEUE + 2);
-        let failed = Arc::new(Mutex::new(None));
-        let shared = Arc::clone(&failed);
+    ) -> std::io::Result<(Judging<'scope>, JudgeThread<'scope>)> {
         let thread = std::thread::Builder::new()
             .name("verifier".into())
             .stack_size(STACK)
-            .spawn_scoped(scope, move || judge(verifier, recorder, &inbox, &give_back, &shared))?;
-        Ok((Self::Beside { notes, spare, failed }, thread))
+            .spawn_scoped(scope, move || judge(verifier, recorder, channel))?;
+        Ok((Judging::Beside(Hangs(channel)), thread))
     }
 
     /// The verifier observes tick `frame` and the recorder writes it.
     ///
     /// # Errors
     /// The recording failed (beside the loop: at this or an earlier tick).
+    ///
+    /// # Panics
+    /// Beside the loop: the verifier's thread panicked (see
+    /// [`Channel::post`]).
     pub(crate) fn observe(&mut self, frame: &Frame<'_>) -> Result<(), RecordError> {
         match self {
             Self::InLoop { verifier, recorder } => judge_one(verifier, recorder.as_deref_mut(), frame),
-            Self::Beside { notes, spare, failed } => {
-                if let Some(e) = failed.lock().ok().and_then(|mut f| f.take()) {
+            Self::Beside(Hangs(c)) => {
+                if let Some(e) = c.take_failure() {
                     return Err(e);
                 }
-                let mut buf = spare.try_recv().unwrap_or_default();
+                let mut buf = c.spare.pop().unwrap_or_default();
                 buf.fill(frame);
-                // Fails only if the thread panicked; its join re-raises it.
-                let _ = notes.send(Note::Tick(buf));
+                c.post(Note::Tick(buf));
                 Ok(())
             }
         }
@@ -160,11 +318,15 @@ impl<'j> Judging<'j> {
     pub(crate) fn runaway(&mut self, tick: u64, agent: usize, detail: String) {
         match self {
             Self::InLoop { verifier, .. } => verifier.runaway(tick, agent, detail),
-            Self::Beside { notes, .. } => {
-                let _ = notes.send(Note::Runaway { tick, agent, detail });
-            }
+            Self::Beside(Hangs(c)) => c.post(Note::Runaway { tick, agent, detail }),
         }
     }
+}
+
+/// The state a thread beside the loop shares with it, with a spare buffer
+/// for every tick the queue can hold, made before the first tick.
+pub(crate) fn channel(agents: usize, obstacles: usize) -> Channel {
+    Channel::new(agents, obstacles)
 }
 
 /// One tick: observed, then written with the events so far.
@@ -180,36 +342,30 @@ fn judge_one(verifier: &mut Verifier, recorder: Option<&mut Recorder>, frame: &F
 /// The thread beside the loop: judges every note in order until the loop
 /// hangs up. A recording that fails is reported once (to the loop's next
 /// tick, else as the result) and not written further; the verifier goes on.
-fn judge(
-    verifier: &mut Verifier,
-    mut recorder: Option<&mut Recorder>,
-    inbox: &Receiver<Note>,
-    give_back: &SyncSender<Box<OwnedFrame>>,
-    failed: &Mutex<Option<RecordError>>,
-) -> Option<RecordError> {
+fn judge(verifier: &mut Verifier, mut recorder: Option<&mut Recorder>, channel: &Channel) -> Option<RecordError> {
+    let _gone = Gone(channel);
     for refused in safeswarm_interfaces::rt::leave_real_time() {
         eprintln!("world: warning: the verifier's thread: {refused}");
     }
-    for note in inbox {
+    while let Some(note) = channel.next() {
         match note {
             Note::Tick(buf) => {
                 if let Err(e) = judge_one(verifier, recorder.as_deref_mut(), &buf.view()) {
                     recorder = None;
-                    if let Ok(mut f) = failed.lock() {
-                        *f = Some(e);
-                    }
+                    channel.fail(e);
                 }
-                let _ = give_back.try_send(buf);
+                let _ = channel.spare.push(buf);
             }
             Note::Runaway { tick, agent, detail } => verifier.runaway(tick, agent, detail),
         }
     }
-    failed.lock().ok().and_then(|mut f| f.take())
+    channel.take_failure()
 }
 
 #[cfg(test)]
 mod tests {
     use std::path::{Path, PathBuf};
+    use std::time::{Duration, Instant};
 
     use safeswarm_interfaces::Scenario;
     use safeswarm_verify::Summary;
@@ -235,15 +391,21 @@ mod tests {
         errors
     }
 
+    fn channel_for(s: &Scenario) -> Channel {
+        channel(s.system.n_agents(), s.obstacles.len())
+    }
+
     /// The verifier's summary and the recording's bytes, judged in the
     /// loop or beside it.
     fn judged(s: &Scenario, observe: Observe, file: &Path) -> (Summary, Vec<u8>) {
         let mut verifier = Verifier::new(s);
         let mut recorder = Recorder::create(file, s).expect("recording");
+        let c = channel_for(s);
         let errors = match observe {
             Observe::InLoop => feed(s, &mut Judging::in_loop(&mut verifier, Some(&mut recorder)), 300),
             Observe::Beside => std::thread::scope(|scope| {
-                let (mut judging, thread) = Judging::beside(scope, &mut verifier, Some(&mut recorder)).expect("thread");
+                let (mut judging, thread) =
+                    Judging::beside(scope, &c, &mut verifier, Some(&mut recorder)).expect("thread");
                 let errors = feed(s, &mut judging, 300);
                 drop(judging);
                 assert!(thread.join().expect("no panic").is_none());
@@ -261,6 +423,15 @@ mod tests {
         dir
     }
 
+    /// Waits (bounded) until `done`.
+    fn until(done: impl Fn() -> bool) {
+        let start = Instant::now();
+        while !done() {
+            assert!(start.elapsed() < Duration::from_secs(20), "never happened");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
     #[test]
     fn beside_the_loop_the_verdict_and_the_recording_are_the_same_bit_for_bit() {
         let s = swap();
@@ -274,24 +445,75 @@ mod tests {
         assert!(in_loop_bytes == beside_bytes, "the two CSV recordings differ");
     }
 
-    /// A recording that fails beside the loop is reported exactly once:
-    /// to a later tick's `observe`, or by the thread's join when the loop
-    /// ended first; the verifier still judged every tick.
+    /// A recording that fails beside the loop is reported once, to a later
+    /// tick of the loop (which is never more than [`QUEUE`] ticks ahead),
+    /// and not again at the thread's end; the verifier judged every tick.
     #[test]
-    fn a_recording_that_fails_beside_the_loop_is_reported_once() {
+    fn a_recording_that_fails_beside_the_loop_is_told_to_the_loop_once() {
         let s = swap();
         let mut verifier = Verifier::new(&s);
         let mut recorder = Recorder::create(Path::new("/dev/full"), &s).expect("opens");
-        let errors = std::thread::scope(|scope| {
-            let (mut judging, thread) = Judging::beside(scope, &mut verifier, Some(&mut recorder)).expect("thread");
-            // About 2 KB a tick: the CSV's 1 MiB buffer overflows by tick 600.
-            let mut errors = feed(&s, &mut judging, 1500);
+        let c = channel_for(&s);
+        let (told, at_end) = std::thread::scope(|scope| {
+            let (mut judging, thread) = Judging::beside(scope, &c, &mut verifier, Some(&mut recorder)).expect("thread");
+            // About 2 KB a tick: the CSV's 1 MiB buffer overflows before
+            // tick 600, so the loop hears of it before tick 600 + QUEUE.
+            let told = feed(&s, &mut judging, 1500);
             drop(judging);
-            errors.extend(thread.join().expect("no panic"));
-            errors
+            (told, thread.join().expect("no panic"))
         });
-        assert_eq!(errors.len(), 1, "{errors:?}");
-        assert!(errors[0].to_string().contains("/dev/full"), "{}", errors[0]);
+        assert_eq!(told.len(), 1, "{told:?}");
+        assert!(told[0].to_string().contains("/dev/full"), "{}", told[0]);
+        assert!(at_end.is_none(), "and not again: {at_end:?}");
         assert_eq!(verifier.current().last_tick, Some(1499));
+    }
+
+    /// A failure the loop never looked for (its notes were posted, not
+    /// observed) comes back from the thread when it ends.
+    #[test]
+    fn a_failure_after_the_loop_ended_is_the_threads_result() {
+        let s = swap();
+        let mut verifier = Verifier::new(&s);
+        let mut recorder = Recorder::create(Path::new("/dev/full"), &s).expect("opens");
+        let c = channel_for(&s);
+        let failed = std::thread::scope(|scope| {
+            let thread = scope.spawn(|| judge(&mut verifier, Some(&mut recorder), &c));
+            let mut truth = Truth::new(&s);
+            for k in 0..1500 {
+                let u = truth.own_controls(&s);
+                let mut buf = c.spare.pop().unwrap_or_default();
+                buf.fill(&truth.frame((k, truth.time(&s)), &u, &u, None));
+                c.post(Note::Tick(buf));
+                truth.step(&s, &u);
+            }
+            c.hang_up();
+            thread.join().expect("no panic")
+        });
+        assert!(failed.is_some_and(|e| e.to_string().contains("/dev/full")));
+        assert!(c.gone.load(Ordering::Acquire), "the thread marked itself gone");
+        assert_eq!(verifier.current().last_tick, Some(1499));
+    }
+
+    /// A verifier that panics ends the run at the loop's next tick instead
+    /// of leaving it unjudged.
+    #[test]
+    fn a_panicked_verifier_stops_the_loop_at_its_next_tick() {
+        let s = swap();
+        let mut verifier = Verifier::new(&s);
+        let c = channel_for(&s);
+        std::thread::scope(|scope| {
+            let (mut judging, thread) = Judging::beside(scope, &c, &mut verifier, None).expect("thread");
+            let truth = Truth::new(&s);
+            // A frame with no controls: the verifier indexes past its end.
+            judging.observe(&truth.frame((0, 0.0), &[], &[], None)).expect("queued");
+            until(|| c.gone.load(Ordering::Acquire));
+            let u = truth.own_controls(&s);
+            let next = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                judging.observe(&truth.frame((1, 0.0), &u, &u, None))
+            }));
+            assert!(next.is_err(), "the loop went on after its verifier died");
+            drop(judging);
+            assert!(thread.join().is_err(), "the thread's own panic is still there for the scope");
+        });
     }
 }
