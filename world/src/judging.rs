@@ -445,15 +445,20 @@ mod tests {
         assert!(in_loop_bytes == beside_bytes, "the two CSV recordings differ");
     }
 
+    /// The swap's judges, recording to `/dev/full` (every flush fails).
+    fn onto_a_full_disk() -> (Scenario, Verifier, Recorder, Channel) {
+        let s = swap();
+        let (verifier, c) = (Verifier::new(&s), channel_for(&s));
+        let recorder = Recorder::create(Path::new("/dev/full"), &s).expect("opens");
+        (s, verifier, recorder, c)
+    }
+
     /// A recording that fails beside the loop is reported once, to a later
     /// tick of the loop (which is never more than [`QUEUE`] ticks ahead),
     /// and not again at the thread's end; the verifier judged every tick.
     #[test]
     fn a_recording_that_fails_beside_the_loop_is_told_to_the_loop_once() {
-        let s = swap();
-        let mut verifier = Verifier::new(&s);
-        let mut recorder = Recorder::create(Path::new("/dev/full"), &s).expect("opens");
-        let c = channel_for(&s);
+        let (s, mut verifier, mut recorder, c) = onto_a_full_disk();
         let (told, at_end) = std::thread::scope(|scope| {
             let (mut judging, thread) = Judging::beside(scope, &c, &mut verifier, Some(&mut recorder)).expect("thread");
             // About 2 KB a tick: the CSV's 1 MiB buffer overflows before
@@ -472,10 +477,7 @@ mod tests {
     /// observed) comes back from the thread when it ends.
     #[test]
     fn a_failure_after_the_loop_ended_is_the_threads_result() {
-        let s = swap();
-        let mut verifier = Verifier::new(&s);
-        let mut recorder = Recorder::create(Path::new("/dev/full"), &s).expect("opens");
-        let c = channel_for(&s);
+        let (s, mut verifier, mut recorder, c) = onto_a_full_disk();
         let failed = std::thread::scope(|scope| {
             let thread = scope.spawn(|| judge(&mut verifier, Some(&mut recorder), &c));
             let mut truth = Truth::new(&s);
