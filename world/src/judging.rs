@@ -148,7 +148,7 @@ impl Channel {
         let spare = ArrayQueue::new(QUEUE + 2);
         while spare.push(Box::new(OwnedFrame::with_room(agents, obstacles))).is_ok() {}
         Self {
-            notes: ArrayQueue::new(QUEUE),
+            notes: ArrayQueue::new(QUEUE + 1),
             spare,
             posted: AtomicU32::new(0),
             taken: AtomicU32::new(0),
@@ -163,7 +163,7 @@ impl Channel {
 
     /// The failure not yet reported, if any (locks only after one).
     fn take_failure(&self) -> Option<RecordError> {
-        if !self.has_failed.swap(false, Ordering::AcqRel) {
+        if !self.has_failed.load(Ordering::Acquire) || !self.has_failed.swap(false, Ordering::AcqRel) {
             return None;
         }
         self.failed.lock().ok().and_then(|mut f| f.take())
@@ -180,17 +180,24 @@ impl Channel {
     ///
     /// # Panics
     /// The thread ended before the loop (it panicked): the run must not go
-    /// on unjudged, so the loop ends too (the scope re-raises the panic).
+    /// on unjudged, so the loop panics too (the thread's own panic message
+    /// is on stderr).
     fn post(&self, mut note: Note) {
         loop {
-            assert!(!self.gone.load(Ordering::Acquire), "world: the verifier's thread ended before the run");
-            match self.notes.push(note) {
-                Ok(()) => break,
-                Err(back) => note = back,
+            assert!(!self.gone.load(Ordering::Acquire), "world: the verifier's thread ended before the run did");
+            // The queue has one slot more than it is let hold: a push never
+            // meets the slot the thread may be half-way through taking (an
+            // `ArrayQueue` push would spin on it until the thread, perhaps
+            // preempted, finished).
+            if self.notes.len() < QUEUE {
+                match self.notes.push(note) {
+                    Ok(()) => break,
+                    Err(back) => note = back,
+                }
             }
             let seen = self.taken.load(Ordering::SeqCst);
             self.loop_sleeps.store(true, Ordering::SeqCst);
-            if self.notes.is_full() && !self.gone.load(Ordering::SeqCst) {
+            if self.notes.len() >= QUEUE && !self.gone.load(Ordering::SeqCst) {
                 let _ = wait_while(&self.taken, seen, now_ns() + NAP_NS);
             }
             self.loop_sleeps.store(false, Ordering::SeqCst);
@@ -302,13 +309,10 @@ impl<'j> Judging<'j> {
         match self {
             Self::InLoop { verifier, recorder } => judge_one(verifier, recorder.as_deref_mut(), frame),
             Self::Beside(Hangs(c)) => {
-                if let Some(e) = c.take_failure() {
-                    return Err(e);
-                }
                 let mut buf = c.spare.pop().unwrap_or_default();
                 buf.fill(frame);
                 c.post(Note::Tick(buf));
-                Ok(())
+                c.take_failure().map_or(Ok(()), Err)
             }
         }
     }
@@ -470,7 +474,7 @@ mod tests {
         assert_eq!(told.len(), 1, "{told:?}");
         assert!(told[0].to_string().contains("/dev/full"), "{}", told[0]);
         assert!(at_end.is_none(), "and not again: {at_end:?}");
-        assert_eq!(verifier.current().last_tick, Some(1499));
+        assert_eq!((verifier.current().ticks, verifier.current().last_tick), (1500, Some(1499)));
     }
 
     /// A failure the loop never looked for (its notes were posted, not
