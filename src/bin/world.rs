@@ -835,6 +835,28 @@ fn print_timing(t: &runtime::Timing) {
     }
 }
 
+/// A stress setting's real-time grants, for people: the world's, each
+/// agent's, what idle CPUs did, and what was refused.
+fn rt_lines(rt: &runtime::RtReport) -> Vec<String> {
+    let g = |who: &str, g: &safeswarm_interfaces::rt::Grant| {
+        format!("{who} {} priority {} on CPUs {:?}, {} KiB locked", g.policy, g.priority, g.cpus, g.locked_kib)
+    };
+    let mut lines = vec![format!("  real time ({}): {}", rt.placement, g("world", &rt.world))];
+    lines.extend(rt.agents.iter().enumerate().map(|(i, a)| format!("             {}", g(&format!("agent {i}"), a))));
+    let idle = &rt.idle;
+    lines.push(match (&idle.refused, idle.held_us) {
+        (Some(refused), _) => format!("  refused: {refused}"),
+        (None, Some(us)) => format!(
+            "  idle CPUs: {} (wake-up latency held at {us} µs, cpuidle driver {})",
+            idle.asked,
+            idle.driver.as_deref().unwrap_or("none")
+        ),
+        (None, None) => format!("  idle CPUs: {} (the machine's idle states)", idle.asked),
+    });
+    lines.extend(rt.world.refused.iter().map(|r| format!("  refused: {r}")));
+    lines
+}
+
 /// The stress report for people (the text printed): one row per setting, then each setting's
 /// stages, per-agent misses and real-time grants.
 fn print_stress(r: &stress::StressReport) -> String {
@@ -884,38 +906,7 @@ fn print_stress(r: &stress::StressReport) -> String {
             100.0 * row.misses.fraction,
             row.misses.per_agent
         );
-        if let Some(rt) = &row.rt {
-            let w = &rt.world;
-            w!(
-                "  real time ({}): world {} priority {} on CPUs {:?}, {} KiB locked",
-                rt.placement,
-                w.policy,
-                w.priority,
-                w.cpus,
-                w.locked_kib
-            );
-            for (i, a) in rt.agents.iter().enumerate() {
-                w!(
-                    "             agent {i} {} priority {} on CPUs {:?}, {} KiB locked",
-                    a.policy,
-                    a.priority,
-                    a.cpus,
-                    a.locked_kib
-                );
-            }
-            match (&rt.idle.refused, rt.idle.held_us) {
-                (Some(refused), _) => w!("  refused: {refused}"),
-                (None, Some(us)) => w!(
-                    "  idle CPUs: {} (wake-up latency held at {us} µs, cpuidle driver {})",
-                    rt.idle.asked,
-                    rt.idle.driver.as_deref().unwrap_or("none")
-                ),
-                (None, None) => w!("  idle CPUs: {} (the machine's idle states)", rt.idle.asked),
-            }
-            for refused in &w.refused {
-                w!("  refused: {refused}");
-            }
-        }
+        row.rt.iter().flat_map(rt_lines).for_each(|l| w!("{l}"));
         w!("  verdict: {}", row.summary.verdict);
     }
     match r.first_unsafe_delay_us {
