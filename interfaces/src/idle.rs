@@ -116,9 +116,16 @@ fn cpuidle_driver() -> Option<String> {
 fn hold(latency_us: i32) -> Result<(IdleHold, i32), (&'static str, std::io::Error)> {
     let mut device = OpenOptions::new().read(true).write(true).open(DEVICE).map_err(|e| ("opening", e))?;
     device.write_all(&latency_us.to_ne_bytes()).map_err(|e| ("writing 0 µs to", e))?;
+    let held = read_latency(&mut device).map_err(|e| ("reading back", e))?;
+    Ok((IdleHold { _device: device }, held))
+}
+
+/// The latency the kernel holds, as the device reports it: a native-endian
+/// 32-bit integer [µs].
+fn read_latency(device: &mut File) -> std::io::Result<i32> {
     let mut now = [0u8; 4];
-    device.read_exact(&mut now).map_err(|e| ("reading back", e))?;
-    Ok((IdleHold { _device: device }, i32::from_ne_bytes(now)))
+    device.read_exact(&mut now)?;
+    Ok(i32::from_ne_bytes(now))
 }
 
 /// The wake-up latency the kernel holds now [µs] (read from [`DEVICE`]).
@@ -126,9 +133,7 @@ fn hold(latency_us: i32) -> Result<(IdleHold, i32), (&'static str, std::io::Erro
 /// # Errors
 /// The device cannot be opened or read.
 pub fn held_now() -> std::io::Result<i32> {
-    let mut now = [0u8; 4];
-    File::open(DEVICE)?.read_exact(&mut now)?;
-    Ok(i32::from_ne_bytes(now))
+    read_latency(&mut File::open(DEVICE)?)
 }
 
 #[cfg(test)]

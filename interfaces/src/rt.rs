@@ -44,17 +44,10 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     if !invalid.is_empty() {
         refused.push(format!("CPUs {}: beyond the {} a CPU set holds", cpu_list(&invalid), libc::CPU_SETSIZE));
     }
-    if !valid.is_empty() {
-        // SAFETY: cpu_set_t is plain data; all-zero is the empty set.
-        let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-        for &c in &valid {
-            // SAFETY: `set` is a valid cpu_set_t and c < CPU_SETSIZE.
-            unsafe { libc::CPU_SET(c, &mut set) };
-        }
-        // SAFETY: pid 0 is the calling thread's process; `set` is valid for its size.
-        if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &raw const set) } != 0 {
-            refused.push(format!("CPU affinity {}: {}", cpu_list(&valid), errno()));
-        }
+    if !valid.is_empty()
+        && let Err(e) = pin_calling_thread(&valid)
+    {
+        refused.push(format!("CPU affinity {}: {e}", cpu_list(&valid)));
     }
     // Future mappings (iceoryx2's shared memory, made later) are locked too
     // only when the lock limit cannot make them fail.
@@ -102,17 +95,26 @@ pub fn leave_real_time() -> Vec<String> {
     if unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &raw const param) } != 0 {
         refused.push(format!("SCHED_OTHER: {}", std::io::Error::last_os_error()));
     }
+    if let Err(e) = pin_calling_thread(&available_cpus()) {
+        refused.push(format!("CPU affinity {}: {e}", cpu_list(&available_cpus())));
+    }
+    refused
+}
+
+/// Lets the calling thread run on `cpus` only (those below `CPU_SETSIZE`).
+fn pin_calling_thread(cpus: &[usize]) -> std::io::Result<()> {
     // SAFETY: cpu_set_t is plain data; all-zero is the empty set.
     let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-    for c in available_cpus().into_iter().filter(|&c| c < libc::CPU_SETSIZE as usize) {
+    for &c in cpus.iter().filter(|&&c| c < libc::CPU_SETSIZE as usize) {
         // SAFETY: `set` is a valid cpu_set_t and c < CPU_SETSIZE.
         unsafe { libc::CPU_SET(c, &mut set) };
     }
     // SAFETY: pid 0 is the calling thread; `set` is valid for its size.
-    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &raw const set) } != 0 {
-        refused.push(format!("CPU affinity {}: {}", cpu_list(&available_cpus()), std::io::Error::last_os_error()));
+    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &raw const set) } == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
     }
-    refused
 }
 
 /// What process `pid` holds now: policy, priority, CPUs and locked memory.
@@ -257,14 +259,10 @@ mod tests {
     fn a_thread_leaves_real_time() {
         let cpus = available_cpus();
         std::thread::spawn(move || {
-            // SAFETY: as in `request`, for the calling thread only.
-            unsafe {
-                let mut set: libc::cpu_set_t = std::mem::zeroed();
-                libc::CPU_SET(cpus[0], &mut set);
-                assert_eq!(libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &raw const set), 0);
-                let fifo = libc::sched_param { sched_priority: 1 };
-                let _ = libc::sched_setscheduler(0, libc::SCHED_FIFO, &raw const fifo);
-            }
+            pin_calling_thread(&cpus[..1]).expect("pinned");
+            let fifo = libc::sched_param { sched_priority: 1 };
+            // SAFETY: pid 0 is the calling thread; `fifo` is a valid sched_param.
+            let _ = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &raw const fifo) };
             assert!(leave_real_time().is_empty(), "lowering one's own policy is always allowed");
             // SAFETY: gettid takes no arguments and cannot fail.
             let tid = unsafe { libc::gettid() } as u32;

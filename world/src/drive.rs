@@ -262,9 +262,13 @@ fn drive_beside<S: Source>(
         };
         let ended = drive_ticks(scenario, source, ledger, judging, options);
         let failed = thread.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        Some(match failed {
-            Some(e) if ended.is_ok() => Err(e.into()),
-            _ => ended,
+        Some(match (failed, ended) {
+            (Some(e), Ok(_)) => Err(e.into()),
+            (Some(e), ended) => {
+                eprintln!("world: the recording failed too: {e}");
+                ended
+            }
+            (None, ended) => ended,
         })
     })
 }
