@@ -1,8 +1,10 @@
-//! Sampled mode under a large injected delay (docs/design.md §18): the
-//! swap's real processes at 1 kHz, every agent holding its reply 100 ms.
-//! The paper's δ meets an obstacle; the sampled rule, which measures each
-//! sample's age and each command's hold from the ticks it reads, keeps every
-//! distance above r.
+//! Sampled mode under a large injected delay (docs/design.md §18, §20): the
+//! swap's real processes at 1 kHz, every agent holding its reply 100 ms,
+//! also with heavy-tailed jitter on top, and the crossing's moving
+//! obstacles with that jitter. The paper's δ meets an obstacle; the sampled
+//! rule, which measures each sample's age and each command's hold from the
+//! ticks it reads and shares each pair's budget with the other agent of the
+//! pair, keeps every distance above r.
 //!
 //! The verdicts do not depend on the machine's speed in the direction that
 //! matters: a loaded machine only makes the real delay longer, which makes
@@ -31,18 +33,26 @@ struct Row {
     certificate_violations: u64,
     runaway: Option<serde_json::Value>,
     safety_held: bool,
+    faults: Vec<Fault>,
 }
 
-/// `world stress` on the swap at 1 kHz with 100 ms of delay for
-/// `duration` [s] in safety mode `mode`: its row (one delay, so the JSON
-/// is the row itself) and the exit code.
-fn swap_under_delay(test: &str, mode: &str, duration: &str) -> (Row, i32) {
+/// A fault event of the row.
+#[derive(Debug, Deserialize)]
+struct Fault {
+    kind: String,
+}
+
+/// `world stress` on `file` at 1 kHz with 100 ms of delay (and `extra`
+/// arguments, e.g. jitter) for `duration` [s] in safety mode `mode`: its
+/// row (one delay, so the JSON is the row itself) and the exit code.
+fn under_delay(test: &str, file: &str, mode: &str, duration: &str, extra: &[&str]) -> (Row, i32) {
     let run = run_name(test);
     let out = world()
         .arg("stress")
-        .arg(scenario("swap.toml"))
+        .arg(scenario(file))
         .args(["--run-name", &run, "--rate-hz", "1000", "--delay-us", DELAY_US, "--floor-s", "0.2"])
         .args(["--duration", duration, "--safety", mode, "--json"])
+        .args(extra)
         .output()
         .expect("world runs");
     assert!(leftovers(&run).is_empty(), "the run left {:?}", leftovers(&run));
@@ -54,18 +64,63 @@ fn swap_under_delay(test: &str, mode: &str, duration: &str) -> (Row, i32) {
     (row, out.status.code().unwrap_or(-1))
 }
 
-#[test]
-fn sampled_mode_keeps_the_swap_apart_under_100_ms_of_delay() {
-    let (row, code) = swap_under_delay("delay-sampled", "sampled", "5");
-    assert_eq!(row.ticks, 5001, "the whole run: {row:?}");
+/// The swap under 100 ms of delay for `duration` [s].
+fn swap_under_delay(test: &str, mode: &str, duration: &str) -> (Row, i32) {
+    under_delay(test, "swap.toml", mode, duration, &[])
+}
+
+/// Jitter on top of the delay, uniform on [0, 80 ms]: every reply 100–180
+/// ms late, never the 200 ticks of silence that make an agent hung.
+const UNIFORM_80_MS: [&str; 4] = ["--jitter-us", "80000", "--jitter", "uniform"];
+
+/// Heavy-tailed jitter on top of the delay: Pareto, mean 50 ms, up to 5 s.
+const PARETO_50_MS: [&str; 4] = ["--jitter-us", "50000", "--jitter", "pareto"];
+
+/// A sampled-mode run of `ticks` ticks kept every distance above r and
+/// every constraint. Its exit code says whether the paper's certificate
+/// (23), which sampled mode does not enforce, held (3 if not), else whether
+/// an agent was silent for 200 ticks (a jitter draw of over 200 ms) and
+/// the world took it over (4).
+fn assert_kept_apart(row: &Row, code: i32, ticks: u64) {
+    assert_eq!(row.ticks, ticks, "the whole run: {row:?}");
     assert_eq!(row.safety_violations, 0, "{row:?}");
     assert!(row.runaway.is_none() && row.safety_held, "{row:?}");
     let (agents, obstacles) = (row.min_agent_distance.expect("agents"), row.min_obstacle_distance.expect("obst."));
     assert!(agents > R && obstacles > R, "min distances {agents}, {obstacles} against r = {R}");
-    // The paper's certificate (23) is not what sampled mode enforces: the
-    // exit code says whether it held.
-    let expected = if row.certificate_violations > 0 { 3 } else { 0 };
+    assert!(row.faults.iter().all(|f| f.kind == "agent_hung"), "only a silent agent is a fault here: {row:?}");
+    let expected = if row.certificate_violations > 0 {
+        3
+    } else if row.faults.is_empty() {
+        0
+    } else {
+        4
+    };
     assert_eq!(code, expected, "{row:?}");
+}
+
+#[test]
+fn sampled_mode_keeps_the_swap_apart_under_100_ms_of_delay() {
+    let (row, code) = swap_under_delay("delay-sampled", "sampled", "5");
+    assert_kept_apart(&row, code, 5001);
+}
+
+/// Before the shared floor (S14) every run of this collided (6 of 6).
+#[test]
+fn sampled_mode_keeps_the_swap_apart_under_delay_and_jitter() {
+    let (row, code) = under_delay("delay-jitter", "swap.toml", "sampled", "5", &UNIFORM_80_MS);
+    assert_kept_apart(&row, code, 5001);
+    assert!(row.faults.is_empty(), "no reply is 200 ms late: {row:?}");
+}
+
+/// Moving obstacles cross the swap under heavy-tailed jitter: draws of
+/// over 200 ms silence agents for 200 ticks, and the world takes them over
+/// (most of the eight within 5 s) while the others go on late. With the
+/// shared floor (S14) alone this still collided (6 of 6 runs), the
+/// least-deep choice (S15) keeps it apart.
+#[test]
+fn sampled_mode_keeps_the_crossing_apart_under_delay_and_heavy_tailed_jitter() {
+    let (row, code) = under_delay("delay-crossing", "crossing.toml", "sampled", "5", &PARETO_50_MS);
+    assert_kept_apart(&row, code, 5001);
 }
 
 #[test]

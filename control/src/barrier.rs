@@ -20,13 +20,25 @@ pub struct LocalBarrier {
     pub outside: bool,
     /// Number of factors with a non-zero gradient (the "active" neighbours).
     pub active: u32,
+    /// The smallest level or value of any factor multiplied in (+∞ for
+    /// none): how deep outside C_ij the state is when it is negative
+    /// (sampled mode's recovery, docs/design.md §20).
+    pub least: f64,
 }
 
 impl LocalBarrier {
     /// The empty product: B = 1, ∇B = 0.
     #[must_use]
     pub fn one() -> Self {
-        Self { value: 1.0, d_dp: Vec3::zeros(), d_dq: Vec3::zeros(), in_boundary: false, outside: false, active: 0 }
+        Self {
+            value: 1.0,
+            d_dp: Vec3::zeros(),
+            d_dq: Vec3::zeros(),
+            in_boundary: false,
+            outside: false,
+            active: 0,
+            least: f64::INFINITY,
+        }
     }
 
     /// B ← B·f, ∇B ← ∇B·f + B·∇f. A flat factor only scales.
@@ -48,6 +60,7 @@ impl LocalBarrier {
         if !(f.level > 0.0 && f.value > 0.0) {
             self.outside = true;
         }
+        self.least = self.least.min(f.level).min(f.value);
     }
 
     /// B ← B·c^k for a constant factor c repeated k times (the

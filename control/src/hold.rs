@@ -8,8 +8,13 @@
 //!   under the control in force meanwhile (its previous command), every
 //!   sensed agent, obstacle and the leader at its sensed velocity;
 //! - asks the discrete condition (S1) at every tick of the hold (S10), the
-//!   neighbours moving on at their sensed velocities (S9);
-//! - bounds δ by what the whole hold can follow, H dt in place of dt in (S2).
+//!   neighbours moving on at their sensed velocities (S9), against the
+//!   shared floor of a long hold (S14): half of what a pair may lose, as
+//!   the pair's other agent acts at the same time (docs/design.md §20);
+//! - bounds δ by what the whole hold can follow, H dt in place of dt in (S2);
+//! - follows a command that leaves some C_ij to the end of its hold for
+//!   its smallest factor, so the rule can take the one that goes least deep
+//!   (S15).
 //!
 //! With A = 0 and H = 1 every expression reduces to (S1)–(S2) exactly, bit
 //! for bit, and in paper mode nothing here runs.
@@ -51,21 +56,37 @@ fn drift(x: &AgentState, h: f64) -> AgentState {
 }
 
 /// What (S10) checks the held command against over its hold: the
-/// neighbours at each tick of the hold (S9) and the weights ρ^(H−s),
-/// ρ = max(0, 1 − κ dt).
+/// neighbours at each tick of the hold (S9) and the floor β_s of each tick,
+/// B_i(x̂(s)) ≥ β_s B_i(x̂(0)): ρ^s for a one-tick hold (S1), the shared
+/// budget (1 + ρ^(2s))/2 for a longer one (S14), ρ = max(0, 1 − κ dt).
 #[derive(Debug, Clone)]
 pub(crate) struct Hold {
     /// `steps[s − 1]`: the neighbours at the start of hold tick s = 1 … H.
     pub(crate) steps: Vec<Vec<Neighbor>>,
-    /// `weights[s − 1]` = ρ^(H−s).
+    /// `weights[s − 1]` = β_H / β_s: the minimum of the weighted B_i(s)
+    /// reaches β_H B_i(x̂(0)) exactly when every tick meets its floor.
     weights: Vec<f64>,
-    rho: f64,
+    /// β_H.
+    last_floor: f64,
+}
+
+/// β_s of (S10)/(S14): the fraction of B_i(x̂(0)) that hold tick s of an
+/// H-tick hold must keep. H = 1: ρ, (S1) exactly. H > 1: (1 + ρ^(2s))/2,
+/// half the drop that two agents acting on one pair factor at once may
+/// make together (S14).
+#[must_use]
+pub fn floor(rho: f64, s: u32, hold_ticks: u32) -> f64 {
+    if hold_ticks <= 1 {
+        return rho;
+    }
+    let both = rho.powi(i32::try_from(2 * s).unwrap_or(i32::MAX));
+    0.5 * (1.0 + both)
 }
 
 impl Hold {
-    /// ρ^H B: the value (S10) asks the weighted minimum to reach.
+    /// β_H B: the value (S10) asks the weighted minimum to reach.
     pub(crate) fn target(&self, barrier: f64) -> f64 {
-        self.weights[0] * self.rho * barrier
+        self.last_floor * barrier
     }
 
     /// H dt [s]: the time the held command lasts.
@@ -126,27 +147,31 @@ impl System {
             })
             .collect();
         let rho = (1.0 - self.params.kappa * dt).max(0.0);
-        let mut weights = vec![1.0; ticks as usize];
-        for s in (0..weights.len().saturating_sub(1)).rev() {
-            weights[s] = weights[s + 1] * rho;
-        }
-        Hold { steps, weights, rho }
+        let last_floor = floor(rho, ticks, ticks);
+        let weights = (1..=ticks).map(|s| if ticks == 1 { 1.0 } else { last_floor / floor(rho, s, ticks) }).collect();
+        Hold { steps, weights, last_floor }
     }
 
-    /// (S10): min over the hold's ticks s of ρ^(H−s) B_i(x̂_i(s), x̂_N(s)),
+    /// (S10): min over the hold's ticks s of (β_H/β_s) B_i(x̂_i(s), x̂_N(s)),
     /// agent i moved on by RK4 under the held `u`, with the number of ticks
     /// it stays inside every C_ij; the value is −∞ when some tick leaves
-    /// one. The held u meets (S10) when the value is ≥ ρ^H B_i.
+    /// one. The held u meets (S10) when the value is ≥ β_H B_i. A held u
+    /// that leaves is still followed to the end of the hold for its
+    /// smallest factor (S15).
     pub(crate) fn hold_score(&self, i: usize, own: &AgentState, hold: &Hold, u: &Vec3) -> Score {
         let model = &self.agents[i].model;
         let mut x = *own;
-        let mut score = Score { inside: 0, value: f64::INFINITY };
+        let mut score = Score { inside: 0, value: f64::INFINITY, least: f64::INFINITY };
         for (neighbors, w) in hold.steps.iter().zip(&hold.weights) {
             x = rk4_step(model, &x, u, self.safety.dt);
             let (b, _) = self.local_barrier(i, &x, neighbors);
+            score.least = score.least.min(b.least);
+            if score.value == f64::NEG_INFINITY {
+                continue;
+            }
             if b.outside || !b.value.is_finite() {
                 score.value = f64::NEG_INFINITY;
-                return score;
+                continue;
             }
             score.inside += 1;
             score.value = score.value.min(b.value * w);
@@ -156,18 +181,22 @@ impl System {
 }
 
 /// How a held command fares over its hold (S10), ordered: more ticks
-/// inside first, then the larger weighted minimum of B_i (S5).
+/// inside first, then the larger weighted minimum of B_i (S5), then, among
+/// commands that leave, the larger smallest factor over the hold (S15).
 #[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
 pub(crate) struct Score {
     /// Ticks of the hold before the prediction leaves some C_ij (H: never).
     pub(crate) inside: u32,
-    /// min_s ρ^(H−s) B_i(s); −∞ when it leaves.
+    /// min_s (β_H/β_s) B_i(s); −∞ when it leaves.
     pub(crate) value: f64,
+    /// The smallest level or value of any factor over the whole hold: how
+    /// deep outside it goes (negative), or how close to the edge it comes.
+    pub(crate) least: f64,
 }
 
 impl Score {
     /// Nothing yet: below every candidate's score.
-    pub(crate) const NONE: Self = Self { inside: 0, value: f64::NEG_INFINITY };
+    pub(crate) const NONE: Self = Self { inside: 0, value: f64::NEG_INFINITY, least: f64::NEG_INFINITY };
 }
 
 #[cfg(test)]

@@ -115,7 +115,8 @@ fn a_hold_sees_the_neighbors_move_and_weighs_every_tick() {
     assert!((last[0].state.p - (nbs[0].state.p + nbs[0].state.q * 0.049)).norm() < 1e-12);
     assert!((last[1].state.p - (nbs[1].state.p + nbs[1].state.q * 0.050)).norm() < 1e-12);
     let rho: f64 = 1.0 - 8.0 * 1e-3;
-    assert!((hold.target(2.0) - 2.0 * rho.powi(50)).abs() < 1e-12);
+    // (S14): β_50 = (1 + ρ^100)/2.
+    assert!((hold.target(2.0) - (1.0 + rho.powi(100))).abs() < 1e-12);
     assert!((hold.span(1e-3) - 0.05).abs() < 1e-15);
 }
 
@@ -138,4 +139,103 @@ fn a_long_hold_sees_what_one_tick_does_not() {
     let u_one = one.control(0, &p, true).expect("finite").u;
     let u_long = long.control(0, &p, true).expect("finite").u;
     assert!(u_long.x < u_one.x, "long hold u {u_long} vs one tick {u_one}");
+}
+
+/// Agents 0 and 1 head-on along x, `gap` apart, each closing at `speed`:
+/// each computes its command for an `hold`-tick hold seeing the other at
+/// constant velocity; both are then held at once for the hold. The true
+/// smallest level or value of the pair's factor over the hold.
+fn both_held(gap: f64, speed: f64, hold: u32) -> f64 {
+    let system = sampled_system(0, hold, Vec3::zeros());
+    let x0 = AgentState::new(Vec3::new(-gap / 2.0, 0.0, 0.0), Vec3::new(speed, 0.0, 0.0));
+    let x1 = AgentState::new(Vec3::new(gap / 2.0, 0.0, 0.0), Vec3::new(-speed, 0.0, 0.0));
+    let seen = |index: u32, x: AgentState| vec![Neighbor { index, state: x }];
+    let u0 = system.control(0, &Perception { own: x0, neighbors: &seen(1, x1), leader: None, t: 0.0 }, true);
+    let u1 = system.control(1, &Perception { own: x1, neighbors: &seen(0, x0), leader: None, t: 0.0 }, true);
+    let (u0, u1) = (u0.expect("finite").u, u1.expect("finite").u);
+    let (mut a, mut b) = (x0, x1);
+    let mut least = f64::INFINITY;
+    for _ in 0..hold {
+        a = rk4_step(&Model::DoubleIntegrator, &a, &u0, 1e-3);
+        b = rk4_step(&Model::DoubleIntegrator, &b, &u1, 1e-3);
+        least = least.min(system.local_barrier(0, &a, &seen(1, b)).0.least);
+    }
+    least
+}
+
+#[test]
+fn the_shared_floor_is_s1_at_one_tick_and_composes_for_two_agents() {
+    let rho = 1.0 - 8.0 * 1e-3;
+    assert_eq!(floor(rho, 1, 1), rho, "H = 1 is (S1) exactly");
+    for hold in [2, 50, 100, 10_000] {
+        let mut last = 1.0;
+        let mut ticks = vec![1, 2, hold / 2, hold];
+        ticks.sort_unstable();
+        ticks.dedup();
+        for s in ticks {
+            let beta = floor(rho, s, hold);
+            // Two shares of the drop 1 − β_s leave 2β_s − 1 = ρ^(2s).
+            let both = rho.powi(i32::try_from(2 * s).expect("small"));
+            assert!((2.0 * beta - 1.0 - both).abs() < 1e-12, "H {hold} s {s}");
+            assert!(beta >= rho.powi(i32::try_from(s).expect("small")), "stricter than ρ^s");
+            assert!(beta >= 0.5 && beta <= last, "in [1/2, 1], falling with s");
+            last = beta;
+        }
+    }
+}
+
+/// The weights make the weighted minimum reach β_H B exactly when every
+/// tick meets its own floor.
+#[test]
+fn the_weighted_minimum_is_every_tick_against_its_floor() {
+    let system = sampled_system(0, 100, Vec3::zeros());
+    let nbs = sensed();
+    let hold = system.hold(&nbs);
+    let rho = 1.0 - 8.0 * 1e-3;
+    let (b0, _) = system.local_barrier(0, &own(), &nbs);
+    let u = Vec3::new(-0.4, 0.3, 0.0);
+    let score = system.hold_score(0, &own(), &hold, &u);
+    let mut x = own();
+    let mut every_tick = true;
+    for (s, neighbors) in (1..).zip(&hold.steps) {
+        x = rk4_step(&Model::DoubleIntegrator, &x, &u, 1e-3);
+        every_tick &= system.local_barrier(0, &x, neighbors).0.value >= floor(rho, s, 100) * b0.value * (1.0 - 1e-12);
+    }
+    assert_eq!(score.inside, 100);
+    assert_eq!(score.value >= hold.target(b0.value) * (1.0 - 1e-12), every_tick, "{score:?}");
+}
+
+/// (S14): two agents head-on, each computing its command for a long hold
+/// with the other at constant velocity, then both held at once. With each
+/// agent's own floor ρ^s these pairs left C_01 within the hold (measured
+/// on a grid of 1648 starting states inside C_01: 22 that ρ^s lost and the
+/// shared floor keeps, none the other way; docs/design.md §18).
+#[test]
+fn two_agents_acting_at_once_on_their_shared_budget_stay_inside() {
+    for (hold, gap, speed) in [(150, 0.775, 0.1), (200, 0.82, 0.1), (200, 0.94, 0.2), (200, 1.12, 0.6)] {
+        let least = both_held(gap, speed, hold);
+        assert!(least > 0.0, "H {hold}, gap {gap} m, closing at 2 × {speed} m/s: least factor {least}");
+    }
+}
+
+/// (S15): 2 cm from r and closing at 1.2 m/s, already outside C_01, so
+/// every candidate leaves. The nominal pulls on towards the target beyond
+/// the neighbour and (S2′) caps δ at η κ ℓ / (H dt) = 0.8 m/s²: the
+/// nominal with its δ, what the rule took by default, goes deeper than
+/// braking. The rule takes the one that goes least deep.
+#[test]
+fn when_every_command_leaves_the_one_that_goes_least_deep_is_taken() {
+    let system = sampled_system(0, 100, Vec3::zeros());
+    let me = AgentState::new(Vec3::new(-0.16, 0.0, 0.0), Vec3::new(0.6, 0.0, 0.0));
+    let nbs = vec![Neighbor { index: 1, state: AgentState::new(Vec3::new(0.16, 0.0, 0.0), Vec3::new(-0.6, 0.0, 0.0)) }];
+    assert!(system.local_barrier(0, &me, &nbs).0.outside, "the test starts outside");
+    let out = system.control(0, &Perception { own: me, neighbors: &nbs, leader: None, t: 0.0 }, true).expect("finite");
+    let hold = system.hold(&nbs);
+    let chosen = system.hold_score(0, &me, &hold, &out.u);
+    assert_eq!(chosen.value, f64::NEG_INFINITY, "{chosen:?}");
+    for base in [out.u_nominal, -2.0 * me.q, -8.0 * me.q] {
+        let other = system.hold_score(0, &me, &hold, &base);
+        assert!(chosen.least >= other.least, "chosen {chosen:?} vs {base}: {other:?}");
+    }
+    assert!(out.u.x < out.u_nominal.x, "it brakes against the nominal: {} vs {}", out.u, out.u_nominal);
 }

@@ -13,7 +13,9 @@
 //!    (21) (S3), and under a hold longer than one tick a stop within the
 //!    hold (S11), if it meets (S1);
 //! 4. else whichever of the candidates stays inside longest and keeps the
-//!    predicted B_i largest (S5).
+//!    predicted B_i largest (S5); among those that leave equally early, the
+//!    one whose smallest factor over the hold is largest (S15,
+//!    docs/design.md §20).
 
 use crate::barrier::LocalBarrier;
 use crate::hold::Score;
