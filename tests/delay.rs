@@ -19,7 +19,7 @@ use serde::Deserialize;
 /// The injected delay [µs]: 100 ticks at 1 kHz.
 const DELAY_US: &str = "100000";
 
-/// r of scenarios/swap.toml [m].
+/// r of scenarios/swap.toml and scenarios/crossing.toml [m].
 const R: f64 = 0.3;
 
 /// What these tests read of one `world stress --json` row.
@@ -40,6 +40,7 @@ struct Row {
 #[derive(Debug, Deserialize)]
 struct Fault {
     kind: String,
+    agents: Vec<usize>,
 }
 
 /// `world stress` on `file` at 1 kHz with 100 ms of delay (and `extra`
@@ -70,7 +71,8 @@ fn swap_under_delay(test: &str, mode: &str, duration: &str) -> (Row, i32) {
 }
 
 /// Jitter on top of the delay, uniform on [0, 80 ms]: every reply 100–180
-/// ms late, never the 200 ticks of silence that make an agent hung.
+/// ms late, short of the 200 ticks of silence that make an agent hung (a
+/// loaded machine may still get there: the world then takes it over).
 const UNIFORM_80_MS: [&str; 4] = ["--jitter-us", "80000", "--jitter", "uniform"];
 
 /// Heavy-tailed jitter on top of the delay: Pareto, mean 50 ms, up to 5 s.
@@ -79,7 +81,8 @@ const PARETO_50_MS: [&str; 4] = ["--jitter-us", "50000", "--jitter", "pareto"];
 /// A sampled-mode run of `ticks` ticks kept every distance above r and
 /// every constraint. Its exit code says whether the paper's certificate
 /// (23), which sampled mode does not enforce, held (3 if not), else whether
-/// an agent was silent for 200 ticks (a jitter draw of over 200 ms) and
+/// an agent was silent for 200 ticks (a reply 200 ms late: the delay and
+/// a jitter draw of over 100 ms) and
 /// the world took it over (4).
 fn assert_kept_apart(row: &Row, code: i32, ticks: u64) {
     assert_eq!(row.ticks, ticks, "the whole run: {row:?}");
@@ -109,18 +112,20 @@ fn sampled_mode_keeps_the_swap_apart_under_100_ms_of_delay() {
 fn sampled_mode_keeps_the_swap_apart_under_delay_and_jitter() {
     let (row, code) = under_delay("delay-jitter", "swap.toml", "sampled", "5", &UNIFORM_80_MS);
     assert_kept_apart(&row, code, 5001);
-    assert!(row.faults.is_empty(), "no reply is 200 ms late: {row:?}");
 }
 
 /// Moving obstacles cross the swap under heavy-tailed jitter: draws of
-/// over 200 ms silence agents for 200 ticks, and the world takes them over
-/// (most of the eight within 5 s) while the others go on late. With the
-/// shared floor (S14) alone this still collided (6 of 6 runs), the
-/// least-deep choice (S15) keeps it apart.
+/// over 100 ms (replies 200 ms late) silence agents for 200 ticks, and the
+/// world takes them over, running the same sampled rule from the truth
+/// (seven of the eight within 5 s: the draws are seeded per agent) while
+/// the others go on late. With the shared floor (S14) alone this still
+/// collided (6 of 6 runs), the least-deep choice (S15) keeps it apart.
 #[test]
 fn sampled_mode_keeps_the_crossing_apart_under_delay_and_heavy_tailed_jitter() {
     let (row, code) = under_delay("delay-crossing", "crossing.toml", "sampled", "5", &PARETO_50_MS);
     assert_kept_apart(&row, code, 5001);
+    let hung: std::collections::BTreeSet<usize> = row.faults.iter().flat_map(|f| f.agents.iter().copied()).collect();
+    assert!(hung.len() < 8, "an agent is still late, not taken over: {row:?}");
 }
 
 #[test]

@@ -20,9 +20,10 @@ pub struct LocalBarrier {
     pub outside: bool,
     /// Number of factors with a non-zero gradient (the "active" neighbours).
     pub active: u32,
-    /// The smallest level or value of any factor multiplied in (+∞ for
-    /// none): how deep outside C_ij the state is when it is negative
-    /// (sampled mode's recovery, docs/design.md §20).
+    /// The smallest level or value of any factor multiplied in one by one
+    /// (the far factors α ε1 > 0, put in as one power, are left out; +∞
+    /// for none; NaN if some factor is NaN): how deep outside C_ij the
+    /// state is when it is negative (sampled mode's (S15), docs/design.md §20).
     pub least: f64,
 }
 
@@ -60,7 +61,13 @@ impl LocalBarrier {
         if !(f.level > 0.0 && f.value > 0.0) {
             self.outside = true;
         }
-        self.least = self.least.min(f.level).min(f.value);
+        // Not f64::min, which would skip a NaN: a NaN factor must not look
+        // like a good one.
+        for x in [f.level, f.value] {
+            if !(x >= self.least) {
+                self.least = x;
+            }
+        }
     }
 
     /// B ← B·c^k for a constant factor c repeated k times (the

@@ -17,7 +17,8 @@
 //!   (S15).
 //!
 //! With A = 0 and H = 1 every expression reduces to (S1)–(S2) exactly, bit
-//! for bit, and in paper mode nothing here runs.
+//! for bit (only (S15) can change a choice there, when every candidate
+//! leaves within its one tick), and in paper mode nothing here runs.
 
 use crate::integrate::rk4_step;
 use crate::math::{AgentState, Vec3};
@@ -165,7 +166,9 @@ impl System {
         for (neighbors, w) in hold.steps.iter().zip(&hold.weights) {
             x = rk4_step(model, &x, u, self.safety.dt);
             let (b, _) = self.local_barrier(i, &x, neighbors);
-            score.least = score.least.min(b.least);
+            if !(b.least >= score.least) {
+                score.least = b.least;
+            }
             if score.value == f64::NEG_INFINITY {
                 continue;
             }

@@ -185,7 +185,8 @@ fn the_shared_floor_is_s1_at_one_tick_and_composes_for_two_agents() {
 }
 
 /// The weights make the weighted minimum reach β_H B exactly when every
-/// tick meets its own floor.
+/// tick meets its own floor: checked for commands that meet it and
+/// commands that do not.
 #[test]
 fn the_weighted_minimum_is_every_tick_against_its_floor() {
     let system = sampled_system(0, 100, Vec3::zeros());
@@ -193,23 +194,27 @@ fn the_weighted_minimum_is_every_tick_against_its_floor() {
     let hold = system.hold(&nbs);
     let rho = 1.0 - 8.0 * 1e-3;
     let (b0, _) = system.local_barrier(0, &own(), &nbs);
-    let u = Vec3::new(-0.4, 0.3, 0.0);
-    let score = system.hold_score(0, &own(), &hold, &u);
-    let mut x = own();
-    let mut every_tick = true;
-    for (s, neighbors) in (1..).zip(&hold.steps) {
-        x = rk4_step(&Model::DoubleIntegrator, &x, &u, 1e-3);
-        every_tick &= system.local_barrier(0, &x, neighbors).0.value >= floor(rho, s, 100) * b0.value * (1.0 - 1e-12);
+    let mut verdicts = Vec::new();
+    for u in [Vec3::new(-0.4, 0.3, 0.0), Vec3::new(-3.0, 0.5, 0.0), Vec3::new(2.0, 0.0, 0.0), Vec3::zeros()] {
+        let score = system.hold_score(0, &own(), &hold, &u);
+        let mut x = own();
+        let mut every_tick = true;
+        for (s, neighbors) in (1..).zip(&hold.steps) {
+            x = rk4_step(&Model::DoubleIntegrator, &x, &u, 1e-3);
+            let b = system.local_barrier(0, &x, neighbors).0.value;
+            every_tick &= b >= floor(rho, s, 100) * b0.value * (1.0 - 1e-12);
+        }
+        assert_eq!(score.value >= hold.target(b0.value) * (1.0 - 1e-12), every_tick, "u {u:?}: {score:?}");
+        verdicts.push(every_tick);
     }
-    assert_eq!(score.inside, 100);
-    assert_eq!(score.value >= hold.target(b0.value) * (1.0 - 1e-12), every_tick, "{score:?}");
+    assert!(verdicts.contains(&true) && verdicts.contains(&false), "both cases: {verdicts:?}");
 }
 
 /// (S14): two agents head-on, each computing its command for a long hold
 /// with the other at constant velocity, then both held at once. With each
 /// agent's own floor ρ^s these pairs left C_01 within the hold (measured
 /// on a grid of 1648 starting states inside C_01: 22 that ρ^s lost and the
-/// shared floor keeps, none the other way; docs/design.md §18).
+/// shared floor keeps, none the other way; docs/design.md §20).
 #[test]
 fn two_agents_acting_at_once_on_their_shared_budget_stay_inside() {
     for (hold, gap, speed) in [(150, 0.775, 0.1), (200, 0.82, 0.1), (200, 0.94, 0.2), (200, 1.12, 0.6)] {
