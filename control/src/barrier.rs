@@ -27,6 +27,15 @@ pub struct LocalBarrier {
     pub least: f64,
 }
 
+/// `least` ← min(`least`, x), where a NaN wins and stays: not `f64::min`,
+/// which skips a NaN, so a NaN factor would look like a good one.
+#[inline]
+pub(crate) fn lower(least: &mut f64, x: f64) {
+    if !least.is_nan() && !(x >= *least) {
+        *least = x;
+    }
+}
+
 impl LocalBarrier {
     /// The empty product: B = 1, ∇B = 0.
     #[must_use]
@@ -61,13 +70,8 @@ impl LocalBarrier {
         if !(f.level > 0.0 && f.value > 0.0) {
             self.outside = true;
         }
-        // Not f64::min, which would skip a NaN: a NaN factor must not look
-        // like a good one.
-        for x in [f.level, f.value] {
-            if !(x >= self.least) {
-                self.least = x;
-            }
-        }
+        lower(&mut self.least, f.level);
+        lower(&mut self.least, f.value);
     }
 
     /// B ← B·c^k for a constant factor c repeated k times (the
@@ -86,5 +90,26 @@ impl LocalBarrier {
     #[must_use]
     pub fn rate(&self, p_dot: &Vec3, q_dot: &Vec3) -> f64 {
         self.d_dp.dot(p_dot) + self.d_dq.dot(q_dot)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn least_is_the_deepest_factor_and_a_nan_is_never_good() {
+        let mut b = LocalBarrier::one();
+        assert_eq!(b.least, f64::INFINITY, "no factor yet");
+        b.multiply(&Factor::constant(0.8, 0.5), 1.0);
+        b.multiply(&Factor::constant(0.9, -0.2), 1.0);
+        b.multiply(&Factor::constant(1.0, 1.0), 1.0);
+        assert_eq!(b.least, -0.2);
+        assert!(b.outside);
+        b.multiply(&Factor::constant(f64::NAN, 0.7), 1.0);
+        assert!(b.least.is_nan(), "a NaN factor is not skipped: {}", b.least);
+        let mut least = f64::NAN;
+        lower(&mut least, -5.0);
+        assert!(least.is_nan(), "nothing is below a NaN");
     }
 }

@@ -166,9 +166,7 @@ impl System {
         for (neighbors, w) in hold.steps.iter().zip(&hold.weights) {
             x = rk4_step(model, &x, u, self.safety.dt);
             let (b, _) = self.local_barrier(i, &x, neighbors);
-            if !(b.least >= score.least) {
-                score.least = b.least;
-            }
+            crate::barrier::lower(&mut score.least, b.least);
             if score.value == f64::NEG_INFINITY {
                 continue;
             }
