@@ -1,7 +1,7 @@
 //! Sampled mode under a large injected delay (docs/design.md §18, §20): the
 //! swap's real processes at 1 kHz, every agent holding its reply 100 ms,
-//! also with heavy-tailed jitter on top, and the crossing's moving
-//! obstacles with that jitter. The paper's δ meets an obstacle; the sampled
+//! also with uniform jitter on top, and the crossing's moving obstacles
+//! with heavy-tailed jitter. The paper's δ meets an obstacle; the sampled
 //! rule, which measures each sample's age and each command's hold from the
 //! ticks it reads and shares each pair's budget with the other agent of the
 //! pair, keeps every distance above r.
@@ -81,9 +81,8 @@ const PARETO_50_MS: [&str; 4] = ["--jitter-us", "50000", "--jitter", "pareto"];
 /// A sampled-mode run of `ticks` ticks kept every distance above r and
 /// every constraint. Its exit code says whether the paper's certificate
 /// (23), which sampled mode does not enforce, held (3 if not), else whether
-/// an agent was silent for 200 ticks (a reply 200 ms late: the delay and
-/// a jitter draw of over 100 ms) and
-/// the world took it over (4).
+/// an agent was silent for 200 ticks (a reply 200 ms late: the delay and a
+/// jitter draw of over 100 ms) and the world took it over (4).
 fn assert_kept_apart(row: &Row, code: i32, ticks: u64) {
     assert_eq!(row.ticks, ticks, "the whole run: {row:?}");
     assert_eq!(row.safety_violations, 0, "{row:?}");
