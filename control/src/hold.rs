@@ -105,7 +105,7 @@ impl System {
     /// The hold length H ≥ 1 [ticks] of the configured mode (1 in paper mode).
     fn hold_ticks(&self) -> u32 {
         match self.safety.mode {
-            SafetyMode::Paper => 1,
+            SafetyMode::Paper | SafetyMode::Guarded => 1,
             SafetyMode::Sampled => self.safety.hold_ticks.clamp(1, MAX_TICKS),
         }
     }

@@ -20,6 +20,7 @@ pub mod dynamics;
 pub mod escape;
 pub mod factor;
 pub mod filter;
+pub mod guard;
 pub mod hold;
 pub mod integrate;
 pub mod math;

@@ -44,15 +44,23 @@ pub enum SafetyMode {
     Paper,
     /// The sampled-time δ of docs/design.md §15.
     Sampled,
+    /// The braking guard of docs/design.md §21: safe for any nominal
+    /// controller under the Guarantee's assumptions (the default of a
+    /// scenario that names no mode).
+    Guarded,
 }
 
 impl SafetyMode {
+    /// Every mode, in the order the tools list them.
+    pub const ALL: [SafetyMode; 3] = [SafetyMode::Paper, SafetyMode::Sampled, SafetyMode::Guarded];
+
     /// The scenario/command-line name: "paper" or "sampled".
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             Self::Paper => "paper",
             Self::Sampled => "sampled",
+            Self::Guarded => "guarded",
         }
     }
 
@@ -62,6 +70,7 @@ impl SafetyMode {
         match name {
             "paper" => Some(Self::Paper),
             "sampled" => Some(Self::Sampled),
+            "guarded" => Some(Self::Guarded),
             _ => None,
         }
     }
@@ -89,6 +98,9 @@ pub struct SafetyConfig {
     pub u_in_force: Vec3,
     /// The corner-case escape (docs/design.md §16; default none).
     pub escape: crate::escape::Escape,
+    /// The guarded mode's braking deceleration a [m/s²] (docs/design.md
+    /// §21; `[safety] brake_accel`, default 5), capped per agent by its u_max.
+    pub brake_accel: f64,
 }
 
 impl Default for SafetyConfig {
@@ -101,6 +113,7 @@ impl Default for SafetyConfig {
             hold_ticks: 1,
             u_in_force: Vec3::zeros(),
             escape: crate::escape::Escape::None,
+            brake_accel: crate::guard::DEFAULT_BRAKE,
         }
     }
 }
@@ -145,6 +158,7 @@ impl System {
         match self.safety.mode {
             SafetyMode::Paper => terms.delta,
             SafetyMode::Sampled => self.sampled_delta(i, perception, u_nominal, barrier, terms),
+            SafetyMode::Guarded => self.guarded(i, &perception.own, perception.neighbors, u_nominal) - u_nominal,
         }
     }
 
@@ -279,7 +293,7 @@ mod tests {
 
     #[test]
     fn modes_round_trip_their_names() {
-        for m in [SafetyMode::Paper, SafetyMode::Sampled] {
+        for m in SafetyMode::ALL {
             assert_eq!(SafetyMode::parse(m.name()), Some(m));
         }
         assert_eq!(SafetyMode::parse("continuous"), None);

@@ -110,6 +110,10 @@ pub struct System {
     pub link_mode: LinkMode,
     /// The safety mode and its tick (docs/design.md §15; default paper).
     pub safety: SafetyConfig,
+    /// Per agent: the actuator bound u_max,i [m/s²] (None: unbounded; an
+    /// empty list: none bounded). The world clips to the scenario's copy;
+    /// the guarded mode brakes within it (docs/design.md §21).
+    pub u_max: Vec<Option<f64>>,
     /// Per agent: the partners j of the links it owns.
     link_partners: Vec<Vec<usize>>,
 }
@@ -136,7 +140,17 @@ impl System {
                 v.push(i);
             }
         }
-        Self { dim, params, agents, n_obstacles, links, link_mode, safety: SafetyConfig::default(), link_partners }
+        Self {
+            dim,
+            params,
+            agents,
+            n_obstacles,
+            links,
+            link_mode,
+            safety: SafetyConfig::default(),
+            u_max: Vec::new(),
+            link_partners,
+        }
     }
 
     /// N.

@@ -83,13 +83,14 @@ pub fn resolve(path: &Path, o: &Overrides) -> Result<Scenario, LoadError> {
 }
 
 /// [`RunInfo::safety`]: bit 0 says whether δ is applied, bits 1–2 carry
-/// the `--safety` override (0 none, 1 paper, 2 sampled), bit 3 the wake
+/// the `--safety` override (0 none, 1 paper, 2 sampled, 3 guarded), bit 3 the wake
 /// path (0 events, 1 futex).
 fn safety_word(safety: bool, mode: Option<SafetyMode>, wake: WakePath) -> u32 {
     let m = match mode {
         None => 0,
         Some(SafetyMode::Paper) => 1,
         Some(SafetyMode::Sampled) => 2,
+        Some(SafetyMode::Guarded) => 3,
     };
     u32::from(safety) | (m << 1) | (u32::from(wake == WakePath::Futex) << 3)
 }
@@ -150,6 +151,7 @@ pub fn overrides(info: &RunInfo) -> Overrides {
         safety_mode: match (info.safety >> 1) & 3 {
             1 => Some(SafetyMode::Paper),
             2 => Some(SafetyMode::Sampled),
+            3 => Some(SafetyMode::Guarded),
             _ => None,
         },
         wake: if info.safety & (1 << 3) != 0 { WakePath::Futex } else { WakePath::Events },

@@ -42,9 +42,13 @@ pub struct ScenarioFile {
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SafetyFile {
-    /// "paper" (δ of (21), the default) or "sampled" (docs/design.md §15).
+    /// "guarded" (docs/design.md §21, the default), "paper" (δ of (21))
+    /// or "sampled" (docs/design.md §15).
     #[serde(default)]
     pub mode: SafetyModeFile,
+    /// The guarded mode's braking deceleration a [m/s²] (docs/design.md
+    /// §21); default 5, and never above an agent's u_max (capped there).
+    pub brake_accel: Option<f64>,
     /// "none" (the default) or "right-hand" (docs/design.md §16).
     #[serde(default)]
     pub escape: EscapeFile,
@@ -79,8 +83,10 @@ impl EscapeFile {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SafetyModeFile {
-    /// The paper's δ (21).
+    /// The braking guard (docs/design.md §21): the default.
     #[default]
+    Guarded,
+    /// The paper's δ (21).
     Paper,
     /// The sampled-time δ.
     Sampled,
@@ -93,6 +99,7 @@ impl SafetyModeFile {
         match self {
             Self::Paper => safeswarm_control::sampled::SafetyMode::Paper,
             Self::Sampled => safeswarm_control::sampled::SafetyMode::Sampled,
+            Self::Guarded => safeswarm_control::sampled::SafetyMode::Guarded,
         }
     }
 }

@@ -162,13 +162,19 @@ impl Encoder {
     fn safety(&mut self, s: &SafetyConfig) {
         // The hold and the control in force are the agent's per-command
         // estimates (docs/design.md §18), never part of a scenario.
-        let SafetyConfig { mode, dt: _, brake_gain: _, age_ticks, hold_ticks: _, u_in_force: _, escape } = *s;
+        let SafetyConfig { mode, dt: _, brake_gain: _, age_ticks, hold_ticks: _, u_in_force: _, escape, brake_accel } =
+            *s;
         if mode != SafetyMode::Paper || age_ticks != 0 {
             self.tag(match mode {
                 SafetyMode::Paper => 0,
                 SafetyMode::Sampled => 1,
+                // 2 is the escape's marker below.
+                SafetyMode::Guarded => 3,
             });
             self.count(age_ticks as usize);
+        }
+        if mode == SafetyMode::Guarded {
+            self.real(brake_accel);
         }
         if escape != Escape::None {
             // A marker no mode tag uses, so (paper, escape) ≠ (sampled, …).

@@ -192,6 +192,7 @@ impl Scenario {
             return Err(LoadError::Invalid { file: self.source.clone(), problems });
         }
         self.u_max.iter_mut().for_each(|u| *u = Some(u_max));
+        self.system.u_max.clone_from(&self.u_max);
         Ok(self)
     }
 

@@ -97,12 +97,15 @@ impl Resolver<'_> {
         self.stop_if_any()?;
         let mut system = System::new(self.dim, params, agents, obstacles.len(), links, mode);
         system.safety = SafetyConfig {
-            mode: raw.safety.as_ref().map_or_else(Default::default, |s| s.mode.mode()),
+            // A scenario that names no mode runs guarded (docs/design.md §21).
+            mode: raw.safety.as_ref().map_or(SafetyModeFile::Guarded, |s| s.mode).mode(),
             dt: raw.simulation.dt,
             brake_gain: raw.simulation.brake_gain,
             escape: raw.safety.as_ref().map_or_else(Default::default, |s| s.escape.escape()),
+            brake_accel: self.brake_accel(),
             ..SafetyConfig::default()
         };
+        system.u_max.clone_from(&u_max);
         let initial: Vec<AgentState> = pending.iter().map(|a| a.initial).collect();
         let agent_bins = pending.iter().map(|a| a.agent_bin.clone()).collect();
         check_initial_state(&mut self.problems, &system, &initial, &obstacles);
@@ -143,6 +146,18 @@ impl Resolver<'_> {
                 None => default,
             })
             .collect()
+    }
+
+    /// `[safety] brake_accel` [m/s²], finite and > 0; default 5
+    /// (docs/design.md §21).
+    fn brake_accel(&mut self) -> f64 {
+        match self.raw.safety.as_ref().and_then(|s| s.brake_accel) {
+            Some(v) => {
+                positive(&mut self.problems, "safety.brake_accel", v);
+                v
+            }
+            None => safeswarm_control::guard::DEFAULT_BRAKE,
+        }
     }
 
     /// `[simulation]`: duration, dt, runaway norm and brake gain.

@@ -65,6 +65,8 @@ enum Safety {
     Paper,
     /// The sampled-time δ (docs/design.md §15).
     Sampled,
+    /// The braking guard (docs/design.md §21; the default of a scenario that names none).
+    Guarded,
 }
 
 impl Safety {
@@ -72,6 +74,7 @@ impl Safety {
         match self {
             Safety::Paper => safeswarm_control::sampled::SafetyMode::Paper,
             Safety::Sampled => safeswarm_control::sampled::SafetyMode::Sampled,
+            Safety::Guarded => safeswarm_control::sampled::SafetyMode::Guarded,
         }
     }
 }
@@ -223,7 +226,7 @@ struct RunArgs {
     /// arguments and key; relative to the current folder).
     #[arg(long, value_name = "PATH")]
     agent_bin: Option<PathBuf>,
-    /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else paper).
+    /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else guarded).
     #[arg(long, value_enum)]
     safety: Option<Safety>,
     /// How a tick wakes the agents: one event per agent each way, or one
@@ -289,7 +292,7 @@ struct StressArgs {
     /// Name scoping every iceoryx2 service (default: stress-SCENARIO).
     #[arg(long)]
     run_name: Option<String>,
-    /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else paper).
+    /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else guarded).
     #[arg(long, value_enum)]
     safety: Option<Safety>,
     /// How a tick wakes the agents: one event per agent each way, or one
@@ -313,6 +316,9 @@ struct CheckArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else guarded).
+    #[arg(long, value_enum)]
+    safety: Option<Safety>,
 }
 
 /// The world's entry point (also that of a user's binary built on it):
@@ -701,7 +707,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
 
 /// `world check`.
 fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
-    let CheckArgs { scenario, speed_bound, position_bound, json } = args;
+    let CheckArgs { scenario, speed_bound, position_bound, json, safety } = args;
     if !(speed_bound > 0.0 && speed_bound.is_finite()) {
         return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
     }
@@ -710,7 +716,7 @@ fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
     {
         return Err(UsageError(format!("--position-bound must be finite and > 0 (got {p})")).into());
     }
-    let sc = Scenario::load(&scenario)?;
+    let sc = Scenario::load(&scenario)?.with_safety_mode(safety.map(Safety::mode));
     let bounds = check::Bounds { speed: speed_bound, position: position_bound };
     let r = check::check(&sc, &bounds, &SearchBudget::default());
     let mut s = String::new();
@@ -754,9 +760,24 @@ fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
             b.dt,
             if b.holds { "fits" } else { "EXCEEDS it (warning: one tick can cross a collision factor's band)" }
         );
+        let g = &r.guarantee;
+        w!(
+            "guarantee (docs/design.md §21, mode {}; a = {} m/s², stopping segments ≤ {:.4} m, speeds ≤ {:.3} m/s): {}",
+            g.safety_mode,
+            g.brake_accel,
+            g.reach,
+            g.speed_limit,
+            if g.holds { "holds for any nominal controller" } else { "does not hold" }
+        );
+        for reason in &g.reasons {
+            w!("  {reason}");
+        }
+        if g.safety_mode == "guarded" && !g.holds {
+            w!("outside the guarantee (exit 3)");
+        }
     }
     safeswarm_interfaces::stdout::print(s.trim_end(), "the check report")?;
-    Ok(if r.passes { ExitCode::SUCCESS } else { Outcome::Violated.into() })
+    Ok(if r.accepts() { ExitCode::SUCCESS } else { Outcome::Violated.into() })
 }
 
 fn report(

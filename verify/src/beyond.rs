@@ -70,6 +70,13 @@ pub struct BeyondPaper {
     pub saturated_unsafe: Flagged,
     /// The run lost safety (a safety violation or a runaway).
     pub safety_lost: bool,
+    /// The safety mode the agents ran: "paper", "sampled" or "guarded".
+    pub safety_mode: String,
+    /// Guarded mode: ticks where the paper's certificate (23) failed. The
+    /// mode keeps its own invariant set (docs/design.md §21), whose breaches
+    /// are the run's certificate violations; the paper's H is reported
+    /// beside it and is not part of the verdict. Always 0 in the other modes.
+    pub paper_certificate_violations: u64,
 }
 
 #[cfg(test)]

@@ -10,6 +10,8 @@
 //! not its concern: they are kept in a [`crate::Ledger`] and merged in.
 
 use safeswarm_control::assumption::{LiveCheck, live_check};
+use safeswarm_control::guard::invariant::Breach;
+use safeswarm_control::sampled::SafetyMode;
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -167,7 +169,13 @@ impl Verifier {
             outputs: Vec::new(),
             prev: None,
             record: TickRecord { agents: vec![AgentRecord::default(); n], ..TickRecord::default() },
-            summary: Summary::empty(&scenario.name),
+            summary: Summary {
+                beyond: crate::beyond::BeyondPaper {
+                    safety_mode: system.safety.mode.name().into(),
+                    ..crate::beyond::BeyondPaper::default()
+                },
+                ..Summary::empty(&scenario.name)
+            },
             last_agents: Vec::new(),
             active: Vec::new(),
             active_next: Vec::new(),
@@ -209,6 +217,9 @@ impl Verifier {
             self.summary.min_obstacle_distance = fmin(self.summary.min_obstacle_distance, nearest.obstacle);
         }
         let (ln_h, margin) = self.check_certificate(frame.tick, certified, &mut found);
+        if self.scenario.system.safety.mode == SafetyMode::Guarded {
+            self.check_guard_invariant(&mut found);
+        }
         self.onsets(frame, found);
         self.summary.ticks += 1;
         self.summary.first_tick.get_or_insert(frame.tick);
@@ -389,13 +400,17 @@ impl Verifier {
     ) -> (Option<f64>, Option<f64>) {
         let system = &self.scenario.system;
         let cert = certified.unwrap_or_else(|| certificate(system, &self.states, &self.acc, &mut self.scratch));
+        let guarded = system.safety.mode == SafetyMode::Guarded;
+        let before = self.summary.certificate_violations;
+        let mut paper_found = Vec::new();
+        let found_paper = if guarded { &mut paper_found } else { &mut *found };
         match (cert.ln_h, cert.margin) {
             (Some(l), Some(m)) => {
                 self.summary.min_ln_h = fmin(self.summary.min_ln_h, l);
                 self.summary.min_certificate_margin = fmin(self.summary.min_certificate_margin, m);
                 if !(m > 0.0) {
                     self.summary.certificate_violations += 1;
-                    found.push((EventKind::Certificate, vec![], format!("d(ln H)/dt + κN = {m:.6e}")));
+                    found_paper.push((EventKind::Certificate, vec![], format!("d(ln H)/dt + κN = {m:.6e}")));
                 }
             }
             _ => {
@@ -407,8 +422,12 @@ impl Verifier {
                     Some(FactorId::Link { i, j }) => (vec![i, j], "z̄¹"),
                     None => (vec![], "?"),
                 };
-                found.push((EventKind::Certificate, agents, format!("H ≤ 0: factor {what} ≤ 0, ln H undefined")));
+                found_paper.push((EventKind::Certificate, agents, format!("H ≤ 0: factor {what} ≤ 0, ln H undefined")));
             }
+        }
+        if guarded {
+            self.summary.beyond.paper_certificate_violations += self.summary.certificate_violations - before;
+            self.summary.certificate_violations = before;
         }
         let (kappa, n) = (system.params.kappa, system.n_agents());
         if let Some((prev_tick, prev_ln)) = self.prev
@@ -422,6 +441,30 @@ impl Verifier {
         }
         self.prev = Some((tick, cert.ln_h));
         (cert.ln_h, cert.margin)
+    }
+
+    /// Guarded mode: the invariant set (G8) of docs/design.md §21 at this
+    /// tick's truth; a tick outside it is a certificate violation, each
+    /// breach an event.
+    fn check_guard_invariant(&mut self, found: &mut Found) {
+        let system = &self.scenario.system;
+        let n = system.n_agents();
+        let (grid, states, range) = (&self.grid, &self.states, system.params.sensing_range);
+        let breaches = system.guard_breaches_near(&states[..n], &states[n..], |i, visit| {
+            grid.for_each_within(&states[i].p, range, |j, _| visit(j));
+        });
+        if breaches.is_empty() {
+            return;
+        }
+        self.summary.certificate_violations += 1;
+        for b in breaches {
+            let agents = match b {
+                Breach::Speed { agent, .. } | Breach::Constraint { agent, .. } => vec![agent],
+                Breach::Pair { i, j, .. } => vec![i, j],
+                Breach::Obstacle { agent, obstacle, .. } => vec![agent, obstacle],
+            };
+            found.push((EventKind::Certificate, agents, b.to_string()));
+        }
     }
 
     /// Each violation is an event when it starts (or restarts after a gap

@@ -1,7 +1,10 @@
 //! `world check SCENARIO [--speed-bound V] [--position-bound P] [--json]`:
 //! validation (done by loading) and the offline Assumption 1 / κ estimate
-//! (see docs/design.md §10) per agent class and neighbour kind. The command exits
-//! 3 when the scenario's κ fails the estimate somewhere in the region.
+//! (see docs/design.md §10) per agent class and neighbour kind, and the
+//! guarded mode's Guarantee (docs/design.md §21). The command exits 3 when
+//! a guarded scenario falls outside the Guarantee (its assumptions, or a
+//! start outside the invariant set), and for the paper's and the sampled
+//! mode when the scenario's κ fails the estimate somewhere in the region.
 
 use safeswarm_control::assumption::{Region, RegionNeighbor, SearchBudget, estimate_kappa};
 use safeswarm_control::constraint::Constraint;
@@ -69,6 +72,18 @@ pub struct CheckReport {
     pub passes: bool,
     /// The tick bound of the sampled condition (docs/design.md §15, (S7)).
     pub dt_bound: crate::dt_bound::DtBound,
+    /// The guarded mode's Guarantee (docs/design.md §21).
+    pub guarantee: crate::guarantee::GuaranteeReport,
+}
+
+impl CheckReport {
+    /// What `world check` exits on: in the guarded mode, the Guarantee
+    /// (its assumptions and the start); in the paper's and the sampled
+    /// mode, the κ estimate, as before.
+    #[must_use]
+    pub fn accepts(&self) -> bool {
+        if self.guarantee.safety_mode == "guarded" { self.guarantee.holds } else { self.passes }
+    }
 }
 
 fn state_out(s: &safeswarm_control::AgentState, dim: usize) -> StateOut {
@@ -157,5 +172,6 @@ pub fn check(scenario: &Scenario, bounds: &Bounds, budget: &SearchBudget) -> Che
         estimates,
         passes,
         dt_bound: crate::dt_bound::dt_bound(scenario, speed_bound),
+        guarantee: crate::guarantee::guarantee(scenario),
     }
 }

@@ -139,6 +139,15 @@ pub trait Source {
         controls: &mut Controls,
     ) -> Result<Collected, Self::Error>;
 
+    /// Whether the guarded mode's actuator stage (docs/design.md §21) must
+    /// pass the collected commands through the rule once more at the tick's
+    /// truth (default yes); no for a source that computed every command by
+    /// that rule from this tick's truth, or that applies the nominal alone
+    /// (`--no-safety`).
+    fn actuator_guard(&self) -> bool {
+        true
+    }
+
     /// The agents' own control terms this tick, when the source has them.
     fn outputs(&self) -> Option<&[ControlOutput]> {
         None
@@ -355,6 +364,9 @@ impl Driver<'_> {
             Collected::Interrupted => return Ok(Some(Stop::Interrupted)),
         };
         clip_to_bounds(&mut self.controls.u, &scenario.u_max);
+        if crate::guard_stage::applies(scenario) && source.actuator_guard() {
+            crate::guard_stage::apply(scenario, &self.truth, &mut self.controls.u, &mut self.neighbors);
+        }
         let frame = self.truth.frame((k, t), &self.controls.u, &self.controls.nominal, source.outputs());
         judging.observe(&frame)?;
         source.publish(tick, &self.controls, Publish::Tick);

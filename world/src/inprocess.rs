@@ -88,6 +88,13 @@ struct Local<'a> {
 impl Source for Local<'_> {
     type Error = InProcessError;
 
+    /// Every command was computed by the agents' own rule from this tick's
+    /// truth (or is the nominal alone, `--no-safety`): the stage would
+    /// repeat it.
+    fn actuator_guard(&self) -> bool {
+        false
+    }
+
     fn begin(&mut self, _k: u64) -> Result<(), InProcessError> {
         if !self.parallel.applies() {
             self.outputs.clear();

@@ -15,6 +15,8 @@ pub mod drive;
 pub mod dt_bound;
 pub mod eval;
 pub mod fallback;
+pub mod guarantee;
+pub mod guard_stage;
 pub mod inprocess;
 pub mod judging;
 pub mod outcome;

@@ -92,6 +92,12 @@ impl Truth {
         (leader, report)
     }
 
+    /// Every agent and obstacle within R of agent i, in index order, with
+    /// no capacity (the guarded mode's actuator stage, docs/design.md §21).
+    pub fn sense_unbounded(&self, scenario: &Scenario, i: usize, out: &mut Vec<Neighbor>) {
+        sense(&scenario.system.params, i, &self.states, &self.grid, usize::MAX, out);
+    }
+
     /// Advances one tick: every agent by RK4 under its held control, the
     /// obstacles and the leader to t_{k+1} exactly.
     pub fn step(&mut self, scenario: &Scenario, controls: &[Vec3]) {

@@ -169,6 +169,13 @@ impl Source for Remote<'_> {
         self.links[i].health() != Health::Dead
     }
 
+    /// The agents' commands come late, stale or from a fallback: the
+    /// guarded mode's stage passes them through the rule at the tick's truth,
+    /// unless the run applies the nominal alone (`--no-safety`).
+    fn actuator_guard(&self) -> bool {
+        self.o.safety
+    }
+
     fn sensed(&mut self, tick: Tick<'_>, i: usize, view: &Perception<'_>, _: &mut Controls) -> Result<(), String> {
         self.before_sample(i);
         let (hash, notify) = (self.wire.hash, self.notifies_events());

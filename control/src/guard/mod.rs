@@ -1,0 +1,159 @@
+//! The guarded safety mode (docs/design.md §21): a braking backup, a cell
+//! of half-spaces per agent and tick, and the rule that keeps every agent's
+//! next stopping segment inside its cell. Safe for any requested command
+//! under the assumptions of the Guarantee (docs/design.md §21): double
+//! integrators, static obstacles, the braking deceleration a_i within the
+//! actuator bound, and a start inside the invariant set (G8).
+
+pub mod braking;
+pub mod cell;
+pub mod geometry;
+pub mod invariant;
+
+use crate::constraint::Constraint;
+use crate::math::{AgentState, Vec3};
+use crate::perception::Neighbor;
+use crate::system::System;
+use cell::Limits;
+use geometry::HalfSpace;
+
+/// The braking deceleration a_i of the backup when neither `[safety]
+/// brake_accel` nor the agent's `u_max` sets one [m/s²] (default 5).
+pub const DEFAULT_BRAKE: f64 = 5.0;
+
+/// The separation kept beyond r [m] (1 µm): the invariant keeps every pair's
+/// stopping segments r + 1 µm apart, far above the rounding of a tick.
+pub const GAP_MARGIN: f64 = 1e-6;
+
+/// How far inside the constraint set the look-ahead segment stays [m] (1 µm).
+pub const CONSTRAINT_MARGIN: f64 = 1e-6;
+
+/// Bisection steps between the requested command and the brake (G9): the
+/// applied command is within 2⁻¹⁴ of the line's admissible end.
+const BISECTIONS: u32 = 14;
+
+/// The share of the effort the cell took off a blocked command that is
+/// given back along the right-hand tangent of the blocking plane (G9).
+const TANGENT_SHARE: f64 = 1.0;
+
+impl System {
+    /// The guard's view of agent i (docs/design.md §21): a_i = min(brake
+    /// accel, u_max,i) and ℓ_i = (R − r_g)/2 − v̄_i dt with v̄_i = √(a_i (R − r_g)) (G4).
+    #[must_use]
+    pub fn guard_limits(&self, i: usize) -> Limits {
+        let u_max = self.u_max.get(i).copied().flatten();
+        let brake = u_max.map_or(self.safety.brake_accel, |m| m.min(self.safety.brake_accel));
+        let half = 0.5 * (self.params.sensing_range - self.guard_gap());
+        let reach = half - braking::speed_bound(half, brake) * self.safety.dt;
+        Limits { brake, reach, u_max }
+    }
+
+    /// r_g = r + 1 µm: the separation the invariant keeps [m].
+    #[must_use]
+    pub fn guard_gap(&self) -> f64 {
+        self.params.r + GAP_MARGIN
+    }
+
+    /// The guarded command (G9) of agent i at `own` among `neighbors` (every
+    /// agent and obstacle within R) for the requested `u`: `u` itself (clipped
+    /// to u_max,i) when admissible, else its slide along the blocking planes,
+    /// else the admissible point nearest to it on the line to the brake u_b
+    /// (G1), else u_b, which is admissible inside the invariant set.
+    #[must_use]
+    pub fn guarded(&self, i: usize, own: &AgentState, neighbors: &[Neighbor], u: &Vec3) -> Vec3 {
+        let dt = self.safety.dt;
+        let me = self.guard_limits(i);
+        let cell = cell::cell(i, own, neighbors, |j| self.guard_limits(j), self.n_agents(), (self.guard_gap(), dt));
+        let check = Check { own, cell: &cell, constraint: &self.agents[i].constraint, limits: me, dt };
+        let requested = me.u_max.map_or(*u, |m| crate::saturation::clip(u, m));
+        if check.admissible(&requested) {
+            return requested;
+        }
+        let brake = braking::brake(&own.q, me.brake, dt);
+        let slid = check.slide(&requested);
+        let start = match slid {
+            Some(s) if check.admissible(&s) => return s,
+            Some(s) => s,
+            None => requested,
+        };
+        check.toward_brake(&start, &brake)
+    }
+}
+
+/// One tick's admissibility test of agent i (G6)–(G7).
+struct Check<'a> {
+    own: &'a AgentState,
+    cell: &'a [HalfSpace],
+    constraint: &'a Constraint,
+    limits: Limits,
+    dt: f64,
+}
+
+impl Check<'_> {
+    /// The points a held u puts in the cell (G6): the middle control point
+    /// p + q dt/2 of the tick's arc (the arc lies in the triangle of p, it
+    /// and p'), the next position p' and the end of the next stopping segment.
+    fn points(&self, u: &Vec3) -> (AgentState, [Vec3; 3]) {
+        let (p, q) = (&self.own.p, &self.own.q);
+        let (p1, q1) = braking::step(p, q, u, self.dt);
+        let next = AgentState::new(p1, q1);
+        let end = braking::stop_point(&p1, &q1, self.limits.brake, self.dt);
+        (next, [p + q * (0.5 * self.dt), p1, end])
+    }
+
+    /// (G6)–(G7) at a held u: the next stopping segment no longer than ℓ_i,
+    /// every point in every half-space, the look-ahead inside the constraint.
+    fn admissible(&self, u: &Vec3) -> bool {
+        if !u.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        let (next, points) = self.points(u);
+        let stop = braking::stop_distance(next.q.norm(), self.limits.brake, self.dt);
+        stop <= self.limits.reach
+            && self.cell.iter().all(|h| points.iter().all(|x| h.excess(x) <= 0.0))
+            && cell::constraint_excess(self.constraint, &next, self.limits.brake, CONSTRAINT_MARGIN) <= 0.0
+    }
+
+    /// u with its push into every half-space it breaks taken off, and the
+    /// effort taken off given back along the first such plane's right-hand
+    /// tangent (so two agents blocked head-on pass each other on their
+    /// right); `None` when no half-space is broken.
+    fn slide(&self, u: &Vec3) -> Option<Vec3> {
+        let (_, points) = self.points(u);
+        let mut out = *u;
+        let mut first = None;
+        for h in self.cell.iter().filter(|h| points.iter().any(|x| h.excess(x) > 0.0)) {
+            let push = h.normal.dot(&out);
+            if push > 0.0 {
+                out -= h.normal * push;
+            }
+            first.get_or_insert(h.normal);
+        }
+        let n = first?;
+        let tangent = Vec3::new(n.y, -n.x, 0.0);
+        let lost = (u.norm() - out.norm()).max(0.0) * TANGENT_SHARE;
+        if tangent.norm() > 0.0 {
+            out += tangent.normalize() * lost;
+        }
+        Some(self.limits.u_max.map_or(out, |m| crate::saturation::clip(&out, m)))
+    }
+
+    /// The admissible point nearest `start` on the line from `start` to the
+    /// brake, by bisection; the brake itself when none is found.
+    fn toward_brake(&self, start: &Vec3, brake: &Vec3) -> Vec3 {
+        let mix = |s: f64| start * (1.0 - s) + brake * s;
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            if self.admissible(&mix(mid)) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        if hi < 1.0 { mix(hi) } else { *brake }
+    }
+}
+
+#[cfg(test)]
+mod tests;
