@@ -14,11 +14,7 @@ use serde_json::Value;
 /// The scenario `file` with `[safety] escape` set to `escape`.
 fn with_escape(dir: &Scratch, file: &str, escape: &str) -> std::path::PathBuf {
     let text = std::fs::read_to_string(scenario(file)).expect("scenario");
-    let text = if text.contains("escape = ") {
-        text.replace("escape = \"none\"", &format!("escape = \"{escape}\""))
-    } else {
-        format!("{text}\n[safety]\nescape = \"{escape}\"\n")
-    };
+    let text = common::with_safety(&text, &format!("escape = \"{escape}\""));
     let path = dir.path(&format!("{escape}-{file}"));
     std::fs::write(&path, text).expect("write scenario");
     path

@@ -85,7 +85,7 @@ fn the_scenario_field_selects_the_mode_and_the_flag_overrides_it() {
     let dir = Scratch::new("sampled-field");
     let text = std::fs::read_to_string(scenario("swap-r1.8.toml")).expect("scenario");
     let path = dir.path("swap-r1.8-sampled.toml");
-    std::fs::write(&path, format!("{text}\n[safety]\nmode = \"sampled\"\n")).expect("write");
+    std::fs::write(&path, common::with_safety(&text, "mode = \"sampled\"")).expect("write");
     let p = path.to_str().unwrap_or_default();
     let (code, _, err) = run(&["run", p, "--in-process"]);
     assert_eq!(code, 0, "the file's sampled mode: {err}");
@@ -98,7 +98,7 @@ fn an_unknown_mode_is_refused_naming_the_field() {
     let dir = Scratch::new("sampled-bad-mode");
     let text = std::fs::read_to_string(scenario("swap.toml")).expect("scenario");
     let path = dir.path("bad.toml");
-    std::fs::write(&path, format!("{text}\n[safety]\nmode = \"continuous\"\n")).expect("write");
+    std::fs::write(&path, common::with_safety(&text, "mode = \"continuous\"")).expect("write");
     let (code, _, err) = run(&["run", path.to_str().unwrap_or_default(), "--in-process"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("continuous") && err.contains("paper"), "{err}");

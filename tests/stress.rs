@@ -322,9 +322,11 @@ fn a_sweep_that_runs_away_names_the_first_unsafe_delay() {
     let dir = Scratch::new("stress-runaway");
     let run = run_name("stress-runaway");
     // k1 = 10⁶ 1/s² at 3 m from the target: ‖û‖ = 3·10⁶ m/s² > the runaway
-    // norm 10⁶ with the first command applied, on time or late.
+    // norm 10⁶ with the first command applied, on time or late, under the
+    // paper's δ (the guarded mode, the default, would hold it back: its rule
+    // never applies a command that leaves the invariant set).
     let path = lanes_scenario(&dir, "runaway", 2, "1000000.0");
-    let args = ["--rate-hz", "500", "--floor-s", "0", "--delay-us", "0,3000"];
+    let args = ["--rate-hz", "500", "--floor-s", "0", "--delay-us", "0,3000", "--safety", "paper"];
     let (code, out, err) = stress(&path, &run, &args);
     assert_eq!(code, 3, "a runaway is a violation: {err}");
     assert!(out.contains("first broke at an injected delay of 0"), "{out}");

@@ -27,13 +27,12 @@ fn run(cmd: &mut Command) -> (i32, Value, String) {
     (out.status.code().unwrap_or(-1), serde_json::from_slice(&out.stdout).unwrap_or(Value::Null), stderr)
 }
 
-/// A copy of the repository's `name` in `dir` as `file`, with `tail`
-/// appended (a `[safety]` table: the scenarios used here have none).
+/// A copy of the repository's `name` in `dir` as `file`, with the
+/// `[safety]` lines of `tail` set in its `[safety]` table.
 fn with_tail(dir: &Scratch, name: &str, file: &str, tail: &str) -> PathBuf {
     let text = std::fs::read_to_string(scenario(name)).expect("scenario");
-    assert!(!text.contains("[safety]"), "{name} already has a [safety] table");
     let path = dir.path(file);
-    std::fs::write(&path, format!("{text}\n{tail}\n")).expect("scenario copy");
+    std::fs::write(&path, common::with_safety(&text, tail)).expect("scenario copy");
     path
 }
 

@@ -17,8 +17,13 @@ use super::{Fallback, Leader, Scenario};
 /// The two-agent scenario the validation tests mutate.
 use super::tests::BASE;
 
+/// [`BASE`] in the paper's mode, whose hash is pinned: BASE names no
+/// mode, so it loads guarded (docs/design.md §21), which the mutations
+/// below cover as one more mode.
 fn base() -> Scenario {
-    Scenario::from_toml(Path::new("case.toml"), BASE).expect("valid")
+    let mut s = Scenario::from_toml(Path::new("case.toml"), BASE).expect("valid");
+    s.system.safety.mode = SafetyMode::Paper;
+    s
 }
 
 /// [`BASE`]'s hash. An independent implementation of the layout documented
@@ -98,6 +103,11 @@ const MUTATIONS: &[Mutation] = &[
     ("fallback stop", |s| s.fallback = Fallback::Stop),
     ("brake gain", |s| s.brake_gain = 3.0),
     ("safety mode sampled", |s| s.system.safety.mode = SafetyMode::Sampled),
+    ("safety mode guarded", |s| s.system.safety.mode = SafetyMode::Guarded),
+    ("guarded brake accel", |s| {
+        s.system.safety.mode = SafetyMode::Guarded;
+        s.system.safety.brake_accel = 4.0;
+    }),
     ("escape right-hand", |s| s.system.safety.escape = safeswarm_control::escape::Escape::RightHand),
     ("sample age", |s| s.system.safety.age_ticks = 3),
     ("u_max agent 0", |s| s.u_max[0] = Some(5.0)),

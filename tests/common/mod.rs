@@ -187,3 +187,34 @@ pub fn nominal_at_start(csv: &Path, agent: usize) -> (f64, f64) {
     assert_eq!((cols[0], cols[2]), (0.0, agent as f64), "row {row}");
     (cols[9], cols[10])
 }
+
+/// `text` (a scenario) with the `[safety]` lines `lines` (`key = value`,
+/// one a line) set: each replaces the table's line of the same key, or is
+/// added to the table; the table is appended when the file has none.
+pub fn with_safety(text: &str, lines: &str) -> String {
+    let key = |l: &str| l.split('=').next().unwrap_or_default().trim().to_owned();
+    let new: Vec<&str> = lines.lines().filter(|l| !l.trim().is_empty() && l.trim() != "[safety]").collect();
+    let mut out: Vec<String> = Vec::new();
+    let mut in_safety = false;
+    let mut found = false;
+    for line in text.lines() {
+        let header = line.trim_start().starts_with('[');
+        if header {
+            in_safety = line.trim() == "[safety]";
+        }
+        if in_safety && !header && new.iter().any(|n| key(n) == key(line)) && line.contains('=') {
+            continue;
+        }
+        out.push(line.to_owned());
+        if in_safety && header {
+            found = true;
+            out.extend(new.iter().map(|n| (*n).to_owned()));
+        }
+    }
+    if !found {
+        out.push(String::new());
+        out.push("[safety]".into());
+        out.extend(new.iter().map(|n| (*n).to_owned()));
+    }
+    out.join("\n") + "\n"
+}
