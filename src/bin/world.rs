@@ -31,6 +31,8 @@ use safeswarm_world::{Outcome, check, eval, inprocess, stress};
 
 #[path = "world/bounds.rs"]
 mod bounds;
+#[path = "world/falsify.rs"]
+mod falsify;
 #[path = "world/hosts.rs"]
 mod hosts;
 #[path = "world/sweep.rs"]
@@ -151,6 +153,10 @@ enum Command {
     /// Run a scenario in process once per actuator bound u_max and find the
     /// smallest that keeps it safe (exit 0; 3 when none of the list does).
     SweepUmax(sweep::SweepArgs),
+    /// Search for unsafe runs: generated scenarios, adversarial nominal
+    /// controllers, delays, every safety mode; shrink each unsafe run to a
+    /// file that reproduces it (exit 0 none found, 3 some).
+    Falsify(falsify::FalsifyArgs),
     /// Run agents of a world on another host here, over Zenoh (that world
     /// runs with --listen and --remote); exit 0 when the run ended.
     Join(hosts::JoinArgs),
@@ -389,6 +395,9 @@ enum WorldError {
     /// A u_max sweep failed.
     #[error(transparent)]
     Sweep(#[from] safeswarm_world::sweep::SweepError),
+    /// `world falsify` failed.
+    #[error(transparent)]
+    Falsify(#[from] safeswarm_world::falsify::FalsifyError),
     /// The recording could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),
@@ -426,6 +435,7 @@ impl HasExitCode for WorldError {
             WorldError::InProcess(e) => e.exit_code(),
             WorldError::Stress(e) => e.exit_code(),
             WorldError::Sweep(e) => e.exit_code(),
+            WorldError::Falsify(e) => e.exit_code(),
             WorldError::Stdout(e) => e.exit_code(),
             WorldError::Record(_) | WorldError::Join(_) | WorldError::Json { .. } | WorldError::Summary { .. } => {
                 exit::RUNTIME
@@ -446,6 +456,7 @@ fn run(cli: Cli) -> Result<ExitCode, WorldError> {
         Command::Check(args) => check_cmd(args),
         Command::Join(args) => hosts::join_cmd(&args),
         Command::SweepUmax(args) => sweep::sweep_cmd(args),
+        Command::Falsify(args) => falsify::falsify_cmd(args),
         Command::Eval { scenario, state } => {
             let sc = Scenario::load(&scenario)?;
             let instant = Snapshot::load(&state, &sc)?;

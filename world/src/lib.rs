@@ -15,6 +15,7 @@ pub mod drive;
 pub mod dt_bound;
 pub mod eval;
 pub mod fallback;
+pub mod falsify;
 pub mod guarantee;
 pub mod guard_stage;
 pub mod inprocess;

@@ -1,0 +1,94 @@
+//! `world falsify`: the arguments, the report printed and the exit code
+//! (docs/falsify.md). Everything else is `safeswarm_world::falsify`.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use safeswarm_interfaces::exit;
+use safeswarm_world::falsify::config::{self, Config, Request};
+use safeswarm_world::falsify::{Reproduce, Reproduced, falsify, reproduce, table};
+
+use super::{WorldError, json_error};
+
+/// The arguments of `world falsify`.
+#[derive(clap::Args)]
+pub struct FalsifyArgs {
+    /// Cases to draw: each a scenario, an adversary and a delay, run once
+    /// in every mode.
+    #[arg(long, default_value_t = config::DEFAULT_RUNS, conflicts_with = "reproduce")]
+    runs: usize,
+    /// The seed of every draw (the same seed gives the same campaign).
+    #[arg(long, default_value_t = config::DEFAULT_SEED, conflicts_with = "reproduce")]
+    seed: u64,
+    /// Safety modes, comma-separated (default: every mode).
+    #[arg(long, value_delimiter = ',', value_name = "MODE[,MODE...]")]
+    safety: Option<Vec<String>>,
+    /// Mean delays of the agents' samples [ms], comma-separated; jitter ±50 %
+    /// (default 0,5,20,100).
+    #[arg(long, value_delimiter = ',', value_name = "MS[,MS...]")]
+    delay_ms: Option<Vec<f64>>,
+    /// Worker threads (default: every core).
+    #[arg(long, conflicts_with = "reproduce")]
+    threads: Option<usize>,
+    /// Folder of the counterexample files (created when needed).
+    #[arg(long, default_value = config::DEFAULT_OUT, conflicts_with = "reproduce")]
+    out: PathBuf,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Each run's duration [s].
+    #[arg(long, default_value_t = config::DEFAULT_DURATION, conflicts_with = "reproduce")]
+    duration: f64,
+    /// Run one counterexample file (exit 3 when unsafe, 0 when safe).
+    #[arg(long, value_name = "FILE")]
+    reproduce: Option<PathBuf>,
+    /// With --reproduce: the adversary SPEC, e.g. chase:mag=20:seed=3 (default own).
+    #[arg(long, requires = "reproduce", value_name = "SPEC")]
+    nominal: Option<String>,
+}
+
+/// `world falsify`: exit 0 when no run of any mode is unsafe, 3 otherwise.
+pub fn falsify_cmd(args: FalsifyArgs) -> Result<ExitCode, WorldError> {
+    if let Some(file) = args.reproduce {
+        let request = Reproduce { file, nominal: args.nominal, delay_ms: args.delay_ms, safety: args.safety };
+        return reproduce_cmd(&request, args.json);
+    }
+    let config = Config::check(Request {
+        runs: args.runs,
+        seed: args.seed,
+        safety: args.safety,
+        delays_ms: args.delay_ms,
+        threads: args.threads,
+        out: args.out,
+        duration: args.duration,
+        progress: std::io::stderr().is_terminal(),
+    })?;
+    let report = falsify(&config)?;
+    let text = if args.json {
+        serde_json::to_string_pretty(&report).map_err(json_error("the falsify report"))?
+    } else {
+        table(&report)
+    };
+    safeswarm_interfaces::stdout::print(&text, "the falsify report")?;
+    Ok(ExitCode::from(if report.unsafe_runs > 0 { exit::VIOLATED } else { exit::CLEAN }))
+}
+
+/// `world falsify --reproduce FILE`: exit 3 when the run is unsafe.
+fn reproduce_cmd(request: &Reproduce, json: bool) -> Result<ExitCode, WorldError> {
+    let r = reproduce(request)?;
+    let text = if json { serde_json::to_string_pretty(&r).map_err(json_error("the run"))? } else { line(&r) };
+    safeswarm_interfaces::stdout::print(&text, "the run")?;
+    Ok(ExitCode::from(if r.unsafe_run { exit::VIOLATED } else { exit::CLEAN }))
+}
+
+/// The run for people, one line.
+fn line(r: &Reproduced) -> String {
+    let d = r.min_distance_over_r.map_or("-".into(), |d| format!("{d:.3}"));
+    let verdict = match &r.first_violation {
+        Some(v) if r.unsafe_run => format!("UNSAFE: {v}"),
+        _ if r.unsafe_run => "UNSAFE".into(),
+        _ => "safe".into(),
+    };
+    format!("{}: {} mode, {}, {} ms: {verdict}; min d/r {d}", r.file, r.mode, r.nominal, r.delay_ms)
+}

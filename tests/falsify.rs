@@ -1,0 +1,106 @@
+//! End-to-end: `world falsify` (docs/falsify.md) as real processes. Paper
+//! mode on a small fixed budget finds an unsafe run (exit 3) and writes a
+//! counterexample whose printed command, run as a second process, exits 3
+//! too; the JSON report has its keys and is the same whatever the thread
+//! count; bad input (a SPEC, a mode, a missing file) exits 2 naming the
+//! flag. Every process is bounded in time; the scratch folders are removed.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::{Killed, Scratch, wait_for, world};
+use serde_json::Value;
+
+/// The longest any one process here may take (a campaign takes about a second).
+const BOUND: Duration = Duration::from_secs(60);
+
+/// The small campaign of the brief: paper mode is unsafe in it.
+const SMALL: [&str; 9] = ["falsify", "--runs", "6", "--seed", "11", "--duration", "3", "--safety", "paper"];
+
+/// Runs `cmd` to its end within [`BOUND`] (killed beyond it), its output
+/// in files of `dir`; (exit code, stdout, stderr).
+fn run(dir: &Scratch, name: &str, cmd: &mut Command) -> (i32, String, String) {
+    let (out, err) = (dir.path(&format!("{name}.out")), dir.path(&format!("{name}.err")));
+    let file = |p: &Path| std::fs::File::create(p).expect("output file");
+    let child = cmd.stdin(Stdio::null()).stdout(file(&out)).stderr(file(&err)).spawn().expect("world starts");
+    let mut child = Killed(child);
+    let mut status = None;
+    let ended = wait_for(BOUND, || {
+        status = child.0.try_wait().ok().flatten();
+        status.is_some()
+    });
+    assert!(ended, "{name}: still running after {BOUND:?}");
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap_or_default();
+    (status.and_then(|s| s.code()).unwrap_or(-1), read(&out), read(&err))
+}
+
+fn json(text: &str) -> Value {
+    serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
+}
+
+#[test]
+fn paper_mode_is_falsified_and_the_counterexample_command_reproduces_it() {
+    let dir = Scratch::new("falsify-paper");
+    let out = dir.path("cases");
+    let (code, stdout, stderr) = run(&dir, "campaign", world().args(SMALL).arg("--out").arg(&out));
+    assert_eq!(code, 3, "paper mode is unsafe in some run: {stdout}\n{stderr}");
+    assert!(stdout.contains("counterexamples (shrunk; each command exits 3):"), "{stdout}");
+    let command =
+        stdout.lines().map(str::trim).find(|l| l.starts_with("world falsify --reproduce")).expect("a command");
+    let words: Vec<&str> = command.split_whitespace().collect();
+    assert!(words.iter().any(|w| w.ends_with("case-001.toml")), "{command}");
+    let file = words[3];
+    assert!(std::fs::read_to_string(file).is_ok_and(|t| t.starts_with("# world falsify counterexample")));
+    let (again, text, err) = run(&dir, "reproduce", world().args(&words[1..]));
+    assert_eq!(again, 3, "{command}: {text}\n{err}");
+    assert!(text.contains("UNSAFE: "), "{text}");
+}
+
+#[test]
+fn the_json_report_has_its_keys_and_does_not_depend_on_the_thread_count() {
+    let dir = Scratch::new("falsify-json");
+    let report = |threads: &str| {
+        let out = dir.path(&format!("cases-{threads}"));
+        let args = ["--json", "--threads", threads];
+        let (code, stdout, stderr) = run(&dir, threads, world().args(SMALL).args(args).arg("--out").arg(&out));
+        assert_eq!(code, 3, "{stderr}");
+        let mut v = json(&stdout.replace(&out.display().to_string(), "DIR"));
+        v["wall_time_s"] = Value::Null;
+        v
+    };
+    let one = report("1");
+    for key in ["runs", "unsafe", "missed_goals", "nominal_kinds", "delays_ms", "counterexamples", "per_mode", "seed"] {
+        assert!(!one[key].is_null(), "{key} missing in {one}");
+    }
+    assert_eq!((one["runs"].as_u64(), one["seed"].as_u64()), (Some(6), Some(11)));
+    assert!(one["unsafe"].as_u64().is_some_and(|u| u > 0));
+    let first = &one["counterexamples"][0];
+    for key in ["file", "command", "mode", "nominal", "delay_ms", "first_violation"] {
+        assert!(!first[key].is_null(), "{key} missing in {first}");
+    }
+    assert_eq!(first["mode"], "paper");
+    assert!(one["per_mode"]["paper"]["0"]["runs"].as_u64().is_some(), "mode → delay → counts");
+    assert_eq!(one, report("2"), "the same campaign with two threads");
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_flag() {
+    let dir = Scratch::new("falsify-bad");
+    let missing = dir.path("missing.toml");
+    let m = missing.to_str().expect("UTF-8");
+    let table: [(&[&str], &str); 5] = [
+        (&["falsify", "--reproduce", m, "--nominal", "chase:speed=3"], "--nominal `chase:speed=3`"),
+        (&["falsify", "--reproduce", m, "--nominal", "sprint"], "is not an adversary kind"),
+        (&["falsify", "--runs", "1", "--safety", "paper,careful"], "--safety: "),
+        (&["falsify", "--reproduce", m], "--reproduce: "),
+        (&["falsify", "--runs", "1", "--delay-ms", "0,-5"], "--delay-ms: "),
+    ];
+    for (k, (args, says)) in table.iter().enumerate() {
+        let (code, _, stderr) = run(&dir, &format!("bad-{k}"), world().args(*args));
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+}
