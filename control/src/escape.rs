@@ -84,7 +84,9 @@ impl crate::System {
             (un, terms, delta)
         };
         let first = once(u_nominal);
-        if !safety || self.safety.escape == Escape::None || !stalled_view(&own.q, &first.0, &(first.0 + first.2)) {
+        // The guarded mode always escapes (docs/design.md §21, (G10)).
+        let escapes = self.safety.escape != Escape::None || self.safety.mode == crate::sampled::SafetyMode::Guarded;
+        if !safety || !escapes || !stalled_view(&own.q, &first.0, &(first.0 + first.2)) {
             return first;
         }
         once(right_hand(&u_nominal))

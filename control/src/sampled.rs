@@ -158,7 +158,11 @@ impl System {
         match self.safety.mode {
             SafetyMode::Paper => terms.delta,
             SafetyMode::Sampled => self.sampled_delta(i, perception, u_nominal, barrier, terms),
-            SafetyMode::Guarded => self.guarded(i, &perception.own, perception.neighbors, u_nominal) - u_nominal,
+            SafetyMode::Guarded => {
+                // (G10): the sampled filter proposes, the guard disposes.
+                let proposed = u_nominal + self.sampled_delta(i, perception, u_nominal, barrier, terms);
+                self.guarded(i, &perception.own, perception.neighbors, &proposed) - u_nominal
+            }
         }
     }
 

@@ -71,13 +71,36 @@ impl System {
         }
         let brake = braking::brake(&own.q, me.brake, dt);
         let slid = check.slide(&requested);
-        let start = match slid {
-            Some(s) if check.admissible(&s) => return s,
-            Some(s) => s,
-            None => requested,
-        };
-        check.toward_brake(&start, &brake)
+        if let Some(best) = check.best_turn(&requested, slid) {
+            return best;
+        }
+        check.toward_brake(&slid.unwrap_or(requested), &brake)
     }
+}
+
+/// Below this speed a blocked agent may back off (G9) [m/s] (0.05).
+const BACK_OFF_SPEED: f64 = 0.05;
+
+/// The turns of the requested command tried when it is blocked (G9) [rad]:
+/// right-hand turns first, so that of two candidates that progress equally
+/// the right-hand one wins, and two agents blocked head-on turn the same way
+/// relative to each other and pass.
+const TURNS: [f64; 6] = [
+    -std::f64::consts::FRAC_PI_4,
+    -std::f64::consts::FRAC_PI_2,
+    -3.0 * std::f64::consts::FRAC_PI_4,
+    std::f64::consts::FRAC_PI_4,
+    std::f64::consts::FRAC_PI_2,
+    3.0 * std::f64::consts::FRAC_PI_4,
+];
+
+/// u turned by `angle` about the vertical axis (about x when u is vertical).
+fn turned(u: &Vec3, angle: f64) -> Vec3 {
+    let (s, c) = angle.sin_cos();
+    if u.x == 0.0 && u.y == 0.0 {
+        return Vec3::new(u.x, u.y * c - u.z * s, u.y * s + u.z * c);
+    }
+    Vec3::new(u.x * c - u.y * s, u.x * s + u.y * c, u.z)
 }
 
 /// One tick's admissibility test of agent i (G6)–(G7).
@@ -136,6 +159,32 @@ impl Check<'_> {
             out += tangent.normalize() * lost;
         }
         Some(self.limits.u_max.map_or(out, |m| crate::saturation::clip(&out, m)))
+    }
+
+    /// Of the slide and the turns of `u` (G9), the admissible one that
+    /// progresses most along u (largest uᵀv ≥ 0; a turn across, uᵀv = 0,
+    /// still moves the agent round what blocks it), the first of equals; an
+    /// agent nearly at rest (‖q‖ < 0.05 m/s) with none of those admissible
+    /// may also back off along a turn beyond π/2, which opens the gap a
+    /// gridlock (four agents pressed into a square) needs.
+    fn best_turn(&self, u: &Vec3, slid: Option<Vec3>) -> Option<Vec3> {
+        let clip = |v: Vec3| self.limits.u_max.map_or(v, |m| crate::saturation::clip(&v, m));
+        let candidates: Vec<Vec3> = slid.into_iter().chain(TURNS.iter().map(|a| clip(turned(u, *a)))).collect();
+        let pick = |floor: f64| {
+            let mut best: Option<(f64, Vec3)> = None;
+            for v in &candidates {
+                let progress = u.dot(v);
+                if progress >= floor
+                    && *v != Vec3::zeros()
+                    && best.is_none_or(|(b, _)| progress > b)
+                    && self.admissible(v)
+                {
+                    best = Some((progress, *v));
+                }
+            }
+            best.map(|(_, v)| v)
+        };
+        pick(0.0).or_else(|| (self.own.q.norm() < BACK_OFF_SPEED).then(|| pick(f64::NEG_INFINITY)).flatten())
     }
 
     /// The admissible point nearest `start` on the line from `start` to the
