@@ -131,12 +131,20 @@ class Swarm:
         alpha: float = 1.0,
         disc_radius: float | None = None,
         n_obstacles: int = 0,
+        mode: str = "guarded",
+        dt: float = 0.001,
+        brake_accel: float = 5.0,
+        u_max: float | None = None,
     ) -> None:
         """``n_agents`` double integrators (41): minimum distance r [m], r0 [m]
         of (19a), sensing range R [m] (r < r0 < R), γ of (21), κ [1/s] of (16),
         ε, ε1, α of (15)–(19); ``disc_radius`` ρ [m] adds the constraint (42)
         ‖p‖ < ρ; ``n_obstacles`` static or moving obstacles. Defaults: the
-        paper's §5.1. Raises ValueError naming a bad parameter."""
+        paper's §5.1. ``mode``: "guarded" (the default: safe for any nominal
+        controller, docs/design.md §21, with its tick ``dt`` [s], braking
+        deceleration ``brake_accel`` [m/s²] and actuator bound ``u_max``
+        [m/s²]), "paper" (δ (21)) or "sampled". Raises ValueError naming a bad
+        parameter."""
     @staticmethod
     def from_scenario(scenario: Scenario) -> Swarm:
         """A scenario's filter: its models, constraints, nominal controllers,
@@ -211,13 +219,21 @@ def safety_filter(
     eps1: float = 1.0,
     alpha: float = 1.0,
     disc_radius: float | None = None,
+    mode: str = "guarded",
+    dt: float = 0.001,
+    brake_accel: float = 5.0,
+    u_max: float | None = None,
+    sensed_obstacles: int = 0,
 ) -> tuple[Array, Array, float, float, Array]:
     """The control crate's plain filter for one double integrator (41):
     ``own`` is [p, q] (2·dim,), ``sensed`` one row [p, q] per body within R,
-    (K, 2·dim) (``np.empty((0, 4))`` for none), ``u_nominal`` û (dim,)
-    [m/s²]; ``others`` = N + N_o − 1, every other body of the problem, sensed
-    or not. Returns (u [m/s²], δ [m/s²], B, a, b) of (5), (21), (20),
-    (22b), (22a). No preserved links (use :class:`Swarm`)."""
+    (K, 2·dim) (``np.empty((0, 4))`` for none; the last ``sensed_obstacles``
+    rows are obstacles), ``u_nominal`` û (dim,) [m/s²]; ``others`` = N + N_o
+    − 1, every other body of the problem, sensed or not. ``mode``: "guarded"
+    (the default, docs/design.md §21: ``dt`` [s], ``brake_accel`` [m/s²],
+    ``u_max`` [m/s²]) or "paper" (δ (21)). Returns (u [m/s²], δ = u − û
+    [m/s²], B, a, b) of (5), (20), (22b), (22a). No preserved links (use
+    :class:`Swarm`)."""
 
 def command_mac(key: bytes, command: bytes) -> tuple[int, int]:
     """SipHash-2-4-128 MAC (h1, h2) of a ``safeswarm.Command.v2`` under a 16-byte key."""

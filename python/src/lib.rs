@@ -10,6 +10,7 @@
 use pyo3::prelude::*;
 
 mod arrays;
+mod mode;
 mod outputs;
 mod plain;
 mod scenario;

@@ -8,6 +8,8 @@ use pyo3::prelude::*;
 use safeswarm_control::BarrierParams;
 use safeswarm_control::dynamics::Model;
 use safeswarm_control::filter::{FilterParams, safety_filter as plain_filter};
+use safeswarm_control::guard::plain::{GuardedParams, guarded_filter};
+use safeswarm_control::sampled::SafetyMode;
 
 use crate::FilterError;
 use crate::arrays::{Matrix, Vector, vector};
@@ -29,11 +31,14 @@ fn row(name: &str, v: &[f64], dim: usize) -> PyResult<[f64; 6]> {
 
 type Plain<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, f64, f64, Bound<'py, PyArray1<f64>>);
 
-/// u = û + δ (5), δ (21), B (20), a (22b), b (22a) of one double integrator
-/// from its own `[p, q]` and those of every body it senses within R.
+/// u = û + δ (5), δ, B (20), a (22b), b (22a) of one double integrator
+/// from its own `[p, q]` and those of every body it senses within R (the
+/// last `sensed_obstacles` rows obstacles): the guarded mode's u (the
+/// default, docs/design.md §21), or with `mode="paper"` the paper's δ (21).
 #[pyfunction]
 #[pyo3(signature = (own, sensed, u_nominal, *, others, r = 0.3, r0 = 1.0, sensing_range = 2.0, gamma = 0.1,
-                    kappa = 8.0, eps = 1.0, eps1 = 1.0, alpha = 1.0, disc_radius = None))]
+                    kappa = 8.0, eps = 1.0, eps1 = 1.0, alpha = 1.0, disc_radius = None, mode = "guarded",
+                    dt = 0.001, brake_accel = 5.0, u_max = None, sensed_obstacles = 0))]
 #[allow(clippy::too_many_arguments)]
 pub fn safety_filter<'py>(
     py: Python<'py>,
@@ -50,6 +55,11 @@ pub fn safety_filter<'py>(
     eps1: f64,
     alpha: f64,
     disc_radius: Option<f64>,
+    mode: &str,
+    dt: f64,
+    brake_accel: f64,
+    u_max: Option<f64>,
+    sensed_obstacles: usize,
 ) -> PyResult<Plain<'py>> {
     let own = own.as_array().to_vec();
     let dim = own.len() / 2;
@@ -73,8 +83,31 @@ pub fn safety_filter<'py>(
     }
     let r1 = 0.5 * (r + sensing_range);
     let barrier = checked_params(BarrierParams { eps, eps1, alpha, r, r0, sensing_range, r1, gamma, kappa })?;
-    let params = FilterParams { barrier, constraint: disc(disc_radius)?, model: Model::DoubleIntegrator, others };
-    let f = plain_filter(&params, &own, &sensed, u_hat.into());
+    let safety = crate::mode::config(mode, dt, brake_accel)?;
+    let constraint = disc(disc_radius)?;
+    let f = match safety.mode {
+        SafetyMode::Paper => {
+            let params = FilterParams { barrier, constraint, model: Model::DoubleIntegrator, others };
+            plain_filter(&params, &own, &sensed, u_hat.into())
+        }
+        SafetyMode::Guarded => {
+            let Some(split) = sensed.len().checked_sub(sensed_obstacles) else {
+                return Err(PyValueError::new_err(format!(
+                    "sensed_obstacles = {sensed_obstacles}: more than the {} rows of sensed",
+                    sensed.len()
+                )));
+            };
+            let u_max = crate::mode::bound(u_max)?;
+            let params = GuardedParams { barrier, constraint, dt, brake_accel, u_max, others };
+            guarded_filter(&params, &own, &sensed[..split], &sensed[split..], u_hat.into())
+                .map_err(|e| FilterError::new_err(e.to_string()))?
+        }
+        SafetyMode::Sampled => {
+            return Err(PyValueError::new_err(
+                "mode = \"sampled\": the plain filter is \"guarded\" or \"paper\" (Swarm runs every mode)",
+            ));
+        }
+    };
     if !f.u.iter().all(|v| v.is_finite()) {
         return Err(FilterError::new_err(format!("non-finite control (B = {}, a = {})", f.barrier, f.a)));
     }

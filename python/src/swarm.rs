@@ -176,10 +176,14 @@ fn neighbors_of(
 impl Swarm {
     /// A swarm of `n_agents` double integrators (41) with the barrier
     /// parameters given (defaults: the paper's §5.1 values) and, if
-    /// `disc_radius` is set, the individual constraint (42) ‖p‖ < ρ.
+    /// `disc_radius` is set, the individual constraint (42) ‖p‖ < ρ; the
+    /// safety mode `mode` (default "guarded", docs/design.md §21) with its
+    /// tick `dt` [s], braking deceleration `brake_accel` [m/s²] and every
+    /// agent's actuator bound `u_max` [m/s²] (default none).
     #[new]
     #[pyo3(signature = (n_agents, dim = 2, *, r = 0.3, r0 = 1.0, sensing_range = 2.0, gamma = 0.1, kappa = 8.0,
-                        eps = 1.0, eps1 = 1.0, alpha = 1.0, disc_radius = None, n_obstacles = 0))]
+                        eps = 1.0, eps1 = 1.0, alpha = 1.0, disc_radius = None, n_obstacles = 0,
+                        mode = "guarded", dt = 0.001, brake_accel = 5.0, u_max = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         n_agents: usize,
@@ -194,6 +198,10 @@ impl Swarm {
         alpha: f64,
         disc_radius: Option<f64>,
         n_obstacles: usize,
+        mode: &str,
+        dt: f64,
+        brake_accel: f64,
+        u_max: Option<f64>,
     ) -> PyResult<Self> {
         counted("n_agents", n_agents, 1, MAX_AGENTS)?;
         counted("n_obstacles", n_obstacles, 0, MAX_OBSTACLES)?;
@@ -214,7 +222,9 @@ impl Swarm {
             offset: Vec3::zeros(),
             informed: false,
         };
-        let system = System::new(dim, params, vec![spec; n_agents], n_obstacles, Vec::new(), LinkMode::default());
+        let mut system = System::new(dim, params, vec![spec; n_agents], n_obstacles, Vec::new(), LinkMode::default());
+        system.safety = crate::mode::config(mode, dt, brake_accel)?;
+        system.u_max = vec![crate::mode::bound(u_max)?; n_agents];
         Ok(Self { system, scenario: None })
     }
 

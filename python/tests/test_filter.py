@@ -97,7 +97,9 @@ def test_python_nominal_through_filter_agent_equals_world_eval(world: Path, tmp_
 def test_a_swarm_from_parameters_equals_the_scenarios() -> None:
     """`Swarm(...)` with the swap's parameters is the swap's filter (for a given û)."""
     sc = safeswarm.Scenario.load(scenario("swap.toml"))
-    mine = safeswarm.Swarm(8, 2, r=0.3, r0=1.0, sensing_range=2.0, gamma=0.1, kappa=8.0, disc_radius=2.0, n_obstacles=3)
+    mine = safeswarm.Swarm(
+        8, 2, r=0.3, r0=1.0, sensing_range=2.0, gamma=0.1, kappa=8.0, disc_radius=2.0, n_obstacles=3, mode="paper"
+    )
     theirs = safeswarm.Swarm.from_scenario(sc)
     rng = np.random.default_rng(3)
     p = sc.initial_positions * 0.6 + rng.uniform(-0.1, 0.1, (8, 2))
@@ -139,7 +141,7 @@ def test_the_plain_safety_filter_is_the_swarms() -> None:
     """`safety_filter` (the control crate's plain function) equals
     `Swarm.filter_agent` for the same agent, to the bit."""
     sc = safeswarm.Scenario.load(scenario("swap.toml"))
-    swarm = safeswarm.Swarm(8, 2, disc_radius=2.0, n_obstacles=3)
+    swarm = safeswarm.Swarm(8, 2, disc_radius=2.0, n_obstacles=3, mode="paper")
     rng = np.random.default_rng(11)
     p = sc.initial_positions * 0.5 + rng.uniform(-0.1, 0.1, (8, 2))
     q = rng.uniform(-0.5, 0.5, (8, 2))
@@ -151,7 +153,12 @@ def test_the_plain_safety_filter_is_the_swarms() -> None:
         near = [j for j in range(11) if j != i and np.linalg.norm(bodies[j, :2] - p[i]) < 2.0]
         mine = swarm.filter_agent(i, p[i], q[i], u_hat[i], near, bodies[near, :2], bodies[near, 2:])
         u, delta, barrier, a, b = safeswarm.safety_filter(
-            np.concatenate([p[i], q[i]]), bodies[near].reshape(-1, 4), u_hat[i], others=10, disc_radius=2.0
+            np.concatenate([p[i], q[i]]),
+            bodies[near].reshape(-1, 4),
+            u_hat[i],
+            others=10,
+            disc_radius=2.0,
+            mode="paper",
         )
         assert np.array_equal(u, mine.u) and np.array_equal(delta, mine.delta) and np.array_equal(b, mine.b)
         assert (barrier, a) == (mine.barrier, mine.a)
@@ -159,3 +166,29 @@ def test_the_plain_safety_filter_is_the_swarms() -> None:
     assert acted > 0, "no agent's δ acted: the comparison would not see the safety term"
     with pytest.raises(ValueError, match=r"own: length 3, expected 4 or 6"):
         safeswarm.safety_filter([0.0, 0.0, 0.0], np.empty((0, 4)), [0.0, 0.0], others=0)
+
+
+def test_the_guarded_mode_is_the_default_and_holds_back_a_push() -> None:
+    """`Swarm(...)` and `safety_filter` run the guarded mode unless told
+    otherwise (docs/design.md §21), and agree to the bit: a hard push of
+    one agent at another is held back to a command that keeps the pair's
+    stopping segments apart."""
+    swarm = safeswarm.Swarm(2, 2, disc_radius=3.0, u_max=8.0)
+    p = np.array([[-0.4, 0.0], [0.4, 0.0]])
+    q = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    push = np.array([[40.0, 0.0], [-40.0, 0.0]])
+    out = swarm.filter(p, q, push)
+    assert np.all(np.linalg.norm(out.u, axis=1) <= 8.0 + 1e-12), out.u
+    assert out.u[0, 0] < 0.0 < out.u[1, 0], f"both brake: {out.u}"
+    paper = safeswarm.Swarm(2, 2, disc_radius=3.0, u_max=8.0, mode="paper").filter(p, q, push)
+    assert not np.array_equal(paper.u, out.u), "the paper's δ is another law"
+    u, delta, _, _, _ = safeswarm.safety_filter(
+        np.concatenate([p[0], q[0]]), np.concatenate([p[1], q[1]])[None, :], push[0], others=1, disc_radius=3.0, u_max=8.0
+    )
+    assert np.array_equal(u, out.u[0]) and np.array_equal(delta, out.u[0] - push[0])
+    with pytest.raises(ValueError, match="mode"):
+        safeswarm.Swarm(2, mode="continuous")
+    with pytest.raises(ValueError, match="brake_accel"):
+        safeswarm.safety_filter([0.0, 0.0, 0.0, 0.0], np.empty((0, 4)), [0.0, 0.0], others=0, brake_accel=0.0)
+    with pytest.raises(ValueError, match="sensed_obstacles"):
+        safeswarm.safety_filter([0.0, 0.0, 0.0, 0.0], np.empty((0, 4)), [0.0, 0.0], others=0, sensed_obstacles=1)

@@ -28,27 +28,26 @@ pub fn stopping_segment(x: &AgentState, brake: f64, dt: f64) -> Segment {
 /// Agent i's cell: the half-spaces (G6) its points of the next tick must
 /// lie in. For a sensed agent j the plane through the middle of the gap
 /// between the two stopping segments, each side keeping `gap`/2 (both
-/// compute it from the pair in index order, so both get the same plane);
+/// compute it from the pair in one order, so both get the same plane);
 /// for an obstacle the supporting plane at the segment's closest point,
 /// `gap` short of the obstacle. A pair whose segments touch (outside the
 /// invariant set) gets the plane normal to p_j − p_i through the midpoint.
 #[must_use]
 pub fn cell(
-    i: usize,
     own: &AgentState,
     neighbors: &[Neighbor],
-    limits: impl Fn(usize) -> Limits,
+    (own_brake, limits): (f64, impl Fn(usize) -> Limits),
     n_agents: usize,
     (gap, dt): (f64, f64),
 ) -> Vec<HalfSpace> {
-    let mine = stopping_segment(own, limits(i).brake, dt);
+    let mine = stopping_segment(own, own_brake, dt);
     neighbors
         .iter()
         .map(|nb| {
             let j = nb.index as usize;
             if j < n_agents {
                 let theirs = stopping_segment(&nb.state, limits(j).brake, dt);
-                pair_half_space(i < j, &mine, &theirs, gap)
+                pair_half_space(comes_first(&mine, &theirs), &mine, &theirs, gap)
             } else {
                 obstacle_half_space(&mine, &nb.state.p, gap)
             }
@@ -56,8 +55,17 @@ pub fn cell(
         .collect()
 }
 
+/// Whether `mine` comes before `theirs` in the pair's order: the
+/// lexicographic order of (a, b), which both ends of the pair see alike
+/// without knowing each other's index (a plain filter has none).
+fn comes_first(mine: &Segment, theirs: &Segment) -> bool {
+    let key = |s: &Segment| [s.a.x, s.a.y, s.a.z, s.b.x, s.b.y, s.b.z];
+    key(mine).iter().zip(key(theirs)).map(|(x, y)| x.total_cmp(&y)).find(|o| o.is_ne())
+        == Some(std::cmp::Ordering::Less)
+}
+
 /// The half-space of the pair for the agent whose segment is `mine`; `first`
-/// when its index is the lower one.
+/// when it comes first in the pair's order.
 fn pair_half_space(first: bool, mine: &Segment, theirs: &Segment, gap: f64) -> HalfSpace {
     let (lo, hi) = if first { (mine, theirs) } else { (theirs, mine) };
     let (n, mid) = match separating_plane(lo, hi) {

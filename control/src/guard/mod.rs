@@ -9,6 +9,7 @@ pub mod braking;
 pub mod cell;
 pub mod geometry;
 pub mod invariant;
+pub mod plain;
 
 use crate::constraint::Constraint;
 use crate::math::{AgentState, Vec3};
@@ -63,7 +64,8 @@ impl System {
     pub fn guarded(&self, i: usize, own: &AgentState, neighbors: &[Neighbor], u: &Vec3) -> Vec3 {
         let dt = self.safety.dt;
         let me = self.guard_limits(i);
-        let cell = cell::cell(i, own, neighbors, |j| self.guard_limits(j), self.n_agents(), (self.guard_gap(), dt));
+        let limits = (me.brake, |j| self.guard_limits(j));
+        let cell = cell::cell(own, neighbors, limits, self.n_agents(), (self.guard_gap(), dt));
         let check = Check { own, cell: &cell, constraint: &self.agents[i].constraint, limits: me, dt };
         let requested = me.u_max.map_or(*u, |m| crate::saturation::clip(u, m));
         if check.admissible(&requested) {

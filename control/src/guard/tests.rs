@@ -201,8 +201,8 @@ fn the_two_ends_of_a_pair_compute_the_same_plane() {
         let x = [AgentState::new(rng.vec(2.0, 3), rng.vec(2.0, 3)), AgentState::new(rng.vec(2.0, 3), rng.vec(2.0, 3))];
         let a = system.guard_limits(0).brake;
         let (s0, s1) = (stopping_segment(&x[0], a, DT), stopping_segment(&x[1], a, DT));
-        let h0 = super::cell::cell(0, &x[0], &sensed(&x, 0, 10.0), |j| system.guard_limits(j), 2, (0.3, DT));
-        let h1 = super::cell::cell(1, &x[1], &sensed(&x, 1, 10.0), |j| system.guard_limits(j), 2, (0.3, DT));
+        let h0 = super::cell::cell(&x[0], &sensed(&x, 0, 10.0), (a, |j| system.guard_limits(j)), 2, (0.3, DT));
+        let h1 = super::cell::cell(&x[1], &sensed(&x, 1, 10.0), (a, |j| system.guard_limits(j)), 2, (0.3, DT));
         if let (Some(f0), Some(f1)) = (h0.first(), h1.first()) {
             assert_eq!(f0.normal, -f1.normal);
             let left = f0.bound + f1.bound + 0.3;
