@@ -273,3 +273,34 @@ fn an_unregistered_kind_is_bad_input_naming_the_known_ones() {
         assert!(e.contains(part), "{part:?} in {e}");
     }
 }
+
+/// docs/extending.md §2's program (examples/to_goal.rs, as printed there)
+/// as every agent of the swap: the command the section gives
+/// (`--safety guarded`, with a monitor) is safe by the world's and the
+/// monitor's count and the guarded invariant holds at every tick; the same
+/// program under the paper's δ (21) breaks safety within 3 s (the issue's
+/// measurement: c = −0.18 at t = 0.685 s), so the guard is what makes it safe.
+#[test]
+fn the_extending_example_is_safe_as_written_and_unsafe_under_the_papers_delta() {
+    let dir = Scratch::new("ext-to-goal");
+    let exe = example("to_goal");
+    let name = run_name("ext-to-goal");
+    let sum = dir.path("run.json");
+    let (c, e) = run(world()
+        .args(["run", s(&scenario("swap.toml")), "--safety", "guarded", "--run-name", &name, "--monitor"])
+        .args(["--agent-bin", s(&exe), "--summary", s(&sum), "--duration", "3"]));
+    assert_eq!(c, 0, "{e}");
+    for summary in [json(&sum), json(&dir.path("run.monitor.json"))] {
+        assert_eq!(summary["verdict"], "safe", "{summary}");
+        assert_eq!(summary["safety_mode"], "guarded", "{summary}");
+        assert_eq!((summary["safety_violations"].as_u64(), summary["certificate_violations"].as_u64()), (Some(0), Some(0)));
+    }
+    assert_clean(&name);
+    let paper = run_name("ext-to-goal-paper");
+    let (c, e) = run(world()
+        .args(["run", s(&scenario("swap.toml")), "--safety", "paper", "--run-name", &paper])
+        .args(["--agent-bin", s(&exe), "--summary", s(&dir.path("paper.json")), "--duration", "3"]));
+    assert_eq!(c, 3, "the paper's δ with this controller: {e}");
+    assert!(json(&dir.path("paper.json"))["safety_violations"].as_u64().is_some_and(|v| v > 0));
+    assert_clean(&paper);
+}
