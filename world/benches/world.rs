@@ -40,8 +40,9 @@ const fn options(threads: usize) -> RunOptions {
 /// k1 = 0.1 up to N = 1024, then k1 = 0.1 √(1024 / N), so that the
 /// farthest agents start no faster than at N = 1024 (at N = 4096 with
 /// k1 = 0.1 two agents met at tick 211 under ‖u‖ ≈ 5·10⁵ m/s², a tick too
-/// coarse for such controls). Beyond the wire's agent capacity, see
-/// [`beyond_capacity`].
+/// coarse for such controls). In the paper's mode, the mode these figures
+/// were first measured in (a scenario without a mode runs guarded). Beyond
+/// the wire's agent capacity, see [`beyond_capacity`].
 fn random_scenario(n: usize) -> Scenario {
     let extent = (n as f64).sqrt() * 1.2;
     let k1 = 0.1 * (MAX_AGENTS as f64 / n as f64).sqrt().min(1.0);
@@ -69,6 +70,8 @@ count = {}
 seed = 7
 extent = {extent}
 min_spacing = 0.6
+[safety]
+mode = "paper"
 "#,
         extent * 2.0,
         n.min(MAX_AGENTS)

@@ -90,9 +90,11 @@ impl Source for Local<'_> {
 
     /// Every command was computed by the agents' own rule from this tick's
     /// truth (or is the nominal alone, `--no-safety`): the stage would
-    /// repeat it.
+    /// repeat it, unless a sensing sample may have been capped (more than
+    /// MAX_NEIGHBORS + 1 bodies), when the stage sees what the sample left out.
     fn actuator_guard(&self) -> bool {
-        false
+        let bodies = self.scenario.system.n_agents() + self.scenario.obstacles.len();
+        self.safety && bodies > safeswarm_interfaces::capacity::MAX_NEIGHBORS + 1
     }
 
     fn begin(&mut self, _k: u64) -> Result<(), InProcessError> {
