@@ -104,3 +104,33 @@ fn bad_input_exits_2_naming_the_flag() {
         assert!(stderr.contains(says), "{args:?}: {stderr}");
     }
 }
+
+/// The same kind of budget in the guarded mode, the default (docs/design.md
+/// §21): no run is unsafe at any delay, exit 0, and the JSON says so per
+/// delay; paper mode on the same cases is unsafe (the campaign can fail).
+#[test]
+fn the_guarded_mode_survives_a_campaign_that_breaks_the_papers() {
+    let dir = Scratch::new("falsify-guarded");
+    let out = dir.path("out");
+    let args = [
+        "falsify",
+        "--runs",
+        "12",
+        "--seed",
+        "11",
+        "--duration",
+        "3",
+        "--json",
+        "--out",
+        out.to_str().unwrap_or_default(),
+    ];
+    let (code, stdout, err) = run(&dir, "guarded", world().args(args).args(["--safety", "guarded"]));
+    assert_eq!(code, 0, "{err}\n{stdout}");
+    let report = json(&stdout);
+    assert_eq!(report["unsafe"], 0, "{report}");
+    assert_eq!(report["runs"], 12, "{report}");
+    assert!(report["counterexamples"].as_array().is_some_and(Vec::is_empty), "{report}");
+    let (code, stdout, err) = run(&dir, "paper", world().args(args).args(["--safety", "paper"]));
+    assert_eq!(code, 3, "{err}");
+    assert!(json(&stdout)["unsafe"].as_u64().is_some_and(|u| u > 0), "{stdout}");
+}

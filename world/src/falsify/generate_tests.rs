@@ -68,3 +68,19 @@ fn inside_the_region(s: &Scene, case: usize) {
         assert!(slack >= REGION_MARGIN.0 - 0.01, "case {case}: slack {slack}");
     }
 }
+
+/// Every generated case is one `world check` accepts in the guarded mode
+/// (docs/design.md §21: double integrators, static obstacles, a start in
+/// the invariant set), so a falsifier campaign with no unsafe guarded run
+/// is evidence for `world check`'s soundness: no accepted scenario broke.
+#[test]
+fn every_case_is_inside_the_guarantee_in_the_guarded_mode() {
+    for case in 0..CASES {
+        let s = scene(5, case, 6.0);
+        let mut sc = s.resolve(Path::new("case.toml")).unwrap_or_else(|e| panic!("case {case}: {e}"));
+        assert_eq!(sc.system.safety.mode, safeswarm_control::sampled::SafetyMode::Guarded, "no mode: guarded");
+        sc.system.safety.mode = safeswarm_control::sampled::SafetyMode::Guarded;
+        let g = crate::guarantee::guarantee(&sc);
+        assert!(g.holds, "case {case}: {:?}\n{}", g.reasons, s.render());
+    }
+}
