@@ -53,13 +53,13 @@ def min_distance(p: np.ndarray) -> float:
     return float(np.min(d[np.triu_indices(len(p), 1)]))
 
 
-def swap(n: int, gains: tuple[float, float], duration: float, dt: float, qp_every: int, qp) -> dict:
+def swap(n: int, gains: tuple[float, float], duration: float, dt: float, qp_every: int, qp, mode: str) -> dict:
     """Runs the swap of n robots; returns the filter's tick times [µs] and the QP's."""
     k1, k2 = gains
     p = circle(n)
     goal = -p.copy()
     v = np.zeros_like(p)
-    swarm = safeswarm.Swarm(n, 2, r=0.3, r0=1.0, sensing_range=2.0, gamma=0.1, kappa=8.0)
+    swarm = safeswarm.Swarm(n, 2, r=0.3, r0=1.0, sensing_range=2.0, gamma=0.1, kappa=8.0, mode=mode, dt=dt)
     ticks, closest = int(round(duration / dt)), min_distance(p)
     times, qp_times = [], []
     for k in range(ticks):
@@ -121,6 +121,13 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=0.001, help="tick [s] (default 0.001, the swap scenario's)")
     ap.add_argument("--k1", type=float, default=1.0, help="k1 of (43) [1/s²] (default 1, the paper's)")
     ap.add_argument("--k2", type=float, default=1.0, help="k2 of (43) [1/s] (default 1, the paper's)")
+    ap.add_argument(
+        "--mode",
+        default="paper",
+        choices=["paper", "sampled", "guarded"],
+        help="safeswarm's safety mode (default paper, the paper's δ, which the README's timing table measured;"
+        " guarded is safe for any controller, docs/design.md §21)",
+    )
     ap.add_argument("--qp", action="store_true", help="also time the QP barrier certificate (needs cvxopt)")
     ap.add_argument("--qp-ticks", type=int, default=20, help="ticks at which the QP is timed per N (default 20)")
     args = ap.parse_args()
@@ -130,7 +137,7 @@ def main() -> None:
     print("rps (Robotarium simulator):", "importable, its certificate is timed too" if rps else "not importable")
     for n in sizes:
         qp = qp_certificate() if args.qp else None
-        r = swap(n, (args.k1, args.k2), args.duration, args.dt, max(1, ticks // args.qp_ticks), qp)
+        r = swap(n, (args.k1, args.k2), args.duration, args.dt, max(1, ticks // args.qp_ticks), qp, args.mode)
         print(f"N = {n:4d}  safeswarm filter (from Python, all agents): {stats(r['times'])}  "
               f"min distance {r['min_d']:.4f} m (r = 0.3)  final goal error {r['goal_error']:.3f} m")
         if qp is not None:
