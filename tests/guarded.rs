@@ -1,0 +1,79 @@
+//! End-to-end: the guarded mode (docs/design.md §21) with the real
+//! processes. A hijacked agent (a lying process: valid seals, a forged
+//! command of 707 m/s² from tick 500) cannot break anyone's safety in the
+//! guarded mode, because the world's actuator stage passes every command
+//! through the rule at the tick's truth; under the paper's δ the same run
+//! collides and runs away. `world check` says whether a scenario is inside
+//! the Guarantee, with its exit code. No iceoryx2 files remain.
+
+mod common;
+
+use common::{Scratch, leftovers, run_name, scenario, world};
+use serde_json::Value;
+
+fn hijacked(dir: &Scratch, mode: &str) -> (i32, Value, String) {
+    let name = run_name(&format!("guarded-hijack-{mode}"));
+    let sum = dir.path(&format!("{mode}.json"));
+    let out = world()
+        .args(["run", scenario("swap.toml").to_str().unwrap_or_default(), "--safety", mode, "--run-name", &name])
+        .args(["--inject", "3:hijack@500", "--duration", "3", "--summary", sum.to_str().unwrap_or_default()])
+        .output()
+        .expect("world runs");
+    assert!(leftovers(&name).is_empty(), "{:?}", leftovers(&name));
+    let v = std::fs::read_to_string(&sum).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null);
+    (out.status.code().unwrap_or(-1), v, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn a_hijacked_agent_cannot_break_safety_in_the_guarded_mode() {
+    let dir = Scratch::new("guarded-hijack");
+    let (code, v, err) = hijacked(&dir, "guarded");
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(v["safety_mode"], "guarded", "{v}");
+    assert_eq!((v["safety_violations"].as_u64(), v["certificate_violations"].as_u64()), (Some(0), Some(0)), "{v}");
+    assert!(v["runaway"].is_null(), "{v}");
+    let (code, v, err) = hijacked(&dir, "paper");
+    assert_eq!(code, 3, "the paper's δ lets the forged command through: {err}");
+    assert!(v["safety_violations"].as_u64().is_some_and(|n| n > 0), "{v}");
+}
+
+/// (scenario, extra flags, exit code, a line the report must hold).
+const CHECKS: &[(&str, &[&str], i32, &str)] = &[
+    ("jam.toml", &[], 0, "mode guarded; a = 5 m/s², stopping segments ≤ 0.8471 m, speeds ≤ 2.910 m/s): holds"),
+    ("two-agents.toml", &["--safety", "guarded"], 3, "agent 1: the guarantee covers double integrators (41) only"),
+    ("crossing.toml", &["--safety", "guarded"], 3, "obstacle 0 moves: the guarantee covers static obstacles only"),
+    ("flock.toml", &["--safety", "guarded"], 3, "preserved links (connectivity) are outside the guarantee"),
+    ("swap.toml", &[], 3, "the safety mode is \"paper\": only the guarded mode guarantees safety for any controller"),
+    ("swap.toml", &["--safety", "guarded"], 0, "holds for any nominal controller"),
+];
+
+#[test]
+fn world_check_says_whether_the_guarantee_holds() {
+    for (file, extra, code, line) in CHECKS {
+        let out = world()
+            .args(["check", scenario(file).to_str().unwrap_or_default()])
+            .args(*extra)
+            .output()
+            .expect("world runs");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(*code), "{file} {extra:?}: {text}");
+        assert!(text.contains(line), "{file} {extra:?}: no {line:?} in {text}");
+    }
+}
+
+/// A start outside the invariant set (two agents 0.2 m apart with r = 0.3,
+/// or a speed above the cap) is named, exit 3.
+#[test]
+fn world_check_names_a_start_outside_the_invariant_set() {
+    let dir = Scratch::new("guarded-start");
+    let text = std::fs::read_to_string(scenario("head-on.toml")).expect("scenario");
+    let path = dir.path("fast.toml");
+    let fast = common::with_safety(&text, "mode = \"guarded\"");
+    assert!(fast.contains("[[agents]]"), "head-on has explicit agents");
+    let fast = fast.replacen("[[agents]]\n", "[[agents]]\nq = [9.0, 0.0]\n", 1);
+    std::fs::write(&path, fast).expect("write");
+    let out = world().args(["check", path.to_str().unwrap_or_default()]).output().expect("world runs");
+    let report = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(3), "{report}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(report.contains("the start is outside the invariant set: agent 0: stopping distance"), "{report}");
+}
