@@ -293,7 +293,10 @@ fn the_extending_example_is_safe_as_written_and_unsafe_under_the_papers_delta() 
     for summary in [json(&sum), json(&dir.path("run.monitor.json"))] {
         assert_eq!(summary["verdict"], "safe", "{summary}");
         assert_eq!(summary["safety_mode"], "guarded", "{summary}");
-        assert_eq!((summary["safety_violations"].as_u64(), summary["certificate_violations"].as_u64()), (Some(0), Some(0)));
+        assert_eq!(
+            (summary["safety_violations"].as_u64(), summary["certificate_violations"].as_u64()),
+            (Some(0), Some(0))
+        );
     }
     assert_clean(&name);
     let paper = run_name("ext-to-goal-paper");
