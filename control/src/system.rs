@@ -253,7 +253,7 @@ impl System {
         };
         let (barrier, lost_links) = self.local_barrier(i, own, perception.neighbors);
         let (u_nominal, terms, delta) = self.filtered(i, perception, safety, nominal(&input), &barrier);
-        let u = u_nominal + delta;
+        let (u, delta) = self.applied(i, perception, safety, u_nominal, delta);
         if !u.iter().all(|v| v.is_finite()) {
             return Err(ControlError::NonFiniteOutput {
                 agent: i,
@@ -279,6 +279,28 @@ impl System {
             outside: barrier.outside,
             lost_links,
         })
+    }
+}
+
+impl System {
+    /// The applied u and its δ = u − û: u = û + δ, except in the guarded mode,
+    /// where u is the guard's own output (G9) on û + δ, exactly: û + (g − û)
+    /// is not g in floating point (for ‖û‖ ≈ 10¹⁷ it is 0 where g brakes), and
+    /// the Guarantee is about g; δ is then only shown.
+    fn applied(
+        &self,
+        i: usize,
+        perception: &Perception<'_>,
+        safety: bool,
+        u_nominal: Vec3,
+        delta: Vec3,
+    ) -> (Vec3, Vec3) {
+        let u = u_nominal + delta;
+        if !safety || self.safety.mode != crate::sampled::SafetyMode::Guarded {
+            return (u, delta);
+        }
+        let g = self.guarded(i, &perception.own, perception.neighbors, &u);
+        (g, g - u_nominal)
     }
 }
 

@@ -77,6 +77,11 @@ pub struct BeyondPaper {
     /// are the run's certificate violations; the paper's H is reported
     /// beside it and is not part of the verdict. Always 0 in the other modes.
     pub paper_certificate_violations: u64,
+    /// Guarded mode: agent-ticks whose command the world's actuator stage
+    /// replaced (a late, held, fallback or lying one; docs/design.md §21).
+    /// The world's count: a monitor, which sees the truth and not the
+    /// requests, reports 0.
+    pub guard_overrides: u64,
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@ pub struct Ledger {
     rejected_messages: u64,
     stale_commands: u64,
     deadline_misses_per_agent: Vec<u64>,
+    guard_overrides: u64,
 }
 
 impl Ledger {
@@ -46,6 +47,12 @@ impl Ledger {
         self.rejected_messages += 1;
     }
 
+    /// Counts `n` commands the guarded mode's actuator stage replaced
+    /// (docs/design.md §21).
+    pub fn guard_overrides(&mut self, n: usize) {
+        self.guard_overrides += n as u64;
+    }
+
     /// Counts a command that came after its tick.
     pub fn stale(&mut self) {
         self.stale_commands += 1;
@@ -77,6 +84,7 @@ impl Ledger {
         summary.faults.clone_from(&self.faults);
         summary.rejected_messages = self.rejected_messages;
         summary.stale_commands = self.stale_commands;
+        summary.beyond.guard_overrides = self.guard_overrides;
         summary.deadline_misses_per_agent.clone_from(&self.deadline_misses_per_agent);
         summary.deadline_misses = self.deadline_misses();
         summary.verdict = summary.judge().into();

@@ -450,7 +450,8 @@ impl Verifier {
         let system = &self.scenario.system;
         let n = system.n_agents();
         let (grid, states, range) = (&self.grid, &self.states, system.params.sensing_range);
-        let breaches = system.guard_breaches_near(&states[..n], &states[n..], |i, visit| {
+        let slack = safeswarm_control::guard::invariant::VERIFY_SLACK;
+        let breaches = system.guard_breaches_near(&states[..n], &states[n..], slack, |i, visit| {
             grid.for_each_within(&states[i].p, range, |j, _| visit(j));
         });
         if breaches.is_empty() {

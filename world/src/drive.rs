@@ -365,7 +365,8 @@ impl Driver<'_> {
         };
         clip_to_bounds(&mut self.controls.u, &scenario.u_max);
         if crate::guard_stage::applies(scenario) && source.actuator_guard() {
-            crate::guard_stage::apply(scenario, &self.truth, &mut self.controls.u, &mut self.neighbors);
+            let replaced = crate::guard_stage::apply(scenario, &self.truth, &mut self.controls.u, &mut self.neighbors);
+            ledger.guard_overrides(replaced);
         }
         let frame = self.truth.frame((k, t), &self.controls.u, &self.controls.nominal, source.outputs());
         judging.observe(&frame)?;

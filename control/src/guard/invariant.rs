@@ -4,7 +4,12 @@
 use crate::dynamics::Model;
 use crate::guard::cell::{constraint_excess, stopping_segment};
 use crate::guard::geometry::{Segment, closest_points, closest_to_point};
-use crate::guard::{GAP_MARGIN, braking};
+use crate::guard::{CONSTRAINT_MARGIN, GAP_MARGIN, braking};
+
+/// The longest tick the Guarantee covers [s] (2): the final braking tick
+/// stops the agent v dt/2 on, inside the look-ahead reach M(v) ≥ v·(1 s)
+/// only while dt ≤ 2 s (G3).
+pub const MAX_DT: f64 = 2.0;
 
 /// The rounding allowed when the invariant set (G8) is verified [m]: half
 /// the margins the rule keeps (r + 1 µm, 1 µm inside the constraint), so a
@@ -63,10 +68,10 @@ impl std::fmt::Display for Breach {
                 )
             }
             Breach::Pair { i, j, gap } => {
-                write!(f, "agents {i} and {j}: stopping segments {gap:.4} m apart, below r + 0.5 µm (I2)")
+                write!(f, "agents {i} and {j}: stopping segments {gap:.4} m apart, below r_g (I2)")
             }
             Breach::Obstacle { agent, obstacle, gap } => {
-                write!(f, "agent {agent}: stopping segment {gap:.4} m from obstacle {obstacle}, below r + 0.5 µm (I3)")
+                write!(f, "agent {agent}: stopping segment {gap:.4} m from obstacle {obstacle}, below r_g (I3)")
             }
             Breach::Constraint { agent, excess } => {
                 write!(f, "agent {agent}: look-ahead segment {excess:.4} m outside its constraint (I4)")
@@ -77,14 +82,16 @@ impl std::fmt::Display for Breach {
 
 impl System {
     /// Every breach of the invariant set (G8) at the given states (agents,
-    /// then obstacles); empty inside it. Every pair is looked at.
+    /// then obstacles), with the rule's own margins and no slack (a start
+    /// `world check` accepts); empty inside it. Every pair is looked at.
     #[must_use]
     pub fn guard_breaches(&self, agents: &[AgentState], obstacles: &[AgentState]) -> Vec<Breach> {
         let all = agents.len() + obstacles.len();
-        self.guard_breaches_near(agents, obstacles, |_, visit| (0..all).for_each(&mut *visit))
+        self.guard_breaches_near(agents, obstacles, 0.0, |_, visit| (0..all).for_each(&mut *visit))
     }
 
-    /// [`System::guard_breaches`] where `near(i, visit)` visits (at least)
+    /// [`System::guard_breaches`] with `slack` [m] off every margin (the
+    /// verifier allows [`VERIFY_SLACK`] for RK4's rounding), where `near(i, visit)` visits (at least)
     /// every index j of V_o with d_ij < R: a pair farther apart cannot
     /// breach (G8), since each stopping segment is at most ℓ ≤ (R − r_g)/2 long
     /// once (I1) holds (and (I1) is checked for every agent).
@@ -92,16 +99,17 @@ impl System {
         &self,
         agents: &[AgentState],
         obstacles: &[AgentState],
+        slack: f64,
         mut near: impl FnMut(usize, &mut dyn FnMut(usize)),
     ) -> Vec<Breach> {
         let dt = self.safety.dt;
-        let gap = self.params.r + VERIFY_SLACK;
+        let gap = self.guard_gap() - slack;
         let n = agents.len();
         let segments: Vec<Segment> =
             agents.iter().enumerate().map(|(i, x)| stopping_segment(x, self.guard_limits(i).brake, dt)).collect();
         let mut out = Vec::new();
         for (i, x) in agents.iter().enumerate() {
-            self.own_breaches(i, x, &mut out);
+            self.own_breaches(i, x, slack, &mut out);
             near(i, &mut |j| {
                 if j > i && j < n {
                     let (a, b) = closest_points(&segments[i], &segments[j]);
@@ -122,14 +130,14 @@ impl System {
         out
     }
 
-    /// (I1) and (I4) of agent i at x.
-    fn own_breaches(&self, i: usize, x: &AgentState, out: &mut Vec<Breach>) {
+    /// (I1) and (I4) of agent i at x, `slack` [m] off their margins.
+    fn own_breaches(&self, i: usize, x: &AgentState, slack: f64, out: &mut Vec<Breach>) {
         let lim = self.guard_limits(i);
         let stop = braking::stop_distance(x.q.norm(), lim.brake, self.safety.dt);
-        if !(stop <= lim.reach + VERIFY_SLACK) {
+        if !(stop <= lim.reach + slack) {
             out.push(Breach::Speed { agent: i, stop, reach: lim.reach });
         }
-        let excess = constraint_excess(&self.agents[i].constraint, x, lim.brake, VERIFY_SLACK);
+        let excess = constraint_excess(&self.agents[i].constraint, x, lim.brake, CONSTRAINT_MARGIN - slack);
         if !(excess <= 0.0) {
             out.push(Breach::Constraint { agent: i, excess });
         }
@@ -155,6 +163,11 @@ impl System {
         }
         if !self.links.is_empty() {
             out.push("preserved links (connectivity) are outside the guarantee".into());
+        }
+        // (G3): the final braking tick stops the agent v dt/2 on, within the
+        // look-ahead reach M(v) ≥ v only while dt ≤ 2 s.
+        if !(self.safety.dt <= MAX_DT) {
+            out.push(format!("the tick dt = {} s exceeds {MAX_DT} s (the look-ahead nesting, (G3))", self.safety.dt));
         }
         out
     }

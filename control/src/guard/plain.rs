@@ -38,6 +38,11 @@ pub struct GuardedParams {
 /// within R, for the nominal `u_nominal`; δ = u − û, and B (20), a (22b),
 /// b (22a) are the paper's terms at the state, as diagnostics.
 ///
+/// Every agent of the problem is taken to brake at the same a =
+/// min(`brake_accel`, `u_max`): the two ends of a pair compute their plane
+/// from each other's stopping segment, so a neighbour with another bound
+/// needs [`System`] (or Python's `Swarm`), which knows each agent's.
+///
 /// # Errors
 /// A non-finite input, or a non-finite control.
 pub fn guarded_filter(

@@ -165,7 +165,9 @@ fn any_requests_keep_the_invariant_set_tick_after_tick() {
                 *x = AgentState::new(p, q);
             }
             all = agents.iter().chain(&obstacles).copied().collect();
-            let breaches = system.guard_breaches(&agents, &obstacles);
+            let all = agents.len() + obstacles.len();
+            let slack = super::invariant::VERIFY_SLACK;
+            let breaches = system.guard_breaches_near(&agents, &obstacles, slack, |_, v| (0..all).for_each(&mut *v));
             assert!(breaches.is_empty(), "seed {seed} tick {tick}: {breaches:?}");
             for (i, x) in agents.iter().enumerate() {
                 let c = constraint.evaluate(&x.p, &x.q).c;
@@ -218,5 +220,29 @@ fn the_two_ends_of_a_pair_compute_the_same_plane() {
                 }
             }
         }
+    }
+}
+
+/// The applied u of a guarded agent is the guard's output exactly, however
+/// large the nominal: û + (g − û) is 0 in floating point for ‖û‖ = 10¹⁷
+/// where g brakes, which would let the agent coast into its neighbour. A
+/// closed loop of such pushes keeps the pair inside S and apart.
+#[test]
+fn a_huge_nominal_is_guarded_exactly_not_rounded_away() {
+    use crate::perception::Perception;
+    let system = swarm(2, Constraint::None, None);
+    let rest = AgentState::new(Vec3::new(1.5, 0.0, 0.0), Vec3::zeros());
+    for push in [1e16, 1e17, f64::INFINITY] {
+        let mut own = AgentState::new(Vec3::zeros(), Vec3::new(2.0, 0.0, 0.0));
+        let nb = [Neighbor { index: 1, state: rest }];
+        for tick in 0..2000 {
+            let p = Perception { own, neighbors: &nb, leader: None, t: 0.0 };
+            let out = system.control_with(0, &p, true, |_| Vec3::new(push, 0.0, 0.0)).expect("a finite command");
+            assert_eq!(out.u, system.guarded(0, &own, &nb, &out.u), "û = {push}, tick {tick}: admissible as applied");
+            let (p1, q1) = step(&own.p, &own.q, &out.u, DT);
+            own = AgentState::new(p1, q1);
+            assert!(system.guard_breaches(&[own, rest], &[]).is_empty(), "û = {push}, tick {tick}: {own:?}");
+        }
+        assert!((rest.p - own.p).norm() > 0.3 && own.q.norm() < 1e-9, "û = {push}: stopped short, {own:?}");
     }
 }

@@ -199,6 +199,15 @@ impl<'a> Adversarial<'a> {
 impl Source for Adversarial<'_> {
     type Error = SourceError;
 
+    /// At 0 ms every command is computed from this tick's truth, as in
+    /// `world run --in-process`, which skips the actuator stage: so does
+    /// this source, and the agents' own rule alone is what those runs test.
+    /// Under delay the stage acts (docs/design.md §21); the liveness
+    /// reference (no safety) never has it.
+    fn actuator_guard(&self) -> bool {
+        self.safety && self.delay.base_ticks > 0
+    }
+
     fn begin(&mut self, _k: u64) -> Result<(), SourceError> {
         Ok(())
     }

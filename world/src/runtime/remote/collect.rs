@@ -268,7 +268,11 @@ impl Remote<'_> {
             let healthy = self.links[i].health() == Health::Ok;
             if let Some(c) = self.got[i].or(if healthy { self.late[i] } else { None }) {
                 let u = c.u();
-                if let Some(detail) = self.scenario.runaway(&u) {
+                // In the guarded mode an oversize command is the actuator
+                // stage's to replace (docs/design.md §21), not a reason to
+                // end everyone's run; with --no-safety it still is one.
+                let staged = self.o.safety && crate::guard_stage::applies(self.scenario);
+                if let Some(detail) = self.scenario.runaway(&u).filter(|_| !staged) {
                     controls.u[i] = u;
                     return Collected::Runaway { agent: i, detail };
                 }
