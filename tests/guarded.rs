@@ -11,15 +11,17 @@ mod common;
 use common::{Scratch, leftovers, run_name, scenario, world};
 use serde_json::Value;
 
-fn hijacked(dir: &Scratch, mode: &str) -> (i32, Value, String) {
-    let name = run_name(&format!("guarded-hijack-{mode}"));
+fn hijacked(dir: &Scratch, file: &std::path::Path, mode: &str) -> (i32, Value, String) {
+    let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("run");
+    let name = run_name(&format!("guarded-{stem}-{}-{mode}", dir.0.file_name().and_then(|s| s.to_str()).unwrap_or("")));
     let sum = dir.path(&format!("{mode}.json"));
     let out = world()
-        .args(["run", scenario("swap.toml").to_str().unwrap_or_default(), "--safety", mode, "--run-name", &name])
+        .args(["run", file.to_str().unwrap_or_default(), "--safety", mode, "--run-name", &name])
         .args(["--inject", "3:hijack@500", "--duration", "3", "--summary", sum.to_str().unwrap_or_default()])
         .output()
         .expect("world runs");
-    assert!(leftovers(&name).is_empty(), "{:?}", leftovers(&name));
+    let clean = common::wait_for(std::time::Duration::from_secs(3), || leftovers(&name).is_empty());
+    assert!(clean, "{:?}", leftovers(&name));
     let v = std::fs::read_to_string(&sum).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null);
     (out.status.code().unwrap_or(-1), v, String::from_utf8_lossy(&out.stderr).into_owned())
 }
@@ -27,14 +29,32 @@ fn hijacked(dir: &Scratch, mode: &str) -> (i32, Value, String) {
 #[test]
 fn a_hijacked_agent_cannot_break_safety_in_the_guarded_mode() {
     let dir = Scratch::new("guarded-hijack");
-    let (code, v, err) = hijacked(&dir, "guarded");
+    let swap = scenario("swap.toml");
+    let (code, v, err) = hijacked(&dir, &swap, "guarded");
     assert_eq!(code, 0, "{err}");
     assert_eq!(v["safety_mode"], "guarded", "{v}");
     assert_eq!((v["safety_violations"].as_u64(), v["certificate_violations"].as_u64()), (Some(0), Some(0)), "{v}");
     assert!(v["runaway"].is_null(), "{v}");
-    let (code, v, err) = hijacked(&dir, "paper");
+    assert!(v["guard_overrides"].as_u64().is_some_and(|n| n > 0), "the stage replaced forged commands: {v}");
+    let (code, v, err) = hijacked(&dir, &swap, "paper");
     assert_eq!(code, 3, "the paper's δ lets the forged command through: {err}");
     assert!(v["safety_violations"].as_u64().is_some_and(|n| n > 0), "{v}");
+}
+
+/// A forged command beyond `runaway_control_norm` (707 m/s² against a norm
+/// of 500) is, in the guarded mode, one more command for the actuator stage
+/// to replace: the run goes on, safe; under the paper's δ it is a runaway
+/// that ends the run (docs/design.md §12, §21).
+#[test]
+fn an_oversize_forged_command_is_replaced_not_a_runaway_in_the_guarded_mode() {
+    let dir = Scratch::new("guarded-oversize");
+    let file = common::scenario_with_simulation(&dir, "swap.toml", "runaway_control_norm = 500.0");
+    let (code, v, err) = hijacked(&dir, &file, "guarded");
+    assert_eq!(code, 0, "{err}");
+    assert!(v["runaway"].is_null() && v["safety_violations"] == 0, "{v}");
+    let (code, v, err) = hijacked(&dir, &file, "paper");
+    assert_eq!(code, 3, "{err}");
+    assert!(!v["runaway"].is_null(), "{v}");
 }
 
 /// (scenario, extra flags, exit code, a line the report must hold).
