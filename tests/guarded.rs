@@ -11,9 +11,10 @@ mod common;
 use common::{Scratch, leftovers, run_name, scenario, world};
 use serde_json::Value;
 
-fn hijacked(dir: &Scratch, file: &std::path::Path, mode: &str) -> (i32, Value, String) {
-    let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("run");
-    let name = run_name(&format!("guarded-{stem}-{}-{mode}", dir.0.file_name().and_then(|s| s.to_str()).unwrap_or("")));
+/// `file` run with agent 3 hijacked from tick 500 in `mode`; `tag` keeps
+/// the run names of tests running at once apart (and short).
+fn hijacked(dir: &Scratch, tag: &str, file: &std::path::Path, mode: &str) -> (i32, Value, String) {
+    let name = run_name(&format!("g-{tag}-{mode}"));
     let sum = dir.path(&format!("{mode}.json"));
     let out = world()
         .args(["run", file.to_str().unwrap_or_default(), "--safety", mode, "--run-name", &name])
@@ -30,13 +31,13 @@ fn hijacked(dir: &Scratch, file: &std::path::Path, mode: &str) -> (i32, Value, S
 fn a_hijacked_agent_cannot_break_safety_in_the_guarded_mode() {
     let dir = Scratch::new("guarded-hijack");
     let swap = scenario("swap.toml");
-    let (code, v, err) = hijacked(&dir, &swap, "guarded");
+    let (code, v, err) = hijacked(&dir, "hj", &swap, "guarded");
     assert_eq!(code, 0, "{err}");
     assert_eq!(v["safety_mode"], "guarded", "{v}");
     assert_eq!((v["safety_violations"].as_u64(), v["certificate_violations"].as_u64()), (Some(0), Some(0)), "{v}");
     assert!(v["runaway"].is_null(), "{v}");
     assert!(v["guard_overrides"].as_u64().is_some_and(|n| n > 0), "the stage replaced forged commands: {v}");
-    let (code, v, err) = hijacked(&dir, &swap, "paper");
+    let (code, v, err) = hijacked(&dir, "hj", &swap, "paper");
     assert_eq!(code, 3, "the paper's δ lets the forged command through: {err}");
     assert!(v["safety_violations"].as_u64().is_some_and(|n| n > 0), "{v}");
 }
@@ -49,10 +50,10 @@ fn a_hijacked_agent_cannot_break_safety_in_the_guarded_mode() {
 fn an_oversize_forged_command_is_replaced_not_a_runaway_in_the_guarded_mode() {
     let dir = Scratch::new("guarded-oversize");
     let file = common::scenario_with_simulation(&dir, "swap.toml", "runaway_control_norm = 500.0");
-    let (code, v, err) = hijacked(&dir, &file, "guarded");
+    let (code, v, err) = hijacked(&dir, "ov", &file, "guarded");
     assert_eq!(code, 0, "{err}");
     assert!(v["runaway"].is_null() && v["safety_violations"] == 0, "{v}");
-    let (code, v, err) = hijacked(&dir, &file, "paper");
+    let (code, v, err) = hijacked(&dir, "ov", &file, "paper");
     assert_eq!(code, 3, "{err}");
     assert!(!v["runaway"].is_null(), "{v}");
 }
