@@ -66,6 +66,8 @@ const CHECKS: &[(&str, &[&str], i32, &str)] = &[
     ("flock.toml", &["--safety", "guarded"], 3, "preserved links (connectivity) are outside the guarantee"),
     ("swap.toml", &[], 3, "the safety mode is \"paper\": only the guarded mode guarantees safety for any controller"),
     ("swap.toml", &["--safety", "guarded"], 0, "holds for any nominal controller"),
+    ("jam.toml", &["--dt", "0.5"], 3, "agent 0: the guard's reach ℓ = -0.6077 m is not > 0"),
+    ("stress.toml", &["--safety", "guarded", "--agents", "32"], 0, "holds for any nominal controller"),
 ];
 
 #[test]

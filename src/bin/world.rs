@@ -325,6 +325,12 @@ struct CheckArgs {
     /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else guarded).
     #[arg(long, value_enum)]
     safety: Option<Safety>,
+    /// Check the scenario at this tick [s], as `world run --dt` would run it.
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Check the scenario's placement scaled to N agents, as `--agents N` would run it.
+    #[arg(long)]
+    agents: Option<usize>,
 }
 
 /// The world's entry point (also that of a user's binary built on it):
@@ -718,7 +724,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
 
 /// `world check`.
 fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
-    let CheckArgs { scenario, speed_bound, position_bound, json, safety } = args;
+    let CheckArgs { scenario, speed_bound, position_bound, json, safety, dt, agents } = args;
     if !(speed_bound > 0.0 && speed_bound.is_finite()) {
         return Err(UsageError(format!("--speed-bound must be finite and > 0 (got {speed_bound})")).into());
     }
@@ -727,7 +733,14 @@ fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
     {
         return Err(UsageError(format!("--position-bound must be finite and > 0 (got {p})")).into());
     }
-    let sc = Scenario::load(&scenario)?.with_safety_mode(safety.map(Safety::mode));
+    let overrides = safeswarm_interfaces::run_info::Overrides {
+        duration: None,
+        dt,
+        agents,
+        safety_mode: safety.map(Safety::mode),
+        wake: safeswarm_interfaces::wake::WakePath::Events,
+    };
+    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &overrides)?;
     let bounds = check::Bounds { speed: speed_bound, position: position_bound };
     let r = check::check(&sc, &bounds, &SearchBudget::default());
     let mut s = String::new();
