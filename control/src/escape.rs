@@ -57,7 +57,15 @@ pub fn stalled_view(q: &Vec3, u_nominal: &Vec3, u: &Vec3) -> bool {
 /// turned about the x axis instead.
 #[must_use]
 pub fn right_hand(u: &Vec3) -> Vec3 {
-    let (s, c) = ESCAPE_ANGLE.sin_cos();
+    clockwise(u, ESCAPE_ANGLE)
+}
+
+/// u turned clockwise seen from +z by `angle` [rad] about the z axis (about
+/// the x axis when u is vertical), as (E1); a negative angle turns it
+/// anticlockwise. The guarded mode's turns (docs/design.md §21, (G9)) use it.
+#[must_use]
+pub fn clockwise(u: &Vec3, angle: f64) -> Vec3 {
+    let (s, c) = angle.sin_cos();
     if u.x == 0.0 && u.y == 0.0 {
         return Vec3::new(u.x, u.y * c + u.z * s, -u.y * s + u.z * c);
     }

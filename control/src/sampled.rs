@@ -158,11 +158,9 @@ impl System {
         match self.safety.mode {
             SafetyMode::Paper => terms.delta,
             SafetyMode::Sampled => self.sampled_delta(i, perception, u_nominal, barrier, terms),
-            SafetyMode::Guarded => {
-                // (G10): the sampled filter proposes, the guard disposes.
-                let proposed = u_nominal + self.sampled_delta(i, perception, u_nominal, barrier, terms);
-                self.guarded(i, &perception.own, perception.neighbors, &proposed) - u_nominal
-            }
+            // (G10): the sampled filter proposes; the guard disposes, once,
+            // on the final û + δ (`System::applied`).
+            SafetyMode::Guarded => self.sampled_delta(i, perception, u_nominal, barrier, terms),
         }
     }
 

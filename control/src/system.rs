@@ -284,9 +284,10 @@ impl System {
 
 impl System {
     /// The applied u and its δ = u − û: u = û + δ, except in the guarded mode,
-    /// where u is the guard's own output (G9) on û + δ, exactly: û + (g − û)
-    /// is not g in floating point (for ‖û‖ ≈ 10¹⁷ it is 0 where g brakes), and
-    /// the Guarantee is about g; δ is then only shown.
+    /// where δ is the sampled filter's proposal (G10) and u the guard's own
+    /// output (G9) on û + δ, exactly (never û + (g − û), which is not g in
+    /// floating point: for ‖û‖ ≈ 10¹⁷ it is 0 where g brakes); δ = g − û is
+    /// then only shown. The guard runs once per control, here.
     fn applied(
         &self,
         i: usize,

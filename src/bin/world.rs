@@ -743,6 +743,14 @@ fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
     let sc = safeswarm_interfaces::run_info::resolve(&scenario, &overrides)?;
     let bounds = check::Bounds { speed: speed_bound, position: position_bound };
     let r = check::check(&sc, &bounds, &SearchBudget::default());
+    let text =
+        if json { serde_json::to_string_pretty(&r).map_err(json_error("the check report"))? } else { check_text(&r) };
+    safeswarm_interfaces::stdout::print(text.trim_end(), "the check report")?;
+    Ok(if r.accepts() { ExitCode::SUCCESS } else { Outcome::Violated.into() })
+}
+
+/// `world check`'s report as text: the κ estimate, the tick bound, the Guarantee.
+fn check_text(r: &check::CheckReport) -> String {
     let mut s = String::new();
     macro_rules! w {
         ($($t:tt)*) => {{
@@ -750,58 +758,45 @@ fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
             s.push('\n');
         }};
     }
-    if json {
-        w!("{}", serde_json::to_string_pretty(&r).map_err(json_error("the check report"))?);
-    } else {
-        w!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
-        w!("Assumption 1 (16) over: {}", r.region);
-        for e in &r.estimates {
-            let need = match e.required_kappa {
-                Some(k) => format!("κ > {k:.3}"),
-                None if e.inconclusive => "inconclusive (no state on L_g B = 0 was sampled)".into(),
-                None => "none (L_g B ≠ 0 throughout: holds vacuously)".into(),
-            };
-            w!(
-                "  agent {} (class of {}), {}: {} → {}",
-                e.agent,
-                e.class_size,
-                e.neighbor,
-                need,
-                if e.passes { "passes" } else { "FAILS" }
-            );
-        }
-        w!(
-            "κ = {}: {}",
-            r.kappa,
-            if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" }
-        );
-        let b = &r.dt_bound;
-        w!(
-            "tick bound (sampled condition, closing speed {:.3} m/s): dt ≤ {:.3e} s, delay ≤ {:.3e} s; dt = {} s {}",
-            b.closing_speed,
-            b.dt_max,
-            b.delay_max,
-            b.dt,
-            if b.holds { "fits" } else { "EXCEEDS it (warning: one tick can cross a collision factor's band)" }
-        );
-        let g = &r.guarantee;
-        w!(
-            "guarantee (docs/design.md §21, mode {}; a = {} m/s², stopping segments ≤ {:.4} m, speeds ≤ {:.3} m/s): {}",
-            g.safety_mode,
-            g.brake_accel,
-            g.reach,
-            g.speed_limit,
-            if g.holds { "holds for any nominal controller" } else { "does not hold" }
-        );
-        for reason in &g.reasons {
-            w!("  {reason}");
-        }
-        if g.safety_mode == "guarded" && !g.holds {
-            w!("outside the guarantee (exit 3)");
-        }
+    w!("{}: valid ({} agents, {} obstacles, {} ticks)", r.scenario, r.agents, r.obstacles, r.ticks);
+    w!("Assumption 1 (16) over: {}", r.region);
+    for e in &r.estimates {
+        let need = match e.required_kappa {
+            Some(k) => format!("κ > {k:.3}"),
+            None if e.inconclusive => "inconclusive (no state on L_g B = 0 was sampled)".into(),
+            None => "none (L_g B ≠ 0 throughout: holds vacuously)".into(),
+        };
+        let verdict = if e.passes { "passes" } else { "FAILS" };
+        w!("  agent {} (class of {}), {}: {} → {}", e.agent, e.class_size, e.neighbor, need, verdict);
     }
-    safeswarm_interfaces::stdout::print(s.trim_end(), "the check report")?;
-    Ok(if r.accepts() { ExitCode::SUCCESS } else { Outcome::Violated.into() })
+    let kappa = if r.passes { "passes over the region" } else { "fails somewhere in the region (exit 3)" };
+    w!("κ = {}: {}", r.kappa, kappa);
+    let b = &r.dt_bound;
+    w!(
+        "tick bound (sampled condition, closing speed {:.3} m/s): dt ≤ {:.3e} s, delay ≤ {:.3e} s; dt = {} s {}",
+        b.closing_speed,
+        b.dt_max,
+        b.delay_max,
+        b.dt,
+        if b.holds { "fits" } else { "EXCEEDS it (warning: one tick can cross a collision factor's band)" }
+    );
+    s + &guarantee_text(&r.guarantee)
+}
+
+/// The Guarantee's lines of `world check` (docs/design.md §21).
+fn guarantee_text(g: &safeswarm_world::guarantee::GuaranteeReport) -> String {
+    let verdict = if g.holds { "holds for any nominal controller" } else { "does not hold" };
+    let mut s = format!(
+        "guarantee (docs/design.md §21, mode {}; a = {} m/s², stopping segments ≤ {:.4} m, speeds ≤ {:.3} m/s): {verdict}\n",
+        g.safety_mode, g.brake_accel, g.reach, g.speed_limit
+    );
+    for reason in &g.reasons {
+        s.push_str(&format!("  {reason}\n"));
+    }
+    if g.safety_mode == "guarded" && !g.holds {
+        s.push_str("outside the guarantee (exit 3)\n");
+    }
+    s
 }
 
 fn report(

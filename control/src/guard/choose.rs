@@ -32,13 +32,10 @@ const TURNS: [f64; 6] = [
     3.0 * std::f64::consts::FRAC_PI_4,
 ];
 
-/// u turned by `angle` about the vertical axis (about x when u is vertical).
+/// u turned anticlockwise by `angle` about the vertical axis (about x when
+/// u is vertical): a negative angle is a right-hand turn.
 fn turned(u: &Vec3, angle: f64) -> Vec3 {
-    let (s, c) = angle.sin_cos();
-    if u.x == 0.0 && u.y == 0.0 {
-        return Vec3::new(u.x, u.y * c - u.z * s, u.y * s + u.z * c);
-    }
-    Vec3::new(u.x * c - u.y * s, u.x * s + u.y * c, u.z)
+    crate::escape::clockwise(u, -angle)
 }
 
 /// One tick's admissibility test of agent i (G6)–(G7).
