@@ -198,10 +198,14 @@ fn a_link_that_drops_and_comes_back_resumes_the_remote_agents() {
 #[test]
 fn bad_remote_flags_and_a_missing_bridge_exit_2_naming_them() {
     let swap = scenario("swap.toml");
-    let cases: [(&[&str], &str); 3] = [
-        (&["--listen", "tcp/x", "--remote", "4"], "--listen \"tcp/x\": expected tcp/HOST:PORT"),
-        (&["--listen", "tcp/127.0.0.1:1", "--remote", "9"], "--remote \"9\": agent 9 is not in the run"),
-        (&["--listen", "tcp/127.0.0.1:1", "--remote", "4,4"], "listed twice"),
+    let plain = "--insecure-plaintext-link";
+    let cases: [(&[&str], &str); 6] = [
+        (&["--listen", "tls/x", "--remote", "4"], "--listen \"tls/x\": expected tls/HOST:PORT"),
+        (&["--listen", "tcp/127.0.0.1:1", "--remote", "9", plain], "--remote \"9\": agent 9 is not in the run"),
+        (&["--listen", "tcp/127.0.0.1:1", "--remote", "4,4", plain], "listed twice"),
+        (&["--listen", "tcp/127.0.0.1:1", "--remote", "4"], "a tcp/ link is in the clear"),
+        (&["--listen", "tls/127.0.0.1:1", "--remote", "4"], "a tls/ link needs --tls DIR"),
+        (&["--listen", "tls/127.0.0.1:1", "--remote", "4", "--tls", "/nonexistent"], "--tls /nonexistent"),
     ];
     for (args, what) in cases {
         let o = common::world().arg("run").arg(&swap).args(args).output().expect("world runs");
@@ -212,7 +216,7 @@ fn bad_remote_flags_and_a_missing_bridge_exit_2_naming_them() {
     let dir = Scratch::new("bridge-missing");
     let lone = dir.path("world");
     common::install_executable(Path::new(env!("CARGO_BIN_EXE_world")), &lone, 0o700);
-    let join = ["join", "--connect", "tcp/127.0.0.1:1", "--run-name", "x", "--ids", "1"];
+    let join = ["join", "--connect", "tcp/127.0.0.1:1", "--run-name", "x", "--ids", "1", "--insecure-plaintext-link"];
     let o = Command::new(&lone).args(join).output().expect("world runs");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("cargo build --release -p safeswarm-bridge"), "{}", text(&o));

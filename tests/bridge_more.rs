@@ -63,6 +63,8 @@ fn watched(h: &Hosts, world_args: &[&str], msum: &Path) -> (Killed, Killed, Stri
     let monitor = spawn_quiet(
         h.command(Side::B, Path::new(env!("CARGO_BIN_EXE_monitor")))
             .args(["--run-name", &h.run, "--connect", &h.endpoint, "--local-name", &mirror])
+            .arg("--tls")
+            .arg(h.side("watch"))
             .args(["--headless", "--wait-s", "30", "--summary", s(msum)]),
     );
     (world, monitor, mirror)
@@ -96,10 +98,10 @@ fn monitor_connect_refuses_a_bad_endpoint_and_gives_up_on_a_silent_one() {
     let monitor = || common::monitor();
     let o = monitor().args(["--run-name", "x", "--connect", "10.0.0.1:7447", "--headless"]).output().expect("runs");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("--connect \"10.0.0.1:7447\": expected tcp/HOST:PORT"), "{}", text(&o));
+    assert!(text(&o).contains("--connect \"10.0.0.1:7447\": expected tls/HOST:PORT"), "{}", text(&o));
     let silent = format!("tcp/127.0.0.1:{}", port_free());
     let o = monitor()
-        .args(["--run-name", "x", "--connect", &silent, "--headless", "--wait-s", "1"])
+        .args(["--run-name", "x", "--connect", &silent, "--insecure-plaintext-link", "--headless", "--wait-s", "1"])
         .output()
         .expect("runs");
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
@@ -161,6 +163,7 @@ fn stress_with_remote_agents_refuses_a_sweep() {
         .args(["stress"])
         .arg(scenario("swap.toml"))
         .args(["--rate-hz", "100", "--delay-us", "0,100", "--listen", "tcp/127.0.0.1:1", "--remote", "4,5"])
+        .arg("--insecure-plaintext-link")
         .output()
         .expect("world runs");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));

@@ -176,7 +176,7 @@ fn futex_refuses_a_foreign_agent_program() {
     // made.
     let cases: [(&str, &[&str], &str); 2] = [
         ("wake-foreign", &["--agent-bin", "/bin/true"], "--agent-bin"),
-        ("wake-remote", &["--listen", "tcp/127.0.0.1:17447", "--remote", "1"], "--remote"),
+        ("wake-remote", &["--listen", "tcp/127.0.0.1:17447", "--remote", "1", "--insecure-plaintext-link"], "--remote"),
     ];
     for (tag, args, flag) in cases {
         let name = run_name(tag);

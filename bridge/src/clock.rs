@@ -89,7 +89,7 @@ impl LinkStats {
 
     /// The report of these figures, with the raw floor bridge B measured.
     #[must_use]
-    pub fn report(&self, floor: Option<crate::wire::Floor>) -> Report {
+    pub fn report(&self, floor: Option<crate::wire::Floor>, refused: crate::refused::Counts) -> Report {
         let ratio = floor.as_ref().filter(|f| f.round_trip.p50 > 0.0 && f.round_trip.p99 > 0.0).map(|f| {
             let l = self.link.percentiles();
             [l.p50 / f.round_trip.p50, l.p99 / f.round_trip.p99]
@@ -104,6 +104,7 @@ impl LinkStats {
             untimed: self.untimed,
             floor,
             link_to_floor: ratio,
+            refused,
         }
     }
 }
@@ -129,6 +130,8 @@ pub struct Report {
     pub floor: Option<crate::wire::Floor>,
     /// Link round trip over the floor's (p50, p99).
     pub link_to_floor: Option<[f64; 2]>,
+    /// What host A's bridge refused on the link.
+    pub refused: crate::refused::Counts,
 }
 
 #[cfg(test)]

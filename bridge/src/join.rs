@@ -54,6 +54,8 @@ pub struct Join {
     pub link_timeout: Duration,
     /// Round trips of the raw floor.
     pub floor_pings: u64,
+    /// How the link is secured.
+    pub security: link::Security,
 }
 
 /// The last forwarded sample of each agent: its tick and stamps.
@@ -65,9 +67,12 @@ type Stamped = Arc<Mutex<Vec<Option<(u64, Stamps)>>>>;
 /// # Errors
 /// Host A does not answer, an id is not remote there, or the services fail.
 pub fn join(o: &Join) -> Result<bool, BridgeError> {
-    let session = link::open(Role::Connect, &o.connect)?;
+    let link = link::open(Role::Connect, &o.connect, &o.security, &o.local)?;
+    let session = link.session.clone();
     let k = Keys::new(&o.run);
-    let hello = fetch_hello(&session, &k, "hello", o.connect_timeout)?;
+    let ask = wire::Ask { ids: o.ids.clone(), nonce: nonce() };
+    let ask = serde_json::to_vec(&ask).map_err(|e| BridgeError::Ipc(e.to_string()))?;
+    let hello = fetch_hello(&session, &k, "hello", Some(&ask), o.connect_timeout)?;
     let (info, keys) = check_hello(&hello, &o.ids)?;
     let floor = measure_floor(&session, &k, o.floor_pings)?;
     let _ =
@@ -107,7 +112,7 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
     if !left.is_empty() {
         eprintln!("safeswarm-bridge: processes {left:?} of run {} still attached", o.local);
     }
-    let _ = session.close().wait();
+    link.close();
     result
 }
 
@@ -123,12 +128,21 @@ where
     })
 }
 
-/// Asks host A's bridge for the run (its queryable `what`: `hello` with the
-/// remote agents' keys, `watch` without) until it answers or `timeout` passes.
+/// 128 random bits, hex: names this join to host A ([`wire::Ask`]).
+fn nonce() -> String {
+    let mut b = [0u8; 16];
+    let _ = ring::rand::SecureRandom::fill(&ring::rand::SystemRandom::new(), &mut b);
+    b.iter().map(|x| format!("{x:02x}")).collect()
+}
+
+/// Asks host A's bridge for the run (its queryable `what`: `hello` with
+/// `ask`, answered with the keys of the agents asked for, `watch` without)
+/// until it answers or `timeout` passes.
 pub(crate) fn fetch_hello(
     session: &zenoh::Session,
     k: &Keys,
     what: &str,
+    ask: Option<&[u8]>,
     timeout: Duration,
 ) -> Result<Hello, BridgeError> {
     let start = Instant::now();
@@ -136,14 +150,18 @@ pub(crate) fn fetch_hello(
         if signals::requested().is_some() {
             return Err(BridgeError::Interrupted);
         }
-        let replies = session.get(k.key(what)).timeout(Duration::from_millis(500)).wait();
-        if let Ok(replies) = replies {
-            while let Ok(reply) = replies.recv() {
-                if let Ok(s) = reply.result() {
-                    return serde_json::from_slice(&s.payload().to_bytes())
-                        .map_err(|e| BridgeError::Ipc(format!("host A's hello is not valid: {e}")));
-                }
-            }
+        let mut get = session.get(k.key(what)).timeout(Duration::from_millis(500));
+        if let Some(a) = ask {
+            get = get.payload(a.to_vec());
+        }
+        if let Ok(replies) = get.wait()
+            && let Ok(reply) = replies.recv()
+        {
+            return match reply.result() {
+                Ok(s) => serde_json::from_slice(&s.payload().to_bytes())
+                    .map_err(|e| BridgeError::Ipc(format!("host A's hello is not valid: {e}"))),
+                Err(e) => Err(BridgeError::Refused(String::from_utf8_lossy(&e.payload().to_bytes()).into_owned())),
+            };
         }
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -156,8 +174,11 @@ fn check_hello(h: &Hello, ids: &[usize]) -> Result<(RunInfo, Vec<Key>), BridgeEr
         wire::from_bytes(&h.info).ok_or_else(|| BridgeError::Ipc("host A's static data has the wrong size".into()))?;
     let mut keys = Vec::with_capacity(ids.len());
     for &i in ids {
-        let j = h.remote.iter().position(|&r| r == i).ok_or_else(|| BridgeError::NotRemote(i, h.remote.clone()))?;
-        let hex = h.keys.get(j).ok_or_else(|| BridgeError::Ipc(format!("no key for agent {i}")))?;
+        if !h.remote.contains(&i) {
+            return Err(BridgeError::NotRemote(i, h.remote.clone()));
+        }
+        let hex = h.keys.iter().find(|(j, _)| *j == i).map(|(_, hex)| hex);
+        let hex = hex.ok_or_else(|| BridgeError::Ipc(format!("host A sent no key for agent {i}")))?;
         let bytes = wire::unhex::<KEY_LEN>(hex).ok_or_else(|| BridgeError::Ipc(format!("a bad key for agent {i}")))?;
         keys.push(Key::from_bytes(bytes));
     }

@@ -6,11 +6,17 @@
 //! agents there; a monitor's (`watch`) mirrors the truth alone. Only this
 //! crate links Zenoh.
 
+pub mod certs;
+pub mod claims;
 pub mod clock;
+pub mod door;
 pub mod join;
 pub mod link;
 pub mod ports;
+pub mod probe;
+pub mod refused;
 pub mod serve;
+pub mod tls;
 pub mod watch;
 pub mod wire;
 
@@ -46,6 +52,12 @@ pub enum BridgeError {
     /// `--ids` names an agent host A does not run remotely.
     #[error("--ids: agent {0} is not remote on host A (its world runs --remote {1:?})")]
     NotRemote(usize, Vec<usize>),
+    /// The TLS folder.
+    #[error(transparent)]
+    Tls(#[from] tls::TlsError),
+    /// Host A refused this join.
+    #[error("host A refused this join: {0}")]
+    Refused(String),
     /// Nobody answered.
     #[error("no bridge answered on {0} within {1:?} (is `world run --listen … --remote …` running there?)")]
     NoPeer(String, Duration),
@@ -74,7 +86,7 @@ impl BridgeError {
     pub fn exit_code(&self) -> u8 {
         match self {
             Self::Link(link::LinkError::Endpoint(_)) | Self::NotRemote(..) => EXIT_USAGE,
-            Self::Namespace(_) => EXIT_USAGE,
+            Self::Namespace(_) | Self::Tls(_) | Self::Refused(_) => EXIT_USAGE,
             _ => EXIT_RUNTIME,
         }
     }

@@ -36,6 +36,9 @@ pub enum LinkError {
     /// Zenoh refused the configuration or could not open the session.
     #[error("zenoh: {0}")]
     Zenoh(String),
+    /// The TLS door could not open.
+    #[error("the link's door: {0}")]
+    Door(String),
 }
 
 /// Which end of the link this bridge is.
@@ -47,26 +50,125 @@ pub enum Role {
     Connect,
 }
 
+/// How long an accepted link may take for Zenoh's own opening handshake
+/// [ms] (default 2000): on a plaintext link, idle connections are dropped
+/// this soon.
+pub const ACCEPT_TIMEOUT_MS: u64 = 2_000;
+
+/// How the link is secured, checked.
+#[derive(Debug, Clone)]
+pub enum Security {
+    /// Mutual TLS with this side's certificates, through a door
+    /// ([`crate::door`]).
+    Tls(crate::tls::Tls),
+    /// In the clear (`--insecure-plaintext-link`): Zenoh on TCP itself.
+    Plaintext,
+}
+
+/// A bridge's side of the link: its Zenoh session and, on a TLS link, its
+/// door (and host A's watchers' own session).
+pub struct Link {
+    /// The session every message of the run goes through.
+    pub session: zenoh::Session,
+    /// Host A on a TLS link: the session watchers reach (the truth and
+    /// `watch` only); `None` where `session` serves them too.
+    pub watch: Option<zenoh::Session>,
+    _door: Option<crate::door::Door>,
+    sockets: Vec<std::path::PathBuf>,
+}
+
+impl Link {
+    /// Closes the sessions and the door.
+    pub fn close(self) {
+        let _ = self.session.close().wait();
+        if let Some(w) = &self.watch {
+            let _ = w.close().wait();
+        }
+    }
+}
+
+impl Drop for Link {
+    fn drop(&mut self) {
+        for s in &self.sockets {
+            let _ = std::fs::remove_file(s);
+            let _ = std::fs::remove_file(format!("{}.lock", s.display()));
+        }
+    }
+}
+
 fn zerr(e: impl std::fmt::Display) -> LinkError {
     LinkError::Zenoh(e.to_string())
 }
 
-/// Opens the peer session.
+fn door_err(e: crate::door::DoorError) -> LinkError {
+    LinkError::Door(e.to_string())
+}
+
+/// Where this user's private sockets of run `run` go: `<root>/<tag>.<what>.sock`.
+fn socket(run: &RunName, what: &str) -> Result<std::path::PathBuf, LinkError> {
+    let dir = run.root_dir().map_err(|e| LinkError::Door(e.to_string()))?;
+    let root = dir.parent().unwrap_or(&dir).to_path_buf();
+    safeswarm_interfaces::user_root::ensure(&root).map_err(|e| LinkError::Door(e.to_string()))?;
+    Ok(root.join(format!("{}.{what}.{}.sock", run.tag(), std::process::id())))
+}
+
+/// Opens this side of the link of run `run` (`local`: this host's name of
+/// it, for the private sockets).
 ///
 /// # Errors
-/// A bad endpoint, or Zenoh cannot listen or connect.
-pub fn open(role: Role, endpoint: &str) -> Result<zenoh::Session, LinkError> {
+/// A bad endpoint, a door that cannot open, or Zenoh cannot listen or connect.
+pub fn open(role: Role, endpoint: &str, security: &Security, run: &RunName) -> Result<Link, LinkError> {
     let flag = if role == Role::Listen { "--listen" } else { "--connect" };
     safeswarm_interfaces::remote::check_endpoint(flag, endpoint)?;
+    let Security::Tls(t) = security else {
+        let session = session(role, endpoint)?;
+        return Ok(Link { session, watch: None, _door: None, sockets: Vec::new() });
+    };
+    let (addr, _) = crate::door::host_port(endpoint);
+    match role {
+        Role::Listen => {
+            let (join, watch) = (socket(run, "join")?, socket(run, "watch")?);
+            let at = |p: &std::path::Path| format!("unixsock-stream/{}", p.display());
+            let session = session(role, &at(&join))?;
+            let w = session_or_close(role, &at(&watch), &session)?;
+            let targets = crate::door::accept::Targets { join: join.clone(), watch: watch.clone() };
+            let door = crate::door::accept::open(&addr, t, targets).map_err(door_err);
+            let door = door.inspect_err(|_| {
+                let _ = session.close().wait();
+                let _ = w.close().wait();
+            })?;
+            Ok(Link { session, watch: Some(w), _door: Some(door), sockets: vec![join, watch] })
+        }
+        Role::Connect => {
+            let path = socket(run, "link")?;
+            let door = crate::door::dial::open(endpoint, t, &path).map_err(door_err)?;
+            let session = session(role, &format!("unixsock-stream/{}", path.display()))?;
+            Ok(Link { session, watch: None, _door: Some(door), sockets: vec![path] })
+        }
+    }
+}
+
+fn session_or_close(role: Role, at: &str, other: &zenoh::Session) -> Result<zenoh::Session, LinkError> {
+    session(role, at).inspect_err(|_| {
+        let _ = other.close().wait();
+    })
+}
+
+/// A peer session listening on or connecting to `at`, no scouting.
+fn session(role: Role, at: &str) -> Result<zenoh::Session, LinkError> {
     let mut c = zenoh::Config::default();
-    let list = format!("[\"{endpoint}\"]");
     let set = |c: &mut zenoh::Config, k: &str, v: &str| c.insert_json5(k, v).map_err(zerr);
     set(&mut c, "mode", "\"peer\"")?;
     set(&mut c, "scouting/multicast/enabled", "false")?;
     set(&mut c, "scouting/gossip/enabled", "false")?;
+    set(&mut c, "transport/unicast/accept_timeout", &ACCEPT_TIMEOUT_MS.to_string())?;
+    let list = serde_json::json!([at]).to_string();
     match role {
         Role::Listen => set(&mut c, "listen/endpoints", &list)?,
         Role::Connect => {
+            // A connecting side listens nowhere (a peer listens on a
+            // random TCP port by default).
+            set(&mut c, "listen/endpoints", "[]")?;
             set(&mut c, "connect/endpoints", &list)?;
             // Keep retrying while host A's bridge is not up yet or restarts.
             set(&mut c, "connect/timeout_ms", "-1")?;

@@ -1,7 +1,8 @@
 //! `safeswarm-bridge`: mirrors a run's services between hosts over Zenoh
 //! (docs/runtime.md §19). `world run --listen
 //! --remote` starts `serve`; `world join` starts `join`; `monitor --connect`
-//! starts `watch` (docs/runtime.md §21). Exit codes: 0 done,
+//! starts `watch` (docs/runtime.md §21); `world certs` starts `certs`;
+//! `probe` shows what a stranger gets from a port. Exit codes: 0 done,
 //! 1 runtime failure (link lost, the world gone), 2 bad command line or an
 //! id host A does not run remotely, 4 (join) an agent ended with a failure.
 
@@ -10,10 +11,12 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
-use safeswarm_bridge::{BridgeError, EXIT_DEGRADED, EXIT_RUNTIME, EXIT_USAGE, join, serve, watch};
+use safeswarm_bridge::{
+    BridgeError, EXIT_DEGRADED, EXIT_RUNTIME, EXIT_USAGE, certs, join, link, probe, serve, tls, watch,
+};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::capacity::MAX_AGENTS;
-use safeswarm_interfaces::remote::parse_ids;
+use safeswarm_interfaces::remote::{LinkSecurity, PLAINTEXT_FLAG, parse_ids};
 
 #[derive(Parser)]
 #[command(name = "safeswarm-bridge", version, about = "Mirrors a safeswarm run's services between hosts over Zenoh")]
@@ -39,6 +42,8 @@ enum Command {
         /// Write the link's figures here (JSON) at the end.
         #[arg(long)]
         stats: Option<PathBuf>,
+        #[command(flatten)]
+        link: LinkArgs,
     },
     /// Host B: join a run and start its agents here (started by `world join`).
     Join {
@@ -69,6 +74,8 @@ enum Command {
         /// Round trips of the raw link floor measured first.
         #[arg(long, default_value_t = 500)]
         floor_pings: u64,
+        #[command(flatten)]
+        link: LinkArgs,
     },
     /// Any host: mirror a run's truth for a monitor here (started by
     /// `monitor --connect`; prints one line once the run's data is there).
@@ -88,7 +95,81 @@ enum Command {
         /// How long host A's bridge may be gone before this bridge stops [s].
         #[arg(long, default_value_t = 10.0)]
         link_timeout_s: f64,
+        #[command(flatten)]
+        link: LinkArgs,
     },
+    /// Make the link's certificate authority and one certificate per side
+    /// (started by `world certs`).
+    Certs {
+        /// A new (or empty) folder.
+        dir: PathBuf,
+        /// Host A's address or name as the joining sides dial it (repeat for several).
+        #[arg(long = "host", required = true)]
+        hosts: Vec<String>,
+        /// Validity [days].
+        #[arg(long, default_value_t = safeswarm_bridge::certs::DEFAULT_DAYS)]
+        days: u32,
+    },
+    /// What a stranger gets from host A's port with the credentials given
+    /// (one line of JSON).
+    Probe {
+        /// tls/HOST:PORT or tcp/HOST:PORT of host A's bridge.
+        #[arg(long)]
+        connect: String,
+        /// A run name to try when none is learned from the link.
+        #[arg(long)]
+        run_name: Option<String>,
+        /// Agents to ask keys for and forge commands of.
+        #[arg(long, default_value = "0")]
+        ids: String,
+        /// How long to try to open a session [s].
+        #[arg(long, default_value_t = 5.0)]
+        wait_s: f64,
+        /// The TLS folder to present (any: another authority's, a monitor's).
+        #[arg(long, value_name = "DIR")]
+        tls: Option<PathBuf>,
+        /// Try a plaintext tcp/ session.
+        #[arg(long)]
+        insecure_plaintext_link: bool,
+    },
+}
+
+/// How this side secures the link.
+#[derive(clap::Args)]
+struct LinkArgs {
+    /// This side's TLS folder (`world certs`): ca.pem, cert.pem, key.pem.
+    #[arg(long, value_name = "DIR")]
+    tls: Option<PathBuf>,
+    /// Accept a tcp/ link in the clear: anyone who reaches the port reads
+    /// the run and, for a join, the agents' keys.
+    #[arg(long)]
+    insecure_plaintext_link: bool,
+}
+
+/// The checked security of a side of `role` on `endpoint`; says on stderr
+/// what protects the link.
+fn security(flag: &str, endpoint: &str, a: &LinkArgs, role: tls::Role) -> Result<link::Security, Failure> {
+    let s = LinkSecurity::of(flag, endpoint, a.tls.as_deref(), a.insecure_plaintext_link)
+        .map_err(|e| Failure::Usage(e.0))?;
+    Ok(match s {
+        LinkSecurity::Tls(dir) => {
+            let t = tls::Tls::load(&dir, role).map_err(|e| Failure::Bridge(e.into()))?;
+            eprintln!(
+                "safeswarm-bridge: mutual TLS on {endpoint}: authority {}, this side ({}) {}",
+                t.ca_fingerprint,
+                role.common_name(),
+                t.fingerprint
+            );
+            link::Security::Tls(t)
+        }
+        LinkSecurity::Plaintext => {
+            eprintln!(
+                "safeswarm-bridge: WARNING: {endpoint} is in the clear ({PLAINTEXT_FLAG}): anyone who reaches \
+                 it reads the run, and a join's answer carries the agents' keys"
+            );
+            link::Security::Plaintext
+        }
+    })
 }
 
 fn seconds(flag: &str, s: f64) -> Result<Duration, String> {
@@ -100,8 +181,9 @@ fn seconds(flag: &str, s: f64) -> Result<Duration, String> {
 
 fn run(cli: Cli) -> Result<ExitCode, Failure> {
     match cli.command {
-        Command::Serve { run_name, listen, ids, stats } => {
+        Command::Serve { run_name, listen, ids, stats, link } => {
             let o = serve::Serve {
+                security: security("--listen", &listen, &link, tls::Role::World)?,
                 run: RunName::new(&run_name).map_err(|e| Failure::Usage(e.to_string()))?,
                 listen,
                 ids: parse_ids("--ids", &ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
@@ -120,9 +202,11 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             connect_timeout_s,
             link_timeout_s,
             floor_pings,
+            link,
         } => {
             let name = |n: &str| RunName::new(n).map_err(|e| Failure::Usage(e.to_string()));
             let o = join::Join {
+                security: security("--connect", &connect, &link, tls::Role::Join)?,
                 run: name(&run_name)?,
                 local: name(local_name.as_deref().unwrap_or(&run_name))?,
                 connect,
@@ -139,9 +223,10 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             let clean = join::join(&o)?;
             Ok(if clean { ExitCode::SUCCESS } else { ExitCode::from(EXIT_DEGRADED) })
         }
-        Command::Watch { run_name, connect, local_name, connect_timeout_s, link_timeout_s } => {
+        Command::Watch { run_name, connect, local_name, connect_timeout_s, link_timeout_s, link } => {
             let name = |n: &str| RunName::new(n).map_err(|e| Failure::Usage(e.to_string()));
             let o = watch::Watch {
+                security: security("--connect", &connect, &link, tls::Role::Watch)?,
                 run: name(&run_name)?,
                 local: name(&local_name)?,
                 connect,
@@ -151,11 +236,55 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             watch::watch(&o)?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Certs { dir, hosts, days } => certs_cmd(&dir, &hosts, days),
+        Command::Probe { connect, run_name, ids, wait_s, tls, insecure_plaintext_link } => {
+            let security = match LinkSecurity::of("--connect", &connect, tls.as_deref(), insecure_plaintext_link)
+                .map_err(|e| Failure::Usage(e.0))?
+            {
+                LinkSecurity::Tls(dir) => {
+                    link::Security::Tls(tls::Tls::load_any(&dir).map_err(|e| Failure::Bridge(e.into()))?)
+                }
+                LinkSecurity::Plaintext => link::Security::Plaintext,
+            };
+            let o = probe::Probe {
+                connect,
+                security,
+                run: run_name.map(|n| RunName::new(&n)).transpose().map_err(|e| Failure::Usage(e.to_string()))?,
+                ids: parse_ids("--ids", &ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
+                wait: seconds("--wait-s", wait_s).map_err(Failure::Usage)?,
+            };
+            let found = probe::probe(&o)?;
+            println!("{}", serde_json::to_string(&found).unwrap_or_default());
+            Ok(ExitCode::SUCCESS)
+        }
     }
+}
+
+/// `certs`: makes the set and prints each side's folder and fingerprint.
+fn certs_cmd(dir: &std::path::Path, hosts: &[String], days: u32) -> Result<ExitCode, Failure> {
+    let made = certs::make(dir, hosts, days).map_err(|e| match e {
+        certs::CertsError::Write { .. } | certs::CertsError::Rcgen(_) => Failure::Runtime(e.to_string()),
+        _ => Failure::Usage(e.to_string()),
+    })?;
+    println!("authority  {}  {}", made.ca, dir.join("ca.pem").display());
+    let how = |r: tls::Role| match r {
+        tls::Role::World => "host A: world run --listen tls/HOST:PORT --tls",
+        tls::Role::Join => "host B: world join --connect tls/HOST:PORT --tls",
+        tls::Role::Watch => "a monitor: monitor --connect tls/HOST:PORT --tls",
+    };
+    for (role, sub, fp) in &made.sides {
+        println!("{:<9}  {fp}  {} {}", role.folder(), how(*role), sub.display());
+    }
+    println!(
+        "valid {days} days for {}; the authority's private key was not kept (a new set adds or renews a side)",
+        hosts.join(", ")
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 enum Failure {
     Usage(String),
+    Runtime(String),
     Bridge(BridgeError),
 }
 
@@ -175,6 +304,10 @@ fn main() -> ExitCode {
         Err(Failure::Usage(m)) => {
             eprintln!("safeswarm-bridge: error: {m}");
             ExitCode::from(EXIT_USAGE)
+        }
+        Err(Failure::Runtime(m)) => {
+            eprintln!("safeswarm-bridge: error: {m}");
+            ExitCode::from(EXIT_RUNTIME)
         }
         Err(Failure::Bridge(e)) => {
             eprintln!("safeswarm-bridge: error: {e}");

@@ -23,6 +23,7 @@ use zenoh::Wait as _;
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::CongestionControl;
 
+use crate::claims::Claims;
 use crate::clock::LinkStats;
 use crate::link::{self, Keys, Role};
 use crate::ports;
@@ -46,6 +47,8 @@ pub struct Serve {
     pub ids: Vec<usize>,
     /// Write the link's figures here (JSON) at the end.
     pub stats: Option<PathBuf>,
+    /// How the link is secured.
+    pub security: link::Security,
 }
 
 /// Runs host A's bridge until every remote agent was sent its stop, the
@@ -59,27 +62,26 @@ pub fn serve(o: &Serve) -> Result<(), BridgeError> {
     let info = static_data(&node, &o.run)?;
     let path = info.path().ok_or_else(|| BridgeError::Ipc("the run's scenario path is not UTF-8".into()))?;
     let scenario = std::fs::read_to_string(path).map_err(|e| BridgeError::Ipc(format!("reading {path}: {e}")))?;
-    let hello = Hello {
-        info: wire::bytes_of(&info).to_vec(),
-        scenario,
-        remote: o.ids.clone(),
-        keys: keys.iter().map(|k| wire::hex(k.bytes())).collect(),
-    };
-    let session = link::open(Role::Listen, &o.listen)?;
+    let hello = Hello { info: wire::bytes_of(&info).to_vec(), scenario, remote: o.ids.clone(), keys: Vec::new() };
+    let link = link::open(Role::Listen, &o.listen, &o.security, &o.run)?;
+    let session = link.session.clone();
+    let watchers = link.watch.clone().unwrap_or_else(|| session.clone());
     let k = Keys::new(&o.run);
     let floor = Arc::new(Mutex::new(None));
-    let _side = answer(&session, &k, &hello, &floor)?;
+    let claims = Arc::new(Mutex::new(Claims::new(&o.ids, &keys)));
+    let _side = answer(&session, &k, &hello, &claims, &floor)?;
+    let _watch_side = answer_watch(&watchers, &k, &hello)?;
     let stop = Arc::new(AtomicBool::new(false));
     let down = {
         let (session, k, run, ids, stop) = (session.clone(), k.clone(), o.run.clone(), o.ids.clone(), stop.clone());
         std::thread::spawn(move || commands_down(&session, &k, &run, &ids, &stop))
     };
-    let up = forward_up(&node, &session, &k, o, &info);
+    let up = forward_up(&node, &session, link.watch.as_ref(), &k, o, &info);
     stop.store(true, Ordering::SeqCst);
     let stats = down.join().map_err(|_| BridgeError::Ipc("the command thread panicked".into()))??;
     let floor = floor.lock().ok().and_then(|f| f.clone());
-    write_stats(o.stats.as_ref(), &stats.report(floor))?;
-    let _ = session.close().wait();
+    write_stats(o.stats.as_ref(), &stats.report(floor, crate::refused::counts()))?;
+    link.close();
     up
 }
 
@@ -112,26 +114,26 @@ fn static_data(node: &iceoryx2::node::Node<ipc::Service>, run: &RunName) -> Resu
     }
 }
 
-/// What host A answers on its own, in Zenoh's threads: the hello (static
-/// data, scenario, keys), the ping of the raw floor, the floor's result;
-/// and the liveliness token host B watches.
+/// What host A answers on its own, in Zenoh's threads: a join's hello
+/// (static data, scenario and the keys of the agents it takes,
+/// [`Claims`]), a watcher's (no keys), the ping of the raw floor, the
+/// floor's result; and the liveliness token host B watches.
 fn answer(
     session: &zenoh::Session,
     k: &Keys,
     hello: &Hello,
+    claims: &Arc<Mutex<Claims>>,
     floor: &Arc<Mutex<Option<Floor>>>,
 ) -> Result<Vec<Box<dyn std::any::Any>>, BridgeError> {
     let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
-    let reply = |what: &str, h: &Hello| -> Result<_, BridgeError> {
-        let body = serde_json::to_vec(h).map_err(|e| BridgeError::Ipc(e.to_string()))?;
-        let q = session.declare_queryable(k.key(what)).callback(move |q| {
-            let _ = q.reply(q.key_expr().clone(), body.clone()).wait();
-        });
-        q.wait().map_err(z)
+    let q = {
+        let (hello, claims) = (hello.clone(), claims.clone());
+        session
+            .declare_queryable(k.key("hello"))
+            .callback(move |q| answer_join(&q, &hello, &claims))
+            .wait()
+            .map_err(z)?
     };
-    let q = reply("hello", hello)?;
-    // A monitor's bridge (`watch`) gets the run without the agents' keys.
-    let w = reply("watch", &Hello { keys: Vec::new(), ..hello.clone() })?;
     let pong = session.declare_publisher(k.key("pong")).express(true).wait().map_err(z)?;
     let ping = session
         .declare_subscriber(k.key("ping"))
@@ -151,13 +153,52 @@ fn answer(
         .wait()
         .map_err(z)?;
     let token = session.liveliness().declare_token(k.key("serve")).wait().map_err(z)?;
-    Ok(vec![Box::new(q), Box::new(w), Box::new(ping), Box::new(got), Box::new(token)])
+    Ok(vec![Box::new(q), Box::new(ping), Box::new(got), Box::new(token)])
 }
 
-/// Up: sensing and truth samples to Zenoh as the world publishes them.
+/// What host A answers watchers (on a TLS link, on their own session,
+/// which holds nothing else): the run without the agents' keys, and the
+/// liveliness token they watch.
+fn answer_watch(session: &zenoh::Session, k: &Keys, hello: &Hello) -> Result<Vec<Box<dyn std::any::Any>>, BridgeError> {
+    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+    let body = serde_json::to_vec(hello).map_err(|e| BridgeError::Ipc(e.to_string()))?;
+    let w = session
+        .declare_queryable(k.key("watch"))
+        .callback(move |q| {
+            let _ = q.reply(q.key_expr().clone(), body.clone()).wait();
+        })
+        .wait()
+        .map_err(z)?;
+    let token = session.liveliness().declare_token(k.key("serve")).wait().map_err(z)?;
+    Ok(vec![Box::new(w), Box::new(token)])
+}
+
+/// A join's hello: the keys of the agents it takes, or its refusal
+/// (counted and logged).
+fn answer_join(q: &zenoh::query::Query, hello: &Hello, claims: &Mutex<Claims>) {
+    let payload = q.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
+    let Ok(mut c) = claims.lock() else { return };
+    match c.claim(&payload) {
+        Ok(keys) => {
+            let keys = keys.iter().map(|(i, key)| (*i, wire::hex(key.bytes()))).collect();
+            if let Ok(body) = serde_json::to_vec(&Hello { keys, ..hello.clone() }) {
+                let _ = q.reply(q.key_expr().clone(), body).wait();
+            }
+        }
+        Err(r) => {
+            crate::refused::join();
+            eprintln!("safeswarm-bridge: refused a join: {r}");
+            let _ = q.reply_err(r.to_string()).wait();
+        }
+    }
+}
+
+/// Up: sensing and truth samples to Zenoh as the world publishes them
+/// (the truth to the watchers' session too, when it is another).
 fn forward_up(
     node: &iceoryx2::node::Node<ipc::Service>,
     session: &zenoh::Session,
+    watchers: Option<&zenoh::Session>,
     k: &Keys,
     o: &Serve,
     info: &RunInfo,
@@ -174,12 +215,12 @@ fn forward_up(
         let p = session.declare_publisher(k.sensing(i)).congestion_control(congestion).express(true);
         outs.push(p.wait().map_err(z)?);
     }
-    let truth_out = session
-        .declare_publisher(k.key("t"))
-        .congestion_control(CongestionControl::Drop)
-        .express(true)
-        .wait()
-        .map_err(z)?;
+    let truth_sessions: Vec<&zenoh::Session> = std::iter::once(session).chain(watchers).collect();
+    let mut truth_outs = Vec::with_capacity(2);
+    for s in &truth_sessions {
+        let p = s.declare_publisher(k.key("t")).congestion_control(CongestionControl::Drop).express(true);
+        truth_outs.push(p.wait().map_err(z)?);
+    }
     let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| BridgeError::Ipc(format!("{e:?}")))?;
     let mut guards = Vec::with_capacity(ins.len() + 1);
     for s in &ins {
@@ -213,9 +254,13 @@ fn forward_up(
             let bytes = wire::encode_truth(sample.user_header(), sample.payload());
             if TruthKind::from_wire(sample.user_header().kind) == Some(TruthKind::End) {
                 // The end of the run must reach the monitors: never dropped.
-                let _ = session.put(k.key("t"), bytes).congestion_control(CongestionControl::Block).wait();
+                for s in &truth_sessions {
+                    let _ = s.put(k.key("t"), bytes.clone()).congestion_control(CongestionControl::Block).wait();
+                }
             } else {
-                let _ = truth_out.put(bytes).wait();
+                for p in &truth_outs {
+                    let _ = p.put(bytes.clone()).wait();
+                }
             }
         }
         if stopped.iter().all(|s| *s) {
@@ -249,13 +294,11 @@ fn commands_down(
         .wait()
         .map_err(z)?;
     let mut stats = LinkStats::default();
-    let mut foreign = 0u64;
     while !stop.load(Ordering::SeqCst) {
         let Ok(Some(sample)) = sub.recv_timeout(POLL) else { continue };
         let j = k.agent_of(sample.key_expr().as_str()).and_then(|i| ids.iter().position(|&x| x == i));
         let (Some(j), Some((st, c))) = (j, wire::decode_command(&sample.payload().to_bytes())) else {
-            foreign += 1;
-            if foreign == 1 {
+            if crate::refused::message() {
                 eprintln!(
                     "safeswarm-bridge: dropped a message on {} (not a command of a remote agent)",
                     sample.key_expr()

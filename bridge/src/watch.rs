@@ -20,7 +20,6 @@ use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::messages::RunInfo;
 use safeswarm_interfaces::signals;
 use safeswarm_world::runtime::Namespace;
-use zenoh::Wait as _;
 use zenoh::sample::SampleKind;
 
 use crate::join::{self, ScenarioCopy, Services};
@@ -40,6 +39,8 @@ pub struct Watch {
     pub connect_timeout: Duration,
     /// How long host A's bridge may be gone before this bridge stops.
     pub link_timeout: Duration,
+    /// How the link is secured.
+    pub security: link::Security,
 }
 
 /// Mirrors the run's truth until a signal, the parent's exit, or a lost link.
@@ -50,15 +51,15 @@ pub struct Watch {
 pub fn watch(o: &Watch) -> Result<(), BridgeError> {
     // SAFETY: getppid has no preconditions.
     let parent = unsafe { libc::getppid() };
-    let session = link::open(Role::Connect, &o.connect)?;
+    let link = link::open(Role::Connect, &o.connect, &o.security, &o.local)?;
     let k = Keys::new(&o.run);
-    let result = mirror(o, &session, &k, parent);
-    let _ = session.close().wait();
+    let result = mirror(o, &link.session, &k, parent);
+    link.close();
     result
 }
 
 fn mirror(o: &Watch, session: &zenoh::Session, k: &Keys, parent: libc::pid_t) -> Result<(), BridgeError> {
-    let hello = join::fetch_hello(session, k, "watch", o.connect_timeout)?;
+    let hello = join::fetch_hello(session, k, "watch", None, o.connect_timeout)?;
     let info: RunInfo = wire::from_bytes(&hello.info)
         .ok_or_else(|| BridgeError::Ipc("host A's static data has the wrong size".into()))?;
     let namespace = Namespace::acquire(&o.local).map_err(|e| BridgeError::Namespace(e.to_string()))?;

@@ -9,7 +9,8 @@
 //! | `s/<i>` | A → B | `t1` ‖ [`Sensing`] |
 //! | `c/<i>` | B → A | `sent` ‖ `t1` ‖ `t2` ‖ `t3` ‖ [`Command`] |
 //! | `t` | A → B | [`TruthHeader`] ‖ N × [`TruthEntry`] |
-//! | `hello` | B asks A | [`Hello`] (JSON) |
+//! | `hello` | B asks A ([`Ask`]) | [`Hello`] (JSON), or a refusal (text) |
+//! | `watch` | a monitor asks A | [`Hello`] without keys |
 //! | `ping` / `pong` | B → A → B | `t` (the raw link floor) |
 //! | `floor` | B → A | [`Floor`] (JSON) |
 //!
@@ -154,8 +155,20 @@ pub struct Hello {
     pub scenario: String,
     /// The agents that run on other hosts.
     pub remote: Vec<usize>,
-    /// Their keys, in the order of `remote`, as hex.
-    pub keys: Vec<String>,
+    /// The keys of the agents the join asked for, as `(id, hex)` (none for
+    /// a watcher).
+    pub keys: Vec<(usize, String)>,
+}
+
+/// What a joining bridge asks host A for (`hello`'s payload, JSON): its
+/// agents, and a random nonce that names this join (the same join asking
+/// again is answered again; another one is refused).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Ask {
+    /// The agents to run on the joining host.
+    pub ids: Vec<usize>,
+    /// 128 random bits, hex.
+    pub nonce: String,
 }
 
 /// The raw link floor bridge B measured before its agents started: `pings`

@@ -62,13 +62,19 @@ struct Cli {
     #[arg(long, default_value_t = 60.0)]
     wait_s: f64,
     /// Watch a run of another host through its world's bridge at
-    /// tcp/HOST:PORT (`world run --listen`): a bridge of this monitor's own
+    /// tls/HOST:PORT (`world run --listen`): a bridge of this monitor's own
     /// mirrors its truth here.
-    #[arg(long, value_name = "tcp/HOST:PORT")]
+    #[arg(long, value_name = "tls/HOST:PORT")]
     connect: Option<String>,
     /// With --connect: this host's name of the mirrored run (default RUN-mPID).
     #[arg(long, requires = "connect")]
     local_name: Option<String>,
+    /// With --connect tls/…: the `watch` folder of `world certs`.
+    #[arg(long, value_name = "DIR", requires = "connect")]
+    tls: Option<PathBuf>,
+    /// With --connect tcp/…: accept a link in the clear.
+    #[arg(long, requires = "connect")]
+    insecure_plaintext_link: bool,
 }
 
 #[derive(Subcommand)]
@@ -137,7 +143,8 @@ pub fn main() -> ExitCode {
         return ExitCode::from(exit::RUNTIME);
     }
     let wait = Duration::from_secs_f64(cli.wait_s);
-    let connected = match connect::start(&run, cli.connect.as_deref(), cli.local_name.as_deref(), wait) {
+    let link = connect::Link { tls: cli.tls.as_deref(), plaintext: cli.insecure_plaintext_link };
+    let connected = match connect::start(&run, cli.connect.as_deref(), &link, cli.local_name.as_deref(), wait) {
         Ok(c) => c,
         Err(code) => return code,
     };

@@ -160,6 +160,9 @@ enum Command {
     /// Run agents of a world on another host here, over Zenoh (that world
     /// runs with --listen and --remote); exit 0 when the run ended.
     Join(hosts::JoinArgs),
+    /// Make the certificates of a TLS link between hosts: an authority and
+    /// one folder per side (world, join, watch); prints their fingerprints.
+    Certs(hosts::CertsArgs),
     /// Every agent's control at one instant, as JSON.
     Eval {
         /// The scenario file (TOML).
@@ -239,12 +242,15 @@ struct RunArgs {
     /// futex wake for all (needs the world's own agents).
     #[arg(long, value_enum, default_value_t = Wake::Events)]
     wake: Wake,
-    /// Reach the --remote agents through a bridge listening on tcp/HOST:PORT.
+    /// Reach the --remote agents through a bridge listening on tls/HOST:PORT
+    /// (or tcp/ with --insecure-plaintext-link).
     #[arg(long, requires = "remote")]
     listen: Option<String>,
     /// Agents that run on other hosts (`world join` there), e.g. 4,5,6,7.
     #[arg(long, requires = "listen")]
     remote: Option<String>,
+    #[command(flatten)]
+    link: hosts::LinkArgs,
 }
 
 /// The arguments of `world stress`.
@@ -461,6 +467,7 @@ fn run(cli: Cli) -> Result<ExitCode, WorldError> {
         Command::Stress(args) => stress_cmd(args),
         Command::Check(args) => check_cmd(args),
         Command::Join(args) => hosts::join_cmd(&args),
+        Command::Certs(args) => hosts::certs_cmd(&args),
         Command::SweepUmax(args) => sweep::sweep_cmd(args),
         Command::Falsify(args) => falsify::falsify_cmd(args),
         Command::Eval { scenario, state } => {
@@ -528,6 +535,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         wake,
         listen,
         remote,
+        link,
     } = args;
     let safety_mode = safety.map(Safety::mode);
     let sc = safeswarm_interfaces::run_info::resolve(
@@ -568,7 +576,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         if let Some(ms) = agent_timeout_ms {
             o.agent_timeout = std::time::Duration::from_millis(ms);
         }
-        o.remote = hosts::remote_of(listen, remote.as_deref(), &o.exe, sc.system.n_agents())?;
+        o.remote = hosts::remote_of(listen, remote.as_deref(), &link, &o.exe, sc.system.n_agents())?;
         if monitor {
             o.monitor = Some(summary.as_ref().map(|p| p.with_extension("monitor.json")));
         }
@@ -698,6 +706,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
     o.remote = hosts::remote_of(
         hosts.listen,
         hosts.remote.as_deref(),
+        &hosts.link,
         &std::env::current_exe().map_err(hosts::JoinError::OwnPath)?,
         sc.system.n_agents(),
     )?;

@@ -85,7 +85,10 @@ pub struct Hosts {
     /// Host A's run name and host B's.
     pub run: String,
     pub local: String,
+    /// `tls/HOST:PORT` of host A's bridge.
     pub endpoint: String,
+    /// The link's certificates (`world certs`): `world/`, `join/`, `watch/`.
+    pub certs: PathBuf,
 }
 
 /// One side.
@@ -109,10 +112,12 @@ impl Hosts {
         let roots = [root("a"), root("b")];
         let run = run_name(test);
         let netns = Netns::create(short);
-        let (local, endpoint) = match &netns {
-            Some(_) => (run.clone(), format!("tcp/10.231.0.1:{port}")),
-            None => (format!("{run}-b"), format!("tcp/127.0.0.1:{}", port_free())),
+        let (local, host, port) = match &netns {
+            Some(_) => (run.clone(), "10.231.0.1", port),
+            None => (format!("{run}-b"), "127.0.0.1", port_free()),
         };
+        let endpoint = format!("tls/{host}:{port}");
+        let certs = make_certs(&dir.path("certs"), host);
         eprintln!(
             "bridge test {test}: {}",
             if netns.is_some() {
@@ -121,7 +126,7 @@ impl Hosts {
                 "loopback TCP, two iceoryx2 namespaces (not root, or SAFESWARM_BRIDGE_LOOPBACK)"
             }
         );
-        Self { netns, dir, roots, run, local, endpoint }
+        Self { netns, dir, roots, run, local, endpoint, certs }
     }
 
     /// `program args…` on `side`: in its namespaces, with its own user root.
@@ -166,7 +171,13 @@ impl Hosts {
     pub fn world_a(&self, sub: &str, scenario: &Path) -> Command {
         let mut c = self.world(Side::A);
         c.arg(sub).arg(scenario).args(["--run-name", &self.run, "--listen", &self.endpoint, "--remote", "4,5,6,7"]);
+        c.arg("--tls").arg(self.side("world"));
         c
+    }
+
+    /// A side's folder of the link's certificates: `world`, `join` or `watch`.
+    pub fn side(&self, role: &str) -> PathBuf {
+        self.certs.join(role)
     }
 
     /// `world join` for `ids` on host B, in the background, with `extra` flags.
@@ -175,6 +186,8 @@ impl Hosts {
         let mut c = self.world(Side::B);
         c.args(["join", "--connect", &self.endpoint, "--run-name", &self.run, "--ids", ids])
             .args(["--local-name", &self.local, "--link-timeout-s", "5"])
+            .arg("--tls")
+            .arg(self.side("join"))
             .args(extra);
         spawn_quiet(&mut c)
     }
@@ -195,6 +208,18 @@ impl Hosts {
             "files left of {names:?}"
         );
     }
+}
+
+/// `world certs DIR --host HOST`: the link's authority and the three sides.
+pub fn make_certs(dir: &Path, host: &str) -> PathBuf {
+    let o = Command::new(env!("CARGO_BIN_EXE_world"))
+        .arg("certs")
+        .arg(dir)
+        .args(["--host", host, "--days", "2"])
+        .output()
+        .expect("world certs runs");
+    assert!(o.status.success(), "world certs: {}", text(&o));
+    dir.to_path_buf()
 }
 
 /// Starts `c` in the background, stdout discarded and stderr kept.

@@ -485,6 +485,7 @@ mod tests {
                 remote: Some(runtime::Remote {
                     ids: vec![1],
                     listen: "tcp/127.0.0.1:1".into(),
+                    security: safeswarm_interfaces::remote::LinkSecurity::Plaintext,
                     bridge: std::path::PathBuf::from("/nonexistent"),
                 }),
                 ..o.clone()

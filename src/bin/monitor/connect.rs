@@ -4,6 +4,7 @@
 //! truth into a namespace of this host; the monitor then attaches to that
 //! namespace as to a local run. The monitor links no Zenoh.
 
+use safeswarm_interfaces::remote::LinkSecurity;
 use std::io::BufRead as _;
 use std::time::Duration;
 
@@ -57,6 +58,16 @@ impl ConnectError {
     }
 }
 
+/// How `--connect`'s link is secured: `--tls DIR` (the `watch` folder of
+/// `world certs`) or `--insecure-plaintext-link`.
+#[derive(Debug, Clone, Copy)]
+pub struct Link<'a> {
+    /// `--tls`.
+    pub tls: Option<&'a std::path::Path>,
+    /// `--insecure-plaintext-link`.
+    pub plaintext: bool,
+}
+
 /// This host's default name of a mirrored run: `RUN-mPID` (within the
 /// longest run name), so that several monitors of one run never collide.
 #[must_use]
@@ -71,13 +82,21 @@ pub fn default_local(run: &RunName) -> String {
 ///
 /// # Errors
 /// A bad endpoint or name, no bridge program, or the bridge ended first.
-pub fn connect(run: &RunName, endpoint: &str, local: Option<&str>, wait: Duration) -> Result<Connected, ConnectError> {
-    safeswarm_interfaces::remote::check_endpoint("--connect", endpoint).map_err(|e| ConnectError::Usage(e.0))?;
+pub fn connect(
+    run: &RunName,
+    endpoint: &str,
+    link: &Link<'_>,
+    local: Option<&str>,
+    wait: Duration,
+) -> Result<Connected, ConnectError> {
+    let security = LinkSecurity::of("--connect", endpoint, link.tls, link.plaintext);
+    let security = security.map_err(|e| ConnectError::Usage(e.0))?;
     let local = local.map_or_else(|| default_local(run), str::to_owned);
     let local = RunName::new(&local).map_err(|e| ConnectError::Usage(format!("--local-name: {e}")))?;
     let exe = std::env::current_exe().map_err(ConnectError::Spawn)?;
     let program = runtime::bridge_beside(&exe).map_err(|e| ConnectError::Usage(e.to_string()))?;
-    let (bridge, out) = runtime::spawn_watch(&program, run, &local, endpoint, wait).map_err(ConnectError::Spawn)?;
+    let (bridge, out) =
+        runtime::spawn_watch(&program, run, &local, endpoint, &security, wait).map_err(ConnectError::Spawn)?;
     let mut out = std::io::BufReader::new(out);
     let mut line = String::new();
     if matches!(out.read_line(&mut line), Ok(0) | Err(_)) {
@@ -95,11 +114,12 @@ pub fn connect(run: &RunName, endpoint: &str, local: Option<&str>, wait: Duratio
 pub fn start(
     run: &RunName,
     endpoint: Option<&str>,
+    link: &Link<'_>,
     local: Option<&str>,
     wait: Duration,
 ) -> Result<Option<Connected>, std::process::ExitCode> {
     let Some(endpoint) = endpoint else { return Ok(None) };
-    connect(run, endpoint, local, wait).map(Some).map_err(|e| {
+    connect(run, endpoint, link, local, wait).map(Some).map_err(|e| {
         safeswarm_interfaces::quiet_eprintln!("monitor: error: {e}");
         std::process::ExitCode::from(e.exit_code())
     })

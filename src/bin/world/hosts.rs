@@ -6,17 +6,52 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::remote::{check_endpoint, parse_ids};
+use safeswarm_interfaces::remote::{LinkSecurity, parse_ids};
 use safeswarm_world::runtime;
 
 use super::{UsageError, WorldError};
 
+/// How a link between hosts is secured (docs/runtime.md §19).
+#[derive(clap::Args, Debug, Clone)]
+pub struct LinkArgs {
+    /// This side's TLS folder from `world certs DIR --host HOST` (DIR/world
+    /// for `world run`, DIR/join for `world join`): ca.pem, cert.pem, key.pem.
+    #[arg(long, value_name = "DIR")]
+    pub tls: Option<PathBuf>,
+    /// Accept a tcp/ link in the clear: anyone who reaches the port reads
+    /// the run and, for a join, the agents' keys.
+    #[arg(long)]
+    pub insecure_plaintext_link: bool,
+}
+
+impl LinkArgs {
+    fn security(&self, flag: &str, endpoint: &str) -> Result<LinkSecurity, UsageError> {
+        let s = LinkSecurity::of(flag, endpoint, self.tls.as_deref(), self.insecure_plaintext_link);
+        s.map_err(|e| UsageError(e.0))
+    }
+}
+
+/// The arguments of `world certs`.
+#[derive(clap::Args)]
+pub struct CertsArgs {
+    /// A new (or empty) folder for the authority and the sides' folders.
+    dir: PathBuf,
+    /// Host A's address or name as the joining sides dial it (repeat for several).
+    #[arg(long = "host", required = true)]
+    hosts: Vec<String>,
+    /// Validity [days].
+    #[arg(long, default_value_t = 365)]
+    days: u32,
+}
+
 /// The arguments of `world join`.
 #[derive(clap::Args)]
 pub struct JoinArgs {
-    /// tcp/HOST:PORT the world's bridge listens on (its --listen).
+    /// tls/HOST:PORT the world's bridge listens on (its --listen).
     #[arg(long)]
     connect: String,
+    #[command(flatten)]
+    link: LinkArgs,
     /// The run's name (as on the world's host).
     #[arg(long)]
     run_name: String,
@@ -69,14 +104,20 @@ pub struct WithBridge<'a> {
 pub fn remote_of(
     listen: Option<String>,
     remote: Option<&str>,
+    link: &LinkArgs,
     exe: &Path,
     n: usize,
 ) -> Result<Option<runtime::Remote>, UsageError> {
-    let (Some(listen), Some(ids)) = (listen, remote) else { return Ok(None) };
-    check_endpoint("--listen", &listen).map_err(|e| UsageError(e.0))?;
+    let (Some(listen), Some(ids)) = (listen, remote) else {
+        if link.tls.is_some() || link.insecure_plaintext_link {
+            return Err(UsageError("--tls and --insecure-plaintext-link apply to --listen with --remote".into()));
+        }
+        return Ok(None);
+    };
+    let security = link.security("--listen", &listen)?;
     let ids = parse_ids("--remote", ids, n).map_err(|e| UsageError(e.0))?;
     let bridge = runtime::bridge_beside(exe).map_err(|e| UsageError(e.to_string()))?;
-    Ok(Some(runtime::Remote { ids, listen, bridge }))
+    Ok(Some(runtime::Remote { ids, listen, bridge, security }))
 }
 
 /// `world join`: becomes the bridge of this host (its exit code is the
@@ -88,7 +129,7 @@ pub fn join_cmd(a: &JoinArgs) -> Result<ExitCode, WorldError> {
     RunName::new(&a.run_name).map_err(|e| UsageError(e.to_string()))?;
     let local = a.local_name.as_deref().unwrap_or(&a.run_name);
     RunName::new(local).map_err(|e| UsageError(format!("--local-name: {e}")))?;
-    check_endpoint("--connect", &a.connect).map_err(|e| UsageError(e.0))?;
+    let security = a.link.security("--connect", &a.connect)?;
     parse_ids("--ids", &a.ids, safeswarm_interfaces::capacity::MAX_AGENTS).map_err(|e| UsageError(e.0))?;
     let agent_bin = a
         .agent_bin
@@ -104,9 +145,28 @@ pub fn join_cmd(a: &JoinArgs) -> Result<ExitCode, WorldError> {
         .arg(a.link_timeout_s.to_string())
         .args(["--local-name", local])
         .arg("--agent-exe")
-        .arg(&exe);
+        .arg(&exe)
+        .args(security.bridge_args());
     if let Some(b) = &agent_bin {
         cmd.arg("--agent-bin").arg(b);
+    }
+    let source = std::os::unix::process::CommandExt::exec(&mut cmd);
+    Err(JoinError::Exec { path: bridge, source }.into())
+}
+
+/// `world certs`: becomes `safeswarm-bridge certs` (its exit code is the
+/// command's: 0 made, 2 a bad flag or a folder that is not empty, 1 a file
+/// that could not be written).
+///
+/// # Errors
+/// No bridge program beside this one, or it cannot be started.
+pub fn certs_cmd(a: &CertsArgs) -> Result<ExitCode, WorldError> {
+    let exe = std::env::current_exe().map_err(JoinError::OwnPath)?;
+    let bridge = runtime::bridge_beside(&exe).map_err(|e| UsageError(e.to_string()))?;
+    let mut cmd = std::process::Command::new(&bridge);
+    cmd.arg("certs").arg(&a.dir).arg("--days").arg(a.days.to_string());
+    for h in &a.hosts {
+        cmd.arg("--host").arg(h);
     }
     let source = std::os::unix::process::CommandExt::exec(&mut cmd);
     Err(JoinError::Exec { path: bridge, source }.into())
@@ -116,12 +176,15 @@ pub fn join_cmd(a: &JoinArgs) -> Result<ExitCode, WorldError> {
 /// other hosts (`world join` there), as `world run`'s flags.
 #[derive(clap::Args)]
 pub struct StressRemoteArgs {
-    /// Reach the --remote agents through a bridge listening on tcp/HOST:PORT.
+    /// Reach the --remote agents through a bridge listening on tls/HOST:PORT
+    /// (or tcp/ with --insecure-plaintext-link).
     #[arg(long, requires = "remote")]
     pub listen: Option<String>,
     /// Agents that run on other hosts (`world join` there), e.g. 4,5,6,7; one setting only.
     #[arg(long, requires = "listen")]
     pub remote: Option<String>,
+    #[command(flatten)]
+    pub link: LinkArgs,
 }
 
 /// The bridge's stage of a stress row, for people: this host's agents'

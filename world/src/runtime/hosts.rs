@@ -30,6 +30,8 @@ pub struct Remote {
     pub listen: String,
     /// The bridge program.
     pub bridge: PathBuf,
+    /// How the link is secured.
+    pub security: safeswarm_interfaces::remote::LinkSecurity,
 }
 
 /// The bridge program is not built.
@@ -83,6 +85,7 @@ pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key]) -> std::io::Result<Br
         .arg(ids.join(","))
         .arg("--stats")
         .arg(&stats)
+        .args(remote.security.bridge_args())
         .stdin(Stdio::from(OwnedFd::from(theirs)))
         .stdout(Stdio::null())
         .spawn()
@@ -151,10 +154,12 @@ pub fn spawn_watch(
     run: &RunName,
     local: &RunName,
     connect: &str,
+    security: &safeswarm_interfaces::remote::LinkSecurity,
     wait: Duration,
 ) -> std::io::Result<(Bridge, std::process::ChildStdout)> {
     let mut child = Command::new(bridge)
         .args(["watch", "--run-name", run.as_str(), "--local-name", local.as_str(), "--connect", connect])
+        .args(security.bridge_args())
         .arg("--connect-timeout-s")
         .arg(wait.as_secs_f64().max(0.1).to_string())
         .stdin(Stdio::null())
