@@ -54,10 +54,11 @@ impl HasExitCode for crate::user_root::RootError {
 
 impl HasExitCode for crate::naming::NodeError {
     /// A run directory that cannot be used, or a file of another user:
-    /// bad input; iceoryx2 failing: a runtime failure.
+    /// bad input; iceoryx2 failing, or its management segment not made
+    /// owner-only: a runtime failure.
     fn exit_code(&self) -> u8 {
         match self {
-            crate::naming::NodeError::Ipc(_) => RUNTIME,
+            crate::naming::NodeError::Ipc(_) | crate::naming::NodeError::Segment(_) => RUNTIME,
             crate::naming::NodeError::Root(_) | crate::naming::NodeError::Foreign { .. } => USAGE,
         }
     }

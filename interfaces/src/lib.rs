@@ -8,6 +8,7 @@ pub mod auth;
 pub mod clock;
 pub mod exit;
 pub mod futex;
+pub mod global_mgmt;
 pub mod idle;
 pub mod messages;
 pub mod naming;

@@ -186,6 +186,10 @@ pub enum NodeError {
     /// iceoryx2 failed on every attempt.
     #[error("iceoryx2 could not create the node: {0}")]
     Ipc(#[from] iceoryx2::node::NodeCreationFailure),
+    /// iceoryx2's management segment could not be made owner-only
+    /// ([`crate::global_mgmt`]).
+    #[error(transparent)]
+    Segment(crate::global_mgmt::SegmentError),
     /// A file of the run's namespace belongs to someone else.
     #[error(
         "{path} belongs to uid {owner}, not to you (uid {me}): another user holds this run's shared-memory names; pick another run name"
@@ -200,18 +204,29 @@ pub enum NodeError {
     },
 }
 
+impl From<crate::global_mgmt::SegmentError> for NodeError {
+    fn from(e: crate::global_mgmt::SegmentError) -> Self {
+        match e {
+            crate::global_mgmt::SegmentError::Foreign { path, owner, me } => Self::Foreign { path, owner, me },
+            other => Self::Segment(other),
+        }
+    }
+}
+
 /// Creates node `name` in the run's namespace, with iceoryx2's signal
-/// handling disabled ([`crate::signals`]), and makes the run's shared
-/// memory owner-only.
+/// handling disabled ([`crate::signals`]), the run's shared memory
+/// owner-only from its creation ([`crate::global_mgmt`]).
 ///
 /// The run's directory is made first; a node of another process created
 /// while a leaving process removes an empty namespace finds its directory
 /// gone and iceoryx2 reports `InternalError`, so the creation is retried,
-/// [`NODE_CREATE_ATTEMPTS`] times 5 ms apart.
+/// [`NODE_CREATE_ATTEMPTS`] times 5 ms apart; so is a creation after which
+/// the management segment is not the one secured before it.
 ///
 /// # Errors
-/// iceoryx2 fails on every attempt (the last failure is returned), or a
-/// file of the namespace belongs to another user.
+/// iceoryx2 fails on every attempt (the last failure is returned), a
+/// file of the namespace belongs to another user, or the management
+/// segment cannot be made owner-only.
 pub fn create_node(
     run: &RunName,
     config: &Config,
@@ -222,18 +237,13 @@ pub fn create_node(
     if let Some(user_root) = root.parent() {
         use_as_global(config, user_root);
     }
-    let mut attempt = 1;
     quiet_iceoryx2();
+    let mut attempt = 1;
     let node = loop {
         let _ = std::fs::DirBuilder::new().mode(0o700).create(&root);
-        match iceoryx2::node::NodeBuilder::new()
-            .name(name)
-            .config(config)
-            .signal_handling_mode(crate::signals::MODE)
-            .create::<iceoryx2::prelude::ipc::Service>()
-        {
+        match create_once(run, config, name)? {
             Ok(node) => break node,
-            Err(e) if attempt >= NODE_CREATE_ATTEMPTS => return Err(NodeError::Ipc(e)),
+            Err(e) if attempt >= NODE_CREATE_ATTEMPTS => return Err(e),
             Err(_) => {
                 attempt += 1;
                 std::thread::sleep(std::time::Duration::from_millis(5));
@@ -244,9 +254,43 @@ pub fn create_node(
     Ok(node)
 }
 
-/// Makes every shared-memory file of the run owner-only (mode 0600).
-/// iceoryx2 0.10 creates the `…global_mgmt` segment 0666 whatever its
-/// config says; every other file it creates is already owner-only.
+/// One attempt of [`create_node`]: secures the management segment, creates
+/// the node, and checks that iceoryx2 used the secured segment. The outer
+/// error is final; the inner one may pass on a later attempt.
+fn create_once(
+    run: &RunName,
+    config: &Config,
+    name: &iceoryx2::prelude::NodeName,
+) -> Result<Result<iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>, NodeError>, NodeError> {
+    let pinned = crate::global_mgmt::secure(config)?;
+    let created = iceoryx2::node::NodeBuilder::new()
+        .name(name)
+        .config(config)
+        .signal_handling_mode(crate::signals::MODE)
+        .create::<iceoryx2::prelude::ipc::Service>();
+    Ok(match created {
+        Ok(node) if pinned.is_current() => match pinned.check_alone(&run.shm_prefix()) {
+            Ok(()) => Ok(node),
+            Err(e) => {
+                drop(node);
+                let _ = restrict_shared_memory(run);
+                return Err(e.into());
+            }
+        },
+        Ok(node) => {
+            drop(node);
+            pinned.remove_replacement();
+            let path = pinned.path().display().to_string();
+            Err(NodeError::Segment(crate::global_mgmt::SegmentError::Unstable { path, attempts: NODE_CREATE_ATTEMPTS }))
+        }
+        Err(e) => Err(NodeError::Ipc(e)),
+    })
+}
+
+/// Checks that every shared-memory file of the run is the user's own, and
+/// makes any that is not owner-only so (mode 0600). Every file is created
+/// owner-only ([`crate::global_mgmt`] creates the one iceoryx2 would make
+/// 0666), so this only repairs files of an older build.
 ///
 /// # Errors
 /// A file of the run belongs to another user (squatted names).
