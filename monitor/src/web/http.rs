@@ -1,23 +1,21 @@
 //! A minimal HTTP/1.1 server on `std::net` for the map page: `GET` only,
-//! one thread per connection (at most [`MAX_CONNECTIONS`]), bounded request
-//! heads and timeouts. The live frames go out as Server-Sent Events
-//! (`/stream`), each connection writing from its own thread: the monitor's
-//! loop does no network I/O.
+//! one thread per connection, bounded request heads. What a client may
+//! hold and how long it may stall is in [`super::limits`]; every read and
+//! write runs under its deadline ([`super::conn`]). The live frames go out
+//! as Server-Sent Events (`/stream`), each connection writing from its own
+//! thread: the monitor's loop does no network I/O.
 
-use std::io::{Read, Write};
+use std::io::Write;
 use std::net::{SocketAddr, TcpListener, TcpStream};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
+use super::conn::{Conn, timed_out};
 use super::hub::Hub;
+use super::limits::{Limits, Registry, set_stall};
 
-/// Most browsers (connections) served at once; more get 503.
-pub const MAX_CONNECTIONS: usize = 64;
 /// Longest request head [bytes].
 const MAX_HEAD: usize = 8192;
-/// A browser that does not send its request, or takes a frame, this long is dropped.
-const IO_TIMEOUT: Duration = Duration::from_secs(5);
 /// A stream with no new frame sends a comment this often (a gone browser is noticed).
 const KEEPALIVE: Duration = Duration::from_secs(2);
 
@@ -36,27 +34,27 @@ pub struct Content {
 const PAGE: &str = include_str!("page.html");
 const SCRIPT: &str = include_str!("map.js");
 
-/// Binds `addr` and serves `content` from a background thread; returns the
-/// bound address (port 0 picks a free one).
+/// Binds `addr` and serves `content` under `limits` from a background
+/// thread; returns the bound address (port 0 picks a free one).
 ///
 /// # Errors
 /// The address cannot be bound.
-pub fn serve(addr: SocketAddr, content: Content) -> std::io::Result<SocketAddr> {
+pub fn serve(addr: SocketAddr, content: Content, limits: Limits) -> std::io::Result<SocketAddr> {
     let listener = TcpListener::bind(addr)?;
     let bound = listener.local_addr()?;
     let content = Arc::new(content);
-    let open = Arc::new(AtomicUsize::new(0));
+    let registry = Registry::new(limits);
     std::thread::Builder::new().name("web-accept".into()).spawn(move || {
         for stream in listener.incoming().flatten() {
-            let (content, open) = (Arc::clone(&content), Arc::clone(&open));
-            if open.fetch_add(1, Ordering::SeqCst) >= MAX_CONNECTIONS {
-                open.fetch_sub(1, Ordering::SeqCst);
-                let _ = respond(&stream, "503 Service Unavailable", "text/plain", b"too many browsers\n");
+            let accepted = Instant::now();
+            let Some(slot) = registry.admit(&stream) else {
+                refuse(&stream);
                 continue;
-            }
+            };
+            let content = Arc::clone(&content);
             let spawned = std::thread::Builder::new().name("web-conn".into()).spawn(move || {
-                let _ = handle(&stream, &content);
-                open.fetch_sub(1, Ordering::SeqCst);
+                let conn = Conn { stream: &stream, slot: &slot, limits: &limits, accepted };
+                let _ = handle(&conn, &content);
             });
             drop(spawned);
         }
@@ -64,73 +62,93 @@ pub fn serve(addr: SocketAddr, content: Content) -> std::io::Result<SocketAddr> 
     Ok(bound)
 }
 
-/// Reads the request head; returns its method and path.
-fn request(mut stream: &TcpStream) -> std::io::Result<Option<(String, String)>> {
+/// 503 without waiting: the accept loop never blocks on a client.
+fn refuse(mut stream: &TcpStream) {
+    let _ = stream.set_nonblocking(true);
+    let _ = stream.write_all(
+        b"HTTP/1.1 503 Service Unavailable\r\nContent-Type: text/plain\r\nContent-Length: 18\r\nConnection: close\r\n\r\ntoo many browsers\n",
+    );
+}
+
+/// Why a request head was not read.
+enum Head {
+    /// Method and path.
+    Got(String, String),
+    /// Closed, too long or not HTTP.
+    Bad,
+    /// Not complete by the head's deadline.
+    Late,
+}
+
+/// Reads the request head, by its deadline.
+fn request(conn: &Conn<'_>) -> std::io::Result<Head> {
     let mut head = Vec::with_capacity(512);
     let mut buf = [0u8; 1024];
     while !head.windows(4).any(|w| w == b"\r\n\r\n") {
-        let n = stream.read(&mut buf)?;
+        let n = match conn.read_head(&mut buf) {
+            Ok(n) => n,
+            Err(e) if timed_out(&e) => return Ok(Head::Late),
+            Err(e) => return Err(e),
+        };
         if n == 0 || head.len() + n > MAX_HEAD {
-            return Ok(None);
+            return Ok(Head::Bad);
         }
         head.extend_from_slice(&buf[..n]);
     }
     let text = String::from_utf8_lossy(&head);
     let mut words = text.lines().next().unwrap_or_default().split_whitespace();
     Ok(match (words.next(), words.next()) {
-        (Some(m), Some(p)) => Some((m.to_owned(), p.split('?').next().unwrap_or(p).to_owned())),
-        _ => None,
+        (Some(m), Some(p)) => Head::Got(m.to_owned(), p.split('?').next().unwrap_or(p).to_owned()),
+        _ => Head::Bad,
     })
 }
 
-fn respond(mut stream: &TcpStream, status: &str, kind: &str, body: &[u8]) -> std::io::Result<()> {
+fn respond(conn: &Conn<'_>, status: &str, kind: &str, body: &[u8]) -> std::io::Result<()> {
     let head = format!(
         "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n",
         body.len()
     );
-    stream.write_all(head.as_bytes())?;
-    stream.write_all(body)?;
-    stream.flush()
+    conn.send(&[head.as_bytes(), body])
 }
 
-fn handle(stream: &TcpStream, content: &Content) -> std::io::Result<()> {
-    stream.set_read_timeout(Some(IO_TIMEOUT))?;
-    stream.set_write_timeout(Some(IO_TIMEOUT))?;
-    let Some((method, path)) = request(stream)? else {
-        return respond(stream, "400 Bad Request", "text/plain", b"bad request\n");
+fn handle(conn: &Conn<'_>, content: &Content) -> std::io::Result<()> {
+    let (method, path) = match request(conn)? {
+        Head::Got(method, path) => (method, path),
+        Head::Bad => return respond(conn, "400 Bad Request", "text/plain", b"bad request\n"),
+        Head::Late => return respond(conn, "408 Request Timeout", "text/plain", b"request head too slow\n"),
     };
+    set_stall(&conn.slot.stall, false);
     if method != "GET" {
-        return respond(stream, "405 Method Not Allowed", "text/plain", b"GET only\n");
+        return respond(conn, "405 Method Not Allowed", "text/plain", b"GET only\n");
     }
     match (path.as_str(), &content.recording_json, &content.hub) {
-        ("/", ..) => respond(stream, "200 OK", "text/html; charset=utf-8", PAGE.as_bytes()),
-        ("/map.js", ..) => respond(stream, "200 OK", "text/javascript; charset=utf-8", SCRIPT.as_bytes()),
+        ("/", ..) => respond(conn, "200 OK", "text/html; charset=utf-8", PAGE.as_bytes()),
+        ("/map.js", ..) => respond(conn, "200 OK", "text/javascript; charset=utf-8", SCRIPT.as_bytes()),
         ("/static.json", ..) => match content.static_json.get() {
-            Some(s) => respond(stream, "200 OK", "application/json", s.as_bytes()),
-            None => respond(stream, "503 Service Unavailable", "text/plain", b"the run has not started\n"),
+            Some(s) => respond(conn, "200 OK", "application/json", s.as_bytes()),
+            None => respond(conn, "503 Service Unavailable", "text/plain", b"the run has not started\n"),
         },
-        ("/recording.json", Some(r), _) => respond(stream, "200 OK", "application/json", r.as_bytes()),
-        ("/stream", _, Some(hub)) => stream_frames(stream, hub),
-        _ => respond(stream, "404 Not Found", "text/plain", b"not found\n"),
+        ("/recording.json", Some(r), _) => respond(conn, "200 OK", "application/json", r.as_bytes()),
+        ("/stream", _, Some(hub)) => stream_frames(conn, hub),
+        _ => respond(conn, "404 Not Found", "text/plain", b"not found\n"),
     }
 }
 
-/// Sends the newest frame whenever there is a new one, until the browser goes.
-fn stream_frames(mut stream: &TcpStream, hub: &Hub) -> std::io::Result<()> {
-    stream.write_all(
+/// Sends the newest frame whenever there is a new one, until the browser
+/// goes or does not take a frame within the write deadline.
+fn stream_frames(conn: &Conn<'_>, hub: &Hub) -> std::io::Result<()> {
+    conn.limit_send_buffer(conn.limits.stream_send_buffer)?;
+    conn.send(&[
         b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-store\r\nConnection: keep-alive\r\n\r\n",
-    )?;
+    ])?;
     let mut seen = 0;
     loop {
         match hub.next(seen, KEEPALIVE) {
             Some((generation, frame)) => {
                 seen = generation;
-                stream.write_all(b"data: ")?;
-                stream.write_all(frame.as_bytes())?;
-                stream.write_all(b"\n\n")?;
+                conn.send(&[b"data: ", frame.as_bytes(), b"\n\n"])?;
             }
-            None => stream.write_all(b": keepalive\n\n")?,
+            None => conn.send(&[b": keepalive\n\n"])?,
         }
-        stream.flush()?;
     }
 }

@@ -6,9 +6,11 @@
 //! [`FRAME_INTERVAL`]) and hands it over ([`hub::Hub`]); the server's
 //! threads do the network I/O.
 
+mod conn;
 mod frame;
 mod http;
 mod hub;
+mod limits;
 mod replay;
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
@@ -16,7 +18,7 @@ use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 pub use frame::{MapFrame, StaticInfo};
-pub use http::MAX_CONNECTIONS;
+pub use limits::Limits;
 pub use replay::{ReplayError, serve_replay};
 
 use crate::attach::{Display, End, Snapshot};
@@ -93,7 +95,7 @@ impl<D: Display> WebDisplay<D> {
         let static_json = Arc::new(OnceLock::new());
         let content =
             http::Content { static_json: Arc::clone(&static_json), recording_json: None, hub: Some(Arc::clone(&hub)) };
-        let bound = http::serve(addr, content).map_err(|source| WebError::Bind { addr, source })?;
+        let bound = http::serve(addr, content, Limits::default()).map_err(|source| WebError::Bind { addr, source })?;
         Ok(Self { inner, hub, last: None, static_json, addr: bound })
     }
 

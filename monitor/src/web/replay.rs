@@ -134,5 +134,5 @@ pub fn serve_replay(recording: &Path, addr: SocketAddr) -> Result<SocketAddr, Re
     let _ = static_json.set(serde_json::to_string(&static_of(&meta)).unwrap_or_default());
     let recording_json = Some(serde_json::to_string(&frames).unwrap_or_default());
     let content = http::Content { static_json, recording_json, hub: None };
-    http::serve(addr, content).map_err(|source| super::WebError::Bind { addr, source }.into())
+    http::serve(addr, content, super::Limits::default()).map_err(|source| super::WebError::Bind { addr, source }.into())
 }

@@ -4,16 +4,22 @@
 use std::io::{BufRead, BufReader, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::sync::{Arc, OnceLock};
+use std::time::Duration;
 
 use super::http::{Content, serve};
 use super::hub::Hub;
+use super::limits::Limits;
 
 fn server() -> (SocketAddr, Arc<Hub>) {
+    server_with(Limits::default())
+}
+
+fn server_with(limits: Limits) -> (SocketAddr, Arc<Hub>) {
     let hub = Arc::new(Hub::default());
     let static_json = Arc::new(OnceLock::new());
     let _ = static_json.set("{\"mode\":\"live\"}".to_owned());
     let content = Content { static_json, recording_json: None, hub: Some(Arc::clone(&hub)) };
-    let addr = serve("127.0.0.1:0".parse().expect("an address"), content).expect("bound");
+    let addr = serve("127.0.0.1:0".parse().expect("an address"), content, limits).expect("bound");
     (addr, hub)
 }
 
@@ -75,4 +81,76 @@ fn the_page_its_script_and_the_static_data_are_served_and_other_paths_are_not() 
     assert!(status("/static.json").starts_with("HTTP/1.1 200"));
     assert!(status("/recording.json").starts_with("HTTP/1.1 404"), "a live server has no recording");
     assert!(status("/../etc/passwd").starts_with("HTTP/1.1 404"));
+}
+
+/// The status line of a response, or "" when the server closed without one.
+fn status_of(r: &mut BufReader<TcpStream>) -> String {
+    let mut line = String::new();
+    let _ = r.read_line(&mut line);
+    line
+}
+
+/// Whether the server has answered (or closed) `s`, without waiting.
+fn answered(s: &TcpStream) -> bool {
+    s.set_nonblocking(true).expect("nonblocking");
+    let got = s.peek(&mut [0u8; 1]);
+    s.set_nonblocking(false).expect("blocking");
+    got.is_ok()
+}
+
+/// A connection that has sent `sent` of a request head and no more.
+fn trickle(addr: SocketAddr, sent: &str) -> BufReader<TcpStream> {
+    let mut s = TcpStream::connect(addr).expect("connects");
+    s.set_read_timeout(Some(Duration::from_secs(10))).expect("timeout");
+    s.write_all(sent.as_bytes()).expect("a first byte");
+    BufReader::new(s)
+}
+
+#[test]
+fn a_request_head_that_trickles_in_is_cut_at_the_heads_deadline_not_per_read() {
+    let limits = Limits { head_deadline: Duration::from_millis(300), ..Limits::default() };
+    let (addr, _hub) = server_with(limits);
+    let mut slow = trickle(addr, "G");
+    // One byte every 50 ms (at most 400): each read succeeds well within
+    // any per-read timeout, the head never ends.
+    let head = b"ET / HTTP/1.1\r\nX: ".iter().chain(std::iter::repeat(&b'x'));
+    for &b in head.take(400) {
+        std::thread::sleep(Duration::from_millis(50));
+        if answered(slow.get_ref()) || slow.get_mut().write_all(&[b]).is_err() {
+            break;
+        }
+    }
+    let answer = status_of(&mut slow);
+    assert!(answer.starts_with("HTTP/1.1 408"), "the trickling head is answered 408: {answer:?}");
+}
+
+#[test]
+fn one_address_holds_at_most_its_cap_and_a_stalled_slot_goes_to_a_newcomer() {
+    let limits = Limits { max_per_address: 2, evict_after: Duration::from_millis(200), ..Limits::default() };
+    let (addr, _hub) = server_with(limits);
+    let mut held: Vec<_> = (0..2).map(|_| trickle(addr, "GET / HT")).collect();
+    let mut third = trickle(addr, "GET / HT");
+    assert!(status_of(&mut third).starts_with("HTTP/1.1 503"), "a third from one address, none stalled 200 ms: 503");
+    std::thread::sleep(Duration::from_millis(400));
+    assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 200"), "a newcomer takes a stalled slot");
+    let closed = held.iter_mut().map(status_of).filter(String::is_empty).count();
+    assert!(closed >= 1, "the slot stalled longest was closed for it");
+}
+
+#[test]
+fn a_stream_that_does_not_take_a_frame_within_the_write_deadline_is_closed() {
+    let limits = Limits { write_deadline: Duration::from_millis(300), ..Limits::default() };
+    let (addr, hub) = server_with(limits);
+    let mut stuck = get(addr, "/stream");
+    assert!(status_of(&mut stuck).starts_with("HTTP/1.1 200"));
+    let big = "x".repeat(256 << 10);
+    for k in 0..40 {
+        hub.publish(format!("{k}{big}"));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(600));
+    // Drain what the buffers hold: the end comes, the server closed it.
+    let mut sink = Vec::new();
+    let end = std::io::Read::read_to_end(&mut stuck, &mut sink);
+    assert!(end.is_ok(), "the stream ends (no 10 s read timeout): {end:?}, {} bytes", sink.len());
 }
