@@ -133,47 +133,19 @@ fn an_agents_fault_is_an_event_of_the_worlds_mcap_recording() {
 
 #[path = "web/cdp.rs"]
 mod cdp;
+#[path = "web/live.rs"]
+mod live;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Stdio};
+use std::process::Stdio;
 use std::sync::Mutex;
 use std::time::Duration;
 
 use common::{Killed, leftovers, run_name};
+use live::{STATE, browser, served_url, web_monitor};
 
 /// One browser test at a time: each drives a real-time run, a monitor and
 /// Chromium, on a machine with few cores.
 static SERIAL: Mutex<()> = Mutex::new(());
-
-/// The address a monitor prints (`… at http://IP:PORT/`), within 60 s; its
-/// other stderr lines are drained.
-fn served_url(child: &mut Child) -> String {
-    let stderr = child.stderr.take().expect("stderr piped");
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if let Some(at) = line.find("http://") {
-                let _ =
-                    tx.send(line[at..].split_whitespace().next().unwrap_or_default().trim_end_matches('/').to_owned());
-            }
-        }
-    });
-    rx.recv_timeout(Duration::from_secs(60)).expect("the monitor says where it serves the map")
-}
-
-/// A monitor of `run` serving the live map on a free loopback port (and
-/// recording to `record`).
-fn web_monitor(run: &str, record: &std::path::Path) -> (Killed, String) {
-    let mut child = common::monitor()
-        .args(["--run-name", run, "--headless", "--web", "127.0.0.1:0", "--wait-s", "60", "--record"])
-        .arg(record)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("monitor starts");
-    let url = served_url(&mut child);
-    (Killed(child), url)
-}
 
 /// A real-time swap under `run` for `duration` s, recording to `csv`.
 fn realtime_swap(run: &str, duration: &str, csv: &std::path::Path, extra: &[&str]) -> Killed {
@@ -188,17 +160,6 @@ fn realtime_swap(run: &str, duration: &str, csv: &std::path::Path, extra: &[&str
         .spawn()
         .expect("world starts");
     Killed(child)
-}
-
-/// The browser, or why the test is skipped.
-fn browser(dir: &Scratch, url: &str) -> Option<cdp::Browser> {
-    match tools::chromium() {
-        Ok(c) => Some(cdp::Browser::open(&c, dir.path("chromium-profile"), url)),
-        Err(why) => {
-            tools::skip("the browser test", &why);
-            None
-        }
-    }
 }
 
 /// Positions (x, y) per agent at `tick` in a recording CSV.
@@ -226,8 +187,6 @@ fn save_screenshot(name: &str, png: &[u8]) {
     std::fs::create_dir_all(&dir).expect("screenshot folder");
     std::fs::write(dir.join(name), png).expect("screenshot written");
 }
-
-const STATE: &str = "window.safeswarm ? window.safeswarm.state() : null";
 
 #[test]
 fn the_live_map_draws_every_agent_at_the_truths_position_with_the_verdict() {

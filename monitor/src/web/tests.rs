@@ -126,12 +126,12 @@ fn a_request_head_that_trickles_in_is_cut_at_the_heads_deadline_not_per_read() {
 
 #[test]
 fn one_address_holds_at_most_its_cap_and_a_stalled_slot_goes_to_a_newcomer() {
-    let limits = Limits { max_per_address: 2, evict_after: Duration::from_millis(200), ..Limits::default() };
+    let limits = Limits { max_per_address: 2, ..Limits::default() };
     let (addr, _hub) = server_with(limits);
     let mut held: Vec<_> = (0..2).map(|_| trickle(addr, "GET / HT")).collect();
     let mut third = trickle(addr, "GET / HT");
-    assert!(status_of(&mut third).starts_with("HTTP/1.1 503"), "a third from one address, none stalled 200 ms: 503");
-    std::thread::sleep(Duration::from_millis(400));
+    assert!(status_of(&mut third).starts_with("HTTP/1.1 503"), "a third from one address, none stalled 1 s: 503");
+    std::thread::sleep(limits.evict_after + Duration::from_millis(200));
     assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 200"), "a newcomer takes a stalled slot");
     let closed = held.iter_mut().map(status_of).filter(String::is_empty).count();
     assert!(closed >= 1, "the slot stalled longest was closed for it");
@@ -153,4 +153,20 @@ fn a_stream_that_does_not_take_a_frame_within_the_write_deadline_is_closed() {
     let mut sink = Vec::new();
     let end = std::io::Read::read_to_end(&mut stuck, &mut sink);
     assert!(end.is_ok(), "the stream ends (no 10 s read timeout): {end:?}, {} bytes", sink.len());
+}
+
+#[test]
+fn a_full_server_gives_a_stalled_slot_to_a_newcomer_never_a_reading_one() {
+    let limits = Limits { max_connections: 2, ..Limits::default() };
+    let (addr, hub) = server_with(limits);
+    hub.publish("frame".into());
+    let mut reader = get(addr, "/stream");
+    assert_eq!(next_data(&mut reader), "frame");
+    let mut slow = trickle(addr, "GET / HT");
+    assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 503"), "full, the head not stalled 1 s yet: 503");
+    std::thread::sleep(limits.evict_after + Duration::from_millis(200));
+    assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 200"), "the stalled head gives way");
+    assert_eq!(status_of(&mut slow), "", "closed for the newcomer, unanswered");
+    hub.publish("after".into());
+    assert_eq!(next_data(&mut reader), "after", "the browser that reads keeps its stream");
 }
