@@ -42,21 +42,27 @@ impl Conn<'_> {
         (&mut &*self.stream).read(buf)
     }
 
-    /// Writes `parts` completely within the write deadline; the slot is
-    /// stalled meanwhile.
+    /// Writes `parts` completely within the write deadline (renewed after
+    /// every `write_renewal` bytes); the slot is stalled meanwhile.
     ///
     /// # Errors
     /// The deadline passed or the socket failed: the caller closes.
     pub fn send(&self, parts: &[&[u8]]) -> io::Result<()> {
         set_stall(&self.slot.stall, true);
-        let deadline = Instant::now() + self.limits.write_deadline;
+        let (mut deadline, mut taken) = (Instant::now() + self.limits.write_deadline, 0);
         for part in parts {
             let mut rest = *part;
             while !rest.is_empty() {
                 self.stream.set_write_timeout(Some(left(deadline)?))?;
                 match (&mut &*self.stream).write(rest) {
                     Ok(0) => return Err(io::ErrorKind::WriteZero.into()),
-                    Ok(n) => rest = &rest[n..],
+                    Ok(n) => {
+                        rest = &rest[n..];
+                        taken += n;
+                        if taken >= self.limits.write_renewal {
+                            (deadline, taken) = (Instant::now() + self.limits.write_deadline, 0);
+                        }
+                    }
                     Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
                     Err(e) => return Err(e),
                 }

@@ -34,8 +34,13 @@ pub struct Limits {
     /// whole head, however slowly its bytes trickle in. Then 408.
     pub head_deadline: Duration,
     /// Time for one response, or one frame of a stream, to be written
-    /// completely (default 5 s). Then the connection is closed.
+    /// completely, renewed after every [`Limits::write_renewal`] bytes
+    /// (default 5 s). Then the connection is closed.
     pub write_deadline: Duration,
+    /// Bytes taken that renew the write deadline (default 64 KiB: a frame
+    /// is one deadline, a large `/recording.json` needs at least 64 KiB
+    /// per 5 s, 13 KB/s).
+    pub write_renewal: usize,
     /// How long a slot must have stalled before a newcomer may take it when
     /// a cap is reached (default 1 s).
     pub evict_after: Duration,
@@ -52,6 +57,7 @@ impl Default for Limits {
             max_per_address: 16,
             head_deadline: Duration::from_secs(5),
             write_deadline: Duration::from_secs(5),
+            write_renewal: 64 << 10,
             evict_after: Duration::from_secs(1),
             stream_send_buffer: 64 << 10,
         }
