@@ -14,8 +14,10 @@
 //! 3. Otherwise the newcomer gets 503.
 //!
 //! So a client that stalls holds its slots only until someone needs them,
-//! and at most [`Limits::head_deadline`] or [`Limits::write_deadline`] in
-//! any case; a client that reads fine is never closed for a newcomer.
+//! and one that makes no progress at most [`Limits::head_deadline`] or
+//! [`Limits::write_deadline`] in any case; a client that reads fine is
+//! never closed for a newcomer. A shut-down slot's thread may take a moment
+//! to end: the threads can briefly outnumber the caps by those.
 
 use std::net::{IpAddr, Shutdown, TcpStream};
 use std::sync::atomic::{AtomicU64, Ordering};
