@@ -71,6 +71,8 @@ pub fn serve(o: &Serve) -> Result<(), BridgeError> {
     let claims = Arc::new(Mutex::new(Claims::new(&o.ids, &keys)));
     let _side = answer(&session, &k, &hello, &claims, &floor)?;
     let _watch_side = answer_watch(&watchers, &k, &hello)?;
+    // The world waits for this line (`READY_LINE` of world/src/runtime/hosts.rs).
+    println!("link up");
     let stop = Arc::new(AtomicBool::new(false));
     let down = {
         let (session, k, run, ids, stop) = (session.clone(), k.clone(), o.run.clone(), o.ids.clone(), stop.clone());

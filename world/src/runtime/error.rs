@@ -68,6 +68,10 @@ pub enum RunError {
     /// The recording could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// The bridge to the remote agents did not come up (its own exit code
+    /// 2, a bad `--tls` folder or flag, is the run's too).
+    #[error(transparent)]
+    Bridge(#[from] super::hosts::BridgeFailed),
 }
 
 fn list(agents: &[usize]) -> String {
@@ -82,6 +86,7 @@ impl HasExitCode for RunError {
             RunError::Namespace(e) => e.exit_code(),
             RunError::RunInfo(e) => e.exit_code(),
             RunError::WakeForeign(_) => exit::USAGE,
+            RunError::Bridge(b) if b.code == Some(i32::from(exit::USAGE)) => exit::USAGE,
             _ => exit::RUNTIME,
         }
     }

@@ -21,6 +21,23 @@ pub const BRIDGE_BIN: &str = "safeswarm-bridge";
 /// How long the world waits for its bridge to forward the stop and exit.
 pub const BRIDGE_GRACE: Duration = Duration::from_secs(3);
 
+/// How long the world waits for its bridge's link to be up (the bridge
+/// itself waits up to 10 s for the run's static data first).
+pub const BRIDGE_READY: Duration = Duration::from_secs(15);
+
+/// The line `safeswarm-bridge serve` prints on stdout once its link is up.
+pub const READY_LINE: &str = "link up";
+
+/// The bridge ended, or said nothing, before its link was up.
+#[derive(Debug, thiserror::Error)]
+#[error("the bridge (safeswarm-bridge serve) {what} before its link was up (its own error is above)")]
+pub struct BridgeFailed {
+    /// What happened: exited with a code, or was silent for [`BRIDGE_READY`].
+    pub what: String,
+    /// Its exit code, if it exited with one.
+    pub code: Option<i32>,
+}
+
 /// Where the remote agents are reached.
 #[derive(Debug, Clone)]
 pub struct Remote {
@@ -87,14 +104,56 @@ pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key]) -> std::io::Result<Br
         .arg(&stats)
         .args(remote.security.bridge_args())
         .stdin(Stdio::from(OwnedFd::from(theirs)))
-        .stdout(Stdio::null())
+        .stdout(Stdio::piped())
         .spawn()
         .map_err(|e| std::io::Error::new(e.kind(), format!("starting {}: {e}", remote.bridge.display())))?;
     let bridge = Bridge { child: Some(child), stats: Some(stats) };
     for k in keys {
-        ours.write_all(k.bytes())?;
+        // A bridge that already refused its flags closed its end: its exit says why.
+        let _ = ours.write_all(k.bytes());
     }
     Ok(bridge)
+}
+
+impl Bridge {
+    /// Waits (at most [`BRIDGE_READY`]) until the bridge says its link is
+    /// up, calling `between` every 10 ms (the world hands its static data to
+    /// late subscribers, the bridge among them, on a connection update).
+    ///
+    /// # Errors
+    /// It exited first (a bad `--tls` folder: its code 2) or said nothing.
+    pub fn wait_ready(&mut self, mut between: impl FnMut()) -> Result<(), BridgeFailed> {
+        let Some(c) = self.child.as_mut() else { return Ok(()) };
+        let out = c.stdout.take();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            if let Some(o) = out {
+                let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(o), &mut line);
+            }
+            let _ = tx.send(line);
+        });
+        let start = Instant::now();
+        let line = loop {
+            between();
+            match rx.recv_timeout(Duration::from_millis(10)) {
+                Ok(line) => break line,
+                Err(_) if start.elapsed() < BRIDGE_READY => {}
+                Err(_) => break String::new(),
+            }
+        };
+        if line.trim() == READY_LINE {
+            return Ok(());
+        }
+        let start = Instant::now();
+        while matches!(c.try_wait(), Ok(None)) && start.elapsed() < Duration::from_millis(500) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        Err(match c.try_wait() {
+            Ok(Some(status)) => BridgeFailed { what: format!("exited with {status}"), code: status.code() },
+            _ => BridgeFailed { what: format!("said nothing for {BRIDGE_READY:?}"), code: None },
+        })
+    }
 }
 
 impl Bridge {

@@ -12,6 +12,7 @@
 use std::process::ExitStatus;
 use std::time::Duration;
 
+use iceoryx2::port::update_connections::UpdateConnections as _;
 use safeswarm_interfaces::Scenario;
 use safeswarm_interfaces::idle::{self, IdleGrant, IdleHold};
 use safeswarm_interfaces::messages::{Mode, RunInfo, Sensing};
@@ -118,7 +119,12 @@ impl Session {
             }
         }
         if let Some(r) = &o.remote {
-            self.bridge = Some(hosts::spawn(r, &o.run, &keys).map_err(RunError::Spawn)?);
+            let mut bridge = hosts::spawn(r, &o.run, &keys).map_err(RunError::Spawn)?;
+            let info = &self.ports.info;
+            bridge.wait_ready(|| {
+                let _ = info.update_connections();
+            })?;
+            self.bridge = Some(bridge);
         }
         Ok(())
     }
