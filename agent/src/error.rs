@@ -98,9 +98,6 @@ pub enum RecvError {
     /// Writing the sensing log (tests).
     #[error("writing the sensing log: {0}")]
     Log(#[from] std::io::Error),
-    /// The futex wake segment (`--wake futex`) cannot be used.
-    #[error(transparent)]
-    Wake(#[from] safeswarm_interfaces::wake::WakeError),
 }
 
 /// Sending a command failed.
@@ -109,9 +106,6 @@ pub enum ReplyError {
     /// Publishing it.
     #[error("sending a command: {0}")]
     Send(#[from] SendError),
-    /// Counting the reply in on the futex wake segment (`--wake futex`).
-    #[error(transparent)]
-    Wake(#[from] safeswarm_interfaces::wake::WakeError),
     /// Waking the world.
     #[error("notifying the world: {0}")]
     Notify(#[from] NotifierNotifyError),

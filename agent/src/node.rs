@@ -29,7 +29,7 @@ use crate::error::{ConnectError, RecvError, ReplyError};
 use crate::hooks::Hooks;
 use crate::link::Link;
 use crate::screen::{Screen, screen};
-use crate::wake::{TickWaker, Waited};
+use crate::wake::TickWaker;
 
 /// Longest single wait: the world's liveness is checked at least this often,
 /// so an agent notices a dead world within a second.
@@ -137,7 +137,7 @@ impl AgentNode {
         let link = Link::open(&node, run, id, key, info.hash)?;
         let greeted = link.answer(u64::MAX, CommandStatus::Hello)? > 0;
         let hooks = Hooks::default();
-        let ticks = (overrides(&info).wake == WakePath::Futex).then(|| TickWaker::new(run.clone(), id));
+        let ticks = (overrides(&info).wake == WakePath::Futex).then(|| TickWaker::new(run.clone(), id, n));
         let forged_seen = false;
         let age = AgeEstimator::new(info.mode == Mode::Realtime as u32);
         let sensing = Box::new(Sensing::stop(info.hash));
@@ -182,7 +182,8 @@ impl AgentNode {
     /// [`POLL`].
     ///
     /// # Errors
-    /// iceoryx2 fails, or the futex wake segment is not the world's.
+    /// iceoryx2 fails (a futex wake segment that cannot be used sends the
+    /// agent to its events instead).
     pub fn recv(&mut self) -> Result<AgentEvent, RecvError> {
         let mut last_alive_check = Instant::now();
         // Real time: look before waiting, so the sample's age is known
@@ -191,9 +192,7 @@ impl AgentNode {
         loop {
             if !std::mem::take(&mut look_first) {
                 waited = true;
-                if self.wait_next()? {
-                    return Ok(AgentEvent::Stop);
-                }
+                self.wait_next()?;
             }
             // A wait cut short by a stop/continue is not a request to stop.
             if signals::requested().is_some() {
@@ -237,16 +236,15 @@ impl AgentNode {
     }
 
     /// One wait, up to [`POLL`]: on the futex tick word once the ticks have
-    /// begun on that path, else on the sensing listener. `true`: the world
-    /// asked every agent to stop.
-    fn wait_next(&mut self) -> Result<bool, RecvError> {
-        if let Some(t) = self.ticks.as_mut()
-            && let Some(w) = t.wait()?
-        {
-            return Ok(matches!(w, Waited::Stop));
+    /// begun on that path (and while the segment can be used), else on the
+    /// sensing listener. The world's stop comes only as its sealed `Stop`
+    /// sample, on either path.
+    fn wait_next(&mut self) -> Result<(), RecvError> {
+        if self.ticks.as_mut().is_some_and(TickWaker::wait) {
+            return Ok(());
         }
         wait_readable(&self.link.listener, POLL).map_err(RecvError::Wait)?;
-        Ok(false)
+        Ok(())
     }
 
     /// The agent's view of a screened sensing sample; in sampled mode its
@@ -288,14 +286,13 @@ impl AgentNode {
         c.compute_ns = now_ns().saturating_sub(sample.received_ns);
         self.hooks.before_send(&self.link, &mut c)?;
         c.sent_ns = now_ns();
-        match self.ticks.as_mut() {
-            Some(t) => {
-                self.link.publish(c)?;
-                t.replied(sample.tick)?;
+        if self.ticks.as_mut().is_some_and(TickWaker::counts_in) {
+            self.link.publish(c)?;
+            if let Some(t) = self.ticks.as_mut() {
+                t.replied(sample.tick);
             }
-            None => {
-                self.link.send(c)?;
-            }
+        } else {
+            self.link.send(c)?;
         }
         Ok(())
     }

@@ -2,53 +2,65 @@
 //! "One wake-up each way"): once the world's first tick has begun, the agent
 //! sleeps on the segment's tick word instead of its sensing listener, and
 //! counts itself in after each command. Before that (connection, raw floor)
-//! it waits on its events like any agent.
+//! it waits on its events like any agent, and so it does for the rest of
+//! the run once the segment cannot be used (it will not open, or it was
+//! found corrupt or closed: §18 "What is checked in the segment"). Nothing
+//! in the segment makes the agent stop: only the world's sealed `Stop`
+//! sample does.
 
 use std::io::ErrorKind;
 
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::wake::{TickWake, WakeAgent, WakeError, generation_of};
+use safeswarm_interfaces::wake::{Corrupt, TickWake, WakeAgent, WakeError, generation_of};
 
 use crate::node::POLL;
-
-/// What one wait on the tick word saw.
-pub(crate) enum Waited {
-    /// A new tick or a time-out: read the sensing subscriber.
-    Look,
-    /// The world asked every agent to stop.
-    Stop,
-}
 
 /// The futex path's state of one agent.
 pub(crate) struct TickWaker {
     run: RunName,
     id: usize,
+    agents: usize,
     segment: Option<WakeAgent>,
     seen: Option<u32>,
+    /// The segment could not be used: the events path for the rest of the
+    /// run.
+    off: bool,
 }
 
 impl TickWaker {
-    /// For agent `id` of run `run` (the segment is opened once the world
-    /// has made it).
-    pub(crate) fn new(run: RunName, id: usize) -> Self {
-        Self { run, id, segment: None, seen: None }
+    /// For agent `id` of the `agents` agents of run `run` (the segment is
+    /// opened once the world has made it).
+    pub(crate) fn new(run: RunName, id: usize, agents: usize) -> Self {
+        Self { run, id, agents, segment: None, seen: None, off: false }
     }
 
     /// The segment, opened on first use; `None` while the world has not
-    /// made it yet.
-    ///
-    /// # Errors
-    /// The file exists but is not a segment this agent can trust.
-    fn segment(&mut self) -> Result<Option<&WakeAgent>, WakeError> {
-        if self.segment.is_none() {
-            match WakeAgent::open(&self.run, self.id) {
+    /// made it yet, or once the agent has left it. A file that is there
+    /// but cannot be trusted sends the agent to the events path.
+    fn segment(&mut self) -> Option<&mut WakeAgent> {
+        if self.segment.is_none() && !self.off {
+            match WakeAgent::open(&self.run, self.id, self.agents) {
                 Ok(s) => self.segment = Some(s),
-                Err(WakeError::File { source, .. }) if source.kind() == ErrorKind::NotFound => return Ok(None),
-                Err(e) => return Err(e),
+                Err(WakeError::File { source, .. }) if source.kind() == ErrorKind::NotFound => {}
+                Err(e) => self.leave(Some(e.to_string())),
             }
         }
-        Ok(self.segment.as_ref())
+        self.segment.as_mut()
+    }
+
+    /// Goes on over the events path for good, saying why (`None`: the
+    /// world closed the segment, the normal end).
+    fn leave(&mut self, warning: Option<String>) {
+        if let Some(s) = self.segment.take() {
+            s.abandon();
+        }
+        if let Some(why) = warning.filter(|_| !self.off) {
+            // One line, one write: the agents share the world's stderr.
+            let line = format!("agent {}: warning: {why}; waiting on the events path from now on\n", self.id);
+            let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
+        }
+        self.off = true;
     }
 
     /// Whether the agent sleeps on the tick word (the segment is open), so
@@ -57,40 +69,42 @@ impl TickWaker {
         self.segment.is_some()
     }
 
-    /// Waits up to [`POLL`] for the next tick; `None`: the ticks have not
-    /// begun (the world makes the segment just before its first tick's
-    /// samples), wait on the events instead. The first call on the segment
-    /// returns at once, so a sample already published is read.
-    ///
-    /// # Errors
-    /// As [`TickWaker::segment`].
-    pub(crate) fn wait(&mut self) -> Result<Option<Waited>, WakeError> {
+    /// Waits up to [`POLL`] for the next tick; `false`: wait on the events
+    /// instead (the ticks have not begun, the world makes the segment just
+    /// before its first tick's samples, or the agent left the segment). The
+    /// first call on the segment, and the call that leaves it, return at
+    /// once, so a sample already published is read.
+    pub(crate) fn wait(&mut self) -> bool {
         let seen = self.seen;
-        let Some(s) = self.segment()? else { return Ok(None) };
+        let Some(s) = self.segment() else { return false };
         let Some(seen) = seen else {
             self.seen = Some(s.generation());
-            return Ok(Some(Waited::Look));
+            return true;
         };
-        let waited = match s.wait_tick(seen, now_ns() + POLL.as_nanos() as u64) {
-            TickWake::Tick(g) => {
-                self.seen = Some(g);
-                Waited::Look
+        match s.wait_tick(seen, now_ns() + POLL.as_nanos() as u64) {
+            TickWake::Tick(g) => self.seen = Some(g),
+            TickWake::TimedOut | TickWake::Interrupted => {}
+            TickWake::Corrupt(Corrupt::Closed) => self.leave(None),
+            TickWake::Corrupt(c) => {
+                let path = safeswarm_interfaces::wake::path(&self.run);
+                self.leave(Some(format!("wake segment {}: {c}", path.display())));
             }
-            TickWake::Stop => Waited::Stop,
-            TickWake::TimedOut | TickWake::Interrupted => Waited::Look,
-        };
-        Ok(Some(waited))
+        }
+        true
+    }
+
+    /// Whether the agent's command goes without its event, counted in on
+    /// the segment instead ([`TickWaker::replied`]); opens the segment if
+    /// the world has made it.
+    pub(crate) fn counts_in(&mut self) -> bool {
+        self.segment().is_some()
     }
 
     /// Counts the agent's reply to tick `tick` in (after its command is
-    /// published).
-    ///
-    /// # Errors
-    /// As [`TickWaker::segment`].
-    pub(crate) fn replied(&mut self, tick: u64) -> Result<(), WakeError> {
-        if let Some(s) = self.segment()? {
+    /// published without its event).
+    pub(crate) fn replied(&mut self, tick: u64) {
+        if let Some(s) = self.segment() {
             s.replied(generation_of(tick));
         }
-        Ok(())
     }
 }

@@ -18,6 +18,9 @@ pub enum Woken {
     TimedOut,
     /// A signal arrived (the signal handlers do not set `SA_RESTART`).
     Interrupted,
+    /// The kernel could not read the word (EFAULT: the file under a shared
+    /// mapping shrank past it). The caller stops using the word.
+    Unreadable,
 }
 
 /// Sleeps while `word` holds `value`, at most until `deadline_ns` on
@@ -53,6 +56,7 @@ pub fn wait_while(word: &AtomicU32, value: u32, deadline_ns: u64) -> Woken {
     match std::io::Error::last_os_error().raw_os_error() {
         Some(libc::ETIMEDOUT) => Woken::TimedOut,
         Some(libc::EINTR) => Woken::Interrupted,
+        Some(libc::EFAULT) => Woken::Unreadable,
         // EAGAIN: the word did not hold `value` when the kernel looked.
         _ => Woken::Changed,
     }

@@ -5,11 +5,11 @@
 use super::*;
 use crate::clock::now_ns;
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 
 /// Prepares and starts tick `tick` at once (no samples here).
 fn begin(world: &mut WakeWorld, tick: u64, expected: usize) -> u32 {
-    let g = world.prepare(tick, expected);
+    let g = world.prepare(tick, expected).expect("a sound segment");
     world.start();
     g
 }
@@ -18,8 +18,8 @@ fn begin(world: &mut WakeWorld, tick: u64, expected: usize) -> u32 {
 fn a_reply_before_the_start_counts_into_its_tick() {
     let name = run("early");
     let mut world = WakeWorld::create(&name, 1, 1).expect("created");
-    let agent = WakeAgent::open(&name, 0).expect("opened");
-    let g = world.prepare(7, 1);
+    let mut agent = WakeAgent::open(&name, 0, 1).expect("opened");
+    let g = world.prepare(7, 1).expect("a sound segment");
     assert_eq!(g, generation_of(7));
     agent.replied(g);
     assert_eq!(world.replied(), 1, "an agent that read its sample before the start counts in");
@@ -47,19 +47,23 @@ fn an_agent_opens_the_worlds_segment_and_the_world_removes_it() {
     let name = run("open");
     let world = WakeWorld::create(&name, 3, 3).expect("created");
     assert!(matches!(WakeWorld::create(&name, 3, 3), Err(WakeError::File { what: "creating it", .. })));
-    let agent = WakeAgent::open(&name, 0).expect("opened");
+    let mut agent = WakeAgent::open(&name, 0, 3).expect("opened");
     assert_eq!(agent.generation(), 0);
     drop(world);
     assert!(!path(&name).exists(), "the world's drop removes the file");
-    assert_eq!(agent.wait_tick(0, now_ns() + LOST), TickWake::Stop, "and tells the agents to stop");
+    assert_eq!(
+        agent.wait_tick(0, now_ns() + LOST),
+        TickWake::Corrupt(Corrupt::Closed),
+        "and tells the agents to go on over the events"
+    );
 }
 
 #[test]
 fn a_missing_or_foreign_segment_is_refused() {
     let name = run("foreign");
-    assert!(matches!(WakeAgent::open(&name, 0), Err(WakeError::File { what: "opening it", .. })));
+    assert!(matches!(WakeAgent::open(&name, 0, 1), Err(WakeError::File { what: "opening it", .. })));
     std::fs::write(path(&name), [0u8; 8]).expect("a planted file");
-    let refused = WakeAgent::open(&name, 0);
+    let refused = WakeAgent::open(&name, 0, 1);
     let _ = std::fs::remove_file(path(&name));
     let Err(WakeError::Invalid { rule, .. }) = refused else { panic!("a planted file must be refused") };
     assert!(rule.contains("mode") || rule.contains("bytes"), "{rule}");
@@ -74,7 +78,7 @@ fn too_many_agents_is_an_error_not_a_wrap() {
 fn the_last_reply_wakes_the_world_and_a_stale_one_counts_nothing() {
     let name = run("last");
     let mut world = WakeWorld::create(&name, 2, 2).expect("created");
-    let agent = WakeAgent::open(&name, 0).expect("opened");
+    let mut agent = WakeAgent::open(&name, 0, 2).expect("opened");
     let old = begin(&mut world, 0, 2);
     let g = begin(&mut world, 1, 2);
     agent.replied(old);
@@ -92,18 +96,19 @@ fn each_wave_starts_on_its_own_word_and_stop_reaches_both() {
     let name = run("waves");
     let mut world = WakeWorld::create(&name, 3, 2).expect("created");
     assert_eq!(world.split(), 2);
-    let (first, second) = (WakeAgent::open(&name, 1).expect("opened"), WakeAgent::open(&name, 2).expect("opened"));
+    let (mut first, mut second) =
+        (WakeAgent::open(&name, 1, 3).expect("opened"), WakeAgent::open(&name, 2, 3).expect("opened"));
     let (seen_first, seen_second) = (first.generation(), second.generation());
-    let g = world.prepare(4, 3);
+    let g = world.prepare(4, 3).expect("a sound segment");
     world.start_wave(0);
     assert_eq!(first.wait_tick(seen_first, now_ns() + LOST), TickWake::Tick(g), "agent 1 is in wave 0");
     let deadline = now_ns() + 20_000_000;
     assert_eq!(second.wait_tick(seen_second, deadline), TickWake::TimedOut, "agent 2 waits for wave 1");
     world.start_wave(1);
     assert_eq!(second.wait_tick(seen_second, now_ns() + LOST), TickWake::Tick(g));
-    world.stop();
-    assert_eq!(first.wait_tick(g, now_ns() + LOST), TickWake::Stop);
-    assert_eq!(second.wait_tick(g, now_ns() + LOST), TickWake::Stop);
+    world.close();
+    assert_eq!(first.wait_tick(g, now_ns() + LOST), TickWake::Corrupt(Corrupt::Closed));
+    assert_eq!(second.wait_tick(g, now_ns() + LOST), TickWake::Corrupt(Corrupt::Closed));
 }
 
 /// A tick expecting three replies, two of them in: the world, the agent,
@@ -111,7 +116,7 @@ fn each_wave_starts_on_its_own_word_and_stop_reaches_both() {
 fn two_of_three(tag: &str) -> (WakeWorld, WakeAgent, u32, u32) {
     let name = run(tag);
     let mut world = WakeWorld::create(&name, 3, 3).expect("created");
-    let agent = WakeAgent::open(&name, 0).expect("opened");
+    let mut agent = WakeAgent::open(&name, 0, 3).expect("opened");
     let g = begin(&mut world, 0, 3);
     let seen = world.replies_seen();
     agent.replied(g);
@@ -121,7 +126,7 @@ fn two_of_three(tag: &str) -> (WakeWorld, WakeAgent, u32, u32) {
 
 #[test]
 fn a_reply_short_of_the_count_does_not_wake_the_world() {
-    let (world, agent, g, seen) = two_of_three("shortcount");
+    let (mut world, mut agent, g, seen) = two_of_three("shortcount");
     assert_eq!(world.replied(), 2, "the word moved twice since `seen`");
     let deadline = now_ns() + 20_000_000;
     assert_eq!(world.wait_replies(seen, deadline), ReplyWake::TimedOut, "two of three is not the count");
@@ -141,7 +146,7 @@ fn a_reply_short_of_the_count_does_not_wake_the_world() {
 
 #[test]
 fn an_agent_dead_mid_tick_is_not_waited_for() {
-    let (world, _agent, _, seen) = two_of_three("fewer");
+    let (mut world, _agent, _, seen) = two_of_three("fewer");
     world.expect_fewer();
     assert_eq!(world.wait_replies(seen, now_ns() + LOST), ReplyWake::Replies, "two of the two still expected");
 }
@@ -150,7 +155,7 @@ fn an_agent_dead_mid_tick_is_not_waited_for() {
 fn a_short_count_ends_at_the_deadline() {
     let name = run("short");
     let mut world = WakeWorld::create(&name, 2, 2).expect("created");
-    let agent = WakeAgent::open(&name, 0).expect("opened");
+    let mut agent = WakeAgent::open(&name, 0, 2).expect("opened");
     let g = begin(&mut world, 0, 2);
     agent.replied(g);
     let seen = world.replies_seen();
@@ -173,9 +178,9 @@ fn no_wake_up_is_lost_over_thousands_of_ticks_at_64_agents() {
     let agents: Vec<_> = (0..AGENTS)
         .map(|i| {
             let (handled, lost, agent) =
-                (Arc::clone(&handled), Arc::clone(&lost), WakeAgent::open(&name, i).expect("opened"));
+                (Arc::clone(&handled), Arc::clone(&lost), WakeAgent::open(&name, i, AGENTS).expect("opened"));
             let seen = agent.generation();
-            std::thread::spawn(move || agent_loop(&agent, seen, &handled[i], &lost))
+            std::thread::spawn(move || agent_loop(agent, seen, &handled[i], &lost))
         })
         .collect();
     for tick in 1..=TICKS {
@@ -202,7 +207,7 @@ fn no_wake_up_is_lost_over_thousands_of_ticks_at_64_agents() {
 
 /// An agent, from the generation it saw when it joined: handle each new tick (the stand-in for reading the sample and
 /// publishing the command), then count itself in.
-fn agent_loop(agent: &WakeAgent, mut seen: u32, handled: &AtomicU32, lost: &AtomicBool) {
+fn agent_loop(mut agent: WakeAgent, mut seen: u32, handled: &AtomicU32, lost: &AtomicBool) {
     loop {
         match agent.wait_tick(seen, now_ns() + LOST) {
             TickWake::Tick(g) => {
@@ -210,8 +215,8 @@ fn agent_loop(agent: &WakeAgent, mut seen: u32, handled: &AtomicU32, lost: &Atom
                 agent.replied(g);
                 seen = g;
             }
-            TickWake::Stop => return,
-            TickWake::TimedOut => {
+            TickWake::Corrupt(Corrupt::Closed) => return,
+            TickWake::TimedOut | TickWake::Corrupt(_) => {
                 lost.store(true, Ordering::Release);
                 return;
             }

@@ -3,7 +3,11 @@
 //! samples go out, one `FUTEX_WAKE` starts every agent, and the world sleeps
 //! on the reply word until the last reply, the deadline or the agent
 //! timeout. It only says when to read: every command is still read,
-//! authenticated and classified as on the events path.
+//! authenticated and classified as on the events path. A segment found
+//! corrupt (truncated, overwritten, closed by an agent that found it so, a
+//! word that wakes the world again and again: docs/runtime.md §18 "What is
+//! checked in the segment") is closed and removed, said once on stderr, and
+//! the run goes on over the events path.
 
 use std::time::Duration;
 
@@ -12,7 +16,7 @@ use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::rt::{self, Placement};
 use safeswarm_interfaces::signals;
-use safeswarm_interfaces::wake::{ReplyWake, WakePath, WakeWorld};
+use safeswarm_interfaces::wake::{Corrupt, ReplyWake, WakePath, WakeWorld};
 
 use super::Remote;
 use crate::runtime::MultiOptions;
@@ -35,6 +39,11 @@ pub(super) struct FutexWake {
     split: usize,
     /// This tick's wave 0 has been started.
     first_started: bool,
+    /// The segment was found corrupt: the events path for the rest of the
+    /// run.
+    off: bool,
+    /// The tick being collected (for the warning).
+    tick: u64,
 }
 
 /// `--wake futex` needs agents that count themselves in: refused (exit 2)
@@ -72,9 +81,10 @@ impl Remote<'_> {
     /// Futex path: opens tick k's reply count for the healthy agents before
     /// any sample goes out (the segment is made at the first tick).
     pub(super) fn prepare_wake(&mut self, k: u64) -> Result<(), RunError> {
-        if self.o.overrides.wake != WakePath::Futex {
+        if self.o.overrides.wake != WakePath::Futex || self.futex.off {
             return Ok(());
         }
+        self.futex.tick = k;
         self.futex.notify_events = self.futex.world.is_none();
         if self.futex.world.is_none() {
             let n = self.links.len();
@@ -87,17 +97,32 @@ impl Remote<'_> {
         }
         self.futex.first_started = false;
         let expected = self.links.iter().filter(|l| l.health() == Health::Ok).count();
-        if let Some(w) = self.futex.world.as_mut() {
-            w.prepare(k, expected);
-            self.futex.seen = w.replies_seen();
+        let prepared = self.futex.world.as_mut().map(|w| w.prepare(k, expected).map(|_| w.replies_seen()));
+        match prepared {
+            Some(Ok(seen)) => self.futex.seen = seen,
+            Some(Err(c)) => self.leave_segment(k, c),
+            None => {}
         }
         Ok(())
     }
 
+    /// Futex path: the segment is corrupt (`c`, found at tick `k`): closes
+    /// and removes it (its agents wake and go on over their events) and
+    /// says so; the run goes on over the events path.
+    fn leave_segment(&mut self, k: u64, c: Corrupt) {
+        if let Some(w) = self.futex.world.take() {
+            eprintln!(
+                "world: warning: tick {k}: wake segment {}: {c}; the ticks go on over the events path",
+                w.path().display()
+            );
+        }
+        self.futex.off = true;
+    }
+
     /// Futex path: a pending agent died mid-tick, so the others' last reply
     /// completes the count (else the world would sleep to the deadline).
-    pub(super) fn expect_fewer_replies(&self) {
-        if let Some(w) = &self.futex.world {
+    pub(super) fn expect_fewer_replies(&mut self) {
+        if let Some(w) = &mut self.futex.world {
             w.expect_fewer();
         }
     }
@@ -137,13 +162,23 @@ impl Remote<'_> {
     /// count is in, `deadline` [ns] (real time) or `timeout`; else on the
     /// per-agent events.
     pub(super) fn wait_once(&mut self, deadline: u64, timeout: Duration) -> Wake {
-        let Some(w) = &self.futex.world else {
+        let Some(w) = &mut self.futex.world else {
             return self.wire.waiter.wait(timeout);
         };
         let until = (now_ns() + timeout.as_nanos() as u64).min(deadline);
-        let replies = matches!(w.wait_replies(self.futex.seen, until), ReplyWake::Replies);
+        let woke = w.wait_replies(self.futex.seen, until);
         // Read before the commands are: a reply after it moves the word.
         self.futex.seen = w.replies_seen();
+        // A corrupt segment: read the commands now (they may all be in),
+        // then wait on the events.
+        let replies = match woke {
+            ReplyWake::Replies => true,
+            ReplyWake::Corrupt(c) => {
+                self.leave_segment(self.futex.tick, c);
+                true
+            }
+            ReplyWake::TimedOut | ReplyWake::Interrupted => false,
+        };
         let timer = self.o.mode == Mode::Realtime && now_ns() >= deadline;
         Wake { agents: Vec::new(), timer, interrupted: signals::requested().is_some(), replies }
     }

@@ -1,0 +1,139 @@
+//! An agent's side of the wake segment ([`super`]): opens the world's
+//! segment, sleeps on its wave's tick word, and counts its replies in.
+
+use std::fs::OpenOptions;
+use std::os::unix::fs::OpenOptionsExt;
+use std::sync::atomic::Ordering;
+
+use super::segment::{CLOSED, MAGIC, Mapping, check_file};
+use super::{AGENT_STORM, Corrupt, TickWake, WakeError, path};
+use crate::clock::now_ns;
+use crate::futex::{Woken, wait_while, wake_all, wake_one};
+use crate::naming::RunName;
+
+/// An agent's side: opens the world's segment.
+pub struct WakeAgent {
+    map: Mapping,
+    /// The wave this agent sleeps in.
+    wave: usize,
+    /// The agents and the split read when it was opened.
+    agents: u32,
+    split: u32,
+    /// New ticks woken for since the last reply.
+    woken: u32,
+}
+
+impl WakeAgent {
+    /// Opens the run's segment for agent `id` of a run of `agents`
+    /// agents, checking it is the world's before mapping it: a regular file
+    /// owned by this user with no access for others, of this layout's size
+    /// (fstat); then its magic, its agents and split.
+    ///
+    /// # Errors
+    /// The file is missing (the world has not made it yet: retry) or is not
+    /// a segment this process can trust.
+    pub fn open(run: &RunName, id: usize, agents: usize) -> Result<Self, WakeError> {
+        let path = path(run);
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .custom_flags(libc::O_NOFOLLOW)
+            .open(&path)
+            .map_err(|source| WakeError::File { path: path.clone(), what: "opening it", source })?;
+        check_file(&file, &path)?;
+        let map = Mapping::new(&file, &path)?;
+        let invalid = |rule: String| Err(WakeError::Invalid { path: path.clone(), rule });
+        let w = map.words();
+        let (magic, count, split) =
+            (w.magic.load(Ordering::Acquire), w.agents.load(Ordering::Relaxed), w.split.load(Ordering::Relaxed));
+        if map.faulted() {
+            return invalid("truncated while it was opened".into());
+        }
+        match magic {
+            MAGIC => {}
+            CLOSED => return invalid("closed by the world".into()),
+            _ => return invalid("not a wake segment of this version".into()),
+        }
+        if count as usize != agents || id >= agents || split > count {
+            return invalid(format!("made for {count} agents split at {split}, not agent {id} of {agents}"));
+        }
+        let wave = usize::from(id >= split as usize);
+        Ok(Self { map, wave, agents: count, split, woken: 0 })
+    }
+
+    /// The generation now: the first `seen` to pass to
+    /// [`WakeAgent::wait_tick`].
+    #[must_use]
+    pub fn generation(&self) -> u32 {
+        self.map.words().tick[self.wave].0.load(Ordering::Acquire)
+    }
+
+    /// Sleeps until the generation differs from `seen`, a signal arrives,
+    /// `deadline_ns` (CLOCK_MONOTONIC) passes, or the segment is found
+    /// corrupt: closed, truncated, overwritten, or a storm (more than
+    /// [`AGENT_STORM`] new ticks with no reply between, or as many wake-ups
+    /// in one wait with no new tick), so a word that changes again and again
+    /// cannot make the agent spin.
+    pub fn wait_tick(&mut self, seen: u32, deadline_ns: u64) -> TickWake {
+        let mut passes = 0;
+        loop {
+            if let Err(c) = self.map.check(self.agents, self.split) {
+                return TickWake::Corrupt(c);
+            }
+            if now_ns() >= deadline_ns {
+                return TickWake::TimedOut;
+            }
+            let word = &self.map.words().tick[self.wave].0;
+            let now = word.load(Ordering::Acquire);
+            if now != seen {
+                self.woken += 1;
+                if self.woken > AGENT_STORM {
+                    return TickWake::Corrupt(Corrupt::Storm { word: "tick", times: self.woken });
+                }
+                return TickWake::Tick(now);
+            }
+            if passes > AGENT_STORM {
+                return TickWake::Corrupt(Corrupt::Storm { word: "tick", times: passes });
+            }
+            match wait_while(word, seen, deadline_ns) {
+                Woken::Changed => passes += 1,
+                Woken::TimedOut => return TickWake::TimedOut,
+                Woken::Interrupted => return TickWake::Interrupted,
+                Woken::Unreadable => return TickWake::Corrupt(Corrupt::Unreadable),
+            }
+        }
+    }
+
+    /// Counts this agent's reply to `generation` in, after its command is
+    /// published; wakes the world when the count reaches what it expects.
+    /// A reply to an older generation counts nothing.
+    pub fn replied(&mut self, generation: u32) {
+        self.woken = 0;
+        let w = self.map.words();
+        let mut cur = w.replies.0.load(Ordering::Acquire);
+        loop {
+            if cur >> 16 != generation & 0xFFFF || cur & 0xFFFF == 0xFFFF {
+                return;
+            }
+            match w.replies.0.compare_exchange_weak(cur, cur + 1, Ordering::AcqRel, Ordering::Acquire) {
+                Ok(_) => break,
+                Err(now) => cur = now,
+            }
+        }
+        if (cur & 0xFFFF) + 1 >= w.expected.0.load(Ordering::Acquire) {
+            wake_one(&w.replies.0);
+        }
+    }
+
+    /// Leaves a segment found corrupt: marks it closed (unless the file is
+    /// gone from under the mapping) and wakes the world, so it finds the
+    /// mark at once and goes on over the events path too.
+    pub fn abandon(&self) {
+        if self.map.faulted() {
+            return;
+        }
+        let w = self.map.words();
+        w.magic.store(CLOSED, Ordering::Release);
+        wake_all(&w.replies.0);
+    }
+}

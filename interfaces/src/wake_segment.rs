@@ -1,0 +1,182 @@
+//! The wake segment's layout and its mapping ([`super`]): what is checked
+//! when a process opens the file and every time it uses it.
+
+use std::fs::File;
+use std::os::fd::AsRawFd;
+use std::os::unix::fs::MetadataExt;
+use std::path::Path;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+use super::WakeError;
+use super::sigbus::Guard;
+
+/// Identifies a wake segment of this layout ("SSWWAKE3": two waves, no stop
+/// word).
+pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE3");
+
+/// The magic of a segment the world has left (at the end of its tick loop,
+/// or when it found the segment corrupt): its sleepers go on over the
+/// events path.
+pub(super) const CLOSED: u64 = u64::from_le_bytes(*b"SSWWDONE");
+
+/// Tick words: wave 0 (agents below the split) and wave 1 (the rest).
+pub const WAVES: usize = 2;
+
+/// A word on a cache line of its own, so agents counting replies do not
+/// contend with agents reading the tick word.
+#[repr(C, align(64))]
+pub(super) struct Line(pub(super) AtomicU32);
+
+/// The segment's layout: [`MAGIC`], the number of agents, then the words.
+#[repr(C)]
+pub(super) struct Words {
+    pub(super) magic: AtomicU64,
+    pub(super) agents: AtomicU32,
+    /// Agents `0..split` are wave 0, the rest wave 1.
+    pub(super) split: AtomicU32,
+    pub(super) tick: [Line; WAVES],
+    pub(super) replies: Line,
+    pub(super) expected: Line,
+}
+
+/// The segment's size [bytes]: what is checked, sized and mapped.
+pub(super) const LEN: usize = std::mem::size_of::<Words>();
+
+/// What was found wrong with a segment in use: the process that finds it
+/// stops using the segment and goes on over the events path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Corrupt {
+    /// The file shrank under the mapping (the SIGBUS was caught).
+    #[error("the file was truncated under its mapping (SIGBUS caught)")]
+    Shrunk,
+    /// The kernel could not read a word (EFAULT).
+    #[error("the kernel could not read a word (the file was truncated)")]
+    Unreadable,
+    /// The magic is not this layout's.
+    #[error("its magic was overwritten")]
+    Magic,
+    /// The segment is marked closed: the world left it (or an agent that
+    /// found it corrupt, or another process, marked it).
+    #[error("it is marked closed")]
+    Closed,
+    /// The number of agents or the split changed since it was made.
+    #[error("its layout words (agents, split) changed")]
+    Layout,
+    /// A word woke this process more often than the protocol can.
+    #[error("its {word} word woke this process {times} times with nothing to do")]
+    Storm {
+        /// The word ("tick" or "reply").
+        word: &'static str,
+        /// How many wake-ups.
+        times: u32,
+    },
+}
+
+/// A mapping of the segment, guarded against SIGBUS.
+pub(super) struct Mapping {
+    words: *mut Words,
+    guard: Option<Guard>,
+}
+
+// SAFETY: the mapping is only reached through atomics.
+unsafe impl Send for Mapping {}
+// SAFETY: as above.
+unsafe impl Sync for Mapping {}
+
+impl Mapping {
+    /// Maps the first [`LEN`] bytes of `file` (checked or sized to that
+    /// length by the caller) and guards them.
+    pub(super) fn new(file: &File, path: &Path) -> Result<Self, WakeError> {
+        // SAFETY: a fresh shared mapping of LEN bytes of an open file; the
+        // pointer is checked below. A later truncation is caught (Guard).
+        let ptr = unsafe {
+            libc::mmap(
+                std::ptr::null_mut(),
+                LEN,
+                libc::PROT_READ | libc::PROT_WRITE,
+                libc::MAP_SHARED,
+                file.as_raw_fd(),
+                0,
+            )
+        };
+        if ptr == libc::MAP_FAILED {
+            let source = std::io::Error::last_os_error();
+            return Err(WakeError::File { path: path.to_owned(), what: "mapping it", source });
+        }
+        // Unmapped again on drop if the guard cannot be had.
+        let mut map = Self { words: ptr.cast(), guard: None };
+        let guard = Guard::register(ptr, LEN).map_err(|source| WakeError::Guard { path: path.to_owned(), source })?;
+        map.guard = Some(guard);
+        Ok(map)
+    }
+
+    pub(super) fn words(&self) -> &Words {
+        // SAFETY: the mapping lives as long as `self` and is LEN bytes,
+        // page-aligned; a page the file no longer backs is replaced by a
+        // zero page on first touch (Guard), so every read is defined.
+        unsafe { &*self.words }
+    }
+
+    /// Whether a SIGBUS replaced the mapping by zero pages.
+    pub(super) fn faulted(&self) -> bool {
+        self.guard.as_ref().is_some_and(Guard::faulted)
+    }
+
+    /// The segment is still the one made for `agents` agents split at
+    /// `split`, and still backed by its file.
+    pub(super) fn check(&self, agents: u32, split: u32) -> Result<(), Corrupt> {
+        let w = self.words();
+        let magic = w.magic.load(Ordering::Acquire);
+        if self.faulted() {
+            return Err(Corrupt::Shrunk);
+        }
+        match magic {
+            MAGIC => {}
+            CLOSED => return Err(Corrupt::Closed),
+            _ => return Err(Corrupt::Magic),
+        }
+        if w.agents.load(Ordering::Relaxed) != agents || w.split.load(Ordering::Relaxed) != split {
+            return Err(Corrupt::Layout);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Mapping {
+    fn drop(&mut self) {
+        // Unguarded first: the range is no longer ours once unmapped.
+        drop(self.guard.take());
+        // SAFETY: the mapping made in `new`, unmapped once.
+        unsafe { libc::munmap(self.words.cast(), LEN) };
+    }
+}
+
+/// Sizes a fresh segment file.
+pub(super) fn sized(file: File, path: &Path) -> Result<File, WakeError> {
+    file.set_len(LEN as u64).map_err(|source| WakeError::File { path: path.to_owned(), what: "sizing it", source })?;
+    Ok(file)
+}
+
+/// Checks an opened segment before it is mapped: a regular file of this
+/// user, mode 0600 at most, of the layout's size (fstat).
+pub(super) fn check_file(file: &File, path: &Path) -> Result<(), WakeError> {
+    let invalid = |rule: String| Err(WakeError::Invalid { path: path.to_owned(), rule });
+    let meta = file.metadata().map_err(|source| WakeError::File {
+        path: path.to_owned(),
+        what: "reading its status",
+        source,
+    })?;
+    if !meta.file_type().is_file() {
+        return invalid("not a regular file".into());
+    }
+    if meta.uid() != crate::user_root::uid() {
+        return invalid(format!("owned by uid {}, not this user", meta.uid()));
+    }
+    if meta.mode() & 0o077 != 0 {
+        return invalid(format!("mode {:o} lets others in (expected 0600)", meta.mode() & 0o777));
+    }
+    if meta.len() != LEN as u64 {
+        return invalid(format!("{} bytes, expected {LEN}", meta.len()));
+    }
+    Ok(())
+}

@@ -1,0 +1,205 @@
+//! The world's side of the wake segment ([`super`]): makes it, starts each
+//! tick on it, sleeps on its reply word, and closes it.
+
+use std::fs::OpenOptions;
+use std::os::unix::fs::OpenOptionsExt;
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+
+use super::segment::{CLOSED, MAGIC, Mapping, WAVES, sized};
+use super::{Corrupt, MAX_AGENTS, ReplyWake, WORLD_STORM_SLACK, WakeError, generation_of, path, stamp};
+use crate::clock::now_ns;
+use crate::futex::{Woken, wait_while, wake_all};
+use crate::naming::RunName;
+
+/// The world's side: creates the segment, and closes and removes it on
+/// drop. What it wrote (the agents, the split, the expected count) it keeps
+/// itself: it never reads those back from the segment, only checks them.
+pub struct WakeWorld {
+    map: Mapping,
+    path: PathBuf,
+    generation: u32,
+    agents: u32,
+    split: u32,
+    expected: u32,
+    /// Wake-ups of the reply word this tick.
+    woken: u32,
+}
+
+impl WakeWorld {
+    /// Creates the run's segment for `agents` agents, agents `0..split` in
+    /// wave 0 and the rest in wave 1 (mode 0600, refusing a file that
+    /// already exists or a symbolic link). The segment is made and filled
+    /// under a temporary name and linked into place whole, so an agent
+    /// never opens it half made.
+    ///
+    /// # Errors
+    /// Too many agents, or the file cannot be created, sized, mapped or
+    /// linked into place.
+    pub fn create(run: &RunName, agents: usize, split: usize) -> Result<Self, WakeError> {
+        let count = u32::try_from(agents).ok().filter(|_| agents <= MAX_AGENTS).ok_or(WakeError::TooMany { agents })?;
+        let split = u32::try_from(split.min(agents)).unwrap_or(count);
+        let path = path(run);
+        let tmp = PathBuf::from(format!("{}.new", path.display()));
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .custom_flags(libc::O_NOFOLLOW)
+            .open(&tmp)
+            .map_err(|source| WakeError::File { path: tmp.clone(), what: "creating it", source })?;
+        let map = sized(file, &tmp).and_then(|f| Mapping::new(&f, &tmp));
+        let linked = map.and_then(|map| {
+            let w = map.words();
+            w.agents.store(count, Ordering::Relaxed);
+            w.split.store(split, Ordering::Relaxed);
+            w.magic.store(MAGIC, Ordering::Release);
+            std::fs::hard_link(&tmp, &path).map(|()| map).map_err(|source| WakeError::File {
+                path: path.clone(),
+                what: "creating it",
+                source,
+            })
+        });
+        let _ = std::fs::remove_file(&tmp);
+        Ok(Self { map: linked?, path, generation: 0, agents: count, split, expected: 0, woken: 0 })
+    }
+
+    /// The segment's file.
+    #[must_use]
+    pub fn path(&self) -> &std::path::Path {
+        &self.path
+    }
+
+    /// Whether the segment is still the one this world made.
+    ///
+    /// # Errors
+    /// What is wrong with it.
+    pub fn check(&self) -> Result<(), Corrupt> {
+        self.map.check(self.agents, self.split)
+    }
+
+    /// Readies tick `tick` before any of its samples is published: expects
+    /// `expected` replies and opens the tick's reply count (so an agent that
+    /// reads its sample before [`WakeWorld::start`] still counts in). A
+    /// reply to an earlier tick counts nothing from now on. Returns the
+    /// tick's generation ([`generation_of`]).
+    ///
+    /// # Errors
+    /// The segment is corrupt ([`WakeWorld::check`]): stop using it.
+    pub fn prepare(&mut self, tick: u64, expected: usize) -> Result<u32, Corrupt> {
+        self.check()?;
+        let w = self.map.words();
+        self.generation = generation_of(tick);
+        self.expected = u32::try_from(expected.min(MAX_AGENTS)).unwrap_or(u32::from(u16::MAX));
+        self.woken = 0;
+        w.expected.0.store(self.expected, Ordering::Relaxed);
+        w.replies.0.store(stamp(self.generation, 0), Ordering::Release);
+        Ok(self.generation)
+    }
+
+    /// Starts the prepared tick for every wave: [`WakeWorld::start_wave`]
+    /// 0 and 1.
+    pub fn start(&self) {
+        (0..WAVES).for_each(|wave| self.start_wave(wave));
+    }
+
+    /// Starts the prepared tick for `wave` once its agents' samples are
+    /// published: sets the generation in its word and wakes its agents with
+    /// one system call.
+    pub fn start_wave(&self, wave: usize) {
+        let word = &self.map.words().tick[wave % WAVES].0;
+        word.store(self.generation, Ordering::Release);
+        wake_all(word);
+    }
+
+    /// Agents `0..split()` are wave 0.
+    #[must_use]
+    pub fn split(&self) -> usize {
+        self.split as usize
+    }
+
+    /// One agent counted in `expected` will not reply this tick (it died
+    /// mid-tick): the count is in one reply sooner.
+    pub fn expect_fewer(&mut self) {
+        self.expected = self.expected.saturating_sub(1);
+        self.map.words().expected.0.store(self.expected, Ordering::Release);
+    }
+
+    /// The reply word as it is now: pass it to [`WakeWorld::wait_replies`]
+    /// after reading the commands, so a reply between the two is not missed.
+    #[must_use]
+    pub fn replies_seen(&self) -> u32 {
+        self.map.words().replies.0.load(Ordering::Acquire)
+    }
+
+    /// How many replies of this tick are counted in.
+    #[must_use]
+    pub fn replied(&self) -> usize {
+        self.count(self.replies_seen()) as usize
+    }
+
+    /// The count of this tick's replies in reply word `r` (0: another
+    /// generation's word).
+    fn count(&self, r: u32) -> u32 {
+        if r >> 16 == self.generation & 0xFFFF { r & 0xFFFF } else { 0 }
+    }
+
+    /// Sleeps until the count is in (the expected number of replies or
+    /// more, the word moved on from `seen`, the value it held when the
+    /// world last read the commands), at most until `deadline_ns`
+    /// (CLOCK_MONOTONIC). A reply short of the count does not end the
+    /// sleep: the world reads every command once, when the last is in,
+    /// not once for every few (at N = 64 that re-read every pending
+    /// agent's subscriber many times a tick). Each pass through the loop
+    /// follows a wake-up; more of them in one tick than the agents can
+    /// cause ([`WORLD_STORM_SLACK`]) is a storm, so a word that changes
+    /// again and again cannot make the world spin.
+    pub fn wait_replies(&mut self, seen: u32, deadline_ns: u64) -> ReplyWake {
+        loop {
+            if let Err(c) = self.check() {
+                return ReplyWake::Corrupt(c);
+            }
+            // Also bounds the loop if the futex call keeps failing at once.
+            if now_ns() >= deadline_ns {
+                return ReplyWake::TimedOut;
+            }
+            let word = &self.map.words().replies.0;
+            let now = word.load(Ordering::Acquire);
+            if now != seen && self.count(now) >= self.expected {
+                return ReplyWake::Replies;
+            }
+            if self.woken > 2 * self.agents + WORLD_STORM_SLACK {
+                return ReplyWake::Corrupt(Corrupt::Storm { word: "reply", times: self.woken });
+            }
+            match wait_while(word, now, deadline_ns) {
+                Woken::Changed => self.woken += 1,
+                Woken::TimedOut => return ReplyWake::TimedOut,
+                Woken::Interrupted => return ReplyWake::Interrupted,
+                Woken::Unreadable => return ReplyWake::Corrupt(Corrupt::Unreadable),
+            }
+        }
+    }
+
+    /// Leaves the segment: marks it closed and wakes every agent asleep on
+    /// it, so each goes on over the events path at once (an agent stops
+    /// only on the world's sealed `Stop` sample, never on the segment).
+    pub fn close(&self) {
+        if self.map.faulted() {
+            return;
+        }
+        let w = self.map.words();
+        w.magic.store(CLOSED, Ordering::Release);
+        for t in &w.tick {
+            t.0.fetch_add(1, Ordering::Release);
+            wake_all(&t.0);
+        }
+    }
+}
+
+impl Drop for WakeWorld {
+    fn drop(&mut self) {
+        self.close();
+        let _ = std::fs::remove_file(&self.path);
+    }
+}

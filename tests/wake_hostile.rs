@@ -1,0 +1,214 @@
+//! End-to-end tests of a hostile wake segment (`--wake futex`,
+//! docs/runtime.md §18 "What is checked in the segment"): while a real-time
+//! run goes on, this test process (a process of the same user, as an
+//! attacker would be) truncates the segment, writes random bytes over all
+//! of it again and again (waking every word too), or sets the word where
+//! the first layout kept its unsealed stop. In every case the world ends
+//! by itself, writes its summary, the run stays safe and every agent runs
+//! to the end: exit 0, no fault, no safety violation, every tick.
+
+mod common;
+
+use std::fs::{File, OpenOptions};
+use std::os::unix::fs::FileExt;
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use common::{Killed, Scratch, leftovers, processes_of, run_name, scenario, wait_for, world};
+use serde_json::Value;
+
+/// Wall time of each attacked run [s] (real time at the scenario's 1 kHz).
+const DURATION: &str = "3";
+/// Ticks such a run makes: 3 s at 1 kHz, and tick 0.
+const TICKS: u64 = 3001;
+/// How long the run goes on before the attack, so it hits a run whose
+/// agents sleep on the segment [ms].
+const BEFORE_ATTACK: Duration = Duration::from_millis(700);
+/// Longest wait for the world to make the segment (it starts the agents
+/// and waits for every hello first) [s].
+const SEGMENT_TIMEOUT: Duration = Duration::from_secs(30);
+/// Longest wait for the attacked run to end [s].
+const END_TIMEOUT: Duration = Duration::from_secs(60);
+/// Where the first layout kept its unsealed stop word [bytes from the start].
+const OLD_STOP_OFFSET: u64 = 320;
+
+/// How an attacked run ended.
+struct Ended {
+    /// The world's exit code (None: a signal ended it).
+    code: Option<i32>,
+    /// The signal that ended it, if one did.
+    signal: Option<i32>,
+    /// The summary (Null: none written).
+    summary: Value,
+    /// The world's stderr.
+    stderr: String,
+}
+
+/// A real-time `--wake futex` swap run under `name` whose segment, once it
+/// exists, `attack` is given `BEFORE_ATTACK` later, then again every few
+/// milliseconds while `again` says so, until the world ends.
+fn attacked(name: &str, dir: &Scratch, again: bool, attack: fn(&Path)) -> Ended {
+    let (sum, err) = (dir.path("summary.json"), dir.path("stderr.txt"));
+    let stderr = File::create(&err).expect("stderr file");
+    let mut w = Killed(
+        world()
+            .arg("run")
+            .arg(scenario("swap.toml"))
+            .args(["--run-name", name, "--mode", "realtime", "--duration", DURATION, "--wake", "futex"])
+            .arg("--summary")
+            .arg(&sum)
+            .stdout(Stdio::null())
+            .stderr(stderr)
+            .spawn()
+            .expect("world starts"),
+    );
+    let segment = segment(name);
+    assert!(wait_for(SEGMENT_TIMEOUT, || segment.exists()), "the world never made {}", segment.display());
+    std::thread::sleep(BEFORE_ATTACK);
+    attack(&segment);
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = w.0.try_wait().expect("the world's status") {
+            break s;
+        }
+        assert!(start.elapsed() < END_TIMEOUT, "the attacked run never ended");
+        if again {
+            attack(&segment);
+        }
+        std::thread::sleep(Duration::from_millis(3));
+    };
+    use std::os::unix::process::ExitStatusExt;
+    let summary = std::fs::read_to_string(&sum).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null);
+    Ended {
+        code: status.code(),
+        signal: status.signal(),
+        summary,
+        stderr: std::fs::read_to_string(&err).unwrap_or_default(),
+    }
+}
+
+/// The run's wake segment.
+fn segment(name: &str) -> PathBuf {
+    safeswarm_interfaces::wake::path(&safeswarm_interfaces::RunName::new(name).expect("a run name"))
+}
+
+/// The attacked run ended by itself, with its summary, safe, every agent
+/// to the end; nothing of it is left.
+fn assert_survived(name: &str, e: &Ended) {
+    assert_eq!((e.signal, e.code), (None, Some(0)), "the world must end by itself, exit 0: {}", e.stderr);
+    let v = &e.summary;
+    assert_eq!(v["ticks"], TICKS, "the summary: {v}");
+    assert_eq!(v["safety_violations"], 0, "the run stayed safe");
+    assert_eq!(v["faults"].as_array().map(Vec::len), Some(0), "no agent ended or hung: {}", v["faults"]);
+    assert_clean(name);
+}
+
+/// Ends the run's own processes left by a failed test (by their pids: the
+/// processes whose command line names this test's unique run), on drop.
+struct Reaper<'a>(&'a str);
+
+impl Drop for Reaper<'_> {
+    fn drop(&mut self) {
+        for pid in processes_of(self.0) {
+            let _ = std::process::Command::new("kill").arg("-KILL").arg(pid.to_string()).status();
+        }
+    }
+}
+
+/// No file and no process of the run remains.
+fn assert_clean(name: &str) {
+    assert!(wait_for(Duration::from_secs(5), || processes_of(name).is_empty()), "processes of the run were left");
+    assert!(wait_for(Duration::from_secs(3), || leftovers(name).is_empty()), "left: {:?}", leftovers(name));
+    assert!(!segment(name).exists(), "the wake segment was left");
+}
+
+/// Opens the segment for writing, if it is still there.
+fn open(segment: &Path) -> Option<File> {
+    OpenOptions::new().read(true).write(true).open(segment).ok()
+}
+
+fn truncate(segment: &Path) {
+    if let Some(f) = open(segment) {
+        f.set_len(0).expect("the segment truncated");
+    }
+}
+
+/// Random bytes over the whole segment, then a wake on every word, so a
+/// sleeper on any of them sees them at once.
+fn scribble(segment: &Path) {
+    let Some(f) = open(segment) else { return };
+    let len = f.metadata().map_or(0, |m| m.len()) as usize;
+    let mut bytes = vec![0u8; len];
+    fill_random(&mut bytes);
+    let _ = f.write_all_at(&bytes, 0);
+    wake_every_word(&f, len);
+}
+
+/// The old layout's stop word set to 1, then every word woken.
+fn set_stop(segment: &Path) {
+    let Some(f) = open(segment) else { return };
+    let _ = f.write_all_at(&1u32.to_le_bytes(), OLD_STOP_OFFSET);
+    wake_every_word(&f, f.metadata().map_or(0, |m| m.len()) as usize);
+}
+
+/// FUTEX_WAKE on every 32-bit word of the file's first `len` bytes.
+fn wake_every_word(f: &File, len: usize) {
+    use std::os::fd::AsRawFd;
+    if len == 0 {
+        return;
+    }
+    // SAFETY: a fresh shared mapping of `len` bytes of an open file, only
+    // used as futex keys (FUTEX_WAKE reads no memory) and unmapped here.
+    unsafe {
+        let p = libc::mmap(std::ptr::null_mut(), len, libc::PROT_READ, libc::MAP_SHARED, f.as_raw_fd(), 0);
+        if p == libc::MAP_FAILED {
+            return;
+        }
+        for off in (0..len / 4 * 4).step_by(4) {
+            libc::syscall(libc::SYS_futex, p.cast::<u8>().add(off), libc::FUTEX_WAKE, i32::MAX, 0usize, 0usize, 0u32);
+        }
+        libc::munmap(p, len);
+    }
+}
+
+/// Fills `bytes` from a xorshift generator seeded by the clock.
+fn fill_random(bytes: &mut [u8]) {
+    let mut x =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(1, |d| d.as_nanos() as u64) | 1;
+    for b in bytes {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        *b = (x >> 24) as u8;
+    }
+}
+
+#[test]
+fn a_truncated_segment_does_not_kill_the_world() {
+    let dir = Scratch::new("wh-trunc");
+    let name = run_name("wh-trunc");
+    let _reaper = Reaper(&name);
+    let e = attacked(&name, &dir, false, truncate);
+    assert_survived(&name, &e);
+    assert!(e.stderr.contains("wake segment") && e.stderr.contains("events"), "the fallback is said: {}", e.stderr);
+}
+
+#[test]
+fn random_bytes_over_the_segment_end_no_agent() {
+    let dir = Scratch::new("wh-rand");
+    let name = run_name("wh-rand");
+    let _reaper = Reaper(&name);
+    let e = attacked(&name, &dir, true, scribble);
+    assert_survived(&name, &e);
+    assert!(e.stderr.contains("wake segment") && e.stderr.contains("events"), "the fallback is said: {}", e.stderr);
+}
+
+#[test]
+fn the_old_stop_word_stops_no_agent() {
+    let dir = Scratch::new("wh-stop");
+    let name = run_name("wh-stop");
+    let _reaper = Reaper(&name);
+    let e = attacked(&name, &dir, true, set_stop);
+    assert_survived(&name, &e);
+}
