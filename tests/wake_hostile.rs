@@ -33,6 +33,16 @@ const END_TIMEOUT: Duration = Duration::from_secs(60);
 /// Where the first layout kept its unsealed stop word [bytes from the start].
 const OLD_STOP_OFFSET: u64 = 320;
 
+/// The segment's size in this layout, and where its layout words are
+/// [bytes].
+const LEN: usize = 320;
+const AGENTS_AT: usize = 8;
+const SPLIT_AT: usize = 12;
+/// The layout's magic.
+const MAGIC: &[u8; 8] = b"SSWWAKE3";
+/// The swap scenario's agents.
+const AGENTS: u32 = 8;
+
 /// How an attacked run ended.
 struct Ended {
     /// The world's exit code (None: a signal ended it).
@@ -49,6 +59,13 @@ struct Ended {
 /// exists, `attack` is given `BEFORE_ATTACK` later, then again every few
 /// milliseconds while `again` says so, until the world ends.
 fn attacked(name: &str, dir: &Scratch, again: bool, attack: fn(&Path)) -> Ended {
+    attacked_after(name, dir, again, attack, |_| {})
+}
+
+/// [`attacked`], with `before` called with the segment's path once the
+/// world has started its first agent (its namespace is set up, stale files
+/// removed) and so before it makes the segment, at its first tick.
+fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), before: fn(&Path)) -> Ended {
     let (sum, err) = (dir.path("summary.json"), dir.path("stderr.txt"));
     let stderr = File::create(&err).expect("stderr file");
     let mut w = Killed(
@@ -64,6 +81,8 @@ fn attacked(name: &str, dir: &Scratch, again: bool, attack: fn(&Path)) -> Ended 
             .expect("world starts"),
     );
     let segment = segment(name);
+    assert!(wait_for(SEGMENT_TIMEOUT, || processes_of(name).iter().any(|&p| p != w.0.id())), "no agent started");
+    before(&segment);
     assert!(wait_for(SEGMENT_TIMEOUT, || segment.exists()), "the world never made {}", segment.display());
     std::thread::sleep(BEFORE_ATTACK);
     attack(&segment);
@@ -211,4 +230,31 @@ fn the_old_stop_word_stops_no_agent() {
     let _reaper = Reaper(&name);
     let e = attacked(&name, &dir, true, set_stop);
     assert_survived(&name, &e);
+}
+
+/// A segment of the right size, magic and layout words, mode 0600, made by
+/// another process before the world makes its own: the world cannot make
+/// its segment and goes on over the events; the agents open the planted
+/// one, see its tick word stand still while ticks come, and follow.
+#[test]
+fn a_planted_segment_is_left_by_world_and_agents() {
+    let dir = Scratch::new("wh-plant");
+    let name = run_name("wh-plant");
+    let _reaper = Reaper(&name);
+    let e = attacked_after(&name, &dir, false, |_| {}, plant);
+    let _ = std::fs::remove_file(segment(&name));
+    assert_survived(&name, &e);
+    assert!(e.stderr.contains("creating it"), "the world says it could not make it: {}", e.stderr);
+    assert!(e.stderr.contains("stood still"), "the agents say why they left it: {}", e.stderr);
+}
+
+/// Writes a plausible segment at `segment`.
+fn plant(segment: &Path) {
+    use std::os::unix::fs::OpenOptionsExt;
+    let mut bytes = vec![0u8; LEN];
+    bytes[..8].copy_from_slice(MAGIC);
+    bytes[AGENTS_AT..AGENTS_AT + 4].copy_from_slice(&AGENTS.to_le_bytes());
+    bytes[SPLIT_AT..SPLIT_AT + 4].copy_from_slice(&AGENTS.to_le_bytes());
+    let f = OpenOptions::new().write(true).create_new(true).mode(0o600).open(segment).expect("planted first");
+    f.write_all_at(&bytes, 0).expect("written");
 }

@@ -12,7 +12,7 @@ use std::io::ErrorKind;
 
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::wake::{Corrupt, TickWake, WakeAgent, WakeError, generation_of};
+use safeswarm_interfaces::wake::{Corrupt, TickWake, UNDRIVEN_TICKS, WakeAgent, WakeError, generation_of};
 
 use crate::node::POLL;
 
@@ -26,13 +26,17 @@ pub(crate) struct TickWaker {
     /// The segment could not be used: the events path for the rest of the
     /// run.
     off: bool,
+    /// The last wait on the tick word timed out.
+    timed_out: bool,
+    /// Ticks in a row answered after a time-out that the word never showed.
+    undriven: u32,
 }
 
 impl TickWaker {
     /// For agent `id` of the `agents` agents of run `run` (the segment is
     /// opened once the world has made it).
     pub(crate) fn new(run: RunName, id: usize, agents: usize) -> Self {
-        Self { run, id, agents, segment: None, seen: None, off: false }
+        Self { run, id, agents, segment: None, seen: None, off: false, timed_out: false, undriven: 0 }
     }
 
     /// The segment, opened on first use; `None` while the world has not
@@ -81,7 +85,9 @@ impl TickWaker {
             self.seen = Some(s.generation());
             return true;
         };
-        match s.wait_tick(seen, now_ns() + POLL.as_nanos() as u64) {
+        let waited = s.wait_tick(seen, now_ns() + POLL.as_nanos() as u64);
+        self.timed_out = waited == TickWake::TimedOut;
+        match waited {
             TickWake::Tick(g) => self.seen = Some(g),
             TickWake::TimedOut | TickWake::Interrupted => {}
             TickWake::Corrupt(Corrupt::Closed) => self.leave(None),
@@ -101,10 +107,19 @@ impl TickWaker {
     }
 
     /// Counts the agent's reply to tick `tick` in (after its command is
-    /// published without its event).
+    /// published without its event). A tick that came while the word stood
+    /// still ([`UNDRIVEN_TICKS`] in a row) sends the agent to its events:
+    /// nobody drives the segment it has.
     pub(crate) fn replied(&mut self, tick: u64) {
-        if let Some(s) = self.segment() {
-            s.replied(generation_of(tick));
+        let (g, timed_out) = (generation_of(tick), std::mem::take(&mut self.timed_out));
+        let Some(s) = self.segment() else { return };
+        let still = timed_out && s.generation() != g;
+        s.replied(g);
+        self.undriven = if still { self.undriven + 1 } else { 0 };
+        if self.undriven >= UNDRIVEN_TICKS {
+            let path = safeswarm_interfaces::wake::path(&self.run);
+            let c = Corrupt::Undriven { ticks: self.undriven };
+            self.leave(Some(format!("wake segment {}: {c}", path.display())));
         }
     }
 }

@@ -90,6 +90,19 @@ pub const MAX_AGENTS: usize = u16::MAX as usize;
 /// a few stale, forged or stop samples in a row are not answered) [count].
 pub const AGENT_STORM: u32 = 16;
 
+/// Ticks in a row an agent answers after a timed-out wait while its tick
+/// word does not show them, after which it leaves the segment
+/// ([`Corrupt::Undriven`]) [ticks]. One: a world that drives the segment
+/// moves the word microseconds after the wave's samples are out, and an
+/// agent that waited its whole poll for nothing and then finds a sample in
+/// that window is a rare race, whose cost is only the events path.
+pub const UNDRIVEN_TICKS: u32 = 1;
+
+/// Ticks in a row whose every command came while the reply count stayed
+/// short, after which the world leaves the segment ([`Corrupt::Uncounted`])
+/// [ticks].
+pub const UNCOUNTED_TICKS: u32 = 3;
+
 /// Wake-ups of the world's reply word in one tick beyond twice the number
 /// of agents after which the world calls it a storm (each agent moves the
 /// word once a tick and wakes the world at most once) [count].

@@ -62,6 +62,21 @@ pub enum Corrupt {
     /// The number of agents or the split changed since it was made.
     #[error("its layout words (agents, split) changed")]
     Layout,
+    /// An agent answered ticks its tick word never showed, each after a
+    /// wait that timed out: nobody drives the segment it opened (the
+    /// world left it, or the file was replaced).
+    #[error("{ticks} ticks in a row came while its tick word stood still")]
+    Undriven {
+        /// How many ticks in a row.
+        ticks: u32,
+    },
+    /// Every command of a tick came but the reply count stayed short, tick
+    /// after tick: some agent does not count in on this segment.
+    #[error("{ticks} ticks in a row every command came but its reply count stayed short")]
+    Uncounted {
+        /// How many ticks in a row.
+        ticks: u32,
+    },
     /// A word woke this process more often than the protocol can.
     #[error("its {word} word woke this process {times} times with nothing to do")]
     Storm {

@@ -119,6 +119,12 @@ impl WakeWorld {
         self.split as usize
     }
 
+    /// How many replies this tick expects now.
+    #[must_use]
+    pub fn expected(&self) -> usize {
+        self.expected as usize
+    }
+
     /// One agent counted in `expected` will not reply this tick (it died
     /// mid-tick): the count is in one reply sooner.
     pub fn expect_fewer(&mut self) {

@@ -33,9 +33,6 @@ pub enum RunError {
     /// The WaitSet could not be set up.
     #[error(transparent)]
     Waiter(#[from] WaiterError),
-    /// The futex wake segment could not be made (`--wake futex`).
-    #[error(transparent)]
-    Wake(#[from] safeswarm_interfaces::wake::WakeError),
     /// `--wake futex` with an agent program that is not this world's agent.
     #[error("{0}")]
     WakeForeign(String),

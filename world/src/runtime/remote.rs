@@ -156,7 +156,7 @@ impl Source for Remote<'_> {
         }
         // Late joiners get the static data on the next connection update.
         self.wire.update_connections();
-        self.prepare_wake(k)?;
+        self.prepare_wake(k);
         self.clock.published = now_ns();
         self.published_at[(k % PUBLISHED_RING as u64) as usize] = self.clock.published;
         self.flags.fill(0);

@@ -16,7 +16,7 @@ use safeswarm_interfaces::clock::now_ns;
 use safeswarm_interfaces::messages::Mode;
 use safeswarm_interfaces::rt::{self, Placement};
 use safeswarm_interfaces::signals;
-use safeswarm_interfaces::wake::{Corrupt, ReplyWake, WakePath, WakeWorld};
+use safeswarm_interfaces::wake::{Corrupt, ReplyWake, UNCOUNTED_TICKS, WakePath, WakeWorld};
 
 use super::Remote;
 use crate::runtime::MultiOptions;
@@ -44,6 +44,9 @@ pub(super) struct FutexWake {
     off: bool,
     /// The tick being collected (for the warning).
     tick: u64,
+    /// Ticks in a row whose every command came while the count stayed
+    /// short.
+    uncounted: u32,
 }
 
 /// `--wake futex` needs agents that count themselves in: refused (exit 2)
@@ -79,12 +82,20 @@ pub fn refuse_foreign(scenario: &Scenario, o: &MultiOptions) -> Result<(), RunEr
 
 impl Remote<'_> {
     /// Futex path: opens tick k's reply count for the healthy agents before
-    /// any sample goes out (the segment is made at the first tick).
-    pub(super) fn prepare_wake(&mut self, k: u64) -> Result<(), RunError> {
+    /// any sample goes out (the segment is made at the first tick). A
+    /// segment that cannot be made or is found corrupt is said once on
+    /// stderr, and the run goes on over the events path; nothing about the
+    /// segment fails the run.
+    pub(super) fn prepare_wake(&mut self, k: u64) {
         if self.o.overrides.wake != WakePath::Futex || self.futex.off {
-            return Ok(());
+            return;
         }
         self.futex.tick = k;
+        if self.last_tick_uncounted() {
+            let c = Corrupt::Uncounted { ticks: self.futex.uncounted };
+            self.leave_segment(k, c);
+            return;
+        }
         self.futex.notify_events = self.futex.world.is_none();
         if self.futex.world.is_none() {
             let n = self.links.len();
@@ -92,7 +103,14 @@ impl Remote<'_> {
                 (true, Placement::Shared) => rt::shared_split(rt::available_cpus().len(), n),
                 _ => n,
             };
-            self.futex.world = Some(WakeWorld::create(&self.o.run, n, split)?);
+            match WakeWorld::create(&self.o.run, n, split) {
+                Ok(w) => self.futex.world = Some(w),
+                Err(e) => {
+                    eprintln!("world: warning: tick {k}: {e}; the ticks go on over the events path");
+                    self.futex.off = true;
+                    return;
+                }
+            }
             self.futex.split = split;
         }
         self.futex.first_started = false;
@@ -103,7 +121,17 @@ impl Remote<'_> {
             Some(Err(c)) => self.leave_segment(k, c),
             None => {}
         }
-        Ok(())
+    }
+
+    /// Futex path: whether the count fell short of commands that all came
+    /// for [`UNCOUNTED_TICKS`] ticks in a row (some agent is not on this
+    /// segment: it could not open it, or opened another file), judged on
+    /// the tick just collected.
+    fn last_tick_uncounted(&mut self) -> bool {
+        let Some(w) = &self.futex.world else { return false };
+        let short = self.pending.is_empty() && w.replied() < w.expected();
+        self.futex.uncounted = if short { self.futex.uncounted + 1 } else { 0 };
+        self.futex.uncounted >= UNCOUNTED_TICKS
     }
 
     /// Futex path: the segment is corrupt (`c`, found at tick `k`): closes
