@@ -123,14 +123,20 @@ fn assert_survived(name: &str, e: &Ended) {
     assert_clean(name);
 }
 
-/// Ends the run's own processes left by a failed test (by their pids: the
-/// processes whose command line names this test's unique run), on drop.
+/// Ends the run's own processes and removes its files when a test fails
+/// (a world killed by a signal leaves both), on drop: the processes whose
+/// command line names this test's unique run, by their pids, and the
+/// files of that run's namespace.
 struct Reaper<'a>(&'a str);
 
 impl Drop for Reaper<'_> {
     fn drop(&mut self) {
         for pid in processes_of(self.0) {
             let _ = std::process::Command::new("kill").arg("-KILL").arg(pid.to_string()).status();
+        }
+        let _ = wait_for(Duration::from_secs(3), || processes_of(self.0).is_empty());
+        for f in leftovers(self.0).iter().map(PathBuf::from).chain([segment(self.0)]) {
+            let _ = if f.is_dir() { std::fs::remove_dir_all(&f) } else { std::fs::remove_file(&f) };
         }
     }
 }

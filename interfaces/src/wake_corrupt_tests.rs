@@ -41,6 +41,12 @@ fn pair(tag: &str) -> (RunName, WakeWorld, WakeAgent, u32) {
     (name, world, agent, g)
 }
 
+/// The size docs/runtime.md §18 and tests/wake_hostile.rs give.
+#[test]
+fn the_layout_is_320_bytes() {
+    assert_eq!(LEN, 320);
+}
+
 #[test]
 fn every_changed_layout_word_is_found_by_both_sides() {
     let cases: [(&str, u64, &[u8], Corrupt); 4] = [
