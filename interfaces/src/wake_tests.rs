@@ -92,7 +92,7 @@ fn the_last_reply_wakes_the_world_and_a_stale_one_counts_nothing() {
 }
 
 #[test]
-fn each_wave_starts_on_its_own_word_and_stop_reaches_both() {
+fn each_wave_starts_on_its_own_word_and_closing_reaches_both() {
     let name = run("waves");
     let mut world = WakeWorld::create(&name, 3, 2).expect("created");
     assert_eq!(world.split(), 2);
