@@ -51,7 +51,7 @@ impl Claims {
     /// The [`Refusal`].
     pub fn claim(&mut self, payload: &[u8]) -> Result<Vec<(usize, Key)>, Refusal> {
         let ask: Ask = serde_json::from_slice(payload).map_err(|e| Refusal::Bad(e.to_string()))?;
-        if ask.nonce.len() != 32 || ask.ids.is_empty() {
+        if ask.nonce.len() != 32 || !ask.nonce.bytes().all(|b| b.is_ascii_hexdigit()) || ask.ids.is_empty() {
             return Err(Refusal::Bad("a nonce of 32 hex digits and at least one id are needed".into()));
         }
         let mut out = Vec::with_capacity(ask.ids.len());
@@ -77,6 +77,13 @@ mod tests {
 
     fn ask(ids: &[usize], nonce: char) -> Vec<u8> {
         serde_json::to_vec(&Ask { ids: ids.to_vec(), nonce: nonce.to_string().repeat(32) }).expect("json")
+    }
+
+    #[test]
+    fn a_nonce_is_32_hex_digits() {
+        let mut c = Claims::new(&[1], &[Key::from_bytes([0; 16])]);
+        assert!(matches!(c.claim(&ask(&[1], 'z')), Err(Refusal::Bad(_))));
+        assert!(c.claim(&ask(&[1], 'f')).is_ok());
     }
 
     #[test]

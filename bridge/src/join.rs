@@ -129,7 +129,7 @@ where
 }
 
 /// 128 random bits, hex: names this join to host A ([`wire::Ask`]).
-fn nonce() -> String {
+pub(crate) fn nonce() -> String {
     let mut b = [0u8; 16];
     let _ = ring::rand::SecureRandom::fill(&ring::rand::SystemRandom::new(), &mut b);
     b.iter().map(|x| format!("{x:02x}")).collect()

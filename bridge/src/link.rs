@@ -48,6 +48,9 @@ pub enum Role {
     Listen,
     /// Connects to it (host B).
     Connect,
+    /// Connects to it as a Zenoh client, which a peer routes to
+    /// (`probe --as-client` only: what a certificate holder could try).
+    Client,
 }
 
 /// How long an accepted link may take for Zenoh's own opening handshake
@@ -121,7 +124,7 @@ pub fn open(role: Role, endpoint: &str, security: &Security, run: &RunName) -> R
     let flag = if role == Role::Listen { "--listen" } else { "--connect" };
     safeswarm_interfaces::remote::check_endpoint(flag, endpoint)?;
     let Security::Tls(t) = security else {
-        let session = session(role, endpoint)?;
+        let session = session(role, endpoint, None)?;
         return Ok(Link { session, watch: None, _door: None, sockets: Vec::new() });
     };
     let (addr, _) = crate::door::host_port(endpoint);
@@ -129,7 +132,7 @@ pub fn open(role: Role, endpoint: &str, security: &Security, run: &RunName) -> R
         Role::Listen => {
             let (join, watch) = (socket(run, "join")?, socket(run, "watch")?);
             let at = |p: &std::path::Path| format!("unixsock-stream/{}", p.display());
-            let session = session(role, &at(&join))?;
+            let session = session(role, &at(&join), Some(&JOIN_DENIED))?;
             let w = session_or_close(role, &at(&watch), &session)?;
             let targets = crate::door::accept::Targets { join: join.clone(), watch: watch.clone() };
             let door = crate::door::accept::open(&addr, t, targets).map_err(door_err);
@@ -139,33 +142,57 @@ pub fn open(role: Role, endpoint: &str, security: &Security, run: &RunName) -> R
             })?;
             Ok(Link { session, watch: Some(w), _door: Some(door), sockets: vec![join, watch] })
         }
-        Role::Connect => {
+        Role::Connect | Role::Client => {
             let path = socket(run, "link")?;
             let door = crate::door::dial::open(endpoint, t, &path).map_err(door_err)?;
-            let session = session(role, &format!("unixsock-stream/{}", path.display()))?;
+            let session = session(role, &format!("unixsock-stream/{}", path.display()), None)?;
             Ok(Link { session, watch: None, _door: Some(door), sockets: vec![path] })
         }
     }
 }
 
 fn session_or_close(role: Role, at: &str, other: &zenoh::Session) -> Result<zenoh::Session, LinkError> {
-    session(role, at).inspect_err(|_| {
+    session(role, at, Some(&WATCH_DENIED)).inspect_err(|_| {
         let _ = other.close().wait();
     })
 }
 
-/// A peer session listening on or connecting to `at`, no scouting.
-fn session(role: Role, at: &str) -> Result<zenoh::Session, LinkError> {
+/// What a proven peer may not send host A's join session: it may not
+/// declare a queryable (it would answer another join's `hello` in host A's
+/// place and learn its nonce), a liveliness token, or send replies or deletes.
+const JOIN_DENIED: [&str; 4] = ["declare_queryable", "liveliness_token", "reply", "delete"];
+/// What a watcher may not send host A's watchers' session: anything but
+/// its query, its subscriptions and its liveliness subscription.
+const WATCH_DENIED: [&str; 5] = ["put", "delete", "declare_queryable", "liveliness_token", "reply"];
+
+/// Zenoh's access control of a session behind host A's door: every peer
+/// comes over the door's unix socket, and `denied` from it is dropped.
+fn access_control(denied: &[&str]) -> serde_json::Value {
+    serde_json::json!({
+        "enabled": true,
+        "default_permission": "allow",
+        "rules": [{ "id": "denied", "messages": denied, "flows": ["ingress"], "permission": "deny", "key_exprs": ["**"] }],
+        "subjects": [{ "id": "door", "link_protocols": ["unixsock-stream"] }],
+        "policies": [{ "rules": ["denied"], "subjects": ["door"] }],
+    })
+}
+
+/// A peer session listening on or connecting to `at`, no scouting; behind
+/// host A's door, with `denied` refused from its peers.
+fn session(role: Role, at: &str, denied: Option<&[&str]>) -> Result<zenoh::Session, LinkError> {
     let mut c = zenoh::Config::default();
     let set = |c: &mut zenoh::Config, k: &str, v: &str| c.insert_json5(k, v).map_err(zerr);
-    set(&mut c, "mode", "\"peer\"")?;
+    if let Some(d) = denied {
+        set(&mut c, "access_control", &access_control(d).to_string())?;
+    }
+    set(&mut c, "mode", if role == Role::Client { "\"client\"" } else { "\"peer\"" })?;
     set(&mut c, "scouting/multicast/enabled", "false")?;
     set(&mut c, "scouting/gossip/enabled", "false")?;
     set(&mut c, "transport/unicast/accept_timeout", &ACCEPT_TIMEOUT_MS.to_string())?;
     let list = serde_json::json!([at]).to_string();
     match role {
         Role::Listen => set(&mut c, "listen/endpoints", &list)?,
-        Role::Connect => {
+        Role::Connect | Role::Client => {
             // A connecting side listens nowhere (a peer listens on a
             // random TCP port by default).
             set(&mut c, "listen/endpoints", "[]")?;

@@ -131,6 +131,11 @@ enum Command {
         /// Try a plaintext tcp/ session.
         #[arg(long)]
         insecure_plaintext_link: bool,
+        /// Connect as a Zenoh client and stand in for host A (a complete
+        /// queryable on `safeswarm/**`) for --wait-s: counts the other
+        /// joins' queries it catches.
+        #[arg(long)]
+        as_client: bool,
     },
 }
 
@@ -237,7 +242,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Certs { dir, hosts, days } => certs_cmd(&dir, &hosts, days),
-        Command::Probe { connect, run_name, ids, wait_s, tls, insecure_plaintext_link } => {
+        Command::Probe { connect, run_name, ids, wait_s, tls, insecure_plaintext_link, as_client } => {
             let security = match LinkSecurity::of("--connect", &connect, tls.as_deref(), insecure_plaintext_link)
                 .map_err(|e| Failure::Usage(e.0))?
             {
@@ -252,6 +257,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 run: run_name.map(|n| RunName::new(&n)).transpose().map_err(|e| Failure::Usage(e.to_string()))?,
                 ids: parse_ids("--ids", &ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
                 wait: seconds("--wait-s", wait_s).map_err(Failure::Usage)?,
+                as_client,
             };
             let found = probe::probe(&o)?;
             println!("{}", serde_json::to_string(&found).unwrap_or_default());

@@ -28,6 +28,9 @@ pub struct Probe {
     pub ids: Vec<usize>,
     /// How long to try.
     pub wait: Duration,
+    /// As a Zenoh client, also stand in for host A: a complete queryable
+    /// on `safeswarm/**` that catches other joins' `hello` (and nonce).
+    pub as_client: bool,
 }
 
 /// What the stranger got.
@@ -43,6 +46,8 @@ pub struct Found {
     pub keys: usize,
     /// Forged commands published.
     pub commands_sent: u64,
+    /// Queries of others it caught (`--as-client`).
+    pub caught: u64,
 }
 
 /// Runs the probe.
@@ -51,14 +56,23 @@ pub struct Found {
 /// Only a bad endpoint or configuration (everything else is a finding).
 pub fn probe(o: &Probe) -> Result<Found, BridgeError> {
     let fallback = RunName::new("probe").map_err(|e| BridgeError::Ipc(e.to_string()))?;
-    let link = link::open(Role::Connect, &o.connect, &o.security, &fallback)?;
+    let role = if o.as_client { Role::Client } else { Role::Connect };
+    let link = link::open(role, &o.connect, &o.security, &fallback)?;
     let session = link.session.clone();
     let mut f = Found { hello: "no answer".into(), ..Found::default() };
+    let caught = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let _catcher = o.as_client.then(|| catch_queries(&session, &caught));
     let start = Instant::now();
     while start.elapsed() < o.wait && !f.connected {
-        f.connected = session.info().peers_zid().wait().next().is_some();
+        f.connected =
+            session.info().peers_zid().wait().next().is_some() || session.info().routers_zid().wait().next().is_some();
         std::thread::sleep(POLL);
     }
+    if o.as_client {
+        // Stay a while: a join that asks now would be caught.
+        std::thread::sleep(o.wait);
+    }
+    f.caught = caught.load(std::sync::atomic::Ordering::Relaxed);
     f.runs = learn_runs(&session);
     let run = f.runs.first().cloned().or_else(|| o.run.as_ref().map(ToString::to_string));
     if let Some(run) = run.and_then(|r| RunName::new(&r).ok()) {
@@ -68,6 +82,18 @@ pub fn probe(o: &Probe) -> Result<Found, BridgeError> {
     }
     link.close();
     Ok(f)
+}
+
+/// A complete queryable on everything, counting the queries it is given.
+fn catch_queries(
+    session: &zenoh::Session,
+    caught: &std::sync::Arc<std::sync::atomic::AtomicU64>,
+) -> Option<zenoh::query::Queryable<()>> {
+    let c = caught.clone();
+    let q = session.declare_queryable("safeswarm/**").complete(true).callback(move |_| {
+        c.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    });
+    q.wait().ok()
 }
 
 /// Run names behind `safeswarm/*/serve` tokens.
@@ -88,7 +114,7 @@ fn learn_runs(session: &zenoh::Session) -> Vec<String> {
 }
 
 fn ask_hello(session: &zenoh::Session, k: &Keys, ids: &[usize], f: &mut Found) {
-    let ask = Ask { ids: ids.to_vec(), nonce: "0".repeat(32) };
+    let ask = Ask { ids: ids.to_vec(), nonce: crate::join::nonce() };
     let Ok(body) = serde_json::to_vec(&ask) else { return };
     let Ok(replies) = session.get(k.key("hello")).payload(body).timeout(Duration::from_millis(1000)).wait() else {
         return;
