@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use common::hosts::{Hosts, Side, bridge_bin, finish, spawn_quiet, summary, text};
+use common::hosts::{Hosts, Side, bridge_bin, finish, spawn_piped, spawn_quiet, summary, text};
 use common::{scenario, wait_for};
 use serde_json::Value;
 
@@ -138,7 +138,21 @@ fn a_stranger_at_the_port_learns_nothing_and_moves_nothing_and_a_second_join_is_
     nothing_learned(&probe(&h, &home, &["--insecure-plaintext-link"]), "plain TCP on the TLS port");
     let tls = foreign.display().to_string();
     nothing_learned(&probe(&h, &home, &["--tls", &tls]), "another authority's certificate");
+    // A holder of the join certificate as a Zenoh client, standing in for
+    // host A (a complete queryable on everything) while the real join asks:
+    // host A's door session refuses its queryable, so it catches nothing.
+    let catcher = spawn_piped(
+        h.command(Side::B, &bridge_bin())
+            .args(["probe", "--connect", &h.endpoint, "--run-name", &h.run, "--ids", "6", "--wait-s", "4"])
+            .arg("--tls")
+            .arg(h.side("join"))
+            .arg("--as-client"),
+    );
+    std::thread::sleep(Duration::from_millis(1500));
     let join = h.join("4,5,6,7");
+    let caught = catcher.wait_output();
+    let caught: Value = serde_json::from_slice(&caught.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&caught)));
+    assert_eq!(caught["caught"], 0, "another join's hello reached a certificate holder: {caught}");
     // A monitor's certificate: a session, but no key and no command path.
     let watch = h.side("watch").display().to_string();
     let o = h

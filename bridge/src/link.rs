@@ -107,12 +107,32 @@ fn door_err(e: crate::door::DoorError) -> LinkError {
     LinkError::Door(e.to_string())
 }
 
-/// Where this user's private sockets of run `run` go: `<root>/<tag>.<what>.sock`.
+/// Where this user's private sockets of run `run` go:
+/// `<root>/<tag>.<what>.<pid>.sock`; those of a bridge that died without
+/// removing them (its pid gone) are removed first.
 fn socket(run: &RunName, what: &str) -> Result<std::path::PathBuf, LinkError> {
     let dir = run.root_dir().map_err(|e| LinkError::Door(e.to_string()))?;
     let root = dir.parent().unwrap_or(&dir).to_path_buf();
     safeswarm_interfaces::user_root::ensure(&root).map_err(|e| LinkError::Door(e.to_string()))?;
+    remove_stale(&root, &format!("{}.{what}.", run.tag()));
     Ok(root.join(format!("{}.{what}.{}.sock", run.tag(), std::process::id())))
+}
+
+/// Removes `<prefix><pid>.sock` (and its `.lock`) of every pid that is gone.
+fn remove_stale(root: &std::path::Path, prefix: &str) {
+    let Ok(d) = std::fs::read_dir(root) else { return };
+    for e in d.filter_map(Result::ok) {
+        let name = e.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(prefix)) else { continue };
+        let Some(pid) = rest.strip_suffix(".sock").or_else(|| rest.strip_suffix(".sock.lock")) else { continue };
+        let Ok(pid) = pid.parse::<i32>() else { continue };
+        // SAFETY: kill with signal 0 only checks that the process exists.
+        let gone =
+            unsafe { libc::kill(pid, 0) } != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH);
+        if gone {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Opens this side of the link of run `run` (`local`: this host's name of

@@ -133,7 +133,7 @@ enum Command {
         insecure_plaintext_link: bool,
         /// Connect as a Zenoh client and stand in for host A (a complete
         /// queryable on `safeswarm/**`) for --wait-s: counts the other
-        /// joins' queries it catches.
+        /// joins' queries it catches (and asks nothing itself).
         #[arg(long)]
         as_client: bool,
     },
@@ -159,6 +159,13 @@ fn security(flag: &str, endpoint: &str, a: &LinkArgs, role: tls::Role) -> Result
     Ok(match s {
         LinkSecurity::Tls(dir) => {
             let t = tls::Tls::load(&dir, role).map_err(|e| Failure::Bridge(e.into()))?;
+            // The key must be the certificate's: rustls checks it when it builds the configuration.
+            let built = if role == tls::Role::World {
+                safeswarm_bridge::door::config::server(&t).map(drop)
+            } else {
+                safeswarm_bridge::door::config::client(&t).map(drop)
+            };
+            built.map_err(|e| Failure::Usage(format!("--tls {}: {e}", dir.display())))?;
             eprintln!(
                 "safeswarm-bridge: mutual TLS on {endpoint}: authority {}, this side ({}) {}",
                 t.ca_fingerprint,
@@ -300,7 +307,21 @@ impl From<BridgeError> for Failure {
     }
 }
 
+/// The door holds three descriptors per proven connection: the soft limit
+/// goes up to the hard one (a refusal is harmless: the door's cap fits 1024).
+fn raise_file_limit() {
+    let mut l = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+    // SAFETY: getrlimit/setrlimit with a valid struct.
+    unsafe {
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &raw mut l) == 0 && l.rlim_cur < l.rlim_max {
+            l.rlim_cur = l.rlim_max;
+            let _ = libc::setrlimit(libc::RLIMIT_NOFILE, &raw const l);
+        }
+    }
+}
+
 fn main() -> ExitCode {
+    raise_file_limit();
     if let Err(e) = safeswarm_interfaces::signals::install() {
         eprintln!("safeswarm-bridge: error: installing the signal handlers: {e}");
         return ExitCode::from(EXIT_RUNTIME);

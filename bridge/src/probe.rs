@@ -75,7 +75,8 @@ pub fn probe(o: &Probe) -> Result<Found, BridgeError> {
     f.caught = caught.load(std::sync::atomic::Ordering::Relaxed);
     f.runs = learn_runs(&session);
     let run = f.runs.first().cloned().or_else(|| o.run.as_ref().map(ToString::to_string));
-    if let Some(run) = run.and_then(|r| RunName::new(&r).ok()) {
+    // Standing in for host A, it asks nothing itself (it would take agents).
+    if let Some(run) = run.and_then(|r| RunName::new(&r).ok()).filter(|_| !o.as_client) {
         let k = Keys::new(&run);
         ask_hello(&session, &k, &o.ids, &mut f);
         f.commands_sent = forge(&session, &k, &o.ids);

@@ -124,7 +124,7 @@ impl Tls {
         owner_only(&key, true)?;
         owner_only(&ca, false)?;
         owner_only(&cert, false)?;
-        let ca_der = first_cert(&ca)?;
+        let ca_der = only_cert(&ca)?;
         let cert_der = first_cert(&cert)?;
         check_key(&key)?;
         let t = Self { ca_fingerprint: fingerprint(&ca_der), fingerprint: fingerprint(&cert_der), ca, cert, key };
@@ -164,6 +164,17 @@ fn first_cert(path: &Path) -> Result<Vec<u8>, TlsError> {
     let bad = |rule: &str| TlsError::Content { path: path.into(), rule: rule.into() };
     let first = rustls_pemfile::certs(&mut text.as_slice()).next().ok_or_else(|| bad("holds no PEM certificate"))?;
     Ok(first.map_err(|_| bad("is not a valid PEM certificate"))?.to_vec())
+}
+
+/// The one certificate of the authority's file: every certificate in it
+/// would be trusted, so a second is refused.
+fn only_cert(path: &Path) -> Result<Vec<u8>, TlsError> {
+    let text = read(path)?;
+    if rustls_pemfile::certs(&mut text.as_slice()).count() > 1 {
+        let rule = "holds more than one certificate (the link trusts exactly one authority)".into();
+        return Err(TlsError::Content { path: path.into(), rule });
+    }
+    first_cert(path)
 }
 
 /// The key file holds one private key (PKCS#8, SEC1 or PKCS#1).

@@ -92,3 +92,37 @@ fn a_join_with_no_world_to_join_gives_up_within_its_timeout() {
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("no bridge answered") && err.contains("world run --listen"), "{err}");
 }
+
+/// Makes a set of the link's certificates in a fresh folder.
+fn certs(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("ssw-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let (code, err) = bridge(&["certs", d.to_str().expect("utf-8"), "--host", "127.0.0.1", "--days", "2"]);
+    assert_eq!(code, Some(0), "{err}");
+    d
+}
+
+#[test]
+fn a_key_of_another_certificate_or_two_authorities_exit_2_naming_the_files() {
+    let (a, b) = (certs("a"), certs("b"));
+    std::fs::copy(b.join("world/key.pem"), a.join("world/key.pem")).expect("swap the key");
+    let world = a.join("world");
+    let serve = |dir: &std::path::Path| {
+        let d = dir.to_str().expect("utf-8").to_owned();
+        bridge(&["serve", "--run-name", "x", "--listen", "tls/127.0.0.1:1", "--ids", "1", "--tls", &d])
+    };
+    let (code, err) = serve(&world);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("key.pem"), "a key that is not the certificate's names it: {err}");
+    let two = [
+        std::fs::read_to_string(b.join("ca.pem")).expect("ca"),
+        std::fs::read_to_string(b.join("ca.pem")).expect("ca"),
+    ];
+    std::fs::write(b.join("world/ca.pem"), two.concat()).expect("two authorities");
+    let (code, err) = serve(&b.join("world"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("ca.pem") && err.contains("more than one certificate"), "{err}");
+    for d in [a, b] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

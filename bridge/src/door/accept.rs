@@ -1,20 +1,20 @@
-//! Host A's door: accepts on `tls/HOST:PORT`, at most [`PER_ADDRESS`]
-//! connections per IP address and [`MAX_CONNECTIONS`] in all; each must
+//! Host A's door: accepts on `tls/HOST:PORT` within the places of
+//! [`super::crowd`] (per address, proving and proven apart); each must
 //! finish mutual TLS within [`HANDSHAKE`] with a certificate of the link's
 //! authority, whose common name says where it goes: a join's to the join
 //! session's socket, a watcher's to the watchers' one; anything else is
 //! refused, counted ([`crate::refused`]) and, the first [`LOGGED`] times,
 //! said on stderr.
 
-use std::collections::HashMap;
-use std::net::{IpAddr, SocketAddr};
+use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use tokio::net::{TcpListener, TcpStream, UnixStream};
 use tokio_rustls::TlsAcceptor;
 
-use super::{Door, DoorError, HANDSHAKE, LOGGED, MAX_CONNECTIONS, PER_ADDRESS, config};
+use super::crowd::{Crowd, Place};
+use super::{Door, DoorError, HANDSHAKE, LOGGED, MAX_CONNECTIONS, PER_ADDRESS, PROVEN_PER_ADDRESS, carry, config};
 use crate::tls::{Role, Tls};
 
 /// Where proven connections go.
@@ -42,50 +42,15 @@ pub fn open(addr: &str, tls: &Tls, targets: Targets) -> Result<Door, DoorError> 
     Ok(door)
 }
 
-/// Connections at once, per address and in all.
-#[derive(Default)]
-struct Crowd {
-    per: HashMap<IpAddr, usize>,
-    all: usize,
-}
-
-/// One place in the crowd, given back on drop.
-struct Place(Arc<Mutex<Crowd>>, IpAddr);
-
-impl Drop for Place {
-    fn drop(&mut self) {
-        if let Ok(mut c) = self.0.lock() {
-            c.all -= 1;
-            if let Some(n) = c.per.get_mut(&self.1) {
-                *n -= 1;
-                if *n == 0 {
-                    c.per.remove(&self.1);
-                }
-            }
-        }
-    }
-}
-
-fn take(crowd: &Arc<Mutex<Crowd>>, ip: IpAddr) -> Option<Place> {
-    let mut c = crowd.lock().ok()?;
-    let n = c.per.get(&ip).copied().unwrap_or(0);
-    if n >= PER_ADDRESS || c.all >= MAX_CONNECTIONS {
-        return None;
-    }
-    c.per.insert(ip, n + 1);
-    c.all += 1;
-    Some(Place(crowd.clone(), ip))
-}
-
 async fn accept_loop(listener: TcpListener, acceptor: TlsAcceptor, targets: Arc<Targets>) {
-    let crowd = Arc::new(Mutex::new(Crowd::default()));
+    let crowd = Crowd::default();
     loop {
         let Ok((tcp, peer)) = listener.accept().await else {
             // Out of descriptors, say: wait a little rather than spin.
             tokio::time::sleep(std::time::Duration::from_millis(10)).await;
             continue;
         };
-        let Some(place) = take(&crowd, peer.ip()) else {
+        let Some(place) = crowd.enter(peer.ip()) else {
             refuse(
                 peer,
                 &format!("more than {PER_ADDRESS} connections from this address (or {MAX_CONNECTIONS} in all)"),
@@ -94,8 +59,7 @@ async fn accept_loop(listener: TcpListener, acceptor: TlsAcceptor, targets: Arc<
         };
         let (acceptor, targets) = (acceptor.clone(), targets.clone());
         tokio::spawn(async move {
-            let _place = place;
-            if let Err(why) = admit(tcp, peer, &acceptor, &targets).await {
+            if let Err(why) = admit(tcp, place, &acceptor, &targets).await {
                 refuse(peer, &why);
             }
         });
@@ -104,9 +68,10 @@ async fn accept_loop(listener: TcpListener, acceptor: TlsAcceptor, targets: Arc<
 
 /// Proves the connection and joins it to its session's socket until either
 /// side closes; `Err` is why it was refused.
-async fn admit(tcp: TcpStream, peer: SocketAddr, acceptor: &TlsAcceptor, targets: &Targets) -> Result<(), String> {
+async fn admit(tcp: TcpStream, mut place: Place, acceptor: &TlsAcceptor, targets: &Targets) -> Result<(), String> {
     let _ = tcp.set_nodelay(true);
-    let mut tls = match tokio::time::timeout(HANDSHAKE, acceptor.accept(tcp)).await {
+    carry::keepalive(&tcp);
+    let tls = match tokio::time::timeout(HANDSHAKE, acceptor.accept(tcp)).await {
         Ok(Ok(s)) => s,
         Ok(Err(e)) => return Err(format!("TLS handshake failed: {e}")),
         Err(_) => return Err(format!("no TLS handshake within {HANDSHAKE:?}")),
@@ -117,32 +82,16 @@ async fn admit(tcp: TcpStream, peer: SocketAddr, acceptor: &TlsAcceptor, targets
         Some(n) if n == Role::Watch.common_name() => &targets.watch,
         other => return Err(format!("a certificate of the link's authority with no side's role ({other:?})")),
     };
-    let mut local = UnixStream::connect(target).await.map_err(|e| format!("{}: {e}", target.display()))?;
-    let _ = tokio::io::copy_bidirectional(&mut tls, &mut local).await;
-    let _ = peer;
+    if !place.prove() {
+        return Err(format!("more than {PROVEN_PER_ADDRESS} proven connections from this address"));
+    }
+    let local = UnixStream::connect(target).await.map_err(|e| format!("{}: {e}", target.display()))?;
+    carry::both_ways(tls, local).await;
     Ok(())
 }
 
 fn refuse(peer: SocketAddr, why: &str) {
     if crate::refused::connection() < LOGGED {
         eprintln!("safeswarm-bridge: refused a connection from {peer}: {why}");
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn one_address_holds_at_most_its_share_and_gets_it_back() {
-        let crowd = Arc::new(Mutex::new(Crowd::default()));
-        let (a, b): (IpAddr, IpAddr) = ("10.0.0.1".parse().expect("ip"), "10.0.0.2".parse().expect("ip"));
-        let held: Vec<Place> = (0..PER_ADDRESS).map(|_| take(&crowd, a).expect("a place")).collect();
-        assert!(take(&crowd, a).is_none(), "a ninth from one address");
-        let other = take(&crowd, b).expect("another address still gets in");
-        drop(held);
-        assert!(take(&crowd, a).is_some(), "places come back when connections end");
-        drop(other);
-        assert_eq!(crowd.lock().expect("lock").all, 0);
     }
 }

@@ -17,7 +17,9 @@ fn tls_err(e: impl std::fmt::Display) -> DoorError {
 
 fn certs(path: &std::path::Path) -> Result<Vec<CertificateDer<'static>>, DoorError> {
     let text = std::fs::read(path).map_err(|e| tls_err(format!("{}: {e}", path.display())))?;
-    rustls_pemfile::certs(&mut text.as_slice()).collect::<Result<_, _>>().map_err(tls_err)
+    rustls_pemfile::certs(&mut text.as_slice())
+        .collect::<Result<_, _>>()
+        .map_err(|e| tls_err(format!("{}: {e}", path.display())))
 }
 
 fn key(path: &std::path::Path) -> Result<PrivateKeyDer<'static>, DoorError> {
@@ -55,7 +57,7 @@ pub fn server(t: &Tls) -> Result<Arc<ServerConfig>, DoorError> {
         .map_err(tls_err)?
         .with_client_cert_verifier(verifier)
         .with_single_cert(certs(&t.cert)?, key(&t.key)?)
-        .map_err(tls_err)?;
+        .map_err(|e| tls_err(format!("{} and {}: {e}", t.cert.display(), t.key.display())))?;
     Ok(Arc::new(c))
 }
 
@@ -70,7 +72,7 @@ pub fn client(t: &Tls) -> Result<Arc<ClientConfig>, DoorError> {
         .map_err(tls_err)?
         .with_root_certificates(roots(t)?)
         .with_client_auth_cert(certs(&t.cert)?, key(&t.key)?)
-        .map_err(tls_err)?;
+        .map_err(|e| tls_err(format!("{} and {}: {e}", t.cert.display(), t.key.display())))?;
     Ok(Arc::new(c))
 }
 

@@ -51,16 +51,17 @@ async fn dial_loop(listener: UnixListener, connector: TlsConnector, to: Arc<(Str
     }
 }
 
-async fn carry(mut local: UnixStream, c: &TlsConnector, addr: &str, name: ServerName<'static>) -> Result<(), String> {
+async fn carry(local: UnixStream, c: &TlsConnector, addr: &str, name: ServerName<'static>) -> Result<(), String> {
     let tcp = tokio::time::timeout(HANDSHAKE, TcpStream::connect(addr)).await;
     let tcp = tcp.map_err(|_| "no TCP connection within the handshake time".to_owned())?.map_err(|e| e.to_string())?;
     let _ = tcp.set_nodelay(true);
+    super::carry::keepalive(&tcp);
     let tls = tokio::time::timeout(HANDSHAKE, c.connect(name, tcp)).await;
-    let mut tls = tls.map_err(|_| "no TLS handshake in time".to_owned())?.map_err(|e| format!("TLS: {e}"))?;
+    let tls = tls.map_err(|_| "no TLS handshake in time".to_owned())?.map_err(|e| format!("TLS: {e}"))?;
     let cn = config::common_name(tls.get_ref().1.peer_certificates());
     if cn.as_deref() != Some(Role::World.common_name()) {
         return Err(format!("the peer's certificate is not host A's ({cn:?})"));
     }
-    let _ = tokio::io::copy_bidirectional(&mut local, &mut tls).await;
+    super::carry::both_ways(local, tls).await;
     Ok(())
 }

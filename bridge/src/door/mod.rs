@@ -15,7 +15,9 @@
 //! The door keeps each connection in one task (`copy_bidirectional`).
 
 pub mod accept;
+pub mod carry;
 pub mod config;
+pub mod crowd;
 pub mod dial;
 
 use std::time::Duration;
@@ -23,11 +25,23 @@ use std::time::Duration;
 /// A connection must finish the TLS handshake within this [s: 2]; an idle
 /// or slow one is dropped and counted.
 pub const HANDSHAKE: Duration = Duration::from_secs(2);
-/// Connections at once from one IP address, proving themselves or
-/// proven (default 8): one address cannot take the door.
+/// Connections at once from one IP address (an IPv6 /64) that have not
+/// yet proved themselves (default 8): one address cannot take the door.
 pub const PER_ADDRESS: usize = 8;
-/// Connections at once in all (default 512).
-pub const MAX_CONNECTIONS: usize = 512;
+/// Proven connections at once from one address (default 16), counted
+/// apart, so that strangers cannot crowd out a proven side.
+pub const PROVEN_PER_ADDRESS: usize = 16;
+/// Connections at once in all (default 256; each proven one holds three
+/// descriptors, within the 1024 of a default soft limit, which the bridge
+/// raises to the hard one).
+pub const MAX_CONNECTIONS: usize = 256;
+/// Once one direction of a carried connection has ended, the other gets
+/// this long to end too [s: 2] (a half-closed peer cannot hold a place).
+pub const LINGER: Duration = Duration::from_secs(2);
+/// TCP keepalive of carried connections: probes after this much silence
+/// [s: 10], every 5 s, 3 of them; a peer that vanished without a word is
+/// dropped within about 25 s.
+pub const KEEPALIVE_IDLE_S: i32 = 10;
 /// Refused connections printed on stderr; the rest are only counted.
 pub const LOGGED: u64 = 8;
 
