@@ -9,7 +9,7 @@ mod common;
 
 use std::path::Path;
 
-use common::hosts::{Hosts, Side, example, finish, port_free, spawn_quiet, summary, text};
+use common::hosts::{Hosts, Side, ended_safe, example, finish, port_free, spawn_quiet, summary, text};
 use common::{Killed, nominal_at_start, scenario};
 use serde_json::Value;
 
@@ -29,14 +29,7 @@ fn join_with_agent_bin_runs_the_users_program_as_the_remote_agents_and_the_run_i
     );
     let custom = example("custom_agent");
     let join = h.join_with("4,5,6,7", &["--agent-bin", custom.to_str().expect("UTF-8 path")]);
-    let out = world.wait_output();
-    let (code, join_err) = finish(join);
-    assert_eq!(out.status.code(), Some(0), "world: {}\njoin: {join_err}", text(&out));
-    assert_eq!(code, Some(0), "join: {join_err}");
-    let s = summary(&sum);
-    assert_eq!(s["verdict"], "safe", "{s}");
-    assert_eq!(s["safety_violations"], 0, "{s}");
-    assert_eq!(s["rejected_messages"], 0, "{s}");
+    let (s, _) = ended_safe(world, join, &sum);
     assert!(s["bridge"]["stage"]["commands"].as_u64() >= Some(4 * 1500), "{s}");
     // Agent 4 starts at rest at (−1.6, 0) with goal (1.6, 0): e = (−3.2, 0),
     // the example's û = −k_p e + k_s J e = (0.8·3.2, −0.4·3.2) (k_p 0.8, k_s 0.4).

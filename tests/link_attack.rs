@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use common::hosts::{Hosts, Side, bridge_bin, finish, spawn_piped, spawn_quiet, summary, text};
+use common::hosts::{Hosts, Side, bridge_bin, ended_safe, spawn_piped, spawn_quiet, text};
 use common::{scenario, wait_for};
 use serde_json::Value;
 
@@ -172,17 +172,10 @@ fn a_stranger_at_the_port_learns_nothing_and_moves_nothing_and_a_second_join_is_
         .expect("the second join runs");
     assert_eq!(second.status.code(), Some(2), "{}", text(&second));
     assert!(text(&second).contains("agents [5] have already joined"), "{}", text(&second));
-    let out = world.wait_output();
-    let (code, join_err) = finish(join);
-    assert_eq!(out.status.code(), Some(0), "world: {}\njoin: {join_err}", text(&out));
-    assert_eq!(code, Some(0), "join: {join_err}");
-    let s = summary(&sum);
-    assert_eq!(s["verdict"], "safe", "{s}");
-    assert_eq!(s["safety_violations"], 0, "{s}");
-    assert_eq!(s["rejected_messages"], 0, "no forged command reached the world: {s}");
+    let (s, err) = ended_safe(world, join, &sum);
     assert!(refused(&s)["tls_connections"].as_u64() >= Some(2), "{}", refused(&s));
     assert!(refused(&s)["joins"].as_u64() >= Some(1), "{}", refused(&s));
-    assert!(text(&out).contains("refused a join"), "{}", text(&out));
+    assert!(err.contains("refused a join"), "{err}");
     h.assert_clean(&[&format!("{}-2", h.local)]);
 }
 
@@ -201,13 +194,8 @@ fn idle_connections_at_the_port_do_not_keep_the_join_out() {
     let idle: Vec<TcpStream> = on_host_b(&h, move || (0..150).filter_map(|_| TcpStream::connect(&addr).ok()).collect());
     assert!(idle.len() >= 100, "only {} idle connections opened", idle.len());
     let join = h.join("4,5,6,7");
-    let out = world.wait_output();
-    let (code, join_err) = finish(join);
+    let (s, _) = ended_safe(world, join, &sum);
     drop(idle);
-    assert_eq!(out.status.code(), Some(0), "world: {}\njoin: {join_err}", text(&out));
-    assert_eq!(code, Some(0), "join: {join_err}");
-    let s = summary(&sum);
-    assert_eq!(s["verdict"], "safe", "{s}");
     assert!(refused(&s)["tls_connections"].as_u64() >= Some(100), "{}", refused(&s));
     h.assert_clean(&[]);
 }

@@ -254,6 +254,20 @@ pub fn finish(mut join: Killed) -> (Option<i32>, String) {
     (code, err)
 }
 
+/// The world and the join both exited 0, the run safe with no rejected
+/// message: its summary (at `sum`) and the world's stderr.
+pub fn ended_safe(world: Killed, join: Killed, sum: &Path) -> (Value, String) {
+    let out = world.wait_output();
+    let (code, join_err) = finish(join);
+    assert_eq!(out.status.code(), Some(0), "world: {}\njoin: {join_err}", text(&out));
+    assert_eq!(code, Some(0), "join: {join_err}");
+    let s = summary(sum);
+    assert_eq!(s["verdict"], "safe", "{s}");
+    assert_eq!(s["safety_violations"], 0, "{s}");
+    assert_eq!(s["rejected_messages"], 0, "no forged command reached the world: {s}");
+    (s, text(&out))
+}
+
 /// Its stderr, as text.
 pub fn text(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
