@@ -7,7 +7,7 @@ use std::net::TcpStream;
 use std::os::fd::AsRawFd;
 use std::time::{Duration, Instant};
 
-use super::limits::{Limits, Slot, set_stall};
+use super::limits::{Limits, Slot, Wait, set_stall};
 
 /// An admitted connection: its socket, its slot and the limits.
 pub struct Conn<'a> {
@@ -48,7 +48,7 @@ impl Conn<'_> {
     /// # Errors
     /// The deadline passed or the socket failed: the caller closes.
     pub fn send(&self, parts: &[&[u8]]) -> io::Result<()> {
-        set_stall(&self.slot.stall, true);
+        set_stall(&self.slot.stall, Some(Wait::Write));
         let (mut deadline, mut taken) = (Instant::now() + self.limits.write_deadline, 0);
         for part in parts {
             let mut rest = *part;
@@ -68,7 +68,7 @@ impl Conn<'_> {
                 }
             }
         }
-        set_stall(&self.slot.stall, false);
+        set_stall(&self.slot.stall, None);
         Ok(())
     }
 

@@ -117,7 +117,7 @@ fn handle(conn: &Conn<'_>, content: &Content) -> std::io::Result<()> {
         Head::Bad => return respond(conn, "400 Bad Request", "text/plain", b"bad request\n"),
         Head::Late => return respond(conn, "408 Request Timeout", "text/plain", b"request head too slow\n"),
     };
-    set_stall(&conn.slot.stall, false);
+    set_stall(&conn.slot.stall, None);
     if method != "GET" {
         return respond(conn, "405 Method Not Allowed", "text/plain", b"GET only\n");
     }

@@ -1,23 +1,30 @@
 //! What the map's server lets one client hold, and who gives way when it
 //! is full. Every connection has a slot in the [`Registry`] from accept to
-//! close. A slot is *stalled* while the server waits on the client (for its
-//! request head, or for a response or frame to be taken): a browser does
-//! either in milliseconds, a slowloris or a reader that never reads does not.
+//! close. A slot is *stalled* while the server waits on the client: for its
+//! request head ([`Wait::Head`], from accept), or for a response or frame
+//! to be taken ([`Wait::Write`]). A browser does either in milliseconds, a
+//! slowloris or a reader that never reads does not.
 //!
 //! Admission, for a connection from address A:
 //! 1. A holds fewer than [`Limits::max_per_address`] slots and the server
 //!    fewer than [`Limits::max_connections`]: admitted.
-//! 2. Otherwise the slot of that scope (A's slots when A is at its cap, all
-//!    slots when the server is full) stalled longest, if stalled at least
-//!    [`Limits::evict_after`], is closed (its socket shut down, its thread
-//!    ends at once) and the newcomer takes its place.
-//! 3. Otherwise the newcomer gets 503.
+//! 2. Otherwise the newcomer takes a slot of that scope (A's slots when A
+//!    is at its cap, all slots when the server is full): of those waiting
+//!    for their head (at any age) or stalled on a write for at least
+//!    [`Limits::evict_after`], the one stalled longest is closed (its socket
+//!    shut down, its thread ends at once).
+//! 3. Otherwise (every slot of the scope is busy with a client that reads,
+//!    or has stalled on a write only briefly) the newcomer gets 503.
 //!
-//! So a client that stalls holds its slots only until someone needs them,
-//! and one that makes no progress at most [`Limits::head_deadline`] or
-//! [`Limits::write_deadline`] in any case; a client that reads fine is
-//! never closed for a newcomer. A shut-down slot's thread may take a moment
-//! to end: the threads can briefly outnumber the caps by those.
+//! So a newcomer is refused only by slots that are being served: while
+//! slots are held by heads that have not come in, a new connection always
+//! gets one, and the oldest head gives way (a browser's head, in within
+//! milliseconds, goes only after every older one has). A client that
+//! stalls holds its slots only until someone needs them, and one that makes
+//! no progress at most [`Limits::head_deadline`] or [`Limits::write_deadline`]
+//! in any case; a client that reads fine is never closed for a newcomer. A
+//! shut-down slot's thread may take a moment to end: the threads can
+//! briefly outnumber the caps by those.
 
 use std::net::{IpAddr, Shutdown, TcpStream};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -43,8 +50,10 @@ pub struct Limits {
     /// is one deadline, a large `/recording.json` needs at least 64 KiB
     /// per 5 s, 13 KB/s).
     pub write_renewal: usize,
-    /// How long a slot must have stalled before a newcomer may take it when
-    /// a cap is reached (default 1 s).
+    /// How long a slot must have stalled on a write before a newcomer may
+    /// take it when a cap is reached (default 1 s: a browser that reads
+    /// takes a frame far sooner). A slot still waiting for its request head
+    /// may be taken at any age.
     pub evict_after: Duration,
     /// The kernel send buffer of a stream [bytes] (default 64 KiB; Linux
     /// doubles it): how much a reader that never reads absorbs before its
@@ -66,13 +75,22 @@ impl Default for Limits {
     }
 }
 
-/// Since when a connection waits on its client; `None` while it waits for
-/// nothing from it (a stream between two frames).
-pub type Stall = Arc<Mutex<Option<Instant>>>;
+/// What a stalled connection waits on its client for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wait {
+    /// The rest of its request head (from accept).
+    Head,
+    /// To take a response or a frame.
+    Write,
+}
 
-/// Marks `stall` as stalled from now (`true`) or not stalled.
-pub fn set_stall(stall: &Stall, stalled: bool) {
-    *stall.lock().unwrap_or_else(PoisonError::into_inner) = stalled.then(Instant::now);
+/// What a connection waits on its client for, and since when; `None` while
+/// it waits for nothing from it (a stream between two frames).
+pub type Stall = Arc<Mutex<Option<(Wait, Instant)>>>;
+
+/// Marks `stall` as waiting for `wait` from now, or (`None`) not stalled.
+pub fn set_stall(stall: &Stall, wait: Option<Wait>) {
+    *stall.lock().unwrap_or_else(PoisonError::into_inner) = wait.map(|w| (w, Instant::now()));
 }
 
 /// One connection as the registry sees it.
@@ -86,10 +104,12 @@ struct Entry {
 }
 
 impl Entry {
-    /// How long it has stalled, if at least `min`.
-    fn stalled_for(&self, now: Instant, min: Duration) -> Option<Duration> {
-        let since = (*self.stall.lock().unwrap_or_else(PoisonError::into_inner))?;
-        Some(now.duration_since(since)).filter(|d| *d >= min)
+    /// How long it has stalled, if a newcomer may take its slot: waiting
+    /// for its head, or stalled on a write for at least `write_min`.
+    fn evictable_for(&self, now: Instant, write_min: Duration) -> Option<Duration> {
+        let (wait, since) = (*self.stall.lock().unwrap_or_else(PoisonError::into_inner))?;
+        let stalled = now.duration_since(since);
+        (wait == Wait::Head || stalled >= write_min).then_some(stalled)
     }
 }
 
@@ -107,7 +127,7 @@ pub struct Registry {
 pub struct Slot {
     registry: Arc<Registry>,
     id: u64,
-    /// Stalled from accept until the request head is in.
+    /// Waiting for its head from accept until the head is in.
     pub stall: Stall,
 }
 
@@ -137,20 +157,21 @@ impl Registry {
             self.evict(&mut entries, None)?;
         }
         let id = self.next_id.fetch_add(1, Ordering::Relaxed);
-        let stall = Arc::new(Mutex::new(Some(Instant::now())));
+        let stall = Arc::new(Mutex::new(Some((Wait::Head, Instant::now()))));
         entries.push(Entry { id, ip, stall: Arc::clone(&stall), socket: handle });
         Some(Slot { registry: Arc::clone(self), id, stall })
     }
 
-    /// Closes the slot stalled longest (at least `evict_after`) among those
-    /// of `ip` (all, if `None`); `None` when no slot has stalled so long.
+    /// Closes the slot stalled longest among those of `ip` (all, if `None`)
+    /// that a newcomer may take (see [`Entry::evictable_for`]); `None` when
+    /// there is none.
     fn evict(&self, entries: &mut Vec<Entry>, ip: Option<IpAddr>) -> Option<()> {
         let now = Instant::now();
         let (victim, _) = entries
             .iter()
             .enumerate()
             .filter(|(_, e)| ip.is_none_or(|ip| e.ip == ip))
-            .filter_map(|(k, e)| e.stalled_for(now, self.limits.evict_after).map(|d| (k, d)))
+            .filter_map(|(k, e)| e.evictable_for(now, self.limits.evict_after).map(|d| (k, d)))
             .max_by_key(|(_, d)| *d)?;
         let _ = entries.swap_remove(victim).socket.shutdown(Shutdown::Both);
         Some(())

@@ -125,16 +125,30 @@ fn a_request_head_that_trickles_in_is_cut_at_the_heads_deadline_not_per_read() {
 }
 
 #[test]
-fn one_address_holds_at_most_its_cap_and_a_stalled_slot_goes_to_a_newcomer() {
+fn an_address_at_its_cap_gives_its_oldest_waiting_head_to_a_newcomer_at_once() {
     let limits = Limits { max_per_address: 2, ..Limits::default() };
     let (addr, _hub) = server_with(limits);
-    let mut held: Vec<_> = (0..2).map(|_| trickle(addr, "GET / HT")).collect();
-    let mut third = trickle(addr, "GET / HT");
-    assert!(status_of(&mut third).starts_with("HTTP/1.1 503"), "a third from one address, none stalled 1 s: 503");
-    std::thread::sleep(limits.evict_after + Duration::from_millis(200));
-    assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 200"), "a newcomer takes a stalled slot");
-    let closed = held.iter_mut().map(status_of).filter(String::is_empty).count();
-    assert!(closed >= 1, "the slot stalled longest was closed for it");
+    let mut oldest = trickle(addr, "GET / HT");
+    let _younger = trickle(addr, "GET / HT");
+    // No wait: a slot waiting for its head gives way at any age.
+    assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 200"), "a complete request is served");
+    assert_eq!(status_of(&mut oldest), "", "the oldest waiting head was closed for it, unanswered");
+}
+
+#[test]
+fn an_address_whose_slots_all_read_their_streams_gets_503() {
+    let limits = Limits { max_per_address: 2, ..Limits::default() };
+    let (addr, hub) = server_with(limits);
+    hub.publish("frame".into());
+    let mut readers: Vec<_> = (0..2).map(|_| get(addr, "/stream")).collect();
+    for r in &mut readers {
+        assert_eq!(next_data(r), "frame");
+    }
+    assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 503"), "no slot waits on its client: 503");
+    hub.publish("after".into());
+    for r in &mut readers {
+        assert_eq!(next_data(r), "after", "the browsers that read keep their streams");
+    }
 }
 
 #[test]
@@ -156,16 +170,14 @@ fn a_stream_that_does_not_take_a_frame_within_the_write_deadline_is_closed() {
 }
 
 #[test]
-fn a_full_server_gives_a_stalled_slot_to_a_newcomer_never_a_reading_one() {
+fn a_full_server_gives_a_waiting_head_to_a_newcomer_never_a_reading_stream() {
     let limits = Limits { max_connections: 2, ..Limits::default() };
     let (addr, hub) = server_with(limits);
     hub.publish("frame".into());
     let mut reader = get(addr, "/stream");
     assert_eq!(next_data(&mut reader), "frame");
     let mut slow = trickle(addr, "GET / HT");
-    assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 503"), "full, the head not stalled 1 s yet: 503");
-    std::thread::sleep(limits.evict_after + Duration::from_millis(200));
-    assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 200"), "the stalled head gives way");
+    assert!(status_of(&mut get(addr, "/")).starts_with("HTTP/1.1 200"), "the waiting head gives way at once");
     assert_eq!(status_of(&mut slow), "", "closed for the newcomer, unanswered");
     hub.publish("after".into());
     assert_eq!(next_data(&mut reader), "after", "the browser that reads keeps its stream");
