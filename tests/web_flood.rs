@@ -1,7 +1,9 @@
 //! Issue 26: slow clients took every slot of the live map's server (64
 //! slowloris heads, or `/stream` clients that never read) and every browser
 //! got 503. Now a real browser loads the map and sees it move during such a
-//! flood, plain GETs are served, and each loopback address is capped on its own.
+//! flood, plain GETs are served (at once: slots held by heads still coming
+//! in give way to a complete request at any age), and each loopback address
+//! is capped on its own.
 
 mod common;
 // Shared with tests/web.rs, which uses the rest of them.
@@ -18,7 +20,7 @@ mod tools;
 
 use std::io::{Read, Write};
 use std::net::{Ipv4Addr, SocketAddr, TcpStream};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use common::{Scratch, leftovers, run_name};
 use flood::Tally;
@@ -58,6 +60,9 @@ struct Figures {
     never_readers_queued: Vec<usize>,
     never_readers_ended: usize,
     never_readers_drained_bytes: usize,
+    /// Rounds of leaving them unread until the server closed them (1 unless
+    /// the machine was too busy for the server to get to them in time).
+    never_readers_rounds: usize,
 }
 
 fn drawn_tick(b: &mut cdp::Browser, wait: Duration, after: u64) -> Option<u64> {
@@ -81,15 +86,17 @@ fn a_browser_loads_the_live_map_while_slow_clients_flood_the_server() {
 
     let one = Ipv4Addr::LOCALHOST;
     let mut never_readers = flood::open(NEVER_READERS, one, server, "GET /stream HTTP/1.1\r\nHost: x\r\n\r\n");
+    // Streaming before the flood comes (a head not read yet is the oldest
+    // slot still waiting for its head: the flood's first newcomer takes it).
+    let streaming = common::wait_for(Duration::from_secs(30), || never_readers.iter().all(flood::answered));
+    assert!(streaming, "the never-readers' streams start within 30 s");
     let mut slowloris = flood::open(SLOWLORIS, one, server, "GET / HTTP/1.1\r\n");
-    let opened = Instant::now();
     let stop_trickle = flood::trickle(&slowloris);
     let mut others: Vec<Vec<TcpStream>> = [2, 3]
         .map(|k| flood::open(limits.max_per_address + BEYOND_CAP, Ipv4Addr::new(127, 0, 0, k), server, "GET / H"))
         .into();
-    // A newcomer takes a slot that has stalled `evict_after`: let the flood's get there.
-    std::thread::sleep(limits.evict_after.saturating_sub(opened.elapsed()));
-
+    // At once, however long the server took to accept the flood: a
+    // complete request takes the slot of the oldest head still coming in.
     let mut f =
         Figures { gets: ["/", "/map.js", "/static.json"].map(|p| status(server, p)).into(), ..Figures::default() };
     if let Some(mut b) = live::browser(&dir, &url) {
@@ -101,9 +108,13 @@ fn a_browser_loads_the_live_map_while_slow_clients_flood_the_server() {
     f.slowloris = flood::tally(&mut slowloris, Duration::from_secs(30));
     drop(stop_trickle);
     f.never_readers_queued = flood::until_full(&never_readers, Duration::from_secs(60));
-    // Past the write deadline since their writes stalled: the server has let them go.
-    std::thread::sleep(limits.write_deadline + Duration::from_secs(1));
-    (f.never_readers_ended, f.never_readers_drained_bytes) = flood::drain(&mut never_readers, Duration::from_secs(30));
+    // Past the write deadline since their writes stalled, the server has let them go.
+    let unread = limits.write_deadline + Duration::from_secs(1);
+    let (ended, rounds) =
+        flood::closed_while_unread(&mut never_readers, unread, ABSORBED_AT_MOST, Duration::from_secs(90));
+    f.never_readers_ended = ended.iter().flatten().count();
+    f.never_readers_drained_bytes = ended.iter().flatten().sum();
+    f.never_readers_rounds = rounds;
     eprintln!("web flood: {f:#?}");
     drop((world, monitor));
 
@@ -114,8 +125,13 @@ fn a_browser_loads_the_live_map_while_slow_clients_flood_the_server() {
     }
     for t in &f.others {
         assert_eq!(t.cut, limits.max_per_address, "another address holds its own cap, to the head's deadline: {f:?}");
-        assert_eq!((t.refused + t.closed, t.held), (BEYOND_CAP, 0), "the rest refused or given way: {f:?}");
+        assert_eq!(
+            (t.refused, t.closed, t.held),
+            (0, BEYOND_CAP, 0),
+            "each beyond it took an older head's slot: {f:?}"
+        );
     }
+    assert_eq!(f.slowloris.refused, 0, "while heads wait, a newcomer is never refused: {f:?}");
     assert_eq!(f.slowloris.held, 0, "no slowloris holds a slot past the head's deadline: {f:?}");
     assert_eq!(f.never_readers_ended, NEVER_READERS, "every never-reading stream is closed: {f:?}");
     let absorbed = f.never_readers_drained_bytes;

@@ -136,32 +136,48 @@ pub fn until_full(streams: &[TcpStream], wait: Duration) -> Vec<usize> {
     }
 }
 
-/// Reads each stream to its end for at most `wait` in all; the number
-/// that ended (the server closed them) and the bytes read.
-pub fn drain(streams: &mut [TcpStream], wait: Duration) -> (usize, usize) {
-    let deadline = Instant::now() + wait;
-    let (mut ended, mut bytes) = (0, 0);
+/// Reads `s` to its end: the bytes read, or `None` if it is still open
+/// (no byte came for `quiet`, or more than `most` came: the server writes on).
+fn read_out(s: &mut TcpStream, quiet: Duration, most: usize) -> Option<usize> {
     let mut buf = vec![0u8; 64 << 10];
-    for s in streams {
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            if left.is_zero() || s.set_read_timeout(Some(left)).is_err() {
-                break;
-            }
-            match s.read(&mut buf) {
-                Ok(0) => {
-                    ended += 1;
-                    break;
-                }
-                Ok(n) => bytes += n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => break,
-                Err(_) => {
-                    ended += 1;
-                    break;
-                }
-            }
+    let mut bytes = 0;
+    s.set_read_timeout(Some(quiet)).ok()?;
+    while bytes <= most {
+        match s.read(&mut buf) {
+            Ok(0) => return Some(bytes),
+            Ok(n) => bytes += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => return None,
+            Err(_) => return Some(bytes),
         }
     }
-    (ended, bytes)
+    None
+}
+
+/// Once [`until_full`] has returned for the never-reading `streams`,
+/// leaves them unread for `unread` more, then reads each out
+/// ([`read_out`]); those still open (on a starved machine the server may
+/// not have got to them yet) are left unread until full again and go round
+/// again, until `wait` has passed. Per stream, the bytes it held in the
+/// round it ended in (`None`: never closed); and the rounds taken.
+pub fn closed_while_unread(
+    streams: &mut [TcpStream],
+    unread: Duration,
+    most: usize,
+    wait: Duration,
+) -> (Vec<Option<usize>>, usize) {
+    let start = Instant::now();
+    let (mut ended, mut rounds) = (vec![None; streams.len()], 0);
+    loop {
+        rounds += 1;
+        std::thread::sleep(unread);
+        for (s, e) in streams.iter_mut().zip(&mut ended).filter(|(_, e)| e.is_none()) {
+            *e = read_out(s, Duration::from_secs(1), most);
+        }
+        if ended.iter().all(Option::is_some) || start.elapsed() >= wait {
+            return (ended, rounds);
+        }
+        // An ended stream holds nothing and keeps holding nothing.
+        until_full(streams, wait);
+    }
 }
