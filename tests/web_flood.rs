@@ -116,7 +116,9 @@ fn a_browser_loads_the_live_map_while_slow_clients_flood_the_server() {
     f.never_readers_drained_bytes = ended.iter().flatten().sum();
     f.never_readers_rounds = rounds;
     eprintln!("web flood: {f:#?}");
-    drop((world, monitor));
+    // Stopped, not killed: a killed world would leave its run's files.
+    world.terminate();
+    monitor.terminate();
 
     assert!(f.gets.iter().all(|s| s.starts_with("HTTP/1.1 200")), "plain GETs are served during the flood: {f:?}");
     if let Some((first, later)) = f.browser {

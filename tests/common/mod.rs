@@ -109,6 +109,18 @@ pub fn wait_for(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
 /// A child killed (and reaped) when the test ends, however it ends.
 pub struct Killed(pub Child);
 
+impl Killed {
+    /// Asks the process to stop (SIGTERM: a world or monitor then removes
+    /// its run's files) and waits up to 10 s before the SIGKILL of drop.
+    pub fn terminate(mut self) {
+        if let Ok(pid) = i32::try_from(self.0.id()) {
+            // SAFETY: signalling our own child, not yet reaped.
+            unsafe { libc::kill(pid, libc::SIGTERM) };
+        }
+        wait_for(std::time::Duration::from_secs(10), || matches!(self.0.try_wait(), Ok(Some(_))));
+    }
+}
+
 impl Drop for Killed {
     fn drop(&mut self) {
         let _ = self.0.kill();
