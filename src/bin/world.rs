@@ -31,6 +31,8 @@ use safeswarm_world::{Outcome, check, eval, inprocess, stress};
 
 #[path = "world/bounds.rs"]
 mod bounds;
+#[path = "world/failed.rs"]
+mod failed;
 #[path = "world/falsify.rs"]
 mod falsify;
 #[path = "world/hosts.rs"]
@@ -543,6 +545,15 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         &Overrides { duration, dt, agents, safety_mode, wake: wake.path() },
     )?;
     outputs_writable(summary.as_ref(), record.as_ref(), monitor && !in_process)?;
+    let started = std::time::Instant::now();
+    // A run that started and failed (exit 1) still writes its summary; a
+    // refused one (exit 2, bad input) writes nothing.
+    let failure = |e: WorldError| {
+        if e.exit_code() == exit::RUNTIME {
+            failed::write(&sc.name, started, summary.as_deref(), &e);
+        }
+        e
+    };
     let options = inprocess::RunOptions {
         safety: !no_safety,
         record,
@@ -550,7 +561,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         threads: threads.map(usize::from),
     };
     let (outcome, summ, bridge) = if in_process {
-        let run = in_process_run(&sc, &options, agent_bin.as_deref())?;
+        let run = in_process_run(&sc, &options, agent_bin.as_deref()).map_err(failure)?;
         (run.outcome, run.summary, None)
     } else {
         let run = run_name_of(run_name.as_deref(), &sc.name)?;
@@ -580,7 +591,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         if monitor {
             o.monitor = Some(summary.as_ref().map(|p| p.with_extension("monitor.json")));
         }
-        let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o)?;
+        let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o).map_err(|e| failure(e.into()))?;
         print_timing(&timing);
         (outcome, summ, runtime::bridge_figures(&timing))
     };

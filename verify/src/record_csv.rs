@@ -1,6 +1,10 @@
 //! The CSV recording: one row per agent per tick and one row per tick with
 //! `agent = -1` carrying ln H and the certificate margin; the metadata goes
-//! to the sidecar `<file>.meta.json` at the end.
+//! to the sidecar `<file>.meta.json`, written when the recording is created
+//! (the obstacles at their start positions: a killed writer leaves a CSV the
+//! readers take) and rewritten at the end with the obstacles' tracks, each
+//! time atomically. Every line ends in a newline, so a last line without
+//! one is a line the writer did not finish.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -10,7 +14,7 @@ use safeswarm_control::Vec3;
 use safeswarm_interfaces::Scenario;
 
 use crate::record::RecordError;
-use crate::record_meta::{Tracks, meta_json};
+use crate::record_meta::{Tracks, meta_json, write_atomic};
 use crate::verify::{Frame, TickRecord};
 
 /// The CSV header for a dimension.
@@ -46,6 +50,7 @@ impl CsvRecorder {
         let file = File::create(path).map_err(err)?;
         let mut out = BufWriter::with_capacity(1 << 20, file);
         writeln!(out, "{}", header(scenario.dim())).map_err(err)?;
+        write_meta(&meta_path(path), scenario, &Tracks::at_start(scenario))?;
         Ok(Self {
             out,
             path: path.to_path_buf(),
@@ -91,13 +96,25 @@ impl CsvRecorder {
 
     pub(crate) fn finish(&mut self) -> Result<PathBuf, RecordError> {
         self.out.flush().map_err(self.io())?;
-        let meta_path = PathBuf::from(format!("{}.meta.json", self.path.display()));
+        let meta = meta_path(&self.path);
         if !self.meta_written {
-            let text = meta_json(&self.scenario, &mut self.tracks)
-                .map_err(|e| RecordError::Io { path: meta_path.clone(), source: e.into() })?;
-            std::fs::write(&meta_path, text).map_err(|source| RecordError::Io { path: meta_path.clone(), source })?;
+            write_meta(&meta, &self.scenario, &self.tracks)?;
             self.meta_written = true;
         }
-        Ok(meta_path)
+        Ok(meta)
     }
+}
+
+/// The sidecar of the CSV at `csv`: `<csv>.meta.json`.
+fn meta_path(csv: &Path) -> PathBuf {
+    let mut s = csv.as_os_str().to_owned();
+    s.push(".meta.json");
+    PathBuf::from(s)
+}
+
+/// Writes the sidecar `meta` (atomically) with the tracks seen.
+fn write_meta(meta: &Path, scenario: &Scenario, tracks: &Tracks) -> Result<(), RecordError> {
+    let text =
+        meta_json(scenario, tracks).map_err(|e| RecordError::Io { path: meta.to_path_buf(), source: e.into() })?;
+    write_atomic(meta, &text)
 }

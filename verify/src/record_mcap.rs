@@ -11,7 +11,15 @@
 //! Each message's log time is its simulated time t = k dt [ns]; its publish
 //! time is the wall clock when it was written [ns since the Unix epoch]. The
 //! metadata record `safeswarm` holds, under key `meta`, the same JSON as a
-//! CSV's sidecar. No compression (the file stays readable by every reader).
+//! CSV's sidecar; it is written at the end. No compression (the file stays
+//! readable by every reader).
+//!
+//! A killed writer: the messages go in chunks of [`CHUNK_BYTES`], each on
+//! disk once complete; the schemas and channels are the first chunk, written
+//! at once, and the `/agents` channel carries, under its metadata key
+//! [`START_META_KEY`], the metadata as at the start (the obstacles at their
+//! start positions). A file cut anywhere is read up to its last complete
+//! chunk, its metadata from that key when the `safeswarm` record is missing.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -28,6 +36,14 @@ use crate::record::RecordError;
 use crate::record_meta::{Tracks, meta_json};
 use crate::summary::{Event, Summary};
 use crate::verify::{Frame, TickRecord};
+
+/// Target size of one MCAP chunk [bytes] (256 KiB; uncompressed): what a
+/// killed writer can lose at most, besides the chunk being written.
+pub const CHUNK_BYTES: u64 = 256 * 1024;
+
+/// The `/agents` channel's metadata key holding the recording's metadata as
+/// at the start (for a file whose writer died before its end).
+pub const START_META_KEY: &str = "safeswarm.meta";
 
 const NUMBER: &str = r#"{"type":["number","null"]}"#;
 const VECTOR: &str = r#"{"type":"array","items":{"type":"number"}}"#;
@@ -118,7 +134,7 @@ pub(crate) struct McapRecorder {
     buf: Vec<u8>,
 }
 
-fn add_channels(w: &mut mcap::Writer<BufWriter<File>>) -> mcap::McapResult<Channels> {
+fn add_channels(w: &mut mcap::Writer<BufWriter<File>>, start_meta: String) -> mcap::McapResult<Channels> {
     let agent = schema(
         "safeswarm.Agent",
         &["tick", "t", "agent", "c", "h0", "B", "delta_norm", "min_d"],
@@ -145,15 +161,16 @@ fn add_channels(w: &mut mcap::Writer<BufWriter<File>>) -> mcap::McapResult<Chann
         r#""class":{"type":"string"},"kind":{"type":"string"},"detail":{"type":"string"}"#,
     );
     let none = BTreeMap::new();
-    let mut channel = |topic: &str, name: &str, s: &str| -> mcap::McapResult<u16> {
+    let start = BTreeMap::from([(START_META_KEY.to_owned(), start_meta)]);
+    let mut channel = |topic: &str, name: &str, s: &str, metadata: &BTreeMap<String, String>| {
         let id = w.add_schema(name, "jsonschema", s.as_bytes())?;
-        w.add_channel(id, topic, "json", &none)
+        w.add_channel(id, topic, "json", metadata)
     };
     Ok(Channels {
-        agents: channel("/agents", "safeswarm.Agent", &agent)?,
-        tick: channel("/certificate", "safeswarm.Tick", &tick)?,
-        obstacles: channel("/obstacles", "safeswarm.Obstacles", &obstacles)?,
-        events: channel("/events", "safeswarm.Event", &event)?,
+        agents: channel("/agents", "safeswarm.Agent", &agent, &start)?,
+        tick: channel("/certificate", "safeswarm.Tick", &tick, &none)?,
+        obstacles: channel("/obstacles", "safeswarm.Obstacles", &obstacles, &none)?,
+        events: channel("/events", "safeswarm.Event", &event, &none)?,
     })
 }
 
@@ -172,11 +189,15 @@ impl McapRecorder {
         let mcap_err = |source| RecordError::Mcap { path: path.to_path_buf(), source };
         let mut writer = mcap::WriteOptions::new()
             .compression(None)
+            .chunk_size(Some(CHUNK_BYTES))
             .profile("")
             .library(concat!("safeswarm ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::with_capacity(1 << 20, file))
             .map_err(mcap_err)?;
-        let channels = add_channels(&mut writer).map_err(mcap_err)?;
+        let start = meta_json(scenario, &Tracks::at_start(scenario))
+            .map_err(|e| RecordError::Io { path: path.to_path_buf(), source: e.into() })?;
+        let channels = add_channels(&mut writer, start).map_err(mcap_err)?;
+        writer.flush().map_err(mcap_err)?;
         Ok(Self {
             writer: Some(writer),
             path: path.to_path_buf(),
@@ -278,7 +299,7 @@ impl McapRecorder {
         let Some(mut w) = self.writer.take() else {
             return Ok(self.path.clone());
         };
-        let meta = meta_json(&self.scenario, &mut self.tracks)
+        let meta = meta_json(&self.scenario, &self.tracks)
             .map_err(|e| RecordError::Io { path: self.path.clone(), source: e.into() })?;
         let metadata = Metadata { name: "safeswarm".into(), metadata: BTreeMap::from([("meta".to_owned(), meta)]) };
         w.write_metadata(&metadata).map_err(self.mcap_err())?;

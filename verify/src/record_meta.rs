@@ -1,6 +1,11 @@
 //! The recording's metadata (r, R, E(0), obstacles' tracks, the constraint
 //! discs, the targets): the CSV's sidecar `<file>.meta.json`, and the
-//! `safeswarm` metadata record of an MCAP file (the same JSON).
+//! `safeswarm` metadata record of an MCAP file (the same JSON). A recording
+//! carries it from its start (the obstacles at their start positions) so
+//! that a killed writer leaves a readable file; the end rewrites it with the
+//! tracks seen (docs/runtime.md §12).
+
+use std::path::Path;
 
 use safeswarm_control::Vec3;
 use safeswarm_control::constraint::Constraint;
@@ -10,8 +15,8 @@ use serde::Serialize;
 use crate::verify::Frame;
 
 #[derive(Serialize)]
-struct Track {
-    track: Vec<Vec<f64>>,
+struct Track<'a> {
+    track: &'a [Vec<f64>],
 }
 
 #[derive(Serialize)]
@@ -33,7 +38,7 @@ struct Meta<'a> {
     dt: f64,
     kappa: f64,
     edges: Vec<[usize; 2]>,
-    obstacles: Vec<Track>,
+    obstacles: Vec<Track<'a>>,
     constraint_discs: Vec<Disc>,
     /// Per agent: its target position, or null.
     targets: Vec<Option<Vec<f64>>>,
@@ -50,6 +55,18 @@ pub(crate) struct Tracks {
 impl Tracks {
     pub(crate) fn new(scenario: &Scenario) -> Self {
         Self { dim: scenario.dim(), tracks: vec![Vec::new(); scenario.obstacles.len()] }
+    }
+
+    /// The tracks of a run not started yet: each obstacle at its start
+    /// position at t = 0 (what the metadata written at the start holds).
+    pub(crate) fn at_start(scenario: &Scenario) -> Self {
+        let dim = scenario.dim();
+        let tracks = scenario
+            .obstacles
+            .iter()
+            .map(|o| vec![std::iter::once(0.0).chain(o.state_at(0.0).p.iter().take(dim).copied()).collect()])
+            .collect();
+        Self { dim, tracks }
     }
 
     /// Samples the obstacles of a tick (every 10th tick is plenty for plots).
@@ -69,7 +86,7 @@ impl Tracks {
 }
 
 /// The metadata JSON of a scenario and the tracks seen.
-pub(crate) fn meta_json(s: &Scenario, tracks: &mut Tracks) -> Result<String, serde_json::Error> {
+pub(crate) fn meta_json(s: &Scenario, tracks: &Tracks) -> Result<String, serde_json::Error> {
     let p = &s.system.params;
     let dim = s.dim();
     let meta = Meta {
@@ -82,7 +99,7 @@ pub(crate) fn meta_json(s: &Scenario, tracks: &mut Tracks) -> Result<String, ser
         dt: s.dt,
         kappa: p.kappa,
         edges: s.system.links.iter().map(|&(i, j)| [i, j]).collect(),
-        obstacles: tracks.tracks.drain(..).map(|track| Track { track }).collect(),
+        obstacles: tracks.tracks.iter().map(|track| Track { track }).collect(),
         constraint_discs: s
             .system
             .agents
@@ -96,4 +113,18 @@ pub(crate) fn meta_json(s: &Scenario, tracks: &mut Tracks) -> Result<String, ser
         targets: s.targets.iter().map(|t| t.map(|t| t.iter().take(dim).copied().collect())).collect(),
     };
     serde_json::to_string_pretty(&meta)
+}
+
+/// Writes `text` to `path` atomically: into `<path>.tmp` first, then
+/// renamed over `path`, so a reader (or a writer killed meanwhile) sees the
+/// old file or the new one, never half of one.
+///
+/// # Errors
+/// Writing or renaming fails (the error names `path`).
+pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<(), crate::record::RecordError> {
+    let err = |source| crate::record::RecordError::Io { path: path.to_path_buf(), source };
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    std::fs::write(&tmp, text).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)
 }

@@ -219,24 +219,34 @@ impl Frames {
 
 impl Recording {
     /// Reads the CSV at `path`; agent ids must be in `0..n_agents` or `-1`.
+    /// A last line without its newline (a writer killed mid-line) is left
+    /// out, with a warning on stderr naming the file and the line.
     pub fn load(path: &Path, n_agents: usize) -> Result<Self, PlotError> {
         let io = |source| PlotError::Io { path: path.to_path_buf(), source };
         let file = std::fs::File::open(path).map_err(io)?;
-        let mut lines = BufReader::new(file).lines();
-        let header = match lines.next() {
-            Some(h) => h.map_err(io)?,
-            None => return Err(PlotError::Empty { path: path.into() }),
-        };
-        let cols = Columns::of(&header, path)?;
+        let mut reader = BufReader::new(file);
+        let mut text = String::new();
+        if reader.read_line(&mut text).map_err(io)? == 0 {
+            return Err(PlotError::Empty { path: path.into() });
+        }
+        let cols = Columns::of(&text, path)?;
         let mut frames = Frames::new(n_agents);
-        for (idx, text) in lines.enumerate() {
-            let text = text.map_err(io)?;
-            let text = text.trim_end();
-            if !text.is_empty() {
-                read_line(
-                    &mut frames,
-                    Line { fields: text.split(',').collect(), cols: &cols, path, line_no: idx + 2 },
-                )?;
+        for line_no in 2.. {
+            text.clear();
+            if reader.read_line(&mut text).map_err(io)? == 0 {
+                break;
+            }
+            if !text.ends_with('\n') {
+                eprintln!(
+                    "monitor: warning: {}: line {line_no} is cut (no newline at its end: its writer stopped \
+                     mid-line); reading the lines before it",
+                    path.display()
+                );
+                break;
+            }
+            let line = text.trim_end();
+            if !line.is_empty() {
+                read_line(&mut frames, Line { fields: line.split(',').collect(), cols: &cols, path, line_no })?;
             }
         }
         frames.done(cols.dim, path)

@@ -1,6 +1,11 @@
 //! Reading an MCAP recording (`--record FILE.mcap`): its `safeswarm`
 //! metadata record (the sidecar's JSON) and the `/agents` and `/certificate`
 //! messages, into the same frames as a CSV.
+//!
+//! A file whose writer was killed (no summary, the last chunk incomplete) is
+//! read up to its last complete record, with a warning on stderr; its
+//! metadata then comes from the `/agents` channel's start copy
+//! ([`safeswarm_verify::record_mcap::START_META_KEY`]).
 
 use std::path::Path;
 
@@ -50,13 +55,22 @@ fn nan(v: Option<f64>) -> f64 {
 pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
     let bytes = std::fs::read(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
     let fail = |message: String| PlotError::Meta { path: path.to_path_buf(), message };
-    let meta = meta_record(&bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))?;
+    let meta = match meta_record(&bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))? {
+        Some(m) => Some(m),
+        None => start_meta(&bytes),
+    };
     let meta = meta.ok_or_else(|| fail("no `safeswarm` metadata record (written by `--record FILE.mcap`)".into()))?;
     let meta = Meta::parse(&meta, path)?;
     let mut frames = Frames::new(meta.n_agents);
     let stream = mcap::MessageStream::new(&bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))?;
-    for message in stream {
-        let message = message.map_err(|e| fail(format!("reading a message: {e}")))?;
+    for (read, message) in stream.enumerate() {
+        let message = match message {
+            Ok(m) => m,
+            Err(e) => {
+                warn_cut(path, read, &e);
+                break;
+            }
+        };
         let bad =
             |e: serde_json::Error| fail(format!("message {} on {}: {e}", message.sequence, message.channel.topic));
         match message.channel.topic.as_str() {
@@ -86,14 +100,32 @@ pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
     Ok((meta, rec))
 }
 
-/// The JSON of the `safeswarm` metadata record, if the file has one.
+/// The reading stopped at a record that cannot be read (a file whose
+/// writer died: the chunk it was writing): says so, and how much was read.
+fn warn_cut(path: &Path, read: usize, e: &mcap::McapError) {
+    eprintln!(
+        "monitor: warning: {}: the recording ends in an incomplete record after {read} messages ({e}); \
+         reading those (a writer killed before its end)",
+        path.display()
+    );
+}
+
+/// The JSON of the `safeswarm` metadata record, if the file has one before
+/// its first unreadable record (a killed writer's file has none).
 fn meta_record(bytes: &[u8]) -> mcap::McapResult<Option<String>> {
     for record in mcap::read::LinearReader::new(bytes)? {
-        if let Record::Metadata(m) = record?
-            && m.name == "safeswarm"
-        {
-            return Ok(m.metadata.get("meta").cloned());
+        match record {
+            Ok(Record::Metadata(m)) if m.name == "safeswarm" => return Ok(m.metadata.get("meta").cloned()),
+            Ok(_) => {}
+            Err(_) => return Ok(None),
         }
     }
     Ok(None)
+}
+
+/// The metadata as at the start, from the channel of the first message that
+/// carries it (the writer puts it on `/agents`, the first message of a tick).
+fn start_meta(bytes: &[u8]) -> Option<String> {
+    let key = safeswarm_verify::record_mcap::START_META_KEY;
+    mcap::MessageStream::new(bytes).ok()?.map_while(Result::ok).find_map(|m| m.channel.metadata.get(key).cloned())
 }
