@@ -202,7 +202,9 @@ struct RunArgs {
     /// Write the recording CSV (and FILE.meta.json).
     #[arg(long)]
     record: Option<PathBuf>,
-    /// Write the summary JSON here (default: print it on stdout).
+    /// Write the summary JSON here (default: print it on stdout); a run that
+    /// fails with exit 1 writes one too (verdict "failed", the reason under
+    /// "error").
     #[arg(long)]
     summary: Option<PathBuf>,
     /// Also spawn a headless monitor.

@@ -37,8 +37,9 @@ use crate::record_meta::{Tracks, meta_json};
 use crate::summary::{Event, Summary};
 use crate::verify::{Frame, TickRecord};
 
-/// Target size of one MCAP chunk [bytes] (256 KiB; uncompressed): what a
-/// killed writer can lose at most, besides the chunk being written.
+/// Target size of one MCAP chunk [bytes] (256 KiB, uncompressed; a chunk
+/// closes at the first message past it): about what a killed writer loses
+/// at most, the chunk it was writing.
 pub const CHUNK_BYTES: u64 = 256 * 1024;
 
 /// The `/agents` channel's metadata key holding the recording's metadata as
