@@ -2,7 +2,8 @@
 //! MCAP (the log format Foxglove, Lichtblick and ROS 2 bags read: JSON
 //! messages on one channel per kind, their JSON schemas in the file, see
 //! [`crate::record_mcap`]); any other name writes the CSV of
-//! [`crate::record_csv`] and its sidecar `<file>.meta.json`.
+//! [`crate::record_csv`] and its sidecar `<file>.meta.json`. Either is
+//! readable when its writer is killed mid-run (docs/runtime.md §12).
 
 use std::path::{Path, PathBuf};
 
@@ -52,8 +53,9 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Creates `path` for a scenario: MCAP when it ends in `.mcap`, else CSV
-    /// (and its meta file at the end).
+    /// Creates `path` for a scenario: MCAP when it ends in `.mcap` (its
+    /// schemas, channels and start metadata written at once), else CSV (and
+    /// its sidecar, written now and rewritten at the end).
     ///
     /// # Errors
     /// The file cannot be created.
@@ -89,7 +91,8 @@ impl Recorder {
         }
     }
 
-    /// Ends the recording: flushes the CSV and writes `<path>.meta.json`, or
+    /// Ends the recording: flushes the CSV and rewrites `<path>.meta.json`
+    /// with the obstacles' tracks (atomically), or
     /// writes the MCAP's metadata and summary section. Returns the file
     /// holding the metadata.
     ///
