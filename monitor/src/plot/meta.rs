@@ -5,6 +5,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::PlotError;
+use super::bounds;
 
 /// Raw JSON shape of the sidecar.
 #[derive(Deserialize)]
@@ -12,7 +13,7 @@ struct RawMeta {
     #[serde(default)]
     scenario: String,
     dim: usize,
-    n_agents: usize,
+    n_agents: u64,
     r: f64,
     #[serde(rename = "R")]
     big_r: f64,
@@ -94,53 +95,76 @@ impl Meta {
         if raw.dim != 2 && raw.dim != 3 {
             return Err(fail(format!("dim must be 2 or 3, got {}", raw.dim)));
         }
-        if raw.n_agents == 0 {
-            return Err(fail("n_agents must be positive".into()));
-        }
-        if let Some([i, j]) = raw.edges.iter().find(|[i, j]| *i.max(j) >= raw.n_agents) {
+        let n_agents = bounds::agents(raw.n_agents).map_err(fail)?;
+        let (r, big_r) = (bounds::radius("r", raw.r).map_err(fail)?, bounds::radius("R", raw.big_r).map_err(fail)?);
+        bounds::lists(raw.edges.len(), raw.obstacles.len()).map_err(fail)?;
+        if let Some([i, j]) = raw.edges.iter().find(|[i, j]| *i.max(j) >= n_agents) {
             return Err(fail(format!("edge [{i},{j}] names an agent >= n_agents")));
         }
         let mut obstacles = Vec::with_capacity(raw.obstacles.len());
         for (k, o) in raw.obstacles.iter().enumerate() {
-            if o.track.is_empty() {
-                return Err(fail(format!("obstacle {k}: empty track")));
-            }
-            let mut track = Vec::with_capacity(o.track.len());
-            for s in &o.track {
-                if s.len() != raw.dim + 1 || s.iter().any(|v| !v.is_finite()) {
-                    return Err(fail(format!(
-                        "obstacle {k}: sample {s:?} is not {} finite numbers [t, position]",
-                        raw.dim + 1
-                    )));
-                }
-                let mut p = [0.0; 3];
-                p[..raw.dim].copy_from_slice(&s[1..]);
-                track.push((s[0], p));
-            }
-            track.sort_by(|a, b| a.0.total_cmp(&b.0));
-            obstacles.push(Obstacle { track });
-        }
-        let mut discs: Vec<([f64; 2], f64)> = Vec::new();
-        for d in &raw.constraint_discs {
-            if d.center.len() < 2 || !d.radius.is_finite() {
-                return Err(fail(format!("constraint disc {:?}: bad centre", d.center)));
-            }
-            let disc = ([d.center[0], d.center[1]], d.radius);
-            if !discs.contains(&disc) {
-                discs.push(disc);
-            }
+            obstacles.push(obstacle(k, o, raw.dim).map_err(fail)?);
         }
         Ok(Meta {
+            discs: discs(&raw.constraint_discs).map_err(fail)?,
+            targets: targets(&raw.targets).map_err(fail)?,
             scenario: raw.scenario,
             dim: raw.dim,
-            n_agents: raw.n_agents,
-            r: raw.r,
-            big_r: raw.big_r,
+            n_agents,
+            r,
+            big_r,
             kappa: raw.kappa,
             edges: raw.edges,
             obstacles,
-            discs,
-            targets: raw.targets.iter().map(|t| t.as_ref().filter(|t| t.len() >= 2).map(|t| [t[0], t[1]])).collect(),
         })
     }
+}
+
+/// Obstacle `k`'s track: samples `[t, position]` of `dim + 1` numbers, the
+/// position within the plot bound, sorted by time.
+fn obstacle(k: usize, o: &RawObstacle, dim: usize) -> Result<Obstacle, String> {
+    if o.track.is_empty() {
+        return Err(format!("obstacle {k}: empty track"));
+    }
+    let mut track = Vec::with_capacity(o.track.len());
+    for s in &o.track {
+        if s.len() != dim + 1 || !s[0].is_finite() || !bounds::time(s[0]) {
+            return Err(format!("obstacle {k}: sample {s:?} is not {} finite numbers [t, position]", dim + 1));
+        }
+        bounds::point(&format!("obstacle {k}: position"), &s[1..])?;
+        let mut p = [0.0; 3];
+        p[..dim].copy_from_slice(&s[1..]);
+        track.push((s[0], p));
+    }
+    track.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(Obstacle { track })
+}
+
+/// The constraint discs, each centre and radius within the plot bound, deduplicated.
+fn discs(raw: &[RawDisc]) -> Result<Vec<([f64; 2], f64)>, String> {
+    let mut discs: Vec<([f64; 2], f64)> = Vec::new();
+    for d in raw {
+        if d.center.len() < 2 {
+            return Err(format!("constraint disc {:?}: bad centre", d.center));
+        }
+        bounds::point("constraint disc: center", &d.center)?;
+        let disc = ([d.center[0], d.center[1]], bounds::radius("constraint disc: radius", d.radius)?);
+        if !discs.contains(&disc) {
+            discs.push(disc);
+        }
+    }
+    Ok(discs)
+}
+
+/// Each agent's target (x, y), if any, within the plot bound.
+fn targets(raw: &[Option<Vec<f64>>]) -> Result<Vec<Option<[f64; 2]>>, String> {
+    let mut out = Vec::with_capacity(raw.len());
+    for t in raw {
+        let t = t.as_ref().filter(|t| t.len() >= 2);
+        if let Some(t) = t {
+            bounds::point("target", t)?;
+        }
+        out.push(t.map(|t| [t[0], t[1]]));
+    }
+    Ok(out)
 }

@@ -9,6 +9,7 @@
 //! certificate `ln H`. Subscripts are typeset as subscripts (`_{…}` in the
 //! labels).
 
+mod bounds;
 mod distances;
 pub(crate) mod meta;
 pub(crate) mod recording;
@@ -19,6 +20,8 @@ mod time_charts;
 mod trajectories;
 mod typeset;
 
+#[cfg(test)]
+mod reader_tests;
 #[cfg(test)]
 mod tests;
 
@@ -169,7 +172,7 @@ pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
         return Err(PlotError::NoMeta { csv: path.to_path_buf(), meta: meta_file });
     }
     let meta = Meta::load(&meta_file)?;
-    let rec = Recording::load(path, meta.n_agents)?;
+    let rec = Recording::load(path, meta.n_agents, &meta_file)?;
     if rec.dim != meta.dim {
         return Err(PlotError::Meta {
             path: meta_file,

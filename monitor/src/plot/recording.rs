@@ -5,6 +5,7 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 
 use super::PlotError;
+use super::bounds;
 
 /// State of all agents at one tick; missing or non-numeric values are NaN.
 #[derive(Debug, Clone)]
@@ -162,14 +163,52 @@ impl Line<'_> {
         Ok(v)
     }
 
+    /// Column `col`'s value beyond `bound`, named with the bound.
+    fn beyond(&self, col: usize, bound: String) -> PlotError {
+        let (name, text) = (&self.cols.names[col], self.fields[col].trim());
+        let message =
+            format!("column {} (`{name}`): {text} is beyond the plot bound {bound} (docs/runtime.md §12)", col + 1);
+        PlotError::Csv { path: self.path.to_path_buf(), line: self.line_no, message }
+    }
+
+    /// A position: every coordinate within the plot bound (or missing).
+    fn position(&self, cols: &[usize]) -> Result<[f64; 3], PlotError> {
+        let v = self.vector(cols)?;
+        match cols.iter().zip(v).find(|(_, x)| !bounds::coordinate(*x)) {
+            Some((&col, _)) => Err(self.beyond(col, format!("±{:e} m", bounds::MAX_EXTENT))),
+            None => Ok(v),
+        }
+    }
+
+    /// A figure: within the plot bound (or missing or infinite).
+    fn figure(&self, col: usize) -> Result<f64, PlotError> {
+        let v = self.num(col)?;
+        if !bounds::figure(v) {
+            return Err(self.beyond(col, format!("±{:e}", bounds::MAX_FIGURE)));
+        }
+        Ok(v)
+    }
+
+    /// The time: within the plot bound (or missing).
+    fn time(&self, col: usize) -> Result<f64, PlotError> {
+        let t = self.num(col)?;
+        if !bounds::time(t) {
+            return Err(self.beyond(col, format!("±{:e} s", bounds::MAX_TIME)));
+        }
+        Ok(t)
+    }
+
     fn agent_row(&self) -> Result<AgentRow, PlotError> {
-        let u = self.vector(&self.cols.u)?;
+        let mut u = [0.0; 3];
+        for (d, &col) in self.cols.u.iter().enumerate() {
+            u[d] = self.figure(col)?;
+        }
         let mut figures = [0.0; 5];
         for (k, &col) in self.cols.figures.iter().enumerate() {
-            figures[k] = self.num(col)?;
+            figures[k] = self.figure(col)?;
         }
         Ok(AgentRow {
-            p: self.vector(&self.cols.p)?,
+            p: self.position(&self.cols.p)?,
             q: self.vector(&self.cols.q)?,
             u_norm: u.iter().map(|x| x * x).sum::<f64>().sqrt(),
             figures,
@@ -189,9 +228,12 @@ impl Frames {
         Self { frames: Vec::new(), n_agents, agent_rows: 0 }
     }
 
-    /// The frame of `tick` (the last one, or a new one), its time set.
-    pub fn at(&mut self, tick: i64, t: f64) -> &mut Frame {
+    /// The frame of `tick` (the last one, or a new one), its time set; a
+    /// new one only while the frames stay within what the rows can fill
+    /// ([`bounds::another_tick`]).
+    pub fn at(&mut self, tick: i64, t: f64) -> Result<&mut Frame, String> {
         if self.frames.last().is_none_or(|f| f.tick != tick) {
+            bounds::another_tick(self.frames.len(), self.agent_rows, self.n_agents)?;
             self.frames.push(Frame::blank(tick, self.n_agents));
         }
         let last = self.frames.len() - 1;
@@ -199,7 +241,7 @@ impl Frames {
         if frame.t.is_nan() {
             frame.t = t;
         }
-        frame
+        Ok(frame)
     }
 
     /// The agent index of an id, if it is one of the recording's.
@@ -207,19 +249,24 @@ impl Frames {
         usize::try_from(id).ok().filter(|a| *a < self.n_agents)
     }
 
-    /// The recording, or [`PlotError::Empty`] without agent rows.
-    pub fn done(mut self, dim: usize, path: &Path) -> Result<Recording, PlotError> {
+    /// The recording, or [`PlotError::Empty`] without agent rows; `meta`
+    /// (the file that gave `n_agents`) is named when there are fewer agent
+    /// rows than agents.
+    pub fn done(mut self, dim: usize, path: &Path, meta: &Path) -> Result<Recording, PlotError> {
         self.frames.retain(|f| f.t.is_finite());
         if self.agent_rows == 0 || self.frames.is_empty() {
             return Err(PlotError::Empty { path: path.into() });
         }
+        bounds::enough_rows(self.agent_rows, self.n_agents)
+            .map_err(|message| PlotError::Meta { path: meta.to_path_buf(), message })?;
         Ok(Recording { dim, frames: self.frames })
     }
 }
 
 impl Recording {
-    /// Reads the CSV at `path`; agent ids must be in `0..n_agents` or `-1`.
-    pub fn load(path: &Path, n_agents: usize) -> Result<Self, PlotError> {
+    /// Reads the CSV at `path`; agent ids must be in `0..n_agents` (from
+    /// the sidecar `meta`) or `-1`.
+    pub fn load(path: &Path, n_agents: usize, meta: &Path) -> Result<Self, PlotError> {
         let io = |source| PlotError::Io { path: path.to_path_buf(), source };
         let file = std::fs::File::open(path).map_err(io)?;
         let mut lines = BufReader::new(file).lines();
@@ -239,7 +286,7 @@ impl Recording {
                 )?;
             }
         }
-        frames.done(cols.dim, path)
+        frames.done(cols.dim, path, meta)
     }
 }
 
@@ -250,17 +297,17 @@ fn read_line(frames: &mut Frames, line: Line<'_>) -> Result<(), PlotError> {
     if line.fields.len() != cols.names.len() {
         return Err(fail(format!("expected {} fields, found {}", cols.names.len(), line.fields.len())));
     }
-    let (tick, t, agent) = (line.int(cols.tick)?, line.num(cols.t)?, line.int(cols.agent)?);
+    let (tick, t, agent) = (line.int(cols.tick)?, line.time(cols.t)?, line.int(cols.agent)?);
     if agent == -1 {
-        let (ln_h, margin) = (line.num(cols.ln_h)?, line.num(cols.margin)?);
-        let frame = frames.at(tick, t);
+        let (ln_h, margin) = (line.figure(cols.ln_h)?, line.figure(cols.margin)?);
+        let frame = frames.at(tick, t).map_err(fail)?;
         (frame.ln_h, frame.margin) = (ln_h, margin);
         return Ok(());
     }
     let n = frames.n_agents;
     let a = frames.agent(agent).ok_or_else(|| fail(format!("agent id {agent} outside 0..{n} (n_agents in meta)")))?;
     let row = line.agent_row()?;
-    row.store(frames.at(tick, t), a);
+    row.store(frames.at(tick, t).map_err(fail)?, a);
     frames.agent_rows += 1;
     Ok(())
 }

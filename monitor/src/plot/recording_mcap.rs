@@ -8,6 +8,7 @@ use mcap::records::Record;
 use serde::Deserialize;
 
 use super::PlotError;
+use super::bounds;
 use super::meta::Meta;
 use super::recording::{AgentRow, Frames, Recording};
 
@@ -57,33 +58,56 @@ pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
     let stream = mcap::MessageStream::new(&bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))?;
     for message in stream {
         let message = message.map_err(|e| fail(format!("reading a message: {e}")))?;
-        let bad =
-            |e: serde_json::Error| fail(format!("message {} on {}: {e}", message.sequence, message.channel.topic));
-        match message.channel.topic.as_str() {
-            "/agents" => {
-                let m: AgentMsg = serde_json::from_slice(&message.data).map_err(bad)?;
-                let n = meta.n_agents;
-                let a = frames.agent(m.agent).ok_or_else(|| fail(format!("agent id {} outside 0..{n}", m.agent)))?;
-                let u = vector(&m.u);
-                let row = AgentRow {
-                    p: vector(&m.p),
-                    q: vector(&m.q),
-                    u_norm: u[..meta.dim].iter().map(|x| x * x).sum::<f64>().sqrt(),
-                    figures: [nan(m.c), nan(m.h0), nan(m.barrier), nan(m.delta_norm), m.min_d.unwrap_or(f64::INFINITY)],
-                };
-                row.store(frames.at(m.tick, m.t), a);
-                frames.agent_rows += 1;
-            }
-            "/certificate" => {
-                let m: TickMsg = serde_json::from_slice(&message.data).map_err(bad)?;
-                let frame = frames.at(m.tick, m.t);
-                (frame.ln_h, frame.margin) = (nan(m.ln_h), nan(m.certificate_margin));
-            }
-            _ => {}
-        }
+        let read = match message.channel.topic.as_str() {
+            "/agents" => agent_message(&mut frames, &meta, &message.data),
+            "/certificate" => tick_message(&mut frames, &message.data),
+            _ => Ok(()),
+        };
+        read.map_err(|e| fail(format!("message {} on {}: {e}", message.sequence, message.channel.topic)))?;
     }
-    let rec = frames.done(meta.dim, path)?;
+    let rec = frames.done(meta.dim, path, path)?;
     Ok((meta, rec))
+}
+
+/// Adds an `/agents` message to the frames: its agent one of the
+/// recording's, its position and time within the plot bounds.
+fn agent_message(frames: &mut Frames, meta: &Meta, data: &[u8]) -> Result<(), String> {
+    let m: AgentMsg = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+    let n = meta.n_agents;
+    let a = frames.agent(m.agent).ok_or_else(|| format!("agent id {} outside 0..{n}", m.agent))?;
+    let u = vector(&m.u);
+    let row = AgentRow {
+        p: vector(&m.p),
+        q: vector(&m.q),
+        u_norm: u[..meta.dim].iter().map(|x| x * x).sum::<f64>().sqrt(),
+        figures: [nan(m.c), nan(m.h0), nan(m.barrier), nan(m.delta_norm), m.min_d.unwrap_or(f64::INFINITY)],
+    };
+    if !row.p.iter().all(|x| bounds::coordinate(*x)) {
+        return Err(format!("p {:?} is beyond ±{:e} m", m.p, bounds::MAX_EXTENT));
+    }
+    if !row.figures.iter().chain(&u).all(|x| bounds::figure(*x)) {
+        return Err(format!("a figure (u, c, h0, B, delta_norm, min_d) is beyond ±{:e}", bounds::MAX_FIGURE));
+    }
+    row.store(frames.at(m.tick, time(m.t)?)?, a);
+    frames.agent_rows += 1;
+    Ok(())
+}
+
+/// Adds a `/certificate` message to the frames.
+fn tick_message(frames: &mut Frames, data: &[u8]) -> Result<(), String> {
+    let m: TickMsg = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+    let (ln_h, margin) = (nan(m.ln_h), nan(m.certificate_margin));
+    if !bounds::figure(ln_h) || !bounds::figure(margin) {
+        return Err(format!("ln_H or certificate_margin is beyond ±{:e}", bounds::MAX_FIGURE));
+    }
+    let frame = frames.at(m.tick, time(m.t)?)?;
+    (frame.ln_h, frame.margin) = (ln_h, margin);
+    Ok(())
+}
+
+/// A message's time `t`, within the plot bound.
+fn time(t: f64) -> Result<f64, String> {
+    if bounds::time(t) { Ok(t) } else { Err(format!("t {t:e} is beyond ±{:e} s", bounds::MAX_TIME)) }
 }
 
 /// The JSON of the `safeswarm` metadata record, if the file has one.
