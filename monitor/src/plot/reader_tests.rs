@@ -112,3 +112,37 @@ fn a_csv_beyond_the_bounds_is_refused_naming_the_line_and_column() {
     let e = load("short", &csv(1, 2, |_| {}), 3).map(|_| ()).unwrap_err();
     assert!(e.contains("x.csv.meta.json: n_agents 3 is more than the file's 2 agent rows"), "{e}");
 }
+
+#[test]
+fn an_mcap_message_beyond_the_bounds_is_refused_naming_the_field() {
+    use super::recording::Frames;
+    use super::recording_mcap::{agent_message, tick_message};
+    let meta = meta_with(|_| {}).expect("a valid sidecar");
+    let agent = |p: &str, t: &str, c: &str| {
+        format!(
+            r#"{{"tick":0,"t":{t},"agent":0,"p":{p},"q":[0,0],"u":[0,0],"c":{c},"h0":1,"B":1,"delta_norm":0,"min_d":null}}"#
+        )
+    };
+    let cases: [(String, &str); 4] = [
+        (agent("[1e308,0]", "0", "1"), "p [1e308, 0.0] is beyond ±1e6 m"),
+        (agent("[0,0]", "1e308", "1"), "t 1e308 is beyond ±1e15 s"),
+        (agent("[0,0]", "0", "-1e308"), "a figure (u, c, h0, B, delta_norm, min_d) is beyond ±1e100"),
+        (agent("[0,0]", "0", "1").replace(r#""agent":0"#, r#""agent":2"#), "agent id 2 outside 0..2"),
+    ];
+    assert!(agent_message(&mut Frames::new(2), &meta, agent("[0,0]", "0", "1").as_bytes()).is_ok());
+    for (json, want) in cases {
+        let e = agent_message(&mut Frames::new(2), &meta, json.as_bytes()).unwrap_err();
+        assert!(e.contains(want), "{json}: {e}");
+    }
+    let tick = |t: &str, m: &str| format!(r#"{{"tick":0,"t":{t},"ln_H":0,"certificate_margin":{m}}}"#);
+    assert!(tick_message(&mut Frames::new(2), tick("0", "1").as_bytes()).is_ok());
+    let e = tick_message(&mut Frames::new(2), tick("0", "1e308").as_bytes()).unwrap_err();
+    assert!(e.contains("certificate_margin is beyond ±1e100"), "{e}");
+    let e = tick_message(&mut Frames::new(2), tick("-1e308", "1").as_bytes()).unwrap_err();
+    assert!(e.contains("t -1e308 is beyond"), "{e}");
+    // A certificate message per tick and no agent rows: the second tick is refused.
+    let mut frames = Frames::new(2);
+    tick_message(&mut frames, tick("0", "1").as_bytes()).expect("the first tick");
+    let e = tick_message(&mut frames, tick("0.1", "1").replace(r#""tick":0"#, r#""tick":1"#).as_bytes()).unwrap_err();
+    assert!(e.starts_with("n_agents 2 is more than the file's rows can hold: tick 2"), "{e}");
+}

@@ -71,7 +71,7 @@ pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
 
 /// Adds an `/agents` message to the frames: its agent one of the
 /// recording's, its position and time within the plot bounds.
-fn agent_message(frames: &mut Frames, meta: &Meta, data: &[u8]) -> Result<(), String> {
+pub(super) fn agent_message(frames: &mut Frames, meta: &Meta, data: &[u8]) -> Result<(), String> {
     let m: AgentMsg = serde_json::from_slice(data).map_err(|e| e.to_string())?;
     let n = meta.n_agents;
     let a = frames.agent(m.agent).ok_or_else(|| format!("agent id {} outside 0..{n}", m.agent))?;
@@ -94,7 +94,7 @@ fn agent_message(frames: &mut Frames, meta: &Meta, data: &[u8]) -> Result<(), St
 }
 
 /// Adds a `/certificate` message to the frames.
-fn tick_message(frames: &mut Frames, data: &[u8]) -> Result<(), String> {
+pub(super) fn tick_message(frames: &mut Frames, data: &[u8]) -> Result<(), String> {
     let m: TickMsg = serde_json::from_slice(data).map_err(|e| e.to_string())?;
     let (ln_h, margin) = (nan(m.ln_h), nan(m.certificate_margin));
     if !bounds::figure(ln_h) || !bounds::figure(margin) {
