@@ -16,8 +16,12 @@ class ScenarioError(ValueError):
     names the file, the field and the rule broken."""
 
 class FilterError(ValueError):
-    """A control could not be computed (non-finite input or output); the
-    message names the agent."""
+    """A control could not be computed. A NaN or an infinity in any array
+    argument of ``Swarm.filter``, ``Swarm.filter_agent``,
+    ``Swarm.certificate`` or ``safety_filter`` is refused by one check
+    before any math, the message naming the argument, the index and the
+    value (``obstacle_positions[1, 0] = nan: must be finite``); a control
+    that comes out non-finite names the agent."""
 
 class Scenario:
     """A scenario file, read and validated as ``world run`` does
@@ -173,7 +177,8 @@ class Swarm:
         64 nearest, as in a run). positions [m] and velocities [m/s] (N, dim);
         u_nominal û (N, dim) [m/s²] (None: the scenario's own controllers);
         obstacles (N_o, dim); ``safety=False`` sets δ ≡ 0. Raises ValueError on
-        a bad shape, FilterError when a control is not finite. t [s] is the
+        a bad shape, FilterError on a non-finite entry of any array (naming it
+        and its index) or when a control is not finite. t [s] is the
         time a time-varying nominal controller reads."""
     def filter_agent(
         self,

@@ -28,7 +28,7 @@ pyo3::create_exception!(
     safeswarm,
     FilterError,
     pyo3::exceptions::PyValueError,
-    "The safety filter could not compute a control (non-finite input or output); the message names the agent."
+    "The safety filter could not compute a control: a non-finite entry of an array argument (the message names the argument and the index) or a non-finite control (it names the agent)."
 );
 
 #[pymodule]

@@ -10,9 +10,7 @@ use safeswarm_control::sampled::{SafetyConfig, SafetyMode};
 /// `brake_accel` [m/s²]; a ValueError names the argument and its rule.
 pub fn config(mode: &str, dt: f64, brake_accel: f64) -> PyResult<SafetyConfig> {
     let Some(mode) = SafetyMode::parse(mode) else {
-        return Err(PyValueError::new_err(format!(
-            "mode = {mode:?}: must be \"guarded\", \"paper\" or \"sampled\""
-        )));
+        return Err(PyValueError::new_err(format!("mode = {mode:?}: must be \"guarded\", \"paper\" or \"sampled\"")));
     };
     for (name, v) in [("dt", dt), ("brake_accel", brake_accel)] {
         if !(v > 0.0 && v.is_finite()) {

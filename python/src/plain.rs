@@ -5,14 +5,14 @@
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use safeswarm_control::BarrierParams;
 use safeswarm_control::dynamics::Model;
 use safeswarm_control::filter::{FilterParams, safety_filter as plain_filter};
 use safeswarm_control::guard::plain::{GuardedParams, guarded_filter};
 use safeswarm_control::sampled::SafetyMode;
+use safeswarm_control::{BarrierParams, Vec3};
 
 use crate::FilterError;
-use crate::arrays::{Matrix, Vector, vector};
+use crate::arrays::{Matrix, Vector, finite, vector};
 use crate::swarm::{checked_params, disc};
 
 /// A row `[p, q]` of length 2·dim as `[p_x, p_y, p_z, q_x, q_y, q_z]`.
@@ -20,13 +20,44 @@ fn row(name: &str, v: &[f64], dim: usize) -> PyResult<[f64; 6]> {
     if v.len() != 2 * dim {
         return Err(PyValueError::new_err(format!("{name}: length {}, expected {} ([p, q])", v.len(), 2 * dim)));
     }
-    if !v.iter().all(|x| x.is_finite()) {
-        return Err(FilterError::new_err(format!("{name}: non-finite input")));
-    }
     let mut out = [0.0; 6];
     out[..dim].copy_from_slice(&v[..dim]);
     out[3..3 + dim].copy_from_slice(&v[dim..]);
     Ok(out)
+}
+
+/// The plain filter's arrays, checked (shapes, then every entry finite, as
+/// every entry point checks them).
+struct Inputs {
+    dim: usize,
+    /// Own `[p, q]`.
+    own: [f64; 6],
+    /// The sensed bodies' `[p, q]`.
+    sensed: Vec<[f64; 6]>,
+    /// û [m/s²].
+    u_hat: Vec3,
+}
+
+fn inputs(own: &Vector<'_>, sensed: &Matrix<'_>, u_nominal: &Vector<'_>) -> PyResult<Inputs> {
+    let (own, sensed) = (own.as_array(), sensed.as_array());
+    let dim = own.len() / 2;
+    if !(dim == 2 || dim == 3) {
+        return Err(PyValueError::new_err(format!(
+            "own: length {}, expected 4 or 6 ([p, q] in 2-D or 3-D)",
+            own.len()
+        )));
+    }
+    let own_row = row("own", &own.to_vec(), dim)?;
+    let rows: Vec<[f64; 6]> = sensed
+        .rows()
+        .into_iter()
+        .enumerate()
+        .map(|(k, s)| row(&format!("sensed[{k}]"), &s.to_vec(), dim))
+        .collect::<PyResult<_>>()?;
+    finite("own", &own)?;
+    finite("sensed", &sensed)?;
+    let u_hat = vector("u_nominal", u_nominal, dim)?;
+    Ok(Inputs { dim, own: own_row, sensed: rows, u_hat })
 }
 
 type Plain<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, f64, f64, Bound<'py, PyArray1<f64>>);
@@ -61,26 +92,7 @@ pub fn safety_filter<'py>(
     u_max: Option<f64>,
     sensed_obstacles: usize,
 ) -> PyResult<Plain<'py>> {
-    let own = own.as_array().to_vec();
-    let dim = own.len() / 2;
-    if !(dim == 2 || dim == 3) {
-        return Err(PyValueError::new_err(format!(
-            "own: length {}, expected 4 or 6 ([p, q] in 2-D or 3-D)",
-            own.len()
-        )));
-    }
-    let own = row("own", &own, dim)?;
-    let sensed: Vec<[f64; 6]> = sensed
-        .as_array()
-        .rows()
-        .into_iter()
-        .enumerate()
-        .map(|(k, s)| row(&format!("sensed[{k}]"), &s.to_vec(), dim))
-        .collect::<PyResult<_>>()?;
-    let u_hat = vector("u_nominal", &u_nominal, dim)?;
-    if !u_hat.iter().all(|v| v.is_finite()) {
-        return Err(FilterError::new_err("u_nominal: non-finite input"));
-    }
+    let Inputs { dim, own, sensed, u_hat } = inputs(&own, &sensed, &u_nominal)?;
     let r1 = 0.5 * (r + sensing_range);
     let barrier = checked_params(BarrierParams { eps, eps1, alpha, r, r0, sensing_range, r1, gamma, kappa })?;
     let safety = crate::mode::config(mode, dt, brake_accel)?;

@@ -124,7 +124,7 @@ def test_bad_input_names_the_argument() -> None:
         safeswarm.Swarm(2).filter([[0, 0], [1.5, 0]], [[0, 0], [0, 0]])
     with pytest.raises(ValueError, match="r0: must satisfy r < r0 < sensing_range"):
         safeswarm.Swarm(2, r0=3.0)
-    with pytest.raises(safeswarm.FilterError, match="agent 0: non-finite input"):
+    with pytest.raises(safeswarm.FilterError, match=r"positions\[0, 0\] = NaN: must be finite"):
         safeswarm.Swarm(2).filter([[np.nan, 0], [1.5, 0]], [[0, 0], [0, 0]], [[0, 0], [0, 0]])
     with pytest.raises(IndexError, match="agent 9"):
         swarm.filter_agent(9, [0, 0], [0, 0])
