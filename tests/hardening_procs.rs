@@ -21,12 +21,7 @@ fn agent() -> Command {
 fn agent_pid(run: &str, i: usize) -> u32 {
     let mut pid = None;
     let found = wait_for(Duration::from_secs(10), || {
-        pid = processes_of(run).into_iter().find(|p| {
-            std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
-                let args: Vec<&[u8]> = c.split(|&b| b == 0).collect();
-                args.windows(2).any(|w| w[0] == b"--id" && w[1] == i.to_string().as_bytes())
-            })
-        });
+        pid = common::agent_pid(run, &i.to_string());
         pid.is_some()
     });
     assert!(found, "agent {i} of run {run} did not start");

@@ -9,7 +9,7 @@ use std::io::Write as _;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use common::{Killed, Scratch, leftovers, processes_of, run_name, scenario, wait_for, world};
+use common::{Killed, Scratch, agent_pid, leftovers, processes_of, run_name, scenario, wait_for, world};
 use serde_json::Value;
 
 /// The `agent` binary.
@@ -38,15 +38,6 @@ fn summary(path: &std::path::Path) -> Value {
 fn assert_clean(run: &str) {
     assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "left: {:?}", leftovers(run));
     assert!(processes_of(run).is_empty(), "alive: {:?}", processes_of(run));
-}
-
-/// The pid of the world's agent `id` of `run` (its command line says so).
-fn agent_pid(run: &str, id: &str) -> Option<u32> {
-    processes_of(run).into_iter().find(|p| {
-        std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
-            c.split(|&b| b == 0).collect::<Vec<_>>().windows(2).any(|w| w[0] == b"--id" && w[1] == id.as_bytes())
-        })
-    })
 }
 
 /// An impostor: the real `agent` binary for agent `id` of `run`, given a

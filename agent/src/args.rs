@@ -1,6 +1,7 @@
 //! The command line the world starts every agent program with:
-//! `--run-name NAME --id I --key-from-stdin`, plus `--rt [--rt-cpus LIST]`
-//! under `world stress --rt` and the hidden test flags `--inject` and
+//! `--run-name=NAME --id=I --key-from-stdin` (each value joined to its
+//! flag, so that a run name beginning with `-` is not read as one), plus
+//! `--rt [--rt-cpus LIST]` under `world stress --rt` and the hidden test flags `--inject` and
 //! `--sensing-log`. A user's program built on this library parses it with
 //! [`AgentArgs`] (or [`crate::main_with`] does).
 

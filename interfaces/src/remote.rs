@@ -62,11 +62,16 @@ impl LinkSecurity {
         }
     }
 
-    /// The bridge program's flags for it.
+    /// The bridge program's flags for it, each value joined to its flag
+    /// (`--tls=DIR`): a folder that begins with `-` is not read as a flag.
     #[must_use]
     pub fn bridge_args(&self) -> Vec<std::ffi::OsString> {
         match self {
-            Self::Tls(dir) => vec!["--tls".into(), dir.into()],
+            Self::Tls(dir) => {
+                let mut flag = std::ffi::OsString::from("--tls=");
+                flag.push(dir);
+                vec![flag]
+            }
             Self::Plaintext => vec![PLAINTEXT_FLAG.into()],
         }
     }

@@ -1,6 +1,6 @@
 """An agent process written in Python (docs/runtime.md §1, the agent contract).
 
-``world run`` starts an agent program as ``PROGRAM --run-name NAME --id I
+``world run`` starts an agent program as ``PROGRAM --run-name=NAME --id=I
 --key-from-stdin`` and writes the process's 16-byte key on its stdin. An
 :class:`Agent` does what the Rust agent does around the control: it opens
 the run's namespace and agent i's services over iceoryx2 (the ``iceoryx2``

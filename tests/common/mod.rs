@@ -83,8 +83,7 @@ pub fn processes_of(run: &str) -> Vec<u32> {
                 continue;
             }
             let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else { continue };
-            let args: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
-            let named = args.windows(2).any(|w| w[0] == b"--run-name" && w[1] == run.as_bytes());
+            let named = has_flag(&cmd, "run-name", run);
             let zombie = std::fs::read_to_string(e.path().join("stat")).is_ok_and(|s| s.contains(") Z "));
             if named && !zombie {
                 v.push(pid);
@@ -92,6 +91,14 @@ pub fn processes_of(run: &str) -> Vec<u32> {
         }
     }
     v
+}
+
+/// Whether a NUL-separated command line (`/proc/PID/cmdline`) passes `--NAME
+/// VALUE` or `--NAME=VALUE` (how a world hands values to its children).
+pub fn has_flag(cmdline: &[u8], name: &str, value: &str) -> bool {
+    let args: Vec<&[u8]> = cmdline.split(|&b| b == 0).collect();
+    let (flag, joined) = (format!("--{name}"), format!("--{name}={value}"));
+    args.contains(&joined.as_bytes()) || args.windows(2).any(|w| w[0] == flag.as_bytes() && w[1] == value.as_bytes())
 }
 
 /// Waits until `cond` holds or `timeout` passes; returns whether it held.
@@ -149,11 +156,9 @@ pub fn scenario_with_simulation(dir: &Scratch, name: &str, lines: &str) -> PathB
 
 /// The process id of agent `id` of run `run`, once it runs.
 pub fn agent_pid(run: &str, id: &str) -> Option<u32> {
-    processes_of(run).into_iter().find(|p| {
-        std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
-            c.split(|&b| b == 0).collect::<Vec<_>>().windows(2).any(|w| w[0] == b"--id" && w[1] == id.as_bytes())
-        })
-    })
+    processes_of(run)
+        .into_iter()
+        .find(|p| std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| has_flag(&c, "id", id)))
 }
 
 /// Two hosts on one machine (network namespaces, or loopback TCP) for the

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::remote::{LinkSecurity, parse_ids};
 use safeswarm_world::runtime;
+use safeswarm_world::runtime::flag;
 
 use super::{UsageError, WorldError};
 
@@ -140,15 +141,14 @@ pub fn join_cmd(a: &JoinArgs) -> Result<ExitCode, WorldError> {
     let exe = std::env::current_exe().map_err(JoinError::OwnPath)?;
     let bridge = runtime::bridge_beside(&exe).map_err(|e| UsageError(e.to_string()))?;
     let mut cmd = std::process::Command::new(&bridge);
-    cmd.args(["join", "--run-name", &a.run_name, "--connect", &a.connect, "--ids", &a.ids])
-        .arg("--link-timeout-s")
-        .arg(a.link_timeout_s.to_string())
-        .args(["--local-name", local])
-        .arg("--agent-exe")
-        .arg(&exe)
+    cmd.arg("join")
+        .args([flag("run-name", &a.run_name), flag("connect", &a.connect), flag("ids", &a.ids)])
+        .arg(flag("link-timeout-s", a.link_timeout_s.to_string()))
+        .arg(flag("local-name", local))
+        .arg(flag("agent-exe", &exe))
         .args(security.bridge_args());
     if let Some(b) = &agent_bin {
-        cmd.arg("--agent-bin").arg(b);
+        cmd.arg(flag("agent-bin", b));
     }
     let source = std::os::unix::process::CommandExt::exec(&mut cmd);
     Err(JoinError::Exec { path: bridge, source }.into())
@@ -164,10 +164,12 @@ pub fn certs_cmd(a: &CertsArgs) -> Result<ExitCode, WorldError> {
     let exe = std::env::current_exe().map_err(JoinError::OwnPath)?;
     let bridge = runtime::bridge_beside(&exe).map_err(|e| UsageError(e.to_string()))?;
     let mut cmd = std::process::Command::new(&bridge);
-    cmd.arg("certs").arg(&a.dir).arg("--days").arg(a.days.to_string());
+    cmd.arg("certs").arg(flag("days", a.days.to_string()));
     for h in &a.hosts {
-        cmd.arg("--host").arg(h);
+        cmd.arg(flag("host", h));
     }
+    // After `--` the folder is the positional argument whatever it begins with.
+    cmd.arg("--").arg(&a.dir);
     let source = std::os::unix::process::CommandExt::exec(&mut cmd);
     Err(JoinError::Exec { path: bridge, source }.into())
 }

@@ -9,6 +9,7 @@
 //! child's pid and key as the agent's [`Credential`] until the agent is
 //! spawned again.
 
+use std::ffi::{OsStr, OsString};
 use std::io::Write as _;
 use std::os::fd::OwnedFd;
 use std::os::unix::net::UnixStream;
@@ -22,6 +23,16 @@ use safeswarm_interfaces::messages::Sensing;
 
 /// How long stopped children get to exit before SIGKILL.
 pub const GRACE: Duration = Duration::from_millis(800);
+
+/// `--NAME=VALUE` as one argument, the way every value is handed to a
+/// child process: a value that begins with `-` (a run name may, and so may
+/// a path) is then never read as a flag of its own by the child's parser.
+#[must_use]
+pub fn flag(name: &str, value: impl AsRef<OsStr>) -> OsString {
+    let mut s = OsString::from(format!("--{name}="));
+    s.push(value);
+    s
+}
 
 /// The launched processes.
 #[derive(Debug)]
@@ -94,20 +105,20 @@ impl Children {
         if own.is_none() {
             std::os::unix::process::CommandExt::arg0(&mut cmd, "agent");
         }
-        cmd.arg("--run-name").arg(self.run.as_str()).arg("--id").arg(i.to_string()).arg("--key-from-stdin");
+        cmd.arg(flag("run-name", self.run.as_str())).arg(flag("id", i.to_string())).arg("--key-from-stdin");
         // A fault is committed once: a restarted agent is healthy.
         if let Some(f) = self.injections.get_mut(i).and_then(Option::take) {
-            cmd.arg("--inject").arg(f);
+            cmd.arg(flag("inject", f));
         }
         if let Some(cpus) = self.agent_rt.as_ref().and_then(|c| c.get(i)) {
             cmd.arg("--rt");
             if !cpus.is_empty() {
                 let list: Vec<String> = cpus.iter().map(ToString::to_string).collect();
-                cmd.arg("--rt-cpus").arg(list.join(","));
+                cmd.arg(flag("rt-cpus", list.join(",")));
             }
         }
         if let Some(d) = &self.sensing_log_dir {
-            cmd.arg("--sensing-log").arg(d.join(format!("agent-{i}.csv")));
+            cmd.arg(flag("sensing-log", d.join(format!("agent-{i}.csv"))));
         }
         let (mut ours, theirs) = UnixStream::pair()?;
         let child = cmd
@@ -169,9 +180,9 @@ impl Children {
         let exe = &self.exe;
         let mut cmd = Command::new(exe);
         std::os::unix::process::CommandExt::arg0(&mut cmd, "monitor");
-        cmd.arg("--run-name").arg(self.run.as_str()).arg("--headless");
+        cmd.arg(flag("run-name", self.run.as_str())).arg("--headless");
         if let Some(s) = summary {
-            cmd.arg("--summary").arg(s);
+            cmd.arg(flag("summary", s));
         }
         let child = cmd
             .stdin(Stdio::null())

@@ -15,6 +15,8 @@ use std::time::{Duration, Instant};
 use safeswarm_interfaces::RunName;
 use safeswarm_interfaces::auth::Key;
 
+use super::children::flag;
+
 /// The bridge program's file name (beside the world's executable).
 pub const BRIDGE_BIN: &str = "safeswarm-bridge";
 
@@ -94,14 +96,10 @@ pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key]) -> std::io::Result<Br
     let (mut ours, theirs) = UnixStream::pair()?;
     let child = Command::new(&remote.bridge)
         .arg("serve")
-        .arg("--run-name")
-        .arg(run.as_str())
-        .arg("--listen")
-        .arg(&remote.listen)
-        .arg("--ids")
-        .arg(ids.join(","))
-        .arg("--stats")
-        .arg(&stats)
+        .arg(flag("run-name", run.as_str()))
+        .arg(flag("listen", &remote.listen))
+        .arg(flag("ids", ids.join(",")))
+        .arg(flag("stats", &stats))
         .args(remote.security.bridge_args())
         .stdin(Stdio::from(OwnedFd::from(theirs)))
         .stdout(Stdio::piped())
@@ -217,10 +215,10 @@ pub fn spawn_watch(
     wait: Duration,
 ) -> std::io::Result<(Bridge, std::process::ChildStdout)> {
     let mut child = Command::new(bridge)
-        .args(["watch", "--run-name", run.as_str(), "--local-name", local.as_str(), "--connect", connect])
+        .arg("watch")
+        .args([flag("run-name", run.as_str()), flag("local-name", local.as_str()), flag("connect", connect)])
         .args(security.bridge_args())
-        .arg("--connect-timeout-s")
-        .arg(wait.as_secs_f64().max(0.1).to_string())
+        .arg(flag("connect-timeout-s", wait.as_secs_f64().max(0.1).to_string()))
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .spawn()

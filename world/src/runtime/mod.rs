@@ -29,7 +29,7 @@ mod wire;
 use std::path::PathBuf;
 use std::time::Duration;
 
-pub use children::Children;
+pub use children::{Children, flag};
 pub use error::RunError;
 pub use hosts::{BRIDGE_BIN, Bridge, BridgeMissing, Remote, bridge_beside, bridge_figures, spawn_watch};
 pub use namespace::{Namespace, NamespaceError};

@@ -1,0 +1,45 @@
+//! End-to-end: a run name that begins with `-` is a valid name (docs/
+//! runtime.md §2), and the processes a world starts are handed it so that
+//! they never read it as a flag (`--run-name=NAME`, issue 27 item 5): the
+//! agents and the headless monitor attach, the run ends safe, exit 0, and
+//! nothing of it is left.
+
+mod common;
+
+use std::path::Path;
+use std::time::Duration;
+
+use common::{Scratch, leftovers, run_name, scenario, wait_for, world};
+
+/// `world run scenarios/swap.toml --run-name=NAME --duration 0.3 --monitor
+/// --summary S` (lockstep, one process per agent): exit code, stderr and
+/// the summary.
+fn run_named(name: &str, summary: &Path) -> (Option<i32>, String, serde_json::Value) {
+    let out = world()
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .arg(format!("--run-name={name}"))
+        .args(["--duration", "0.3", "--monitor", "--summary"])
+        .arg(summary)
+        .output()
+        .expect("world runs");
+    let text = std::fs::read_to_string(summary).unwrap_or_default();
+    let s = serde_json::from_str(&text).unwrap_or(serde_json::Value::Null);
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned(), s)
+}
+
+#[test]
+fn a_run_name_beginning_with_a_hyphen_runs_to_the_end() {
+    let dir = Scratch::new("edge-names");
+    // One hyphen, and two (what a parser would take for a long flag).
+    for name in [format!("-{}", run_name("e")), format!("--{}", run_name("e"))] {
+        let summary = dir.path("s.json");
+        let _ = std::fs::remove_file(&summary);
+        let (code, err, s) = run_named(&name, &summary);
+        assert_eq!(code, Some(0), "run {name:?}: {err}");
+        assert_eq!(s["verdict"], "safe", "run {name:?}: {s}");
+        let monitor = dir.path("s.monitor.json");
+        assert!(monitor.is_file(), "run {name:?}: the headless monitor attached and wrote its summary: {err}");
+        assert!(wait_for(Duration::from_secs(3), || leftovers(&name).is_empty()), "{:?}", leftovers(&name));
+    }
+}
