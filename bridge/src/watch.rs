@@ -51,6 +51,7 @@ pub struct Watch {
 pub fn watch(o: &Watch) -> Result<(), BridgeError> {
     // SAFETY: getppid has no preconditions.
     let parent = unsafe { libc::getppid() };
+    ScenarioCopy::remove_stale(&o.local);
     let link = link::open(Role::Connect, &o.connect, &o.security, &o.local)?;
     let k = Keys::new(&o.run);
     let result = mirror(o, &link.session, &k, parent);
