@@ -77,7 +77,7 @@ fn assert_safe(summary: &Value) {
 }
 
 /// `--agent-bin PATH` starts PATH as every agent with the agents' contract
-/// (`--run-name NAME --id I --key-from-stdin`, the key on stdin): the run
+/// (`--run-name=NAME --id=I --key-from-stdin`, the key on stdin): the run
 /// is the world's own agents' run, safe, and nothing is left.
 #[test]
 fn agent_bin_starts_the_users_program_as_every_agent() {
@@ -91,7 +91,7 @@ fn agent_bin_starts_the_users_program_as_every_agent() {
     let lines = started(&dir);
     assert_eq!(lines.len(), 8, "one process per agent: {lines:?}");
     for i in 0..8 {
-        let want = format!("--run-name {name} --id {i} --key-from-stdin");
+        let want = format!("--run-name={name} --id={i} --key-from-stdin");
         assert!(lines.contains(&want), "agent {i} started with {want:?}: {lines:?}");
     }
     assert_clean(&name);
@@ -110,7 +110,7 @@ fn a_scenarios_agent_bin_is_taken_against_its_folder() {
     let name = run_name("ext-bin-file");
     let (_, _, summary, _) = monitored_run(&dir, &sc, &name, &[]);
     assert_safe(&summary);
-    assert_eq!(started(&dir), [format!("--run-name {name} --id 0 --key-from-stdin")]);
+    assert_eq!(started(&dir), [format!("--run-name={name} --id=0 --key-from-stdin")]);
     assert_clean(&name);
 }
 
