@@ -1,6 +1,7 @@
 //! End-to-end: a run name that begins with `-` is a valid name (docs/
-//! runtime.md §2), and the processes a world starts are handed it so that
-//! they never read it as a flag (`--run-name=NAME`, issue 27 item 5): the
+//! runtime.md §2), taken after `--run-name` as it is, and the processes a
+//! world starts are handed it so that they never read it as a flag
+//! (`--run-name=NAME`, issue 27 item 5): the
 //! agents and the headless monitor attach, the run ends safe, exit 0, and
 //! nothing of it is left.
 
@@ -11,18 +12,18 @@ use std::time::Duration;
 
 use common::{Scratch, leftovers, run_name, scenario, wait_for, world};
 
-/// `world run scenarios/swap.toml --run-name=NAME --duration 0.3 --monitor
-/// --summary S` (lockstep, one process per agent): exit code, stderr and
-/// the summary.
-fn run_named(name: &str, summary: &Path) -> (Option<i32>, String, serde_json::Value) {
-    let out = world()
-        .arg("run")
-        .arg(scenario("swap.toml"))
-        .arg(format!("--run-name={name}"))
-        .args(["--duration", "0.3", "--monitor", "--summary"])
-        .arg(summary)
-        .output()
-        .expect("world runs");
+/// `world run scenarios/swap.toml --run-name NAME --duration 0.3 --monitor
+/// --summary S` (lockstep, one process per agent; `--run-name=NAME` if
+/// `joined`): exit code, stderr and the summary.
+fn run_named(name: &str, joined: bool, summary: &Path) -> (Option<i32>, String, serde_json::Value) {
+    let mut world = world();
+    world.arg("run").arg(scenario("swap.toml"));
+    if joined {
+        world.arg(format!("--run-name={name}"));
+    } else {
+        world.args(["--run-name", name]);
+    }
+    let out = world.args(["--duration", "0.3", "--monitor", "--summary"]).arg(summary).output().expect("world runs");
     let text = std::fs::read_to_string(summary).unwrap_or_default();
     let s = serde_json::from_str(&text).unwrap_or(serde_json::Value::Null);
     (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned(), s)
@@ -31,11 +32,12 @@ fn run_named(name: &str, summary: &Path) -> (Option<i32>, String, serde_json::Va
 #[test]
 fn a_run_name_beginning_with_a_hyphen_runs_to_the_end() {
     let dir = Scratch::new("edge-names");
-    // One hyphen, and two (what a parser would take for a long flag).
-    for name in [format!("-{}", run_name("e")), format!("--{}", run_name("e"))] {
+    // One hyphen, and two (what a parser would take for a long flag); the
+    // name after `--run-name`, and joined to it.
+    for (name, joined) in [(format!("-{}", run_name("e")), false), (format!("--{}", run_name("e")), true)] {
         let summary = dir.path("s.json");
         let _ = std::fs::remove_file(&summary);
-        let (code, err, s) = run_named(&name, &summary);
+        let (code, err, s) = run_named(&name, joined, &summary);
         assert_eq!(code, Some(0), "run {name:?}: {err}");
         assert_eq!(s["verdict"], "safe", "run {name:?}: {s}");
         let monitor = dir.path("s.monitor.json");

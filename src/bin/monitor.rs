@@ -43,7 +43,7 @@ struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
     /// The run to attach to (default: "swap", the README's main run).
-    #[arg(long, default_value = "swap")]
+    #[arg(long, default_value = "swap", allow_hyphen_values = true)]
     run_name: String,
     /// One status line a second on stderr instead of the live view.
     #[arg(long)]
@@ -67,7 +67,7 @@ struct Cli {
     #[arg(long, value_name = "tls/HOST:PORT")]
     connect: Option<String>,
     /// With --connect: this host's name of the mirrored run (default RUN-mPID).
-    #[arg(long, requires = "connect")]
+    #[arg(long, requires = "connect", allow_hyphen_values = true)]
     local_name: Option<String>,
     /// With --connect tls/…: the `watch` folder of `world certs`.
     #[arg(long, value_name = "DIR", requires = "connect")]

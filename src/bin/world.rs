@@ -206,8 +206,9 @@ struct RunArgs {
     /// Also spawn a headless monitor.
     #[arg(long)]
     monitor: bool,
-    /// Name scoping every iceoryx2 service (default: the scenario name).
-    #[arg(long)]
+    /// Name scoping every iceoryx2 service (default: the scenario name); may
+    /// begin with `-`.
+    #[arg(long, allow_hyphen_values = true)]
     run_name: Option<String>,
     /// Apply the nominal controller alone (δ ≡ 0): the baseline.
     #[arg(long)]
@@ -301,8 +302,9 @@ struct StressArgs {
     /// Print the report as JSON on stdout (one object; a sweep: the rows under "rows").
     #[arg(long)]
     json: bool,
-    /// Name scoping every iceoryx2 service (default: stress-SCENARIO).
-    #[arg(long)]
+    /// Name scoping every iceoryx2 service (default: stress-SCENARIO); may
+    /// begin with `-`.
+    #[arg(long, allow_hyphen_values = true)]
     run_name: Option<String>,
     /// Safety mode, overriding the scenario's `[safety] mode` (default: the scenario's, else guarded).
     #[arg(long, value_enum)]

@@ -54,7 +54,7 @@ pub struct JoinArgs {
     #[command(flatten)]
     link: LinkArgs,
     /// The run's name (as on the world's host).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     run_name: String,
     /// The agents to run here: some of the world's --remote ids, e.g. 4,5,6,7.
     #[arg(long)]
@@ -63,7 +63,7 @@ pub struct JoinArgs {
     #[arg(long, default_value_t = 10.0)]
     link_timeout_s: f64,
     /// This host's name for the run (default: --run-name); monitors here use it.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     local_name: Option<String>,
     /// Start PATH as every agent here instead of the world's own agent
     /// (same arguments and key; relative to the current folder).
