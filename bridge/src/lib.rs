@@ -15,6 +15,7 @@ pub mod link;
 pub mod ports;
 pub mod probe;
 pub mod refused;
+mod scenario_copy;
 pub mod serve;
 pub mod tls;
 pub mod watch;
