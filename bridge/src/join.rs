@@ -28,6 +28,7 @@ use zenoh::sample::SampleKind;
 
 use crate::link::{self, Keys, Role};
 use crate::ports;
+pub(crate) use crate::scenario_copy::ScenarioCopy;
 use crate::wire::{self, Floor, Hello, Stamps};
 use crate::{BridgeError, POLL};
 
@@ -67,6 +68,7 @@ type Stamped = Arc<Mutex<Vec<Option<(u64, Stamps)>>>>;
 /// # Errors
 /// Host A does not answer, an id is not remote there, or the services fail.
 pub fn join(o: &Join) -> Result<bool, BridgeError> {
+    ScenarioCopy::remove_stale(&o.local);
     let link = link::open(Role::Connect, &o.connect, &o.security, &o.local)?;
     let session = link.session.clone();
     let k = Keys::new(&o.run);
@@ -211,34 +213,6 @@ fn measure_floor(session: &zenoh::Session, k: &Keys, pings: u64) -> Result<Floor
         std::thread::sleep(Duration::from_micros(500));
     }
     Ok(Floor { pings: l.len(), round_trip: l.percentiles().into() })
-}
-
-/// The scenario text in a file of this user's run directory, removed on drop.
-pub(crate) struct ScenarioCopy(pub(crate) PathBuf);
-
-impl ScenarioCopy {
-    pub(crate) fn write(run: &RunName, text: &str) -> Result<Self, BridgeError> {
-        use std::os::unix::fs::OpenOptionsExt as _;
-        let dir = run.root_dir().map_err(|e| BridgeError::Ipc(e.to_string()))?;
-        let parent = dir.parent().unwrap_or(&dir).to_path_buf();
-        let path = parent.join(format!("{}.scenario.toml", run.tag()));
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .mode(0o600)
-            .open(&path)
-            .map_err(|e| BridgeError::Ipc(format!("writing {}: {e}", path.display())))?;
-        std::io::Write::write_all(&mut f, text.as_bytes())
-            .map_err(|e| BridgeError::Ipc(format!("writing {}: {e}", path.display())))?;
-        Ok(Self(path))
-    }
-}
-
-impl Drop for ScenarioCopy {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
 }
 
 /// Host A's static data as host B's agents read it: this bridge is their
