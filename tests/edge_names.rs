@@ -1,9 +1,9 @@
-//! End-to-end: a run name that begins with `-` is a valid name (docs/
-//! runtime.md §2), taken after `--run-name` as it is, and the processes a
+//! End-to-end: a run name that begins with one `-` is a valid name (docs/
+//! runtime.md §2), after `--run-name` or joined to it, and the processes a
 //! world starts are handed it so that they never read it as a flag
-//! (`--run-name=NAME`, issue 27 item 5): the
-//! agents and the headless monitor attach, the run ends safe, exit 0, and
-//! nothing of it is left.
+//! (`--run-name=NAME`): the agents and the headless monitor attach, the run
+//! ends safe, exit 0, and nothing of it is left. A name beginning with `--`
+//! reads as a flag and is refused (exit 2).
 
 mod common;
 
@@ -32,9 +32,8 @@ fn run_named(name: &str, joined: bool, summary: &Path) -> (Option<i32>, String, 
 #[test]
 fn a_run_name_beginning_with_a_hyphen_runs_to_the_end() {
     let dir = Scratch::new("edge-names");
-    // One hyphen, and two (what a parser would take for a long flag); the
-    // name after `--run-name`, and joined to it.
-    for (name, joined) in [(format!("-{}", run_name("e")), false), (format!("--{}", run_name("e")), true)] {
+    // After the flag, and joined to it.
+    for (name, joined) in [(format!("-{}", run_name("e")), false), (format!("-{}", run_name("f")), true)] {
         let summary = dir.path("s.json");
         let _ = std::fs::remove_file(&summary);
         let (code, err, s) = run_named(&name, joined, &summary);
@@ -43,5 +42,17 @@ fn a_run_name_beginning_with_a_hyphen_runs_to_the_end() {
         let monitor = dir.path("s.monitor.json");
         assert!(monitor.is_file(), "run {name:?}: the headless monitor attached and wrote its summary: {err}");
         assert!(wait_for(Duration::from_secs(3), || leftovers(&name).is_empty()), "{:?}", leftovers(&name));
+    }
+}
+
+#[test]
+fn a_name_beginning_with_two_hyphens_is_refused_as_a_flag() {
+    let dir = Scratch::new("edge-flag");
+    let summary = dir.path("s.json");
+    for joined in [false, true] {
+        let (code, err, _) = run_named("--monitor", joined, &summary);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains("--monitor") && err.contains("begins with `--`"), "{err}");
+        assert!(!summary.exists(), "a refused run writes nothing");
     }
 }

@@ -82,6 +82,10 @@ impl RunName {
         if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
             return err("has a character outside the allowed set");
         }
+        if name.starts_with("--") {
+            // `--run-name --monitor` would otherwise name a run `--monitor`.
+            return err("begins with `--` (it reads as a flag: is the name missing before it?)");
+        }
         Ok(Self(name.to_owned()))
     }
 
@@ -462,7 +466,7 @@ mod tests {
     #[test]
     fn names_are_validated() {
         assert!(RunName::new("swap-1_a").is_ok());
-        for bad in ["", "a.b", "a/b", "a b", &"x".repeat(MAX_RUN_NAME + 1)] {
+        for bad in ["", "a.b", "a/b", "a b", "--monitor", &"x".repeat(MAX_RUN_NAME + 1)] {
             let e = RunName::new(bad).unwrap_err();
             assert!(e.to_string().contains("run name"), "{e}");
         }
