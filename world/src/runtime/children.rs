@@ -307,7 +307,7 @@ mod tests {
         }
         let cred = *c.credential(0).expect("credential kept after exit");
         let args = std::fs::read_to_string(dir.join(format!("agent.args.{}", cred.pid))).expect("args");
-        assert!(args.contains("--key-from-stdin") && args.contains("--id 0"), "{args}");
+        assert!(args.contains("--key-from-stdin") && args.contains("--id=0"), "{args}");
         (cred, std::fs::read(dir.join(format!("agent.key.{}", cred.pid))).expect("key file"))
     }
 
