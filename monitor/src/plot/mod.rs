@@ -182,6 +182,20 @@ pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
     Ok((meta, rec))
 }
 
+/// Reads the recording at `path` as `monitor plot` and `monitor view` do
+/// (a regular file, then [`load`]) without drawing it; returns its number of
+/// frames. Lets tests reach the readers through their public entry point.
+///
+/// # Errors
+/// The same as [`plot_recording`]'s before it draws: every one names `path`
+/// or its sidecar `<path>.meta.json`.
+pub fn read_recording(path: &Path) -> Result<usize, PlotError> {
+    safeswarm_interfaces::input_file::regular_file(path)
+        .map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
+    let (_, rec) = load(path)?;
+    Ok(rec.frames.len())
+}
+
 /// Every snapshot time must be finite and within the recording (1 ns of
 /// slack): a time beyond it would silently show the nearest frame instead.
 fn check_times(csv: &Path, rec: &Recording, options: &PlotOptions) -> Result<(), PlotError> {

@@ -53,17 +53,31 @@ fn nan(v: Option<f64>) -> f64 {
 }
 
 /// Reads the MCAP at `path`: its metadata and its frames.
+///
+/// mcap 0.26 panics on some corrupt length fields (a record length near
+/// `u64::MAX` overflows its arithmetic: the inputs in
+/// `monitor/tests/fixtures/fuzz/crashes/`); such a panic is caught and
+/// reported as an unreadable file, naming it.
 pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
     let bytes = std::fs::read(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
+    std::panic::catch_unwind(|| parse(path, &bytes)).unwrap_or_else(|panic| {
+        let why = panic.downcast_ref::<&str>().copied().or(panic.downcast_ref::<String>().map(String::as_str));
+        let message = format!("not a readable MCAP file: the MCAP reader failed ({})", why.unwrap_or("a panic"));
+        Err(PlotError::Meta { path: path.to_path_buf(), message })
+    })
+}
+
+/// Reads the MCAP `bytes` of `path`.
+fn parse(path: &Path, bytes: &[u8]) -> Result<(Meta, Recording), PlotError> {
     let fail = |message: String| PlotError::Meta { path: path.to_path_buf(), message };
-    let meta = match meta_record(&bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))? {
+    let meta = match meta_record(bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))? {
         Some(m) => Some(m),
-        None => start_meta(&bytes),
+        None => start_meta(bytes),
     };
     let meta = meta.ok_or_else(|| fail("no `safeswarm` metadata record (written by `--record FILE.mcap`)".into()))?;
     let meta = Meta::parse(&meta, path)?;
     let mut frames = Frames::new(meta.n_agents);
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))?;
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))?;
     for (read, message) in stream.enumerate() {
         let message = match message {
             Ok(m) => m,
