@@ -211,7 +211,8 @@ pub fn hex(b: &[u8]) -> String {
 /// 32 hex digits as 16 bytes.
 #[must_use]
 pub fn unhex<const N: usize>(s: &str) -> Option<[u8; N]> {
-    if s.len() != 2 * N {
+    // Exactly 2N hex digits (from_str_radix alone would take a leading `+`).
+    if s.len() != 2 * N || !s.bytes().all(|b| b.is_ascii_hexdigit()) {
         return None;
     }
     let mut out = [0u8; N];
@@ -223,6 +224,16 @@ pub fn unhex<const N: usize>(s: &str) -> Option<[u8; N]> {
 
 #[cfg(test)]
 mod tests {
+    use super::unhex;
+
+    #[test]
+    fn unhex_takes_exactly_hex_digits() {
+        assert_eq!(unhex::<2>("0aFf"), Some([0x0a, 0xff]));
+        for bad in ["+f+f", "0a f", "0aF", "0aFf0", "0x0a"] {
+            assert_eq!(unhex::<2>(bad), None, "{bad}");
+        }
+    }
+
     use safeswarm_control::AgentState;
 
     use super::*;

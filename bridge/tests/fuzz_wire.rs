@@ -312,13 +312,14 @@ fn check_plain(b: &[u8]) -> Result<bool, TestCaseError> {
     Ok(info.is_some() || others.contains(&true))
 }
 
-/// `unhex` accepts only the right length, and every string of that many
-/// hex digits, back to the same digits.
+/// `unhex` accepts exactly the strings of that many hex digits, back to
+/// the same digits.
 fn check_unhex(b: &[u8]) -> Result<bool, TestCaseError> {
     let s = String::from_utf8_lossy(b);
     let got = wire::unhex::<16>(&s);
     if got.is_some() {
         prop_assert_eq!(s.len(), 32);
+        prop_assert!(s.bytes().all(|c| c.is_ascii_hexdigit()), "{s:?} is not all hex digits");
     }
     if s.len() == 32 && s.bytes().all(|c| c.is_ascii_hexdigit()) {
         prop_assert_eq!(got.map(|k| wire::hex(&k)), Some(s.to_ascii_lowercase()));

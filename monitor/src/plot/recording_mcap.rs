@@ -60,11 +60,24 @@ fn nan(v: Option<f64>) -> f64 {
 /// reported as an unreadable file, naming it.
 pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
     let bytes = std::fs::read(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
-    std::panic::catch_unwind(|| parse(path, &bytes)).unwrap_or_else(|panic| {
+    quietly(|| parse(path, &bytes)).unwrap_or_else(|panic| {
         let why = panic.downcast_ref::<&str>().copied().or(panic.downcast_ref::<String>().map(String::as_str));
         let message = format!("not a readable MCAP file: the MCAP reader failed ({})", why.unwrap_or("a panic"));
         Err(PlotError::Meta { path: path.to_path_buf(), message })
     })
+}
+
+/// Runs `f`, catching a panic without the default hook's message on stderr
+/// (the caller reports it as the file's error). The hook is the process's:
+/// another thread's panic meanwhile would go unprinted (it still panics);
+/// `monitor plot` and `monitor view` read their recording before they start
+/// any thread.
+fn quietly<T>(f: impl FnOnce() -> T + std::panic::UnwindSafe) -> std::thread::Result<T> {
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let r = std::panic::catch_unwind(f);
+    std::panic::set_hook(hook);
+    r
 }
 
 /// Reads the MCAP `bytes` of `path`.
