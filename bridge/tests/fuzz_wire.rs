@@ -12,17 +12,13 @@
 //! Deterministic (a fixed seed) so that CI sees the same inputs every run;
 //! `PROPTEST_CASES=N` changes how many inputs each test tries.
 
-use std::cell::RefCell;
-use std::collections::BTreeMap;
-use std::path::Path;
-use std::time::Instant;
-
 use proptest::prelude::*;
 use proptest::sample::{Index, select};
-use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
+use proptest::test_runner::TestCaseError;
 use safeswarm_bridge::claims::Claims;
 use safeswarm_bridge::wire::{self, Ask, Figures, Floor, Hello, Stamps};
 use safeswarm_control::{AgentState, Neighbor};
+use safeswarm_fuzzing::fuzz;
 use safeswarm_interfaces::auth::{Credential, Key, REMOTE_PID};
 use safeswarm_interfaces::capacity::{MAX_AGENTS, MAX_NEIGHBORS};
 use safeswarm_interfaces::messages::{
@@ -219,28 +215,6 @@ fn mutated() -> impl Strategy<Value = Vec<u8>> {
         .prop_map(move |(k, es)| es.iter().fold(bases[k].clone(), apply))
 }
 
-/// Runs `test` over `cases` inputs from `strategy` with a fixed seed and says
-/// how many it tried, how long it took, and how `test` classed them.
-fn fuzz<S: Strategy>(name: &str, strategy: S, test: impl Fn(S::Value) -> Result<&'static str, TestCaseError>)
-where
-    S::Value: std::fmt::Debug,
-{
-    let cases = std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(CASES);
-    let config = Config { cases, failure_persistence: None, ..Config::default() };
-    let mut runner = TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
-    let tally = RefCell::new(BTreeMap::<&str, u64>::new());
-    let start = Instant::now();
-    let result = runner.run(&strategy, |v| {
-        *tally.borrow_mut().entry(test(v)?).or_default() += 1;
-        Ok(())
-    });
-    let tally = tally.into_inner();
-    eprintln!("fuzz {name}: {} inputs in {:.2?}: {tally:?}", tally.values().sum::<u64>(), start.elapsed());
-    if let Err(e) = result {
-        panic!("{name}: {e}");
-    }
-}
-
 /// A decoded sensing sample goes through what the agent does with it
 /// before and while checking its seal.
 fn use_sensing(s: &Sensing) -> Result<(), TestCaseError> {
@@ -386,12 +360,12 @@ fn valid_encodings_are_accepted() {
 
 #[test]
 fn fuzz_wire_random_bytes() {
-    fuzz("wire, random bytes", random_bytes(), |b| check_all(&b));
+    fuzz("wire, random bytes", CASES, random_bytes(), |b| check_all(&b));
 }
 
 #[test]
 fn fuzz_wire_mutations() {
-    fuzz("wire, mutations of valid encodings", mutated(), |b| check_all(&b));
+    fuzz("wire, mutations of valid encodings", CASES, mutated(), |b| check_all(&b));
 }
 
 #[test]
@@ -403,21 +377,12 @@ fn fuzz_claims_mutations_of_asks() {
     ];
     let strategy = (0..asks.len(), proptest::collection::vec(edit(), 1..4))
         .prop_map(move |(k, es)| es.iter().fold(asks[k].clone(), apply));
-    fuzz("claims, mutations of asks", strategy, |b| check_claim(&b));
+    fuzz("claims, mutations of asks", CASES, strategy, |b| check_claim(&b));
 }
 
 #[test]
 fn crash_fixtures_are_replayed_through_every_decoder() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/crashes");
-    let mut n = 0;
-    for entry in std::fs::read_dir(&dir).expect("the crash fixtures folder") {
-        let path = entry.expect("a directory entry").path();
-        if path.file_name().is_some_and(|f| f == "README.md") {
-            continue;
-        }
-        let b = std::fs::read(&path).expect("a fixture");
+    for (path, b) in safeswarm_fuzzing::crash_fixtures(env!("CARGO_MANIFEST_DIR")) {
         check_all(&b).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        n += 1;
     }
-    eprintln!("replayed {n} crash fixtures from {}", dir.display());
 }

@@ -13,15 +13,11 @@
 //! Deterministic (a fixed seed) so that CI sees the same inputs every run;
 //! `PROPTEST_CASES=N` changes how many inputs each test tries.
 
-use std::cell::RefCell;
-use std::collections::BTreeMap;
-use std::path::Path;
-use std::time::Instant;
-
 use proptest::prelude::*;
 use proptest::sample::select;
-use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
+use proptest::test_runner::TestCaseError;
 use safeswarm_control::{AgentState, Neighbor};
+use safeswarm_fuzzing::fuzz;
 use safeswarm_interfaces::auth::{Credential, Forgery, Key, REMOTE_PID};
 use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
 use safeswarm_interfaces::messages::{
@@ -153,28 +149,6 @@ fn flip_sensing(s: &mut Sensing, word: usize, bit: u32) {
             }
         }
         w => s.mac[(w - entries) % 2] ^= m64,
-    }
-}
-
-/// Runs `test` over `cases` inputs from `strategy` with a fixed seed and says
-/// how many it tried, how long it took, and how `test` classed them.
-fn fuzz<S: Strategy>(name: &str, strategy: S, test: impl Fn(S::Value) -> Result<&'static str, TestCaseError>)
-where
-    S::Value: std::fmt::Debug,
-{
-    let cases = std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(CASES);
-    let config = Config { cases, failure_persistence: None, ..Config::default() };
-    let mut runner = TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
-    let tally = RefCell::new(BTreeMap::<&str, u64>::new());
-    let start = Instant::now();
-    let result = runner.run(&strategy, |v| {
-        *tally.borrow_mut().entry(test(v)?).or_default() += 1;
-        Ok(())
-    });
-    let tally = tally.into_inner();
-    eprintln!("fuzz {name}: {} inputs in {:.2?}: {tally:?}", tally.values().sum::<u64>(), start.elapsed());
-    if let Err(e) = result {
-        panic!("{name}: {e}");
     }
 }
 
@@ -318,31 +292,31 @@ const SENSING_WORDS: usize = SENSING_HEAD_WORDS + MAX_NEIGHBORS * SENSED_WORDS +
 #[test]
 fn fuzz_command_seal() {
     let s = (words(COMMAND_WORDS), any::<[u8; 16]>(), 0..COMMAND_WORDS, 0u32..64);
-    fuzz("command seal", s, |(w, k, word, bit)| check_command_seal(&w, k, word, bit));
+    fuzz("command seal", CASES, s, |(w, k, word, bit)| check_command_seal(&w, k, word, bit));
 }
 
 #[test]
 fn fuzz_sensing_seal() {
     let s = (words(SENSING_WORDS), count(), any::<[u8; 16]>(), 0..SENSING_WORDS, 0u32..64);
-    fuzz("sensing seal", s, |(w, n, k, word, bit)| check_sensing_seal(&w, n, k, word, bit));
+    fuzz("sensing seal", CASES, s, |(w, n, k, word, bit)| check_sensing_seal(&w, n, k, word, bit));
 }
 
 #[test]
 fn fuzz_sensing_counts() {
     let s = (words(SENSING_WORDS), count(), prop_oneof![Just(0u32), Just(1), any::<u32>()]);
-    fuzz("sensing counts", s, |(w, n, l)| check_counts(&w, n, l));
+    fuzz("sensing counts", CASES, s, |(w, n, l)| check_counts(&w, n, l));
 }
 
 #[test]
 fn fuzz_set_in_use() {
-    fuzz("set_in_use", (0..3 * MAX_NEIGHBORS, any::<u64>()), |(len, seed)| check_set_in_use(len, seed));
+    fuzz("set_in_use", CASES, (0..3 * MAX_NEIGHBORS, any::<u64>()), |(len, seed)| check_set_in_use(len, seed));
 }
 
 #[test]
 fn fuzz_run_info() {
     let path = proptest::collection::vec(any::<u8>(), 0..PATH_CAPACITY + 8);
     let len = prop_oneof![select(COUNTS), 0..PATH_CAPACITY as u32 + 2];
-    fuzz("run info", (words(16), path, len), |(w, p, n)| check_run_info(&w, &p, n));
+    fuzz("run info", CASES, (words(16), path, len), |(w, p, n)| check_run_info(&w, &p, n));
 }
 
 /// A fixture's bytes as little-endian words (the last one zero-padded).
@@ -373,16 +347,7 @@ fn replay(b: &[u8]) -> Result<(), TestCaseError> {
 
 #[test]
 fn crash_fixtures_are_replayed() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/crashes");
-    let mut n = 0;
-    for entry in std::fs::read_dir(&dir).expect("the crash fixtures folder") {
-        let path = entry.expect("a directory entry").path();
-        if path.file_name().is_some_and(|f| f == "README.md") {
-            continue;
-        }
-        let b = std::fs::read(&path).expect("a fixture");
+    for (path, b) in safeswarm_fuzzing::crash_fixtures(env!("CARGO_MANIFEST_DIR")) {
         replay(&b).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        n += 1;
     }
-    eprintln!("replayed {n} crash fixtures from {}", dir.display());
 }

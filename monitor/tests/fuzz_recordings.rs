@@ -16,9 +16,10 @@ mod fuzz_support;
 
 use std::path::{Path, PathBuf};
 
-use fuzz_support::{Scratch, fixture, fuzz, mcap_edit, random_bytes, text_edit};
+use fuzz_support::{CASES, Scratch, fixture, mcap_edit, random_bytes, text_edit};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
+use safeswarm_fuzzing::fuzz;
 use safeswarm_monitor::plot::read_recording;
 
 fn read(rel: &str) -> Vec<u8> {
@@ -92,14 +93,14 @@ fn the_seeds_are_valid_recordings() {
 fn fuzz_csv_random_bytes() {
     let dir = Scratch::new("csv-bytes");
     write_csv(&dir.0, b"", Some(&read("fuzz/seed.csv.meta.json")));
-    fuzz("CSV, random bytes", random_bytes(), |b| check(&write_csv(&dir.0, &b, None)));
+    fuzz("CSV, random bytes", CASES, random_bytes(), |b| check(&write_csv(&dir.0, &b, None)));
 }
 
 #[test]
 fn fuzz_csv_mutations() {
     let dir = Scratch::new("csv-edits");
     write_csv(&dir.0, b"", Some(&read("fuzz/seed.csv.meta.json")));
-    fuzz("CSV, edits of a valid file", text_edit::edited(text("fuzz/seed.csv")), |t| {
+    fuzz("CSV, edits of a valid file", CASES, text_edit::edited(text("fuzz/seed.csv")), |t| {
         check(&write_csv(&dir.0, t.as_bytes(), None))
     });
 }
@@ -111,7 +112,7 @@ fn fuzz_sidecar() {
         1 => random_bytes(),
         6 => text_edit::edited(text("fuzz/seed.csv.meta.json")).prop_map(String::into_bytes),
     ];
-    fuzz("sidecar, random bytes and edits of a valid file", inputs, |m| check_csv(&dir.0, &csv, &m));
+    fuzz("sidecar, random bytes and edits of a valid file", CASES, inputs, |m| check_csv(&dir.0, &csv, &m));
 }
 
 #[test]
@@ -121,14 +122,14 @@ fn fuzz_mcap_random_bytes() {
     // Half of them open with the magic, so that they reach the record parser.
     let inputs =
         (any::<bool>(), random_bytes()).prop_map(move |(m, b)| if m { [magic.as_slice(), &b].concat() } else { b });
-    fuzz("MCAP, random bytes", inputs, |b| check_mcap(&dir.0, &b));
+    fuzz("MCAP, random bytes", CASES, inputs, |b| check_mcap(&dir.0, &b));
 }
 
 #[test]
 fn fuzz_mcap_mutations() {
     let (dir, seed) = (Scratch::new("mcap-edits"), read("fuzz/seed.mcap"));
     let layout = mcap_edit::layout(&seed);
-    fuzz("MCAP, edits of a valid file", mcap_edit::edited(seed, layout), |b| check_mcap(&dir.0, &b));
+    fuzz("MCAP, edits of a valid file", CASES, mcap_edit::edited(seed, layout), |b| check_mcap(&dir.0, &b));
 }
 
 /// Every input that ever crashed a reader: read again, never a panic, and

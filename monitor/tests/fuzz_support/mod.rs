@@ -1,17 +1,13 @@
 //! Inputs for the recording fuzz tests (`fuzz_recordings.rs`): edits of a
 //! valid text file (CSV or JSON) and of a valid MCAP file, a per-test
-//! scratch folder, and the fixed-seed runner.
+//! scratch folder (the fixed-seed runner is `safeswarm_fuzzing::fuzz`).
 
 pub mod mcap_edit;
 pub mod text_edit;
 
-use std::cell::RefCell;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
 /// Inputs per test unless `PROPTEST_CASES` says otherwise (2 000: the four
 /// fuzz tests take a few seconds in release on 2 cores).
@@ -45,26 +41,4 @@ pub fn fixture(rel: &str) -> PathBuf {
 /// Random bytes, up to 1 KiB.
 pub fn random_bytes() -> impl Strategy<Value = Vec<u8>> {
     proptest::collection::vec(any::<u8>(), 0..1024)
-}
-
-/// Runs `test` over the cases from `strategy` with a fixed seed and says
-/// how many it tried, how long it took, and how `test` classed them.
-pub fn fuzz<S: Strategy>(name: &str, strategy: S, test: impl Fn(S::Value) -> Result<&'static str, TestCaseError>)
-where
-    S::Value: std::fmt::Debug,
-{
-    let cases = std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(CASES);
-    let config = Config { cases, failure_persistence: None, ..Config::default() };
-    let mut runner = TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
-    let tally = RefCell::new(BTreeMap::<&str, u64>::new());
-    let start = Instant::now();
-    let result = runner.run(&strategy, |v| {
-        *tally.borrow_mut().entry(test(v)?).or_default() += 1;
-        Ok(())
-    });
-    let tally = tally.into_inner();
-    eprintln!("fuzz {name}: {} inputs in {:.2?}: {tally:?}", tally.values().sum::<u64>(), start.elapsed());
-    if let Err(e) = result {
-        panic!("{name}: {e}");
-    }
 }
