@@ -73,6 +73,13 @@ fn stranger(h: &Hosts, home: &Path, program: &Path) -> Command {
     c
 }
 
+/// The user root the stranger's processes fall back to when theirs under
+/// its TMPDIR would not fit a socket path; removed at the end when empty
+/// (another test's stranger may still use it).
+fn remove_strangers_root() {
+    let _ = std::fs::remove_dir(format!("/tmp/safeswarm-{STRANGER}"));
+}
+
 /// A folder the stranger owns.
 fn stranger_home(h: &Hosts) -> PathBuf {
     let home = h.dir.path("stranger");
@@ -176,6 +183,7 @@ fn a_stranger_at_the_port_learns_nothing_and_moves_nothing_and_a_second_join_is_
     assert!(refused(&s)["tls_connections"].as_u64() >= Some(2), "{}", refused(&s));
     assert!(refused(&s)["joins"].as_u64() >= Some(1), "{}", refused(&s));
     assert!(err.contains("refused a join"), "{err}");
+    remove_strangers_root();
     h.assert_clean(&[&format!("{}-2", h.local)]);
 }
 
@@ -224,5 +232,6 @@ fn the_same_probe_gets_the_keys_of_a_plaintext_link() {
     // SAFETY: signalling our own child, not yet reaped.
     unsafe { libc::kill(world.0.id() as i32, libc::SIGTERM) };
     let _ = world.wait_output();
+    remove_strangers_root();
     h.assert_clean(&[]);
 }
