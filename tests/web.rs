@@ -245,7 +245,10 @@ fn a_violation_turns_the_agent_red_and_the_verdict_violated_in_a_no_safety_run()
     }
     assert!(state["verdict"].as_str().is_some_and(|v| v.starts_with("violated")), "{state}");
     save_screenshot("live-map-violation.png", &b.screenshot());
-    drop((b, world, monitor));
+    drop(b);
+    // Stopped, not killed: a killed world would leave its run's files.
+    world.terminate();
+    monitor.terminate();
     assert!(common::wait_for(Duration::from_secs(10), || leftovers(&run).is_empty()), "{:?}", leftovers(&run));
 }
 
