@@ -112,31 +112,35 @@ enum Command {
     },
     /// What a stranger gets from host A's port with the credentials given
     /// (one line of JSON).
-    Probe {
-        /// tls/HOST:PORT or tcp/HOST:PORT of host A's bridge.
-        #[arg(long)]
-        connect: String,
-        /// A run name to try when none is learned from the link.
-        #[arg(long)]
-        run_name: Option<String>,
-        /// Agents to ask keys for and forge commands of.
-        #[arg(long, default_value = "0")]
-        ids: String,
-        /// How long to try to open a session [s].
-        #[arg(long, default_value_t = 5.0)]
-        wait_s: f64,
-        /// The TLS folder to present (any: another authority's, a monitor's).
-        #[arg(long, value_name = "DIR")]
-        tls: Option<PathBuf>,
-        /// Try a plaintext tcp/ session.
-        #[arg(long)]
-        insecure_plaintext_link: bool,
-        /// Connect as a Zenoh client and stand in for host A (a complete
-        /// queryable on `safeswarm/**`) for --wait-s: counts the other
-        /// joins' queries it catches (and asks nothing itself).
-        #[arg(long)]
-        as_client: bool,
-    },
+    Probe(ProbeArgs),
+}
+
+/// The arguments of `probe`.
+#[derive(clap::Args)]
+struct ProbeArgs {
+    /// tls/HOST:PORT or tcp/HOST:PORT of host A's bridge.
+    #[arg(long)]
+    connect: String,
+    /// A run name to try when none is learned from the link.
+    #[arg(long)]
+    run_name: Option<String>,
+    /// Agents to ask keys for and forge commands of.
+    #[arg(long, default_value = "0")]
+    ids: String,
+    /// How long to try to open a session [s].
+    #[arg(long, default_value_t = 5.0)]
+    wait_s: f64,
+    /// The TLS folder to present (any: another authority's, a monitor's).
+    #[arg(long, value_name = "DIR")]
+    tls: Option<PathBuf>,
+    /// Try a plaintext tcp/ session.
+    #[arg(long)]
+    insecure_plaintext_link: bool,
+    /// Connect as a Zenoh client and stand in for host A (a complete
+    /// queryable on `safeswarm/**`) for --wait-s: counts the other
+    /// joins' queries it catches (and asks nothing itself).
+    #[arg(long)]
+    as_client: bool,
 }
 
 /// How this side secures the link.
@@ -249,28 +253,29 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Certs { dir, hosts, days } => certs_cmd(&dir, &hosts, days),
-        Command::Probe { connect, run_name, ids, wait_s, tls, insecure_plaintext_link, as_client } => {
-            let security = match LinkSecurity::of("--connect", &connect, tls.as_deref(), insecure_plaintext_link)
-                .map_err(|e| Failure::Usage(e.0))?
-            {
-                LinkSecurity::Tls(dir) => {
-                    link::Security::Tls(tls::Tls::load_any(&dir).map_err(|e| Failure::Bridge(e.into()))?)
-                }
-                LinkSecurity::Plaintext => link::Security::Plaintext,
-            };
-            let o = probe::Probe {
-                connect,
-                security,
-                run: run_name.map(|n| RunName::new(&n)).transpose().map_err(|e| Failure::Usage(e.to_string()))?,
-                ids: parse_ids("--ids", &ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
-                wait: seconds("--wait-s", wait_s).map_err(Failure::Usage)?,
-                as_client,
-            };
-            let found = probe::probe(&o)?;
-            println!("{}", serde_json::to_string(&found).unwrap_or_default());
-            Ok(ExitCode::SUCCESS)
-        }
+        Command::Probe(a) => probe_cmd(a),
     }
+}
+
+/// `probe`: the findings, one line of JSON on stdout.
+fn probe_cmd(a: ProbeArgs) -> Result<ExitCode, Failure> {
+    let security = match LinkSecurity::of("--connect", &a.connect, a.tls.as_deref(), a.insecure_plaintext_link)
+        .map_err(|e| Failure::Usage(e.0))?
+    {
+        LinkSecurity::Tls(dir) => link::Security::Tls(tls::Tls::load_any(&dir).map_err(|e| Failure::Bridge(e.into()))?),
+        LinkSecurity::Plaintext => link::Security::Plaintext,
+    };
+    let o = probe::Probe {
+        connect: a.connect,
+        security,
+        run: a.run_name.map(|n| RunName::new(&n)).transpose().map_err(|e| Failure::Usage(e.to_string()))?,
+        ids: parse_ids("--ids", &a.ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
+        wait: seconds("--wait-s", a.wait_s).map_err(Failure::Usage)?,
+        as_client: a.as_client,
+    };
+    let found = probe::probe(&o)?;
+    println!("{}", serde_json::to_string(&found).unwrap_or_default());
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `certs`: makes the set and prints each side's folder and fingerprint.

@@ -251,20 +251,7 @@ fn forward_up(
                 }
             }
         }
-        let _ = truth.wake.try_wait(|_| {});
-        while let Ok(Some(sample)) = truth.sub.receive() {
-            let bytes = wire::encode_truth(sample.user_header(), sample.payload());
-            if TruthKind::from_wire(sample.user_header().kind) == Some(TruthKind::End) {
-                // The end of the run must reach the monitors: never dropped.
-                for s in &truth_sessions {
-                    let _ = s.put(k.key("t"), bytes.clone()).congestion_control(CongestionControl::Block).wait();
-                }
-            } else {
-                for p in &truth_outs {
-                    let _ = p.put(bytes.clone()).wait();
-                }
-            }
-        }
+        forward_truth(&truth, &truth_sessions, &truth_outs, k);
         if stopped.iter().all(|s| *s) {
             std::thread::sleep(LINGER);
             return Ok(());
@@ -273,6 +260,29 @@ fn forward_up(
             last_alive = Instant::now();
             if !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
                 return Err(BridgeError::WorldGone(o.run.to_string()));
+            }
+        }
+    }
+}
+
+/// The truth samples waiting, to every session's watchers (the run's
+/// `End` with `Block`: it must reach the monitors).
+fn forward_truth(
+    truth: &ports::TruthIn,
+    sessions: &[&zenoh::Session],
+    outs: &[zenoh::pubsub::Publisher<'_>],
+    k: &Keys,
+) {
+    let _ = truth.wake.try_wait(|_| {});
+    while let Ok(Some(sample)) = truth.sub.receive() {
+        let bytes = wire::encode_truth(sample.user_header(), sample.payload());
+        if TruthKind::from_wire(sample.user_header().kind) == Some(TruthKind::End) {
+            for s in sessions {
+                let _ = s.put(k.key("t"), bytes.clone()).congestion_control(CongestionControl::Block).wait();
+            }
+        } else {
+            for p in outs {
+                let _ = p.put(bytes.clone()).wait();
             }
         }
     }
