@@ -11,7 +11,7 @@ pub mod agent;
 #[path = "bin/monitor.rs"]
 pub mod monitor;
 /// The `world` program as a library: a user's binary that installs its
-/// registry (`safeswarm_interfaces::scenario::registry`) and then calls
+/// registry (`safeswarm_scenario::registry`) and then calls
 /// [`world::main`] is a world whose scenarios may name the user's kinds,
 /// and its own agents and monitors (docs/extending.md).
 #[path = "bin/world.rs"]

@@ -6,8 +6,8 @@ mod fading_thrust;
 
 use safeswarm_control::integrate::derivative;
 use safeswarm_control::{AgentState, Perception, Vec3};
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::scenario::registry::Registry;
+use safeswarm_scenario::Scenario;
+use safeswarm_scenario::registry::Registry;
 
 /// Lemma 1 for the user's model, as for the built-ins: along u = û + δ,
 /// Ḃ_i (finite difference of B along ẋ = col(q, f̂ + ĝ u)) equals

@@ -104,7 +104,7 @@ fn assert_clean(run: &str) {
         processes_of(run)
     );
     assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "files left: {:?}", leftovers(run));
-    let lock = safeswarm_interfaces::RunName::new(run).unwrap().paths().unwrap().lock;
+    let lock = safeswarm_wire::RunName::new(run).unwrap().paths().unwrap().lock;
     assert!(!lock.exists(), "the run lock {} is left", lock.display());
 }
 
@@ -586,7 +586,7 @@ fn another_user_can_neither_join_nor_wedge_a_run() {
     // root (nobody cannot remove it) makes nobody's world refuse, exit 2.
     let id = Command::new("id").args(["-u", "nobody"]).output().unwrap();
     let nobody = String::from_utf8_lossy(&id.stdout).trim().to_owned();
-    let tag = safeswarm_interfaces::RunName::new(&run).unwrap().tag();
+    let tag = safeswarm_wire::RunName::new(&run).unwrap().tag();
     let squat = Path::new("/dev/shm").join(format!("ssw.{tag}.{nobody}.squat"));
     std::fs::write(&squat, b"").unwrap();
     let refused =

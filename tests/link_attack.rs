@@ -24,7 +24,7 @@ use serde_json::Value;
 const STRANGER: u32 = 65534;
 
 fn root() -> bool {
-    safeswarm_interfaces::user_root::uid() == 0
+    safeswarm_os::user_root::uid() == 0
 }
 
 /// Runs `f` on a thread in host B's network namespace (or here, on loopback).

@@ -36,7 +36,7 @@ fn another_user_never_opens_a_runs_shared_memory() {
     let base = format!("ssw.{}", run_name("r"));
     let names: Vec<String> = (0..RUNS).map(|i| run_name(&format!("r{i}"))).collect();
     for n in &names {
-        let prefix = safeswarm_interfaces::RunName::new(n).expect("a valid name").shm_prefix();
+        let prefix = safeswarm_wire::RunName::new(n).expect("a valid name").shm_prefix();
         assert!(prefix.starts_with(&base), "{prefix} does not start with {base}: the watcher would miss it");
     }
     let (mut watcher, reports) = Watcher::start(base.as_bytes());
@@ -49,7 +49,7 @@ fn another_user_never_opens_a_runs_shared_memory() {
     let seen: Vec<&String> = lines.iter().filter(|l| l.starts_with("seen ")).collect();
     let mut exposed = 0;
     for n in &names {
-        let prefix = safeswarm_interfaces::RunName::new(n).expect("a valid name").shm_prefix();
+        let prefix = safeswarm_wire::RunName::new(n).expect("a valid name").shm_prefix();
         assert!(seen.iter().any(|l| l.contains(&prefix)), "the watcher saw no file of run {n}");
         exposed += usize::from(opened.iter().any(|l| l.contains(&prefix)));
     }

@@ -49,7 +49,7 @@ fn faults(v: &Value) -> Vec<(String, u64)> {
 
 /// No file of the run (the wake segment included) and no process remains.
 fn assert_clean(run: &str) {
-    let segment = safeswarm_interfaces::wake::path(&safeswarm_interfaces::RunName::new(run).expect("a run name"));
+    let segment = safeswarm_wire::wake::path(&safeswarm_wire::RunName::new(run).expect("a run name"));
     assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "left: {:?}", leftovers(run));
     assert!(!segment.exists(), "the wake segment {} was left", segment.display());
     assert!(processes_of(run).is_empty(), "alive: {:?}", processes_of(run));
@@ -228,18 +228,18 @@ fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
     let rt = &v["rt"];
     assert_eq!(rt["placement"], "shared");
     assert_eq!(rt["idle"]["asked"], "poll", "--rt holds idle CPUs polling by default");
-    let device = safeswarm_interfaces::idle::DEVICE;
+    let device = safeswarm_os::idle::DEVICE;
     // SAFETY: geteuid takes no arguments and cannot fail.
     let can = unsafe { libc::geteuid() } == 0
         && std::path::Path::new(device).exists()
-        && std::fs::read_to_string(safeswarm_interfaces::idle::DRIVER).is_ok_and(|d| d.trim() != "none");
+        && std::fs::read_to_string(safeswarm_os::idle::DRIVER).is_ok_and(|d| d.trim() != "none");
     if can {
         assert_eq!((&rt["idle"]["held_us"], &rt["idle"]["refused"]), (&Value::from(0), &Value::Null), "{rt}");
     } else {
         assert!(rt["idle"]["refused"].as_str().is_some_and(|r| r.contains(device)), "{rt}");
     }
     let cpus: Vec<&Value> = rt["agents"].as_array().unwrap().iter().map(|a| &a["cpus"]).collect();
-    if safeswarm_interfaces::rt::available_cpus().len() >= 2 {
+    if safeswarm_os::rt::available_cpus().len() >= 2 {
         for (i, c) in cpus.iter().enumerate().filter(|(i, _)| *i != 1) {
             let on_world = *c == &rt["world"]["cpus"];
             assert_eq!(on_world, i >= 3, "agent {i} on CPUs {c} (the world's: {})", rt["world"]["cpus"]);

@@ -109,7 +109,7 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
 
 /// The run's wake segment.
 fn segment(name: &str) -> PathBuf {
-    safeswarm_interfaces::wake::path(&safeswarm_interfaces::RunName::new(name).expect("a run name"))
+    safeswarm_wire::wake::path(&safeswarm_wire::RunName::new(name).expect("a run name"))
 }
 
 /// The attacked run ended by itself, with its summary, safe, every agent

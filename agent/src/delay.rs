@@ -6,8 +6,8 @@ use std::time::Duration;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use safeswarm_interfaces::messages::JitterKind;
-use safeswarm_interfaces::run_info::Injection;
+use safeswarm_wire::messages::JitterKind;
+use safeswarm_wire::run_info::Injection;
 
 /// Most jitter drawn, as a multiple of the scale J (caps the Pareto tail).
 pub const JITTER_CAP: f64 = 100.0;

@@ -8,17 +8,17 @@ use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::SemanticStringError;
-use safeswarm_interfaces::auth::KeyError;
-pub use safeswarm_interfaces::exit::HasExitCode;
-use safeswarm_interfaces::naming::{NodeError, RunNameError};
-use safeswarm_interfaces::run_info::RunInfoError;
-use safeswarm_interfaces::services::ServiceError;
-use safeswarm_interfaces::user_root::RootError;
+use safeswarm_os::user_root::RootError;
+use safeswarm_wire::auth::KeyError;
+pub use safeswarm_wire::exit::HasExitCode;
+use safeswarm_wire::naming::{NodeError, RunNameError};
+use safeswarm_wire::run_info::RunInfoError;
+use safeswarm_wire::services::ServiceError;
 
 /// Exit code 1: the world is gone, no world runs the run, or a runtime failure.
-pub const EXIT_RUNTIME: u8 = safeswarm_interfaces::exit::RUNTIME;
+pub const EXIT_RUNTIME: u8 = safeswarm_wire::exit::RUNTIME;
 /// Exit code 2: a bad command line, no credentials, an unusable run directory.
-pub const EXIT_USAGE: u8 = safeswarm_interfaces::exit::USAGE;
+pub const EXIT_USAGE: u8 = safeswarm_wire::exit::USAGE;
 
 /// Joining the run failed.
 #[derive(Debug, thiserror::Error)]

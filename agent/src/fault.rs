@@ -10,7 +10,7 @@
 //! tick K on and ignores the seal of the sensing samples (what an impostor
 //! started by hand would do).
 
-use safeswarm_interfaces::messages::Command;
+use safeswarm_wire::messages::Command;
 
 /// A fault to commit from a tick on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -136,7 +136,7 @@ mod tests {
 
     #[test]
     fn forgeries_are_sent_at_their_tick_only() {
-        let c = Command::empty(7, 0xabc, safeswarm_interfaces::messages::CommandStatus::Ok);
+        let c = Command::empty(7, 0xabc, safeswarm_wire::messages::CommandStatus::Ok);
         let h = Fault::Hash(7).forgery(&c).expect("at tick 7");
         assert!(h.hash != c.hash && h.tick == 7 && h.u == FORGED_U);
         assert_eq!(Fault::Future(7).forgery(&c).map(|f| f.tick), Some(7 + FUTURE_TICKS));

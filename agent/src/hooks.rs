@@ -5,8 +5,8 @@
 
 use std::io::Write as _;
 
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::Command;
+use safeswarm_os::clock::now_ns;
+use safeswarm_wire::messages::Command;
 
 use crate::error::ReplyError;
 use crate::fault::Fault;

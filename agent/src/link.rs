@@ -4,10 +4,10 @@
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc;
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::auth::Key;
-use safeswarm_interfaces::messages::{Command, CommandStatus, Sensing};
-use safeswarm_interfaces::services::{self, Access};
+use safeswarm_wire::RunName;
+use safeswarm_wire::auth::Key;
+use safeswarm_wire::messages::{Command, CommandStatus, Sensing};
+use safeswarm_wire::services::{self, Access};
 
 use crate::error::{ConnectError, RecvError, ReplyError};
 

@@ -14,14 +14,16 @@ use iceoryx2::prelude::ipc;
 use safeswarm_control::sampled::SafetyMode;
 use safeswarm_control::system::{ControlError, ControlOutput};
 use safeswarm_control::{AgentState, Neighbor, Perception, System};
-use safeswarm_interfaces::auth::{KEY_TIMEOUT, Key};
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::{Command, CommandStatus, Mode, RunInfo, Sensing};
-use safeswarm_interfaces::naming::{WORLD_NODE, agent_node, create_node, presence};
-use safeswarm_interfaces::readable::wait_readable;
-use safeswarm_interfaces::run_info::{injection, overrides};
-use safeswarm_interfaces::wake::WakePath;
-use safeswarm_interfaces::{RunName, Scenario, signals};
+use safeswarm_os::clock::now_ns;
+use safeswarm_os::readable::wait_readable;
+use safeswarm_os::signals;
+use safeswarm_scenario::Scenario;
+use safeswarm_wire::RunName;
+use safeswarm_wire::auth::{KEY_TIMEOUT, Key};
+use safeswarm_wire::messages::{Command, CommandStatus, Mode, RunInfo, Sensing};
+use safeswarm_wire::naming::{WORLD_NODE, agent_node, create_node, presence};
+use safeswarm_wire::run_info::{injection, overrides};
+use safeswarm_wire::wake::WakePath;
 
 use crate::age::{AgeEstimator, Timing};
 use crate::delay::Delay;
@@ -174,7 +176,7 @@ impl AgentNode {
     /// Whether the run applies δ (false under `world run --no-safety`).
     #[must_use]
     pub fn safety(&self) -> bool {
-        safeswarm_interfaces::run_info::safety_on(&self.info)
+        safeswarm_wire::run_info::safety_on(&self.info)
     }
 
     /// Waits for the next event. Blocks on the sensing listener or the futex tick

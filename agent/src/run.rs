@@ -8,8 +8,8 @@ use std::process::ExitCode;
 use clap::Parser as _;
 use safeswarm_control::System;
 use safeswarm_control::nominal::NominalController;
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::auth::{KEY_TIMEOUT, Key, KeyError};
+use safeswarm_wire::RunName;
+use safeswarm_wire::auth::{KEY_TIMEOUT, Key, KeyError};
 
 use crate::args::AgentArgs;
 use crate::error::{AgentError, ConnectError, EXIT_RUNTIME, HasExitCode};
@@ -56,7 +56,7 @@ pub fn run_with<C: NominalController + ?Sized>(node: &mut AgentNode, controller:
 pub fn main_with<C: NominalController, F: FnOnce(&System, usize) -> C>(make: F) -> ExitCode {
     let args = AgentArgs::parse();
     let id = args.id;
-    if let Err(e) = safeswarm_interfaces::signals::install() {
+    if let Err(e) = safeswarm_os::signals::install() {
         eprintln!("agent {id}: error: installing the signal handlers: {e}");
         return ExitCode::from(EXIT_RUNTIME);
     }
@@ -66,7 +66,7 @@ pub fn main_with<C: NominalController, F: FnOnce(&System, usize) -> C>(make: F) 
     });
     if let Ok(name) = RunName::new(&args.run_name) {
         // Whatever happened: a world that is gone left its files to the last one out.
-        let _ = safeswarm_interfaces::naming::leave(&name);
+        let _ = safeswarm_wire::naming::leave(&name);
     }
     match result {
         Ok(Exit::Stopped | Exit::Interrupted) => ExitCode::SUCCESS,
@@ -87,7 +87,7 @@ fn join(args: &AgentArgs) -> Result<AgentNode, AgentError> {
     let key = if args.key_from_stdin { Key::from_stdin(KEY_TIMEOUT) } else { Err(KeyError::Missing) };
     let key = key.map_err(ConnectError::from)?;
     if args.rt {
-        let g = safeswarm_interfaces::rt::request(safeswarm_interfaces::rt::AGENT_PRIORITY, &args.rt_cpus);
+        let g = safeswarm_os::rt::request(safeswarm_os::rt::AGENT_PRIORITY, &args.rt_cpus);
         for r in &g.refused {
             eprintln!("agent {}: warning: real time: {r}", args.id);
         }

@@ -2,8 +2,8 @@
 //! world's sealed ticks of this run with a finite own state are acted on;
 //! an echo is answered at once, anything else as rejected.
 
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::{CommandStatus, Sensing, SensingKind};
+use safeswarm_os::clock::now_ns;
+use safeswarm_wire::messages::{CommandStatus, Sensing, SensingKind};
 
 use crate::error::ReplyError;
 use crate::fault::Fault;

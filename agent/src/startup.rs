@@ -4,11 +4,13 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc;
-use safeswarm_interfaces::messages::RunInfo;
-use safeswarm_interfaces::naming::{WORLD_NODE, presence};
-use safeswarm_interfaces::run_info::scenario_of;
-use safeswarm_interfaces::services::{self, Access};
-use safeswarm_interfaces::{RunName, Scenario, signals};
+use safeswarm_os::signals;
+use safeswarm_scenario::Scenario;
+use safeswarm_wire::RunName;
+use safeswarm_wire::messages::RunInfo;
+use safeswarm_wire::naming::{WORLD_NODE, presence};
+use safeswarm_wire::run_info::scenario_of;
+use safeswarm_wire::services::{self, Access};
 
 use crate::error::ConnectError;
 use crate::node::POLL;

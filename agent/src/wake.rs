@@ -10,9 +10,9 @@
 
 use std::io::ErrorKind;
 
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::wake::{Corrupt, TickWake, UNDRIVEN_TICKS, WakeAgent, WakeError, generation_of};
+use safeswarm_os::clock::now_ns;
+use safeswarm_wire::RunName;
+use safeswarm_wire::wake::{Corrupt, TickWake, UNDRIVEN_TICKS, WakeAgent, WakeError, generation_of};
 
 use crate::node::POLL;
 
@@ -92,7 +92,7 @@ impl TickWaker {
             TickWake::TimedOut | TickWake::Interrupted => {}
             TickWake::Corrupt(Corrupt::Closed) => self.leave(None),
             TickWake::Corrupt(c) => {
-                let path = safeswarm_interfaces::wake::path(&self.run);
+                let path = safeswarm_wire::wake::path(&self.run);
                 self.leave(Some(format!("wake segment {}: {c}", path.display())));
             }
         }
@@ -117,7 +117,7 @@ impl TickWaker {
         s.replied(g);
         self.undriven = if still { self.undriven + 1 } else { 0 };
         if self.undriven >= UNDRIVEN_TICKS {
-            let path = safeswarm_interfaces::wake::path(&self.run);
+            let path = safeswarm_wire::wake::path(&self.run);
             let c = Corrupt::Undriven { ticks: self.undriven };
             self.leave(Some(format!("wake segment {}: {c}", path.display())));
         }

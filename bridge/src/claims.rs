@@ -7,7 +7,7 @@
 
 use std::collections::HashMap;
 
-use safeswarm_interfaces::auth::Key;
+use safeswarm_wire::auth::Key;
 
 use crate::wire::Ask;
 

@@ -11,8 +11,8 @@
 //!   disturbed by queueing);
 //! - one-way ages: sensing t2 − θ − t1, command t4 − (t3 − θ).
 
-use safeswarm_interfaces::clock::Nanos;
-use safeswarm_world::runtime::Latency;
+use safeswarm_host::Latency;
+use safeswarm_os::clock::Nanos;
 use serde::Serialize;
 
 use crate::wire::{Figures, Stamps};

@@ -14,13 +14,13 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::{CallbackProgression, ipc};
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::auth::{KEY_LEN, Key};
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::{Command, PATH_CAPACITY, RunInfo, SensingKind};
-use safeswarm_interfaces::services::{self, Access};
-use safeswarm_interfaces::signals;
-use safeswarm_world::runtime::{Children, Latency, Namespace};
+use safeswarm_host::{Children, Latency, Namespace};
+use safeswarm_os::clock::now_ns;
+use safeswarm_os::signals;
+use safeswarm_wire::RunName;
+use safeswarm_wire::auth::{KEY_LEN, Key};
+use safeswarm_wire::messages::{Command, PATH_CAPACITY, RunInfo, SensingKind};
+use safeswarm_wire::services::{self, Access};
 use zenoh::Wait as _;
 use zenoh::handlers::{FifoChannel, RingChannel};
 use zenoh::qos::CongestionControl;
@@ -202,7 +202,7 @@ fn measure_floor(session: &zenoh::Session, k: &Keys, pings: u64) -> Result<Floor
         while let Ok(Some(s)) = back.recv_deadline(deadline) {
             if s.payload().to_bytes().as_ref() == t.to_le_bytes() {
                 if n >= 5 {
-                    l.record(safeswarm_interfaces::clock::Nanos(now_ns() - t));
+                    l.record(safeswarm_os::clock::Nanos(now_ns() - t));
                 }
                 break;
             }

@@ -15,7 +15,7 @@
 
 use std::time::Duration;
 
-use safeswarm_interfaces::RunName;
+use safeswarm_wire::RunName;
 use zenoh::Wait as _;
 
 /// Samples kept per remote agent at the receiving bridge (newest wins).
@@ -32,7 +32,7 @@ pub const CONNECT_TIMEOUT: Duration = Duration::from_secs(20);
 pub enum LinkError {
     /// The endpoint is not `tcp/HOST:PORT`.
     #[error(transparent)]
-    Endpoint(#[from] safeswarm_interfaces::remote::RemoteArgError),
+    Endpoint(#[from] safeswarm_wire::remote::RemoteArgError),
     /// Zenoh refused the configuration or could not open the session.
     #[error("zenoh: {0}")]
     Zenoh(String),
@@ -113,7 +113,7 @@ fn door_err(e: crate::door::DoorError) -> LinkError {
 fn socket(run: &RunName, what: &str) -> Result<std::path::PathBuf, LinkError> {
     let dir = run.root_dir().map_err(|e| LinkError::Door(e.to_string()))?;
     let root = dir.parent().unwrap_or(&dir).to_path_buf();
-    safeswarm_interfaces::user_root::ensure(&root).map_err(|e| LinkError::Door(e.to_string()))?;
+    safeswarm_os::user_root::ensure(&root).map_err(|e| LinkError::Door(e.to_string()))?;
     remove_stale(&root, &format!("{}.{what}.", run.tag()));
     Ok(root.join(format!("{}.{what}.{}.sock", run.tag(), std::process::id())))
 }
@@ -142,7 +142,7 @@ fn remove_stale(root: &std::path::Path, prefix: &str) {
 /// A bad endpoint, a door that cannot open, or Zenoh cannot listen or connect.
 pub fn open(role: Role, endpoint: &str, security: &Security, run: &RunName) -> Result<Link, LinkError> {
     let flag = if role == Role::Listen { "--listen" } else { "--connect" };
-    safeswarm_interfaces::remote::check_endpoint(flag, endpoint)?;
+    safeswarm_wire::remote::check_endpoint(flag, endpoint)?;
     let Security::Tls(t) = security else {
         let session = session(role, endpoint, None)?;
         return Ok(Link { session, watch: None, _door: None, sockets: Vec::new() });

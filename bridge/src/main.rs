@@ -14,9 +14,9 @@ use clap::{Parser, Subcommand};
 use safeswarm_bridge::{
     BridgeError, EXIT_DEGRADED, EXIT_RUNTIME, EXIT_USAGE, certs, join, link, probe, serve, tls, watch,
 };
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::capacity::MAX_AGENTS;
-use safeswarm_interfaces::remote::{LinkSecurity, PLAINTEXT_FLAG, parse_ids};
+use safeswarm_scenario::capacity::MAX_AGENTS;
+use safeswarm_wire::RunName;
+use safeswarm_wire::remote::{LinkSecurity, PLAINTEXT_FLAG, parse_ids};
 
 #[derive(Parser)]
 #[command(name = "safeswarm-bridge", version, about = "Mirrors a safeswarm run's services between hosts over Zenoh")]
@@ -229,7 +229,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 ids: parse_ids("--ids", &ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
                 agent_exe,
                 agent_bin: agent_bin
-                    .map(|b| safeswarm_interfaces::scenario::program::agent_program(std::path::Path::new(""), &b))
+                    .map(|b| safeswarm_scenario::program::agent_program(std::path::Path::new(""), &b))
                     .transpose()
                     .map_err(|rule| Failure::Usage(format!("--agent-bin: {rule}")))?,
                 connect_timeout: seconds("--connect-timeout-s", connect_timeout_s).map_err(Failure::Usage)?,
@@ -327,7 +327,7 @@ fn raise_file_limit() {
 
 fn main() -> ExitCode {
     raise_file_limit();
-    if let Err(e) = safeswarm_interfaces::signals::install() {
+    if let Err(e) = safeswarm_os::signals::install() {
         eprintln!("safeswarm-bridge: error: installing the signal handlers: {e}");
         return ExitCode::from(EXIT_RUNTIME);
     }

@@ -7,10 +7,10 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::messages::{Command, Sensing, TruthEntry, TruthHeader};
-use safeswarm_interfaces::naming::create_node;
-use safeswarm_interfaces::services::{self, Access, ServiceError};
+use safeswarm_wire::RunName;
+use safeswarm_wire::messages::{Command, Sensing, TruthEntry, TruthHeader};
+use safeswarm_wire::naming::create_node;
+use safeswarm_wire::services::{self, Access, ServiceError};
 
 use crate::BridgeError;
 

@@ -7,8 +7,8 @@
 
 use std::time::{Duration, Instant};
 
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::messages::Command;
+use safeswarm_wire::RunName;
+use safeswarm_wire::messages::Command;
 use zenoh::Wait as _;
 
 use crate::link::{self, Keys, Role, Security};

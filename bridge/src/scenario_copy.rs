@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use safeswarm_interfaces::RunName;
+use safeswarm_wire::RunName;
 
 use crate::BridgeError;
 

@@ -16,10 +16,10 @@ use std::time::{Duration, Instant};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::ipc;
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::messages::RunInfo;
-use safeswarm_interfaces::signals;
-use safeswarm_world::runtime::Namespace;
+use safeswarm_host::Namespace;
+use safeswarm_os::signals;
+use safeswarm_wire::RunName;
+use safeswarm_wire::messages::RunInfo;
 use zenoh::sample::SampleKind;
 
 use crate::join::{self, ScenarioCopy, Services};

@@ -19,7 +19,7 @@
 //! when bridge B received it and `t3` when bridge B forwarded the command
 //! (B's clock): the four stamps of an NTP exchange (see [`crate::clock`]).
 
-use safeswarm_interfaces::messages::{Command, RunInfo, Sensing, TruthEntry, TruthHeader};
+use safeswarm_wire::messages::{Command, RunInfo, Sensing, TruthEntry, TruthHeader};
 use serde::{Deserialize, Serialize};
 
 /// A plain message: every bit pattern of its bytes is a valid value (only
@@ -247,9 +247,9 @@ mod tests {
         let sensed = 8 + 48;
         assert_eq!(
             size_of::<Sensing>(),
-            3 * 8 + 4 * 4 + 2 * 48 + safeswarm_interfaces::capacity::MAX_NEIGHBORS * sensed + 16
+            3 * 8 + 4 * 4 + 2 * 48 + safeswarm_scenario::capacity::MAX_NEIGHBORS * sensed + 16
         );
-        assert_eq!(size_of::<RunInfo>(), 8 + 6 * 4 + 5 * 8 + 2 * 4 + 8 + safeswarm_interfaces::messages::PATH_CAPACITY);
+        assert_eq!(size_of::<RunInfo>(), 8 + 6 * 4 + 5 * 8 + 2 * 4 + 8 + safeswarm_wire::messages::PATH_CAPACITY);
     }
 
     #[test]
@@ -258,7 +258,7 @@ mod tests {
         s.mac = [3, 4];
         let (t1, back) = decode_sensing(&encode_sensing(99, &s)).expect("decodes");
         assert_eq!((t1, bytes_of(&back)), (99, bytes_of(&s)));
-        let c = Command::empty(7, 42, safeswarm_interfaces::messages::CommandStatus::Ok);
+        let c = Command::empty(7, 42, safeswarm_wire::messages::CommandStatus::Ok);
         let st = Stamps { sent: 1, t1: 2, t2: 3, t3: 4 };
         let (st2, c2) = decode_command(&encode_command(st, &c)).expect("decodes");
         assert_eq!((st2, bytes_of(&c2)), (st, bytes_of(&c)));

@@ -19,12 +19,10 @@ use safeswarm_bridge::claims::Claims;
 use safeswarm_bridge::wire::{self, Ask, Figures, Floor, Hello, Stamps};
 use safeswarm_control::{AgentState, Neighbor};
 use safeswarm_fuzzing::fuzz;
-use safeswarm_interfaces::auth::{Credential, Key, REMOTE_PID};
-use safeswarm_interfaces::capacity::{MAX_AGENTS, MAX_NEIGHBORS};
-use safeswarm_interfaces::messages::{
-    Command, CommandStatus, PATH_CAPACITY, RunInfo, Sensing, TruthEntry, TruthHeader,
-};
-use safeswarm_interfaces::run_info;
+use safeswarm_scenario::capacity::{MAX_AGENTS, MAX_NEIGHBORS};
+use safeswarm_wire::auth::{Credential, Key, REMOTE_PID};
+use safeswarm_wire::messages::{Command, CommandStatus, PATH_CAPACITY, RunInfo, Sensing, TruthEntry, TruthHeader};
+use safeswarm_wire::run_info;
 
 /// Inputs per test unless `PROPTEST_CASES` says otherwise.
 const CASES: u32 = 20_000;

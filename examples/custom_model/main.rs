@@ -14,7 +14,7 @@
 
 use std::process::ExitCode;
 
-use safeswarm_interfaces::scenario::registry::Registry;
+use safeswarm_scenario::registry::Registry;
 
 mod fading_thrust;
 

@@ -1,6 +1,6 @@
 //! The bounded, deterministic fuzzing of the readers (scenario/tests/fuzz.rs,
 //! monitor/tests/fuzz_recordings.rs, bridge/tests/fuzz_wire.rs,
-//! interfaces/tests/fuzz_messages.rs): one fixed-seed runner ([`fuzz`]) and
+//! wire/tests/fuzz_messages.rs): one fixed-seed runner ([`fuzz`]) and
 //! edits of valid text files ([`text`]). Fixed seeds, so that CI sees the
 //! same inputs every run; `PROPTEST_CASES=N` changes how many each test tries.
 

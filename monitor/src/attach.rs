@@ -8,14 +8,16 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::{CallbackProgression, Node, ipc};
 use safeswarm_control::{AgentState, Vec3};
-use safeswarm_interfaces::exit::{self, HasExitCode};
-use safeswarm_interfaces::messages::{
+use safeswarm_os::signals;
+use safeswarm_scenario::Scenario;
+use safeswarm_wire::RunName;
+use safeswarm_wire::exit::{self, HasExitCode};
+use safeswarm_wire::messages::{
     RUNAWAY_CONTROL_ERROR, RUNAWAY_STATE, RunInfo, TruthEntry, TruthHeader, TruthKind, flags,
 };
-use safeswarm_interfaces::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence};
-use safeswarm_interfaces::run_info::scenario_of;
-use safeswarm_interfaces::services::{self, Access};
-use safeswarm_interfaces::{RunName, Scenario, signals};
+use safeswarm_wire::naming::{MONITOR_NODE, WORLD_NODE, create_node, presence};
+use safeswarm_wire::run_info::scenario_of;
+use safeswarm_wire::services::{self, Access};
 
 use safeswarm_verify::record::Recorder;
 use safeswarm_verify::{Event, EventKind, Frame, Ledger, Summary, TickRecord, Verifier};
@@ -98,13 +100,13 @@ pub trait Display {
 pub enum AttachError {
     /// Bad run name.
     #[error(transparent)]
-    Name(#[from] safeswarm_interfaces::naming::RunNameError),
+    Name(#[from] safeswarm_wire::naming::RunNameError),
     /// The run's directory or names cannot be used.
     #[error(transparent)]
-    Root(#[from] safeswarm_interfaces::user_root::RootError),
+    Root(#[from] safeswarm_os::user_root::RootError),
     /// The monitor's node could not be created.
     #[error("creating the monitor's node: {0}")]
-    Node(#[from] safeswarm_interfaces::naming::NodeError),
+    Node(#[from] safeswarm_wire::naming::NodeError),
     /// The monitor's node name is not one iceoryx2 accepts.
     #[error("naming the monitor's node: {0}")]
     NodeName(#[from] iceoryx2::prelude::SemanticStringError),
@@ -120,7 +122,7 @@ pub enum AttachError {
     },
     /// The scenario could not be rebuilt.
     #[error(transparent)]
-    Scenario(#[from] safeswarm_interfaces::run_info::RunInfoError),
+    Scenario(#[from] safeswarm_wire::run_info::RunInfoError),
     /// A service.
     #[error(transparent)]
     Service(#[from] services::ServiceError),
@@ -151,7 +153,7 @@ impl HasExitCode for AttachError {
     /// The exit code (README, "Exit codes"): 2 for a bad run name, an
     /// unusable run directory or another user's files (bad input), else 1.
     fn exit_code(&self) -> u8 {
-        use safeswarm_interfaces::naming::NodeError;
+        use safeswarm_wire::naming::NodeError;
         match self {
             Self::Name(_) | Self::Root(_) | Self::Node(NodeError::Root(_) | NodeError::Foreign { .. }) => exit::USAGE,
             _ => exit::RUNTIME,
@@ -173,7 +175,7 @@ pub fn attach(o: &AttachOptions, display: &mut dyn Display) -> Result<(End, Summ
     if let Ok(config) = o.run.config()
         && presence(&config, "").others_alive.is_empty()
     {
-        safeswarm_interfaces::naming::remove_namespace(&o.run);
+        safeswarm_wire::naming::remove_namespace(&o.run);
     }
     result
 }
@@ -444,7 +446,7 @@ impl Tracker {
             flags: &self.flags,
             misses: &self.misses,
             active: &self.active,
-            round_trip_us: safeswarm_interfaces::clock::Nanos(h.round_trip_ns).as_micros_f64(),
+            round_trip_us: safeswarm_os::clock::Nanos(h.round_trip_ns).as_micros_f64(),
             rate_hz: self.rate.hz(),
             lost: self.lost,
             summary: &self.live,

@@ -1,5 +1,5 @@
 """Type stubs of ``safeswarm._native``, the Rust extension (PyO3) over the
-``control`` and ``interfaces`` crates. Units: positions [m], velocities
+``control`` and ``wire`` crates. Units: positions [m], velocities
 [m/s], controls and accelerations [m/s²], times [s], κ [1/s]."""
 
 import os

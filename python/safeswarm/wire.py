@@ -1,7 +1,7 @@
 """ctypes mirrors of safeswarm's wire messages (docs/runtime.md §4).
 
 Each structure has the field order, types and ``type_name`` of its
-``#[repr(C)]`` Rust twin in ``interfaces/src/messages.rs``, so iceoryx2
+``#[repr(C)]`` Rust twin in ``wire/src/messages.rs``, so iceoryx2
 matches them (type name, size and alignment). :func:`layout_mismatches`
 compares them with the layout the Rust side reports. Sealing and checking
 the per-run MAC is done by the extension (the same SipHash-2-4 code as the

@@ -2,7 +2,7 @@
 //!
 //! Nothing here re-implements the math: every figure comes from
 //! `safeswarm_control` (the safety filter u_i = û_i + δ_i (5), (21), the
-//! certificate (23)) and `safeswarm_interfaces` (scenarios, the agents' wire
+//! certificate (23)) and `safeswarm_wire` (scenarios, the agents' wire
 //! and its MAC), the same code the world, the agents and the verifier run.
 //! The Python package `safeswarm` re-exports it; its `.pyi` stub documents
 //! every function with units.

@@ -8,9 +8,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use safeswarm_control::nominal::Nominal;
 use safeswarm_control::{AgentState, BarrierParams};
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::messages::RunInfo;
-use safeswarm_interfaces::run_info::scenario_of;
+use safeswarm_scenario::Scenario;
+use safeswarm_wire::messages::RunInfo;
+use safeswarm_wire::run_info::scenario_of;
 
 use crate::ScenarioError;
 use crate::arrays::{out_rows, out_vector};

@@ -12,8 +12,8 @@ use safeswarm_control::neighbors::Grid;
 use safeswarm_control::nominal::Nominal;
 use safeswarm_control::system::{ControlOutput, LinkMode, sense};
 use safeswarm_control::{AgentSpec, AgentState, BarrierParams, Neighbor, Perception, System, Vec3};
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::capacity::{MAX_AGENTS, MAX_NEIGHBORS, MAX_OBSTACLES};
+use safeswarm_scenario::Scenario;
+use safeswarm_scenario::capacity::{MAX_AGENTS, MAX_NEIGHBORS, MAX_OBSTACLES};
 
 use crate::FilterError;
 use crate::arrays::{Matrix, Vector, rows, states, vector};

@@ -9,16 +9,16 @@ use iceoryx2::prelude::ZeroCopySend;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::auth::{KEY_LEN, Key};
-use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
-use safeswarm_interfaces::messages::{
+use safeswarm_wire::RunName;
+use safeswarm_wire::auth::{KEY_LEN, Key};
+use safeswarm_scenario::capacity::MAX_NEIGHBORS;
+use safeswarm_wire::messages::{
     Body, Command, CommandStatus, RunInfo, Sensed, Sensing, SensingKind, TruthEntry, TruthHeader,
 };
 
 /// A wire message read from the bytes Python holds (exactly its size).
 ///
-/// Only for the `#[repr(C)]` messages of `safeswarm_interfaces::messages`,
+/// Only for the `#[repr(C)]` messages of `safeswarm_wire::messages`,
 /// whose fields are integers and floats (and arrays of them): every bit
 /// pattern is a valid value.
 pub fn from_bytes<T: Copy>(what: &str, bytes: &[u8]) -> PyResult<T> {
@@ -82,14 +82,14 @@ fn service_name(name: &str, service: &str) -> PyResult<String> {
 /// after dropping every iceoryx2 object. Returns whether it removed them.
 #[pyfunction]
 fn leave(name: &str) -> PyResult<bool> {
-    Ok(safeswarm_interfaces::naming::leave(&run_name(name)?))
+    Ok(safeswarm_wire::naming::leave(&run_name(name)?))
 }
 
 /// The files run `name` has left in /dev/shm and its root directory
 /// (empty once every process of the run has left).
 #[pyfunction]
 fn leftovers(name: &str) -> PyResult<Vec<String>> {
-    let (shm, root) = safeswarm_interfaces::naming::namespace_files(&run_name(name)?);
+    let (shm, root) = safeswarm_wire::naming::namespace_files(&run_name(name)?);
     let mut v: Vec<String> = shm.iter().map(|p| p.to_string_lossy().into_owned()).collect();
     v.extend(root.filter(|r| r.exists()).map(|r| r.to_string_lossy().into_owned()));
     Ok(v)
@@ -201,11 +201,11 @@ fn constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SENSING_KIND", kind)?;
     m.add("MAX_NEIGHBORS", MAX_NEIGHBORS)?;
     m.add("KEY_LEN", KEY_LEN)?;
-    m.add("PATH_CAPACITY", safeswarm_interfaces::messages::PATH_CAPACITY)?;
-    m.add("SENSING_BUFFER", safeswarm_interfaces::services::SENSING_BUFFER)?;
-    m.add("COMMAND_BUFFER", safeswarm_interfaces::services::COMMAND_BUFFER)?;
-    m.add("SENSING_LISTENERS", safeswarm_interfaces::services::SENSING_LISTENERS)?;
-    m.add("COMMAND_LISTENERS", safeswarm_interfaces::services::COMMAND_LISTENERS)?;
+    m.add("PATH_CAPACITY", safeswarm_wire::messages::PATH_CAPACITY)?;
+    m.add("SENSING_BUFFER", safeswarm_wire::services::SENSING_BUFFER)?;
+    m.add("COMMAND_BUFFER", safeswarm_wire::services::COMMAND_BUFFER)?;
+    m.add("SENSING_LISTENERS", safeswarm_wire::services::SENSING_LISTENERS)?;
+    m.add("COMMAND_LISTENERS", safeswarm_wire::services::COMMAND_LISTENERS)?;
     Ok(())
 }
 

@@ -1,7 +1,7 @@
 //! The pure schemas of safeswarm and their validation: scenario files
 //! (TOML), STATE.json snapshots, the capacities a scenario must fit, and
 //! the safe reading of a user-named input file. No IPC, no clock, no
-//! real-time calls: the wire and the services are in `safeswarm-interfaces`,
+//! real-time calls: the wire and the services are in `safeswarm-wire`,
 //! which re-exports everything here.
 //!
 //! Scenario files: the raw schema ([`file`]), the checked [`Scenario`]

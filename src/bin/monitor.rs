@@ -7,10 +7,10 @@
 //! runs it as itself named `monitor` (this file is also its module).
 
 /// `eprintln!` that never panics on a closed or full stderr (see
-/// `safeswarm_interfaces::stderr`); it shadows std's in this whole crate.
+/// `safeswarm_os::stderr`); it shadows std's in this whole crate.
 macro_rules! eprintln {
     ($($arg:tt)*) => {
-        safeswarm_interfaces::quiet_eprintln!($($arg)*)
+        safeswarm_os::quiet_eprintln!($($arg)*)
     };
 }
 
@@ -23,14 +23,14 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::exit::{self, HasExitCode};
 use safeswarm_monitor::attach::{AttachError, AttachOptions, Display, End, attach};
 use safeswarm_monitor::headless::Headless;
 use safeswarm_monitor::plot::{PlotOptions, plot_recording};
 use safeswarm_monitor::tui::Tui;
 use safeswarm_monitor::web::{self, WebDisplay, WebError};
 use safeswarm_verify::Summary;
+use safeswarm_wire::RunName;
+use safeswarm_wire::exit::{self, HasExitCode};
 
 #[derive(Parser)]
 #[command(
@@ -125,20 +125,20 @@ pub fn main() -> ExitCode {
         }
     };
     if !(0.0..=MAX_WAIT_S).contains(&cli.wait_s) {
-        let got = safeswarm_interfaces::scenario::error::short_number(cli.wait_s);
+        let got = safeswarm_scenario::error::short_number(cli.wait_s);
         eprintln!("monitor: error: --wait-s must be in [0, {MAX_WAIT_S}] s (got {got})");
         return ExitCode::from(exit::USAGE);
     }
     let outputs = [("--summary", cli.summary.as_deref()), ("--record", cli.record.as_deref())];
     for (flag, path) in outputs.into_iter().filter_map(|(f, p)| p.map(|p| (f, p))) {
-        if let Err(e) = safeswarm_interfaces::output_file::check_writable(flag, path) {
+        if let Err(e) = safeswarm_os::output_file::check_writable(flag, path) {
             eprintln!("monitor: error: {e}");
             return ExitCode::from(exit::USAGE);
         }
     }
     // Attached, SIGINT, SIGTERM and SIGHUP end the attachment with its
     // summary (`monitor plot` keeps the default: it ends at once).
-    if let Err(e) = safeswarm_interfaces::signals::install() {
+    if let Err(e) = safeswarm_os::signals::install() {
         eprintln!("monitor: error: installing the signal handlers: {e}");
         return ExitCode::from(exit::RUNTIME);
     }
@@ -179,7 +179,7 @@ pub fn main() -> ExitCode {
     // Whatever happened: a world that is gone left its files to the last
     // one out; with --connect, this monitor's bridge removes the mirror's.
     connected.into_iter().for_each(connect::Connected::end);
-    let _ = safeswarm_interfaces::naming::leave(&o.run);
+    let _ = safeswarm_wire::naming::leave(&o.run);
     match result {
         Ok((end, summary)) => report(end, &summary, cli.summary.as_deref()),
         Err(e) => {
@@ -194,7 +194,7 @@ fn plot(csv: &std::path::Path, out: &std::path::Path, times: Option<Vec<f64>>, r
     match plot_recording(csv, out, &PlotOptions { snapshot_times: times, r_circles }) {
         Ok(files) => {
             let list: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-            match safeswarm_interfaces::stdout::print(&list.join("\n"), "the list of figures") {
+            match safeswarm_os::stdout::print(&list.join("\n"), "the list of figures") {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("monitor: {e}");
@@ -222,7 +222,7 @@ fn report(end: End, summary: &Summary, path: Option<&std::path::Path>) -> ExitCo
             }
         }
         None => {
-            if let Err(e) = safeswarm_interfaces::stdout::print(&json, "the summary") {
+            if let Err(e) = safeswarm_os::stdout::print(&json, "the summary") {
                 eprintln!("monitor: {e}");
                 return ExitCode::from(exit::RUNTIME);
             }
@@ -269,12 +269,12 @@ fn view(recording: &std::path::Path, addr: &str) -> ExitCode {
             return ExitCode::from(e.exit_code());
         }
     };
-    if let Err(e) = safeswarm_interfaces::signals::install() {
+    if let Err(e) = safeswarm_os::signals::install() {
         eprintln!("monitor: error: installing the signal handlers: {e}");
         return ExitCode::from(exit::RUNTIME);
     }
     eprintln!("monitor: replay of {} at http://{bound}/ (Ctrl-C to stop)", recording.display());
-    while safeswarm_interfaces::signals::requested().is_none() {
+    while safeswarm_os::signals::requested().is_none() {
         std::thread::sleep(Duration::from_millis(100));
     }
     ExitCode::SUCCESS

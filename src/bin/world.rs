@@ -3,10 +3,10 @@
 //! children as this executable, so it needs no other binary.
 
 /// `eprintln!` that never panics on a closed or full stderr (see
-/// `safeswarm_interfaces::stderr`); it shadows std's in this whole crate.
+/// `safeswarm_os::stderr`); it shadows std's in this whole crate.
 macro_rules! eprintln {
     ($($arg:tt)*) => {
-        safeswarm_interfaces::quiet_eprintln!($($arg)*)
+        safeswarm_os::quiet_eprintln!($($arg)*)
     };
 }
 
@@ -16,16 +16,16 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use safeswarm_control::assumption::SearchBudget;
-use safeswarm_interfaces::LoadError;
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::exit::{self, HasExitCode};
-use safeswarm_interfaces::messages;
-use safeswarm_interfaces::run_info::Overrides;
-use safeswarm_interfaces::state_file::Snapshot;
-use safeswarm_interfaces::state_file::StateFileError;
-use safeswarm_interfaces::stdout::StdoutClosed;
+use safeswarm_os::stdout::StdoutClosed;
+use safeswarm_scenario::LoadError;
+use safeswarm_scenario::Scenario;
+use safeswarm_scenario::state_file::Snapshot;
+use safeswarm_scenario::state_file::StateFileError;
 use safeswarm_verify::record::RecordError;
+use safeswarm_wire::RunName;
+use safeswarm_wire::exit::{self, HasExitCode};
+use safeswarm_wire::messages;
+use safeswarm_wire::run_info::Overrides;
 use safeswarm_world::runtime::{self, MultiOptions, RunError};
 use safeswarm_world::{Outcome, check, eval, inprocess, stress};
 
@@ -93,10 +93,10 @@ enum Wake {
 }
 
 impl Wake {
-    fn path(self) -> safeswarm_interfaces::wake::WakePath {
+    fn path(self) -> safeswarm_wire::wake::WakePath {
         match self {
-            Wake::Events => safeswarm_interfaces::wake::WakePath::Events,
-            Wake::Futex => safeswarm_interfaces::wake::WakePath::Futex,
+            Wake::Events => safeswarm_wire::wake::WakePath::Events,
+            Wake::Futex => safeswarm_wire::wake::WakePath::Futex,
         }
     }
 }
@@ -122,8 +122,8 @@ enum RtIdle {
 }
 
 impl RtIdle {
-    fn idle(self) -> safeswarm_interfaces::idle::Idle {
-        use safeswarm_interfaces::idle::Idle;
+    fn idle(self) -> safeswarm_os::idle::Idle {
+        use safeswarm_os::idle::Idle;
         match self {
             RtIdle::Poll => Idle::Poll,
             RtIdle::Sleep => Idle::Sleep,
@@ -132,8 +132,8 @@ impl RtIdle {
 }
 
 impl RtPlace {
-    fn placement(self) -> safeswarm_interfaces::rt::Placement {
-        use safeswarm_interfaces::rt::Placement;
+    fn placement(self) -> safeswarm_os::rt::Placement {
+        use safeswarm_os::rt::Placement;
         match self {
             RtPlace::Apart => Placement::Apart,
             RtPlace::Shared => Placement::Shared,
@@ -360,7 +360,7 @@ pub fn main() -> ExitCode {
     // rest (in-process runs, check, eval) keep the default: they end at once.
     let multi_process =
         matches!(&cli.command, Command::Run(a) if !a.in_process) || matches!(cli.command, Command::Stress(_));
-    if multi_process && let Err(e) = safeswarm_interfaces::signals::install() {
+    if multi_process && let Err(e) = safeswarm_os::signals::install() {
         eprintln!("world: error: installing the signal handlers: {e}");
         return ExitCode::from(exit::RUNTIME);
     }
@@ -375,7 +375,7 @@ pub fn main() -> ExitCode {
             // Every message capped: a user's value can be any length. The
             // longest message is a scenario's problem list (a heading, 10
             // problems, "… and N more").
-            eprintln!("world: error: {}", safeswarm_interfaces::scenario::error::cap(&e.to_string(), 12, 400));
+            eprintln!("world: error: {}", safeswarm_scenario::error::cap(&e.to_string(), 12, 400));
             ExitCode::from(e.exit_code())
         }
     }
@@ -480,7 +480,7 @@ fn run(cli: Cli) -> Result<ExitCode, WorldError> {
             let sc = Scenario::load(&scenario)?;
             let instant = Snapshot::load(&state, &sc)?;
             let e = eval::evaluate(&sc, &instant);
-            safeswarm_interfaces::stdout::print(
+            safeswarm_os::stdout::print(
                 &serde_json::to_string_pretty(&e).map_err(json_error("the evaluation"))?,
                 "the evaluation",
             )?;
@@ -544,7 +544,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         link,
     } = args;
     let safety_mode = safety.map(Safety::mode);
-    let sc = safeswarm_interfaces::run_info::resolve(
+    let sc = safeswarm_wire::run_info::resolve(
         &scenario,
         &Overrides { duration, dt, agents, safety_mode, wake: wake.path() },
     )?;
@@ -584,7 +584,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         o.restart_dead = restart_dead;
         o.sensing_log_dir = sensing_log_dir;
         o.agent_bin = agent_bin
-            .map(|b| safeswarm_interfaces::scenario::program::agent_program(std::path::Path::new(""), &b))
+            .map(|b| safeswarm_scenario::program::agent_program(std::path::Path::new(""), &b))
             .transpose()
             .map_err(|rule| UsageError(format!("--agent-bin: {rule}")))?;
         o.agent_faults = parse_injections(&inject, sc.system.n_agents())?;
@@ -604,7 +604,7 @@ fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
 
 /// `world run --in-process`: the run, and how it used its threads (stderr).
 fn in_process_run(
-    sc: &safeswarm_interfaces::Scenario,
+    sc: &safeswarm_scenario::Scenario,
     options: &inprocess::RunOptions,
     agent_bin: Option<&std::path::Path>,
 ) -> Result<inprocess::InProcessRun, WorldError> {
@@ -717,7 +717,7 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
         wake: wake.path(),
     };
     stress::validate(&o).map_err(|e| UsageError(e.to_string()))?;
-    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &stress::overrides(&o))?;
+    let sc = safeswarm_wire::run_info::resolve(&scenario, &stress::overrides(&o))?;
     o.remote = hosts::remote_of(
         hosts.listen,
         hosts.remote.as_deref(),
@@ -739,9 +739,9 @@ fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
             [one] => serde_json::to_string_pretty(one).map_err(json_error("the stress report"))?,
             _ => serde_json::to_string_pretty(&report).map_err(json_error("the stress report"))?,
         };
-        safeswarm_interfaces::stdout::print(&text, "the stress report")?;
+        safeswarm_os::stdout::print(&text, "the stress report")?;
     } else {
-        safeswarm_interfaces::stdout::print(&print_stress(&report), "the stress report")?;
+        safeswarm_os::stdout::print(&print_stress(&report), "the stress report")?;
     }
     Ok(report.outcome().into())
 }
@@ -757,19 +757,19 @@ fn check_cmd(args: CheckArgs) -> Result<ExitCode, WorldError> {
     {
         return Err(UsageError(format!("--position-bound must be finite and > 0 (got {p})")).into());
     }
-    let overrides = safeswarm_interfaces::run_info::Overrides {
+    let overrides = safeswarm_wire::run_info::Overrides {
         duration: None,
         dt,
         agents,
         safety_mode: safety.map(Safety::mode),
-        wake: safeswarm_interfaces::wake::WakePath::Events,
+        wake: safeswarm_wire::wake::WakePath::Events,
     };
-    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &overrides)?;
+    let sc = safeswarm_wire::run_info::resolve(&scenario, &overrides)?;
     let bounds = check::Bounds { speed: speed_bound, position: position_bound };
     let r = check::check(&sc, &bounds, &SearchBudget::default());
     let text =
         if json { serde_json::to_string_pretty(&r).map_err(json_error("the check report"))? } else { check_text(&r) };
-    safeswarm_interfaces::stdout::print(text.trim_end(), "the check report")?;
+    safeswarm_os::stdout::print(text.trim_end(), "the check report")?;
     Ok(if r.accepts() { ExitCode::SUCCESS } else { Outcome::Violated.into() })
 }
 
@@ -833,7 +833,7 @@ fn report(
         serde_json::to_string_pretty(&hosts::WithBridge { summary, bridge }).map_err(json_error("the summary"))?;
     match path {
         Some(p) => std::fs::write(p, &text).map_err(|source| WorldError::Summary { path: p.clone(), source })?,
-        None => safeswarm_interfaces::stdout::print(&text, "the summary")?,
+        None => safeswarm_os::stdout::print(&text, "the summary")?,
     }
     let f = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
     eprintln!(
@@ -879,7 +879,7 @@ fn parse_injections(inject: &[String], n: usize) -> Result<Vec<Option<String>>, 
 
 /// The run's round trip beside the raw floor's, on stderr.
 fn print_timing(t: &runtime::Timing) {
-    let line = |what: &str, l: &runtime::Latency| {
+    let line = |what: &str, l: &safeswarm_host::Latency| {
         let p = l.percentiles();
         eprintln!("{what:>22}: {p} µs ({} samples)", l.len());
         p
@@ -902,7 +902,7 @@ fn print_timing(t: &runtime::Timing) {
 /// A stress setting's real-time grants, for people: the world's, each
 /// agent's, what idle CPUs did, and what was refused.
 fn rt_lines(rt: &runtime::RtReport) -> Vec<String> {
-    let g = |who: &str, g: &safeswarm_interfaces::rt::Grant| {
+    let g = |who: &str, g: &safeswarm_os::rt::Grant| {
         format!("{who} {} priority {} on CPUs {:?}, {} KiB locked", g.policy, g.priority, g.cpus, g.locked_kib)
     };
     let mut lines = vec![format!("  real time ({}): {}", rt.placement, g("world", &rt.world))];

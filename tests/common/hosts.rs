@@ -47,7 +47,7 @@ pub fn ip(args: &[&str]) -> bool {
 impl Netns {
     /// As root with `ip` and `unshare`: the pair, or `None` (then loopback).
     fn create(test: &str) -> Option<Self> {
-        if safeswarm_interfaces::user_root::uid() != 0 || std::env::var_os("SAFESWARM_BRIDGE_LOOPBACK").is_some() {
+        if safeswarm_os::user_root::uid() != 0 || std::env::var_os("SAFESWARM_BRIDGE_LOOPBACK").is_some() {
             return None;
         }
         let tag = format!("{}{test}", std::process::id() % 100_000);

@@ -63,8 +63,8 @@ pub fn run_name(test: &str) -> String {
 /// Files the run left in /dev/shm and its root directory, if any (the
 /// namespace's own rule for where they are: the hashed tag, the user root).
 pub fn leftovers(run: &str) -> Vec<String> {
-    let name = safeswarm_interfaces::RunName::new(run).expect("a valid run name");
-    let (shm, root) = safeswarm_interfaces::naming::namespace_files(&name);
+    let name = safeswarm_wire::RunName::new(run).expect("a valid run name");
+    let (shm, root) = safeswarm_wire::naming::namespace_files(&name);
     let mut v: Vec<String> = shm.iter().map(|p| p.to_string_lossy().into_owned()).collect();
     if let Some(root) = root.filter(|r| r.exists()) {
         v.push(root.to_string_lossy().into_owned());

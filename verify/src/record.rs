@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 
 use crate::record_csv::CsvRecorder;
 pub use crate::record_csv::header;

@@ -11,7 +11,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use safeswarm_control::Vec3;
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 
 use crate::record::RecordError;
 use crate::record_meta::{Tracks, meta_json, write_atomic};

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use safeswarm_control::Vec3;
 use safeswarm_control::constraint::Constraint;
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 use serde::Serialize;
 
 use crate::verify::Frame;

@@ -24,8 +24,8 @@ use safeswarm_control::sampled::near_assumption1;
 use safeswarm_control::saturation::{at_bound, barrier_rate_margin};
 use safeswarm_control::system::{ControlOutput, sense};
 use safeswarm_control::{AgentState, Neighbor, Perception, Vec3};
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
+use safeswarm_scenario::Scenario;
+use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 
 use crate::event::EventKind;
 use crate::stall::{AgentSample, StallWatch, largest_goal_error};

@@ -9,7 +9,7 @@
 use safeswarm_control::assumption::{Region, RegionNeighbor, SearchBudget, estimate_kappa};
 use safeswarm_control::constraint::Constraint;
 use safeswarm_control::math::vec3_to_vec;
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 use serde::Serialize;
 
 /// A state in the report.

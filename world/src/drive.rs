@@ -22,10 +22,10 @@ use std::path::PathBuf;
 
 use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{Neighbor, Perception, Vec3};
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::messages::RUNAWAY_STATE;
+use safeswarm_scenario::Scenario;
 use safeswarm_verify::record::{RecordError, Recorder};
 use safeswarm_verify::{Event, EventKind, Ledger, Verifier};
+use safeswarm_wire::messages::RUNAWAY_STATE;
 
 use crate::inprocess::Progress;
 use crate::judging::Judging;

@@ -2,7 +2,7 @@
 //! dt + delay at which the sampled condition (S1) can still hold, from the
 //! closing speeds, r, r0 and the barrier's far value α ε1.
 
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 use serde::Serialize;
 
 /// What `world check` reports about dt.

@@ -7,9 +7,9 @@ use safeswarm_control::math::vec3_to_vec;
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::system::sense;
 use safeswarm_control::{AgentState, Perception};
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
-use safeswarm_interfaces::state_file::Snapshot;
+use safeswarm_scenario::Scenario;
+use safeswarm_scenario::capacity::MAX_NEIGHBORS;
+use safeswarm_scenario::state_file::Snapshot;
 use serde::Serialize;
 
 /// One agent's answer.

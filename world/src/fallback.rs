@@ -16,8 +16,8 @@
 
 use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{Neighbor, Perception, Vec3};
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::scenario::Fallback;
+use safeswarm_scenario::Fallback;
+use safeswarm_scenario::Scenario;
 
 use crate::truth::Truth;
 

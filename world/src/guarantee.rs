@@ -4,7 +4,7 @@
 
 use safeswarm_control::obstacle::ObstacleMotion;
 use safeswarm_control::sampled::SafetyMode;
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 use serde::Serialize;
 
 /// What `world check` says of the Guarantee.

@@ -9,7 +9,7 @@
 
 use safeswarm_control::sampled::SafetyMode;
 use safeswarm_control::{Neighbor, Vec3};
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 
 use crate::truth::Truth;
 

@@ -8,11 +8,11 @@ use std::time::{Duration, Instant};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use safeswarm_control::Perception;
 use safeswarm_control::system::ControlOutput;
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 use safeswarm_verify::record::RecordError;
 use safeswarm_verify::{Ledger, Summary};
 
-use safeswarm_interfaces::exit::{self, HasExitCode};
+use safeswarm_wire::exit::{self, HasExitCode};
 
 use crate::drive::{Collected, Controls, DriveOptions, Judges, Observe, Sensed, Source, Tick, drive};
 use crate::outcome::Outcome;
@@ -94,7 +94,7 @@ impl Source for Local<'_> {
     /// MAX_NEIGHBORS + 1 bodies), when the stage sees what the sample left out.
     fn actuator_guard(&self) -> bool {
         let bodies = self.scenario.system.n_agents() + self.scenario.obstacles.len();
-        self.safety && bodies > safeswarm_interfaces::capacity::MAX_NEIGHBORS + 1
+        self.safety && bodies > safeswarm_scenario::capacity::MAX_NEIGHBORS + 1
     }
 
     fn begin(&mut self, _k: u64) -> Result<(), InProcessError> {

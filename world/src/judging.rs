@@ -7,7 +7,7 @@
 //! Beside the loop, each tick's frame is copied into a buffer made before
 //! the first tick and queued, in order, to a thread that owns the verifier
 //! and the recorder for the run's length. The thread leaves real time
-//! ([`safeswarm_interfaces::rt::leave_real_time`]), so under `--rt` it
+//! ([`safeswarm_os::rt::leave_real_time`]), so under `--rt` it
 //! takes only time no real-time process wants, and the loop never waits
 //! for the verification or the file I/O of a tick. The two sides share no
 //! lock: the queues are lock-free ([`ArrayQueue`]) and each side sleeps on
@@ -25,11 +25,11 @@ use std::thread::{Scope, ScopedJoinHandle};
 use crossbeam_queue::ArrayQueue;
 use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{AgentState, Vec3};
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::futex::{wait_while, wake_one};
+use safeswarm_os::clock::now_ns;
 use safeswarm_verify::Verifier;
 use safeswarm_verify::record::{RecordError, Recorder};
 use safeswarm_verify::verify::Frame;
+use safeswarm_wire::futex::{wait_while, wake_one};
 
 /// Ticks queued to a verifier beside the loop before the loop waits.
 pub const QUEUE: usize = 64;
@@ -348,7 +348,7 @@ fn judge_one(verifier: &mut Verifier, recorder: Option<&mut Recorder>, frame: &F
 /// tick, else as the result) and not written further; the verifier goes on.
 fn judge(verifier: &mut Verifier, mut recorder: Option<&mut Recorder>, channel: &Channel) -> Option<RecordError> {
     let _gone = Gone(channel);
-    for refused in safeswarm_interfaces::rt::leave_real_time() {
+    for refused in safeswarm_os::rt::leave_real_time() {
         eprintln!("world: warning: the verifier's thread: {refused}");
     }
     while let Some(note) = channel.next() {
@@ -371,7 +371,7 @@ mod tests {
     use std::path::{Path, PathBuf};
     use std::time::{Duration, Instant};
 
-    use safeswarm_interfaces::Scenario;
+    use safeswarm_scenario::Scenario;
     use safeswarm_verify::Summary;
 
     use super::*;

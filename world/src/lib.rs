@@ -3,10 +3,10 @@
 //! evaluates it.
 
 /// `eprintln!` that never panics on a closed or full stderr (see
-/// `safeswarm_interfaces::stderr`); it shadows std's in this whole crate.
+/// `safeswarm_os::stderr`); it shadows std's in this whole crate.
 macro_rules! eprintln {
     ($($arg:tt)*) => {
-        safeswarm_interfaces::quiet_eprintln!($($arg)*)
+        safeswarm_os::quiet_eprintln!($($arg)*)
     };
 }
 

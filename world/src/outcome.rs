@@ -2,8 +2,8 @@
 
 use std::process::ExitCode;
 
-use safeswarm_interfaces::exit;
 use safeswarm_verify::Summary;
+use safeswarm_wire::exit;
 
 /// The end of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -12,8 +12,8 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use safeswarm_control::Perception;
 use safeswarm_control::system::ControlOutput;
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
+use safeswarm_scenario::Scenario;
+use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 
 use crate::drive::{Sensed, Tick};
 

@@ -6,11 +6,12 @@
 
 use serde::Serialize;
 
-use safeswarm_interfaces::exit::{self, HasExitCode};
-use safeswarm_interfaces::messages::{JitterKind, Mode};
-use safeswarm_interfaces::run_info::{Injection, Overrides};
-use safeswarm_interfaces::{RunName, Scenario};
+use safeswarm_scenario::Scenario;
 use safeswarm_verify::{Percentiles, Summary};
+use safeswarm_wire::RunName;
+use safeswarm_wire::exit::{self, HasExitCode};
+use safeswarm_wire::messages::{JitterKind, Mode};
+use safeswarm_wire::run_info::{Injection, Overrides};
 
 use crate::outcome::Outcome;
 use crate::runtime::{self, MultiOptions, RtReport, Stages, Timing};
@@ -42,9 +43,9 @@ pub struct StressOptions {
     /// Real-time scheduling for every process.
     pub rt: bool,
     /// Where real time puts the agents (`--rt-place`; needs `rt`).
-    pub rt_place: safeswarm_interfaces::rt::Placement,
+    pub rt_place: safeswarm_os::rt::Placement,
     /// What idle CPUs do (`--rt-idle`; `sleep` needs `rt`).
-    pub rt_idle: safeswarm_interfaces::idle::Idle,
+    pub rt_idle: safeswarm_os::idle::Idle,
     /// Progress bar on a terminal.
     pub progress: bool,
     /// The children's program, started as `agent` (default: this executable).
@@ -55,7 +56,7 @@ pub struct StressOptions {
     /// `--safety paper|sampled` (default: the scenario's mode).
     pub safety_mode: Option<safeswarm_control::sampled::SafetyMode>,
     /// `--wake events|futex` (default events; the floor measures events).
-    pub wake: safeswarm_interfaces::wake::WakePath,
+    pub wake: safeswarm_wire::wake::WakePath,
 }
 
 /// p50/p90/p99/p99.9 (to three significant digits) and the exact max of
@@ -272,7 +273,7 @@ pub fn jitter_name(j: JitterKind) -> &'static str {
 /// # Errors
 /// A rate, delay, jitter or floor length out of range.
 pub fn validate(o: &StressOptions) -> Result<(), StressError> {
-    use safeswarm_interfaces::scenario::error::short_number;
+    use safeswarm_scenario::error::short_number;
     let bad = |m: String| Err(StressError::Usage(m));
     if !(MIN_RATE_HZ..=MAX_RATE_HZ).contains(&o.rate_hz) {
         return bad(format!("--rate-hz must be in [{MIN_RATE_HZ}, {MAX_RATE_HZ}] (got {})", short_number(o.rate_hz)));
@@ -294,10 +295,10 @@ pub fn validate(o: &StressOptions) -> Result<(), StressError> {
     {
         return bad(format!("--floor-s must be in [0, {MAX_FLOOR_S}] s (got {})", short_number(f)));
     }
-    if !o.rt && o.rt_place != safeswarm_interfaces::rt::Placement::Apart {
+    if !o.rt && o.rt_place != safeswarm_os::rt::Placement::Apart {
         return bad(format!("--rt-place {} places real-time processes: it needs --rt", o.rt_place.name()));
     }
-    if !o.rt && o.rt_idle != safeswarm_interfaces::idle::Idle::Poll {
+    if !o.rt && o.rt_idle != safeswarm_os::idle::Idle::Poll {
         return bad(format!("--rt-idle {} says what idle CPUs do in real time: it needs --rt", o.rt_idle.name()));
     }
     Ok(())
@@ -349,7 +350,7 @@ pub fn stress(
         let (outcome, summary, timing) = runtime::run_multi_process(scenario, &m)?;
         rows.push(row(o, n, delay_us, outcome, summary, timing));
         // SIGINT, SIGTERM or SIGHUP ends the sweep with the rows so far.
-        if safeswarm_interfaces::signals::requested().is_some() {
+        if safeswarm_os::signals::requested().is_some() {
             break;
         }
     }
@@ -463,13 +464,13 @@ mod tests {
             seed: 0,
             floor_s: None,
             rt: false,
-            rt_place: safeswarm_interfaces::rt::Placement::Apart,
-            rt_idle: safeswarm_interfaces::idle::Idle::Poll,
+            rt_place: safeswarm_os::rt::Placement::Apart,
+            rt_idle: safeswarm_os::idle::Idle::Poll,
             progress: false,
             exe: None,
             remote: None,
             safety_mode: None,
-            wake: safeswarm_interfaces::wake::WakePath::Events,
+            wake: safeswarm_wire::wake::WakePath::Events,
         };
         assert!(validate(&o).is_ok());
         assert_eq!(overrides(&o).dt, Some(0.001));
@@ -485,7 +486,7 @@ mod tests {
                 remote: Some(runtime::Remote {
                     ids: vec![1],
                     listen: "tcp/127.0.0.1:1".into(),
-                    security: safeswarm_interfaces::remote::LinkSecurity::Plaintext,
+                    security: safeswarm_wire::remote::LinkSecurity::Plaintext,
                     bridge: std::path::PathBuf::from("/nonexistent"),
                 }),
                 ..o.clone()

@@ -3,9 +3,9 @@
 //! the smallest bound of the list from which on every run stays safe
 //! (docs/design.md §17). In process, so every figure is deterministic.
 
-use safeswarm_interfaces::exit::{self, HasExitCode};
-use safeswarm_interfaces::{LoadError, Scenario};
+use safeswarm_scenario::{LoadError, Scenario};
 use safeswarm_verify::Summary;
+use safeswarm_wire::exit::{self, HasExitCode};
 use serde::Serialize;
 
 use crate::inprocess::{InProcessError, RunOptions, run_in_process};

@@ -7,8 +7,8 @@ use safeswarm_control::integrate::rk4_step;
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::system::{SenseReport, sense};
 use safeswarm_control::{AgentState, Neighbor, Vec3};
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
+use safeswarm_scenario::Scenario;
+use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 use safeswarm_verify::Frame;
 
 /// Every state at one tick.

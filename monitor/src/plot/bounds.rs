@@ -5,7 +5,7 @@
 //! length within [`MAX_EXTENT`]. A recording beyond them is refused naming
 //! the field, before anything is allocated for it or drawn.
 
-use safeswarm_interfaces::capacity::{MAX_AGENTS, MAX_LINKS, MAX_OBSTACLES};
+use safeswarm_scenario::capacity::{MAX_AGENTS, MAX_LINKS, MAX_OBSTACLES};
 
 /// Largest magnitude of a recorded position, radius or distance bound
 /// (r, R, disc centres and radii, targets) [m]; default 1e6 m, the

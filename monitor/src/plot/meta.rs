@@ -83,7 +83,7 @@ pub(crate) struct Meta {
 impl Meta {
     /// Reads and validates the sidecar at `path`.
     pub fn load(path: &Path) -> Result<Self, PlotError> {
-        let text = safeswarm_interfaces::input_file::read_text(path)
+        let text = safeswarm_scenario::input_file::read_text(path)
             .map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
         Self::parse(&text, path)
     }

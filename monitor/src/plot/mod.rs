@@ -190,7 +190,7 @@ pub(crate) fn load(path: &Path) -> Result<(Meta, Recording), PlotError> {
 /// The same as [`plot_recording`]'s before it draws: every one names `path`
 /// or its sidecar `<path>.meta.json`.
 pub fn read_recording(path: &Path) -> Result<usize, PlotError> {
-    safeswarm_interfaces::input_file::regular_file(path)
+    safeswarm_scenario::input_file::regular_file(path)
         .map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
     let (_, rec) = load(path)?;
     Ok(rec.frames.len())
@@ -217,7 +217,7 @@ pub fn plot_recording(csv: &Path, out_dir: &Path, options: &PlotOptions) -> Resu
     // The CSV the user named is checked first: a missing recording is
     // reported as such, not as its missing sidecar.
     // Only regular files: a FIFO would block in open(), /dev/zero never ends.
-    safeswarm_interfaces::input_file::regular_file(csv)
+    safeswarm_scenario::input_file::regular_file(csv)
         .map_err(|source| PlotError::Io { path: csv.to_path_buf(), source })?;
     let (meta, rec) = load(csv)?;
     check_times(csv, &rec, options)?;

@@ -7,8 +7,8 @@ use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::style::Color;
 use safeswarm_control::Vec3;
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::messages::flags;
+use safeswarm_scenario::Scenario;
+use safeswarm_wire::messages::flags;
 
 use super::*;
 use safeswarm_verify::Frame as TruthFrame;

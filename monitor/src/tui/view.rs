@@ -1,7 +1,7 @@
 //! What the live view shows, taken from a snapshot: owned, so the final view
 //! can be redrawn after the run has ended.
 
-use safeswarm_interfaces::messages::flags;
+use safeswarm_wire::messages::flags;
 
 use crate::attach::{End, Snapshot};
 use safeswarm_verify::Summary;

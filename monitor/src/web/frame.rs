@@ -5,7 +5,7 @@
 
 use safeswarm_control::constraint::Constraint;
 use safeswarm_control::{AgentState, Vec3};
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 use serde::Serialize;
 
 use crate::attach::Snapshot;

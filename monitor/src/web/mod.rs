@@ -47,10 +47,10 @@ pub enum WebError {
     },
 }
 
-impl safeswarm_interfaces::exit::HasExitCode for WebError {
+impl safeswarm_wire::exit::HasExitCode for WebError {
     /// The exit code: 2, bad input (the address is the user's).
     fn exit_code(&self) -> u8 {
-        safeswarm_interfaces::exit::USAGE
+        safeswarm_wire::exit::USAGE
     }
 }
 

@@ -26,10 +26,10 @@ pub enum ReplayError {
     Web(#[from] super::WebError),
 }
 
-impl safeswarm_interfaces::exit::HasExitCode for ReplayError {
+impl safeswarm_wire::exit::HasExitCode for ReplayError {
     /// The exit code: 2 (a bad recording or address).
     fn exit_code(&self) -> u8 {
-        safeswarm_interfaces::exit::USAGE
+        safeswarm_wire::exit::USAGE
     }
 }
 
@@ -126,7 +126,7 @@ fn frames_of(rec: &Recording, meta: &Meta) -> Vec<MapFrame> {
 /// # Errors
 /// The recording cannot be read, or the address cannot be bound.
 pub fn serve_replay(recording: &Path, addr: SocketAddr) -> Result<SocketAddr, ReplayError> {
-    safeswarm_interfaces::input_file::regular_file(recording)
+    safeswarm_scenario::input_file::regular_file(recording)
         .map_err(|source| PlotError::Io { path: recording.to_path_buf(), source })?;
     let (meta, rec) = load(recording)?;
     let frames = frames_of(&rec, &meta);

@@ -4,13 +4,13 @@
 //! truth into a namespace of this host; the monitor then attaches to that
 //! namespace as to a local run. The monitor links no Zenoh.
 
-use safeswarm_interfaces::remote::LinkSecurity;
+use safeswarm_wire::remote::LinkSecurity;
 use std::io::BufRead as _;
 use std::time::Duration;
 
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::exit;
-use safeswarm_interfaces::naming::MAX_RUN_NAME;
+use safeswarm_wire::RunName;
+use safeswarm_wire::exit;
+use safeswarm_wire::naming::MAX_RUN_NAME;
 use safeswarm_world::runtime::{self, Bridge};
 
 /// The monitor's bridge, running; stopped by [`Connected::end`] or on drop.
@@ -120,7 +120,7 @@ pub fn start(
 ) -> Result<Option<Connected>, std::process::ExitCode> {
     let Some(endpoint) = endpoint else { return Ok(None) };
     connect(run, endpoint, link, local, wait).map(Some).map_err(|e| {
-        safeswarm_interfaces::quiet_eprintln!("monitor: error: {e}");
+        safeswarm_os::quiet_eprintln!("monitor: error: {e}");
         std::process::ExitCode::from(e.exit_code())
     })
 }

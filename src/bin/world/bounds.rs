@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use safeswarm_interfaces::scenario::error::short_number;
+use safeswarm_scenario::error::short_number;
 use safeswarm_world::stress::{MAX_RATE_HZ, MIN_RATE_HZ};
 
 /// Shortest lockstep wait for one agent's command [ms]: below it every
@@ -55,5 +55,5 @@ pub fn meta_path(record: &Path) -> PathBuf {
 /// # Errors
 /// It cannot; the message names the flag, the path and the reason.
 pub fn writable(flag: &str, path: Option<&Path>) -> Result<(), BoundError> {
-    path.map_or(Ok(()), |p| safeswarm_interfaces::output_file::check_writable(flag, p).map_err(BoundError))
+    path.map_or(Ok(()), |p| safeswarm_os::output_file::check_writable(flag, p).map_err(BoundError))
 }

@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use safeswarm_interfaces::exit;
+use safeswarm_wire::exit;
 use safeswarm_world::falsify::config::{self, Config, Request};
 use safeswarm_world::falsify::{Reproduce, Reproduced, falsify, reproduce, table};
 
@@ -70,7 +70,7 @@ pub fn falsify_cmd(args: FalsifyArgs) -> Result<ExitCode, WorldError> {
     } else {
         table(&report)
     };
-    safeswarm_interfaces::stdout::print(&text, "the falsify report")?;
+    safeswarm_os::stdout::print(&text, "the falsify report")?;
     Ok(ExitCode::from(if report.unsafe_runs > 0 { exit::VIOLATED } else { exit::CLEAN }))
 }
 
@@ -78,7 +78,7 @@ pub fn falsify_cmd(args: FalsifyArgs) -> Result<ExitCode, WorldError> {
 fn reproduce_cmd(request: &Reproduce, json: bool) -> Result<ExitCode, WorldError> {
     let r = reproduce(request)?;
     let text = if json { serde_json::to_string_pretty(&r).map_err(json_error("the run"))? } else { line(&r) };
-    safeswarm_interfaces::stdout::print(&text, "the run")?;
+    safeswarm_os::stdout::print(&text, "the run")?;
     Ok(ExitCode::from(if r.unsafe_run { exit::VIOLATED } else { exit::CLEAN }))
 }
 

@@ -5,10 +5,10 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::remote::{LinkSecurity, parse_ids};
+use safeswarm_host::flag;
+use safeswarm_wire::RunName;
+use safeswarm_wire::remote::{LinkSecurity, parse_ids};
 use safeswarm_world::runtime;
-use safeswarm_world::runtime::flag;
 
 use super::{UsageError, WorldError};
 
@@ -131,11 +131,11 @@ pub fn join_cmd(a: &JoinArgs) -> Result<ExitCode, WorldError> {
     let local = a.local_name.as_deref().unwrap_or(&a.run_name);
     RunName::new(local).map_err(|e| UsageError(format!("--local-name: {e}")))?;
     let security = a.link.security("--connect", &a.connect)?;
-    parse_ids("--ids", &a.ids, safeswarm_interfaces::capacity::MAX_AGENTS).map_err(|e| UsageError(e.0))?;
+    parse_ids("--ids", &a.ids, safeswarm_scenario::capacity::MAX_AGENTS).map_err(|e| UsageError(e.0))?;
     let agent_bin = a
         .agent_bin
         .as_ref()
-        .map(|b| safeswarm_interfaces::scenario::program::agent_program(Path::new(""), b))
+        .map(|b| safeswarm_scenario::program::agent_program(Path::new(""), b))
         .transpose()
         .map_err(|rule| UsageError(format!("--agent-bin: {rule}")))?;
     let exe = std::env::current_exe().map_err(JoinError::OwnPath)?;

@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use safeswarm_interfaces::exit;
-use safeswarm_interfaces::run_info::Overrides;
-use safeswarm_interfaces::wake::WakePath;
+use safeswarm_wire::exit;
+use safeswarm_wire::run_info::Overrides;
+use safeswarm_wire::wake::WakePath;
 use safeswarm_world::sweep::{SweepReport, sweep_umax};
 
 use super::{Safety, WorldError, json_error};
@@ -39,7 +39,7 @@ pub fn sweep_cmd(args: SweepArgs) -> Result<ExitCode, WorldError> {
     let SweepArgs { scenario, values, safety, duration, dt, json } = args;
     let overrides =
         Overrides { duration, dt, agents: None, safety_mode: safety.map(Safety::mode), wake: WakePath::Events };
-    let sc = safeswarm_interfaces::run_info::resolve(&scenario, &overrides)?;
+    let sc = safeswarm_wire::run_info::resolve(&scenario, &overrides)?;
     let count = values.len();
     let report = sweep_umax(&sc, &values, |k, v| {
         eprintln!("world sweep-umax: run {}/{count}: u_max = {v} m/s²", k + 1);
@@ -49,7 +49,7 @@ pub fn sweep_cmd(args: SweepArgs) -> Result<ExitCode, WorldError> {
     } else {
         table(&report)
     };
-    safeswarm_interfaces::stdout::print(&text, "the sweep report")?;
+    safeswarm_os::stdout::print(&text, "the sweep report")?;
     Ok(ExitCode::from(if report.smallest_safe.is_some() { exit::CLEAN } else { exit::VIOLATED }))
 }
 

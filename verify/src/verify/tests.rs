@@ -3,7 +3,7 @@
 //! comes from the truth only.
 
 use safeswarm_control::{AgentState, Vec3};
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 
 use super::{Frame, Verifier};
 use crate::EventKind;

@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 
 use super::config::Config;
 use super::draw::mix;

@@ -159,7 +159,7 @@ pub fn check_delays(delays: &[f64]) -> Result<Vec<f64>, FalsifyError> {
 
 #[cfg(test)]
 mod tests {
-    use safeswarm_interfaces::exit::{self, HasExitCode};
+    use safeswarm_wire::exit::{self, HasExitCode};
 
     use super::*;
 

@@ -28,8 +28,8 @@ pub mod write;
 use std::path::PathBuf;
 
 use safeswarm_control::sampled::SafetyMode;
-use safeswarm_interfaces::LoadError;
-use safeswarm_interfaces::exit::{self, HasExitCode};
+use safeswarm_scenario::LoadError;
+use safeswarm_wire::exit::{self, HasExitCode};
 
 pub use campaign::falsify;
 pub use config::{Config, Request};

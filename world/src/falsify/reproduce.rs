@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 use serde::Serialize;
 
 use super::config::{check_delays, parse_modes};

@@ -4,7 +4,7 @@
 //! falsifier's [`Adversarial`] source, judged from the verifier's summary.
 
 use safeswarm_control::sampled::SafetyMode;
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 
 use super::judge::Verdict;
 use super::source::{Adversarial, Delay, SourceError};

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use safeswarm_control::Vec3;
-use safeswarm_interfaces::{LoadError, Scenario};
+use safeswarm_scenario::{LoadError, Scenario};
 
 /// The scenario families of the generator (docs/falsify.md §1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

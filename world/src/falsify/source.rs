@@ -9,7 +9,7 @@
 
 use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{AgentState, Neighbor, Perception, System, Vec3};
-use safeswarm_interfaces::Scenario;
+use safeswarm_scenario::Scenario;
 use safeswarm_verify::Ledger;
 use safeswarm_verify::record::RecordError;
 use safeswarm_verify::stall::{GOAL_TOLERANCE, STALL_SPEED, STALL_WINDOW};

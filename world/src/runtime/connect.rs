@@ -78,7 +78,7 @@ impl Wire<'_> {
     /// its process exits, `timeout` passes or a signal comes.
     pub fn await_hello(&mut self, i: usize, k: u64, ledger: &mut Ledger, timeout: Duration) -> bool {
         let start = Instant::now();
-        while start.elapsed() < timeout && safeswarm_interfaces::signals::requested().is_none() {
+        while start.elapsed() < timeout && safeswarm_os::signals::requested().is_none() {
             // The new process reads the static data from history, which is
             // delivered on the world's next connection update.
             self.update_connections();

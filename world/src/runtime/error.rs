@@ -1,16 +1,16 @@
 //! Why a multi-process run failed, one variant per operation; its exit code
-//! follows the one rule of `safeswarm_interfaces::exit`.
+//! follows the one rule of `safeswarm_wire::exit`.
 
 use std::process::ExitStatus;
 
 use iceoryx2::port::SendError;
-use safeswarm_interfaces::exit::{self, HasExitCode};
-use safeswarm_interfaces::run_info::RunInfoError;
-use safeswarm_interfaces::services::ServiceError;
 use safeswarm_verify::record::RecordError;
+use safeswarm_wire::exit::{self, HasExitCode};
+use safeswarm_wire::run_info::RunInfoError;
+use safeswarm_wire::services::ServiceError;
 
-use super::namespace::NamespaceError;
 use super::waiter::WaiterError;
+use safeswarm_host::NamespaceError;
 
 /// A multi-process run could not start or go on.
 #[derive(Debug, thiserror::Error)]

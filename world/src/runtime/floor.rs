@@ -6,9 +6,9 @@
 use std::time::{Duration, Instant};
 
 use safeswarm_control::AgentState;
-use safeswarm_interfaces::clock::{Nanos, now_ns};
-use safeswarm_interfaces::messages::{CommandStatus, Mode, Sensing, SensingKind};
+use safeswarm_os::clock::{Nanos, now_ns};
 use safeswarm_verify::Ledger;
+use safeswarm_wire::messages::{CommandStatus, Mode, Sensing, SensingKind};
 
 use super::connect::POLL;
 use super::error::RunError;

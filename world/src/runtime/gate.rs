@@ -1,6 +1,6 @@
 //! The world's door on every agent's command service: only commands from
 //! the process it spawned for that agent, sealed with that process's key,
-//! come through ([`safeswarm_interfaces::auth`]). Anything else is counted
+//! come through ([`safeswarm_wire::auth`]). Anything else is counted
 //! (`rejected_messages`), logged once per source, and dropped before any
 //! validation sees it; the agent itself is not flagged, because the message
 //! was not its own.
@@ -9,9 +9,9 @@ use std::collections::HashSet;
 
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
-use safeswarm_interfaces::auth::{self, Credential};
-use safeswarm_interfaces::messages::Command;
 use safeswarm_verify::Ledger;
+use safeswarm_wire::auth::{self, Credential};
+use safeswarm_wire::messages::Command;
 
 /// Most sources logged by name; later ones are counted only, so a flood of
 /// pids cannot flood the log or grow the world's memory.
@@ -71,14 +71,14 @@ impl Gate {
 mod tests {
     use std::time::Duration;
 
-    use safeswarm_interfaces::RunName;
-    use safeswarm_interfaces::auth::Key;
-    use safeswarm_interfaces::messages::CommandStatus;
-    use safeswarm_interfaces::services::{self, Access};
+    use safeswarm_wire::RunName;
+    use safeswarm_wire::auth::Key;
+    use safeswarm_wire::messages::CommandStatus;
+    use safeswarm_wire::services::{self, Access};
 
     use super::*;
-    use crate::runtime::Namespace;
     use crate::runtime::ports::Ports;
+    use safeswarm_host::Namespace;
 
     #[test]
     fn forged_commands_are_counted_and_dropped_before_the_true_one() {

@@ -12,10 +12,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::auth::Key;
+use safeswarm_wire::RunName;
+use safeswarm_wire::auth::Key;
 
-use super::children::flag;
+use safeswarm_host::flag;
 
 /// The bridge program's file name (beside the world's executable).
 pub const BRIDGE_BIN: &str = "safeswarm-bridge";
@@ -50,7 +50,7 @@ pub struct Remote {
     /// The bridge program.
     pub bridge: PathBuf,
     /// How the link is secured.
-    pub security: safeswarm_interfaces::remote::LinkSecurity,
+    pub security: safeswarm_wire::remote::LinkSecurity,
 }
 
 /// The bridge program is not built.
@@ -179,7 +179,7 @@ fn stop(c: &mut Child) {
             unsafe { libc::kill(pid, libc::SIGTERM) };
         }
         let start = Instant::now();
-        while matches!(c.try_wait(), Ok(None)) && start.elapsed() < super::children::GRACE {
+        while matches!(c.try_wait(), Ok(None)) && start.elapsed() < safeswarm_host::children::GRACE {
             std::thread::sleep(Duration::from_millis(10));
         }
         let _ = c.kill();
@@ -211,7 +211,7 @@ pub fn spawn_watch(
     run: &RunName,
     local: &RunName,
     connect: &str,
-    security: &safeswarm_interfaces::remote::LinkSecurity,
+    security: &safeswarm_wire::remote::LinkSecurity,
     wait: Duration,
 ) -> std::io::Result<(Bridge, std::process::ChildStdout)> {
     let mut child = Command::new(bridge)
@@ -243,7 +243,7 @@ impl Bridge {
 #[must_use]
 pub fn bridge_figures(t: &super::Timing) -> Option<serde_json::Value> {
     let local = t.local_round_trip.as_ref()?;
-    let p = |l: &super::Latency| serde_json::to_value(l.percentiles()).unwrap_or_default();
+    let p = |l: &safeswarm_host::Latency| serde_json::to_value(l.percentiles()).unwrap_or_default();
     Some(serde_json::json!({
         "round_trip": p(&t.run.round_trip),
         "local_round_trip": p(local),

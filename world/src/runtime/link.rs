@@ -16,8 +16,8 @@
 //! the summary; nothing else sets the health.
 
 use safeswarm_control::Vec3;
-use safeswarm_interfaces::messages::{Command, CommandStatus, Mode};
 use safeswarm_verify::EventKind;
+use safeswarm_wire::messages::{Command, CommandStatus, Mode};
 
 use super::HUNG_AFTER_MISSES;
 

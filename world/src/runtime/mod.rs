@@ -8,14 +8,12 @@
 //! a [`link::AgentLink`] whose commands [`link::classify`] judges; the agent
 //! processes are a [`crate::drive::Source`] for the one tick loop.
 
-mod children;
 mod connect;
 mod error;
 mod floor;
 mod gate;
 mod hosts;
 pub mod link;
-mod namespace;
 mod ports;
 mod remote;
 mod schedule;
@@ -29,17 +27,15 @@ mod wire;
 use std::path::PathBuf;
 use std::time::Duration;
 
-pub use children::{Children, flag};
 pub use error::RunError;
 pub use hosts::{BRIDGE_BIN, Bridge, BridgeMissing, Remote, bridge_beside, bridge_figures, spawn_watch};
-pub use namespace::{Namespace, NamespaceError};
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::messages::Mode;
-use safeswarm_interfaces::run_info::{Injection, Overrides};
-use safeswarm_interfaces::wake::WakePath;
+use safeswarm_wire::RunName;
+use safeswarm_wire::messages::Mode;
+use safeswarm_wire::run_info::{Injection, Overrides};
+use safeswarm_wire::wake::WakePath;
 pub use schedule::Schedule;
 pub use session::Session;
-pub use stages::{Latency, MAX_TRACKED, SIGNIFICANT_DIGITS, Second, Stages, Timing};
+pub use stages::{Second, Stages, Timing};
 pub use ticks::{RtReport, run_multi_process};
 pub use timer::DeadlineTimer;
 
@@ -95,9 +91,9 @@ pub struct MultiOptions {
     /// world and every agent (`stress --rt`).
     pub rt: bool,
     /// Where real time puts the agents (`stress --rt-place`).
-    pub rt_place: safeswarm_interfaces::rt::Placement,
+    pub rt_place: safeswarm_os::rt::Placement,
     /// What idle CPUs do during a real-time run (`stress --rt-idle`).
-    pub rt_idle: safeswarm_interfaces::idle::Idle,
+    pub rt_idle: safeswarm_os::idle::Idle,
     /// Agents on other hosts, reached through a bridge (`--listen`, `--remote`).
     pub remote: Option<Remote>,
 }
@@ -127,8 +123,8 @@ impl MultiOptions {
             floor_ticks: 0,
             sensing_log_dir: None,
             rt: false,
-            rt_place: safeswarm_interfaces::rt::Placement::Apart,
-            rt_idle: safeswarm_interfaces::idle::Idle::Poll,
+            rt_place: safeswarm_os::rt::Placement::Apart,
+            rt_idle: safeswarm_os::idle::Idle::Poll,
             remote: None,
         }
     }

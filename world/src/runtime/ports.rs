@@ -6,9 +6,9 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::messages::{Command, RunInfo, Sensing, TruthEntry, TruthHeader};
-use safeswarm_interfaces::services::{self, Access, ServiceError, ServiceFailure};
+use safeswarm_wire::RunName;
+use safeswarm_wire::messages::{Command, RunInfo, Sensing, TruthEntry, TruthHeader};
+use safeswarm_wire::services::{self, Access, ServiceError, ServiceFailure};
 
 /// Agent i's ports on the world's side.
 #[derive(Debug)]
@@ -79,10 +79,10 @@ impl Ports {
 mod tests {
     use std::time::Duration;
 
-    use safeswarm_interfaces::services::{self, Access};
+    use safeswarm_wire::services::{self, Access};
 
     use super::*;
-    use crate::runtime::Namespace;
+    use safeswarm_host::Namespace;
 
     #[test]
     fn no_other_process_can_publish_sensing_or_read_commands() {

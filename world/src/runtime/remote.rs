@@ -12,10 +12,10 @@ mod publish;
 pub use futex::refuse_foreign;
 
 use safeswarm_control::Perception;
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::clock::{Nanos, now_ns};
-use safeswarm_interfaces::messages::{Command, Mode};
+use safeswarm_os::clock::{Nanos, now_ns};
+use safeswarm_scenario::Scenario;
 use safeswarm_verify::{Event, Ledger};
+use safeswarm_wire::messages::{Command, Mode};
 
 use super::MultiOptions;
 use super::error::RunError;

@@ -5,7 +5,7 @@
 //! miss every deadline until the loop caught up, and at a loaded N it never
 //! does).
 
-use safeswarm_interfaces::clock::{now_ns, sleep_until_ns};
+use safeswarm_os::clock::{now_ns, sleep_until_ns};
 
 /// A fixed-rate schedule with re-phasing.
 #[derive(Debug, Clone)]

@@ -13,18 +13,18 @@ use std::process::ExitStatus;
 use std::time::Duration;
 
 use iceoryx2::port::update_connections::UpdateConnections as _;
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::idle::{self, IdleGrant, IdleHold};
-use safeswarm_interfaces::messages::{Mode, RunInfo, Sensing};
-use safeswarm_interfaces::rt;
-use safeswarm_interfaces::run_info::run_info;
+use safeswarm_os::idle::{self, IdleGrant, IdleHold};
+use safeswarm_os::rt;
+use safeswarm_scenario::Scenario;
+use safeswarm_wire::messages::{Mode, RunInfo, Sensing};
+use safeswarm_wire::run_info::run_info;
 
 use super::MultiOptions;
-use super::children::Children;
 use super::error::RunError;
 use super::hosts::{self, Bridge};
-use super::namespace::Namespace;
 use super::ports::Ports;
+use safeswarm_host::Children;
+use safeswarm_host::Namespace;
 
 /// How long stopped agents get to exit on their own before SIGTERM.
 const AGENT_EXIT: Duration = Duration::from_millis(500);

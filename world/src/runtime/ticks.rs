@@ -5,11 +5,12 @@
 
 use std::time::Instant;
 
-use safeswarm_interfaces::clock::Nanos;
-use safeswarm_interfaces::idle::IdleGrant;
-use safeswarm_interfaces::messages::Sensing;
-use safeswarm_interfaces::{Scenario, rt, signals};
+use safeswarm_os::clock::Nanos;
+use safeswarm_os::idle::IdleGrant;
+use safeswarm_os::{rt, signals};
+use safeswarm_scenario::Scenario;
 use safeswarm_verify::Summary;
+use safeswarm_wire::messages::Sensing;
 
 use super::MultiOptions;
 use super::error::RunError;
@@ -93,7 +94,7 @@ fn run_session(
     }
     let mut timing = Timing {
         run: Stages::new(Nanos(period_ns)),
-        local_round_trip: o.remote.as_ref().map(|_| super::Latency::new()),
+        local_round_trip: o.remote.as_ref().map(|_| safeswarm_host::Latency::new()),
         ..Timing::default()
     };
     timing.rt = session.world_rt.clone().map(|world| RtReport {

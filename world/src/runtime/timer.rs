@@ -70,7 +70,7 @@ impl SynchronousMultiplexing for DeadlineTimer {}
 mod tests {
     use super::*;
     use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder, ipc};
-    use safeswarm_interfaces::clock::now_ns;
+    use safeswarm_os::clock::now_ns;
 
     #[test]
     fn wakes_a_waitset_at_a_sub_millisecond_deadline() {

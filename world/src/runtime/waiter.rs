@@ -9,7 +9,7 @@ use std::time::Duration;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::{CallbackProgression, WaitSet, WaitSetAttachmentId, WaitSetGuard, ipc};
 use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError};
-use safeswarm_interfaces::signals;
+use safeswarm_os::signals;
 
 use super::timer::DeadlineTimer;
 
@@ -58,7 +58,7 @@ pub trait Wakes {
 }
 
 /// A WaitSet for a run (signals handled by the world: see
-/// `safeswarm_interfaces::signals`).
+/// `safeswarm_os::signals`).
 ///
 /// # Errors
 /// iceoryx2 could not create it.

@@ -3,14 +3,14 @@
 //! [`Waiter`]. The connection, the floor and the ticks all talk through it.
 
 use iceoryx2::port::update_connections::UpdateConnections;
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::{Command, CommandStatus, Sensing};
+use safeswarm_os::clock::now_ns;
 use safeswarm_verify::Ledger;
+use safeswarm_wire::messages::{Command, CommandStatus, Sensing};
 
-use super::children::Children;
 use super::gate::Gate;
 use super::ports::Ports;
 use super::waiter::Wakes;
+use safeswarm_host::Children;
 
 /// The transport to the agent processes.
 pub struct Wire<'s> {

@@ -3,8 +3,8 @@
 //! restarted, recovered). Forged commands never reach [`classify`]: the
 //! gate drops them first (its own test is tests/impostor.rs).
 
-use safeswarm_interfaces::messages::{Command, CommandStatus, Mode};
 use safeswarm_verify::EventKind;
+use safeswarm_wire::messages::{Command, CommandStatus, Mode};
 
 use super::*;
 

@@ -4,10 +4,10 @@
 use std::time::Instant;
 
 use safeswarm_control::Vec3;
-use safeswarm_interfaces::clock::{Nanos, now_ns};
-use safeswarm_interfaces::messages::{Command, Mode, RUNAWAY_CONTROL_ERROR, flags};
-use safeswarm_interfaces::signals;
+use safeswarm_os::clock::{Nanos, now_ns};
+use safeswarm_os::signals;
 use safeswarm_verify::Ledger;
+use safeswarm_wire::messages::{Command, Mode, RUNAWAY_CONTROL_ERROR, flags};
 
 use super::{PUBLISHED_RING, Remote};
 use crate::drive::{Collected, Controls, Tick};

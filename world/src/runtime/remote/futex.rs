@@ -11,12 +11,12 @@
 
 use std::time::Duration;
 
-use safeswarm_interfaces::Scenario;
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::Mode;
-use safeswarm_interfaces::rt::{self, Placement};
-use safeswarm_interfaces::signals;
-use safeswarm_interfaces::wake::{Corrupt, ReplyWake, UNCOUNTED_TICKS, WakePath, WakeWorld};
+use safeswarm_os::clock::now_ns;
+use safeswarm_os::rt::{self, Placement};
+use safeswarm_os::signals;
+use safeswarm_scenario::Scenario;
+use safeswarm_wire::messages::Mode;
+use safeswarm_wire::wake::{Corrupt, ReplyWake, UNCOUNTED_TICKS, WakePath, WakeWorld};
 
 use super::Remote;
 use crate::runtime::MultiOptions;

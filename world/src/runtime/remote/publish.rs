@@ -1,8 +1,8 @@
 //! The truth samples monitors read: every agent's state, applied control,
 //! B_i, flags and misses, then the obstacles.
 
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::messages::{TruthEntry, TruthHeader, TruthKind, flags};
+use safeswarm_os::clock::now_ns;
+use safeswarm_wire::messages::{TruthEntry, TruthHeader, TruthKind, flags};
 
 use super::Remote;
 use crate::drive::{Controls, Publish, Tick};

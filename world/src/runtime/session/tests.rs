@@ -5,11 +5,11 @@ use std::os::unix::fs::PermissionsExt as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::naming::namespace_files;
+use safeswarm_wire::RunName;
+use safeswarm_wire::naming::namespace_files;
 
 use super::*;
-use crate::runtime::NamespaceError;
+use safeswarm_host::NamespaceError;
 
 /// A scratch directory removed however the test ends.
 struct Scratch(PathBuf);
@@ -65,7 +65,7 @@ fn dropping_a_session_stops_its_children_and_removes_its_files() {
 
 #[test]
 fn a_second_session_of_one_name_is_refused_as_bad_input() {
-    use safeswarm_interfaces::exit::HasExitCode;
+    use safeswarm_wire::exit::HasExitCode;
     let scratch = Scratch(std::env::temp_dir().join(format!("safeswarm-session2-{}", std::process::id())));
     std::fs::create_dir_all(&scratch.0).expect("dir");
     let scenario_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/two-agents.toml");
@@ -81,5 +81,5 @@ fn a_second_session_of_one_name_is_refused_as_bad_input() {
     drop((second, first));
     assert_eq!(files_of(&run), Vec::<PathBuf>::new(), "files of the run left");
     assert!(in_use, "the second session names the first one's pid");
-    assert_eq!(code, Some(safeswarm_interfaces::exit::USAGE));
+    assert_eq!(code, Some(safeswarm_wire::exit::USAGE));
 }

@@ -2,14 +2,14 @@
 
 use std::time::Duration;
 
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::clock::now_ns;
-use safeswarm_interfaces::services::{self, Access};
+use safeswarm_os::clock::now_ns;
+use safeswarm_wire::RunName;
+use safeswarm_wire::services::{self, Access};
 
 use super::*;
 
-use crate::runtime::Namespace;
 use crate::runtime::ports::Ports;
+use safeswarm_host::Namespace;
 
 #[test]
 fn a_wake_names_the_agents_that_notified_and_the_timer() {

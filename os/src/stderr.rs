@@ -16,7 +16,7 @@ pub fn line(args: std::fmt::Arguments<'_>) {
 }
 
 /// `eprintln!` that never panics: a crate root says
-/// `macro_rules! eprintln { ($($t:tt)*) => { safeswarm_interfaces::quiet_eprintln!($($t)*) }; }`
+/// `macro_rules! eprintln { ($($t:tt)*) => { safeswarm_os::quiet_eprintln!($($t)*) }; }`
 /// before its modules, and every `eprintln!` below it writes through [`line`].
 #[macro_export]
 macro_rules! quiet_eprintln {

@@ -7,9 +7,9 @@ use std::sync::atomic::Ordering;
 
 use super::segment::{CLOSED, MAGIC, Mapping, check_file};
 use super::{AGENT_STORM, Corrupt, TickWake, WakeError, path};
-use crate::clock::now_ns;
 use crate::futex::{Woken, wait_while, wake_all, wake_one};
 use crate::naming::RunName;
+use safeswarm_os::clock::now_ns;
 
 /// An agent's side: opens the world's segment.
 pub struct WakeAgent {

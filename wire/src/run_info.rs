@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use safeswarm_control::sampled::SafetyMode;
 
-use crate::Scenario;
 use crate::messages::{JitterKind, Mode, PATH_CAPACITY, RunInfo};
-use crate::scenario::LoadError;
 use crate::wake::WakePath;
+use safeswarm_scenario::LoadError;
+use safeswarm_scenario::Scenario;
 
 /// What the world was asked for beyond the scenario file.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -8,16 +8,16 @@
 //! corrupt or lying sender cannot produce an invalid enum value.
 //!
 //! Vectors are `[f64; 3]` (2-D scenarios have z = 0). Times stamped `*_ns`
-//! are CLOCK_MONOTONIC nanoseconds ([`crate::clock::now_ns`]), which every
+//! are CLOCK_MONOTONIC nanoseconds ([`safeswarm_os::clock::now_ns`]), which every
 //! process on the host shares.
 
 use iceoryx2::prelude::ZeroCopySend;
 use safeswarm_control::{AgentState, Neighbor, Vec3};
 
-use crate::capacity::MAX_NEIGHBORS;
+use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 
 /// Capacity of the scenario path in [`RunInfo`] [bytes].
-pub use crate::capacity::PATH_CAPACITY;
+pub use safeswarm_scenario::capacity::PATH_CAPACITY;
 
 /// A position and velocity.
 #[repr(C)]
@@ -76,7 +76,7 @@ pub enum JitterKind {
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[type_name("safeswarm.RunInfo.v1")]
 pub struct RunInfo {
-    /// Hash of the resolved scenario ([`crate::Scenario::hash`]).
+    /// Hash of the resolved scenario ([`safeswarm_scenario::Scenario::hash`]).
     pub hash: u64,
     /// The world's process id.
     pub world_pid: u32,

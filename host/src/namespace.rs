@@ -9,11 +9,11 @@ use std::time::{Duration, Instant};
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::{SemanticStringError, ipc};
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::exit::{self, HasExitCode};
-use safeswarm_interfaces::naming::{MONITOR_NODE, NodeError, WORLD_NODE, create_node, presence, remove_namespace};
-use safeswarm_interfaces::run_lock::{LockError, Role, RunLock};
-use safeswarm_interfaces::user_root::RootError;
+use safeswarm_os::run_lock::{LockError, Role, RunLock};
+use safeswarm_os::user_root::RootError;
+use safeswarm_wire::RunName;
+use safeswarm_wire::exit::{self, HasExitCode};
+use safeswarm_wire::naming::{MONITOR_NODE, NodeError, WORLD_NODE, create_node, presence, remove_namespace};
 
 /// How long a new world waits for the leftover processes of a dead world's
 /// run (agents, monitors) to notice and exit before it gives up.

@@ -3,7 +3,7 @@
 //! shared pages exactly as between processes.
 
 use super::*;
-use crate::clock::now_ns;
+use safeswarm_os::clock::now_ns;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 

@@ -18,12 +18,12 @@ use proptest::sample::select;
 use proptest::test_runner::TestCaseError;
 use safeswarm_control::{AgentState, Neighbor};
 use safeswarm_fuzzing::fuzz;
-use safeswarm_interfaces::auth::{Credential, Forgery, Key, REMOTE_PID};
-use safeswarm_interfaces::capacity::MAX_NEIGHBORS;
-use safeswarm_interfaces::messages::{
+use safeswarm_scenario::capacity::MAX_NEIGHBORS;
+use safeswarm_wire::auth::{Credential, Forgery, Key, REMOTE_PID};
+use safeswarm_wire::messages::{
     Body, Command, CommandStatus, JitterKind, Mode, PATH_CAPACITY, RunInfo, Sensed, Sensing, SensingKind, TruthKind,
 };
-use safeswarm_interfaces::run_info;
+use safeswarm_wire::run_info;
 
 /// Inputs per test unless `PROPTEST_CASES` says otherwise.
 const CASES: u32 = 20_000;

@@ -5,7 +5,7 @@
 
 use super::segment::LEN;
 use super::*;
-use crate::clock::now_ns;
+use safeswarm_os::clock::now_ns;
 use std::os::unix::fs::FileExt;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

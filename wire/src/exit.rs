@@ -22,13 +22,13 @@ pub trait HasExitCode {
     fn exit_code(&self) -> u8;
 }
 
-impl HasExitCode for crate::scenario::LoadError {
+impl HasExitCode for safeswarm_scenario::LoadError {
     fn exit_code(&self) -> u8 {
         USAGE
     }
 }
 
-impl HasExitCode for crate::state_file::StateFileError {
+impl HasExitCode for safeswarm_scenario::state_file::StateFileError {
     fn exit_code(&self) -> u8 {
         USAGE
     }
@@ -40,13 +40,13 @@ impl HasExitCode for crate::naming::RunNameError {
     }
 }
 
-impl HasExitCode for crate::stdout::StdoutClosed {
+impl HasExitCode for safeswarm_os::stdout::StdoutClosed {
     fn exit_code(&self) -> u8 {
         RUNTIME
     }
 }
 
-impl HasExitCode for crate::user_root::RootError {
+impl HasExitCode for safeswarm_os::user_root::RootError {
     fn exit_code(&self) -> u8 {
         USAGE
     }

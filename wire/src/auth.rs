@@ -27,8 +27,8 @@ use std::time::{Duration, Instant};
 
 use siphasher::sip128::SipHasher24;
 
-use crate::capacity::MAX_NEIGHBORS;
 use crate::messages::{Body, Command, Sensing};
+use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 
 /// Bytes of a key.
 pub const KEY_LEN: usize = 16;

@@ -32,16 +32,13 @@
 //! ends at the tick's deadline. There is no stop word: an agent stops only
 //! on the world's sealed `Stop` sample. Every use checks the segment
 //! ([`Corrupt`]): a file shrunk under its mapping (the SIGBUS is caught,
-//! [`sigbus`]), a magic or layout word changed, a word that wakes a process
+//! [`safeswarm_os::sigbus`]), a magic or layout word changed, a word that wakes a process
 //! again and again. A process that finds one stops using the segment and
 //! goes on over the events path; the world marks the segment closed and
 //! wakes every sleeper, so the agents follow at once.
 //!
 //! No wake-up is lost: every sleeper passes the value it last saw, and the
 //! kernel sleeps only while the word still holds it ([`crate::futex`]).
-
-#[path = "sigbus.rs"]
-pub mod sigbus;
 
 #[path = "wake_segment.rs"]
 mod segment;
@@ -135,7 +132,7 @@ pub enum WakeError {
         /// The file.
         path: PathBuf,
         /// Why.
-        source: sigbus::GuardError,
+        source: safeswarm_os::sigbus::GuardError,
     },
     /// More agents than a segment counts.
     #[error("{agents} agents: a wake segment counts at most {MAX_AGENTS}")]

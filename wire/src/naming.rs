@@ -18,8 +18,8 @@ use std::path::{Path, PathBuf};
 use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, SemanticString};
 
-use crate::run_lock::{LockError, Role, RunLock};
-use crate::user_root::{self, RootError};
+use safeswarm_os::run_lock::{LockError, Role, RunLock};
+use safeswarm_os::user_root::{self, RootError};
 
 /// Longest run name [characters].
 pub const MAX_RUN_NAME: usize = 64;
@@ -270,7 +270,7 @@ fn create_once(
     let created = iceoryx2::node::NodeBuilder::new()
         .name(name)
         .config(config)
-        .signal_handling_mode(crate::signals::MODE)
+        .signal_handling_mode(safeswarm_os::signals::MODE)
         .create::<iceoryx2::prelude::ipc::Service>();
     Ok(match created {
         Ok(node) if pinned.is_current() => match pinned.check_alone(&run.shm_prefix()) {

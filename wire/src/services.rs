@@ -28,9 +28,9 @@ use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeCreateError,
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 use iceoryx2::service::service_name::{ServiceName, ServiceNameError};
 
-use crate::capacity::{MAX_AGENTS, MAX_OBSTACLES};
 use crate::messages::{Command, RunInfo, Sensing, TruthEntry, TruthHeader};
 use crate::naming::RunName;
+use safeswarm_scenario::capacity::{MAX_AGENTS, MAX_OBSTACLES};
 
 /// Most monitors attached to one run at once.
 pub const MAX_MONITORS: usize = 16;

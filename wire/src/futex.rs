@@ -83,7 +83,7 @@ fn wake(word: &AtomicU32, count: i32) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::clock::now_ns;
+    use safeswarm_os::clock::now_ns;
     use std::sync::Arc;
     use std::sync::atomic::Ordering;
 

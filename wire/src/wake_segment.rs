@@ -8,7 +8,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 use super::WakeError;
-use super::sigbus::Guard;
+use safeswarm_os::sigbus::Guard;
 
 /// Identifies a wake segment of this layout ("SSWWAKE3": two waves, no stop
 /// word).
@@ -184,7 +184,7 @@ pub(super) fn check_file(file: &File, path: &Path) -> Result<(), WakeError> {
     if !meta.file_type().is_file() {
         return invalid("not a regular file".into());
     }
-    if meta.uid() != crate::user_root::uid() {
+    if meta.uid() != safeswarm_os::user_root::uid() {
         return invalid(format!("owned by uid {}, not this user", meta.uid()));
     }
     if meta.mode() & 0o077 != 0 {

@@ -37,7 +37,7 @@ use iceoryx2_cal::dynamic_storage::posix_shared_memory::{Builder, Configuration,
 use iceoryx2_cal::dynamic_storage::{DynamicStorage, DynamicStorageBuilder, DynamicStorageCreateError};
 use iceoryx2_cal::named_concept::{NamedConceptBuilder, NamedConceptConfiguration};
 
-use crate::user_root;
+use safeswarm_os::user_root;
 
 /// The storage name iceoryx2 0.10 gives the segment (`GLOBAL_MGMT_NAME`).
 // SAFETY: "node" is a valid file name (what iceoryx2 itself declares).

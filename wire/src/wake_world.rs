@@ -8,9 +8,9 @@ use std::sync::atomic::Ordering;
 
 use super::segment::{CLOSED, MAGIC, Mapping, WAVES, sized};
 use super::{Corrupt, MAX_AGENTS, ReplyWake, WORLD_STORM_SLACK, WakeError, generation_of, path, stamp};
-use crate::clock::now_ns;
 use crate::futex::{Woken, wait_while, wake_all};
 use crate::naming::RunName;
+use safeswarm_os::clock::now_ns;
 
 /// The world's side: creates the segment, and closes and removes it on
 /// drop. What it wrote (the agents, the split, the expected count) it keeps

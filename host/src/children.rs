@@ -17,9 +17,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use safeswarm_interfaces::RunName;
-use safeswarm_interfaces::auth::{Credential, Key};
-use safeswarm_interfaces::messages::Sensing;
+use safeswarm_wire::RunName;
+use safeswarm_wire::auth::{Credential, Key};
+use safeswarm_wire::messages::Sensing;
 
 /// How long stopped children get to exit before SIGKILL.
 pub const GRACE: Duration = Duration::from_millis(800);
@@ -146,7 +146,7 @@ impl Children {
     /// No key can be made.
     pub fn remote_agent(&mut self, i: usize) -> std::io::Result<Key> {
         let key = Key::generate().map_err(std::io::Error::other)?;
-        self.credentials[i] = Some(Credential { pid: safeswarm_interfaces::auth::REMOTE_PID, key });
+        self.credentials[i] = Some(Credential { pid: safeswarm_wire::auth::REMOTE_PID, key });
         Ok(key)
     }
 
@@ -277,8 +277,8 @@ impl Drop for Children {
 mod tests {
     use std::os::unix::fs::PermissionsExt as _;
 
-    use safeswarm_interfaces::auth::Forgery;
-    use safeswarm_interfaces::messages::{Command, CommandStatus};
+    use safeswarm_wire::auth::Forgery;
+    use safeswarm_wire::messages::{Command, CommandStatus};
 
     use super::*;
 
