@@ -29,7 +29,7 @@ mod wake;
 pub use args::AgentArgs;
 pub use error::{AgentError, ConnectError, RecvError, ReplyError};
 pub use node::{AgentEvent, AgentNode, Sample};
-pub use run::{Exit, main_with, run_with};
+pub use run::{Exit, main_with, main_with_loop, run_with};
 
 impl AgentNode {
     /// Test hooks (the world's `--inject` and `--sensing-log`): commit

@@ -54,16 +54,25 @@ pub fn run_with<C: NominalController + ?Sized>(node: &mut AgentNode, controller:
 /// not started by a world (no credentials), or on an unusable run directory.
 #[must_use]
 pub fn main_with<C: NominalController, F: FnOnce(&System, usize) -> C>(make: F) -> ExitCode {
+    main_with_loop(|node| {
+        let controller = make(node.system(), node.id());
+        run_with(node, &controller)
+    })
+}
+
+/// [`main_with`] around a loop of the program's own (docs/extending.md §2,
+/// "own the loop"): the command line, the signal handlers, the key, joining
+/// and leaving the run and the exit code are the library's; `body` receives
+/// the joined node and returns why it stopped. Same exit codes as [`main_with`].
+#[must_use]
+pub fn main_with_loop<F: FnOnce(&mut AgentNode) -> Result<Exit, AgentError>>(body: F) -> ExitCode {
     let args = AgentArgs::parse();
     let id = args.id;
     if let Err(e) = safeswarm_os::signals::install() {
         eprintln!("agent {id}: error: installing the signal handlers: {e}");
         return ExitCode::from(EXIT_RUNTIME);
     }
-    let result = join(&args).and_then(|mut node| {
-        let controller = make(node.system(), id);
-        run_with(&mut node, &controller)
-    });
+    let result = join(&args).and_then(|mut node| body(&mut node));
     if let Ok(name) = RunName::new(&args.run_name) {
         // Whatever happened: a world that is gone left its files to the last one out.
         let _ = safeswarm_wire::naming::leave(&name);

@@ -5,6 +5,7 @@ filter (the paper's closed form, computed by the Rust control crate).
 
     python python/examples/robotarium_swap.py                 # 8 robots
     python python/examples/robotarium_swap.py --sizes 8,32,100 --qp
+    python python/examples/robotarium_swap.py --sizes 8,32,100 --qp --k1 0.0004 --k2 0.04
 
 N robots start at rest on a circle (spacing as in scenarios/swap.toml:
 radius 1.6 m for 8) and swap with their antipodes under the swap's nominal
@@ -61,7 +62,7 @@ def swap(n: int, gains: tuple[float, float], duration: float, dt: float, qp_ever
     v = np.zeros_like(p)
     swarm = safeswarm.Swarm(n, 2, r=0.3, r0=1.0, sensing_range=2.0, gamma=0.1, kappa=8.0, mode=mode, dt=dt)
     ticks, closest = int(round(duration / dt)), min_distance(p)
-    times, qp_times = [], []
+    times, qp_times, qp_failed = [], [], 0
     for k in range(ticks):
         u_hat = -(p - goal) * k1 - v * k2
         start = time.perf_counter_ns()
@@ -69,12 +70,13 @@ def swap(n: int, gains: tuple[float, float], duration: float, dt: float, qp_ever
         times.append((time.perf_counter_ns() - start) / 1e3)
         if qp is not None and k % qp_every == 0:
             start = time.perf_counter_ns()
-            qp(u_hat, p)
+            solved = qp(u_hat, p)
             qp_times.append((time.perf_counter_ns() - start) / 1e3)
+            qp_failed += solved is None
         v = v + u * dt
         p = p + v * dt
         closest = min(closest, min_distance(p))
-    return {"times": np.array(times), "qp": np.array(qp_times), "min_d": closest, "goal_error": float(np.max(np.linalg.norm(p - goal, axis=1)))}
+    return {"times": np.array(times), "qp": np.array(qp_times), "qp_failed": qp_failed, "min_d": closest, "goal_error": float(np.max(np.linalg.norm(p - goal, axis=1)))}
 
 
 def qp_certificate(gamma: float = 100.0, safety: float = 0.3):
@@ -83,7 +85,8 @@ def qp_certificate(gamma: float = 100.0, safety: float = 0.3):
 
     solvers.options["show_progress"] = False
 
-    def solve(u_hat: np.ndarray, p: np.ndarray) -> np.ndarray:
+    def solve(u_hat: np.ndarray, p: np.ndarray) -> np.ndarray | None:
+        """The filtered velocities, or None when cvxopt fails on this state."""
         n = len(p)
         i, j = np.triu_indices(n, 1)
         e = p[i] - p[j]
@@ -94,7 +97,13 @@ def qp_certificate(gamma: float = 100.0, safety: float = 0.3):
             a[rows, 2 * j + k] = 2 * e[:, k]
         b = gamma * (np.sum(e * e, axis=1) - safety**2) ** 3
         h = sparse(matrix(2 * np.identity(2 * n)))
-        x = solvers.qp(h, matrix(-2 * u_hat.reshape(-1)), matrix(a), matrix(b))["x"]
+        try:
+            x = solvers.qp(h, matrix(-2 * u_hat.reshape(-1)), matrix(a), matrix(b))["x"]
+        except (ArithmeticError, ValueError):
+            # cvxopt's interior point breaks down (a singular KKT system) on
+            # badly scaled inputs: with the paper's gains at N >= 32 the
+            # robots reach several m/s, û is ~1e5 and the far pairs' h³ ~1e8.
+            return None
         return np.reshape(np.array(x), (n, 2))
 
     return solve
@@ -141,7 +150,8 @@ def main() -> None:
         print(f"N = {n:4d}  safeswarm filter (from Python, all agents): {stats(r['times'])}  "
               f"min distance {r['min_d']:.4f} m (r = 0.3)  final goal error {r['goal_error']:.3f} m")
         if qp is not None:
-            print(f"N = {n:4d}  QP barrier certificate (Robotarium formulation, cvxopt): {stats(r['qp'])}  ({len(r['qp'])} ticks)")
+            failed = f", cvxopt failed at {r['qp_failed']} of them" if r["qp_failed"] else ""
+            print(f"N = {n:4d}  QP barrier certificate (Robotarium formulation, cvxopt): {stats(r['qp'])}  ({len(r['qp'])} ticks{failed})")
         if rps is not None:
             p, u = circle(n), -circle(n)
             t = []
