@@ -69,6 +69,9 @@ type Stamped = Arc<Mutex<Vec<Option<(u64, Stamps)>>>>;
 /// Host A does not answer, an id is not remote there, or the services fail.
 pub fn join(o: &Join) -> Result<bool, BridgeError> {
     ScenarioCopy::remove_stale(&o.local);
+    // This host's name first: a name in use must fail before host A hands
+    // over (and holds for the run) the agents' keys.
+    let namespace = Namespace::acquire(&o.local).map_err(BridgeError::local_namespace)?;
     let link = link::open(Role::Connect, &o.connect, &o.security, &o.local)?;
     let session = link.session.clone();
     let k = Keys::new(&o.run);
@@ -79,7 +82,6 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
     let floor = measure_floor(&session, &k, o.floor_pings)?;
     let _ =
         session.put(k.key("floor"), serde_json::to_vec(&floor).map_err(|e| BridgeError::Ipc(e.to_string()))?).wait();
-    let namespace = Namespace::acquire(&o.local).map_err(|e| BridgeError::Namespace(e.to_string()))?;
     let scenario = ScenarioCopy::write(&o.local, &hello.scenario)?;
     let info = local_info(info, &scenario.0)?;
     let entries = (info.n_agents + info.n_obstacles) as usize;
@@ -101,6 +103,13 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
         for (&i, key) in o.ids.iter().zip(&keys) {
             children.spawn_agent_with(i, *key).map_err(|e| BridgeError::Ipc(format!("starting agent {i}: {e}")))?;
         }
+        eprintln!(
+            "safeswarm-bridge: joined run {} as {} over {}: agents {} started here",
+            o.run,
+            o.local,
+            o.connect,
+            ids_text(&o.ids)
+        );
         let clean = up.run(&session, &k, o, &mut children, &info_out);
         children.stop_agents(Duration::from_millis(500));
         clean
@@ -115,7 +124,16 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
         eprintln!("safeswarm-bridge: processes {left:?} of run {} still attached", o.local);
     }
     link.close();
+    if let Ok(clean) = &result {
+        let how = if *clean { "every one exited cleanly" } else { "not every one exited cleanly (exit 4)" };
+        eprintln!("safeswarm-bridge: run {} ended; agents {}: {how}", o.run, ids_text(&o.ids));
+    }
     result
+}
+
+/// `4,5,6,7`.
+fn ids_text(ids: &[usize]) -> String {
+    ids.iter().map(ToString::to_string).collect::<Vec<_>>().join(",")
 }
 
 fn spawn<F>(session: &zenoh::Session, k: &Keys, o: &Join, stop: &Arc<AtomicBool>, f: F) -> std::thread::JoinHandle<()>

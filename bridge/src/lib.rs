@@ -82,6 +82,16 @@ pub enum BridgeError {
 }
 
 impl BridgeError {
+    /// This host's namespace (`--local-name`, default the run's name) could
+    /// not be taken; a name in use says the fix: on the world's own host (a
+    /// two-host example tried on one machine) the world holds the run's
+    /// name, so this side needs its own.
+    #[must_use]
+    pub fn local_namespace(e: safeswarm_host::NamespaceError) -> Self {
+        let hint = if e.in_use() { "; give this host's side its own name with --local-name" } else { "" };
+        Self::Namespace(format!("{e}{hint}"))
+    }
+
     /// The exit code it stands for.
     #[must_use]
     pub fn exit_code(&self) -> u8 {

@@ -63,7 +63,7 @@ fn mirror(o: &Watch, session: &zenoh::Session, k: &Keys, parent: libc::pid_t) ->
     let hello = join::fetch_hello(session, k, "watch", None, o.connect_timeout)?;
     let info: RunInfo = wire::from_bytes(&hello.info)
         .ok_or_else(|| BridgeError::Ipc("host A's static data has the wrong size".into()))?;
-    let namespace = Namespace::acquire(&o.local).map_err(|e| BridgeError::Namespace(e.to_string()))?;
+    let namespace = Namespace::acquire(&o.local).map_err(BridgeError::local_namespace)?;
     let scenario = ScenarioCopy::write(&o.local, &hello.scenario)?;
     let info = join::local_info(info, &scenario.0)?;
     let entries = (info.n_agents + info.n_obstacles) as usize;

@@ -32,7 +32,7 @@ const DROP_GRACE: Duration = Duration::from_millis(500);
 #[derive(Debug, thiserror::Error)]
 pub enum NamespaceError {
     /// A live world runs under the name.
-    #[error("run name {run:?} is in use by a running world (pid {pid}); pick another with --run-name")]
+    #[error("run name {run:?} is in use by a running world (pid {pid})")]
     InUse {
         /// The run.
         run: String,
@@ -40,7 +40,7 @@ pub enum NamespaceError {
         pid: u32,
     },
     /// The run lock is held by a process that did not say who it is.
-    #[error("run name {run:?} is in use: {source}; pick another with --run-name")]
+    #[error("run name {run:?} is in use: {source}")]
     Locked {
         /// The run.
         run: String,
@@ -62,6 +62,16 @@ pub enum NamespaceError {
     /// The world's node name is not accepted by iceoryx2.
     #[error("the world's node name {WORLD_NODE:?}: {0}")]
     NodeName(#[from] SemanticStringError),
+}
+
+impl NamespaceError {
+    /// The name is taken by another process: the fix is another name, given
+    /// with the flag of the command that named it (`world run --run-name`,
+    /// `world join --local-name`), which the caller's message says.
+    #[must_use]
+    pub fn in_use(&self) -> bool {
+        matches!(self, NamespaceError::InUse { .. } | NamespaceError::Locked { .. })
+    }
 }
 
 impl HasExitCode for NamespaceError {

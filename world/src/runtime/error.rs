@@ -16,7 +16,7 @@ use safeswarm_host::NamespaceError;
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// The run's namespace could not be taken (a name in use: exit 2).
-    #[error(transparent)]
+    #[error("{}{}", .0, if .0.in_use() { "; pick another with --run-name" } else { "" })]
     Namespace(#[from] NamespaceError),
     /// A service or port of the run failed.
     #[error(transparent)]
