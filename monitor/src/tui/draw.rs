@@ -13,7 +13,7 @@ use super::{History, View};
 use crate::attach::End;
 
 /// Four significant figures in at most 9 characters.
-fn short(v: Option<f64>) -> String {
+pub(super) fn short(v: Option<f64>) -> String {
     match v {
         None => "-".into(),
         Some(x) if x.abs() >= 1e5 || (x != 0.0 && x.abs() < 1e-3) => format!("{x:.2e}"),
@@ -52,12 +52,16 @@ fn header(frame: &mut Frame<'_>, v: &View, area: Rect) {
     let room = inner.saturating_sub(v.verdict().chars().count() + figures.chars().count() + 6);
     let line1 = format!("{} │ {} │ {figures}", v.verdict(), fit(&v.scenario, room));
     let since = sum.first_tick.map_or_else(|| "-".into(), |t| t.to_string());
+    let undefined = match sum.certificate_undefined_ticks {
+        0 => String::new(),
+        n => format!(" (undefined at {n})"),
+    };
     let line2 = format!(
-        "min since tick {since}: d {} c {} margin {} (undefined at {} ticks)",
-        short(sum.min_agent_distance.into_iter().chain(sum.min_obstacle_distance).reduce(f64::min)),
+        "min since tick {since}: d {} obst {} c {} margin {}{undefined}",
+        short(sum.min_agent_distance),
+        short(sum.min_obstacle_distance),
         short(sum.min_c),
         short(sum.min_certificate_margin),
-        sum.certificate_undefined_ticks
     );
     let hint = match v.ended {
         None => " q: detach  ↑↓: scroll ".to_string(),
@@ -81,7 +85,7 @@ fn header(frame: &mut Frame<'_>, v: &View, area: Rect) {
 fn sparklines(frame: &mut Frame<'_>, v: &View, h: &History, area: Rect) {
     let cols = Layout::horizontal([Constraint::Ratio(1, 3); 3]).split(area);
     let titles = [
-        format!("d now {} (r {})", short(v.now_d), v.r),
+        format!("d now {} obst {}", short(v.now_d_agents), short(v.now_d_obstacles)),
         format!("ln H now {}", short(v.now_ln_h)),
         format!("margin now {}", short(v.now_margin)),
     ];

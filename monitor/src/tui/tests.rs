@@ -11,6 +11,7 @@ use safeswarm_scenario::Scenario;
 use safeswarm_wire::messages::flags;
 
 use super::*;
+use draw::short;
 use safeswarm_verify::Frame as TruthFrame;
 use safeswarm_verify::Verifier;
 
@@ -113,7 +114,7 @@ fn at_80x24_the_verdict_the_key_hints_and_every_agent_fit() {
     assert!(l[0].contains("q: detach") && l[0].contains("↑↓: scroll"), "key hints: {}", l[0]);
     assert!(l[1].contains("DEGRADED │ swap │ tick 7"), "verdict first (agent 5 is dead): {}", l[1]);
     assert!(l[1].contains("999 ticks/s") && l[1].contains("rt 123 µs") && l[1].contains("lost 2"), "{}", l[1]);
-    assert!(l[2].contains("min since tick 7:") && l[2].contains("(undefined at 0 ticks)"), "{}", l[2]);
+    assert!(l[2].contains("min since tick 7:") && !l[2].contains("undefined"), "{}", l[2]);
     for h in ["c_i", "h⁰_i", "B_i", "closest d", "‖δ_i‖", "safety", "misses", "state"] {
         assert!(text.contains(h), "column {h} missing:\n{text}");
     }
@@ -186,7 +187,7 @@ fn a_short_terminal_scrolls_the_agent_table_and_says_so() {
 fn ticks_outside_the_safe_set_are_counted_beside_the_minimum() {
     let (b, _) = render(&view(None, &[0; 8], &[0; 8], 4), (80, 24), 0);
     let l = lines(&b);
-    assert!(l[2].contains("min since tick 3:") && l[2].contains("(undefined at 4 ticks)"), "{}", l[2]);
+    assert!(l[2].contains("min since tick 3:") && l[2].contains("(undefined at 4)"), "{}", l[2]);
     assert!(l[1].contains("VIOLATED"), "{}", l[1]);
 }
 
@@ -257,4 +258,20 @@ fn the_near_assumption1_flag_is_in_the_agent_table_and_counted_in_the_header() {
     let y = l.iter().position(|x| x == &r3).expect("row of agent 3");
     let x = r3.find("NEAR").map(|k| r3[..k].chars().count()).expect("NEAR");
     assert_eq!(b[(x as u16, y as u16)].fg, Color::Yellow, "a flagged agent's row is yellow");
+}
+
+/// The closest pair of agents and the closest agent to an obstacle are two
+/// figures, each named, in the header and over the sparkline (the swap has
+/// an obstacle: one number for both hid which one was close).
+#[test]
+fn agent_and_obstacle_distances_are_shown_apart() {
+    let v = view(None, &[0; 8], &[0; 8], 0);
+    let (agents, obstacles) = (v.now_d_agents.expect("8 agents"), v.now_d_obstacles.expect("the swap's obstacle"));
+    assert!((agents - obstacles).abs() > 1e-3, "the two figures differ in the swap: {agents} {obstacles}");
+    let text = lines(&render(&v, (80, 24), 0).0).join("\n");
+    let sum = &v.summary;
+    let header = format!("d {} obst {}", short(sum.min_agent_distance), short(sum.min_obstacle_distance));
+    assert!(text.contains(&header), "{header} missing:\n{text}");
+    let spark = format!("d now {} obst {}", short(Some(agents)), short(Some(obstacles)));
+    assert!(text.contains(&spark), "{spark} missing:\n{text}");
 }

@@ -75,8 +75,12 @@ pub struct View {
     pub lost: u64,
     /// r [m].
     pub r: f64,
-    /// This tick's closest distance [m].
+    /// This tick's closest distance, to an agent or an obstacle [m].
     pub now_d: Option<f64>,
+    /// This tick's closest pair of agents [m].
+    pub now_d_agents: Option<f64>,
+    /// This tick's closest agent to an obstacle [m] (None without obstacles).
+    pub now_d_obstacles: Option<f64>,
     /// This tick's ln H.
     pub now_ln_h: Option<f64>,
     /// This tick's certificate margin.
@@ -87,6 +91,11 @@ pub struct View {
     pub agents: Vec<AgentRow>,
     /// Set once the run is over.
     pub ended: Option<End>,
+}
+
+/// A distance that exists (∞ stands for "no such pair").
+fn finite(d: f64) -> Option<f64> {
+    d.is_finite().then_some(d)
 }
 
 fn state_of(fl: u32) -> &'static str {
@@ -141,6 +150,8 @@ impl View {
             lost: s.lost,
             r,
             now_d: d.is_finite().then_some(d),
+            now_d_agents: finite(s.record.min_agent_distance),
+            now_d_obstacles: finite(s.record.min_obstacle_distance),
             now_ln_h: s.record.ln_h,
             now_margin: s.record.margin,
             summary: s.summary.clone(),
