@@ -141,6 +141,9 @@ fn stream_frames(conn: &Conn<'_>, hub: &Hub) -> std::io::Result<()> {
     conn.send(&[
         b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-store\r\nConnection: keep-alive\r\n\r\n",
     ])?;
+    if let Some(history) = hub.history_json() {
+        conn.send(&[b"data: ", history.as_bytes(), b"\n\n"])?;
+    }
     let mut seen = 0;
     loop {
         match hub.next(seen, KEEPALIVE) {

@@ -7,7 +7,7 @@
   const canvas = $("map"), ctx = canvas.getContext("2d");
   const TRAIL = 400, HISTORY = 600;
   const S = { info: null, frame: null, frames: [], history: [], trails: [], selected: -1,
-              drawn: [], box: null, ended: null, index: 0, playing: false, view: null };
+              drawn: [], box: null, ended: null, index: 0, playing: false, view: null, axis: null };
 
   const num = (x) => (x === null || x === undefined ? Infinity : x);
   const fmt = (x, d = 3) => (x === null || x === undefined || !isFinite(x) ? "–" : Number(x).toFixed(d));
@@ -123,6 +123,9 @@
     g.strokeStyle = "#2b5d9b"; g.lineWidth = 1.3; g.beginPath();
     pts.forEach((p, k) => (k ? g.lineTo(X(p.t), Y(p[key])) : g.moveTo(X(p.t), Y(p[key]))));
     g.stroke(); g.fillStyle = "#555"; g.font = "10px sans-serif"; g.fillText(fmt(hi, 2), 3, 10); g.fillText(fmt(lo, 2), 3, h - 4);
+    // The time axis: the span drawn, at the bottom right.
+    g.textAlign = "right"; g.fillText(`t ${fmt(t0, 1)} – ${fmt(t1, 1)} s`, w - 3, h - 4); g.textAlign = "left";
+    S.axis = [t0, t1];
   }
 
   function rows(table, pairs) { table.innerHTML = pairs.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join(""); }
@@ -175,6 +178,7 @@
     es.onerror = () => { $("status").textContent = S.ended ? "" : "reconnecting…"; };
     es.onmessage = (m) => {
       const msg = JSON.parse(m.data);
+      if (msg.history) { S.history = msg.history; return; }
       if (msg.end) { S.ended = msg.end; $("status").textContent = msg.end; if (S.frame) { S.frame.verdict = msg.verdict || S.frame.verdict; draw(); } es.close(); return; }
       show(msg.frame);
     };
@@ -205,7 +209,7 @@
   window.safeswarm = {
     state: () => ({ mode: S.info && S.info.mode, ready: !!S.frame, tick: S.frame && S.frame.tick, t: S.frame && S.frame.t,
       verdict: $("verdict").textContent, ended: S.ended, frames: S.frames.length, index: S.index, selected: S.selected,
-      agents: S.drawn }),
+      agents: S.drawn, history: S.history.length, axis: S.axis }),
     seek: (k) => { if (S.frames[k]) { S.index = k; $("slider").value = String(k); show(S.frames[k], k); } },
     select: (i) => { S.selected = i; draw(); },
   };

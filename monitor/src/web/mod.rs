@@ -22,7 +22,7 @@ pub use limits::Limits;
 pub use replay::{ReplayError, serve_replay};
 
 use crate::attach::{Display, End, Snapshot};
-use hub::Hub;
+use hub::{ChartPoint, Hub};
 use safeswarm_verify::Summary;
 
 /// Shortest interval between two live frames (20 per second).
@@ -101,7 +101,9 @@ impl<D: Display> WebDisplay<D> {
 
     fn publish(&mut self, s: &Snapshot<'_>) {
         self.static_json.get_or_init(|| serde_json::to_string(&StaticInfo::of(s.scenario)).unwrap_or_default());
-        self.hub.publish(serde_json::json!({ "frame": MapFrame::live(s) }).to_string());
+        let frame = MapFrame::live(s);
+        let point = ChartPoint { t: frame.t, min_d: frame.min_d, ln_h: frame.ln_h, margin: frame.margin };
+        self.hub.publish_point(serde_json::json!({ "frame": frame }).to_string(), point);
     }
 }
 

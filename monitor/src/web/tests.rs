@@ -7,7 +7,7 @@ use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use super::http::{Content, serve};
-use super::hub::Hub;
+use super::hub::{self, Hub};
 use super::limits::Limits;
 
 fn server() -> (SocketAddr, Arc<Hub>) {
@@ -181,4 +181,19 @@ fn a_full_server_gives_a_waiting_head_to_a_newcomer_never_a_reading_stream() {
     assert_eq!(status_of(&mut slow), "", "closed for the newcomer, unanswered");
     hub.publish("after".into());
     assert_eq!(next_data(&mut reader), "after", "the browser that reads keeps its stream");
+}
+
+/// A page opened mid-run first gets the charts' points so far, then frames.
+#[test]
+fn a_stream_opened_mid_run_starts_with_the_charts_history() {
+    let (addr, hub) = server();
+    for k in 0..3 {
+        let t = f64::from(k);
+        hub.publish_point(format!("frame {k}"), hub::ChartPoint { t, min_d: Some(1.0), ln_h: Some(t), margin: None });
+    }
+    let mut r = get(addr, "/stream");
+    let first: serde_json::Value = serde_json::from_str(&next_data(&mut r)).expect("JSON");
+    let t: Vec<_> = first["history"].as_array().expect("history first").iter().map(|p| p["t"].as_f64()).collect();
+    assert_eq!(t, [Some(0.0), Some(1.0), Some(2.0)]);
+    assert_eq!(next_data(&mut r), "frame 2", "then the newest frame");
 }
