@@ -2,11 +2,15 @@
 //! charts start with the run's history (the monitor keeps the last points
 //! and sends them first), not empty, and each says the time span it draws.
 
+// Shared with the other browser tests; this one uses a part of each.
+#[allow(dead_code)]
 #[path = "web/cdp.rs"]
 mod cdp;
 mod common;
+#[allow(dead_code)]
 #[path = "web/live.rs"]
 mod live;
+#[allow(dead_code)]
 #[path = "web/tools.rs"]
 mod tools;
 
