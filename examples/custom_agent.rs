@@ -8,7 +8,7 @@
 //!
 //!     cargo build --release --example custom_agent
 //!     cargo run --release --bin world -- run scenarios/swap.toml \
-//!         --agent-bin target/release/examples/custom_agent --monitor
+//!         --agent-bin "${CARGO_TARGET_DIR:-target}/release/examples/custom_agent" --monitor
 //!
 //! The controller reads only its `NominalInput` (own state, what it senses
 //! within R, the leader if informed, the time): the library has no path to

@@ -6,7 +6,7 @@
 //!
 //!     cargo build --release --example to_goal
 //!     cargo run --release --bin world -- run scenarios/swap.toml --safety guarded \
-//!         --agent-bin target/release/examples/to_goal --monitor
+//!         --agent-bin "${CARGO_TARGET_DIR:-target}/release/examples/to_goal" --monitor
 
 use safeswarm_control::Vec3;
 use safeswarm_control::nominal::{NominalController, NominalInput};
