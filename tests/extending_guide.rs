@@ -36,8 +36,29 @@ fn example_body(name: &str) -> String {
 #[test]
 fn the_guides_programs_are_the_examples_to_the_byte() {
     let g = guide();
-    for (file, example) in [("my-agent/src/main.rs", "to_goal"), ("my-agent/src/bin/own_loop.rs", "own_loop")] {
+    let programs = [
+        ("examples/filter_alone.rs", "filter_alone"),
+        ("my-agent/src/main.rs", "to_goal"),
+        ("my-agent/src/bin/own_loop.rs", "own_loop"),
+    ];
+    for (file, example) in programs {
         assert_eq!(block(&g, file), example_body(example), "docs/extending.md's {file} is not examples/{example}.rs");
+    }
+}
+
+/// §3's excerpt of `examples/custom_model/main.rs`: each of its lines (a
+/// trailing `//` comment cut) is a line of the file, in the file's order.
+#[test]
+fn the_guides_excerpt_is_in_the_example_it_cites() {
+    let g = guide();
+    let opening = "```rust excerpt=examples/custom_model/main.rs\n";
+    let start = g.find(opening).expect("docs/extending.md §3's excerpt") + opening.len();
+    let excerpt = &g[start..start + g[start..].find("\n```\n").expect("closed")];
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/custom_model/main.rs");
+    let file = std::fs::read_to_string(&path).expect("the example");
+    let mut lines = file.lines();
+    for want in excerpt.lines().map(|l| l.split(" // ").next().unwrap_or(l).trim_end()).filter(|l| !l.is_empty()) {
+        assert!(lines.any(|l| l == want), "docs/extending.md §3: `{want}` is not (in order) in {}", path.display());
     }
 }
 
