@@ -2,6 +2,7 @@
 //! files), so that `world` can run its children as itself: the world
 //! executable started under the name `agent` or `monitor` (argv[0]) is that
 //! program, and a run needs no other binary, wherever cargo put it.
+#![forbid(unsafe_code)]
 
 // The world's main refers to `safeswarm::agent` and `safeswarm::monitor`.
 extern crate self as safeswarm;

@@ -4,6 +4,7 @@
 //! loop over any [`safeswarm_control::nominal::NominalController`], and
 //! [`main_with`] the whole program (the `agent` binary is
 //! `main_with(|system, id| system.agents[id].nominal)`).
+#![forbid(unsafe_code)]
 
 /// `eprintln!` that never panics on a closed or full stderr (see
 /// `safeswarm_os::stderr`); it shadows std's in this whole crate.

@@ -172,8 +172,8 @@ pub(crate) fn fetch_hello(
 
 /// The static data and the keys of `ids`, each of which must be remote on host A.
 fn check_hello(h: &Hello, ids: &[usize]) -> Result<(RunInfo, Vec<Key>), BridgeError> {
-    let info: RunInfo =
-        wire::from_bytes(&h.info).ok_or_else(|| BridgeError::Ipc("host A's static data has the wrong size".into()))?;
+    let info: RunInfo = safeswarm_wire::plain::from_bytes(&h.info)
+        .ok_or_else(|| BridgeError::Ipc("host A's static data has the wrong size".into()))?;
     let mut keys = Vec::with_capacity(ids.len());
     for &i in ids {
         if !h.remote.contains(&i) {

@@ -62,7 +62,12 @@ pub fn serve(o: &Serve) -> Result<(), BridgeError> {
     let info = static_data(&node, &o.run)?;
     let path = info.path().ok_or_else(|| BridgeError::Ipc("the run's scenario path is not UTF-8".into()))?;
     let scenario = std::fs::read_to_string(path).map_err(|e| BridgeError::Ipc(format!("reading {path}: {e}")))?;
-    let hello = Hello { info: wire::bytes_of(&info).to_vec(), scenario, remote: o.ids.clone(), keys: Vec::new() };
+    let hello = Hello {
+        info: safeswarm_wire::plain::bytes_of(&info).to_vec(),
+        scenario,
+        remote: o.ids.clone(),
+        keys: Vec::new(),
+    };
     let link = link::open(Role::Listen, &o.listen, &o.security, &o.run)?;
     let session = link.session.clone();
     let watchers = link.watch.clone().unwrap_or_else(|| session.clone());

@@ -24,7 +24,7 @@ use zenoh::sample::SampleKind;
 
 use crate::join::{self, ScenarioCopy, Services};
 use crate::link::{self, Keys, Role};
-use crate::{BridgeError, POLL, wire};
+use crate::{BridgeError, POLL};
 
 /// What `watch` is told.
 #[derive(Debug, Clone)]
@@ -61,7 +61,7 @@ pub fn watch(o: &Watch) -> Result<(), BridgeError> {
 
 fn mirror(o: &Watch, session: &zenoh::Session, k: &Keys, parent: libc::pid_t) -> Result<(), BridgeError> {
     let hello = join::fetch_hello(session, k, "watch", None, o.connect_timeout)?;
-    let info: RunInfo = wire::from_bytes(&hello.info)
+    let info: RunInfo = safeswarm_wire::plain::from_bytes(&hello.info)
         .ok_or_else(|| BridgeError::Ipc("host A's static data has the wrong size".into()))?;
     let namespace = Namespace::acquire(&o.local).map_err(|e| BridgeError::Namespace(e.to_string()))?;
     let scenario = ScenarioCopy::write(&o.local, &hello.scenario)?;

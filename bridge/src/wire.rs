@@ -19,49 +19,9 @@
 //! when bridge B received it and `t3` when bridge B forwarded the command
 //! (B's clock): the four stamps of an NTP exchange (see [`crate::clock`]).
 
-use safeswarm_wire::messages::{Command, RunInfo, Sensing, TruthEntry, TruthHeader};
+use safeswarm_wire::messages::{Command, Sensing, TruthEntry, TruthHeader};
+use safeswarm_wire::plain::{bytes_of, bytes_of_slice, from_bytes};
 use serde::{Deserialize, Serialize};
-
-/// A plain message: every bit pattern of its bytes is a valid value (only
-/// integers and floats, no padding), so it can be read back from bytes.
-///
-/// # Safety
-/// The type must be `#[repr(C)]`, without padding, of integer, float and
-/// array-of-those fields only.
-pub unsafe trait Plain: Copy + 'static {}
-
-// SAFETY: each is #[repr(C)] of u64/u32/f64/u8 fields and arrays of them,
-// with no padding (their layouts are asserted in the tests below).
-unsafe impl Plain for Sensing {}
-// SAFETY: as above.
-unsafe impl Plain for Command {}
-// SAFETY: as above.
-unsafe impl Plain for RunInfo {}
-// SAFETY: as above.
-unsafe impl Plain for TruthHeader {}
-// SAFETY: as above.
-unsafe impl Plain for TruthEntry {}
-
-/// The bytes of `v`.
-#[must_use]
-pub fn bytes_of<T: Plain>(v: &T) -> &[u8] {
-    // SAFETY: T is Plain (no padding: every byte is initialised).
-    unsafe { std::slice::from_raw_parts(std::ptr::from_ref(v).cast::<u8>(), size_of::<T>()) }
-}
-
-/// The bytes of a slice of `T`.
-#[must_use]
-pub fn bytes_of_slice<T: Plain>(v: &[T]) -> &[u8] {
-    // SAFETY: as bytes_of, over the whole slice.
-    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), std::mem::size_of_val(v)) }
-}
-
-/// A `T` read from exactly its size in bytes; `None` for any other length.
-#[must_use]
-pub fn from_bytes<T: Plain>(b: &[u8]) -> Option<T> {
-    // SAFETY: the length matches and every bit pattern is a valid T (Plain).
-    (b.len() == size_of::<T>()).then(|| unsafe { std::ptr::read_unaligned(b.as_ptr().cast::<T>()) })
-}
 
 /// `n` stamps, then the rest.
 fn split_stamps<const N: usize>(b: &[u8]) -> Option<([u64; N], &[u8])> {
@@ -149,7 +109,7 @@ pub fn decode_truth(b: &[u8], capacity: usize) -> Option<(TruthHeader, Vec<Truth
 /// agents (docs/runtime.md §19: what protects them).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Eq)]
 pub struct Hello {
-    /// The [`RunInfo`] bytes the world published.
+    /// The [`safeswarm_wire::messages::RunInfo`] bytes the world published.
     pub info: Vec<u8>,
     /// The scenario file's text.
     pub scenario: String,
@@ -237,20 +197,6 @@ mod tests {
     use safeswarm_control::AgentState;
 
     use super::*;
-
-    #[test]
-    fn messages_have_no_padding() {
-        // Every field's size summed equals the struct's size.
-        assert_eq!(size_of::<Command>(), 200);
-        assert_eq!(size_of::<TruthHeader>(), 5 * 8 + 4 * 4 + 48);
-        assert_eq!(size_of::<TruthEntry>(), 48 + 24 + 24 + 8 + 4 * 4);
-        let sensed = 8 + 48;
-        assert_eq!(
-            size_of::<Sensing>(),
-            3 * 8 + 4 * 4 + 2 * 48 + safeswarm_scenario::capacity::MAX_NEIGHBORS * sensed + 16
-        );
-        assert_eq!(size_of::<RunInfo>(), 8 + 6 * 4 + 5 * 8 + 2 * 4 + 8 + safeswarm_wire::messages::PATH_CAPACITY);
-    }
 
     #[test]
     fn sensing_and_commands_round_trip_byte_for_byte() {

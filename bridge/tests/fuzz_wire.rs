@@ -1,7 +1,7 @@
 //! Bounded fuzzing of what the bridge reads off the Zenoh link
 //! (docs/runtime.md §4, §19): the binary decoders of `bridge/src/wire.rs`
-//! (`decode_sensing`, `decode_command`, `decode_truth`, `from_bytes`,
-//! `unhex`), the JSON `Hello`, `Ask` and `Floor`, and host A's
+//! (`decode_sensing`, `decode_command`, `decode_truth`, `unhex`), the
+//! shared `safeswarm_wire::plain::from_bytes`, the JSON `Hello`, `Ask` and `Floor`, and host A's
 //! `Claims::claim` of a join's payload. Inputs are random bytes of random
 //! lengths (some of exactly a message's length, so the readers behind the
 //! decoders see arbitrary field values) and mutations of valid encodings:
@@ -22,6 +22,7 @@ use safeswarm_fuzzing::fuzz;
 use safeswarm_scenario::capacity::{MAX_AGENTS, MAX_NEIGHBORS};
 use safeswarm_wire::auth::{Credential, Key, REMOTE_PID};
 use safeswarm_wire::messages::{Command, CommandStatus, PATH_CAPACITY, RunInfo, Sensing, TruthEntry, TruthHeader};
+use safeswarm_wire::plain;
 use safeswarm_wire::run_info;
 
 /// Inputs per test unless `PROPTEST_CASES` says otherwise.
@@ -160,7 +161,7 @@ fn encodings() -> Vec<Vec<u8>> {
     let h = TruthHeader { tick: 9, n_agents: 3, ..TruthHeader::default() };
     let entries = [TruthEntry { misses: 2, ..TruthEntry::default() }; 3];
     let hello = Hello {
-        info: wire::bytes_of(&run_info()).to_vec(),
+        info: plain::bytes_of(&run_info()).to_vec(),
         scenario: "[system]\nagents = 3\n".into(),
         remote: REMOTE.to_vec(),
         keys: vec![(1, wire::hex(key(1).bytes())), (5, wire::hex(key(5).bytes()))],
@@ -170,7 +171,7 @@ fn encodings() -> Vec<Vec<u8>> {
         wire::encode_sensing(77, &s),
         wire::encode_command(Stamps { sent: 1, t1: 2, t2: 3, t3: 4 }, &c),
         wire::encode_truth(&h, &entries),
-        wire::bytes_of(&run_info()).to_vec(),
+        plain::bytes_of(&run_info()).to_vec(),
         serde_json::to_vec(&hello).expect("json"),
         ask_json(&[1, 5], &"a".repeat(32)),
         serde_json::to_vec(&floor).expect("json"),
@@ -268,18 +269,18 @@ fn use_run_info(info: &RunInfo) -> Result<(), TestCaseError> {
 }
 
 fn check_plain(b: &[u8]) -> Result<bool, TestCaseError> {
-    let info = wire::from_bytes::<RunInfo>(b);
+    let info = plain::from_bytes::<RunInfo>(b);
     prop_assert_eq!(info.is_some(), b.len() == size_of::<RunInfo>());
     if let Some(info) = &info {
         use_run_info(info)?;
     }
-    if let Some(s) = wire::from_bytes::<Sensing>(b) {
+    if let Some(s) = plain::from_bytes::<Sensing>(b) {
         use_sensing(&s)?;
     }
     let others = [
-        wire::from_bytes::<Command>(b).is_some(),
-        wire::from_bytes::<TruthHeader>(b).is_some(),
-        wire::from_bytes::<TruthEntry>(b).is_some(),
+        plain::from_bytes::<Command>(b).is_some(),
+        plain::from_bytes::<TruthHeader>(b).is_some(),
+        plain::from_bytes::<TruthEntry>(b).is_some(),
     ];
     Ok(info.is_some() || others.contains(&true))
 }
@@ -303,7 +304,7 @@ fn check_unhex(b: &[u8]) -> Result<bool, TestCaseError> {
 fn check_json(b: &[u8]) -> Result<bool, TestCaseError> {
     let hello = serde_json::from_slice::<Hello>(b).ok();
     if let Some(h) = &hello {
-        if let Some(info) = wire::from_bytes::<RunInfo>(&h.info) {
+        if let Some(info) = plain::from_bytes::<RunInfo>(&h.info) {
             use_run_info(&info)?;
         }
         for (_, k) in &h.keys {

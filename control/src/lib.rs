@@ -11,6 +11,7 @@
 //! models and constraints here preserve (their z-components vanish when the
 //! inputs' do), so one code path serves both dimensions with no rounding
 //! difference.
+#![forbid(unsafe_code)]
 
 pub mod assumption;
 pub mod barrier;

@@ -3,6 +3,7 @@
 //! wire/tests/fuzz_messages.rs): one fixed-seed runner ([`fuzz`]) and
 //! edits of valid text files ([`text`]). Fixed seeds, so that CI sees the
 //! same inputs every run; `PROPTEST_CASES=N` changes how many each test tries.
+#![forbid(unsafe_code)]
 
 pub mod text;
 

@@ -9,25 +9,18 @@ use iceoryx2::prelude::ZeroCopySend;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 use safeswarm_wire::RunName;
 use safeswarm_wire::auth::{KEY_LEN, Key};
-use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 use safeswarm_wire::messages::{
     Body, Command, CommandStatus, RunInfo, Sensed, Sensing, SensingKind, TruthEntry, TruthHeader,
 };
+use safeswarm_wire::plain::{self, Plain};
 
 /// A wire message read from the bytes Python holds (exactly its size).
-///
-/// Only for the `#[repr(C)]` messages of `safeswarm_wire::messages`,
-/// whose fields are integers and floats (and arrays of them): every bit
-/// pattern is a valid value.
-pub fn from_bytes<T: Copy>(what: &str, bytes: &[u8]) -> PyResult<T> {
-    if bytes.len() != size_of::<T>() {
-        return Err(PyValueError::new_err(format!("{what}: {} bytes, expected {}", bytes.len(), size_of::<T>())));
-    }
-    // SAFETY: the length is checked above, the read is unaligned, and T is
-    // one of the plain-data wire messages (any bit pattern is valid).
-    Ok(unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) })
+pub fn from_bytes<T: Plain>(what: &str, bytes: &[u8]) -> PyResult<T> {
+    plain::from_bytes(bytes)
+        .ok_or_else(|| PyValueError::new_err(format!("{what}: {} bytes, expected {}", bytes.len(), size_of::<T>())))
 }
 
 fn key_of(key: &[u8]) -> PyResult<Key> {
@@ -98,7 +91,10 @@ fn leftovers(name: &str) -> PyResult<Vec<String>> {
 /// One message's type name, size, alignment and field offsets [bytes].
 fn layout<'py, T: ZeroCopySend>(py: Python<'py>, offsets: &[(&str, usize)]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    // SAFETY: `type_name` only returns the name the derive gave the type.
+    // SAFETY: calling `type_name` reads a static string; its contract (every
+    // type that uses this name has this layout) is what this dictionary lets
+    // Python check: the name travels with T's size, alignment and offsets,
+    // and python/tests/test_wire.py asserts its ctypes mirror matches them.
     d.set_item("type_name", unsafe { <T as ZeroCopySend>::type_name() })?;
     d.set_item("size", size_of::<T>())?;
     d.set_item("align", align_of::<T>())?;
@@ -123,63 +119,59 @@ fn layouts(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let sensing =
         offsets!(Sensing { tick, hash, sent_ns, kind, n_neighbors, has_leader, reserved, own, leader, neighbors, mac });
     d.set_item("Sensing", layout::<Sensing>(py, sensing)?)?;
-    let command = offsets!(Command {
-        tick,
-        hash,
-        received_ns,
-        sent_ns,
-        compute_ns,
-        status,
-        active,
-        pid,
-        lost_links,
-        u,
-        u_nominal,
-        delta,
-        barrier,
-        a,
-        b,
-        c,
-        h0,
-        mac
-    });
-    d.set_item("Command", layout::<Command>(py, command)?)?;
-    let info = offsets!(RunInfo {
-        hash,
-        world_pid,
-        n_agents,
-        n_obstacles,
-        mode,
-        safety,
-        agents_override,
-        duration,
-        dt,
-        rate_hz,
-        delay_us,
-        jitter_us,
-        jitter,
-        path_len,
-        seed,
-        path
-    });
-    d.set_item("RunInfo", layout::<RunInfo>(py, info)?)?;
-    let header = offsets!(TruthHeader {
-        tick,
-        t,
-        hash,
-        sent_ns,
-        round_trip_ns,
-        kind,
-        n_agents,
-        n_obstacles,
-        has_leader,
-        leader
-    });
-    d.set_item("TruthHeader", layout::<TruthHeader>(py, header)?)?;
+    d.set_item("Command", layout::<Command>(py, COMMAND_OFFSETS)?)?;
+    d.set_item("RunInfo", layout::<RunInfo>(py, RUN_INFO_OFFSETS)?)?;
+    d.set_item("TruthHeader", layout::<TruthHeader>(py, TRUTH_HEADER_OFFSETS)?)?;
     let entry = offsets!(TruthEntry { body, u, u_nominal, barrier, flags, misses, active, reserved });
     d.set_item("TruthEntry", layout::<TruthEntry>(py, entry)?)?;
     Ok(d)
 }
+
+/// [`Command`]'s field offsets [bytes].
+const COMMAND_OFFSETS: &[(&str, usize)] = offsets!(Command {
+    tick,
+    hash,
+    received_ns,
+    sent_ns,
+    compute_ns,
+    status,
+    active,
+    pid,
+    lost_links,
+    u,
+    u_nominal,
+    delta,
+    barrier,
+    a,
+    b,
+    c,
+    h0,
+    mac
+});
+
+/// [`RunInfo`]'s field offsets [bytes].
+const RUN_INFO_OFFSETS: &[(&str, usize)] = offsets!(RunInfo {
+    hash,
+    world_pid,
+    n_agents,
+    n_obstacles,
+    mode,
+    safety,
+    agents_override,
+    duration,
+    dt,
+    rate_hz,
+    delay_us,
+    jitter_us,
+    jitter,
+    path_len,
+    seed,
+    path
+});
+
+/// [`TruthHeader`]'s field offsets [bytes].
+const TRUTH_HEADER_OFFSETS: &[(&str, usize)] =
+    offsets!(TruthHeader { tick, t, hash, sent_ns, round_trip_ns, kind, n_agents, n_obstacles, has_leader, leader });
 
 fn constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();

@@ -9,6 +9,7 @@
 //! the hash every message carries ([`hash`]) and the errors ([`error`]).
 //! Parse, then validate once: nothing opens IPC before [`Scenario::load`]
 //! has succeeded.
+#![forbid(unsafe_code)]
 
 pub mod capacity;
 pub mod error;

@@ -5,6 +5,7 @@
 //! runtime failure, 2 on a bad command line, when not started by a world
 //! (no credentials), or on an unusable run directory.
 //! The world runs it as itself named `agent` (this file is also its module).
+#![forbid(unsafe_code)]
 
 use std::process::ExitCode;
 

@@ -5,6 +5,7 @@
 //! the paper's figures from a recording. Exit 0 clean, 1 the world died or a
 //! runtime failure, 2 bad command line, 3 a violation was observed. The world
 //! runs it as itself named `monitor` (this file is also its module).
+#![forbid(unsafe_code)]
 
 /// `eprintln!` that never panics on a closed or full stderr (see
 /// `safeswarm_os::stderr`); it shadows std's in this whole crate.

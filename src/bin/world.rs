@@ -1,6 +1,7 @@
 //! `world`: runs, checks and evaluates scenarios (docs/runtime.md §1). Started under
 //! the name `agent` or `monitor` it is that program: a run launches its
 //! children as this executable, so it needs no other binary.
+#![forbid(unsafe_code)]
 
 /// `eprintln!` that never panics on a closed or full stderr (see
 /// `safeswarm_os::stderr`); it shadows std's in this whole crate.

@@ -4,6 +4,7 @@
 //! ([`Ledger`]); the summary both merge into ([`Summary`]); and the CSV
 //! recording, CSV or MCAP ([`record::Recorder`]). No I/O but the recording's files, no
 //! transport: the world and the monitor both build on it.
+#![forbid(unsafe_code)]
 
 pub mod beyond;
 pub mod event;

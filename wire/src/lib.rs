@@ -11,6 +11,7 @@ pub mod futex;
 pub mod global_mgmt;
 pub mod messages;
 pub mod naming;
+pub mod plain;
 pub mod remote;
 pub mod run_info;
 pub mod services;
