@@ -1,4 +1,4 @@
-//! A newcomer's first hour: the README's main job with nothing but the world
+//! What a user meets first: the README's main job with nothing but the world
 //! binary, `world check`'s region and exit code, what a monitor says while it
 //! waits, `monitor plot` naming the file the user typed, and the ticks outside
 //! the safe set counted beside the margin's minimum.

@@ -1,6 +1,6 @@
-//! Cases found by reviewing the hardening on the merged binaries: a closed
-//! terminal or a full stderr must not turn a run into a panic (exit 101,
-//! no summary, files left). Every wait is bounded; every run cleans up.
+//! Outputs that fail or block: a closed terminal or a full stderr must not
+//! turn a run into a panic (exit 101, no summary, files left), and a FIFO
+//! named as an output or a recording is refused at once, not waited on. Every wait is bounded; every run cleans up.
 
 mod common;
 

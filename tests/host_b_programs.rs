@@ -1,5 +1,5 @@
-//! More of agents on other hosts (docs/runtime.md §19, §21): a program of
-//! the user's own as host B's agents (`world join --agent-bin`), a monitor
+//! The programs a user runs on host B (docs/runtime.md §19, §21): a program
+//! of the user's own as host B's agents (`world join --agent-bin`), a monitor
 //! on host B attached through a bridge of its own (`monitor --connect`),
 //! and `world stress` with remote agents reporting the bridge's stage. The
 //! two hosts on one machine: tests/common/hosts.rs (network namespaces as

@@ -1,4 +1,4 @@
-//! Hardening of processes, names, paths and permissions: a stop/continue
+//! The processes' lifecycle, names, paths and permissions: a stop/continue
 //! is not Ctrl-C, two worlds of one name, SIGHUP, a dead world, long run
 //! names and long TMPDIRs, no leftovers on any exit path, per-user roots.
 //! Every wait is bounded; every run cleans up after itself.
