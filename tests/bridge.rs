@@ -6,7 +6,6 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 use std::time::Duration;
 
 use common::hosts::{Hosts, bridge_bin, faults, finish, ip, spawn_quiet, summary, text};
@@ -217,7 +216,7 @@ fn bad_remote_flags_and_a_missing_bridge_exit_2_naming_them() {
     let lone = dir.path("world");
     common::install_executable(Path::new(env!("CARGO_BIN_EXE_world")), &lone, 0o700);
     let join = ["join", "--connect", "tcp/127.0.0.1:1", "--run-name", "x", "--ids", "1", "--insecure-plaintext-link"];
-    let o = Command::new(&lone).args(join).output().expect("world runs");
+    let o = common::binary(&lone).args(join).output().expect("world runs");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("cargo build --release -p safeswarm-bridge"), "{}", text(&o));
 }

@@ -1,6 +1,7 @@
 //! Outputs that fail or block: a closed terminal or a full stderr must not
 //! turn a run into a panic (exit 101, no summary, files left), and a FIFO
-//! named as an output or a recording is refused at once, not waited on. Every wait is bounded; every run cleans up.
+//! named as an output or a recording is refused at once, not waited on.
+//! Every wait is bounded; every run cleans up.
 
 mod common;
 
@@ -8,13 +9,8 @@ use std::fs::File;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use common::{Killed, Scratch, leftovers, monitor, run_name, scenario, wait_for, world};
+use common::{Killed, Scratch, agent, leftovers, monitor, run_name, scenario, wait_for, world};
 use serde_json::Value;
-
-/// The `agent` binary.
-fn agent() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_agent"))
-}
 
 /// `cmd` with stdout discarded and stderr on `/dev/full` (every write to it
 /// fails with ENOSPC, as one to a closed terminal fails with EIO).

@@ -6,32 +6,13 @@ mod common;
 
 use std::os::unix::fs::PermissionsExt as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::time::Duration;
+use std::process::Command;
 
-use common::{Scratch, leftovers, nominal_at_start, processes_of, run_name, scenario, wait_for, world};
+use common::{Scratch, assert_clean, code_and_stderr, json, nominal_at_start, run_name, scenario, world};
 use serde_json::Value;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap_or_default()
-}
-
-fn run(cmd: &mut Command) -> (i32, String) {
-    let out: Output = cmd.output().expect("binary runs");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("summary written")).expect("summary is JSON")
-}
-
-fn assert_clean(run: &str) {
-    assert!(
-        wait_for(Duration::from_secs(3), || leftovers(run).is_empty()),
-        "iceoryx2 files left by run {run}: {:?}",
-        leftovers(run)
-    );
-    assert!(processes_of(run).is_empty(), "processes of run {run} still alive: {:?}", processes_of(run));
 }
 
 /// A user "program" in `dir`: a script that logs its arguments into
@@ -63,9 +44,11 @@ fn started(dir: &Scratch) -> Vec<String> {
 /// The swap with its monitor and the summaries, started with `extra`.
 fn monitored_run(dir: &Scratch, sc: &Path, name: &str, extra: &[&str]) -> (i32, String, Value, Value) {
     let sum = dir.path("run.json");
-    let (c, e) = run(world()
-        .args(["run", s(sc), "--run-name", name, "--monitor", "--summary", s(&sum), "--duration", "2"])
-        .args(extra));
+    let (c, e) = code_and_stderr(
+        world()
+            .args(["run", s(sc), "--run-name", name, "--monitor", "--summary", s(&sum), "--duration", "2"])
+            .args(extra),
+    );
     assert_eq!(c, 0, "{e}");
     (c, e, json(&sum), json(&dir.path("run.monitor.json")))
 }
@@ -123,23 +106,23 @@ fn a_bad_agent_program_is_bad_input() {
     let plain = dir.path("plain");
     std::fs::write(&plain, "#!/bin/sh\n").expect("file");
     let swap = scenario("swap.toml");
-    let (c, e) = run(world().args(["run", s(&swap), "--agent-bin", s(&dir.path("missing"))]));
+    let (c, e) = code_and_stderr(world().args(["run", s(&swap), "--agent-bin", s(&dir.path("missing"))]));
     assert_eq!(c, 2, "{e}");
     assert!(e.contains("--agent-bin: must be an existing program"), "{e}");
-    let (c, e) = run(world().args(["run", s(&swap), "--agent-bin", s(&plain)]));
+    let (c, e) = code_and_stderr(world().args(["run", s(&swap), "--agent-bin", s(&plain)]));
     assert_eq!(c, 2, "{e}");
     assert!(e.contains("--agent-bin: must be executable"), "{e}");
-    let (c, e) = run(world().args(["run", s(&swap), "--in-process", "--agent-bin", s(&plain)]));
+    let (c, e) = code_and_stderr(world().args(["run", s(&swap), "--in-process", "--agent-bin", s(&plain)]));
     assert_eq!(c, 2, "{e}");
     assert!(e.contains("not --in-process"), "{e}");
     let text = std::fs::read_to_string(scenario("two-agents.toml")).expect("scenario");
     let bad = dir.path("bad.toml");
     std::fs::write(&bad, text.replacen("swap_with = 0\n", "swap_with = 0\nagent_bin = \"plain\"\n", 1)).expect("copy");
-    let (c, e) = run(world().args(["run", s(&bad)]));
+    let (c, e) = code_and_stderr(world().args(["run", s(&bad)]));
     assert_eq!(c, 2, "{e}");
     assert!(e.contains("agents[1].agent_bin: must be executable") && e.contains("bad.toml"), "{e}");
     std::fs::set_permissions(&plain, std::fs::Permissions::from_mode(0o700)).expect("chmod");
-    let (c, e) = run(world().args(["run", s(&bad), "--in-process"]));
+    let (c, e) = code_and_stderr(world().args(["run", s(&bad), "--in-process"]));
     assert_eq!(c, 2, "{e}");
     assert!(e.contains("agents[1].agent_bin runs the agent as its own process, not --in-process"), "{e}");
 }
@@ -188,14 +171,16 @@ fn a_user_controller_never_sees_an_entity_at_or_beyond_r() {
     let logs = dir.path("logs");
     std::fs::create_dir_all(&logs).expect("logs");
     let exe = example("custom_agent");
-    let (c, e) = run(world().args(["run", s(&scenario("swap.toml")), "--run-name", &name, "--duration", "3"]).args([
-        "--agent-bin",
-        s(&exe),
-        "--sensing-log-dir",
-        s(&logs),
-        "--summary",
-        s(&dir.path("run.json")),
-    ]));
+    let (c, e) = code_and_stderr(
+        world().args(["run", s(&scenario("swap.toml")), "--run-name", &name, "--duration", "3"]).args([
+            "--agent-bin",
+            s(&exe),
+            "--sensing-log-dir",
+            s(&logs),
+            "--summary",
+            s(&dir.path("run.json")),
+        ]),
+    );
     assert_eq!(c, 0, "{e}");
     let (mut entities, mut ticks) = (0, 0);
     for i in 0..8 {
@@ -236,13 +221,21 @@ fn the_custom_model_example_runs_safe_in_process_and_multi_process() {
     let exe = example("custom_model");
     let sc = custom_model_scenario();
     let ip = dir.path("ip.json");
-    let (c, e) = run(Command::new(&exe).args(["run", s(&sc), "--in-process", "--duration", "4", "--summary", s(&ip)]));
+    let (c, e) = code_and_stderr(Command::new(&exe).args([
+        "run",
+        s(&sc),
+        "--in-process",
+        "--duration",
+        "4",
+        "--summary",
+        s(&ip),
+    ]));
     assert_eq!(c, 0, "{e}");
     let in_process = json(&ip);
     assert_safe(&in_process);
     let name = run_name("ext-model");
     let sum = dir.path("run.json");
-    let (c, e) = run(Command::new(&exe).args([
+    let (c, e) = code_and_stderr(Command::new(&exe).args([
         "run",
         s(&sc),
         "--run-name",
@@ -265,7 +258,7 @@ fn the_custom_model_example_runs_safe_in_process_and_multi_process() {
 /// input: exit 2 naming the file, the field and the known kinds.
 #[test]
 fn an_unregistered_kind_is_bad_input_naming_the_known_ones() {
-    let (c, e) = run(world().args(["run", s(&custom_model_scenario()), "--in-process"]));
+    let (c, e) = code_and_stderr(world().args(["run", s(&custom_model_scenario()), "--in-process"]));
     assert_eq!(c, 2, "{e}");
     for part in
         ["custom_model.toml", "dynamics", "unknown variant `fading_thrust`", "`double_integrator`", "`quadratic_drag`"]
@@ -286,9 +279,11 @@ fn the_extending_example_is_safe_as_written_and_unsafe_under_the_papers_delta() 
     let exe = example("to_goal");
     let name = run_name("ext-to-goal");
     let sum = dir.path("run.json");
-    let (c, e) = run(world()
-        .args(["run", s(&scenario("swap.toml")), "--safety", "guarded", "--run-name", &name, "--monitor"])
-        .args(["--agent-bin", s(&exe), "--summary", s(&sum), "--duration", "3"]));
+    let (c, e) = code_and_stderr(
+        world()
+            .args(["run", s(&scenario("swap.toml")), "--safety", "guarded", "--run-name", &name, "--monitor"])
+            .args(["--agent-bin", s(&exe), "--summary", s(&sum), "--duration", "3"]),
+    );
     assert_eq!(c, 0, "{e}");
     for summary in [json(&sum), json(&dir.path("run.monitor.json"))] {
         assert_eq!(summary["verdict"], "safe", "{summary}");
@@ -300,9 +295,16 @@ fn the_extending_example_is_safe_as_written_and_unsafe_under_the_papers_delta() 
     }
     assert_clean(&name);
     let paper = run_name("ext-to-goal-paper");
-    let (c, e) = run(world()
-        .args(["run", s(&scenario("swap.toml")), "--safety", "paper", "--run-name", &paper])
-        .args(["--agent-bin", s(&exe), "--summary", s(&dir.path("paper.json")), "--duration", "3"]));
+    let (c, e) = code_and_stderr(
+        world().args(["run", s(&scenario("swap.toml")), "--safety", "paper", "--run-name", &paper]).args([
+            "--agent-bin",
+            s(&exe),
+            "--summary",
+            s(&dir.path("paper.json")),
+            "--duration",
+            "3",
+        ]),
+    );
     assert_eq!(c, 3, "the paper's δ with this controller: {e}");
     assert!(json(&dir.path("paper.json"))["safety_violations"].as_u64().is_some_and(|v| v > 0));
     assert_clean(&paper);

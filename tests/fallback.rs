@@ -11,7 +11,7 @@ mod common;
 use std::path::Path;
 use std::sync::Mutex;
 
-use common::{Scratch, leftovers, run_name, scenario, scenario_with_simulation, wait_for, world};
+use common::{Scratch, agent_rows, leftovers, run_name, scenario, scenario_with_simulation, wait_for, world};
 use serde_json::Value;
 
 /// Ticks of the crowded phase of the swap (t = 3.0 … 4.5 s; 3173 is the
@@ -110,21 +110,6 @@ fn killing_any_agent_in_the_crossing_leaves_the_swap_safe() {
             assert_eq!(v[f], clean.summary[f], "{f}, {case}");
         }
     }
-}
-
-/// The recording's agent rows: (tick, agent, every column as a number).
-fn agent_rows(csv: &Path) -> Vec<(u64, i64, Vec<f64>)> {
-    std::fs::read_to_string(csv)
-        .expect("recording")
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            let x = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
-            (c[0].parse().expect("tick"), c[2].parse().expect("agent"), c.iter().map(|s| x(s)).collect())
-        })
-        .filter(|r| r.1 >= 0)
-        .collect()
 }
 
 /// Columns of an agent row: q, u, û and ‖δ‖.

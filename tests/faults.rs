@@ -8,7 +8,7 @@ mod common;
 use std::time::Duration;
 
 use common::{
-    Scratch, agent_pid, leftovers, processes_of, run_name, scenario, scenario_with_simulation, signal, spawn_realtime,
+    Scratch, agent_pid, agent_rows, assert_clean, run_name, scenario, scenario_with_simulation, signal, spawn_realtime,
     wait_for, world,
 };
 use serde_json::Value;
@@ -48,11 +48,6 @@ fn faults(v: &Value) -> Vec<(String, u64, u64)> {
         .unwrap_or_default()
 }
 
-fn assert_clean(run: &str) {
-    assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "left: {:?}", leftovers(run));
-    assert!(processes_of(run).is_empty(), "alive: {:?}", processes_of(run));
-}
-
 #[test]
 fn a_lying_agent_is_rejected_and_braked() {
     let dir = Scratch::new("fault-nan");
@@ -65,21 +60,6 @@ fn a_lying_agent_is_rejected_and_braked() {
     assert!(err.contains("agent 2 sent a non-finite command"), "{err}");
     assert_eq!(v["ticks"], 1501, "the other agents ran to the end");
     assert_clean(&name);
-}
-
-/// The recording's agent rows: (tick, agent, columns).
-fn agent_rows(csv: &std::path::Path) -> Vec<(u64, i64, Vec<f64>)> {
-    std::fs::read_to_string(csv)
-        .expect("recording")
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            let x = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
-            (c[0].parse().expect("tick"), c[2].parse().expect("agent"), c.iter().map(|s| x(s)).collect())
-        })
-        .filter(|r| r.1 >= 0)
-        .collect()
 }
 
 #[test]

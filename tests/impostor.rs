@@ -6,16 +6,10 @@
 mod common;
 
 use std::io::Write as _;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
 
-use common::{Killed, Scratch, agent_pid, leftovers, processes_of, run_name, scenario, wait_for, world};
-use serde_json::Value;
-
-/// The `agent` binary.
-fn agent() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_agent"))
-}
+use common::{Killed, Scratch, agent, agent_pid, assert_clean, run_name, scenario, wait_for, world};
 
 /// The in-process recording of the swap for `duration` seconds: what every
 /// multi-process lockstep run must record byte for byte.
@@ -29,15 +23,6 @@ fn reference(dir: &Scratch, duration: &str) -> Vec<u8> {
         .expect("world runs");
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     std::fs::read(&rec).expect("reference recording")
-}
-
-fn summary(path: &std::path::Path) -> Value {
-    std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null)
-}
-
-fn assert_clean(run: &str) {
-    assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "left: {:?}", leftovers(run));
-    assert!(processes_of(run).is_empty(), "alive: {:?}", processes_of(run));
 }
 
 /// An impostor: the real `agent` binary for agent `id` of `run`, given a
@@ -92,7 +77,7 @@ fn an_impostor_agent_is_rejected_and_never_integrated() {
     let code = w.0.try_wait().ok().flatten().and_then(|s| s.code());
     let log = std::fs::read_to_string(&err).unwrap_or_default();
     assert_eq!(code, Some(0), "an impostor alone does not degrade the run: {log}");
-    let v = summary(&sum);
+    let v = common::hosts::summary(&sum);
     assert!(v["rejected_messages"].as_u64() >= Some(1), "rejected_messages = {}", v["rejected_messages"]);
     assert_eq!(v["faults"].as_array().map(Vec::len), Some(0), "{}", v["faults"]);
     let named = format!("rejected a command on agent 3's service sent as pid {fake_pid}");
@@ -128,7 +113,7 @@ fn an_altered_command_under_a_copied_mac_is_rejected() {
         .expect("world runs");
     let log = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{log}");
-    let v = summary(&sum);
+    let v = common::hosts::summary(&sum);
     assert_eq!(v["rejected_messages"].as_u64(), Some(1), "{v}");
     assert!(log.contains("its MAC does not match its contents"), "{log}");
     assert!(std::fs::read(&rec).expect("recording") == expected, "the altered command was integrated");

@@ -3,14 +3,12 @@
 
 mod common;
 
-use common::{Scratch, scenario, world};
+use common::{Scratch, code_json_stderr, scenario, world};
 use serde_json::Value;
 
+/// `world ARGS…`: its exit code, stdout as JSON, stderr.
 fn run(args: &[&str]) -> (i32, Value, String) {
-    let out = world().args(args).output().expect("world runs");
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    let json = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
-    (out.status.code().unwrap_or(-1), json, stderr)
+    code_json_stderr(world().args(args))
 }
 
 fn f(v: &Value, k: &str) -> f64 {

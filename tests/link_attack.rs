@@ -59,11 +59,11 @@ fn wait_for_door(h: &Hosts) {
 fn stranger(h: &Hosts, home: &Path, program: &Path) -> Command {
     let mut c = match &h.netns {
         Some(n) => {
-            let mut c = Command::new("ip");
+            let mut c = common::binary("ip");
             c.args(["netns", "exec", &n.b]);
             c
         }
-        None => Command::new("env"),
+        None => common::binary("env"),
     };
     if root() {
         let id = STRANGER.to_string();

@@ -7,7 +7,7 @@
 mod common;
 
 use std::io::{Read, Write};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -48,7 +48,7 @@ fn the_report_after_the_final_view_is_not_overwritten() {
         summary.display()
     );
     let mut term = Killed(
-        Command::new("script")
+        common::binary("script")
             .args(["-q", "-e", "-c", &inner, "/dev/null"])
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())

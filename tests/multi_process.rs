@@ -7,11 +7,12 @@
 
 mod common;
 
-use std::process::{Command, Output, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
 
 use common::{
-    Killed, Scratch, leftovers, monitor, processes_of, run_name, scenario, signal, spawn_realtime, wait_for, world,
+    Killed, Scratch, assert_clean, code_and_stderr, json, monitor, processes_of, run_name, scenario, signal,
+    spawn_realtime, wait_for, world,
 };
 use serde_json::Value;
 
@@ -19,32 +20,16 @@ fn s(p: &std::path::Path) -> &str {
     p.to_str().unwrap_or_default()
 }
 
-fn run(cmd: &mut Command) -> (i32, String) {
-    let out: Output = cmd.output().expect("binary runs");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
-}
-
-fn json(path: &std::path::Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("summary written")).expect("summary is JSON")
-}
-
 /// `world run SCENARIO --run-name NAME --monitor` with `extra`; returns the
 /// exit code, stderr, and the world's and the spawned monitor's summaries.
 fn run_with_monitor(dir: &Scratch, scenario_file: &str, name: &str, extra: &[&str]) -> (i32, String, Value, Value) {
     let sum = dir.path("run.json");
-    let (c, e) = run(world()
-        .args(["run", s(&scenario(scenario_file)), "--run-name", name, "--monitor", "--summary", s(&sum)])
-        .args(extra));
-    (c, e, json(&sum), json(&dir.path("run.monitor.json")))
-}
-
-fn assert_clean(run: &str) {
-    assert!(
-        wait_for(Duration::from_secs(3), || leftovers(run).is_empty()),
-        "iceoryx2 files left by run {run}: {:?}",
-        leftovers(run)
+    let (c, e) = code_and_stderr(
+        world()
+            .args(["run", s(&scenario(scenario_file)), "--run-name", name, "--monitor", "--summary", s(&sum)])
+            .args(extra),
     );
-    assert!(processes_of(run).is_empty(), "processes of run {run} still alive: {:?}", processes_of(run));
+    (c, e, json(&sum), json(&dir.path("run.monitor.json")))
 }
 
 /// The multi-process lockstep recording equals the in-process one (byte for
@@ -57,15 +42,19 @@ fn lockstep_recording_equals_in_process() {
         let (ip, mp) = (dir.path("ip.csv"), dir.path("mp.csv"));
         let sc = scenario(sc);
         let common = ["--duration", "3"];
-        let (c1, e1) = run(world()
-            .args(["run", s(&sc), "--in-process", "--record", s(&ip)])
-            .args(common)
-            .args(["--summary", s(&dir.path("ip.json"))]));
+        let (c1, e1) = code_and_stderr(
+            world()
+                .args(["run", s(&sc), "--in-process", "--record", s(&ip)])
+                .args(common)
+                .args(["--summary", s(&dir.path("ip.json"))]),
+        );
         assert_eq!(c1, 0, "{e1}");
-        let (c2, e2) = run(world()
-            .args(["run", s(&sc), "--run-name", &name, "--record", s(&mp)])
-            .args(common)
-            .args(["--summary", s(&dir.path("mp.json"))]));
+        let (c2, e2) = code_and_stderr(
+            world()
+                .args(["run", s(&sc), "--run-name", &name, "--record", s(&mp)])
+                .args(common)
+                .args(["--summary", s(&dir.path("mp.json"))]),
+        );
         assert_eq!(c2, 0, "{e2}");
         let (a, b) = (std::fs::read_to_string(&ip).unwrap(), std::fs::read_to_string(&mp).unwrap());
         assert_eq!(a.lines().count(), b.lines().count());
@@ -84,19 +73,21 @@ fn agents_receive_only_what_is_within_r() {
         let name = run_name(&format!("range-{}", sc.trim_end_matches(".toml")));
         let logs = dir.0.join(&name);
         std::fs::create_dir_all(&logs).unwrap();
-        let (code, err) = run(world()
-            .args([
-                "run",
-                s(&scenario(sc)),
-                "--run-name",
-                &name,
-                "--duration",
-                "1",
-                "--summary",
-                s(&dir.path("s.json")),
-            ])
-            .arg("--sensing-log-dir")
-            .arg(&logs));
+        let (code, err) = code_and_stderr(
+            world()
+                .args([
+                    "run",
+                    s(&scenario(sc)),
+                    "--run-name",
+                    &name,
+                    "--duration",
+                    "1",
+                    "--summary",
+                    s(&dir.path("s.json")),
+                ])
+                .arg("--sensing-log-dir")
+                .arg(&logs),
+        );
         assert_eq!(code, 0, "{err}");
         let mut fewer = 0;
         for i in 0..8 {
@@ -143,7 +134,7 @@ fn runs_are_isolated_by_name_and_stop_on_ctrl_c() {
 
     // A lockstep run under another name, meanwhile, is exactly the in-process one.
     let (ip, mp) = (dir.path("ip.csv"), dir.path("mp.csv"));
-    let (c, e) = run(world().args([
+    let (c, e) = code_and_stderr(world().args([
         "run",
         s(&scenario("swap.toml")),
         "--in-process",
@@ -155,7 +146,7 @@ fn runs_are_isolated_by_name_and_stop_on_ctrl_c() {
         s(&dir.path("i.json")),
     ]));
     assert_eq!(c, 0, "{e}");
-    let (c, e) = run(world().args([
+    let (c, e) = code_and_stderr(world().args([
         "run",
         s(&scenario("swap.toml")),
         "--run-name",
@@ -172,7 +163,7 @@ fn runs_are_isolated_by_name_and_stop_on_ctrl_c() {
     assert_clean(&b);
 
     // The name in use.
-    let (c, e) = run(world().args(["run", s(&scenario("swap.toml")), "--run-name", &a, "--duration", "1"]));
+    let (c, e) = code_and_stderr(world().args(["run", s(&scenario("swap.toml")), "--run-name", &a, "--duration", "1"]));
     assert_eq!(c, 2, "{e}");
     assert!(e.contains("in use"), "{e}");
 
@@ -204,7 +195,7 @@ fn a_killed_world_is_noticed_and_its_name_reusable() {
             processes_of(&name)
         );
     }
-    let (c, e) = run(world().args([
+    let (c, e) = code_and_stderr(world().args([
         "run",
         s(&scenario("swap.toml")),
         "--run-name",
@@ -262,7 +253,7 @@ fn monitors_attach_mid_run_and_never_disturb_it() {
     }
     // The trajectory with a killed monitor equals the undisturbed one.
     let ip = dir.path("ip.csv");
-    let (c, e) = run(world().args([
+    let (c, e) = code_and_stderr(world().args([
         "run",
         s(&scenario("swap.toml")),
         "--in-process",

@@ -5,17 +5,11 @@
 
 mod common;
 
-use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{Killed, Scratch, leftovers, processes_of, run_name, scenario, signal, wait_for, world};
-
-/// The `agent` binary.
-fn agent() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_agent"))
-}
+use common::{Killed, Scratch, agent, json, leftovers, processes_of, run_name, scenario, signal, wait_for, world};
 
 /// Agent i's pid in the run, once it runs (bounded wait).
 fn agent_pid(run: &str, i: usize) -> u32 {
@@ -60,14 +54,12 @@ fn spawn(cmd: &mut Command) -> Proc {
 
 /// Waits (bounded) for the process and returns its output.
 fn finish(mut p: Proc, timeout: Duration) -> Output {
-    let start = Instant::now();
-    let status = loop {
-        if let Ok(Some(s)) = p.child.0.try_wait() {
-            break s;
-        }
-        assert!(start.elapsed() < timeout, "the process did not end within {timeout:?}");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let mut status = None;
+    let ended = wait_for(timeout, || {
+        status = p.child.0.try_wait().ok().flatten();
+        status.is_some()
+    });
+    let status = status.filter(|_| ended).unwrap_or_else(|| panic!("the process did not end within {timeout:?}"));
     Output { status, stdout: p.out.join().unwrap_or_default(), stderr: p.err.join().unwrap_or_default() }
 }
 
@@ -83,10 +75,6 @@ fn wait_ticking(record: &Path) {
     assert!(ticking, "the run did not start ticking");
 }
 
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("summary written")).expect("summary is JSON")
-}
-
 fn fault_kinds(summary: &serde_json::Value, agent: u64) -> Vec<String> {
     summary["faults"]
         .as_array()
@@ -97,13 +85,9 @@ fn fault_kinds(summary: &serde_json::Value, agent: u64) -> Vec<String> {
         .collect()
 }
 
+/// No process, no file and no run lock left by `run`.
 fn assert_clean(run: &str) {
-    assert!(
-        wait_for(Duration::from_secs(5), || processes_of(run).is_empty()),
-        "processes left: {:?}",
-        processes_of(run)
-    );
-    assert!(wait_for(Duration::from_secs(3), || leftovers(run).is_empty()), "files left: {:?}", leftovers(run));
+    common::assert_clean(run);
     let lock = safeswarm_wire::RunName::new(run).unwrap().paths().unwrap().lock;
     assert!(!lock.exists(), "the run lock {} is left", lock.display());
 }
@@ -244,16 +228,8 @@ fn sighup_ends_the_run_like_sigterm() {
     cmd.arg("run").arg(scenario("swap.toml"));
     cmd.args(["--run-name", &run, "--mode", "realtime", "--duration", "20", "--record"]).arg(dir.path("r.csv"));
     cmd.arg("--summary").arg(&summary);
-    // A world started with SIGHUP ignored keeps it ignored (`nohup`), and a
-    // test suite run under nohup passes that on: this world gets the
-    // default disposition whatever the suite inherited.
-    // SAFETY: only signal(2), async-signal-safe, between fork and exec.
-    unsafe {
-        cmd.pre_exec(|| {
-            libc::signal(libc::SIGHUP, libc::SIG_DFL);
-            Ok(())
-        });
-    }
+    // A world started with SIGHUP ignored keeps it ignored (`nohup`): world()
+    // resets it in the child (common::default_signals), whatever the suite inherited.
     let w = spawn(&mut cmd);
     wait_ticking(&dir.path("r.csv"));
     signal(w.pid(), "HUP");
@@ -390,7 +366,7 @@ fn an_agent_of_no_run_says_so_and_leaves_nothing() {
 #[test]
 fn a_world_failing_at_setup_leaves_nothing() {
     let run = run_name("setupfail");
-    let out = Command::new("prlimit")
+    let out = common::binary("prlimit")
         .arg("--nofile=50")
         .arg(env!("CARGO_BIN_EXE_world"))
         .arg("run")
@@ -492,7 +468,7 @@ fn as_nobody(args: &[&str]) -> Option<Output> {
         eprintln!("skipped: the two-user checks need root (to run as nobody with setpriv)");
         return None;
     }
-    let Ok(out) = Command::new("setpriv")
+    let Ok(out) = common::binary("setpriv")
         .args(["--reuid=nobody", "--regid=nogroup", "--clear-groups"])
         .args(args)
         .env_remove("XDG_RUNTIME_DIR")

@@ -7,12 +7,7 @@ mod common;
 
 use std::process::{Command, Output, Stdio};
 
-use common::{Scratch, leftovers, monitor, processes_of, run_name, scenario, wait_for, world};
-
-fn json(path: &std::path::Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).expect("summary JSON")
-}
+use common::{Scratch, json, leftovers, monitor, processes_of, run_name, scenario, wait_for, world};
 
 fn run(cmd: &mut Command) -> (i32, String, String) {
     let Output { status, stdout, stderr } = cmd.stdin(Stdio::null()).output().expect("the binary starts");

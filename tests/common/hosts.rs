@@ -134,14 +134,14 @@ impl Hosts {
         let root = &self.roots[usize::from(side == Side::B)].0;
         let mut c = match &self.netns {
             Some(n) => {
-                let mut c = Command::new("ip");
+                let mut c = super::binary("ip");
                 c.args(["netns", "exec", if side == Side::A { &n.a } else { &n.b }]);
                 c.args(["unshare", "--mount", "--propagation", "private", "sh", "-c"]);
                 c.arg("mount -t tmpfs -o mode=1777 tmpfs /dev/shm && exec \"$0\" \"$@\"");
                 c.arg(program);
                 c
             }
-            None => Command::new(program),
+            None => super::binary(program),
         };
         c.env("TMPDIR", root).env_remove("XDG_RUNTIME_DIR");
         c
@@ -152,11 +152,11 @@ impl Hosts {
     pub fn beside(&self, pid: u32, program: &Path) -> Command {
         let mut c = match &self.netns {
             Some(_) => {
-                let mut c = Command::new("nsenter");
+                let mut c = super::binary("nsenter");
                 c.args(["--target", &pid.to_string(), "--net", "--mount"]).arg(program);
                 c
             }
-            None => Command::new(program),
+            None => super::binary(program),
         };
         c.env("TMPDIR", &self.roots[1].0).env_remove("XDG_RUNTIME_DIR");
         c
@@ -212,12 +212,8 @@ impl Hosts {
 
 /// `world certs DIR --host HOST`: the link's authority and the three sides.
 pub fn make_certs(dir: &Path, host: &str) -> PathBuf {
-    let o = Command::new(env!("CARGO_BIN_EXE_world"))
-        .arg("certs")
-        .arg(dir)
-        .args(["--host", host, "--days", "2"])
-        .output()
-        .expect("world certs runs");
+    let o =
+        super::world().arg("certs").arg(dir).args(["--host", host, "--days", "2"]).output().expect("world certs runs");
     assert!(o.status.success(), "world certs: {}", text(&o));
     dir.to_path_buf()
 }

@@ -3,18 +3,57 @@
 
 #![allow(dead_code)]
 
+use std::os::unix::process::CommandExt as _;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
+use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 
-/// The `world` binary.
+use serde_json::Value;
+
+/// The `world` binary (its child starts with default signal dispositions,
+/// see [`default_signals`]).
 pub fn world() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_world"))
+    binary(env!("CARGO_BIN_EXE_world"))
 }
 
-/// The `monitor` binary.
+/// The `monitor` binary (default signal dispositions).
 pub fn monitor() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_monitor"))
+    binary(env!("CARGO_BIN_EXE_monitor"))
+}
+
+/// The `agent` binary (default signal dispositions).
+pub fn agent() -> Command {
+    binary(env!("CARGO_BIN_EXE_agent"))
+}
+
+/// A command for the program at `path` whose child starts with default
+/// signal dispositions.
+pub fn binary(path: impl AsRef<std::ffi::OsStr>) -> Command {
+    let mut cmd = Command::new(path);
+    default_signals(&mut cmd);
+    cmd
+}
+
+/// The signals a test sends or a terminal would: their dispositions are
+/// reset in every child the helpers start.
+pub const RESET_SIGNALS: [libc::c_int; 3] = [libc::SIGINT, libc::SIGTERM, libc::SIGHUP];
+
+/// Makes `cmd`'s child start with the default disposition of
+/// [`RESET_SIGNALS`], whatever this test process inherited: an ignored
+/// signal stays ignored across exec, and a test suite started with `&` from
+/// a non-interactive shell (SIGINT ignored) or under `nohup` (SIGHUP
+/// ignored) would hand that on, so a process the test signals would not stop.
+pub fn default_signals(cmd: &mut Command) -> &mut Command {
+    // SAFETY: between fork and exec the closure only calls signal(2),
+    // which is async-signal-safe, and neither allocates nor takes a lock.
+    unsafe {
+        cmd.pre_exec(|| {
+            for sig in RESET_SIGNALS {
+                libc::signal(sig, libc::SIG_DFL);
+            }
+            Ok(())
+        })
+    }
 }
 
 /// The paper's barrier parameters (§5.1) as a scenario's `[barrier]`
@@ -148,6 +187,48 @@ pub fn spawn_realtime(run: &str, duration: &str, extra: &[&str]) -> Killed {
         .spawn()
         .expect("world starts");
     Killed(child)
+}
+
+/// A summary (or other JSON) file the test expects: panics, naming it,
+/// when it is missing or not JSON.
+pub fn json(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: not JSON: {e}", path.display()))
+}
+
+/// A command's exit code (-1 when a signal ended it) and its stderr.
+pub fn code_and_stderr(cmd: &mut Command) -> (i32, String) {
+    let out: Output = cmd.output().expect("binary runs");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// A command's exit code (-1 when a signal ended it), its stdout read as
+/// JSON (`Null` when it is not), and its stderr.
+pub fn code_json_stderr(cmd: &mut Command) -> (i32, Value, String) {
+    let out = cmd.output().expect("binary runs");
+    let json = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
+    (out.status.code().unwrap_or(-1), json, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// Asserts (waiting up to 5 s for the processes, 3 s for the files) that
+/// run `run` left no process and no iceoryx2 file.
+pub fn assert_clean(run: &str) {
+    let gone = wait_for(Duration::from_secs(5), || processes_of(run).is_empty());
+    assert!(gone, "processes of run {run} still alive: {:?}", processes_of(run));
+    let clean = wait_for(Duration::from_secs(3), || leftovers(run).is_empty());
+    assert!(clean, "iceoryx2 files left by run {run}: {:?}", leftovers(run));
+}
+
+/// The agent rows of a CSV recording: (tick, agent, every column as a
+/// number, NaN where it is not one).
+pub fn agent_rows(csv: &Path) -> Vec<(u64, i64, Vec<f64>)> {
+    let text = std::fs::read_to_string(csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
+    let row = |l: &str| {
+        let c: Vec<&str> = l.split(',').collect();
+        let x = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
+        (c[0].parse().expect("tick"), c[2].parse().expect("agent"), c.iter().map(|s| x(s)).collect())
+    };
+    text.lines().skip(1).map(row).filter(|r: &(u64, i64, Vec<f64>)| r.1 >= 0).collect()
 }
 
 /// Sends a signal to a process.
