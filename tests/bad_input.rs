@@ -226,14 +226,10 @@ const TIMEOUT: std::time::Duration = std::time::Duration::from_secs(20);
 fn output_within(mut cmd: std::process::Command) -> Option<Output> {
     use std::process::Stdio;
     let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawns");
-    let start = std::time::Instant::now();
-    while child.try_wait().expect("try_wait").is_none() {
-        if start.elapsed() > TIMEOUT {
-            let _ = child.kill();
-            let _ = child.wait();
-            return None;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
+    if !common::wait_for(TIMEOUT, || child.try_wait().expect("try_wait").is_some()) {
+        let _ = child.kill();
+        let _ = child.wait();
+        return None;
     }
     Some(child.wait_with_output().expect("output"))
 }

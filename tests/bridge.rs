@@ -172,6 +172,7 @@ fn a_link_that_drops_and_comes_back_resumes_the_remote_agents() {
     let grown = wait_for(Duration::from_secs(60), || std::fs::metadata(&rec).is_ok_and(|m| m.len() > 0));
     assert!(grown, "the run did not start");
     set_link(&h, join.0.id(), false);
+    // The outage is the test's subject: the link down for 2.2 s.
     std::thread::sleep(Duration::from_millis(2200));
     set_link(&h, join.0.id(), true);
     let out = world.wait_output();

@@ -6,7 +6,6 @@ mod common;
 
 use std::os::unix::fs::PermissionsExt as _;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use common::{Scratch, assert_clean, code_and_stderr, json, nominal_at_start, run_name, scenario, world};
 use serde_json::Value;
@@ -221,7 +220,7 @@ fn the_custom_model_example_runs_safe_in_process_and_multi_process() {
     let exe = example("custom_model");
     let sc = custom_model_scenario();
     let ip = dir.path("ip.json");
-    let (c, e) = code_and_stderr(Command::new(&exe).args([
+    let (c, e) = code_and_stderr(common::binary(&exe).args([
         "run",
         s(&sc),
         "--in-process",
@@ -235,7 +234,7 @@ fn the_custom_model_example_runs_safe_in_process_and_multi_process() {
     assert_safe(&in_process);
     let name = run_name("ext-model");
     let sum = dir.path("run.json");
-    let (c, e) = code_and_stderr(Command::new(&exe).args([
+    let (c, e) = code_and_stderr(common::binary(&exe).args([
         "run",
         s(&sc),
         "--run-name",

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use common::{
     Scratch, agent_pid, agent_rows, assert_clean, run_name, scenario, scenario_with_simulation, signal, spawn_realtime,
-    wait_for, world,
+    wait_for, wait_ticking, world,
 };
 use serde_json::Value;
 
@@ -125,12 +125,14 @@ fn a_hung_agent_is_declared_hung() {
 
     // A real SIGSTOP mid-run.
     let name = run_name("sigstop");
-    let sum = dir.path("stop.json");
-    let mut w = spawn_realtime(&name, "8", &["--agent-timeout-ms", "300", "--summary", sum.to_str().unwrap()]);
-    let agent5 = || agent_pid(&name, "5");
-    assert!(wait_for(Duration::from_secs(20), || agent5().is_some()));
-    std::thread::sleep(Duration::from_millis(1000));
-    signal(agent5().unwrap(), "STOP");
+    let (sum, rec) = (dir.path("stop.json"), dir.path("stop.csv"));
+    let mut w = spawn_realtime(
+        &name,
+        "8",
+        &["--agent-timeout-ms", "300", "--summary", sum.to_str().unwrap(), "--record", rec.to_str().unwrap()],
+    );
+    wait_ticking(&rec);
+    signal(agent_pid(&name, "5").expect("agent 5 runs"), "STOP");
     assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));
     assert_eq!(w.0.try_wait().unwrap().and_then(|s| s.code()), Some(4));
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
@@ -174,18 +176,15 @@ fn a_sigkilled_agent_is_detected_and_can_be_restarted() {
     let dir = Scratch::new("fault-sigkill");
     for restart in [false, true] {
         let name = run_name(if restart { "sigkill-restart" } else { "sigkill" });
-        let sum = dir.path(&format!("{name}.json"));
-        let mut extra = vec!["--summary", sum.to_str().unwrap()];
+        let (sum, rec) = (dir.path(&format!("{name}.json")), dir.path(&format!("{name}.csv")));
+        let mut extra = vec!["--summary", sum.to_str().unwrap(), "--record", rec.to_str().unwrap()];
         if restart {
             extra.push("--restart-dead");
         }
         let mut w = spawn_realtime(&name, "4", &extra);
-        // Once every agent runs, give them a second to connect (the world
-        // starts ticking when all have said hello).
-        let all = || (0..8).all(|i| agent_pid(&name, &i.to_string()).is_some());
-        assert!(wait_for(Duration::from_secs(20), all), "the agents never started");
-        std::thread::sleep(Duration::from_millis(1000));
-        let victim = agent_pid(&name, "5").unwrap();
+        // Mid-run: the world ticks once every agent has said hello.
+        wait_ticking(&rec);
+        let victim = agent_pid(&name, "5").expect("agent 5 runs");
         signal(victim, "KILL");
         assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));
         assert_eq!(w.0.try_wait().unwrap().and_then(|s| s.code()), Some(4), "restart {restart}: degraded");

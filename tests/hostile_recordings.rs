@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{Killed, Scratch, monitor, scenario, world};
+use common::{Killed, Scratch, monitor, scenario, wait_for, world};
 use serde_json::Value;
 
 /// Longest a refusal may take [s]: far beyond a refusal (milliseconds), short
@@ -47,19 +47,16 @@ fn bounded(mut cmd: Command, err: &Path) -> Ended {
         });
     }
     let mut child = Killed(cmd.spawn().expect("monitor starts"));
-    let start = Instant::now();
     let text = || std::fs::read_to_string(err).unwrap_or_default();
-    loop {
-        if let Some(status) = child.0.try_wait().expect("wait") {
-            return Ended::Exited(status.code(), text());
-        }
-        if text().contains("at http://") {
-            return Ended::Served(text());
-        }
-        if start.elapsed() > LIMIT {
-            return Ended::Hung(text());
-        }
-        std::thread::sleep(Duration::from_millis(50));
+    let mut status = None;
+    let ended = wait_for(LIMIT, || {
+        status = child.0.try_wait().expect("wait");
+        status.is_some() || text().contains("at http://")
+    });
+    match status {
+        Some(s) => Ended::Exited(s.code(), text()),
+        None if ended => Ended::Served(text()),
+        None => Ended::Hung(text()),
     }
 }
 

@@ -155,6 +155,9 @@ fn a_stranger_at_the_port_learns_nothing_and_moves_nothing_and_a_second_join_is_
             .arg(h.side("join"))
             .arg("--as-client"),
     );
+    // The probe says nothing until it ends, so no line or file tells when
+    // its queryable is declared: 1.5 s of its 4 s is the margin for that
+    // (a late catcher would only make the assertion below easier to pass).
     std::thread::sleep(Duration::from_millis(1500));
     let join = h.join("4,5,6,7");
     let caught = catcher.wait_output();

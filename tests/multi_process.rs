@@ -183,10 +183,13 @@ fn a_killed_world_is_noticed_and_its_name_reusable() {
     let dir = Scratch::new("mp-kill");
     let name = run_name("killed");
     // Killed while its agents start, then killed mid-run.
-    for settle in [Duration::ZERO, Duration::from_millis(1500)] {
-        let mut w = spawn_realtime(&name, "60", &[]);
+    for mid_run in [false, true] {
+        let rec = dir.path(&format!("mid-run-{mid_run}.csv"));
+        let mut w = spawn_realtime(&name, "60", &["--record", s(&rec)]);
         assert!(wait_for(Duration::from_secs(20), || processes_of(&name).len() >= 9));
-        std::thread::sleep(settle);
+        if mid_run {
+            common::wait_ticking(&rec);
+        }
         signal(w.0.id(), "KILL");
         let _ = w.0.wait();
         assert!(
@@ -229,8 +232,11 @@ fn monitors_attach_mid_run_and_never_disturb_it() {
         Killed(c.stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap())
     };
     let mut m1 = mon(Some(&mrec), &dir.path("m1.json"));
-    let mut m2 = mon(None, &dir.path("m2.json"));
-    std::thread::sleep(Duration::from_millis(500));
+    // The second monitor records too, so that the test sees it attached
+    // (its recording has data) before it kills it.
+    let m2rec = dir.path("mon2.csv");
+    let mut m2 = mon(Some(&m2rec), &dir.path("m2.json"));
+    common::wait_ticking(&m2rec);
     signal(m2.0.id(), "KILL");
     let _ = m2.0.wait();
     assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));

@@ -9,7 +9,9 @@ use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{Killed, Scratch, agent, json, leftovers, processes_of, run_name, scenario, signal, wait_for, world};
+use common::{
+    Killed, Scratch, agent, json, leftovers, processes_of, run_name, scenario, signal, wait_for, wait_ticking, world,
+};
 
 /// Agent i's pid in the run, once it runs (bounded wait).
 fn agent_pid(run: &str, i: usize) -> u32 {
@@ -69,12 +71,6 @@ fn my_uid() -> u32 {
     std::fs::metadata("/proc/self").expect("/proc/self").uid()
 }
 
-/// Waits (bounded) until the run is ticking: its recording has data.
-fn wait_ticking(record: &Path) {
-    let ticking = wait_for(Duration::from_secs(30), || std::fs::metadata(record).is_ok_and(|m| m.len() > 0));
-    assert!(ticking, "the run did not start ticking");
-}
-
 fn fault_kinds(summary: &serde_json::Value, agent: u64) -> Vec<String> {
     summary["faults"]
         .as_array()
@@ -120,6 +116,7 @@ fn a_stopped_agent_is_late_then_recovered_not_dead() {
     // Early in the run, while the agents are far apart.
     wait_ticking(&dir.path("r.csv"));
     signal(pid, "STOP");
+    // The pause is the test's subject: 400 ms stopped, 200 deadlines missed.
     std::thread::sleep(Duration::from_millis(400));
     signal(pid, "CONT");
     let out = finish(w, Duration::from_secs(30));
@@ -152,6 +149,7 @@ fn a_stopped_world_and_monitor_carry_on() {
     );
     let (wpid, mpid) = (w.pid(), m.pid());
     wait_ticking(&dir.path("r.csv"));
+    // The pauses are the test's subject: 50 ms stopped every 150 ms.
     for _ in 0..3 {
         std::thread::sleep(Duration::from_millis(150));
         signal(wpid, "STOP");
@@ -179,6 +177,7 @@ fn a_stopped_lockstep_world_carries_on() {
     let summary = dir.path("s.json");
     let w = spawn(world().arg("run").arg(scenario("swap.toml")).args(["--run-name", &run, "--summary"]).arg(&summary));
     agent_pid(&run, 7);
+    // The pauses are the test's subject: 20 ms stopped every 50 ms.
     for _ in 0..20 {
         std::thread::sleep(Duration::from_millis(50));
         signal(w.pid(), "STOP");

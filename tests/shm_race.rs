@@ -8,9 +8,9 @@ mod common;
 use std::io::Read;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::process::Stdio;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use common::{Killed, Scratch, leftovers, run_name, scenario, world};
+use common::{Killed, Scratch, leftovers, run_name, scenario, wait_for, world};
 
 /// Runs, each under a fresh name, so each creates its namespace anew.
 const RUNS: usize = 6;
@@ -79,14 +79,12 @@ fn run_one(dir: &Scratch, name: &str) {
         .spawn()
         .expect("world starts");
     let mut child = Killed(child);
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.0.try_wait().expect("wait for the world") {
-            break s;
-        }
-        assert!(start.elapsed() < RUN_TIMEOUT, "run {name} did not end within {RUN_TIMEOUT:?}");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let mut status = None;
+    let ended = wait_for(RUN_TIMEOUT, || {
+        status = child.0.try_wait().expect("wait for the world");
+        status.is_some()
+    });
+    let status = status.filter(|_| ended).unwrap_or_else(|| panic!("run {name} did not end within {RUN_TIMEOUT:?}"));
     let text = std::fs::read_to_string(&log).unwrap_or_default();
     assert!(status.success(), "run {name}: {status}\n{text}");
     assert!(leftovers(name).is_empty(), "run {name} left {:?}", leftovers(name));

@@ -21,7 +21,7 @@ fn the_main_job_needs_only_the_world_binary_and_writes_under_runs() {
     let exe = dir.path("world");
     common::install_executable(std::path::Path::new(env!("CARGO_BIN_EXE_world")), &exe, 0o700);
     let name = run_name("alone");
-    let (code, _, err) = run(Command::new(&exe).current_dir(&dir.0).args([
+    let (code, _, err) = run(common::binary(&exe).current_dir(&dir.0).args([
         "run",
         scenario("swap.toml").to_str().unwrap(),
         "--monitor",

@@ -97,12 +97,14 @@ fn a_dead_agent_is_detected_and_the_others_stay_safe() {
     assert_clean(&name);
 
     let name = run_name("wake-kill");
-    let sum = dir.path("kill.json");
-    let mut w = spawn_realtime(&name, "4", &["--wake", "futex", "--summary", sum.to_str().unwrap()]);
-    let all = || (0..8).all(|i| agent_pid(&name, &i.to_string()).is_some());
-    assert!(wait_for(Duration::from_secs(20), all), "the agents never started");
-    std::thread::sleep(Duration::from_millis(1000));
-    signal(agent_pid(&name, "5").unwrap(), "KILL");
+    let (sum, rec) = (dir.path("kill.json"), dir.path("kill.csv"));
+    let mut w = spawn_realtime(
+        &name,
+        "4",
+        &["--wake", "futex", "--summary", sum.to_str().unwrap(), "--record", rec.to_str().unwrap()],
+    );
+    common::wait_ticking(&rec);
+    signal(agent_pid(&name, "5").expect("agent 5 runs"), "KILL");
     assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));
     assert_eq!(w.0.try_wait().unwrap().and_then(|s| s.code()), Some(4), "degraded");
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
@@ -116,13 +118,17 @@ fn a_dead_agent_is_detected_and_the_others_stay_safe() {
 fn a_stopped_agent_is_hung_and_recovers_after_sigcont() {
     let dir = Scratch::new("wake-stop");
     let name = run_name("wake-stop");
-    let sum = dir.path("stop.json");
-    let mut w = spawn_realtime(&name, "6", &["--wake", "futex", "--summary", sum.to_str().unwrap()]);
-    let all = || (0..8).all(|i| agent_pid(&name, &i.to_string()).is_some());
-    assert!(wait_for(Duration::from_secs(20), all), "the agents never started");
-    std::thread::sleep(Duration::from_millis(1000));
-    let pid = agent_pid(&name, "5").unwrap();
+    let (sum, rec) = (dir.path("stop.json"), dir.path("stop.csv"));
+    let mut w = spawn_realtime(
+        &name,
+        "6",
+        &["--wake", "futex", "--summary", sum.to_str().unwrap(), "--record", rec.to_str().unwrap()],
+    );
+    common::wait_ticking(&rec);
+    let pid = agent_pid(&name, "5").expect("agent 5 runs");
     signal(pid, "STOP");
+    // The pause is the test's subject: a second stopped, long past the
+    // agent timeout, then continued.
     std::thread::sleep(Duration::from_millis(1000));
     signal(pid, "CONT");
     assert!(wait_for(Duration::from_secs(60), || matches!(w.0.try_wait(), Ok(Some(_)))));
@@ -211,6 +217,9 @@ fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
     let mut child = spawn_on_stress("stress", &[&run[..], &waves].concat(), out.into());
     let all = || (0..6).all(|i| agent_pid(&name, &i.to_string()).is_some());
     assert!(wait_for(Duration::from_secs(20), all), "the agents never started");
+    // `world stress` records nothing and prints only at its end, so no
+    // file or line says that its waves tick: this second is the margin for
+    // the agents' hellos (the run lasts 3 s), the one fixed wait left.
     std::thread::sleep(Duration::from_millis(1000));
     signal(agent_pid(&name, "1").expect("agent 1"), "KILL");
     assert!(wait_for(Duration::from_secs(60), || matches!(child.0.try_wait(), Ok(Some(_)))), "the run never ended");

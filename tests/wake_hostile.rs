@@ -22,9 +22,6 @@ use serde_json::Value;
 const DURATION: &str = "3";
 /// Ticks such a run makes: 3 s at 1 kHz, and tick 0.
 const TICKS: u64 = 3001;
-/// How long the run goes on before the attack, so it hits a run whose
-/// agents sleep on the segment [ms].
-const BEFORE_ATTACK: Duration = Duration::from_millis(700);
 /// Longest wait for the world to make the segment (it starts the agents
 /// and waits for every hello first) [s].
 const SEGMENT_TIMEOUT: Duration = Duration::from_secs(30);
@@ -56,8 +53,9 @@ struct Ended {
 }
 
 /// A real-time `--wake futex` swap run under `name` whose segment, once it
-/// exists, `attack` is given `BEFORE_ATTACK` later, then again every few
-/// milliseconds while `again` says so, until the world ends.
+/// exists and the run ticks (its recording has data, so the attack hits a
+/// run whose agents sleep on the segment), `attack` is given, then again
+/// every few milliseconds while `again` says so, until the world ends.
 fn attacked(name: &str, dir: &Scratch, again: bool, attack: fn(&Path)) -> Ended {
     attacked_after(name, dir, again, attack, |_| {})
 }
@@ -66,7 +64,7 @@ fn attacked(name: &str, dir: &Scratch, again: bool, attack: fn(&Path)) -> Ended 
 /// world has started its first agent (its namespace is set up, stale files
 /// removed) and so before it makes the segment, at its first tick.
 fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), before: fn(&Path)) -> Ended {
-    let (sum, err) = (dir.path("summary.json"), dir.path("stderr.txt"));
+    let (sum, err, rec) = (dir.path("summary.json"), dir.path("stderr.txt"), dir.path("truth.csv"));
     let stderr = File::create(&err).expect("stderr file");
     let mut w = Killed(
         world()
@@ -75,6 +73,8 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
             .args(["--run-name", name, "--mode", "realtime", "--duration", DURATION, "--wake", "futex"])
             .arg("--summary")
             .arg(&sum)
+            .arg("--record")
+            .arg(&rec)
             .stdout(Stdio::null())
             .stderr(stderr)
             .spawn()
@@ -84,7 +84,9 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
     assert!(wait_for(SEGMENT_TIMEOUT, || processes_of(name).iter().any(|&p| p != w.0.id())), "no agent started");
     before(&segment);
     assert!(wait_for(SEGMENT_TIMEOUT, || segment.exists()), "the world never made {}", segment.display());
-    std::thread::sleep(BEFORE_ATTACK);
+    let ticking = || std::fs::metadata(&rec).is_ok_and(|m| m.len() > 0);
+    let ready = wait_for(END_TIMEOUT, || ticking() || matches!(w.0.try_wait(), Ok(Some(_))));
+    assert!(ready, "the run neither ticked nor ended");
     attack(&segment);
     let start = Instant::now();
     let status = loop {
@@ -95,6 +97,7 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
         if again {
             attack(&segment);
         }
+        // The attack's cadence (not a wait for a condition): every 3 ms.
         std::thread::sleep(Duration::from_millis(3));
     };
     use std::os::unix::process::ExitStatusExt;

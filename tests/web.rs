@@ -201,8 +201,11 @@ fn the_live_map_draws_every_agent_at_the_truths_position_with_the_verdict() {
     let ready = |v: &Value| v["ready"] == true && v["agents"].as_array().is_some_and(|a| a.len() == 8);
     let (state, ok) = b.wait_for(STATE, Duration::from_secs(60), ready);
     assert!(ok, "the page draws the 8 agents of the swap within 60 s: {state}");
-    std::thread::sleep(Duration::from_millis(500));
-    let (state, _) = b.wait_for(STATE, Duration::from_secs(5), ready);
+    // A later frame than the first one drawn: the map moves with the run.
+    let first = state["tick"].as_u64();
+    let moved = |v: &Value| ready(v) && v["tick"].as_u64() > first;
+    let (state, ok) = b.wait_for(STATE, Duration::from_secs(10), moved);
+    assert!(ok, "the map draws a later tick than {first:?}: {state}");
     assert_eq!(state["mode"], "live");
     assert_eq!(state["verdict"], "safe", "the verdict text of a safe run");
     let png = b.screenshot();

@@ -231,6 +231,19 @@ pub fn agent_rows(csv: &Path) -> Vec<(u64, i64, Vec<f64>)> {
     text.lines().skip(1).map(row).filter(|r: &(u64, i64, Vec<f64>)| r.1 >= 0).collect()
 }
 
+/// How long a run may take to start ticking [s].
+pub const TICKING_TIMEOUT_S: u64 = 30;
+
+/// Waits (up to [`TICKING_TIMEOUT_S`]) until the run recording to the CSV
+/// `record` is ticking: the file has data. The recorder writes through a
+/// 1 MiB buffer, so data means the agents have said hello and a few
+/// hundred ticks of an 8-agent run have been integrated.
+pub fn wait_ticking(record: &Path) {
+    let ticking =
+        wait_for(Duration::from_secs(TICKING_TIMEOUT_S), || std::fs::metadata(record).is_ok_and(|m| m.len() > 0));
+    assert!(ticking, "the run recording to {} did not start ticking", record.display());
+}
+
 /// Sends a signal to a process.
 pub fn signal(pid: u32, sig: &str) {
     let _ = Command::new("kill").arg(format!("-{sig}")).arg(pid.to_string()).status();

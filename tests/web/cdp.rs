@@ -6,7 +6,7 @@
 use std::io::{BufRead, BufReader};
 use std::net::TcpStream;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
@@ -47,7 +47,7 @@ fn devtools_url(child: &mut Child) -> String {
 impl Browser {
     /// Starts Chromium (1200×800) and opens `url` in a page.
     pub fn open(chromium: &Path, profile: std::path::PathBuf, url: &str) -> Self {
-        let mut child = Command::new(chromium)
+        let mut child = crate::common::binary(chromium)
             .args(["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--window-size=1200,800"])
             .arg("--remote-debugging-port=0")
             .arg(format!("--user-data-dir={}", profile.display()))

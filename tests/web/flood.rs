@@ -132,6 +132,7 @@ pub fn until_full(streams: &[TcpStream], wait: Duration) -> Vec<usize> {
         } else if last.1.elapsed() >= Duration::from_secs(1) || start.elapsed() > wait {
             return now;
         }
+        // A bounded poll (up to `wait`) of a condition over time: unchanged for 1 s.
         std::thread::sleep(Duration::from_millis(200));
     }
 }
@@ -170,6 +171,7 @@ pub fn closed_while_unread(
     let (mut ended, mut rounds) = (vec![None; streams.len()], 0);
     loop {
         rounds += 1;
+        // The test's subject: the streams left unread for `unread`.
         std::thread::sleep(unread);
         for (s, e) in streams.iter_mut().zip(&mut ended).filter(|(_, e)| e.is_none()) {
             *e = read_out(s, Duration::from_secs(1), most);
