@@ -35,6 +35,11 @@ const OLD_STOP_OFFSET: u64 = 320;
 const LEN: usize = 320;
 const AGENTS_AT: usize = 8;
 const SPLIT_AT: usize = 12;
+/// Where wave 0's tick word is (its own 64-byte line after the header).
+const TICK_AT: usize = 64;
+/// The tick the attack waits for, so it hits a run whose agents sleep on
+/// the segment (0.7 s into the 1 kHz run).
+const ATTACK_TICK: u64 = 700;
 /// The layout's magic.
 const MAGIC: &[u8; 8] = b"SSWWAKE3";
 /// The swap scenario's agents.
@@ -53,9 +58,9 @@ struct Ended {
 }
 
 /// A real-time `--wake futex` swap run under `name` whose segment, once it
-/// exists and the run ticks (its recording has data, so the attack hits a
-/// run whose agents sleep on the segment), `attack` is given, then again
-/// every few milliseconds while `again` says so, until the world ends.
+/// exists and its tick word has reached [`ATTACK_TICK`], `attack` is given,
+/// then again every few milliseconds while `again` says so, until the world
+/// ends.
 fn attacked(name: &str, dir: &Scratch, again: bool, attack: fn(&Path)) -> Ended {
     attacked_after(name, dir, again, attack, |_| {})
 }
@@ -64,7 +69,7 @@ fn attacked(name: &str, dir: &Scratch, again: bool, attack: fn(&Path)) -> Ended 
 /// world has started its first agent (its namespace is set up, stale files
 /// removed) and so before it makes the segment, at its first tick.
 fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), before: fn(&Path)) -> Ended {
-    let (sum, err, rec) = (dir.path("summary.json"), dir.path("stderr.txt"), dir.path("truth.csv"));
+    let (sum, err) = (dir.path("summary.json"), dir.path("stderr.txt"));
     let stderr = File::create(&err).expect("stderr file");
     let mut w = Killed(
         world()
@@ -73,8 +78,6 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
             .args(["--run-name", name, "--mode", "realtime", "--duration", DURATION, "--wake", "futex"])
             .arg("--summary")
             .arg(&sum)
-            .arg("--record")
-            .arg(&rec)
             .stdout(Stdio::null())
             .stderr(stderr)
             .spawn()
@@ -84,9 +87,9 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
     assert!(wait_for(SEGMENT_TIMEOUT, || processes_of(name).iter().any(|&p| p != w.0.id())), "no agent started");
     before(&segment);
     assert!(wait_for(SEGMENT_TIMEOUT, || segment.exists()), "the world never made {}", segment.display());
-    let ticking = || std::fs::metadata(&rec).is_ok_and(|m| m.len() > 0);
-    let ready = wait_for(END_TIMEOUT, || ticking() || matches!(w.0.try_wait(), Ok(Some(_))));
-    assert!(ready, "the run neither ticked nor ended");
+    let at_tick = || tick_word(&segment).is_some_and(|g| g >= safeswarm_wire::wake::generation_of(ATTACK_TICK));
+    let ready = wait_for(END_TIMEOUT, || at_tick() || matches!(w.0.try_wait(), Ok(Some(_))));
+    assert!(ready, "the run neither reached tick {ATTACK_TICK} nor ended");
     attack(&segment);
     let start = Instant::now();
     let status = loop {
@@ -108,6 +111,12 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
         summary,
         stderr: std::fs::read_to_string(&err).unwrap_or_default(),
     }
+}
+
+/// Wave 0's tick word (the generation of the tick it started: tick + 1).
+fn tick_word(segment: &Path) -> Option<u32> {
+    let bytes = std::fs::read(segment).ok()?;
+    Some(u32::from_le_bytes(bytes.get(TICK_AT..TICK_AT + 4)?.try_into().ok()?))
 }
 
 /// The run's wake segment.
