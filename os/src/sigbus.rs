@@ -47,7 +47,8 @@ struct Previous(libc::sigaction);
 // SAFETY: a plain C struct of integers and function addresses, written once
 // before the handler is installed and only read afterwards.
 unsafe impl Sync for Previous {}
-// SAFETY: as above.
+// SAFETY: it owns nothing (no pointer it frees, no thread-bound state):
+// moving it to another thread moves only the copied bits.
 unsafe impl Send for Previous {}
 
 /// Registering a range failed.

@@ -38,7 +38,7 @@ pub fn connect_from(local: Ipv4Addr, server: SocketAddr) -> io::Result<TcpStream
     if unsafe { libc::bind(fd.as_raw_fd(), (&raw const from).cast(), len) } != 0 {
         return Err(io::Error::last_os_error());
     }
-    // SAFETY: as above.
+    // SAFETY: `fd` is open; `to` is a sockaddr_in that outlives the call, `len` its size.
     if unsafe { libc::connect(fd.as_raw_fd(), (&raw const to).cast(), len) } != 0 {
         return Err(io::Error::last_os_error());
     }

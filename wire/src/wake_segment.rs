@@ -93,9 +93,13 @@ pub(super) struct Mapping {
     guard: Option<Guard>,
 }
 
-// SAFETY: the mapping is only reached through atomics.
+// SAFETY: the mapping belongs to no thread: the raw pointer is a shared
+// mapping valid until drop (which unmaps it once), and the guard is a slot
+// index; moving both to another thread changes nothing they point to.
 unsafe impl Send for Mapping {}
-// SAFETY: as above.
+// SAFETY: through `&Mapping` the words are reached only as `&Words`, whose
+// fields are all atomics, and the guard only read (`faulted`): nothing is
+// written without synchronisation.
 unsafe impl Sync for Mapping {}
 
 impl Mapping {
