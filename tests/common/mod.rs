@@ -152,24 +152,44 @@ pub fn wait_for(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
     cond()
 }
 
-/// A child killed (and reaped) when the test ends, however it ends.
+/// How long a child still running when its [`Killed`] is dropped (a test
+/// that failed, or ended before it) has to stop on SIGTERM before the
+/// SIGKILL [s].
+pub const DROP_GRACE_S: u64 = 5;
+
+/// A child stopped (and reaped) when the test ends, however it ends: asked
+/// with SIGTERM first, so that a world or monitor removes its run's files
+/// even when the test failed, then killed.
 pub struct Killed(pub Child);
 
 impl Killed {
     /// Asks the process to stop (SIGTERM: a world or monitor then removes
     /// its run's files) and waits up to 10 s before the SIGKILL of drop.
     pub fn terminate(mut self) {
+        self.ask_to_stop(Duration::from_secs(10));
+    }
+
+    /// SIGTERM, unless the process has ended, then up to `grace` for it to
+    /// end; whether it ended.
+    fn ask_to_stop(&mut self, grace: Duration) -> bool {
+        if matches!(self.0.try_wait(), Ok(Some(_))) {
+            return true;
+        }
         if let Ok(pid) = i32::try_from(self.0.id()) {
-            // SAFETY: signalling our own child, not yet reaped.
+            // SAFETY: kill(2) touches no memory of ours; `pid` is this
+            // handle's child, which try_wait just found running and which
+            // nothing but this handle reaps, so the pid is not reused yet.
             unsafe { libc::kill(pid, libc::SIGTERM) };
         }
-        wait_for(std::time::Duration::from_secs(10), || matches!(self.0.try_wait(), Ok(Some(_))));
+        wait_for(grace, || matches!(self.0.try_wait(), Ok(Some(_))))
     }
 }
 
 impl Drop for Killed {
     fn drop(&mut self) {
-        let _ = self.0.kill();
+        if !self.ask_to_stop(Duration::from_secs(DROP_GRACE_S)) {
+            let _ = self.0.kill();
+        }
         let _ = self.0.wait();
     }
 }
