@@ -6,7 +6,6 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 use std::time::Duration;
 
 use common::hosts::{Hosts, bridge_bin, faults, finish, ip, spawn_quiet, summary, text};
@@ -173,6 +172,7 @@ fn a_link_that_drops_and_comes_back_resumes_the_remote_agents() {
     let grown = wait_for(Duration::from_secs(60), || std::fs::metadata(&rec).is_ok_and(|m| m.len() > 0));
     assert!(grown, "the run did not start");
     set_link(&h, join.0.id(), false);
+    // The outage is the test's subject: the link down for 2.2 s.
     std::thread::sleep(Duration::from_millis(2200));
     set_link(&h, join.0.id(), true);
     let out = world.wait_output();
@@ -217,7 +217,7 @@ fn bad_remote_flags_and_a_missing_bridge_exit_2_naming_them() {
     let lone = dir.path("world");
     common::install_executable(Path::new(env!("CARGO_BIN_EXE_world")), &lone, 0o700);
     let join = ["join", "--connect", "tcp/127.0.0.1:1", "--run-name", "x", "--ids", "1", "--insecure-plaintext-link"];
-    let o = Command::new(&lone).args(join).output().expect("world runs");
+    let o = common::binary(&lone).args(join).output().expect("world runs");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("cargo build --release -p safeswarm-bridge"), "{}", text(&o));
 }

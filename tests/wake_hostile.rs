@@ -22,9 +22,6 @@ use serde_json::Value;
 const DURATION: &str = "3";
 /// Ticks such a run makes: 3 s at 1 kHz, and tick 0.
 const TICKS: u64 = 3001;
-/// How long the run goes on before the attack, so it hits a run whose
-/// agents sleep on the segment [ms].
-const BEFORE_ATTACK: Duration = Duration::from_millis(700);
 /// Longest wait for the world to make the segment (it starts the agents
 /// and waits for every hello first) [s].
 const SEGMENT_TIMEOUT: Duration = Duration::from_secs(30);
@@ -38,6 +35,11 @@ const OLD_STOP_OFFSET: u64 = 320;
 const LEN: usize = 320;
 const AGENTS_AT: usize = 8;
 const SPLIT_AT: usize = 12;
+/// Where wave 0's tick word is (its own 64-byte line after the header).
+const TICK_AT: usize = 64;
+/// The tick the attack waits for, so it hits a run whose agents sleep on
+/// the segment (0.7 s into the 1 kHz run).
+const ATTACK_TICK: u64 = 700;
 /// The layout's magic.
 const MAGIC: &[u8; 8] = b"SSWWAKE3";
 /// The swap scenario's agents.
@@ -56,8 +58,9 @@ struct Ended {
 }
 
 /// A real-time `--wake futex` swap run under `name` whose segment, once it
-/// exists, `attack` is given `BEFORE_ATTACK` later, then again every few
-/// milliseconds while `again` says so, until the world ends.
+/// exists and its tick word has reached [`ATTACK_TICK`], `attack` is given,
+/// then again every few milliseconds while `again` says so, until the world
+/// ends.
 fn attacked(name: &str, dir: &Scratch, again: bool, attack: fn(&Path)) -> Ended {
     attacked_after(name, dir, again, attack, |_| {})
 }
@@ -84,7 +87,9 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
     assert!(wait_for(SEGMENT_TIMEOUT, || processes_of(name).iter().any(|&p| p != w.0.id())), "no agent started");
     before(&segment);
     assert!(wait_for(SEGMENT_TIMEOUT, || segment.exists()), "the world never made {}", segment.display());
-    std::thread::sleep(BEFORE_ATTACK);
+    let at_tick = || tick_word(&segment).is_some_and(|g| g >= safeswarm_wire::wake::generation_of(ATTACK_TICK));
+    let ready = wait_for(END_TIMEOUT, || at_tick() || matches!(w.0.try_wait(), Ok(Some(_))));
+    assert!(ready, "the run neither reached tick {ATTACK_TICK} nor ended");
     attack(&segment);
     let start = Instant::now();
     let status = loop {
@@ -95,6 +100,7 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
         if again {
             attack(&segment);
         }
+        // The attack's cadence (not a wait for a condition): every 3 ms.
         std::thread::sleep(Duration::from_millis(3));
     };
     use std::os::unix::process::ExitStatusExt;
@@ -105,6 +111,12 @@ fn attacked_after(name: &str, dir: &Scratch, again: bool, attack: fn(&Path), bef
         summary,
         stderr: std::fs::read_to_string(&err).unwrap_or_default(),
     }
+}
+
+/// Wave 0's tick word (the generation of the tick it started: tick + 1).
+fn tick_word(segment: &Path) -> Option<u32> {
+    let bytes = std::fs::read(segment).ok()?;
+    Some(u32::from_le_bytes(bytes.get(TICK_AT..TICK_AT + 4)?.try_into().ok()?))
 }
 
 /// The run's wake segment.

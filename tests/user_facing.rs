@@ -1,4 +1,4 @@
-//! A newcomer's first hour: the README's main job with nothing but the world
+//! What a user meets first: the README's main job with nothing but the world
 //! binary, `world check`'s region and exit code, what a monitor says while it
 //! waits, `monitor plot` naming the file the user typed, and the ticks outside
 //! the safe set counted beside the margin's minimum.
@@ -7,12 +7,7 @@ mod common;
 
 use std::process::{Command, Output, Stdio};
 
-use common::{Scratch, leftovers, monitor, processes_of, run_name, scenario, wait_for, world};
-
-fn json(path: &std::path::Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).expect("summary JSON")
-}
+use common::{Scratch, json, leftovers, monitor, processes_of, run_name, scenario, wait_for, world};
 
 fn run(cmd: &mut Command) -> (i32, String, String) {
     let Output { status, stdout, stderr } = cmd.stdin(Stdio::null()).output().expect("the binary starts");
@@ -26,7 +21,7 @@ fn the_main_job_needs_only_the_world_binary_and_writes_under_runs() {
     let exe = dir.path("world");
     common::install_executable(std::path::Path::new(env!("CARGO_BIN_EXE_world")), &exe, 0o700);
     let name = run_name("alone");
-    let (code, _, err) = run(Command::new(&exe).current_dir(&dir.0).args([
+    let (code, _, err) = run(common::binary(&exe).current_dir(&dir.0).args([
         "run",
         scenario("swap.toml").to_str().unwrap(),
         "--monitor",
