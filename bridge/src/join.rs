@@ -75,13 +75,7 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
     let link = link::open(Role::Connect, &o.connect, &o.security, &o.local)?;
     let session = link.session.clone();
     let k = Keys::new(&o.run);
-    let ask = wire::Ask { ids: o.ids.clone(), nonce: nonce() };
-    let ask = serde_json::to_vec(&ask).map_err(|e| BridgeError::Ipc(e.to_string()))?;
-    let hello = fetch_hello(&session, &k, "hello", Some(&ask), o.connect_timeout)?;
-    let (info, keys) = check_hello(&hello, &o.ids)?;
-    let floor = measure_floor(&session, &k, o.floor_pings)?;
-    let _ =
-        session.put(k.key("floor"), serde_json::to_vec(&floor).map_err(|e| BridgeError::Ipc(e.to_string()))?).wait();
+    let (hello, info, keys) = greet(&session, &k, o)?;
     let scenario = ScenarioCopy::write(&o.local, &hello.scenario)?;
     let info = local_info(info, &scenario.0)?;
     let entries = (info.n_agents + info.n_obstacles) as usize;
@@ -129,6 +123,19 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
         eprintln!("safeswarm-bridge: run {} ended; agents {}: {how}", o.run, ids_text(&o.ids));
     }
     result
+}
+
+/// Asks host A for this side's agents (their keys, under a fresh nonce),
+/// checks its answer and measures the link's floor (sent back to host A).
+fn greet(session: &zenoh::Session, k: &Keys, o: &Join) -> Result<(Hello, RunInfo, Vec<Key>), BridgeError> {
+    let ask = wire::Ask { ids: o.ids.clone(), nonce: nonce() };
+    let ask = serde_json::to_vec(&ask).map_err(|e| BridgeError::Ipc(e.to_string()))?;
+    let hello = fetch_hello(session, k, "hello", Some(&ask), o.connect_timeout)?;
+    let (info, keys) = check_hello(&hello, &o.ids)?;
+    let floor = measure_floor(session, k, o.floor_pings)?;
+    let floor = serde_json::to_vec(&floor).map_err(|e| BridgeError::Ipc(e.to_string()))?;
+    let _ = session.put(k.key("floor"), floor).wait();
+    Ok((hello, info, keys))
 }
 
 /// `4,5,6,7`.
