@@ -105,6 +105,11 @@ fn check_outputs(dim: usize, flock: bool) {
     let constraints = std::fs::read_to_string(out.join("constraints.svg")).unwrap();
     assert!(constraints.contains(">\nConstraint c\n</text>"), "the title's c and its subscript are separate runs");
     assert!(constraints.contains(">\ni\n</text>"), "the subscript i is its own, smaller text");
+    let certificate = std::fs::read_to_string(out.join("certificate.svg")).unwrap();
+    assert!(
+        certificate.contains("Margin d(ln H)/dt + κN (κN = "),
+        "κN's value is named apart from the margin's formula, not read as the margin"
+    );
 }
 
 #[test]

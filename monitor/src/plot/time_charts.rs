@@ -116,11 +116,9 @@ pub(crate) fn certificate<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
     let margin: Vec<f64> = frames.iter().map(|f| f.margin).collect();
     let (lo, hi, clipped) = robust_range(&margin, q_lo, q_hi).unwrap_or((0.0, 1.0, false));
     let negative = margin.iter().filter(|m| **m < 0.0).count();
-    let kn = match input.meta.kappa {
-        Some(k) => format!("κN = {}", k * input.meta.n_agents as f64),
-        None => "κN".into(),
-    };
-    let title = format!("Margin d(ln H)/dt + {kn}: negative at {negative} of {} ticks", frames.len());
+    // κN in parentheses after the margin's formula: "+ κN = 64" read as the margin's value.
+    let kn = input.meta.kappa.map_or_else(String::new, |k| format!(" (κN = {})", k * input.meta.n_agents as f64));
+    let title = format!("Margin d(ln H)/dt + κN{kn}: negative at {negative} of {} ticks", frames.len());
     let y_desc = format!("margin [1/s]{}", clip_note(clipped));
     let y = padded((lo.min(0.0), hi.max(0.0)));
     let mut chart = style::chart(&panels[1], &title, tr, y, "t [s]", &y_desc)?;
