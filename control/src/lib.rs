@@ -37,5 +37,5 @@ pub mod truncation;
 
 pub use math::{AgentState, Mat3, Vec3};
 pub use params::BarrierParams;
-pub use perception::{Neighbor, Perception};
+pub use perception::{LeaderSignal, Neighbor, Perception, Scene, perceive};
 pub use system::{AgentSpec, ControlOutput, System};

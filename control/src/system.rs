@@ -6,7 +6,6 @@ use crate::constraint::Constraint;
 use crate::dynamics::Model;
 use crate::factor::{self, Factor};
 use crate::math::{AgentState, Vec3};
-use crate::neighbors::Grid;
 use crate::nominal::{Nominal, NominalController, NominalInput, Offsets};
 use crate::params::BarrierParams;
 use crate::perception::{Neighbor, Perception};
@@ -303,43 +302,6 @@ impl System {
         let g = self.guarded(i, &perception.own, perception.neighbors, &u);
         (g, g - u_nominal)
     }
-}
-
-/// What sensing found beyond the message capacity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct SenseReport {
-    /// Entities within R that did not fit (the farthest ones are dropped).
-    pub dropped: usize,
-}
-
-/// The sensing rule (docs/runtime.md §6): agent i gets every agent and obstacle
-/// with d_ij < R, nothing at d_ij ≥ R. `grid` is built over agents then
-/// obstacles (V_o order); `states` are their states in the same order. At
-/// most `capacity` entries are kept (the nearest); `out` is in increasing index.
-pub fn sense(
-    params: &BarrierParams,
-    i: usize,
-    states: &[AgentState],
-    grid: &Grid,
-    capacity: usize,
-    out: &mut Vec<Neighbor>,
-) -> SenseReport {
-    out.clear();
-    let mut found: Vec<(f64, usize)> = Vec::new();
-    grid.for_each_within(&states[i].p, params.sensing_range, |j, d| {
-        if j != i {
-            found.push((d, j));
-        }
-    });
-    let mut report = SenseReport::default();
-    if found.len() > capacity {
-        found.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        report.dropped = found.len() - capacity;
-        found.truncate(capacity);
-    }
-    found.sort_unstable_by_key(|&(_, j)| j);
-    out.extend(found.iter().map(|&(_, j)| Neighbor { index: j as u32, state: states[j] }));
-    report
 }
 
 #[cfg(test)]

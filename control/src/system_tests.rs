@@ -5,6 +5,8 @@ use super::*;
 use crate::certificate::{CertificateScratch, certificate};
 use crate::dynamics::{Dynamics, QuadraticDrag};
 use crate::integrate::derivative;
+use crate::neighbors::Grid;
+use crate::perception::sense;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

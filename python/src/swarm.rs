@@ -10,8 +10,10 @@ use safeswarm_control::constraint::Constraint;
 use safeswarm_control::dynamics::{Dynamics, Model};
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::nominal::Nominal;
-use safeswarm_control::system::{ControlOutput, LinkMode, sense};
-use safeswarm_control::{AgentSpec, AgentState, BarrierParams, Neighbor, Perception, System, Vec3};
+use safeswarm_control::system::{ControlOutput, LinkMode};
+use safeswarm_control::{
+    AgentSpec, AgentState, BarrierParams, LeaderSignal, Neighbor, Perception, Scene, System, Vec3, perceive,
+};
 use safeswarm_scenario::Scenario;
 use safeswarm_scenario::capacity::{MAX_AGENTS, MAX_NEIGHBORS, MAX_OBSTACLES};
 
@@ -99,9 +101,9 @@ impl Swarm {
         Ok(all)
     }
 
-    /// What agent i senses of the leader (only a scenario has one).
-    fn sensed_leader(&self, i: usize, own: &AgentState, leader: Option<AgentState>) -> Option<AgentState> {
-        self.scenario.as_ref().and_then(|s| s.sensed_leader(i, own, leader))
+    /// The leader's signal at state `leader` (only a scenario has a leader).
+    fn leader_signal(&self, leader: Option<AgentState>) -> Option<LeaderSignal> {
+        self.scenario.as_ref().and_then(|s| s.leader_signal(leader))
     }
 
     /// Agent i's control; û_i is `u_nominal` or, if None, the scenario's.
@@ -276,15 +278,14 @@ impl Swarm {
         let (n, dim) = (self.system.n_agents(), self.dim());
         let all = self.bodies(&positions, &velocities, obstacle_positions.as_ref(), obstacle_velocities.as_ref())?;
         let nominal = u_nominal.map(|u| rows("u_nominal", &u, n, dim)).transpose()?;
-        let leader = self.leader_state(leader_position, leader_velocity)?;
+        let leader = self.leader_signal(self.leader_state(leader_position, leader_velocity)?);
         let mut grid = Grid::new(self.system.params.sensing_range, dim == 2);
         grid.rebuild(all.iter().map(|s| s.p));
+        let scene = Scene { states: &all, grid: &grid, leader, t, capacity: MAX_NEIGHBORS };
         let mut nbs = Vec::with_capacity(MAX_NEIGHBORS);
         let mut outs = Vec::with_capacity(n);
         for i in 0..n {
-            sense(&self.system.params, i, &all, &grid, MAX_NEIGHBORS, &mut nbs);
-            let leader = self.sensed_leader(i, &all[i], leader);
-            let perception = Perception { own: all[i], neighbors: &nbs, leader, t };
+            let (perception, _) = perceive(&self.system, i, &scene, &mut nbs);
             outs.push(self.control(i, &perception, safety, nominal.as_ref().map(|u| u[i]))?);
         }
         Ok(SwarmFilter::new(py, &outs, dim))
@@ -316,7 +317,8 @@ impl Swarm {
         let total = self.system.n_agents() + self.system.n_obstacles;
         let nbs = neighbors_of(dim, total, neighbor_indices, neighbor_positions, neighbor_velocities)?;
         let u = u_nominal.map(|u| vector("u_nominal", &u, dim)).transpose()?;
-        let leader = self.sensed_leader(i, &own, self.leader_state(leader_position, leader_velocity)?);
+        let signal = self.leader_signal(self.leader_state(leader_position, leader_velocity)?);
+        let leader = signal.and_then(|l| l.sensed_by(&self.system, i, &own));
         let out = self.control(i, &Perception { own, neighbors: &nbs, leader, t }, safety, u)?;
         Ok(AgentFilter::new(py, &out, dim))
     }

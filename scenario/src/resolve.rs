@@ -10,7 +10,7 @@ use safeswarm_control::math::vec3_from_slice;
 use safeswarm_control::nominal::Nominal;
 use safeswarm_control::obstacle::ObstacleMotion;
 use safeswarm_control::sampled::SafetyMode;
-use safeswarm_control::{AgentState, BarrierParams, System, Vec3};
+use safeswarm_control::{AgentState, BarrierParams, LeaderSignal, System, Vec3};
 
 use super::error::{LoadError, Problem};
 use super::file::*;
@@ -138,16 +138,14 @@ impl Scenario {
         self.system.dim
     }
 
-    /// What agent i senses of the leader: its state if the agent is informed
-    /// (and, when the scenario limits the leader's range, within R of `own`).
-    /// The one rule used by the world, the verifier and `eval`.
+    /// The leader's signal when its state is `state` (`None` without a
+    /// leader, in the scenario or in `state`): what [`perceive`] senses of it.
+    ///
+    /// [`perceive`]: safeswarm_control::perceive
     #[must_use]
-    pub fn sensed_leader(&self, i: usize, own: &AgentState, leader: Option<AgentState>) -> Option<AgentState> {
+    pub fn leader_signal(&self, state: Option<AgentState>) -> Option<LeaderSignal> {
         let spec = self.leader?;
-        let x = leader?;
-        let informed = self.system.agents.get(i).is_some_and(|a| a.informed);
-        let within = (x.p - own.p).norm() < self.system.params.sensing_range;
-        (informed && (!spec.range_limited || within)).then_some(x)
+        Some(LeaderSignal { state: state?, range_limited: spec.range_limited })
     }
 
     /// Obstacle states at time t.

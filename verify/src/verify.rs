@@ -22,8 +22,8 @@ use safeswarm_control::dynamics::Dynamics;
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::sampled::near_assumption1;
 use safeswarm_control::saturation::{at_bound, barrier_rate_margin};
-use safeswarm_control::system::{ControlOutput, sense};
-use safeswarm_control::{AgentState, Neighbor, Perception, Vec3};
+use safeswarm_control::system::ControlOutput;
+use safeswarm_control::{AgentState, Neighbor, Scene, Vec3, perceive};
 use safeswarm_scenario::Scenario;
 use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 
@@ -269,11 +269,16 @@ impl Verifier {
     /// whose control fails gets NaN terms: its B_i is undefined).
     fn recompute_outputs(&mut self, frame: &Frame<'_>) {
         let system = &self.scenario.system;
+        let scene = Scene {
+            states: &self.states,
+            grid: &self.grid,
+            leader: self.scenario.leader_signal(frame.leader),
+            t: frame.t,
+            capacity: MAX_NEIGHBORS,
+        };
         self.outputs.clear();
         for i in 0..system.n_agents() {
-            sense(&system.params, i, &self.states, &self.grid, MAX_NEIGHBORS, &mut self.neighbors);
-            let leader = self.scenario.sensed_leader(i, &frame.agents[i], frame.leader);
-            let perception = Perception { own: frame.agents[i], neighbors: &self.neighbors, leader, t: frame.t };
+            let (perception, _) = perceive(system, i, &scene, &mut self.neighbors);
             self.outputs.push(system.control(i, &perception, true).unwrap_or(UNDEFINED_OUTPUT));
         }
     }

@@ -5,8 +5,12 @@
 //!
 //! Each tick k (time t = k dt):
 //! 1. [`Source::begin`] (real time: wait for the tick's start);
-//! 2. every agent the source wants sensed gets its view within R (a
-//!    neighbour overflow is logged) through [`Source::sensed`];
+//! 2. the driver perceives every agent the source wants sensed
+//!    ([`Truth::perceive`], the one sensing rule; a neighbour overflow is
+//!    logged) and calls the source's hook with the view: [`Source::sensed`],
+//!    agent by agent in index order, or, when the source lends worker
+//!    threads ([`Source::workers`]), its [`AgentControl`] on every agent at
+//!    once, the controls handed back in index order ([`Source::controlled`]);
 //! 3. [`Source::collect`] fills every agent's control (its own, its last,
 //!    or the world's fallback), clipped to the agent's `u_max` if it has one;
 //! 4. the verifier observes the tick and the recorder writes it (in the
@@ -27,10 +31,12 @@ use safeswarm_verify::record::{RecordError, Recorder};
 use safeswarm_verify::{Event, EventKind, Ledger, Verifier};
 use safeswarm_wire::messages::RUNAWAY_STATE;
 
-use crate::inprocess::Progress;
 use crate::judging::Judging;
 pub use crate::judging::Observe;
 use crate::truth::Truth;
+use progress::Progress;
+
+mod progress;
 
 /// Every agent's control over the next tick.
 #[derive(Debug, Clone)]
@@ -81,14 +87,33 @@ pub enum Publish {
     End,
 }
 
-/// What sensing and controlling agent i gave at a tick, when the source
-/// does both itself ([`Source::sense_all`]).
+/// What agent i's turn of a parallel sensing phase gave.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Sensed {
+pub struct AgentTurn {
     /// Entities within R that did not fit its sensing sample.
     pub dropped: usize,
     /// Its control ran away: the detail.
     pub runaway: Option<String>,
+}
+
+/// Agent i's control from its view: the hook a source lends the driver to
+/// call on its worker threads (so it takes `&self` and is `Sync`).
+pub trait AgentControl: Sync {
+    /// Agent i's control from `view`.
+    ///
+    /// # Errors
+    /// The control ran away: the detail.
+    fn control(&self, i: usize, view: &Perception<'_>) -> Result<ControlOutput, String>;
+}
+
+/// What a source lends the driver to run the sensing phase on worker
+/// threads (docs/runtime.md §22): the pool and the per-agent hook.
+#[derive(Clone, Copy)]
+pub struct Workers<'a> {
+    /// The threads.
+    pub pool: &'a rayon::ThreadPool,
+    /// What the driver calls on them for every agent.
+    pub control: &'a dyn AgentControl,
 }
 
 /// Where the controls come from.
@@ -118,14 +143,18 @@ pub trait Source {
         controls: &mut Controls,
     ) -> Result<(), String>;
 
-    /// Senses and controls every agent itself (in parallel): `Some`, one
-    /// entry per agent in index order, up to and including the first whose
-    /// control ran away, its controls set in `controls` (every agent is
-    /// sensed: such a source has no dead process); `None` (the default):
-    /// the driver senses the agents one by one ([`Source::sensed`]).
-    fn sense_all(&mut self, tick: Tick<'_>, controls: &mut Controls) -> Option<&[Sensed]> {
-        let _ = (tick, controls);
+    /// The worker threads on which the driver may run this tick's sensing
+    /// phase, calling the hook for every agent at once (every agent is
+    /// sensed: such a source has no dead process); `None` (the default): the
+    /// driver senses the agents one by one ([`Source::sensed`]).
+    fn workers(&self) -> Option<Workers<'_>> {
         None
+    }
+
+    /// Agent i's control from the workers' phase, handed back in index
+    /// order up to the agent before the first whose control ran away.
+    fn controlled(&mut self, i: usize, output: &ControlOutput, controls: &mut Controls) {
+        let _ = (i, output, controls);
     }
 
     /// Every agent's control for the tick into `controls`.
@@ -191,6 +220,8 @@ pub struct Ended {
     pub stop: Stop,
     /// The last tick begun.
     pub last_tick: u64,
+    /// Ticks whose sensing phase ran on the source's worker threads.
+    pub parallel_ticks: u64,
 }
 
 /// Options of [`drive`].
@@ -299,6 +330,7 @@ fn drive_ticks<S: Source>(
             nominal: vec![Vec3::zeros(); scenario.system.n_agents()],
         },
         neighbors: Vec::with_capacity(64),
+        phase: Phase::default(),
         progress: Progress::new(scenario.ticks(), options.progress),
     };
     let mut stop = Stop::Finished;
@@ -313,7 +345,7 @@ fn drive_ticks<S: Source>(
     run.progress.finish();
     let end = Tick { k: last_tick, t: run.truth.time(scenario), truth: &run.truth };
     source.publish(end, &run.controls, Publish::End);
-    Ok(Ended { stop, last_tick })
+    Ok(Ended { stop, last_tick, parallel_ticks: run.phase.ticks })
 }
 
 /// Every applied control clipped to its agent's actuator bound,
@@ -334,7 +366,17 @@ struct Driver<'a> {
     truth: Truth,
     controls: Controls,
     neighbors: Vec<Neighbor>,
+    phase: Phase,
     progress: Progress,
+}
+
+/// The slots of a sensing phase on worker threads: one output and one turn
+/// per agent, and how many ticks ran there.
+#[derive(Default)]
+struct Phase {
+    outputs: Vec<ControlOutput>,
+    turns: Vec<AgentTurn>,
+    ticks: u64,
 }
 
 impl Driver<'_> {
@@ -386,8 +428,9 @@ impl Driver<'_> {
         }))
     }
 
-    /// Hands every agent the source senses its view; `Some` when a control
-    /// ran away.
+    /// The sensing phase: perceives every agent the source senses and hands
+    /// it the view, on the source's workers if it lends them; `Some` when a
+    /// control ran away.
     fn sense<S: Source>(
         &mut self,
         k: u64,
@@ -396,28 +439,53 @@ impl Driver<'_> {
         ledger: &mut Ledger,
         judging: &mut Judging<'_>,
     ) -> Option<Stop> {
-        if let Some(all) = source.sense_all(Tick { k, t, truth: &self.truth }, &mut self.controls) {
-            for (i, s) in all.iter().enumerate() {
-                overflow(ledger, (k, t), i, s.dropped);
-                if let Some(detail) = &s.runaway {
-                    judging.runaway(k, i, detail.clone());
-                    return Some(Stop::Runaway);
-                }
-            }
-            return None;
+        let tick = Tick { k, t, truth: &self.truth };
+        if let Some(workers) = source.workers() {
+            let n = self.scenario.system.n_agents();
+            self.phase.outputs.resize(n, ControlOutput::default());
+            self.phase.turns.resize(n, AgentTurn::default());
+            crate::parallel::sense_and_control(
+                workers,
+                self.scenario,
+                tick,
+                &mut self.phase.outputs,
+                &mut self.phase.turns,
+            );
+            self.phase.ticks += 1;
+            return self.hand_back(k, t, source, ledger, judging);
         }
         for i in 0..self.scenario.system.n_agents() {
             if !source.senses(i) {
                 continue;
             }
-            let (leader, report) = self.truth.sense(self.scenario, i, &mut self.neighbors);
+            let (view, report) = self.truth.perceive(self.scenario, i, &mut self.neighbors);
             overflow(ledger, (k, t), i, report.dropped);
-            let view = Perception { own: self.truth.agents()[i], neighbors: &self.neighbors, leader, t };
-            let tick = Tick { k, t, truth: &self.truth };
             if let Err(detail) = source.sensed(tick, i, &view, &mut self.controls) {
                 judging.runaway(k, i, detail);
                 return Some(Stop::Runaway);
             }
+        }
+        None
+    }
+
+    /// After a phase on the workers: logs every agent's overflow and hands
+    /// its control back to the source, in index order, until the first
+    /// whose control ran away (`Some`).
+    fn hand_back<S: Source>(
+        &mut self,
+        k: u64,
+        t: f64,
+        source: &mut S,
+        ledger: &mut Ledger,
+        judging: &mut Judging<'_>,
+    ) -> Option<Stop> {
+        for (i, (turn, output)) in self.phase.turns.iter().zip(&self.phase.outputs).enumerate() {
+            overflow(ledger, (k, t), i, turn.dropped);
+            if let Some(detail) = &turn.runaway {
+                judging.runaway(k, i, detail.clone());
+                return Some(Stop::Runaway);
+            }
+            source.controlled(i, output, &mut self.controls);
         }
         None
     }

@@ -5,8 +5,7 @@ use safeswarm_control::certificate::{CertificateScratch, certificate};
 use safeswarm_control::dynamics::Dynamics;
 use safeswarm_control::math::vec3_to_vec;
 use safeswarm_control::neighbors::Grid;
-use safeswarm_control::system::sense;
-use safeswarm_control::{AgentState, Perception};
+use safeswarm_control::{AgentState, Perception, Scene, System, Vec3, perceive};
 use safeswarm_scenario::Scenario;
 use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 use safeswarm_scenario::state_file::Snapshot;
@@ -58,47 +57,61 @@ pub fn evaluate(scenario: &Scenario, snapshot: &Snapshot) -> Evaluation {
     states.extend(snapshot.obstacles.iter().copied());
     let mut grid = Grid::new(system.params.sensing_range, dim == 2);
     grid.rebuild(states.iter().map(|s| s.p));
+    let scene = Scene {
+        states: &states,
+        grid: &grid,
+        leader: scenario.leader_signal(snapshot.leader),
+        t: snapshot.t,
+        capacity: MAX_NEIGHBORS,
+    };
     let mut nbs = Vec::new();
-    let mut agents = Vec::new();
-    let mut acc = Vec::new();
+    let (mut agents, mut acc) = (Vec::new(), Vec::new());
     for i in 0..system.n_agents() {
-        sense(&system.params, i, &states, &grid, MAX_NEIGHBORS, &mut nbs);
-        let leader = scenario.sensed_leader(i, &states[i], snapshot.leader);
-        let perception = Perception { own: states[i], neighbors: &nbs, leader, t: snapshot.t };
-        let neighbors = nbs.iter().map(|n| n.index as usize).collect();
-        match system.control(i, &perception, true) {
-            Ok(o) => {
-                acc.push(system.agents[i].model.acceleration(&states[i].p, &states[i].q, &o.u));
-                agents.push(AgentEval {
-                    id: i,
-                    u_nominal: vec3_to_vec(&o.u_nominal, dim),
-                    delta: vec3_to_vec(&o.delta, dim),
-                    u: vec3_to_vec(&o.u, dim),
-                    barrier: o.barrier,
-                    a: o.a,
-                    b: vec3_to_vec(&o.b, dim),
-                    neighbors,
-                    error: None,
-                });
-            }
-            Err(e) => {
-                acc.push(safeswarm_control::Vec3::zeros());
-                agents.push(AgentEval {
-                    id: i,
-                    u_nominal: vec![],
-                    delta: vec![],
-                    u: vec![],
-                    barrier: f64::NAN,
-                    a: f64::NAN,
-                    b: vec![],
-                    neighbors,
-                    error: Some(e.to_string()),
-                });
-            }
-        }
+        let (perception, _) = perceive(system, i, &scene, &mut nbs);
+        let (agent, a) = agent_eval(system, i, &perception, dim);
+        agents.push(agent);
+        acc.push(a);
     }
-    acc.extend(snapshot.obstacles.iter().map(|_| safeswarm_control::Vec3::zeros()));
+    acc.extend(snapshot.obstacles.iter().map(|_| Vec3::zeros()));
     let mut scratch = CertificateScratch::new(system);
     let cert = certificate(system, &states, &acc, &mut scratch);
     Evaluation { agents, ln_h: cert.ln_h, certificate_margin: cert.margin }
+}
+
+/// Agent i's answer from its perception, and its acceleration under its u
+/// (zero when its control could not be computed).
+fn agent_eval(system: &System, i: usize, perception: &Perception<'_>, dim: usize) -> (AgentEval, Vec3) {
+    let neighbors = perception.neighbors.iter().map(|n| n.index as usize).collect();
+    match system.control(i, perception, true) {
+        Ok(o) => {
+            let own = &perception.own;
+            let acc = system.agents[i].model.acceleration(&own.p, &own.q, &o.u);
+            let agent = AgentEval {
+                id: i,
+                u_nominal: vec3_to_vec(&o.u_nominal, dim),
+                delta: vec3_to_vec(&o.delta, dim),
+                u: vec3_to_vec(&o.u, dim),
+                barrier: o.barrier,
+                a: o.a,
+                b: vec3_to_vec(&o.b, dim),
+                neighbors,
+                error: None,
+            };
+            (agent, acc)
+        }
+        Err(e) => {
+            let agent = AgentEval {
+                id: i,
+                u_nominal: vec![],
+                delta: vec![],
+                u: vec![],
+                barrier: f64::NAN,
+                a: f64::NAN,
+                b: vec![],
+                neighbors,
+                error: Some(e.to_string()),
+            };
+            (agent, Vec3::zeros())
+        }
+    }
 }

@@ -15,7 +15,7 @@
 //! - [`Fallback::Brake`]: û = −k q alone, blind to every barrier.
 
 use safeswarm_control::system::ControlOutput;
-use safeswarm_control::{Neighbor, Perception, Vec3};
+use safeswarm_control::{Neighbor, Vec3};
 use safeswarm_scenario::Fallback;
 use safeswarm_scenario::Scenario;
 
@@ -90,8 +90,7 @@ pub fn computed(
     safety: bool,
 ) -> Result<ControlOutput, safeswarm_control::system::ControlError> {
     let mut neighbors: Vec<Neighbor> = Vec::new();
-    let (leader, _) = truth.sense(scenario, i, &mut neighbors);
-    let perception = Perception { own: truth.agents()[i], neighbors: &neighbors, leader, t: truth.time(scenario) };
+    let (perception, _) = truth.perceive(scenario, i, &mut neighbors);
     let system = &scenario.system;
     if scenario.fallback == Fallback::Takeover {
         return system.control(i, &perception, safety);
@@ -129,8 +128,7 @@ mod tests {
         let truth = truth_after(&s, 3000);
         let mut neighbors = Vec::new();
         for i in 0..s.system.n_agents() {
-            let (leader, _) = truth.sense(&s, i, &mut neighbors);
-            let p = Perception { own: truth.agents()[i], neighbors: &neighbors, leader, t: truth.time(&s) };
+            let (p, _) = truth.perceive(&s, i, &mut neighbors);
             let own = s.system.control(i, &p, true).expect("control");
             let Action::Apply(a) = action(&s, &truth, i, true) else { panic!("takeover applies a control") };
             assert_eq!((a.u, a.u_nominal, a.barrier), (own.u, own.u_nominal, Some((own.barrier, own.active))));

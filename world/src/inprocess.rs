@@ -3,9 +3,8 @@
 //! code as the multi-process run.
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use safeswarm_control::Perception;
 use safeswarm_control::system::ControlOutput;
 use safeswarm_scenario::Scenario;
@@ -14,9 +13,11 @@ use safeswarm_verify::{Ledger, Summary};
 
 use safeswarm_wire::exit::{self, HasExitCode};
 
-use crate::drive::{Collected, Controls, DriveOptions, Judges, Observe, Sensed, Source, Tick, drive};
+use crate::drive::{
+    AgentControl as _, Collected, Controls, DriveOptions, Judges, Observe, Source, Tick, Workers, drive,
+};
 use crate::outcome::Outcome;
-use crate::parallel::{Parallel, ThreadsError, control_of, thread_count};
+use crate::parallel::{Controllers, Parallel, ThreadsError, thread_count};
 
 /// Options of a run.
 #[derive(Debug, Clone, Default)]
@@ -32,57 +33,22 @@ pub struct RunOptions {
     pub threads: Option<usize>,
 }
 
-/// A progress bar that appears only on a terminal and only once the run has
-/// lasted a second.
-pub struct Progress {
-    bar: ProgressBar,
-    start: Instant,
-    shown: bool,
-    enabled: bool,
-}
-
-impl Progress {
-    /// A hidden bar for `ticks` ticks.
-    #[must_use]
-    pub fn new(ticks: u64, enabled: bool) -> Self {
-        let bar = ProgressBar::with_draw_target(Some(ticks), ProgressDrawTarget::hidden());
-        bar.set_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} ticks  {per_sec}  eta {eta}  {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        Self { bar, start: Instant::now(), shown: false, enabled }
-    }
-
-    /// Sets the position (cheap; call every tick).
-    pub fn set(&mut self, tick: u64, message: impl FnOnce() -> String) {
-        if !self.enabled || !tick.is_multiple_of(64) {
-            return;
-        }
-        if !self.shown && self.start.elapsed() > Duration::from_secs(1) {
-            self.bar.set_draw_target(ProgressDrawTarget::stderr());
-            self.shown = true;
-        }
-        if self.shown {
-            self.bar.set_position(tick);
-            self.bar.set_message(message());
-        }
-    }
-
-    /// Removes the bar.
-    pub fn finish(&self) {
-        self.bar.finish_and_clear();
-    }
-}
-
 /// The controllers in this process: agent i's control is computed from
 /// its view as soon as it is sensed, or every agent's on the pool
 /// ([`Parallel`]) when the run has one and enough agents.
 struct Local<'a> {
-    scenario: &'a Scenario,
-    safety: bool,
+    controllers: Controllers<'a>,
     outputs: Vec<ControlOutput>,
     parallel: Parallel,
-    sensed: Vec<Sensed>,
+}
+
+impl Local<'_> {
+    /// Takes agent i's control (agents come in index order each tick).
+    fn take(&mut self, i: usize, o: ControlOutput, controls: &mut Controls) {
+        controls.u[i] = o.u;
+        controls.nominal[i] = o.u_nominal;
+        self.outputs.push(o);
+    }
 }
 
 impl Source for Local<'_> {
@@ -93,14 +59,13 @@ impl Source for Local<'_> {
     /// repeat it, unless a sensing sample may have been capped (more than
     /// MAX_NEIGHBORS + 1 bodies), when the stage sees what the sample left out.
     fn actuator_guard(&self) -> bool {
-        let bodies = self.scenario.system.n_agents() + self.scenario.obstacles.len();
-        self.safety && bodies > safeswarm_scenario::capacity::MAX_NEIGHBORS + 1
+        let scenario = self.controllers.scenario;
+        let bodies = scenario.system.n_agents() + scenario.obstacles.len();
+        self.controllers.safety && bodies > safeswarm_scenario::capacity::MAX_NEIGHBORS + 1
     }
 
     fn begin(&mut self, _k: u64) -> Result<(), InProcessError> {
-        if !self.parallel.applies() {
-            self.outputs.clear();
-        }
+        self.outputs.clear();
         Ok(())
     }
 
@@ -111,31 +76,17 @@ impl Source for Local<'_> {
         view: &Perception<'_>,
         controls: &mut Controls,
     ) -> Result<(), String> {
-        let o = control_of((self.scenario, self.safety), i, view)?;
-        controls.u[i] = o.u;
-        controls.nominal[i] = o.u_nominal;
-        self.outputs.push(o);
+        let o = self.controllers.control(i, view)?;
+        self.take(i, o, controls);
         Ok(())
     }
 
-    fn sense_all(&mut self, tick: Tick<'_>, controls: &mut Controls) -> Option<&[Sensed]> {
-        let n = self.scenario.system.n_agents();
-        if !self.parallel.applies() {
-            return None;
-        }
-        self.outputs.resize(n, ControlOutput::default());
-        self.sensed.resize(n, Sensed::default());
-        self.parallel.sense_and_control((self.scenario, self.safety), tick, &mut self.outputs, &mut self.sensed);
-        let mut count = n;
-        for (i, (o, s)) in self.outputs.iter().zip(&self.sensed).enumerate() {
-            if s.runaway.is_some() {
-                count = i + 1;
-                break;
-            }
-            controls.u[i] = o.u;
-            controls.nominal[i] = o.u_nominal;
-        }
-        Some(&self.sensed[..count])
+    fn workers(&self) -> Option<Workers<'_>> {
+        self.parallel.workers(&self.controllers)
+    }
+
+    fn controlled(&mut self, i: usize, output: &ControlOutput, controls: &mut Controls) {
+        self.take(i, *output, controls);
     }
 
     fn collect(&mut self, _: Tick<'_>, _: &mut Ledger, _: &mut Controls) -> Result<Collected, InProcessError> {
@@ -190,11 +141,9 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<InPro
     let start = Instant::now();
     let parallel = Parallel::new(thread_count(options.threads)?, scenario.system.n_agents())?;
     let mut local = Local {
-        scenario,
-        safety: options.safety,
+        controllers: Controllers { scenario, safety: options.safety },
         outputs: Vec::with_capacity(scenario.system.n_agents()),
         parallel,
-        sensed: Vec::new(),
     };
     let mut judges = Judges::new(scenario);
     if let Some(pool) = local.parallel.pool() {
@@ -202,12 +151,12 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<InPro
     }
     let drive_options =
         DriveOptions { record: options.record.clone(), progress: options.progress, observe: Observe::InLoop };
-    drive(scenario, &mut local, &mut judges, &drive_options)?;
+    let ended = drive(scenario, &mut local, &mut judges, &drive_options)?;
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
     Ok(InProcessRun {
         outcome: Outcome::of(&summary),
         summary,
         threads: local.parallel.threads(),
-        parallel_ticks: local.parallel.ticks(),
+        parallel_ticks: ended.parallel_ticks,
     })
 }

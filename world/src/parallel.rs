@@ -15,7 +15,7 @@ use safeswarm_control::system::ControlOutput;
 use safeswarm_scenario::Scenario;
 use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 
-use crate::drive::{Sensed, Tick};
+use crate::drive::{AgentControl, AgentTurn, Tick, Workers};
 
 /// Fewest agents for which a tick's sensing and control run on the pool
 /// (at 64 agents the whole stage takes about 15 µs on this machine, the
@@ -59,12 +59,10 @@ pub fn thread_count(requested: Option<usize>) -> Result<usize, ThreadsError> {
 }
 
 /// The worker threads of a run (none with one thread or fewer than
-/// [`PARALLEL_MIN_AGENTS`] agents: the sequential path, no pool at all) and
-/// how many ticks they computed.
+/// [`PARALLEL_MIN_AGENTS`] agents: the sequential path, no pool at all).
 pub struct Parallel {
     pool: Option<Arc<rayon::ThreadPool>>,
     threads: usize,
-    ticks: u64,
 }
 
 impl Parallel {
@@ -85,19 +83,13 @@ impl Parallel {
                     .map_err(|source| ThreadsError::Pool { threads, source })
             })
             .transpose()?;
-        Ok(Self { pool, threads, ticks: 0 })
+        Ok(Self { pool, threads })
     }
 
     /// The thread count.
     #[must_use]
     pub fn threads(&self) -> usize {
         self.threads
-    }
-
-    /// Ticks whose sensing and control ran on the pool so far.
-    #[must_use]
-    pub fn ticks(&self) -> u64 {
-        self.ticks
     }
 
     /// Whether the run's ticks run on the pool.
@@ -112,35 +104,50 @@ impl Parallel {
         self.pool.clone()
     }
 
-    /// Senses and controls every agent of the tick on the pool: agent i's
-    /// control into `outputs[i]` (unchanged if it ran away), what it found
-    /// into `sensed[i]`. Both hold one slot per agent. Does nothing
-    /// without a pool.
-    pub fn sense_and_control(
-        &mut self,
-        (scenario, safety): (&Scenario, bool),
-        tick: Tick<'_>,
-        outputs: &mut [ControlOutput],
-        sensed: &mut [Sensed],
-    ) {
-        let Some(pool) = &self.pool else { return };
-        self.ticks += 1;
-        pool.install(|| {
-            outputs
-                .par_iter_mut()
-                .zip(sensed.par_iter_mut())
-                .enumerate()
-                .with_min_len(MIN_AGENTS_PER_JOB)
-                .for_each_init(
-                    || Vec::with_capacity(MAX_NEIGHBORS),
-                    |neighbors, (i, (out, s))| {
-                        let (leader, report) = tick.truth.sense(scenario, i, neighbors);
-                        let view = Perception { own: tick.truth.agents()[i], neighbors, leader, t: tick.t };
-                        s.dropped = report.dropped;
-                        s.runaway = control_of((scenario, safety), i, &view).map(|o| *out = o).err();
-                    },
-                );
-        });
+    /// What the run lends the driver's sensing phase: the pool, if the run
+    /// has one, and `control` to call on it.
+    #[must_use]
+    pub fn workers<'a>(&'a self, control: &'a dyn AgentControl) -> Option<Workers<'a>> {
+        self.pool.as_deref().map(|pool| Workers { pool, control })
+    }
+}
+
+/// The sensing phase of a tick on `workers`: agent i perceives the tick's
+/// truth by the one sensing rule ([`Truth::perceive`](crate::truth::Truth::perceive))
+/// and its control goes into `outputs[i]` (unchanged if it ran away), what
+/// it found into `turns[i]`. Both hold one slot per agent.
+pub fn sense_and_control(
+    workers: Workers<'_>,
+    scenario: &Scenario,
+    tick: Tick<'_>,
+    outputs: &mut [ControlOutput],
+    turns: &mut [AgentTurn],
+) {
+    workers.pool.install(|| {
+        outputs.par_iter_mut().zip(turns.par_iter_mut()).enumerate().with_min_len(MIN_AGENTS_PER_JOB).for_each_init(
+            || Vec::with_capacity(MAX_NEIGHBORS),
+            |neighbors, (i, (out, turn))| {
+                let (view, report) = tick.truth.perceive(scenario, i, neighbors);
+                turn.dropped = report.dropped;
+                turn.runaway = workers.control.control(i, &view).map(|o| *out = o).err();
+            },
+        );
+    });
+}
+
+/// The controllers of an in-process run: the hook its sensing phase calls
+/// for every agent, on the workers or one by one.
+#[derive(Debug, Clone, Copy)]
+pub struct Controllers<'a> {
+    /// The run's scenario.
+    pub scenario: &'a Scenario,
+    /// Apply δ_i (false: `--no-safety`).
+    pub safety: bool,
+}
+
+impl AgentControl for Controllers<'_> {
+    fn control(&self, i: usize, view: &Perception<'_>) -> Result<ControlOutput, String> {
+        control_of((self.scenario, self.safety), i, view)
     }
 }
 
@@ -185,6 +192,6 @@ mod tests {
         assert!(!small.applies() && small.pool().is_none());
         let two = pool(2, PARALLEL_MIN_AGENTS);
         assert!(two.applies() && two.pool().is_some());
-        assert_eq!((small.threads(), two.threads(), two.ticks()), (2, 2, 0));
+        assert_eq!((small.threads(), two.threads()), (2, 2));
     }
 }

@@ -5,8 +5,8 @@
 
 use safeswarm_control::integrate::rk4_step;
 use safeswarm_control::neighbors::Grid;
-use safeswarm_control::system::{SenseReport, sense};
-use safeswarm_control::{AgentState, Neighbor, Vec3};
+use safeswarm_control::perception::{SenseReport, sense};
+use safeswarm_control::{AgentState, Neighbor, Perception, Scene, Vec3, perceive};
 use safeswarm_scenario::Scenario;
 use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 use safeswarm_verify::Frame;
@@ -82,14 +82,28 @@ impl Truth {
         &self.states[self.n_agents..]
     }
 
-    /// The sensing service (docs/runtime.md §6): what agent i is told this tick —
-    /// agents and obstacles with d < R, and the leader if informed (and
-    /// within R when the scenario limits its range).
-    pub fn sense(&self, scenario: &Scenario, i: usize, out: &mut Vec<Neighbor>) -> (Option<AgentState>, SenseReport) {
-        let system = &scenario.system;
-        let report = sense(&system.params, i, &self.states, &self.grid, MAX_NEIGHBORS, out);
-        let leader = scenario.sensed_leader(i, &self.states[i], self.leader);
-        (leader, report)
+    /// The instant the agents sense at this tick: every body, the leader's
+    /// signal, t, and the sensing sample's capacity.
+    #[must_use]
+    pub fn scene<'a>(&'a self, scenario: &Scenario) -> Scene<'a> {
+        Scene {
+            states: &self.states,
+            grid: &self.grid,
+            leader: scenario.leader_signal(self.leader),
+            t: self.time(scenario),
+            capacity: MAX_NEIGHBORS,
+        }
+    }
+
+    /// The sensing service (docs/runtime.md §6): what agent i is told this
+    /// tick by the one sensing rule, [`perceive`].
+    pub fn perceive<'a>(
+        &self,
+        scenario: &Scenario,
+        i: usize,
+        out: &'a mut Vec<Neighbor>,
+    ) -> (Perception<'a>, SenseReport) {
+        perceive(&scenario.system, i, &self.scene(scenario), out)
     }
 
     /// Every agent and obstacle within R of agent i, in index order, with
@@ -125,13 +139,7 @@ impl Truth {
         let mut neighbors = Vec::new();
         (0..scenario.system.n_agents())
             .map(|i| {
-                let (leader, _) = self.sense(scenario, i, &mut neighbors);
-                let p = safeswarm_control::Perception {
-                    own: self.agents()[i],
-                    neighbors: &neighbors,
-                    leader,
-                    t: self.time(scenario),
-                };
+                let (p, _) = self.perceive(scenario, i, &mut neighbors);
                 scenario.system.control(i, &p, true).expect("control").u
             })
             .collect()
