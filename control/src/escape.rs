@@ -88,7 +88,11 @@ impl crate::System {
         let (own, p, model) = (&perception.own, &self.params, &self.agents[i].model);
         let once = |un: Vec3| {
             let terms = crate::safety::safety_terms(barrier, model, &own.p, &own.q, &un, p.kappa, p.gamma);
-            let delta = if safety { self.mode_delta(i, perception, &un, barrier, &terms) } else { Vec3::zeros() };
+            let delta = if safety {
+                crate::sampled::mode_delta(self, i, perception, &un, barrier, &terms)
+            } else {
+                Vec3::zeros()
+            };
             (un, terms, delta)
         };
         let first = once(u_nominal);

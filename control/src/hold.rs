@@ -43,14 +43,6 @@ pub struct Aged {
     pub t: f64,
 }
 
-impl Aged {
-    /// The prediction as the control law's input.
-    #[must_use]
-    pub fn perception(&self) -> Perception<'_> {
-        Perception { own: self.own, neighbors: &self.neighbors, leader: self.leader, t: self.t }
-    }
-}
-
 /// Moves a state on by `h` [s] at its own velocity: p + q h, q.
 fn drift(x: &AgentState, h: f64) -> AgentState {
     AgentState::new(x.p + x.q * h, x.q)
@@ -84,7 +76,66 @@ pub fn floor(rho: f64, s: u32, hold_ticks: u32) -> f64 {
     0.5 * (1.0 + both)
 }
 
+/// The hold length H ≥ 1 [ticks] of `system`'s mode (1 in paper mode).
+fn hold_ticks(system: &System) -> u32 {
+    match system.safety.mode {
+        SafetyMode::Paper | SafetyMode::Guarded => 1,
+        SafetyMode::Sampled => system.safety.hold_ticks.clamp(1, MAX_TICKS),
+    }
+}
+
+impl Aged {
+    /// (S8): agent i's perception moved on to the tick its command starts to
+    /// apply; `None` in paper mode or at age 0 (nothing to predict).
+    #[must_use]
+    #[inline]
+    pub fn of(system: &System, i: usize, perception: &Perception<'_>) -> Option<Self> {
+        let cfg = &system.safety;
+        if cfg.mode == SafetyMode::Paper || cfg.age_ticks == 0 {
+            return None;
+        }
+        let ticks = cfg.age_ticks.min(MAX_TICKS);
+        let age = cfg.dt * f64::from(ticks);
+        let model = &system.agents[i].model;
+        let mut own = perception.own;
+        for _ in 0..ticks {
+            own = rk4_step(model, &own, &cfg.u_in_force, cfg.dt);
+        }
+        let neighbors =
+            perception.neighbors.iter().map(|nb| Neighbor { index: nb.index, state: drift(&nb.state, age) }).collect();
+        let leader = perception.leader.map(|l| drift(&l, age));
+        Some(Self { own, neighbors, leader, t: perception.t + age })
+    }
+
+    /// The prediction as the control law's input.
+    #[must_use]
+    pub fn perception(&self) -> Perception<'_> {
+        Perception { own: self.own, neighbors: &self.neighbors, leader: self.leader, t: self.t }
+    }
+}
+
 impl Hold {
+    /// (S9): the neighbours at the start of each tick s = 1 … H of the
+    /// hold: an agent at p + q (s − 1) dt (the tick it moves in is its own
+    /// part, as in (S1)), an obstacle, which does not react, at p + q s dt.
+    pub(crate) fn new(system: &System, neighbors: &[Neighbor]) -> Self {
+        let (dt, n) = (system.safety.dt, system.n_agents());
+        let ticks = hold_ticks(system);
+        let steps = (1..=ticks)
+            .map(|s| {
+                let at = |nb: &Neighbor| {
+                    let h = if (nb.index as usize) < n { dt * f64::from(s - 1) } else { dt * f64::from(s) };
+                    Neighbor { index: nb.index, state: drift(&nb.state, h) }
+                };
+                neighbors.iter().map(at).collect()
+            })
+            .collect();
+        let rho = (1.0 - system.params.kappa * dt).max(0.0);
+        let last_floor = floor(rho, ticks, ticks);
+        let weights = (1..=ticks).map(|s| if ticks == 1 { 1.0 } else { last_floor / floor(rho, s, ticks) }).collect();
+        Self { steps, weights, last_floor }
+    }
+
     /// β_H B: the value (S10) asks the weighted minimum to reach.
     pub(crate) fn target(&self, barrier: f64) -> f64 {
         self.last_floor * barrier
@@ -99,73 +150,20 @@ impl Hold {
     pub(crate) fn is_long(&self) -> bool {
         self.steps.len() > 1
     }
-}
-
-impl System {
-    /// The hold length H ≥ 1 [ticks] of the configured mode (1 in paper mode).
-    fn hold_ticks(&self) -> u32 {
-        match self.safety.mode {
-            SafetyMode::Paper | SafetyMode::Guarded => 1,
-            SafetyMode::Sampled => self.safety.hold_ticks.clamp(1, MAX_TICKS),
-        }
-    }
-
-    /// (S8): the perception moved on to the tick its command starts to
-    /// apply; `None` in paper mode or at age 0 (nothing to predict).
-    #[must_use]
-    #[inline]
-    pub fn aged(&self, i: usize, perception: &Perception<'_>) -> Option<Aged> {
-        let cfg = &self.safety;
-        if cfg.mode == SafetyMode::Paper || cfg.age_ticks == 0 {
-            return None;
-        }
-        let ticks = cfg.age_ticks.min(MAX_TICKS);
-        let age = cfg.dt * f64::from(ticks);
-        let model = &self.agents[i].model;
-        let mut own = perception.own;
-        for _ in 0..ticks {
-            own = rk4_step(model, &own, &cfg.u_in_force, cfg.dt);
-        }
-        let neighbors =
-            perception.neighbors.iter().map(|nb| Neighbor { index: nb.index, state: drift(&nb.state, age) }).collect();
-        let leader = perception.leader.map(|l| drift(&l, age));
-        Some(Aged { own, neighbors, leader, t: perception.t + age })
-    }
-
-    /// (S9): the neighbours at the start of each tick s = 1 … H of the
-    /// hold: an agent at p + q (s − 1) dt (the tick it moves in is its own
-    /// part, as in (S1)), an obstacle, which does not react, at p + q s dt.
-    pub(crate) fn hold(&self, neighbors: &[Neighbor]) -> Hold {
-        let (dt, n) = (self.safety.dt, self.n_agents());
-        let ticks = self.hold_ticks();
-        let steps = (1..=ticks)
-            .map(|s| {
-                let at = |nb: &Neighbor| {
-                    let h = if (nb.index as usize) < n { dt * f64::from(s - 1) } else { dt * f64::from(s) };
-                    Neighbor { index: nb.index, state: drift(&nb.state, h) }
-                };
-                neighbors.iter().map(at).collect()
-            })
-            .collect();
-        let rho = (1.0 - self.params.kappa * dt).max(0.0);
-        let last_floor = floor(rho, ticks, ticks);
-        let weights = (1..=ticks).map(|s| if ticks == 1 { 1.0 } else { last_floor / floor(rho, s, ticks) }).collect();
-        Hold { steps, weights, last_floor }
-    }
 
     /// (S10): min over the hold's ticks s of (β_H/β_s) B_i(x̂_i(s), x̂_N(s)),
-    /// agent i moved on by RK4 under the held `u`, with the number of ticks
-    /// it stays inside every C_ij; the value is −∞ when some tick leaves
-    /// one. The held u meets (S10) when the value is ≥ β_H B_i. A held u
-    /// that leaves is still followed to the end of the hold for its
+    /// agent i of `system` moved on by RK4 under the held `u`, with the
+    /// number of ticks it stays inside every C_ij; the value is −∞ when some
+    /// tick leaves one. The held u meets (S10) when the value is ≥ β_H B_i.
+    /// A held u that leaves is still followed to the end of the hold for its
     /// smallest factor (S15).
-    pub(crate) fn hold_score(&self, i: usize, own: &AgentState, hold: &Hold, u: &Vec3) -> Score {
-        let model = &self.agents[i].model;
+    pub(crate) fn score(&self, system: &System, i: usize, own: &AgentState, u: &Vec3) -> Score {
+        let model = &system.agents[i].model;
         let mut x = *own;
         let mut score = Score { inside: 0, value: f64::INFINITY, least: f64::INFINITY };
-        for (neighbors, w) in hold.steps.iter().zip(&hold.weights) {
-            x = rk4_step(model, &x, u, self.safety.dt);
-            let (b, _) = self.local_barrier(i, &x, neighbors);
+        for (neighbors, w) in self.steps.iter().zip(&self.weights) {
+            x = rk4_step(model, &x, u, system.safety.dt);
+            let (b, _) = system.local_barrier(i, &x, neighbors);
             crate::barrier::lower(&mut score.least, b.least);
             if score.value == f64::NEG_INFINITY {
                 continue;

@@ -49,7 +49,7 @@ fn an_aged_neighbor_is_where_its_velocity_takes_it_in_k_ticks() {
     let k = 37;
     let system = sampled_system(k, 1, u);
     let nbs = sensed();
-    let aged = system.aged(0, &perception(&nbs)).expect("age > 0 predicts");
+    let aged = Aged::of(&system, 0, &perception(&nbs)).expect("age > 0 predicts");
     for (a, s) in aged.neighbors.iter().zip(&nbs) {
         let mut p = s.state.p;
         for _ in 0..k {
@@ -73,10 +73,10 @@ fn an_aged_neighbor_is_where_its_velocity_takes_it_in_k_ticks() {
 #[test]
 fn age_zero_or_paper_mode_predicts_nothing() {
     let nbs = sensed();
-    assert!(sampled_system(0, 5, Vec3::zeros()).aged(0, &perception(&nbs)).is_none());
+    assert!(Aged::of(&sampled_system(0, 5, Vec3::zeros()), 0, &perception(&nbs)).is_none());
     let mut paper = sampled_system(10, 10, Vec3::zeros());
     paper.safety.mode = crate::sampled::SafetyMode::Paper;
-    assert!(paper.aged(0, &perception(&nbs)).is_none());
+    assert!(Aged::of(&paper, 0, &perception(&nbs)).is_none());
     // And paper mode's control ignores the age and hold entirely.
     let mut plain = paper.clone();
     plain.safety = SafetyConfig::default();
@@ -89,7 +89,7 @@ fn age_zero_or_paper_mode_predicts_nothing() {
 fn hold_one_is_the_one_tick_condition_bit_for_bit() {
     let system = sampled_system(0, 1, Vec3::zeros());
     let nbs = sensed();
-    let hold = system.hold(&nbs);
+    let hold = Hold::new(&system, &nbs);
     assert_eq!(hold.steps.len(), 1);
     // (S1): agents held, the obstacle moved on by one tick.
     assert_eq!(hold.steps[0][0].state.p, nbs[0].state.p + nbs[0].state.q * 0.0);
@@ -99,7 +99,7 @@ fn hold_one_is_the_one_tick_condition_bit_for_bit() {
     for u in [Vec3::new(1.0, 2.0, 0.0), Vec3::new(-30.0, 4.0, 0.0), Vec3::zeros()] {
         let next = rk4_step(&Model::DoubleIntegrator, &own(), &u, 1e-3);
         let (b1, _) = system.local_barrier(0, &next, &hold.steps[0]);
-        let score = system.hold_score(0, &own(), &hold, &u);
+        let score = hold.score(&system, 0, &own(), &u);
         assert_eq!((score.inside, score.value), (1, b1.value));
     }
     assert_eq!(hold.span(1e-3), 1e-3);
@@ -109,7 +109,7 @@ fn hold_one_is_the_one_tick_condition_bit_for_bit() {
 fn a_hold_sees_the_neighbors_move_and_weighs_every_tick() {
     let system = sampled_system(0, 50, Vec3::zeros());
     let nbs = sensed();
-    let hold = system.hold(&nbs);
+    let hold = Hold::new(&system, &nbs);
     assert_eq!(hold.steps.len(), 50);
     let last = &hold.steps[49];
     assert!((last[0].state.p - (nbs[0].state.p + nbs[0].state.q * 0.049)).norm() < 1e-12);
@@ -129,9 +129,9 @@ fn a_long_hold_sees_what_one_tick_does_not() {
     let one = sampled_system(0, 1, Vec3::zeros());
     let long = sampled_system(0, 200, Vec3::zeros());
     let coast = Vec3::zeros();
-    let one_tick = one.hold_score(0, &me, &one.hold(&nbs), &coast);
+    let one_tick = Hold::new(&one, &nbs).score(&one, 0, &me, &coast);
     assert!(one_tick.inside == 1 && one_tick.value > 0.0, "{one_tick:?}");
-    let coasting = long.hold_score(0, &me, &long.hold(&nbs), &coast);
+    let coasting = Hold::new(&long, &nbs).score(&long, 0, &me, &coast);
     assert_eq!(coasting.value, f64::NEG_INFINITY);
     assert!(coasting.inside < 200, "{coasting:?}");
     // The rule with the long hold therefore brakes harder than with one tick.
@@ -191,12 +191,12 @@ fn the_shared_floor_is_s1_at_one_tick_and_composes_for_two_agents() {
 fn the_weighted_minimum_is_every_tick_against_its_floor() {
     let system = sampled_system(0, 100, Vec3::zeros());
     let nbs = sensed();
-    let hold = system.hold(&nbs);
+    let hold = Hold::new(&system, &nbs);
     let rho = 1.0 - 8.0 * 1e-3;
     let (b0, _) = system.local_barrier(0, &own(), &nbs);
     let mut verdicts = Vec::new();
     for u in [Vec3::new(-0.4, 0.3, 0.0), Vec3::new(-3.0, 0.5, 0.0), Vec3::new(2.0, 0.0, 0.0), Vec3::zeros()] {
-        let score = system.hold_score(0, &own(), &hold, &u);
+        let score = hold.score(&system, 0, &own(), &u);
         let mut x = own();
         let mut every_tick = true;
         for (s, neighbors) in (1..).zip(&hold.steps) {
@@ -235,11 +235,11 @@ fn when_every_command_leaves_the_one_that_goes_least_deep_is_taken() {
     let nbs = vec![Neighbor { index: 1, state: AgentState::new(Vec3::new(0.16, 0.0, 0.0), Vec3::new(-0.6, 0.0, 0.0)) }];
     assert!(system.local_barrier(0, &me, &nbs).0.outside, "the test starts outside");
     let out = system.control(0, &Perception { own: me, neighbors: &nbs, leader: None, t: 0.0 }, true).expect("finite");
-    let hold = system.hold(&nbs);
-    let chosen = system.hold_score(0, &me, &hold, &out.u);
+    let hold = Hold::new(&system, &nbs);
+    let chosen = hold.score(&system, 0, &me, &out.u);
     assert_eq!(chosen.value, f64::NEG_INFINITY, "{chosen:?}");
     for base in [out.u_nominal, -2.0 * me.q, -8.0 * me.q] {
-        let other = system.hold_score(0, &me, &hold, &base);
+        let other = hold.score(&system, 0, &me, &base);
         assert!(chosen.least >= other.least, "chosen {chosen:?} vs {base}: {other:?}");
     }
     assert!(out.u.x < out.u_nominal.x, "it brakes against the nominal: {} vs {}", out.u, out.u_nominal);

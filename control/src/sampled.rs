@@ -18,7 +18,7 @@
 //!    docs/design.md §20).
 
 use crate::barrier::LocalBarrier;
-use crate::hold::Score;
+use crate::hold::{Hold, Score};
 use crate::math::Vec3;
 use crate::perception::Perception;
 use crate::safety::{SafetyTerms, safety_terms};
@@ -144,85 +144,81 @@ fn bounded(delta: Vec3, b: &Vec3, barrier: f64, dt: f64, gap: f64, kappa: f64) -
     if norm > cap { delta * (cap / norm) } else { delta }
 }
 
-impl System {
-    /// δ_i of the configured mode; the paper's is `terms.delta` exactly.
-    #[inline]
-    pub(crate) fn mode_delta(
-        &self,
-        i: usize,
-        perception: &Perception<'_>,
-        u_nominal: &Vec3,
-        barrier: &LocalBarrier,
-        terms: &SafetyTerms,
-    ) -> Vec3 {
-        match self.safety.mode {
-            SafetyMode::Paper => terms.delta,
-            SafetyMode::Sampled => self.sampled_delta(i, perception, u_nominal, barrier, terms),
-            // (G10): the sampled filter proposes; the guard disposes, once,
-            // on the final û + δ (`System::applied`).
-            SafetyMode::Guarded => self.sampled_delta(i, perception, u_nominal, barrier, terms),
-        }
+/// δ_i of agent i of `system` in its configured mode; the paper's is
+/// `terms.delta` exactly.
+#[inline]
+pub(crate) fn mode_delta(
+    system: &System,
+    i: usize,
+    perception: &Perception<'_>,
+    u_nominal: &Vec3,
+    barrier: &LocalBarrier,
+    terms: &SafetyTerms,
+) -> Vec3 {
+    match system.safety.mode {
+        SafetyMode::Paper => terms.delta,
+        SafetyMode::Sampled => sampled_delta(system, i, perception, u_nominal, barrier, terms),
+        // (G10): the sampled filter proposes; the guard disposes, once,
+        // on the final û + δ (`System::applied`).
+        SafetyMode::Guarded => sampled_delta(system, i, perception, u_nominal, barrier, terms),
     }
+}
 
-    /// The sampled δ (S1)–(S5), over the command's hold (S9)–(S11),
-    /// returned as u − û.
-    fn sampled_delta(
-        &self,
-        i: usize,
-        perception: &Perception<'_>,
-        u_nominal: &Vec3,
-        barrier: &LocalBarrier,
-        terms: &SafetyTerms,
-    ) -> Vec3 {
-        let cfg = &self.safety;
-        let (p, own) = (&self.params, &perception.own);
-        let model = &self.agents[i].model;
-        let hold = self.hold(perception.neighbors);
-        let target = hold.target(barrier.value);
-        let score = |u: &Vec3| self.hold_score(i, own, &hold, u);
-        // (S13): B_i above its all-clear level 1, the nominal alone meeting
-        // (16) (a_i ≤ 0) and (S1) over the hold: no δ. The closed form's
-        // γ-part is small there, but it grows as ‖b_i‖³ with B_i, and each
-        // kick raises B_i: it feeds itself (docs/design.md §19).
-        if barrier.value > 4.0 && terms.a <= 0.0 && score(u_nominal).value >= target {
-            return Vec3::zeros();
-        }
-        let gap = hold.steps[0]
-            .iter()
-            .map(|nb| (own.p - nb.state.p).norm())
-            .filter(|d| *d < p.r0)
-            .fold(f64::INFINITY, f64::min)
+/// The sampled δ (S1)–(S5), over the command's hold (S9)–(S11),
+/// returned as u − û.
+fn sampled_delta(
+    system: &System,
+    i: usize,
+    perception: &Perception<'_>,
+    u_nominal: &Vec3,
+    barrier: &LocalBarrier,
+    terms: &SafetyTerms,
+) -> Vec3 {
+    let cfg = &system.safety;
+    let (p, own) = (&system.params, &perception.own);
+    let model = &system.agents[i].model;
+    let hold = Hold::new(system, perception.neighbors);
+    let target = hold.target(barrier.value);
+    let score = |u: &Vec3| hold.score(system, i, own, u);
+    // (S13): B_i above its all-clear level 1, the nominal alone meeting
+    // (16) (a_i ≤ 0) and (S1) over the hold: no δ. The closed form's
+    // γ-part is small there, but it grows as ‖b_i‖³ with B_i, and each
+    // kick raises B_i: it feeds itself (docs/design.md §19).
+    if barrier.value > 4.0 && terms.a <= 0.0 && score(u_nominal).value >= target {
+        return Vec3::zeros();
+    }
+    let gap =
+        hold.steps[0].iter().map(|nb| (own.p - nb.state.p).norm()).filter(|d| *d < p.r0).fold(f64::INFINITY, f64::min)
             - p.r;
-        let span = hold.span(cfg.dt);
-        let filtered = |base: Vec3| {
-            let t = safety_terms(barrier, model, &own.p, &own.q, &base, p.kappa, p.gamma);
-            (base, bounded(t.delta, &t.b, barrier.value, span, gap, p.kappa))
-        };
-        let first = bounded(terms.delta, &terms.b, barrier.value, span, gap, p.kappa);
-        let mut families = vec![(*u_nominal, first), filtered(-cfg.brake_gain * own.q)];
-        // (S11): to rest at the end of the hold, but no faster than the
-        // barrier's time constant 1/κ.
-        let stop_gain = (1.0 / span).min(p.kappa);
-        if hold.is_long() && stop_gain > cfg.brake_gain {
-            families.push(filtered(-stop_gain * own.q));
-        }
-        // (S5): the closed form, then the backups, each with δ scaled back
-        // by halves to zero; the first that meets (S1), else the best.
-        let mut best = (Score::NONE, *u_nominal + first);
-        for (base, d) in families {
-            for s in BACKTRACK {
-                let u = base + d * s;
-                let v = score(&u);
-                if v.value >= target {
-                    return u - u_nominal;
-                }
-                if v > best.0 {
-                    best = (v, u);
-                }
+    let span = hold.span(cfg.dt);
+    let filtered = |base: Vec3| {
+        let t = safety_terms(barrier, model, &own.p, &own.q, &base, p.kappa, p.gamma);
+        (base, bounded(t.delta, &t.b, barrier.value, span, gap, p.kappa))
+    };
+    let first = bounded(terms.delta, &terms.b, barrier.value, span, gap, p.kappa);
+    let mut families = vec![(*u_nominal, first), filtered(-cfg.brake_gain * own.q)];
+    // (S11): to rest at the end of the hold, but no faster than the
+    // barrier's time constant 1/κ.
+    let stop_gain = (1.0 / span).min(p.kappa);
+    if hold.is_long() && stop_gain > cfg.brake_gain {
+        families.push(filtered(-stop_gain * own.q));
+    }
+    // (S5): the closed form, then the backups, each with δ scaled back
+    // by halves to zero; the first that meets (S1), else the best.
+    let mut best = (Score::NONE, *u_nominal + first);
+    for (base, d) in families {
+        for s in BACKTRACK {
+            let u = base + d * s;
+            let v = score(&u);
+            if v.value >= target {
+                return u - u_nominal;
+            }
+            if v > best.0 {
+                best = (v, u);
             }
         }
-        best.1 - u_nominal
     }
+    best.1 - u_nominal
 }
 
 #[cfg(test)]

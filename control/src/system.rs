@@ -5,6 +5,7 @@ use crate::barrier::LocalBarrier;
 use crate::constraint::Constraint;
 use crate::dynamics::Model;
 use crate::factor::{self, Factor};
+use crate::hold::Aged;
 use crate::math::{AgentState, Vec3};
 use crate::nominal::{Nominal, NominalController, NominalInput, Offsets};
 use crate::params::BarrierParams;
@@ -221,7 +222,7 @@ impl System {
         if perception.leader.is_some_and(|l| !l.is_finite()) {
             return Err(ControlError::NonFiniteInput { agent: i, what: "leader state" });
         }
-        match safety.then(|| self.aged(i, perception)).flatten() {
+        match safety.then(|| Aged::of(self, i, perception)).flatten() {
             Some(aged) => self.control_checked(i, &aged.perception(), safety, nominal),
             None => self.control_checked(i, perception, safety, nominal),
         }
@@ -279,9 +280,7 @@ impl System {
             lost_links,
         })
     }
-}
 
-impl System {
     /// The applied u and its δ = u − û: u = û + δ, except in the guarded mode,
     /// where δ is the sampled filter's proposal (G10) and u the guard's own
     /// output (G9) on û + δ, exactly (never û + (g − û), which is not g in
