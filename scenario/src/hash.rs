@@ -35,7 +35,7 @@ use safeswarm_control::system::LinkMode;
 use safeswarm_control::{AgentSpec, AgentState, BarrierParams, System, Vec3};
 
 use super::file::Fallback;
-use super::resolve::{Leader, Scenario};
+use crate::scenario::{Leader, Scenario};
 
 /// FNV-1a 64 offset basis.
 const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;

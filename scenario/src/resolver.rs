@@ -17,10 +17,9 @@ use safeswarm_control::{AgentSpec, AgentState, BarrierParams, System, Vec3};
 use super::error::Problem;
 use super::file::*;
 use super::placement::{self, Placed};
-use super::resolve::{
-    Leader, Scenario, barrier, bounded, check_ticks, constraint, dynamics, nominal, obstacle, positive, vector,
-};
 use crate::capacity::{MAX_AGENTS, MAX_LINKS, MAX_OBSTACLES};
+use crate::checks::{barrier, bounded, check_ticks, constraint, dynamics, nominal, obstacle, positive, vector};
+use crate::scenario::{Leader, Scenario};
 
 /// Validates `raw` (read from `path`) into a [`Scenario`], or every
 /// problem found.

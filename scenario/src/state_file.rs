@@ -13,7 +13,7 @@ use safeswarm_control::math::vec3_from_slice;
 use safeswarm_control::{AgentState, Vec3};
 use serde_json::{Map, Value};
 
-use crate::resolve::MAX_PARAMETER;
+use crate::checks::MAX_PARAMETER;
 use crate::{Problem, Scenario, error::list};
 
 /// A checked snapshot: the state of every agent, obstacle and the leader at one instant.
