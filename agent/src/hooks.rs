@@ -10,8 +10,8 @@ use safeswarm_wire::messages::Command;
 
 use crate::error::ReplyError;
 use crate::fault::Fault;
-use crate::link::Link;
 use crate::node::Sample;
+use crate::world_link::Link;
 
 /// The fault to commit and where to log what is received.
 #[derive(Default)]

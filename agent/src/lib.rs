@@ -19,12 +19,12 @@ pub mod delay;
 pub mod error;
 pub mod fault;
 mod hooks;
-mod link;
 pub mod node;
 mod run;
 mod screen;
 pub mod startup;
 mod wake;
+mod world_link;
 
 pub use args::AgentArgs;
 pub use error::{AgentError, ConnectError, RecvError, ReplyError};

@@ -29,9 +29,9 @@ use crate::age::{AgeEstimator, Timing};
 use crate::delay::Delay;
 use crate::error::{ConnectError, RecvError, ReplyError};
 use crate::hooks::Hooks;
-use crate::link::Link;
 use crate::screen::{Screen, screen};
 use crate::wake::TickWaker;
+use crate::world_link::Link;
 
 /// Longest single wait: the world's liveness is checked at least this often,
 /// so an agent notices a dead world within a second.

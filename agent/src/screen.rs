@@ -7,7 +7,7 @@ use safeswarm_wire::messages::{CommandStatus, Sensing, SensingKind};
 
 use crate::error::ReplyError;
 use crate::fault::Fault;
-use crate::link::Link;
+use crate::world_link::Link;
 
 /// The verdict on one sample.
 pub(crate) enum Screen {

@@ -126,7 +126,7 @@ pub struct Misses {
 
 /// The raw floor: the same processes and fan-out answering at once.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct Floor {
+pub struct FloorFigures {
     /// Ticks measured.
     pub ticks: u64,
     /// Ticks whose round trip exceeded the period.
@@ -194,7 +194,7 @@ pub struct StressRow {
     /// Every stage's percentiles [µs].
     pub stages: StageFigures,
     /// The raw floor measured just before, on the same processes.
-    pub floor: Option<Floor>,
+    pub floor: Option<FloorFigures>,
     /// Round trip over the floor's.
     pub ratio_to_floor: Option<Ratio>,
     /// With remote agents: the summary's `bridge` object (this host's
@@ -362,7 +362,7 @@ pub fn stress(
 fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Summary, t: Timing) -> StressRow {
     let stages = StageFigures::of(&t.run);
     let bridge = runtime::bridge_figures(&t);
-    let floor = t.floor.as_ref().map(|f| Floor {
+    let floor = t.floor.as_ref().map(|f| FloorFigures {
         ticks: f.round_trip.len(),
         misses: t.floor_misses,
         stages: StageFigures::of(f),

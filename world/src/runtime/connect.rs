@@ -7,9 +7,9 @@ use std::time::{Duration, Instant};
 use iceoryx2::service::port_factory::PortFactory as _;
 use safeswarm_verify::Ledger;
 
+use super::agent_link::{AgentLink, LinkEvent};
 use super::error::RunError;
-use super::link::{AgentLink, LinkEvent};
-use super::wire::Wire;
+use super::sensing_wire::Wire;
 
 /// Longest single wait: children are checked for death at least this often.
 pub const POLL: Duration = Duration::from_millis(50);

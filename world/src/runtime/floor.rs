@@ -13,9 +13,9 @@ use safeswarm_wire::messages::{CommandStatus, Mode, Sensing, SensingKind};
 use super::connect::POLL;
 use super::error::RunError;
 use super::schedule::Schedule;
+use super::sensing_wire::Wire;
 use super::stages::Stages;
 use super::timer::DeadlineTimer;
-use super::wire::Wire;
 
 /// How long late echoes get to drain so the run starts clean.
 const DRAIN: Duration = Duration::from_millis(20);
@@ -36,7 +36,7 @@ pub struct FloorOptions {
 /// The floor's stages and the ticks whose echoes did not all come within
 /// the period (or the agent timeout).
 #[derive(Debug)]
-pub struct Floor {
+pub struct FloorMeasurement {
     /// The stages.
     pub stages: Stages,
     /// Ticks with a missing echo.
@@ -52,8 +52,8 @@ pub fn measure(
     ledger: &mut Ledger,
     timer: &DeadlineTimer,
     o: FloorOptions,
-) -> Result<Floor, RunError> {
-    let mut floor = Floor { stages: Stages::new(Nanos(o.period_ns)), misses: 0 };
+) -> Result<FloorMeasurement, RunError> {
+    let mut floor = FloorMeasurement { stages: Stages::new(Nanos(o.period_ns)), misses: 0 };
     let realtime = o.mode == Mode::Realtime;
     let mut schedule = Schedule::new(o.period_ns);
     for k in 0..o.ticks {

@@ -5,24 +5,24 @@
 //!
 //! The pieces (docs/runtime.md §16): a [`Session`] owns the namespace, ports
 //! and children; a [`waiter::Waiter`] is the one blocking call; each agent is
-//! a [`link::AgentLink`] whose commands [`link::classify`] judges; the agent
+//! a [`agent_link::AgentLink`] whose commands [`agent_link::classify`] judges; the agent
 //! processes are a [`crate::drive::Source`] for the one tick loop.
 
+pub mod agent_link;
 mod connect;
 mod error;
 mod floor;
 mod gate;
 mod hosts;
-pub mod link;
 mod ports;
 mod remote;
 mod schedule;
+mod sensing_wire;
 mod session;
 mod stages;
 mod ticks;
 mod timer;
 pub mod waiter;
-mod wire;
 
 use std::path::PathBuf;
 use std::time::Duration;

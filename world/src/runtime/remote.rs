@@ -18,12 +18,12 @@ use safeswarm_verify::{Event, Ledger};
 use safeswarm_wire::messages::{Command, Mode};
 
 use super::MultiOptions;
+use super::agent_link::{AgentLink, Fault, Health, LinkEvent};
 use super::error::RunError;
-use super::link::{AgentLink, Fault, Health, LinkEvent};
 use super::schedule::Schedule;
+use super::sensing_wire::Wire;
 use super::stages::Timing;
 use super::timer::DeadlineTimer;
-use super::wire::Wire;
 use crate::drive::{Collected, Controls, Publish, Source, Tick};
 use crate::fallback;
 

@@ -13,16 +13,16 @@ use safeswarm_verify::Summary;
 use safeswarm_wire::messages::Sensing;
 
 use super::MultiOptions;
+use super::agent_link::AgentLink;
 use super::error::RunError;
 use super::floor::{self, FloorOptions};
 use super::gate::Gate;
-use super::link::AgentLink;
 use super::remote::Remote;
+use super::sensing_wire::Wire;
 use super::session::Session;
 use super::stages::{Stages, Timing};
 use super::timer::DeadlineTimer;
 use super::waiter::{self, Waiter};
-use super::wire::Wire;
 use crate::drive::{DriveOptions, Ended, Judges, Observe, Stop, drive};
 use crate::outcome::Outcome;
 

@@ -12,9 +12,9 @@ use safeswarm_wire::messages::{Command, Mode, RUNAWAY_CONTROL_ERROR, flags};
 use super::{PUBLISHED_RING, Remote};
 use crate::drive::{Collected, Controls, Tick};
 use crate::fallback;
+use crate::runtime::agent_link::{AgentLink, Expect, Health, LinkEvent, Verdict, classify};
 use crate::runtime::connect::POLL;
 use crate::runtime::error::RunError;
-use crate::runtime::link::{AgentLink, Expect, Health, LinkEvent, Verdict, classify};
 
 /// What reading one pending agent's commands found.
 enum Read {

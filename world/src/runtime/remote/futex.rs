@@ -20,8 +20,8 @@ use safeswarm_wire::wake::{Corrupt, ReplyWake, UNCOUNTED_TICKS, WakePath, WakeWo
 
 use super::Remote;
 use crate::runtime::MultiOptions;
+use crate::runtime::agent_link::Health;
 use crate::runtime::error::RunError;
-use crate::runtime::link::Health;
 use crate::runtime::waiter::Wake;
 
 /// The futex path's state in a [`Remote`].
