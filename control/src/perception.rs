@@ -136,3 +136,7 @@ pub fn sense(
     out.extend(found.iter().map(|&(_, j)| Neighbor { index: j as u32, state: states[j] }));
     report
 }
+
+#[cfg(test)]
+#[path = "perception_tests.rs"]
+mod tests;

@@ -509,6 +509,69 @@ fn overflow(ledger: &mut Ledger, (k, t): (u64, f64), i: usize, dropped: usize) {
 mod tests {
     use super::*;
 
+    /// A source that lends two workers whose hook runs away at agent
+    /// `runaway`, and notes which hook the driver called.
+    struct Lending {
+        pool: rayon::ThreadPool,
+        hook: RunsAway,
+        sensed: usize,
+        controlled: Vec<usize>,
+    }
+
+    struct RunsAway {
+        runaway: usize,
+    }
+
+    impl AgentControl for RunsAway {
+        fn control(&self, i: usize, view: &Perception<'_>) -> Result<ControlOutput, String> {
+            if i == self.runaway {
+                return Err(format!("agent {i} runs away"));
+            }
+            Ok(ControlOutput { u: view.own.q, ..ControlOutput::default() })
+        }
+    }
+
+    impl Source for Lending {
+        type Error = RecordError;
+
+        fn begin(&mut self, _k: u64) -> Result<(), RecordError> {
+            Ok(())
+        }
+
+        fn sensed(&mut self, _: Tick<'_>, _: usize, _: &Perception<'_>, _: &mut Controls) -> Result<(), String> {
+            self.sensed += 1;
+            Ok(())
+        }
+
+        fn workers(&self) -> Option<Workers<'_>> {
+            Some(Workers { pool: &self.pool, control: &self.hook })
+        }
+
+        fn controlled(&mut self, i: usize, output: &ControlOutput, controls: &mut Controls) {
+            controls.u[i] = output.u;
+            self.controlled.push(i);
+        }
+
+        fn collect(&mut self, _: Tick<'_>, _: &mut Ledger, _: &mut Controls) -> Result<Collected, RecordError> {
+            Ok(Collected::Go)
+        }
+    }
+
+    #[test]
+    fn the_driver_runs_a_lent_phase_and_hands_back_in_order_up_to_the_runaway() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/swap.toml");
+        let scenario = Scenario::load(&path).expect("swap");
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("two threads");
+        let mut source = Lending { pool, hook: RunsAway { runaway: 5 }, sensed: 0, controlled: Vec::new() };
+        let mut judges = Judges::new(&scenario);
+        let ended = drive(&scenario, &mut source, &mut judges, &DriveOptions::default()).expect("drive");
+        assert_eq!((ended.stop, ended.last_tick, ended.parallel_ticks), (Stop::Runaway, 0, 1));
+        assert_eq!(source.controlled, [0, 1, 2, 3, 4], "in index order, none from the runaway on");
+        assert_eq!(source.sensed, 0, "the one-by-one hook is not called when workers are lent");
+        let runaway = judges.verifier.current().violations.iter().find(|e| e.kind == EventKind::Runaway);
+        assert_eq!(runaway.map(|e| e.agents.clone()), Some(vec![5]));
+    }
+
     #[test]
     fn only_bounded_agents_are_clipped() {
         let mut u = vec![Vec3::new(3.0, 4.0, 0.0), Vec3::new(3.0, 4.0, 0.0), Vec3::new(0.3, 0.4, 0.0)];
