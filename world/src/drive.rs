@@ -25,9 +25,9 @@
 use std::path::PathBuf;
 
 use safeswarm_control::system::ControlOutput;
-use safeswarm_control::{Neighbor, Perception, Vec3};
+use safeswarm_control::{Neighbor, Vec3};
 use safeswarm_scenario::Scenario;
-use safeswarm_verify::record::{RecordError, Recorder};
+use safeswarm_verify::record::Recorder;
 use safeswarm_verify::{Event, EventKind, Ledger, Verifier};
 use safeswarm_wire::messages::RUNAWAY_STATE;
 
@@ -35,172 +35,10 @@ use crate::judging::Judging;
 pub use crate::judging::Observe;
 use crate::truth::Truth;
 use progress::Progress;
+pub use source::{AgentControl, AgentTurn, Collected, Controls, Publish, Source, Tick, Workers};
 
 mod progress;
-
-/// Every agent's control over the next tick.
-#[derive(Debug, Clone)]
-pub struct Controls {
-    /// u_i.
-    pub u: Vec<Vec3>,
-    /// û_i.
-    pub nominal: Vec<Vec3>,
-}
-
-/// A tick of the run as a source sees it.
-#[derive(Debug, Clone, Copy)]
-pub struct Tick<'a> {
-    /// k.
-    pub k: u64,
-    /// t = k dt [s].
-    pub t: f64,
-    /// The truth at tick k.
-    pub truth: &'a Truth,
-}
-
-/// What the collected controls mean for the run.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Collected {
-    /// Every control is set; the run goes on.
-    Go,
-    /// Every control is set; the run ends after this tick (`stop` fallback).
-    Last,
-    /// Agent `agent`'s control ran away (`detail`): the run ends unobserved.
-    Runaway {
-        /// The agent.
-        agent: usize,
-        /// What ran away.
-        detail: String,
-    },
-    /// A terminating signal: the run ends unobserved.
-    Interrupted,
-}
-
-/// What a source publishes of the truth.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Publish {
-    /// Tick k, observed.
-    Tick,
-    /// Tick k, where agent i ran away (its control not applied).
-    Runaway(usize),
-    /// The run's end.
-    End,
-}
-
-/// What agent i's turn of a parallel sensing phase gave.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct AgentTurn {
-    /// Entities within R that did not fit its sensing sample.
-    pub dropped: usize,
-    /// Its control ran away: the detail.
-    pub runaway: Option<String>,
-}
-
-/// Agent i's control from its view: the hook a source lends the driver to
-/// call on its worker threads (so it takes `&self` and is `Sync`).
-pub trait AgentControl: Sync {
-    /// Agent i's control from `view`.
-    ///
-    /// # Errors
-    /// The control ran away: the detail.
-    fn control(&self, i: usize, view: &Perception<'_>) -> Result<ControlOutput, String>;
-}
-
-/// What a source lends the driver to run the sensing phase on worker
-/// threads (docs/runtime.md §22): the pool and the per-agent hook.
-#[derive(Clone, Copy)]
-pub struct Workers<'a> {
-    /// The threads.
-    pub pool: &'a rayon::ThreadPool,
-    /// What the driver calls on them for every agent.
-    pub control: &'a dyn AgentControl,
-}
-
-/// Where the controls come from.
-pub trait Source {
-    /// The run error of this source.
-    type Error: From<RecordError>;
-
-    /// Tick k begins.
-    ///
-    /// # Errors
-    /// The source cannot go on.
-    fn begin(&mut self, k: u64) -> Result<(), Self::Error>;
-
-    /// Whether agent i is sent its sensing this tick (a dead process is not).
-    fn senses(&self, i: usize) -> bool {
-        let _ = i;
-        true
-    }
-
-    /// Agent i's view at the tick; an in-process source computes its
-    /// control at once (`Err`: it ran away, the detail).
-    fn sensed(
-        &mut self,
-        tick: Tick<'_>,
-        i: usize,
-        view: &Perception<'_>,
-        controls: &mut Controls,
-    ) -> Result<(), String>;
-
-    /// The worker threads on which the driver may run this tick's sensing
-    /// phase, calling the hook for every agent at once (every agent is
-    /// sensed: such a source has no dead process); `None` (the default): the
-    /// driver senses the agents one by one ([`Source::sensed`]).
-    fn workers(&self) -> Option<Workers<'_>> {
-        None
-    }
-
-    /// Agent i's control from the workers' phase, handed back in index
-    /// order up to the agent before the first whose control ran away.
-    fn controlled(&mut self, i: usize, output: &ControlOutput, controls: &mut Controls) {
-        let _ = (i, output, controls);
-    }
-
-    /// Every agent's control for the tick into `controls`.
-    ///
-    /// # Errors
-    /// The source cannot go on.
-    fn collect(
-        &mut self,
-        tick: Tick<'_>,
-        ledger: &mut Ledger,
-        controls: &mut Controls,
-    ) -> Result<Collected, Self::Error>;
-
-    /// Whether the guarded mode's actuator stage (docs/design.md §21) must
-    /// pass the collected commands through the rule once more at the tick's
-    /// truth (default yes); no for a source that computed every command by
-    /// that rule from this tick's truth, or that applies the nominal alone
-    /// (`--no-safety`).
-    fn actuator_guard(&self) -> bool {
-        true
-    }
-
-    /// The agents' own control terms this tick, when the source has them.
-    fn outputs(&self) -> Option<&[ControlOutput]> {
-        None
-    }
-
-    /// Publishes the truth at (k, t) under `controls`.
-    fn publish(&mut self, tick: Tick<'_>, controls: &Controls, what: Publish) {
-        let _ = (tick, controls, what);
-    }
-
-    /// After tick k was observed, before the truth steps (restarts).
-    fn between(&mut self, k: u64, ledger: &mut Ledger) {
-        let _ = (k, ledger);
-    }
-
-    /// The truth stepped.
-    fn stepped(&mut self) {}
-
-    /// The progress bar's message.
-    fn progress(&self, ledger: &Ledger) -> String {
-        let _ = ledger;
-        String::new()
-    }
-}
+mod source;
 
 /// How a driven run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -507,6 +345,9 @@ fn overflow(ledger: &mut Ledger, (k, t): (u64, f64), i: usize, dropped: usize) {
 
 #[cfg(test)]
 mod tests {
+    use safeswarm_control::Perception;
+    use safeswarm_verify::record::RecordError;
+
     use super::*;
 
     /// A source that lends two workers whose hook runs away at agent
