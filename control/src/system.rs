@@ -5,8 +5,8 @@ use crate::barrier::LocalBarrier;
 use crate::constraint::Constraint;
 use crate::dynamics::Model;
 use crate::factor::{self, Factor};
+use crate::hold::Aged;
 use crate::math::{AgentState, Vec3};
-use crate::neighbors::Grid;
 use crate::nominal::{Nominal, NominalController, NominalInput, Offsets};
 use crate::params::BarrierParams;
 use crate::perception::{Neighbor, Perception};
@@ -222,7 +222,7 @@ impl System {
         if perception.leader.is_some_and(|l| !l.is_finite()) {
             return Err(ControlError::NonFiniteInput { agent: i, what: "leader state" });
         }
-        match safety.then(|| self.aged(i, perception)).flatten() {
+        match safety.then(|| Aged::of(self, i, perception)).flatten() {
             Some(aged) => self.control_checked(i, &aged.perception(), safety, nominal),
             None => self.control_checked(i, perception, safety, nominal),
         }
@@ -280,9 +280,7 @@ impl System {
             lost_links,
         })
     }
-}
 
-impl System {
     /// The applied u and its δ = u − û: u = û + δ, except in the guarded mode,
     /// where δ is the sampled filter's proposal (G10) and u the guard's own
     /// output (G9) on û + δ, exactly (never û + (g − û), which is not g in
@@ -303,43 +301,6 @@ impl System {
         let g = self.guarded(i, &perception.own, perception.neighbors, &u);
         (g, g - u_nominal)
     }
-}
-
-/// What sensing found beyond the message capacity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct SenseReport {
-    /// Entities within R that did not fit (the farthest ones are dropped).
-    pub dropped: usize,
-}
-
-/// The sensing rule (docs/runtime.md §6): agent i gets every agent and obstacle
-/// with d_ij < R, nothing at d_ij ≥ R. `grid` is built over agents then
-/// obstacles (V_o order); `states` are their states in the same order. At
-/// most `capacity` entries are kept (the nearest); `out` is in increasing index.
-pub fn sense(
-    params: &BarrierParams,
-    i: usize,
-    states: &[AgentState],
-    grid: &Grid,
-    capacity: usize,
-    out: &mut Vec<Neighbor>,
-) -> SenseReport {
-    out.clear();
-    let mut found: Vec<(f64, usize)> = Vec::new();
-    grid.for_each_within(&states[i].p, params.sensing_range, |j, d| {
-        if j != i {
-            found.push((d, j));
-        }
-    });
-    let mut report = SenseReport::default();
-    if found.len() > capacity {
-        found.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        report.dropped = found.len() - capacity;
-        found.truncate(capacity);
-    }
-    found.sort_unstable_by_key(|&(_, j)| j);
-    out.extend(found.iter().map(|&(_, j)| Neighbor { index: j as u32, state: states[j] }));
-    report
 }
 
 #[cfg(test)]

@@ -5,8 +5,12 @@
 //!
 //! Each tick k (time t = k dt):
 //! 1. [`Source::begin`] (real time: wait for the tick's start);
-//! 2. every agent the source wants sensed gets its view within R (a
-//!    neighbour overflow is logged) through [`Source::sensed`];
+//! 2. the driver perceives every agent the source wants sensed
+//!    ([`Truth::perceive`], the one sensing rule; a neighbour overflow is
+//!    logged) and calls the source's hook with the view: [`Source::sensed`],
+//!    agent by agent in index order, or, when the source lends worker
+//!    threads ([`Source::workers`]), its [`AgentControl`] on every agent at
+//!    once, the controls handed back in index order ([`Source::controlled`]);
 //! 3. [`Source::collect`] fills every agent's control (its own, its last,
 //!    or the world's fallback), clipped to the agent's `u_max` if it has one;
 //! 4. the verifier observes the tick and the recorder writes it (in the
@@ -21,157 +25,20 @@
 use std::path::PathBuf;
 
 use safeswarm_control::system::ControlOutput;
-use safeswarm_control::{Neighbor, Perception, Vec3};
+use safeswarm_control::{Neighbor, Vec3};
 use safeswarm_scenario::Scenario;
-use safeswarm_verify::record::{RecordError, Recorder};
+use safeswarm_verify::record::Recorder;
 use safeswarm_verify::{Event, EventKind, Ledger, Verifier};
 use safeswarm_wire::messages::RUNAWAY_STATE;
 
-use crate::inprocess::Progress;
 use crate::judging::Judging;
 pub use crate::judging::Observe;
 use crate::truth::Truth;
+use progress::Progress;
+pub use source::{AgentControl, AgentTurn, Collected, Controls, Publish, Source, Tick, Workers};
 
-/// Every agent's control over the next tick.
-#[derive(Debug, Clone)]
-pub struct Controls {
-    /// u_i.
-    pub u: Vec<Vec3>,
-    /// û_i.
-    pub nominal: Vec<Vec3>,
-}
-
-/// A tick of the run as a source sees it.
-#[derive(Debug, Clone, Copy)]
-pub struct Tick<'a> {
-    /// k.
-    pub k: u64,
-    /// t = k dt [s].
-    pub t: f64,
-    /// The truth at tick k.
-    pub truth: &'a Truth,
-}
-
-/// What the collected controls mean for the run.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Collected {
-    /// Every control is set; the run goes on.
-    Go,
-    /// Every control is set; the run ends after this tick (`stop` fallback).
-    Last,
-    /// Agent `agent`'s control ran away (`detail`): the run ends unobserved.
-    Runaway {
-        /// The agent.
-        agent: usize,
-        /// What ran away.
-        detail: String,
-    },
-    /// A terminating signal: the run ends unobserved.
-    Interrupted,
-}
-
-/// What a source publishes of the truth.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Publish {
-    /// Tick k, observed.
-    Tick,
-    /// Tick k, where agent i ran away (its control not applied).
-    Runaway(usize),
-    /// The run's end.
-    End,
-}
-
-/// What sensing and controlling agent i gave at a tick, when the source
-/// does both itself ([`Source::sense_all`]).
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Sensed {
-    /// Entities within R that did not fit its sensing sample.
-    pub dropped: usize,
-    /// Its control ran away: the detail.
-    pub runaway: Option<String>,
-}
-
-/// Where the controls come from.
-pub trait Source {
-    /// The run error of this source.
-    type Error: From<RecordError>;
-
-    /// Tick k begins.
-    ///
-    /// # Errors
-    /// The source cannot go on.
-    fn begin(&mut self, k: u64) -> Result<(), Self::Error>;
-
-    /// Whether agent i is sent its sensing this tick (a dead process is not).
-    fn senses(&self, i: usize) -> bool {
-        let _ = i;
-        true
-    }
-
-    /// Agent i's view at the tick; an in-process source computes its
-    /// control at once (`Err`: it ran away, the detail).
-    fn sensed(
-        &mut self,
-        tick: Tick<'_>,
-        i: usize,
-        view: &Perception<'_>,
-        controls: &mut Controls,
-    ) -> Result<(), String>;
-
-    /// Senses and controls every agent itself (in parallel): `Some`, one
-    /// entry per agent in index order, up to and including the first whose
-    /// control ran away, its controls set in `controls` (every agent is
-    /// sensed: such a source has no dead process); `None` (the default):
-    /// the driver senses the agents one by one ([`Source::sensed`]).
-    fn sense_all(&mut self, tick: Tick<'_>, controls: &mut Controls) -> Option<&[Sensed]> {
-        let _ = (tick, controls);
-        None
-    }
-
-    /// Every agent's control for the tick into `controls`.
-    ///
-    /// # Errors
-    /// The source cannot go on.
-    fn collect(
-        &mut self,
-        tick: Tick<'_>,
-        ledger: &mut Ledger,
-        controls: &mut Controls,
-    ) -> Result<Collected, Self::Error>;
-
-    /// Whether the guarded mode's actuator stage (docs/design.md §21) must
-    /// pass the collected commands through the rule once more at the tick's
-    /// truth (default yes); no for a source that computed every command by
-    /// that rule from this tick's truth, or that applies the nominal alone
-    /// (`--no-safety`).
-    fn actuator_guard(&self) -> bool {
-        true
-    }
-
-    /// The agents' own control terms this tick, when the source has them.
-    fn outputs(&self) -> Option<&[ControlOutput]> {
-        None
-    }
-
-    /// Publishes the truth at (k, t) under `controls`.
-    fn publish(&mut self, tick: Tick<'_>, controls: &Controls, what: Publish) {
-        let _ = (tick, controls, what);
-    }
-
-    /// After tick k was observed, before the truth steps (restarts).
-    fn between(&mut self, k: u64, ledger: &mut Ledger) {
-        let _ = (k, ledger);
-    }
-
-    /// The truth stepped.
-    fn stepped(&mut self) {}
-
-    /// The progress bar's message.
-    fn progress(&self, ledger: &Ledger) -> String {
-        let _ = ledger;
-        String::new()
-    }
-}
+mod progress;
+mod source;
 
 /// How a driven run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -191,6 +58,8 @@ pub struct Ended {
     pub stop: Stop,
     /// The last tick begun.
     pub last_tick: u64,
+    /// Ticks whose sensing phase ran on the source's worker threads.
+    pub parallel_ticks: u64,
 }
 
 /// Options of [`drive`].
@@ -299,6 +168,7 @@ fn drive_ticks<S: Source>(
             nominal: vec![Vec3::zeros(); scenario.system.n_agents()],
         },
         neighbors: Vec::with_capacity(64),
+        phase: Phase::default(),
         progress: Progress::new(scenario.ticks(), options.progress),
     };
     let mut stop = Stop::Finished;
@@ -313,7 +183,7 @@ fn drive_ticks<S: Source>(
     run.progress.finish();
     let end = Tick { k: last_tick, t: run.truth.time(scenario), truth: &run.truth };
     source.publish(end, &run.controls, Publish::End);
-    Ok(Ended { stop, last_tick })
+    Ok(Ended { stop, last_tick, parallel_ticks: run.phase.ticks })
 }
 
 /// Every applied control clipped to its agent's actuator bound,
@@ -334,7 +204,17 @@ struct Driver<'a> {
     truth: Truth,
     controls: Controls,
     neighbors: Vec<Neighbor>,
+    phase: Phase,
     progress: Progress,
+}
+
+/// The slots of a sensing phase on worker threads: one output and one turn
+/// per agent, and how many ticks ran there.
+#[derive(Default)]
+struct Phase {
+    outputs: Vec<ControlOutput>,
+    turns: Vec<AgentTurn>,
+    ticks: u64,
 }
 
 impl Driver<'_> {
@@ -386,8 +266,9 @@ impl Driver<'_> {
         }))
     }
 
-    /// Hands every agent the source senses its view; `Some` when a control
-    /// ran away.
+    /// The sensing phase: perceives every agent the source senses and hands
+    /// it the view, on the source's workers if it lends them; `Some` when a
+    /// control ran away.
     fn sense<S: Source>(
         &mut self,
         k: u64,
@@ -396,28 +277,53 @@ impl Driver<'_> {
         ledger: &mut Ledger,
         judging: &mut Judging<'_>,
     ) -> Option<Stop> {
-        if let Some(all) = source.sense_all(Tick { k, t, truth: &self.truth }, &mut self.controls) {
-            for (i, s) in all.iter().enumerate() {
-                overflow(ledger, (k, t), i, s.dropped);
-                if let Some(detail) = &s.runaway {
-                    judging.runaway(k, i, detail.clone());
-                    return Some(Stop::Runaway);
-                }
-            }
-            return None;
+        let tick = Tick { k, t, truth: &self.truth };
+        if let Some(workers) = source.workers() {
+            let n = self.scenario.system.n_agents();
+            self.phase.outputs.resize(n, ControlOutput::default());
+            self.phase.turns.resize(n, AgentTurn::default());
+            crate::parallel::sense_and_control(
+                workers,
+                self.scenario,
+                tick,
+                &mut self.phase.outputs,
+                &mut self.phase.turns,
+            );
+            self.phase.ticks += 1;
+            return self.hand_back(k, t, source, ledger, judging);
         }
         for i in 0..self.scenario.system.n_agents() {
             if !source.senses(i) {
                 continue;
             }
-            let (leader, report) = self.truth.sense(self.scenario, i, &mut self.neighbors);
+            let (view, report) = self.truth.perceive(self.scenario, i, &mut self.neighbors);
             overflow(ledger, (k, t), i, report.dropped);
-            let view = Perception { own: self.truth.agents()[i], neighbors: &self.neighbors, leader, t };
-            let tick = Tick { k, t, truth: &self.truth };
             if let Err(detail) = source.sensed(tick, i, &view, &mut self.controls) {
                 judging.runaway(k, i, detail);
                 return Some(Stop::Runaway);
             }
+        }
+        None
+    }
+
+    /// After a phase on the workers: logs every agent's overflow and hands
+    /// its control back to the source, in index order, until the first
+    /// whose control ran away (`Some`).
+    fn hand_back<S: Source>(
+        &mut self,
+        k: u64,
+        t: f64,
+        source: &mut S,
+        ledger: &mut Ledger,
+        judging: &mut Judging<'_>,
+    ) -> Option<Stop> {
+        for (i, (turn, output)) in self.phase.turns.iter().zip(&self.phase.outputs).enumerate() {
+            overflow(ledger, (k, t), i, turn.dropped);
+            if let Some(detail) = &turn.runaway {
+                judging.runaway(k, i, detail.clone());
+                return Some(Stop::Runaway);
+            }
+            source.controlled(i, output, &mut self.controls);
         }
         None
     }
@@ -439,7 +345,73 @@ fn overflow(ledger: &mut Ledger, (k, t): (u64, f64), i: usize, dropped: usize) {
 
 #[cfg(test)]
 mod tests {
+    use safeswarm_control::Perception;
+    use safeswarm_verify::record::RecordError;
+
     use super::*;
+
+    /// A source that lends two workers whose hook runs away at agent
+    /// `runaway`, and notes which hook the driver called.
+    struct Lending {
+        pool: rayon::ThreadPool,
+        hook: RunsAway,
+        sensed: usize,
+        controlled: Vec<usize>,
+    }
+
+    struct RunsAway {
+        runaway: usize,
+    }
+
+    impl AgentControl for RunsAway {
+        fn control(&self, i: usize, view: &Perception<'_>) -> Result<ControlOutput, String> {
+            if i == self.runaway {
+                return Err(format!("agent {i} runs away"));
+            }
+            Ok(ControlOutput { u: view.own.q, ..ControlOutput::default() })
+        }
+    }
+
+    impl Source for Lending {
+        type Error = RecordError;
+
+        fn begin(&mut self, _k: u64) -> Result<(), RecordError> {
+            Ok(())
+        }
+
+        fn sensed(&mut self, _: Tick<'_>, _: usize, _: &Perception<'_>, _: &mut Controls) -> Result<(), String> {
+            self.sensed += 1;
+            Ok(())
+        }
+
+        fn workers(&self) -> Option<Workers<'_>> {
+            Some(Workers { pool: &self.pool, control: &self.hook })
+        }
+
+        fn controlled(&mut self, i: usize, output: &ControlOutput, controls: &mut Controls) {
+            controls.u[i] = output.u;
+            self.controlled.push(i);
+        }
+
+        fn collect(&mut self, _: Tick<'_>, _: &mut Ledger, _: &mut Controls) -> Result<Collected, RecordError> {
+            Ok(Collected::Go)
+        }
+    }
+
+    #[test]
+    fn the_driver_runs_a_lent_phase_and_hands_back_in_order_up_to_the_runaway() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/swap.toml");
+        let scenario = Scenario::load(&path).expect("swap");
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("two threads");
+        let mut source = Lending { pool, hook: RunsAway { runaway: 5 }, sensed: 0, controlled: Vec::new() };
+        let mut judges = Judges::new(&scenario);
+        let ended = drive(&scenario, &mut source, &mut judges, &DriveOptions::default()).expect("drive");
+        assert_eq!((ended.stop, ended.last_tick, ended.parallel_ticks), (Stop::Runaway, 0, 1));
+        assert_eq!(source.controlled, [0, 1, 2, 3, 4], "in index order, none from the runaway on");
+        assert_eq!(source.sensed, 0, "the one-by-one hook is not called when workers are lent");
+        let runaway = judges.verifier.current().violations.iter().find(|e| e.kind == EventKind::Runaway);
+        assert_eq!(runaway.map(|e| e.agents.clone()), Some(vec![5]));
+    }
 
     #[test]
     fn only_bounded_agents_are_clipped() {
