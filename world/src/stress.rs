@@ -281,9 +281,6 @@ pub fn validate(o: &StressOptions) -> Result<(), StressError> {
     if o.delays_us.is_empty() {
         return bad("--delay-us needs at least one value".into());
     }
-    if o.remote.is_some() && o.delays_us.len() > 1 {
-        return bad("--remote runs one setting (host B joins each run): give one --delay-us value".into());
-    }
     if let Some(d) = o.delays_us.iter().find(|d| !(d.is_finite() && **d >= 0.0 && **d <= 10e6)) {
         return bad(format!("--delay-us must be in [0, 10000000] µs (got {})", short_number(*d)));
     }
@@ -300,6 +297,22 @@ pub fn validate(o: &StressOptions) -> Result<(), StressError> {
     }
     if !o.rt && o.rt_idle != safeswarm_os::idle::Idle::Poll {
         return bad(format!("--rt-idle {} says what idle CPUs do in real time: it needs --rt", o.rt_idle.name()));
+    }
+    validate_remote(o)
+}
+
+/// Checks that agents on other hosts come with one setting only: host B's
+/// `world join` joins one run. [`validate`] checks it too; a command line
+/// whose remote agents are known only once the scenario is read checks it
+/// then.
+///
+/// # Errors
+/// `remote` with more than one delay.
+pub fn validate_remote(o: &StressOptions) -> Result<(), StressError> {
+    if o.remote.is_some() && o.delays_us.len() > 1 {
+        return Err(StressError::Usage(
+            "--remote runs one setting (host B joins each run): give one --delay-us value".into(),
+        ));
     }
     Ok(())
 }
@@ -403,38 +416,6 @@ fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Su
         bridge,
         rt: t.rt,
     }
-}
-
-/// The header of [`table_row`].
-pub const TABLE_HEADER: &str = "delay_us  jitter_us      ticks   misses  miss_%   rt_p50   rt_p99  rt_p999   rt_max  \
-                                floor_p50 floor_p99  x_p50  x_p99  safety  certificate";
-
-/// One line per setting [µs], for the sweep's table.
-#[must_use]
-pub fn table_row(r: &StressRow) -> String {
-    let rt = &r.stages.round_trip;
-    let (fp50, fp99) =
-        r.floor.as_ref().map_or((f64::NAN, f64::NAN), |f| (f.stages.round_trip.p50, f.stages.round_trip.p99));
-    let (x50, x99) = r.ratio_to_floor.map_or((f64::NAN, f64::NAN), |x| (x.p50, x.p99));
-    let held = |b| if b { "held" } else { "BROKEN" };
-    format!(
-        "{:>8.0} {:>10.0} {:>10} {:>8} {:>7.3} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>10.1} {:>9.1} {:>6.2} {:>6.2}  {:<6}  {}",
-        r.delay_us,
-        r.jitter_us,
-        r.summary.ticks,
-        r.misses.total,
-        100.0 * r.misses.fraction,
-        rt.p50,
-        rt.p99,
-        rt.p999,
-        rt.max,
-        fp50,
-        fp99,
-        x50,
-        x99,
-        held(r.safety_held),
-        held(r.certificate_held)
-    )
 }
 
 #[cfg(test)]

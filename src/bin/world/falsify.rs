@@ -1,52 +1,15 @@
-//! `world falsify`: the arguments, the report printed and the exit code
+//! `world falsify`: the campaign or one reproduction, the report printed and the exit code
 //! (docs/falsify.md). Everything else is `safeswarm_world::falsify`.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use safeswarm_wire::exit;
-use safeswarm_world::falsify::config::{self, Config, Request};
+use safeswarm_world::falsify::config::{Config, Request};
 use safeswarm_world::falsify::{Reproduce, Reproduced, falsify, reproduce, table};
 
-use super::{WorldError, json_error};
-
-/// The arguments of `world falsify`.
-#[derive(clap::Args)]
-pub struct FalsifyArgs {
-    /// Cases to draw: each a scenario, an adversary and a delay, run once
-    /// in every mode.
-    #[arg(long, default_value_t = config::DEFAULT_RUNS, conflicts_with = "reproduce")]
-    runs: usize,
-    /// The seed of every draw (the same seed gives the same campaign).
-    #[arg(long, default_value_t = config::DEFAULT_SEED, conflicts_with = "reproduce")]
-    seed: u64,
-    /// Safety modes, comma-separated (default: every mode).
-    #[arg(long, value_delimiter = ',', value_name = "MODE[,MODE...]")]
-    safety: Option<Vec<String>>,
-    /// Mean delays of the agents' samples [ms], comma-separated; jitter ±50 %
-    /// (default 0,5,20,100).
-    #[arg(long, value_delimiter = ',', value_name = "MS[,MS...]")]
-    delay_ms: Option<Vec<f64>>,
-    /// Worker threads (default: every core).
-    #[arg(long, conflicts_with = "reproduce")]
-    threads: Option<usize>,
-    /// Folder of the counterexample files (created when needed).
-    #[arg(long, default_value = config::DEFAULT_OUT, conflicts_with = "reproduce")]
-    out: PathBuf,
-    /// Print the report as JSON.
-    #[arg(long)]
-    json: bool,
-    /// Each run's duration [s].
-    #[arg(long, default_value_t = config::DEFAULT_DURATION, conflicts_with = "reproduce")]
-    duration: f64,
-    /// Run one counterexample file (exit 3 when unsafe, 0 when safe).
-    #[arg(long, value_name = "FILE")]
-    reproduce: Option<PathBuf>,
-    /// With --reproduce: the adversary SPEC, e.g. chase:mag=20:seed=3 (default own).
-    #[arg(long, requires = "reproduce", value_name = "SPEC")]
-    nominal: Option<String>,
-}
+use super::args::FalsifyArgs;
+use super::error::{WorldError, json_error};
 
 /// `world falsify`: exit 0 when no run of any mode is unsafe, 3 otherwise.
 pub fn falsify_cmd(args: FalsifyArgs) -> Result<ExitCode, WorldError> {

@@ -1,44 +1,20 @@
-//! `world sweep-umax`: the arguments, the table printed and the exit code
+//! `world sweep-umax`: the run per bound, the table printed and the exit code
 //! (docs/design.md §17).
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use safeswarm_wire::exit;
-use safeswarm_wire::run_info::Overrides;
-use safeswarm_wire::wake::WakePath;
 use safeswarm_world::sweep::{SweepReport, sweep_umax};
 
-use super::{Safety, WorldError, json_error};
-
-/// The arguments of `world sweep-umax`.
-#[derive(clap::Args)]
-pub struct SweepArgs {
-    /// The scenario file (TOML).
-    scenario: PathBuf,
-    /// The actuator bounds u_max to run [m/s²], e.g. 5,10,20,50.
-    #[arg(long, value_delimiter = ',', required = true)]
-    values: Vec<f64>,
-    /// Safety mode, overriding the scenario's `[safety] mode`.
-    #[arg(long, value_enum)]
-    safety: Option<Safety>,
-    /// Override the scenario's duration [s].
-    #[arg(long)]
-    duration: Option<f64>,
-    /// Override the scenario's tick [s].
-    #[arg(long)]
-    dt: Option<f64>,
-    /// Print the report as JSON.
-    #[arg(long)]
-    json: bool,
-}
+use super::args::SweepArgs;
+use super::choices::{self, Wake};
+use super::error::{WorldError, json_error};
 
 /// `world sweep-umax`: exit 0 when some bound of the list keeps the run
 /// safe from there on, 3 when none does.
 pub fn sweep_cmd(args: SweepArgs) -> Result<ExitCode, WorldError> {
     let SweepArgs { scenario, values, safety, duration, dt, json } = args;
-    let overrides =
-        Overrides { duration, dt, agents: None, safety_mode: safety.map(Safety::mode), wake: WakePath::Events };
+    let overrides = choices::overrides(duration, dt, None, safety, Wake::Events);
     let sc = safeswarm_wire::run_info::resolve(&scenario, &overrides)?;
     let count = values.len();
     let report = sweep_umax(&sc, &values, |k, v| {

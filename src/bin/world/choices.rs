@@ -1,0 +1,152 @@
+//! The values a flag chooses among (`--mode`, `--safety`, `--wake`, …) as
+//! clap reads them, each turned into the library's own type; and the one
+//! place where the flags that change a scenario become its [`Overrides`].
+
+use clap::ValueEnum;
+use safeswarm_control::sampled::SafetyMode;
+use safeswarm_os::idle::Idle;
+use safeswarm_os::rt::Placement;
+use safeswarm_wire::messages::{self, JitterKind};
+use safeswarm_wire::run_info::Overrides;
+use safeswarm_wire::wake::WakePath;
+
+/// `--mode`: the clock of a multi-process run.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum Mode {
+    /// The world waits for every command (deterministic).
+    Lockstep,
+    /// A fixed tick rate; late commands are replaced by the last one.
+    Realtime,
+}
+
+impl Mode {
+    /// The run mode as the wire names it.
+    #[must_use]
+    pub fn wire(self) -> messages::Mode {
+        match self {
+            Mode::Lockstep => messages::Mode::Lockstep,
+            Mode::Realtime => messages::Mode::Realtime,
+        }
+    }
+}
+
+/// `--jitter`: the distribution of a stress run's injected jitter.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum Jitter {
+    /// Uniform on [0, J].
+    Uniform,
+    /// Pareto, shape 2, scale J/2 (mean J), capped at 100 J.
+    Pareto,
+}
+
+impl Jitter {
+    /// The distribution as the wire names it.
+    #[must_use]
+    pub fn kind(self) -> JitterKind {
+        match self {
+            Jitter::Uniform => JitterKind::Uniform,
+            Jitter::Pareto => JitterKind::Pareto,
+        }
+    }
+}
+
+/// `--safety`: the safety mode, overriding the scenario's.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum Safety {
+    /// The paper's δ (21).
+    Paper,
+    /// The sampled-time δ (docs/design.md §15).
+    Sampled,
+    /// The braking guard (docs/design.md §21; the default of a scenario that names none).
+    Guarded,
+}
+
+impl Safety {
+    /// The mode as the controller names it.
+    #[must_use]
+    pub fn mode(self) -> SafetyMode {
+        match self {
+            Safety::Paper => SafetyMode::Paper,
+            Safety::Sampled => SafetyMode::Sampled,
+            Safety::Guarded => SafetyMode::Guarded,
+        }
+    }
+}
+
+/// `--wake`: how a tick wakes the agents and the world.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum Wake {
+    /// One iceoryx2 event per agent each way.
+    Events,
+    /// One futex wake for every agent, one for the world.
+    Futex,
+}
+
+impl Wake {
+    /// The wake path as the wire names it.
+    #[must_use]
+    pub fn path(self) -> WakePath {
+        match self {
+            Wake::Events => WakePath::Events,
+            Wake::Futex => WakePath::Futex,
+        }
+    }
+}
+
+/// `--rt-place`: where real time puts the agents relative to the world.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum RtPlace {
+    /// The world alone on the first CPU, the agents on the others.
+    Apart,
+    /// The agents on every CPU, the world's included (the world outranks them).
+    Shared,
+    /// The world and every agent on the first CPU.
+    Together,
+}
+
+impl RtPlace {
+    /// The placement as the OS layer names it.
+    #[must_use]
+    pub fn placement(self) -> Placement {
+        match self {
+            RtPlace::Apart => Placement::Apart,
+            RtPlace::Shared => Placement::Shared,
+            RtPlace::Together => Placement::Together,
+        }
+    }
+}
+
+/// `--rt-idle`.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum RtIdle {
+    /// Idle CPUs poll: the run holds the kernel's CPU wake-up latency at 0 µs.
+    Poll,
+    /// Idle CPUs sleep in whatever states the machine chooses.
+    Sleep,
+}
+
+impl RtIdle {
+    /// What idle CPUs do, as the OS layer names it.
+    #[must_use]
+    pub fn idle(self) -> Idle {
+        match self {
+            RtIdle::Poll => Idle::Poll,
+            RtIdle::Sleep => Idle::Sleep,
+        }
+    }
+}
+
+/// The flags that change a scenario (`--duration`, `--dt`, `--agents`,
+/// `--safety`, `--wake`), as the scenario's resolution takes them. A
+/// stress run's are `safeswarm_world::stress::overrides` (its dt follows
+/// the rate).
+#[must_use]
+pub fn overrides(
+    duration: Option<f64>,
+    dt: Option<f64>,
+    agents: Option<usize>,
+    safety: Option<Safety>,
+    wake: Wake,
+) -> Overrides {
+    Overrides { duration, dt, agents, safety_mode: safety.map(Safety::mode), wake: wake.path() }
+}

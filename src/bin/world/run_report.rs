@@ -1,0 +1,82 @@
+//! What `world run` says of a finished run: the summary (JSON, to
+//! `--summary FILE` or stdout), one line of it on stderr, and how the run
+//! used its threads (in process) or its round trip beside the raw floor's
+//! (multi-process).
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use safeswarm_world::{Outcome, inprocess, runtime};
+
+use super::error::{WorldError, json_error};
+use super::hosts;
+
+/// How an in-process run used its threads (stderr).
+pub fn print_parallel(run: &inprocess::InProcessRun) {
+    eprintln!(
+        "in-process: {} thread(s); {} of {} ticks sensed and controlled in parallel (from {} agents)",
+        run.threads,
+        run.parallel_ticks,
+        run.summary.ticks,
+        safeswarm_world::parallel::PARALLEL_MIN_AGENTS
+    );
+}
+
+/// Writes the summary (with the `bridge` object of a run across hosts) to
+/// `path`, else stdout, says it in one line on stderr, and returns the
+/// run's exit code.
+pub fn report(
+    summary: &safeswarm_verify::Summary,
+    bridge: Option<serde_json::Value>,
+    outcome: Outcome,
+    path: Option<&Path>,
+) -> Result<ExitCode, WorldError> {
+    let text =
+        serde_json::to_string_pretty(&hosts::WithBridge { summary, bridge }).map_err(json_error("the summary"))?;
+    match path {
+        Some(p) => std::fs::write(p, &text).map_err(|source| WorldError::Summary { path: p.to_path_buf(), source })?,
+        None => safeswarm_os::stdout::print(&text, "the summary")?,
+    }
+    let f = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
+    eprintln!(
+        "{}: {} ticks, {:.2} s wall; min d agents {} obstacles {}; min c {}; min margin {} (where H > 0; undefined at {} ticks); max ‖u‖ {}; {} safety / {} certificate violations → {}",
+        summary.scenario,
+        summary.ticks,
+        summary.wall_time,
+        f(summary.min_agent_distance),
+        f(summary.min_obstacle_distance),
+        f(summary.min_c),
+        f(summary.min_certificate_margin),
+        summary.certificate_undefined_ticks,
+        f(summary.max_control_norm),
+        summary.safety_violations,
+        summary.certificate_violations,
+        summary.verdict
+    );
+    if let Some(r) = &summary.runaway {
+        eprintln!("runaway: agent {:?} at tick {} (t = {:.3} s): {}", r.agents, r.tick, r.t, r.detail);
+    }
+    Ok(outcome.into())
+}
+
+/// The run's round trip beside the raw floor's, on stderr.
+pub fn print_timing(t: &runtime::Timing) {
+    let line = |what: &str, l: &safeswarm_host::Latency| {
+        let p = l.percentiles();
+        eprintln!("{what:>22}: {p} µs ({} samples)", l.len());
+        p
+    };
+    let run = line("round trip", &t.run.round_trip);
+    if let Some(f) = &t.floor {
+        let floor = line("raw iceoryx2 floor", &f.round_trip);
+        if floor.p50 > 0.0 && floor.p99 > 0.0 {
+            eprintln!(
+                "{:>22}: p50 {:.2}x p99 {:.2}x (floor ticks over the period: {})",
+                "ratio to the floor",
+                run.p50 / floor.p50,
+                run.p99 / floor.p99,
+                t.floor_misses
+            );
+        }
+    }
+}
