@@ -9,7 +9,7 @@ use std::io::BufRead as _;
 use std::time::Duration;
 
 use safeswarm_wire::RunName;
-use safeswarm_wire::exit;
+use safeswarm_wire::exit::{self, HasExitCode};
 use safeswarm_wire::naming::MAX_RUN_NAME;
 use safeswarm_world::runtime::{self, Bridge};
 
@@ -47,10 +47,9 @@ fn exit_text(code: Option<i32>) -> String {
     code.map_or_else(|| "killed by a signal".to_owned(), |c| format!("exit {c}"))
 }
 
-impl ConnectError {
+impl HasExitCode for ConnectError {
     /// 2 for bad input (the bridge's 2 too: a bad name or a name in use), else 1.
-    #[must_use]
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         match self {
             Self::Usage(_) | Self::Ended { code: Some(2), .. } => exit::USAGE,
             _ => exit::RUNTIME,
@@ -106,23 +105,18 @@ pub fn connect(
     Ok(Connected { bridge, local, _out: out })
 }
 
-/// `--connect`, when given: [`connect`], its error said on stderr and
-/// turned into the monitor's exit code.
+/// `--connect`, when given: [`connect`].
 ///
 /// # Errors
-/// The exit code of a failed [`connect`].
+/// Those of [`connect`].
 pub fn start(
     run: &RunName,
     endpoint: Option<&str>,
     link: &Link<'_>,
     local: Option<&str>,
     wait: Duration,
-) -> Result<Option<Connected>, std::process::ExitCode> {
-    let Some(endpoint) = endpoint else { return Ok(None) };
-    connect(run, endpoint, link, local, wait).map(Some).map_err(|e| {
-        safeswarm_os::quiet_eprintln!("monitor: error: {e}");
-        std::process::ExitCode::from(e.exit_code())
-    })
+) -> Result<Option<Connected>, ConnectError> {
+    endpoint.map(|e| connect(run, e, link, local, wait)).transpose()
 }
 
 impl Connected {

@@ -73,8 +73,9 @@ pub struct RunArgs {
     /// Override the scenario's tick [s].
     #[arg(long)]
     pub dt: Option<f64>,
-    /// Write the recording CSV (and FILE.meta.json).
-    #[arg(long)]
+    /// Write the recording: MCAP when FILE ends in .mcap, else CSV (and
+    /// FILE.meta.json).
+    #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
     /// Write the summary JSON here (default: print it on stdout); a run that
     /// fails with exit 1 writes one too (verdict "failed", the reason under
@@ -295,5 +296,20 @@ impl Command {
     #[must_use]
     pub fn is_multi_process(&self) -> bool {
         matches!(self, Command::Run(a) if !a.in_process) || matches!(self, Command::Stress(_))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    use super::Cli;
+
+    /// `world run --help` says a recording may be MCAP (issue 30, item 6).
+    #[test]
+    fn the_help_of_record_says_a_recording_may_be_mcap() {
+        let mut cli = Cli::command();
+        let run = cli.find_subcommand_mut("run").expect("run").render_help().to_string();
+        assert!(run.contains("--record <FILE>") && run.contains("MCAP when FILE ends in .mcap"), "{run}");
     }
 }
