@@ -4,7 +4,7 @@ use plotters::prelude::*;
 
 use super::meta::Meta;
 use super::series::{MAX_POINTS, finite_range, padded, stride_indices};
-use super::style::{self, Area, Res};
+use super::style::{self, Area, Chart, Res};
 use super::typeset::Canvas;
 use super::{DrawResult, Input};
 
@@ -102,7 +102,6 @@ fn header<DB: style::Backend>(area: &Area<DB>, title: &str, m: &Meta, r_circles:
     Ok(())
 }
 
-/// Draws the trajectory figure.
 /// The panels' grid for `n` snapshots: rows, columns, the figure's size
 /// [px] and the data's box.
 fn layout(input: &Input, n: usize) -> (usize, usize, (u32, u32), Bbox) {
@@ -114,8 +113,9 @@ fn layout(input: &Input, n: usize) -> (usize, usize, (u32, u32), Bbox) {
     (rows, cols, (PANEL_W * cols as u32, HEADER_H + panel_h * rows as u32), bbox)
 }
 
+/// Draws the trajectory figure: the title and key, then one panel per snapshot.
 pub(crate) fn draw<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
-    let (m, frames) = (input.meta, &input.rec.frames);
+    let m = input.meta;
     let t = input.rec.times();
     let snaps = snapshots(input, &t);
     let (rows, cols, size, bbox) = layout(input, snaps.len());
@@ -126,67 +126,98 @@ pub(crate) fn draw<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
     let title = format!("Trajectories (scenario \"{}\"{proj})", m.scenario);
     header(&top, &title, m, input.options.r_circles)?;
     for (panel, &idx) in body.split_evenly((rows, cols)).iter().zip(&snaps) {
-        let tm = frames[idx].t;
-        let panel = panel.titled(&format!("t = {tm:.2} s"), style::font(24))?;
-        let build = |b: Bbox| {
-            ChartBuilder::on(&panel)
-                .margin(14)
-                .x_label_area_size(45)
-                .y_label_area_size(65)
-                .build_cartesian_2d(b.0.0..b.0.1, b.1.0..b.1.1)
-        };
-        let dims = build(bbox)?.plotting_area().dim_in_pixel();
-        let bb = equal_scale(bbox, dims);
-        let mut chart = build(bb)?;
-        style::mesh(&mut chart, "x [m]", "y [m]")?;
-        let mut path = |pts: Vec<Pt>, s: ShapeStyle, dashed: bool| -> Res<()> {
-            for seg in clip(pts, bb) {
-                if dashed {
-                    chart.draw_series(DashedLineSeries::new(seg, 10, 6, s))?;
-                } else {
-                    style::polyline(&mut chart, &seg, s)?;
-                }
-            }
-            Ok(())
-        };
-        for &(c, r) in &m.discs {
-            path(circle((c[0], c[1]), r), DISC.stroke_width(2), true)?;
-        }
-        for o in &m.obstacles {
-            let mut trail: Vec<Pt> = o.track.iter().filter(|(ts, _)| *ts < tm).map(|(_, p)| (p[0], p[1])).collect();
-            let p = o.at(tm);
-            trail.push((p[0], p[1]));
-            path(trail, RGBColor(170, 170, 170).stroke_width(1), false)?;
-        }
-        let idxs = stride_indices(idx, MAX_POINTS);
-        for a in 0..m.n_agents {
-            let pts = idxs.iter().map(|&i| (frames[i].pos[a][0], frames[i].pos[a][1]));
-            path(pts.collect(), style::agent_color(a).stroke_width(2), false)?;
-        }
-        let now: Vec<Pt> = frames[idx].pos.iter().map(|p| (p[0], p[1])).collect();
-        for &[i, j] in &m.edges {
-            path(vec![now[i], now[j]], BLACK.mix(0.5).stroke_width(2), false)?;
-        }
-        if input.options.r_circles {
-            for (a, &p) in now.iter().enumerate() {
-                path(circle(p, m.big_r), style::agent_color(a).mix(0.3).stroke_width(1), false)?;
-            }
-        }
-        for o in &m.obstacles {
-            let p = o.at(tm);
-            let disc: Vec<Pt> = circle((p[0], p[1]), m.r);
-            chart.draw_series([Polygon::new(disc, RGBColor(200, 200, 200).filled())])?;
-            chart.draw_series([Circle::new((p[0], p[1]), 4, RGBColor(90, 90, 90).filled())])?;
-        }
-        for (a, &p) in now.iter().enumerate() {
-            if p.0.is_finite() && p.1.is_finite() {
-                let color = style::agent_color(a);
-                chart.draw_series([Circle::new(p, 6, color.filled())])?;
-                let label = Text::new(a.to_string(), (8, -22), style::font(17).color(&color));
-                chart.draw_series([EmptyElement::at(p) + label])?;
-            }
-        }
+        draw_panel(panel, input, idx, bbox)?;
     }
     root.present()?;
+    Ok(())
+}
+
+/// One snapshot at frame `idx`, at equal scale on the data's box: the
+/// safe discs and the obstacles' trails, the agents' paths, the links and
+/// sensing circles, then the obstacles and agents where they are.
+fn draw_panel<DB: style::Backend>(panel: &Area<DB>, input: &Input, idx: usize, bbox: Bbox) -> Res<()> {
+    let (m, frames) = (input.meta, &input.rec.frames);
+    let tm = frames[idx].t;
+    let panel = panel.titled(&format!("t = {tm:.2} s"), style::font(24))?;
+    let build = |b: Bbox| {
+        ChartBuilder::on(&panel)
+            .margin(14)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d(b.0.0..b.0.1, b.1.0..b.1.1)
+    };
+    let dims = build(bbox)?.plotting_area().dim_in_pixel();
+    let bb = equal_scale(bbox, dims);
+    let mut chart = build(bb)?;
+    style::mesh(&mut chart, "x [m]", "y [m]")?;
+    for &(c, r) in &m.discs {
+        path(&mut chart, bb, circle((c[0], c[1]), r), DISC.stroke_width(2), true)?;
+    }
+    for o in &m.obstacles {
+        let mut trail: Vec<Pt> = o.track.iter().filter(|(ts, _)| *ts < tm).map(|(_, p)| (p[0], p[1])).collect();
+        let p = o.at(tm);
+        trail.push((p[0], p[1]));
+        path(&mut chart, bb, trail, RGBColor(170, 170, 170).stroke_width(1), false)?;
+    }
+    let now: Vec<Pt> = frames[idx].pos.iter().map(|p| (p[0], p[1])).collect();
+    agent_paths(&mut chart, bb, input, idx, &now)?;
+    bodies(&mut chart, m, tm, &now)
+}
+
+/// The part of a polyline inside `bb`, solid or dashed.
+fn path<DB: style::Backend>(chart: &mut Chart<'_, DB>, bb: Bbox, pts: Vec<Pt>, s: ShapeStyle, dashed: bool) -> Res<()> {
+    for seg in clip(pts, bb) {
+        if dashed {
+            chart.draw_series(DashedLineSeries::new(seg, 10, 6, s))?;
+        } else {
+            style::polyline(chart, &seg, s)?;
+        }
+    }
+    Ok(())
+}
+
+/// Each agent's path up to frame `idx`, the links between the agents
+/// `now`, and (when asked) their sensing circles of radius R.
+fn agent_paths<DB: style::Backend>(
+    chart: &mut Chart<'_, DB>,
+    bb: Bbox,
+    input: &Input,
+    idx: usize,
+    now: &[Pt],
+) -> Res<()> {
+    let (m, frames) = (input.meta, &input.rec.frames);
+    let idxs = stride_indices(idx, MAX_POINTS);
+    for a in 0..m.n_agents {
+        let pts = idxs.iter().map(|&i| (frames[i].pos[a][0], frames[i].pos[a][1]));
+        path(chart, bb, pts.collect(), style::agent_color(a).stroke_width(2), false)?;
+    }
+    for &[i, j] in &m.edges {
+        path(chart, bb, vec![now[i], now[j]], BLACK.mix(0.5).stroke_width(2), false)?;
+    }
+    if input.options.r_circles {
+        for (a, &p) in now.iter().enumerate() {
+            path(chart, bb, circle(p, m.big_r), style::agent_color(a).mix(0.3).stroke_width(1), false)?;
+        }
+    }
+    Ok(())
+}
+
+/// The obstacles at `tm` (grey discs of radius r) and the agents `now`
+/// (dots with their ids).
+fn bodies<DB: style::Backend>(chart: &mut Chart<'_, DB>, m: &Meta, tm: f64, now: &[Pt]) -> Res<()> {
+    for o in &m.obstacles {
+        let p = o.at(tm);
+        let disc: Vec<Pt> = circle((p[0], p[1]), m.r);
+        chart.draw_series([Polygon::new(disc, RGBColor(200, 200, 200).filled())])?;
+        chart.draw_series([Circle::new((p[0], p[1]), 4, RGBColor(90, 90, 90).filled())])?;
+    }
+    for (a, &p) in now.iter().enumerate() {
+        if p.0.is_finite() && p.1.is_finite() {
+            let color = style::agent_color(a);
+            chart.draw_series([Circle::new(p, 6, color.filled())])?;
+            let label = Text::new(a.to_string(), (8, -22), style::font(17).color(&color));
+            chart.draw_series([EmptyElement::at(p) + label])?;
+        }
+    }
     Ok(())
 }
