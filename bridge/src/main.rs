@@ -29,75 +29,12 @@ struct Cli {
 enum Command {
     /// Host A: stand in for the remote agents on the world's services
     /// (started by `world run --listen --remote`; keys on stdin).
-    Serve {
-        /// The run.
-        #[arg(long)]
-        run_name: String,
-        /// tcp/HOST:PORT to listen on.
-        #[arg(long)]
-        listen: String,
-        /// The agents that run on other hosts, e.g. 4,5,6,7.
-        #[arg(long)]
-        ids: String,
-        /// Write the link's figures here (JSON) at the end.
-        #[arg(long)]
-        stats: Option<PathBuf>,
-        #[command(flatten)]
-        link: LinkArgs,
-    },
+    Serve(ServeArgs),
     /// Host B: join a run and start its agents here (started by `world join`).
-    Join {
-        /// The run.
-        #[arg(long)]
-        run_name: String,
-        /// tcp/HOST:PORT of host A's bridge.
-        #[arg(long)]
-        connect: String,
-        /// The agents to run here, e.g. 4,5,6,7.
-        #[arg(long)]
-        ids: String,
-        /// The agent program (started under the name `agent`).
-        #[arg(long)]
-        agent_exe: PathBuf,
-        /// Start PATH as every agent here instead (same arguments and key).
-        #[arg(long, value_name = "PATH")]
-        agent_bin: Option<PathBuf>,
-        /// This host's namespace for the run (default: the run's name).
-        #[arg(long)]
-        local_name: Option<String>,
-        /// Waiting for host A's bridge [s].
-        #[arg(long, default_value_t = 20.0)]
-        connect_timeout_s: f64,
-        /// How long host A's bridge may be gone before the agents here stop [s].
-        #[arg(long, default_value_t = 10.0)]
-        link_timeout_s: f64,
-        /// Round trips of the raw link floor measured first.
-        #[arg(long, default_value_t = 500)]
-        floor_pings: u64,
-        #[command(flatten)]
-        link: LinkArgs,
-    },
+    Join(JoinArgs),
     /// Any host: mirror a run's truth for a monitor here (started by
     /// `monitor --connect`; prints one line once the run's data is there).
-    Watch {
-        /// The run, as host A names it.
-        #[arg(long)]
-        run_name: String,
-        /// tcp/HOST:PORT of host A's bridge.
-        #[arg(long)]
-        connect: String,
-        /// This host's namespace for the mirrored run.
-        #[arg(long)]
-        local_name: String,
-        /// Waiting for host A's bridge [s].
-        #[arg(long, default_value_t = 20.0)]
-        connect_timeout_s: f64,
-        /// How long host A's bridge may be gone before this bridge stops [s].
-        #[arg(long, default_value_t = 10.0)]
-        link_timeout_s: f64,
-        #[command(flatten)]
-        link: LinkArgs,
-    },
+    Watch(WatchArgs),
     /// Make the link's certificate authority and one certificate per side
     /// (started by `world certs`).
     Certs {
@@ -113,6 +50,81 @@ enum Command {
     /// What a stranger gets from host A's port with the credentials given
     /// (one line of JSON).
     Probe(ProbeArgs),
+}
+
+/// The arguments of `serve`.
+#[derive(clap::Args)]
+struct ServeArgs {
+    /// The run.
+    #[arg(long)]
+    run_name: String,
+    /// tcp/HOST:PORT to listen on.
+    #[arg(long)]
+    listen: String,
+    /// The agents that run on other hosts, e.g. 4,5,6,7.
+    #[arg(long)]
+    ids: String,
+    /// Write the link's figures here (JSON) at the end.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    #[command(flatten)]
+    link: LinkArgs,
+}
+
+/// The arguments of `join`.
+#[derive(clap::Args)]
+struct JoinArgs {
+    /// The run.
+    #[arg(long)]
+    run_name: String,
+    /// tcp/HOST:PORT of host A's bridge.
+    #[arg(long)]
+    connect: String,
+    /// The agents to run here, e.g. 4,5,6,7.
+    #[arg(long)]
+    ids: String,
+    /// The agent program (started under the name `agent`).
+    #[arg(long)]
+    agent_exe: PathBuf,
+    /// Start PATH as every agent here instead (same arguments and key).
+    #[arg(long, value_name = "PATH")]
+    agent_bin: Option<PathBuf>,
+    /// This host's namespace for the run (default: the run's name).
+    #[arg(long)]
+    local_name: Option<String>,
+    /// Waiting for host A's bridge [s].
+    #[arg(long, default_value_t = 20.0)]
+    connect_timeout_s: f64,
+    /// How long host A's bridge may be gone before the agents here stop [s].
+    #[arg(long, default_value_t = 10.0)]
+    link_timeout_s: f64,
+    /// Round trips of the raw link floor measured first.
+    #[arg(long, default_value_t = 500)]
+    floor_pings: u64,
+    #[command(flatten)]
+    link: LinkArgs,
+}
+
+/// The arguments of `watch`.
+#[derive(clap::Args)]
+struct WatchArgs {
+    /// The run, as host A names it.
+    #[arg(long)]
+    run_name: String,
+    /// tcp/HOST:PORT of host A's bridge.
+    #[arg(long)]
+    connect: String,
+    /// This host's namespace for the mirrored run.
+    #[arg(long)]
+    local_name: String,
+    /// Waiting for host A's bridge [s].
+    #[arg(long, default_value_t = 20.0)]
+    connect_timeout_s: f64,
+    /// How long host A's bridge may be gone before this bridge stops [s].
+    #[arg(long, default_value_t = 10.0)]
+    link_timeout_s: f64,
+    #[command(flatten)]
+    link: LinkArgs,
 }
 
 /// The arguments of `probe`.
@@ -197,64 +209,66 @@ fn seconds(flag: &str, s: f64) -> Result<Duration, String> {
 
 fn run(cli: Cli) -> Result<ExitCode, Failure> {
     match cli.command {
-        Command::Serve { run_name, listen, ids, stats, link } => {
-            let o = serve::Serve {
-                security: security("--listen", &listen, &link, tls::Role::World)?,
-                run: RunName::new(&run_name).map_err(|e| Failure::Usage(e.to_string()))?,
-                listen,
-                ids: parse_ids("--ids", &ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
-                stats,
-            };
-            serve::serve(&o)?;
-            Ok(ExitCode::SUCCESS)
-        }
-        Command::Join {
-            run_name,
-            connect,
-            ids,
-            agent_exe,
-            agent_bin,
-            local_name,
-            connect_timeout_s,
-            link_timeout_s,
-            floor_pings,
-            link,
-        } => {
-            let name = |n: &str| RunName::new(n).map_err(|e| Failure::Usage(e.to_string()));
-            let o = join::Join {
-                security: security("--connect", &connect, &link, tls::Role::Join)?,
-                run: name(&run_name)?,
-                local: name(local_name.as_deref().unwrap_or(&run_name))?,
-                connect,
-                ids: parse_ids("--ids", &ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
-                agent_exe,
-                agent_bin: agent_bin
-                    .map(|b| safeswarm_scenario::program::agent_program(std::path::Path::new(""), &b))
-                    .transpose()
-                    .map_err(|rule| Failure::Usage(format!("--agent-bin: {rule}")))?,
-                connect_timeout: seconds("--connect-timeout-s", connect_timeout_s).map_err(Failure::Usage)?,
-                link_timeout: seconds("--link-timeout-s", link_timeout_s).map_err(Failure::Usage)?,
-                floor_pings: floor_pings.min(100_000),
-            };
-            let clean = join::join(&o)?;
-            Ok(if clean { ExitCode::SUCCESS } else { ExitCode::from(EXIT_DEGRADED) })
-        }
-        Command::Watch { run_name, connect, local_name, connect_timeout_s, link_timeout_s, link } => {
-            let name = |n: &str| RunName::new(n).map_err(|e| Failure::Usage(e.to_string()));
-            let o = watch::Watch {
-                security: security("--connect", &connect, &link, tls::Role::Watch)?,
-                run: name(&run_name)?,
-                local: name(&local_name)?,
-                connect,
-                connect_timeout: seconds("--connect-timeout-s", connect_timeout_s).map_err(Failure::Usage)?,
-                link_timeout: seconds("--link-timeout-s", link_timeout_s).map_err(Failure::Usage)?,
-            };
-            watch::watch(&o)?;
-            Ok(ExitCode::SUCCESS)
-        }
+        Command::Serve(a) => serve_cmd(a),
+        Command::Join(a) => join_cmd(a),
+        Command::Watch(a) => watch_cmd(a),
         Command::Certs { dir, hosts, days } => certs_cmd(&dir, &hosts, days),
         Command::Probe(a) => probe_cmd(a),
     }
+}
+
+/// A run name given with a flag of this program.
+fn run_name(n: &str) -> Result<RunName, Failure> {
+    RunName::new(n).map_err(|e| Failure::Usage(e.to_string()))
+}
+
+/// `serve`: until the run ends (exit 0).
+fn serve_cmd(a: ServeArgs) -> Result<ExitCode, Failure> {
+    let o = serve::Serve {
+        security: security("--listen", &a.listen, &a.link, tls::Role::World)?,
+        run: run_name(&a.run_name)?,
+        listen: a.listen,
+        ids: parse_ids("--ids", &a.ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
+        stats: a.stats,
+    };
+    serve::serve(&o)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `join`: until the run ends (exit 0, or 4 when an agent here ended with a failure).
+fn join_cmd(a: JoinArgs) -> Result<ExitCode, Failure> {
+    let o = join::Join {
+        security: security("--connect", &a.connect, &a.link, tls::Role::Join)?,
+        run: run_name(&a.run_name)?,
+        local: run_name(a.local_name.as_deref().unwrap_or(&a.run_name))?,
+        connect: a.connect,
+        ids: parse_ids("--ids", &a.ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
+        agent_exe: a.agent_exe,
+        agent_bin: a
+            .agent_bin
+            .map(|b| safeswarm_scenario::program::agent_program(std::path::Path::new(""), &b))
+            .transpose()
+            .map_err(|rule| Failure::Usage(format!("--agent-bin: {rule}")))?,
+        connect_timeout: seconds("--connect-timeout-s", a.connect_timeout_s).map_err(Failure::Usage)?,
+        link_timeout: seconds("--link-timeout-s", a.link_timeout_s).map_err(Failure::Usage)?,
+        floor_pings: a.floor_pings.min(100_000),
+    };
+    let clean = join::join(&o)?;
+    Ok(if clean { ExitCode::SUCCESS } else { ExitCode::from(EXIT_DEGRADED) })
+}
+
+/// `watch`: until the run ends (exit 0).
+fn watch_cmd(a: WatchArgs) -> Result<ExitCode, Failure> {
+    let o = watch::Watch {
+        security: security("--connect", &a.connect, &a.link, tls::Role::Watch)?,
+        run: run_name(&a.run_name)?,
+        local: run_name(&a.local_name)?,
+        connect: a.connect,
+        connect_timeout: seconds("--connect-timeout-s", a.connect_timeout_s).map_err(Failure::Usage)?,
+        link_timeout: seconds("--link-timeout-s", a.link_timeout_s).map_err(Failure::Usage)?,
+    };
+    watch::watch(&o)?;
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `probe`: the findings, one line of JSON on stdout.

@@ -196,7 +196,9 @@ fn answer_join(q: &zenoh::query::Query, hello: &Hello, claims: &Mutex<Claims>) {
 }
 
 /// Up: sensing and truth samples to Zenoh as the world publishes them
-/// (the truth to the watchers' session too, when it is another).
+/// (the truth to the watchers' session too, when it is another), until
+/// every remote agent's stop is forwarded, a termination signal, or the
+/// world is gone.
 fn forward_up(
     node: &iceoryx2::node::Node<ipc::Service>,
     session: &zenoh::Session,
@@ -205,30 +207,18 @@ fn forward_up(
     o: &Serve,
     info: &RunInfo,
 ) -> Result<(), BridgeError> {
-    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
     let ins = o.ids.iter().map(|&i| ports::sensing_in(node, &o.run, i)).collect::<Result<Vec<_>, _>>()?;
     let truth = ports::truth_in(node, &o.run)?;
-    // Real time: newest wins, a congested link drops a sample. Lockstep
-    // waits for every command, so no sample may be dropped: Block.
-    let lockstep = Mode::from_wire(info.mode) == Some(Mode::Lockstep);
-    let congestion = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
-    let mut outs = Vec::with_capacity(o.ids.len());
-    for &i in &o.ids {
-        let p = session.declare_publisher(k.sensing(i)).congestion_control(congestion).express(true);
-        outs.push(p.wait().map_err(z)?);
-    }
+    let outs = sensing_publishers(session, k, &o.ids, info)?;
     let truth_sessions: Vec<&zenoh::Session> = std::iter::once(session).chain(watchers).collect();
-    let mut truth_outs = Vec::with_capacity(2);
-    for s in &truth_sessions {
-        let p = s.declare_publisher(k.key("t")).congestion_control(CongestionControl::Drop).express(true);
-        truth_outs.push(p.wait().map_err(z)?);
-    }
-    let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| BridgeError::Ipc(format!("{e:?}")))?;
+    let truth_outs = truth_publishers(&truth_sessions, k)?;
+    let ipc_error = |e: &dyn std::fmt::Debug| BridgeError::Ipc(format!("{e:?}"));
+    let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| ipc_error(&e))?;
     let mut guards = Vec::with_capacity(ins.len() + 1);
     for s in &ins {
-        guards.push(waitset.attach_notification(&s.wake).map_err(|e| BridgeError::Ipc(format!("{e:?}")))?);
+        guards.push(waitset.attach_notification(&s.wake).map_err(|e| ipc_error(&e))?);
     }
-    guards.push(waitset.attach_notification(&truth.wake).map_err(|e| BridgeError::Ipc(format!("{e:?}")))?);
+    guards.push(waitset.attach_notification(&truth.wake).map_err(|e| ipc_error(&e))?);
     let config = o.run.config().map_err(|e| BridgeError::Ipc(e.to_string()))?;
     let mut stopped = vec![false; ins.len()];
     let mut last_alive = Instant::now();
@@ -237,20 +227,7 @@ fn forward_up(
         if signals::requested().is_some() {
             return Ok(());
         }
-        for (j, s) in ins.iter().enumerate() {
-            let _ = s.wake.try_wait(|_| {});
-            while let Ok(Some(sample)) = s.sub.receive() {
-                let msg = *sample.payload();
-                let bytes = wire::encode_sensing(now_ns(), &msg);
-                if msg.kind == SensingKind::Stop as u32 {
-                    // The end of the run must arrive: never dropped on congestion.
-                    stopped[j] = true;
-                    let _ = session.put(k.sensing(o.ids[j]), bytes).congestion_control(CongestionControl::Block).wait();
-                } else {
-                    let _ = outs[j].put(bytes).wait();
-                }
-            }
-        }
+        forward_sensing(&ins, &outs, session, k, &o.ids, &mut stopped);
         forward_truth(&truth, &truth_sessions, &truth_outs, k);
         if stopped.iter().all(|s| *s) {
             std::thread::sleep(LINGER);
@@ -260,6 +237,67 @@ fn forward_up(
             last_alive = Instant::now();
             if !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
                 return Err(BridgeError::WorldGone(o.run.to_string()));
+            }
+        }
+    }
+}
+
+/// One Zenoh publisher per remote agent's sensing. Real time: newest
+/// wins, a congested link drops a sample. Lockstep waits for every
+/// command, so no sample may be dropped: Block.
+fn sensing_publishers(
+    session: &zenoh::Session,
+    k: &Keys,
+    ids: &[usize],
+    info: &RunInfo,
+) -> Result<Vec<zenoh::pubsub::Publisher<'static>>, BridgeError> {
+    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+    let lockstep = Mode::from_wire(info.mode) == Some(Mode::Lockstep);
+    let congestion = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
+    let mut outs = Vec::with_capacity(ids.len());
+    for &i in ids {
+        let p = session.declare_publisher(k.sensing(i)).congestion_control(congestion).express(true);
+        outs.push(p.wait().map_err(z)?);
+    }
+    Ok(outs)
+}
+
+/// One truth publisher per session (the run's, and the watchers' when it
+/// is another); a congested link drops a sample.
+fn truth_publishers(
+    sessions: &[&zenoh::Session],
+    k: &Keys,
+) -> Result<Vec<zenoh::pubsub::Publisher<'static>>, BridgeError> {
+    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
+    let mut outs = Vec::with_capacity(2);
+    for s in sessions {
+        let p = s.declare_publisher(k.key("t")).congestion_control(CongestionControl::Drop).express(true);
+        outs.push(p.wait().map_err(z)?);
+    }
+    Ok(outs)
+}
+
+/// The sensing samples waiting, each to its agent's publisher; an agent's
+/// stop (the end of the run must arrive) with `Block`, and marked in
+/// `stopped`.
+fn forward_sensing(
+    ins: &[ports::SensingIn],
+    outs: &[zenoh::pubsub::Publisher<'_>],
+    session: &zenoh::Session,
+    k: &Keys,
+    ids: &[usize],
+    stopped: &mut [bool],
+) {
+    for (j, s) in ins.iter().enumerate() {
+        let _ = s.wake.try_wait(|_| {});
+        while let Ok(Some(sample)) = s.sub.receive() {
+            let msg = *sample.payload();
+            let bytes = wire::encode_sensing(now_ns(), &msg);
+            if msg.kind == SensingKind::Stop as u32 {
+                stopped[j] = true;
+                let _ = session.put(k.sensing(ids[j]), bytes).congestion_control(CongestionControl::Block).wait();
+            } else {
+                let _ = outs[j].put(bytes).wait();
             }
         }
     }
