@@ -126,7 +126,7 @@ fn plot(recording: &Path, out: &Path, times: Option<Vec<f64>>, r_circles: bool) 
     Ok(ExitCode::SUCCESS)
 }
 
-/// Writes the summary (to `path`, else stdout) and returns the exit code of
+/// Writes the summary (to `path`, else stdout unless it is a terminal) and returns the exit code of
 /// the attachment: 3 violated, 1 the world died, else 0.
 fn report(end: End, summary: &Summary, path: Option<&Path>) -> Result<ExitCode, MonitorError> {
     let json = serde_json::to_string_pretty(summary).unwrap_or_default();
@@ -136,8 +136,11 @@ fn report(end: End, summary: &Summary, path: Option<&Path>) -> Result<ExitCode, 
             dir.map_or(Ok(()), std::fs::create_dir_all)
                 .and_then(|()| std::fs::write(p, &json))
                 .map_err(|source| MonitorError::Summary { path: p.to_path_buf(), source })?;
+            eprintln!("monitor: the summary is in {}", p.display());
         }
-        None => safeswarm_os::stdout::print(&json, "the summary")?,
+        // On a terminal (after the live view, say) the JSON is not poured out.
+        None if safeswarm_os::stdout::print_data(&json, "the summary")? => {}
+        None => eprintln!("monitor: the summary JSON goes to --summary FILE, or to stdout when it is a pipe or a file"),
     }
     Ok(if summary.verdict == "violated" {
         ExitCode::from(exit::VIOLATED)

@@ -1,5 +1,6 @@
 //! What `world run` says of a finished run: the summary (JSON, to
-//! `--summary FILE` or stdout), one line of it on stderr, and how the run
+//! `--summary FILE`, else stdout unless stdout is a terminal), one line of
+//! it on stderr and where the JSON went, and how the run
 //! used its threads (in process) or its round trip beside the raw floor's
 //! (multi-process).
 
@@ -33,10 +34,14 @@ pub fn report(
 ) -> Result<ExitCode, WorldError> {
     let text =
         serde_json::to_string_pretty(&hosts::WithBridge { summary, bridge }).map_err(json_error("the summary"))?;
-    match path {
-        Some(p) => std::fs::write(p, &text).map_err(|source| WorldError::Summary { path: p.to_path_buf(), source })?,
-        None => safeswarm_os::stdout::print(&text, "the summary")?,
-    }
+    let said = match path {
+        Some(p) => {
+            std::fs::write(p, &text).map_err(|source| WorldError::Summary { path: p.to_path_buf(), source })?;
+            format!("the summary is in {}", p.display())
+        }
+        None if safeswarm_os::stdout::print_data(&text, "the summary")? => String::new(),
+        None => "the summary JSON goes to --summary FILE, or to stdout when it is a pipe or a file".into(),
+    };
     let f = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
     eprintln!(
         "{}: {} ticks, {:.2} s wall; min d agents {} obstacles {}; min c {}; min margin {} (where H > 0; undefined at {} ticks); max ‖u‖ {}; {} safety / {} certificate violations → {}",
@@ -53,6 +58,9 @@ pub fn report(
         summary.certificate_violations,
         summary.verdict
     );
+    if !said.is_empty() {
+        eprintln!("{}: {said}", summary.scenario);
+    }
     if let Some(r) = &summary.runaway {
         eprintln!("runaway: agent {:?} at tick {} (t = {:.3} s): {}", r.agents, r.tick, r.t, r.detail);
     }
