@@ -117,6 +117,64 @@ class Certificate:
     broken: str | None  #: the first factor found ≤ 0, e.g. "z1[0,3]"
     near_pairs: int  #: pairs with d < r0
 
+class EnvStep:
+    """One step of :class:`EnvCore` (leading E axis when batched)."""
+
+    positions: Array  #: next positions (…, N, dim) [m]
+    velocities: Array  #: next velocities (…, N, dim) [m/s]
+    observations: Array  #: (…, N, obs_dim), layout in docs/learning.md
+    delta_norm: Array  #: ‖u_i − û_i‖ (…, N) [m/s²]
+    barrier: Array  #: B_i (20) at the sample (…, N)
+    collision: npt.NDArray[np.bool_]  #: another body at d < r after the step (…, N)
+    constraint_breach: npt.NDArray[np.bool_]  #: c_i < 0 after the step (…, N)
+
+class EnvCore:
+    """The stepping core of ``safeswarm.env`` (docs/learning.md): the
+    scenario's filter (or none) and RK4 for every agent in one call."""
+
+    def __init__(
+        self,
+        scenario: str | os.PathLike[str],
+        n_agents: int | None = None,
+        safety: str = "guarded",
+        dt: float | None = None,
+        k: int = 8,
+        learned: list[int] | None = None,
+    ) -> None:
+        """``scenario`` scaled to ``n_agents`` if given, tick ``dt`` [s]
+        (None: the scenario's), ``safety`` "guarded", "paper", "sampled" or
+        "none", ``k`` sensed bodies per observation, the ``learned``
+        agents (default all; the others run the scenario's nominal)."""
+    @property
+    def n_agents(self) -> int: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def safety(self) -> str: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def r(self) -> float: ...
+    @property
+    def sensing_range(self) -> float: ...
+    @property
+    def goals_move(self) -> bool: ...
+    @property
+    def u_max(self) -> list[float | None]: ...
+    def initial(self) -> tuple[Array, Array]: ...
+    def goals(self, t: float) -> Array: ...
+    def obstacles_at(self, t: float) -> Array: ...
+    def observe(
+        self, positions: ArrayLike, velocities: ArrayLike, t: ArrayLike
+    ) -> tuple[Array, npt.NDArray[np.bool_]]: ...
+    def step(self, positions: ArrayLike, velocities: ArrayLike, actions: ArrayLike, t: ArrayLike) -> EnvStep:
+        """Every agent one tick: (N, dim) arrays, or (E, N, dim) for E
+        environments (``t`` one for all or (E,))."""
+
 class Swarm:
     """The safety filter of a swarm (paper eqs. (5), (17)–(22))."""
 

@@ -10,6 +10,9 @@
 use pyo3::prelude::*;
 
 mod arrays;
+mod env_core;
+mod env_obs;
+mod env_step;
 mod mode;
 mod outputs;
 mod plain;
@@ -40,6 +43,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<swarm::AgentFilter>()?;
     m.add_class::<swarm::SwarmFilter>()?;
     m.add_class::<swarm::Certificate>()?;
+    m.add_class::<env_core::EnvCore>()?;
+    m.add_class::<env_core::EnvStep>()?;
     m.add_function(wrap_pyfunction!(plain::safety_filter, m)?)?;
     wire::register(m)
 }
