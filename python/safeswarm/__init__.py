@@ -10,6 +10,8 @@ The math is safeswarm's Rust ``control`` crate (the extension
   and the certificate ln H (23) with its margin (:meth:`Swarm.certificate`).
 - :func:`safety_filter` — the control crate's plain one-agent filter
   from arrays (no scenario, no indices).
+- :mod:`safeswarm.env` — Gymnasium and PettingZoo environments with the
+  filter as a shield (the ``[rl]`` extra; :class:`EnvCore` steps them).
 - :mod:`safeswarm.wire` — ctypes mirrors of the agents' wire messages.
 - :mod:`safeswarm.agent` — an agent process written in Python.
 """
@@ -17,6 +19,8 @@ The math is safeswarm's Rust ``control`` crate (the extension
 from ._native import (
     AgentFilter,
     Certificate,
+    EnvCore,
+    EnvStep,
     FilterError,
     Scenario,
     ScenarioError,
@@ -28,6 +32,8 @@ from ._native import (
 __all__ = [
     "AgentFilter",
     "Certificate",
+    "EnvCore",
+    "EnvStep",
     "FilterError",
     "Scenario",
     "ScenarioError",
