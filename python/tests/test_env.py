@@ -155,3 +155,22 @@ def test_bad_arrays_are_refused_by_name() -> None:
         core.step(bad, q, np.zeros(p.shape), 0.0)
     with pytest.raises(ValueError, match="learned: agent 99"):
         EnvCore(str(SWAP), learned=[99])
+
+
+@pytest.mark.parametrize(
+    ("script", "args", "last"),
+    [
+        ("env_throughput.py", ["--steps", "5", "--repeats", "1", "--envs", "2"], "vector_env"),
+        ("train_shield.py", ["--iterations", "2", "--envs", "2", "--steps", "10"], "collision agent-steps during training: guarded 0,"),
+    ],
+)
+def test_the_learning_examples_run_as_their_usage_lines_say(script: str, args: list[str], last: str) -> None:
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    cmd = [sys.executable, str(REPO / "python" / "examples" / script), *args]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1].startswith(last), done.stdout
