@@ -84,7 +84,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--agents", type=int, default=32, help="N, the ring's size (even; default 32)")
     ap.add_argument("--envs", type=int, default=16, help="E of the vectorised form (default 16)")
-    ap.add_argument("--steps", type=int, default=200, help="steps per timed run (default 200)")
+    ap.add_argument("--steps", type=int, default=1000, help="steps per timed run (default 1000)")
     ap.add_argument("--repeats", type=int, default=5, help="timed runs, the best kept (default 5)")
     ap.add_argument("--safety", default="guarded", help="guarded, paper, sampled or none (default guarded)")
     a = ap.parse_args()

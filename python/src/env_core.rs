@@ -23,6 +23,8 @@ use crate::{FilterError, ScenarioError};
 type Any<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 /// Observations and collision flags (`EnvCore.observe`).
 type Observed = (Py<PyArrayDyn<f64>>, Py<PyArrayDyn<bool>>);
+/// Positions and velocities (`EnvCore.initial`).
+type States = (Py<PyArrayDyn<f64>>, Py<PyArrayDyn<f64>>);
 
 /// The stepping core of one scenario's learning environments.
 #[pyclass(module = "safeswarm", frozen)]
@@ -78,9 +80,17 @@ fn times(t: &Any<'_>, e: usize) -> PyResult<Vec<f64>> {
     }
 }
 
-fn out<'py, T: numpy::Element>(py: Python<'py>, lead: Option<usize>, tail: &[usize], v: Vec<T>) -> Py<PyArrayDyn<T>> {
+/// The entries `v` as an array of shape (lead…, tail…).
+fn out<T: numpy::Element>(
+    py: Python<'_>,
+    lead: Option<usize>,
+    tail: &[usize],
+    v: Vec<T>,
+) -> PyResult<Py<PyArrayDyn<T>>> {
     let shape: Vec<usize> = lead.into_iter().chain(tail.iter().copied()).collect();
-    ArrayD::from_shape_vec(IxDyn(&shape), v).expect("a step's rows fill its shape").into_pyarray(py).unbind()
+    ArrayD::from_shape_vec(IxDyn(&shape), v)
+        .map(|a| a.into_pyarray(py).unbind())
+        .map_err(|e| PyValueError::new_err(format!("an output of shape {shape:?}: {e}")))
 }
 
 fn concat<T: Copy>(outs: &[StepOut], f: impl Fn(&StepOut) -> &[T]) -> Vec<T> {
@@ -92,18 +102,18 @@ impl EnvCore {
         (self.core.scenario.system.n_agents(), self.core.scenario.dim())
     }
 
-    fn result(&self, py: Python<'_>, lead: Option<usize>, outs: &[StepOut]) -> EnvStep {
+    fn result(&self, py: Python<'_>, lead: Option<usize>, outs: &[StepOut]) -> PyResult<EnvStep> {
         let (n, dim) = self.shape();
         let w = self.core.observer.obs_dim();
-        EnvStep {
-            positions: out(py, lead, &[n, dim], concat(outs, |o| &o.p)),
-            velocities: out(py, lead, &[n, dim], concat(outs, |o| &o.q)),
-            observations: out(py, lead, &[n, w], concat(outs, |o| &o.obs)),
-            delta_norm: out(py, lead, &[n], concat(outs, |o| &o.delta_norm)),
-            barrier: out(py, lead, &[n], concat(outs, |o| &o.barrier)),
-            collision: out(py, lead, &[n], concat(outs, |o| &o.collision)),
-            constraint_breach: out(py, lead, &[n], concat(outs, |o| &o.breach)),
-        }
+        Ok(EnvStep {
+            positions: out(py, lead, &[n, dim], concat(outs, |o| &o.p))?,
+            velocities: out(py, lead, &[n, dim], concat(outs, |o| &o.q))?,
+            observations: out(py, lead, &[n, w], concat(outs, |o| &o.obs))?,
+            delta_norm: out(py, lead, &[n], concat(outs, |o| &o.delta_norm))?,
+            barrier: out(py, lead, &[n], concat(outs, |o| &o.barrier))?,
+            collision: out(py, lead, &[n], concat(outs, |o| &o.collision))?,
+            constraint_breach: out(py, lead, &[n], concat(outs, |o| &o.breach))?,
+        })
     }
 }
 
@@ -227,16 +237,16 @@ impl EnvCore {
     }
 
     /// The scenario's initial positions and velocities, each (N, dim).
-    fn initial<'py>(&self, py: Python<'py>) -> (Py<PyArrayDyn<f64>>, Py<PyArrayDyn<f64>>) {
+    fn initial(&self, py: Python<'_>) -> PyResult<States> {
         let (n, dim) = self.shape();
         let rows = |f: fn(&safeswarm_control::AgentState) -> safeswarm_control::Vec3| {
             self.core.scenario.initial.iter().flat_map(|s| f(s).as_slice()[..dim].to_vec()).collect::<Vec<f64>>()
         };
-        (out(py, None, &[n, dim], rows(|s| s.p)), out(py, None, &[n, dim], rows(|s| s.q)))
+        Ok((out(py, None, &[n, dim], rows(|s| s.p))?, out(py, None, &[n, dim], rows(|s| s.q))?))
     }
 
     /// Every agent's goal at time t [s], (N, dim) [m].
-    fn goals(&self, py: Python<'_>, t: f64) -> Py<PyArrayDyn<f64>> {
+    fn goals(&self, py: Python<'_>, t: f64) -> PyResult<Py<PyArrayDyn<f64>>> {
         let (n, dim) = self.shape();
         let mut v = vec![0.0; n * dim];
         goals(&self.core.scenario, t, &mut v);
@@ -244,7 +254,7 @@ impl EnvCore {
     }
 
     /// The obstacles' positions at time t [s], (N_o, dim) [m].
-    fn obstacles_at(&self, py: Python<'_>, t: f64) -> Py<PyArrayDyn<f64>> {
+    fn obstacles_at(&self, py: Python<'_>, t: f64) -> PyResult<Py<PyArrayDyn<f64>>> {
         let dim = self.shape().1;
         let v: Vec<f64> = self.core.scenario.obstacle_states(t).flat_map(|s| s.p.as_slice()[..dim].to_vec()).collect();
         out(py, None, &[v.len() / dim, dim], v)
@@ -273,7 +283,7 @@ impl EnvCore {
             self.core.observer.observe(sc, &all, &grid, ts[k], &mut obs[k * n * w..(k + 1) * n * w]);
             judge(sc, &all, &grid, (&mut hit[k * n..(k + 1) * n], &mut breach));
         }
-        Ok((out(py, lead, &[n, w], obs), out(py, lead, &[n], hit)))
+        Ok((out(py, lead, &[n, w], obs)?, out(py, lead, &[n], hit)?))
     }
 
     /// One step of every agent: `actions` are the learned agents' û
@@ -304,7 +314,7 @@ impl EnvCore {
         let outs: Result<Vec<StepOut>, _> =
             if e == 1 { (0..1).map(one).collect() } else { py.detach(|| (0..e).into_par_iter().map(one).collect()) };
         let outs = outs.map_err(|err| FilterError::new_err(err.to_string()))?;
-        Ok(self.result(py, lead, &outs))
+        self.result(py, lead, &outs)
     }
 
     fn __repr__(&self) -> String {
