@@ -20,6 +20,7 @@ use safeswarm_wire::run_info::scenario_of;
 use safeswarm_wire::services::{self, Access};
 
 use safeswarm_verify::record::Recorder;
+use safeswarm_verify::record_run::RunMeta;
 use safeswarm_verify::{Event, EventKind, Frame, Ledger, Summary, TickRecord, Verifier};
 
 /// Longest single wait; the world's liveness is checked this often.
@@ -237,7 +238,8 @@ fn attach_and_verify(o: &AttachOptions, display: &mut dyn Display) -> Result<(En
         return Ok((End::Interrupted, s));
     };
     let scenario = scenario_of(&info)?;
-    let mut tracker = Tracker::new(&scenario, info.hash, o)?;
+    let run = o.record.as_ref().and_then(|_| safeswarm_verify::record_run::of_attached(&info));
+    let mut tracker = Tracker::new(&scenario, info.hash, o, run.as_ref())?;
     let end = follow(&node, o, &config, &info, &mut tracker, display)?;
     tracker.finish(end, start, display)
 }
@@ -305,7 +307,7 @@ struct Tracker {
 }
 
 impl Tracker {
-    fn new(scenario: &Scenario, hash: u64, o: &AttachOptions) -> Result<Self, AttachError> {
+    fn new(scenario: &Scenario, hash: u64, o: &AttachOptions, run: Option<&RunMeta>) -> Result<Self, AttachError> {
         let n = scenario.system.n_agents();
         Ok(Self {
             scenario: scenario.clone(),
@@ -313,7 +315,7 @@ impl Tracker {
             verifier: Verifier::new(scenario),
             ledger: Ledger::new(n),
             live: Summary::empty(&scenario.name),
-            recorder: o.record.as_ref().map(|p| Recorder::create(p, scenario)).transpose()?,
+            recorder: o.record.as_ref().map(|p| Recorder::create_with(p, scenario, run)).transpose()?,
             agents: Vec::with_capacity(n),
             obstacles: Vec::new(),
             controls: Vec::with_capacity(n),

@@ -51,6 +51,8 @@ mod falsify;
 mod hosts;
 #[path = "world/run.rs"]
 mod run;
+#[path = "world/run_meta.rs"]
+mod run_meta;
 #[path = "world/run_report.rs"]
 mod run_report;
 #[path = "world/stress.rs"]

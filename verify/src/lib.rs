@@ -13,6 +13,7 @@ pub mod record;
 pub mod record_csv;
 pub mod record_mcap;
 mod record_meta;
+pub mod record_run;
 pub mod stall;
 pub mod summary;
 pub mod verify;

@@ -12,6 +12,7 @@ use safeswarm_scenario::Scenario;
 use crate::record_csv::CsvRecorder;
 pub use crate::record_csv::header;
 use crate::record_mcap::McapRecorder;
+use crate::record_run::RunMeta;
 use crate::summary::Summary;
 use crate::verify::{Frame, TickRecord};
 
@@ -60,8 +61,19 @@ impl Recorder {
     /// # Errors
     /// The file cannot be created.
     pub fn create(path: &Path, scenario: &Scenario) -> Result<Self, RecordError> {
+        Self::create_with(path, scenario, None)
+    }
+
+    /// [`Recorder::create`], an MCAP carrying `run` (what made the run: the
+    /// scenario's text, the options, the versions) as its
+    /// [`crate::record_run::RUN_RECORD`] metadata record, written at once. A
+    /// CSV does not carry it (the CSV and its sidecar are unchanged).
+    ///
+    /// # Errors
+    /// The file cannot be created.
+    pub fn create_with(path: &Path, scenario: &Scenario, run: Option<&RunMeta>) -> Result<Self, RecordError> {
         let format = if is_mcap(path) {
-            Format::Mcap(Box::new(McapRecorder::create(path, scenario)?))
+            Format::Mcap(Box::new(McapRecorder::create(path, scenario, run)?))
         } else {
             Format::Csv(Box::new(CsvRecorder::create(path, scenario)?))
         };

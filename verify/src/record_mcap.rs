@@ -11,7 +11,9 @@
 //! Each message's log time is its simulated time t = k dt [ns]; its publish
 //! time is the wall clock when it was written [ns since the Unix epoch]. The
 //! metadata record `safeswarm` holds, under key `meta`, the same JSON as a
-//! CSV's sidecar; it is written at the end. No compression (the file stays
+//! CSV's sidecar; it is written at the end. The metadata record
+//! `safeswarm.run` ([`crate::record_run`]: the scenario's text, the options,
+//! the versions) is written at the start, after the channels. No compression (the file stays
 //! readable by every reader).
 //!
 //! A killed writer: the messages go in chunks of [`CHUNK_BYTES`], each on
@@ -34,6 +36,7 @@ use serde::Serialize;
 
 use crate::record::RecordError;
 use crate::record_meta::{Tracks, meta_json};
+use crate::record_run::{RUN_RECORD, RunMeta};
 use crate::summary::{Event, Summary};
 use crate::verify::{Frame, TickRecord};
 
@@ -185,7 +188,7 @@ fn sim_ns(t: f64) -> u64 {
 }
 
 impl McapRecorder {
-    pub(crate) fn create(path: &Path, scenario: &Scenario) -> Result<Self, RecordError> {
+    pub(crate) fn create(path: &Path, scenario: &Scenario, run: Option<&RunMeta>) -> Result<Self, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Io { path: path.to_path_buf(), source })?;
         let mcap_err = |source| RecordError::Mcap { path: path.to_path_buf(), source };
         let mut writer = mcap::WriteOptions::new()
@@ -198,6 +201,11 @@ impl McapRecorder {
         let start = meta_json(scenario, &Tracks::at_start(scenario))
             .map_err(|e| RecordError::Io { path: path.to_path_buf(), source: e.into() })?;
         let channels = add_channels(&mut writer, start).map_err(mcap_err)?;
+        if let Some(run) = run {
+            let metadata =
+                run.to_metadata().map_err(|e| RecordError::Io { path: path.to_path_buf(), source: e.into() })?;
+            writer.write_metadata(&Metadata { name: RUN_RECORD.into(), metadata }).map_err(mcap_err)?;
+        }
         writer.flush().map_err(mcap_err)?;
         Ok(Self {
             writer: Some(writer),

@@ -30,7 +30,7 @@ fn main() {
 
 /// A run with `threads` worker threads for the per-agent stage.
 const fn options(threads: usize) -> RunOptions {
-    RunOptions { safety: true, record: None, progress: false, threads: Some(threads) }
+    RunOptions { safety: true, record: None, progress: false, threads: Some(threads), run_meta: None }
 }
 
 /// N agents placed at random (seed 7, at least 0.6 m apart: inside r0, so

@@ -28,6 +28,7 @@ use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{Neighbor, Vec3};
 use safeswarm_scenario::Scenario;
 use safeswarm_verify::record::Recorder;
+use safeswarm_verify::record_run::RunMeta;
 use safeswarm_verify::{Event, EventKind, Ledger, Verifier};
 use safeswarm_wire::messages::RUNAWAY_STATE;
 
@@ -71,6 +72,8 @@ pub struct DriveOptions {
     pub progress: bool,
     /// Where the verifier and the recorder look at each tick.
     pub observe: Observe,
+    /// What made the run, carried by an MCAP recording (`world replay`).
+    pub run_meta: Option<RunMeta>,
 }
 
 /// The run's judges: the verifier (ground truth) and the world's ledger.
@@ -100,7 +103,8 @@ pub fn drive<S: Source>(
     judges: &mut Judges,
     options: &DriveOptions,
 ) -> Result<Ended, S::Error> {
-    let mut recorder = options.record.as_ref().map(|p| Recorder::create(p, scenario)).transpose()?;
+    let mut recorder =
+        options.record.as_ref().map(|p| Recorder::create_with(p, scenario, options.run_meta.as_ref())).transpose()?;
     let Judges { verifier, ledger } = judges;
     let beside = match options.observe {
         Observe::Beside => drive_beside(scenario, source, ledger, verifier, recorder.as_mut(), options),

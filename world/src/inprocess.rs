@@ -9,6 +9,7 @@ use safeswarm_control::Perception;
 use safeswarm_control::system::ControlOutput;
 use safeswarm_scenario::Scenario;
 use safeswarm_verify::record::RecordError;
+use safeswarm_verify::record_run::RunMeta;
 use safeswarm_verify::{Ledger, Summary};
 
 use safeswarm_wire::exit::{self, HasExitCode};
@@ -31,6 +32,8 @@ pub struct RunOptions {
     /// Worker threads of the per-agent sensing and control (`--threads`;
     /// `None`: every core; 1: sequential, no pool).
     pub threads: Option<usize>,
+    /// What made the run, carried by an MCAP recording (`world replay`).
+    pub run_meta: Option<RunMeta>,
 }
 
 /// The controllers in this process: agent i's control is computed from
@@ -149,8 +152,12 @@ pub fn run_in_process(scenario: &Scenario, options: &RunOptions) -> Result<InPro
     if let Some(pool) = local.parallel.pool() {
         judges.verifier.set_pool(pool);
     }
-    let drive_options =
-        DriveOptions { record: options.record.clone(), progress: options.progress, observe: Observe::InLoop };
+    let drive_options = DriveOptions {
+        record: options.record.clone(),
+        progress: options.progress,
+        observe: Observe::InLoop,
+        run_meta: options.run_meta.clone(),
+    };
     let ended = drive(scenario, &mut local, &mut judges, &drive_options)?;
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
     Ok(InProcessRun {

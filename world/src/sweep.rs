@@ -118,7 +118,7 @@ pub fn sweep_umax(
     let mut bounded = bounded;
     bounded.sort_by(|a, b| a.0.total_cmp(&b.0));
     bounded.dedup_by(|a, b| a.0 == b.0);
-    let options = RunOptions { safety: true, record: None, progress: false, threads: None };
+    let options = RunOptions { safety: true, record: None, progress: false, threads: None, run_meta: None };
     let mut rows = Vec::with_capacity(bounded.len());
     for (k, (v, sc)) in bounded.iter().enumerate() {
         on_run(k, *v);

@@ -16,7 +16,7 @@ use safeswarm_world::runtime::{self, MultiOptions};
 use super::args::RunArgs;
 use super::choices::{self, Mode};
 use super::error::{UsageError, WorldError};
-use super::{bounds, failed, hosts, run_report};
+use super::{bounds, failed, hosts, run_meta, run_report};
 
 /// A `world run` whose flags passed every check that needs no run.
 struct Plan {
@@ -31,7 +31,7 @@ struct Plan {
 /// How a checked run runs.
 enum How {
     /// `--in-process`.
-    InProcess(inprocess::RunOptions),
+    InProcess(Box<inprocess::RunOptions>),
     /// One process per agent.
     MultiProcess(Box<MultiOptions>),
 }
@@ -52,11 +52,12 @@ impl Plan {
             record: a.record.clone(),
             progress: std::io::stderr().is_terminal(),
             threads: a.threads.map(usize::from),
+            run_meta: run_meta::of_run(&a, &scenario, &overrides)?,
         };
         let summary = a.summary.clone();
         let how = if a.in_process {
             bounds::in_process_programs(&scenario, a.agent_bin.as_deref())?;
-            How::InProcess(options)
+            How::InProcess(Box::new(options))
         } else {
             How::MultiProcess(Box::new(multi_options(a, &scenario, overrides, &options)?))
         };
@@ -82,6 +83,7 @@ fn multi_options(
     o.rate_hz = a.rate_hz;
     o.safety = run.safety;
     o.record.clone_from(&run.record);
+    o.run_meta.clone_from(&run.run_meta);
     o.progress = run.progress;
     o.overrides = overrides;
     o.floor_ticks = a.floor_ticks;

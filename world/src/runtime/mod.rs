@@ -61,6 +61,8 @@ pub struct MultiOptions {
     pub safety: bool,
     /// `--record FILE.csv`.
     pub record: Option<PathBuf>,
+    /// What made the run, carried by an MCAP recording (`world replay`).
+    pub run_meta: Option<safeswarm_verify::record_run::RunMeta>,
     /// Progress bar on a terminal.
     pub progress: bool,
     /// Spawn a headless monitor writing its summary here (None: no monitor).
@@ -110,6 +112,7 @@ impl MultiOptions {
             rate_hz: None,
             safety: true,
             record: None,
+            run_meta: None,
             progress: false,
             monitor: None,
             restart_dead: false,

@@ -109,7 +109,12 @@ fn run_session(
         (timing.floor, timing.floor_misses) = (Some(f.stages), f.misses);
     }
     let mut remote = Remote::new(scenario, o, wire, links, (&timer, period_ns), timing);
-    let drive_options = DriveOptions { record: o.record.clone(), progress: o.progress, observe: Observe::Beside };
+    let drive_options = DriveOptions {
+        record: o.record.clone(),
+        progress: o.progress,
+        observe: Observe::Beside,
+        run_meta: o.run_meta.clone(),
+    };
     let ended = drive(scenario, &mut remote, &mut judges, &drive_options)?;
     remote.timing.run.skipped_periods = remote.skipped_periods();
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
