@@ -49,6 +49,8 @@ mod failed;
 mod falsify;
 #[path = "world/hosts.rs"]
 mod hosts;
+#[path = "world/replay.rs"]
+mod replay;
 #[path = "world/run.rs"]
 mod run;
 #[path = "world/run_meta.rs"]
@@ -109,5 +111,6 @@ fn dispatch(command: Command) -> Result<ExitCode, WorldError> {
         Command::Join(a) => hosts::join_cmd(&a),
         Command::Certs(a) => hosts::certs_cmd(&a),
         Command::Eval(a) => check::eval_cmd(&a),
+        Command::Replay(a) => replay::replay_cmd(&a),
     }
 }

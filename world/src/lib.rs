@@ -22,6 +22,7 @@ pub mod inprocess;
 pub mod judging;
 pub mod outcome;
 pub mod parallel;
+pub mod replay;
 pub mod runtime;
 pub mod stress;
 pub mod sweep;

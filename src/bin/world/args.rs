@@ -47,6 +47,9 @@ pub enum Command {
     Certs(CertsArgs),
     /// Every agent's control at one instant, as JSON.
     Eval(EvalArgs),
+    /// Run an MCAP recording again from the scenario and options it embeds
+    /// and compare it tick by tick (exit 0 identical, 3 differ, 2 bad input).
+    Replay(ReplayArgs),
 }
 
 /// The arguments of `world run`.
@@ -228,6 +231,16 @@ pub struct EvalArgs {
     /// The instant (STATE.json).
     #[arg(long)]
     pub state: PathBuf,
+}
+
+/// The arguments of `world replay`.
+#[derive(clap::Args)]
+pub struct ReplayArgs {
+    /// The recording (MCAP, written by `world run --record FILE.mcap` or a monitor).
+    pub recording: PathBuf,
+    /// Compare up to this tick (default: the recording's last).
+    #[arg(long, value_name = "TICK")]
+    pub until: Option<u64>,
 }
 
 /// The arguments of `world sweep-umax`.

@@ -54,6 +54,9 @@ pub enum WorldError {
     /// An in-process run failed (exit 2 for a thread count out of bounds).
     #[error(transparent)]
     InProcess(#[from] inprocess::InProcessError),
+    /// `world replay` could not replay (exit 2 for bad input).
+    #[error(transparent)]
+    Replay(#[from] safeswarm_world::replay::ReplayError),
     /// Stdout is closed.
     #[error(transparent)]
     Stdout(#[from] StdoutClosed),
@@ -87,6 +90,7 @@ impl HasExitCode for WorldError {
             WorldError::Sweep(e) => e.exit_code(),
             WorldError::Falsify(e) => e.exit_code(),
             WorldError::Stdout(e) => e.exit_code(),
+            WorldError::Replay(e) => e.exit_code(),
             WorldError::Record(_) | WorldError::Join(_) | WorldError::Json { .. } | WorldError::Summary { .. } => {
                 exit::RUNTIME
             }
