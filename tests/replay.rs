@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Output;
 
-use common::{Scratch, assert_clean, run_name, scenario, world};
+use common::{Scratch, assert_clean, monitor, run_name, scenario, world};
 
 /// The recording's metadata record of what made it.
 const RUN_RECORD: &str = "safeswarm.run";
@@ -108,6 +108,7 @@ fn a_lockstep_recording_replays_identical_and_an_edited_gain_differs() {
         text.replace("k1 = 1.0", "k1 = 1.5")
     });
     let (code, out, err) = replay(&edited, &[]);
+    println!("{out}");
     assert_eq!(code, 3, "an edited gain differs: {out}{err}");
     assert!(out.contains("it was edited"), "the hash note: {out}");
     assert!(out.contains("differ: first at tick 0: agent 0's u (/agents)"), "the first tick, agent and field: {out}");
@@ -144,6 +145,7 @@ fn a_realtime_recording_replays_its_commands_and_an_edited_command_is_caught() {
         |_, keys| Some(keys),
     );
     let (code, out, err) = replay(&pushed, &[]);
+    println!("{out}");
     assert_eq!(code, 3, "an edited command: {out}{err}");
     assert!(out.contains("differ: first at tick 50: agent 2's "), "{out}");
 }
@@ -177,6 +179,18 @@ fn bad_input_is_exit_2_naming_the_file_and_the_versions() {
         err.contains("older.mcap: the recording is of recording format 1") && err.contains("reads format 2"),
         "{err}"
     );
+    // `monitor plot` reads the new recordings and those of format 1, and
+    // refuses a format it does not know, naming both versions.
+    for (file, code) in [(&rec, 0), (&old, 0)] {
+        let o = monitor().arg("plot").arg(file).arg("--out").arg(dir.path("fig")).output().expect("monitor runs");
+        assert_eq!(o.status.code(), Some(code), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let newer = dir.path("newer.mcap");
+    edit_run(&rec, &newer, "format_version", |_| "3".into());
+    let o = monitor().arg("plot").arg(&newer).arg("--out").arg(dir.path("fig")).output().expect("monitor runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("newer.mcap") && err.contains("format \"3\"") && err.contains("formats 1 to 2"), "{err}");
     let missing = dir.path("missing.mcap");
     let (code, _, err) = replay(&missing, &[]);
     assert_eq!(code, 2, "{err}");

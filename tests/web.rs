@@ -58,7 +58,8 @@ fn an_mcap_recording_read_by_the_mcap_package_equals_the_csv_of_the_same_run() {
             (Some("jsonschema"), Some("json"))
         );
     }
-    assert_eq!(got["metadata"], serde_json::json!(["safeswarm"]));
+    // What made the run (written first, docs/runtime.md §23), then the sidecar's JSON.
+    assert_eq!(got["metadata"], serde_json::json!(["safeswarm.run", "safeswarm"]));
     let s = &got["sample"];
     let v = |k: &str, i: usize| s[k][i].as_f64().expect(k);
     let mcap_row = [

@@ -10,6 +10,7 @@
 use std::path::Path;
 
 use mcap::records::Record;
+use safeswarm_verify::record_run::{FORMAT_VERSION, RUN_RECORD, SAFESWARM_VERSION};
 use serde::Deserialize;
 
 use super::PlotError;
@@ -83,6 +84,7 @@ fn quietly<T>(f: impl FnOnce() -> T + std::panic::UnwindSafe) -> std::thread::Re
 /// Reads the MCAP `bytes` of `path`.
 fn parse(path: &Path, bytes: &[u8]) -> Result<(Meta, Recording), PlotError> {
     let fail = |message: String| PlotError::Meta { path: path.to_path_buf(), message };
+    format_version(bytes).map_err(fail)?;
     let meta = match meta_record(bytes).map_err(|e| fail(format!("not a readable MCAP file: {e}")))? {
         Some(m) => Some(m),
         None => start_meta(bytes),
@@ -172,6 +174,30 @@ fn meta_record(bytes: &[u8]) -> mcap::McapResult<Option<String>> {
         }
     }
     Ok(None)
+}
+
+/// Refuses a recording of a format this build does not know: its
+/// `safeswarm.run` record names a version other than 1 to
+/// [`FORMAT_VERSION`] (a newer build's). A file without the record is of
+/// format 1, whose channels this reader reads alike.
+fn format_version(bytes: &[u8]) -> Result<(), String> {
+    let Ok(reader) = mcap::read::LinearReader::new(bytes) else {
+        return Ok(());
+    };
+    let run = reader.map_while(Result::ok).find_map(|r| match r {
+        Record::Metadata(m) if m.name == RUN_RECORD => Some(m.metadata),
+        _ => None,
+    });
+    let Some(run) = run else { return Ok(()) };
+    let version = run.get("format_version").map_or("", String::as_str);
+    match version.parse::<u32>() {
+        Ok(v) if (1..=FORMAT_VERSION).contains(&v) => Ok(()),
+        _ => Err(format!(
+            "the recording is of recording format {version:?} (written by safeswarm {}); this build (safeswarm \
+             {SAFESWARM_VERSION}) reads formats 1 to {FORMAT_VERSION}",
+            run.get("safeswarm_version").map_or("?", String::as_str)
+        )),
+    }
 }
 
 /// The metadata as at the start, from the channel of the first message that
