@@ -129,6 +129,14 @@ fn a_realtime_recording_replays_its_commands_and_an_edited_command_is_caught() {
     assert!(out.contains("applied the recorded commands"), "{out}");
     assert!(out.contains("re-verified: 301 ticks, 0 safety / 0 certificate violations"), "{out}");
     assert!(out.contains("identical: 301 ticks"), "{out}");
+    // A writer killed mid-chunk: the file cut at 70 % replays up to its
+    // last complete tick, identical.
+    let bytes = std::fs::read(&rec).expect("the recording");
+    let cut = dir.path("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 7 / 10]).expect("writes");
+    let (code, out, err) = replay(&cut, &[]);
+    assert_eq!(code, 0, "a cut recording: {out}{err}");
+    assert!(out.contains("ends in an incomplete record") && out.contains("identical: "), "{out}");
     // Agent 2's recorded u at tick 50 pushed: the recorded figures of that
     // tick (‖δ‖ = ‖u − û‖) and the states after it no longer follow.
     let pushed = dir.path("pushed.mcap");

@@ -32,6 +32,12 @@ fn report(file: &str, r: &Replay) -> String {
         if m.flags.in_process { "in-process" } else { "multi-process" },
         m.scenario_path
     );
+    if let Some((n, why)) = &r.cut {
+        w!(
+            s,
+            "note: the recording ends in an incomplete record after {n} messages ({why}): compared up to its last complete tick"
+        );
+    }
     if !r.hash_matches {
         w!(s, "note: the embedded scenario no longer has the recorded run's hash {} (it was edited)", m.scenario_hash);
     }

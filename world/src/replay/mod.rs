@@ -49,6 +49,9 @@ pub struct Replay {
     pub hash_matches: bool,
     /// The comparison.
     pub compared: Compared,
+    /// Where the recording ends in a record that cannot be read (a killed
+    /// writer's): the messages before it and why; compared up to there.
+    pub cut: Option<(usize, String)>,
     /// The replay's own verification (certificate and safety, recomputed).
     pub summary: Summary,
 }
@@ -124,6 +127,7 @@ pub fn replay(path: &Path, until: Option<u64>) -> Result<Replay, ReplayError> {
     let scratch = scratch::Scratch::new()?;
     let mut scenario = embedded_scenario(path, &meta, &scratch)?;
     let hash_matches = format!("{:016x}", scenario.hash()) == meta.scenario_hash;
+    let cut = recording.read(read::cut)?;
     let last = recording.read(read::last_tick)?;
     let until = until.unwrap_or(u64::MAX).min(last);
     if until < scenario.ticks() {
@@ -146,7 +150,7 @@ pub fn replay(path: &Path, until: Option<u64>) -> Result<Replay, ReplayError> {
     };
     let replayed = std::fs::read(&mine).map_err(|source| ReplayError::Scratch { path: mine.clone(), source })?;
     let compared = recording.read(|b| compare::compare(b, &replayed, until, how == How::Rerun))?;
-    Ok(Replay { how, meta, hash_matches, compared, summary })
+    Ok(Replay { how, meta, hash_matches, compared, cut, summary })
 }
 
 /// The recording's scenario, resolved from its embedded text (written into

@@ -82,21 +82,33 @@ fn run_record(bytes: &[u8]) -> mcap::McapResult<Option<BTreeMap<String, String>>
     Ok(None)
 }
 
-/// The messages of `topic` with tick ≤ `until`, in the order written; a
-/// message that is not a JSON object with a tick, or a record that cannot
-/// be read, is an error (`Err` items).
+/// The messages of `topic` with tick ≤ `until`, in the order written, up
+/// to the first record that cannot be read (a killed writer's last chunk:
+/// [`cut`] says where); a message that is not a JSON object with a tick is
+/// an error (an `Err` item).
 pub(super) fn topic<'b>(
     bytes: &'b [u8],
     topic: &'b str,
     until: u64,
 ) -> Result<impl Iterator<Item = Result<Message, String>> + 'b, String> {
     let stream = mcap::MessageStream::new(bytes).map_err(|e| format!("not a readable MCAP file: {e}"))?;
-    let read = stream.enumerate().filter_map(move |(n, m)| match m {
-        Err(e) => Some(Err(format!("unreadable record after {n} messages ({e})"))),
-        Ok(m) if m.channel.topic != topic => None,
-        Ok(m) => Some(message(topic, m.sequence, &m.data)),
-    });
+    let read = stream
+        .map_while(Result::ok)
+        .filter_map(move |m| (m.channel.topic == topic).then(|| message(topic, m.sequence, &m.data)));
     Ok(read.filter(move |m| !matches!(m, Ok(m) if m.tick > until)))
+}
+
+/// Where the recording ends in a record that cannot be read, if it does:
+/// the messages read before it and the reader's reason (a writer killed
+/// before its end, docs/runtime.md §12).
+pub(super) fn cut(bytes: &[u8]) -> Result<Option<(usize, String)>, String> {
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| format!("not a readable MCAP file: {e}"))?;
+    for (n, m) in stream.enumerate() {
+        if let Err(e) = m {
+            return Ok(Some((n, e.to_string())));
+        }
+    }
+    Ok(None)
 }
 
 /// One message's JSON object and its tick.
