@@ -14,6 +14,7 @@ pub mod record_csv;
 pub mod record_mcap;
 mod record_meta;
 pub mod record_run;
+pub mod record_scene;
 pub mod stall;
 pub mod summary;
 pub mod verify;

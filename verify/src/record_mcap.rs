@@ -1,5 +1,5 @@
 //! The MCAP recording: JSON messages (message encoding `json`, schemas in
-//! JSON Schema, declared in the file) on four channels:
+//! JSON Schema, declared in the file) on six channels:
 //!
 //! | topic | schema | one message |
 //! |---|---|---|
@@ -7,6 +7,8 @@
 //! | `/certificate` | `safeswarm.Tick` | per tick: ln H (23), its margin, the minimum distances, the leader |
 //! | `/obstacles` | `safeswarm.Obstacles` | per tick, when the scenario has obstacles: every p and q |
 //! | `/events` | `safeswarm.Event` | per violation or fault of the summary |
+//! | `/scene` | `foxglove.SceneUpdate` | every 50 ms of simulated time: the scene the tools draw ([`crate::record_scene`]) |
+//! | `/log` | `foxglove.Log` | per violation (ERROR) or fault (WARNING) |
 //!
 //! Each message's log time is its simulated time t = k dt [ns]; its publish
 //! time is the wall clock when it was written [ns since the Unix epoch]. The
@@ -37,6 +39,7 @@ use serde::Serialize;
 use crate::record::RecordError;
 use crate::record_meta::{Tracks, meta_json};
 use crate::record_run::{RUN_RECORD, RunMeta};
+use crate::record_scene;
 use crate::summary::{Event, Summary};
 use crate::verify::{Frame, TickRecord};
 
@@ -123,6 +126,8 @@ struct Channels {
     tick: u16,
     obstacles: u16,
     events: u16,
+    scene: u16,
+    log: u16,
 }
 
 /// Writes the MCAP as the run goes.
@@ -131,7 +136,7 @@ pub(crate) struct McapRecorder {
     path: PathBuf,
     dim: usize,
     channels: Channels,
-    sequence: [u32; 4],
+    sequence: [u32; 6],
     events_written: (usize, usize),
     tracks: Tracks,
     scenario: Scenario,
@@ -175,6 +180,8 @@ fn add_channels(w: &mut mcap::Writer<BufWriter<File>>, start_meta: String) -> mc
         tick: channel("/certificate", "safeswarm.Tick", &tick, &none)?,
         obstacles: channel("/obstacles", "safeswarm.Obstacles", &obstacles, &none)?,
         events: channel("/events", "safeswarm.Event", &event, &none)?,
+        scene: channel("/scene", "foxglove.SceneUpdate", record_scene::SCENE_SCHEMA, &none)?,
+        log: channel("/log", "foxglove.Log", record_scene::LOG_SCHEMA, &none)?,
     })
 }
 
@@ -212,7 +219,7 @@ impl McapRecorder {
             path: path.to_path_buf(),
             dim: scenario.dim(),
             channels,
-            sequence: [0; 4],
+            sequence: [0; 6],
             events_written: (0, 0),
             tracks: Tracks::new(scenario),
             scenario: scenario.clone(),
@@ -234,7 +241,8 @@ impl McapRecorder {
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, msg)
             .map_err(|e| RecordError::Io { path: self.path.clone(), source: e.into() })?;
-        let ids = [self.channels.agents, self.channels.tick, self.channels.obstacles, self.channels.events];
+        let c = self.channels;
+        let ids = [c.agents, c.tick, c.obstacles, c.events, c.scene, c.log];
         let header = MessageHeader {
             channel_id: ids[slot],
             sequence: self.sequence[slot],
@@ -287,6 +295,10 @@ impl McapRecorder {
                 frame.obstacles.iter().map(|o| ObstacleMsg { p: self.vec(&o.p), q: self.vec(&o.q) }).collect();
             self.put(2, t, &ObstaclesMsg { tick, t, obstacles })?;
         }
+        if record_scene::has_scene(tick, self.scenario.dt) {
+            let scene = record_scene::scene(&self.scenario, frame, record);
+            self.put(4, t, &scene)?;
+        }
         self.tracks.sample(frame);
         Ok(())
     }
@@ -295,9 +307,11 @@ impl McapRecorder {
         let (v, f) = self.events_written;
         for e in summary.violations.iter().skip(v) {
             self.put(3, e.t, &EventMsg { class: "violation", event: e })?;
+            self.put(5, e.t, &record_scene::log("violation", e))?;
         }
         for e in summary.faults.iter().skip(f) {
             self.put(3, e.t, &EventMsg { class: "fault", event: e })?;
+            self.put(5, e.t, &record_scene::log("fault", e))?;
         }
         self.events_written = (summary.violations.len().max(v), summary.faults.len().max(f));
         Ok(())

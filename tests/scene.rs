@@ -1,0 +1,86 @@
+//! The MCAP recording's scene for the robotics tools: every
+//! `foxglove.SceneUpdate` message on `/scene` and every `foxglove.Log` on
+//! `/log` of a swap recording and of a run with violations is valid under
+//! Foxglove's own JSON schemas (the npm package `@foxglove/schemas`),
+//! checked by a real JSON-schema validator (the Python `jsonschema`).
+//!
+//! Needs `SAFESWARM_PYTHON` (a Python with `mcap` and `jsonschema`) and
+//! `SAFESWARM_FOXGLOVE_SCHEMAS` (the `package/` folder of `npm pack
+//! @foxglove/schemas`, unpacked) and `node`; without them it says so and
+//! passes (docs/runtime.md §17).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::{Scratch, scenario, world};
+use serde_json::Value;
+
+/// The tools, or why they are missing.
+fn tools() -> Result<(PathBuf, PathBuf), String> {
+    let py = std::env::var_os("SAFESWARM_PYTHON").ok_or("SAFESWARM_PYTHON is not set")?;
+    let ok = Command::new(&py).args(["-c", "import mcap.reader, jsonschema"]).status().is_ok_and(|s| s.success());
+    if !ok {
+        return Err(format!("{} cannot import mcap and jsonschema", py.to_string_lossy()));
+    }
+    let pkg = std::env::var_os("SAFESWARM_FOXGLOVE_SCHEMAS").ok_or("SAFESWARM_FOXGLOVE_SCHEMAS is not set")?;
+    Ok((py.into(), pkg.into()))
+}
+
+/// Foxglove's SceneUpdate and Log schemas, as JSON files in `dir`.
+fn schemas(pkg: &Path, dir: &Path) {
+    let script = "const s = require(process.argv[1]); const fs = require('fs'); \
+                  for (const k of ['SceneUpdate', 'Log']) fs.writeFileSync(process.argv[2] + '/' + k + '.json', JSON.stringify(s[k]));";
+    let o = Command::new("node")
+        .args(["-e", script])
+        .arg(pkg.join("dist/jsonschema/index.js"))
+        .arg(dir)
+        .output()
+        .expect("node runs");
+    assert!(o.status.success(), "node reads @foxglove/schemas: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn validate(py: &Path, mcap: &Path, dir: &Path) -> Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/web/validate_scene.py");
+    let o = Command::new(py).arg(script).arg(mcap).arg(dir).output().expect("python runs");
+    assert!(o.status.success(), "the validator: {}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("the validator's JSON")
+}
+
+#[test]
+fn every_scene_and_log_message_is_valid_under_foxgloves_schemas() {
+    let (py, pkg) = match tools() {
+        Ok(t) => t,
+        Err(why) => return eprintln!("scene test: skipped: {why}"),
+    };
+    let dir = Scratch::new("scene");
+    schemas(&pkg, &dir.0);
+    let (swap, unsafe_run) = (dir.path("swap.mcap"), dir.path("unsafe.mcap"));
+    let runs: [(&Path, &str, &[&str], i32); 2] =
+        [(&swap, "swap.toml", &["--duration", "1"], 0), (&unsafe_run, "two-agents.toml", &["--no-safety"], 3)];
+    for (file, name, extra, code) in runs {
+        let o = world()
+            .arg("run")
+            .arg(scenario(name))
+            .arg("--in-process")
+            .args(extra)
+            .arg("--record")
+            .arg(file)
+            .arg("--summary")
+            .arg(file.with_extension("json"))
+            .output()
+            .expect("world runs");
+        assert_eq!(o.status.code(), Some(code), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let got = validate(&py, &swap, &dir.0);
+    println!("swap: {got}");
+    assert_eq!(got["errors"], serde_json::json!([]), "every message valid: {got}");
+    assert_eq!(got["counts"]["/scene"], 21, "a scene every 50 ms of 1 s, t = 0 included: {got}");
+    assert_eq!(got["schemas"]["/scene"], "foxglove.SceneUpdate");
+    let got = validate(&py, &unsafe_run, &dir.0);
+    println!("two agents without safety: {got}");
+    assert_eq!(got["errors"], serde_json::json!([]), "every message valid: {got}");
+    assert!(got["counts"]["/log"].as_u64().is_some_and(|n| n > 0), "a log line per violation: {got}");
+    assert_eq!(got["schemas"]["/log"], "foxglove.Log");
+}
