@@ -24,10 +24,12 @@ use crate::verify::{Frame, TickRecord};
 /// multiply the file's size.
 pub const SCENE_PERIOD_S: f64 = 0.05;
 
-/// Points of a drawn circle (sensing radius, constraint disc).
+/// Points of a drawn circle (sensing radius, constraint disc) [count]
+/// (default 24: round at screen size, 24 points per circle per scene).
 const CIRCLE_POINTS: usize = 24;
 
-/// Length of the drawn u and û segments, as a time [s]: p to p + 0.05 u.
+/// Length of the drawn u and û segments, as a time [s] (default 0.05 s):
+/// from p to p + 0.05 u, the velocity change u gives in 50 ms.
 const CONTROL_SCALE_S: f64 = 0.05;
 
 #[derive(Serialize, Clone, Copy)]
