@@ -7,7 +7,8 @@
 //! Needs `SAFESWARM_PYTHON` (a Python with `mcap` and `jsonschema`) and
 //! `SAFESWARM_FOXGLOVE_SCHEMAS` (the `package/` folder of `npm pack
 //! @foxglove/schemas`, unpacked) and `node`; without them it says so and
-//! passes (docs/runtime.md §17).
+//! passes, or fails under `SAFESWARM_CI=1` (`.ci/run` provides them;
+//! docs/runtime.md §17).
 
 mod common;
 
@@ -52,7 +53,11 @@ fn validate(py: &Path, mcap: &Path, dir: &Path) -> Value {
 fn every_scene_and_log_message_is_valid_under_foxgloves_schemas() {
     let (py, pkg) = match tools() {
         Ok(t) => t,
-        Err(why) => return eprintln!("scene test: skipped: {why}"),
+        Err(why) => {
+            let line = format!("scene test: skipped: {why}");
+            assert!(std::env::var_os("SAFESWARM_CI").is_none(), "{line} (SAFESWARM_CI=1: tools must be present)");
+            return eprintln!("{line}");
+        }
     };
     let dir = Scratch::new("scene");
     schemas(&pkg, &dir.0);
