@@ -162,10 +162,10 @@ impl Scene {
     /// The `[defaults] constraint` inline table.
     fn constraint(&self) -> String {
         match self.region {
-            Region::None => "{ kind = \"none\" }".into(),
-            Region::Disc { radius } => format!("{{ kind = \"disc\", radius = {} }}", num(radius)),
+            Region::None => r#"{ kind = "none" }"#.into(),
+            Region::Disc { radius } => format!(r#"{{ kind = "disc", radius = {} }}"#, num(radius)),
             Region::HalfPlane { normal, offset } => {
-                format!("{{ kind = \"half_plane\", normal = {}, offset = {} }}", self.vector(&normal), num(offset))
+                format!(r#"{{ kind = "half_plane", normal = {}, offset = {} }}"#, self.vector(&normal), num(offset))
             }
         }
     }
