@@ -20,7 +20,7 @@ class FilterError(ValueError):
     argument of ``Swarm.filter``, ``Swarm.filter_agent``,
     ``Swarm.certificate`` or ``safety_filter`` is refused by one check
     before any math, the message naming the argument, the index and the
-    value (``obstacle_positions[1, 0] = nan: must be finite``); a control
+    value (``obstacle_positions[1, 0] = NaN: must be finite``); a control
     that comes out non-finite names the agent."""
 
 class Scenario:
@@ -125,7 +125,7 @@ class EnvStep:
     observations: Array  #: (…, N, obs_dim), layout in docs/learning.md
     delta_norm: Array  #: ‖u_i − û_i‖ (…, N) [m/s²]
     barrier: Array  #: B_i (20) at the sample (…, N)
-    collision: npt.NDArray[np.bool_]  #: another body at d < r after the step (…, N)
+    collision: npt.NDArray[np.bool_]  #: another body at d ≤ r after the step (…, N)
     constraint_breach: npt.NDArray[np.bool_]  #: c_i < 0 after the step (…, N)
 
 class EnvCore:

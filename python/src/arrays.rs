@@ -17,7 +17,7 @@ pub type Vector<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
 
 /// Checks every entry of the array `name` is finite: else a `FilterError`
 /// naming the array, the index of the first entry that is not and its
-/// value (`obstacle_positions[1, 0] = nan: must be finite`). No NaN or
+/// value (`obstacle_positions[1, 0] = NaN: must be finite`). No NaN or
 /// infinity reaches the filter, where it would drop a body from sensing
 /// (a distance NaN is never < R) instead of failing.
 pub fn finite<D: Dimension>(name: &str, a: &ArrayView<'_, f64, D>) -> PyResult<()> {

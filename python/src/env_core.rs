@@ -154,6 +154,13 @@ fn mode(scenario: Scenario, safety: &str) -> PyResult<(Scenario, bool)> {
             MAX_NEIGHBORS + 1
         )));
     }
+    let max_dt = safeswarm_control::guard::invariant::MAX_DT;
+    if m == SafetyMode::Guarded && !(scenario.dt <= max_dt) {
+        return Err(PyValueError::new_err(format!(
+            "dt = {}: the guarded mode holds for dt ≤ {max_dt} s (docs/design.md §21 (A1))",
+            scenario.dt
+        )));
+    }
     Ok((scenario.with_safety_mode(Some(m)), true))
 }
 
@@ -271,7 +278,10 @@ impl EnvCore {
     ) -> PyResult<Observed> {
         let (n, dim) = self.shape();
         let (lead, p) = batch("positions", &positions, n, dim)?;
-        let (_, q) = batch("velocities", &velocities, n, dim)?;
+        let (lq, q) = batch("velocities", &velocities, n, dim)?;
+        if lq != lead {
+            return Err(PyValueError::new_err("positions, velocities: the same leading shape each"));
+        }
         let e = lead.unwrap_or(1);
         let ts = times(&t, e)?;
         let (w, sc) = (self.core.observer.obs_dim(), &self.core.scenario);

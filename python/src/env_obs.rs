@@ -1,13 +1,16 @@
 //! A learning agent's observation: only what it senses within R, by the
-//! runtime's one sensing rule (`perception::sense`, at most 64 nearest).
+//! runtime's one sensing rule (`perception::perceive`, at most 64 nearest).
 //! Row of agent i (dim = 2 or 3 coordinates per vector):
 //! `[p_i, q_i, g_i − p_i, then k slots of (p_j − p_i, q_j − q_i, kind_j)]`,
+//! where g_i is its swap target, else the virtual leader when the agent
+//! senses it (informed, and within R if range-limited), and the goal slot is
+//! zeros when it knows neither;
 //! the k nearest sensed bodies by distance (ties by index), kind 1 for an
 //! agent, −1 for an obstacle, and a slot of zeros (kind 0) when fewer than
 //! k are sensed.
 
 use safeswarm_control::neighbors::Grid;
-use safeswarm_control::perception::sense;
+use safeswarm_control::perception::{Scene, perceive};
 use safeswarm_control::{AgentState, Neighbor, Vec3};
 use safeswarm_scenario::Scenario;
 use safeswarm_scenario::capacity::MAX_NEIGHBORS;
@@ -32,14 +35,18 @@ impl Observer {
     pub fn observe(&self, sc: &Scenario, all: &[AgentState], grid: &Grid, t: f64, out: &mut [f64]) {
         let (d, w) = (self.dim, self.obs_dim());
         let mut nbs: Vec<Neighbor> = Vec::with_capacity(MAX_NEIGHBORS);
+        let leader = sc.leader_signal(sc.leader.map(|l| l.state_at(t)));
+        let scene = Scene { states: all, grid, leader, t, capacity: MAX_NEIGHBORS };
         out.fill(0.0);
         for i in 0..sc.system.n_agents() {
             let row = &mut out[i * w..(i + 1) * w];
             let own = all[i];
             put(&mut row[..d], &own.p, d);
             put(&mut row[d..2 * d], &own.q, d);
-            put(&mut row[2 * d..3 * d], &(goal_of(sc, i, t) - own.p), d);
-            sense(&sc.system.params, i, all, grid, MAX_NEIGHBORS, &mut nbs);
+            let sensed_leader = perceive(&sc.system, i, &scene, &mut nbs).0.leader;
+            if let Some(goal) = sc.targets.get(i).copied().flatten().or(sensed_leader.map(|l| l.p)) {
+                put(&mut row[2 * d..3 * d], &(goal - own.p), d);
+            }
             nbs.sort_by(|a, b| {
                 let (da, db) = ((a.state.p - own.p).norm(), (b.state.p - own.p).norm());
                 da.total_cmp(&db).then(a.index.cmp(&b.index))

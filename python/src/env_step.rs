@@ -137,15 +137,18 @@ pub fn step(core: &Core, env: usize, (p, q, a): (&[f64], &[f64], &[f64]), t: f64
     Ok(out)
 }
 
-/// Collision (another body at d < r) and breach (c_i < 0) of every agent
-/// at the states `all` (agents then obstacles), `grid` built over them.
+/// Collision (another body at d ≤ r) and breach (c_i ≤ 0) of every agent
+/// at the states `all` (agents then obstacles), `grid` built over them: the
+/// verifier's edges (`!(d > r)`, `!(c > 0)`, verify/src/verify.rs), so a
+/// state that is not a number counts as both.
 pub fn judge(sc: &Scenario, all: &[AgentState], grid: &Grid, (collision, breach): (&mut [bool], &mut [bool])) {
-    let r = sc.system.params.r;
+    let (r, big_r) = (sc.system.params.r, sc.system.params.sensing_range);
     for i in 0..sc.system.n_agents() {
-        let mut hit = false;
-        grid.for_each_within(&all[i].p, r, |j, d| hit |= j != i && d < r);
+        let mut hit = !all[i].p.iter().all(|x| x.is_finite());
+        // Within R (the grid's cell, r < R), as the verifier asks: d = r is seen.
+        grid.for_each_within(&all[i].p, big_r, |j, d| hit |= j != i && !(d > r));
         collision[i] = hit;
-        breach[i] = sc.system.agents[i].constraint.evaluate(&all[i].p, &all[i].q).c < 0.0;
+        breach[i] = !(sc.system.agents[i].constraint.evaluate(&all[i].p, &all[i].q).c > 0.0);
     }
 }
 

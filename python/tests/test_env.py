@@ -98,6 +98,22 @@ def test_a_pair_within_r_is_a_collision_and_the_observation_sees_it() -> None:
     assert np.allclose(first[:d], [0.2, 0.0]) and first[2 * d] == 1.0
 
 
+def test_only_an_agent_that_senses_the_leader_observes_where_it_is() -> None:
+    """The flock's leader is heard by agent 8 alone (the paper's informed
+    agent, index 7): the others' goal slots are zeros, its own is the leader
+    relative to it."""
+    from safeswarm import EnvCore
+
+    core = EnvCore(str(scenario("flock.toml")), None, "none", 0.05, k=2)
+    p, q = core.initial()
+    obs, _ = core.observe(p, q, 0.0)
+    d = core.dim
+    goal = obs[:, 2 * d : 3 * d]
+    assert not goal[:7].any(), f"uninformed agents are told nothing of the leader: {goal[:7]}"
+    assert np.allclose(goal[7], -p[7]), f"the informed agent sees the leader (at the origin at t = 0): {goal[7]}"
+    assert core.goals(0.0).shape == p.shape, "the reward's goals stay the scenario's (the leader for all)"
+
+
 def test_the_step_applies_the_filter_and_rk4() -> None:
     from safeswarm import EnvCore, Scenario, Swarm
 

@@ -6,7 +6,7 @@ Reward of agent i per step (all weights dimensionless per unit shown):
 
     r_i = (‖g_i − p_i‖ before − after)          progress to the goal [m]
           − SHIELD_COST · ‖u_i − û_i‖ · dt       what the shield had to change
-          − COLLISION_COST · collision_i         another body at d < r
+          − COLLISION_COST · collision_i         another body at d ≤ r
           − BREACH_COST · breach_i               c_i < 0 (out of its constraint)
 """
 
@@ -90,8 +90,11 @@ class Sim:
 
     def clip(self, actions: np.ndarray) -> np.ndarray:
         """Each action component into [−bound, bound] of its agent."""
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != self.p.shape:
+            raise ValueError(f"actions: shape {a.shape}, expected {self.p.shape} (one û per agent)")
         b = self.bound[:, None]
-        return np.clip(np.asarray(actions, dtype=np.float64), -b, b)
+        return np.clip(a, -b, b)
 
     def distance_to_goal(self) -> np.ndarray:
         return np.linalg.norm(self.goals_now() - self.p, axis=-1)
