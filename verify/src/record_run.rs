@@ -85,7 +85,7 @@ impl RunFlags {
         self.duration = o.duration;
         self.dt = o.dt;
         self.agents = o.agents;
-        self.safety_mode = o.safety_mode.map(|m| mode_name(m).to_owned());
+        self.safety_mode = o.safety_mode.map(|m| m.name().to_owned());
         self.wake = if o.wake == WakePath::Futex { "futex" } else { "events" }.into();
         self
     }
@@ -97,16 +97,13 @@ impl RunFlags {
     pub fn overrides(&self) -> Result<Overrides, RunMetaError> {
         let safety_mode = match self.safety_mode.as_deref() {
             None => None,
-            Some("paper") => Some(SafetyMode::Paper),
-            Some("sampled") => Some(SafetyMode::Sampled),
-            Some("guarded") => Some(SafetyMode::Guarded),
-            Some(other) => return Err(RunMetaError::Field { key: "options.safety_mode", value: other.into() }),
+            Some(name) => Some(
+                SafetyMode::parse(name)
+                    .ok_or_else(|| RunMetaError::Field { key: "options.safety_mode", value: name.into() })?,
+            ),
         };
-        let wake = match self.wake.as_str() {
-            "events" => WakePath::Events,
-            "futex" => WakePath::Futex,
-            other => return Err(RunMetaError::Field { key: "options.wake", value: other.into() }),
-        };
+        let wake: WakePath =
+            self.wake.parse().map_err(|_| RunMetaError::Field { key: "options.wake", value: self.wake.clone() })?;
         Ok(Overrides { duration: self.duration, dt: self.dt, agents: self.agents, safety_mode, wake })
     }
 
@@ -116,14 +113,6 @@ impl RunFlags {
     #[must_use]
     pub fn deterministic(&self) -> bool {
         self.mode == "lockstep" && self.injected_faults == 0 && !self.remote_agents && self.agent_bin.is_none()
-    }
-}
-
-fn mode_name(m: SafetyMode) -> &'static str {
-    match m {
-        SafetyMode::Paper => "paper",
-        SafetyMode::Sampled => "sampled",
-        SafetyMode::Guarded => "guarded",
     }
 }
 

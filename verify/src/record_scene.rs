@@ -224,10 +224,19 @@ pub(crate) fn scene(s: &Scenario, frame: &Frame<'_>, record: &TickRecord) -> Sce
         frame.agents.iter().zip(us).flat_map(|(x, u)| [xyz(&x.p), xyz(&(x.p + u * CONTROL_SCALE_S))]).collect()
     };
     let sensing = frame.agents.iter().map(|x| line(1, circle(&x.p, p.sensing_range), rgba(0.6, 0.6, 0.9)));
-    let discs = s.system.agents.iter().filter_map(|a| match a.constraint {
-        Constraint::Disc { radius } => Some(line(1, circle(&Vec3::zeros(), radius), rgba(0.3, 0.3, 0.3))),
-        _ => None,
-    });
+    // Every disc is centred at the origin: one circle per distinct radius, not one per agent.
+    let mut radii: Vec<f64> = s
+        .system
+        .agents
+        .iter()
+        .filter_map(|a| match a.constraint {
+            Constraint::Disc { radius } => Some(radius),
+            _ => None,
+        })
+        .collect();
+    radii.sort_by(f64::total_cmp);
+    radii.dedup();
+    let discs = radii.into_iter().map(|radius| line(1, circle(&Vec3::zeros(), radius), rgba(0.3, 0.3, 0.3)));
     let t = frame.t;
     SceneUpdate {
         deletions: [],

@@ -129,12 +129,16 @@ pub fn replay(path: &Path, until: Option<u64>) -> Result<Replay, ReplayError> {
     let hash_matches = format!("{:016x}", scenario.hash()) == meta.scenario_hash;
     let cut = recording.read(read::cut)?;
     let last = recording.read(read::last_tick)?;
+    // A cut recording's last tick may lack the messages written after its
+    // `/certificate` (obstacles, events): compare up to the tick before.
+    let last = if cut.is_some() { last.saturating_sub(1) } else { last };
     let until = until.unwrap_or(u64::MAX).min(last);
     if until < scenario.ticks() {
         // The replay ends where the recording (or --until) does.
         scenario.duration = until as f64 * scenario.dt;
     }
-    let how = if meta.flags.deterministic() && scenario.agent_bins.iter().all(Option::is_none) {
+    let faulted = recording.read(read::had_fault)?;
+    let how = if meta.flags.deterministic() && scenario.agent_bins.iter().all(Option::is_none) && !faulted {
         How::Rerun
     } else {
         How::Commands

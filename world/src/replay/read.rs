@@ -135,12 +135,35 @@ fn quietly<T>(f: impl FnOnce() -> T + std::panic::UnwindSafe) -> Result<T, Strin
 }
 
 /// The recording's last tick: the largest of its `/certificate` messages
-/// (one per tick); an error when it has none.
+/// (one per tick); an error when it has none, or when ticks are missing (a
+/// monitor that attached mid-run or lost samples: the replay compares tick
+/// by tick from tick 0).
 pub(super) fn last_tick(bytes: &[u8]) -> Result<u64, String> {
-    let mut last: Option<u64> = None;
+    let (mut first, mut last, mut count) = (u64::MAX, 0, 0_u64);
     for m in topic(bytes, "/certificate", u64::MAX)? {
         let tick = m?.tick;
-        last = Some(last.map_or(tick, |l| l.max(tick)));
+        (first, last, count) = (first.min(tick), last.max(tick), count + 1);
     }
-    last.ok_or_else(|| "no /certificate message: the recording holds no tick".to_owned())
+    if count == 0 {
+        return Err("no /certificate message: the recording holds no tick".to_owned());
+    }
+    if first != 0 || count != last + 1 {
+        return Err(format!(
+            "/certificate holds {count} ticks of {first}..={last}: ticks are missing (a monitor that attached \
+             mid-run or lost samples); a replay needs every tick from 0"
+        ));
+    }
+    Ok(last)
+}
+
+/// Whether the run had a fault (an `/events` message of class "fault": a
+/// hung, dead or lying agent whose fallback the scenario alone does not
+/// give), so that only its recorded commands can be replayed.
+pub(super) fn had_fault(bytes: &[u8]) -> Result<bool, String> {
+    for m in topic(bytes, "/events", u64::MAX)? {
+        if m?.fields.get("class").and_then(Value::as_str) == Some("fault") {
+            return Ok(true);
+        }
+    }
+    Ok(false)
 }
