@@ -21,7 +21,7 @@ use safeswarm_scenario::Scenario;
 use safeswarm_wire::RunName;
 use safeswarm_wire::auth::{KEY_TIMEOUT, Key};
 use safeswarm_wire::messages::{Command, CommandStatus, Mode, RunInfo, Sensing};
-use safeswarm_wire::naming::{WORLD_NODE, agent_node, create_node, presence};
+use safeswarm_wire::naming::{agent_node, create_node};
 use safeswarm_wire::run_info::{injection, overrides};
 use safeswarm_wire::wake::WakePath;
 
@@ -32,6 +32,7 @@ use crate::hooks::Hooks;
 use crate::screen::{Screen, screen};
 use crate::wake::TickWaker;
 use crate::world_link::Link;
+use crate::world_watch::WorldWatch;
 
 /// Longest single wait: the world's liveness is checked at least this often,
 /// so an agent notices a dead world within a second.
@@ -107,6 +108,8 @@ pub struct AgentNode {
     /// The last sensing sample taken, reused ([`Link::latest`]).
     sensing: Box<Sensing>,
     pub(crate) hooks: Hooks,
+    /// The world process, watched for its exit.
+    world: WorldWatch,
     // Last: the ports above are dropped before their node.
     _node: Node<ipc::Service>,
 }
@@ -127,10 +130,10 @@ impl AgentNode {
     /// # Errors
     /// As [`AgentNode::connect`].
     pub fn connect_with_key(run: &RunName, id: usize, key: Key) -> Result<Self, ConnectError> {
-        let config = run.config()?;
+        let config = agent_config(run)?;
         let name = agent_node(id).as_str().try_into().map_err(ConnectError::NodeName)?;
         let node = create_node(run, &config, &name)?;
-        let (info, scenario) = crate::startup::static_data(&node, run)?;
+        let (info, scenario, world) = crate::startup::static_data(&node, run)?;
         let n = scenario.system.n_agents();
         if id >= n {
             return Err(ConnectError::NoSuchAgent { n });
@@ -156,6 +159,7 @@ impl AgentNode {
             ticks,
             sensing,
             hooks,
+            world,
             _node: node,
         })
     }
@@ -300,7 +304,7 @@ impl AgentNode {
     }
 
     fn world_alive(&self) -> bool {
-        presence(&self.config, WORLD_NODE).alive.contains(&self.info.world_pid)
+        self.world.alive(&self.config, Some(self.info.world_pid))
     }
 
     /// A hung agent (injected fault): it stops answering but stays alive
@@ -317,6 +321,20 @@ impl AgentNode {
             }
         }
     }
+}
+
+/// The run's iceoryx2 configuration as an agent uses it: its node does not
+/// scan every node of the run for dead ones when it is created or dropped
+/// (iceoryx2's default). N agents each scanning N nodes made the start of
+/// N = 256 agents take more CPU than two cores have (docs/runtime.md §24);
+/// the world, which holds the run, still cleans up after dead processes,
+/// and a service opened still has its own dead nodes removed (a restarted
+/// agent's ports replace the dead one's).
+fn agent_config(run: &RunName) -> Result<Config, ConnectError> {
+    let mut config = run.config()?;
+    config.global.node.cleanup_dead_nodes_on_creation = false;
+    config.global.node.cleanup_dead_nodes_on_destruction = false;
+    Ok(config)
 }
 
 /// The command `blank` (status ok) filled from the control's outcome: u_i,

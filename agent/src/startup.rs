@@ -8,28 +8,33 @@ use safeswarm_os::signals;
 use safeswarm_scenario::Scenario;
 use safeswarm_wire::RunName;
 use safeswarm_wire::messages::RunInfo;
-use safeswarm_wire::naming::{WORLD_NODE, presence};
 use safeswarm_wire::run_info::scenario_of;
 use safeswarm_wire::services::{self, Access};
 
 use crate::error::ConnectError;
 use crate::node::POLL;
+use crate::world_watch::WorldWatch;
 
 /// How long an agent waits for the world's static data at start.
 pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// Reads the run's static data and rebuilds its scenario. Gives up after
-/// [`STARTUP_TIMEOUT`], or as soon as (after [`POLL`]) no world process is
-/// alive in the run, or on a termination signal.
-pub(crate) fn static_data(node: &Node<ipc::Service>, run: &RunName) -> Result<(RunInfo, Scenario), ConnectError> {
+/// Reads the run's static data and rebuilds its scenario; the watch on the
+/// world process comes back pinned to the world the static data names.
+/// Gives up after [`STARTUP_TIMEOUT`], or as soon as (after [`POLL`]) no
+/// world process is alive in the run, or on a termination signal.
+pub(crate) fn static_data(
+    node: &Node<ipc::Service>,
+    run: &RunName,
+) -> Result<(RunInfo, Scenario, WorldWatch), ConnectError> {
     let start = Instant::now();
+    let mut watch = WorldWatch::find(node.config());
     let no_world = |why| ConnectError::NoWorld { run: run.to_string(), why, waited: start.elapsed() };
     let gone = || {
         if signals::requested().is_some() {
             Some("interrupted while waiting for it")
         } else if start.elapsed() >= STARTUP_TIMEOUT {
             Some("no static data")
-        } else if start.elapsed() > POLL && presence(node.config(), WORLD_NODE).alive.is_empty() {
+        } else if start.elapsed() > POLL && !watch.alive(node.config(), None) {
             Some("no world process in the run")
         } else {
             None
@@ -60,5 +65,6 @@ pub(crate) fn static_data(node: &Node<ipc::Service>, run: &RunName) -> Result<(R
         std::thread::sleep(Duration::from_millis(5));
     };
     let scenario = scenario_of(&info)?;
-    Ok((info, scenario))
+    watch.pin(node.config(), info.world_pid);
+    Ok((info, scenario, watch))
 }

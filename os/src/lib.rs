@@ -7,6 +7,7 @@
 pub mod clock;
 pub mod idle;
 pub mod output_file;
+pub mod process_exit;
 pub mod readable;
 pub mod rt;
 pub mod run_lock;

@@ -6,8 +6,10 @@
 //! The first of these whose paths fit the unix-socket limit is used:
 //! 1. `$XDG_RUNTIME_DIR/safeswarm`, when `XDG_RUNTIME_DIR` is set to an
 //!    absolute path of a directory owned by the user with mode 0700;
-//! 2. `$TMPDIR/safeswarm-<uid>` (`/tmp` when `TMPDIR` is unset);
-//! 3. `/tmp/safeswarm-<uid>`.
+//! 2. `$TMPDIR/safeswarm-<uid>`, when `TMPDIR` is set;
+//! 3. `/dev/shm/safeswarm-<uid>`, where `/dev/shm` is a directory (memory:
+//!    no disk writes, as fast at N = 256 agents as at 8);
+//! 4. `/tmp/safeswarm-<uid>`.
 //!
 //! The chosen directory is created with mode 0700 if missing and then
 //! checked: a directory (not a symbolic link), owned by the user, with no
@@ -66,21 +68,42 @@ pub fn uid() -> u32 {
     unsafe { libc::geteuid() }
 }
 
+/// The memory file system where every process's shared memory lives: a
+/// run's node and service files there are created, synced and removed
+/// without a disk (on ext4 under /tmp, the 1 000-odd files of N = 256
+/// agents took 16 s to create: docs/runtime.md §24).
+const SHM: &str = "/dev/shm";
+
+/// Whether `p` is a directory (not followed through a symbolic link).
+fn is_dir(p: &Path) -> bool {
+    std::fs::symlink_metadata(p).is_ok_and(|m| m.is_dir())
+}
+
 /// The candidate roots in order of preference.
 #[must_use]
 pub fn candidates() -> Vec<PathBuf> {
-    let mut v = Vec::new();
-    if let Some(xdg) = std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from)
-        && xdg.is_absolute()
-        && check(&xdg).is_ok()
-    {
-        v.push(xdg.join("safeswarm"));
+    let xdg = std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from).filter(|x| x.is_absolute() && check(x).is_ok());
+    let tmpdir = std::env::var_os("TMPDIR").filter(|t| !t.is_empty()).map(PathBuf::from);
+    ordered(xdg.as_deref(), tmpdir.as_deref(), is_dir(Path::new(SHM)), uid())
+}
+
+/// [`candidates`] from what they depend on: a usable `XDG_RUNTIME_DIR`,
+/// `TMPDIR`, whether [`SHM`] is a directory, and the uid.
+fn ordered(xdg: Option<&Path>, tmpdir: Option<&Path>, shm: bool, uid: u32) -> Vec<PathBuf> {
+    let own = format!("safeswarm-{uid}");
+    let mut v: Vec<PathBuf> = xdg.map(|x| x.join("safeswarm")).into_iter().collect();
+    v.extend(tmpdir.map(|t| t.join(&own)));
+    if shm {
+        v.push(Path::new(SHM).join(&own));
     }
-    let own = format!("safeswarm-{}", uid());
-    v.push(std::env::temp_dir().join(&own));
     v.push(Path::new("/tmp").join(own));
-    v.dedup();
-    v
+    let mut unique = Vec::with_capacity(v.len());
+    for c in v {
+        if !unique.contains(&c) {
+            unique.push(c);
+        }
+    }
+    unique
 }
 
 /// The first candidate of at most `budget` bytes, created and checked.
@@ -170,6 +193,26 @@ mod tests {
         std::fs::write(&file, b"").unwrap();
         assert!(ensure(&file).unwrap_err().to_string().contains("not a directory"));
         std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn candidates_prefer_the_users_choice_then_memory_then_tmp() {
+        let p = |s: &str| PathBuf::from(s);
+        let (xdg, tmp) = (Some(Path::new("/run/user/7")), Some(Path::new("/scratch")));
+        let table: [(Option<&Path>, Option<&Path>, bool, Vec<PathBuf>); 4] = [
+            (None, None, true, vec![p("/dev/shm/safeswarm-7"), p("/tmp/safeswarm-7")]),
+            (None, None, false, vec![p("/tmp/safeswarm-7")]),
+            (None, tmp, true, vec![p("/scratch/safeswarm-7"), p("/dev/shm/safeswarm-7"), p("/tmp/safeswarm-7")]),
+            (
+                xdg,
+                Some(Path::new("/tmp")),
+                true,
+                vec![p("/run/user/7/safeswarm"), p("/tmp/safeswarm-7"), p("/dev/shm/safeswarm-7")],
+            ),
+        ];
+        for (xdg, tmpdir, shm, want) in table {
+            assert_eq!(ordered(xdg, tmpdir, shm, 7), want, "xdg {xdg:?} tmpdir {tmpdir:?} shm {shm}");
+        }
     }
 
     #[test]

@@ -67,6 +67,17 @@ pub enum WakePath {
     Futex,
 }
 
+impl WakePath {
+    /// The path's name on the command line (`events`, `futex`).
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Events => "events",
+            Self::Futex => "futex",
+        }
+    }
+}
+
 impl std::str::FromStr for WakePath {
     type Err = String;
 

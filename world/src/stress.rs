@@ -180,6 +180,9 @@ pub struct StressRow {
     pub jitter: &'static str,
     /// Seed of the jitter.
     pub seed: u64,
+    /// The wake path the ticks took (`events` or `futex`; `--wake auto`
+    /// resolved).
+    pub wake: &'static str,
     /// Every field of the run's summary (docs/runtime.md §12), `round_trip_us` among them.
     #[serde(flatten)]
     pub summary: Summary,
@@ -405,6 +408,7 @@ fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Su
         jitter_us: o.jitter_us,
         jitter: jitter_name(o.jitter),
         seed: o.seed,
+        wake: o.wake.name(),
         safety_held: summary.safety_violations == 0 && summary.runaway.is_none(),
         certificate_held: summary.certificate_violations == 0,
         exit_code: outcome.code(),

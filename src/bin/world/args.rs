@@ -122,8 +122,9 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub safety: Option<Safety>,
     /// How a tick wakes the agents: one event per agent each way, or one
-    /// futex wake for all (needs the world's own agents).
-    #[arg(long, value_enum, default_value_t = Wake::Events)]
+    /// futex wake for all (needs the world's own agents); auto: futex when
+    /// every agent is the world's own program on this host, else events.
+    #[arg(long, value_enum, default_value_t = Wake::Auto)]
     pub wake: Wake,
     /// Reach the --remote agents through a bridge listening on tls/HOST:PORT
     /// (or tcp/ with --insecure-plaintext-link).
@@ -192,8 +193,9 @@ pub struct StressArgs {
     #[arg(long, value_enum)]
     pub safety: Option<Safety>,
     /// How a tick wakes the agents: one event per agent each way, or one
-    /// futex wake for all (needs the world's own agents).
-    #[arg(long, value_enum, default_value_t = Wake::Events)]
+    /// futex wake for all (needs the world's own agents); auto: futex when
+    /// every agent is the world's own program on this host, else events.
+    #[arg(long, value_enum, default_value_t = Wake::Auto)]
     pub wake: Wake,
 }
 

@@ -95,7 +95,7 @@ pub fn refuse_multi_process_flags(a: &RunArgs) -> Result<(), UsageError> {
         || !a.inject.is_empty()
         || a.sensing_log_dir.is_some()
         || a.floor_ticks > 0
-        || a.wake != Wake::Events
+        || a.wake != Wake::Auto
         || a.listen.is_some()
     {
         return Err(UsageError(

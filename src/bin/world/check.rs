@@ -10,7 +10,7 @@ use safeswarm_scenario::state_file::Snapshot;
 use safeswarm_world::{Outcome, check, eval};
 
 use super::args::{CheckArgs, EvalArgs};
-use super::choices::{self, Wake};
+use super::choices;
 use super::error::{UsageError, WorldError, json_error};
 
 /// `world check`: exit 0 when the scenario passes, 3 when its κ fails
@@ -20,7 +20,7 @@ pub fn check_cmd(a: CheckArgs) -> Result<ExitCode, WorldError> {
     if let Some(p) = a.position_bound {
         positive("--position-bound", p)?;
     }
-    let overrides = choices::overrides(None, a.dt, a.agents, a.safety, Wake::Events);
+    let overrides = choices::overrides(None, a.dt, a.agents, a.safety);
     let sc = safeswarm_wire::run_info::resolve(&a.scenario, &overrides)?;
     let bounds = check::Bounds { speed: a.speed_bound, position: a.position_bound };
     let r = check::check(&sc, &bounds, &SearchBudget::default());

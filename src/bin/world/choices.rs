@@ -6,6 +6,7 @@ use clap::ValueEnum;
 use safeswarm_control::sampled::SafetyMode;
 use safeswarm_os::idle::Idle;
 use safeswarm_os::rt::Placement;
+use safeswarm_scenario::Scenario;
 use safeswarm_wire::messages::{self, JitterKind};
 use safeswarm_wire::run_info::Overrides;
 use safeswarm_wire::wake::WakePath;
@@ -76,6 +77,9 @@ impl Safety {
 /// `--wake`: how a tick wakes the agents and the world.
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum Wake {
+    /// The futex path when every agent is the world's own program on this
+    /// host, else the events path.
+    Auto,
     /// One iceoryx2 event per agent each way.
     Events,
     /// One futex wake for every agent, one for the world.
@@ -83,10 +87,12 @@ pub enum Wake {
 }
 
 impl Wake {
-    /// The wake path as the wire names it.
+    /// The wake path of a run of `scenario` as the wire names it;
+    /// `agent_bin`: `--agent-bin` was given, `remote`: `--remote` was.
     #[must_use]
-    pub fn path(self) -> WakePath {
+    pub fn path(self, scenario: &Scenario, agent_bin: bool, remote: bool) -> WakePath {
         match self {
+            Wake::Auto => safeswarm_world::runtime::auto_wake_path(scenario, agent_bin, remote),
             Wake::Events => WakePath::Events,
             Wake::Futex => WakePath::Futex,
         }
@@ -137,16 +143,11 @@ impl RtIdle {
 }
 
 /// The flags that change a scenario (`--duration`, `--dt`, `--agents`,
-/// `--safety`, `--wake`), as the scenario's resolution takes them. A
+/// `--safety`), as the scenario's resolution takes them (the wake path is
+/// set after it: [`Wake::path`] reads the resolved scenario). A
 /// stress run's are `safeswarm_world::stress::overrides` (its dt follows
 /// the rate).
 #[must_use]
-pub fn overrides(
-    duration: Option<f64>,
-    dt: Option<f64>,
-    agents: Option<usize>,
-    safety: Option<Safety>,
-    wake: Wake,
-) -> Overrides {
-    Overrides { duration, dt, agents, safety_mode: safety.map(Safety::mode), wake: wake.path() }
+pub fn overrides(duration: Option<f64>, dt: Option<f64>, agents: Option<usize>, safety: Option<Safety>) -> Overrides {
+    Overrides { duration, dt, agents, safety_mode: safety.map(Safety::mode), wake: WakePath::Events }
 }

@@ -44,8 +44,11 @@ impl Plan {
         if a.in_process {
             bounds::refuse_multi_process_flags(&a)?;
         }
-        let overrides = choices::overrides(a.duration, a.dt, a.agents, a.safety, a.wake);
+        let mut overrides = choices::overrides(a.duration, a.dt, a.agents, a.safety);
         let scenario = safeswarm_wire::run_info::resolve(&a.scenario, &overrides)?;
+        if !a.in_process {
+            overrides.wake = a.wake.path(&scenario, a.agent_bin.is_some(), a.listen.is_some());
+        }
         bounds::outputs_writable(a.summary.as_deref(), a.record.as_deref(), a.monitor && !a.in_process)?;
         let options = inprocess::RunOptions {
             safety: !a.no_safety,
@@ -122,7 +125,7 @@ pub fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         }
         How::MultiProcess(o) => {
             let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o).map_err(|e| failure(e.into()))?;
-            run_report::print_timing(&timing);
+            run_report::print_timing(&timing, o.overrides.wake);
             (outcome, summ, runtime::bridge_figures(&timing))
         }
     };

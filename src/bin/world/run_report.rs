@@ -7,6 +7,7 @@
 use std::path::Path;
 use std::process::ExitCode;
 
+use safeswarm_wire::wake::WakePath;
 use safeswarm_world::{Outcome, inprocess, runtime};
 
 use super::error::{WorldError, json_error};
@@ -67,14 +68,15 @@ pub fn report(
     Ok(outcome.into())
 }
 
-/// The run's round trip beside the raw floor's, on stderr.
-pub fn print_timing(t: &runtime::Timing) {
+/// The run's round trip (over the wake path `wake`) beside the raw
+/// floor's, on stderr.
+pub fn print_timing(t: &runtime::Timing, wake: WakePath) {
     let line = |what: &str, l: &safeswarm_host::Latency| {
         let p = l.percentiles();
         eprintln!("{what:>22}: {p} µs ({} samples)", l.len());
         p
     };
-    let run = line("round trip", &t.run.round_trip);
+    let run = line(&format!("round trip ({} wake)", wake.name()), &t.run.round_trip);
     if let Some(f) = &t.floor {
         let floor = line("raw iceoryx2 floor", &f.round_trip);
         if floor.p50 > 0.0 && floor.p99 > 0.0 {

@@ -36,6 +36,7 @@ fn options(a: StressArgs) -> Result<(Scenario, StressOptions), WorldError> {
     let exe = std::env::current_exe().map_err(hosts::JoinError::OwnPath)?;
     let h = a.hosts;
     o.remote = hosts::remote_of(h.listen, h.remote.as_deref(), &h.link, &exe, sc.system.n_agents())?;
+    o.wake = a.wake.path(&sc, false, o.remote.is_some());
     stress::validate_remote(&o)?;
     o.run = match &a.run_name {
         Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
@@ -65,7 +66,7 @@ fn unchecked(a: &StressArgs) -> StressOptions {
         exe: None,
         remote: None,
         safety_mode: a.safety.map(Safety::mode),
-        wake: a.wake.path(),
+        wake: safeswarm_wire::wake::WakePath::Events,
     }
 }
 

@@ -10,7 +10,8 @@ use safeswarm_world::stress::{StressReport, StressRow};
 #[must_use]
 pub fn report(r: &StressReport) -> String {
     let mut s = String::new();
-    w!(s, "{}: stress at {} Hz, {} agents", r.scenario_name, r.rows[0].rate_hz, r.rows[0].agents);
+    let first = &r.rows[0];
+    w!(s, "{}: stress at {} Hz, {} agents, wake {}", r.scenario_name, first.rate_hz, first.agents, first.wake);
     w!(s, "{TABLE_HEADER}");
     for row in &r.rows {
         w!(s, "{}", table_row(row));

@@ -7,14 +7,14 @@ use safeswarm_wire::exit;
 use safeswarm_world::sweep::{SweepReport, sweep_umax};
 
 use super::args::SweepArgs;
-use super::choices::{self, Wake};
+use super::choices;
 use super::error::{WorldError, json_error};
 
 /// `world sweep-umax`: exit 0 when some bound of the list keeps the run
 /// safe from there on, 3 when none does.
 pub fn sweep_cmd(args: SweepArgs) -> Result<ExitCode, WorldError> {
     let SweepArgs { scenario, values, safety, duration, dt, json } = args;
-    let overrides = choices::overrides(duration, dt, None, safety, Wake::Events);
+    let overrides = choices::overrides(duration, dt, None, safety);
     let sc = safeswarm_wire::run_info::resolve(&scenario, &overrides)?;
     let count = values.len();
     let report = sweep_umax(&sc, &values, |k, v| {

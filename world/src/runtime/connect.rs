@@ -18,14 +18,21 @@ pub const POLL: Duration = Duration::from_millis(50);
 const MONITOR_POLL: Duration = Duration::from_millis(2);
 
 impl Wire<'_> {
-    /// Waits until every agent has said hello.
+    /// Waits until every agent has said hello, as long as one more says it
+    /// within each `timeout` (hundreds of agents starting on two cores
+    /// take longer than one time-out in all, each of them far less).
     ///
     /// # Errors
-    /// `timeout` passed ([`RunError::NotConnected`]), an agent exited first,
-    /// or a terminating signal came.
+    /// `timeout` passed with no new hello ([`RunError::NotConnected`]), an
+    /// agent exited first, or a terminating signal came.
     pub fn connect(&mut self, links: &mut [AgentLink], ledger: &mut Ledger, timeout: Duration) -> Result<(), RunError> {
-        let start = Instant::now();
+        let mut start = Instant::now();
+        let mut greeted = 0;
         while links.iter().any(|l| !l.greeted()) {
+            let now = links.iter().filter(|l| l.greeted()).count();
+            if now > greeted {
+                (greeted, start) = (now, Instant::now());
+            }
             if start.elapsed() > timeout {
                 let missing = (0..links.len()).filter(|&i| !links[i].greeted()).collect();
                 let run = self.children.run().to_string();

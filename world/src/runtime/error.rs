@@ -40,11 +40,11 @@ pub enum RunError {
     #[error("the deadline timer: {0}")]
     Timer(#[source] std::io::Error),
     /// Some agents did not say hello in time.
-    #[error("agents {} did not connect within {seconds:.1} s (run {run})", list(missing))]
+    #[error("agents {} did not connect: no agent said hello for {seconds:.1} s (run {run})", list(missing))]
     NotConnected {
         /// The silent agents.
         missing: Vec<usize>,
-        /// The connect timeout [s].
+        /// The connect timeout [s]: the longest wait for one more hello.
         seconds: f64,
         /// The run.
         run: String,

@@ -29,6 +29,7 @@ use std::time::Duration;
 
 pub use error::RunError;
 pub use hosts::{BRIDGE_BIN, Bridge, BridgeMissing, Remote, bridge_beside, bridge_figures, spawn_watch};
+pub use remote::auto_path as auto_wake_path;
 use safeswarm_wire::RunName;
 use safeswarm_wire::messages::Mode;
 use safeswarm_wire::run_info::{Injection, Overrides};

@@ -117,6 +117,11 @@ impl Session {
             } else {
                 self.children.spawn_agent(i).map_err(RunError::Spawn)?;
             }
+            // The agents spawned so far read the static data from history,
+            // delivered on a connection update: made as they come, not
+            // after the last spawn (at N = 256 the spawns outlast an
+            // agent's wait for it).
+            let _ = self.ports.info.update_connections();
         }
         if let Some(r) = &o.remote {
             let mut bridge = hosts::spawn(r, &o.run, &keys).map_err(RunError::Spawn)?;

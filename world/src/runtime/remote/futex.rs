@@ -60,24 +60,42 @@ pub fn refuse_foreign(scenario: &Scenario, o: &MultiOptions) -> Result<(), RunEr
     if o.overrides.wake != WakePath::Futex {
         return Ok(());
     }
-    if o.remote.is_some() {
-        return Err(RunError::WakeForeign(
+    match foreign(scenario, o.agent_bin.is_some(), o.remote.is_some()) {
+        Some(why) => Err(RunError::WakeForeign(why)),
+        None => Ok(()),
+    }
+}
+
+/// `--wake auto` (the default): the futex path when every agent is the
+/// world's own program on this host, else the events path. `agent_bin`:
+/// `--agent-bin` was given; `remote`: `--remote` was.
+#[must_use]
+pub fn auto_path(scenario: &Scenario, agent_bin: bool, remote: bool) -> WakePath {
+    match foreign(scenario, agent_bin, remote) {
+        Some(_) => WakePath::Events,
+        None => WakePath::Futex,
+    }
+}
+
+/// Why the futex path cannot wake this run's agents, if it cannot.
+fn foreign(scenario: &Scenario, agent_bin: bool, remote: bool) -> Option<String> {
+    if remote {
+        return Some(
             "--wake futex needs every agent on this host: agents behind --remote wake on the bridge's events (use --wake events)"
                 .into(),
-        ));
+        );
     }
-    let own = scenario.agent_bins.iter().position(Option::is_some);
-    match (&o.agent_bin, own) {
-        (Some(_), _) => Err(RunError::WakeForeign(
+    if agent_bin {
+        return Some(
             "--wake futex needs the world's own agents: --agent-bin programs wake on the per-agent events (use --wake events)"
                 .into(),
-        )),
-        (None, Some(i)) => Err(RunError::WakeForeign(format!(
-            "{}: agents[{i}].agent_bin wakes on the per-agent events, not --wake futex (use --wake events)",
-            scenario.source.display()
-        ))),
-        (None, None) => Ok(()),
+        );
     }
+    let own = scenario.agent_bins.iter().position(Option::is_some)?;
+    Some(format!(
+        "{}: agents[{own}].agent_bin wakes on the per-agent events, not --wake futex (use --wake events)",
+        scenario.source.display()
+    ))
 }
 
 impl Remote<'_> {
