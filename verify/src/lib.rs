@@ -15,6 +15,8 @@ pub mod record_mcap;
 mod record_meta;
 pub mod record_run;
 pub mod record_scene;
+mod record_scene_arrow;
+mod record_scene_types;
 pub mod stall;
 pub mod summary;
 pub mod verify;

@@ -1,5 +1,5 @@
 //! The MCAP recording: JSON messages (message encoding `json`, schemas in
-//! JSON Schema, declared in the file) on six channels:
+//! JSON Schema, declared in the file) on seven channels:
 //!
 //! | topic | schema | one message |
 //! |---|---|---|
@@ -9,6 +9,7 @@
 //! | `/events` | `safeswarm.Event` | per violation or fault of the summary |
 //! | `/scene` | `foxglove.SceneUpdate` | every 50 ms of simulated time: the scene the tools draw ([`crate::record_scene`]) |
 //! | `/log` | `foxglove.Log` | per violation (ERROR) or fault (WARNING) |
+//! | `/tf` | `foxglove.FrameTransforms` | with every scene: `world` → `agent_i` at each agent's p |
 //!
 //! Each message's log time is its simulated time t = k dt [ns]; its publish
 //! time is the wall clock when it was written [ns since the Unix epoch]. The
@@ -128,6 +129,7 @@ struct Channels {
     events: u16,
     scene: u16,
     log: u16,
+    tf: u16,
 }
 
 /// Writes the MCAP as the run goes.
@@ -136,7 +138,7 @@ pub(crate) struct McapRecorder {
     path: PathBuf,
     dim: usize,
     channels: Channels,
-    sequence: [u32; 6],
+    sequence: [u32; 7],
     events_written: (usize, usize),
     tracks: Tracks,
     scenario: Scenario,
@@ -182,6 +184,7 @@ fn add_channels(w: &mut mcap::Writer<BufWriter<File>>, start_meta: String) -> mc
         events: channel("/events", "safeswarm.Event", &event, &none)?,
         scene: channel("/scene", "foxglove.SceneUpdate", record_scene::SCENE_SCHEMA, &none)?,
         log: channel("/log", "foxglove.Log", record_scene::LOG_SCHEMA, &none)?,
+        tf: channel("/tf", "foxglove.FrameTransforms", record_scene::TF_SCHEMA, &none)?,
     })
 }
 
@@ -219,7 +222,7 @@ impl McapRecorder {
             path: path.to_path_buf(),
             dim: scenario.dim(),
             channels,
-            sequence: [0; 6],
+            sequence: [0; 7],
             events_written: (0, 0),
             tracks: Tracks::new(scenario),
             scenario: scenario.clone(),
@@ -242,7 +245,7 @@ impl McapRecorder {
         serde_json::to_writer(&mut self.buf, msg)
             .map_err(|e| RecordError::Io { path: self.path.clone(), source: e.into() })?;
         let c = self.channels;
-        let ids = [c.agents, c.tick, c.obstacles, c.events, c.scene, c.log];
+        let ids = [c.agents, c.tick, c.obstacles, c.events, c.scene, c.log, c.tf];
         let header = MessageHeader {
             channel_id: ids[slot],
             sequence: self.sequence[slot],
@@ -296,6 +299,7 @@ impl McapRecorder {
             self.put(2, t, &ObstaclesMsg { tick, t, obstacles })?;
         }
         if record_scene::has_scene(tick, self.scenario.dt) {
+            self.put(6, t, &record_scene::transforms(frame))?;
             let scene = record_scene::scene(&self.scenario, frame, record);
             self.put(4, t, &scene)?;
         }
