@@ -82,6 +82,7 @@ fn check_swap(got: &Value) {
     // 8 agents' u and û in 21 scenes, but an agent at rest (u = 0) has no arrow.
     let arrows = got["arrows"].as_u64().unwrap_or(0);
     assert!(arrows > 8 && arrows <= 2 * 8 * 21, "u and û as arrows: {got}");
+    assert_eq!(got["arrow_mismatches"], json!([]), "each arrow an agent's u or û, from its p: {got}");
 }
 
 #[test]
@@ -108,6 +109,7 @@ fn every_scene_tf_and_log_message_is_valid_under_foxgloves_schemas() {
     println!("flock: {got}");
     assert_eq!(got["errors"], json!([]), "every message valid: {got}");
     assert_eq!(got["link_points"], 16, "E(0)'s 8 links as a line list of 16 points: {got}");
+    assert_eq!(got["arrow_mismatches"], json!([]), "each arrow an agent's u or û, from its p: {got}");
     let got = validate(&py, &unsafe_run, &dir.0);
     println!("two agents without safety: {got}");
     assert_eq!(got["errors"], json!([]), "every message valid: {got}");
