@@ -107,12 +107,12 @@ fn links(s: &Scenario, frame: &Frame<'_>) -> Vec<Line> {
 /// Each agent's u (dark) and û (grey) as arrows from its p; none for a zero
 /// control.
 fn controls(t: f64, frame: &Frame<'_>) -> Entity {
-    let arrows = |us: &'_ [Vec3], color: Rgba| {
+    let drawn = |us: &[Vec3], color: Rgba| {
         frame.agents.iter().zip(us).filter_map(move |(x, u)| arrow(&x.p, u, color)).collect::<Vec<_>>()
     };
-    let mut arrows_u = arrows(frame.controls, CONTROL_COLOR);
-    arrows_u.extend(arrows(frame.nominal, NOMINAL_COLOR));
-    Entity { arrows: arrows_u, ..Entity::new(t, "controls") }
+    let mut arrows = drawn(frame.controls, CONTROL_COLOR);
+    arrows.extend(drawn(frame.nominal, NOMINAL_COLOR));
+    Entity { arrows, ..Entity::new(t, "controls") }
 }
 
 /// One circle per distinct radius of the constraint discs (42), every disc
