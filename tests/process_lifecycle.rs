@@ -400,14 +400,14 @@ fn run_files_are_private_to_their_user() {
     let pid = agent_pid(&run, 2);
     wait_ticking(&dir.path("r.csv"));
     let files = leftovers(&run);
-    let root = files.iter().find(|f| !f.starts_with("/dev/shm")).expect("the run's directory").clone();
+    let root = files.iter().find(|f| !common::is_shm_file(f)).expect("the run's directory").clone();
     let parent = Path::new(&root).parent().unwrap().to_owned();
     for d in [Path::new(&root), parent.as_path()] {
         let m = std::fs::symlink_metadata(d).unwrap();
         assert_eq!(m.permissions().mode() & 0o777, 0o700, "{}", d.display());
         assert_eq!(m.uid(), my_uid(), "{}", d.display());
     }
-    let shm: Vec<&String> = files.iter().filter(|f| f.starts_with("/dev/shm")).collect();
+    let shm: Vec<&String> = files.iter().filter(|f| common::is_shm_file(f)).collect();
     assert!(shm.iter().any(|f| f.ends_with("global_mgmt")), "{shm:?}");
     for f in &shm {
         let mode = std::fs::metadata(f).map(|m| m.permissions().mode() & 0o777).unwrap_or(0);
@@ -543,7 +543,7 @@ fn another_user_can_neither_join_nor_wedge_a_run() {
     agent_pid(&run, 7);
     let files = leftovers(&run);
     let mgmt = files.iter().find(|f| f.ends_with("global_mgmt")).expect("global_mgmt").clone();
-    let root = files.iter().find(|f| !f.starts_with("/dev/shm")).expect("the run's directory").clone();
+    let root = files.iter().find(|f| !common::is_shm_file(f)).expect("the run's directory").clone();
     let write = as_nobody(&["sh", "-c", &format!("printf xxxxxxxxxxxxxxxx > {mgmt}")]).unwrap();
     assert!(!write.status.success(), "nobody wrote the run's global_mgmt");
     let list = as_nobody(&["ls", &root]).unwrap();

@@ -234,6 +234,21 @@ pub fn placement(cpus: &[usize], n_agents: usize, place: Placement) -> (Vec<usiz
     (vec![first], (0..n_agents).map(|i| vec![pool[i % pool.len()]]).collect())
 }
 
+/// Most agents `--rt-place auto` puts on one CPU with the world
+/// ([`Placement::Together`]); more are [`Placement::Shared`].
+pub const AUTO_TOGETHER_MAX: usize = 16;
+
+/// `--rt-place auto`: the placement that measured fastest for `n_agents`
+/// on `n_cpus` CPUs (docs/performance.md §3, 60 s at 1 kHz with the futex
+/// path: at N = 8 `together` was late on 0.038 % of agent-ticks against
+/// 0.20–0.24 % `shared`/`apart`; at N = 32 and 64 `shared` had the lowest
+/// p50, and at N = 64 the fewest late agent-ticks, 1.2 % against 22–24 %).
+/// One CPU leaves nothing to place: together.
+#[must_use]
+pub fn auto(n_cpus: usize, n_agents: usize) -> Placement {
+    if n_cpus < 2 || n_agents <= AUTO_TOGETHER_MAX { Placement::Together } else { Placement::Shared }
+}
+
 /// With [`Placement::Shared`] on `n_cpus` CPUs: agents `0..split` run on
 /// the CPUs other than the world's, the last ⌊N / n_cpus⌋ on the world's
 /// (its fair share). N when there is one CPU (nothing to split).
@@ -245,6 +260,22 @@ pub fn shared_split(n_cpus: usize, n_agents: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn auto_places_few_agents_together_and_many_shared() {
+        let table = [
+            (2, 1, Placement::Together),
+            (2, 8, Placement::Together),
+            (2, AUTO_TOGETHER_MAX, Placement::Together),
+            (2, AUTO_TOGETHER_MAX + 1, Placement::Shared),
+            (2, 256, Placement::Shared),
+            (1, 256, Placement::Together),
+            (8, 64, Placement::Shared),
+        ];
+        for (cpus, n, want) in table {
+            assert_eq!(auto(cpus, n), want, "{n} agents on {cpus} CPUs");
+        }
+    }
 
     #[test]
     fn inspects_the_calling_process() {

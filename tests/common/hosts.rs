@@ -200,7 +200,7 @@ impl Hosts {
     /// No file of either side's namespace (nor of `others`) is left in
     /// this host's `/dev/shm`.
     pub fn assert_clean(&self, others: &[&str]) {
-        let shm = |r: &str| leftovers(r).into_iter().filter(|f| f.starts_with("/dev/shm")).collect::<Vec<_>>();
+        let shm = |r: &str| leftovers(r).into_iter().filter(|f| super::is_shm_file(f)).collect::<Vec<_>>();
         let names: Vec<&str> =
             [self.run.as_str(), self.local.as_str()].into_iter().chain(others.iter().copied()).collect();
         assert!(

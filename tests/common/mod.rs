@@ -111,6 +111,12 @@ pub fn leftovers(run: &str) -> Vec<String> {
     v
 }
 
+/// Whether `f` (one of [`leftovers`]) is a shared-memory file (directly in
+/// /dev/shm), not the run's directory (which may be under /dev/shm too).
+pub fn is_shm_file(f: &str) -> bool {
+    std::path::Path::new(f).parent() == Some(std::path::Path::new("/dev/shm"))
+}
+
 /// Processes (other than this one) whose command line names the run.
 pub fn processes_of(run: &str) -> Vec<u32> {
     let me = std::process::id();

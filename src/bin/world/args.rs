@@ -175,8 +175,9 @@ pub struct StressArgs {
     #[arg(long)]
     pub rt: bool,
     /// With --rt: the world alone on the first CPU and the agents on the others (apart), the agents on every
-    /// CPU, the world's included (shared), or everything on the first CPU (together).
-    #[arg(long, value_enum, default_value = "apart")]
+    /// CPU, the world's included (shared), everything on the first CPU (together), or as measured fastest for
+    /// the run's N (auto: together up to 16 agents, else shared).
+    #[arg(long, value_enum, default_value = "auto")]
     pub rt_place: RtPlace,
     /// With --rt: idle CPUs poll instead of halting (the kernel's CPU wake-up latency held at 0 µs through
     /// /dev/cpu_dma_latency for the run, as cyclictest does; needs root), or sleep as the machine chooses.

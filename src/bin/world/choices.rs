@@ -102,6 +102,8 @@ impl Wake {
 /// `--rt-place`: where real time puts the agents relative to the world.
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum RtPlace {
+    /// As measured fastest for the run's N on this machine's CPUs: together up to 16 agents, else shared.
+    Auto,
     /// The world alone on the first CPU, the agents on the others.
     Apart,
     /// The agents on every CPU, the world's included (the world outranks them).
@@ -111,10 +113,11 @@ pub enum RtPlace {
 }
 
 impl RtPlace {
-    /// The placement as the OS layer names it.
+    /// The placement of `n_agents` as the OS layer names it.
     #[must_use]
-    pub fn placement(self) -> Placement {
+    pub fn placement(self, n_agents: usize) -> Placement {
         match self {
+            RtPlace::Auto => safeswarm_os::rt::auto(safeswarm_os::rt::available_cpus().len(), n_agents),
             RtPlace::Apart => Placement::Apart,
             RtPlace::Shared => Placement::Shared,
             RtPlace::Together => Placement::Together,

@@ -37,6 +37,7 @@ fn options(a: StressArgs) -> Result<(Scenario, StressOptions), WorldError> {
     let h = a.hosts;
     o.remote = hosts::remote_of(h.listen, h.remote.as_deref(), &h.link, &exe, sc.system.n_agents())?;
     o.wake = a.wake.path(&sc, false, o.remote.is_some());
+    o.rt_place = a.rt_place.placement(sc.system.n_agents());
     stress::validate_remote(&o)?;
     o.run = match &a.run_name {
         Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
@@ -60,7 +61,7 @@ fn unchecked(a: &StressArgs) -> StressOptions {
         seed: a.seed,
         floor_s: a.floor_s,
         rt: a.rt,
-        rt_place: a.rt_place.placement(),
+        rt_place: safeswarm_os::rt::Placement::Apart,
         rt_idle: a.rt_idle.idle(),
         progress: std::io::stderr().is_terminal(),
         exe: None,
