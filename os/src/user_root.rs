@@ -199,7 +199,8 @@ mod tests {
     fn candidates_prefer_the_users_choice_then_memory_then_tmp() {
         let p = |s: &str| PathBuf::from(s);
         let (xdg, tmp) = (Some(Path::new("/run/user/7")), Some(Path::new("/scratch")));
-        let table: [(Option<&Path>, Option<&Path>, bool, Vec<PathBuf>); 4] = [
+        type Case<'a> = (Option<&'a Path>, Option<&'a Path>, bool, Vec<PathBuf>);
+        let table: [Case<'_>; 4] = [
             (None, None, true, vec![p("/dev/shm/safeswarm-7"), p("/tmp/safeswarm-7")]),
             (None, None, false, vec![p("/tmp/safeswarm-7")]),
             (None, tmp, true, vec![p("/scratch/safeswarm-7"), p("/dev/shm/safeswarm-7"), p("/tmp/safeswarm-7")]),
