@@ -258,6 +258,24 @@ impl Keys {
         self.key(&format!("c/{i}"))
     }
 
+    /// Host h's sensing batches (A → h).
+    #[must_use]
+    pub fn sensing_batch(&self, h: u32) -> String {
+        self.key(&format!("s/host/{h}"))
+    }
+
+    /// Host h's command batches (h → A).
+    #[must_use]
+    pub fn command_batch(&self, h: u32) -> String {
+        self.key(&format!("c/host/{h}"))
+    }
+
+    /// The host number of a command batch's key, if it is one of this run.
+    #[must_use]
+    pub fn host_of(&self, key: &str) -> Option<u32> {
+        key.strip_prefix(&self.root)?.strip_prefix("/c/host/")?.parse().ok()
+    }
+
     /// The agent id of a sensing or command key, if it is one of this run.
     #[must_use]
     pub fn agent_of(&self, key: &str) -> Option<usize> {
@@ -294,5 +312,8 @@ mod tests {
         assert_eq!(k.sensing(3), "safeswarm/demo/s/3");
         assert_eq!(k.agent_of(&k.command(12)), Some(12));
         assert_eq!(k.agent_of("safeswarm/other/c/1"), None);
+        assert_eq!(k.host_of(&k.command_batch(2)), Some(2));
+        assert_eq!(k.host_of(&k.command(2)), None, "a single command is no batch");
+        assert_eq!(k.host_of("safeswarm/other/c/host/1"), None);
     }
 }
