@@ -343,6 +343,7 @@ fn commands_down(
                 continue;
             }
         };
+        stats.batches += 1;
         for (i, st, c) in commands {
             let Some(j) = ids.iter().position(|&x| x == i) else { continue };
             let _ = outs[j].publisher.send_copy(c);
