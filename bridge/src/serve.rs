@@ -332,14 +332,12 @@ fn commands_down(
         let got = k.host_of(key).map(|h| batches.open(h, &sample.payload().to_bytes()));
         let commands = match got {
             Some(Ok(c)) => c,
-            refused => {
-                if crate::refused::message() {
-                    let why = refused.map_or_else(
-                        || "not a command batch".to_owned(),
-                        |r| r.err().map(|e| e.to_string()).unwrap_or_default(),
-                    );
-                    eprintln!("safeswarm-bridge: refused a message on {key} ({why})");
-                }
+            Some(Err(e)) => {
+                refuse(key, &e.to_string());
+                continue;
+            }
+            None => {
+                refuse(key, "not a command batch");
                 continue;
             }
         };
@@ -353,6 +351,13 @@ fn commands_down(
         }
     }
     Ok(stats)
+}
+
+/// Counts a refused message on `key`; says the first one.
+fn refuse(key: &str, why: &str) {
+    if crate::refused::message() {
+        eprintln!("safeswarm-bridge: refused a message on {key} ({why})");
+    }
 }
 
 fn write_stats(path: Option<&PathBuf>, r: &crate::clock::Report) -> Result<(), BridgeError> {
