@@ -91,8 +91,7 @@ const CASES: &[Case] = &[
     toml("r0_above_R.toml",             &["barrier.r0: must satisfy r < r0 < R", "r0 = 3, R = 2"]),
     toml("r1_beyond_R.toml",            &["barrier.r1: must satisfy r < r1 < R", "r1 = 4, R = 3.5"]),
     // Capacities and structure.
-    toml("too_many_agents.toml",        &["placement.count: at most", "(capacity) (got 2000)"]),
-    toml("too_many_explicit_agents.toml", &["agents: at most", "(capacity) (got 1025)"]),
+    toml("too_many_agents.toml",        &["placement.count: at most 1000000 agents", "set by memory) (got 1000002)"]),
     toml("too_many_obstacles.toml",     &["obstacles: at most", "(capacity) (got 65)"]),
     toml("odd_circle_count.toml",       &["placement.count: must be even", "(got 7)"]),
     toml("no_agents.toml",              &["agents: at least one agent is required"]),

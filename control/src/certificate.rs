@@ -62,6 +62,8 @@ const MIN_AGENTS_PER_JOB: usize = 32;
 /// Scratch space reused across ticks.
 #[derive(Debug, Clone)]
 pub struct CertificateScratch {
+    /// The grid of [`certificate`] (a caller with its own passes it to
+    /// [`certificate_in`] instead).
     grid: Grid,
     /// Per agent i, its collision terms (the parallel form).
     terms: Vec<Vec<Term>>,
@@ -133,7 +135,7 @@ fn collisions_of(
 ) {
     let p = &system.params;
     let (si, ai) = (&states[i], &accelerations[i]);
-    grid.for_each_within(&si.p, p.r0, |j, _| {
+    grid.for_each_near(i, p.r0, |j, _| {
         if j <= i {
             return;
         }
@@ -153,20 +155,27 @@ pub fn certificate(
     accelerations: &[Vec3],
     scratch: &mut CertificateScratch,
 ) -> Certificate {
-    certificate_by(system, (states, accelerations), scratch, None)
+    scratch.grid.rebuild(states.iter().map(|s| s.p));
+    let CertificateScratch { grid, terms } = scratch;
+    certificate_by(system, (states, accelerations), (grid, terms), None)
 }
 
-/// [`certificate`] with the pair factors of the agents computed on `pool`
-/// and summed in agent order: the same bits as [`certificate`].
+/// [`certificate`] over `grid`, a grid of `states` (V_o order, cell side R,
+/// as [`CertificateScratch::new`] makes: the pairs are summed in its visit
+/// order, and the sums are not associative) the caller already built and
+/// may have tabulated, with the pair factors of the agents computed
+/// on `pool` if given and summed in agent order: the same bits as
+/// [`certificate`].
 #[must_use]
-pub fn certificate_on(
-    pool: &rayon::ThreadPool,
+pub fn certificate_in(
+    pool: Option<&rayon::ThreadPool>,
     system: &System,
-    states: &[AgentState],
-    accelerations: &[Vec3],
+    (states, accelerations): (&[AgentState], &[Vec3]),
+    grid: &Grid,
     scratch: &mut CertificateScratch,
 ) -> Certificate {
-    certificate_by(system, (states, accelerations), scratch, Some(pool))
+    debug_assert_eq!(grid.points().len(), states.len());
+    certificate_by(system, (states, accelerations), (grid, &mut scratch.terms), pool)
 }
 
 /// Every collision term of every agent into `sum`, on `pool` if given;
@@ -174,7 +183,7 @@ pub fn certificate_on(
 fn collisions(
     system: &System,
     truth: (&[AgentState], &[Vec3]),
-    scratch: &mut CertificateScratch,
+    (grid, terms): (&Grid, &mut Vec<Vec<Term>>),
     pool: Option<&rayon::ThreadPool>,
     sum: &mut Sum,
 ) -> usize {
@@ -182,33 +191,33 @@ fn collisions(
     let mut near = 0usize;
     let Some(pool) = pool else {
         for i in 0..n {
-            collisions_of(system, truth, &scratch.grid, i, |t| {
+            collisions_of(system, truth, grid, i, |t| {
                 near += 1;
                 sum.push(t);
             });
         }
         return near;
     };
-    scratch.terms.resize_with(n, Vec::new);
-    let grid = &scratch.grid;
+    terms.resize_with(n, Vec::new);
     pool.install(|| {
-        scratch.terms.par_iter_mut().enumerate().with_min_len(MIN_AGENTS_PER_JOB).for_each(|(i, terms)| {
+        terms.par_iter_mut().enumerate().with_min_len(MIN_AGENTS_PER_JOB).for_each(|(i, terms)| {
             terms.clear();
             collisions_of(system, truth, grid, i, |t| terms.push(t));
         });
     });
-    for terms in &scratch.terms {
+    for terms in &terms[..n] {
         near += terms.len();
         terms.iter().for_each(|t| sum.push(*t));
     }
     near
 }
 
-/// The certificate, its pair factors on `pool` if given.
+/// The certificate over `grid` (built over `states`), its pair factors on
+/// `pool` if given.
 fn certificate_by(
     system: &System,
     (states, accelerations): (&[AgentState], &[Vec3]),
-    scratch: &mut CertificateScratch,
+    grid: (&Grid, &mut Vec<Vec<Term>>),
     pool: Option<&rayon::ThreadPool>,
 ) -> Certificate {
     let p = &system.params;
@@ -220,8 +229,7 @@ fn certificate_by(
         let f = system.individual_factor(i, &states[i]);
         sum.add(FactorId::Individual { agent: i }, &f, f.d_dp.dot(&states[i].q) + f.d_dq.dot(&accelerations[i]));
     }
-    scratch.grid.rebuild(states.iter().map(|s| s.p));
-    let near = collisions(system, (states, accelerations), scratch, pool, &mut sum);
+    let near = collisions(system, (states, accelerations), grid, pool, &mut sum);
     let pairs = n * n.saturating_sub(1) / 2 + n * system.n_obstacles;
     let far = pairs - near;
     if far > 0 {

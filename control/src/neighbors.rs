@@ -2,8 +2,20 @@
 //! stored as a hash table built by counting sort (no allocation after the
 //! first build of a given size). A query at radius ≤ R visits the 3^n cells
 //! around the query point.
+//!
+//! Once a tick: [`Grid::rebuild`] over the tick's positions, then
+//! [`Grid::tabulate`] the first n points' neighbours within the cell side
+//! (on a pool if given); every search of that tick about point i
+//! ([`Grid::for_each_near`]: sensing, the verifier's distances, the
+//! certificate's pairs, the guarded invariant) then reads its row instead
+//! of searching again, in the same order with the same distances.
+
+use rayon::prelude::*;
 
 use crate::math::Vec3;
+
+/// Fewest points a worker takes at a time in [`Grid::tabulate`].
+const MIN_POINTS_PER_JOB: usize = 64;
 
 /// A uniform grid over a set of points (agents then obstacles, in index order).
 #[derive(Debug, Clone)]
@@ -14,8 +26,16 @@ pub struct Grid {
     /// starts[b]..starts[b+1] indexes `entries` for bucket b.
     starts: Vec<usize>,
     entries: Vec<u32>,
+    /// `points[entries[k]]`, stored in bucket order (a query reads its
+    /// buckets' points contiguously).
+    sorted: Vec<Vec3>,
     keys: Vec<usize>,
     points: Vec<Vec3>,
+    /// Per point i < `rows.len()` after [`Grid::tabulate`], every (j, d_ij)
+    /// with d_ij < cell, in the order a query visits them.
+    rows: Vec<Vec<(u32, f64)>>,
+    /// How many leading points have a current row (0 after a rebuild).
+    tabulated: usize,
 }
 
 /// Cell coordinates of a point.
@@ -41,7 +61,18 @@ impl Grid {
     /// `planar` skips the z-neighbour cells (all points have z = 0).
     #[must_use]
     pub fn new(cell: f64, planar: bool) -> Self {
-        Self { cell, planar, mask: 0, starts: Vec::new(), entries: Vec::new(), keys: Vec::new(), points: Vec::new() }
+        Self {
+            cell,
+            planar,
+            mask: 0,
+            starts: Vec::new(),
+            entries: Vec::new(),
+            sorted: Vec::new(),
+            keys: Vec::new(),
+            points: Vec::new(),
+            rows: Vec::new(),
+            tabulated: 0,
+        }
     }
 
     /// Rebuilds the grid over `points` in O(len).
@@ -64,11 +95,18 @@ impl Grid {
         }
         self.entries.clear();
         self.entries.resize(n, 0);
-        let mut fill = self.starts.clone();
-        for (idx, &b) in self.keys.iter().enumerate() {
-            self.entries[fill[b]] = idx as u32;
-            fill[b] += 1;
+        // Fill each bucket from its end, the indices in decreasing order (so
+        // increasing within a bucket, no copy of `starts`): starts[b + 1]
+        // ends at bucket b's start, and one shift restores the bounds.
+        for (idx, &b) in self.keys.iter().enumerate().rev() {
+            self.starts[b + 1] -= 1;
+            self.entries[self.starts[b + 1]] = idx as u32;
         }
+        self.starts.copy_within(1.., 0);
+        self.starts[buckets] = n;
+        self.sorted.clear();
+        self.sorted.extend(self.entries.iter().map(|&idx| self.points[idx as usize]));
+        self.tabulated = 0;
     }
 
     /// The points the grid was built over.
@@ -97,13 +135,55 @@ impl Grid {
                     }
                     seen[n_seen] = b;
                     n_seen += 1;
-                    for &idx in &self.entries[self.starts[b]..self.starts[b + 1]] {
-                        let d = (self.points[idx as usize] - point).norm();
+                    let bucket = self.starts[b]..self.starts[b + 1];
+                    for (&idx, q) in self.entries[bucket.clone()].iter().zip(&self.sorted[bucket]) {
+                        let d = (q - point).norm();
                         if d < radius {
                             visit(idx as usize, d);
                         }
                     }
                 }
+            }
+        }
+    }
+}
+
+impl Grid {
+    /// Tabulates the neighbours of the first `n` points (agents before
+    /// obstacles: `n` is the agent count) within the cell side, on `pool`
+    /// if given (each point into its own row: the same rows either way).
+    /// Valid until the next [`Grid::rebuild`].
+    pub fn tabulate(&mut self, n: usize, pool: Option<&rayon::ThreadPool>) {
+        let n = n.min(self.points.len());
+        let mut rows = std::mem::take(&mut self.rows);
+        rows.resize_with(n.max(rows.len()), Vec::new);
+        let this = &*self;
+        let fill = |(i, row): (usize, &mut Vec<(u32, f64)>)| {
+            row.clear();
+            this.for_each_within(&this.points[i], this.cell, |j, d| row.push((j as u32, d)));
+        };
+        match pool {
+            Some(pool) => pool.install(|| {
+                rows[..n].par_iter_mut().enumerate().with_min_len(MIN_POINTS_PER_JOB).for_each(fill);
+            }),
+            None => rows[..n].iter_mut().enumerate().for_each(fill),
+        }
+        self.rows = rows;
+        self.tabulated = n;
+    }
+
+    /// Calls `visit(j, d_ij)` for every point j with d_ij < radius (≤ the
+    /// cell side) from point i, as [`Grid::for_each_within`] at point i's
+    /// position does (the same points, order and distances), from its row
+    /// when the grid is tabulated; includes i itself.
+    pub fn for_each_near(&self, i: usize, radius: f64, mut visit: impl FnMut(usize, f64)) {
+        if i >= self.tabulated {
+            return self.for_each_within(&self.points[i], radius, visit);
+        }
+        debug_assert!(radius <= self.cell, "query radius exceeds the cell size");
+        for &(j, d) in &self.rows[i] {
+            if d < radius {
+                visit(j as usize, d);
             }
         }
     }
@@ -135,5 +215,36 @@ mod tests {
                 assert_eq!(got, want, "point {i}");
             }
         }
+    }
+
+    /// Every visit of a query, in order.
+    fn visits(grid: &Grid, i: usize, radius: f64) -> Vec<(usize, u64)> {
+        let mut got = Vec::new();
+        grid.for_each_near(i, radius, |j, d| got.push((j, d.to_bits())));
+        got
+    }
+
+    #[test]
+    fn a_tabulated_row_visits_what_a_query_visits_in_the_same_order() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let pts: Vec<Vec3> =
+            (0..300).map(|_| Vec3::new(rng.random_range(-8.0..8.0), rng.random_range(-8.0..8.0), 0.0)).collect();
+        let mut grid = Grid::new(2.0, true);
+        grid.rebuild(pts.iter().copied());
+        let searched: Vec<_> = (0..300).map(|i| (visits(&grid, i, 2.0), visits(&grid, i, 1.0))).collect();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("two threads");
+        for pool in [None, Some(&pool)] {
+            grid.tabulate(250, pool);
+            for (i, (full, near)) in searched.iter().enumerate() {
+                assert_eq!((&visits(&grid, i, 2.0), &visits(&grid, i, 1.0)), (full, near), "point {i}");
+            }
+        }
+        // A rebuild drops the rows: point 0 is now the last point.
+        grid.rebuild(pts.iter().rev().copied());
+        let mut after = visits(&grid, 0, 2.0);
+        let mut want: Vec<_> = searched[299].0.iter().map(|&(j, d)| (299 - j, d)).collect();
+        after.sort_unstable();
+        want.sort_unstable();
+        assert_eq!(after, want);
     }
 }

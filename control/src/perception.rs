@@ -110,7 +110,8 @@ pub fn perceive<'a>(
 /// every agent and obstacle with d_ij < R, nothing at d_ij ≥ R. `grid` is
 /// built over agents then obstacles (V_o order); `states` are their states in
 /// the same order. At most `capacity` entries are kept (the nearest); `out`
-/// is in increasing index.
+/// is in increasing index. A grid tabulated this tick
+/// ([`Grid::tabulate`]) answers from agent i's row.
 pub fn sense(
     params: &BarrierParams,
     i: usize,
@@ -120,18 +121,30 @@ pub fn sense(
     out: &mut Vec<Neighbor>,
 ) -> SenseReport {
     out.clear();
-    let mut found: Vec<(f64, usize)> = Vec::new();
-    grid.for_each_within(&states[i].p, params.sensing_range, |j, d| {
+    let mut within = 0;
+    grid.for_each_near(i, params.sensing_range, |j, _| {
+        if j != i {
+            within += 1;
+            if within <= capacity {
+                out.push(Neighbor { index: j as u32, state: states[j] });
+            }
+        }
+    });
+    if within <= capacity {
+        // Indices are distinct: an unstable sort gives the one order.
+        out.sort_unstable_by_key(|n| n.index);
+        return SenseReport::default();
+    }
+    out.clear();
+    let mut found: Vec<(f64, usize)> = Vec::with_capacity(within);
+    grid.for_each_near(i, params.sensing_range, |j, d| {
         if j != i {
             found.push((d, j));
         }
     });
-    let mut report = SenseReport::default();
-    if found.len() > capacity {
-        found.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        report.dropped = found.len() - capacity;
-        found.truncate(capacity);
-    }
+    found.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let report = SenseReport { dropped: found.len() - capacity };
+    found.truncate(capacity);
     found.sort_unstable_by_key(|&(_, j)| j);
     out.extend(found.iter().map(|&(_, j)| Neighbor { index: j as u32, state: states[j] }));
     report

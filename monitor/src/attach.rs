@@ -427,6 +427,7 @@ impl Tracker {
             controls: &self.controls,
             nominal: &self.nominal,
             outputs: None,
+            grid: None,
         };
         let record = self.verifier.observe(&frame).clone();
         self.ledger.set_deadline_misses(&self.misses);

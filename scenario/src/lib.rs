@@ -28,6 +28,7 @@ pub mod state_file;
 
 pub use error::{LoadError, Problem};
 pub use file::Fallback;
+pub use load::agents_field;
 pub use scenario::{Leader, Scenario};
 pub use state_file::{Snapshot, StateFileError};
 

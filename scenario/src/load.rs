@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::capacity::MAX_AGENTS;
+use crate::capacity::MAX_AGENTS_IN_PROCESS;
 use crate::error::{LoadError, Problem};
 use crate::file::*;
 use crate::scenario::Scenario;
@@ -35,8 +35,10 @@ impl Scenario {
             file: path.to_path_buf(),
             problems: vec![Problem::new("--agents", rule, count)],
         };
-        if count == 0 || count > MAX_AGENTS {
-            return Err(invalid(&format!("must be in 1..={MAX_AGENTS} (the agent capacity)")));
+        if count == 0 || count > MAX_AGENTS_IN_PROCESS {
+            return Err(invalid(&format!(
+                "must be in 1..={MAX_AGENTS_IN_PROCESS} (the in-process limit, set by memory)"
+            )));
         }
         match raw.placement.as_mut() {
             Some(PlacementFile::Circle(_)) if count % 2 == 1 => {
@@ -56,6 +58,18 @@ impl Scenario {
             None => return Err(invalid("scales only a generated [placement], not explicit [[agents]]")),
         }
         validate(path, &raw)
+    }
+}
+
+/// The field of `path` that gives its agent count, for a message about
+/// it: `placement.count` when the file generates its agents, `agents`
+/// otherwise (also when the file cannot be read again: the count is then
+/// the explicit list's or unknown).
+#[must_use]
+pub fn agents_field(path: &Path) -> &'static str {
+    match read(path).ok().and_then(|text| parse(path, &text).ok()) {
+        Some(ScenarioFile { placement: Some(_), .. }) => "placement.count",
+        _ => "agents",
     }
 }
 

@@ -4,7 +4,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use safeswarm_control::Vec3;
-use safeswarm_control::neighbors::Grid;
+use std::collections::HashMap;
 
 /// A generated agent: initial position (at rest) and swap target.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,12 +53,11 @@ pub fn random(
     accept: impl Fn(&Vec3) -> bool,
 ) -> Result<Vec<Placed>, PlacementError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut grid = Grid::new(min_spacing.max(1e-9), dim == 2);
-    let mut points: Vec<Vec3> = obstacles.to_vec();
+    let mut taken = Taken::new(min_spacing.max(1e-9), dim == 2);
+    obstacles.iter().for_each(|p| taken.insert(*p));
     let mut placed = Vec::with_capacity(count);
     let max_attempts = 1000 * count.max(1);
     let mut attempts = 0;
-    grid.rebuild(points.iter().copied());
     while placed.len() < count {
         if attempts >= max_attempts {
             return Err(PlacementError { placed: placed.len(), count, attempts });
@@ -68,18 +67,50 @@ pub fn random(
         for k in 0..dim {
             p[k] = rng.random_range(-extent..extent);
         }
-        let mut clear = true;
-        grid.for_each_within(&p, min_spacing, |_, _| clear = false);
-        if !clear || !accept(&p) {
+        if taken.any_within(&p, min_spacing) || !accept(&p) {
             continue;
         }
-        points.push(p);
-        // O(n) per accepted agent, O(N²) in all: fine for a generator that
-        // runs once per scenario (1024 agents take milliseconds).
-        grid.rebuild(points.iter().copied());
+        taken.insert(p);
         placed.push(Placed { p, target: -p });
     }
     Ok(placed)
+}
+
+/// The points placed so far, by cell of side `cell` (the spacing): a point
+/// is added in O(1), so placing N agents is O(N) (a grid rebuilt per agent
+/// made it O(N²): a minute at N = 100 000).
+struct Taken {
+    cell: f64,
+    planar: bool,
+    cells: HashMap<[i64; 3], Vec<Vec3>>,
+}
+
+impl Taken {
+    fn new(cell: f64, planar: bool) -> Self {
+        Self { cell, planar, cells: HashMap::new() }
+    }
+
+    /// The cell of `p` (saturating casts: a far point lands in an extreme cell).
+    fn cell_of(&self, p: &Vec3) -> [i64; 3] {
+        [(p.x / self.cell).floor() as i64, (p.y / self.cell).floor() as i64, (p.z / self.cell).floor() as i64]
+    }
+
+    fn insert(&mut self, p: Vec3) {
+        let key = self.cell_of(&p);
+        self.cells.entry(key).or_default().push(p);
+    }
+
+    /// Whether a point is at distance < `radius` (≤ the cell) from `p`.
+    fn any_within(&self, p: &Vec3, radius: f64) -> bool {
+        let c = self.cell_of(p);
+        let zs: &[i64] = if self.planar { &[0] } else { &[-1, 0, 1] };
+        let near = |key: [i64; 3]| self.cells.get(&key).is_some_and(|v| v.iter().any(|q| (q - p).norm() < radius));
+        (-1..=1_i64).any(|dx| {
+            (-1..=1_i64).any(|dy| {
+                zs.iter().any(|&dz| near([c[0].saturating_add(dx), c[1].saturating_add(dy), c[2].saturating_add(dz)]))
+            })
+        })
+    }
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ use std::path::Path;
 use safeswarm_control::constraint::Constraint;
 use safeswarm_control::dynamics::Model;
 use safeswarm_control::factor;
+use safeswarm_control::neighbors::Grid;
 use safeswarm_control::obstacle::ObstacleMotion;
 use safeswarm_control::sampled::SafetyConfig;
 use safeswarm_control::system::LinkMode;
@@ -17,7 +18,7 @@ use safeswarm_control::{AgentSpec, AgentState, BarrierParams, System, Vec3};
 use super::error::Problem;
 use super::file::*;
 use super::placement::{self, Placed};
-use crate::capacity::{MAX_AGENTS, MAX_LINKS, MAX_OBSTACLES};
+use crate::capacity::{MAX_AGENTS_IN_PROCESS, MAX_LINKS, MAX_OBSTACLES};
 use crate::checks::{barrier, bounded, check_ticks, constraint, dynamics, nominal, obstacle, positive, vector};
 use crate::scenario::{Leader, Scenario};
 
@@ -238,8 +239,8 @@ impl Resolver<'_> {
         if count < 2 || count % 2 != 0 {
             self.push(Problem::new("placement.count", "must be even and ≥ 2 (agents swap with antipodes)", count));
         }
-        if count > MAX_AGENTS {
-            self.push(Problem::new("placement.count", format!("at most {MAX_AGENTS} agents (capacity)"), count));
+        if count > MAX_AGENTS_IN_PROCESS {
+            self.push(Problem::new("placement.count", agents_rule(), count));
             return Err(Stop);
         }
         Ok(placement::circle(count, radius, angle_offset))
@@ -260,9 +261,8 @@ impl Resolver<'_> {
         let spacing = min_spacing.unwrap_or(params.r0);
         positive(problems, "placement.min_spacing", spacing);
         bounded(problems, "placement.min_spacing", spacing);
-        if !(1..=MAX_AGENTS).contains(&count) {
-            let rule = format!("must be between 1 and {MAX_AGENTS} (capacity)");
-            self.push(Problem::new("placement.count", rule, count));
+        if !(1..=MAX_AGENTS_IN_PROCESS).contains(&count) {
+            self.push(Problem::new("placement.count", format!("must be at least 1 and {}", agents_rule()), count));
         }
         self.stop_if_any()?;
         let starts: Vec<Vec3> = obstacles.iter().map(|o| o.state_at(0.0).p).collect();
@@ -277,8 +277,8 @@ impl Resolver<'_> {
     /// `[[agents]]`, within the capacity; each entry overrides the defaults.
     fn explicit(&mut self, defaults: &Defaults) -> Result<Vec<Pending>, Stop> {
         let raw = self.raw;
-        if raw.agents.len() > MAX_AGENTS {
-            self.push(Problem::new("agents", format!("at most {MAX_AGENTS} agents (capacity)"), raw.agents.len()));
+        if raw.agents.len() > MAX_AGENTS_IN_PROCESS {
+            self.push(Problem::new("agents", agents_rule(), raw.agents.len()));
             return Err(Stop);
         }
         Ok(raw.agents.iter().enumerate().map(|(i, a)| self.explicit_agent(i, a, defaults)).collect())
@@ -437,9 +437,18 @@ impl Resolver<'_> {
     }
 }
 
+/// The rule of an agent count: the in-process limit (capacity.rs), which a
+/// run over the wire narrows further when it starts.
+fn agents_rule() -> String {
+    format!("at most {MAX_AGENTS_IN_PROCESS} agents (capacity: the in-process limit, set by memory)")
+}
+
 /// The initial state must be inside C_ij: h⁰ > 0 for every agent, z⁰ > 0 and
 /// z¹ > 0 for every agent–agent and agent–obstacle pair, z̄⁰ > 0 and z̄¹ > 0
-/// on every preserved link (Theorem 1's hypothesis).
+/// on every preserved link (Theorem 1's hypothesis). A pair of agents at
+/// d ≥ R > r0 has the constant factors ε1 and α ε1 (19a), both positive, so
+/// only the pairs a grid finds within R are evaluated (O(N), not O(N²));
+/// the problems come in the order of a scan over every pair.
 fn check_initial_state(
     problems: &mut Vec<Problem>,
     system: &System,
@@ -448,6 +457,9 @@ fn check_initial_state(
 ) {
     let p = &system.params;
     let obs: Vec<AgentState> = obstacles.iter().map(|o| o.state_at(0.0)).collect();
+    let mut grid = Grid::new(p.sensing_range, system.dim == 2);
+    grid.rebuild(initial.iter().map(|x| x.p));
+    let mut near = Vec::new();
     for (i, x) in initial.iter().enumerate() {
         let h = system.individual_factor(i, x);
         if !(h.value > 0.0) {
@@ -458,18 +470,20 @@ fn check_initial_state(
                 format!("c = {c}, h⁰ = {}", h.value),
             ));
         }
-        let others = initial
-            .iter()
-            .enumerate()
-            .skip(i + 1)
-            .map(|(j, s)| (format!("agents[{j}]"), s))
-            .chain(obs.iter().enumerate().map(|(k, s)| (format!("obstacles[{k}]"), s)));
-        for (name, s) in others {
+        near.clear();
+        grid.for_each_within(&x.p, p.sensing_range, |j, _| {
+            if j > i {
+                near.push(j);
+            }
+        });
+        near.sort_unstable();
+        let agents = near.iter().map(|&j| (Other::Agent(j), &initial[j]));
+        for (other, s) in agents.chain(obs.iter().enumerate().map(|(k, s)| (Other::Obstacle(k), s))) {
             let e = x.p - s.p;
             let f = factor::collision(p, &e, &(x.q - s.q));
             if !(f.level > 0.0 && f.value > 0.0) {
                 problems.push(Problem::new(
-                    format!("agents[{i}] and {name}"),
+                    format!("agents[{i}] and {other}"),
                     "must start inside C_ij (d > r, z⁰ > 0, z¹ > 0)",
                     format!("d = {}, r = {}, z⁰ = {}, z¹ = {}", e.norm(), p.r, f.level, f.value),
                 ));
@@ -485,6 +499,24 @@ fn check_initial_state(
                 "must start inside the preserved set (d < R, z̄⁰ > 0, z̄¹ > 0)",
                 format!("d = {}, R = {}, z̄⁰ = {}, z̄¹ = {}", e.norm(), p.sensing_range, f.level, f.value),
             ));
+        }
+    }
+}
+
+/// The other end of a pair in a problem's place.
+#[derive(Debug, Clone, Copy)]
+enum Other {
+    /// agents[j].
+    Agent(usize),
+    /// obstacles[k].
+    Obstacle(usize),
+}
+
+impl std::fmt::Display for Other {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Other::Agent(j) => write!(f, "agents[{j}]"),
+            Other::Obstacle(k) => write!(f, "obstacles[{k}]"),
         }
     }
 }

@@ -122,7 +122,7 @@ fn r1_must_lie_between_r_and_sensing_range() {
 #[test]
 fn agents_beyond_capacity_are_rejected() {
     let text = BASE.split("[[agents]]").next().unwrap_or_default().to_string()
-        + "[placement]\nkind = \"circle\"\ncount = 2000\nradius = 500.0\n";
+        + "[placement]\nkind = \"circle\"\ncount = 1000002\nradius = 500.0\n";
     rejects(&text.replace("radius = 3.0", "radius = 1000.0"), "placement.count", "capacity");
 }
 

@@ -14,10 +14,7 @@ use safeswarm_control::guard::invariant::Breach;
 use safeswarm_control::sampled::SafetyMode;
 use std::sync::Arc;
 
-use rayon::prelude::*;
-use safeswarm_control::certificate::{
-    Certificate, CertificateScratch, FactorId, certificate, certificate_on, discrete_margin,
-};
+use safeswarm_control::certificate::{CertificateScratch, FactorId, certificate_in, discrete_margin};
 use safeswarm_control::dynamics::Dynamics;
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::sampled::near_assumption1;
@@ -54,6 +51,11 @@ pub struct Frame<'a> {
     /// The agents' own control terms, when the caller has them (in-process);
     /// otherwise the verifier recomputes them from the truth.
     pub outputs: Option<&'a [ControlOutput]>,
+    /// A grid over the agents then the obstacles of this frame, cell side
+    /// R, tabulated for the agents ([`Grid::tabulate`]), when the caller
+    /// has one (in-process: the one sensing used); otherwise the verifier
+    /// builds its own. Either gives the same figures, bit for bit.
+    pub grid: Option<&'a Grid>,
 }
 
 /// Per-agent figures of one tick (the recording's agent row).
@@ -150,8 +152,6 @@ pub struct Verifier {
     stall: StallWatch,
     /// Worker threads of the per-agent searches and the certificate's pairs.
     pool: Option<Arc<rayon::ThreadPool>>,
-    /// Per agent, every (j, d_ij) within R this tick (with a pool).
-    hits: Vec<Vec<(usize, f64)>>,
 }
 
 impl Verifier {
@@ -182,7 +182,6 @@ impl Verifier {
             stall: StallWatch::new(n, scenario.dt),
             scenario: scenario.clone(),
             pool: None,
-            hits: Vec::new(),
         }
     }
 
@@ -198,7 +197,6 @@ impl Verifier {
     /// form; violations become events at their onset.
     pub fn observe(&mut self, frame: &Frame<'_>) -> &TickRecord {
         self.load(frame);
-        let certified = self.search();
         if frame.outputs.is_none() {
             self.recompute_outputs(frame);
         }
@@ -216,9 +214,9 @@ impl Verifier {
         if nearest.obstacle.is_finite() {
             self.summary.min_obstacle_distance = fmin(self.summary.min_obstacle_distance, nearest.obstacle);
         }
-        let (ln_h, margin) = self.check_certificate(frame.tick, certified, &mut found);
+        let (ln_h, margin) = self.check_certificate(frame, &mut found);
         if self.scenario.system.safety.mode == SafetyMode::Guarded {
-            self.check_guard_invariant(&mut found);
+            self.check_guard_invariant(frame, &mut found);
         }
         self.onsets(frame, found);
         self.summary.ticks += 1;
@@ -233,14 +231,18 @@ impl Verifier {
         &self.record
     }
 
-    /// Every state (agents, then obstacles), the grid over them, and each
-    /// agent's acceleration under its applied control.
+    /// Every state (agents, then obstacles), the grid over them (the
+    /// frame's, or one built and tabulated here, on the pool if there is
+    /// one), and each agent's acceleration under its applied control.
     fn load(&mut self, frame: &Frame<'_>) {
         let system = &self.scenario.system;
         self.states.clear();
         self.states.extend_from_slice(frame.agents);
         self.states.extend_from_slice(frame.obstacles);
-        self.grid.rebuild(self.states.iter().map(|s| s.p));
+        if frame.grid.is_none() {
+            self.grid.rebuild(self.states.iter().map(|s| s.p));
+            self.grid.tabulate(frame.agents.len(), self.pool.as_deref());
+        }
         self.acc.clear();
         for (i, x) in frame.agents.iter().enumerate() {
             self.acc.push(system.agents[i].model.acceleration(&x.p, &x.q, &frame.controls[i]));
@@ -248,21 +250,9 @@ impl Verifier {
         self.acc.extend(frame.obstacles.iter().map(|_| Vec3::zeros()));
     }
 
-    /// With a pool: every agent's (j, d_ij) within R, in the grid's order,
-    /// and the certificate (23), in one wake-up of the workers.
-    fn search(&mut self) -> Option<Certificate> {
-        let pool = self.pool.clone()?;
-        let system = &self.scenario.system;
-        let (grid, states, acc, scratch) = (&self.grid, &self.states, &self.acc, &mut self.scratch);
-        self.hits.resize_with(system.n_agents(), Vec::new);
-        let hits = &mut self.hits;
-        Some(pool.install(|| {
-            hits.par_iter_mut().enumerate().with_min_len(32).for_each(|(i, h)| {
-                h.clear();
-                grid.for_each_within(&states[i].p, system.params.sensing_range, |j, d| h.push((j, d)));
-            });
-            certificate_on(&pool, system, states, acc, scratch)
-        }))
+    /// The grid of this frame's states: the frame's, or the verifier's own.
+    fn grid<'a>(&'a self, frame: &Frame<'a>) -> &'a Grid {
+        frame.grid.unwrap_or(&self.grid)
     }
 
     /// The agents' control terms recomputed from the truth (a process
@@ -271,7 +261,7 @@ impl Verifier {
         let system = &self.scenario.system;
         let scene = Scene {
             states: &self.states,
-            grid: &self.grid,
+            grid: frame.grid.unwrap_or(&self.grid),
             leader: self.scenario.leader_signal(frame.leader),
             t: frame.t,
             capacity: MAX_NEIGHBORS,
@@ -294,7 +284,7 @@ impl Verifier {
             found.push((EventKind::Constraint, vec![i], format!("c = {c:.6}")));
         }
         self.summary.min_c = fmin(self.summary.min_c, c);
-        let min_d = self.distances(i, &x.p, found, nearest);
+        let min_d = self.distances(self.grid(frame), i, found, nearest);
         let u = frame.controls[i];
         let delta_norm = (u - frame.nominal[i]).norm();
         self.summary.max_control_norm = Some(self.summary.max_control_norm.map_or(u.norm(), |m: f64| m.max(u.norm())));
@@ -333,7 +323,7 @@ impl Verifier {
 
     /// Agent i's distances within R: collisions (d ≤ r) with agents j > i
     /// and with obstacles; returns its nearest distance (∞ if none).
-    fn distances(&self, i: usize, p_i: &Vec3, found: &mut Found, nearest: &mut Nearest) -> f64 {
+    fn distances(&self, grid: &Grid, i: usize, found: &mut Found, nearest: &mut Nearest) -> f64 {
         let p = self.scenario.system.params;
         let n = self.scenario.system.n_agents();
         let mut min_d = f64::INFINITY;
@@ -357,10 +347,7 @@ impl Verifier {
                 }
             }
         };
-        match self.pool {
-            Some(_) => self.hits[i].iter().for_each(|&(j, d)| visit(j, d)),
-            None => self.grid.for_each_within(p_i, p.sensing_range, &mut visit),
-        }
+        grid.for_each_near(i, p.sensing_range, &mut visit);
         min_d
     }
 
@@ -394,17 +381,15 @@ impl Verifier {
         }
     }
 
-    /// ln H and its margin d(ln H)/dt + κN (23) (`certified`: already
-    /// computed on the pool), and the discrete margin against the previous
-    /// tick; returns (ln H, margin).
-    fn check_certificate(
-        &mut self,
-        tick: u64,
-        certified: Option<Certificate>,
-        found: &mut Found,
-    ) -> (Option<f64>, Option<f64>) {
+    /// ln H and its margin d(ln H)/dt + κN (23) (its pairs on the pool if
+    /// there is one), and the discrete margin against the previous tick;
+    /// returns (ln H, margin).
+    fn check_certificate(&mut self, frame: &Frame<'_>, found: &mut Found) -> (Option<f64>, Option<f64>) {
+        let tick = frame.tick;
         let system = &self.scenario.system;
-        let cert = certified.unwrap_or_else(|| certificate(system, &self.states, &self.acc, &mut self.scratch));
+        let grid = frame.grid.unwrap_or(&self.grid);
+        let truth = (self.states.as_slice(), self.acc.as_slice());
+        let cert = certificate_in(self.pool.as_deref(), system, truth, grid, &mut self.scratch);
         let guarded = system.safety.mode == SafetyMode::Guarded;
         let before = self.summary.certificate_violations;
         let mut paper_found = Vec::new();
@@ -451,13 +436,13 @@ impl Verifier {
     /// Guarded mode: the invariant set (G8) of docs/design.md §21 at this
     /// tick's truth; a tick outside it is a certificate violation, each
     /// breach an event.
-    fn check_guard_invariant(&mut self, found: &mut Found) {
+    fn check_guard_invariant(&mut self, frame: &Frame<'_>, found: &mut Found) {
         let system = &self.scenario.system;
         let n = system.n_agents();
-        let (grid, states, range) = (&self.grid, &self.states, system.params.sensing_range);
+        let (grid, states, range) = (self.grid(frame), &self.states, system.params.sensing_range);
         let slack = safeswarm_control::guard::invariant::VERIFY_SLACK;
         let breaches = system.guard_breaches_near(&states[..n], &states[n..], slack, |i, visit| {
-            grid.for_each_within(&states[i].p, range, |j, _| visit(j));
+            grid.for_each_near(i, range, |j, _| visit(j));
         });
         if breaches.is_empty() {
             return;

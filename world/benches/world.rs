@@ -150,6 +150,7 @@ fn monitor_per_truth_sample(bencher: Bencher, n: usize) {
             controls: &zeros,
             nominal: &zeros,
             outputs: None,
+            grid: None,
         };
         divan::black_box(verifier.observe(&frame));
         truth.step(&sc, &zeros);

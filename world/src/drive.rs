@@ -233,6 +233,7 @@ impl Driver<'_> {
         let scenario = self.scenario;
         let t = self.truth.time(scenario);
         source.begin(k)?;
+        self.truth.tabulate(source.workers().map(|w| w.pool));
         if let Some(stop) = self.sense(k, t, source, ledger, judging) {
             return Ok(Some(stop));
         }

@@ -102,6 +102,9 @@ impl OwnedFrame {
             controls: &self.controls,
             nominal: &self.nominal,
             outputs: self.outputs.as_deref(),
+            // The truth's grid moves on with the loop: the verifier beside
+            // it builds its own.
+            grid: None,
         }
     }
 }

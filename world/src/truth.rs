@@ -21,7 +21,10 @@ pub struct Truth {
     /// The leader, if any.
     pub leader: Option<AgentState>,
     n_agents: usize,
+    /// The grid over `states`' positions, rebuilt once per step.
     grid: Grid,
+    /// The tick whose neighbours the grid holds ([`Truth::tabulate`]).
+    tabulated: Option<u64>,
 }
 
 impl Truth {
@@ -36,6 +39,7 @@ impl Truth {
             leader: scenario.leader.map(|l| l.state_at(0.0)),
             n_agents: scenario.initial.len(),
             grid: Grid::new(scenario.system.params.sensing_range, scenario.dim() == 2),
+            tabulated: None,
         };
         t.grid.rebuild(t.states.iter().map(|s| s.p));
         t
@@ -61,6 +65,17 @@ impl Truth {
             controls,
             nominal,
             outputs,
+            grid: Some(&self.grid),
+        }
+    }
+
+    /// Tabulates every agent's neighbours within R for this tick's searches
+    /// (sensing, the actuator stage, the verifier), on `pool` if given;
+    /// once per tick, a second call is free.
+    pub fn tabulate(&mut self, pool: Option<&rayon::ThreadPool>) {
+        if self.tabulated != Some(self.tick) {
+            self.grid.tabulate(self.n_agents, pool);
+            self.tabulated = Some(self.tick);
         }
     }
 

@@ -40,6 +40,7 @@ fn view(collide: Option<usize>, flags_of: &[u32], misses: &[u32], outside: u64) 
             controls: &zeros,
             nominal: &zeros,
             outputs: None,
+            grid: None,
         };
         v.observe(&frame);
     }
@@ -56,6 +57,7 @@ fn view(collide: Option<usize>, flags_of: &[u32], misses: &[u32], outside: u64) 
         controls: &zeros,
         nominal: &zeros,
         outputs: None,
+        grid: None,
     };
     let record = v.observe(&frame).clone();
     let active = vec![0; agents.len()];

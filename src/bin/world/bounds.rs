@@ -107,6 +107,18 @@ pub fn refuse_multi_process_flags(a: &RunArgs) -> Result<(), UsageError> {
     Ok(())
 }
 
+/// A run over the wire carries at most the wire's agent capacity; the
+/// message names where the count came from (`--agents` when `scaled`, else
+/// the scenario's field) and that `--in-process` has no such limit.
+///
+/// # Errors
+/// The scenario has more agents than the wire carries.
+pub fn over_the_wire(sc: &Scenario, scaled: bool) -> Result<(), UsageError> {
+    let field = if scaled { "--agents" } else { safeswarm_scenario::agents_field(&sc.source) };
+    safeswarm_scenario::capacity::over_the_wire(field, sc.system.n_agents())
+        .map_err(|e| UsageError(format!("{}: {e}", sc.source.display())))
+}
+
 /// An in-process run computes every control itself: a program of the
 /// agents' own (`--agent-bin`, `agent_bin`) needs its own processes.
 ///

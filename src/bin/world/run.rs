@@ -73,6 +73,7 @@ fn multi_options(
     overrides: Overrides,
     run: &inprocess::RunOptions,
 ) -> Result<MultiOptions, WorldError> {
+    bounds::over_the_wire(sc, a.agents.is_some())?;
     let name = bounds::run_name(a.run_name.as_deref(), &sc.name)?;
     if a.mode == Mode::Lockstep && a.rate_hz.is_some() {
         return Err(UsageError("--rate-hz applies to --mode realtime".into()).into());

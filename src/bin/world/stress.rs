@@ -33,6 +33,7 @@ fn options(a: StressArgs) -> Result<(Scenario, StressOptions), WorldError> {
     let mut o = unchecked(&a);
     stress::validate(&o)?;
     let sc = safeswarm_wire::run_info::resolve(&a.scenario, &stress::overrides(&o))?;
+    super::bounds::over_the_wire(&sc, a.agents.is_some())?;
     let exe = std::env::current_exe().map_err(hosts::JoinError::OwnPath)?;
     let h = a.hosts;
     o.remote = hosts::remote_of(h.listen, h.remote.as_deref(), &h.link, &exe, sc.system.n_agents())?;

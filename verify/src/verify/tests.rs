@@ -27,6 +27,7 @@ fn observe(v: &mut Verifier, sc: &Scenario, agents: &[AgentState], ticks: impl I
             controls: &zeros,
             nominal: &zeros,
             outputs: None,
+            grid: None,
         };
         v.observe(&frame);
     }
@@ -128,6 +129,7 @@ fn saturation_of(u0: Vec3, u_max: Option<f64>, lf_shift: f64) -> (u64, u64) {
         controls: &controls,
         nominal: &zeros,
         outputs: Some(&outputs),
+        grid: None,
     });
     let b = &v.current().beyond;
     for f in [&b.saturated_ticks, &b.saturated_unsafe] {
