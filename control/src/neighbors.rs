@@ -26,9 +26,9 @@ pub struct Grid {
     /// starts[b]..starts[b+1] indexes `entries` for bucket b.
     starts: Vec<usize>,
     entries: Vec<u32>,
-    /// `points[entries[k]]`, stored in bucket order (a query reads its
-    /// buckets' points contiguously).
-    sorted: Vec<Vec3>,
+    /// (`points[entries[k]]`, `entries[k]`), stored in bucket order (a
+    /// query reads its buckets' points contiguously).
+    sorted: Vec<(Vec3, u32)>,
     keys: Vec<usize>,
     points: Vec<Vec3>,
     /// Per point i < `rows.len()` after [`Grid::tabulate`], every (j, d_ij)
@@ -38,22 +38,52 @@ pub struct Grid {
     tabulated: usize,
 }
 
+/// Multipliers of the cell hash, one per axis, and of its final mix.
+const HASH_X: u64 = 0x9E37_79B9_7F4A_7C15;
+const HASH_Y: u64 = 0xC2B2_AE3D_27D4_EB4F;
+const HASH_Z: u64 = 0x1656_67B1_9E37_79F9;
+const HASH_MIX: u64 = 0xBF58_476D_1CE4_E5B9;
+
+/// ⌊x⌋ as an i64, saturating at the ends, NaN → 0: the value of
+/// `x.floor() as i64` without the library call `floor` is on a baseline
+/// x86-64 (a third of a query's cost).
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x { t.saturating_sub(1) } else { t }
+}
+
 /// Cell coordinates of a point.
 fn cell_of(p: &Vec3, cell: f64) -> [i64; 3] {
     // Saturating float→int casts: a huge or non-finite coordinate lands in an
     // extreme cell instead of panicking; distances are checked exactly anyway.
-    [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64]
+    [floor_i64(p.x / cell), floor_i64(p.y / cell), floor_i64(p.z / cell)]
+}
+
+/// ‖q − p‖ [m], the same bits as nalgebra's `(q - p).norm()` (which sums
+/// 0 + x² + y² + z² left to right, then takes the root) in a few
+/// instructions: the grid's inner loop.
+#[inline]
+fn distance(q: &Vec3, p: &Vec3) -> f64 {
+    let (x, y, z) = (q.x - p.x, q.y - p.y, q.z - p.z);
+    (x * x + y * y + z * z).sqrt()
+}
+
+/// One axis's share of the cell hash: coordinate c + d, times `k`.
+fn axis_part(c: i64, d: i64, k: u64) -> u64 {
+    (c.saturating_add(d) as u64).wrapping_mul(k)
+}
+
+/// The final mix of the axes' shares (xorshift-multiply).
+fn mix(mut h: u64) -> usize {
+    h ^= h >> 29;
+    h = h.wrapping_mul(HASH_MIX);
+    h ^= h >> 32;
+    h as usize
 }
 
 /// A cheap, well-mixed hash of cell coordinates (multiply-xorshift).
 fn hash_cell(c: [i64; 3]) -> usize {
-    let mut h = (c[0] as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (c[1] as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
-        ^ (c[2] as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
-    h ^= h >> 29;
-    h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    h ^= h >> 32;
-    h as usize
+    mix(axis_part(c[0], 0, HASH_X) ^ axis_part(c[1], 0, HASH_Y) ^ axis_part(c[2], 0, HASH_Z))
 }
 
 impl Grid {
@@ -105,7 +135,7 @@ impl Grid {
         self.starts.copy_within(1.., 0);
         self.starts[buckets] = n;
         self.sorted.clear();
-        self.sorted.extend(self.entries.iter().map(|&idx| self.points[idx as usize]));
+        self.sorted.extend(self.entries.iter().map(|&idx| (self.points[idx as usize], idx)));
         self.tabulated = 0;
     }
 
@@ -121,25 +151,27 @@ impl Grid {
     pub fn for_each_within(&self, point: &Vec3, radius: f64, mut visit: impl FnMut(usize, f64)) {
         debug_assert!(radius <= self.cell, "query radius exceeds the cell size");
         let c = cell_of(point, self.cell);
-        let zs: &[i64] = if self.planar { &[0] } else { &[-1, 0, 1] };
+        // The axes' hash shares of the 3^n neighbour cells, once each.
+        let xs = [-1, 0, 1].map(|d| axis_part(c[0], d, HASH_X));
+        let ys = [-1, 0, 1].map(|d| axis_part(c[1], d, HASH_Y));
+        let z3 = [-1, 0, 1].map(|d| axis_part(c[2], d, HASH_Z));
+        let zs: &[u64] = if self.planar { &z3[1..2] } else { &z3 };
         // Distinct buckets only: two neighbour cells may hash alike.
         let mut seen = [usize::MAX; 27];
         let mut n_seen = 0;
-        for dx in -1..=1_i64 {
-            for dy in -1..=1_i64 {
-                for &dz in zs {
-                    let key = [c[0].saturating_add(dx), c[1].saturating_add(dy), c[2].saturating_add(dz)];
-                    let b = hash_cell(key) & self.mask;
+        for &x in &xs {
+            for &y in &ys {
+                for &z in zs {
+                    let b = mix(x ^ y ^ z) & self.mask;
                     if seen[..n_seen].contains(&b) {
                         continue;
                     }
                     seen[n_seen] = b;
                     n_seen += 1;
-                    let bucket = self.starts[b]..self.starts[b + 1];
-                    for (&idx, q) in self.entries[bucket.clone()].iter().zip(&self.sorted[bucket]) {
-                        let d = (q - point).norm();
+                    for (q, idx) in &self.sorted[self.starts[b]..self.starts[b + 1]] {
+                        let d = distance(q, point);
                         if d < radius {
-                            visit(idx as usize, d);
+                            visit(*idx as usize, d);
                         }
                     }
                 }
@@ -194,6 +226,30 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn distance_is_nalgebras_norm_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        let mut v =
+            || Vec3::new(rng.random_range(-50.0..50.0), rng.random_range(-50.0..50.0), rng.random_range(-1.0..1.0));
+        for _ in 0..10_000 {
+            let (q, p) = (v(), v());
+            assert_eq!(distance(&q, &p).to_bits(), (q - p).norm().to_bits());
+        }
+        let nan = Vec3::new(f64::NAN, 0.0, 0.0);
+        assert!(distance(&nan, &Vec3::zeros()).is_nan());
+    }
+
+    #[test]
+    fn floor_i64_is_floor_as_i64_everywhere() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let edges = [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, -1e-300, 2.0_f64.powi(63), -(2.0_f64.powi(63)), 1e300, -1e300];
+        let special = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::MAX, f64::MIN, 4503599627370495.5];
+        let random = (0..10_000).map(|_| rng.random_range(-1e4..1e4));
+        for x in edges.into_iter().chain(special).chain(random) {
+            assert_eq!(floor_i64(x), x.floor() as i64, "x = {x:e}");
+        }
+    }
 
     #[test]
     fn grid_finds_exactly_the_brute_force_neighbours() {

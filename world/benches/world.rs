@@ -1,5 +1,5 @@
 //! In-process figures: the swap's wall time (15 000 ticks), the per-tick
-//! time of random safe placements at N = 64, 256, 1024, 4096 (sensing,
+//! time of random safe placements at N = 64, 256, 1024, 4096 and 10 000 (sensing,
 //! control, verification and integration of every agent) with 1 and 2
 //! threads for the per-agent stage, and what an attached monitor spends per
 //! truth sample at N = 8, 64, 256. A failed run panics the bench instead of
@@ -13,12 +13,8 @@ use std::path::Path;
 use divan::Bencher;
 use divan::counter::ItemsCount;
 
-use safeswarm_control::nominal::Nominal;
-use safeswarm_control::system::{AgentSpec, System};
-use safeswarm_control::{AgentState, Vec3};
+use safeswarm_control::Vec3;
 use safeswarm_scenario::Scenario;
-use safeswarm_scenario::capacity::MAX_AGENTS;
-use safeswarm_scenario::placement;
 use safeswarm_verify::{Frame, Verifier};
 use safeswarm_world::inprocess::{RunOptions, run_in_process};
 use safeswarm_world::outcome::Outcome;
@@ -33,6 +29,9 @@ const fn options(threads: usize) -> RunOptions {
     RunOptions { safety: true, record: None, progress: false, threads: Some(threads), run_meta: None }
 }
 
+/// The N up to which the random placement swaps at k1 = 0.1 (agents).
+const K1_REFERENCE_N: f64 = 1024.0;
+
 /// N agents placed at random (seed 7, at least 0.6 m apart: inside r0, so
 /// the safety controller is active from the start) in a box of half-side
 /// 1.2 √N m, swapping through the origin slowly enough that the 0.5 s run
@@ -41,11 +40,11 @@ const fn options(threads: usize) -> RunOptions {
 /// farthest agents start no faster than at N = 1024 (at N = 4096 with
 /// k1 = 0.1 two agents met at tick 211 under ‖u‖ ≈ 5·10⁵ m/s², a tick too
 /// coarse for such controls). In the paper's mode, the mode these figures
-/// were first measured in (a scenario without a mode runs guarded). Beyond
-/// the wire's agent capacity, see [`beyond_capacity`].
+/// were first measured in (a scenario without a mode runs guarded). A
+/// scenario file holds up to the in-process limit, so every N is a file.
 fn random_scenario(n: usize) -> Scenario {
     let extent = (n as f64).sqrt() * 1.2;
-    let k1 = 0.1 * (MAX_AGENTS as f64 / n as f64).sqrt().min(1.0);
+    let k1 = 0.1 * (K1_REFERENCE_N / n as f64).sqrt().min(1.0);
     let text = format!(
         r#"
 dim = 2
@@ -74,34 +73,9 @@ min_spacing = 0.6
 mode = "paper"
 "#,
         extent * 2.0,
-        n.min(MAX_AGENTS)
+        n
     );
-    let sc = Scenario::from_toml(Path::new("bench.toml"), &text).unwrap_or_else(|e| panic!("bench scenario: {e}"));
-    if n > MAX_AGENTS { beyond_capacity(sc, n, extent) } else { sc }
-}
-
-/// A scenario file holds at most the wire's [`MAX_AGENTS`] agents (1024);
-/// an in-process run has no wire, so N = 4096 is built through the library:
-/// the file's placement rule ([`placement::random`], seed 7, 0.6 m apart,
-/// swap targets −p(0)) and `template`'s agent, N times.
-fn beyond_capacity(template: Scenario, n: usize, extent: f64) -> Scenario {
-    let s = &template.system;
-    let spec = s.agents[0];
-    let inside = |p: &Vec3| spec.constraint.evaluate(p, &Vec3::zeros()).c >= s.params.eps;
-    let placed =
-        placement::random(s.dim, n, 7, extent, 0.6, &[], inside).unwrap_or_else(|e| panic!("placing {n} agents: {e}"));
-    let Nominal::Swap { k1, k2, .. } = spec.nominal else { panic!("the bench's agents swap") };
-    let agents = placed.iter().map(|a| AgentSpec { nominal: Nominal::Swap { k1, k2, target: a.target }, ..spec });
-    let mut system = System::new(s.dim, s.params, agents.collect(), 0, Vec::new(), s.link_mode);
-    system.safety = s.safety;
-    Scenario {
-        system,
-        initial: placed.iter().map(|a| AgentState::new(a.p, Vec3::zeros())).collect(),
-        targets: placed.iter().map(|a| Some(a.target)).collect(),
-        agent_bins: vec![None; n],
-        u_max: vec![template.u_max[0]; n],
-        ..template
-    }
+    Scenario::from_toml(Path::new("bench.toml"), &text).unwrap_or_else(|e| panic!("bench scenario: {e}"))
 }
 
 /// A whole in-process run with `threads` threads, which must finish clean.
@@ -129,6 +103,13 @@ fn in_process_swap(bencher: Bencher) {
 fn random_placement_run<const THREADS: usize>(bencher: Bencher, n: usize) {
     let sc = random_scenario(n);
     bencher.counter(ItemsCount::new(sc.ticks() + 1)).bench_local(|| run_clean(&sc, THREADS));
+}
+
+/// [`random_placement_run`] at N = 10 000, three samples (a sample is
+/// 501 ticks of about 10 ms).
+#[divan::bench(consts = [1, 2], args = [10_000], sample_count = 3, sample_size = 1)]
+fn random_placement_run_large<const THREADS: usize>(bencher: Bencher, n: usize) {
+    random_placement_run::<THREADS>(bencher, n);
 }
 
 /// What an attached monitor does per truth sample: the verifier with the

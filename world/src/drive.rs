@@ -250,7 +250,9 @@ impl Driver<'_> {
         };
         clip_to_bounds(&mut self.controls.u, &scenario.u_max);
         if crate::guard_stage::applies(scenario) && source.actuator_guard() {
-            let replaced = crate::guard_stage::apply(scenario, &self.truth, &mut self.controls.u, &mut self.neighbors);
+            let pool = source.workers().map(|w| w.pool);
+            let (truth, u) = (&self.truth, &mut self.controls.u);
+            let replaced = crate::guard_stage::apply(scenario, truth, u, &mut self.neighbors, pool);
             ledger.guard_overrides(replaced);
         }
         let frame = self.truth.frame((k, t), &self.controls.u, &self.controls.nominal, source.outputs());
@@ -261,7 +263,7 @@ impl Driver<'_> {
             return Ok(Some(Stop::Finished));
         }
         source.between(k, ledger);
-        self.truth.step(scenario, &self.controls.u);
+        self.truth.step_on(scenario, &self.controls.u, source.workers().map(|w| w.pool));
         source.stepped();
         Ok(self.truth.first_non_finite().map(|i| {
             judging.runaway(k + 1, i, RUNAWAY_STATE.into());

@@ -7,6 +7,7 @@
 //! fallback command is replaced by the rule's choice. The guarantee under
 //! delay and faults rests on this stage.
 
+use rayon::prelude::*;
 use safeswarm_control::sampled::SafetyMode;
 use safeswarm_control::{Neighbor, Vec3};
 use safeswarm_scenario::Scenario;
@@ -19,20 +20,37 @@ pub fn applies(scenario: &Scenario) -> bool {
     scenario.system.safety.mode == SafetyMode::Guarded
 }
 
-/// Passes every agent's command `u` through the rule (G9) at `truth`;
-/// returns how many it changed. `scratch` is the neighbour buffer, kept
-/// from tick to tick.
-pub fn apply(scenario: &Scenario, truth: &Truth, u: &mut [Vec3], scratch: &mut Vec<Neighbor>) -> usize {
-    let system = &scenario.system;
-    let mut changed = 0;
-    for (i, ui) in u.iter_mut().enumerate() {
+/// Fewest agents a worker takes at a time on the pool.
+const MIN_AGENTS_PER_JOB: usize = 32;
+
+/// Passes every agent's command `u` through the rule (G9) at `truth`, on
+/// `pool` if given (each agent's command depends on the truth alone: the
+/// same commands either way); returns how many it changed. `scratch` is
+/// the neighbour buffer of the sequential path, kept from tick to tick.
+pub fn apply(
+    scenario: &Scenario,
+    truth: &Truth,
+    u: &mut [Vec3],
+    scratch: &mut Vec<Neighbor>,
+    pool: Option<&rayon::ThreadPool>,
+) -> usize {
+    let guard = |i: usize, ui: &mut Vec3, scratch: &mut Vec<Neighbor>| {
         truth.sense_unbounded(scenario, i, scratch);
-        let own = truth.agents()[i];
-        let guarded = system.guarded(i, &own, scratch, ui);
-        if guarded != *ui {
-            changed += 1;
-            *ui = guarded;
+        let guarded = scenario.system.guarded(i, &truth.agents()[i], scratch, ui);
+        if guarded == *ui {
+            return 0;
         }
+        *ui = guarded;
+        1
+    };
+    match pool {
+        None => u.iter_mut().enumerate().map(|(i, ui)| guard(i, ui, scratch)).sum(),
+        Some(pool) => pool.install(|| {
+            u.par_iter_mut()
+                .enumerate()
+                .with_min_len(MIN_AGENTS_PER_JOB)
+                .map_init(Vec::new, |scratch, (i, ui)| guard(i, ui, scratch))
+                .sum()
+        }),
     }
-    changed
 }

@@ -3,6 +3,7 @@
 //! multi-process runs both step with this code, so lockstep runs agree
 //! exactly.
 
+use rayon::prelude::*;
 use safeswarm_control::integrate::rk4_step;
 use safeswarm_control::neighbors::Grid;
 use safeswarm_control::perception::{SenseReport, sense};
@@ -10,6 +11,9 @@ use safeswarm_control::{AgentState, Neighbor, Perception, Scene, Vec3, perceive}
 use safeswarm_scenario::Scenario;
 use safeswarm_scenario::capacity::MAX_NEIGHBORS;
 use safeswarm_verify::Frame;
+
+/// Fewest agents a worker takes at a time in [`Truth::step_on`].
+const MIN_AGENTS_PER_JOB: usize = 64;
 
 /// Every state at one tick.
 #[derive(Debug, Clone)]
@@ -130,8 +134,20 @@ impl Truth {
     /// Advances one tick: every agent by RK4 under its held control, the
     /// obstacles and the leader to t_{k+1} exactly.
     pub fn step(&mut self, scenario: &Scenario, controls: &[Vec3]) {
-        for (i, x) in self.states[..self.n_agents].iter_mut().enumerate() {
-            *x = rk4_step(&scenario.system.agents[i].model, x, &controls[i], scenario.dt);
+        self.step_on(scenario, controls, None);
+    }
+
+    /// [`Truth::step`] with the agents' RK4 steps on `pool` if given (each
+    /// agent's step depends on its own state and control: the same states).
+    pub fn step_on(&mut self, scenario: &Scenario, controls: &[Vec3], pool: Option<&rayon::ThreadPool>) {
+        let (dt, agents) = (scenario.dt, &scenario.system.agents);
+        let advance = |(i, x): (usize, &mut AgentState)| *x = rk4_step(&agents[i].model, x, &controls[i], dt);
+        let states = &mut self.states[..self.n_agents];
+        match pool {
+            Some(pool) => {
+                pool.install(|| states.par_iter_mut().enumerate().with_min_len(MIN_AGENTS_PER_JOB).for_each(advance))
+            }
+            None => states.iter_mut().enumerate().for_each(advance),
         }
         self.tick += 1;
         let t = self.time(scenario);
