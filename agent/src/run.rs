@@ -95,12 +95,16 @@ fn join(args: &AgentArgs) -> Result<AgentNode, AgentError> {
     let run = RunName::new(&args.run_name).map_err(ConnectError::from)?;
     let key = if args.key_from_stdin { Key::from_stdin(KEY_TIMEOUT) } else { Err(KeyError::Missing) };
     let key = key.map_err(ConnectError::from)?;
+    // Real time once connected: hundreds of agents starting at FIFO
+    // priority on two CPUs run their start-ups one after another (FIFO
+    // does not share a CPU), and the last waited past its time-out for the
+    // static data (docs/runtime.md §24).
+    let node = AgentNode::connect_with_key(&run, args.id, key)?;
     if args.rt {
         let g = safeswarm_os::rt::request(safeswarm_os::rt::AGENT_PRIORITY, &args.rt_cpus);
         for r in &g.refused {
             eprintln!("agent {}: warning: real time: {r}", args.id);
         }
     }
-    let node = AgentNode::connect_with_key(&run, args.id, key)?;
     Ok(node.with_test_hooks(args.inject, args.sensing_log.as_deref())?)
 }

@@ -15,8 +15,10 @@ use crate::error::ConnectError;
 use crate::node::POLL;
 use crate::world_watch::WorldWatch;
 
-/// How long an agent waits for the world's static data at start.
-pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long an agent waits for the world's static data at start while the
+/// world is alive (a dead world is noticed within [`POLL`]): 256 agents
+/// starting on two CPUs take 3–20 s before the last is served.
+pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Reads the run's static data and rebuilds its scenario; the watch on the
 /// world process comes back pinned to the world the static data names.
