@@ -358,8 +358,8 @@ fn bad_stress_options_exit_2_with_the_rule() {
         (&["--rate-hz", "1000", "--delay-us=0,-5"][..], "--delay-us"),
         (&["--rate-hz", "1000", "--jitter-us", "inf"][..], "--jitter-us"),
         (&["--rate-hz", "1000", "--floor-s=-1"][..], "--floor-s"),
-        (&["--rate-hz", "1000", "--agents", "100000"][..], "--agents: must be in 1..=1024"),
-        (&["--rate-hz", "1000", "--agents", "0"][..], "--agents: must be in 1..=1024"),
+        (&["--rate-hz", "1000", "--agents", "100000"][..], "--agents = 100000: a run over the wire"),
+        (&["--rate-hz", "1000", "--agents", "0"][..], "--agents: must be in 1..="),
         (&["--rate-hz", "1000", "--agents", "7"][..], "must be even for a circle placement"),
     ] {
         let (code, _, err) = stress(&scenario("swap.toml"), &run, args);

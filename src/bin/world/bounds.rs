@@ -119,6 +119,18 @@ pub fn over_the_wire(sc: &Scenario, scaled: bool) -> Result<(), UsageError> {
         .map_err(|e| UsageError(format!("{}: {e}", sc.source.display())))
 }
 
+/// `--agents N` of a run over the wire, checked before the scenario is
+/// scaled (a scaled scenario's own problems would hide the limit).
+///
+/// # Errors
+/// N is above the wire's capacity.
+pub fn agents_over_the_wire(agents: Option<usize>) -> Result<(), UsageError> {
+    match agents {
+        Some(n) => safeswarm_scenario::capacity::over_the_wire("--agents", n).map_err(|e| UsageError(e.to_string())),
+        None => Ok(()),
+    }
+}
+
 /// An in-process run computes every control itself: a program of the
 /// agents' own (`--agent-bin`, `agent_bin`) needs its own processes.
 ///

@@ -43,6 +43,8 @@ impl Plan {
     fn check(a: RunArgs) -> Result<Self, WorldError> {
         if a.in_process {
             bounds::refuse_multi_process_flags(&a)?;
+        } else {
+            bounds::agents_over_the_wire(a.agents)?;
         }
         let mut overrides = choices::overrides(a.duration, a.dt, a.agents, a.safety);
         let scenario = safeswarm_wire::run_info::resolve(&a.scenario, &overrides)?;

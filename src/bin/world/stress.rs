@@ -10,7 +10,7 @@ use safeswarm_wire::RunName;
 use safeswarm_world::stress::{self, StressOptions, StressReport};
 
 use super::args::StressArgs;
-use super::choices::Safety;
+use super::choices::{RtPlace, Safety};
 use super::error::{UsageError, WorldError, json_error};
 use super::{hosts, stress_text};
 
@@ -32,13 +32,16 @@ pub fn stress_cmd(args: StressArgs) -> Result<ExitCode, WorldError> {
 fn options(a: StressArgs) -> Result<(Scenario, StressOptions), WorldError> {
     let mut o = unchecked(&a);
     stress::validate(&o)?;
+    super::bounds::agents_over_the_wire(a.agents)?;
     let sc = safeswarm_wire::run_info::resolve(&a.scenario, &stress::overrides(&o))?;
     super::bounds::over_the_wire(&sc, a.agents.is_some())?;
     let exe = std::env::current_exe().map_err(hosts::JoinError::OwnPath)?;
     let h = a.hosts;
     o.remote = hosts::remote_of(h.listen, h.remote.as_deref(), &h.link, &exe, sc.system.n_agents())?;
     o.wake = a.wake.path(&sc, false, o.remote.is_some());
-    o.rt_place = a.rt_place.placement(sc.system.n_agents());
+    if a.rt && a.rt_place == RtPlace::Auto {
+        o.rt_place = a.rt_place.placement(sc.system.n_agents());
+    }
     stress::validate_remote(&o)?;
     o.run = match &a.run_name {
         Some(n) => RunName::new(n).map_err(|e| UsageError(e.to_string()))?,
@@ -62,7 +65,11 @@ fn unchecked(a: &StressArgs) -> StressOptions {
         seed: a.seed,
         floor_s: a.floor_s,
         rt: a.rt,
-        rt_place: safeswarm_os::rt::Placement::Apart,
+        // `auto` is placed once N is known (the library's default until then).
+        rt_place: match a.rt_place {
+            RtPlace::Auto => safeswarm_os::rt::Placement::Apart,
+            p => p.placement(0),
+        },
         rt_idle: a.rt_idle.idle(),
         progress: std::io::stderr().is_terminal(),
         exe: None,
