@@ -73,11 +73,13 @@ fn stranger(h: &Hosts, home: &Path, program: &Path) -> Command {
     c
 }
 
-/// The user root the stranger's processes fall back to when theirs under
-/// its TMPDIR would not fit a socket path; removed at the end when empty
-/// (another test's stranger may still use it).
+/// The user roots the stranger's processes fall back to when theirs under
+/// its TMPDIR would not fit a socket path (/dev/shm, then /tmp); removed
+/// at the end when empty (another test's stranger may still use them).
 fn remove_strangers_root() {
-    let _ = std::fs::remove_dir(format!("/tmp/safeswarm-{STRANGER}"));
+    for dir in ["/dev/shm", "/tmp"] {
+        let _ = std::fs::remove_dir(format!("{dir}/safeswarm-{STRANGER}"));
+    }
 }
 
 /// A folder the stranger owns.

@@ -82,11 +82,22 @@ impl Remote<'_> {
         }
         let realtime = self.realtime();
         let wait_start = Instant::now();
-        while !self.pending.is_empty() {
+        // A hung agent rejoins when it answers the current tick; over a
+        // bridge its answer comes after the local agents' (every healthy
+        // agent answered, the wait would end before it could). In real
+        // time the world also waits for such answers, up to half a period
+        // after the samples went out (the other half leaves the tick's
+        // integration on schedule).
+        let faulty_until = self.clock.published.saturating_add(self.period_ns / 2).min(deadline);
+        while !self.pending.is_empty() || (realtime && now_ns() < faulty_until && self.faulty_unanswered()) {
             let timeout = if realtime { POLL } else { POLL.min(self.o.agent_timeout) };
             let wake = self.wait_once(deadline, timeout);
             if wake.interrupted {
                 return Some(Collected::Interrupted);
+            }
+            if self.pending.is_empty() {
+                self.read_faulty(k, ledger);
+                continue;
             }
             if let Some(agent) = self.read_pending(k, ledger) {
                 controls.u[agent] = Vec3::repeat(f64::NAN);
@@ -222,8 +233,24 @@ impl Remote<'_> {
     /// A hung or lying agent rejoins when it answers the current tick with
     /// a valid command; it is not waited for. One that exited is dead.
     fn rejoin_faulty(&mut self, k: u64, ledger: &mut Ledger) {
+        self.read_faulty(k, ledger);
         for i in 0..self.links.len() {
-            if !matches!(self.links[i].health(), Health::Hung | Health::Invalid) {
+            if !is_faulty(self.links[i].health()) {
+                continue;
+            }
+            if self.got[i].is_some() {
+                self.report(k, i, &AgentLink::recovered(), ledger);
+            } else if self.wire.children.exited(i).is_some() {
+                self.on(k, i, LinkEvent::Exited { status: None }, ledger);
+            }
+        }
+    }
+
+    /// Reads the commands of the hung or lying agents not yet answered:
+    /// one for the current tick is kept (it rejoins), others are counted.
+    fn read_faulty(&mut self, k: u64, ledger: &mut Ledger) {
+        for i in 0..self.links.len() {
+            if !is_faulty(self.links[i].health()) || self.got[i].is_some() {
                 continue;
             }
             let expect = Expect { tick: k, hash: self.wire.hash, applied: None, mode: self.o.mode, healthy: false };
@@ -235,12 +262,12 @@ impl Remote<'_> {
                     _ => {}
                 }
             }
-            if self.got[i].is_some() {
-                self.report(k, i, &AgentLink::recovered(), ledger);
-            } else if self.wire.children.exited(i).is_some() {
-                self.on(k, i, LinkEvent::Exited { status: None }, ledger);
-            }
         }
+    }
+
+    /// Whether a hung or lying agent has not answered the current tick.
+    fn faulty_unanswered(&self) -> bool {
+        (0..self.links.len()).any(|i| is_faulty(self.links[i].health()) && self.got[i].is_none())
     }
 
     /// The agents still pending missed the tick: counted (real time), hung
@@ -311,4 +338,9 @@ impl Remote<'_> {
             fallback::Action::Runaway(detail) => Err(detail),
         }
     }
+}
+
+/// A hung or lying agent: alive, its commands not applied until it answers.
+fn is_faulty(h: Health) -> bool {
+    matches!(h, Health::Hung | Health::Invalid)
 }
