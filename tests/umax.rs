@@ -265,11 +265,16 @@ fn the_monitor_reports_the_near_assumption1_flag_for_the_r18_swap_and_not_for_th
     let line = format!("near Assumption 1: {} agent-ticks flagged, agents {}", u(near, "ticks"), agents.join(", "));
     assert!(mon.stderr.contains(&line), "the final report says {line:?}:\n{}", mon.stderr);
     assert_eq!(mon.summary["near_assumption1"], wor["near_assumption1"], "the monitor saw what the world saw");
-    // The map's frames: the count, and each flagged agent's first tick.
-    assert_eq!(mon.frame["near_assumption1_agents"].as_u64(), Some(flagged.len() as u64), "{}", mon.frame);
+    // The map's last frame (streamed at its own pace, so it may come from
+    // before the run's last ticks): the agents flagged by its tick, each
+    // with its first tick, and the others not yet.
+    let at = u(&mon.frame, "tick");
+    let by_then = flagged.iter().filter(|a| u(a, "first_tick") <= at).count();
+    assert_eq!(mon.frame["near_assumption1_agents"].as_u64(), Some(by_then as u64), "{}", mon.frame);
     for a in flagged {
         let drawn = &mon.frame["agents"][u(a, "agent") as usize];
-        assert_eq!(drawn["near_since"], a["first_tick"], "{drawn}");
+        let want = if u(a, "first_tick") <= at { a["first_tick"].clone() } else { Value::Null };
+        assert_eq!(drawn["near_since"], want, "at tick {at}: {drawn}");
     }
     let (mon, _) = monitored(&dir, "swap.toml", "15");
     assert_eq!(mon.summary["near_assumption1"]["ticks"], 0, "{}", mon.summary["near_assumption1"]);
