@@ -1,7 +1,7 @@
 //! One tick's commands: wait for them, classify each, step the links, and
 //! apply the command, the agent's last one, or its fallback.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use safeswarm_control::Vec3;
 use safeswarm_os::clock::{Nanos, now_ns};
@@ -90,8 +90,12 @@ impl Remote<'_> {
         // integration on schedule).
         let faulty_until = self.clock.published.saturating_add(self.period_ns / 2).min(deadline);
         while !self.pending.is_empty() || (realtime && now_ns() < faulty_until && self.faulty_unanswered()) {
-            let timeout = if realtime { POLL } else { POLL.min(self.o.agent_timeout) };
-            let wake = self.wait_once(deadline, timeout);
+            let (limit, timeout) = if self.pending.is_empty() {
+                (faulty_until, faulty_wait(faulty_until))
+            } else {
+                (deadline, if realtime { POLL } else { POLL.min(self.o.agent_timeout) })
+            };
+            let wake = self.wait_once(limit, timeout);
             if wake.interrupted {
                 return Some(Collected::Interrupted);
             }
@@ -343,4 +347,11 @@ impl Remote<'_> {
 /// A hung or lying agent: alive, its commands not applied until it answers.
 fn is_faulty(h: Health) -> bool {
     matches!(h, Health::Hung | Health::Invalid)
+}
+
+/// The wait for faulty agents' answers alone, up to `until` [ns]: in whole
+/// milliseconds (a WaitSet's unit; rounded up, so no wait returns at once),
+/// at most [`POLL`].
+fn faulty_wait(until: u64) -> Duration {
+    Duration::from_millis(until.saturating_sub(now_ns()).div_ceil(1_000_000).max(1)).min(POLL)
 }
