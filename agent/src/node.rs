@@ -68,6 +68,9 @@ pub struct Sample {
     /// (docs/design.md §18; always on time in lockstep).
     pub timing: Timing,
     received_ns: u64,
+    /// It came in the agent's slot of the wake segment, so its command goes
+    /// back there.
+    from_slot: bool,
 }
 
 impl Sample {
@@ -107,6 +110,12 @@ pub struct AgentNode {
     ticks: Option<TickWaker>,
     /// The last sensing sample taken, reused ([`Link::latest`]).
     sensing: Box<Sensing>,
+    /// The tick of the last sample acted on: a copy of it (the world sends
+    /// both ways until it sees the agent answer in its slot) is not
+    /// answered twice.
+    acted: Option<u64>,
+    /// The last sample acted on came in the agent's slot.
+    slot_fed: bool,
     pub(crate) hooks: Hooks,
     /// The world process, watched for its exit.
     world: WorldWatch,
@@ -158,6 +167,8 @@ impl AgentNode {
             age,
             ticks,
             sensing,
+            acted: None,
+            slot_fed: false,
             hooks,
             world,
             _node: node,
@@ -191,11 +202,12 @@ impl AgentNode {
     /// iceoryx2 fails (a futex wake segment that cannot be used sends the
     /// agent to its events instead).
     pub fn recv(&mut self) -> Result<AgentEvent, RecvError> {
-        let mut last_alive_check = Instant::now();
+        let mut last_alive_check = None;
         // Real time: look before waiting, so the sample's age is known
         // (a sample already waiting was published before the last reply).
         let (mut look_first, mut waited) = (self.age.is_realtime(), false);
         loop {
+            let before_wait = look_first;
             if !std::mem::take(&mut look_first) {
                 waited = true;
                 self.wait_next()?;
@@ -204,35 +216,63 @@ impl AgentNode {
             if signals::requested().is_some() {
                 return Ok(AgentEvent::Interrupted);
             }
-            if !self.link.latest(!self.on_tick_word(), &mut self.sensing)? {
+            let Some(from_slot) = self.take_sample(before_wait)? else {
                 if !self.greeted {
                     self.greeted = self.link.answer(u64::MAX, CommandStatus::Hello)? > 0;
                 }
-                if last_alive_check.elapsed() >= POLL {
-                    last_alive_check = Instant::now();
+                let since = *last_alive_check.get_or_insert_with(Instant::now);
+                if since.elapsed() >= POLL {
+                    last_alive_check = Some(Instant::now());
                     if !self.world_alive() {
                         return Ok(AgentEvent::WorldGone);
                     }
                 }
                 continue;
-            }
-            let sample = &*self.sensing;
-            let received_ns = match screen(&self.link, self.id, sample, self.hooks.fault, &mut self.forged_seen)? {
-                Screen::Stop => return Ok(AgentEvent::Stop),
-                Screen::Forged => continue,
-                Screen::Answered => {
-                    self.greeted = true;
-                    continue;
-                }
-                Screen::Act { received_ns } => received_ns,
             };
+            let sample = &*self.sensing;
+            let (received_ns, from_slot) =
+                match screen(&self.link, self.id, sample, self.hooks.fault, &mut self.forged_seen)? {
+                    Screen::Stop => return Ok(AgentEvent::Stop),
+                    Screen::Forged => continue,
+                    Screen::Answered => {
+                        self.greeted = true;
+                        continue;
+                    }
+                    // Only a sample the world sealed for this process is
+                    // answered in its slot: a process that does not hold the
+                    // agent's key (an impostor that ignores the seals) answers
+                    // over its own iceoryx2 port and cannot overwrite the true
+                    // agent's command.
+                    Screen::Act { received_ns, sealed } => (received_ns, from_slot && sealed),
+                };
             self.greeted = true;
+            if self.acted.is_some_and(|t| sample.tick <= t) {
+                continue;
+            }
+            (self.acted, self.slot_fed) = (Some(sample.tick), from_slot);
             if self.hooks.hangs_at(sample.tick) {
                 return Ok(self.hang());
             }
             let view = View::of(sample);
-            return Ok(AgentEvent::Sample(self.sample(view, received_ns, waited)?));
+            return Ok(AgentEvent::Sample(self.sample(view, received_ns, waited, from_slot)?));
         }
+    }
+
+    /// Takes the newest sample into the agent's buffer: from its slot of
+    /// the wake segment, else from its service; whether it came from the
+    /// slot (`None`: no new sample). An agent fed by its slot does not look
+    /// at its service before it waits: while the world writes its slot
+    /// nothing else comes there each tick (one iceoryx2 receive a tick
+    /// saved); after a wait it looks, for a world that has left the
+    /// segment or never wrote it.
+    fn take_sample(&mut self, before_wait: bool) -> Result<Option<bool>, RecvError> {
+        if self.ticks.as_mut().is_some_and(|t| t.read_slot(&mut self.sensing)) {
+            return Ok(Some(true));
+        }
+        if before_wait && self.slot_fed {
+            return Ok(None);
+        }
+        Ok(self.link.latest(!self.on_tick_word(), &mut self.sensing)?.then_some(false))
     }
 
     /// Whether this agent sleeps on the futex tick word (its sensing
@@ -255,7 +295,7 @@ impl AgentNode {
 
     /// The agent's view of a screened sensing sample; in sampled mode its
     /// age and hold enter the system's safety config.
-    fn sample(&mut self, s: View, received_ns: u64, waited: bool) -> Result<Sample, RecvError> {
+    fn sample(&mut self, s: View, received_ns: u64, waited: bool, from_slot: bool) -> Result<Sample, RecvError> {
         let timing = self.age.on_sample(s.tick, waited);
         let safety = &mut self.scenario.system.safety;
         if safety.mode == SafetyMode::Sampled {
@@ -271,6 +311,7 @@ impl AgentNode {
             leader: s.leader,
             timing,
             received_ns,
+            from_slot,
         };
         self.hooks.log(&sample)?;
         Ok(sample)
@@ -292,7 +333,11 @@ impl AgentNode {
         c.compute_ns = now_ns().saturating_sub(sample.received_ns);
         self.hooks.before_send(&self.link, &mut c)?;
         c.sent_ns = now_ns();
-        if self.ticks.as_mut().is_some_and(TickWaker::counts_in) {
+        if sample.from_slot && self.send_in_slot(c) {
+            if let Some(t) = self.ticks.as_mut() {
+                t.replied(sample.tick);
+            }
+        } else if self.ticks.as_mut().is_some_and(TickWaker::counts_in) {
             self.link.publish(c)?;
             if let Some(t) = self.ticks.as_mut() {
                 t.replied(sample.tick);
@@ -301,6 +346,14 @@ impl AgentNode {
             self.link.send(c)?;
         }
         Ok(())
+    }
+
+    /// Seals `c` and writes it into the agent's slot of the wake segment;
+    /// false when the agent has left the segment (then it goes over
+    /// iceoryx2).
+    fn send_in_slot(&self, mut c: Command) -> bool {
+        self.link.key.seal(&mut c);
+        self.ticks.as_ref().is_some_and(|t| t.write_slot(&c))
     }
 
     fn world_alive(&self) -> bool {

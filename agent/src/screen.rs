@@ -12,8 +12,9 @@ use crate::world_link::Link;
 /// The verdict on one sample.
 pub(crate) enum Screen {
     /// A tick to answer with a control; the sample counted as received
-    /// (after its seal was checked) at `received_ns` [ns].
-    Act { received_ns: u64 },
+    /// (after its seal was checked) at `received_ns` [ns]; `sealed`: the
+    /// world's seal held (false only for a fault that ignores seals).
+    Act { received_ns: u64, sealed: bool },
     /// Answered already (echo, rejected): wait for the next.
     Answered,
     /// Not sealed by the world: answered as rejected, and it does not count
@@ -31,7 +32,8 @@ pub(crate) fn screen(
     fault: Option<Fault>,
     forged_seen: &mut bool,
 ) -> Result<Screen, ReplyError> {
-    if !link.key.sealed_sensing(sample) && !fault.is_some_and(Fault::ignores_seals) {
+    let sealed = link.key.sealed_sensing(sample);
+    if !sealed && !fault.is_some_and(Fault::ignores_seals) {
         // Not the world's (written into shared memory by another process):
         // never acted on, answered as rejected.
         if !*forged_seen {
@@ -61,5 +63,5 @@ pub(crate) fn screen(
         link.answer(sample.tick, CommandStatus::Rejected)?;
         return Ok(Screen::Answered);
     }
-    Ok(Screen::Act { received_ns })
+    Ok(Screen::Act { received_ns, sealed })
 }

@@ -12,6 +12,7 @@ use std::io::ErrorKind;
 
 use safeswarm_os::clock::now_ns;
 use safeswarm_wire::RunName;
+use safeswarm_wire::messages::{Command, Sensing};
 use safeswarm_wire::wake::{Corrupt, TickWake, UNDRIVEN_TICKS, WakeAgent, WakeError, generation_of};
 
 use crate::node::POLL;
@@ -22,6 +23,10 @@ pub(crate) struct TickWaker {
     id: usize,
     agents: usize,
     segment: Option<WakeAgent>,
+    /// The segment just left, kept for one last look at this agent's slot:
+    /// the world may have written the tick's sample there before it (or
+    /// this agent) closed the segment.
+    parting: Option<WakeAgent>,
     seen: Option<u32>,
     /// The segment could not be used: the events path for the rest of the
     /// run.
@@ -36,7 +41,7 @@ impl TickWaker {
     /// For agent `id` of the `agents` agents of run `run` (the segment is
     /// opened once the world has made it).
     pub(crate) fn new(run: RunName, id: usize, agents: usize) -> Self {
-        Self { run, id, agents, segment: None, seen: None, off: false, timed_out: false, undriven: 0 }
+        Self { run, id, agents, segment: None, parting: None, seen: None, off: false, timed_out: false, undriven: 0 }
     }
 
     /// The segment, opened on first use; `None` while the world has not
@@ -58,6 +63,7 @@ impl TickWaker {
     fn leave(&mut self, warning: Option<String>) {
         if let Some(s) = self.segment.take() {
             s.abandon();
+            self.parting = Some(s);
         }
         if let Some(why) = warning.filter(|_| !self.off) {
             // One line, one write: the agents share the world's stderr.
@@ -97,6 +103,22 @@ impl TickWaker {
             }
         }
         true
+    }
+
+    /// Copies the world's new sample in this agent's slot of the segment
+    /// into `into`, if the agent is on the segment and one came; whether
+    /// it did (docs/runtime.md §18, "The samples in the segment").
+    pub(crate) fn read_slot(&mut self, into: &mut Sensing) -> bool {
+        if let Some(s) = self.segment.as_mut() {
+            return s.read_sensing(into);
+        }
+        self.parting.take().is_some_and(|mut s| s.read_sensing(into))
+    }
+
+    /// Writes the sealed command `c` into this agent's slot, if it is still
+    /// on the segment; whether it did (else it goes over iceoryx2).
+    pub(crate) fn write_slot(&self, c: &Command) -> bool {
+        self.segment.as_ref().map(|s| s.write_command(c)).is_some()
     }
 
     /// Whether the agent's command goes without its event, counted in on

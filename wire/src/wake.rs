@@ -4,8 +4,13 @@
 //! when the last reply is in, instead of one event notification per agent
 //! each way.
 //!
-//! The samples themselves still travel over the run's iceoryx2 services,
-//! unchanged: the segment only says *when* to look.
+//! After the words, the segment holds a slot per agent
+//! (`wake_slots.rs`): the world writes each agent's sealed sample
+//! there and the agent its sealed command, so a tick moves no message
+//! through iceoryx2 (its services still carry the connection, the raw
+//! floor, the answers, the stop and every tick once the segment is left).
+//! A slot is written and read under a sequence word, never trusted: what
+//! is read is copied and its seal checked, as for a message of iceoryx2.
 //!
 //! - `tick`: two words, one per wave, each the tick's generation
 //!   ([`generation_of`] its tick number). Agents `0..split` sleep on wave
@@ -42,6 +47,8 @@
 
 #[path = "wake_segment.rs"]
 mod segment;
+#[path = "wake_slots.rs"]
+mod slots;
 
 #[path = "wake_agent.rs"]
 mod agent;

@@ -6,14 +6,20 @@ use std::os::unix::fs::OpenOptionsExt;
 use std::sync::atomic::Ordering;
 
 use super::segment::{CLOSED, MAGIC, Mapping, check_file};
+use super::slots::Slot;
 use super::{AGENT_STORM, Corrupt, TickWake, WakeError, path};
 use crate::futex::{Woken, wait_while, wake_all, wake_one};
+use crate::messages::{Command, Sensing};
 use crate::naming::RunName;
 use safeswarm_os::clock::now_ns;
 
 /// An agent's side: opens the world's segment.
 pub struct WakeAgent {
     map: Mapping,
+    /// The agent's id: its slot.
+    id: usize,
+    /// The sequence word of the sample it took last.
+    taken: u32,
     /// The wave this agent sleeps in.
     wave: usize,
     /// The agents and the split read when it was opened.
@@ -40,8 +46,9 @@ impl WakeAgent {
             .custom_flags(libc::O_NOFOLLOW)
             .open(&path)
             .map_err(|source| WakeError::File { path: path.clone(), what: "opening it", source })?;
-        check_file(&file, &path)?;
-        let map = Mapping::new(&file, &path)?;
+        let want = u32::try_from(agents).map_err(|_| WakeError::TooMany { agents })?;
+        check_file(&file, &path, want)?;
+        let map = Mapping::new(&file, &path, want)?;
         let invalid = |rule: String| Err(WakeError::Invalid { path: path.clone(), rule });
         let w = map.words();
         let (magic, count, split) =
@@ -58,7 +65,7 @@ impl WakeAgent {
             return invalid(format!("made for {count} agents split at {split}, not agent {id} of {agents}"));
         }
         let wave = usize::from(id >= split as usize);
-        Ok(Self { map, wave, agents: count, split, woken: 0 })
+        Ok(Self { map, id, taken: 0, wave, agents: count, split, woken: 0 })
     }
 
     /// The generation now: the first `seen` to pass to
@@ -122,6 +129,24 @@ impl WakeAgent {
         }
         if (cur & 0xFFFF) + 1 >= w.expected.0.load(Ordering::Acquire) {
             wake_one(&w.replies.0);
+        }
+    }
+
+    /// Copies the world's newest sample in this agent's slot into `into`,
+    /// if one came since the last taken; whether it did. A copy, not yet
+    /// authenticated: the caller checks its seal.
+    pub fn read_sensing(&mut self, into: &mut Sensing) -> bool {
+        let Some(slot) = self.map.slot(self.id).filter(|_| !self.map.faulted()) else { return false };
+        // SAFETY: a slot of this live mapping.
+        unsafe { Slot::read_sensing(slot, &mut self.taken, into) }
+    }
+
+    /// Writes this agent's sealed command into its slot (before
+    /// [`WakeAgent::replied`] counts it in).
+    pub fn write_command(&self, c: &Command) {
+        if let Some(slot) = self.map.slot(self.id).filter(|_| !self.map.faulted()) {
+            // SAFETY: a slot of this live mapping.
+            unsafe { Slot::write_command(slot, c) };
         }
     }
 

@@ -3,7 +3,8 @@
 //! [`Corrupt`] both sides report (then they go on over the events path),
 //! never a crash, a hang or a spin.
 
-use super::segment::LEN;
+use super::segment::{SLOTS_AT, len};
+use super::slots::SLOT_LEN;
 use super::*;
 use safeswarm_os::clock::now_ns;
 use std::os::unix::fs::FileExt;
@@ -41,10 +42,43 @@ fn pair(tag: &str) -> (RunName, WakeWorld, WakeAgent, u32) {
     (name, world, agent, g)
 }
 
-/// The size docs/runtime.md §18 and tests/wake_hostile.rs give.
+/// The sizes docs/runtime.md §18 and tests/wake_hostile.rs give.
 #[test]
-fn the_layout_is_320_bytes() {
-    assert_eq!(LEN, 320);
+fn the_words_are_320_bytes_and_a_slot_4160() {
+    assert_eq!(SLOTS_AT, 320);
+    assert_eq!(SLOT_LEN, 4160);
+    assert_eq!(len(8), 320 + 8 * 4160);
+}
+
+/// Random bytes over every slot, as another process of the user could
+/// write them: each side copies whatever is there (a neighbour count past
+/// the sample's room is cut to it), never crashes, and a copy is only
+/// ever bytes for the caller's seal check to refuse.
+#[test]
+fn random_bytes_in_the_slots_are_copied_never_trusted() {
+    let (name, world, mut agent, _) = pair("slots");
+    let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+    let junk: Vec<u8> = (0..4 * SLOT_LEN)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x as u8
+        })
+        .collect();
+    let mut into = Box::new(crate::messages::Sensing::stop(1));
+    for round in 0..4u8 {
+        let mut bytes = junk.clone();
+        // Even sequence words (whole values) in some rounds, odd in others.
+        bytes.iter_mut().step_by(64).for_each(|b| *b = round);
+        poke(&name, SLOTS_AT as u64, &bytes);
+        let _ = agent.read_sensing(&mut into);
+        assert!(into.neighbors().count() <= safeswarm_scenario::capacity::MAX_NEIGHBORS, "the copy stays in its room");
+        for i in 0..4 {
+            let _ = world.read_command(i, &mut 0);
+        }
+    }
+    assert!(world.read_command(4, &mut 0).is_none(), "no slot past the agents");
 }
 
 #[test]
@@ -71,7 +105,7 @@ fn a_truncated_segment_is_found_not_fatal() {
         let f = std::fs::OpenOptions::new().write(true).open(path(&name)).expect("the segment");
         f.set_len(0).expect("truncated");
         if regrow {
-            f.set_len(LEN as u64).expect("grown again: zero pages under the mappings");
+            f.set_len(len(4) as u64).expect("grown again: zero pages under the mappings");
         }
         let (shrunk, zeroed) = (Corrupt::Shrunk, Corrupt::Magic);
         let want = if regrow { zeroed } else { shrunk };
@@ -100,7 +134,7 @@ fn a_segment_changed_before_it_is_opened_is_refused() {
     }
     let name = run("osize");
     let _world = WakeWorld::create(&name, 4, 2).expect("created");
-    poke(&name, LEN as u64, &[1]);
+    poke(&name, len(4) as u64, &[1]);
     let Err(WakeError::Invalid { rule, .. }) = WakeAgent::open(&name, 0, 4) else { panic!("a grown file opened") };
     assert!(rule.contains("bytes"), "{rule}");
     assert!(matches!(WakeAgent::open(&run("absent"), 0, 4), Err(WakeError::File { .. })));
@@ -145,7 +179,7 @@ fn a_reply_between_wake_ups_is_no_storm() {
 fn a_reply_word_that_keeps_waking_the_world_is_a_storm() {
     let (name, mut world, _agent, _) = pair("wstorm");
     let file = std::fs::File::options().read(true).write(true).open(path(&name)).expect("the segment");
-    let hostile = segment::Mapping::new(&file, &path(&name)).expect("a second mapping");
+    let hostile = segment::Mapping::new(&file, &path(&name), 4).expect("a second mapping");
     let stop = Arc::new(AtomicBool::new(false));
     let stopped = Arc::clone(&stop);
     let scribbler = std::thread::spawn(move || {

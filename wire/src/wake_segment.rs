@@ -8,11 +8,12 @@ use std::path::Path;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 use super::WakeError;
+use super::slots::{SLOT_LEN, Slot};
 use safeswarm_os::sigbus::Guard;
 
-/// Identifies a wake segment of this layout ("SSWWAKE3": two waves, no stop
-/// word).
-pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE3");
+/// Identifies a wake segment of this layout ("SSWWAKE4": two waves, no stop
+/// word, a slot per agent after the words).
+pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE4");
 
 /// The magic of a segment the world has left (at the end of its tick loop,
 /// or when it found the segment corrupt): its sleepers go on over the
@@ -27,7 +28,8 @@ pub const WAVES: usize = 2;
 #[repr(C, align(64))]
 pub(super) struct Line(pub(super) AtomicU32);
 
-/// The segment's layout: [`MAGIC`], the number of agents, then the words.
+/// The segment's layout: [`MAGIC`], the number of agents, then the words;
+/// the agents' slots follow ([`Slot`], at [`SLOTS_AT`]).
 #[repr(C)]
 pub(super) struct Words {
     pub(super) magic: AtomicU64,
@@ -39,8 +41,16 @@ pub(super) struct Words {
     pub(super) expected: Line,
 }
 
-/// The segment's size [bytes]: what is checked, sized and mapped.
-pub(super) const LEN: usize = std::mem::size_of::<Words>();
+/// Where the first agent's slot starts [bytes] (the words fill whole
+/// cache lines).
+pub(super) const SLOTS_AT: usize = std::mem::size_of::<Words>();
+
+/// The segment's size for `agents` agents [bytes]: what is checked, sized
+/// and mapped (320 bytes of words, then 4 160 bytes a slot).
+#[must_use]
+pub(super) fn len(agents: u32) -> usize {
+    SLOTS_AT + agents as usize * SLOT_LEN
+}
 
 /// What was found wrong with a segment in use: the process that finds it
 /// stops using the segment and goes on over the events path.
@@ -90,6 +100,10 @@ pub enum Corrupt {
 /// A mapping of the segment, guarded against SIGBUS.
 pub(super) struct Mapping {
     words: *mut Words,
+    /// Its length [bytes]: [`len`] of its agents.
+    len: usize,
+    /// Its agents (slots).
+    agents: u32,
     guard: Option<Guard>,
 }
 
@@ -98,20 +112,22 @@ pub(super) struct Mapping {
 // index; moving both to another thread changes nothing they point to.
 unsafe impl Send for Mapping {}
 // SAFETY: through `&Mapping` the words are reached only as `&Words`, whose
-// fields are all atomics, and the guard only read (`faulted`): nothing is
-// written without synchronisation.
+// fields are all atomics, and the guard only read (`faulted`); a slot is
+// reached only through `Slot`'s sequence words, whose values a reader
+// copies and then checks (the module's doc): nothing is trusted unchecked.
 unsafe impl Sync for Mapping {}
 
 impl Mapping {
-    /// Maps the first [`LEN`] bytes of `file` (checked or sized to that
-    /// length by the caller) and guards them.
-    pub(super) fn new(file: &File, path: &Path) -> Result<Self, WakeError> {
-        // SAFETY: a fresh shared mapping of LEN bytes of an open file; the
+    /// Maps the first [`len`]`(agents)` bytes of `file` (checked or sized
+    /// to that length by the caller) and guards them.
+    pub(super) fn new(file: &File, path: &Path, agents: u32) -> Result<Self, WakeError> {
+        let len = len(agents);
+        // SAFETY: a fresh shared mapping of `len` bytes of an open file; the
         // pointer is checked below. A later truncation is caught (Guard).
         let ptr = unsafe {
             libc::mmap(
                 std::ptr::null_mut(),
-                LEN,
+                len,
                 libc::PROT_READ | libc::PROT_WRITE,
                 libc::MAP_SHARED,
                 file.as_raw_fd(),
@@ -123,17 +139,25 @@ impl Mapping {
             return Err(WakeError::File { path: path.to_owned(), what: "mapping it", source });
         }
         // Unmapped again on drop if the guard cannot be had.
-        let mut map = Self { words: ptr.cast(), guard: None };
-        let guard = Guard::register(ptr, LEN).map_err(|source| WakeError::Guard { path: path.to_owned(), source })?;
+        let mut map = Self { words: ptr.cast(), len, agents, guard: None };
+        let guard = Guard::register(ptr, len).map_err(|source| WakeError::Guard { path: path.to_owned(), source })?;
         map.guard = Some(guard);
         Ok(map)
     }
 
     pub(super) fn words(&self) -> &Words {
-        // SAFETY: the mapping lives as long as `self` and is LEN bytes,
+        // SAFETY: the mapping lives as long as `self` and is `len` bytes,
         // page-aligned; a page the file no longer backs is replaced by a
         // zero page on first touch (Guard), so every read is defined.
         unsafe { &*self.words }
+    }
+
+    /// Agent i's slot (`None` past the agents the mapping holds).
+    pub(super) fn slot(&self, i: usize) -> Option<*mut Slot> {
+        // SAFETY: in bounds: slot i ends at `len(i + 1) <= self.len`; the
+        // mapping is page-aligned and slots are 64-byte multiples after
+        // 320 bytes of words, so the pointer is aligned for `Slot`.
+        (i < self.agents as usize).then(|| unsafe { self.words.cast::<u8>().add(SLOTS_AT + i * SLOT_LEN).cast() })
     }
 
     /// Whether a SIGBUS replaced the mapping by zero pages.
@@ -166,19 +190,23 @@ impl Drop for Mapping {
         // Unguarded first: the range is no longer ours once unmapped.
         drop(self.guard.take());
         // SAFETY: the mapping made in `new`, unmapped once.
-        unsafe { libc::munmap(self.words.cast(), LEN) };
+        unsafe { libc::munmap(self.words.cast(), self.len) };
     }
 }
 
-/// Sizes a fresh segment file.
-pub(super) fn sized(file: File, path: &Path) -> Result<File, WakeError> {
-    file.set_len(LEN as u64).map_err(|source| WakeError::File { path: path.to_owned(), what: "sizing it", source })?;
+/// Sizes a fresh segment file for `agents` agents.
+pub(super) fn sized(file: File, path: &Path, agents: u32) -> Result<File, WakeError> {
+    file.set_len(len(agents) as u64).map_err(|source| WakeError::File {
+        path: path.to_owned(),
+        what: "sizing it",
+        source,
+    })?;
     Ok(file)
 }
 
 /// Checks an opened segment before it is mapped: a regular file of this
-/// user, mode 0600 at most, of the layout's size (fstat).
-pub(super) fn check_file(file: &File, path: &Path) -> Result<(), WakeError> {
+/// user, mode 0600 at most, of the layout's size for `agents` (fstat).
+pub(super) fn check_file(file: &File, path: &Path, agents: u32) -> Result<(), WakeError> {
     let invalid = |rule: String| Err(WakeError::Invalid { path: path.to_owned(), rule });
     let meta = file.metadata().map_err(|source| WakeError::File {
         path: path.to_owned(),
@@ -194,8 +222,9 @@ pub(super) fn check_file(file: &File, path: &Path) -> Result<(), WakeError> {
     if meta.mode() & 0o077 != 0 {
         return invalid(format!("mode {:o} lets others in (expected 0600)", meta.mode() & 0o777));
     }
-    if meta.len() != LEN as u64 {
-        return invalid(format!("{} bytes, expected {LEN}", meta.len()));
+    let want = len(agents);
+    if meta.len() != want as u64 {
+        return invalid(format!("{} bytes, expected {want} for {agents} agents", meta.len()));
     }
     Ok(())
 }

@@ -224,3 +224,34 @@ fn agent_loop(mut agent: WakeAgent, mut seen: u32, handled: &AtomicU32, lost: &A
         }
     }
 }
+
+/// A tick's sample and command through the slots: each side takes the
+/// other's value once, its own slot only, and a value written while the
+/// reader had already taken one is the newer one.
+#[test]
+fn samples_and_commands_travel_in_the_slots() {
+    use crate::messages::{Command, CommandStatus, Sensing};
+    let name = run("slots");
+    let world = WakeWorld::create(&name, 3, 3).expect("created");
+    let mut agent1 = WakeAgent::open(&name, 1, 3).expect("opened");
+    let mut agent2 = WakeAgent::open(&name, 2, 3).expect("opened");
+    let mut s = Sensing::stop(11);
+    s.tick = 5;
+    world.write_sensing(1, &s);
+    let mut into = Sensing::stop(0);
+    assert!(!agent2.read_sensing(&mut into), "agent 2's slot holds nothing");
+    assert!(agent1.read_sensing(&mut into));
+    assert_eq!((into.tick, into.hash), (5, 11));
+    assert!(!agent1.read_sensing(&mut into), "taken once");
+    agent1.write_command(&Command::from_pid(5, 11, CommandStatus::Ok, 4242));
+    let mut taken = 0;
+    let c = world.read_command(1, &mut taken).expect("agent 1's command");
+    assert_eq!((c.tick, c.pid), (5, 4242));
+    assert!(world.read_command(1, &mut taken).is_none(), "taken once");
+    assert!(world.read_command(2, &mut 0).is_none(), "agent 2 wrote nothing");
+    agent1.write_command(&Command::from_pid(6, 11, CommandStatus::Ok, 4242));
+    agent1.write_command(&Command::from_pid(7, 11, CommandStatus::Ok, 4242));
+    assert_eq!(world.read_command(1, &mut taken).map(|c| c.tick), Some(7), "the newest");
+    world.clear_slot(1);
+    assert!(world.read_command(1, &mut 0).is_none(), "a cleared slot holds nothing for the next process");
+}

@@ -7,8 +7,10 @@ use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 
 use super::segment::{CLOSED, MAGIC, Mapping, WAVES, sized};
+use super::slots::Slot;
 use super::{Corrupt, MAX_AGENTS, ReplyWake, WORLD_STORM_SLACK, WakeError, generation_of, path, stamp};
 use crate::futex::{Woken, wait_while, wake_all};
+use crate::messages::{Command, Sensing};
 use crate::naming::RunName;
 use safeswarm_os::clock::now_ns;
 
@@ -49,7 +51,7 @@ impl WakeWorld {
             .custom_flags(libc::O_NOFOLLOW)
             .open(&tmp)
             .map_err(|source| WakeError::File { path: tmp.clone(), what: "creating it", source })?;
-        let map = sized(file, &tmp).and_then(|f| Mapping::new(&f, &tmp));
+        let map = sized(file, &tmp, count).and_then(|f| Mapping::new(&f, &tmp, count));
         let linked = map.and_then(|map| {
             let w = map.words();
             w.agents.store(count, Ordering::Relaxed);
@@ -184,6 +186,33 @@ impl WakeWorld {
                 Woken::Interrupted => return ReplyWake::Interrupted,
                 Woken::Unreadable => return ReplyWake::Corrupt(Corrupt::Unreadable),
             }
+        }
+    }
+
+    /// Writes agent i's sealed sample into its slot (no-op for an i past
+    /// the segment's agents, or on a mapping a SIGBUS replaced).
+    pub fn write_sensing(&self, i: usize, s: &Sensing) {
+        if let Some(slot) = self.map.slot(i).filter(|_| !self.map.faulted()) {
+            // SAFETY: a slot of this live mapping.
+            unsafe { Slot::write_sensing(slot, s) };
+        }
+    }
+
+    /// Agent i's command in its slot, if one came since `last` (the
+    /// sequence word of the one taken before, updated). A copy, not yet
+    /// authenticated: the caller checks its seal.
+    pub fn read_command(&self, i: usize, last: &mut u32) -> Option<Command> {
+        let slot = self.map.slot(i)?;
+        // SAFETY: a slot of this live mapping.
+        unsafe { Slot::read_command(slot, last) }
+    }
+
+    /// Empties agent i's slot for the process that replaces it (a
+    /// restart): its predecessor's sample and command are not taken.
+    pub fn clear_slot(&self, i: usize) {
+        if let Some(slot) = self.map.slot(i).filter(|_| !self.map.faulted()) {
+            // SAFETY: a slot of this live mapping.
+            unsafe { Slot::clear(slot) };
         }
     }
 

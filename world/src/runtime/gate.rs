@@ -38,16 +38,33 @@ impl Gate {
         ledger: &mut Ledger,
     ) -> Option<Command> {
         while let Ok(Some(sample)) = sub.receive() {
-            let c = *sample.payload();
-            match auth::check(credential, &c) {
-                Ok(()) => return Some(c),
-                Err(why) => {
-                    ledger.rejected();
-                    self.log(i, tick, c.pid, &why);
-                }
+            let c = self.admit(i, tick, *sample.payload(), credential, ledger);
+            if c.is_some() {
+                return c;
             }
         }
         None
+    }
+
+    /// `c`, a copy of a command on agent i's service or in its slot of the
+    /// wake segment, if it is authentic; else counted in `ledger`, logged
+    /// and dropped.
+    pub fn admit(
+        &mut self,
+        i: usize,
+        tick: u64,
+        c: Command,
+        credential: Option<&Credential>,
+        ledger: &mut Ledger,
+    ) -> Option<Command> {
+        match auth::check(credential, &c) {
+            Ok(()) => Some(c),
+            Err(why) => {
+                ledger.rejected();
+                self.log(i, tick, c.pid, &why);
+                None
+            }
+        }
     }
 
     fn log(&mut self, i: usize, tick: u64, pid: u32, why: &auth::Forgery) {

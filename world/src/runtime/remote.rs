@@ -137,6 +137,7 @@ impl<'s> Remote<'s> {
                 continue;
             }
             let pid = self.wire.children.pid(i);
+            self.slot_restarted(i);
             self.on(k, i, LinkEvent::Restarted { pid }, ledger);
             if self.o.mode == Mode::Lockstep && self.wire.await_hello(i, k, ledger, self.o.connect_timeout) {
                 self.on(k, i, LinkEvent::Rejoined { at: k + 1 }, ledger);
@@ -178,8 +179,9 @@ impl Source for Remote<'_> {
 
     fn sensed(&mut self, tick: Tick<'_>, i: usize, view: &Perception<'_>, _: &mut Controls) -> Result<(), String> {
         self.before_sample(i);
-        let (hash, notify) = (self.wire.hash, self.notifies_events());
-        self.wire.publish_in_place(i, notify, |s| s.set_in_use(tick.k, hash, view.own, view.neighbors, view.leader));
+        let hash = self.wire.hash;
+        let route = self.futex.route(i);
+        self.wire.publish_in_place(i, route, |s| s.set_in_use(tick.k, hash, view.own, view.neighbors, view.leader));
         Ok(())
     }
 

@@ -6,11 +6,23 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use safeswarm_os::clock::now_ns;
 use safeswarm_verify::Ledger;
 use safeswarm_wire::messages::{Command, CommandStatus, Sensing};
+use safeswarm_wire::wake::WakeWorld;
 
 use super::gate::Gate;
 use super::ports::Ports;
 use super::waiter::Wakes;
 use safeswarm_host::Children;
+
+/// Where agent i's sample goes ([`Wire::publish_in_place`]).
+#[derive(Clone, Copy)]
+pub struct Route<'a> {
+    /// Into the agent's slot of the wake segment (docs/runtime.md §18).
+    pub slot: Option<&'a WakeWorld>,
+    /// Over the agent's iceoryx2 service as well (always, without a slot).
+    pub service: bool,
+    /// With its event (over the service).
+    pub notify: bool,
+}
 
 /// The transport to the agent processes.
 pub struct Wire<'s> {
@@ -54,18 +66,38 @@ impl Wire<'_> {
         let _ = self.ports.agents[i].sensing.send_copy(self.children.sealed(i, s));
     }
 
+    /// An authentic copy of a command read elsewhere (agent i's slot of
+    /// the wake segment), or none (forged ones counted in `ledger`).
+    pub fn admit(&mut self, i: usize, tick: u64, c: Command, ledger: &mut Ledger) -> Option<Command> {
+        let credential = self.children.credential(i);
+        self.gate.admit(i, tick, c, credential, ledger)
+    }
+
     /// Sends agent i the sample `fill` makes, sealed with its process's
-    /// key; with its event when `notify`. `fill` writes the world's own
+    /// key, where `route` says. `fill` writes the world's own
     /// reused buffer ([`Sensing::set_in_use`]); the buffer is stamped and
     /// sealed there, where no other process can write, and only then are
-    /// its fields and slots in use copied into a loaned slot of agent i's
-    /// service ([`Sensing::copy_in_use`]): no 3.7 KB build and copy per
-    /// sample, and nothing read back from shared memory is sealed.
-    pub fn publish_in_place(&mut self, i: usize, notify: bool, fill: impl FnOnce(&mut Sensing)) {
+    /// its fields and slots in use copied into agent i's slot of the wake
+    /// segment or a loaned slot of its service ([`Sensing::copy_in_use`]):
+    /// no 3.7 KB build and copy per sample, and nothing read back from
+    /// shared memory is sealed.
+    pub fn publish_in_place(&mut self, i: usize, route: Route<'_>, fill: impl FnOnce(&mut Sensing)) {
         let s = &mut *self.scratch;
         fill(s);
         s.sent_ns = now_ns();
         self.children.seal(i, s);
+        if let Some(w) = route.slot {
+            w.write_sensing(i, s);
+        }
+        if route.service || route.slot.is_none() {
+            self.send_scratch(i, route.notify);
+        }
+    }
+
+    /// The sealed scratch sample over agent i's service, with its event
+    /// when `notify`.
+    fn send_scratch(&self, i: usize, notify: bool) {
+        let s = &*self.scratch;
         let port = &self.ports.agents[i];
         if let Ok(slot) = port.sensing.loan_uninit() {
             // SAFETY: the slot is mapped shared memory, so its bytes are

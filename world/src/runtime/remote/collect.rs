@@ -151,10 +151,41 @@ impl Remote<'_> {
         None
     }
 
-    /// Reads agent i's commands until this tick's comes.
+    /// Reads agent i's commands until this tick's comes: first its slot of
+    /// the wake segment (futex path), then its service.
     fn read_agent(&mut self, i: usize, k: u64, ledger: &mut Ledger) -> Read {
         let mut non_finite = false;
+        if let Some(c) = self.slot_command(i, k, ledger)
+            && let Some(r) = self.take_command(i, k, c, ledger, &mut non_finite)
+        {
+            // What came over the service meanwhile (answers, forged or
+            // stale commands) is still read and counted, as on the events
+            // path.
+            while let Some(c) = self.wire.receive(i, k, ledger) {
+                let _ = self.take_command(i, k, c, ledger, &mut non_finite);
+            }
+            return r;
+        }
         while let Some(c) = self.wire.receive(i, k, ledger) {
+            if let Some(r) = self.take_command(i, k, c, ledger, &mut non_finite) {
+                return r;
+            }
+        }
+        Read::Waiting { non_finite }
+    }
+
+    /// What agent i's authentic command `c` does at tick k: this tick's
+    /// (or a failed control) ends the read; a rejected, late or stale one
+    /// is counted and the read goes on.
+    fn take_command(
+        &mut self,
+        i: usize,
+        k: u64,
+        c: Command,
+        ledger: &mut Ledger,
+        non_finite: &mut bool,
+    ) -> Option<Read> {
+        {
             let expect = Expect {
                 tick: k,
                 hash: self.wire.hash,
@@ -171,11 +202,11 @@ impl Remote<'_> {
                     }
                     self.timing.run.record_agent_stages(&c, self.clock.published, Some(arrived));
                     self.got[i] = Some(c);
-                    return Read::Got;
+                    return Some(Read::Got);
                 }
-                Verdict::ControlFailed => return Read::Failed,
+                Verdict::ControlFailed => return Some(Read::Failed),
                 v @ (Verdict::NonFinite | Verdict::Rejected) => {
-                    non_finite |= v == Verdict::NonFinite;
+                    *non_finite |= v == Verdict::NonFinite;
                     ledger.rejected();
                     self.flags[i] |= flags::REJECTED;
                 }
@@ -187,7 +218,7 @@ impl Remote<'_> {
                 Verdict::Ignored => {}
             }
         }
-        Read::Waiting { non_finite }
+        None
     }
 
     /// Agent i runs on another host (`--remote`).
@@ -258,14 +289,22 @@ impl Remote<'_> {
                 continue;
             }
             let expect = Expect { tick: k, hash: self.wire.hash, applied: None, mode: self.o.mode, healthy: false };
-            while let Some(c) = self.wire.receive(i, k, ledger) {
-                match classify(&c, &expect) {
-                    Verdict::OnTime => self.got[i] = Some(c),
-                    Verdict::Stale => ledger.stale(),
-                    Verdict::Rejected => ledger.rejected(),
-                    _ => {}
-                }
+            if let Some(c) = self.slot_command(i, k, ledger) {
+                self.faulty_answer(i, &c, &expect, ledger);
             }
+            while let Some(c) = self.wire.receive(i, k, ledger) {
+                self.faulty_answer(i, &c, &expect, ledger);
+            }
+        }
+    }
+
+    /// A faulty agent's command `c`: one for the current tick is kept.
+    fn faulty_answer(&mut self, i: usize, c: &Command, expect: &Expect, ledger: &mut Ledger) {
+        match classify(c, expect) {
+            Verdict::OnTime => self.got[i] = Some(*c),
+            Verdict::Stale => ledger.stale(),
+            Verdict::Rejected => ledger.rejected(),
+            _ => {}
         }
     }
 

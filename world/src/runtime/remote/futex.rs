@@ -22,7 +22,14 @@ use super::Remote;
 use crate::runtime::MultiOptions;
 use crate::runtime::agent_link::Health;
 use crate::runtime::error::RunError;
+use crate::runtime::sensing_wire::Route;
 use crate::runtime::waiter::Wake;
+use safeswarm_verify::Ledger;
+use safeswarm_wire::messages::Command;
+
+/// How often the world looks at the slots of a segment it left this tick
+/// for commands written before their agents saw it closed [ms]: 1.
+const LEAVING_POLL: Duration = Duration::from_millis(1);
 
 /// The futex path's state in a [`Remote`].
 #[derive(Default)]
@@ -47,6 +54,28 @@ pub(super) struct FutexWake {
     /// Ticks in a row whose every command came while the count stayed
     /// short.
     uncounted: u32,
+    /// Agent i has answered in its slot: its samples go there alone (until
+    /// then over its service too, where an agent not yet on the segment
+    /// looks).
+    on_slot: Vec<bool>,
+    /// The sequence word of agent i's last command taken from its slot.
+    taken: Vec<u32>,
+    /// The segment left during this tick (closed, its agents woken): its
+    /// slots are still read until the tick ends, since commands written
+    /// there before an agent saw the mark are this tick's.
+    leaving: Option<WakeWorld>,
+}
+
+impl FutexWake {
+    /// Where agent i's sample goes: into its slot while the segment is in
+    /// use, over its service too until the agent has answered in the slot
+    /// (or on the first tick, when the agents still wait on their events,
+    /// then notified).
+    pub(super) fn route(&self, i: usize) -> Route<'_> {
+        let notify = self.world.is_none() || self.notify_events;
+        let service = notify || !self.on_slot.get(i).copied().unwrap_or(false);
+        Route { slot: self.world.as_ref(), service, notify }
+    }
 }
 
 /// `--wake futex` needs agents that count themselves in: refused (exit 2)
@@ -105,6 +134,7 @@ impl Remote<'_> {
     /// stderr, and the run goes on over the events path; nothing about the
     /// segment fails the run.
     pub(super) fn prepare_wake(&mut self, k: u64) {
+        self.futex.leaving = None;
         if self.o.overrides.wake != WakePath::Futex || self.futex.off {
             return;
         }
@@ -130,6 +160,8 @@ impl Remote<'_> {
                 }
             }
             self.futex.split = split;
+            self.futex.on_slot = vec![false; n];
+            self.futex.taken = vec![0; n];
         }
         self.futex.first_started = false;
         let expected = self.links.iter().filter(|l| l.health() == Health::Ok).count();
@@ -161,6 +193,8 @@ impl Remote<'_> {
                 "world: warning: tick {k}: wake segment {}: {c}; the ticks go on over the events path",
                 w.path().display()
             );
+            w.close();
+            self.futex.leaving = Some(w);
         }
         self.futex.off = true;
     }
@@ -173,9 +207,25 @@ impl Remote<'_> {
         }
     }
 
-    /// Whether agent i's sample goes out with its event.
-    pub(super) fn notifies_events(&self) -> bool {
-        self.futex.world.is_none() || self.futex.notify_events
+    /// Agent i's command in its slot of the segment, if a new one came and
+    /// it is authentic (forged ones counted in `ledger`).
+    pub(super) fn slot_command(&mut self, i: usize, k: u64, ledger: &mut Ledger) -> Option<Command> {
+        let w = self.futex.world.as_ref().or(self.futex.leaving.as_ref())?;
+        let c = w.read_command(i, self.futex.taken.get_mut(i)?)?;
+        let c = self.wire.admit(i, k, c, ledger)?;
+        self.futex.on_slot[i] = true;
+        Some(c)
+    }
+
+    /// A new process replaces agent i: its slot is emptied, and its samples
+    /// go over its service too until it answers in the slot.
+    pub(super) fn slot_restarted(&mut self, i: usize) {
+        if let Some(w) = &self.futex.world {
+            w.clear_slot(i);
+        }
+        if let (Some(on), Some(taken)) = (self.futex.on_slot.get_mut(i), self.futex.taken.get_mut(i)) {
+            (*on, *taken) = (false, 0);
+        }
     }
 
     /// Futex path, before agent i's sample goes out: once the samples of
@@ -209,7 +259,10 @@ impl Remote<'_> {
     /// per-agent events.
     pub(super) fn wait_once(&mut self, deadline: u64, timeout: Duration) -> Wake {
         let Some(w) = &mut self.futex.world else {
-            return self.wire.waiter.wait(timeout);
+            // Commands may still come in a segment left this tick, with no
+            // event: look at its slots every millisecond until the tick ends.
+            let step = if self.futex.leaving.is_some() { timeout.min(LEAVING_POLL) } else { timeout };
+            return self.wire.waiter.wait(step);
         };
         let until = (now_ns() + timeout.as_nanos() as u64).min(deadline);
         let woke = w.wait_replies(self.futex.seen, until);
