@@ -200,10 +200,10 @@ fn futex_refuses_a_foreign_agent_program() {
     }
 }
 
-/// `--rt --rt-place shared`: agents 0..3 run off the world's CPU and are
-/// woken as soon as their samples are out (wave 0), agents 3..6 share the
-/// world's CPU and are woken after the rest (wave 1). Every agent of both
-/// waves answers its ticks (an agent whose wave were never woken would
+/// `--rt --rt-place shared`: agents 0..4 run off the world's CPU and are
+/// woken a chunk at a time as soon as their samples are out, agents 4..6
+/// share the world's CPU and are woken after the rest (the last wave).
+/// Every agent of every wave answers its ticks (an agent whose wave were never woken would
 /// miss every tick: it reads only when its 100 ms poll ends), and a killed
 /// agent of the first wave is found dead while the others stay safe.
 #[test]
@@ -248,10 +248,13 @@ fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
         assert!(rt["idle"]["refused"].as_str().is_some_and(|r| r.contains(device)), "{rt}");
     }
     let cpus: Vec<&Value> = rt["agents"].as_array().unwrap().iter().map(|a| &a["cpus"]).collect();
-    if safeswarm_os::rt::available_cpus().len() >= 2 {
+    let n_cpus = safeswarm_os::rt::available_cpus().len();
+    if n_cpus >= 2 {
+        // Two CPUs: ⌊6 × 0.42⌋ = 2 agents with the world, 4 off its CPU.
+        let split = safeswarm_os::rt::shared_split(n_cpus, 6);
         for (i, c) in cpus.iter().enumerate().filter(|(i, _)| *i != 1) {
             let on_world = *c == &rt["world"]["cpus"];
-            assert_eq!(on_world, i >= 3, "agent {i} on CPUs {c} (the world's: {})", rt["world"]["cpus"]);
+            assert_eq!(on_world, i >= split, "agent {i} on CPUs {c} (the world's: {})", rt["world"]["cpus"]);
         }
     }
     assert_clean(&name);

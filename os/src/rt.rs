@@ -249,12 +249,22 @@ pub fn auto(n_cpus: usize, n_agents: usize) -> Placement {
     if n_cpus < 2 || n_agents <= AUTO_TOGETHER_MAX { Placement::Together } else { Placement::Shared }
 }
 
+/// The part of a fair share of the agents (N / CPUs) that
+/// [`Placement::Shared`] puts on the world's CPU, the world's own work
+/// taking the rest [per mille]: 840. Measured (docs/performance.md §8, N =
+/// 128 at 1 kHz, the futex path with the samples in the segment, two
+/// alternated rounds): 0.42 N on the world's CPU of two was late on
+/// 0.081 / 0.092 % of agent-ticks, against 0.114 / 0.323 % for the fair
+/// 0.5 N and 0.106 / 0.201 % for 0.36 N.
+pub const WORLD_CPU_SHARE_PER_MILLE: usize = 840;
+
 /// With [`Placement::Shared`] on `n_cpus` CPUs: agents `0..split` run on
-/// the CPUs other than the world's, the last ⌊N / n_cpus⌋ on the world's
-/// (its fair share). N when there is one CPU (nothing to split).
+/// the CPUs other than the world's, the last
+/// ⌊N × [`WORLD_CPU_SHARE_PER_MILLE`] / (1000 × n_cpus)⌋ on the world's,
+/// which also runs the world. N when there is one CPU (nothing to split).
 #[must_use]
 pub fn shared_split(n_cpus: usize, n_agents: usize) -> usize {
-    if n_cpus < 2 { n_agents } else { n_agents - n_agents / n_cpus }
+    if n_cpus < 2 { n_agents } else { n_agents - n_agents * WORLD_CPU_SHARE_PER_MILLE / (1000 * n_cpus) }
 }
 
 #[cfg(test)]
@@ -321,9 +331,12 @@ mod tests {
     fn shared_and_together_place_agents_on_the_worlds_cpu() {
         let (w, a) = placement(&[0, 1], 3, Placement::Shared);
         assert_eq!(w, vec![0]);
-        assert_eq!(a, vec![vec![1], vec![1], vec![0]], "the last ⌊3 / 2⌋ on the world's CPU");
+        assert_eq!(a, vec![vec![1], vec![1], vec![0]], "⌊3 × 0.42⌋ = 1 on the world's CPU");
+        let (_, a) = placement(&[0, 1], 5, Placement::Shared);
+        assert_eq!(a, [1, 1, 1, 0, 0].map(|c| vec![c]), "⌊5 × 0.42⌋ = 2 on the world's CPU");
         let (_, a) = placement(&[4, 5, 6], 7, Placement::Shared);
-        assert_eq!(a, [5, 6, 5, 6, 5, 4, 4].map(|c| vec![c]));
+        assert_eq!(a, [5, 6, 5, 6, 5, 6, 4].map(|c| vec![c]), "⌊7 × 0.28⌋ = 1 on the world's CPU");
+        assert_eq!(shared_split(2, 128), 75, "⌊128 × 0.42⌋ = 53 with the world");
         assert_eq!(shared_split(1, 5), 5);
         let (w, a) = placement(&[2, 5, 7], 2, Placement::Together);
         assert_eq!((w, a), (vec![2], vec![vec![2], vec![2]]));

@@ -59,7 +59,7 @@ use std::path::PathBuf;
 
 use crate::naming::RunName;
 pub use agent::WakeAgent;
-pub use segment::{Corrupt, WAVES};
+pub use segment::{Corrupt, WAVES, populated, wave_of};
 pub use world::WakeWorld;
 
 /// How a tick wakes the agents and the world (`--wake`).

@@ -64,7 +64,7 @@ impl WakeAgent {
         if count as usize != agents || id >= agents || split > count {
             return invalid(format!("made for {count} agents split at {split}, not agent {id} of {agents}"));
         }
-        let wave = usize::from(id >= split as usize);
+        let wave = super::wave_of(id, split as usize);
         Ok(Self { map, id, taken: 0, wave, agents: count, split, woken: 0 })
     }
 

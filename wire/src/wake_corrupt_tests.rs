@@ -19,7 +19,7 @@ const MAGIC_AT: u64 = 0;
 const AGENTS_AT: u64 = 8;
 const SPLIT_AT: u64 = 12;
 const TICK0_AT: u64 = 64;
-const REPLIES_AT: u64 = 192;
+const REPLIES_AT: u64 = 64 + WAVES as u64 * 64;
 
 fn run(tag: &str) -> RunName {
     RunName::new(&format!("wakec{tag}{}", std::process::id())).expect("a valid name")
@@ -44,10 +44,11 @@ fn pair(tag: &str) -> (RunName, WakeWorld, WakeAgent, u32) {
 
 /// The sizes docs/runtime.md §18 and tests/wake_hostile.rs give.
 #[test]
-fn the_words_are_320_bytes_and_a_slot_4160() {
-    assert_eq!(SLOTS_AT, 320);
+fn the_words_are_704_bytes_and_a_slot_4160() {
+    assert_eq!(SLOTS_AT, 704);
     assert_eq!(SLOT_LEN, 4160);
-    assert_eq!(len(8), 320 + 8 * 4160);
+    assert_eq!(len(8), 704 + 8 * 4160);
+    assert_eq!(REPLIES_AT, 576);
 }
 
 /// Random bytes over every slot, as another process of the user could

@@ -11,8 +11,8 @@ use super::WakeError;
 use super::slots::{SLOT_LEN, Slot};
 use safeswarm_os::sigbus::Guard;
 
-/// Identifies a wake segment of this layout ("SSWWAKE4": two waves, no stop
-/// word, a slot per agent after the words).
+/// Identifies a wake segment of this layout ("SSWWAKE4": eight waves, no
+/// stop word, a slot per agent after the words).
 pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE4");
 
 /// The magic of a segment the world has left (at the end of its tick loop,
@@ -20,8 +20,27 @@ pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE4");
 /// events path.
 pub(super) const CLOSED: u64 = u64::from_le_bytes(*b"SSWWDONE");
 
-/// Tick words: wave 0 (agents below the split) and wave 1 (the rest).
-pub const WAVES: usize = 2;
+/// Tick words: the agents below the split in up to `WAVES − 1` chunks of
+/// consecutive ids, each started as soon as its samples are out, and the
+/// rest in the last ([`wave_of`]).
+pub const WAVES: usize = 8;
+
+/// The wave agent `id` sleeps in when agents `0..split` run off the
+/// world's CPU: those in `WAVES − 1` chunks of ⌈split / (WAVES − 1)⌉
+/// consecutive ids (so the first chunk's CPU starts after a seventh of
+/// their samples, not all of them), the rest in the last wave, started when
+/// every sample is out.
+#[must_use]
+pub fn wave_of(id: usize, split: usize) -> usize {
+    if id >= split { WAVES - 1 } else { id / split.div_ceil(WAVES - 1) }
+}
+
+/// Whether some agent of `agents` split at `split` sleeps in `wave` (an
+/// empty wave is not woken).
+#[must_use]
+pub fn populated(wave: usize, split: usize, agents: usize) -> bool {
+    if wave + 1 >= WAVES { split < agents } else { wave * split.div_ceil(WAVES - 1) < split }
+}
 
 /// A word on a cache line of its own, so agents counting replies do not
 /// contend with agents reading the tick word.
@@ -34,7 +53,7 @@ pub(super) struct Line(pub(super) AtomicU32);
 pub(super) struct Words {
     pub(super) magic: AtomicU64,
     pub(super) agents: AtomicU32,
-    /// Agents `0..split` are wave 0, the rest wave 1.
+    /// Agents `0..split` are in the chunk waves, the rest in the last.
     pub(super) split: AtomicU32,
     pub(super) tick: [Line; WAVES],
     pub(super) replies: Line,
@@ -46,7 +65,7 @@ pub(super) struct Words {
 pub(super) const SLOTS_AT: usize = std::mem::size_of::<Words>();
 
 /// The segment's size for `agents` agents [bytes]: what is checked, sized
-/// and mapped (320 bytes of words, then 4 160 bytes a slot).
+/// and mapped (704 bytes of words, then 4 160 bytes a slot).
 #[must_use]
 pub(super) fn len(agents: u32) -> usize {
     SLOTS_AT + agents as usize * SLOT_LEN

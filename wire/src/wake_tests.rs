@@ -100,11 +100,11 @@ fn each_wave_starts_on_its_own_word_and_closing_reaches_both() {
         (WakeAgent::open(&name, 1, 3).expect("opened"), WakeAgent::open(&name, 2, 3).expect("opened"));
     let (seen_first, seen_second) = (first.generation(), second.generation());
     let g = world.prepare(4, 3).expect("a sound segment");
-    world.start_wave(0);
-    assert_eq!(first.wait_tick(seen_first, now_ns() + LOST), TickWake::Tick(g), "agent 1 is in wave 0");
+    world.start_wave(wave_of(1, 2));
+    assert_eq!(first.wait_tick(seen_first, now_ns() + LOST), TickWake::Tick(g), "agent 1 is in its chunk's wave");
     let deadline = now_ns() + 20_000_000;
-    assert_eq!(second.wait_tick(seen_second, deadline), TickWake::TimedOut, "agent 2 waits for wave 1");
-    world.start_wave(1);
+    assert_eq!(second.wait_tick(seen_second, deadline), TickWake::TimedOut, "agent 2 waits for the last wave");
+    world.start_wave(WAVES - 1);
     assert_eq!(second.wait_tick(seen_second, now_ns() + LOST), TickWake::Tick(g));
     world.close();
     assert_eq!(first.wait_tick(g, now_ns() + LOST), TickWake::Corrupt(Corrupt::Closed));
@@ -254,4 +254,32 @@ fn samples_and_commands_travel_in_the_slots() {
     assert_eq!(world.read_command(1, &mut taken).map(|c| c.tick), Some(7), "the newest");
     world.clear_slot(1);
     assert!(world.read_command(1, &mut 0).is_none(), "a cleared slot holds nothing for the next process");
+}
+
+/// The waves: the agents below the split in up to seven chunks of
+/// consecutive ids, the rest in the last wave; no wave but an empty one is
+/// skipped.
+#[test]
+fn agents_below_the_split_wake_in_chunks() {
+    let table: [(usize, usize, usize); 9] = [
+        (0, 128, 0),
+        (18, 128, 0),
+        (19, 128, 1),
+        (127, 128, 6),
+        (128, 128, 7),
+        (0, 1, 0),
+        (2, 3, 2),
+        (3, 3, 7),
+        (5, 0, 7),
+    ];
+    for (id, split, wave) in table {
+        assert_eq!(wave_of(id, split), wave, "agent {id}, split {split}");
+    }
+    for split in [0, 1, 3, 7, 8, 64, 75, 1024] {
+        for n in [split, split + 1, split + 53] {
+            let used: std::collections::BTreeSet<usize> = (0..n).map(|i| wave_of(i, split)).collect();
+            let said: std::collections::BTreeSet<usize> = (0..WAVES).filter(|&w| populated(w, split, n)).collect();
+            assert_eq!(used, said, "split {split} of {n}");
+        }
+    }
 }

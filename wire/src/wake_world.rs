@@ -100,8 +100,7 @@ impl WakeWorld {
         Ok(self.generation)
     }
 
-    /// Starts the prepared tick for every wave: [`WakeWorld::start_wave`]
-    /// 0 and 1.
+    /// Starts the prepared tick for every wave ([`WakeWorld::start_wave`]).
     pub fn start(&self) {
         (0..WAVES).for_each(|wave| self.start_wave(wave));
     }

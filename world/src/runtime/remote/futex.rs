@@ -16,7 +16,7 @@ use safeswarm_os::rt::{self, Placement};
 use safeswarm_os::signals;
 use safeswarm_scenario::Scenario;
 use safeswarm_wire::messages::Mode;
-use safeswarm_wire::wake::{Corrupt, ReplyWake, UNCOUNTED_TICKS, WakePath, WakeWorld};
+use safeswarm_wire::wake::{Corrupt, ReplyWake, UNCOUNTED_TICKS, WAVES, WakePath, WakeWorld, populated, wave_of};
 
 use super::Remote;
 use crate::runtime::MultiOptions;
@@ -41,11 +41,12 @@ pub(super) struct FutexWake {
     /// This tick also notifies every agent's event: the first tick, when
     /// the agents still wait on their events (connection, raw floor).
     notify_events: bool,
-    /// Agents `0..split` are wave 0, started as soon as their samples are
-    /// out (`--rt --rt-place shared`: the agents off the world's CPU).
+    /// Agents `0..split` are in the chunk waves, each started as soon as
+    /// its samples are out (`--rt --rt-place shared`: the agents off the
+    /// world's CPU; else every agent, while the world publishes the rest).
     split: usize,
-    /// This tick's wave 0 has been started.
-    first_started: bool,
+    /// Waves `0..started` have been started this tick.
+    started: usize,
     /// The segment was found corrupt: the events path for the rest of the
     /// run.
     off: bool,
@@ -163,7 +164,7 @@ impl Remote<'_> {
             self.futex.on_slot = vec![false; n];
             self.futex.taken = vec![0; n];
         }
-        self.futex.first_started = false;
+        self.futex.started = 0;
         let expected = self.links.iter().filter(|l| l.health() == Health::Ok).count();
         let prepared = self.futex.world.as_mut().map(|w| w.prepare(k, expected).map(|_| w.replies_seen()));
         match prepared {
@@ -228,29 +229,28 @@ impl Remote<'_> {
         }
     }
 
-    /// Futex path, before agent i's sample goes out: once the samples of
-    /// wave 0 (agents `0..split`) are all out, wake them, so they run on
+    /// Futex path, before agent i's sample goes out: the waves before
+    /// agent i's have all their samples out: wake them, so they run on
     /// their CPUs while the world publishes the rest.
     pub(super) fn before_sample(&mut self, i: usize) {
-        if i >= self.futex.split && !self.futex.first_started {
-            self.start_first_wave();
-        }
-    }
-
-    fn start_first_wave(&mut self) {
-        if let Some(w) = &self.futex.world {
-            w.start_wave(0);
-            self.futex.first_started = true;
-        }
+        self.start_waves_before(wave_of(i, self.futex.split));
     }
 
     /// Futex path: every sample is out, wake the agents not woken yet.
     pub(super) fn start_wake(&mut self) {
-        if !self.futex.first_started {
-            self.start_first_wave();
-        }
-        if let Some(w) = self.futex.world.as_ref().filter(|_| self.futex.split < self.links.len()) {
-            w.start_wave(1);
+        self.start_waves_before(WAVES);
+    }
+
+    /// Starts the waves not started yet below `wave` (an empty one is not
+    /// woken: no system call).
+    fn start_waves_before(&mut self, wave: usize) {
+        let Some(w) = &self.futex.world else { return };
+        let (split, n) = (self.futex.split, self.links.len());
+        while self.futex.started < wave {
+            if populated(self.futex.started, split, n) {
+                w.start_wave(self.futex.started);
+            }
+            self.futex.started += 1;
         }
     }
 
