@@ -3,12 +3,15 @@
 //! ([`Ask`]); the same join asking again (its answer was lost) is answered
 //! again; any other join asking for a taken agent is refused, as is one
 //! asking for an agent that is not remote. A key leaves host A once, to
-//! the one join that holds the agent.
+//! the one join that holds the agent. Each join is a host: numbered in the
+//! order joins first came (0, 1, …), with a batch key of its own
+//! ([`crate::batch`]) handed over with its agents' keys.
 
 use std::collections::HashMap;
 
 use safeswarm_wire::auth::Key;
 
+use crate::batch::{HOST_KEY_LEN, HostKey};
 use crate::wire::Ask;
 
 /// Why a join was refused (sent back as the query's error).
@@ -23,6 +26,40 @@ pub enum Refusal {
     /// Another join holds these agents.
     #[error("agents {0:?} have already joined from another host (a second join of the same ids is refused)")]
     Taken(Vec<usize>),
+    /// The system gave no randomness for the host's batch key.
+    #[error("no randomness for the join's batch key")]
+    NoRandom,
+}
+
+/// One joined host.
+#[derive(Debug, Clone)]
+pub struct Host {
+    /// Its number (the order it first joined in).
+    pub number: u32,
+    /// Its batch key.
+    pub key: [u8; HOST_KEY_LEN],
+    /// The agents it holds, in the order it asked for them.
+    pub agents: Vec<usize>,
+    nonce: String,
+}
+
+impl Host {
+    /// Its batch key, ready to tag and check.
+    #[must_use]
+    pub fn batch_key(&self) -> HostKey {
+        HostKey::new(&self.key)
+    }
+}
+
+/// What a join gets: its agents' keys, its host number and batch key.
+#[derive(Debug, Clone)]
+pub struct Claimed {
+    /// `(id, key)` of each agent asked for.
+    pub keys: Vec<(usize, Key)>,
+    /// The host's number.
+    pub host: u32,
+    /// Its batch key.
+    pub host_key: [u8; HOST_KEY_LEN],
 }
 
 /// The remote agents, their keys, and who holds them.
@@ -30,13 +67,26 @@ pub enum Refusal {
 pub struct Claims {
     keys: Vec<(usize, Key)>,
     held: HashMap<usize, String>,
+    hosts: Vec<Host>,
 }
 
 impl Claims {
     /// The remote agents `ids` with their `keys` (same order), none held.
     #[must_use]
     pub fn new(ids: &[usize], keys: &[Key]) -> Self {
-        Self { keys: ids.iter().copied().zip(keys.iter().copied()).collect(), held: HashMap::new() }
+        Self { keys: ids.iter().copied().zip(keys.iter().copied()).collect(), held: HashMap::new(), hosts: Vec::new() }
+    }
+
+    /// Agents held by a join so far (it grows by each join).
+    #[must_use]
+    pub fn held(&self) -> usize {
+        self.held.len()
+    }
+
+    /// The joined hosts so far.
+    #[must_use]
+    pub fn hosts(&self) -> &[Host] {
+        &self.hosts
     }
 
     /// The remote ids.
@@ -49,7 +99,7 @@ impl Claims {
     ///
     /// # Errors
     /// The [`Refusal`].
-    pub fn claim(&mut self, payload: &[u8]) -> Result<Vec<(usize, Key)>, Refusal> {
+    pub fn claim(&mut self, payload: &[u8]) -> Result<Claimed, Refusal> {
         let ask: Ask = serde_json::from_slice(payload).map_err(|e| Refusal::Bad(e.to_string()))?;
         if ask.nonce.len() != 32 || !ask.nonce.bytes().all(|b| b.is_ascii_hexdigit()) || ask.ids.is_empty() {
             return Err(Refusal::Bad("a nonce of 32 hex digits and at least one id are needed".into()));
@@ -64,10 +114,23 @@ impl Claims {
         if !taken.is_empty() {
             return Err(Refusal::Taken(taken));
         }
+        let h = match self.hosts.iter().position(|h| h.nonce == ask.nonce) {
+            Some(h) => h,
+            None => {
+                let key = HostKey::generate().ok_or(Refusal::NoRandom)?;
+                let number = self.hosts.len() as u32;
+                self.hosts.push(Host { number, key, agents: Vec::new(), nonce: ask.nonce.clone() });
+                self.hosts.len() - 1
+            }
+        };
+        let host = &mut self.hosts[h];
         for &i in &ask.ids {
             self.held.insert(i, ask.nonce.clone());
+            if !host.agents.contains(&i) {
+                host.agents.push(i);
+            }
         }
-        Ok(out)
+        Ok(Claimed { keys: out, host: host.number, host_key: host.key })
     }
 }
 
@@ -90,7 +153,7 @@ mod tests {
     fn a_join_takes_its_agents_once_and_only_it_may_ask_again() {
         let keys: Vec<Key> = (0..4).map(|b| Key::from_bytes([b; 16])).collect();
         let mut c = Claims::new(&[4, 5, 6, 7], &keys);
-        let got = c.claim(&ask(&[5, 4], 'a')).expect("first join");
+        let got = c.claim(&ask(&[5, 4], 'a')).expect("first join").keys;
         assert_eq!(got.iter().map(|(i, k)| (*i, *k.bytes())).collect::<Vec<_>>(), [(5, [1; 16]), (4, [0; 16])]);
         // Table: (ask, nonce, expected).
         type Case<'a> = (&'a [usize], char, Result<Vec<usize>, Refusal>);
@@ -102,10 +165,19 @@ mod tests {
             (&[3], 'c', Err(Refusal::NotRemote(3, vec![4, 5, 6, 7]))),
         ];
         for (ids, n, want) in cases {
-            let got = c.claim(&ask(ids, n)).map(|v| v.iter().map(|(i, _)| *i).collect::<Vec<_>>());
+            let got = c.claim(&ask(ids, n)).map(|v| v.keys.iter().map(|(i, _)| *i).collect::<Vec<_>>());
             assert_eq!(got, want, "{ids:?} by {n}");
         }
         assert!(matches!(c.claim(b"not json"), Err(Refusal::Bad(_))));
         assert!(matches!(c.claim(&ask(&[], 'd')), Err(Refusal::Bad(_))));
+        // Two hosts, numbered in the order they came, each with its own key.
+        let h = c.hosts().to_vec();
+        assert_eq!(
+            h.iter().map(|h| (h.number, h.agents.clone())).collect::<Vec<_>>(),
+            [(0, vec![5, 4]), (1, vec![6, 7])]
+        );
+        assert_ne!(h[0].key, h[1].key);
+        let again = c.claim(&ask(&[4, 5], 'a')).expect("the same join again");
+        assert_eq!((again.host, again.host_key), (0, h[0].key));
     }
 }

@@ -59,6 +59,9 @@ pub struct LinkStats {
     pub offset_ns: i64,
     /// Commands forwarded.
     pub commands: u64,
+    /// Command batches they came in (one per host and tick when every
+    /// agent of the host is on time).
+    pub batches: u64,
     /// Commands that answered no sensing sample this bridge still knew
     /// (hellos, or a stamp of 0), not timed.
     pub untimed: u64,
@@ -101,6 +104,7 @@ impl LinkStats {
             command_age: self.command_age.percentiles().into(),
             clock_offset_us: self.offset_ns as f64 / 1e3,
             commands: self.commands,
+            batches: self.batches,
             untimed: self.untimed,
             floor,
             link_to_floor: ratio,
@@ -124,6 +128,8 @@ pub struct Report {
     pub clock_offset_us: f64,
     /// Commands forwarded to the world.
     pub commands: u64,
+    /// Command batches they came in.
+    pub batches: u64,
     /// Of those, not timed (hellos).
     pub untimed: u64,
     /// The raw Zenoh ping-pong floor of the same link.

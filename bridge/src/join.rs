@@ -3,34 +3,35 @@
 //! the run (static data, scenario, the remote agents' keys), measures the
 //! raw link floor, creates the run's services for its agents, starts them
 //! (each with its key on stdin, as the world does), and then mirrors:
-//! sensing and truth down from Zenoh, commands up to Zenoh.
+//! sensing batches and truth down from Zenoh, its agents' commands up as
+//! one batch per tick ([`crate::batch`], [`crate::gather`]).
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::update_connections::UpdateConnections as _;
-use iceoryx2::prelude::{CallbackProgression, ipc};
+use iceoryx2::prelude::ipc;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use safeswarm_host::{Children, Latency, Namespace};
 use safeswarm_os::clock::now_ns;
 use safeswarm_os::signals;
 use safeswarm_wire::RunName;
 use safeswarm_wire::auth::{KEY_LEN, Key};
-use safeswarm_wire::messages::{Command, PATH_CAPACITY, RunInfo, SensingKind};
+use safeswarm_wire::messages::{PATH_CAPACITY, RunInfo, SensingKind};
 use safeswarm_wire::services::{self, Access};
 use zenoh::Wait as _;
 use zenoh::handlers::{FifoChannel, RingChannel};
-use zenoh::qos::CongestionControl;
-use zenoh::sample::SampleKind;
 
+use crate::batch::{self, HOST_KEY_LEN, HostKey};
 use crate::link::{self, Keys, Role};
 use crate::ports;
 pub(crate) use crate::scenario_copy::ScenarioCopy;
 use crate::wire::{self, Floor, Hello, Stamps};
 use crate::{BridgeError, POLL};
+use up::Up;
+
+mod up;
 
 /// What `join` is told.
 #[derive(Debug, Clone)]
@@ -75,7 +76,7 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
     let link = link::open(Role::Connect, &o.connect, &o.security, &o.local)?;
     let session = link.session.clone();
     let k = Keys::new(&o.run);
-    let (hello, info, keys) = greet(&session, &k, o)?;
+    let (hello, info, keys, host) = greet(&session, &k, o)?;
     let scenario = ScenarioCopy::write(&o.local, &hello.scenario)?;
     let info = local_info(info, &scenario.0)?;
     let entries = (info.n_agents + info.n_obstacles) as usize;
@@ -86,11 +87,12 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
     let stamped: Stamped = Arc::new(Mutex::new(vec![None; o.ids.len()]));
     let stop = Arc::new(AtomicBool::new(false));
     let st = stamped.clone();
+    let down_host = host.clone();
     let threads = [
-        spawn(&session, &k, o, &stop, move |s, k, o, stop| sensing_down(s, k, &o.local, &o.ids, stop, &st)),
+        spawn(&session, &k, o, &stop, move |s, k, o, stop| sensing_down(s, k, o, &down_host, stop, &st)),
         spawn(&session, &k, o, &stop, move |s, k, o, stop| truth_down(s, k, &o.local, entries, stop)),
     ];
-    let result = Up::new(namespace.node(), &session, &k, o, &stamped).and_then(|mut up| {
+    let result = Up::new(namespace.node(), &session, &k, o, (&stamped, host)).and_then(|mut up| {
         let mut children =
             Children::new(&o.agent_exe, &o.local, info.n_agents as usize, vec![None; info.n_agents as usize]);
         children.agent_bins = vec![o.agent_bin.clone(); info.n_agents as usize];
@@ -127,15 +129,31 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
 
 /// Asks host A for this side's agents (their keys, under a fresh nonce),
 /// checks its answer and measures the link's floor (sent back to host A).
-fn greet(session: &zenoh::Session, k: &Keys, o: &Join) -> Result<(Hello, RunInfo, Vec<Key>), BridgeError> {
+fn greet(session: &zenoh::Session, k: &Keys, o: &Join) -> Result<(Hello, RunInfo, Vec<Key>, ThisHost), BridgeError> {
     let ask = wire::Ask { ids: o.ids.clone(), nonce: nonce() };
     let ask = serde_json::to_vec(&ask).map_err(|e| BridgeError::Ipc(e.to_string()))?;
     let hello = fetch_hello(session, k, "hello", Some(&ask), o.connect_timeout)?;
     let (info, keys) = check_hello(&hello, &o.ids)?;
+    let host = this_host(&hello)?;
     let floor = measure_floor(session, k, o.floor_pings)?;
     let floor = serde_json::to_vec(&floor).map_err(|e| BridgeError::Ipc(e.to_string()))?;
     let _ = session.put(k.key("floor"), floor).wait();
-    Ok((hello, info, keys))
+    Ok((hello, info, keys, host))
+}
+
+/// This join as host A numbered it, with its batch key.
+#[derive(Debug, Clone)]
+struct ThisHost {
+    number: u32,
+    key: HostKey,
+}
+
+/// The host number and batch key host A gave this join.
+fn this_host(h: &Hello) -> Result<ThisHost, BridgeError> {
+    let (number, hex) = h.host.as_ref().ok_or_else(|| BridgeError::Ipc("host A sent no batch key".into()))?;
+    let bytes =
+        wire::unhex::<HOST_KEY_LEN>(hex).ok_or_else(|| BridgeError::Ipc("host A sent a bad batch key".into()))?;
+    Ok(ThisHost { number: *number, key: HostKey::new(&bytes) })
 }
 
 /// `4,5,6,7`.
@@ -288,35 +306,50 @@ impl Services {
     }
 }
 
-/// Down: sensing samples from Zenoh to the agents, newest first.
+/// Down: this host's sensing batches from Zenoh to its agents, newest
+/// first; a batch that is not this host's (framing, tag, agents) is
+/// dropped whole, the first one said.
 fn sensing_down(
     session: &zenoh::Session,
     k: &Keys,
-    run: &RunName,
-    ids: &[usize],
+    o: &Join,
+    host: &ThisHost,
     stop: &AtomicBool,
     stamped: &Stamped,
 ) -> Result<(), BridgeError> {
     let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
-    let node = ports::node(run, "bridge-down")?;
-    let outs = ids.iter().map(|&i| ports::sensing_out(&node, run, i)).collect::<Result<Vec<_>, _>>()?;
+    let node = ports::node(&o.local, "bridge-down")?;
+    let outs = o.ids.iter().map(|&i| ports::sensing_out(&node, &o.local, i)).collect::<Result<Vec<_>, _>>()?;
     let sub = session
-        .declare_subscriber(k.key("s/*"))
-        .with(RingChannel::new(link::SENSING_RING * ids.len().max(1)))
+        .declare_subscriber(k.sensing_batch(host.number))
+        .with(RingChannel::new(link::SENSING_RING))
         .wait()
         .map_err(z)?;
+    let from = batch::Origin { host: host.number, key: &host.key, agents: &o.ids };
+    let mut refused = 0u64;
     while !stop.load(Ordering::SeqCst) {
         let Ok(Some(sample)) = sub.recv_timeout(POLL) else { continue };
         let t2 = now_ns();
-        let j = k.agent_of(sample.key_expr().as_str()).and_then(|i| ids.iter().position(|&x| x == i));
-        let (Some(j), Some((t1, s))) = (j, wire::decode_sensing(&sample.payload().to_bytes())) else { continue };
-        if s.kind == SensingKind::Tick as u32
-            && let Ok(mut v) = stamped.lock()
-        {
-            v[j] = Some((s.tick, Stamps { sent: s.sent_ns, t1, t2, t3: 0 }));
+        let (t1, samples) = match batch::decode_sensing(&sample.payload().to_bytes(), &from) {
+            Ok(v) => v,
+            Err(e) => {
+                refused += 1;
+                if refused == 1 {
+                    eprintln!("safeswarm-bridge: dropped a sensing batch: {e}");
+                }
+                continue;
+            }
+        };
+        for (i, s) in samples {
+            let Some(j) = o.ids.iter().position(|&x| x == i) else { continue };
+            if s.kind == SensingKind::Tick as u32
+                && let Ok(mut v) = stamped.lock()
+            {
+                v[j] = Some((s.tick, Stamps { sent: s.sent_ns, t1, t2, t3: 0 }));
+            }
+            let _ = outs[j].publisher.send_copy(s);
+            let _ = outs[j].wake.notify();
         }
-        let _ = outs[j].publisher.send_copy(s);
-        let _ = outs[j].wake.notify();
     }
     Ok(())
 }
@@ -343,96 +376,4 @@ pub(crate) fn truth_down(
         let _ = out.wake.notify();
     }
     Ok(())
-}
-
-/// Up: the agents' commands to Zenoh.
-struct Up {
-    ins: Vec<ports::CommandIn>,
-    outs: Vec<zenoh::pubsub::Publisher<'static>>,
-    stamped: Stamped,
-}
-
-impl Up {
-    fn new(
-        node: &iceoryx2::node::Node<ipc::Service>,
-        session: &zenoh::Session,
-        k: &Keys,
-        o: &Join,
-        stamped: &Stamped,
-    ) -> Result<Self, BridgeError> {
-        let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
-        let ins = o.ids.iter().map(|&i| ports::command_in(node, &o.local, i)).collect::<Result<Vec<_>, _>>()?;
-        let mut outs = Vec::with_capacity(o.ids.len());
-        for &i in &o.ids {
-            let p = session.declare_publisher(k.command(i)).congestion_control(CongestionControl::Block).express(true);
-            outs.push(p.wait().map_err(z)?);
-        }
-        Ok(Self { ins, outs, stamped: stamped.clone() })
-    }
-
-    fn forward(&self, j: usize, c: &Command) {
-        let t3 = now_ns();
-        let st = self
-            .stamped
-            .lock()
-            .ok()
-            .and_then(|v| v[j])
-            .filter(|(tick, _)| *tick == c.tick)
-            .map_or_else(Stamps::default, |(_, s)| Stamps { t3, ..s });
-        let _ = self.outs[j].put(wire::encode_command(st, c)).wait();
-    }
-
-    /// Until every agent has exited, host A's bridge is gone longer than
-    /// the link timeout, or a signal; returns whether the agents ended cleanly.
-    fn run(
-        &mut self,
-        session: &zenoh::Session,
-        k: &Keys,
-        o: &Join,
-        children: &mut Children,
-        info: &Publisher<ipc::Service, RunInfo, ()>,
-    ) -> Result<bool, BridgeError> {
-        let peer = link::serve_presence(session, k)?;
-        let waitset = signals::waitset().create::<ipc::Service>().map_err(|e| BridgeError::Ipc(format!("{e:?}")))?;
-        let mut guards = Vec::with_capacity(self.ins.len());
-        for c in &self.ins {
-            guards.push(waitset.attach_notification(&c.done).map_err(|e| BridgeError::Ipc(format!("{e:?}")))?);
-        }
-        let mut lost_since: Option<Instant> = None;
-        let mut clean = true;
-        let mut running: Vec<usize> = o.ids.clone();
-        loop {
-            let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
-            if signals::requested().is_some() {
-                return Err(BridgeError::Interrupted);
-            }
-            // Late joiners (agents, monitors) get the static data on a connection update.
-            let _ = info.update_connections();
-            for (j, c) in self.ins.iter().enumerate() {
-                let _ = c.done.try_wait(|_| {});
-                while let Ok(Some(sample)) = c.sub.receive() {
-                    self.forward(j, sample.payload());
-                }
-            }
-            while let Ok(Some(s)) = peer.try_recv() {
-                lost_since = match s.kind() {
-                    SampleKind::Delete => Some(Instant::now()),
-                    SampleKind::Put => None,
-                };
-            }
-            if lost_since.is_some_and(|t| t.elapsed() > o.link_timeout) {
-                return Err(BridgeError::LinkLost(o.link_timeout));
-            }
-            running.retain(|&i| match children.exited(i) {
-                Some(status) => {
-                    clean &= status.success();
-                    false
-                }
-                None => true,
-            });
-            if running.is_empty() {
-                return Ok(clean);
-            }
-        }
-    }
 }

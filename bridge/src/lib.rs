@@ -6,10 +6,12 @@
 //! agents there; a monitor's (`watch`) mirrors the truth alone. Only this
 //! crate links Zenoh.
 
+pub mod batch;
 pub mod certs;
 pub mod claims;
 pub mod clock;
 pub mod door;
+pub mod gather;
 pub mod join;
 pub mod link;
 pub mod ports;
@@ -17,6 +19,7 @@ pub mod probe;
 pub mod refused;
 mod scenario_copy;
 pub mod serve;
+mod serve_batches;
 pub mod tls;
 pub mod watch;
 pub mod wire;

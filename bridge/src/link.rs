@@ -4,23 +4,25 @@
 //! endpoint the user gives, the other connecting to it.
 //!
 //! Quality of service, chosen for a control loop:
-//! - sensing in real time, and truth: `CongestionControl::Drop` and express
-//!   (not batched): when the link is congested a sample is dropped rather
-//!   than queued, and the receiver keeps only the newest ([`SENSING_RING`]
-//!   per agent); sensing in lockstep: `Block` (the world waits for every
-//!   command, so no sample may be lost; one per agent is in flight);
-//! - commands: `CongestionControl::Block` (TCP is reliable; a full queue
-//!   holds the sender rather than losing a command), express, received
-//!   into a bounded FIFO of [`COMMAND_FIFO`] per agent.
+//! - sensing batches in real time ([`crate::batch`], one per host and
+//!   tick), and truth: `CongestionControl::Drop` and express (Zenoh adds no
+//!   batching of its own): when the link is congested a batch is dropped
+//!   rather than queued, and the receiver keeps only the newest
+//!   ([`SENSING_RING`] per host); sensing in lockstep: `Block` (the world
+//!   waits for every command, so no sample may be lost; one batch per host
+//!   is in flight);
+//! - command batches: `CongestionControl::Block` (TCP is reliable; a full
+//!   queue holds the sender rather than losing a command), express,
+//!   received into a bounded FIFO of [`COMMAND_FIFO`] per remote agent.
 
 use std::time::Duration;
 
 use safeswarm_wire::RunName;
 use zenoh::Wait as _;
 
-/// Samples kept per remote agent at the receiving bridge (newest wins).
+/// Sensing batches kept per host at the receiving bridge (newest wins).
 pub const SENSING_RING: usize = 2;
-/// Commands queued per remote agent at the receiving bridge.
+/// Command batches queued at host A's bridge, per remote agent.
 pub const COMMAND_FIFO: usize = 16;
 /// Truth samples queued at a joining bridge (newest wins).
 pub const TRUTH_RING: usize = 8;
@@ -258,6 +260,24 @@ impl Keys {
         self.key(&format!("c/{i}"))
     }
 
+    /// Host h's sensing batches (A → h).
+    #[must_use]
+    pub fn sensing_batch(&self, h: u32) -> String {
+        self.key(&format!("s/host/{h}"))
+    }
+
+    /// Host h's command batches (h → A).
+    #[must_use]
+    pub fn command_batch(&self, h: u32) -> String {
+        self.key(&format!("c/host/{h}"))
+    }
+
+    /// The host number of a command batch's key, if it is one of this run.
+    #[must_use]
+    pub fn host_of(&self, key: &str) -> Option<u32> {
+        key.strip_prefix(&self.root)?.strip_prefix("/c/host/")?.parse().ok()
+    }
+
     /// The agent id of a sensing or command key, if it is one of this run.
     #[must_use]
     pub fn agent_of(&self, key: &str) -> Option<usize> {
@@ -294,5 +314,8 @@ mod tests {
         assert_eq!(k.sensing(3), "safeswarm/demo/s/3");
         assert_eq!(k.agent_of(&k.command(12)), Some(12));
         assert_eq!(k.agent_of("safeswarm/other/c/1"), None);
+        assert_eq!(k.host_of(&k.command_batch(2)), Some(2));
+        assert_eq!(k.host_of(&k.command(2)), None, "a single command is no batch");
+        assert_eq!(k.host_of("safeswarm/other/c/host/1"), None);
     }
 }

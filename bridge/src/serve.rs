@@ -1,9 +1,10 @@
 //! Host A's bridge (`safeswarm-bridge serve`, started by `world run
 //! --listen --remote`): it stands in for the remote agents on the world's
-//! services. Up: the world's sensing samples and truth samples go out over
-//! Zenoh as they are published; down: the remote agents' commands come back
-//! and are published on their command services, stamped for the link's
-//! figures ([`crate::clock`]).
+//! services. Up: the world's sensing samples go out over Zenoh as one
+//! batch per joined host and tick ([`crate::serve_batches`]), the truth
+//! samples as they are published; down: each host's command batch comes
+//! back, is checked, and its commands are published on their agents'
+//! command services, stamped for the link's figures ([`crate::clock`]).
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -27,6 +28,7 @@ use crate::claims::Claims;
 use crate::clock::LinkStats;
 use crate::link::{self, Keys, Role};
 use crate::ports;
+use crate::serve_batches::{CommandsIn, SensingOut};
 use crate::wire::{self, Floor, Hello};
 use crate::{BridgeError, POLL};
 
@@ -67,6 +69,7 @@ pub fn serve(o: &Serve) -> Result<(), BridgeError> {
         scenario,
         remote: o.ids.clone(),
         keys: Vec::new(),
+        host: None,
     };
     let link = link::open(Role::Listen, &o.listen, &o.security, &o.run)?;
     let session = link.session.clone();
@@ -81,9 +84,12 @@ pub fn serve(o: &Serve) -> Result<(), BridgeError> {
     let stop = Arc::new(AtomicBool::new(false));
     let down = {
         let (session, k, run, ids, stop) = (session.clone(), k.clone(), o.run.clone(), o.ids.clone(), stop.clone());
-        std::thread::spawn(move || commands_down(&session, &k, &run, &ids, &stop))
+        let commands = CommandsIn::new(&claims);
+        std::thread::spawn(move || commands_down(&session, &k, &run, &ids, commands, &stop))
     };
-    let up = forward_up(&node, &session, link.watch.as_ref(), &k, o, &info);
+    let lockstep = Mode::from_wire(info.mode) == Some(Mode::Lockstep);
+    let sensing = SensingOut::new(&o.ids, &claims, lockstep);
+    let up = forward_up(&node, (&session, link.watch.as_ref()), &k, o, &info, sensing);
     stop.store(true, Ordering::SeqCst);
     let stats = down.join().map_err(|_| BridgeError::Ipc("the command thread panicked".into()))??;
     let floor = floor.lock().ok().and_then(|f| f.clone());
@@ -186,9 +192,10 @@ fn answer_join(q: &zenoh::query::Query, hello: &Hello, claims: &Mutex<Claims>) {
     let payload = q.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
     let Ok(mut c) = claims.lock() else { return };
     match c.claim(&payload) {
-        Ok(keys) => {
-            let keys = keys.iter().map(|(i, key)| (*i, wire::hex(key.bytes()))).collect();
-            if let Ok(body) = serde_json::to_vec(&Hello { keys, ..hello.clone() }) {
+        Ok(got) => {
+            let keys = got.keys.iter().map(|(i, key)| (*i, wire::hex(key.bytes()))).collect();
+            let host = Some((got.host, wire::hex(&got.host_key)));
+            if let Ok(body) = serde_json::to_vec(&Hello { keys, host, ..hello.clone() }) {
                 let _ = q.reply(q.key_expr().clone(), body).wait();
             }
         }
@@ -206,15 +213,14 @@ fn answer_join(q: &zenoh::query::Query, hello: &Hello, claims: &Mutex<Claims>) {
 /// world is gone.
 fn forward_up(
     node: &iceoryx2::node::Node<ipc::Service>,
-    session: &zenoh::Session,
-    watchers: Option<&zenoh::Session>,
+    (session, watchers): (&zenoh::Session, Option<&zenoh::Session>),
     k: &Keys,
     o: &Serve,
     info: &RunInfo,
+    mut outs: SensingOut,
 ) -> Result<(), BridgeError> {
     let ins = o.ids.iter().map(|&i| ports::sensing_in(node, &o.run, i)).collect::<Result<Vec<_>, _>>()?;
     let truth = ports::truth_in(node, &o.run)?;
-    let outs = sensing_publishers(session, k, &o.ids, info)?;
     let truth_sessions: Vec<&zenoh::Session> = std::iter::once(session).chain(watchers).collect();
     let truth_outs = truth_publishers(&truth_sessions, k)?;
     let ipc_error = |e: &dyn std::fmt::Debug| BridgeError::Ipc(format!("{e:?}"));
@@ -227,12 +233,14 @@ fn forward_up(
     let config = o.run.config().map_err(|e| BridgeError::Ipc(e.to_string()))?;
     let mut stopped = vec![false; ins.len()];
     let mut last_alive = Instant::now();
+    let mut wait = POLL;
     loop {
-        let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
+        let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, wait);
         if signals::requested().is_some() {
             return Ok(());
         }
-        forward_sensing(&ins, &outs, session, k, &o.ids, &mut stopped);
+        take_sensing(&ins, &mut outs, &mut stopped);
+        wait = outs.flush(session, k)?;
         forward_truth(&truth, &truth_sessions, &truth_outs, k);
         if stopped.iter().all(|s| *s) {
             std::thread::sleep(LINGER);
@@ -245,26 +253,6 @@ fn forward_up(
             }
         }
     }
-}
-
-/// One Zenoh publisher per remote agent's sensing. Real time: newest
-/// wins, a congested link drops a sample. Lockstep waits for every
-/// command, so no sample may be dropped: Block.
-fn sensing_publishers(
-    session: &zenoh::Session,
-    k: &Keys,
-    ids: &[usize],
-    info: &RunInfo,
-) -> Result<Vec<zenoh::pubsub::Publisher<'static>>, BridgeError> {
-    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
-    let lockstep = Mode::from_wire(info.mode) == Some(Mode::Lockstep);
-    let congestion = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
-    let mut outs = Vec::with_capacity(ids.len());
-    for &i in ids {
-        let p = session.declare_publisher(k.sensing(i)).congestion_control(congestion).express(true);
-        outs.push(p.wait().map_err(z)?);
-    }
-    Ok(outs)
 }
 
 /// One truth publisher per session (the run's, and the watchers' when it
@@ -282,28 +270,15 @@ fn truth_publishers(
     Ok(outs)
 }
 
-/// The sensing samples waiting, each to its agent's publisher; an agent's
-/// stop (the end of the run must arrive) with `Block`, and marked in
-/// `stopped`.
-fn forward_sensing(
-    ins: &[ports::SensingIn],
-    outs: &[zenoh::pubsub::Publisher<'_>],
-    session: &zenoh::Session,
-    k: &Keys,
-    ids: &[usize],
-    stopped: &mut [bool],
-) {
+/// The sensing samples waiting, each offered to its host's batch; an
+/// agent's stop marked in `stopped`.
+fn take_sensing(ins: &[ports::SensingIn], outs: &mut SensingOut, stopped: &mut [bool]) {
     for (j, s) in ins.iter().enumerate() {
         let _ = s.wake.try_wait(|_| {});
         while let Ok(Some(sample)) = s.sub.receive() {
             let msg = *sample.payload();
-            let bytes = wire::encode_sensing(now_ns(), &msg);
-            if msg.kind == SensingKind::Stop as u32 {
-                stopped[j] = true;
-                let _ = session.put(k.sensing(ids[j]), bytes).congestion_control(CongestionControl::Block).wait();
-            } else {
-                let _ = outs[j].put(bytes).wait();
-            }
+            stopped[j] |= msg.kind == SensingKind::Stop as u32;
+            outs.offer(j, msg, Instant::now());
         }
     }
 }
@@ -332,41 +307,57 @@ fn forward_truth(
 }
 
 /// Down: the remote agents' commands from Zenoh onto their services, in
-/// the order they arrive.
+/// the order they arrive: each host's batches, checked ([`CommandsIn`]);
+/// anything else on `c/**` is refused and counted.
 fn commands_down(
     session: &zenoh::Session,
     k: &Keys,
     run: &RunName,
     ids: &[usize],
+    mut batches: CommandsIn,
     stop: &AtomicBool,
 ) -> Result<LinkStats, BridgeError> {
     let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
     let node = ports::node(run, "bridge-down")?;
     let outs = ids.iter().map(|&i| ports::command_out(&node, run, i)).collect::<Result<Vec<_>, _>>()?;
     let sub = session
-        .declare_subscriber(k.key("c/*"))
+        .declare_subscriber(k.key("c/**"))
         .with(FifoChannel::new(link::COMMAND_FIFO * ids.len().max(1)))
         .wait()
         .map_err(z)?;
     let mut stats = LinkStats::default();
     while !stop.load(Ordering::SeqCst) {
         let Ok(Some(sample)) = sub.recv_timeout(POLL) else { continue };
-        let j = k.agent_of(sample.key_expr().as_str()).and_then(|i| ids.iter().position(|&x| x == i));
-        let (Some(j), Some((st, c))) = (j, wire::decode_command(&sample.payload().to_bytes())) else {
-            if crate::refused::message() {
-                eprintln!(
-                    "safeswarm-bridge: dropped a message on {} (not a command of a remote agent)",
-                    sample.key_expr()
-                );
+        let key = sample.key_expr().as_str();
+        let got = k.host_of(key).map(|h| batches.open(h, &sample.payload().to_bytes()));
+        let commands = match got {
+            Some(Ok(c)) => c,
+            Some(Err(e)) => {
+                refuse(key, &e.to_string());
+                continue;
             }
-            continue;
+            None => {
+                refuse(key, "not a command batch");
+                continue;
+            }
         };
-        let _ = outs[j].publisher.send_copy(c);
-        let t4 = now_ns();
-        let _ = outs[j].done.notify();
-        stats.record(st, t4);
+        stats.batches += 1;
+        for (i, st, c) in commands {
+            let Some(j) = ids.iter().position(|&x| x == i) else { continue };
+            let _ = outs[j].publisher.send_copy(c);
+            let t4 = now_ns();
+            let _ = outs[j].done.notify();
+            stats.record(st, t4);
+        }
     }
     Ok(stats)
+}
+
+/// Counts a refused message on `key`; says the first one.
+fn refuse(key: &str, why: &str) {
+    if crate::refused::message() {
+        eprintln!("safeswarm-bridge: refused a message on {key} ({why})");
+    }
 }
 
 fn write_stats(path: Option<&PathBuf>, r: &crate::clock::Report) -> Result<(), BridgeError> {

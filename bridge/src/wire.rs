@@ -6,8 +6,8 @@
 //!
 //! | key (under `safeswarm/<run>/`) | direction | bytes |
 //! |---|---|---|
-//! | `s/<i>` | A → B | `t1` ‖ [`Sensing`] |
-//! | `c/<i>` | B → A | `sent` ‖ `t1` ‖ `t2` ‖ `t3` ‖ [`Command`] |
+//! | `s/host/<h>` | A → host h | a sensing batch ([`crate::batch`]): `t1`, then each agent's [`Sensing`] |
+//! | `c/host/<h>` | host h → A | a command batch: each agent's `sent` ‖ `t1` ‖ `t2` ‖ `t3` ‖ [`Command`] |
 //! | `t` | A → B | [`TruthHeader`] ‖ N × [`TruthEntry`] |
 //! | `hello` | B asks A ([`Ask`]) | [`Hello`] (JSON), or a refusal (text) |
 //! | `watch` | a monitor asks A | [`Hello`] without keys |
@@ -118,6 +118,10 @@ pub struct Hello {
     /// The keys of the agents the join asked for, as `(id, hex)` (none for
     /// a watcher).
     pub keys: Vec<(usize, String)>,
+    /// The join's host number and batch key, hex ([`crate::batch`]; none
+    /// for a watcher).
+    #[serde(default)]
+    pub host: Option<(u32, String)>,
 }
 
 /// What a joining bridge asks host A for (`hello`'s payload, JSON): its

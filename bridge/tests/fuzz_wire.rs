@@ -2,7 +2,7 @@
 //! (docs/runtime.md §4, §19): the binary decoders of `bridge/src/wire.rs`
 //! (`decode_sensing`, `decode_command`, `decode_truth`, `unhex`), the
 //! shared `safeswarm_wire::plain::from_bytes`, the JSON `Hello`, `Ask` and `Floor`, and host A's
-//! `Claims::claim` of a join's payload. Inputs are random bytes of random
+//! `Claims::claim` of a join's payload, and the batches of `bridge/src/batch.rs`. Inputs are random bytes of random
 //! lengths (some of exactly a message's length, so the readers behind the
 //! decoders see arbitrary field values) and mutations of valid encodings:
 //! truncate, extend, flip a bit, set a length-like word huge, splice in a
@@ -15,6 +15,7 @@
 use proptest::prelude::*;
 use proptest::sample::{Index, select};
 use proptest::test_runner::TestCaseError;
+use safeswarm_bridge::batch::{self, HOST_KEY_LEN};
 use safeswarm_bridge::claims::Claims;
 use safeswarm_bridge::wire::{self, Ask, Figures, Floor, Hello, Stamps};
 use safeswarm_control::{AgentState, Neighbor};
@@ -165,7 +166,13 @@ fn encodings() -> Vec<Vec<u8>> {
         scenario: "[system]\nagents = 3\n".into(),
         remote: REMOTE.to_vec(),
         keys: vec![(1, wire::hex(key(1).bytes())), (5, wire::hex(key(5).bytes()))],
+        host: Some((0, wire::hex(&[7; HOST_KEY_LEN]))),
     };
+    let mut sb = batch::Writer::new(batch::Kind::Sensing, 0, 77, 1);
+    sb.sensing(5, &s);
+    let mut cb = batch::Writer::new(batch::Kind::Commands, 0, 0, 2);
+    cb.command(1, Stamps { sent: 1, t1: 2, t2: 3, t3: 4 }, &c);
+    cb.command(5, Stamps::default(), &c);
     let floor = Floor { pings: 100, round_trip: Figures { p50: 40.0, p90: 55.0, p99: 80.0, p999: 95.0, max: 120.0 } };
     vec![
         wire::encode_sensing(77, &s),
@@ -176,7 +183,31 @@ fn encodings() -> Vec<Vec<u8>> {
         ask_json(&[1, 5], &"a".repeat(32)),
         serde_json::to_vec(&floor).expect("json"),
         wire::hex(key(2).bytes()).into_bytes(),
+        sb.finish(&host_key()),
+        cb.finish(&host_key()),
     ]
+}
+
+/// Host 0's batch key in these tests.
+fn host_key() -> batch::HostKey {
+    batch::HostKey::new(&[7; HOST_KEY_LEN])
+}
+
+/// The batch decoders as host 0 holding `REMOTE`: an accepted batch has
+/// exactly the length its header counts.
+fn check_batch(b: &[u8]) -> Result<bool, TestCaseError> {
+    let key = host_key();
+    let from = batch::Origin { host: 0, key: &key, agents: &REMOTE };
+    let len = |n: usize, e: usize| batch::HEADER_LEN + n * e + batch::TAG_LEN;
+    if let Ok((_, v)) = batch::decode_sensing(b, &from) {
+        prop_assert_eq!(b.len(), len(v.len(), batch::SENSING_ENTRY_LEN));
+        return Ok(true);
+    }
+    if let Ok(v) = batch::decode_commands(b, &from) {
+        prop_assert_eq!(b.len(), len(v.len(), batch::COMMAND_ENTRY_LEN));
+        return Ok(true);
+    }
+    Ok(false)
 }
 
 /// The lengths a decoder accepts exactly, ± a few bytes.
@@ -324,11 +355,12 @@ fn check_claim(b: &[u8]) -> Result<&'static str, TestCaseError> {
     let mut claims = Claims::new(&REMOTE, &keys);
     let first = claims.claim(b);
     let again = claims.claim(b);
-    prop_assert_eq!(&first.as_ref().map(|v| v.len()), &again.as_ref().map(|v| v.len()));
+    let seen = |c: &safeswarm_bridge::claims::Claimed| (c.keys.len(), c.host, c.host_key);
+    prop_assert_eq!(&first.as_ref().map(seen), &again.as_ref().map(seen));
     let Ok(got) = first else { return Ok("refused") };
     let ask: Ask = serde_json::from_slice(b).map_err(|e| TestCaseError::fail(format!("granted a non-ask: {e}")))?;
-    prop_assert_eq!(got.iter().map(|(i, _)| *i).collect::<Vec<_>>(), ask.ids);
-    for (i, k) in &got {
+    prop_assert_eq!(got.keys.iter().map(|(i, _)| *i).collect::<Vec<_>>(), ask.ids);
+    for (i, k) in &got.keys {
         prop_assert!(REMOTE.contains(i));
         prop_assert_eq!(*k, key(*i as u8));
     }
@@ -344,6 +376,7 @@ fn check_all(b: &[u8]) -> Result<&'static str, TestCaseError> {
         ("plain", check_plain(b)?),
         ("json", check_json(b)?),
         ("hex", check_unhex(b)?),
+        ("batch", check_batch(b)?),
     ];
     check_claim(b)?;
     Ok(results.iter().find(|(_, ok)| *ok).map_or("refused by all", |(n, _)| n))
@@ -352,7 +385,7 @@ fn check_all(b: &[u8]) -> Result<&'static str, TestCaseError> {
 #[test]
 fn valid_encodings_are_accepted() {
     let accepted: Vec<&str> = encodings().iter().map(|b| check_all(b).expect("a valid encoding")).collect();
-    assert_eq!(accepted, ["sensing", "command", "truth", "plain", "json", "json", "json", "hex"]);
+    assert_eq!(accepted, ["sensing", "command", "truth", "plain", "json", "json", "json", "hex", "batch", "batch"]);
     let mut claims = Claims::new(&REMOTE, &REMOTE.map(|i| key(i as u8)));
     assert!(claims.claim(&encodings()[5]).is_ok(), "the valid ask is granted");
 }

@@ -296,6 +296,7 @@ pub fn agent_pid(run: &str, id: &str) -> Option<u32> {
 /// Two hosts on one machine (network namespaces, or loopback TCP) for the
 /// tests of agents on other hosts.
 pub mod hosts;
+pub mod three_hosts;
 
 /// Copies `from` to an executable `to` (mode `mode`) without this process
 /// ever holding `to` open for writing: `install` writes it in a child. A

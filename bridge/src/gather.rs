@@ -1,0 +1,237 @@
+//! When a batch goes (docs/runtime.md §19): a bridge gathers one host's
+//! entries of a tick and sends them as one message as soon as every agent
+//! it expects has its entry for that tick, or [`GATHER`] after the first
+//! entry came, whichever is first. An agent whose entry missed its batch
+//! is not waited for again (its entries go out as they come, alone or with
+//! others ready), until it is on time again or [`REFRESH`] batches later;
+//! an entry of a tick already sent goes at once. Real-time semantics are
+//! the world's: a late command is applied when it lands, the last one
+//! held meanwhile.
+
+use std::time::{Duration, Instant};
+
+use safeswarm_wire::messages::{Command, CommandStatus, Sensing, SensingKind};
+
+/// Longest a batch waits for the entries of agents it expects after its
+/// first entry came [ms] (default 1: WaitSet timeouts are whole
+/// milliseconds).
+pub const GATHER: Duration = Duration::from_millis(1);
+/// Batches after which every live agent is expected again (default 64).
+pub const REFRESH: u32 = 64;
+
+/// A run's phases in the order they come; each counts its ticks from 0.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u64)]
+pub enum Phase {
+    /// An agent's hello command.
+    Hello = 0,
+    /// The raw floor's echoes (`world stress`).
+    Echo = 1,
+    /// The run's ticks and the stop.
+    Run = 2,
+}
+
+impl Phase {
+    /// Of a sensing sample.
+    #[must_use]
+    pub fn of_sensing(s: &Sensing) -> Self {
+        if s.kind == SensingKind::Echo as u32 { Self::Echo } else { Self::Run }
+    }
+
+    /// Of a command.
+    #[must_use]
+    pub fn of_command(c: &Command) -> Self {
+        match c.status {
+            x if x == CommandStatus::Hello as u32 => Self::Hello,
+            x if x == CommandStatus::Echo as u32 => Self::Echo,
+            _ => Self::Run,
+        }
+    }
+
+    /// The round a gather orders entries by: the phase, then the tick.
+    #[must_use]
+    pub fn round(self, tick: u64) -> u64 {
+        ((self as u64) << 56) | (tick & ((1 << 56) - 1))
+    }
+}
+
+/// One host's entries of one direction, `E` each.
+#[derive(Debug)]
+pub struct Gather<E> {
+    /// Per agent (its index on the host): waited for.
+    expected: Vec<bool>,
+    /// Per agent: still running (an agent known gone is never waited for).
+    alive: Vec<bool>,
+    /// Per agent: has its entry of the open tick.
+    have: Vec<bool>,
+    /// The tick gathered, and when its first entry came.
+    open: Option<(u64, Instant)>,
+    /// The newest tick sent.
+    sent: Option<u64>,
+    /// An entry that must go now (late, or of a newer tick than the open one).
+    urgent: bool,
+    entries: Vec<(usize, E)>,
+    batches: u32,
+}
+
+impl<E> Gather<E> {
+    /// The gatherer of `agents` agents, each expected.
+    #[must_use]
+    pub fn new(agents: usize) -> Self {
+        Self {
+            expected: vec![true; agents],
+            alive: vec![true; agents],
+            have: vec![false; agents],
+            open: None,
+            sent: None,
+            urgent: false,
+            entries: Vec::with_capacity(agents),
+            batches: 0,
+        }
+    }
+
+    /// Agent `j`'s entry of `tick` (a [`Phase::round`]), arrived `now`;
+    /// `must_go` sends it at once (a stop).
+    pub fn offer(&mut self, j: usize, tick: u64, e: E, now: Instant, must_go: bool) {
+        self.entries.push((j, e));
+        self.urgent |= must_go || self.sent.is_some_and(|s| tick <= s);
+        match self.open {
+            _ if self.sent.is_some_and(|s| tick <= s) => {}
+            None => {
+                self.open = Some((tick, now));
+                self.have[j] = true;
+            }
+            Some((t, _)) if t == tick => self.have[j] = true,
+            Some(_) => self.urgent = true,
+        }
+    }
+
+    /// Agent `j` is gone: never waited for again.
+    pub fn gone(&mut self, j: usize) {
+        self.alive[j] = false;
+        self.expected[j] = false;
+    }
+
+    fn complete(&self) -> bool {
+        self.expected.iter().zip(&self.have).all(|(e, h)| !e || *h)
+    }
+
+    /// Whether the entries gathered must go now.
+    #[must_use]
+    pub fn due(&self, now: Instant) -> bool {
+        !self.entries.is_empty()
+            && (self.urgent || self.complete() || self.open.is_some_and(|(_, t)| now.duration_since(t) >= GATHER))
+    }
+
+    /// How long until [`Gather::due`] turns true by itself, if entries wait.
+    #[must_use]
+    pub fn wait(&self, now: Instant) -> Option<Duration> {
+        self.open.map(|(_, t)| GATHER.saturating_sub(now.duration_since(t)))
+    }
+
+    /// The entries gathered (each with its agent's index), in arrival order;
+    /// who is expected next follows from who made this batch.
+    pub fn take(&mut self) -> Vec<(usize, E)> {
+        if let Some((tick, _)) = self.open.take() {
+            let complete = self.complete();
+            for (e, h) in self.expected.iter_mut().zip(&self.have) {
+                *e = if complete { *e || *h } else { *h };
+            }
+            self.sent = Some(self.sent.map_or(tick, |s| s.max(tick)));
+            self.batches += 1;
+            if self.batches.is_multiple_of(REFRESH) {
+                self.expected.clone_from(&self.alive);
+            }
+        }
+        self.have.fill(false);
+        self.urgent = false;
+        std::mem::take(&mut self.entries)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ids<E>(v: &[(usize, E)]) -> Vec<usize> {
+        v.iter().map(|(j, _)| *j).collect()
+    }
+
+    #[test]
+    fn a_batch_goes_when_every_expected_entry_came() {
+        let (mut g, t) = (Gather::new(3), Instant::now());
+        g.offer(0, 1, (), t, false);
+        g.offer(2, 1, (), t, false);
+        assert!(!g.due(t), "agent 1 is expected");
+        g.offer(1, 1, (), t, false);
+        assert!(g.due(t));
+        assert_eq!(ids(&g.take()), [0, 2, 1]);
+        assert!(!g.due(t + GATHER), "nothing left");
+    }
+
+    #[test]
+    fn a_late_agent_is_not_waited_for_until_it_is_on_time_again() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.offer(0, 1, (), t, false);
+        assert!(!g.due(t) && g.due(t + GATHER), "waits GATHER at most");
+        assert_eq!(ids(&g.take()), [0]);
+        // Agent 1's late entry of tick 1 goes at once, alone.
+        g.offer(1, 1, (), t, false);
+        assert!(g.due(t));
+        assert_eq!(ids(&g.take()), [1]);
+        // Tick 2: agent 0 alone is expected.
+        g.offer(0, 2, (), t, false);
+        assert!(g.due(t));
+        g.take();
+        // Tick 3: agent 1 makes it with agent 0 and is expected again.
+        g.offer(1, 3, (), t, false);
+        g.offer(0, 3, (), t, false);
+        g.take();
+        g.offer(0, 4, (), t, false);
+        assert!(!g.due(t), "agent 1 is expected again");
+    }
+
+    #[test]
+    fn a_gone_agent_is_never_waited_for_and_refresh_expects_the_others() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.gone(1);
+        for tick in 1..=u64::from(REFRESH) + 1 {
+            g.offer(0, tick, (), t, false);
+            assert!(g.due(t), "tick {tick}");
+            g.take();
+        }
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.offer(0, 1, (), t, false);
+        g.take();
+        for tick in 2..=u64::from(REFRESH) {
+            g.offer(0, tick, (), t, false);
+            assert!(g.due(t), "agent 1 not expected at tick {tick}");
+            g.take();
+        }
+        g.offer(0, 100, (), t, false);
+        assert!(!g.due(t), "expected again after REFRESH batches");
+    }
+
+    #[test]
+    fn the_ticks_after_the_floor_are_not_late() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        for j in 0..2 {
+            g.offer(j, Phase::Echo.round(900), (), t, false);
+        }
+        g.take();
+        g.offer(0, Phase::Run.round(0), (), t, false);
+        assert!(!g.due(t), "tick 0 of the run comes after echo 900: agent 1 is waited for");
+    }
+
+    #[test]
+    fn a_stop_or_a_newer_tick_goes_at_once() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.offer(0, 1, (), t, true);
+        assert!(g.due(t));
+        g.take();
+        g.offer(0, 2, (), t, false);
+        g.offer(0, 3, (), t, false);
+        assert!(g.due(t), "tick 2 is not waited for past tick 3");
+        assert_eq!(ids(&g.take()), [0, 0]);
+    }
+}
