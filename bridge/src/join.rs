@@ -18,7 +18,7 @@ use safeswarm_os::clock::now_ns;
 use safeswarm_os::signals;
 use safeswarm_wire::RunName;
 use safeswarm_wire::auth::{KEY_LEN, Key};
-use safeswarm_wire::messages::{PATH_CAPACITY, RunInfo, SensingKind};
+use safeswarm_wire::messages::{Mode, PATH_CAPACITY, RunInfo, SensingKind};
 use safeswarm_wire::services::{self, Access};
 use zenoh::Wait as _;
 use zenoh::handlers::{FifoChannel, RingChannel};
@@ -29,8 +29,10 @@ use crate::ports;
 pub(crate) use crate::scenario_copy::ScenarioCopy;
 use crate::wire::{self, Floor, Hello, Stamps};
 use crate::{BridgeError, POLL};
+use inbox::Inbox;
 use up::Up;
 
+mod inbox;
 mod up;
 
 /// What `join` is told.
@@ -88,8 +90,9 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
     let stop = Arc::new(AtomicBool::new(false));
     let st = stamped.clone();
     let down_host = host.clone();
+    let lockstep = Mode::from_wire(info.mode) == Some(Mode::Lockstep);
     let threads = [
-        spawn(&session, &k, o, &stop, move |s, k, o, stop| sensing_down(s, k, o, &down_host, stop, &st)),
+        spawn(&session, &k, o, &stop, move |s, k, o, stop| sensing_down(s, k, o, (&down_host, lockstep), stop, &st)),
         spawn(&session, &k, o, &stop, move |s, k, o, stop| truth_down(s, k, &o.local, entries, stop)),
     ];
     let result = Up::new(namespace.node(), &session, &k, o, (&stamped, host)).and_then(|mut up| {
@@ -306,29 +309,24 @@ impl Services {
     }
 }
 
-/// Down: this host's sensing batches from Zenoh to its agents, newest
-/// first; a batch that is not this host's (framing, tag, agents) is
-/// dropped whole, the first one said.
+/// Down: this host's sensing batches from Zenoh to its agents (every one
+/// in lockstep, the newest in real time: [`Inbox`]); a batch that is not
+/// this host's (framing, tag, agents) is dropped whole, the first one said.
 fn sensing_down(
     session: &zenoh::Session,
     k: &Keys,
     o: &Join,
-    host: &ThisHost,
+    (host, lockstep): (&ThisHost, bool),
     stop: &AtomicBool,
     stamped: &Stamped,
 ) -> Result<(), BridgeError> {
-    let z = |e: zenoh::Error| BridgeError::Link(link::LinkError::Zenoh(e.to_string()));
     let node = ports::node(&o.local, "bridge-down")?;
     let outs = o.ids.iter().map(|&i| ports::sensing_out(&node, &o.local, i)).collect::<Result<Vec<_>, _>>()?;
-    let sub = session
-        .declare_subscriber(k.sensing_batch(host.number))
-        .with(RingChannel::new(link::SENSING_RING))
-        .wait()
-        .map_err(z)?;
+    let sub = Inbox::declare(session, k.sensing_batch(host.number), o.ids.len(), lockstep)?;
     let from = batch::Origin { host: host.number, key: &host.key, agents: &o.ids };
     let mut refused = 0u64;
     while !stop.load(Ordering::SeqCst) {
-        let Ok(Some(sample)) = sub.recv_timeout(POLL) else { continue };
+        let Some(sample) = sub.recv_timeout(POLL) else { continue };
         let t2 = now_ns();
         let (t1, samples) = match batch::decode_sensing(&sample.payload().to_bytes(), &from) {
             Ok(v) => v,

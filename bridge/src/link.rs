@@ -8,9 +8,10 @@
 //!   tick), and truth: `CongestionControl::Drop` and express (Zenoh adds no
 //!   batching of its own): when the link is congested a batch is dropped
 //!   rather than queued, and the receiver keeps only the newest
-//!   ([`SENSING_RING`] per host); sensing in lockstep: `Block` (the world
-//!   waits for every command, so no sample may be lost; one batch per host
-//!   is in flight);
+//!   ([`SENSING_RING`] per agent of the host: a tick may go in one batch
+//!   per agent); sensing in lockstep: `Block` (the world waits for every
+//!   command, so no sample may be lost), received into a FIFO
+//!   (`join/inbox.rs`);
 //! - command batches: `CongestionControl::Block` (TCP is reliable; a full
 //!   queue holds the sender rather than losing a command), express,
 //!   received into a bounded FIFO of [`COMMAND_FIFO`] per remote agent.
@@ -20,7 +21,8 @@ use std::time::Duration;
 use safeswarm_wire::RunName;
 use zenoh::Wait as _;
 
-/// Sensing batches kept per host at the receiving bridge (newest wins).
+/// Sensing batches kept per agent of the host at the receiving bridge in
+/// real time (default 2; newest win).
 pub const SENSING_RING: usize = 2;
 /// Command batches queued at host A's bridge, per remote agent.
 pub const COMMAND_FIFO: usize = 16;
