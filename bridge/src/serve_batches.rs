@@ -25,7 +25,52 @@ struct HostOut {
     /// Host A's index (in `--remote` order) of each of its agents.
     slots: Vec<usize>,
     gather: Gather<Sensing>,
+    stops: StopsSent,
     publisher: zenoh::pubsub::Publisher<'static>,
+}
+
+impl HostOut {
+    /// The batch of the entries gathered, with the stops sent before
+    /// ([`StopsSent`]); whether it carries a stop.
+    fn batch(&mut self, ids: &[usize]) -> (Vec<u8>, bool) {
+        let entries = self.gather.take();
+        let again = self.stops.again(&entries);
+        let mut w = Writer::new(Kind::Sensing, self.number, now_ns(), entries.len() + again.len());
+        for (n, s) in entries.iter().chain(&again) {
+            w.sensing(ids[self.slots[*n]], s);
+        }
+        (w.finish(&self.key), self.stops.any())
+    }
+}
+
+/// One host's stops sent, per agent (its index on the host). The joined
+/// host keeps only its newest batches in real time, and a tick's or the
+/// stops' entries may go in several: so every batch after an agent's stop
+/// carries that stop again, and the newest batch has every stop so far.
+#[derive(Debug, Clone, Default)]
+struct StopsSent(Vec<Option<Sensing>>);
+
+impl StopsSent {
+    fn new(agents: usize) -> Self {
+        Self(vec![None; agents])
+    }
+
+    /// Takes in the stops among `entries` (the next batch's); the stops
+    /// sent before that it must carry again.
+    fn again(&mut self, entries: &[(usize, Sensing)]) -> Vec<(usize, Sensing)> {
+        for (n, s) in entries {
+            if s.kind == SensingKind::Stop as u32 {
+                self.0[*n] = Some(*s);
+            }
+        }
+        let carried = |n: usize| entries.iter().any(|(m, _)| *m == n);
+        self.0.iter().enumerate().filter(|(n, _)| !carried(*n)).filter_map(|(n, s)| s.map(|s| (n, s))).collect()
+    }
+
+    /// Whether any stop went.
+    fn any(&self) -> bool {
+        self.0.iter().any(Option::is_some)
+    }
 }
 
 /// The remote agents' sensing, one batch per joined host and tick.
@@ -71,14 +116,15 @@ impl SensingOut {
             }
             if let Some(out) = self.hosts.iter_mut().find(|o| o.number == h.number) {
                 out.gather = Gather::new(slots.len());
+                out.stops = StopsSent::new(slots.len());
                 out.slots = slots;
                 continue;
             }
             let p = session.declare_publisher(k.sensing_batch(h.number)).congestion_control(self.congestion);
             let publisher =
                 p.express(true).wait().map_err(|e| BridgeError::Link(link::LinkError::Zenoh(e.to_string())))?;
-            let gather = Gather::new(slots.len());
-            self.hosts.push(HostOut { number: h.number, key: h.batch_key(), slots, gather, publisher });
+            let (gather, stops) = (Gather::new(slots.len()), StopsSent::new(slots.len()));
+            self.hosts.push(HostOut { number: h.number, key: h.batch_key(), slots, gather, stops, publisher });
         }
         self.hosts.sort_by_key(|h| h.number);
         Ok(())
@@ -103,14 +149,7 @@ impl SensingOut {
         let mut wait = POLL;
         for out in &mut self.hosts {
             if out.gather.due(now) {
-                let entries = out.gather.take();
-                let mut w = Writer::new(Kind::Sensing, out.number, now_ns(), entries.len());
-                let mut stop = false;
-                for (n, s) in &entries {
-                    w.sensing(self.ids[out.slots[*n]], s);
-                    stop |= s.kind == SensingKind::Stop as u32;
-                }
-                let bytes = w.finish(&out.key);
+                let (bytes, stop) = out.batch(&self.ids);
                 // The end of the run must arrive: a stop goes with `Block`.
                 let _ = if stop {
                     session.put(k.sensing_batch(out.number), bytes).congestion_control(CongestionControl::Block).wait()
@@ -151,5 +190,34 @@ impl CommandsIn {
         }
         let (key, agents) = self.hosts.get(h as usize).ok_or(BatchError::UnknownHost(h))?;
         batch::decode_commands(bytes, &batch::Origin { host: h, key, agents })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use safeswarm_control::AgentState;
+
+    use super::*;
+
+    fn tick(t: u64) -> Sensing {
+        Sensing::new(t, 7, AgentState::default(), &[], None)
+    }
+
+    fn agents(v: &[(usize, Sensing)]) -> Vec<usize> {
+        v.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// The stops of 4 agents went in three batches ([0], [1], [2, 3]); a
+    /// receiver that kept only the last two lost agent 0's stop, and agent
+    /// 0 ran on after the end. Now the last batch carries every stop.
+    #[test]
+    fn every_batch_after_a_stop_carries_it_again() {
+        let (mut s, stop) = (StopsSent::new(4), Sensing::stop(7));
+        assert!(s.again(&[(0, tick(9)), (1, tick(9))]).is_empty() && !s.any());
+        assert!(s.again(&[(0, stop)]).is_empty(), "the stop itself is in the batch");
+        assert_eq!(agents(&s.again(&[(1, stop)])), [0]);
+        assert_eq!(agents(&s.again(&[(2, stop), (3, stop)])), [0, 1]);
+        assert_eq!(agents(&s.again(&[(3, stop)])), [0, 1, 2], "a stop once");
+        assert!(s.any());
     }
 }
