@@ -34,9 +34,14 @@ use crate::{BridgeError, POLL};
 
 /// How long the bridge waits for the world's static data.
 const INFO_TIMEOUT: Duration = Duration::from_secs(10);
-/// How long the bridge lingers after forwarding the last stop, so Zenoh
-/// flushes it.
-const LINGER: Duration = Duration::from_millis(300);
+/// Longest the bridge waits, once every remote agent's stop went, for its
+/// peers to leave [ms] (default 2000: within the 3 s the world gives its
+/// bridge to end, `BRIDGE_GRACE` of world/src/runtime/hosts.rs). A joined
+/// host leaves once its agents have exited, so its stops have arrived; a
+/// watcher once its monitor is done.
+const DEPART: Duration = Duration::from_millis(2000);
+/// How often the bridge looks whether its peers have left [ms] (default 10).
+const DEPART_POLL: Duration = Duration::from_millis(10);
 
 /// What `serve` is told.
 #[derive(Debug, Clone)]
@@ -209,8 +214,8 @@ fn answer_join(q: &zenoh::query::Query, hello: &Hello, claims: &Mutex<Claims>) {
 
 /// Up: sensing and truth samples to Zenoh as the world publishes them
 /// (the truth to the watchers' session too, when it is another), until
-/// every remote agent's stop is forwarded, a termination signal, or the
-/// world is gone.
+/// every remote agent's stop is forwarded and its peers have left
+/// ([`await_departure`]), a termination signal, or the world is gone.
 fn forward_up(
     node: &iceoryx2::node::Node<ipc::Service>,
     (session, watchers): (&zenoh::Session, Option<&zenoh::Session>),
@@ -243,7 +248,7 @@ fn forward_up(
         wait = outs.flush(session, k)?;
         forward_truth(&truth, &truth_sessions, &truth_outs, k);
         if stopped.iter().all(|s| *s) {
-            std::thread::sleep(LINGER);
+            await_departure(&truth_sessions);
             return Ok(());
         }
         if last_alive.elapsed() >= POLL {
@@ -252,6 +257,18 @@ fn forward_up(
                 return Err(BridgeError::WorldGone(o.run.to_string()));
             }
         }
+    }
+}
+
+/// Until no peer is left on `sessions` (so nothing sent to them is still
+/// on its way when the link closes), [`DEPART`] at most, or a signal.
+fn await_departure(sessions: &[&zenoh::Session]) {
+    let start = Instant::now();
+    while start.elapsed() < DEPART && signals::requested().is_none() {
+        if sessions.iter().all(|s| s.info().peers_zid().wait().next().is_none()) {
+            return;
+        }
+        std::thread::sleep(DEPART_POLL);
     }
 }
 
