@@ -250,6 +250,9 @@ impl AgentNode {
                 continue;
             }
             (self.acted, self.slot_fed) = (Some(sample.tick), from_slot);
+            if let Some(t) = self.ticks.as_mut() {
+                t.begin();
+            }
             if self.hooks.hangs_at(sample.tick) {
                 return Ok(self.hang());
             }

@@ -33,6 +33,8 @@ pub(crate) struct TickWaker {
     off: bool,
     /// The last wait on the tick word timed out.
     timed_out: bool,
+    /// A tick word of the segment has moved: the ticks are on it.
+    begun: bool,
     /// Ticks in a row answered after a time-out that the word never showed.
     undriven: u32,
 }
@@ -41,12 +43,25 @@ impl TickWaker {
     /// For agent `id` of the `agents` agents of run `run` (the segment is
     /// opened once the world has made it).
     pub(crate) fn new(run: RunName, id: usize, agents: usize) -> Self {
-        Self { run, id, agents, segment: None, parting: None, seen: None, off: false, timed_out: false, undriven: 0 }
+        Self {
+            run,
+            id,
+            agents,
+            segment: None,
+            parting: None,
+            seen: None,
+            off: false,
+            timed_out: false,
+            begun: false,
+            undriven: 0,
+        }
     }
 
-    /// The segment, opened on first use; `None` while the world has not
-    /// made it yet, or once the agent has left it. A file that is there
-    /// but cannot be trusted sends the agent to the events path.
+    /// The segment once its ticks have begun; `None` while the world has
+    /// not made it yet or no tick word has moved (the world makes it before
+    /// the raw floor, whose samples come on the events; the agent opens and
+    /// maps it meanwhile), or once the agent has left it. A file that is
+    /// there but cannot be trusted sends the agent to the events path.
     fn segment(&mut self) -> Option<&mut WakeAgent> {
         if self.segment.is_none() && !self.off {
             match WakeAgent::open(&self.run, self.id, self.agents) {
@@ -55,7 +70,10 @@ impl TickWaker {
                 Err(e) => self.leave(Some(e.to_string())),
             }
         }
-        self.segment.as_mut()
+        if !self.begun {
+            self.begun = self.segment.as_ref().is_some_and(|s| s.generation() != 0);
+        }
+        self.segment.as_mut().filter(|_| self.begun)
     }
 
     /// Goes on over the events path for good, saying why (`None`: the
@@ -73,10 +91,18 @@ impl TickWaker {
         self.off = true;
     }
 
+    /// The tick loop has begun (the agent acts on a tick sample): from its
+    /// next wait on, the agent sleeps on its tick word, even if the world
+    /// has not moved it yet (it may still be publishing this tick's other
+    /// samples; the word then moves and wakes the agent, nothing is lost).
+    pub(crate) fn begin(&mut self) {
+        self.begun = true;
+    }
+
     /// Whether the agent sleeps on the tick word (the segment is open), so
     /// its sensing events are no longer sent.
     pub(crate) fn on_segment(&self) -> bool {
-        self.segment.is_some()
+        self.begun && self.segment.is_some()
     }
 
     /// Waits up to [`POLL`] for the next tick; `false`: wait on the events
@@ -118,7 +144,7 @@ impl TickWaker {
     /// Writes the sealed command `c` into this agent's slot, if it is still
     /// on the segment; whether it did (else it goes over iceoryx2).
     pub(crate) fn write_slot(&self, c: &Command) -> bool {
-        self.segment.as_ref().map(|s| s.write_command(c)).is_some()
+        self.segment.as_ref().filter(|_| self.begun).map(|s| s.write_command(c)).is_some()
     }
 
     /// Whether the agent's command goes without its event, counted in on

@@ -49,6 +49,8 @@
 mod segment;
 #[path = "wake_slots.rs"]
 mod slots;
+#[path = "wake_window.rs"]
+mod window;
 
 #[path = "wake_agent.rs"]
 mod agent;

@@ -48,7 +48,7 @@ impl WakeAgent {
             .map_err(|source| WakeError::File { path: path.clone(), what: "opening it", source })?;
         let want = u32::try_from(agents).map_err(|_| WakeError::TooMany { agents })?;
         check_file(&file, &path, want)?;
-        let map = Mapping::new(&file, &path, want)?;
+        let map = Mapping::for_agent(&file, &path, want, id)?;
         let invalid = |rule: String| Err(WakeError::Invalid { path: path.clone(), rule });
         let w = map.words();
         let (magic, count, split) =

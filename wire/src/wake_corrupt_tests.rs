@@ -213,3 +213,19 @@ fn garbage_counts_end_at_the_deadline() {
     assert_eq!(world.wait_replies(seen, deadline), ReplyWake::TimedOut);
     assert!(now_ns() >= deadline);
 }
+
+/// An agent maps the words and its own slot only: another agent's slot is
+/// not in its mapping (nor could a bad index reach past the file).
+#[test]
+fn an_agent_maps_its_own_slot_only() {
+    let name = run("own");
+    let _world = WakeWorld::create(&name, 4, 2).expect("created");
+    let file = std::fs::File::options().read(true).write(true).open(path(&name)).expect("the segment");
+    let map = segment::Mapping::for_agent(&file, &path(&name), 4, 2).expect("mapped");
+    assert!(map.slot(2).is_some());
+    for other in [0, 1, 3, 4, usize::MAX] {
+        assert!(map.slot(other).is_none(), "slot {other}");
+    }
+    let whole = segment::Mapping::new(&file, &path(&name), 4).expect("mapped");
+    assert!((0..4).all(|i| whole.slot(i).is_some()) && whole.slot(4).is_none());
+}

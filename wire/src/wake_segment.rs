@@ -2,14 +2,13 @@
 //! when a process opens the file and every time it uses it.
 
 use std::fs::File;
-use std::os::fd::AsRawFd;
 use std::os::unix::fs::MetadataExt;
 use std::path::Path;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 use super::WakeError;
 use super::slots::{SLOT_LEN, Slot};
-use safeswarm_os::sigbus::Guard;
+use super::window::Window;
 
 /// Identifies a wake segment of this layout ("SSWWAKE4": eight waves, no
 /// stop word, a slot per agent after the words).
@@ -116,72 +115,75 @@ pub enum Corrupt {
     },
 }
 
-/// A mapping of the segment, guarded against SIGBUS.
+/// A mapping of the segment, guarded against SIGBUS: the whole file (the
+/// world), or the words and one agent's slot (an agent maps O(1) pages, not
+/// every agent's slot: at N = 256 each of 256 agents would otherwise map
+/// and lock 1 MB, 260 pages, as it joins the ticks).
 pub(super) struct Mapping {
-    words: *mut Words,
-    /// Its length [bytes]: [`len`] of its agents.
-    len: usize,
+    /// From the start of the file: the words, and every slot for the world.
+    head: Window,
+    /// An agent's own slot (`None`: the head holds every slot).
+    own: Option<(usize, Window)>,
     /// Its agents (slots).
     agents: u32,
-    guard: Option<Guard>,
 }
 
-// SAFETY: the mapping belongs to no thread: the raw pointer is a shared
-// mapping valid until drop (which unmaps it once), and the guard is a slot
-// index; moving both to another thread changes nothing they point to.
+// SAFETY: the mapping belongs to no thread: the windows are shared
+// mappings valid until drop (each unmapped once), and their guards slot
+// indices; moving them to another thread changes nothing they point to.
 unsafe impl Send for Mapping {}
 // SAFETY: through `&Mapping` the words are reached only as `&Words`, whose
-// fields are all atomics, and the guard only read (`faulted`); a slot is
+// fields are all atomics, and the guards only read (`faulted`); a slot is
 // reached only through `Slot`'s sequence words, whose values a reader
 // copies and then checks (the module's doc): nothing is trusted unchecked.
 unsafe impl Sync for Mapping {}
 
+/// Where agent i's slot starts in the file [bytes].
+fn slot_at(i: usize) -> usize {
+    SLOTS_AT + i * SLOT_LEN
+}
+
 impl Mapping {
-    /// Maps the first [`len`]`(agents)` bytes of `file` (checked or sized
-    /// to that length by the caller) and guards them.
+    /// Maps all [`len`]`(agents)` bytes of `file` (checked or sized to that
+    /// length by the caller) and guards them: the world's mapping.
     pub(super) fn new(file: &File, path: &Path, agents: u32) -> Result<Self, WakeError> {
-        let len = len(agents);
-        // SAFETY: a fresh shared mapping of `len` bytes of an open file; the
-        // pointer is checked below. A later truncation is caught (Guard).
-        let ptr = unsafe {
-            libc::mmap(
-                std::ptr::null_mut(),
-                len,
-                libc::PROT_READ | libc::PROT_WRITE,
-                libc::MAP_SHARED,
-                file.as_raw_fd(),
-                0,
-            )
-        };
-        if ptr == libc::MAP_FAILED {
-            let source = std::io::Error::last_os_error();
-            return Err(WakeError::File { path: path.to_owned(), what: "mapping it", source });
-        }
-        // Unmapped again on drop if the guard cannot be had.
-        let mut map = Self { words: ptr.cast(), len, agents, guard: None };
-        let guard = Guard::register(ptr, len).map_err(|source| WakeError::Guard { path: path.to_owned(), source })?;
-        map.guard = Some(guard);
-        Ok(map)
+        Ok(Self { head: Window::new(file, path, 0, len(agents))?, own: None, agents })
+    }
+
+    /// Maps the words and agent `id`'s slot of a file of `agents` agents
+    /// (checked to that length by the caller): an agent's mapping.
+    pub(super) fn for_agent(file: &File, path: &Path, agents: u32, id: usize) -> Result<Self, WakeError> {
+        let head = Window::new(file, path, 0, SLOTS_AT)?;
+        let own = (id < agents as usize).then(|| Window::new(file, path, slot_at(id), slot_at(id) + SLOT_LEN));
+        Ok(Self { head, own: own.transpose()?.map(|w| (id, w)), agents })
     }
 
     pub(super) fn words(&self) -> &Words {
-        // SAFETY: the mapping lives as long as `self` and is `len` bytes,
+        // SAFETY: the head maps at least the words from the file's start
+        // (both constructors map it from byte 0, at least SLOTS_AT bytes),
         // page-aligned; a page the file no longer backs is replaced by a
         // zero page on first touch (Guard), so every read is defined.
-        unsafe { &*self.words }
+        unsafe { &*self.head.base().cast() }
     }
 
-    /// Agent i's slot (`None` past the agents the mapping holds).
+    /// Agent i's slot, if this mapping holds it (`None` past the agents,
+    /// or another agent's slot in an agent's mapping).
     pub(super) fn slot(&self, i: usize) -> Option<*mut Slot> {
-        // SAFETY: in bounds: slot i ends at `len(i + 1) <= self.len`; the
-        // mapping is page-aligned and slots are 64-byte multiples after
-        // 320 bytes of words, so the pointer is aligned for `Slot`.
-        (i < self.agents as usize).then(|| unsafe { self.words.cast::<u8>().add(SLOTS_AT + i * SLOT_LEN).cast() })
+        if i >= self.agents as usize {
+            return None;
+        }
+        let window = match &self.own {
+            Some((id, w)) => (*id == i).then_some(w)?,
+            None => &self.head,
+        };
+        // Aligned for `Slot`: slots are 64-byte multiples after 704 bytes
+        // of words, and every window starts on a page of the file.
+        window.at(slot_at(i), SLOT_LEN).map(<*mut u8>::cast)
     }
 
-    /// Whether a SIGBUS replaced the mapping by zero pages.
+    /// Whether a SIGBUS replaced a window by zero pages.
     pub(super) fn faulted(&self) -> bool {
-        self.guard.as_ref().is_some_and(Guard::faulted)
+        self.head.faulted() || self.own.as_ref().is_some_and(|(_, w)| w.faulted())
     }
 
     /// The segment is still the one made for `agents` agents split at
@@ -201,15 +203,6 @@ impl Mapping {
             return Err(Corrupt::Layout);
         }
         Ok(())
-    }
-}
-
-impl Drop for Mapping {
-    fn drop(&mut self) {
-        // Unguarded first: the range is no longer ours once unmapped.
-        drop(self.guard.take());
-        // SAFETY: the mapping made in `new`, unmapped once.
-        unsafe { libc::munmap(self.words.cast(), self.len) };
     }
 }
 

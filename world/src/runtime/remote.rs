@@ -9,7 +9,7 @@ mod collect;
 mod futex;
 mod publish;
 
-pub use futex::{auto_path, refuse_foreign};
+pub use futex::{auto_path, make_segment, refuse_foreign};
 
 use safeswarm_control::Perception;
 use safeswarm_os::clock::{Nanos, now_ns};

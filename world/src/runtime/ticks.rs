@@ -103,12 +103,16 @@ fn run_session(
         agents: (0..n).map(|i| wire.children.pid(i).map(rt::inspect).unwrap_or_default()).collect(),
         idle: session.idle_rt.clone().unwrap_or_default(),
     });
+    // Made before the floor: the agents open and map it while they wait
+    // for their first tick (they use it once a tick word moves).
+    let segment = super::remote::make_segment(o, n);
     if o.floor_ticks > 0 {
         let fo = FloorOptions { ticks: o.floor_ticks, mode: o.mode, period_ns, agent_timeout: o.agent_timeout };
         let f = floor::measure(&mut wire, &mut judges.ledger, &timer, fo)?;
         (timing.floor, timing.floor_misses) = (Some(f.stages), f.misses);
     }
     let mut remote = Remote::new(scenario, o, wire, links, (&timer, period_ns), timing);
+    remote.adopt_segment(segment);
     let drive_options = DriveOptions {
         record: o.record.clone(),
         progress: o.progress,

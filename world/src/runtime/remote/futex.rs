@@ -16,7 +16,9 @@ use safeswarm_os::rt::{self, Placement};
 use safeswarm_os::signals;
 use safeswarm_scenario::Scenario;
 use safeswarm_wire::messages::Mode;
-use safeswarm_wire::wake::{Corrupt, ReplyWake, UNCOUNTED_TICKS, WAVES, WakePath, WakeWorld, populated, wave_of};
+use safeswarm_wire::wake::{
+    Corrupt, ReplyWake, UNCOUNTED_TICKS, WAVES, WakeError, WakePath, WakeWorld, populated, wave_of,
+};
 
 use super::Remote;
 use crate::runtime::MultiOptions;
@@ -61,6 +63,8 @@ pub(super) struct FutexWake {
     on_slot: Vec<bool>,
     /// The sequence word of agent i's last command taken from its slot.
     taken: Vec<u32>,
+    /// The first tick has begun.
+    begun: bool,
     /// The segment left during this tick (closed, its agents woken): its
     /// slots are still read until the tick ends, since commands written
     /// there before an agent saw the mark are this tick's.
@@ -77,6 +81,21 @@ impl FutexWake {
         let service = notify || !self.on_slot.get(i).copied().unwrap_or(false);
         Route { slot: self.world.as_ref(), service, notify }
     }
+}
+
+/// The run's wake segment for its `n` agents on the futex path, and its
+/// split (`None` on the events path): agents `0..split` off the world's CPU
+/// under `--rt --rt-place shared`, else all of them.
+#[must_use]
+pub fn make_segment(o: &MultiOptions, n: usize) -> Option<Result<(WakeWorld, usize), WakeError>> {
+    if o.overrides.wake != WakePath::Futex {
+        return None;
+    }
+    let split = match (o.rt, o.rt_place) {
+        (true, Placement::Shared) => rt::shared_split(rt::available_cpus().len(), n),
+        _ => n,
+    };
+    Some(WakeWorld::create(&o.run, n, split).map(|w| (w, split)))
 }
 
 /// `--wake futex` needs agents that count themselves in: refused (exit 2)
@@ -145,24 +164,14 @@ impl Remote<'_> {
             self.leave_segment(k, c);
             return;
         }
-        self.futex.notify_events = self.futex.world.is_none();
+        // The first tick also notifies the events: the agents wait on them
+        // until a tick word moves.
+        self.futex.notify_events = !std::mem::replace(&mut self.futex.begun, true);
         if self.futex.world.is_none() {
-            let n = self.links.len();
-            let split = match (self.o.rt, self.o.rt_place) {
-                (true, Placement::Shared) => rt::shared_split(rt::available_cpus().len(), n),
-                _ => n,
-            };
-            match WakeWorld::create(&self.o.run, n, split) {
-                Ok(w) => self.futex.world = Some(w),
-                Err(e) => {
-                    eprintln!("world: warning: tick {k}: {e}; the ticks go on over the events path");
-                    self.futex.off = true;
-                    return;
-                }
+            self.adopt_segment(make_segment(self.o, self.links.len()));
+            if self.futex.world.is_none() {
+                return;
             }
-            self.futex.split = split;
-            self.futex.on_slot = vec![false; n];
-            self.futex.taken = vec![0; n];
         }
         self.futex.started = 0;
         let expected = self.links.iter().filter(|l| l.health() == Health::Ok).count();
@@ -170,6 +179,25 @@ impl Remote<'_> {
         match prepared {
             Some(Ok(seen)) => self.futex.seen = seen,
             Some(Err(c)) => self.leave_segment(k, c),
+            None => {}
+        }
+    }
+
+    /// Futex path: takes the segment made for this run ([`make_segment`],
+    /// before the raw floor, so the agents open and map it while they wait
+    /// for their first tick, not in it), or says why there is none and
+    /// goes on over the events path.
+    pub fn adopt_segment(&mut self, made: Option<Result<(WakeWorld, usize), WakeError>>) {
+        match made {
+            Some(Ok((w, split))) => {
+                let n = self.links.len();
+                (self.futex.split, self.futex.on_slot, self.futex.taken) = (split, vec![false; n], vec![0; n]);
+                self.futex.world = Some(w);
+            }
+            Some(Err(e)) => {
+                eprintln!("world: warning: before the first tick: {e}; the ticks go on over the events path");
+                self.futex.off = true;
+            }
             None => {}
         }
     }
