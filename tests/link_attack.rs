@@ -138,9 +138,14 @@ fn a_stranger_at_the_port_learns_nothing_and_moves_nothing_and_a_second_join_is_
     let home = stranger_home(&h);
     let foreign = strangers_certs(&h, &home);
     let sum = h.dir.path("world.json");
+    // The second join below must find the first one's run still going: it
+    // comes after the catcher's 4 s and a probe, so the lockstep run is the
+    // swap's whole 15 s of simulated time (15 001 ticks, each a round trip
+    // over the link), not 4 s, which the batched bridge ran in under 3 s of
+    // wall time, ending before the second join asked.
     let world = spawn_quiet(
         h.world_a("run", &scenario("swap.toml"))
-            .args(["--duration", "4", "--agent-timeout-ms", "20000", "--summary"])
+            .args(["--duration", "15", "--agent-timeout-ms", "20000", "--summary"])
             .arg(&sum),
     );
     wait_for_door(&h);
