@@ -357,10 +357,7 @@ pub fn quiet_iceoryx2() {
 #[must_use]
 pub fn leave(run: &RunName) -> bool {
     let Ok(paths) = run.paths() else { return false };
-    let lock = match RunLock::try_take(&paths.lock, Role::Cleanup) {
-        Ok(l) => l,
-        Err(LockError::Held { .. } | LockError::Io { .. }) => return false,
-    };
+    let Some(lock) = cleanup_lock(&paths.lock) else { return false };
     let Ok(config) = run.config() else { return false };
     let p = presence(&config, "");
     let empty = p.alive.is_empty() && p.others_alive.is_empty();
@@ -369,6 +366,33 @@ pub fn leave(run: &RunName) -> bool {
     }
     drop(lock);
     empty
+}
+
+/// Longest a process leaving the run waits for another one's look (its
+/// clean-up lock) to end before taking its own [ms]: 500.
+const CLEANUP_WAIT: std::time::Duration = std::time::Duration::from_millis(500);
+/// How often it tries again meanwhile [ms]: 5.
+const CLEANUP_POLL: std::time::Duration = std::time::Duration::from_millis(5);
+
+/// The run's lock for a clean-up, unless a world holds it (it cleans up
+/// itself). Another process leaving at the same moment holds it only for
+/// its look: it is waited for (at most [`CLEANUP_WAIT`]), because that one
+/// may have seen this process still alive and left the files, and this one
+/// may be the last out. Taking it once and giving up left a killed world's
+/// files behind when two agents left together.
+fn cleanup_lock(path: &Path) -> Option<RunLock> {
+    let until = std::time::Instant::now() + CLEANUP_WAIT;
+    loop {
+        match RunLock::try_take(path, Role::Cleanup) {
+            Ok(l) => return Some(l),
+            Err(LockError::Held { holder: None | Some((_, Role::Cleanup)), .. })
+                if std::time::Instant::now() < until =>
+            {
+                std::thread::sleep(CLEANUP_POLL);
+            }
+            Err(_) => return None,
+        }
+    }
 }
 
 /// Node name of the world.
@@ -487,6 +511,36 @@ mod tests {
         let (ca, cb) = (a.config().unwrap(), ab.config().unwrap());
         assert_ne!(ca.global.prefix, cb.global.prefix);
         assert_ne!(ca.global.root_path(), cb.global.root_path());
+    }
+
+    /// Two processes leave at once: the first holds the clean-up lock while
+    /// it looks; the second waits for it instead of giving up, and, nobody
+    /// being alive, removes the namespace (before, it returned at once and
+    /// the files stayed).
+    #[test]
+    fn the_last_one_out_waits_for_another_leaving_and_cleans_up() {
+        let run = RunName::new(&format!("leave{}", std::process::id())).unwrap();
+        let file = PathBuf::from(format!("/dev/shm/{}wake", run.shm_prefix()));
+        std::fs::write(&file, b"left").unwrap();
+        let paths = run.paths().unwrap();
+        let other = RunLock::try_take(&paths.lock, Role::Cleanup).expect("the other process's look");
+        let second = std::thread::spawn(move || leave(&run));
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        drop(other);
+        assert!(second.join().unwrap(), "the second one out cleaned up");
+        assert!(!file.exists(), "the namespace's file is gone");
+    }
+
+    /// A world holding the run: a process leaving does not wait for it.
+    #[test]
+    fn a_process_leaving_a_live_worlds_run_returns_at_once() {
+        let run = RunName::new(&format!("leavew{}", std::process::id())).unwrap();
+        let paths = run.paths().unwrap();
+        let world = RunLock::try_take(&paths.lock, Role::World).expect("the world's lock");
+        let start = std::time::Instant::now();
+        assert!(!leave(&run));
+        assert!(start.elapsed() < CLEANUP_WAIT, "it did not wait for the world");
+        drop(world);
     }
 
     #[test]
