@@ -251,9 +251,10 @@ pub fn auto(n_cpus: usize, n_agents: usize) -> Placement {
 
 /// The part of a fair share of the agents (N / CPUs) that
 /// [`Placement::Shared`] puts on the world's CPU, the world's own work
-/// taking the rest [per mille]: 840. Measured (docs/performance.md §8, N =
-/// 128 at 1 kHz, the futex path with the samples in the segment, two
-/// alternated rounds): 0.42 N on the world's CPU of two was late on
+/// taking the rest [per mille]: 840. Measured (docs/performance.md §8 "The
+/// share of the world's CPU", N = 128 at 1 kHz, the futex path with the
+/// samples in the segment, two alternated rounds): 0.42 N on the world's
+/// CPU of two was late on
 /// 0.081 / 0.092 % of agent-ticks, against 0.114 / 0.323 % for the fair
 /// 0.5 N and 0.106 / 0.201 % for 0.36 N.
 pub const WORLD_CPU_SHARE_PER_MILLE: usize = 840;

@@ -68,15 +68,20 @@ fn random_bytes_in_the_slots_are_copied_never_trusted() {
         })
         .collect();
     let mut into = Box::new(crate::messages::Sensing::stop(1));
+    let key = crate::auth::Key::from_bytes([7; crate::auth::KEY_LEN]);
     for round in 0..4u8 {
         let mut bytes = junk.clone();
         // Even sequence words (whole values) in some rounds, odd in others.
         bytes.iter_mut().step_by(64).for_each(|b| *b = round);
         poke(&name, SLOTS_AT as u64, &bytes);
-        let _ = agent.read_sensing(&mut into);
+        let whole = round % 2 == 0;
+        assert_eq!(agent.read_sensing(&mut into), whole, "round {round}: taken only when even and new");
         assert!(into.neighbors().count() <= safeswarm_scenario::capacity::MAX_NEIGHBORS, "the copy stays in its room");
+        assert!(!key.sealed_sensing(&into), "round {round}: a copy of junk is refused by the seal check");
         for i in 0..4 {
-            let _ = world.read_command(i, &mut 0);
+            let c = world.read_command(i, &mut 0);
+            assert_eq!(c.is_some(), whole, "round {round}, slot {i}");
+            assert!(c.is_none_or(|c| key.mac(&c) != c.mac), "round {round}, slot {i}: refused by the seal check");
         }
     }
     assert!(world.read_command(4, &mut 0).is_none(), "no slot past the agents");

@@ -16,6 +16,7 @@ use safeswarm_os::clock::{Nanos, now_ns};
 use safeswarm_scenario::Scenario;
 use safeswarm_verify::{Event, Ledger};
 use safeswarm_wire::messages::{Command, Mode};
+use safeswarm_wire::wake::{WakeError, WakeWorld};
 
 use super::MultiOptions;
 use super::agent_link::{AgentLink, Fault, Health, LinkEvent};
@@ -70,7 +71,8 @@ pub struct Remote<'s> {
 }
 
 impl<'s> Remote<'s> {
-    /// The source over `wire`, whose agents all said hello (`links`).
+    /// The source over `wire`, whose agents all said hello (`links`), and
+    /// the run's wake segment ([`make_segment`]; `None`: the events path).
     #[must_use]
     pub fn new(
         scenario: &'s Scenario,
@@ -79,9 +81,10 @@ impl<'s> Remote<'s> {
         links: Vec<AgentLink>,
         (timer, period_ns): (&'s DeadlineTimer, u64),
         timing: Timing,
+        segment: Option<Result<(WakeWorld, usize), WakeError>>,
     ) -> Self {
         let n = links.len();
-        Self {
+        let mut remote = Self {
             scenario,
             o,
             wire,
@@ -97,7 +100,9 @@ impl<'s> Remote<'s> {
             late: vec![None; n],
             pending: Vec::with_capacity(n),
             futex: futex::FutexWake::default(),
-        }
+        };
+        remote.adopt_segment(segment);
+        remote
     }
 
     /// Periods skipped by a late loop (re-phased).

@@ -111,8 +111,7 @@ fn run_session(
         let f = floor::measure(&mut wire, &mut judges.ledger, &timer, fo)?;
         (timing.floor, timing.floor_misses) = (Some(f.stages), f.misses);
     }
-    let mut remote = Remote::new(scenario, o, wire, links, (&timer, period_ns), timing);
-    remote.adopt_segment(segment);
+    let mut remote = Remote::new(scenario, o, wire, links, (&timer, period_ns), timing, segment);
     let drive_options = DriveOptions {
         record: o.record.clone(),
         progress: o.progress,

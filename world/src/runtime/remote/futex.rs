@@ -149,10 +149,10 @@ fn foreign(scenario: &Scenario, agent_bin: bool, remote: bool) -> Option<String>
 
 impl Remote<'_> {
     /// Futex path: opens tick k's reply count for the healthy agents before
-    /// any sample goes out (the segment is made at the first tick). A
-    /// segment that cannot be made or is found corrupt is said once on
-    /// stderr, and the run goes on over the events path; nothing about the
-    /// segment fails the run.
+    /// any sample goes out (the segment was made before the raw floor,
+    /// [`make_segment`]). A segment found corrupt is said once on stderr,
+    /// and the run goes on over the events path; nothing about the segment
+    /// fails the run.
     pub(super) fn prepare_wake(&mut self, k: u64) {
         self.futex.leaving = None;
         if self.o.overrides.wake != WakePath::Futex || self.futex.off {
@@ -168,10 +168,7 @@ impl Remote<'_> {
         // until a tick word moves.
         self.futex.notify_events = !std::mem::replace(&mut self.futex.begun, true);
         if self.futex.world.is_none() {
-            self.adopt_segment(make_segment(self.o, self.links.len()));
-            if self.futex.world.is_none() {
-                return;
-            }
+            return;
         }
         self.futex.started = 0;
         let expected = self.links.iter().filter(|l| l.health() == Health::Ok).count();
@@ -187,7 +184,7 @@ impl Remote<'_> {
     /// before the raw floor, so the agents open and map it while they wait
     /// for their first tick, not in it), or says why there is none and
     /// goes on over the events path.
-    pub fn adopt_segment(&mut self, made: Option<Result<(WakeWorld, usize), WakeError>>) {
+    pub(super) fn adopt_segment(&mut self, made: Option<Result<(WakeWorld, usize), WakeError>>) {
         match made {
             Some(Ok((w, split))) => {
                 let n = self.links.len();
