@@ -90,8 +90,12 @@ struct View {
 }
 
 impl View {
-    fn of(s: &Sensing) -> Self {
-        Self { tick: s.tick, own: s.own.into(), neighbors: s.neighbors().collect(), leader: s.leader() }
+    /// The sample's view, its neighbours in `neighbors` (emptied first: a
+    /// recycled vector, so a tick allocates nothing).
+    fn of(s: &Sensing, mut neighbors: Vec<Neighbor>) -> Self {
+        neighbors.clear();
+        neighbors.extend(s.neighbors());
+        Self { tick: s.tick, own: s.own.into(), neighbors, leader: s.leader() }
     }
 }
 
@@ -116,6 +120,9 @@ pub struct AgentNode {
     acted: Option<u64>,
     /// The last sample acted on came in the agent's slot.
     slot_fed: bool,
+    /// The neighbours' vector of the last sample handed back
+    /// ([`AgentNode::recycle`]), reused by the next.
+    spare: Vec<Neighbor>,
     pub(crate) hooks: Hooks,
     /// The world process, watched for its exit.
     world: WorldWatch,
@@ -169,6 +176,7 @@ impl AgentNode {
             sensing,
             acted: None,
             slot_fed: false,
+            spare: Vec::new(),
             hooks,
             world,
             _node: node,
@@ -256,7 +264,7 @@ impl AgentNode {
             if self.hooks.hangs_at(sample.tick) {
                 return Ok(self.hang());
             }
-            let view = View::of(sample);
+            let view = View::of(sample, std::mem::take(&mut self.spare));
             return Ok(AgentEvent::Sample(self.sample(view, received_ns, waited, from_slot)?));
         }
     }
@@ -318,6 +326,13 @@ impl AgentNode {
         };
         self.hooks.log(&sample)?;
         Ok(sample)
+    }
+
+    /// Hands a sample back once it is answered: the next sample reuses its
+    /// neighbours' vector instead of allocating one (optional; a loop that
+    /// drops its samples allocates one per tick).
+    pub fn recycle(&mut self, sample: Sample) {
+        self.spare = sample.neighbors;
     }
 
     /// Sends the control of `sample`: u and its parts, or `ControlError`

@@ -38,6 +38,7 @@ pub fn run_with<C: NominalController + ?Sized>(node: &mut AgentNode, controller:
             AgentEvent::Sample(s) => {
                 let outcome = node.system().control_with(id, &s.perception(), safety, |i| controller.nominal(i));
                 node.reply(&s, outcome)?;
+                node.recycle(s);
             }
             AgentEvent::Stop => return Ok(Exit::Stopped),
             AgentEvent::Interrupted => return Ok(Exit::Interrupted),

@@ -193,6 +193,14 @@ impl Children {
         Ok(())
     }
 
+    /// Whether any child of this process (an agent, the monitor, …) has
+    /// exited and not been reaped: one system call at any N. When false, no
+    /// agent's [`Children::exited`] can be `Some`.
+    #[must_use]
+    pub fn any_exited(&self) -> bool {
+        safeswarm_os::child_exit::any_child_exited()
+    }
+
     /// Agent i's exit status, if it has exited (reaps it).
     pub fn exited(&mut self, i: usize) -> Option<ExitStatus> {
         let child = self.agents[i].as_mut()?;

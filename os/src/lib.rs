@@ -4,6 +4,7 @@
 //! (SIGBUS), the per-user private roots and run locks, bounded reads of
 //! untrusted files, output files, and stdout/stderr that never panic.
 
+pub mod child_exit;
 pub mod clock;
 pub mod idle;
 pub mod output_file;

@@ -27,8 +27,9 @@ use std::time::{Duration, Instant};
 
 use siphasher::sip128::SipHasher24;
 
-use crate::messages::{Body, Command, Sensing};
-use safeswarm_scenario::capacity::MAX_NEIGHBORS;
+use crate::mac_bytes;
+pub use crate::mac_bytes::mac_input;
+use crate::messages::{Command, Sensing};
 
 /// Bytes of a key.
 pub const KEY_LEN: usize = 16;
@@ -148,7 +149,7 @@ impl Key {
     /// [`MAC_INPUT_LEN`] bytes, as `[h1, h2]`.
     #[must_use]
     pub fn mac(&self, c: &Command) -> [u64; 2] {
-        let h = SipHasher24::new_with_key(&self.0).hash(&mac_input(c));
+        let h = mac_bytes::of_command(c, |b| SipHasher24::new_with_key(&self.0).hash(b));
         [h.h1, h.h2]
     }
 
@@ -160,9 +161,7 @@ impl Key {
     /// The MAC of a sensing sample under this key, as `[h1, h2]`.
     #[must_use]
     pub fn sensing_mac(&self, s: &Sensing) -> [u64; 2] {
-        let mut buf = [0u8; SENSING_HEAD_LEN + MAX_NEIGHBORS * SENSED_LEN];
-        let len = sensing_input(s, &mut buf);
-        let h = SipHasher24::new_with_key(&self.0).hash(&buf[..len]);
+        let h = mac_bytes::of_sensing(s, |b| SipHasher24::new_with_key(&self.0).hash(b));
         [h.h1, h.h2]
     }
 
@@ -180,45 +179,6 @@ impl Key {
     }
 }
 
-/// Little-endian writer into a fixed buffer.
-struct Put<'a> {
-    out: &'a mut [u8],
-    at: usize,
-}
-
-impl Put<'_> {
-    fn bytes(&mut self, b: &[u8]) {
-        self.out[self.at..self.at + b.len()].copy_from_slice(b);
-        self.at += b.len();
-    }
-
-    fn body(&mut self, b: &Body) {
-        for v in b.p.iter().chain(&b.q) {
-            self.bytes(&v.to_le_bytes());
-        }
-    }
-}
-
-/// Writes the bytes a sensing sample's MAC covers into `out`; returns how
-/// many.
-fn sensing_input(s: &Sensing, out: &mut [u8]) -> usize {
-    let mut w = Put { out, at: 0 };
-    for v in [s.tick, s.hash, s.sent_ns] {
-        w.bytes(&v.to_le_bytes());
-    }
-    for v in [s.kind, s.n_neighbors, s.has_leader, s.reserved] {
-        w.bytes(&v.to_le_bytes());
-    }
-    w.body(&s.own);
-    w.body(&s.leader);
-    for n in &s.neighbors[..(s.n_neighbors as usize).min(MAX_NEIGHBORS)] {
-        w.bytes(&n.index.to_le_bytes());
-        w.bytes(&n.reserved.to_le_bytes());
-        w.body(&n.body);
-    }
-    w.at
-}
-
 /// A reader that waits for `ready` before each read.
 struct Polled<F, R> {
     ready: F,
@@ -230,26 +190,6 @@ impl<F: FnMut() -> std::io::Result<()>, R: Read> Read for Polled<F, R> {
         (self.ready)()?;
         self.inner.read(buf)
     }
-}
-
-/// The bytes a command's MAC covers: every field before `mac`,
-/// little-endian, in declaration order.
-#[must_use]
-pub fn mac_input(c: &Command) -> [u8; MAC_INPUT_LEN] {
-    let mut out = [0u8; MAC_INPUT_LEN];
-    let mut w = Put { out: &mut out, at: 0 };
-    for v in [c.tick, c.hash, c.received_ns, c.sent_ns, c.compute_ns] {
-        w.bytes(&v.to_le_bytes());
-    }
-    for v in [c.status, c.active, c.pid, c.lost_links] {
-        w.bytes(&v.to_le_bytes());
-    }
-    let floats = c.u.iter().chain(&c.u_nominal).chain(&c.delta).chain([&c.barrier, &c.a]).chain(&c.b);
-    for v in floats.chain([&c.c, &c.h0]) {
-        w.bytes(&v.to_le_bytes());
-    }
-    debug_assert_eq!(w.at, MAC_INPUT_LEN);
-    out
 }
 
 /// What the world knows of the process it spawned for an agent.
@@ -447,8 +387,7 @@ mod tests {
         let mut stop = Sensing::stop(0xfeed);
         stop.mac = s.mac;
         assert!(!k.sealed_sensing(&stop), "a stop under a copied MAC");
-        let mut b = [0u8; SENSING_HEAD_LEN + MAX_NEIGHBORS * SENSED_LEN];
-        assert_eq!(sensing_input(&s, &mut b), SENSING_HEAD_LEN + SENSED_LEN);
+        assert_eq!(mac_bytes::of_sensing(&s, <[u8]>::len), SENSING_HEAD_LEN + SENSED_LEN);
         assert_eq!(std::mem::offset_of!(Sensing, neighbors), SENSING_HEAD_LEN);
         assert_eq!(std::mem::size_of::<crate::messages::Sensed>(), SENSED_LEN);
     }
@@ -467,8 +406,7 @@ mod tests {
         let mut c = Sensing::new(2, 1, AgentState::default(), &[nb[0]; 6], None);
         s.copy_in_use(&mut c);
         assert!(k.sealed_sensing(&c), "the copy verifies under the same key");
-        let mut b = [0u8; SENSING_HEAD_LEN + MAX_NEIGHBORS * SENSED_LEN];
-        assert_eq!(sensing_input(&c, &mut b), SENSING_HEAD_LEN + 3 * SENSED_LEN);
+        assert_eq!(mac_bytes::of_sensing(&c, <[u8]>::len), SENSING_HEAD_LEN + 3 * SENSED_LEN);
         assert_eq!(
             (c.tick, c.hash, c.sent_ns, c.kind, c.n_neighbors, c.has_leader, c.mac),
             (7, 0xbeef, 123, s.kind, 3, 1, s.mac)

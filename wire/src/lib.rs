@@ -9,6 +9,7 @@ pub mod auth;
 pub mod exit;
 pub mod futex;
 pub mod global_mgmt;
+mod mac_bytes;
 pub mod messages;
 pub mod naming;
 pub mod plain;

@@ -248,8 +248,12 @@ impl Remote<'_> {
         self.late[i] = Some(c);
     }
 
-    /// Pending agents whose process exited are dead.
+    /// Pending agents whose process exited are dead. Looked at one by one
+    /// only when some child has exited (one system call otherwise).
     fn check_deaths(&mut self, k: u64, ledger: &mut Ledger) {
+        if !self.wire.children.any_exited() {
+            return;
+        }
         let mut died = Vec::new();
         let children = &mut *self.wire.children;
         self.pending.retain(|&i| match children.exited(i) {
@@ -269,13 +273,14 @@ impl Remote<'_> {
     /// a valid command; it is not waited for. One that exited is dead.
     fn rejoin_faulty(&mut self, k: u64, ledger: &mut Ledger) {
         self.read_faulty(k, ledger);
+        let any_exited = self.wire.children.any_exited();
         for i in 0..self.links.len() {
             if !is_faulty(self.links[i].health()) {
                 continue;
             }
             if self.got[i].is_some() {
                 self.report(k, i, &AgentLink::recovered(), ledger);
-            } else if self.wire.children.exited(i).is_some() {
+            } else if any_exited && self.wire.children.exited(i).is_some() {
                 self.on(k, i, LinkEvent::Exited { status: None }, ledger);
             }
         }
