@@ -228,12 +228,17 @@ impl AgentNode {
                 if !self.greeted {
                     self.greeted = self.link.answer(u64::MAX, CommandStatus::Hello)? > 0;
                 }
-                let since = *last_alive_check.get_or_insert_with(Instant::now);
-                if since.elapsed() >= POLL {
-                    last_alive_check = Some(Instant::now());
-                    if !self.world_alive() {
-                        return Ok(AgentEvent::WorldGone);
+                // One clock read on the first empty look (every tick's
+                // look before waiting), none of `elapsed`'s.
+                match last_alive_check {
+                    None => last_alive_check = Some(Instant::now()),
+                    Some(since) if since.elapsed() >= POLL => {
+                        last_alive_check = Some(Instant::now());
+                        if !self.world_alive() {
+                            return Ok(AgentEvent::WorldGone);
+                        }
                     }
+                    Some(_) => {}
                 }
                 continue;
             };

@@ -11,7 +11,6 @@ use super::{AGENT_STORM, Corrupt, TickWake, WakeError, path};
 use crate::futex::{Woken, wait_while, wake_all, wake_one};
 use crate::messages::{Command, Sensing};
 use crate::naming::RunName;
-use safeswarm_os::clock::now_ns;
 
 /// An agent's side: opens the world's segment.
 pub struct WakeAgent {
@@ -87,9 +86,8 @@ impl WakeAgent {
             if let Err(c) = self.map.check(self.agents, self.split) {
                 return TickWake::Corrupt(c);
             }
-            if now_ns() >= deadline_ns {
-                return TickWake::TimedOut;
-            }
+            // No clock read here: the futex wait below returns at once
+            // when `deadline_ns` has passed.
             let word = &self.map.words().tick[self.wave].0;
             let now = word.load(Ordering::Acquire);
             if now != seen {
