@@ -184,10 +184,13 @@ fn a_sidecar_s_n_agents_beyond_the_capacity_or_the_file_is_refused() {
     let csv = dir.path("x.csv");
     record(&csv);
     let mut failures = Vec::new();
-    for (name, n) in [("huge.csv", 1u64 << 61), ("many.csv", 100_000)] {
+    for (name, n) in [("huge.csv", 1u64 << 61), ("many.csv", 10_000_000)] {
         let copy = csv_copy(&csv, name, |v| v["n_agents"] = n.into(), str::to_owned);
-        refused(&dir, &copy, &format!("n_agents {n} exceeds the capacity 1024"), &mut failures);
+        refused(&dir, &copy, &format!("n_agents {n} exceeds the capacity 1000000"), &mut failures);
     }
+    // Within the capacity (an in-process run records that many), beyond the file.
+    let copy = csv_copy(&csv, "within.csv", |v| v["n_agents"] = 100_000.into(), str::to_owned);
+    refused(&dir, &copy, "n_agents 100000 is more than", &mut failures);
     // 1e7 agents on 48 data lines: beyond the capacity, and beyond the file.
     let short = |name: &str, n: u64| {
         let text = std::fs::read_to_string(&csv).expect("the CSV");
@@ -200,7 +203,7 @@ fn a_sidecar_s_n_agents_beyond_the_capacity_or_the_file_is_refused() {
         std::fs::write(sidecar(&to), v.to_string()).expect("write");
         to
     };
-    refused(&dir, &short("short.csv", 10_000_000), "n_agents 10000000 exceeds the capacity 1024", &mut failures);
+    refused(&dir, &short("short.csv", 10_000_000), "n_agents 10000000 exceeds the capacity 1000000", &mut failures);
     refused(&dir, &short("fewer.csv", 1000), "n_agents 1000 is more than", &mut failures);
     none(&failures);
 }
@@ -226,9 +229,11 @@ fn an_mcap_s_n_agents_beyond_the_capacity_is_refused() {
     let mcap = dir.path("x.mcap");
     record(&mcap);
     let mut failures = Vec::new();
-    for n in [1u64 << 61, 100_000, 10_000_000] {
+    for n in [1u64 << 61, 1_000_001, 10_000_000] {
         let copy = mcap_copy(&mcap, "huge.mcap", n);
-        refused(&dir, &copy, &format!("n_agents {n} exceeds the capacity 1024"), &mut failures);
+        refused(&dir, &copy, &format!("n_agents {n} exceeds the capacity 1000000"), &mut failures);
     }
+    let within = mcap_copy(&mcap, "within.mcap", 100_000);
+    refused(&dir, &within, "n_agents 100000 is more than", &mut failures);
     none(&failures);
 }

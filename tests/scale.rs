@@ -3,7 +3,8 @@
 //! runs in process, the same run with one process per agent is refused
 //! before any process or shared memory exists (exit 2, the field, the
 //! count, the limit, and that `--in-process` has none), and a count beyond
-//! the in-process limit is refused on load, not run out of memory.
+//! the in-process limit is refused on load, not run out of memory. The
+//! in-process run's recording plots (`monitor plot`'s bound is any run's).
 
 mod common;
 
@@ -11,10 +12,13 @@ use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::Duration;
 
-use common::{Killed, Scratch, code_json_stderr, leftovers, processes_of, run_name, scenario, wait_for, world};
+use common::{
+    Killed, Scratch, code_json_stderr, leftovers, monitor, processes_of, run_name, scenario, wait_for, world,
+};
 
 /// How long a command that must be refused at once may take [s] (it only
-/// reads the scenario; 2000 agents placed and checked).
+/// reads the scenario; 2000 agents placed and checked), and a plot of a
+/// few ticks of 2000 agents.
 const REFUSAL_WAIT: Duration = Duration::from_secs(60);
 
 /// Agents in these runs: more than the wire's 1024.
@@ -68,6 +72,24 @@ fn more_agents_than_the_wire_carries_run_in_process() {
             assert_eq!(s[field], 0, "{args:?}: {field}");
         }
         assert_eq!(s["verdict"], "safe", "{args:?}");
+    }
+}
+
+#[test]
+fn a_recording_of_more_agents_than_the_wire_carries_plots() {
+    let dir = Scratch::new("scale-plot");
+    let stress = scenario("stress.toml");
+    let rec = dir.path("ring.mcap");
+    let args = ["run", path_str(&stress), "--agents", AGENTS, "--in-process", "--duration", "0.005", "--record"];
+    let (code, _, err) = code_json_stderr(world().args(args).arg(&rec));
+    assert_eq!(code, 0, "{err}");
+    let out = dir.path("figures");
+    let child = monitor().arg("plot").arg(&rec).arg("--out").arg(&out).stderr(Stdio::null()).spawn();
+    let mut child = Killed(child.expect("monitor starts"));
+    assert!(wait_for(REFUSAL_WAIT, || child.0.try_wait().ok().flatten().is_some()), "monitor plot ends");
+    assert_eq!(child.0.wait().ok().and_then(|s| s.code()), Some(0), "monitor plot of 2000 agents");
+    for f in ["trajectories.png", "distances.svg", "certificate.png"] {
+        assert!(out.join(f).is_file(), "{f} drawn");
     }
 }
 

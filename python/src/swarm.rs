@@ -15,7 +15,7 @@ use safeswarm_control::{
     AgentSpec, AgentState, BarrierParams, LeaderSignal, Neighbor, Perception, Scene, System, Vec3, perceive,
 };
 use safeswarm_scenario::Scenario;
-use safeswarm_scenario::capacity::{MAX_AGENTS, MAX_NEIGHBORS, MAX_OBSTACLES};
+use safeswarm_scenario::capacity::{MAX_AGENTS_IN_PROCESS, MAX_NEIGHBORS, MAX_OBSTACLES};
 
 use crate::FilterError;
 use crate::arrays::{Matrix, Vector, rows, states, vector};
@@ -205,7 +205,7 @@ impl Swarm {
         brake_accel: f64,
         u_max: Option<f64>,
     ) -> PyResult<Self> {
-        counted("n_agents", n_agents, 1, MAX_AGENTS)?;
+        counted("n_agents", n_agents, 1, MAX_AGENTS_IN_PROCESS)?;
         counted("n_obstacles", n_obstacles, 0, MAX_OBSTACLES)?;
         counted("dim", dim, 2, 3)?;
         let r1 = 0.5 * (r + sensing_range);

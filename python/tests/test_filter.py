@@ -112,6 +112,18 @@ def test_a_swarm_from_parameters_equals_the_scenarios() -> None:
     assert np.any(a.delta != 0.0)
 
 
+def test_a_swarm_is_bounded_by_memory_not_by_the_wire() -> None:
+    """In process, more agents than one run over the wire carries (1024)."""
+    n = 2000
+    swarm = safeswarm.Swarm(n)
+    side = int(np.ceil(np.sqrt(n)))
+    p = np.array([[1.5 * (i % side), 1.5 * (i // side)] for i in range(n)], dtype=float)
+    out = swarm.filter(p, np.zeros((n, 2)), np.ones((n, 2)))
+    assert out.u.shape == (n, 2) and np.all(np.isfinite(out.u))
+    with pytest.raises(ValueError, match="n_agents"):
+        safeswarm.Swarm(1_000_001)
+
+
 def test_bad_input_names_the_argument() -> None:
     sc = safeswarm.Scenario.load(scenario("swap.toml"))
     swarm = safeswarm.Swarm.from_scenario(sc)

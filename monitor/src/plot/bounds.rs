@@ -1,11 +1,12 @@
 //! What a recording may make its readers allocate and its figures draw
-//! (docs/runtime.md §12, "Reading a recording"): at most [`MAX_AGENTS`]
-//! agents, [`MAX_OBSTACLES`] obstacles and [`MAX_LINKS`] links (the runtime's
+//! (docs/runtime.md §12, "Reading a recording"): at most
+//! [`MAX_AGENTS_IN_PROCESS`] agents (any run's, since an in-process run of
+//! more agents than the wire carries records too), [`MAX_OBSTACLES`] obstacles and [`MAX_LINKS`] links (the runtime's
 //! capacities), no more ticks than the file's rows can fill, and every
 //! length within [`MAX_EXTENT`]. A recording beyond them is refused naming
 //! the field, before anything is allocated for it or drawn.
 
-use safeswarm_scenario::capacity::{MAX_AGENTS, MAX_LINKS, MAX_OBSTACLES};
+use safeswarm_scenario::capacity::{MAX_AGENTS_IN_PROCESS, MAX_LINKS, MAX_OBSTACLES};
 
 /// Largest magnitude of a recorded position, radius or distance bound
 /// (r, R, disc centres and radii, targets) [m]; default 1e6 m, the
@@ -29,12 +30,12 @@ pub(crate) fn figure(v: f64) -> bool {
     !v.is_finite() || v.abs() <= MAX_FIGURE
 }
 
-/// `n_agents` within the runtime's capacity [`MAX_AGENTS`].
+/// `n_agents` within the runtime's capacity [`MAX_AGENTS_IN_PROCESS`].
 pub(crate) fn agents(n: u64) -> Result<usize, String> {
     match usize::try_from(n) {
         Ok(0) => Err("n_agents must be positive".into()),
-        Ok(n) if n <= MAX_AGENTS => Ok(n),
-        _ => Err(format!("n_agents {n} exceeds the capacity {MAX_AGENTS} (docs/runtime.md §12)")),
+        Ok(n) if n <= MAX_AGENTS_IN_PROCESS => Ok(n),
+        _ => Err(format!("n_agents {n} exceeds the capacity {MAX_AGENTS_IN_PROCESS} (docs/runtime.md §12)")),
     }
 }
 
@@ -106,13 +107,14 @@ mod tests {
 
     #[test]
     fn n_agents_within_the_capacity() {
-        let cases: [(u64, Result<usize, &str>); 6] = [
+        let cases: [(u64, Result<usize, &str>); 7] = [
             (1, Ok(1)),
-            (1024, Ok(1024)),
+            (1025, Ok(1025)),
+            (1_000_000, Ok(1_000_000)),
             (0, Err("n_agents must be positive")),
-            (1025, Err("n_agents 1025 exceeds the capacity 1024")),
-            (100_000, Err("n_agents 100000 exceeds the capacity 1024")),
-            (1 << 61, Err("n_agents 2305843009213693952 exceeds the capacity 1024")),
+            (1_000_001, Err("n_agents 1000001 exceeds the capacity 1000000")),
+            (10_000_000, Err("n_agents 10000000 exceeds the capacity 1000000")),
+            (1 << 61, Err("n_agents 2305843009213693952 exceeds the capacity 1000000")),
         ];
         for (n, want) in cases {
             match (agents(n), want) {
