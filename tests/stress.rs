@@ -132,6 +132,25 @@ struct Row {
     floor: Option<Floor>,
     ratio_to_floor: Option<Percentiles>,
     rt: Option<serde_json::Value>,
+    cpu: Option<Cpu>,
+}
+
+/// A stress row's `cpu`.
+#[derive(Debug, Deserialize)]
+struct Cpu {
+    window_s: f64,
+    world: Vec<ThreadCpu>,
+    agents_measured: usize,
+    agent_mean_us: f64,
+    agent_max_us: f64,
+    cpus: f64,
+    available_cpus: usize,
+}
+
+#[derive(Debug, Deserialize)]
+struct ThreadCpu {
+    name: String,
+    us_per_tick: f64,
 }
 
 impl Row {
@@ -141,6 +160,19 @@ impl Row {
         assert!(self.runaway.is_none(), "{:?}", self.runaway);
         assert!(self.safety_held && self.certificate_held, "{self:?}");
         assert_eq!((self.verdict.as_str(), self.exit_code), ("safe", 0), "{self:?}");
+    }
+
+    /// Every process's CPU per tick was read, between a quarter and three
+    /// quarters of the run: the tick loop's thread and every agent ran,
+    /// and together they used no more CPUs than there are.
+    fn assert_cpu_read(&self) {
+        let c = self.cpu.as_ref().expect("a real-time run reports its CPU per tick");
+        assert!(c.window_s > 0.0 && c.window_s <= self.wall_time, "{c:?}");
+        let tick_loop = c.world.iter().find(|t| t.name == "world").expect("the tick loop's thread");
+        assert!(tick_loop.us_per_tick > 0.0 && tick_loop.us_per_tick <= self.period_us, "{c:?}");
+        assert_eq!(c.agents_measured, self.agents, "every agent read twice: {c:?}");
+        assert!(c.agent_mean_us > 0.0 && c.agent_mean_us <= c.agent_max_us, "{c:?}");
+        assert!(c.cpus > 0.0 && c.cpus <= c.available_cpus as f64 * 1.05, "{c:?}");
     }
 
     /// The miss counts agree with one another and with the summary's.
@@ -246,6 +278,7 @@ fn a_short_stress_run_reports_every_field() {
     }
     assert!((x.p50 - r.stages.round_trip.p50 / floor.stages.round_trip.p50).abs() < 1e-9, "{x:?}");
     assert!(r.rt.is_none(), "no --rt, no grant report");
+    r.assert_cpu_read();
     assert!(leftovers(&run).is_empty(), "left behind: {:?}", leftovers(&run));
 }
 

@@ -6,6 +6,7 @@
 
 pub mod child_exit;
 pub mod clock;
+pub mod cpu_time;
 pub mod idle;
 pub mod output_file;
 pub mod process_exit;

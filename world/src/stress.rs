@@ -14,7 +14,7 @@ use safeswarm_wire::messages::{JitterKind, Mode};
 use safeswarm_wire::run_info::{Injection, Overrides};
 
 use crate::outcome::Outcome;
-use crate::runtime::{self, MultiOptions, RtReport, Stages, Timing};
+use crate::runtime::{self, CpuFigures, MultiOptions, RtReport, Stages, Timing};
 
 /// What to stress.
 #[derive(Debug, Clone)]
@@ -206,6 +206,9 @@ pub struct StressRow {
     pub bridge: Option<serde_json::Value>,
     /// Real-time scheduling granted (with `--rt`).
     pub rt: Option<RtReport>,
+    /// Each process's CPU per tick, read at a quarter and three quarters
+    /// of the run (docs/performance.md §8).
+    pub cpu: Option<CpuFigures>,
 }
 
 /// A whole stress test: one row per delay.
@@ -419,6 +422,7 @@ fn row(o: &StressOptions, n: usize, delay_us: f64, outcome: Outcome, summary: Su
         ratio_to_floor,
         bridge,
         rt: t.rt,
+        cpu: t.cpu,
     }
 }
 

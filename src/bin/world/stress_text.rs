@@ -97,9 +97,26 @@ fn setting(row: &StressRow) -> String {
         100.0 * row.misses.fraction,
         row.misses.per_agent
     );
+    row.cpu.iter().for_each(|c| w!(s, "{}", cpu_line(c)));
     row.rt.iter().flat_map(rt_lines).for_each(|l| w!(s, "{l}"));
     w!(s, "  verdict: {}", row.summary.verdict);
     s
+}
+
+/// CPU per tick, for people: each of the world's threads, an agent (mean
+/// and largest), and every process together against the CPUs there are.
+fn cpu_line(c: &safeswarm_world::runtime::CpuFigures) -> String {
+    let threads: Vec<String> = c.world.iter().map(|t| format!("{} {:.1}", t.name, t.us_per_tick)).collect();
+    format!(
+        "  CPU per tick [µs] over {:.1} s: {}; an agent {:.2} (largest {:.2}, {} read); all processes {:.2} of {} CPUs",
+        c.window_s,
+        threads.join(", "),
+        c.agent_mean_us,
+        c.agent_max_us,
+        c.agents_measured,
+        c.cpus,
+        c.available_cpus
+    )
 }
 
 /// A stress setting's real-time grants, for people: the world's, each

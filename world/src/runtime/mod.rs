@@ -10,6 +10,7 @@
 
 pub mod agent_link;
 mod connect;
+mod cpu_meter;
 mod error;
 mod floor;
 mod gate;
@@ -27,6 +28,7 @@ pub mod waiter;
 use std::path::PathBuf;
 use std::time::Duration;
 
+pub use cpu_meter::{CpuFigures, ThreadCpu};
 pub use error::RunError;
 pub use hosts::{BRIDGE_BIN, Bridge, BridgeMissing, Remote, bridge_beside, bridge_figures, spawn_watch};
 pub use remote::auto_path as auto_wake_path;

@@ -20,6 +20,7 @@ use safeswarm_wire::wake::{WakeError, WakeWorld};
 
 use super::MultiOptions;
 use super::agent_link::{AgentLink, Fault, Health, LinkEvent};
+use super::cpu_meter::{CpuFigures, CpuMeter};
 use super::error::RunError;
 use super::schedule::Schedule;
 use super::sensing_wire::Wire;
@@ -68,6 +69,8 @@ pub struct Remote<'s> {
     pending: Vec<usize>,
     /// The futex wake path's segment and reply word (`--wake futex`).
     futex: futex::FutexWake,
+    /// Real time: the processes' CPU per tick ([`Remote::cpu_figures`]).
+    meter: CpuMeter,
 }
 
 impl<'s> Remote<'s> {
@@ -100,9 +103,16 @@ impl<'s> Remote<'s> {
             late: vec![None; n],
             pending: Vec::with_capacity(n),
             futex: futex::FutexWake::default(),
+            meter: CpuMeter::new(scenario.ticks() + 1, (o.mode == Mode::Realtime).then(|| 1e9 / period_ns as f64)),
         };
         remote.adopt_segment(segment);
         remote
+    }
+
+    /// The processes' CPU per tick between a quarter and three quarters of
+    /// a real-time run (`None` in lockstep, or for a run cut short).
+    pub fn cpu_figures(&mut self) -> Option<CpuFigures> {
+        self.meter.finish()
     }
 
     /// Periods skipped by a late loop (re-phased).
@@ -155,6 +165,8 @@ impl Source for Remote<'_> {
     type Error = RunError;
 
     fn begin(&mut self, k: u64) -> Result<(), RunError> {
+        let children = &*self.wire.children;
+        self.meter.at_tick(k, || (0..self.links.len()).map(|i| children.pid(i)).collect());
         if self.realtime() {
             let (start, late) = self.schedule.wait(k);
             self.clock.scheduled = start;

@@ -118,6 +118,8 @@ pub struct Timing {
     /// With remote agents: the bridge's figures (its stage, the link, the
     /// raw Zenoh floor), as it reported them.
     pub bridge: Option<serde_json::Value>,
+    /// Real time: each process's CPU per tick (`world stress`'s `cpu`).
+    pub cpu: Option<super::CpuFigures>,
 }
 
 #[cfg(test)]

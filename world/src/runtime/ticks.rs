@@ -120,6 +120,7 @@ fn run_session(
     };
     let ended = drive(scenario, &mut remote, &mut judges, &drive_options)?;
     remote.timing.run.skipped_periods = remote.skipped_periods();
+    remote.timing.cpu = remote.cpu_figures();
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
     Ok(conclude(o, ended, summary, std::mem::take(&mut remote.timing)))
 }
