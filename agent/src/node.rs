@@ -228,17 +228,8 @@ impl AgentNode {
                 if !self.greeted {
                     self.greeted = self.link.answer(u64::MAX, CommandStatus::Hello)? > 0;
                 }
-                // One clock read on the first empty look (every tick's
-                // look before waiting), none of `elapsed`'s.
-                match last_alive_check {
-                    None => last_alive_check = Some(Instant::now()),
-                    Some(since) if since.elapsed() >= POLL => {
-                        last_alive_check = Some(Instant::now());
-                        if !self.world_alive() {
-                            return Ok(AgentEvent::WorldGone);
-                        }
-                    }
-                    Some(_) => {}
+                if self.world_gone(&mut last_alive_check) {
+                    return Ok(AgentEvent::WorldGone);
                 }
                 continue;
             };
@@ -377,6 +368,21 @@ impl AgentNode {
     fn send_in_slot(&self, mut c: Command) -> bool {
         self.link.key.seal(&mut c);
         self.ticks.as_ref().is_some_and(|t| t.write_slot(&c))
+    }
+
+    /// Whether the world is gone, looked at once every [`POLL`] since
+    /// `last` (set on the first call: one clock read on the first empty
+    /// look, every tick's look before waiting, none of `elapsed`'s).
+    fn world_gone(&self, last: &mut Option<Instant>) -> bool {
+        match *last {
+            None => *last = Some(Instant::now()),
+            Some(since) if since.elapsed() >= POLL => {
+                *last = Some(Instant::now());
+                return !self.world_alive();
+            }
+            Some(_) => {}
+        }
+        false
     }
 
     fn world_alive(&self) -> bool {
