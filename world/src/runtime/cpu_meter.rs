@@ -150,7 +150,7 @@ mod tests {
     #[test]
     fn figures_are_cpu_over_ticks_per_process() {
         // 1 kHz, 2 s apart: 2 000 ticks. The tick thread ran 600 ms (300 µs
-        // a tick), the agents 16 and 20 ms (8 and 10 µs), one agent was
+        // a tick), the agents 16 and 24 ms (8 and 12 µs), one agent was
         // restarted (no second reading), the meter itself is left out.
         let a = Snapshot {
             world: vec![("world".into(), r(100, 1_000)), (METER.into(), r(0, 1_000))],
@@ -158,13 +158,13 @@ mod tests {
         };
         let b = Snapshot {
             world: vec![("world".into(), r(700, 3_000)), (METER.into(), r(9, 3_000))],
-            agents: vec![Some(r(21, 3_000)), Some(r(27, 3_000)), None],
+            agents: vec![Some(r(21, 3_000)), Some(r(31, 3_000)), None],
         };
         let f = figures(&a, &b, 1000.0).expect("figures");
         assert_eq!(f.world, vec![ThreadCpu { name: "world".into(), us_per_tick: 300.0 }]);
-        assert_eq!((f.agents_measured, f.agent_mean_us, f.agent_max_us), (2, 9.0, 10.0));
+        assert_eq!((f.agents_measured, f.agent_mean_us, f.agent_max_us), (2, 10.0, 12.0));
         assert!((f.window_s - 2.0).abs() < 1e-12);
-        assert!((f.cpus - 0.318).abs() < 1e-12, "{}", f.cpus);
+        assert!((f.cpus - 0.32).abs() < 1e-12, "{}", f.cpus);
     }
 
     #[test]
