@@ -17,8 +17,8 @@ use common::{
 };
 
 /// How long a command that must be refused at once may take [s] (it only
-/// reads the scenario; 2000 agents placed and checked), and a plot of a
-/// few ticks of 2000 agents.
+/// reads the scenario; 2000 agents placed and checked), and a plot of two
+/// ticks of 20 000 agents.
 const REFUSAL_WAIT: Duration = Duration::from_secs(60);
 
 /// Agents in these runs: more than the wire's 1024.
@@ -75,19 +75,24 @@ fn more_agents_than_the_wire_carries_run_in_process() {
     }
 }
 
+/// A recording's agents beyond what the distance figure draws pair by pair
+/// (1024 agents' pairs): 2 × 10⁸ pairs, gigabytes had it listed them.
+const PLOTTED_AGENTS: &str = "20000";
+
 #[test]
 fn a_recording_of_more_agents_than_the_wire_carries_plots() {
     let dir = Scratch::new("scale-plot");
     let stress = scenario("stress.toml");
     let rec = dir.path("ring.mcap");
-    let args = ["run", path_str(&stress), "--agents", AGENTS, "--in-process", "--duration", "0.005", "--record"];
+    let args =
+        ["run", path_str(&stress), "--agents", PLOTTED_AGENTS, "--in-process", "--duration", "0.001", "--record"];
     let (code, _, err) = code_json_stderr(world().args(args).arg(&rec));
     assert_eq!(code, 0, "{err}");
     let out = dir.path("figures");
     let child = monitor().arg("plot").arg(&rec).arg("--out").arg(&out).stderr(Stdio::null()).spawn();
     let mut child = Killed(child.expect("monitor starts"));
     assert!(wait_for(REFUSAL_WAIT, || child.0.try_wait().ok().flatten().is_some()), "monitor plot ends");
-    assert_eq!(child.0.wait().ok().and_then(|s| s.code()), Some(0), "monitor plot of 2000 agents");
+    assert_eq!(child.0.wait().ok().and_then(|s| s.code()), Some(0), "monitor plot of 20 000 agents");
     for f in ["trajectories.png", "distances.svg", "certificate.png"] {
         assert!(out.join(f).is_file(), "{f} drawn");
     }

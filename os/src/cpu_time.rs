@@ -44,7 +44,10 @@ impl Reading {
 }
 
 /// This process's threads by name (`comm`), each with its reading; threads
-/// of one name add up into one reading.
+/// of one name add up into one reading (a thread started without a name
+/// carries its process's). A thread that ended between two readings takes
+/// its time with it: a sum over threads can only be compared while they
+/// live.
 #[must_use]
 pub fn own_threads() -> Vec<(String, Reading)> {
     let mut out: Vec<(String, Reading)> = Vec::new();

@@ -16,6 +16,22 @@ enum Other {
     Obstacle(usize),
 }
 
+/// Most pairs drawn one curve each: what 1024 agents and 64 obstacles make
+/// (589 312). A recording of more agents without links (an in-process run
+/// holds up to 1 000 000) gets one curve instead, the closest distance of
+/// any agent ([`closest`]): all pairs would be O(N²) to list and draw.
+const MAX_PAIRS: usize = 1024 * 1023 / 2 + 1024 * 64;
+
+/// How many pairs [`pairs`] would list.
+fn pair_count(input: &Input) -> usize {
+    let m = input.meta;
+    if !m.edges.is_empty() {
+        return m.edges.len();
+    }
+    let n = m.n_agents;
+    n.saturating_mul(n.saturating_sub(1)) / 2 + n.saturating_mul(m.obstacles.len())
+}
+
 /// Pairs to plot: the E(0) links if any, else all agent–agent and agent–obstacle pairs.
 fn pairs(input: &Input) -> Vec<(usize, Other)> {
     let m = input.meta;
@@ -136,8 +152,50 @@ fn marks<DB: style::Backend>(
     Ok(())
 }
 
+/// Frame i's closest distance of any agent to anything it sensed (the
+/// smallest finite `min_d` of its rows) [m]; NaN if none is finite.
+fn closest(input: &Input, i: usize) -> f64 {
+    input.rec.frames[i].min_d.iter().copied().filter(|d| d.is_finite()).fold(f64::NAN, f64::min)
+}
+
+/// The figure of a recording with more pairs than [`MAX_PAIRS`]: one curve,
+/// [`closest`] per frame, O(N) a frame.
+fn draw_closest<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
+    let t = input.rec.times();
+    let mut min: Min = None;
+    let mut max = f64::NEG_INFINITY;
+    for (i, &ti) in t.iter().enumerate() {
+        let v = closest(input, i);
+        if v.is_finite() {
+            max = max.max(v);
+            if min.is_none_or(|(m, _, _)| v < m) {
+                min = Some((v, 0, ti));
+            }
+        }
+    }
+    let y = padded(finite_range([0.0, max.max(input.meta.r)]).unwrap_or((0.0, 1.0)));
+    let root = canvas.open(SIZE).into_drawing_area();
+    let (main, legend) = style::with_legend(&root)?;
+    let n = input.meta.n_agents;
+    let title = match min {
+        Some((v, _, tm)) => format!("Closest distance of any of {n} agents: min {v:.4} m (t = {tm:.2} s)"),
+        None => format!("Closest distance of any of {n} agents: none recorded"),
+    };
+    let mut chart = style::chart(&main, &title, time_range(&t), y, "t [s]", "distance [m]")?;
+    let color = RGBColor(31, 119, 180);
+    style::draw_curve(&mut chart, &decimate(&t, |i| closest(input, i), MAX_POINTS), color.stroke_width(2))?;
+    let mut entries = vec![Entry::new("closest distance (min_d)", color, Mark::Line)];
+    marks(&mut chart, input.meta, false, min, &mut entries)?;
+    style::side_legend(&legend, &entries)?;
+    root.present()?;
+    Ok(())
+}
+
 /// Draws the distance figure.
 pub(crate) fn draw<C: Canvas>(input: &Input, canvas: &C) -> DrawResult {
+    if pair_count(input) > MAX_PAIRS {
+        return draw_closest(input, canvas);
+    }
     let meta = input.meta;
     let t = input.rec.times();
     let pairs = pairs(input);

@@ -28,9 +28,9 @@ fn a_sidecar_beyond_the_bounds_is_refused_naming_the_field() {
         (
             "2^61 agents",
             |v| v["n_agents"] = json!(1u64 << 61),
-            "n_agents 2305843009213693952 exceeds the capacity 1024",
+            "n_agents 2305843009213693952 exceeds the capacity 1000000",
         ),
-        ("100 000 agents", |v| v["n_agents"] = json!(100_000), "n_agents 100000 exceeds the capacity 1024"),
+        ("10⁷ agents", |v| v["n_agents"] = json!(10_000_000), "n_agents 10000000 exceeds the capacity 1000000"),
         ("no agents", |v| v["n_agents"] = json!(0), "n_agents must be positive"),
         ("r 1e308", |v| v["r"] = json!(1e308), "r must be finite, > 0 and at most 1e6 m (got 1e308)"),
         ("R 1e308", |v| v["R"] = json!(1e308), "R must be finite, > 0 and at most 1e6 m (got 1e308)"),

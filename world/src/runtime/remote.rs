@@ -103,7 +103,7 @@ impl<'s> Remote<'s> {
             late: vec![None; n],
             pending: Vec::with_capacity(n),
             futex: futex::FutexWake::default(),
-            meter: CpuMeter::new(scenario.ticks() + 1, (o.mode == Mode::Realtime).then(|| 1e9 / period_ns as f64)),
+            meter: CpuMeter::new(scenario.ticks() + 1, o.mode == Mode::Realtime),
         };
         remote.adopt_segment(segment);
         remote

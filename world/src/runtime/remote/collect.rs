@@ -249,7 +249,9 @@ impl Remote<'_> {
     }
 
     /// Pending agents whose process exited are dead. Looked at one by one
-    /// only when some child has exited (one system call otherwise).
+    /// only when some child has exited (one system call otherwise; every
+    /// time while another child of the world, a monitor or a bridge it
+    /// started, has exited and is not reaped yet: as before).
     fn check_deaths(&mut self, k: u64, ledger: &mut Ledger) {
         if !self.wire.children.any_exited() {
             return;
