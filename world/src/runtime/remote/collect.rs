@@ -275,14 +275,18 @@ impl Remote<'_> {
     /// a valid command; it is not waited for. One that exited is dead.
     fn rejoin_faulty(&mut self, k: u64, ledger: &mut Ledger) {
         self.read_faulty(k, ledger);
-        let any_exited = self.wire.children.any_exited();
+        // Asked once a tick, and only when a faulty agent stayed silent: a
+        // tick with none makes no system call here.
+        let mut any_exited = None;
         for i in 0..self.links.len() {
             if !is_faulty(self.links[i].health()) {
                 continue;
             }
             if self.got[i].is_some() {
                 self.report(k, i, &AgentLink::recovered(), ledger);
-            } else if any_exited && self.wire.children.exited(i).is_some() {
+            } else if *any_exited.get_or_insert_with(|| self.wire.children.any_exited())
+                && self.wire.children.exited(i).is_some()
+            {
                 self.on(k, i, LinkEvent::Exited { status: None }, ledger);
             }
         }
