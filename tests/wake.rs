@@ -278,6 +278,49 @@ fn rt_idle_sleep_makes_no_request() {
     assert_clean(&name);
 }
 
+/// Whether this kernel can put a file's pages on 2 MiB pages on request:
+/// transparent huge pages not `never`, and `MADV_COLLAPSE` (Linux 6.1).
+fn huge_pages_on_request() -> bool {
+    let thp = std::fs::read_to_string("/sys/kernel/mm/transparent_hugepage/enabled").unwrap_or_default();
+    let release = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
+    let mut v = release.split(|c: char| !c.is_ascii_digit()).filter_map(|p| p.parse::<u32>().ok());
+    let (major, minor) = (v.next().unwrap_or(0), v.next().unwrap_or(0));
+    !thp.is_empty() && !thp.contains("[never]") && (major, minor) >= (6, 1)
+}
+
+/// `--rt` maps the world's and every agent's code on 2 MiB pages
+/// (docs/runtime.md §25) and reports how much, read back from the kernel;
+/// a kernel that cannot says so on stderr, and the run goes on.
+#[test]
+fn real_time_puts_the_code_on_huge_pages() {
+    let name = run_name("wake-huge-code");
+    let out = world()
+        .arg("stress")
+        .arg(scenario("stress.toml"))
+        .args(["--run-name", &name, "--rate-hz", "200", "--agents", "4", "--duration", "0.3", "--floor-s", "0"])
+        .args(["--rt", "--json"])
+        .output()
+        .expect("world runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let v: Value = serde_json::from_slice(&out.stdout).expect("a JSON report");
+    let rt = &v["rt"];
+    let all: Vec<&Value> = std::iter::once(&rt["world"]).chain(rt["agents"].as_array().expect("agents")).collect();
+    assert_eq!(all.len(), 5, "{rt}");
+    for g in all {
+        let kib = g["huge_code_kib"].as_u64().expect("huge_code_kib");
+        if huge_pages_on_request() {
+            // The binaries' code is over 4 MiB: at least one aligned 2 MiB.
+            assert!(kib >= 2048 && kib.is_multiple_of(2048), "{kib} KiB on huge pages: {g}\n{err}");
+            assert!(!err.contains("code on 2 MiB pages"), "{err}");
+        } else {
+            assert_eq!(kib, 0, "{g}");
+            assert!(err.contains("code on 2 MiB pages"), "the refusal is said: {err}");
+        }
+    }
+    assert_clean(&name);
+}
+
 #[test]
 fn rt_options_without_rt_are_refused() {
     for option in [["--rt-place", "together"], ["--rt-idle", "sleep"]] {

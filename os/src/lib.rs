@@ -7,6 +7,7 @@
 pub mod child_exit;
 pub mod clock;
 pub mod cpu_time;
+pub mod huge_text;
 pub mod idle;
 pub mod output_file;
 pub mod process_exit;

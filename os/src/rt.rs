@@ -21,6 +21,10 @@ pub struct Grant {
     pub cpus: Vec<usize>,
     /// Locked memory [KiB] (`VmLck` of `/proc/PID/status`).
     pub locked_kib: u64,
+    /// Memory of files mapped with 2 MiB pages [KiB] (`FilePmdMapped` of
+    /// `/proc/PID/smaps_rollup`): the program's code once it is on huge
+    /// pages ([`crate::huge_text`]).
+    pub huge_code_kib: u64,
     /// What was asked for and refused, one line each (empty: all granted).
     pub refused: Vec<String>,
 }
@@ -40,6 +44,10 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     let mut refused = Vec::new();
     let errno = || std::io::Error::last_os_error();
     let _ = available_cpus(); // remember the CPUs we had before pinning
+    // Before the memory is locked: a locked range is not collapsed.
+    if let Err(e) = crate::huge_text::map_code_on_huge_pages() {
+        refused.push(format!("code on 2 MiB pages: {e}"));
+    }
     let (valid, invalid): (Vec<usize>, Vec<usize>) = cpus.iter().partition(|&&c| c < libc::CPU_SETSIZE as usize);
     if !invalid.is_empty() {
         refused.push(format!("CPUs {}: beyond the {} a CPU set holds", cpu_list(&invalid), libc::CPU_SETSIZE));
@@ -136,7 +144,14 @@ pub fn inspect(pid: u32) -> Grant {
     } else {
         Vec::new()
     };
-    Grant { policy: policy_name(policy).into(), priority, cpus, locked_kib: locked_kib(pid), refused: Vec::new() }
+    Grant {
+        policy: policy_name(policy).into(),
+        priority,
+        cpus,
+        locked_kib: status_kib(&format!("/proc/{pid}/status"), "VmLck:"),
+        huge_code_kib: status_kib(&format!("/proc/{pid}/smaps_rollup"), "FilePmdMapped:"),
+        refused: Vec::new(),
+    }
 }
 
 /// `CAP_IPC_LOCK`: locking memory beyond the limit.
@@ -164,12 +179,13 @@ fn policy_name(policy: i32) -> &'static str {
     }
 }
 
-fn locked_kib(pid: u32) -> u64 {
-    std::fs::read_to_string(format!("/proc/{pid}/status"))
+/// The `field` line of `/proc` file `path` in kB (0: not there).
+fn status_kib(path: &str, field: &str) -> u64 {
+    std::fs::read_to_string(path)
         .ok()
         .and_then(|s| {
             s.lines()
-                .find_map(|l| l.strip_prefix("VmLck:"))
+                .find_map(|l| l.strip_prefix(field))
                 .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
         })
         .unwrap_or(0)

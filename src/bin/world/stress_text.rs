@@ -123,7 +123,10 @@ fn cpu_line(c: &safeswarm_world::runtime::CpuFigures) -> String {
 /// agent's, what idle CPUs did, and what was refused.
 fn rt_lines(rt: &RtReport) -> Vec<String> {
     let g = |who: &str, g: &safeswarm_os::rt::Grant| {
-        format!("{who} {} priority {} on CPUs {:?}, {} KiB locked", g.policy, g.priority, g.cpus, g.locked_kib)
+        format!(
+            "{who} {} priority {} on CPUs {:?}, {} KiB locked, {} KiB of code on 2 MiB pages",
+            g.policy, g.priority, g.cpus, g.locked_kib, g.huge_code_kib
+        )
     };
     let mut lines = vec![format!("  real time ({}): {}", rt.placement, g("world", &rt.world))];
     lines.extend(rt.agents.iter().enumerate().map(|(i, a)| format!("             {}", g(&format!("agent {i}"), a))));
