@@ -213,7 +213,9 @@ mod tests {
             let end = start + (i * 104_729 % 3000) * 0x1000 + 0x1000;
             let offset = start % M + (i % 3) * M;
             let r = huge_part(&map(start, end, offset)).expect("congruent");
-            assert!(r.start >= start && r.end <= end.max(r.start) && r.start.is_multiple_of(M) && r.end.is_multiple_of(M));
+            assert!(
+                r.start >= start && r.end <= end.max(r.start) && r.start.is_multiple_of(M) && r.end.is_multiple_of(M)
+            );
         }
     }
 }

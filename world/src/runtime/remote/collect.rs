@@ -8,6 +8,7 @@ use safeswarm_os::clock::{Nanos, now_ns};
 use safeswarm_os::signals;
 use safeswarm_verify::Ledger;
 use safeswarm_wire::messages::{Command, Mode, RUNAWAY_CONTROL_ERROR, flags};
+use safeswarm_wire::services::COMMAND_BUFFER;
 
 use super::{PUBLISHED_RING, Remote};
 use crate::drive::{Collected, Controls, Tick};
@@ -15,6 +16,14 @@ use crate::fallback;
 use crate::runtime::agent_link::{AgentLink, Expect, Health, LinkEvent, Verdict, classify};
 use crate::runtime::connect::POLL;
 use crate::runtime::error::RunError;
+
+/// Ticks between two looks at the service of an agent whose commands come
+/// in its slot of the wake segment (docs/runtime.md §18, "The service is
+/// still read"): as many as the service's queue holds (4,
+/// [`COMMAND_BUFFER`]), so one message a tick from another source is never
+/// overwritten before it is counted. At N = 256 looking every tick was an
+/// eighth of the world's tick thread (docs/performance.md §8).
+const SERVICE_LOOK_TICKS: u64 = COMMAND_BUFFER as u64;
 
 /// What reading one pending agent's commands found.
 enum Read {
@@ -160,9 +169,11 @@ impl Remote<'_> {
         {
             // What came over the service meanwhile (answers, forged or
             // stale commands) is still read and counted, as on the events
-            // path.
-            while let Some(c) = self.wire.receive(i, k, ledger) {
-                let _ = self.take_command(i, k, c, ledger, &mut non_finite);
+            // path: every SERVICE_LOOK_TICKS ticks, and on the last.
+            if self.service_due(i, k) {
+                while let Some(c) = self.wire.receive(i, k, ledger) {
+                    let _ = self.take_command(i, k, c, ledger, &mut non_finite);
+                }
             }
             return r;
         }
@@ -172,6 +183,14 @@ impl Remote<'_> {
             }
         }
         Read::Waiting { non_finite }
+    }
+
+    /// Whether the world looks at agent i's service at tick k after its
+    /// command came in its slot: every [`SERVICE_LOOK_TICKS`]-th tick,
+    /// the agents' turns spread over the ticks, and at the run's last
+    /// tick, so nothing sent before it goes uncounted.
+    fn service_due(&self, i: usize, k: u64) -> bool {
+        (k + i as u64).is_multiple_of(SERVICE_LOOK_TICKS) || k >= self.scenario.ticks()
     }
 
     /// What agent i's authentic command `c` does at tick k: this tick's
