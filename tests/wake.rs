@@ -250,7 +250,7 @@ fn shared_placement_wakes_both_waves_and_survives_a_dead_agent() {
     let cpus: Vec<&Value> = rt["agents"].as_array().unwrap().iter().map(|a| &a["cpus"]).collect();
     let n_cpus = safeswarm_os::rt::available_cpus().len();
     if n_cpus >= 2 {
-        // Two CPUs: ⌊6 × 0.42⌋ = 2 agents with the world, 4 off its CPU.
+        // Two CPUs: ⌊6 × 0.35⌋ = 2 agents with the world, 4 off its CPU.
         let split = safeswarm_os::rt::shared_split(n_cpus, 6);
         for (i, c) in cpus.iter().enumerate().filter(|(i, _)| *i != 1) {
             let on_world = *c == &rt["world"]["cpus"];

@@ -267,13 +267,15 @@ pub fn auto(n_cpus: usize, n_agents: usize) -> Placement {
 
 /// The part of a fair share of the agents (N / CPUs) that
 /// [`Placement::Shared`] puts on the world's CPU, the world's own work
-/// taking the rest [per mille]: 840. Measured (docs/performance.md §8 "The
-/// share of the world's CPU", N = 128 at 1 kHz, the futex path with the
-/// samples in the segment, two alternated rounds): 0.42 N on the world's
-/// CPU of two was late on
-/// 0.081 / 0.092 % of agent-ticks, against 0.114 / 0.323 % for the fair
-/// 0.5 N and 0.106 / 0.201 % for 0.36 N.
-pub const WORLD_CPU_SHARE_PER_MILLE: usize = 840;
+/// taking the rest [per mille]: 700, so 0.35 N of two CPUs. Measured
+/// (docs/performance.md §8 "The share of the world's CPU, again", with
+/// the code on 2 MiB pages, which made the agents cheaper and left the
+/// world's thread as it was; the shares alternated, 8 s runs): at N = 256
+/// and 500 Hz 0.35 N was late on 0.16–0.63 % of agent-ticks in six runs,
+/// 0.42 N (840, measured best before) on 0.21–20 % (two runs collapsed),
+/// 0.28 N on 10–15 % in three; at N = 128 and 1 kHz 0.35 N on
+/// 0.096–0.85 % (median 0.13 %), 0.42 N on 0.10–0.29 % (median 0.19 %).
+pub const WORLD_CPU_SHARE_PER_MILLE: usize = 700;
 
 /// With [`Placement::Shared`] on `n_cpus` CPUs: agents `0..split` run on
 /// the CPUs other than the world's, the last
@@ -348,12 +350,12 @@ mod tests {
     fn shared_and_together_place_agents_on_the_worlds_cpu() {
         let (w, a) = placement(&[0, 1], 3, Placement::Shared);
         assert_eq!(w, vec![0]);
-        assert_eq!(a, vec![vec![1], vec![1], vec![0]], "⌊3 × 0.42⌋ = 1 on the world's CPU");
+        assert_eq!(a, vec![vec![1], vec![1], vec![0]], "⌊3 × 0.35⌋ = 1 on the world's CPU");
         let (_, a) = placement(&[0, 1], 5, Placement::Shared);
-        assert_eq!(a, [1, 1, 1, 0, 0].map(|c| vec![c]), "⌊5 × 0.42⌋ = 2 on the world's CPU");
+        assert_eq!(a, [1, 1, 1, 1, 0].map(|c| vec![c]), "⌊5 × 0.35⌋ = 1 on the world's CPU");
         let (_, a) = placement(&[4, 5, 6], 7, Placement::Shared);
-        assert_eq!(a, [5, 6, 5, 6, 5, 6, 4].map(|c| vec![c]), "⌊7 × 0.28⌋ = 1 on the world's CPU");
-        assert_eq!(shared_split(2, 128), 75, "⌊128 × 0.42⌋ = 53 with the world");
+        assert_eq!(a, [5, 6, 5, 6, 5, 6, 4].map(|c| vec![c]), "⌊7 × 0.23⌋ = 1 on the world's CPU");
+        assert_eq!(shared_split(2, 128), 84, "⌊128 × 0.35⌋ = 44 with the world");
         assert_eq!(shared_split(1, 5), 5);
         let (w, a) = placement(&[2, 5, 7], 2, Placement::Together);
         assert_eq!((w, a), (vec![2], vec![vec![2], vec![2]]));
