@@ -278,23 +278,70 @@ fn rt_idle_sleep_makes_no_request() {
     assert_clean(&name);
 }
 
-/// Whether this kernel can put a file's pages on 2 MiB pages on request:
-/// transparent huge pages not `never`, and `MADV_COLLAPSE` (Linux 6.1).
-fn huge_pages_on_request() -> bool {
-    let thp = std::fs::read_to_string("/sys/kernel/mm/transparent_hugepage/enabled").unwrap_or_default();
-    let release = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
-    let mut v = release.split(|c: char| !c.is_ascii_digit()).filter_map(|p| p.parse::<u32>().ok());
-    let (major, minor) = (v.next().unwrap_or(0), v.next().unwrap_or(0));
-    !thp.is_empty() && !thp.contains("[never]") && (major, minor) >= (6, 1)
+/// Whether this kernel maps the program file `exe` on 2 MiB pages on
+/// request, asked independently of the program: this test process maps
+/// the file's first 2 MiB (offset 0, at a 2 MiB-aligned address), asks
+/// for `MADV_COLLAPSE` (Linux 6.1), and reads back from `/proc/self/smaps`
+/// whether that range is now mapped 2 MiB at a time (the file's
+/// filesystem must hold large folios; a tmpfs mounted `huge=never` does
+/// not).
+fn huge_pages_on_request(exe: &std::path::Path) -> bool {
+    const HUGE: usize = 2 << 20;
+    let Ok(file) = std::fs::File::open(exe) else { return false };
+    let fd = std::os::fd::AsRawFd::as_raw_fd(&file);
+    // SAFETY: a fresh private reservation, then a read-only private map of
+    // the file inside it; read only through /proc; unmapped before
+    // returning.
+    unsafe {
+        let room =
+            libc::mmap(std::ptr::null_mut(), 2 * HUGE, libc::PROT_NONE, libc::MAP_PRIVATE | libc::MAP_ANONYMOUS, -1, 0);
+        if room == libc::MAP_FAILED {
+            return false;
+        }
+        let at = (room as usize).next_multiple_of(HUGE);
+        let map =
+            libc::mmap(at as *mut libc::c_void, HUGE, libc::PROT_READ, libc::MAP_PRIVATE | libc::MAP_FIXED, fd, 0);
+        let advised = map != libc::MAP_FAILED && libc::madvise(map, HUGE, 25 /* MADV_COLLAPSE */) == 0;
+        let mapped = advised && pmd_mapped_kib(at) > 0;
+        libc::munmap(room, 2 * HUGE);
+        mapped
+    }
+}
+
+/// `FilePmdMapped` of this process's mapping that starts at `at` [KiB].
+fn pmd_mapped_kib(at: usize) -> u64 {
+    let smaps = std::fs::read_to_string("/proc/self/smaps").unwrap_or_default();
+    let Some(block) = smaps.split_once(&format!("{at:x}-")).map(|(_, rest)| rest) else { return 0 };
+    let field = block.lines().take(30).find_map(|l| l.strip_prefix("FilePmdMapped:")).unwrap_or("0");
+    field.trim().trim_end_matches("kB").trim().parse().unwrap_or(0)
 }
 
 /// `--rt` maps the world's and every agent's code on 2 MiB pages
-/// (docs/runtime.md §25) and reports how much, read back from the kernel;
-/// a kernel that cannot says so on stderr, and the run goes on.
+/// (docs/runtime.md §25) and reports how much, read back from the kernel.
 #[test]
 fn real_time_puts_the_code_on_huge_pages() {
-    let name = run_name("wake-huge-code");
-    let out = world()
+    let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_world"));
+    assert_huge_code(&exe, "wake-huge-code");
+}
+
+/// A copy of the program where the kernel cannot map it on 2 MiB pages (a
+/// tmpfs that holds no large folios, /dev/shm by default): the world says
+/// so once, the agents do not repeat it, and the run goes on.
+#[test]
+fn a_program_that_cannot_be_on_huge_pages_says_so_once() {
+    let dir = Scratch(std::path::PathBuf::from(format!("/dev/shm/safeswarm-test-huge-{}", std::process::id())));
+    std::fs::create_dir_all(&dir.0).expect("a folder in /dev/shm");
+    let exe = dir.path("world");
+    std::fs::copy(env!("CARGO_BIN_EXE_world"), &exe).expect("a copy of world");
+    assert_huge_code(&exe, "wake-huge-copy");
+}
+
+/// Runs `exe stress --rt` with four agents and checks each grant against
+/// what this process finds the kernel does with `exe`.
+fn assert_huge_code(exe: &std::path::Path, test: &str) {
+    let can = huge_pages_on_request(exe);
+    let name = run_name(test);
+    let out = std::process::Command::new(exe)
         .arg("stress")
         .arg(scenario("stress.toml"))
         .args(["--run-name", &name, "--rate-hz", "200", "--agents", "4", "--duration", "0.3", "--floor-s", "0"])
@@ -305,19 +352,20 @@ fn real_time_puts_the_code_on_huge_pages() {
     assert_eq!(out.status.code(), Some(0), "{err}");
     let v: Value = serde_json::from_slice(&out.stdout).expect("a JSON report");
     let rt = &v["rt"];
+    assert_eq!(rt["world"]["huge_code_refused"].is_null(), can, "{rt}");
     let all: Vec<&Value> = std::iter::once(&rt["world"]).chain(rt["agents"].as_array().expect("agents")).collect();
     assert_eq!(all.len(), 5, "{rt}");
     for g in all {
         let kib = g["huge_code_kib"].as_u64().expect("huge_code_kib");
-        if huge_pages_on_request() {
+        if can {
             // The binaries' code is over 4 MiB: at least one aligned 2 MiB.
             assert!(kib >= 2048 && kib.is_multiple_of(2048), "{kib} KiB on huge pages: {g}\n{err}");
-            assert!(!err.contains("code on 2 MiB pages"), "{err}");
         } else {
             assert_eq!(kib, 0, "{g}");
-            assert!(err.contains("code on 2 MiB pages"), "the refusal is said: {err}");
         }
     }
+    let said = err.matches("code on 2 MiB pages").count();
+    assert_eq!(said, usize::from(!can), "the refusal is said once, by the world: {err}");
     assert_clean(&name);
 }
 

@@ -37,10 +37,16 @@ pub enum HugeTextError {
         "the code of {exe} is not 2 MiB-congruent (address {start:#x}, file offset {offset:#x}): relink with -z max-page-size=0x200000"
     )]
     NotCongruent { exe: String, start: usize, offset: usize },
-    /// The kernel refused the advice (`MADV_COLLAPSE` needs Linux 6.1 and
-    /// transparent huge pages not `never`).
+    /// The kernel refused the advice (`MADV_COLLAPSE` needs Linux 6.1).
     #[error("madvise({what}) on {len} bytes of code: {source}")]
     Advice { what: &'static str, len: usize, source: std::io::Error },
+    /// The advice was taken and yet no page of the program is mapped 2 MiB
+    /// at a time (`FilePmdMapped` 0): the file's filesystem does not hold
+    /// large folios (a tmpfs mounted `huge=never`, for one).
+    #[error(
+        "the kernel took the advice on {asked} bytes of {exe} and mapped none of them on 2 MiB pages (its filesystem holds no large folios?)"
+    )]
+    NoneMapped { exe: String, asked: usize },
 }
 
 /// One line of `/proc/self/maps`: a mapping of `[start, end)` at file
@@ -94,8 +100,8 @@ pub fn huge_part(m: &Mapping) -> Result<std::ops::Range<usize>, (usize, usize)> 
 }
 
 /// Puts the calling program's code on huge pages where it can be; returns
-/// how many bytes of code are (0: the code is shorter than an aligned
-/// 2 MiB).
+/// how many bytes were asked for (0: no part is an aligned 2 MiB). The
+/// grant reads back what the kernel mapped (`rt::Grant::huge_code_kib`).
 ///
 /// # Errors
 /// See [`HugeTextError`]; nothing is changed that a later call could not
@@ -125,7 +131,21 @@ pub fn map_code_on_huge_pages() -> Result<usize, HugeTextError> {
             Err(e) => first_error = first_error.or(Some(e)),
         }
     }
-    first_error.map_or(Ok(huge), Err)
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    if huge > 0 && mapped_bytes() == Some(0) {
+        return Err(HugeTextError::NoneMapped { exe: name(), asked: huge });
+    }
+    Ok(huge)
+}
+
+/// The calling process's file pages mapped 2 MiB at a time [bytes]
+/// (`FilePmdMapped` of `/proc/self/smaps_rollup`; `None`: not readable).
+fn mapped_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/smaps_rollup").ok()?;
+    let kib = s.lines().find_map(|l| l.strip_prefix("FilePmdMapped:"))?.trim().trim_end_matches("kB").trim();
+    kib.parse::<u64>().ok().map(|k| k * 1024)
 }
 
 /// A collapse refused for the time being (`EAGAIN`) is retried once after

@@ -25,6 +25,10 @@ pub struct Grant {
     /// `/proc/PID/smaps_rollup`): the program's code once it is on huge
     /// pages ([`crate::huge_text`]).
     pub huge_code_kib: u64,
+    /// Why the code is not on huge pages (`None`: it is, or nothing was
+    /// asked); apart from `refused`, so that a host that cannot says so
+    /// once, in the world's warning, not once per agent.
+    pub huge_code_refused: Option<String>,
     /// What was asked for and refused, one line each (empty: all granted).
     pub refused: Vec<String>,
 }
@@ -45,9 +49,8 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     let errno = || std::io::Error::last_os_error();
     let _ = available_cpus(); // remember the CPUs we had before pinning
     // Before the memory is locked: a locked range is not collapsed.
-    if let Err(e) = crate::huge_text::map_code_on_huge_pages() {
-        refused.push(format!("code on 2 MiB pages: {e}"));
-    }
+    let huge_code_refused =
+        crate::huge_text::map_code_on_huge_pages().err().map(|e| format!("code on 2 MiB pages: {e}"));
     let (valid, invalid): (Vec<usize>, Vec<usize>) = cpus.iter().partition(|&&c| c < libc::CPU_SETSIZE as usize);
     if !invalid.is_empty() {
         refused.push(format!("CPUs {}: beyond the {} a CPU set holds", cpu_list(&invalid), libc::CPU_SETSIZE));
@@ -80,7 +83,7 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
         refused.push(format!("SCHED_FIFO priority {priority}: {} (needs CAP_SYS_NICE or `ulimit -r`)", errno()));
     }
     let mut g = inspect(std::process::id());
-    g.refused = refused;
+    (g.refused, g.huge_code_refused) = (refused, huge_code_refused);
     g
 }
 
@@ -150,6 +153,7 @@ pub fn inspect(pid: u32) -> Grant {
         cpus,
         locked_kib: status_kib(&format!("/proc/{pid}/status"), "VmLck:"),
         huge_code_kib: status_kib(&format!("/proc/{pid}/smaps_rollup"), "FilePmdMapped:"),
+        huge_code_refused: None,
         refused: Vec::new(),
     }
 }

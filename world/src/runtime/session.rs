@@ -147,6 +147,10 @@ impl Session {
         for r in &g.refused {
             eprintln!("world: warning: real time: {r}");
         }
+        // The agents run the same program on the same kernel: said once.
+        if let Some(r) = &g.huge_code_refused {
+            eprintln!("world: warning: real time: {r} (the agents' likewise; the run goes on on 4 KiB pages)");
+        }
         g
     }
 
