@@ -98,27 +98,28 @@ fn an_impostor_agent_is_rejected_and_never_integrated() {
 fn an_altered_command_under_a_copied_mac_is_rejected() {
     // Agent 3 sends, at tick 400 and before its true command, that command
     // with u = (500, −500) and the true command's MAC bytes.
-    altered_command_is_rejected("tamper", 400);
+    altered_command_is_rejected("tamper", "1.5", 400);
 }
 
-/// The world looks at a service whose agent answers in its slot every
-/// fourth tick (agent 3 at ticks 1497 and 1501): one sent at tick 1499 of
-/// a run that ends at tick 1500 is still counted, at the last tick.
+/// The world looks at the service of an agent that answers in its slot
+/// every third tick (agent 3 at the ticks k with k + 3 a multiple of 3:
+/// 1497, then 1500): one sent at tick 1498 of a run that ends at tick
+/// 1499 is still counted, when the run ends.
 #[test]
 fn an_altered_command_just_before_the_end_is_counted() {
-    altered_command_is_rejected("tamper-end", 1499);
+    altered_command_is_rejected("tamper-end", "1.499", 1498);
 }
 
-/// Agent 3 of a 1.5 s swap (ticks 0..=1500) sends, at tick `at` and before
-/// its true command, that command altered under the true command's MAC:
-/// counted once, named, and not integrated.
-fn altered_command_is_rejected(test: &str, at: u64) {
+/// Agent 3 of a swap of `duration` s (dt 1 ms) sends, at tick `at` and
+/// before its true command, that command altered under the true command's
+/// MAC: counted once, named, and not integrated.
+fn altered_command_is_rejected(test: &str, duration: &str, at: u64) {
     let dir = Scratch::new(&format!("impostor-{test}"));
-    let expected = reference(&dir, "1.5");
+    let expected = reference(&dir, duration);
     let run = run_name(test);
     let (rec, sum) = (dir.path("run.csv"), dir.path("run.json"));
     let out = world()
-        .args(["run", scenario("swap.toml").to_str().unwrap(), "--run-name", &run, "--duration", "1.5"])
+        .args(["run", scenario("swap.toml").to_str().unwrap(), "--run-name", &run, "--duration", duration])
         .args(["--inject", &format!("3:tamper@{at}")])
         .arg("--record")
         .arg(&rec)

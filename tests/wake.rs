@@ -278,29 +278,43 @@ fn rt_idle_sleep_makes_no_request() {
     assert_clean(&name);
 }
 
-/// Whether this kernel maps the program file `exe` on 2 MiB pages on
+/// The file offset of the first 2 MiB-aligned 2 MiB inside the first
+/// executable loadable segment of ELF file `elf` (`None`: there is none).
+fn first_huge_code_offset(elf: &[u8]) -> Option<usize> {
+    const HUGE: usize = 2 << 20;
+    let u16_at = |at: usize| Some(u16::from_le_bytes(elf.get(at..at + 2)?.try_into().ok()?) as usize);
+    let u64_at = |at: usize| Some(u64::from_le_bytes(elf.get(at..at + 8)?.try_into().ok()?) as usize);
+    let (phoff, phentsize, phnum) = (u64_at(0x20)?, u16_at(0x36)?, u16_at(0x38)?);
+    (0..phnum).map(|i| phoff + i * phentsize).find_map(|ph| {
+        let (kind, flags) = (u16_at(ph)?, u16_at(ph + 4)?);
+        let (offset, size) = (u64_at(ph + 8)?, u64_at(ph + 32)?);
+        let first = offset.next_multiple_of(HUGE);
+        (kind == 1 && flags & 1 == 1 && first + HUGE <= offset + size).then_some(first)
+    })
+}
+
+/// Whether this kernel maps program `exe`'s code on 2 MiB pages on
 /// request, asked independently of the program: this test process maps
-/// the file's first 2 MiB (offset 0, at a 2 MiB-aligned address), asks
-/// for `MADV_COLLAPSE` (Linux 6.1), and reads back from `/proc/self/smaps`
-/// whether that range is now mapped 2 MiB at a time (the file's
-/// filesystem must hold large folios; a tmpfs mounted `huge=never` does
-/// not).
+/// the first aligned 2 MiB of its code (readable and executable, at a
+/// 2 MiB-aligned address), asks for `MADV_COLLAPSE` (Linux 6.1), and reads
+/// back from `/proc/self/smaps` whether that range is now mapped 2 MiB at
+/// a time (the file's filesystem must hold large folios).
 fn huge_pages_on_request(exe: &std::path::Path) -> bool {
     const HUGE: usize = 2 << 20;
+    let Some(offset) = std::fs::read(exe).ok().as_deref().and_then(first_huge_code_offset) else { return false };
     let Ok(file) = std::fs::File::open(exe) else { return false };
     let fd = std::os::fd::AsRawFd::as_raw_fd(&file);
-    // SAFETY: a fresh private reservation, then a read-only private map of
-    // the file inside it; read only through /proc; unmapped before
+    let (none, rx) = (libc::PROT_NONE, libc::PROT_READ | libc::PROT_EXEC);
+    // SAFETY: a fresh private reservation, then a private map of the file
+    // inside it; never executed, read only through /proc; unmapped before
     // returning.
     unsafe {
-        let room =
-            libc::mmap(std::ptr::null_mut(), 2 * HUGE, libc::PROT_NONE, libc::MAP_PRIVATE | libc::MAP_ANONYMOUS, -1, 0);
+        let room = libc::mmap(std::ptr::null_mut(), 2 * HUGE, none, libc::MAP_PRIVATE | libc::MAP_ANONYMOUS, -1, 0);
         if room == libc::MAP_FAILED {
             return false;
         }
         let at = (room as usize).next_multiple_of(HUGE);
-        let map =
-            libc::mmap(at as *mut libc::c_void, HUGE, libc::PROT_READ, libc::MAP_PRIVATE | libc::MAP_FIXED, fd, 0);
+        let map = libc::mmap(at as *mut libc::c_void, HUGE, rx, libc::MAP_PRIVATE | libc::MAP_FIXED, fd, offset as i64);
         let advised = map != libc::MAP_FAILED && libc::madvise(map, HUGE, 25 /* MADV_COLLAPSE */) == 0;
         let mapped = advised && pmd_mapped_kib(at) > 0;
         libc::munmap(room, 2 * HUGE);
@@ -311,37 +325,50 @@ fn huge_pages_on_request(exe: &std::path::Path) -> bool {
 /// `FilePmdMapped` of this process's mapping that starts at `at` [KiB].
 fn pmd_mapped_kib(at: usize) -> u64 {
     let smaps = std::fs::read_to_string("/proc/self/smaps").unwrap_or_default();
-    let Some(block) = smaps.split_once(&format!("{at:x}-")).map(|(_, rest)| rest) else { return 0 };
-    let field = block.lines().take(30).find_map(|l| l.strip_prefix("FilePmdMapped:")).unwrap_or("0");
-    field.trim().trim_end_matches("kB").trim().parse().unwrap_or(0)
+    let start = format!("{at:x}-");
+    // The mapping's fields follow its line, up to its `VmFlags`.
+    let block = smaps.lines().skip_while(|l| !l.starts_with(&start)).take_while(|l| !l.starts_with("VmFlags"));
+    let kib = block.filter_map(|l| l.strip_prefix("FilePmdMapped:")).next().unwrap_or("0");
+    kib.trim().trim_end_matches("kB").trim().parse().unwrap_or(0)
 }
 
 /// `--rt` maps the world's and every agent's code on 2 MiB pages
-/// (docs/runtime.md §25) and reports how much, read back from the kernel.
+/// (docs/runtime.md §25) and reports how much, read back from the kernel,
+/// as this test finds the kernel does with the same file.
 #[test]
 fn real_time_puts_the_code_on_huge_pages() {
-    let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_world"));
-    assert_huge_code(&exe, "wake-huge-code");
+    let can = huge_pages_on_request(std::path::Path::new(env!("CARGO_BIN_EXE_world")));
+    assert_huge_code("wake-huge-code", false, can);
 }
 
-/// A copy of the program where the kernel cannot map it on 2 MiB pages (a
-/// tmpfs that holds no large folios, /dev/shm by default): the world says
-/// so once, the agents do not repeat it, and the run goes on.
+/// A world (and its agents) whose huge pages are disabled
+/// (`PR_SET_THP_DISABLE`, inherited by every child): the world says so
+/// once, the agents do not repeat it, and the run goes on on 4 KiB pages.
 #[test]
 fn a_program_that_cannot_be_on_huge_pages_says_so_once() {
-    let dir = Scratch(std::path::PathBuf::from(format!("/dev/shm/safeswarm-test-huge-{}", std::process::id())));
-    std::fs::create_dir_all(&dir.0).expect("a folder in /dev/shm");
-    let exe = dir.path("world");
-    std::fs::copy(env!("CARGO_BIN_EXE_world"), &exe).expect("a copy of world");
-    assert_huge_code(&exe, "wake-huge-copy");
+    assert_huge_code("wake-huge-off", true, false);
 }
 
-/// Runs `exe stress --rt` with four agents and checks each grant against
-/// what this process finds the kernel does with `exe`.
-fn assert_huge_code(exe: &std::path::Path, test: &str) {
-    let can = huge_pages_on_request(exe);
+/// Runs `world stress --rt` with four agents (`disabled`: with huge pages
+/// disabled for the world and its children) and checks each grant
+/// against `can`, whether the kernel maps the code on 2 MiB pages.
+fn assert_huge_code(test: &str, disabled: bool, can: bool) {
     let name = run_name(test);
-    let out = std::process::Command::new(exe)
+    let mut cmd = world();
+    if disabled {
+        // SAFETY: prctl is async-signal-safe and touches no memory of the
+        // parent; it only sets a flag of the child about to exec.
+        unsafe {
+            std::os::unix::process::CommandExt::pre_exec(&mut cmd, || {
+                if libc::prctl(libc::PR_SET_THP_DISABLE, 1, 0, 0, 0) == 0 {
+                    Ok(())
+                } else {
+                    Err(std::io::Error::last_os_error())
+                }
+            });
+        }
+    }
+    let out = cmd
         .arg("stress")
         .arg(scenario("stress.toml"))
         .args(["--run-name", &name, "--rate-hz", "200", "--agents", "4", "--duration", "0.3", "--floor-s", "0"])

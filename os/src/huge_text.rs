@@ -1,4 +1,4 @@
-//! The executable's machine code on 2 MiB pages, for a real-time run
+//! The program's machine code on 2 MiB pages, for a real-time run
 //! (docs/runtime.md §25).
 //!
 //! Every agent is a process of its own, and two CPUs run a hundred of them
@@ -10,11 +10,13 @@
 //!
 //! The binaries are linked so that their code's file offsets and addresses
 //! agree modulo 2 MiB (the root package's `build.rs`); the 2 MiB-aligned
-//! part of the code's mapping is then advised huge (`MADV_HUGEPAGE`) and
-//! collapsed (`MADV_COLLAPSE`, Linux 6.1): the page cache holds the code in
-//! 2 MiB folios, shared by every process of the executable, and each maps
-//! them with one entry per 2 MiB. The first process pays the collapse; the
-//! others map what it left.
+//! part of the code's mapping is then collapsed (`MADV_COLLAPSE`, Linux
+//! 6.1): the page cache holds the code in 2 MiB folios, shared by every
+//! process of the program, and each maps them with one entry per 2 MiB.
+//! The first process pays the collapse; the others map what it left.
+//! `MADV_HUGEPAGE` is not asked: after a collapse that failed it would let
+//! the kernel's background collapser rewrite the code's page tables in the
+//! middle of the run.
 
 use std::path::Path;
 
@@ -28,8 +30,8 @@ pub enum HugeTextError {
     /// `/proc/self/maps` or `/proc/self/exe` could not be read.
     #[error("reading {path}: {source}")]
     Proc { path: &'static str, source: std::io::Error },
-    /// No read-only mapping of the program's own file was found.
-    #[error("no read-only mapping of {exe} in /proc/self/maps")]
+    /// No executable mapping of the program's own file was found.
+    #[error("no executable mapping of {exe} in /proc/self/maps")]
     NoCode { exe: String },
     /// The code's addresses and file offsets do not agree modulo 2 MiB: the
     /// binary was not linked with `-z max-page-size=0x200000`.
@@ -53,13 +55,16 @@ pub enum HugeTextError {
 /// offset `offset`, with its permissions and path.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Mapping {
+    /// Its first address.
     pub start: usize,
+    /// One past its last address.
     pub end: usize,
-    /// Not writable: code or read-only data, shared through the page
-    /// cache (a writable mapping of the program is private, copied on
-    /// write).
-    pub read_only: bool,
+    /// Readable and executable, not writable (`r-x`): code, shared through
+    /// the page cache.
+    pub code: bool,
+    /// The file offset mapped at `start` [bytes].
     pub offset: usize,
+    /// The file mapped (empty: anonymous; a kernel name such as `[stack]`).
     pub path: String,
 }
 
@@ -72,13 +77,7 @@ pub fn parse_line(line: &str) -> Option<Mapping> {
     let path = f.next().unwrap_or("").trim_start().to_owned();
     let (start, end) = range.split_once('-')?;
     let hex = |s: &str| usize::from_str_radix(s, 16).ok();
-    Some(Mapping {
-        start: hex(start)?,
-        end: hex(end)?,
-        read_only: perms.as_bytes().get(1) == Some(&b'-'),
-        offset: hex(offset)?,
-        path,
-    })
+    Some(Mapping { start: hex(start)?, end: hex(end)?, code: perms.starts_with("r-x"), offset: hex(offset)?, path })
 }
 
 /// The 2 MiB-aligned part of mapping `m` that huge pages can map: empty
@@ -101,80 +100,98 @@ pub fn huge_part(m: &Mapping) -> Result<std::ops::Range<usize>, (usize, usize)> 
 
 /// Puts the calling program's code on huge pages where it can be; returns
 /// how many bytes were asked for (0: no part is an aligned 2 MiB). The
-/// grant reads back what the kernel mapped (`rt::Grant::huge_code_kib`).
+/// grant reads back what the kernel mapped ([`code_on_huge_pages_kib`]).
 ///
 /// # Errors
-/// See [`HugeTextError`]; nothing is changed that a later call could not
-/// redo, and the program runs on as it did.
+/// See [`HugeTextError`] (the first; every mapping is tried); the code
+/// runs on as it did, on 4 KiB pages where the kernel refused.
 pub fn map_code_on_huge_pages() -> Result<usize, HugeTextError> {
     let exe = std::fs::read_link("/proc/self/exe")
         .map_err(|source| HugeTextError::Proc { path: "/proc/self/exe", source })?;
     let maps = std::fs::read_to_string("/proc/self/maps")
         .map_err(|source| HugeTextError::Proc { path: "/proc/self/maps", source })?;
-    let code: Vec<Mapping> = maps.lines().filter_map(parse_line).filter(|m| m.read_only && is(&m.path, &exe)).collect();
+    let code: Vec<Mapping> = maps.lines().filter_map(parse_line).filter(|m| m.code && is(&m.path, &exe)).collect();
     let name = || exe.display().to_string();
     if code.is_empty() {
         return Err(HugeTextError::NoCode { exe: name() });
     }
-    let mut huge = 0;
-    let mut first_error = None;
+    let (mut huge, mut first_error) = (0, None);
     for m in &code {
-        let part = match huge_part(m) {
-            Ok(p) => p,
-            Err((start, offset)) => return Err(HugeTextError::NotCongruent { exe: name(), start, offset }),
-        };
-        if part.is_empty() {
-            continue;
-        }
-        match advise(&part).or_else(|e| retry_written(&exe, &part, e)) {
-            Ok(()) => huge += part.len(),
+        let tried = huge_part(m)
+            .map_err(|(start, offset)| HugeTextError::NotCongruent { exe: name(), start, offset })
+            .and_then(|part| collapse(&part).or_else(|e| retry_written(&exe, &part, e)).map(|()| part.len()));
+        match tried {
+            Ok(len) => huge += len,
             Err(e) => first_error = first_error.or(Some(e)),
         }
     }
     if let Some(e) = first_error {
         return Err(e);
     }
-    if huge > 0 && mapped_bytes() == Some(0) {
+    if huge > 0 && code_on_huge_pages_kib(std::process::id()) == 0 {
         return Err(HugeTextError::NoneMapped { exe: name(), asked: huge });
     }
     Ok(huge)
 }
 
-/// The calling process's file pages mapped 2 MiB at a time [bytes]
-/// (`FilePmdMapped` of `/proc/self/smaps_rollup`; `None`: not readable).
-fn mapped_bytes() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/smaps_rollup").ok()?;
-    let kib = s.lines().find_map(|l| l.strip_prefix("FilePmdMapped:"))?.trim().trim_end_matches("kB").trim();
-    kib.parse::<u64>().ok().map(|k| k * 1024)
+/// How much of process `pid`'s own program is mapped 2 MiB at a time
+/// [KiB]: `FilePmdMapped` summed over the mappings of `/proc/PID/smaps`
+/// whose file is the process's executable (0: none, or not readable).
+#[must_use]
+pub fn code_on_huge_pages_kib(pid: u32) -> u64 {
+    match (std::fs::read_link(format!("/proc/{pid}/exe")), std::fs::read_to_string(format!("/proc/{pid}/smaps"))) {
+        (Ok(exe), Ok(smaps)) => pmd_kib_of(&smaps, &exe),
+        _ => 0,
+    }
 }
 
-/// A collapse refused for the time being (`EAGAIN`) is retried once after
-/// the program's file is written back: a binary just built still has dirty
-/// pages in the page cache, which are not collapsed.
+/// `FilePmdMapped` [KiB] summed over the mappings of `smaps` (the text of
+/// a `/proc/PID/smaps`) whose file is `exe`.
+fn pmd_kib_of(smaps: &str, exe: &Path) -> u64 {
+    let mut of_exe = false;
+    let mut kib = 0;
+    for line in smaps.lines() {
+        let header = line.as_bytes().first().is_some_and(u8::is_ascii_hexdigit);
+        if let Some(m) = parse_line(line).filter(|_| header) {
+            of_exe = is(&m.path, exe);
+        } else if let Some(v) = line.strip_prefix("FilePmdMapped:").filter(|_| of_exe) {
+            kib += v.trim().trim_end_matches("kB").trim().parse::<u64>().unwrap_or(0);
+        }
+    }
+    kib
+}
+
+/// A collapse refused (`EAGAIN` or `EINVAL`: which one depends on the
+/// kernel) is asked once more after the program's file is written back: a
+/// binary just built still has dirty pages in the page cache, which are
+/// not collapsed.
 fn retry_written(exe: &Path, part: &std::ops::Range<usize>, e: HugeTextError) -> Result<(), HugeTextError> {
     let HugeTextError::Advice { source, .. } = &e else { return Err(e) };
-    if source.raw_os_error() != Some(libc::EAGAIN) {
+    if !matches!(source.raw_os_error(), Some(libc::EAGAIN | libc::EINVAL)) {
         return Err(e);
     }
     if std::fs::File::open(exe).and_then(|f| f.sync_data()).is_err() {
         return Err(e);
     }
-    advise(part)
+    collapse(part)
 }
 
+/// Whether `path` (a line's of /proc/PID/maps) is the program `exe`.
 fn is(path: &str, exe: &Path) -> bool {
     Path::new(path) == exe
 }
 
-/// `MADV_HUGEPAGE`, then `MADV_COLLAPSE`, on the aligned range `r`.
-fn advise(r: &std::ops::Range<usize>) -> Result<(), HugeTextError> {
-    for (what, advice) in [("MADV_HUGEPAGE", libc::MADV_HUGEPAGE), ("MADV_COLLAPSE", MADV_COLLAPSE)] {
-        // SAFETY: `r` is page-aligned and inside a mapping of this process;
-        // both advices change only how the same contents are mapped (the
-        // code's bytes and protection stay as they are).
-        if unsafe { libc::madvise(r.start as *mut libc::c_void, r.len(), advice) } != 0 {
-            return Err(HugeTextError::Advice { what, len: r.len(), source: std::io::Error::last_os_error() });
-        }
+/// `MADV_COLLAPSE` on the aligned range `r`.
+fn collapse(r: &std::ops::Range<usize>) -> Result<(), HugeTextError> {
+    // SAFETY: `r` is page-aligned and inside a mapping of this process; the
+    // advice changes only how the same contents are mapped (the code's
+    // bytes and protection stay as they are).
+    if unsafe { libc::madvise(r.start as *mut libc::c_void, r.len(), MADV_COLLAPSE) } != 0 {
+        return Err(HugeTextError::Advice {
+            what: "MADV_COLLAPSE",
+            len: r.len(),
+            source: std::io::Error::last_os_error(),
+        });
     }
     Ok(())
 }
@@ -189,7 +206,7 @@ mod tests {
     const M: usize = HUGE;
 
     fn map(start: usize, end: usize, offset: usize) -> Mapping {
-        Mapping { start, end, read_only: true, offset, path: "/x".into() }
+        Mapping { start, end, code: true, offset, path: "/x".into() }
     }
 
     #[test]
@@ -200,15 +217,39 @@ mod tests {
             Some(Mapping {
                 start: 0x5581_d2a0_0000,
                 end: 0x5581_d310_9000,
-                read_only: true,
+                code: true,
                 offset: 0x40_0000,
                 path: "/work/target/release/world".into()
             })
         );
         let anon = parse_line("7ffd1000-7ffd2000 rw-p 00000000 00:00 0").expect("an anonymous line");
-        assert!(!anon.read_only && anon.path.is_empty());
+        assert!(!anon.code && anon.path.is_empty());
+        assert!(!parse_line("1000-2000 ---p 00000000 fd:00 1 /x").expect("a line").code, "no access is not code");
+        assert!(
+            !parse_line("1000-2000 rwxp 00000000 fd:00 1 /x").expect("a line").code,
+            "writable is private, not the page cache's"
+        );
         assert_eq!(parse_line("garbage"), None);
         assert_eq!(parse_line("zz-10 r-xp 0 0 0 /x"), None);
+    }
+
+    #[test]
+    fn only_the_programs_own_mappings_count() {
+        let smaps = "\
+400000-a00000 r-xp 00400000 fd:00 7 /bin/world
+Size:               6144 kB
+FilePmdMapped:      6144 kB
+7f0000000000-7f0000200000 rw-s 00000000 00:1a 9 /dev/shm/segment
+FilePmdMapped:      2048 kB
+7f0000400000-7f0000800000 r--p 00000000 fd:00 8 /bin/world two
+FilePmdMapped:      4096 kB
+c00000-e00000 r--p 00c00000 fd:00 7 /bin/world
+FilePmdMapped:      2048 kB
+VmFlags: rd mr mw me
+";
+        assert_eq!(pmd_kib_of(smaps, Path::new("/bin/world")), 8192, "not the segment, not another file");
+        assert_eq!(pmd_kib_of(smaps, Path::new("/bin/other")), 0);
+        assert_eq!(code_on_huge_pages_kib(u32::MAX), 0, "no such process: none");
     }
 
     #[test]

@@ -21,9 +21,9 @@ pub struct Grant {
     pub cpus: Vec<usize>,
     /// Locked memory [KiB] (`VmLck` of `/proc/PID/status`).
     pub locked_kib: u64,
-    /// Memory of files mapped with 2 MiB pages [KiB] (`FilePmdMapped` of
-    /// `/proc/PID/smaps_rollup`): the program's code once it is on huge
-    /// pages ([`crate::huge_text`]).
+    /// The process's own program mapped with 2 MiB pages [KiB]
+    /// (`FilePmdMapped` of its mappings in `/proc/PID/smaps`): its code once
+    /// it is on huge pages ([`crate::huge_text`]).
     pub huge_code_kib: u64,
     /// Why the code is not on huge pages (`None`: it is, or nothing was
     /// asked); apart from `refused`, so that a host that cannot says so
@@ -152,7 +152,7 @@ pub fn inspect(pid: u32) -> Grant {
         priority,
         cpus,
         locked_kib: status_kib(&format!("/proc/{pid}/status"), "VmLck:"),
-        huge_code_kib: status_kib(&format!("/proc/{pid}/smaps_rollup"), "FilePmdMapped:"),
+        huge_code_kib: crate::huge_text::code_on_huge_pages_kib(pid),
         huge_code_refused: None,
         refused: Vec::new(),
     }

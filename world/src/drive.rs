@@ -185,6 +185,7 @@ fn drive_ticks<S: Source>(
         }
     }
     run.progress.finish();
+    source.finish(last_tick, ledger);
     let end = Tick { k: last_tick, t: run.truth.time(scenario), truth: &run.truth };
     source.publish(end, &run.controls, Publish::End);
     Ok(Ended { stop, last_tick, parallel_ticks: run.phase.ticks })

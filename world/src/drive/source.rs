@@ -167,6 +167,13 @@ pub trait Source {
     /// The truth stepped.
     fn stepped(&mut self) {}
 
+    /// The run ended after tick k, however it ended (its last tick, a
+    /// stop, a runaway, a signal): what is still waiting to be counted is
+    /// counted in `ledger`.
+    fn finish(&mut self, k: u64, ledger: &mut Ledger) {
+        let _ = (k, ledger);
+    }
+
     /// The progress bar's message.
     fn progress(&self, ledger: &Ledger) -> String {
         let _ = ledger;

@@ -220,6 +220,10 @@ impl Source for Remote<'_> {
         self.timing.run.integration.record(Nanos::between(self.clock.integrate_start, now_ns()));
     }
 
+    fn finish(&mut self, k: u64, ledger: &mut Ledger) {
+        self.count_leftovers(k, ledger);
+    }
+
     fn progress(&self, ledger: &Ledger) -> String {
         format!("{} misses", ledger.deadline_misses())
     }

@@ -19,11 +19,13 @@ use crate::runtime::error::RunError;
 
 /// Ticks between two looks at the service of an agent whose commands come
 /// in its slot of the wake segment (docs/runtime.md §18, "The service is
-/// still read"): as many as the service's queue holds (4,
+/// still read"): one fewer than the service's queue holds (4,
 /// [`COMMAND_BUFFER`]), so one message a tick from another source is never
-/// overwritten before it is counted. At N = 256 looking every tick was an
-/// eighth of the world's tick thread (docs/performance.md §8).
-const SERVICE_LOOK_TICKS: u64 = COMMAND_BUFFER as u64;
+/// overwritten before it is counted (a look falls anywhere in its tick:
+/// up to four such messages come between two looks three ticks apart).
+/// At N = 256 looking every tick was an eighth of the world's tick thread
+/// (docs/performance.md §8).
+const SERVICE_LOOK_TICKS: u64 = COMMAND_BUFFER as u64 - 1;
 
 /// What reading one pending agent's commands found.
 enum Read {
@@ -169,8 +171,9 @@ impl Remote<'_> {
         {
             // What came over the service meanwhile (answers, forged or
             // stale commands) is still read and counted, as on the events
-            // path: every SERVICE_LOOK_TICKS ticks, and on the last.
-            if self.service_due(i, k) {
+            // path: every SERVICE_LOOK_TICKS ticks, and when the run ends
+            // ([`Remote::count_leftovers`]).
+            if Self::service_due(i, k) {
                 while let Some(c) = self.wire.receive(i, k, ledger) {
                     let _ = self.take_command(i, k, c, ledger, &mut non_finite);
                 }
@@ -186,11 +189,28 @@ impl Remote<'_> {
     }
 
     /// Whether the world looks at agent i's service at tick k after its
-    /// command came in its slot: every [`SERVICE_LOOK_TICKS`]-th tick,
-    /// the agents' turns spread over the ticks, and at the run's last
-    /// tick, so nothing sent before it goes uncounted.
-    fn service_due(&self, i: usize, k: u64) -> bool {
-        (k + i as u64).is_multiple_of(SERVICE_LOOK_TICKS) || k >= self.scenario.ticks()
+    /// command came in its slot: every [`SERVICE_LOOK_TICKS`]-th tick, the
+    /// agents' turns spread over the ticks.
+    fn service_due(i: usize, k: u64) -> bool {
+        (k + i as u64).is_multiple_of(SERVICE_LOOK_TICKS)
+    }
+
+    /// The run ended after tick k (however it ended): what is still on
+    /// every agent's service, whatever its health (a dead agent's queue
+    /// too), is read and counted, forged (`rejected_messages`) or too
+    /// late (`stale_commands`), so a look skipped in the last ticks loses
+    /// nothing.
+    pub(super) fn count_leftovers(&mut self, k: u64, ledger: &mut Ledger) {
+        let expect = Expect { tick: k, hash: self.wire.hash, applied: None, mode: self.o.mode, healthy: false };
+        for i in 0..self.links.len() {
+            while let Some(c) = self.wire.receive(i, k, ledger) {
+                match classify(&c, &expect) {
+                    Verdict::Rejected | Verdict::NonFinite => ledger.rejected(),
+                    Verdict::OnTime | Verdict::Late | Verdict::Stale => ledger.stale(),
+                    Verdict::ControlFailed | Verdict::Ignored => {}
+                }
+            }
+        }
     }
 
     /// What agent i's authentic command `c` does at tick k: this tick's
