@@ -34,9 +34,10 @@ pub enum HugeTextError {
     #[error("no executable mapping of {exe} in /proc/self/maps")]
     NoCode { exe: String },
     /// The code's addresses and file offsets do not agree modulo 2 MiB: the
-    /// binary was not linked with `-z max-page-size=0x200000`.
+    /// binary was not linked with `-z max-page-size=0x200000` (a user's own
+    /// agent program, for one).
     #[error(
-        "the code of {exe} is not 2 MiB-congruent (address {start:#x}, file offset {offset:#x}): relink with -z max-page-size=0x200000"
+        "the code of {exe} is not 2 MiB-congruent (address {start:#x}, file offset {offset:#x}): link it with -z max-page-size=0x200000"
     )]
     NotCongruent { exe: String, start: usize, offset: usize },
     /// The kernel refused the advice (`MADV_COLLAPSE` needs Linux 6.1).
