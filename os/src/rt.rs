@@ -48,9 +48,6 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     let mut refused = Vec::new();
     let errno = || std::io::Error::last_os_error();
     let _ = available_cpus(); // remember the CPUs we had before pinning
-    // Before the memory is locked: a locked range is not collapsed.
-    let huge_code_refused =
-        crate::huge_text::map_code_on_huge_pages().err().map(|e| format!("code on 2 MiB pages: {e}"));
     let (valid, invalid): (Vec<usize>, Vec<usize>) = cpus.iter().partition(|&&c| c < libc::CPU_SETSIZE as usize);
     if !invalid.is_empty() {
         refused.push(format!("CPUs {}: beyond the {} a CPU set holds", cpu_list(&invalid), libc::CPU_SETSIZE));
@@ -60,6 +57,11 @@ pub fn request(priority: i32, cpus: &[usize]) -> Grant {
     {
         refused.push(format!("CPU affinity {}: {e}", cpu_list(&valid)));
     }
+    // After the pinning (the world reads each agent's CPUs soon after its
+    // hello: the collapse must not widen that window), before the memory
+    // is locked (a locked range is not collapsed).
+    let huge_code_refused =
+        crate::huge_text::map_code_on_huge_pages().err().map(|e| format!("code on 2 MiB pages: {e}"));
     // Future mappings (iceoryx2's shared memory, made later) are locked too
     // only when the lock limit cannot make them fail.
     let mut limit = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
