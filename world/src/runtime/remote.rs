@@ -115,6 +115,18 @@ impl<'s> Remote<'s> {
         self.meter.finish()
     }
 
+    /// What each agent process holds as the run ends (real time: policy,
+    /// priority, CPUs, locked memory, code on huge pages), read from the
+    /// kernel. Read after the last tick, not after the hellos: an agent
+    /// asks for real time once it is connected, before it answers its
+    /// first tick, so only an answer proves its request is done. A dead
+    /// agent's entry says so (`unknown (process gone?)`).
+    #[must_use]
+    pub fn agent_grants(&self) -> Vec<safeswarm_os::rt::Grant> {
+        let children = &self.wire.children;
+        (0..self.links.len()).map(|i| children.pid(i).map(safeswarm_os::rt::inspect).unwrap_or_default()).collect()
+    }
+
     /// Periods skipped by a late loop (re-phased).
     #[must_use]
     pub fn skipped_periods(&self) -> u64 {

@@ -27,7 +27,7 @@ use crate::drive::{DriveOptions, Ended, Judges, Observe, Stop, drive};
 use crate::outcome::Outcome;
 
 /// The real-time scheduling the processes of a run hold, read back from the
-/// kernel once every agent has connected.
+/// kernel: the world's when it asked, the agents' after the last tick.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct RtReport {
     /// `--rt-place`: apart, shared or together.
@@ -100,7 +100,10 @@ fn run_session(
     timing.rt = session.world_rt.clone().map(|world| RtReport {
         placement: o.rt_place.name(),
         world,
-        agents: (0..n).map(|i| wire.children.pid(i).map(rt::inspect).unwrap_or_default()).collect(),
+        // Read once the run is over (`Remote::agent_grants`): an agent asks
+        // for real time only after its hello, so a look now could still
+        // see it on the world's CPUs.
+        agents: Vec::new(),
         idle: session.idle_rt.clone().unwrap_or_default(),
     });
     // Made before the floor: the agents open and map it while they wait
@@ -119,6 +122,10 @@ fn run_session(
         run_meta: o.run_meta.clone(),
     };
     let ended = drive(scenario, &mut remote, &mut judges, &drive_options)?;
+    let grants = remote.timing.rt.is_some().then(|| remote.agent_grants());
+    if let (Some(rt), Some(grants)) = (remote.timing.rt.as_mut(), grants) {
+        rt.agents = grants;
+    }
     remote.timing.run.skipped_periods = remote.skipped_periods();
     remote.timing.cpu = remote.cpu_figures();
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
