@@ -30,10 +30,10 @@ const END_TIMEOUT: Duration = Duration::from_secs(60);
 /// Where the first layout kept its unsealed stop word [bytes from the start].
 const OLD_STOP_OFFSET: u64 = 320;
 
-/// The segment's size in this layout for the swap's agents (704 bytes of
+/// The segment's size in this layout for the swap's agents (1 216 bytes of
 /// words, then a 4 160-byte slot per agent), and where its layout words are
 /// [bytes].
-const LEN: usize = 704 + AGENTS as usize * 4160;
+const LEN: usize = 1216 + AGENTS as usize * 4160;
 const AGENTS_AT: usize = 8;
 const SPLIT_AT: usize = 12;
 /// Where wave 0's tick word is (its own 64-byte line after the header).
@@ -42,7 +42,7 @@ const TICK_AT: usize = 64;
 /// the segment (0.7 s into the 1 kHz run).
 const ATTACK_TICK: u64 = 700;
 /// The layout's magic.
-const MAGIC: &[u8; 8] = b"SSWWAKE4";
+const MAGIC: &[u8; 8] = b"SSWWAKE5";
 /// The swap scenario's agents.
 const AGENTS: u32 = 8;
 

@@ -25,12 +25,32 @@ pub enum Woken {
 
 /// Sleeps while `word` holds `value`, at most until `deadline_ns` on
 /// CLOCK_MONOTONIC (`FUTEX_WAIT_BITSET`, whose timeout is absolute: a
-/// retried wait never stretches the deadline).
+/// retried wait never stretches the deadline). Any wake of the word ends
+/// it ([`wait_while_in`] with every bit).
 ///
 /// The kernel compares the word with `value` atomically with queueing the
 /// caller, so a wake that happens after the caller read the word and before
 /// it slept is never lost: the call returns at once with [`Woken::Changed`].
 pub fn wait_while(word: &AtomicU32, value: u32, deadline_ns: u64) -> Woken {
+    wait_while_in(word, value, deadline_ns, ANY)
+}
+
+/// Every waiter, whatever its bits.
+const ANY: u32 = libc::FUTEX_BITSET_MATCH_ANY as u32;
+
+/// The waiters' bit of a word that holds `value` ([`wait_while_in`],
+/// [`wake_in`]): one bit for even values, another for odd. A word that
+/// counts up one at a time (a tick word) so tells the sleepers still on
+/// its previous value from those already on its current one, which the
+/// kernel queues on the same word.
+#[must_use]
+pub const fn parity_bit(value: u32) -> u32 {
+    1 << (value & 1)
+}
+
+/// [`wait_while`], woken only by a wake whose bits share one with `bits`
+/// (and by the word's change, a signal or the deadline as before).
+pub fn wait_while_in(word: &AtomicU32, value: u32, deadline_ns: u64, bits: u32) -> Woken {
     let ts = libc::timespec {
         tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
         tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
@@ -47,7 +67,7 @@ pub fn wait_while(word: &AtomicU32, value: u32, deadline_ns: u64) -> Woken {
             value,
             &raw const ts,
             std::ptr::null::<u32>(),
-            libc::FUTEX_BITSET_MATCH_ANY,
+            bits,
         )
     };
     if rc == 0 {
@@ -57,7 +77,8 @@ pub fn wait_while(word: &AtomicU32, value: u32, deadline_ns: u64) -> Woken {
         Some(libc::ETIMEDOUT) => Woken::TimedOut,
         Some(libc::EINTR) => Woken::Interrupted,
         Some(libc::EFAULT) => Woken::Unreadable,
-        // EAGAIN: the word did not hold `value` when the kernel looked.
+        // EAGAIN: the word did not hold `value` when the kernel looked;
+        // EINVAL (bits 0) cannot happen: every caller passes a bit.
         _ => Woken::Changed,
     }
 }
@@ -65,18 +86,24 @@ pub fn wait_while(word: &AtomicU32, value: u32, deadline_ns: u64) -> Woken {
 /// Wakes every process sleeping in [`wait_while`] on `word` (one system
 /// call however many wait). Returns how many were woken.
 pub fn wake_all(word: &AtomicU32) -> usize {
-    wake(word, i32::MAX)
+    wake_in(word, usize::MAX, ANY)
 }
 
 /// Wakes at most one process sleeping on `word`.
 pub fn wake_one(word: &AtomicU32) -> usize {
-    wake(word, 1)
+    wake_in(word, 1, ANY)
 }
 
-fn wake(word: &AtomicU32, count: i32) -> usize {
-    // SAFETY: `word` is a live, aligned 32-bit atomic; FUTEX_WAKE only uses
-    // its address as the key and reads no memory.
-    let rc = unsafe { libc::syscall(libc::SYS_futex, word.as_ptr(), libc::FUTEX_WAKE, count, 0usize, 0usize, 0u32) };
+/// Wakes at most `count` processes sleeping on `word` whose bits share one
+/// with `bits` (`FUTEX_WAKE_BITSET`; the kernel wakes them in the order
+/// they slept, among equal priorities). Returns how many were woken.
+pub fn wake_in(word: &AtomicU32, count: usize, bits: u32) -> usize {
+    let count = i32::try_from(count).unwrap_or(i32::MAX);
+    // SAFETY: `word` is a live, aligned 32-bit atomic; FUTEX_WAKE_BITSET
+    // only uses its address as the key and reads no memory (the timeout
+    // and second address are unused).
+    let rc =
+        unsafe { libc::syscall(libc::SYS_futex, word.as_ptr(), libc::FUTEX_WAKE_BITSET, count, 0usize, 0usize, bits) };
     usize::try_from(rc).unwrap_or(0)
 }
 
@@ -118,5 +145,45 @@ mod tests {
         w.store(1, Ordering::Release);
         wake_all(&w);
         sleeper.join().expect("the sleeper saw the change");
+    }
+
+    /// A sleeper thread on `w` while it holds `value`, with that value's
+    /// bit; returns once the thread is asleep in the kernel (its state in
+    /// /proc is `S`), so a wake after this reaches it or not by its bits
+    /// alone, whatever the machine's speed.
+    fn sleeper_on(w: &Arc<AtomicU32>, value: u32) -> std::thread::JoinHandle<Woken> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let w = Arc::clone(w);
+        let t = std::thread::spawn(move || {
+            // SAFETY: gettid takes no arguments and cannot fail.
+            tx.send(unsafe { libc::gettid() }).unwrap();
+            wait_while_in(&w, value, now_ns() + 20_000_000_000, parity_bit(value))
+        });
+        let tid = rx.recv().unwrap();
+        let stat = format!("/proc/self/task/{tid}/stat");
+        let asleep = || {
+            std::fs::read_to_string(&stat).is_ok_and(|s| s.rsplit(')').next().unwrap().trim_start().starts_with('S'))
+        };
+        let deadline = now_ns() + 10_000_000_000;
+        while !asleep() {
+            assert!(now_ns() < deadline, "the sleeper never slept");
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        t
+    }
+
+    #[test]
+    fn a_wake_in_one_bit_leaves_the_sleepers_of_the_other() {
+        // Two sleepers on one word: one still on value 0 (its bit), one on
+        // value 1 (the other bit). A wake with 0's bit reaches the first.
+        let w = Arc::new(AtomicU32::new(0));
+        let old = sleeper_on(&w, 0);
+        w.store(1, Ordering::Release);
+        let new = sleeper_on(&w, 1);
+        assert_eq!(wake_in(&w, usize::MAX, parity_bit(0)), 1, "only the sleeper on the old value");
+        assert_eq!(old.join().unwrap(), Woken::Changed);
+        assert!(!new.is_finished(), "the sleeper on the new value sleeps on");
+        assert_eq!(wake_in(&w, usize::MAX, parity_bit(1)), 1);
+        assert_eq!(new.join().unwrap(), Woken::Changed);
     }
 }

@@ -44,10 +44,10 @@ fn pair(tag: &str) -> (RunName, WakeWorld, WakeAgent, u32) {
 
 /// The sizes docs/runtime.md §18 and tests/wake_hostile.rs give.
 #[test]
-fn the_words_are_704_bytes_and_a_slot_4160() {
-    assert_eq!(SLOTS_AT, 704);
+fn the_words_are_1216_bytes_and_a_slot_4160() {
+    assert_eq!(SLOTS_AT, 1216);
     assert_eq!(SLOT_LEN, 4160);
-    assert_eq!(len(8), 704 + 8 * 4160);
+    assert_eq!(len(8), 1216 + 8 * 4160);
     assert_eq!(REPLIES_AT, 576);
 }
 

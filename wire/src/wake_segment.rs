@@ -10,9 +10,9 @@ use super::WakeError;
 use super::slots::{SLOT_LEN, Slot};
 use super::window::Window;
 
-/// Identifies a wake segment of this layout ("SSWWAKE4": eight waves, no
-/// stop word, a slot per agent after the words).
-pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE4");
+/// Identifies a wake segment of this layout ("SSWWAKE5": eight waves and
+/// their batons, no stop word, a slot per agent after the words).
+pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE5");
 
 /// The magic of a segment the world has left (at the end of its tick loop,
 /// or when it found the segment corrupt): its sleepers go on over the
@@ -57,6 +57,10 @@ pub(super) struct Words {
     pub(super) tick: [Line; WAVES],
     pub(super) replies: Line,
     pub(super) expected: Line,
+    /// Per wave, the last generation one of its agents took up to wake the
+    /// wave's others ([`super::WakeAgent`]): the first agent to see a tick
+    /// wakes the rest, on its own CPU, so the world wakes one per wave.
+    pub(super) baton: [Line; WAVES],
 }
 
 /// Where the first agent's slot starts [bytes] (the words fill whole
@@ -64,7 +68,7 @@ pub(super) struct Words {
 pub(super) const SLOTS_AT: usize = std::mem::size_of::<Words>();
 
 /// The segment's size for `agents` agents [bytes]: what is checked, sized
-/// and mapped (704 bytes of words, then 4 160 bytes a slot).
+/// and mapped (1 216 bytes of words, then 4 160 bytes a slot).
 #[must_use]
 pub(super) fn len(agents: u32) -> usize {
     SLOTS_AT + agents as usize * SLOT_LEN
@@ -176,7 +180,7 @@ impl Mapping {
             Some((id, w)) => (*id == i).then_some(w)?,
             None => &self.head,
         };
-        // Aligned for `Slot`: slots are 64-byte multiples after 704 bytes
+        // Aligned for `Slot`: slots are 64-byte multiples after 1 216 bytes
         // of words, and every window starts on a page of the file.
         window.at(slot_at(i), SLOT_LEN).map(<*mut u8>::cast)
     }

@@ -283,3 +283,78 @@ fn agents_below_the_split_wake_in_chunks() {
         }
     }
 }
+
+/// Three agents of one wave, each a thread with its own mapping, asleep on
+/// the wave's word (each thread's state in /proc is `S` before this
+/// returns, so the test does not depend on the machine's speed). Each
+/// thread answers what its one wait returned.
+fn asleep_in_one_wave(name: &RunName) -> Vec<std::thread::JoinHandle<TickWake>> {
+    (0..3)
+        .map(|id| {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let name = name.clone();
+            let t = std::thread::spawn(move || {
+                let mut agent = WakeAgent::open(&name, id, 3).expect("opened");
+                let seen = agent.generation();
+                // SAFETY: gettid takes no arguments and cannot fail.
+                tx.send(unsafe { libc::gettid() }).expect("the test waits");
+                agent.wait_tick(seen, now_ns() + LOST)
+            });
+            let stat = format!("/proc/self/task/{}/stat", rx.recv().expect("a tid"));
+            let asleep = || {
+                std::fs::read_to_string(&stat)
+                    .is_ok_and(|s| s.rsplit(')').next().is_some_and(|f| f.trim_start().starts_with('S')))
+            };
+            let until = now_ns() + LOST;
+            while !asleep() {
+                assert!(now_ns() < until, "agent {id} never slept");
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            t
+        })
+        .collect()
+}
+
+/// The world wakes one agent of a wave; the first to see the tick wakes
+/// the others (its baton), so all three start, and the world has nobody
+/// left to nudge.
+#[test]
+fn the_first_agent_of_a_wave_wakes_the_others() {
+    let name = run("baton");
+    let mut world = WakeWorld::create(&name, 3, 0).expect("created");
+    let agents = asleep_in_one_wave(&name);
+    let g = begin(&mut world, 0, 3);
+    for (i, a) in agents.into_iter().enumerate() {
+        assert_eq!(a.join().expect("the agent ran"), TickWake::Tick(g), "agent {i} woke for the tick");
+    }
+    assert_eq!(world.nudge(), 0, "the wave woke itself");
+}
+
+/// The agent that took the wave's baton stopped before its wake-up call
+/// (the baton is moved here by hand, as that agent would have): the one
+/// agent the world woke does not wake the others, and the world's nudge
+/// does, waking only those still asleep on the previous tick.
+#[test]
+fn a_stopped_waker_leaves_its_wave_to_the_worlds_nudge() {
+    let name = run("nudge");
+    let mut world = WakeWorld::create(&name, 3, 0).expect("created");
+    let mut agents = asleep_in_one_wave(&name);
+    let g = world.prepare(0, 3).expect("a sound segment");
+    let at = std::mem::offset_of!(segment::Words, baton) + (WAVES - 1) * 64;
+    let file = std::fs::OpenOptions::new().write(true).open(path(&name)).expect("the segment");
+    std::os::unix::fs::FileExt::write_all_at(&file, &g.to_le_bytes(), at as u64).expect("written");
+    world.start();
+    let deadline = now_ns() + LOST;
+    while !agents.iter().any(std::thread::JoinHandle::is_finished) {
+        assert!(now_ns() < deadline, "the world's wake-up was lost");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let woken = agents.iter().position(std::thread::JoinHandle::is_finished).expect("one woke");
+    assert_eq!(agents.remove(woken).join().expect("ran"), TickWake::Tick(g));
+    assert!(agents.iter().all(|a| !a.is_finished()), "the others wait for a waker");
+    assert_eq!(world.nudge(), 2, "the nudge wakes the two still asleep");
+    for a in agents {
+        assert_eq!(a.join().expect("ran"), TickWake::Tick(g));
+    }
+    assert_eq!(world.nudge(), 0, "and nobody twice");
+}

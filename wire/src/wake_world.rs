@@ -9,7 +9,7 @@ use std::sync::atomic::Ordering;
 use super::segment::{CLOSED, MAGIC, Mapping, WAVES, sized};
 use super::slots::Slot;
 use super::{Corrupt, MAX_AGENTS, ReplyWake, WORLD_STORM_SLACK, WakeError, generation_of, path, stamp};
-use crate::futex::{Woken, wait_while, wake_all};
+use crate::futex::{Woken, parity_bit, wait_while, wake_all, wake_in};
 use crate::messages::{Command, Sensing};
 use crate::naming::RunName;
 use safeswarm_os::clock::now_ns;
@@ -26,6 +26,10 @@ pub struct WakeWorld {
     expected: u32,
     /// Wake-ups of the reply word this tick.
     woken: u32,
+    /// Per wave, the generation its word held before this tick's start
+    /// (its sleepers' value) and the one the world stored last.
+    before: [u32; WAVES],
+    stored: [u32; WAVES],
 }
 
 impl WakeWorld {
@@ -64,7 +68,8 @@ impl WakeWorld {
             })
         });
         let _ = std::fs::remove_file(&tmp);
-        Ok(Self { map: linked?, path, generation: 0, agents: count, split, expected: 0, woken: 0 })
+        let (before, stored) = ([0; WAVES], [0; WAVES]);
+        Ok(Self { map: linked?, path, generation: 0, agents: count, split, expected: 0, woken: 0, before, stored })
     }
 
     /// The segment's file.
@@ -101,17 +106,37 @@ impl WakeWorld {
     }
 
     /// Starts the prepared tick for every wave ([`WakeWorld::start_wave`]).
-    pub fn start(&self) {
+    pub fn start(&mut self) {
         (0..WAVES).for_each(|wave| self.start_wave(wave));
     }
 
     /// Starts the prepared tick for `wave` once its agents' samples are
-    /// published: sets the generation in its word and wakes its agents with
-    /// one system call.
-    pub fn start_wave(&self, wave: usize) {
-        let word = &self.map.words().tick[wave % WAVES].0;
+    /// published: sets the generation in its word and wakes one of its
+    /// agents, which wakes the others on its own CPU (the first of the wave
+    /// to see the tick does, [`super::WakeAgent`]): one wake-up from the
+    /// world's CPU per wave, not one per agent. Only agents asleep on the
+    /// word's previous value are woken (its bit, [`parity_bit`]).
+    pub fn start_wave(&mut self, wave: usize) {
+        let wave = wave % WAVES;
+        let word = &self.map.words().tick[wave].0;
+        self.before[wave] = self.stored[wave];
+        self.stored[wave] = self.generation;
         word.store(self.generation, Ordering::Release);
-        wake_all(word);
+        wake_in(word, 1, parity_bit(self.before[wave]));
+    }
+
+    /// Wakes every agent of the waves started this tick that still sleeps
+    /// on the value their words held before it: the agent that was to wake
+    /// its wave was stopped (or killed) after it took the wave's baton and
+    /// before its wake-up call. The agents already asleep on this tick's
+    /// generation are left asleep (their bit differs). Returns how many
+    /// were woken (0 on the normal path: the waves woke each other).
+    pub fn nudge(&self) -> usize {
+        let words = self.map.words();
+        (0..WAVES)
+            .filter(|&w| self.stored[w] == self.generation && self.generation != 0)
+            .map(|w| wake_in(&words.tick[w].0, usize::MAX, parity_bit(self.before[w])))
+            .sum()
     }
 
     /// Agents `0..split()` are wave 0.

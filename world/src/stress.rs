@@ -82,6 +82,9 @@ pub struct StageFigures {
     /// Whole periods skipped because a tick started a period or more late
     /// (the schedule re-phases rather than running ticks back to back).
     pub skipped_periods: u64,
+    /// Agents the world woke itself, found asleep half a period into a
+    /// tick (the futex path; 0 when every wave woke its own agents).
+    pub wake_nudged: u64,
 }
 
 impl StageFigures {
@@ -98,6 +101,7 @@ impl StageFigures {
             tick_lateness: s.tick_lateness.percentiles(),
             tick_jitter: s.tick_jitter.percentiles(),
             skipped_periods: s.skipped_periods,
+            wake_nudged: s.wake_nudged,
         }
     }
 }

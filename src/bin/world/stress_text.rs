@@ -82,6 +82,9 @@ fn setting(row: &StressRow) -> String {
     }
     row.bridge.iter().flat_map(bridge_lines).for_each(|l| w!(s, "{l}"));
     w!(s, "  periods skipped by a late loop (re-phased): {}", st.skipped_periods);
+    if st.wake_nudged > 0 {
+        w!(s, "  agents the world woke itself (their wave's waker stopped): {}", st.wake_nudged);
+    }
     let worst = row.misses.per_second.iter().max().copied().unwrap_or(0);
     w!(
         s,

@@ -43,6 +43,10 @@ pub struct Stages {
     /// Whole periods skipped because a tick started a period or more late
     /// (real-time; the schedule re-phases instead of bursting).
     pub skipped_periods: u64,
+    /// Agents the world woke itself half a period into a tick, found still
+    /// asleep on the previous tick's value of their wave's word (the futex
+    /// path: the agent that was to wake its wave was stopped first).
+    pub wake_nudged: u64,
     /// Ticks whose deadline passed, observed or not (real-time).
     pub deadline_ticks: u64,
     /// Per second of wall-clock time from the first tick's start (real-time).

@@ -100,11 +100,18 @@ impl Remote<'_> {
         // after the samples went out (the other half leaves the tick's
         // integration on schedule).
         let faulty_until = self.clock.published.saturating_add(self.period_ns / 2).min(deadline);
+        // Futex path: agents still asleep then are woken by the world (their
+        // wave's waker stopped first); in lockstep after a wait that timed out.
+        let nudge_at = if realtime { faulty_until } else { u64::MAX };
         while !self.pending.is_empty() || (realtime && now_ns() < faulty_until && self.faulty_unanswered()) {
+            let nudging = !self.pending.is_empty() && self.nudge_due() && nudge_at < deadline;
             let (limit, timeout) = if self.pending.is_empty() {
                 (faulty_until, faulty_wait(faulty_until))
             } else {
-                (deadline, if realtime { POLL } else { POLL.min(self.o.agent_timeout) })
+                (
+                    if nudging { nudge_at } else { deadline },
+                    if realtime { POLL } else { POLL.min(self.o.agent_timeout) },
+                )
             };
             let wake = self.wait_once(limit, timeout);
             if wake.interrupted {
@@ -124,11 +131,20 @@ impl Remote<'_> {
             if !realtime && wait_start.elapsed() >= self.o.agent_timeout {
                 break;
             }
+            let timed_out = wake.agents.is_empty() && !wake.replies;
+            if !self.pending.is_empty() && ((nudging && now_ns() >= nudge_at) || (!realtime && timed_out)) {
+                self.nudge_sleepers();
+                if realtime {
+                    // The half-period look is not a time-out: the deaths
+                    // are looked for at the deadline, as before.
+                    continue;
+                }
+            }
             // Woken by nothing (a time-out): look for dead agents. Not when
             // replies came: at N = 64 that was a wait4 per pending agent
             // each time a few more replies were in, a fifth of the world's
             // time.
-            if wake.agents.is_empty() && !wake.replies {
+            if timed_out {
                 self.check_deaths(k, ledger);
             }
         }

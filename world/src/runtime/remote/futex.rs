@@ -49,6 +49,8 @@ pub(super) struct FutexWake {
     split: usize,
     /// Waves `0..started` have been started this tick.
     started: usize,
+    /// This tick's sleepers were nudged ([`Remote::nudge_sleepers`]).
+    nudged: bool,
     /// The segment was found corrupt: the events path for the rest of the
     /// run.
     off: bool,
@@ -170,7 +172,7 @@ impl Remote<'_> {
         if self.futex.world.is_none() {
             return;
         }
-        self.futex.started = 0;
+        (self.futex.started, self.futex.nudged) = (0, false);
         let expected = self.links.iter().filter(|l| l.health() == Health::Ok).count();
         let prepared = self.futex.world.as_mut().map(|w| w.prepare(k, expected).map(|_| w.replies_seen()));
         match prepared {
@@ -269,7 +271,7 @@ impl Remote<'_> {
     /// Starts the waves not started yet below `wave` (an empty one is not
     /// woken: no system call).
     fn start_waves_before(&mut self, wave: usize) {
-        let Some(w) = &self.futex.world else { return };
+        let Some(w) = &mut self.futex.world else { return };
         let (split, n) = (self.futex.split, self.links.len());
         while self.futex.started < wave {
             if populated(self.futex.started, split, n) {
@@ -277,6 +279,23 @@ impl Remote<'_> {
             }
             self.futex.started += 1;
         }
+    }
+
+    /// Futex path, once a tick whose commands are not all in: wakes the
+    /// agents of its waves still asleep on the previous tick (the agent
+    /// that was to wake its wave stopped first, [`WakeWorld::nudge`]) and
+    /// counts them (`wake_nudged` of the run's figures). A no-op on the
+    /// events path and after the first call of the tick.
+    pub(super) fn nudge_sleepers(&mut self) {
+        let Some(w) = &self.futex.world else { return };
+        if !std::mem::replace(&mut self.futex.nudged, true) {
+            self.timing.run.wake_nudged += w.nudge() as u64;
+        }
+    }
+
+    /// Whether this tick's sleepers are still to be nudged (the futex path).
+    pub(super) fn nudge_due(&self) -> bool {
+        self.futex.world.is_some() && !self.futex.nudged
     }
 
     /// One wait for commands: on the reply word (futex path) until the
