@@ -163,3 +163,41 @@ fn lockstep_agents_are_on_time_so_sampled_mode_is_the_in_process_run_byte_for_by
     assert!(processes.len() > 1_000_000, "a whole recording: {} bytes", processes.len());
     assert!(processes == in_process, "the recordings differ");
 }
+
+/// A reply late by 190 ticks (`--inject 1:mute@900+190`, short of the 200
+/// missed deadlines that make an agent hung): the real-time world holds
+/// agent 1's command of tick 899 meanwhile. Held that long, that command
+/// brings agents 1 and 5 within 0.03 m of each other (in process:
+/// world/src/sampled_stage_tests.rs; by hand without the stage, three runs
+/// of this command: 0.055–0.067 m, over a thousand violations each). The
+/// held-command stage (docs/design.md §20, (S16)) checks it against (S1)
+/// on the truth every tick it is held and replaces it when it fails, so the
+/// crossing stays apart.
+#[test]
+fn a_command_held_for_190_ticks_is_checked_each_tick_and_the_crossing_stays_apart() {
+    let dir = Scratch::new("delay-held");
+    let run = run_name("delay-held");
+    let summary = dir.path("summary.json");
+    let out = world()
+        .arg("run")
+        .arg(scenario("crossing.toml"))
+        .args(["--run-name", &run, "--mode", "realtime", "--rate-hz", "1000", "--duration", "3"])
+        .args(["--safety", "sampled", "--inject", "1:mute@900+190", "--summary"])
+        .arg(&summary)
+        .output()
+        .expect("world runs");
+    assert!(leftovers(&run).is_empty(), "the run left {:?}", leftovers(&run));
+    let text = std::fs::read_to_string(&summary)
+        .unwrap_or_else(|e| panic!("no summary ({e}): {}", String::from_utf8_lossy(&out.stderr)));
+    let v: serde_json::Value = serde_json::from_str(&text).expect("a summary");
+    let row: Row = serde_json::from_value(serde_json::json!({
+        "delay_us": 0.0, "ticks": v["ticks"], "min_agent_distance": v["min_agent_distance"],
+        "min_obstacle_distance": v["min_obstacle_distance"], "safety_violations": v["safety_violations"],
+        "certificate_violations": v["certificate_violations"], "runaway": v["runaway"],
+        "safety_held": v["safety_violations"] == 0 && v["runaway"].is_null(), "faults": v["faults"],
+    }))
+    .expect("the summary's fields");
+    assert_kept_apart(&row, out.status.code().unwrap_or(-1), 3001);
+    let replaced = v["guard_overrides"].as_u64().expect("guard_overrides");
+    assert!(replaced > 0, "the stage replaced the held command where it failed (S1): {v}");
+}

@@ -1,7 +1,9 @@
 //! Faults an agent can be told to commit, for the fault tests of the world
 //! (issue 6): `agent --inject nan@K` sends NaN from tick K on, `hang@K`
-//! stops answering at tick K (alive, but silent), `exit@K` exits at tick K
-//! as if it crashed. `hash@K`, `future@K` and `past@K` send, at tick K only
+//! stops answering at tick K (alive, but silent), `mute@K+N` leaves the N
+//! ticks K … K + N − 1 unanswered and then answers again (a reply late for
+//! N ticks, short of hung if N < 200 in real time: the world holds its
+//! last command meanwhile), `exit@K` exits at tick K as if it crashed. `hash@K`, `future@K` and `past@K` send, at tick K only
 //! and before the true command, a forged one the world must reject without
 //! integrating it: another run's or scenario's hash, tick K + 1000, or tick
 //! K − 1; each carries [`FORGED_U`]. `tamper@K` sends, at tick K, the true
@@ -19,6 +21,13 @@ pub enum Fault {
     Nan(u64),
     /// Stop answering at tick K.
     Hang(u64),
+    /// Leave ticks `from .. from + ticks` unanswered, then answer again.
+    Mute {
+        /// The first tick left unanswered.
+        from: u64,
+        /// How many ticks.
+        ticks: u64,
+    },
     /// Exit (code 101, like a panic) at tick K.
     Exit(u64),
     /// At tick K, first a command with a foreign scenario hash.
@@ -43,7 +52,7 @@ pub const FUTURE_TICKS: u64 = 1000;
 /// A bad `--inject` value.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "--inject {0:?}: expected nan@TICK, hang@TICK, exit@TICK, hash@TICK, future@TICK, past@TICK (TICK ≥ 1), tamper@TICK or hijack@TICK"
+    "--inject {0:?}: expected nan@TICK, hang@TICK, mute@TICK+TICKS, exit@TICK, hash@TICK, future@TICK, past@TICK (TICK ≥ 1), tamper@TICK or hijack@TICK"
 )]
 pub struct FaultParseError(pub String);
 
@@ -53,6 +62,11 @@ impl std::str::FromStr for Fault {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let err = || FaultParseError(s.to_owned());
         let (kind, tick) = s.split_once('@').ok_or_else(err)?;
+        if kind == "mute" {
+            let (from, ticks) = tick.split_once('+').ok_or_else(err)?;
+            let (from, ticks) = (from.parse().map_err(|_| err())?, ticks.parse().map_err(|_| err())?);
+            return Ok(Self::Mute { from, ticks });
+        }
         let tick: u64 = tick.parse().map_err(|_| err())?;
         match kind {
             "nan" => Ok(Self::Nan(tick)),
@@ -77,6 +91,7 @@ impl Fault {
             Self::Hang(k) => tick >= k,
             Self::Exit(k) if tick >= k => std::process::exit(101),
             Self::Exit(_)
+            | Self::Mute { .. }
             | Self::Nan(_)
             | Self::Hash(_)
             | Self::Future(_)
@@ -84,6 +99,13 @@ impl Fault {
             | Self::Tamper(_)
             | Self::Hijack(_) => false,
         }
+    }
+
+    /// Whether the sample of `tick` is left unanswered (`mute`): the agent
+    /// reads it and waits for the next.
+    #[must_use]
+    pub fn leaves_unanswered(self, tick: u64) -> bool {
+        matches!(self, Self::Mute { from, ticks } if tick >= from && tick - from < ticks)
     }
 
     /// The forged command to send before the true one `c`, at its tick.
@@ -132,6 +154,19 @@ mod tests {
         assert!("past@0".parse::<Fault>().is_err(), "there is no tick before 0");
         assert_eq!("tamper@3".parse(), Ok(Fault::Tamper(3)));
         assert_eq!("hijack@0".parse(), Ok(Fault::Hijack(0)));
+        assert_eq!("mute@900+190".parse(), Ok(Fault::Mute { from: 900, ticks: 190 }));
+        for bad in ["mute@900", "mute@+5", "mute@9+", "mute@9+x"] {
+            assert!(bad.parse::<Fault>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn a_mute_agent_skips_its_ticks_and_answers_again() {
+        let f = Fault::Mute { from: 10, ticks: 3 };
+        let skipped: Vec<u64> = (0..20).filter(|&k| f.leaves_unanswered(k)).collect();
+        assert_eq!(skipped, [10, 11, 12]);
+        assert!((0..20).all(|k| !f.before_compute(k)), "it never hangs");
+        assert!(!Fault::Hang(5).leaves_unanswered(7), "hang is another fault");
     }
 
     #[test]

@@ -33,6 +33,11 @@ impl Hooks {
         self.fault.is_some_and(|f| f.before_compute(tick))
     }
 
+    /// True if the sample of `tick` is to be left unanswered (`mute`).
+    pub(crate) fn mutes(&self, tick: u64) -> bool {
+        self.fault.is_some_and(|f| f.leaves_unanswered(tick))
+    }
+
     /// One line per received entity: `tick,what,index,distance` (what is
     /// `entity` or `leader`), distance from the agent's own sensed position.
     pub(crate) fn log(&mut self, s: &Sample) -> std::io::Result<()> {

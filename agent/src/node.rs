@@ -260,6 +260,12 @@ impl AgentNode {
             if self.hooks.hangs_at(sample.tick) {
                 return Ok(self.hang());
             }
+            if self.hooks.mutes(sample.tick) {
+                if let Some(t) = self.ticks.as_mut() {
+                    t.left_unanswered();
+                }
+                continue;
+            }
             let view = View::of(sample, std::mem::take(&mut self.spare));
             return Ok(AgentEvent::Sample(self.sample(view, received_ns, waited, from_slot)?));
         }

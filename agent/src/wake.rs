@@ -154,6 +154,15 @@ impl TickWaker {
         self.segment().is_some()
     }
 
+    /// The agent leaves this tick unanswered on purpose (the `mute` test
+    /// fault): its next wake-ups are not a storm, as after a reply, and
+    /// nothing is counted in.
+    pub(crate) fn left_unanswered(&mut self) {
+        if let Some(s) = self.segment.as_mut() {
+            s.left_unanswered();
+        }
+    }
+
     /// Counts the agent's reply to tick `tick` in (after its command is
     /// published without its event). A tick that came while the word stood
     /// still ([`UNDRIVEN_TICKS`] in a row) sends the agent to its events:

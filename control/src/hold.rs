@@ -119,8 +119,13 @@ impl Hold {
     /// hold: an agent at p + q (s − 1) dt (the tick it moves in is its own
     /// part, as in (S1)), an obstacle, which does not react, at p + q s dt.
     pub(crate) fn new(system: &System, neighbors: &[Neighbor]) -> Self {
+        Self::with_ticks(system, neighbors, hold_ticks(system))
+    }
+
+    /// [`Hold::new`] for a hold of `ticks` ≥ 1 ticks, whatever the mode's.
+    fn with_ticks(system: &System, neighbors: &[Neighbor], ticks: u32) -> Self {
         let (dt, n) = (system.safety.dt, system.n_agents());
-        let ticks = hold_ticks(system);
+        let ticks = ticks.clamp(1, MAX_TICKS);
         let steps = (1..=ticks)
             .map(|s| {
                 let at = |nb: &Neighbor| {
@@ -177,6 +182,23 @@ impl Hold {
         }
         score
     }
+}
+
+/// (S16): whether command `u`, applied to agent i for the next tick from
+/// `perception` (the tick's truth, age 0), meets (S1): the one-tick
+/// prediction stays inside every C_ij and B_i(x̂_i(k+1), x̂_N(k)) ≥
+/// (1 − κ dt) B_i(x_i(k), x_N(k)), the neighbours moved on as in (S1).
+/// False when agent i is already outside some C_ij (no command meets (S1)
+/// there). The world asks it of a command held past the sample it was
+/// computed on (docs/design.md §20, "(S16) The held command").
+#[must_use]
+pub fn meets_one_tick(system: &System, i: usize, perception: &Perception<'_>, u: &Vec3) -> bool {
+    let (now, _) = system.local_barrier(i, &perception.own, perception.neighbors);
+    if now.outside || !now.value.is_finite() {
+        return false;
+    }
+    let hold = Hold::with_ticks(system, perception.neighbors, 1);
+    hold.score(system, i, &perception.own, u).value >= hold.target(now.value)
 }
 
 /// How a held command fares over its hold (S10), ordered: more ticks

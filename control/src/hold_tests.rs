@@ -244,3 +244,46 @@ fn when_every_command_leaves_the_one_that_goes_least_deep_is_taken() {
     }
     assert!(out.u.x < out.u_nominal.x, "it brakes against the nominal: {} vs {}", out.u, out.u_nominal);
 }
+
+/// (S16) is (S1) evaluated directly: B_i after one RK4 tick under u, the
+/// agents held and the obstacle moved on a tick, against (1 − κ dt) B_i now,
+/// whatever hold and age the system was configured with.
+#[test]
+fn the_held_command_check_is_s1_for_one_tick_at_age_zero() {
+    for (age, hold_ticks) in [(0, 1), (40, 150)] {
+        let system = sampled_system(age, hold_ticks, Vec3::new(3.0, 0.0, 0.0));
+        let nbs = sensed();
+        let p = perception(&nbs);
+        let moved: Vec<Neighbor> = nbs
+            .iter()
+            .map(|nb| {
+                let h = if nb.index < 2 { 0.0 } else { 1e-3 };
+                Neighbor { index: nb.index, state: AgentState::new(nb.state.p + nb.state.q * h, nb.state.q) }
+            })
+            .collect();
+        let (b0, _) = system.local_barrier(0, &own(), &nbs);
+        let mut seen = [false; 2];
+        for ux in [-4e5, -4e3, 0.0, 4e3, 4e4, 2e5, 4e5, 1e6] {
+            let u = Vec3::new(ux, 0.5 * ux, 0.0);
+            let next = rk4_step(&Model::DoubleIntegrator, &own(), &u, 1e-3);
+            let (b1, _) = system.local_barrier(0, &next, &moved);
+            let expected = !b1.outside && b1.value >= (1.0 - 8.0 * 1e-3) * b0.value;
+            assert_eq!(meets_one_tick(&system, 0, &p, &u), expected, "u = {u}, age {age}, hold {hold_ticks}");
+            seen[usize::from(expected)] = true;
+        }
+        assert_eq!(seen, [true, true], "the sweep has commands on both sides of (S1)");
+    }
+}
+
+/// Agent 0 already inside agent 1's disc of radius r: no command meets
+/// (S1) there, not even rest.
+#[test]
+fn outside_a_constraint_no_held_command_passes() {
+    let system = sampled_system(0, 1, Vec3::zeros());
+    let nbs = vec![Neighbor { index: 1, state: AgentState::new(own().p + Vec3::new(0.1, 0.0, 0.0), Vec3::zeros()) }];
+    let p = perception(&nbs);
+    assert!(system.local_barrier(0, &own(), &nbs).0.outside, "the premise: 0.1 m < r");
+    for u in [Vec3::zeros(), Vec3::new(-50.0, 0.0, 0.0), Vec3::new(50.0, 0.0, 0.0)] {
+        assert!(!meets_one_tick(&system, 0, &p, &u), "u = {u}");
+    }
+}

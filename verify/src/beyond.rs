@@ -79,8 +79,10 @@ pub struct BeyondPaper {
     pub paper_certificate_violations: u64,
     /// Guarded mode: agent-ticks whose command the world's actuator stage
     /// replaced (a late, held, fallback or lying one; docs/design.md §21).
-    /// The world's count: a monitor, which sees the truth and not the
-    /// requests, reports 0.
+    /// Sampled mode: agent-ticks whose held command (not computed on the
+    /// tick's sample) failed (S1) on the truth and was replaced by the
+    /// rule's choice (docs/design.md §20, (S16)). The world's count: a
+    /// monitor, which sees the truth and not the requests, reports 0.
     pub guard_overrides: u64,
 }
 

@@ -131,6 +131,14 @@ impl WakeAgent {
         }
     }
 
+    /// The agent leaves the tick it woke for unanswered on purpose (a test
+    /// fault that models a reply late by many ticks): the wake-ups since
+    /// its last reply are not counted towards a storm, as after a reply,
+    /// and nothing is counted in.
+    pub fn left_unanswered(&mut self) {
+        self.woken = 0;
+    }
+
     /// Counts this agent's reply to `generation` in, after its command is
     /// published; wakes the world when the count reaches what it expects.
     /// A reply to an older generation counts nothing.

@@ -24,6 +24,7 @@ pub mod outcome;
 pub mod parallel;
 pub mod replay;
 pub mod runtime;
+pub mod sampled_stage;
 pub mod stress;
 pub mod sweep;
 pub mod truth;

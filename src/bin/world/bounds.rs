@@ -181,7 +181,7 @@ pub fn injections(inject: &[String], n: usize) -> Result<Vec<Option<String>>, Us
     for s in inject {
         let bad = || {
             UsageError(format!(
-                "--inject {s:?}: expected AGENT:FAULT@TICK (FAULT: nan, hang, exit, hash, future, past)"
+                "--inject {s:?}: expected AGENT:FAULT@TICK (FAULT: nan, hang, exit, hash, future, past, tamper, hijack) or AGENT:mute@TICK+TICKS"
             ))
         };
         let (i, f) = s.split_once(':').ok_or_else(bad)?;

@@ -71,6 +71,8 @@ pub struct Remote<'s> {
     futex: futex::FutexWake,
     /// Real time: the processes' CPU per tick ([`Remote::cpu_figures`]).
     meter: CpuMeter,
+    /// The neighbour buffer of sampled mode's held-command stage.
+    held_scratch: Vec<safeswarm_control::Neighbor>,
 }
 
 impl<'s> Remote<'s> {
@@ -104,6 +106,7 @@ impl<'s> Remote<'s> {
             pending: Vec::with_capacity(n),
             futex: futex::FutexWake::default(),
             meter: CpuMeter::new(scenario.ticks() + 1, o.mode == Mode::Realtime),
+            held_scratch: Vec::new(),
         };
         remote.adopt_segment(segment);
         remote

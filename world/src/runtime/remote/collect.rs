@@ -72,7 +72,7 @@ impl Remote<'_> {
         }
         self.clock.integrate_start = now_ns();
         self.missed(tick.k, ledger);
-        Ok(self.resolve(tick, controls))
+        Ok(self.resolve(tick, controls, ledger))
     }
 
     /// Waits until every pending command came, the deadline passed (real
@@ -397,8 +397,10 @@ impl Remote<'_> {
         self.pending = pending;
     }
 
-    /// Every agent's control: its new command, its last one, or the fallback.
-    fn resolve(&mut self, tick: Tick<'_>, controls: &mut Controls) -> Collected {
+    /// Every agent's control: its new command, its last one, or the fallback;
+    /// in sampled mode a healthy agent's command not computed on this tick's
+    /// sample only if it passes the held-command stage ([`Remote::stage_held`]).
+    fn resolve(&mut self, tick: Tick<'_>, controls: &mut Controls, ledger: &mut Ledger) -> Collected {
         let mut last = false;
         for i in 0..self.links.len() {
             let healthy = self.links[i].health() == Health::Ok;
@@ -424,8 +426,37 @@ impl Remote<'_> {
             }
             controls.u[i] = self.links[i].applied.u;
             controls.nominal[i] = self.links[i].applied.u_nominal;
+            if healthy && self.links[i].applied_tick() != Some(tick.k) {
+                if let Err(detail) = self.stage_held(tick, i, controls, ledger) {
+                    return Collected::Runaway { agent: i, detail };
+                }
+            }
         }
         if last { Collected::Last } else { Collected::Go }
+    }
+
+    /// Sampled mode (not with `--no-safety`): healthy agent i's command in
+    /// force was computed on an earlier tick's sample (late, or held while
+    /// its next ones are late); it is applied this tick only if it meets
+    /// (S1) on the truth, else the rule's own control from the truth is,
+    /// and counted (`guard_overrides`; docs/design.md §20, (S16)). `Err`:
+    /// that control ran away.
+    fn stage_held(
+        &mut self,
+        tick: Tick<'_>,
+        i: usize,
+        controls: &mut Controls,
+        ledger: &mut Ledger,
+    ) -> Result<(), String> {
+        if !self.o.safety || !crate::sampled_stage::applies(self.scenario) {
+            return Ok(());
+        }
+        let held = controls.u[i];
+        if let Some(o) = crate::sampled_stage::check(self.scenario, tick.truth, i, &held, &mut self.held_scratch)? {
+            (controls.u[i], controls.nominal[i]) = (o.u, o.u_nominal);
+            ledger.guard_overrides(1);
+        }
+        Ok(())
     }
 
     /// Applies faulty agent i's fallback; `Ok(true)`: it ends the run after

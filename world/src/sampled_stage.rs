@@ -1,0 +1,58 @@
+//! Sampled mode's actuator stage for held commands (docs/design.md §20,
+//! "(S16) The held command"). In real time an agent's command stays in
+//! force until its next one lands, or until the agent is hung (200 missed
+//! deadlines): a command computed for an estimated hold of H ticks can be
+//! applied for many more, unchecked, and a large evasive command held twice
+//! as long as it was checked for breaks a constraint (tests/delay.rs'
+//! crossing under heavy-tailed jitter, one run in about a hundred under
+//! load). So each tick, a healthy agent's command that was not computed on
+//! this tick's sample is checked by (S1) on the truth (one tick, age 0,
+//! `safeswarm_control::hold::meets_one_tick`): one that meets it is applied
+//! unchanged, one that does not is replaced, for this tick, by the rule's
+//! own choice from the truth (the `takeover` fallback's control). The
+//! agent's command stays its last one and is checked again next tick.
+//! A command computed on this tick's sample is never checked: lockstep and
+//! in-process runs are unchanged.
+
+use safeswarm_control::sampled::SafetyMode;
+use safeswarm_control::system::ControlOutput;
+use safeswarm_control::{Neighbor, Vec3};
+use safeswarm_scenario::Scenario;
+
+use crate::truth::Truth;
+
+/// Whether the stage applies to `scenario`: in sampled mode only.
+#[must_use]
+pub fn applies(scenario: &Scenario) -> bool {
+    scenario.system.safety.mode == SafetyMode::Sampled
+}
+
+/// Agent i's held command `u` at `truth`: `Ok(None)` when it meets (S1)
+/// there, else the rule's own control from the truth to apply instead.
+/// `scratch` is a neighbour buffer kept from call to call.
+///
+/// # Errors
+/// The rule's control cannot be computed or exceeds the scenario's runaway
+/// bound (the run stops as for any runaway, docs/design.md §12).
+pub fn check(
+    scenario: &Scenario,
+    truth: &Truth,
+    i: usize,
+    u: &Vec3,
+    scratch: &mut Vec<Neighbor>,
+) -> Result<Option<ControlOutput>, String> {
+    let (perception, _) = truth.perceive(scenario, i, scratch);
+    let system = &scenario.system;
+    if safeswarm_control::hold::meets_one_tick(system, i, &perception, u) {
+        return Ok(None);
+    }
+    let o = system.control(i, &perception, true).map_err(|e| format!("the held command's stage of agent {i}: {e}"))?;
+    match scenario.runaway(&o.u) {
+        Some(detail) => Err(format!("the held command's stage of agent {i}: {detail}")),
+        None => Ok(Some(o)),
+    }
+}
+
+#[cfg(test)]
+#[path = "sampled_stage_tests.rs"]
+mod tests;
