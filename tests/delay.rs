@@ -4,7 +4,9 @@
 //! with heavy-tailed jitter. The paper's δ meets an obstacle; the sampled
 //! rule, which measures each sample's age and each command's hold from the
 //! ticks it reads and shares each pair's budget with the other agent of the
-//! pair, keeps every distance above r.
+//! pair, keeps every distance above r, together with the world's check of
+//! every late or held command against (S1) on the truth (docs/design.md
+//! §20, (S16)): under this delay every command is late.
 //!
 //! The verdicts do not depend on the machine's speed in the direction that
 //! matters: a loaded machine only makes the real delay longer, which makes
@@ -198,6 +200,9 @@ fn a_command_held_for_190_ticks_is_checked_each_tick_and_the_crossing_stays_apar
     }))
     .expect("the summary's fields");
     assert_kept_apart(&row, out.status.code().unwrap_or(-1), 3001);
+    let misses = v["deadline_misses_per_agent"][1].as_u64().expect("agent 1's misses");
+    assert!(misses >= 190, "agent 1 left its 190 ticks unanswered: {misses} misses");
+    assert!(row.faults.iter().all(|f| !f.agents.contains(&1)), "and was held, not hung: {:?}", row.faults);
     let replaced = v["guard_overrides"].as_u64().expect("guard_overrides");
     assert!(replaced > 0, "the stage replaced the held command where it failed (S1): {v}");
 }

@@ -38,14 +38,21 @@ pub fn wait_while(word: &AtomicU32, value: u32, deadline_ns: u64) -> Woken {
 /// Every waiter, whatever its bits.
 const ANY: u32 = libc::FUTEX_BITSET_MATCH_ANY as u32;
 
-/// The waiters' bit of a word that holds `value` ([`wait_while_in`],
-/// [`wake_in`]): one bit for even values, another for odd. A word that
-/// counts up one at a time (a tick word) so tells the sleepers still on
-/// its previous value from those already on its current one, which the
-/// kernel queues on the same word.
+/// The waiters' bit of a word that holds `value` ([`wait_while_in`]): one
+/// of 32 classes, value mod 32. A word that counts up one at a time (a
+/// tick word) so tells the sleepers on its current value from those still
+/// on any of the 31 before it, which the kernel queues on the same word.
 #[must_use]
-pub const fn parity_bit(value: u32) -> u32 {
-    1 << (value & 1)
+pub const fn class_bit(value: u32) -> u32 {
+    1 << (value & 31)
+}
+
+/// The bits of a wake ([`wake_in`]) that reaches every sleeper of a word
+/// except those asleep on `value`'s class ([`class_bit`]): the sleepers
+/// behind a word that now holds `value`.
+#[must_use]
+pub const fn behind(value: u32) -> u32 {
+    !class_bit(value)
 }
 
 /// [`wait_while`], woken only by a wake whose bits share one with `bits`
@@ -148,16 +155,16 @@ mod tests {
     }
 
     /// A sleeper thread on `w` while it holds `value`, with that value's
-    /// bit; returns once the thread is asleep in the kernel (its state in
-    /// /proc is `S`), so a wake after this reaches it or not by its bits
-    /// alone, whatever the machine's speed.
+    /// class bit; returns once the thread is asleep in the kernel (its
+    /// state in /proc is `S`), so a wake after this reaches it or not by
+    /// its bits alone, whatever the machine's speed.
     fn sleeper_on(w: &Arc<AtomicU32>, value: u32) -> std::thread::JoinHandle<Woken> {
         let (tx, rx) = std::sync::mpsc::channel();
         let w = Arc::clone(w);
         let t = std::thread::spawn(move || {
             // SAFETY: gettid takes no arguments and cannot fail.
             tx.send(unsafe { libc::gettid() }).unwrap();
-            wait_while_in(&w, value, now_ns() + 20_000_000_000, parity_bit(value))
+            wait_while_in(&w, value, now_ns() + 20_000_000_000, class_bit(value))
         });
         let tid = rx.recv().unwrap();
         let stat = format!("/proc/self/task/{tid}/stat");
@@ -173,17 +180,21 @@ mod tests {
     }
 
     #[test]
-    fn a_wake_in_one_bit_leaves_the_sleepers_of_the_other() {
-        // Two sleepers on one word: one still on value 0 (its bit), one on
-        // value 1 (the other bit). A wake with 0's bit reaches the first.
-        let w = Arc::new(AtomicU32::new(0));
-        let old = sleeper_on(&w, 0);
-        w.store(1, Ordering::Release);
-        let new = sleeper_on(&w, 1);
-        assert_eq!(wake_in(&w, usize::MAX, parity_bit(0)), 1, "only the sleeper on the old value");
-        assert_eq!(old.join().unwrap(), Woken::Changed);
-        assert!(!new.is_finished(), "the sleeper on the new value sleeps on");
-        assert_eq!(wake_in(&w, usize::MAX, parity_bit(1)), 1);
-        assert_eq!(new.join().unwrap(), Woken::Changed);
+    fn a_wake_behind_a_value_leaves_its_sleepers_and_reaches_every_older_one() {
+        // Sleepers on values 5, 6 and 7 of one word; the word now holds 7.
+        // A wake behind 7 reaches the two on older values (6, and 5 two
+        // ticks behind), not the one already on 7.
+        let w = Arc::new(AtomicU32::new(5));
+        let two_behind = sleeper_on(&w, 5);
+        w.store(6, Ordering::Release);
+        let one_behind = sleeper_on(&w, 6);
+        w.store(7, Ordering::Release);
+        let current = sleeper_on(&w, 7);
+        assert_eq!(wake_in(&w, usize::MAX, behind(7)), 2, "the two on older values");
+        assert_eq!(two_behind.join().unwrap(), Woken::Changed);
+        assert_eq!(one_behind.join().unwrap(), Woken::Changed);
+        assert!(!current.is_finished(), "the sleeper on the current value sleeps on");
+        assert_eq!(wake_in(&w, usize::MAX, class_bit(7)), 1);
+        assert_eq!(current.join().unwrap(), Woken::Changed);
     }
 }

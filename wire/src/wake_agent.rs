@@ -8,7 +8,7 @@ use std::sync::atomic::Ordering;
 use super::segment::{CLOSED, MAGIC, Mapping, check_file};
 use super::slots::Slot;
 use super::{AGENT_STORM, Corrupt, TickWake, WakeError, path};
-use crate::futex::{Woken, parity_bit, wait_while_in, wake_all, wake_in, wake_one};
+use crate::futex::{Woken, behind, class_bit, wait_while_in, wake_all, wake_in, wake_one};
 use crate::messages::{Command, Sensing};
 use crate::naming::RunName;
 
@@ -95,16 +95,17 @@ impl WakeAgent {
                 if self.woken > AGENT_STORM {
                     return TickWake::Corrupt(Corrupt::Storm { word: "tick", times: self.woken });
                 }
-                self.pass_on(now, seen);
+                self.pass_on(now);
                 return TickWake::Tick(now);
             }
             if passes > AGENT_STORM {
                 return TickWake::Corrupt(Corrupt::Storm { word: "tick", times: passes });
             }
-            // The bit of the value slept on: a wake for those still on it
-            // ([`WakeAgent::pass_on`], the world's nudge) leaves the agents
-            // already asleep on the next generation asleep.
-            match wait_while_in(word, seen, deadline_ns, parity_bit(seen)) {
+            // The class of the value slept on: a tick's wake-ups (the
+            // world's, [`WakeAgent::pass_on`], the nudge) go to every class
+            // but the new generation's, so they reach an agent on any older
+            // value and leave those already asleep on the new one.
+            match wait_while_in(word, seen, deadline_ns, class_bit(seen)) {
                 Woken::Changed => passes += 1,
                 Woken::TimedOut => return TickWake::TimedOut,
                 Woken::Interrupted => return TickWake::Interrupted,
@@ -113,21 +114,27 @@ impl WakeAgent {
         }
     }
 
-    /// The first agent of its wave to see generation `now` (its word moved
-    /// on from `seen`) wakes the wave's others still asleep on `seen`, on
-    /// its own CPU: the world wakes one agent per wave, not every agent
-    /// from its CPU (docs/runtime.md §18, "One wake-up per wave"). The
-    /// first is whoever moves the wave's baton to `now`; the others find
-    /// it there and make no system call. An agent stopped between the two
-    /// leaves its wave asleep: the world wakes it half a period later
-    /// ([`super::WakeWorld::nudge`]). Nothing here is trusted: a baton
-    /// another process moves only adds or saves one wake-up call.
-    fn pass_on(&self, now: u32, seen: u32) {
+    /// The first agent of its wave to see generation `now` wakes the
+    /// wave's others still asleep behind it, on its own CPU: the world wakes
+    /// one agent per wave, not every agent from its CPU (docs/runtime.md
+    /// §18, "One wake-up per wave"). The first is whoever moves the wave's
+    /// baton forward to `now`; the others find it there (or past it) and
+    /// make no system call. An agent stopped between the two leaves its
+    /// wave asleep: the world wakes it half a period after the samples
+    /// went out ([`super::WakeWorld::nudge`]). Nothing here is trusted: a
+    /// baton another process moves can make a wave wait for that nudge
+    /// (or, with the tick word rewritten too, for its agents' 100 ms
+    /// wait): it delays a wake-up, as any writer of the words can, and
+    /// never forges or loses a command.
+    fn pass_on(&self, now: u32) {
         let w = self.map.words();
         let baton = &w.baton[self.wave].0;
         let held = baton.load(Ordering::Relaxed);
-        if held != now && baton.compare_exchange(held, now, Ordering::AcqRel, Ordering::Relaxed).is_ok() {
-            wake_in(&w.tick[self.wave].0, usize::MAX, parity_bit(seen));
+        // Forward only: an agent slow to come back from an older tick does
+        // not take the baton back.
+        let ahead = (now.wrapping_sub(held) as i32) > 0;
+        if ahead && baton.compare_exchange(held, now, Ordering::AcqRel, Ordering::Relaxed).is_ok() {
+            wake_in(&w.tick[self.wave].0, usize::MAX, behind(now));
         }
     }
 

@@ -9,7 +9,7 @@ use std::sync::atomic::Ordering;
 use super::segment::{CLOSED, MAGIC, Mapping, WAVES, sized};
 use super::slots::Slot;
 use super::{Corrupt, MAX_AGENTS, ReplyWake, WORLD_STORM_SLACK, WakeError, generation_of, path, stamp};
-use crate::futex::{Woken, parity_bit, wait_while, wake_all, wake_in};
+use crate::futex::{Woken, behind, wait_while, wake_all, wake_in};
 use crate::messages::{Command, Sensing};
 use crate::naming::RunName;
 use safeswarm_os::clock::now_ns;
@@ -26,9 +26,7 @@ pub struct WakeWorld {
     expected: u32,
     /// Wake-ups of the reply word this tick.
     woken: u32,
-    /// Per wave, the generation its word held before this tick's start
-    /// (its sleepers' value) and the one the world stored last.
-    before: [u32; WAVES],
+    /// Per wave, the generation the world stored last in its word.
     stored: [u32; WAVES],
 }
 
@@ -68,8 +66,8 @@ impl WakeWorld {
             })
         });
         let _ = std::fs::remove_file(&tmp);
-        let (before, stored) = ([0; WAVES], [0; WAVES]);
-        Ok(Self { map: linked?, path, generation: 0, agents: count, split, expected: 0, woken: 0, before, stored })
+        let stored = [0; WAVES];
+        Ok(Self { map: linked?, path, generation: 0, agents: count, split, expected: 0, woken: 0, stored })
     }
 
     /// The segment's file.
@@ -114,28 +112,28 @@ impl WakeWorld {
     /// published: sets the generation in its word and wakes one of its
     /// agents, which wakes the others on its own CPU (the first of the wave
     /// to see the tick does, [`super::WakeAgent`]): one wake-up from the
-    /// world's CPU per wave, not one per agent. Only agents asleep on the
-    /// word's previous value are woken (its bit, [`parity_bit`]).
+    /// world's CPU per wave, not one per agent. Only an agent asleep behind
+    /// the new generation is woken ([`behind`]).
     pub fn start_wave(&mut self, wave: usize) {
         let wave = wave % WAVES;
         let word = &self.map.words().tick[wave].0;
-        self.before[wave] = self.stored[wave];
         self.stored[wave] = self.generation;
         word.store(self.generation, Ordering::Release);
-        wake_in(word, 1, parity_bit(self.before[wave]));
+        wake_in(word, 1, behind(self.generation));
     }
 
     /// Wakes every agent of the waves started this tick that still sleeps
-    /// on the value their words held before it: the agent that was to wake
-    /// its wave was stopped (or killed) after it took the wave's baton and
-    /// before its wake-up call. The agents already asleep on this tick's
-    /// generation are left asleep (their bit differs). Returns how many
-    /// were woken (0 on the normal path: the waves woke each other).
+    /// behind this tick's generation: the agent that was to wake its wave
+    /// was stopped (or killed) after it took the wave's baton and before
+    /// its wake-up call, or the agent fell behind by more ticks. The agents
+    /// already asleep on this tick's generation are left asleep (their
+    /// class differs). Returns how many were woken (0 on the normal path:
+    /// the waves woke each other).
     pub fn nudge(&self) -> usize {
         let words = self.map.words();
         (0..WAVES)
             .filter(|&w| self.stored[w] == self.generation && self.generation != 0)
-            .map(|w| wake_in(&words.tick[w].0, usize::MAX, parity_bit(self.before[w])))
+            .map(|w| wake_in(&words.tick[w].0, usize::MAX, behind(self.generation)))
             .sum()
     }
 

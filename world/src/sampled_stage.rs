@@ -28,8 +28,11 @@ pub fn applies(scenario: &Scenario) -> bool {
 }
 
 /// Agent i's held command `u` at `truth`: `Ok(None)` when it meets (S1)
-/// there, else the rule's own control from the truth to apply instead.
-/// `scratch` is a neighbour buffer kept from call to call.
+/// there as it will be applied (clipped to the agent's `u_max`, as the
+/// world clips every control), else the rule's own control from the truth
+/// to apply instead. The view is the agent's sensing of the truth (the
+/// `takeover` fallback's). `scratch` is a neighbour buffer kept from call
+/// to call.
 ///
 /// # Errors
 /// The rule's control cannot be computed or exceeds the scenario's runaway
@@ -43,7 +46,8 @@ pub fn check(
 ) -> Result<Option<ControlOutput>, String> {
     let (perception, _) = truth.perceive(scenario, i, scratch);
     let system = &scenario.system;
-    if safeswarm_control::hold::meets_one_tick(system, i, &perception, u) {
+    let applied = scenario.u_max[i].map_or(*u, |m| safeswarm_control::saturation::clip(u, m));
+    if safeswarm_control::hold::meets_one_tick(system, i, &perception, &applied) {
         return Ok(None);
     }
     let o = system.control(i, &perception, true).map_err(|e| format!("the held command's stage of agent {i}: {e}"))?;

@@ -101,9 +101,11 @@ impl Remote<'_> {
         // integration on schedule).
         let faulty_until = self.clock.published.saturating_add(self.period_ns / 2).min(deadline);
         // Futex path: agents still asleep then are woken by the world (their
-        // wave's waker stopped first); in lockstep after a wait that timed out.
+        // wave's waker stopped first), at the deadline at the latest; in
+        // lockstep after a wait that timed out.
         let nudge_at = if realtime { faulty_until } else { u64::MAX };
         while !self.pending.is_empty() || (realtime && now_ns() < faulty_until && self.faulty_unanswered()) {
+            // This wait ends at the nudge, not at the deadline.
             let nudging = !self.pending.is_empty() && self.nudge_due() && nudge_at < deadline;
             let (limit, timeout) = if self.pending.is_empty() {
                 (faulty_until, faulty_wait(faulty_until))
@@ -125,26 +127,23 @@ impl Remote<'_> {
                 controls.u[agent] = Vec3::repeat(f64::NAN);
                 return Some(Collected::Runaway { agent, detail: RUNAWAY_CONTROL_ERROR.into() });
             }
-            if realtime && (wake.timer || now_ns() >= deadline) {
+            let (now, timed_out) = (now_ns(), wake.agents.is_empty() && !wake.replies);
+            if !self.pending.is_empty() && self.nudge_due() && (now >= nudge_at || (!realtime && timed_out)) {
+                self.nudge_sleepers();
+            }
+            // The futex wait's `timer` is against the limit it was given:
+            // a wait that ended at the nudge is not the deadline.
+            if realtime && ((wake.timer && !nudging) || now >= deadline) {
                 break;
             }
             if !realtime && wait_start.elapsed() >= self.o.agent_timeout {
                 break;
             }
-            let timed_out = wake.agents.is_empty() && !wake.replies;
-            if !self.pending.is_empty() && ((nudging && now_ns() >= nudge_at) || (!realtime && timed_out)) {
-                self.nudge_sleepers();
-                if realtime {
-                    // The half-period look is not a time-out: the deaths
-                    // are looked for at the deadline, as before.
-                    continue;
-                }
-            }
-            // Woken by nothing (a time-out): look for dead agents. Not when
-            // replies came: at N = 64 that was a wait4 per pending agent
-            // each time a few more replies were in, a fifth of the world's
-            // time.
-            if timed_out {
+            // Woken by nothing (a time-out, not the nudge's half period):
+            // look for dead agents. Not when replies came: at N = 64 that
+            // was a wait4 per pending agent each time a few more replies
+            // were in, a fifth of the world's time.
+            if timed_out && !nudging {
                 self.check_deaths(k, ledger);
             }
         }
