@@ -257,16 +257,13 @@ impl AgentNode {
             if let Some(t) = self.ticks.as_mut() {
                 t.begin();
             }
-            if self.hooks.hangs_at(sample.tick) {
-                return Ok(self.hang());
+            let tick = sample.tick;
+            match self.injected(tick) {
+                Injected::Hang => return Ok(self.hang()),
+                Injected::Mute => continue,
+                Injected::None => {}
             }
-            if self.hooks.mutes(sample.tick) {
-                if let Some(t) = self.ticks.as_mut() {
-                    t.left_unanswered();
-                }
-                continue;
-            }
-            let view = View::of(sample, std::mem::take(&mut self.spare));
+            let view = View::of(&self.sensing, std::mem::take(&mut self.spare));
             return Ok(AgentEvent::Sample(self.sample(view, received_ns, waited, from_slot)?));
         }
     }
@@ -395,6 +392,20 @@ impl AgentNode {
         self.world.alive(&self.config, Some(self.info.world_pid))
     }
 
+    /// What an injected fault (`--inject`) makes of the sample of `tick`.
+    fn injected(&mut self, tick: u64) -> Injected {
+        if self.hooks.hangs_at(tick) {
+            return Injected::Hang;
+        }
+        if !self.hooks.mutes(tick) {
+            return Injected::None;
+        }
+        if let Some(t) = self.ticks.as_mut() {
+            t.left_unanswered();
+        }
+        Injected::Mute
+    }
+
     /// A hung agent (injected fault): it stops answering but stays alive
     /// and stoppable, until a termination signal or the world's death.
     fn hang(&self) -> AgentEvent {
@@ -409,6 +420,16 @@ impl AgentNode {
             }
         }
     }
+}
+
+/// What an injected fault makes of a sample the agent is about to act on.
+enum Injected {
+    /// Nothing: act on it.
+    None,
+    /// Hang from now on (`hang`).
+    Hang,
+    /// Leave it unanswered and wait for the next (`mute`).
+    Mute,
 }
 
 /// The run's iceoryx2 configuration as an agent uses it: its node does not

@@ -118,16 +118,21 @@ impl<'s> Remote<'s> {
         self.meter.finish()
     }
 
-    /// What each agent process holds as the run ends (real time: policy,
+    /// Real time: what each agent process holds as the run ends (policy,
     /// priority, CPUs, locked memory, code on huge pages), read from the
-    /// kernel. Read after the last tick, not after the hellos: an agent
-    /// asks for real time once it is connected, before it answers its
-    /// first tick, so only an answer proves its request is done. A dead
-    /// agent's entry says so (`unknown (process gone?)`).
-    #[must_use]
-    pub fn agent_grants(&self) -> Vec<safeswarm_os::rt::Grant> {
+    /// kernel into the timing's report. Read after the last tick, not after
+    /// the hellos: an agent asks for real time once it is connected, before
+    /// it answers its first tick, so only an answer proves its request is
+    /// done (a look right after the hellos could still find it on the
+    /// world's CPUs). A dead agent's entry says so (`unknown (process
+    /// gone?)`).
+    pub fn read_agent_grants(&mut self) {
         let children = &self.wire.children;
-        (0..self.links.len()).map(|i| children.pid(i).map(safeswarm_os::rt::inspect).unwrap_or_default()).collect()
+        if let Some(rt) = self.timing.rt.as_mut() {
+            rt.agents = (0..self.links.len())
+                .map(|i| children.pid(i).map(safeswarm_os::rt::inspect).unwrap_or_default())
+                .collect();
+        }
     }
 
     /// Periods skipped by a late loop (re-phased).

@@ -100,10 +100,7 @@ fn run_session(
     timing.rt = session.world_rt.clone().map(|world| RtReport {
         placement: o.rt_place.name(),
         world,
-        // Read once the run is over (`Remote::agent_grants`): an agent asks
-        // for real time only after its hello, so a look now could still
-        // see it on the world's CPUs.
-        agents: Vec::new(),
+        agents: Vec::new(), // after the last tick: `Remote::read_agent_grants`
         idle: session.idle_rt.clone().unwrap_or_default(),
     });
     // Made before the floor: the agents open and map it while they wait
@@ -122,10 +119,7 @@ fn run_session(
         run_meta: o.run_meta.clone(),
     };
     let ended = drive(scenario, &mut remote, &mut judges, &drive_options)?;
-    let grants = remote.timing.rt.is_some().then(|| remote.agent_grants());
-    if let (Some(rt), Some(grants)) = (remote.timing.rt.as_mut(), grants) {
-        rt.agents = grants;
-    }
+    remote.read_agent_grants();
     remote.timing.run.skipped_periods = remote.skipped_periods();
     remote.timing.cpu = remote.cpu_figures();
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));

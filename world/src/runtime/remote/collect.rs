@@ -91,30 +91,12 @@ impl Remote<'_> {
         if signals::requested().is_some() {
             return Some(Collected::Interrupted);
         }
-        let realtime = self.realtime();
-        let wait_start = Instant::now();
-        // A hung agent rejoins when it answers the current tick; over a
-        // bridge its answer comes after the local agents' (every healthy
-        // agent answered, the wait would end before it could). In real
-        // time the world also waits for such answers, up to half a period
-        // after the samples went out (the other half leaves the tick's
-        // integration on schedule).
-        let faulty_until = self.clock.published.saturating_add(self.period_ns / 2).min(deadline);
-        // Futex path: agents still asleep then are woken by the world (their
-        // wave's waker stopped first), at the deadline at the latest; in
-        // lockstep after a wait that timed out.
-        let nudge_at = if realtime { faulty_until } else { u64::MAX };
+        let (realtime, wait_start) = (self.realtime(), Instant::now());
+        let (faulty_until, nudge_at) = self.half_period(deadline);
         while !self.pending.is_empty() || (realtime && now_ns() < faulty_until && self.faulty_unanswered()) {
             // This wait ends at the nudge, not at the deadline.
             let nudging = !self.pending.is_empty() && self.nudge_due() && nudge_at < deadline;
-            let (limit, timeout) = if self.pending.is_empty() {
-                (faulty_until, faulty_wait(faulty_until))
-            } else {
-                (
-                    if nudging { nudge_at } else { deadline },
-                    if realtime { POLL } else { POLL.min(self.o.agent_timeout) },
-                )
-            };
+            let (limit, timeout) = self.next_wait(faulty_until, if nudging { nudge_at } else { deadline });
             let wake = self.wait_once(limit, timeout);
             if wake.interrupted {
                 return Some(Collected::Interrupted);
@@ -133,10 +115,12 @@ impl Remote<'_> {
             }
             // The futex wait's `timer` is against the limit it was given:
             // a wait that ended at the nudge is not the deadline.
-            if realtime && ((wake.timer && !nudging) || now >= deadline) {
-                break;
-            }
-            if !realtime && wait_start.elapsed() >= self.o.agent_timeout {
+            let over = if realtime {
+                (wake.timer && !nudging) || now >= deadline
+            } else {
+                wait_start.elapsed() >= self.o.agent_timeout
+            };
+            if over {
                 break;
             }
             // Woken by nothing (a time-out, not the nudge's half period):
@@ -148,6 +132,31 @@ impl Remote<'_> {
             }
         }
         None
+    }
+
+    /// Half a period after the samples went out (at the deadline at the
+    /// latest) [ns]: until then the world waits for faulty agents' answers,
+    /// and then it nudges the agents still asleep (the futex path; `u64::MAX`
+    /// in lockstep, which nudges after a wait that timed out). A hung agent
+    /// rejoins when it answers the current tick; over a bridge its answer
+    /// comes after the local agents' (every healthy agent answered, the wait
+    /// would end before it could); the other half of the period leaves the
+    /// tick's integration on schedule. A wave whose waker stopped first is
+    /// still asleep then.
+    fn half_period(&self, deadline: u64) -> (u64, u64) {
+        let faulty_until = self.clock.published.saturating_add(self.period_ns / 2).min(deadline);
+        (faulty_until, if self.realtime() { faulty_until } else { u64::MAX })
+    }
+
+    /// The next wait's limit [ns] and time-out: half a period after the
+    /// samples (`faulty_until`) when only faulty agents' answers are awaited,
+    /// else `limit` (the deadline, or the nudge before it).
+    fn next_wait(&self, faulty_until: u64, limit: u64) -> (u64, Duration) {
+        if self.pending.is_empty() {
+            (faulty_until, faulty_wait(faulty_until))
+        } else {
+            (limit, if self.realtime() { POLL } else { POLL.min(self.o.agent_timeout) })
+        }
     }
 
     /// Reads every pending agent's commands (cheap, shared memory, and
@@ -425,10 +434,11 @@ impl Remote<'_> {
             }
             controls.u[i] = self.links[i].applied.u;
             controls.nominal[i] = self.links[i].applied.u_nominal;
-            if healthy && self.links[i].applied_tick() != Some(tick.k) {
-                if let Err(detail) = self.stage_held(tick, i, controls, ledger) {
-                    return Collected::Runaway { agent: i, detail };
-                }
+            if healthy
+                && self.links[i].applied_tick() != Some(tick.k)
+                && let Err(detail) = self.stage_held(tick, i, controls, ledger)
+            {
+                return Collected::Runaway { agent: i, detail };
             }
         }
         if last { Collected::Last } else { Collected::Go }
