@@ -31,6 +31,8 @@ struct Row {
     ticks: u64,
     min_agent_distance: Option<f64>,
     min_obstacle_distance: Option<f64>,
+    /// The smallest c_i of any agent (absent from a summary read here).
+    min_c: Option<f64>,
     safety_violations: u64,
     certificate_violations: u64,
     runaway: Option<serde_json::Value>,
@@ -49,13 +51,21 @@ struct Fault {
 /// arguments, e.g. jitter) for `duration` [s] in safety mode `mode`: its
 /// row (one delay, so the JSON is the row itself) and the exit code.
 fn under_delay(test: &str, file: &str, mode: &str, duration: &str, extra: &[&str]) -> (Row, i32) {
+    let (row, code) =
+        stress_row(test, file, &[&["--delay-us", DELAY_US, "--safety", mode, "--duration", duration], extra].concat());
+    assert_eq!(row.delay_us, 100_000.0);
+    (row, code)
+}
+
+/// `world stress` on `file` at 1 kHz with `args` (a delay, the mode, the
+/// duration): its row and the exit code.
+fn stress_row(test: &str, file: &str, args: &[&str]) -> (Row, i32) {
     let run = run_name(test);
     let out = world()
         .arg("stress")
         .arg(scenario(file))
-        .args(["--run-name", &run, "--rate-hz", "1000", "--delay-us", DELAY_US, "--floor-s", "0.2"])
-        .args(["--duration", duration, "--safety", mode, "--json"])
-        .args(extra)
+        .args(["--run-name", &run, "--rate-hz", "1000", "--floor-s", "0.2", "--json"])
+        .args(args)
         .output()
         .expect("world runs");
     assert!(leftovers(&run).is_empty(), "the run left {:?}", leftovers(&run));
@@ -63,7 +73,6 @@ fn under_delay(test: &str, file: &str, mode: &str, duration: &str, extra: &[&str
     let row: Row = serde_json::from_str(&stdout).unwrap_or_else(|e| {
         panic!("not a stress row ({e}): {stdout}\nstderr: {}", String::from_utf8_lossy(&out.stderr))
     });
-    assert_eq!(row.delay_us, 100_000.0);
     (row, out.status.code().unwrap_or(-1))
 }
 
@@ -92,14 +101,20 @@ fn assert_kept_apart(row: &Row, code: i32, ticks: u64) {
     let (agents, obstacles) = (row.min_agent_distance.expect("agents"), row.min_obstacle_distance.expect("obst."));
     assert!(agents > R && obstacles > R, "min distances {agents}, {obstacles} against r = {R}");
     assert!(row.faults.iter().all(|f| f.kind == "agent_hung"), "only a silent agent is a fault here: {row:?}");
-    let expected = if row.certificate_violations > 0 {
+    assert_eq!(code, expected_code(row), "{row:?}");
+}
+
+/// The exit code of a sampled run that stayed safe: 3 when the paper's
+/// certificate (23), which sampled mode does not enforce, broke, else 4
+/// when an agent was taken over, else 0.
+fn expected_code(row: &Row) -> i32 {
+    if row.certificate_violations > 0 {
         3
     } else if row.faults.is_empty() {
         0
     } else {
         4
-    };
-    assert_eq!(code, expected, "{row:?}");
+    }
 }
 
 #[test]
@@ -206,3 +221,26 @@ fn a_command_held_for_190_ticks_is_checked_each_tick_and_the_crossing_stays_apar
     let replaced = v["guard_overrides"].as_u64().expect("guard_overrides");
     assert!(replaced > 0, "the stage replaced the held command where it failed (S1): {v}");
 }
+
+/// The paper's flock (no obstacles) under 20 ms of delay with Pareto
+/// jitter of mean 20 ms, where every command is late: without the
+/// held-command stage (S16) 11 of 18 runs broke an agent's constraint
+/// (min c down to −1.33), with it 0 of 18 (min c ≥ 0.236; docs/design.md
+/// §20); heavy-tailed draws silence some agents for 200 ticks and the
+/// world takes them over (exit 4 unless the paper's certificate, which
+/// sampled mode does not enforce, broke: 3).
+#[test]
+fn sampled_mode_keeps_the_flock_inside_its_constraints_under_heavy_tailed_jitter() {
+    let args =
+        ["--delay-us", "20000", "--jitter-us", "20000", "--jitter", "pareto", "--safety", "sampled", "--duration", "5"];
+    let (row, code) = stress_row("delay-flock", "flock.toml", &args);
+    assert_eq!((row.ticks, row.safety_violations), (5001, 0), "{row:?}");
+    assert!(row.runaway.is_none() && row.safety_held, "{row:?}");
+    assert!(row.min_c.is_some_and(|c| c > 0.0), "every agent inside its constraint: {row:?}");
+    assert!(row.min_agent_distance.is_some_and(|d| d > FLOCK_R), "{row:?}");
+    assert!(row.faults.iter().all(|f| f.kind == "agent_hung"), "only a silent agent is a fault here: {row:?}");
+    assert_eq!(code, expected_code(&row), "{row:?}");
+}
+
+/// r of scenarios/flock.toml [m].
+const FLOCK_R: f64 = 0.5;
