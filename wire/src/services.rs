@@ -37,8 +37,10 @@ pub const MAX_MONITORS: usize = 16;
 /// Buffer of an agent's sensing subscriber [samples]; older samples are
 /// overwritten, the agent uses the newest.
 pub const SENSING_BUFFER: usize = 2;
-/// Buffer of the world's command subscriber per agent [samples].
-pub const COMMAND_BUFFER: usize = 4;
+/// Buffer of the world's command subscriber per agent [samples]: on the
+/// futex path the world looks at it every `COMMAND_BUFFER − 1` ticks
+/// (docs/runtime.md §18, "The service is still read").
+pub const COMMAND_BUFFER: usize = 16;
 /// Buffer of a monitor's truth subscriber [samples] (a monitor that falls
 /// further behind loses the oldest and counts them).
 pub const TRUTH_BUFFER: usize = 64;

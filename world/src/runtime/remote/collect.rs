@@ -19,12 +19,13 @@ use crate::runtime::error::RunError;
 
 /// Ticks between two looks at the service of an agent whose commands come
 /// in its slot of the wake segment (docs/runtime.md §18, "The service is
-/// still read"): one fewer than the service's queue holds (4,
+/// still read"): one fewer than the service's queue holds (16,
 /// [`COMMAND_BUFFER`]), so one message a tick from another source is never
 /// overwritten before it is counted (a look falls anywhere in its tick:
-/// up to four such messages come between two looks three ticks apart).
-/// At N = 256 looking every tick was an eighth of the world's tick thread
-/// (docs/performance.md §8).
+/// up to sixteen such messages come between two looks fifteen ticks
+/// apart). At N = 256 looking every tick was an eighth of the world's tick
+/// thread, every third tick a quarter of it at 500 Hz (docs/performance.md
+/// §8).
 const SERVICE_LOOK_TICKS: u64 = COMMAND_BUFFER as u64 - 1;
 
 /// What reading one pending agent's commands found.
@@ -203,6 +204,12 @@ impl Remote<'_> {
                 }
             }
             return r;
+        }
+        // An agent that answers in its slot of a segment in use answers
+        // nowhere else (one that leaves marks the segment closed, and the
+        // world leaves it too): its service is looked at when due.
+        if self.slot_only(i) && !Self::service_due(i, k) {
+            return Read::Waiting { non_finite };
         }
         while let Some(c) = self.wire.receive(i, k, ledger) {
             if let Some(r) = self.take_command(i, k, c, ledger, &mut non_finite) {

@@ -245,6 +245,13 @@ impl Remote<'_> {
         Some(c)
     }
 
+    /// Agent i answers in its slot of the segment in use (not one left
+    /// this tick), so nothing but forged or stale messages can come over
+    /// its service.
+    pub(super) fn slot_only(&self, i: usize) -> bool {
+        self.futex.world.is_some() && self.futex.leaving.is_none() && self.futex.on_slot.get(i) == Some(&true)
+    }
+
     /// A new process replaces agent i: its slot is emptied, and its samples
     /// go over its service too until it answers in the slot.
     pub(super) fn slot_restarted(&mut self, i: usize) {
