@@ -13,7 +13,7 @@ use std::io::ErrorKind;
 use safeswarm_os::clock::now_ns;
 use safeswarm_wire::RunName;
 use safeswarm_wire::messages::{Command, Sensing};
-use safeswarm_wire::wake::{Corrupt, TickWake, UNDRIVEN_TICKS, WakeAgent, WakeError, generation_of};
+use safeswarm_wire::wake::{Corrupt, PRIME, TickWake, UNDRIVEN_TICKS, WakeAgent, WakeError, generation_of};
 
 use crate::node::POLL;
 
@@ -114,7 +114,14 @@ impl TickWaker {
         let seen = self.seen;
         let Some(s) = self.segment() else { return false };
         let Some(seen) = seen else {
-            self.seen = Some(s.generation());
+            let g = s.generation();
+            // Before the first tick the world waits for every agent to be
+            // on the segment (docs/runtime.md §18, "Onto the segment
+            // before the first tick").
+            if g == PRIME {
+                s.replied(PRIME);
+            }
+            self.seen = Some(g);
             return true;
         };
         let waited = s.wait_tick(seen, now_ns() + POLL.as_nanos() as u64);

@@ -195,12 +195,20 @@ pub enum ReplyWake {
     Corrupt(Corrupt),
 }
 
-/// The generation of tick `tick`: never 0 (0 says no tick has started), so
-/// an agent knows from a sample's tick which count to join.
+/// The generation of tick `tick`: never 0 (0 says no tick has started)
+/// and never [`PRIME`], so an agent knows from a sample's tick which count
+/// to join.
 #[must_use]
 pub const fn generation_of(tick: u64) -> u32 {
-    (tick % u32::MAX as u64) as u32 + 1
+    (tick % (u32::MAX as u64 - 1)) as u32 + 1
 }
+
+/// The generation the world stores in every tick word before its first
+/// tick ([`WakeWorld::prime`]; no tick has it): an agent that finds it
+/// adopts the segment, counts itself in and sleeps on its tick word, so
+/// the first tick wakes it there and not over its events (docs/runtime.md
+/// §18, "Onto the segment before the first tick").
+pub const PRIME: u32 = u32::MAX;
 
 /// The reply word of `generation` with `count` replies.
 const fn stamp(generation: u32, count: u32) -> u32 {

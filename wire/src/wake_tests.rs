@@ -32,6 +32,36 @@ fn generations_are_never_zero() {
     assert_eq!(generation_of(0), 1);
     assert_ne!(generation_of(u64::from(u32::MAX) - 1), 0);
     assert_ne!(generation_of(u64::from(u32::MAX)), 0);
+    for k in [0, u64::from(u32::MAX) - 2, u64::from(u32::MAX) - 1, u64::from(u32::MAX), u64::MAX] {
+        assert_ne!(generation_of(k), PRIME, "tick {k} has the prime's generation");
+    }
+}
+
+#[test]
+fn a_primed_segment_is_adopted_and_its_first_tick_wakes_the_agents_on_their_words() {
+    let name = run("prime");
+    let mut world = WakeWorld::create(&name, 2, 2).expect("created");
+    let seen = world.prime(2).expect("a sound segment");
+    let agents: Vec<_> = (0..2)
+        .map(|i| {
+            let name = name.clone();
+            std::thread::spawn(move || {
+                let mut agent = WakeAgent::open(&name, i, 2).expect("opened");
+                assert_eq!(agent.generation(), PRIME, "agent {i} finds the prime in its wave's word");
+                agent.replied(PRIME);
+                agent.wait_tick(PRIME, now_ns() + LOST)
+            })
+        })
+        .collect();
+    assert_eq!(world.wait_replies(seen, now_ns() + LOST), ReplyWake::Replies, "both agents counted in");
+    assert_eq!(world.replied(), 2);
+    let g = begin(&mut world, 0, 2);
+    for a in agents {
+        assert_eq!(a.join().expect("agent thread"), TickWake::Tick(g));
+    }
+    let mut late = WakeAgent::open(&name, 0, 2).expect("opened");
+    late.replied(PRIME);
+    assert_eq!(world.replied(), 0, "a count-in for the prime counts nothing into tick 0");
 }
 
 /// A run name no other test uses.

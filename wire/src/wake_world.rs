@@ -6,9 +6,9 @@ use std::os::unix::fs::OpenOptionsExt;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 
-use super::segment::{CLOSED, MAGIC, Mapping, WAVES, sized};
+use super::segment::{CLOSED, MAGIC, Mapping, WAVES, populated, sized};
 use super::slots::Slot;
-use super::{Corrupt, MAX_AGENTS, ReplyWake, WORLD_STORM_SLACK, WakeError, generation_of, path, stamp};
+use super::{Corrupt, MAX_AGENTS, PRIME, ReplyWake, WORLD_STORM_SLACK, WakeError, generation_of, path, stamp};
 use crate::futex::{Woken, behind, wait_while, wake_all, wake_in};
 use crate::messages::{Command, Sensing};
 use crate::naming::RunName;
@@ -101,6 +101,34 @@ impl WakeWorld {
         w.expected.0.store(self.expected, Ordering::Relaxed);
         w.replies.0.store(stamp(self.generation, 0), Ordering::Release);
         Ok(self.generation)
+    }
+
+    /// Before the first tick: stores [`PRIME`] in every populated wave's
+    /// word and opens a reply count of `expected` agents for it. The caller
+    /// then wakes the agents on their events and waits for the count
+    /// ([`WakeWorld::wait_replies`] from the returned word): each agent
+    /// that finds the word moved adopts the segment, counts itself in
+    /// ([`super::WakeAgent::replied`] with [`PRIME`]) and sleeps on its
+    /// tick word, where the first tick's one wake-up per wave reaches it.
+    /// The count is not trusted: one that comes early only leaves an agent
+    /// to the first tick's events, as without a prime.
+    ///
+    /// # Errors
+    /// The segment is corrupt ([`WakeWorld::check`]): stop using it.
+    pub fn prime(&mut self, expected: usize) -> Result<u32, Corrupt> {
+        self.check()?;
+        let w = self.map.words();
+        self.generation = PRIME;
+        self.expected = u32::try_from(expected.min(MAX_AGENTS)).unwrap_or(u32::from(u16::MAX));
+        self.woken = 0;
+        w.expected.0.store(self.expected, Ordering::Relaxed);
+        w.replies.0.store(stamp(PRIME, 0), Ordering::Release);
+        let (split, agents) = (self.split as usize, self.agents as usize);
+        for wave in (0..WAVES).filter(|&wave| populated(wave, split, agents)) {
+            self.stored[wave] = PRIME;
+            w.tick[wave].0.store(PRIME, Ordering::Release);
+        }
+        Ok(self.replies_seen())
     }
 
     /// Starts the prepared tick for every wave ([`WakeWorld::start_wave`]).

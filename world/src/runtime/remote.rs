@@ -188,6 +188,13 @@ impl Source for Remote<'_> {
         let children = &*self.wire.children;
         self.meter.at_tick(k, || (0..self.links.len()).map(|i| children.pid(i)).collect());
         if self.realtime() {
+            if self.clock.scheduled == 0 {
+                // The first tick: 1 ms from now, not from when the schedule
+                // was made (the prime and the judging thread came between,
+                // and a first tick due before them would start with its
+                // deadline mostly gone).
+                self.schedule = Schedule::new(self.period_ns);
+            }
             let (start, late) = self.schedule.wait(k);
             self.clock.scheduled = start;
             self.timing.run.record_tick_start(start + late, late);

@@ -60,6 +60,12 @@ impl Wire<'_> {
         let _ = self.ports.agents[i].wake.notify();
     }
 
+    /// Wakes agent i on its event, with no sample (before the first tick:
+    /// [`super::remote::Remote::prime_segment`]).
+    pub fn wake(&self, i: usize) {
+        let _ = self.ports.agents[i].wake.notify();
+    }
+
     /// Sends agent i `s`, sealed, without its event (the futex wake path
     /// wakes every agent at once).
     pub fn publish(&self, i: usize, s: Sensing) {

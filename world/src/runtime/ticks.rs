@@ -112,6 +112,7 @@ fn run_session(
         (timing.floor, timing.floor_misses) = (Some(f.stages), f.misses);
     }
     let mut remote = Remote::new(scenario, o, wire, links, (&timer, period_ns), timing, segment);
+    remote.prime_segment();
     let drive_options = DriveOptions {
         record: o.record.clone(),
         progress: o.progress,

@@ -33,6 +33,10 @@ use safeswarm_wire::messages::Command;
 /// for commands written before their agents saw it closed [ms]: 1.
 const LEAVING_POLL: Duration = Duration::from_millis(1);
 
+/// Longest the world waits before its first tick for its agents to be on
+/// the segment ([`Remote::prime_segment`]) [ms]: 500.
+const PRIME_WAIT: Duration = Duration::from_millis(500);
+
 /// The futex path's state in a [`Remote`].
 #[derive(Default)]
 pub(super) struct FutexWake {
@@ -179,6 +183,36 @@ impl Remote<'_> {
             Some(Ok(seen)) => self.futex.seen = seen,
             Some(Err(c)) => self.leave_segment(k, c),
             None => {}
+        }
+    }
+
+    /// Futex path, before the first tick (docs/runtime.md §18, "Onto the
+    /// segment before the first tick"): primes the segment, wakes every
+    /// healthy agent on its event (they wait there since the connection
+    /// and the raw floor) and waits, at most [`PRIME_WAIT`], until all have
+    /// counted themselves in on it, so the first tick wakes them on their
+    /// tick words alone. A count still short leaves the first tick to
+    /// notify the events too, as it did before; nothing here fails the run.
+    pub fn prime_segment(&mut self) {
+        if self.o.overrides.wake != WakePath::Futex || self.futex.off {
+            return;
+        }
+        let healthy: Vec<usize> = (0..self.links.len()).filter(|&i| self.links[i].health() == Health::Ok).collect();
+        let Some(w) = self.futex.world.as_mut().filter(|_| !healthy.is_empty()) else { return };
+        let mut seen = match w.prime(healthy.len()) {
+            Ok(seen) => seen,
+            Err(c) => return self.leave_segment(0, c),
+        };
+        healthy.iter().for_each(|&i| self.wire.wake(i));
+        let deadline = now_ns() + PRIME_WAIT.as_nanos() as u64;
+        loop {
+            let Some(w) = self.futex.world.as_mut() else { return };
+            match w.wait_replies(seen, deadline) {
+                ReplyWake::Replies if w.replied() >= w.expected() => break self.futex.begun = true,
+                ReplyWake::Replies => seen = w.replies_seen(),
+                ReplyWake::TimedOut | ReplyWake::Interrupted => break,
+                ReplyWake::Corrupt(c) => break self.leave_segment(0, c),
+            }
         }
     }
 
