@@ -110,8 +110,9 @@ impl WakeWorld {
     /// that finds the word moved adopts the segment, counts itself in
     /// ([`super::WakeAgent::replied`] with [`PRIME`]) and sleeps on its
     /// tick word, where the first tick's one wake-up per wave reaches it.
-    /// The count is not trusted: one that comes early only leaves an agent
-    /// to the first tick's events, as without a prime.
+    /// The count is not trusted: a writer of the words that completes it
+    /// early leaves an agent still on its events without the first tick's
+    /// event, to its own 100 ms wait: a delay, as any write of the words.
     ///
     /// # Errors
     /// The segment is corrupt ([`WakeWorld::check`]): stop using it.
@@ -128,7 +129,16 @@ impl WakeWorld {
             self.stored[wave] = PRIME;
             w.tick[wave].0.store(PRIME, Ordering::Release);
         }
-        Ok(self.replies_seen())
+        // The word as stored, not read back: an agent may already have
+        // counted in, and its count must be seen as a change.
+        Ok(stamp(PRIME, 0))
+    }
+
+    /// The last count opened is the prime's ([`WakeWorld::prime`]): no
+    /// tick has been prepared since.
+    #[must_use]
+    pub fn primed_last(&self) -> bool {
+        self.generation == PRIME
     }
 
     /// Starts the prepared tick for every wave ([`WakeWorld::start_wave`]).

@@ -34,8 +34,12 @@ use safeswarm_wire::messages::Command;
 const LEAVING_POLL: Duration = Duration::from_millis(1);
 
 /// Longest the world waits before its first tick for its agents to be on
-/// the segment ([`Remote::prime_segment`]) [ms]: 500.
-const PRIME_WAIT: Duration = Duration::from_millis(500);
+/// the segment ([`Remote::prime_segment`]) [ms]: 250, two and a half of
+/// an agent's waits on its tick word (`POLL`, 100 ms), so that after a
+/// short count the agents' timed-out waits do not fall just as the first
+/// tick's samples go out (an agent that reads one after a timed-out wait
+/// before its word moved leaves the segment, [`UNDRIVEN_TICKS`]).
+const PRIME_WAIT: Duration = Duration::from_millis(250);
 
 /// The futex path's state in a [`Remote`].
 #[derive(Default)]
@@ -45,7 +49,8 @@ pub(super) struct FutexWake {
     /// The reply word when the world last read the commands.
     seen: u32,
     /// This tick also notifies every agent's event: the first tick, when
-    /// the agents still wait on their events (connection, raw floor).
+    /// some agents may still wait on their events (connection, raw floor)
+    /// because the prime's count fell short ([`Remote::prime_segment`]).
     notify_events: bool,
     /// Agents `0..split` are in the chunk waves, each started as soon as
     /// its samples are out (`--rt --rt-place shared`: the agents off the
@@ -170,8 +175,9 @@ impl Remote<'_> {
             self.leave_segment(k, c);
             return;
         }
-        // The first tick also notifies the events: the agents wait on them
-        // until a tick word moves.
+        // The first tick also notifies the events unless the prime put
+        // every agent on its tick word: the others wait on them until a
+        // tick word moves.
         self.futex.notify_events = !std::mem::replace(&mut self.futex.begun, true);
         if self.futex.world.is_none() {
             return;
@@ -240,7 +246,8 @@ impl Remote<'_> {
     /// segment: it could not open it, or opened another file), judged on
     /// the tick just collected.
     fn last_tick_uncounted(&mut self) -> bool {
-        let Some(w) = &self.futex.world else { return false };
+        // Before the first tick the count is the prime's, not a tick's.
+        let Some(w) = self.futex.world.as_ref().filter(|w| !w.primed_last()) else { return false };
         let short = self.pending.is_empty() && w.replied() < w.expected();
         self.futex.uncounted = if short { self.futex.uncounted + 1 } else { 0 };
         self.futex.uncounted >= UNCOUNTED_TICKS
