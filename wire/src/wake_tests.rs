@@ -42,6 +42,7 @@ fn a_primed_segment_is_adopted_and_its_first_tick_wakes_the_agents_on_their_word
     let name = run("prime");
     let mut world = WakeWorld::create(&name, 2, 2).expect("created");
     let seen = world.prime(2).expect("a sound segment");
+    assert!(world.primed_last(), "the count open is the prime's");
     let agents: Vec<_> = (0..2)
         .map(|i| {
             let name = name.clone();
@@ -56,6 +57,7 @@ fn a_primed_segment_is_adopted_and_its_first_tick_wakes_the_agents_on_their_word
     assert_eq!(world.wait_replies(seen, now_ns() + LOST), ReplyWake::Replies, "both agents counted in");
     assert_eq!(world.replied(), 2);
     let g = begin(&mut world, 0, 2);
+    assert!(!world.primed_last(), "tick 0's count is open");
     for a in agents {
         assert_eq!(a.join().expect("agent thread"), TickWake::Tick(g));
     }
