@@ -228,7 +228,10 @@ impl AgentNode {
                 if !self.greeted {
                     self.greeted = self.link.answer(u64::MAX, CommandStatus::Hello)? > 0;
                 }
-                if self.world_gone(&mut last_alive_check) {
+                // After a wait only: the look before the first wait of a
+                // tick finds nothing on every tick fed by the slot, and a
+                // clock read there cost every agent-tick one.
+                if !before_wait && self.world_gone(&mut last_alive_check) {
                     return Ok(AgentEvent::WorldGone);
                 }
                 continue;
@@ -347,9 +350,11 @@ impl AgentNode {
         }
         let mut c = command_of(outcome, self.link.blank(sample.tick, CommandStatus::Ok));
         c.received_ns = sample.received_ns;
-        c.compute_ns = now_ns().saturating_sub(sample.received_ns);
+        let computed = now_ns();
+        c.compute_ns = computed.saturating_sub(sample.received_ns);
         self.hooks.before_send(&self.link, &mut c)?;
-        c.sent_ns = now_ns();
+        // One clock read for both unless a test fault sent a forgery first.
+        c.sent_ns = if self.hooks.fault.is_some() { now_ns() } else { computed };
         if sample.from_slot && self.send_in_slot(c) {
             if let Some(t) = self.ticks.as_mut() {
                 t.replied(sample.tick);
@@ -374,8 +379,8 @@ impl AgentNode {
     }
 
     /// Whether the world is gone, looked at once every [`POLL`] since
-    /// `last` (set on the first call: one clock read on the first empty
-    /// look, every tick's look before waiting, none of `elapsed`'s).
+    /// `last` (set on the first call: one clock read after the first wait
+    /// that brought no sample, none of `elapsed`'s).
     fn world_gone(&self, last: &mut Option<Instant>) -> bool {
         match *last {
             None => *last = Some(Instant::now()),
