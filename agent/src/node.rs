@@ -228,9 +228,7 @@ impl AgentNode {
                 if !self.greeted {
                     self.greeted = self.link.answer(u64::MAX, CommandStatus::Hello)? > 0;
                 }
-                // After a wait only: the look before the first wait of a
-                // tick finds nothing on every tick fed by the slot, and a
-                // clock read there cost every agent-tick one.
+                // After a wait only: the look before it is empty every slot-fed tick.
                 if !before_wait && self.world_gone(&mut last_alive_check) {
                     return Ok(AgentEvent::WorldGone);
                 }
