@@ -57,7 +57,7 @@ impl Wire<'_> {
     /// Sends agent i `s`, sealed with its process's key, and wakes it.
     pub fn send(&self, i: usize, s: Sensing) {
         self.publish(i, s);
-        let _ = self.ports.agents[i].wake.notify();
+        self.wake(i);
     }
 
     /// Wakes agent i on its event, with no sample (before the first tick:
