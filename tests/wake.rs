@@ -298,11 +298,17 @@ fn first_huge_code_offset(elf: &[u8]) -> Option<usize> {
 /// the first aligned 2 MiB of its code (readable and executable, at a
 /// 2 MiB-aligned address), asks for `MADV_COLLAPSE` (Linux 6.1), and reads
 /// back from `/proc/self/smaps` whether that range is now mapped 2 MiB at
-/// a time (the file's filesystem must hold large folios).
+/// a time (the file's filesystem must hold large folios). The file is
+/// written back first, as the world does before its second ask
+/// (`os/src/huge_text.rs`, `retry_written`): a binary just built still
+/// has dirty pages in the page cache, which the kernel does not collapse.
 fn huge_pages_on_request(exe: &std::path::Path) -> bool {
     const HUGE: usize = 2 << 20;
     let Some(offset) = std::fs::read(exe).ok().as_deref().and_then(first_huge_code_offset) else { return false };
     let Ok(file) = std::fs::File::open(exe) else { return false };
+    if file.sync_data().is_err() {
+        return false;
+    }
     let fd = std::os::fd::AsRawFd::as_raw_fd(&file);
     let (none, rx) = (libc::PROT_NONE, libc::PROT_READ | libc::PROT_EXEC);
     // SAFETY: a fresh private reservation, then a private map of the file
