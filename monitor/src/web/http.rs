@@ -5,14 +5,14 @@
 //! as Server-Sent Events (`/stream`), each connection writing from its own
 //! thread: the monitor's loop does no network I/O.
 
-use std::io::Write;
-use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::net::{SocketAddr, TcpListener};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 use super::conn::{Conn, timed_out};
 use super::hub::Hub;
 use super::limits::{Limits, Registry, set_stall};
+use super::refuse::Refusals;
 
 /// Longest request head [bytes].
 const MAX_HEAD: usize = 8192;
@@ -44,11 +44,12 @@ pub fn serve(addr: SocketAddr, content: Content, limits: Limits) -> std::io::Res
     let bound = listener.local_addr()?;
     let content = Arc::new(content);
     let registry = Registry::new(limits);
+    let refusals = Refusals::start()?;
     std::thread::Builder::new().name("web-accept".into()).spawn(move || {
         for stream in listener.incoming().flatten() {
             let accepted = Instant::now();
             let Some(slot) = registry.admit(&stream) else {
-                refuse(&stream);
+                refusals.refuse(stream);
                 continue;
             };
             let content = Arc::clone(&content);
@@ -60,14 +61,6 @@ pub fn serve(addr: SocketAddr, content: Content, limits: Limits) -> std::io::Res
         }
     })?;
     Ok(bound)
-}
-
-/// 503 without waiting: the accept loop never blocks on a client.
-fn refuse(mut stream: &TcpStream) {
-    let _ = stream.set_nonblocking(true);
-    let _ = stream.write_all(
-        b"HTTP/1.1 503 Service Unavailable\r\nContent-Type: text/plain\r\nContent-Length: 18\r\nConnection: close\r\n\r\ntoo many browsers\n",
-    );
 }
 
 /// Why a request head was not read.

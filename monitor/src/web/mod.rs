@@ -11,6 +11,7 @@ mod frame;
 mod http;
 mod hub;
 mod limits;
+mod refuse;
 mod replay;
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
