@@ -176,13 +176,14 @@ fn thousands_of_lockstep_ticks_at_64_agents_lose_no_wake_up() {
 }
 
 #[test]
-fn futex_refuses_a_foreign_agent_program() {
+fn futex_refuses_a_run_with_none_of_the_worlds_own_agents_here() {
     // A foreign program knows only the events, and agents behind a bridge
-    // wake on its events only: both refused before any process or port is
-    // made.
+    // wake on its events only: with every agent one or the other, refused
+    // before any process or port is made.
+    let all = "0,1,2,3,4,5,6,7";
     let cases: [(&str, &[&str], &str); 2] = [
         ("wake-foreign", &["--agent-bin", "/bin/true"], "--agent-bin"),
-        ("wake-remote", &["--listen", "tcp/127.0.0.1:17447", "--remote", "1", "--insecure-plaintext-link"], "--remote"),
+        ("wake-remote", &["--listen", "tcp/127.0.0.1:17447", "--remote", all, "--insecure-plaintext-link"], "--remote"),
     ];
     for (tag, args, flag) in cases {
         let name = run_name(tag);
@@ -196,6 +197,48 @@ fn futex_refuses_a_foreign_agent_program() {
         assert_eq!(out.status.code(), Some(2), "{flag}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("--wake futex") && err.contains(flag), "{err}");
+        assert_clean(&name);
+    }
+}
+
+/// One agent run by a program of the user's (here a script that starts
+/// the agent program, which would join the segment if the world had not
+/// marked its slot) wakes on its events; the three others answer on the
+/// segment (`--wake auto`): no fault, no warning, every agent answering,
+/// in lockstep and in real time.
+#[test]
+fn one_users_program_leaves_the_other_agents_on_the_segment() {
+    let dir = Scratch::new("wake-mixed");
+    let script = format!("#!/bin/bash\nexec -a agent \"{}\" \"$@\"\n", env!("CARGO_BIN_EXE_world"));
+    common::install_script(&script, &dir.path("theirs"));
+    let text = std::fs::read_to_string(scenario("cross.toml")).expect("scenario");
+    let at = text.match_indices("[[agents]]\n").nth(1).expect("a second agent").0;
+    let text = format!("{}[[agents]]\nagent_bin = \"theirs\"\n{}", &text[..at], &text[at + 11..]);
+    let sc = dir.path("cross-mixed.toml");
+    std::fs::write(&sc, text).expect("scenario copy");
+    for mode in [&["--mode", "lockstep"][..], &["--mode", "realtime", "--rate-hz", "200"]] {
+        let name = run_name("wake-mixed");
+        let sum = dir.path(&format!("{name}.json"));
+        let out = world()
+            .arg("run")
+            .arg(&sc)
+            .args(["--run-name", &name, "--duration", "0.5", "--summary"])
+            .arg(&sum)
+            .args(mode)
+            .output()
+            .expect("world runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{mode:?}: {err}");
+        assert!(err.contains("round trip (futex wake)"), "{mode:?}: {err}");
+        assert!(err.contains("agents on the segment: 3 of 4"), "{mode:?}: {err}");
+        assert!(!err.contains("warning"), "agent 1 stays on its events without a word: {err}");
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).expect("summary")).expect("json");
+        assert_eq!(faults(&v), [], "{mode:?}: {v}");
+        // Real time on a shared machine misses some deadlines; an agent
+        // nobody wakes would miss every one.
+        let misses: Vec<u64> =
+            v["deadline_misses_per_agent"].as_array().unwrap().iter().filter_map(Value::as_u64).collect();
+        assert!(misses.iter().all(|&m| m < 250), "{mode:?}: an agent missed half of 501 ticks: {misses:?}");
         assert_clean(&name);
     }
 }

@@ -67,6 +67,9 @@ impl TickWaker {
             match WakeAgent::open(&self.run, self.id, self.agents) {
                 Ok(s) => self.segment = Some(s),
                 Err(WakeError::File { source, .. }) if source.kind() == ErrorKind::NotFound => {}
+                // Made outside the segment (not the world's own program, to the
+                // world): on the events, as the world expects; nothing to say.
+                Err(WakeError::Outside { .. }) => self.leave(None),
                 Err(e) => self.leave(Some(e.to_string())),
             }
         }

@@ -262,8 +262,10 @@ fn measure_floor(session: &zenoh::Session, k: &Keys, pings: u64) -> Result<Floor
 }
 
 /// Host A's static data as host B's agents read it: this bridge is their
-/// world (its pid), the scenario is the local copy.
-pub(crate) fn local_info(mut info: RunInfo, path: &std::path::Path) -> Result<RunInfo, BridgeError> {
+/// world (its pid), the scenario is the local copy, and they wake on the
+/// events this bridge relays (host A's wake segment is not on this host).
+pub(crate) fn local_info(info: RunInfo, path: &std::path::Path) -> Result<RunInfo, BridgeError> {
+    let mut info = safeswarm_wire::run_info::on_events(info);
     let p = path.to_str().ok_or_else(|| BridgeError::Ipc("the run directory is not UTF-8".into()))?.as_bytes();
     if p.len() > PATH_CAPACITY {
         return Err(BridgeError::Ipc(format!("{} is longer than {PATH_CAPACITY} bytes", path.display())));

@@ -95,6 +95,15 @@ fn safety_word(safety: bool, mode: Option<SafetyMode>, wake: WakePath) -> u32 {
     u32::from(safety) | (m << 1) | (u32::from(wake == WakePath::Futex) << 3)
 }
 
+/// The run's static data as agents that wake on their events read it (a
+/// bridge's agents on another host, which cannot reach the world's wake
+/// segment): the futex bit cleared, everything else as it was.
+#[must_use]
+pub fn on_events(mut info: RunInfo) -> RunInfo {
+    info.safety &= !(1 << 3);
+    info
+}
+
 /// Whether the run applies δ_i (false: `--no-safety`).
 #[must_use]
 pub fn safety_on(info: &RunInfo) -> bool {
@@ -183,4 +192,22 @@ pub fn scenario_of(info: &RunInfo) -> Result<Scenario, RunInfoError> {
         return Err(RunInfoError::HashMismatch { file: path, expected: info.hash, found });
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn on_events_clears_the_futex_bit_alone() {
+        // SAFETY: RunInfo is integers and floats only: all zeros is valid.
+        let mut info: RunInfo = unsafe { std::mem::zeroed() };
+        info.safety = safety_word(true, Some(SafetyMode::Sampled), WakePath::Futex);
+        assert_eq!(overrides(&info).wake, WakePath::Futex);
+        let relayed = on_events(info);
+        let o = overrides(&relayed);
+        assert_eq!(o.wake, WakePath::Events, "a bridge's agents wake on its events");
+        assert_eq!(o.safety_mode, Some(SafetyMode::Sampled), "the safety override is kept");
+        assert!(safety_on(&relayed), "δ is still applied");
+    }
 }

@@ -154,6 +154,16 @@ pub enum WakeError {
         /// Why.
         source: safeswarm_os::sigbus::GuardError,
     },
+    /// The world made the segment with this agent on its events (it does
+    /// not take its program for its own, or the agent is behind a bridge):
+    /// not an error of the segment, the agent just stays on the events path.
+    #[error("wake segment {path}: agent {id} wakes on its events, not on this segment")]
+    Outside {
+        /// The file.
+        path: PathBuf,
+        /// The agent.
+        id: usize,
+    },
     /// More agents than a segment counts.
     #[error("{agents} agents: a wake segment counts at most {MAX_AGENTS}")]
     TooMany {

@@ -35,8 +35,9 @@ impl WakeAgent {
     /// (fstat); then its magic, its agents and split.
     ///
     /// # Errors
-    /// The file is missing (the world has not made it yet: retry) or is not
-    /// a segment this process can trust.
+    /// The file is missing (the world has not made it yet: retry), is not
+    /// a segment this process can trust, or marks this agent as one that
+    /// stays on its events ([`WakeError::Outside`]).
     pub fn open(run: &RunName, id: usize, agents: usize) -> Result<Self, WakeError> {
         let path = path(run);
         let file = OpenOptions::new()
@@ -62,6 +63,13 @@ impl WakeAgent {
         }
         if count as usize != agents || id >= agents || split > count {
             return invalid(format!("made for {count} agents split at {split}, not agent {id} of {agents}"));
+        }
+        let outside = map.slot(id).is_some_and(|slot| {
+            // SAFETY: a slot of this live mapping (`id` is below its agents).
+            unsafe { Slot::is_outside(slot) }
+        });
+        if outside {
+            return Err(WakeError::Outside { path, id });
         }
         let wave = super::wave_of(id, split as usize);
         Ok(Self { map, id, taken: 0, wave, agents: count, split, woken: 0 })

@@ -35,7 +35,7 @@ fn poke(name: &RunName, offset: u64, bytes: &[u8]) {
 /// A world of 4 agents split at 2 and agent 0's side, tick 0 started.
 fn pair(tag: &str) -> (RunName, WakeWorld, WakeAgent, u32) {
     let name = run(tag);
-    let mut world = WakeWorld::create(&name, 4, 2).expect("created");
+    let mut world = WakeWorld::create(&name, 4, 2, &[]).expect("created");
     let agent = WakeAgent::open(&name, 0, 4).expect("opened");
     let g = world.prepare(0, 4).expect("a sound segment");
     world.start();
@@ -133,19 +133,19 @@ fn a_segment_changed_before_it_is_opened_is_refused() {
     ];
     for (tag, offset, bytes, rule) in cases {
         let name = run(tag);
-        let _world = WakeWorld::create(&name, 4, 2).expect("created");
+        let _world = WakeWorld::create(&name, 4, 2, &[]).expect("created");
         poke(&name, offset, bytes);
         let Err(WakeError::Invalid { rule: got, .. }) = WakeAgent::open(&name, 0, 4) else { panic!("{tag}: opened") };
         assert!(got.contains(rule), "{tag}: {got}");
     }
     let name = run("osize");
-    let _world = WakeWorld::create(&name, 4, 2).expect("created");
+    let _world = WakeWorld::create(&name, 4, 2, &[]).expect("created");
     poke(&name, len(4) as u64, &[1]);
     let Err(WakeError::Invalid { rule, .. }) = WakeAgent::open(&name, 0, 4) else { panic!("a grown file opened") };
     assert!(rule.contains("bytes"), "{rule}");
     assert!(matches!(WakeAgent::open(&run("absent"), 0, 4), Err(WakeError::File { .. })));
     let name = run("oid");
-    let _world = WakeWorld::create(&name, 4, 2).expect("created");
+    let _world = WakeWorld::create(&name, 4, 2, &[]).expect("created");
     assert!(matches!(WakeAgent::open(&name, 4, 4), Err(WakeError::Invalid { .. })), "agent 4 of 4");
 }
 
@@ -224,7 +224,7 @@ fn garbage_counts_end_at_the_deadline() {
 #[test]
 fn an_agent_maps_its_own_slot_only() {
     let name = run("own");
-    let _world = WakeWorld::create(&name, 4, 2).expect("created");
+    let _world = WakeWorld::create(&name, 4, 2, &[]).expect("created");
     let file = std::fs::File::options().read(true).write(true).open(path(&name)).expect("the segment");
     let map = segment::Mapping::for_agent(&file, &path(&name), 4, 2).expect("mapped");
     assert!(map.slot(2).is_some());

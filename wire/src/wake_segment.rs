@@ -10,9 +10,10 @@ use super::WakeError;
 use super::slots::{SLOT_LEN, Slot};
 use super::window::Window;
 
-/// Identifies a wake segment of this layout ("SSWWAKE5": eight waves and
-/// their batons, no stop word, a slot per agent after the words).
-pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE5");
+/// Identifies a wake segment of this layout ("SSWWAKE6": eight waves and
+/// their batons, no stop word, a slot per agent after the words, each
+/// marked if its agent stays on its events).
+pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"SSWWAKE6");
 
 /// The magic of a segment the world has left (at the end of its tick loop,
 /// or when it found the segment corrupt): its sleepers go on over the

@@ -22,11 +22,24 @@ use crate::messages::{Command, Sensing};
 /// its own (the world writes one, the agent the other).
 #[repr(C, align(64))]
 pub(super) struct Slot {
-    sensing_seq: Line,
+    head: Head,
     sensing: Sensing,
     command_seq: Line,
     command: Command,
 }
+
+/// The world's line of a slot: the sample's sequence word, and whether the
+/// agent stays off the segment ([`OUTSIDE`]: written once, when the
+/// segment is made).
+#[repr(C, align(64))]
+struct Head {
+    seq: AtomicU32,
+    outside: AtomicU32,
+}
+
+/// The mark of an agent that wakes on its events, not on the segment (a
+/// program that is not the world's own, or an agent on another host).
+const OUTSIDE: u32 = 0x4F55_5453; // "OUTS"
 
 /// A slot's size [bytes] (a multiple of 64).
 pub(super) const SLOT_LEN: usize = std::mem::size_of::<Slot>();
@@ -75,7 +88,7 @@ impl Slot {
     /// `slot` points to a slot in a live mapping.
     pub(super) unsafe fn write_sensing(slot: *mut Self, s: &Sensing) {
         // SAFETY: the caller's contract; the fields are in the mapping.
-        unsafe { publish(&(*slot).sensing_seq.0, &raw mut (*slot).sensing, |dst| s.copy_in_use(dst)) }
+        unsafe { publish(&(*slot).head.seq, &raw mut (*slot).sensing, |dst| s.copy_in_use(dst)) }
     }
 
     /// The agent copies its sample into `into` if a new one is there.
@@ -84,7 +97,7 @@ impl Slot {
     /// As [`Slot::write_sensing`].
     pub(super) unsafe fn read_sensing(slot: *const Self, last: &mut u32, into: &mut Sensing) -> bool {
         // SAFETY: as above.
-        unsafe { take(&(*slot).sensing_seq.0, &raw const (*slot).sensing, last, |src| src.copy_in_use(into)) }
+        unsafe { take(&(*slot).head.seq, &raw const (*slot).sensing, last, |src| src.copy_in_use(into)) }
     }
 
     /// The agent writes its sealed command.
@@ -111,6 +124,25 @@ impl Slot {
         c.filter(|_| got)
     }
 
+    /// Marks the slot's agent as one that stays on its events (the world,
+    /// when it makes the segment).
+    ///
+    /// # Safety
+    /// As [`Slot::write_sensing`].
+    pub(super) unsafe fn mark_outside(slot: *mut Self) {
+        // SAFETY: as above.
+        unsafe { (*slot).head.outside.store(OUTSIDE, Ordering::Release) }
+    }
+
+    /// Whether the slot's agent stays on its events ([`Slot::mark_outside`]).
+    ///
+    /// # Safety
+    /// As [`Slot::write_sensing`].
+    pub(super) unsafe fn is_outside(slot: *const Self) -> bool {
+        // SAFETY: as above.
+        unsafe { (*slot).head.outside.load(Ordering::Acquire) == OUTSIDE }
+    }
+
     /// Empties the slot for a new process of its agent: neither side finds
     /// a value in it until the next is written (a restarted agent starts
     /// with nothing taken, `last` 0).
@@ -120,7 +152,7 @@ impl Slot {
     pub(super) unsafe fn clear(slot: *mut Self) {
         // SAFETY: as above.
         unsafe {
-            (*slot).sensing_seq.0.store(0, Ordering::Release);
+            (*slot).head.seq.store(0, Ordering::Release);
             (*slot).command_seq.0.store(0, Ordering::Release);
         }
     }
@@ -154,6 +186,23 @@ mod tests {
             Slot::write_sensing(p, &sample);
             assert!(Slot::read_sensing(p, &mut last, &mut into));
             assert_eq!(into.tick, 42);
+        }
+    }
+
+    #[test]
+    fn the_outside_mark_survives_a_clear_and_leaves_the_values_alone() {
+        let mut s = slot();
+        let p: *mut Slot = &raw mut *s;
+        let (mut last, mut into) = (0, Box::new(Sensing::stop(7)));
+        // SAFETY: `p` is a live slot.
+        unsafe {
+            assert!(!Slot::is_outside(p), "a new slot's agent is on the segment");
+            Slot::mark_outside(p);
+            assert!(Slot::is_outside(p));
+            Slot::write_sensing(p, &Sensing::stop(9));
+            assert!(Slot::read_sensing(p, &mut last, &mut into), "the mark is not a sequence word");
+            Slot::clear(p);
+            assert!(Slot::is_outside(p), "a restarted agent is still outside");
         }
     }
 

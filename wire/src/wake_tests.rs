@@ -17,7 +17,7 @@ fn begin(world: &mut WakeWorld, tick: u64, expected: usize) -> u32 {
 #[test]
 fn a_reply_before_the_start_counts_into_its_tick() {
     let name = run("early");
-    let mut world = WakeWorld::create(&name, 1, 1).expect("created");
+    let mut world = WakeWorld::create(&name, 1, 1, &[]).expect("created");
     let mut agent = WakeAgent::open(&name, 0, 1).expect("opened");
     let g = world.prepare(7, 1).expect("a sound segment");
     assert_eq!(g, generation_of(7));
@@ -25,6 +25,22 @@ fn a_reply_before_the_start_counts_into_its_tick() {
     assert_eq!(world.replied(), 1, "an agent that read its sample before the start counts in");
     world.start();
     assert_eq!(agent.generation(), g);
+}
+
+#[test]
+fn an_agent_made_outside_is_told_so_at_open_and_the_others_count_without_it() {
+    let name = run("outside");
+    let mut world = WakeWorld::create(&name, 3, 3, &[1]).expect("created");
+    match WakeAgent::open(&name, 1, 3) {
+        Err(WakeError::Outside { id: 1, path }) => assert_eq!(path, super::path(&name)),
+        other => panic!("agent 1 was made outside, got {:?}", other.err()),
+    }
+    let mut inside: Vec<_> = [0, 2].iter().map(|&i| WakeAgent::open(&name, i, 3).expect("opened")).collect();
+    let g = begin(&mut world, 4, 2);
+    let seen = world.replies_seen();
+    inside.iter_mut().for_each(|a| a.replied(g));
+    assert_eq!(world.wait_replies(seen, now_ns() + LOST), ReplyWake::Replies, "two replies are the count");
+    assert_eq!(world.replied(), 2);
 }
 
 #[test]
@@ -40,7 +56,7 @@ fn generations_are_never_zero() {
 #[test]
 fn a_primed_segment_is_adopted_and_its_first_tick_wakes_the_agents_on_their_words() {
     let name = run("prime");
-    let mut world = WakeWorld::create(&name, 2, 2).expect("created");
+    let mut world = WakeWorld::create(&name, 2, 2, &[]).expect("created");
     let seen = world.prime(2).expect("a sound segment");
     assert!(world.primed_last(), "the count open is the prime's");
     let agents: Vec<_> = (0..2)
@@ -77,8 +93,8 @@ const LOST: u64 = 10_000_000_000;
 #[test]
 fn an_agent_opens_the_worlds_segment_and_the_world_removes_it() {
     let name = run("open");
-    let world = WakeWorld::create(&name, 3, 3).expect("created");
-    assert!(matches!(WakeWorld::create(&name, 3, 3), Err(WakeError::File { what: "creating it", .. })));
+    let world = WakeWorld::create(&name, 3, 3, &[]).expect("created");
+    assert!(matches!(WakeWorld::create(&name, 3, 3, &[]), Err(WakeError::File { what: "creating it", .. })));
     let mut agent = WakeAgent::open(&name, 0, 3).expect("opened");
     assert_eq!(agent.generation(), 0);
     drop(world);
@@ -103,13 +119,13 @@ fn a_missing_or_foreign_segment_is_refused() {
 
 #[test]
 fn too_many_agents_is_an_error_not_a_wrap() {
-    assert!(matches!(WakeWorld::create(&run("many"), MAX_AGENTS + 1, 0), Err(WakeError::TooMany { .. })));
+    assert!(matches!(WakeWorld::create(&run("many"), MAX_AGENTS + 1, 0, &[]), Err(WakeError::TooMany { .. })));
 }
 
 #[test]
 fn the_last_reply_wakes_the_world_and_a_stale_one_counts_nothing() {
     let name = run("last");
-    let mut world = WakeWorld::create(&name, 2, 2).expect("created");
+    let mut world = WakeWorld::create(&name, 2, 2, &[]).expect("created");
     let mut agent = WakeAgent::open(&name, 0, 2).expect("opened");
     let old = begin(&mut world, 0, 2);
     let g = begin(&mut world, 1, 2);
@@ -126,7 +142,7 @@ fn the_last_reply_wakes_the_world_and_a_stale_one_counts_nothing() {
 #[test]
 fn each_wave_starts_on_its_own_word_and_closing_reaches_both() {
     let name = run("waves");
-    let mut world = WakeWorld::create(&name, 3, 2).expect("created");
+    let mut world = WakeWorld::create(&name, 3, 2, &[]).expect("created");
     assert_eq!(world.split(), 2);
     let (mut first, mut second) =
         (WakeAgent::open(&name, 1, 3).expect("opened"), WakeAgent::open(&name, 2, 3).expect("opened"));
@@ -147,7 +163,7 @@ fn each_wave_starts_on_its_own_word_and_closing_reaches_both() {
 /// the generation and the reply word before the two.
 fn two_of_three(tag: &str) -> (WakeWorld, WakeAgent, u32, u32) {
     let name = run(tag);
-    let mut world = WakeWorld::create(&name, 3, 3).expect("created");
+    let mut world = WakeWorld::create(&name, 3, 3, &[]).expect("created");
     let mut agent = WakeAgent::open(&name, 0, 3).expect("opened");
     let g = begin(&mut world, 0, 3);
     let seen = world.replies_seen();
@@ -186,7 +202,7 @@ fn an_agent_dead_mid_tick_is_not_waited_for() {
 #[test]
 fn a_short_count_ends_at_the_deadline() {
     let name = run("short");
-    let mut world = WakeWorld::create(&name, 2, 2).expect("created");
+    let mut world = WakeWorld::create(&name, 2, 2, &[]).expect("created");
     let mut agent = WakeAgent::open(&name, 0, 2).expect("opened");
     let g = begin(&mut world, 0, 2);
     agent.replied(g);
@@ -204,7 +220,7 @@ fn no_wake_up_is_lost_over_thousands_of_ticks_at_64_agents() {
     const AGENTS: usize = 64;
     const TICKS: u32 = 5_000;
     let name = run("storm");
-    let mut world = WakeWorld::create(&name, AGENTS, AGENTS / 2).expect("created");
+    let mut world = WakeWorld::create(&name, AGENTS, AGENTS / 2, &[]).expect("created");
     let handled: Arc<Vec<AtomicU32>> = Arc::new((0..AGENTS).map(|_| AtomicU32::new(0)).collect());
     let lost = Arc::new(AtomicBool::new(false));
     let agents: Vec<_> = (0..AGENTS)
@@ -264,7 +280,7 @@ fn agent_loop(mut agent: WakeAgent, mut seen: u32, handled: &AtomicU32, lost: &A
 fn samples_and_commands_travel_in_the_slots() {
     use crate::messages::{Command, CommandStatus, Sensing};
     let name = run("slots");
-    let world = WakeWorld::create(&name, 3, 3).expect("created");
+    let world = WakeWorld::create(&name, 3, 3, &[]).expect("created");
     let mut agent1 = WakeAgent::open(&name, 1, 3).expect("opened");
     let mut agent2 = WakeAgent::open(&name, 2, 3).expect("opened");
     let mut s = Sensing::stop(11);
@@ -353,7 +369,7 @@ fn asleep_in_one_wave(name: &RunName) -> Vec<std::thread::JoinHandle<TickWake>> 
 #[test]
 fn the_first_agent_of_a_wave_wakes_the_others() {
     let name = run("baton");
-    let mut world = WakeWorld::create(&name, 3, 0).expect("created");
+    let mut world = WakeWorld::create(&name, 3, 0, &[]).expect("created");
     let agents = asleep_in_one_wave(&name);
     let g = begin(&mut world, 0, 3);
     for (i, a) in agents.into_iter().enumerate() {
@@ -369,7 +385,7 @@ fn the_first_agent_of_a_wave_wakes_the_others() {
 #[test]
 fn a_stopped_waker_leaves_its_wave_to_the_worlds_nudge() {
     let name = run("nudge");
-    let mut world = WakeWorld::create(&name, 3, 0).expect("created");
+    let mut world = WakeWorld::create(&name, 3, 0, &[]).expect("created");
     let mut agents = asleep_in_one_wave(&name);
     let g = world.prepare(0, 3).expect("a sound segment");
     let at = std::mem::offset_of!(segment::Words, baton) + (WAVES - 1) * 64;

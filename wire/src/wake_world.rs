@@ -32,15 +32,17 @@ pub struct WakeWorld {
 
 impl WakeWorld {
     /// Creates the run's segment for `agents` agents, agents `0..split` in
-    /// wave 0 and the rest in wave 1 (mode 0600, refusing a file that
-    /// already exists or a symbolic link). The segment is made and filled
-    /// under a temporary name and linked into place whole, so an agent
-    /// never opens it half made.
+    /// the chunk waves and the rest in the last (mode 0600, refusing a file
+    /// that already exists or a symbolic link). The agents in `outside`
+    /// stay on their events: their slots are marked, so such an agent that
+    /// opens the segment anyway ([`super::WakeAgent::open`]) is told to.
+    /// The segment is made and filled under a temporary name and linked
+    /// into place whole, so an agent never opens it half made.
     ///
     /// # Errors
     /// Too many agents, or the file cannot be created, sized, mapped or
     /// linked into place.
-    pub fn create(run: &RunName, agents: usize, split: usize) -> Result<Self, WakeError> {
+    pub fn create(run: &RunName, agents: usize, split: usize, outside: &[usize]) -> Result<Self, WakeError> {
         let count = u32::try_from(agents).ok().filter(|_| agents <= MAX_AGENTS).ok_or(WakeError::TooMany { agents })?;
         let split = u32::try_from(split.min(agents)).unwrap_or(count);
         let path = path(run);
@@ -58,6 +60,10 @@ impl WakeWorld {
             let w = map.words();
             w.agents.store(count, Ordering::Relaxed);
             w.split.store(split, Ordering::Relaxed);
+            for slot in outside.iter().filter_map(|&i| map.slot(i)) {
+                // SAFETY: a slot of this live mapping.
+                unsafe { Slot::mark_outside(slot) };
+            }
             w.magic.store(MAGIC, Ordering::Release);
             std::fs::hard_link(&tmp, &path).map(|()| map).map_err(|source| WakeError::File {
                 path: path.clone(),

@@ -85,6 +85,9 @@ pub struct StageFigures {
     /// Agents the world woke itself, found asleep half a period into a
     /// tick (the futex path; 0 when every wave woke its own agents).
     pub wake_nudged: u64,
+    /// Agents that answered in their slot of the wake segment (the futex
+    /// path; the others woke on their events).
+    pub segment_agents: u64,
 }
 
 impl StageFigures {
@@ -102,6 +105,7 @@ impl StageFigures {
             tick_jitter: s.tick_jitter.percentiles(),
             skipped_periods: s.skipped_periods,
             wake_nudged: s.wake_nudged,
+            segment_agents: s.segment_agents,
         }
     }
 }

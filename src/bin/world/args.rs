@@ -122,8 +122,8 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub safety: Option<Safety>,
     /// How a tick wakes the agents: one event per agent each way, or one
-    /// futex wake for all (needs the world's own agents); auto: futex when
-    /// every agent is the world's own program on this host, else events.
+    /// futex wake for the world's own agents on this host (the others on
+    /// their events); auto: futex when there is one such agent, else events.
     #[arg(long, value_enum, default_value_t = Wake::Auto)]
     pub wake: Wake,
     /// Reach the --remote agents through a bridge listening on tls/HOST:PORT
@@ -194,8 +194,8 @@ pub struct StressArgs {
     #[arg(long, value_enum)]
     pub safety: Option<Safety>,
     /// How a tick wakes the agents: one event per agent each way, or one
-    /// futex wake for all (needs the world's own agents); auto: futex when
-    /// every agent is the world's own program on this host, else events.
+    /// futex wake for the world's own agents on this host (the others on
+    /// their events); auto: futex when there is one such agent, else events.
     #[arg(long, value_enum, default_value_t = Wake::Auto)]
     pub wake: Wake,
 }

@@ -77,8 +77,8 @@ impl Safety {
 /// `--wake`: how a tick wakes the agents and the world.
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum Wake {
-    /// The futex path when every agent is the world's own program on this
-    /// host, else the events path.
+    /// The futex path for the world's own agents on this host (the others
+    /// on their events), the events path when there is none.
     Auto,
     /// One iceoryx2 event per agent each way.
     Events,
@@ -88,9 +88,10 @@ pub enum Wake {
 
 impl Wake {
     /// The wake path of a run of `scenario` as the wire names it;
-    /// `agent_bin`: `--agent-bin` was given, `remote`: `--remote` was.
+    /// `agent_bin`: `--agent-bin` was given, `remote`: the agents of
+    /// `--remote`.
     #[must_use]
-    pub fn path(self, scenario: &Scenario, agent_bin: bool, remote: bool) -> WakePath {
+    pub fn path(self, scenario: &Scenario, agent_bin: bool, remote: &[usize]) -> WakePath {
         match self {
             Wake::Auto => safeswarm_world::runtime::auto_wake_path(scenario, agent_bin, remote),
             Wake::Events => WakePath::Events,

@@ -65,9 +65,17 @@ pub fn remote_of(
         return Ok(None);
     };
     let security = security(link, "--listen", &listen)?;
-    let ids = parse_ids("--remote", ids, n).map_err(|e| UsageError(e.0))?;
+    let ids = remote_ids(ids, n)?;
     let bridge = runtime::bridge_beside(exe).map_err(|e| UsageError(e.to_string()))?;
     Ok(Some(runtime::Remote { ids, listen, bridge, security }))
+}
+
+/// The agents of `--remote IDS` of a run of `n` agents.
+///
+/// # Errors
+/// An id that is not a number below `n`, or one given twice.
+pub fn remote_ids(ids: &str, n: usize) -> Result<Vec<usize>, UsageError> {
+    parse_ids("--remote", ids, n).map_err(|e| UsageError(e.0))
 }
 
 /// `world join`: becomes the bridge of this host (its exit code is the

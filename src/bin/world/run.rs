@@ -49,7 +49,11 @@ impl Plan {
         let mut overrides = choices::overrides(a.duration, a.dt, a.agents, a.safety);
         let scenario = safeswarm_wire::run_info::resolve(&a.scenario, &overrides)?;
         if !a.in_process {
-            overrides.wake = a.wake.path(&scenario, a.agent_bin.is_some(), a.listen.is_some());
+            let remote = match (&a.listen, a.remote.as_deref()) {
+                (Some(_), Some(ids)) => hosts::remote_ids(ids, scenario.system.n_agents())?,
+                _ => Vec::new(),
+            };
+            overrides.wake = a.wake.path(&scenario, a.agent_bin.is_some(), &remote);
         }
         bounds::outputs_writable(a.summary.as_deref(), a.record.as_deref(), a.monitor && !a.in_process)?;
         let options = inprocess::RunOptions {
@@ -128,7 +132,7 @@ pub fn run_cmd(args: RunArgs) -> Result<ExitCode, WorldError> {
         }
         How::MultiProcess(o) => {
             let (outcome, summ, timing) = runtime::run_multi_process(&sc, &o).map_err(|e| failure(e.into()))?;
-            run_report::print_timing(&timing, o.overrides.wake);
+            run_report::print_timing(&timing, o.overrides.wake, sc.system.n_agents());
             (outcome, summ, runtime::bridge_figures(&timing))
         }
     };

@@ -69,14 +69,19 @@ pub fn report(
 }
 
 /// The run's round trip (over the wake path `wake`) beside the raw
-/// floor's, on stderr.
-pub fn print_timing(t: &runtime::Timing, wake: WakePath) {
+/// floor's and, on the futex path, how many of its `agents` answered on
+/// the wake segment, on stderr.
+pub fn print_timing(t: &runtime::Timing, wake: WakePath, agents: usize) {
     let line = |what: &str, l: &safeswarm_host::Latency| {
         let p = l.percentiles();
         eprintln!("{what:>22}: {p} µs ({} samples)", l.len());
         p
     };
     let run = line(&format!("round trip ({} wake)", wake.name()), &t.run.round_trip);
+    if wake == WakePath::Futex {
+        let on = t.run.segment_agents;
+        eprintln!("{:>22}: {on} of {agents} (the others on their events)", "agents on the segment");
+    }
     if let Some(f) = &t.floor {
         let floor = line("raw iceoryx2 floor", &f.round_trip);
         if floor.p50 > 0.0 && floor.p99 > 0.0 {

@@ -38,7 +38,7 @@ fn options(a: StressArgs) -> Result<(Scenario, StressOptions), WorldError> {
     let exe = std::env::current_exe().map_err(hosts::JoinError::OwnPath)?;
     let h = a.hosts;
     o.remote = hosts::remote_of(h.listen, h.remote.as_deref(), &h.link, &exe, sc.system.n_agents())?;
-    o.wake = a.wake.path(&sc, false, o.remote.is_some());
+    o.wake = a.wake.path(&sc, false, o.remote.as_ref().map_or(&[], |r| r.ids.as_slice()));
     if a.rt && a.rt_place == RtPlace::Auto {
         o.rt_place = a.rt_place.placement(sc.system.n_agents());
     }

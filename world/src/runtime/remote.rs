@@ -7,16 +7,17 @@
 
 mod collect;
 mod futex;
+mod outside;
 mod publish;
 
-pub use futex::{auto_path, make_segment, refuse_foreign};
+pub use outside::{Segment, auto_path, make_segment, refuse_foreign};
 
 use safeswarm_control::Perception;
 use safeswarm_os::clock::{Nanos, now_ns};
 use safeswarm_scenario::Scenario;
 use safeswarm_verify::{Event, Ledger};
 use safeswarm_wire::messages::{Command, Mode};
-use safeswarm_wire::wake::{WakeError, WakeWorld};
+use safeswarm_wire::wake::WakeError;
 
 use super::MultiOptions;
 use super::agent_link::{AgentLink, Fault, Health, LinkEvent};
@@ -86,7 +87,7 @@ impl<'s> Remote<'s> {
         links: Vec<AgentLink>,
         (timer, period_ns): (&'s DeadlineTimer, u64),
         timing: Timing,
-        segment: Option<Result<(WakeWorld, usize), WakeError>>,
+        segment: Option<Result<Segment, WakeError>>,
     ) -> Self {
         let n = links.len();
         let mut remote = Self {

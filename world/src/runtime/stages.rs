@@ -47,6 +47,9 @@ pub struct Stages {
     /// asleep on the previous tick's value of their wave's word (the futex
     /// path: the agent that was to wake its wave was stopped first).
     pub wake_nudged: u64,
+    /// Agents that answered in their slot of the wake segment (the futex
+    /// path; the others woke on their events, docs/runtime.md §18).
+    pub segment_agents: u64,
     /// Ticks whose deadline passed, observed or not (real-time).
     pub deadline_ticks: u64,
     /// Per second of wall-clock time from the first tick's start (real-time).

@@ -105,7 +105,7 @@ fn run_session(
     });
     // Made before the floor: the agents open and map it while they wait
     // for their first tick (they use it once a tick word moves).
-    let segment = super::remote::make_segment(o, n);
+    let segment = super::remote::make_segment(scenario, o);
     if o.floor_ticks > 0 {
         let fo = FloorOptions { ticks: o.floor_ticks, mode: o.mode, period_ns, agent_timeout: o.agent_timeout };
         let f = floor::measure(&mut wire, &mut judges.ledger, &timer, fo)?;
@@ -122,6 +122,7 @@ fn run_session(
     let ended = drive(scenario, &mut remote, &mut judges, &drive_options)?;
     remote.read_agent_grants();
     remote.timing.run.skipped_periods = remote.skipped_periods();
+    remote.timing.run.segment_agents = remote.agents_on_segment();
     remote.timing.cpu = remote.cpu_figures();
     let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
     Ok(conclude(o, ended, summary, std::mem::take(&mut remote.timing)))

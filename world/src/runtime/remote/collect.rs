@@ -336,7 +336,7 @@ impl Remote<'_> {
             None => true,
         });
         for (i, status) in died {
-            self.expect_fewer_replies();
+            self.expect_fewer_replies(i);
             self.on(k, i, LinkEvent::Exited { status: Some(status.to_string()) }, ledger);
         }
     }

@@ -12,18 +12,15 @@
 use std::time::Duration;
 
 use safeswarm_os::clock::now_ns;
-use safeswarm_os::rt::{self, Placement};
 use safeswarm_os::signals;
-use safeswarm_scenario::Scenario;
 use safeswarm_wire::messages::Mode;
 use safeswarm_wire::wake::{
     Corrupt, ReplyWake, UNCOUNTED_TICKS, WAVES, WakeError, WakePath, WakeWorld, populated, wave_of,
 };
 
 use super::Remote;
-use crate::runtime::MultiOptions;
+use super::outside::Segment;
 use crate::runtime::agent_link::Health;
-use crate::runtime::error::RunError;
 use crate::runtime::sensing_wire::Route;
 use crate::runtime::waiter::Wake;
 use safeswarm_verify::Ledger;
@@ -74,6 +71,9 @@ pub(super) struct FutexWake {
     on_slot: Vec<bool>,
     /// The sequence word of agent i's last command taken from its slot.
     taken: Vec<u32>,
+    /// Agent i wakes on its events, not on the segment
+    /// ([`super::outside::outside_agents`]).
+    outside: Vec<bool>,
     /// The first tick has begun.
     begun: bool,
     /// The segment left during this tick (closed, its agents woken): its
@@ -88,74 +88,24 @@ impl FutexWake {
     /// (or on the first tick, when the agents still wait on their events,
     /// then notified).
     pub(super) fn route(&self, i: usize) -> Route<'_> {
+        if self.is_outside(i) {
+            return Route { slot: None, service: true, notify: true };
+        }
         let notify = self.world.is_none() || self.notify_events;
         let service = notify || !self.on_slot.get(i).copied().unwrap_or(false);
         Route { slot: self.world.as_ref(), service, notify }
     }
-}
 
-/// The run's wake segment for its `n` agents on the futex path, and its
-/// split (`None` on the events path): agents `0..split` off the world's CPU
-/// under `--rt --rt-place shared`, else all of them.
-#[must_use]
-pub fn make_segment(o: &MultiOptions, n: usize) -> Option<Result<(WakeWorld, usize), WakeError>> {
-    if o.overrides.wake != WakePath::Futex {
-        return None;
+    /// Agent i wakes on its events, outside the segment.
+    fn is_outside(&self, i: usize) -> bool {
+        self.outside.get(i) == Some(&true)
     }
-    let split = match (o.rt, o.rt_place) {
-        (true, Placement::Shared) => rt::shared_split(rt::available_cpus().len(), n),
-        _ => n,
-    };
-    Some(WakeWorld::create(&o.run, n, split).map(|w| (w, split)))
-}
 
-/// `--wake futex` needs agents that count themselves in: refused (exit 2)
-/// with `--agent-bin` or an agent's own `agent_bin`, whose program may
-/// only know the per-agent events, and with `--remote`, whose agents'
-/// bridge relays events only.
-///
-/// # Errors
-/// The option and the program that cannot follow it.
-pub fn refuse_foreign(scenario: &Scenario, o: &MultiOptions) -> Result<(), RunError> {
-    if o.overrides.wake != WakePath::Futex {
-        return Ok(());
+    /// Whether agent i counts in on the segment's replies this tick: healthy
+    /// (`health`) and not outside.
+    fn counted(&self, i: usize, health: Health) -> bool {
+        health == Health::Ok && !self.is_outside(i)
     }
-    match foreign(scenario, o.agent_bin.is_some(), o.remote.is_some()) {
-        Some(why) => Err(RunError::WakeForeign(why)),
-        None => Ok(()),
-    }
-}
-
-/// `--wake auto` (the default): the futex path when every agent is the
-/// world's own program on this host, else the events path. `agent_bin`:
-/// `--agent-bin` was given; `remote`: `--remote` was.
-#[must_use]
-pub fn auto_path(scenario: &Scenario, agent_bin: bool, remote: bool) -> WakePath {
-    match foreign(scenario, agent_bin, remote) {
-        Some(_) => WakePath::Events,
-        None => WakePath::Futex,
-    }
-}
-
-/// Why the futex path cannot wake this run's agents, if it cannot.
-fn foreign(scenario: &Scenario, agent_bin: bool, remote: bool) -> Option<String> {
-    if remote {
-        return Some(
-            "--wake futex needs every agent on this host: agents behind --remote wake on the bridge's events (use --wake events)"
-                .into(),
-        );
-    }
-    if agent_bin {
-        return Some(
-            "--wake futex needs the world's own agents: --agent-bin programs wake on the per-agent events (use --wake events)"
-                .into(),
-        );
-    }
-    let own = scenario.agent_bins.iter().position(Option::is_some)?;
-    Some(format!(
-        "{}: agents[{own}].agent_bin wakes on the per-agent events, not --wake futex (use --wake events)",
-        scenario.source.display()
-    ))
 }
 
 impl Remote<'_> {
@@ -183,7 +133,7 @@ impl Remote<'_> {
             return;
         }
         (self.futex.started, self.futex.nudged) = (0, false);
-        let expected = self.links.iter().filter(|l| l.health() == Health::Ok).count();
+        let expected = (0..self.links.len()).filter(|&i| self.futex.counted(i, self.links[i].health())).count();
         let prepared = self.futex.world.as_mut().map(|w| w.prepare(k, expected).map(|_| w.replies_seen()));
         match prepared {
             Some(Ok(seen)) => self.futex.seen = seen,
@@ -203,7 +153,8 @@ impl Remote<'_> {
         if self.o.overrides.wake != WakePath::Futex || self.futex.off {
             return;
         }
-        let healthy: Vec<usize> = (0..self.links.len()).filter(|&i| self.links[i].health() == Health::Ok).collect();
+        let healthy: Vec<usize> =
+            (0..self.links.len()).filter(|&i| self.futex.counted(i, self.links[i].health())).collect();
         let Some(w) = self.futex.world.as_mut().filter(|_| !healthy.is_empty()) else { return };
         let mut seen = match w.prime(healthy.len()) {
             Ok(seen) => seen,
@@ -226,12 +177,12 @@ impl Remote<'_> {
     /// before the raw floor, so the agents open and map it while they wait
     /// for their first tick, not in it), or says why there is none and
     /// goes on over the events path.
-    pub(super) fn adopt_segment(&mut self, made: Option<Result<(WakeWorld, usize), WakeError>>) {
+    pub(super) fn adopt_segment(&mut self, made: Option<Result<Segment, WakeError>>) {
         match made {
-            Some(Ok((w, split))) => {
+            Some(Ok(Segment { world, split, outside })) => {
                 let n = self.links.len();
                 (self.futex.split, self.futex.on_slot, self.futex.taken) = (split, vec![false; n], vec![0; n]);
-                self.futex.world = Some(w);
+                (self.futex.world, self.futex.outside) = (Some(world), outside);
             }
             Some(Err(e)) => {
                 eprintln!("world: warning: before the first tick: {e}; the ticks go on over the events path");
@@ -268,10 +219,11 @@ impl Remote<'_> {
         self.futex.off = true;
     }
 
-    /// Futex path: a pending agent died mid-tick, so the others' last reply
-    /// completes the count (else the world would sleep to the deadline).
-    pub(super) fn expect_fewer_replies(&mut self) {
-        if let Some(w) = &mut self.futex.world {
+    /// Futex path: pending agent i died mid-tick, so the others' last reply
+    /// completes the count (else the world would sleep to the deadline);
+    /// an agent outside the segment was never counted.
+    pub(super) fn expect_fewer_replies(&mut self, i: usize) {
+        if let Some(w) = self.futex.world.as_mut().filter(|_| !self.futex.outside.get(i).copied().unwrap_or(false)) {
             w.expect_fewer();
         }
     }
@@ -279,6 +231,9 @@ impl Remote<'_> {
     /// Agent i's command in its slot of the segment, if a new one came and
     /// it is authentic (forged ones counted in `ledger`).
     pub(super) fn slot_command(&mut self, i: usize, k: u64, ledger: &mut Ledger) -> Option<Command> {
+        if self.futex.is_outside(i) {
+            return None;
+        }
         let w = self.futex.world.as_ref().or(self.futex.leaving.as_ref())?;
         let c = w.read_command(i, self.futex.taken.get_mut(i)?)?;
         let c = self.wire.admit(i, k, c, ledger)?;
@@ -341,14 +296,22 @@ impl Remote<'_> {
         }
     }
 
+    /// How many agents answered in their slot of the segment (0 on the
+    /// events path).
+    pub fn agents_on_segment(&self) -> u64 {
+        self.futex.on_slot.iter().filter(|&&on| on).count() as u64
+    }
+
     /// Whether this tick's sleepers are still to be nudged (the futex path).
     pub(super) fn nudge_due(&self) -> bool {
         self.futex.world.is_some() && !self.futex.nudged
     }
 
     /// One wait for commands: on the reply word (futex path) until the
-    /// count is in, `deadline` [ns] (real time) or `timeout`; else on the
-    /// per-agent events.
+    /// count is in, `deadline` [ns] (real time) or `timeout`; else, and
+    /// once the count is in and read while agents outside the segment are
+    /// still awaited, on the per-agent events (the deadline's timer is
+    /// among them).
     pub(super) fn wait_once(&mut self, deadline: u64, timeout: Duration) -> Wake {
         let Some(w) = &mut self.futex.world else {
             // Commands may still come in a segment left this tick, with no
@@ -356,6 +319,11 @@ impl Remote<'_> {
             let step = if self.futex.leaving.is_some() { timeout.min(LEAVING_POLL) } else { timeout };
             return self.wire.waiter.wait(step);
         };
+        // Every counted reply is in and read: what is still pending (the
+        // agents outside the segment) answers over its events.
+        if self.futex.outside.contains(&true) && w.replied() >= w.expected() && w.replies_seen() == self.futex.seen {
+            return self.wire.waiter.wait(timeout);
+        }
         let until = (now_ns() + timeout.as_nanos() as u64).min(deadline);
         let woke = w.wait_replies(self.futex.seen, until);
         // Read before the commands are: a reply after it moves the word.

@@ -1,0 +1,110 @@
+//! Which agents wake on the segment (docs/runtime.md §18, "Agents on
+//! their events beside the segment"). The futex path needs an agent that
+//! counts itself in: the world's own program, on this host. A program of
+//! the user's (`--agent-bin`, an agent's `agent_bin`) may know only the
+//! events, and an agent behind a bridge (`--remote`) is woken by the
+//! bridge's events; those agents stay *outside*: their samples go over
+//! their services with their events, their commands come the same way,
+//! the tick's reply count leaves them out, and their slots are marked so
+//! one that opens the segment anyway stays on its events. The others use
+//! the segment as when every agent does.
+
+use safeswarm_os::rt::{self, Placement};
+use safeswarm_scenario::Scenario;
+use safeswarm_wire::wake::{WakeError, WakePath, WakeWorld};
+
+use crate::runtime::MultiOptions;
+use crate::runtime::error::RunError;
+
+/// The run's wake segment, as the world made it before the raw floor.
+pub struct Segment {
+    /// The segment.
+    pub world: WakeWorld,
+    /// Agents `0..split` are in the chunk waves (`--rt --rt-place
+    /// shared`: those off the world's CPU; else every agent).
+    pub split: usize,
+    /// Agent i wakes on its events, outside the segment.
+    pub outside: Vec<bool>,
+}
+
+/// The agents of a run of `scenario` that wake on their events, not on the
+/// segment: all of them with `--agent-bin` (`agent_bin`), those with their
+/// own `agent_bin`, and those in `remote` (`--remote`).
+#[must_use]
+pub fn outside_agents(scenario: &Scenario, agent_bin: bool, remote: &[usize]) -> Vec<bool> {
+    let n = scenario.system.n_agents();
+    (0..n)
+        .map(|i| agent_bin || scenario.agent_bins.get(i).is_some_and(Option::is_some) || remote.contains(&i))
+        .collect()
+}
+
+/// `--wake auto` (the default): the futex path when some agent is the
+/// world's own program on this host (the others stay on their events,
+/// [`outside_agents`]), else the events path. `agent_bin`: `--agent-bin`
+/// was given; `remote`: the agents of `--remote`.
+#[must_use]
+pub fn auto_path(scenario: &Scenario, agent_bin: bool, remote: &[usize]) -> WakePath {
+    match foreign(scenario, agent_bin, remote) {
+        Some(_) => WakePath::Events,
+        None => WakePath::Futex,
+    }
+}
+
+/// Why the futex path cannot wake any of this run's agents, if it cannot.
+fn foreign(scenario: &Scenario, agent_bin: bool, remote: &[usize]) -> Option<String> {
+    if outside_agents(scenario, agent_bin, remote).contains(&false) {
+        return None;
+    }
+    let why = if agent_bin {
+        "--agent-bin programs wake on the per-agent events".to_owned()
+    } else if remote.len() >= scenario.system.n_agents() {
+        "every agent is behind --remote, whose bridge wakes them on its events".to_owned()
+    } else {
+        format!(
+            "{}: every agent is behind --remote or has its own agent_bin, and those wake on the per-agent events",
+            scenario.source.display()
+        )
+    };
+    Some(format!("--wake futex needs one of the world's own agents on this host: {why} (use --wake events)"))
+}
+
+/// `--wake futex` needs an agent that counts itself in: refused (exit 2)
+/// when every agent is outside ([`outside_agents`]).
+///
+/// # Errors
+/// The option and why no agent can follow it.
+pub fn refuse_foreign(scenario: &Scenario, o: &MultiOptions) -> Result<(), RunError> {
+    if o.overrides.wake != WakePath::Futex {
+        return Ok(());
+    }
+    match foreign(scenario, o.agent_bin.is_some(), remote_ids(o)) {
+        Some(why) => Err(RunError::WakeForeign(why)),
+        None => Ok(()),
+    }
+}
+
+/// The agents of `--remote`, if any.
+fn remote_ids(o: &MultiOptions) -> &[usize] {
+    o.remote.as_ref().map_or(&[], |r| r.ids.as_slice())
+}
+
+/// The run's wake segment on the futex path (`None` on the events path, or
+/// when every agent is outside): its split is that of the agents off the
+/// world's CPU under `--rt --rt-place shared`, else all of them.
+#[must_use]
+pub fn make_segment(scenario: &Scenario, o: &MultiOptions) -> Option<Result<Segment, WakeError>> {
+    if o.overrides.wake != WakePath::Futex {
+        return None;
+    }
+    let outside = outside_agents(scenario, o.agent_bin.is_some(), remote_ids(o));
+    if !outside.contains(&false) {
+        return None;
+    }
+    let n = outside.len();
+    let split = match (o.rt, o.rt_place) {
+        (true, Placement::Shared) => rt::shared_split(rt::available_cpus().len(), n),
+        _ => n,
+    };
+    let ids: Vec<usize> = (0..n).filter(|&i| outside[i]).collect();
+    Some(WakeWorld::create(&o.run, n, split, &ids).map(|world| Segment { world, split, outside }))
+}
