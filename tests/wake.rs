@@ -204,11 +204,54 @@ fn futex_refuses_a_run_with_none_of_the_worlds_own_agents_here() {
 /// One agent run by a program of the user's (here a script that starts
 /// the agent program, which would join the segment if the world had not
 /// marked its slot) wakes on its events; the three others answer on the
-/// segment (`--wake auto`): no fault, no warning, every agent answering,
-/// in lockstep and in real time.
+/// segment (`--wake auto`): no warning, every agent answering, in lockstep
+/// and in real time; and when the outside agent or one inside exits
+/// mid-run, that is the one fault and the others run on, safe.
 #[test]
 fn one_users_program_leaves_the_other_agents_on_the_segment() {
     let dir = Scratch::new("wake-mixed");
+    let sc = mixed_cross(&dir);
+    let lockstep: &[&str] = &["--mode", "lockstep"];
+    let realtime: &[&str] = &["--mode", "realtime", "--rate-hz", "200"];
+    // (mode, --inject, the agent found dead, the exit code)
+    let cases = [
+        (lockstep, None, None, 0),
+        (realtime, None, None, 0),
+        (realtime, Some("1:exit@100"), Some(1), 4),
+        (lockstep, Some("2:exit@100"), Some(2), 4),
+    ];
+    for (mode, inject, dead, code) in cases {
+        let name = run_name("wake-mixed");
+        let sum = dir.path(&format!("{name}.json"));
+        let mut cmd = world();
+        cmd.arg("run").arg(&sc).args(["--run-name", &name, "--duration", "0.5", "--summary"]).arg(&sum).args(mode);
+        if let Some(f) = inject {
+            cmd.args(["--inject", f]);
+        }
+        let out = cmd.output().expect("world runs");
+        let (err, case) = (String::from_utf8_lossy(&out.stderr), format!("{mode:?} {inject:?}"));
+        assert_eq!(out.status.code(), Some(code), "{case}: {err}");
+        assert!(err.contains("round trip (futex wake)"), "{case}: {err}");
+        // Counted as they answered in their slots: a dead one had.
+        assert!(err.contains("agents on the segment: 3 of 4 (the others on their events)"), "{case}: {err}");
+        assert!(!err.contains("warning"), "agent 1 stays on its events without a word: {err}");
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).expect("summary")).expect("json");
+        let want: Vec<(String, u64)> = dead.map(|i| ("agent_dead".to_owned(), i)).into_iter().collect();
+        assert_eq!(faults(&v), want, "{case}: {v}");
+        assert_eq!((&v["ticks"], &v["safety_violations"]), (&Value::from(501), &Value::from(0)), "{case}: {v}");
+        // Real time on a shared machine misses some deadlines; an agent
+        // nobody wakes would miss every one.
+        let misses: Vec<u64> =
+            v["deadline_misses_per_agent"].as_array().unwrap().iter().filter_map(Value::as_u64).collect();
+        let alive = |i: &usize| Some(*i as u64) != dead;
+        assert!((0..4).filter(alive).all(|i| misses[i] < 250), "{case}: an agent missed half of 501 ticks: {misses:?}");
+        assert_clean(&name);
+    }
+}
+
+/// cross.toml with agent 1 started by a script (`theirs`, beside it) that
+/// starts the agent program.
+fn mixed_cross(dir: &Scratch) -> std::path::PathBuf {
     let script = format!("#!/bin/bash\nexec -a agent \"{}\" \"$@\"\n", env!("CARGO_BIN_EXE_world"));
     common::install_script(&script, &dir.path("theirs"));
     let text = std::fs::read_to_string(scenario("cross.toml")).expect("scenario");
@@ -216,31 +259,7 @@ fn one_users_program_leaves_the_other_agents_on_the_segment() {
     let text = format!("{}[[agents]]\nagent_bin = \"theirs\"\n{}", &text[..at], &text[at + 11..]);
     let sc = dir.path("cross-mixed.toml");
     std::fs::write(&sc, text).expect("scenario copy");
-    for mode in [&["--mode", "lockstep"][..], &["--mode", "realtime", "--rate-hz", "200"]] {
-        let name = run_name("wake-mixed");
-        let sum = dir.path(&format!("{name}.json"));
-        let out = world()
-            .arg("run")
-            .arg(&sc)
-            .args(["--run-name", &name, "--duration", "0.5", "--summary"])
-            .arg(&sum)
-            .args(mode)
-            .output()
-            .expect("world runs");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(0), "{mode:?}: {err}");
-        assert!(err.contains("round trip (futex wake)"), "{mode:?}: {err}");
-        assert!(err.contains("agents on the segment: 3 of 4"), "{mode:?}: {err}");
-        assert!(!err.contains("warning"), "agent 1 stays on its events without a word: {err}");
-        let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).expect("summary")).expect("json");
-        assert_eq!(faults(&v), [], "{mode:?}: {v}");
-        // Real time on a shared machine misses some deadlines; an agent
-        // nobody wakes would miss every one.
-        let misses: Vec<u64> =
-            v["deadline_misses_per_agent"].as_array().unwrap().iter().filter_map(Value::as_u64).collect();
-        assert!(misses.iter().all(|&m| m < 250), "{mode:?}: an agent missed half of 501 ticks: {misses:?}");
-        assert_clean(&name);
-    }
+    sc
 }
 
 /// `--rt --rt-place shared`: agents 0..4 run off the world's CPU and are

@@ -147,7 +147,7 @@ class Agent:
         if not 0 <= agent_id < self.scenario.n_agents:
             raise AgentStartError(f"agent {agent_id}: the run has agents 0..{self.scenario.n_agents} only", 1)
         #: Whether δ_i is applied (False under ``world run --no-safety``).
-        self.safety = self.info.safety != 0
+        self.safety = self.info.safety_applied()
         self.hash = self.info.hash
         self._open_ports()
 

@@ -122,6 +122,11 @@ class RunInfo(ctypes.Structure):
     def type_name() -> str:
         return "safeswarm.RunInfo.v1"
 
+    def safety_applied(self) -> bool:
+        """Whether δ_i is applied: bit 0 of ``safety`` (the other bits carry
+        the ``--safety`` override and the wake path, run_info.rs)."""
+        return bool(self.safety & 1)
+
 
 class TruthHeader(ctypes.Structure):
     """Header of a truth sample (world → monitors)."""

@@ -62,3 +62,15 @@ def test_wrong_lengths_are_refused() -> None:
         _native.command_mac(b"abc", bytes(wire.Command()))
     with pytest.raises(ValueError, match="command: 10 bytes, expected 200"):
         _native.command_mac(key(1), b"0123456789")
+
+
+@pytest.mark.parametrize(
+    ("word", "applied"),
+    [(0, False), (1, True), (8, False), (9, True), (2 | 8, False), (1 | 4 | 8, True)],
+)
+def test_safety_is_bit_0_whatever_the_override_and_the_wake_path(word: int, applied: bool) -> None:
+    # 8: the futex wake bit of a run that mixes Python and Rust agents;
+    # 2, 4: a --safety override. Only bit 0 says whether δ is applied.
+    info = wire.RunInfo()
+    info.safety = word
+    assert info.safety_applied() is applied

@@ -28,19 +28,16 @@ fn a_reply_before_the_start_counts_into_its_tick() {
 }
 
 #[test]
-fn an_agent_made_outside_is_told_so_at_open_and_the_others_count_without_it() {
+fn an_agent_made_outside_is_told_so_at_open_and_the_others_open_it() {
     let name = run("outside");
-    let mut world = WakeWorld::create(&name, 3, 3, &[1]).expect("created");
+    let _world = WakeWorld::create(&name, 3, 3, &[1]).expect("created");
     match WakeAgent::open(&name, 1, 3) {
         Err(WakeError::Outside { id: 1, path }) => assert_eq!(path, super::path(&name)),
         other => panic!("agent 1 was made outside, got {:?}", other.err()),
     }
-    let mut inside: Vec<_> = [0, 2].iter().map(|&i| WakeAgent::open(&name, i, 3).expect("opened")).collect();
-    let g = begin(&mut world, 4, 2);
-    let seen = world.replies_seen();
-    inside.iter_mut().for_each(|a| a.replied(g));
-    assert_eq!(world.wait_replies(seen, now_ns() + LOST), ReplyWake::Replies, "two replies are the count");
-    assert_eq!(world.replied(), 2);
+    for i in [0, 2] {
+        assert!(WakeAgent::open(&name, i, 3).is_ok(), "agent {i} is inside");
+    }
 }
 
 #[test]

@@ -80,7 +80,8 @@ pub fn print_timing(t: &runtime::Timing, wake: WakePath, agents: usize) {
     let run = line(&format!("round trip ({} wake)", wake.name()), &t.run.round_trip);
     if wake == WakePath::Futex {
         let on = t.run.segment_agents;
-        eprintln!("{:>22}: {on} of {agents} (the others on their events)", "agents on the segment");
+        let rest = if (on as usize) < agents { " (the others on their events)" } else { "" };
+        eprintln!("{:>22}: {on} of {agents}{rest}", "agents on the segment");
     }
     if let Some(f) = &t.floor {
         let floor = line("raw iceoryx2 floor", &f.round_trip);

@@ -83,7 +83,8 @@ fn setting(row: &StressRow) -> String {
     row.bridge.iter().flat_map(bridge_lines).for_each(|l| w!(s, "{l}"));
     w!(s, "  periods skipped by a late loop (re-phased): {}", st.skipped_periods);
     if row.wake == "futex" {
-        w!(s, "  agents on the wake segment: {} of {} (the others on their events)", st.segment_agents, row.agents);
+        let rest = if (st.segment_agents as usize) < row.agents { " (the others on their events)" } else { "" };
+        w!(s, "  agents on the wake segment: {} of {}{rest}", st.segment_agents, row.agents);
     }
     if st.wake_nudged > 0 {
         w!(s, "  agents the world woke itself (their wave's waker stopped): {}", st.wake_nudged);

@@ -47,8 +47,9 @@ pub struct Stages {
     /// asleep on the previous tick's value of their wave's word (the futex
     /// path: the agent that was to wake its wave was stopped first).
     pub wake_nudged: u64,
-    /// Agents that answered in their slot of the wake segment (the futex
-    /// path; the others woke on their events, docs/runtime.md §18).
+    /// Agents that answered in their slot of the wake segment at some tick
+    /// (the futex path; the others woke on their events, docs/runtime.md
+    /// §18; one that died or whose segment was left later still counts).
     pub segment_agents: u64,
     /// Ticks whose deadline passed, observed or not (real-time).
     pub deadline_ticks: u64,

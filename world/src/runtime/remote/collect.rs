@@ -497,7 +497,7 @@ impl Remote<'_> {
 }
 
 /// A hung or lying agent: alive, its commands not applied until it answers.
-fn is_faulty(h: Health) -> bool {
+pub(super) fn is_faulty(h: Health) -> bool {
     matches!(h, Health::Hung | Health::Invalid)
 }
 

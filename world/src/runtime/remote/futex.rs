@@ -19,7 +19,8 @@ use safeswarm_wire::wake::{
 };
 
 use super::Remote;
-use super::outside::Segment;
+use super::collect::is_faulty;
+use super::outside::{Segment, waits_on_events};
 use crate::runtime::agent_link::Health;
 use crate::runtime::sensing_wire::Route;
 use crate::runtime::waiter::Wake;
@@ -307,23 +308,34 @@ impl Remote<'_> {
         self.futex.world.is_some() && !self.futex.nudged
     }
 
+    /// Whether every agent this wait is for is outside the segment
+    /// ([`waits_on_events`]).
+    fn awaits_outside_only(&self) -> bool {
+        let outside = &self.futex.outside;
+        if self.pending.is_empty() {
+            let unanswered =
+                (0..self.links.len()).filter(|&i| is_faulty(self.links[i].health()) && self.got[i].is_none());
+            waits_on_events(outside, unanswered)
+        } else {
+            waits_on_events(outside, self.pending.iter().copied())
+        }
+    }
+
     /// One wait for commands: on the reply word (futex path) until the
     /// count is in, `deadline` [ns] (real time) or `timeout`; else, and
-    /// once the count is in and read while agents outside the segment are
-    /// still awaited, on the per-agent events (the deadline's timer is
-    /// among them).
+    /// when every agent awaited is outside the segment, on the per-agent
+    /// events (the deadline's timer is among them).
     pub(super) fn wait_once(&mut self, deadline: u64, timeout: Duration) -> Wake {
-        let Some(w) = &mut self.futex.world else {
+        if self.futex.world.is_none() {
             // Commands may still come in a segment left this tick, with no
             // event: look at its slots every millisecond until the tick ends.
             let step = if self.futex.leaving.is_some() { timeout.min(LEAVING_POLL) } else { timeout };
             return self.wire.waiter.wait(step);
-        };
-        // Every counted reply is in and read: what is still pending (the
-        // agents outside the segment) answers over its events.
-        if self.futex.outside.contains(&true) && w.replied() >= w.expected() && w.replies_seen() == self.futex.seen {
+        }
+        if self.awaits_outside_only() {
             return self.wire.waiter.wait(timeout);
         }
+        let Some(w) = &mut self.futex.world else { return self.wire.waiter.wait(timeout) };
         let until = (now_ns() + timeout.as_nanos() as u64).min(deadline);
         let woke = w.wait_replies(self.futex.seen, until);
         // Read before the commands are: a reply after it moves the word.

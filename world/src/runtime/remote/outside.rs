@@ -88,6 +88,16 @@ fn remote_ids(o: &MultiOptions) -> &[usize] {
     o.remote.as_ref().map_or(&[], |r| r.ids.as_slice())
 }
 
+/// Whether the world waits for commands on the events rather than on the
+/// reply word: some agent is `outside` and every agent it waits for
+/// (`awaited`: the pending ones, or with none pending the faulty ones not
+/// answered) is. An agent inside answers with no event, so while one is
+/// awaited the world sleeps on the reply word (an outside agent's command
+/// that came meanwhile is read when that wakes it).
+pub(super) fn waits_on_events(outside: &[bool], mut awaited: impl Iterator<Item = usize>) -> bool {
+    outside.contains(&true) && awaited.all(|i| outside.get(i) == Some(&true))
+}
+
 /// The run's wake segment on the futex path (`None` on the events path, or
 /// when every agent is outside): its split is that of the agents off the
 /// world's CPU under `--rt --rt-place shared`, else all of them.
@@ -107,4 +117,63 @@ pub fn make_segment(scenario: &Scenario, o: &MultiOptions) -> Option<Result<Segm
     };
     let ids: Vec<usize> = (0..n).filter(|&i| outside[i]).collect();
     Some(WakeWorld::create(&o.run, n, split, &ids).map(|world| Segment { world, split, outside }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{auto_path, foreign, outside_agents, waits_on_events};
+    use safeswarm_scenario::Scenario;
+    use safeswarm_wire::wake::WakePath;
+
+    fn two(own_bin: Option<usize>) -> Scenario {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/two-agents.toml");
+        let mut s = Scenario::load(&path).expect("two agents");
+        if let Some(i) = own_bin {
+            s.agent_bins[i] = Some("/bin/theirs".into());
+        }
+        s
+    }
+
+    #[test]
+    fn the_agents_outside_and_when_no_agent_is_left_inside() {
+        // (an agent's own agent_bin, --agent-bin, --remote, outside, the refusal's words)
+        let table: [(Option<usize>, bool, &[usize], [bool; 2], Option<&str>); 6] = [
+            (None, false, &[], [false, false], None),
+            (None, false, &[1], [false, true], None),
+            (Some(0), false, &[], [true, false], None),
+            (Some(0), false, &[1], [true, true], Some("has its own agent_bin")),
+            (None, false, &[0, 1], [true, true], Some("every agent is behind --remote")),
+            (None, true, &[], [true, true], Some("--agent-bin programs")),
+        ];
+        for (bin, agent_bin, remote, want, refused) in table {
+            let s = two(bin);
+            let case = format!("{bin:?} {agent_bin} {remote:?}");
+            assert_eq!(outside_agents(&s, agent_bin, remote), want, "{case}");
+            let why = foreign(&s, agent_bin, remote);
+            assert_eq!(why.is_some(), refused.is_some(), "{case}: {why:?}");
+            if let (Some(why), Some(words)) = (&why, refused) {
+                assert!(why.contains(words) && why.contains("--wake futex"), "{case}: {why}");
+            }
+            let path = if refused.is_some() { WakePath::Events } else { WakePath::Futex };
+            assert_eq!(auto_path(&s, agent_bin, remote), path, "{case}");
+        }
+    }
+
+    #[test]
+    fn the_world_waits_on_the_events_only_for_agents_outside() {
+        let (none, one) = ([false; 4], [false, true, false, false]);
+        // (outside, awaited, on the events)
+        let table: [(&[bool], &[usize], bool); 7] = [
+            (&none, &[0, 1], false),
+            (&none, &[], false),
+            (&one, &[1], true),
+            (&one, &[0, 1], false),
+            (&one, &[2], false),
+            (&one, &[], true),
+            (&one, &[9], false),
+        ];
+        for (outside, awaited, want) in table {
+            assert_eq!(waits_on_events(outside, awaited.iter().copied()), want, "{outside:?} awaiting {awaited:?}");
+        }
+    }
 }
