@@ -205,22 +205,24 @@ fn futex_refuses_a_run_with_none_of_the_worlds_own_agents_here() {
 /// the agent program, which would join the segment if the world had not
 /// marked its slot) wakes on its events; the three others answer on the
 /// segment (`--wake auto`): no warning, every agent answering, in lockstep
-/// and in real time; and when the outside agent or one inside exits
-/// mid-run, that is the one fault and the others run on, safe.
+/// and in real time; and when the outside agent or one inside exits, hangs
+/// or lies mid-run, that is the one fault and the others run on, safe.
 #[test]
 fn one_users_program_leaves_the_other_agents_on_the_segment() {
     let dir = Scratch::new("wake-mixed");
     let sc = mixed_cross(&dir);
     let lockstep: &[&str] = &["--mode", "lockstep"];
     let realtime: &[&str] = &["--mode", "realtime", "--rate-hz", "200"];
-    // (mode, --inject, the agent found dead, the exit code)
+    // (mode, --inject, the one fault and its agent, the exit code)
     let cases = [
         (lockstep, None, None, 0),
         (realtime, None, None, 0),
-        (realtime, Some("1:exit@100"), Some(1), 4),
-        (lockstep, Some("2:exit@100"), Some(2), 4),
+        (realtime, Some("1:exit@100"), Some(("agent_dead", 1)), 4),
+        (lockstep, Some("2:exit@100"), Some(("agent_dead", 2)), 4),
+        (lockstep, Some("1:hang@100"), Some(("agent_hung", 1)), 4),
+        (realtime, Some("2:nan@100"), Some(("agent_invalid", 2)), 4),
     ];
-    for (mode, inject, dead, code) in cases {
+    for (mode, inject, fault, code) in cases {
         let name = run_name("wake-mixed");
         let sum = dir.path(&format!("{name}.json"));
         let mut cmd = world();
@@ -232,19 +234,19 @@ fn one_users_program_leaves_the_other_agents_on_the_segment() {
         let (err, case) = (String::from_utf8_lossy(&out.stderr), format!("{mode:?} {inject:?}"));
         assert_eq!(out.status.code(), Some(code), "{case}: {err}");
         assert!(err.contains("round trip (futex wake)"), "{case}: {err}");
-        // Counted as they answered in their slots: a dead one had.
+        // Counted as they answered in their slots: a faulty one had.
         assert!(err.contains("agents on the segment: 3 of 4 (the others on their events)"), "{case}: {err}");
         assert!(!err.contains("warning"), "agent 1 stays on its events without a word: {err}");
         let v: Value = serde_json::from_str(&std::fs::read_to_string(&sum).expect("summary")).expect("json");
-        let want: Vec<(String, u64)> = dead.map(|i| ("agent_dead".to_owned(), i)).into_iter().collect();
+        let want: Vec<(String, u64)> = fault.map(|(kind, i)| (kind.to_owned(), i)).into_iter().collect();
         assert_eq!(faults(&v), want, "{case}: {v}");
         assert_eq!((&v["ticks"], &v["safety_violations"]), (&Value::from(501), &Value::from(0)), "{case}: {v}");
         // Real time on a shared machine misses some deadlines; an agent
         // nobody wakes would miss every one.
         let misses: Vec<u64> =
             v["deadline_misses_per_agent"].as_array().unwrap().iter().filter_map(Value::as_u64).collect();
-        let alive = |i: &usize| Some(*i as u64) != dead;
-        assert!((0..4).filter(alive).all(|i| misses[i] < 250), "{case}: an agent missed half of 501 ticks: {misses:?}");
+        let sound = |i: &usize| fault.is_none_or(|(_, f)| f != *i as u64);
+        assert!((0..4).filter(sound).all(|i| misses[i] < 250), "{case}: an agent missed half of 501 ticks: {misses:?}");
         assert_clean(&name);
     }
 }

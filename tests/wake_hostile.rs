@@ -42,7 +42,7 @@ const TICK_AT: usize = 64;
 /// the segment (0.7 s into the 1 kHz run).
 const ATTACK_TICK: u64 = 700;
 /// The layout's magic.
-const MAGIC: &[u8; 8] = b"SSWWAKE5";
+const MAGIC: &[u8; 8] = b"SSWWAKE6";
 /// The swap scenario's agents.
 const AGENTS: u32 = 8;
 
