@@ -134,10 +134,13 @@ mod tests {
         s
     }
 
+    /// An agent's own agent_bin, --agent-bin, --remote; the agents outside,
+    /// and the words of the refusal when none is left inside.
+    type Case<'a> = (Option<usize>, bool, &'a [usize], [bool; 2], Option<&'a str>);
+
     #[test]
     fn the_agents_outside_and_when_no_agent_is_left_inside() {
-        // (an agent's own agent_bin, --agent-bin, --remote, outside, the refusal's words)
-        let table: [(Option<usize>, bool, &[usize], [bool; 2], Option<&str>); 6] = [
+        let table: [Case<'_>; 6] = [
             (None, false, &[], [false, false], None),
             (None, false, &[1], [false, true], None),
             (Some(0), false, &[], [true, false], None),
