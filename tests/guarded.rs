@@ -42,6 +42,37 @@ fn a_hijacked_agent_cannot_break_safety_in_the_guarded_mode() {
     assert!(v["safety_violations"].as_u64().is_some_and(|n| n > 0), "{v}");
 }
 
+/// The controls the world's stage replaces are flagged in the truth: a
+/// monitor counts them as the world does, on the ticks it saw.
+#[test]
+fn a_monitor_counts_the_controls_the_world_replaced() {
+    let dir = Scratch::new("guarded-flag");
+    let name = run_name("g-flag");
+    let sum = dir.path("world.json");
+    let out = world()
+        .args(["run", scenario("swap.toml").to_str().unwrap_or_default(), "--safety", "guarded", "--monitor"])
+        .args(["--inject", "3:hijack@500", "--duration", "1.5", "--run-name", &name, "--summary"])
+        .arg(&sum)
+        .output()
+        .expect("world runs");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let read = |p: &std::path::Path| -> Value {
+        std::fs::read_to_string(p).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null)
+    };
+    let (w, m) = (read(&sum), read(&sum.with_extension("monitor.json")));
+    let (world_count, seen) = (w["guard_overrides"].as_u64().unwrap_or(0), m["guard_overrides"].as_u64().unwrap_or(0));
+    assert!(world_count > 0, "the stage replaced the forged commands: {w}");
+    assert!(seen > 0 && seen <= world_count, "the monitor saw {seen} of the world's {world_count} flags: {m}");
+    if m["lost_samples"] == 0 {
+        assert_eq!(seen, world_count, "a monitor that lost no sample saw every flag: {m}");
+    }
+    assert!(
+        common::wait_for(std::time::Duration::from_secs(3), || leftovers(&name).is_empty()),
+        "{:?}",
+        leftovers(&name)
+    );
+}
+
 /// A forged command beyond `runaway_control_norm` (707 m/s² against a norm
 /// of 500) is, in the guarded mode, one more command for the actuator stage
 /// to replace: the run goes on, safe; under the paper's δ it is a runaway

@@ -368,7 +368,8 @@ impl Tracker {
         Ok(None)
     }
 
-    /// Unpacks a sample's entries; a newly faulted agent goes in the ledger.
+    /// Unpacks a sample's entries; a newly faulted agent goes in the ledger,
+    /// and a control the world replaced in its count.
     fn unpack(&mut self, h: &TruthHeader, entries: &[TruthEntry]) {
         let n = self.flags.len();
         self.agents.clear();
@@ -384,6 +385,11 @@ impl Tracker {
             self.controls.push(e.u.into());
             self.nominal.push(e.u_nominal.into());
             (self.flags[i], self.misses[i], self.active[i]) = (e.flags, e.misses, e.active);
+            // The world's stage replaced this control: counted as the world
+            // counts it, on the ticks this monitor sees.
+            if e.flags & flags::REPLACED != 0 {
+                self.ledger.guard_overrides(1);
+            }
             let f = e.flags & flags::FAULT != 0;
             if f && !self.faulted[i] {
                 self.ledger.fault(Event {

@@ -448,6 +448,12 @@ pub mod flags {
     /// norm above the scenario's `runaway_control_norm`, or not computable:
     /// NaN) or its state became non-finite. The control is not applied.
     pub const RUNAWAY: u32 = 1 << 5;
+    /// The world replaced the agent's control this tick with its rule's own
+    /// choice from the truth: guarded mode's actuator stage (docs/design.md
+    /// §21) or sampled mode's held-command check ((S16), §20). The entry's
+    /// `u` is the replacement; its `barrier` and `active` are still the
+    /// agent's report.
+    pub const REPLACED: u32 = 1 << 6;
 }
 
 /// The runaway detail of an agent whose control could not be computed (the

@@ -170,6 +170,7 @@ fn drive_ticks<S: Source>(
         controls: Controls {
             u: vec![Vec3::zeros(); scenario.system.n_agents()],
             nominal: vec![Vec3::zeros(); scenario.system.n_agents()],
+            replaced: vec![false; scenario.system.n_agents()],
         },
         neighbors: Vec::with_capacity(64),
         phase: Phase::default(),
@@ -239,6 +240,7 @@ impl Driver<'_> {
             return Ok(Some(stop));
         }
         let tick = Tick { k, t, truth: &self.truth };
+        self.controls.replaced.fill(false);
         let last = match source.collect(tick, ledger, &mut self.controls)? {
             Collected::Go => false,
             Collected::Last => true,
@@ -252,8 +254,9 @@ impl Driver<'_> {
         clip_to_bounds(&mut self.controls.u, &scenario.u_max);
         if crate::guard_stage::applies(scenario) && source.actuator_guard() {
             let pool = source.workers().map(|w| w.pool);
-            let (truth, u) = (&self.truth, &mut self.controls.u);
-            let replaced = crate::guard_stage::apply(scenario, truth, u, &mut self.neighbors, pool);
+            let (truth, c) = (&self.truth, &mut self.controls);
+            let replaced =
+                crate::guard_stage::apply(scenario, truth, (&mut c.u, &mut c.replaced), &mut self.neighbors, pool);
             ledger.guard_overrides(replaced);
         }
         let frame = self.truth.frame((k, t), &self.controls.u, &self.controls.nominal, source.outputs());

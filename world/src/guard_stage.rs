@@ -25,31 +25,33 @@ const MIN_AGENTS_PER_JOB: usize = 32;
 
 /// Passes every agent's command `u` through the rule (G9) at `truth`, on
 /// `pool` if given (each agent's command depends on the truth alone: the
-/// same commands either way); returns how many it changed. `scratch` is
-/// the neighbour buffer of the sequential path, kept from tick to tick.
+/// same commands either way); marks the ones it changed in `replaced` and
+/// returns how many. `scratch` is the neighbour buffer of the sequential
+/// path, kept from tick to tick.
 pub fn apply(
     scenario: &Scenario,
     truth: &Truth,
-    u: &mut [Vec3],
+    (u, replaced): (&mut [Vec3], &mut [bool]),
     scratch: &mut Vec<Neighbor>,
     pool: Option<&rayon::ThreadPool>,
 ) -> usize {
-    let guard = |i: usize, ui: &mut Vec3, scratch: &mut Vec<Neighbor>| {
+    let guard = |i: usize, (ui, marked): (&mut Vec3, &mut bool), scratch: &mut Vec<Neighbor>| {
         truth.sense_unbounded(scenario, i, scratch);
         let guarded = scenario.system.guarded(i, &truth.agents()[i], scratch, ui);
         if guarded == *ui {
             return 0;
         }
-        *ui = guarded;
+        (*ui, *marked) = (guarded, true);
         1
     };
     match pool {
-        None => u.iter_mut().enumerate().map(|(i, ui)| guard(i, ui, scratch)).sum(),
+        None => u.iter_mut().zip(replaced.iter_mut()).enumerate().map(|(i, c)| guard(i, c, scratch)).sum(),
         Some(pool) => pool.install(|| {
             u.par_iter_mut()
+                .zip(replaced.par_iter_mut())
                 .enumerate()
                 .with_min_len(MIN_AGENTS_PER_JOB)
-                .map_init(Vec::new, |scratch, (i, ui)| guard(i, ui, scratch))
+                .map_init(Vec::new, |scratch, (i, c)| guard(i, c, scratch))
                 .sum()
         }),
     }

@@ -109,7 +109,7 @@ fn table_ids(l: &[String]) -> Vec<usize> {
 #[test]
 fn at_80x24_the_verdict_the_key_hints_and_every_agent_fit() {
     let misses = [0, 0, 5, 0, 0, 0, 0, 0];
-    let fl = [0, 0, flags::MISSED, 0, 0, flags::FAULT | flags::DEAD, 0, 0];
+    let fl = [0, 0, flags::MISSED, flags::MISSED | flags::REPLACED, 0, flags::FAULT | flags::DEAD, 0, 0];
     let (b, _) = render(&view(None, &fl, &misses, 0), (80, 24), 0);
     let l = lines(&b);
     let text = l.join("\n");
@@ -130,6 +130,7 @@ fn at_80x24_the_verdict_the_key_hints_and_every_agent_fit() {
         |id: usize| l.iter().find(|x| x.trim_start_matches('│').trim_start().starts_with(&format!("{id} "))).unwrap();
     assert!(row(2).contains("late") && row(2).contains(" 5 "), "{}", row(2));
     assert!(row(5).contains("DEAD") && row(0).contains("ok"));
+    assert!(row(3).contains("guard"), "a control the world replaced says so before late: {}", row(3));
     assert!(text.contains("violations: 0 safety, 0 certificate"), "{text}");
 }
 

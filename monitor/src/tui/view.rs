@@ -103,6 +103,9 @@ fn state_of(fl: u32) -> &'static str {
         "DEAD"
     } else if fl & flags::FAULT != 0 {
         "FAULT"
+    } else if fl & flags::REPLACED != 0 {
+        // The world's guard replaced its control (five columns wide).
+        "guard"
     } else if fl & flags::MISSED != 0 {
         "late"
     } else {

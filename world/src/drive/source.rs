@@ -17,6 +17,10 @@ pub struct Controls {
     pub u: Vec<Vec3>,
     /// û_i.
     pub nominal: Vec<Vec3>,
+    /// The world replaced agent i's control this tick from the truth (the
+    /// guarded mode's actuator stage, sampled mode's held-command check;
+    /// cleared before each tick's collection).
+    pub replaced: Vec<bool>,
 }
 
 /// A tick of the run as a source sees it.

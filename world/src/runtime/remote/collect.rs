@@ -469,7 +469,7 @@ impl Remote<'_> {
         }
         let held = controls.u[i];
         if let Some(o) = crate::sampled_stage::check(self.scenario, tick.truth, i, &held, &mut self.held_scratch)? {
-            (controls.u[i], controls.nominal[i]) = (o.u, o.u_nominal);
+            (controls.u[i], controls.nominal[i], controls.replaced[i]) = (o.u, o.u_nominal, true);
             ledger.guard_overrides(1);
         }
         Ok(())

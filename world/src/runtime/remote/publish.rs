@@ -33,7 +33,7 @@ impl Remote<'_> {
                     u: controls.u[j].into(),
                     u_nominal: controls.nominal[j].into(),
                     barrier: link.applied.barrier,
-                    flags: self.flags[j],
+                    flags: self.flags[j] | if controls.replaced[j] { flags::REPLACED } else { 0 },
                     misses: link.misses(),
                     active: link.applied.active,
                     reserved: 0,
