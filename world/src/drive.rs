@@ -271,6 +271,8 @@ impl Driver<'_> {
         source.stepped();
         Ok(self.truth.first_non_finite().map(|i| {
             judging.runaway(k + 1, i, RUNAWAY_STATE.into());
+            // Tick k's replacements are not tick k + 1's (a monitor counts them).
+            self.controls.replaced.fill(false);
             let after = Tick { k: k + 1, t: self.truth.time(scenario), truth: &self.truth };
             source.publish(after, &self.controls, Publish::Runaway(i));
             Stop::Runaway

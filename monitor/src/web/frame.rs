@@ -106,7 +106,8 @@ pub struct MapAgent {
     pub min_d: f64,
     /// Deadline misses.
     pub misses: u32,
-    /// "ok", "late", "FAULT", "DEAD" (a replay: "-").
+    /// "ok", "late", "guard" (the world replaced its control), "FAULT",
+    /// "DEAD" (a replay: "-").
     pub state: &'static str,
     /// The near-Assumption-1 indicator (docs/design.md §15, (S6)) flags the
     /// agent this tick (a replay: null, the recording does not keep it).

@@ -9,7 +9,7 @@
 //! waiting; past that a refused socket is closed at once (a flood gets
 //! resets, the server stays bounded).
 
-use std::io::{Read, Write};
+use std::io::{ErrorKind, Read, Write};
 use std::net::{Shutdown, TcpStream};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::time::{Duration, Instant};
@@ -66,8 +66,12 @@ fn drain(mut stream: TcpStream, until: Instant) {
             return;
         }
         match stream.read(&mut sink) {
-            Ok(0) | Err(_) => return,
+            Ok(0) => return,
             Ok(_) => {}
+            // A time-out (possibly a tick early) or a signal: the deadline
+            // above decides.
+            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => {}
+            Err(_) => return,
         }
     }
 }
