@@ -5,7 +5,7 @@
 //! as Server-Sent Events (`/stream`), each connection writing from its own
 //! thread: the monitor's loop does no network I/O.
 
-use std::net::{SocketAddr, TcpListener};
+use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
@@ -16,6 +16,8 @@ use super::refuse::Refusals;
 
 /// Longest request head [bytes].
 const MAX_HEAD: usize = 8192;
+/// The accept loop's pause after a failed accept (10 ms).
+const ACCEPT_PAUSE: Duration = Duration::from_millis(10);
 /// A stream with no new frame sends a comment this often (a gone browser is noticed).
 const KEEPALIVE: Duration = Duration::from_secs(2);
 
@@ -46,7 +48,8 @@ pub fn serve(addr: SocketAddr, content: Content, limits: Limits) -> std::io::Res
     let registry = Registry::new(limits);
     let refusals = Refusals::start()?;
     std::thread::Builder::new().name("web-accept".into()).spawn(move || {
-        for stream in listener.incoming().flatten() {
+        loop {
+            let Some(stream) = accept_or_pause(&listener) else { continue };
             let accepted = Instant::now();
             let Some(slot) = registry.admit(&stream) else {
                 refusals.refuse(stream);
@@ -61,6 +64,20 @@ pub fn serve(addr: SocketAddr, content: Content, limits: Limits) -> std::io::Res
         }
     })?;
     Ok(bound)
+}
+
+/// The next connection, or `None` after a failed accept and a pause of
+/// [`ACCEPT_PAUSE`]: out of file descriptors (EMFILE) the pending
+/// connection stays queued and every accept fails at once, so retrying
+/// without the pause would spin a CPU until a descriptor is free.
+fn accept_or_pause(listener: &TcpListener) -> Option<TcpStream> {
+    match listener.accept() {
+        Ok((stream, _)) => Some(stream),
+        Err(_) => {
+            std::thread::sleep(ACCEPT_PAUSE);
+            None
+        }
+    }
 }
 
 /// Why a request head was not read.
@@ -146,5 +163,26 @@ fn stream_frames(conn: &Conn<'_>, hub: &Hub) -> std::io::Result<()> {
             }
             None => conn.send(&[b": keepalive\n\n"])?,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failing_accept_pauses_and_a_pending_connection_is_taken() {
+        let listener = TcpListener::bind("127.0.0.1:0").expect("bound");
+        // Non-blocking with nothing pending: every accept fails at once, as
+        // out of descriptors; each failure costs the loop a pause, not a spin.
+        listener.set_nonblocking(true).expect("non-blocking");
+        let start = Instant::now();
+        for _ in 0..5 {
+            assert!(accept_or_pause(&listener).is_none());
+        }
+        assert!(start.elapsed() >= 5 * ACCEPT_PAUSE, "five failures, five pauses: {:?}", start.elapsed());
+        let _client = TcpStream::connect(listener.local_addr().expect("addr")).expect("connects");
+        let taken = (0..1000).find_map(|_| accept_or_pause(&listener));
+        assert!(taken.is_some(), "the pending connection is accepted");
     }
 }
