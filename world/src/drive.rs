@@ -426,6 +426,53 @@ mod tests {
         assert_eq!(runaway.map(|e| e.agents.clone()), Some(vec![5]));
     }
 
+    /// A source whose agent 2 asks for 10⁶ m/s² at ticks 3–5 and every
+    /// other request is zero; notes the agents flagged replaced in each
+    /// tick's published truth.
+    #[derive(Default)]
+    struct Pushes {
+        replaced: Vec<Vec<usize>>,
+    }
+
+    impl Source for Pushes {
+        type Error = RecordError;
+
+        fn begin(&mut self, _k: u64) -> Result<(), RecordError> {
+            Ok(())
+        }
+
+        fn sensed(&mut self, _: Tick<'_>, _: usize, _: &Perception<'_>, _: &mut Controls) -> Result<(), String> {
+            Ok(())
+        }
+
+        fn collect(&mut self, tick: Tick<'_>, _: &mut Ledger, c: &mut Controls) -> Result<Collected, RecordError> {
+            c.u.fill(Vec3::zeros());
+            if (3..=5).contains(&tick.k) {
+                c.u[2] = Vec3::new(1e6, 0.0, 0.0);
+            }
+            Ok(Collected::Go)
+        }
+
+        fn publish(&mut self, _: Tick<'_>, controls: &Controls, what: Publish) {
+            if matches!(what, Publish::Tick) {
+                self.replaced.push((0..controls.replaced.len()).filter(|&i| controls.replaced[i]).collect());
+            }
+        }
+    }
+
+    #[test]
+    fn the_actuator_stage_flags_the_controls_it_replaced_on_their_ticks_alone() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/swap.toml");
+        let guarded = Some(safeswarm_control::sampled::SafetyMode::Guarded);
+        let scenario = Scenario::load(&path).expect("swap").with_safety_mode(guarded).with_timing(Some(0.01), None);
+        let scenario = scenario.expect("ten ticks");
+        let mut source = Pushes::default();
+        let mut judges = Judges::new(&scenario);
+        drive(&scenario, &mut source, &mut judges, &DriveOptions::default()).expect("drive");
+        let want: Vec<Vec<usize>> = (0..=10).map(|k| if (3..=5).contains(&k) { vec![2] } else { vec![] }).collect();
+        assert_eq!(source.replaced, want, "agent 2 at ticks 3-5, nobody else, never later");
+    }
+
     #[test]
     fn only_bounded_agents_are_clipped() {
         let mut u = vec![Vec3::new(3.0, 4.0, 0.0), Vec3::new(3.0, 4.0, 0.0), Vec3::new(0.3, 0.4, 0.0)];
