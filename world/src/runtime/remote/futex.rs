@@ -224,7 +224,8 @@ impl Remote<'_> {
     /// completes the count (else the world would sleep to the deadline);
     /// an agent outside the segment was never counted.
     pub(super) fn expect_fewer_replies(&mut self, i: usize) {
-        if let Some(w) = self.futex.world.as_mut().filter(|_| !self.futex.outside.get(i).copied().unwrap_or(false)) {
+        let outside = self.futex.is_outside(i);
+        if let Some(w) = self.futex.world.as_mut().filter(|_| !outside) {
             w.expect_fewer();
         }
     }
@@ -326,16 +327,15 @@ impl Remote<'_> {
     /// when every agent awaited is outside the segment, on the per-agent
     /// events (the deadline's timer is among them).
     pub(super) fn wait_once(&mut self, deadline: u64, timeout: Duration) -> Wake {
-        if self.futex.world.is_none() {
+        if self.futex.world.is_some() && self.awaits_outside_only() {
+            return self.wire.waiter.wait(timeout);
+        }
+        let Some(w) = &mut self.futex.world else {
             // Commands may still come in a segment left this tick, with no
             // event: look at its slots every millisecond until the tick ends.
             let step = if self.futex.leaving.is_some() { timeout.min(LEAVING_POLL) } else { timeout };
             return self.wire.waiter.wait(step);
-        }
-        if self.awaits_outside_only() {
-            return self.wire.waiter.wait(timeout);
-        }
-        let Some(w) = &mut self.futex.world else { return self.wire.waiter.wait(timeout) };
+        };
         let until = (now_ns() + timeout.as_nanos() as u64).min(deadline);
         let woke = w.wait_replies(self.futex.seen, until);
         // Read before the commands are: a reply after it moves the word.
