@@ -60,6 +60,9 @@ pub struct Join {
     pub floor_pings: u64,
     /// How the link is secured.
     pub security: link::Security,
+    /// Real time (`--rt`): the agents started here ask for it too (at
+    /// their own priority, on the CPUs the bridge has).
+    pub rt: bool,
 }
 
 /// The last forwarded sample of each agent: its tick and stamps.
@@ -99,6 +102,9 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
         let mut children =
             Children::new(&o.agent_exe, &o.local, info.n_agents as usize, vec![None; info.n_agents as usize]);
         children.agent_bins = vec![o.agent_bin.clone(); info.n_agents as usize];
+        if o.rt {
+            children.agent_rt = Some(vec![Vec::new(); info.n_agents as usize]);
+        }
         for (&i, key) in o.ids.iter().zip(&keys) {
             children.spawn_agent_with(i, *key).map_err(|e| BridgeError::Ipc(format!("starting agent {i}: {e}")))?;
         }

@@ -69,6 +69,8 @@ struct ServeArgs {
     stats: Option<PathBuf>,
     #[command(flatten)]
     link: LinkArgs,
+    #[command(flatten)]
+    rt: RtArgs,
 }
 
 /// The arguments of `join`.
@@ -103,6 +105,34 @@ struct JoinArgs {
     floor_pings: u64,
     #[command(flatten)]
     link: LinkArgs,
+    #[command(flatten)]
+    rt: RtArgs,
+}
+
+/// Real time for a host's bridge (docs/runtime.md §19, "Real time").
+#[derive(clap::Args)]
+struct RtArgs {
+    /// SCHED_FIFO at the bridge's priority (between the agents' and the
+    /// world's) and locked memory; with `join`, the agents started here too.
+    #[arg(long)]
+    rt: bool,
+    /// With --rt: the CPUs to run on, e.g. 1,3 (none: unchanged).
+    #[arg(long, value_delimiter = ',', requires = "rt")]
+    rt_cpus: Vec<usize>,
+}
+
+impl RtArgs {
+    /// Asks for real time first, before any thread of the bridge exists
+    /// (its threads inherit the policy and the CPUs); refusals are warnings.
+    fn apply(&self) {
+        if !self.rt {
+            return;
+        }
+        let g = safeswarm_os::rt::request(safeswarm_os::rt::BRIDGE_PRIORITY, &self.rt_cpus);
+        for r in g.refused.iter().chain(&g.huge_code_refused) {
+            eprintln!("safeswarm-bridge: warning: real time: {r}");
+        }
+    }
 }
 
 /// The arguments of `watch`.
@@ -231,6 +261,7 @@ fn serve_cmd(a: ServeArgs) -> Result<ExitCode, Failure> {
         ids: parse_ids("--ids", &a.ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
         stats: a.stats,
     };
+    a.rt.apply();
     serve::serve(&o)?;
     Ok(ExitCode::SUCCESS)
 }
@@ -252,7 +283,9 @@ fn join_cmd(a: JoinArgs) -> Result<ExitCode, Failure> {
         connect_timeout: seconds("--connect-timeout-s", a.connect_timeout_s).map_err(Failure::Usage)?,
         link_timeout: seconds("--link-timeout-s", a.link_timeout_s).map_err(Failure::Usage)?,
         floor_pings: a.floor_pings.min(100_000),
+        rt: a.rt.rt,
     };
+    a.rt.apply();
     let clean = join::join(&o)?;
     Ok(if clean { ExitCode::SUCCESS } else { ExitCode::from(EXIT_DEGRADED) })
 }

@@ -9,6 +9,11 @@ pub const WORLD_PRIORITY: i32 = 20;
 /// `SCHED_FIFO` priority of an agent: below the world's, so the world's
 /// deadline handling preempts agent compute.
 pub const AGENT_PRIORITY: i32 = 10;
+/// `SCHED_FIFO` priority of a host's bridge (`safeswarm-bridge serve` and
+/// `join`, docs/runtime.md §19): between the agents' and the world's. It
+/// carries every remote agent's tick, so it preempts agent compute, but
+/// never the world's clock.
+pub const BRIDGE_PRIORITY: i32 = 15;
 
 /// What one process asked for and what it got.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
@@ -256,6 +261,16 @@ pub fn placement(cpus: &[usize], n_agents: usize, place: Placement) -> (Vec<usiz
     (vec![first], (0..n_agents).map(|i| vec![pool[i % pool.len()]]).collect())
 }
 
+/// The CPUs of a host's bridge under real time: every CPU of `cpus` but
+/// the world's (`world`), all of them when that leaves none. With any
+/// placement on two or more CPUs the bridge is off the CPU that keeps the
+/// clock; with `together` it is alone on the others.
+#[must_use]
+pub fn bridge_cpus(cpus: &[usize], world: &[usize]) -> Vec<usize> {
+    let others: Vec<usize> = cpus.iter().copied().filter(|c| !world.contains(c)).collect();
+    if others.is_empty() { cpus.to_vec() } else { others }
+}
+
 /// Most agents `--rt-place auto` puts on one CPU with the world
 /// ([`Placement::Together`]); more are [`Placement::Shared`].
 pub const AUTO_TOGETHER_MAX: usize = 16;
@@ -309,6 +324,20 @@ mod tests {
         ];
         for (cpus, n, want) in table {
             assert_eq!(auto(cpus, n), want, "{n} agents on {cpus} CPUs");
+        }
+    }
+
+    #[test]
+    fn the_bridge_runs_off_the_world_s_cpu_when_there_is_another() {
+        let table: [(&[usize], &[usize], &[usize]); 5] = [
+            (&[0, 1], &[0], &[1]),
+            (&[0, 1, 2, 3], &[0], &[1, 2, 3]),
+            (&[3, 5], &[5], &[3]),
+            (&[0], &[0], &[0]),
+            (&[0, 1], &[], &[0, 1]),
+        ];
+        for (cpus, world, want) in table {
+            assert_eq!(bridge_cpus(cpus, world), want, "CPUs {cpus:?}, the world on {world:?}");
         }
     }
 

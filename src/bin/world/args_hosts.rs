@@ -54,6 +54,11 @@ pub struct JoinArgs {
     /// (same arguments and key; relative to the current folder).
     #[arg(long, value_name = "PATH")]
     pub agent_bin: Option<PathBuf>,
+    /// Ask for SCHED_FIFO and locked memory for this host's bridge (above
+    /// the agents) and its agents, as `world stress --rt` does on host A
+    /// (a warning where refused)
+    #[arg(long)]
+    pub rt: bool,
 }
 
 /// `world stress --listen tcp/HOST:PORT --remote IDS`: some agents on

@@ -102,6 +102,9 @@ pub fn join_cmd(a: &JoinArgs) -> Result<ExitCode, WorldError> {
     if let Some(b) = &agent_bin {
         cmd.arg(flag("agent-bin", b));
     }
+    if a.rt {
+        cmd.arg("--rt");
+    }
     let source = std::os::unix::process::CommandExt::exec(&mut cmd);
     Err(JoinError::Exec { path: bridge, source }.into())
 }

@@ -137,6 +137,7 @@ fn rt_lines(rt: &RtReport) -> Vec<String> {
     };
     let mut lines = vec![format!("  real time ({}): {}", rt.placement, g("world", &rt.world))];
     lines.extend(rt.agents.iter().enumerate().map(|(i, a)| format!("             {}", g(&format!("agent {i}"), a))));
+    lines.extend(rt.bridge.iter().map(|b| format!("             {}", g("bridge", b))));
     let idle = &rt.idle;
     lines.push(match (&idle.refused, idle.held_us) {
         (Some(refused), _) => format!("  refused: {refused}"),

@@ -80,11 +80,13 @@ pub struct Bridge {
 }
 
 /// Starts the bridge for `remote` with their `keys` (in the order of
-/// `remote.ids`) on its stdin, a socket pair written once (as an agent's).
+/// `remote.ids`) on its stdin, a socket pair written once (as an agent's);
+/// under real time (`rt_cpus`) it asks for its own priority on those CPUs
+/// (`--rt --rt-cpus`), not the world's it would inherit.
 ///
 /// # Errors
 /// The bridge cannot be started, or its keys not handed over.
-pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key]) -> std::io::Result<Bridge> {
+pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key], rt_cpus: Option<&[usize]>) -> std::io::Result<Bridge> {
     let stats = run
         .root_dir()
         .map_err(std::io::Error::other)?
@@ -94,13 +96,21 @@ pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key]) -> std::io::Result<Br
     let _ = std::fs::remove_file(&stats);
     let ids: Vec<String> = remote.ids.iter().map(ToString::to_string).collect();
     let (mut ours, theirs) = UnixStream::pair()?;
-    let child = Command::new(&remote.bridge)
-        .arg("serve")
+    let mut cmd = Command::new(&remote.bridge);
+    cmd.arg("serve")
         .arg(flag("run-name", run.as_str()))
         .arg(flag("listen", &remote.listen))
         .arg(flag("ids", ids.join(",")))
         .arg(flag("stats", &stats))
-        .args(remote.security.bridge_args())
+        .args(remote.security.bridge_args());
+    if let Some(cpus) = rt_cpus {
+        cmd.arg("--rt");
+        if !cpus.is_empty() {
+            let list: Vec<String> = cpus.iter().map(ToString::to_string).collect();
+            cmd.arg(flag("rt-cpus", list.join(",")));
+        }
+    }
+    let child = cmd
         .stdin(Stdio::from(OwnedFd::from(theirs)))
         .stdout(Stdio::piped())
         .spawn()
@@ -114,6 +124,12 @@ pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key]) -> std::io::Result<Br
 }
 
 impl Bridge {
+    /// Its process id, while it runs.
+    #[must_use]
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
     /// Waits (at most [`BRIDGE_READY`]) until the bridge says its link is
     /// up, calling `between` every 10 ms (the world hands its static data to
     /// late subscribers, the bridge among them, on a connection update).

@@ -44,6 +44,10 @@ pub struct Session {
     pub rate_hz: f64,
     /// The world's real-time grant (`--rt`).
     pub world_rt: Option<rt::Grant>,
+    /// Real time: the CPUs of the bridge (`--remote`), every one but the
+    /// world's ([`rt::bridge_cpus`]); it must not inherit the world's CPU
+    /// and priority.
+    bridge_rt: Option<Vec<usize>>,
     /// What idle CPUs do for the run (`--rt`, `--rt-idle`), and the
     /// request held until the session drops.
     pub idle_rt: Option<IdleGrant>,
@@ -85,6 +89,7 @@ impl Session {
             info,
             rate_hz,
             world_rt: None,
+            bridge_rt: None,
             idle_rt: None,
             _idle: None,
             closed: false,
@@ -124,7 +129,7 @@ impl Session {
             let _ = self.ports.info.update_connections();
         }
         if let Some(r) = &o.remote {
-            let mut bridge = hosts::spawn(r, &o.run, &keys).map_err(RunError::Spawn)?;
+            let mut bridge = hosts::spawn(r, &o.run, &keys, self.bridge_rt.as_deref()).map_err(RunError::Spawn)?;
             let info = &self.ports.info;
             bridge.wait_ready(|| {
                 let _ = info.update_connections();
@@ -132,6 +137,14 @@ impl Session {
             self.bridge = Some(bridge);
         }
         Ok(())
+    }
+
+    /// Real time: what the bridge holds now (read from the kernel), if
+    /// there is one.
+    #[must_use]
+    pub fn bridge_grant(&self) -> Option<rt::Grant> {
+        self.bridge_rt.as_ref()?;
+        self.bridge.as_ref().and_then(Bridge::pid).map(rt::inspect)
     }
 
     /// The bridge's figures (JSON), once [`Session::close`] ended it.
@@ -143,6 +156,7 @@ impl Session {
     fn place(&mut self, n: usize, place: rt::Placement) -> rt::Grant {
         let (world_cpus, agent_cpus) = rt::placement(&rt::available_cpus(), n, place);
         self.children.agent_rt = Some(agent_cpus);
+        self.bridge_rt = Some(rt::bridge_cpus(&rt::available_cpus(), &world_cpus));
         let g = rt::request(rt::WORLD_PRIORITY, &world_cpus);
         for r in &g.refused {
             eprintln!("world: warning: real time: {r}");

@@ -36,6 +36,10 @@ pub struct RtReport {
     pub world: rt::Grant,
     /// Agent i (`refused` stays empty: agents print their own refusals).
     pub agents: Vec<rt::Grant>,
+    /// The bridge (`--remote`) as the run ended (`refused` stays empty:
+    /// it prints its own).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bridge: Option<rt::Grant>,
     /// What idle CPUs did (`--rt-idle`).
     pub idle: IdleGrant,
 }
@@ -52,11 +56,15 @@ pub fn run_multi_process(scenario: &Scenario, o: &MultiOptions) -> Result<(Outco
     super::remote::refuse_foreign(scenario, o)?;
     let mut session = Session::open(scenario, o)?;
     let result = run_session(scenario, o, &mut session, start);
+    let bridge_rt = session.bridge_grant();
     let monitor_status = session.close();
     let bridge = session.take_bridge_figures();
     drop(session);
     let (outcome, mut summary, mut timing) = result?;
     timing.bridge = bridge;
+    if let Some(rt) = timing.rt.as_mut() {
+        rt.bridge = bridge_rt;
+    }
     summary.wall_time = start.elapsed().as_secs_f64();
     if o.monitor.is_some()
         && let Some(status) = monitor_status
@@ -101,6 +109,7 @@ fn run_session(
         placement: o.rt_place.name(),
         world,
         agents: Vec::new(), // after the last tick: `Remote::read_agent_grants`
+        bridge: None,       // as the run ends: `Session::bridge_grant`
         idle: session.idle_rt.clone().unwrap_or_default(),
     });
     // Made before the floor: the agents open and map it while they wait
