@@ -221,3 +221,43 @@ fn bad_remote_flags_and_a_missing_bridge_exit_2_naming_them() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("cargo build --release -p safeswarm-bridge"), "{}", text(&o));
 }
+
+/// Host A's bridge: the process of `run` started as `safeswarm-bridge serve`.
+fn serve_pid(run: &str) -> Option<u32> {
+    let serves = |p: &u32| {
+        std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| c.split(|&b| b == 0).any(|a| a == b"serve"))
+    };
+    common::processes_of(run).into_iter().find(serves)
+}
+
+/// The world killed mid-run (SIGKILL: no stop is forwarded): host A's
+/// bridge finds it gone through its watch on the world's pid (a pidfd,
+/// looked at every 50 ms) and exits, as do host A's agents; host B's join
+/// ends after its link timeout (5 s here) with exit 1. The name is then
+/// reusable on host A.
+#[test]
+fn a_killed_world_ends_host_a_bridge_and_then_host_b() {
+    let h = Hosts::new("worldkill", "wk", 7465);
+    let rec = h.dir.path("wk.csv");
+    let run = ["--mode", "realtime", "--rate-hz", "100", "--duration", "60"];
+    let world = spawn_quiet(h.world_a("run", &scenario("swap.toml")).args(run).arg("--record").arg(&rec));
+    let join = h.join("4,5,6,7");
+    common::wait_ticking(&rec);
+    let bridge = serve_pid(&h.run).expect("host A's bridge runs");
+    let mut world = world;
+    world.0.kill().expect("kill the world");
+    let _ = world.0.wait();
+    let host_a_gone = || serve_pid(&h.run).is_none() && common::agent_pid(&h.run, "0").is_none();
+    assert!(wait_for(Duration::from_secs(5), host_a_gone), "host A's bridge {bridge} or agents outlived the world");
+    let (code, join_err) = finish(join);
+    assert_eq!(code, Some(1), "host B's join: {join_err}");
+    let reuse = h
+        .world(common::hosts::Side::A)
+        .arg("run")
+        .arg(scenario("swap.toml"))
+        .args(["--run-name", &h.run, "--duration", "0.2"])
+        .output()
+        .expect("a run of the same name");
+    assert_eq!(reuse.status.code(), Some(0), "{}", text(&reuse));
+    h.assert_clean(&[]);
+}

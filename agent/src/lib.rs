@@ -26,7 +26,6 @@ mod screen;
 pub mod startup;
 mod wake;
 mod world_link;
-mod world_watch;
 
 pub use args::AgentArgs;
 pub use error::{AgentError, ConnectError, RecvError, ReplyError};

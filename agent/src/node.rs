@@ -32,7 +32,7 @@ use crate::hooks::Hooks;
 use crate::screen::{Screen, screen};
 use crate::wake::TickWaker;
 use crate::world_link::Link;
-use crate::world_watch::WorldWatch;
+use safeswarm_wire::world_watch::WorldWatch;
 
 /// Longest single wait: the world's liveness is checked at least this often,
 /// so an agent notices a dead world within a second.

@@ -13,7 +13,7 @@ use safeswarm_wire::services::{self, Access};
 
 use crate::error::ConnectError;
 use crate::node::POLL;
-use crate::world_watch::WorldWatch;
+use safeswarm_wire::world_watch::WorldWatch;
 
 /// How long an agent waits for the world's static data at start while the
 /// world is alive (a dead world is noticed within [`POLL`]): 256 agents

@@ -18,8 +18,8 @@ use safeswarm_os::signals;
 use safeswarm_wire::RunName;
 use safeswarm_wire::auth::Key;
 use safeswarm_wire::messages::{Mode, RunInfo, SensingKind, TruthKind};
-use safeswarm_wire::naming::{WORLD_NODE, presence};
 use safeswarm_wire::services::{self, Access};
+use safeswarm_wire::world_watch::WorldWatch;
 use zenoh::Wait as _;
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::CongestionControl;
@@ -236,6 +236,11 @@ fn forward_up(
     }
     guards.push(waitset.attach_notification(&truth.wake).map_err(|e| ipc_error(&e))?);
     let config = o.run.config().map_err(|e| BridgeError::Ipc(e.to_string()))?;
+    // A pidfd on the world, one poll(2) a look: this thread carries every
+    // remote agent's sample, and a scan of the node registry (what it did
+    // every 50 ms) delayed a tick's batch by 100-400 µs each time.
+    let mut world = WorldWatch::find(&config);
+    world.pin(&config, info.world_pid);
     let mut stopped = vec![false; ins.len()];
     let mut last_alive = Instant::now();
     let mut wait = POLL;
@@ -253,7 +258,7 @@ fn forward_up(
         }
         if last_alive.elapsed() >= POLL {
             last_alive = Instant::now();
-            if !presence(&config, WORLD_NODE).alive.contains(&info.world_pid) {
+            if !world.alive(&config, Some(info.world_pid)) {
                 return Err(BridgeError::WorldGone(o.run.to_string()));
             }
         }

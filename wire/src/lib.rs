@@ -17,5 +17,6 @@ pub mod remote;
 pub mod run_info;
 pub mod services;
 pub mod wake;
+pub mod world_watch;
 
 pub use naming::RunName;

@@ -5,13 +5,13 @@
 //! Where a pidfd cannot be opened (a kernel older than 5.3), every check
 //! scans the registry, as all checks did before.
 
+use crate::naming::{WORLD_NODE, presence};
 use iceoryx2::config::Config;
 use safeswarm_os::process_exit::{ProcessExit, WatchError};
-use safeswarm_wire::naming::{WORLD_NODE, presence};
 
 /// The world processes an agent watches.
 #[derive(Debug, Default)]
-pub(crate) struct WorldWatch {
+pub struct WorldWatch {
     /// One watch per live world process the registry named.
     watched: Vec<ProcessExit>,
     /// A pidfd could not be opened on a live world: scan every time.
@@ -20,7 +20,7 @@ pub(crate) struct WorldWatch {
 
 impl WorldWatch {
     /// Watches every live world process of the run the registry names.
-    pub(crate) fn find(config: &Config) -> Self {
+    pub fn find(config: &Config) -> Self {
         let mut w = Self::default();
         for pid in presence(config, WORLD_NODE).alive {
             w.add(pid);
@@ -30,7 +30,7 @@ impl WorldWatch {
 
     /// Keeps watching `pid` alone (the world of the static data): opened
     /// now if the first scan did not see it.
-    pub(crate) fn pin(&mut self, config: &Config, pid: u32) {
+    pub fn pin(&mut self, config: &Config, pid: u32) {
         self.watched.retain(|p| p.pid() == pid);
         if self.watched.is_empty() && presence(config, WORLD_NODE).alive.contains(&pid) {
             self.add(pid);
@@ -40,7 +40,7 @@ impl WorldWatch {
     /// Whether a watched world is alive. With nothing watched (no world
     /// was alive at the scan, or its pid could not be watched) the
     /// registry is scanned again: a world that appears late is found.
-    pub(crate) fn alive(&self, config: &Config, pid: Option<u32>) -> bool {
+    pub fn alive(&self, config: &Config, pid: Option<u32>) -> bool {
         if self.scan || self.watched.is_empty() {
             let alive = presence(config, WORLD_NODE).alive;
             return match pid {
