@@ -4,7 +4,13 @@
 //! entry came, whichever is first. An agent whose entry missed its batch
 //! is not waited for again (its entries go out as they come, alone or with
 //! others ready), until it is on time again or [`REFRESH`] batches later;
-//! an entry of a tick already sent goes at once. Real-time semantics are
+//! an entry of a tick already sent goes at once. An entry of a newer tick
+//! than the one gathered ends that tick's wait (its missing agents took the
+//! newer sample and will not answer it): the gathered entries go at once,
+//! and the newer entry opens its own tick's batch, so the agents answering
+//! it are gathered as usual (sent along with the old tick's entries, the
+//! newer tick's batch waited out for agents whose entries had already
+//! gone, one tick after another). Real-time semantics are
 //! the world's: a late command is applied when it lands, the last one
 //! held meanwhile.
 
@@ -71,6 +77,9 @@ pub struct Gather<E> {
     /// An entry that must go now (late, or of a newer tick than the open one).
     urgent: bool,
     entries: Vec<(usize, E)>,
+    /// Entries of a tick newer than the open one, held for the next batch
+    /// (each with its round and arrival).
+    next: Vec<(usize, u64, E, Instant)>,
     batches: u32,
 }
 
@@ -86,6 +95,7 @@ impl<E> Gather<E> {
             sent: None,
             urgent: false,
             entries: Vec::with_capacity(agents),
+            next: Vec::new(),
             batches: 0,
         }
     }
@@ -93,17 +103,23 @@ impl<E> Gather<E> {
     /// Agent `j`'s entry of `tick` (a [`Phase::round`]), arrived `now`;
     /// `must_go` sends it at once (a stop).
     pub fn offer(&mut self, j: usize, tick: u64, e: E, now: Instant, must_go: bool) {
-        self.entries.push((j, e));
-        self.urgent |= must_go || self.sent.is_some_and(|s| tick <= s);
+        let late = self.sent.is_some_and(|s| tick <= s);
+        self.urgent |= must_go || late;
         match self.open {
-            _ if self.sent.is_some_and(|s| tick <= s) => {}
+            Some((t, _)) if !late && !must_go && tick > t => {
+                self.urgent = true;
+                self.next.push((j, tick, e, now));
+                return;
+            }
+            _ if late => {}
             None => {
                 self.open = Some((tick, now));
                 self.have[j] = true;
             }
             Some((t, _)) if t == tick => self.have[j] = true,
-            Some(_) => self.urgent = true,
+            Some(_) => {}
         }
+        self.entries.push((j, e));
     }
 
     /// Agent `j` is gone: never waited for again.
@@ -130,7 +146,8 @@ impl<E> Gather<E> {
     }
 
     /// The entries gathered (each with its agent's index), in arrival order;
-    /// who is expected next follows from who made this batch.
+    /// who is expected next follows from who made this batch. Entries of a
+    /// newer tick held back ([`Gather::offer`]) then open the next batch.
     pub fn take(&mut self) -> Vec<(usize, E)> {
         if let Some((tick, _)) = self.open.take() {
             let complete = self.complete();
@@ -145,7 +162,11 @@ impl<E> Gather<E> {
         }
         self.have.fill(false);
         self.urgent = false;
-        std::mem::take(&mut self.entries)
+        let taken = std::mem::take(&mut self.entries);
+        for (j, tick, e, at) in std::mem::take(&mut self.next) {
+            self.offer(j, tick, e, at, false);
+        }
+        taken
     }
 }
 
@@ -232,6 +253,52 @@ mod tests {
         g.offer(0, 2, (), t, false);
         g.offer(0, 3, (), t, false);
         assert!(g.due(t), "tick 2 is not waited for past tick 3");
-        assert_eq!(ids(&g.take()), [0, 0]);
+        assert_eq!(ids(&g.take()), [0], "tick 2's entry alone");
+        assert!(g.due(t), "tick 3 opened with the only agent expected");
+        assert_eq!(ids(&g.take()), [0]);
+    }
+
+    /// Four agents; at tick 10 agents 0 and 2 skip to tick 11 (they took
+    /// the newer sample). Tick 10 goes as soon as tick 11 shows up, and
+    /// tick 11 is gathered on its own: it goes when the agents that
+    /// answered tick 10 answer it, not a whole GATHER (or a tick) later.
+    /// Rows: (agent, tick, due after it, the batch taken then).
+    #[test]
+    fn a_newer_tick_ends_the_wait_and_opens_its_own_batch() {
+        let (mut g, t) = (Gather::new(4), Instant::now());
+        let rows: [(usize, u64, bool, &[usize]); 7] = [
+            (1, 10, false, &[]),
+            (3, 10, false, &[]),
+            (0, 11, true, &[1, 3]),
+            (2, 11, false, &[]),
+            (1, 11, false, &[]),
+            (3, 11, true, &[0, 2, 1, 3]),
+            (0, 12, false, &[]),
+        ];
+        for (i, &(j, tick, due, batch)) in rows.iter().enumerate() {
+            g.offer(j, tick, (), t, false);
+            assert_eq!(g.due(t), due, "row {i}: agent {j}, tick {tick}");
+            if due {
+                assert_eq!(ids(&g.take()), batch, "row {i}");
+            }
+        }
+        assert_eq!(g.open.map(|o| o.0), Some(12), "tick 12 gathered next");
+    }
+
+    /// Both agents' entries of tick 11 came while tick 10 waited for agent
+    /// 1: taking tick 10 leaves tick 11 complete, due at once (the callers
+    /// send while due, not once per wake-up: a waiting batch would sit
+    /// until the next tick's entries woke them).
+    #[test]
+    fn the_batch_after_a_held_back_tick_can_be_due_at_once() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.offer(0, 10, (), t, false);
+        g.offer(0, 11, (), t, false);
+        g.offer(1, 11, (), t, false);
+        assert!(g.due(t));
+        assert_eq!(ids(&g.take()), [0]);
+        assert!(g.due(t), "tick 11 is complete");
+        assert_eq!(ids(&g.take()), [0, 1]);
+        assert!(!g.due(t + GATHER), "nothing left");
     }
 }

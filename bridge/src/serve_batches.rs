@@ -148,7 +148,9 @@ impl SensingOut {
         let now = Instant::now();
         let mut wait = POLL;
         for out in &mut self.hosts {
-            if out.gather.due(now) {
+            // A batch taken can leave the next one due at once (entries of
+            // a newer tick held back: `Gather::take`).
+            while out.gather.due(now) {
                 let (bytes, stop) = out.batch(&self.ids);
                 // The end of the run must arrive: a stop goes with `Block`.
                 let _ = if stop {

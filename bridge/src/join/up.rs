@@ -66,9 +66,15 @@ impl UpBatch {
                 self.gather.offer(j, Phase::of_command(&cmd).round(cmd.tick), cmd, now, false);
             }
         }
-        if !self.gather.due(now) {
-            return;
+        // A batch taken can leave the next one due at once (entries of a
+        // newer tick held back: `Gather::take`).
+        while self.gather.due(now) {
+            self.send_batch();
         }
+    }
+
+    /// The entries gathered, as one batch to host A.
+    fn send_batch(&mut self) {
         let entries = self.gather.take();
         let t3 = now_ns();
         let stamps = self.stamped.lock().ok().map(|v| v.clone()).unwrap_or_default();
