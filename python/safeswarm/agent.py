@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _native
+from . import _native, realtime
 from ._native import AgentFilter, Scenario
 from .wire import COMMAND_STATUS, HELLO_TICK, KEY_LEN, SENSING_KIND, Command, RunInfo, Sensing, is_sealed, seal
 
@@ -72,7 +72,19 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--run-name", required=True, help="the run to join")
     p.add_argument("--id", type=int, required=True, help="the agent's id, 0-based in scenario order")
     p.add_argument("--key-from-stdin", action="store_true", help="read the key the world hands over on stdin")
-    return p.parse_args(argv)
+    p.add_argument("--rt", action="store_true", help="real time (world stress --rt): SCHED_FIFO, locked memory")
+    p.add_argument("--rt-cpus", type=_cpus, default=[], help="with --rt: the CPUs to run on, e.g. 1,3")
+    args = p.parse_args(argv)
+    if args.rt_cpus and not args.rt:
+        p.error("--rt-cpus needs --rt")
+    return args
+
+
+def _cpus(text: str) -> list[int]:
+    try:
+        return realtime.parse_cpus(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 @dataclass
@@ -157,7 +169,13 @@ class Agent:
         args = parse_args(argv)
         if not args.key_from_stdin:
             raise AgentStartError("not started by a world: no credentials (only `world run` starts agents)", 2)
-        return cls(args.run_name, args.id, read_key())
+        agent = cls(args.run_name, args.id, read_key())
+        # Once connected, as the world's own agent: hundreds of agents
+        # starting at FIFO priority would run their start-ups one by one.
+        if args.rt:
+            for r in realtime.request(args.rt_cpus):
+                print(f"agent {args.id}: warning: real time: {r}", file=sys.stderr)
+        return agent
 
     def _service(self, name: str) -> Any:
         return self._iox2.ServiceName.new(_native.service_name(self.run_name, name))

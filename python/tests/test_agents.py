@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import safeswarm
-from safeswarm import _native
+from safeswarm import _native, realtime
 from conftest import REPO, scenario
 
 EXAMPLE = REPO / "python" / "examples" / "agent.py"
@@ -103,3 +103,45 @@ def test_the_example_agent_rejects_a_bad_command_line() -> None:
     out = subprocess.run([sys.executable, EXAMPLE, "--id", "zero"], capture_output=True, text=True, timeout=30)
     assert out.returncode == 2
     assert "--id" in out.stderr
+
+
+def test_the_example_agent_takes_the_real_time_flags_and_refuses_bad_ones() -> None:
+    from safeswarm.agent import parse_args
+
+    args = parse_args(["--run-name", "r", "--id", "0", "--rt", "--rt-cpus=1,3"])
+    assert (args.rt, args.rt_cpus) == (True, [1, 3])
+    assert parse_args(["--run-name", "r", "--id", "0", "--rt"]).rt_cpus == []
+    for bad in (["--rt-cpus", "1"], ["--rt", "--rt-cpus", "one"], ["--rt", "--rt-cpus", "-1"]):
+        out = subprocess.run(
+            [sys.executable, EXAMPLE, "--run-name", "r", "--id", "0", *bad],
+            capture_output=True, text=True, timeout=30, stdin=subprocess.DEVNULL,
+        )
+        assert out.returncode == 2, (bad, out.stderr)
+        assert "--rt" in out.stderr, (bad, out.stderr)
+
+
+def test_a_python_agent_runs_under_world_stress_rt(world: Path, tmp_path: Path, run_name: str) -> None:
+    """`world stress --rt` starts every agent with `--rt --rt-cpus LIST`:
+    the Python agent takes them (it exited 2 on them before) and holds the
+    agents' SCHED_FIFO priority on the CPU it was given."""
+    text = scenario("two-agents.toml").read_text()
+    program = launcher(tmp_path, EXAMPLE)
+    path = tmp_path / "py-rt.toml"
+    path.write_text(text.replace("[[agents]]", f'[[agents]]\nagent_bin = "{program}"', 1))
+    args = [world, "stress", path, "--rt", "--rate-hz", "200", "--duration", "0.5", "--floor-s", "0"]
+    try:
+        out = subprocess.run([*args, "--run-name", run_name, "--json"], capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        _native.leave(run_name)
+        raise
+    assert _native.leftovers(run_name) == [], f"run {run_name} left files"
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["safety_held"] is True, report
+    py = report["rt"]["agents"][0]
+    assert len(py["cpus"]) == 1, py
+    if os.geteuid() == 0:
+        assert (py["policy"], py["priority"]) == ("SCHED_FIFO", realtime.AGENT_PRIORITY), py
+        assert py["locked_kib"] > 0, py
+    else:
+        assert "agent 0: warning: real time: SCHED_FIFO" in out.stderr, out.stderr
