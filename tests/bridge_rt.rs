@@ -13,17 +13,26 @@ use common::{has_flag, processes_of, scenario, wait_for};
 use safeswarm_os::rt;
 use serde_json::Value;
 
-/// Whether this process may ask for `SCHED_FIFO` (root here, as in CI).
+/// Whether this machine grants `SCHED_FIFO` at the bridge's priority:
+/// asked for by a thread of this test, which then ends (root alone does
+/// not tell: a container may withhold the capability, `ulimit -r` may
+/// grant it to anyone).
 fn may_use_fifo() -> bool {
-    // SAFETY: geteuid takes no arguments and cannot fail.
-    (unsafe { libc::geteuid() }) == 0
+    std::thread::spawn(|| {
+        let p = libc::sched_param { sched_priority: rt::BRIDGE_PRIORITY };
+        // SAFETY: pid 0 is this short-lived thread; `p` is a valid sched_param.
+        (unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &raw const p) }) == 0
+    })
+    .join()
+    .unwrap_or(false)
 }
 
-/// Every thread of process `pid`, as the kernel holds it.
+/// Every thread of process `pid`, as the kernel holds it (a thread that
+/// ended between the listing and the look is left out).
 fn threads(pid: u32) -> Vec<rt::Grant> {
     let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).map(|d| d.filter_map(Result::ok).collect::<Vec<_>>());
     let tids = tasks.unwrap_or_default().into_iter().filter_map(|e| e.file_name().to_string_lossy().parse().ok());
-    tids.map(rt::inspect).collect()
+    tids.map(rt::inspect).filter(|g| !g.policy.starts_with("unknown")).collect()
 }
 
 /// Host B's agent processes (ids 4–7 of `run`).

@@ -10,5 +10,5 @@ fn the_python_agents_priority_is_the_agents_priority() {
     let line = text.lines().find(|l| l.starts_with("AGENT_PRIORITY = ")).expect("an AGENT_PRIORITY line");
     let value: i32 = line["AGENT_PRIORITY = ".len()..].trim().parse().expect("a number");
     assert_eq!(value, safeswarm_os::rt::AGENT_PRIORITY, "{path}: {line}");
-    assert!(value < safeswarm_os::rt::BRIDGE_PRIORITY && value < safeswarm_os::rt::WORLD_PRIORITY);
+    assert!(value < safeswarm_os::rt::BRIDGE_PRIORITY, "an agent ranks below the bridge, which ranks below the world");
 }

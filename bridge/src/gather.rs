@@ -25,6 +25,20 @@ pub const GATHER: Duration = Duration::from_millis(1);
 /// Batches after which every live agent is expected again (default 64).
 pub const REFRESH: u32 = 64;
 
+/// How far past the open tick an entry may be and still be held back to
+/// open its own batch [ticks] (default 2: an agent's answers come a tick
+/// apart, or two when it skipped one). One further ahead (a program's
+/// future tick, which the world rejects) goes along with the open batch at
+/// once, as it did before entries were held back: it opens no batch, so it
+/// cannot make every later entry look late.
+pub const AHEAD: u64 = 2;
+
+/// Whether `round` is more than [`AHEAD`] ticks past `open`, in the same
+/// phase (a new phase's first tick is no tick ahead of the last phase's).
+fn far_ahead(round: u64, open: u64) -> bool {
+    round >> 56 == open >> 56 && round > open.saturating_add(AHEAD)
+}
+
 /// A run's phases in the order they come; each counts its ticks from 0.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u64)]
@@ -104,20 +118,26 @@ impl<E> Gather<E> {
     /// `must_go` sends it at once (a stop).
     pub fn offer(&mut self, j: usize, tick: u64, e: E, now: Instant, must_go: bool) {
         let late = self.sent.is_some_and(|s| tick <= s);
+        if must_go {
+            // A stop never overtakes an entry held back: it goes after it.
+            self.entries.extend(self.next.drain(..).map(|(j, _, e, _)| (j, e)));
+        }
         self.urgent |= must_go || late;
         match self.open {
-            Some((t, _)) if !late && !must_go && tick > t => {
+            _ if late => {}
+            Some((t, _)) if tick > t && !must_go && !far_ahead(tick, t) => {
                 self.urgent = true;
                 self.next.push((j, tick, e, now));
                 return;
             }
-            _ if late => {}
             None => {
                 self.open = Some((tick, now));
                 self.have[j] = true;
             }
             Some((t, _)) if t == tick => self.have[j] = true,
-            Some(_) => {}
+            // Older than the open tick and not sent, or too far ahead of it
+            // (a program's future tick): along with this batch, at once.
+            Some(_) => self.urgent = true,
         }
         self.entries.push((j, e));
     }
@@ -163,7 +183,10 @@ impl<E> Gather<E> {
         self.have.fill(false);
         self.urgent = false;
         let taken = std::mem::take(&mut self.entries);
-        for (j, tick, e, at) in std::mem::take(&mut self.next) {
+        let mut next = std::mem::take(&mut self.next);
+        // The oldest tick first (stable: an agent's own entries keep their order).
+        next.sort_by_key(|(_, tick, _, _)| *tick);
+        for (j, tick, e, at) in next {
             self.offer(j, tick, e, at, false);
         }
         taken
@@ -283,6 +306,61 @@ mod tests {
             }
         }
         assert_eq!(g.open.map(|o| o.0), Some(12), "tick 12 gathered next");
+    }
+
+    /// A stop that comes while an entry of agent 0's newer tick is held
+    /// back goes after it, in the same batch: the joined host keeps the
+    /// newest sample, and it must be the stop.
+    #[test]
+    fn a_stop_never_overtakes_a_held_back_entry() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.offer(0, 10, 'a', t, false);
+        g.offer(0, 11, 'b', t, false);
+        g.offer(0, 12, 's', t, true);
+        assert!(g.due(t));
+        assert_eq!(g.take().iter().map(|(_, e)| *e).collect::<String>(), "abs");
+        assert!(!g.due(t + GATHER), "nothing held back");
+    }
+
+    /// An entry far ahead of the open tick (a program's future tick) goes
+    /// along at once and opens nothing: the next ticks are gathered as
+    /// before, not all taken for late. An older, unsent tick's entry also
+    /// goes at once, and held-back entries reopen oldest first.
+    #[test]
+    fn a_far_future_or_an_older_entry_goes_at_once_and_moves_nothing() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.offer(0, 10, (), t, false);
+        g.offer(1, 10 + AHEAD + 1, (), t, false);
+        assert!(g.due(t));
+        assert_eq!(ids(&g.take()), [0, 1], "along with tick 10");
+        assert_eq!(g.sent, Some(10), "the future tick moved nothing");
+        g.offer(0, 11, (), t, false);
+        assert_eq!(g.open.map(|o| o.0), Some(11), "tick 11 is gathered, not taken for late");
+        let (mut g, t) = (Gather::new(3), Instant::now());
+        g.offer(0, 9, (), t, false);
+        g.take();
+        g.offer(0, 10, (), t, false);
+        g.offer(1, 11, (), t, false);
+        g.offer(2, 10, (), t, false);
+        assert!(g.due(t));
+        assert_eq!(ids(&g.take()), [0, 2], "tick 10, agent 1's tick 11 held back");
+        g.offer(1, 10, (), t, false);
+        assert!(g.due(t), "tick 10 was sent: agent 1's late entry goes at once");
+        let (mut g, t) = (Gather::new(3), Instant::now());
+        for j in 0..3 {
+            g.offer(j, 9, (), t, false);
+        }
+        g.take();
+        g.offer(0, 11, (), t, false);
+        assert!(!g.due(t), "tick 11 waits for agents 1 and 2");
+        g.offer(1, 10, (), t, false);
+        assert!(g.due(t), "tick 10, older than the open tick and not sent, goes at once");
+        let (mut g, t) = (Gather::new(3), Instant::now());
+        g.offer(0, 20, (), t, false);
+        g.offer(1, 22, (), t, false);
+        g.offer(2, 21, (), t, false);
+        assert_eq!(ids(&g.take()), [0], "tick 20 alone");
+        assert_eq!(g.open.map(|o| o.0), Some(21), "tick 21 reopens first");
     }
 
     /// Both agents' entries of tick 11 came while tick 10 waited for agent

@@ -60,8 +60,8 @@ pub struct Join {
     pub floor_pings: u64,
     /// How the link is secured.
     pub security: link::Security,
-    /// Real time (`--rt`): the agents started here ask for it too (at
-    /// their own priority, on the CPUs the bridge has).
+    /// Real time (`--rt`, granted to the bridge): the agents started here
+    /// ask for it too (at their own priority, on the CPUs the bridge has).
     pub rt: bool,
 }
 

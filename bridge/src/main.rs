@@ -124,14 +124,17 @@ struct RtArgs {
 impl RtArgs {
     /// Asks for real time first, before any thread of the bridge exists
     /// (its threads inherit the policy and the CPUs); refusals are warnings.
-    fn apply(&self) {
+    /// Whether the bridge got `SCHED_FIFO` (its agents may then have it
+    /// too: below it, never above the bridge that carries their ticks).
+    fn apply(&self) -> bool {
         if !self.rt {
-            return;
+            return false;
         }
         let g = safeswarm_os::rt::request(safeswarm_os::rt::BRIDGE_PRIORITY, &self.rt_cpus);
         for r in g.refused.iter().chain(&g.huge_code_refused) {
             eprintln!("safeswarm-bridge: warning: real time: {r}");
         }
+        g.policy == "SCHED_FIFO"
     }
 }
 
@@ -261,14 +264,14 @@ fn serve_cmd(a: ServeArgs) -> Result<ExitCode, Failure> {
         ids: parse_ids("--ids", &a.ids, MAX_AGENTS).map_err(|e| Failure::Usage(e.0))?,
         stats: a.stats,
     };
-    a.rt.apply();
+    let _ = a.rt.apply();
     serve::serve(&o)?;
     Ok(ExitCode::SUCCESS)
 }
 
 /// `join`: until the run ends (exit 0, or 4 when an agent here ended with a failure).
 fn join_cmd(a: JoinArgs) -> Result<ExitCode, Failure> {
-    let o = join::Join {
+    let mut o = join::Join {
         security: security("--connect", &a.connect, &a.link, tls::Role::Join)?,
         run: run_name(&a.run_name)?,
         local: run_name(a.local_name.as_deref().unwrap_or(&a.run_name))?,
@@ -283,9 +286,14 @@ fn join_cmd(a: JoinArgs) -> Result<ExitCode, Failure> {
         connect_timeout: seconds("--connect-timeout-s", a.connect_timeout_s).map_err(Failure::Usage)?,
         link_timeout: seconds("--link-timeout-s", a.link_timeout_s).map_err(Failure::Usage)?,
         floor_pings: a.floor_pings.min(100_000),
-        rt: a.rt.rt,
+        rt: false,
     };
-    a.rt.apply();
+    o.rt = a.rt.apply();
+    if a.rt.rt && !o.rt {
+        eprintln!(
+            "safeswarm-bridge: warning: real time: refused to this bridge, so its agents stay at the normal policy"
+        );
+    }
     let clean = join::join(&o)?;
     Ok(if clean { ExitCode::SUCCESS } else { ExitCode::from(EXIT_DEGRADED) })
 }

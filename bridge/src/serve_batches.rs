@@ -63,7 +63,10 @@ impl StopsSent {
                 self.0[*n] = Some(*s);
             }
         }
-        let carried = |n: usize| entries.iter().any(|(m, _)| *m == n);
+        // Carried again unless this batch has the agent's stop itself: a
+        // batch with only a tick entry of the agent would leave that entry
+        // newest on the joined host, the stop before it.
+        let carried = |n: usize| entries.iter().any(|(m, s)| *m == n && s.kind == SensingKind::Stop as u32);
         self.0.iter().enumerate().filter(|(n, _)| !carried(*n)).filter_map(|(n, s)| s.map(|s| (n, s))).collect()
     }
 
@@ -221,5 +224,8 @@ mod tests {
         assert_eq!(agents(&s.again(&[(2, stop), (3, stop)])), [0, 1]);
         assert_eq!(agents(&s.again(&[(3, stop)])), [0, 1, 2], "a stop once");
         assert!(s.any());
+        // A tick entry of agent 0 after its stop (held back, then sent):
+        // the stop goes again after it, so the newest is still the stop.
+        assert_eq!(agents(&s.again(&[(0, tick(9))])), [0, 1, 2, 3]);
     }
 }

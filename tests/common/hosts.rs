@@ -242,6 +242,11 @@ pub fn summary(path: &Path) -> Value {
 /// Waits (bounded) for `join` to exit; its exit code and stderr.
 pub fn finish(mut join: Killed) -> (Option<i32>, String) {
     let done = wait_for(Duration::from_secs(20), || matches!(join.0.try_wait(), Ok(Some(_))));
+    if !done {
+        // Its stderr is read to its end below: a join that never exits is
+        // killed first, so the test fails instead of hanging.
+        let _ = join.0.kill();
+    }
     let code = if done { join.0.wait().ok().and_then(|s| s.code()) } else { None };
     let mut err = String::new();
     if let Some(mut e) = join.0.stderr.take() {
