@@ -99,15 +99,7 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
         spawn(&session, &k, o, &stop, move |s, k, o, stop| truth_down(s, k, &o.local, entries, stop)),
     ];
     let result = Up::new(namespace.node(), &session, &k, o, (&stamped, host)).and_then(|mut up| {
-        let mut children =
-            Children::new(&o.agent_exe, &o.local, info.n_agents as usize, vec![None; info.n_agents as usize]);
-        children.agent_bins = vec![o.agent_bin.clone(); info.n_agents as usize];
-        if o.rt {
-            children.agent_rt = Some(vec![Vec::new(); info.n_agents as usize]);
-        }
-        for (&i, key) in o.ids.iter().zip(&keys) {
-            children.spawn_agent_with(i, *key).map_err(|e| BridgeError::Ipc(format!("starting agent {i}: {e}")))?;
-        }
+        let mut children = start_agents(o, info.n_agents as usize, &keys)?;
         eprintln!(
             "safeswarm-bridge: joined run {} as {} over {}: agents {} started here",
             o.run,
@@ -134,6 +126,20 @@ pub fn join(o: &Join) -> Result<bool, BridgeError> {
         eprintln!("safeswarm-bridge: run {} ended; agents {}: {how}", o.run, ids_text(&o.ids));
     }
     result
+}
+
+/// Starts this host's agents (of a run of `n`) with their `keys`: the
+/// agent program or `--agent-bin`, under real time when the bridge has it.
+fn start_agents(o: &Join, n: usize, keys: &[Key]) -> Result<Children, BridgeError> {
+    let mut children = Children::new(&o.agent_exe, &o.local, n, vec![None; n]);
+    children.agent_bins = vec![o.agent_bin.clone(); n];
+    if o.rt {
+        children.agent_rt = Some(vec![Vec::new(); n]);
+    }
+    for (&i, key) in o.ids.iter().zip(keys) {
+        children.spawn_agent_with(i, *key).map_err(|e| BridgeError::Ipc(format!("starting agent {i}: {e}")))?;
+    }
+    Ok(children)
 }
 
 /// Asks host A for this side's agents (their keys, under a fresh nonce),
