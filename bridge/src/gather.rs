@@ -90,10 +90,14 @@ pub struct Gather<E> {
     sent: Option<u64>,
     /// An entry that must go now (late, or of a newer tick than the open one).
     urgent: bool,
-    entries: Vec<(usize, E)>,
+    /// The next batch's entries, each with its round.
+    entries: Vec<(usize, u64, E)>,
     /// Entries of a tick newer than the open one, held for the next batch
     /// (each with its round and arrival).
     next: Vec<(usize, u64, E, Instant)>,
+    /// The batch goes out of order (an older tick's entry): it says nothing
+    /// of who is on time, so who is expected stays as it was.
+    keep_expected: bool,
     batches: u32,
 }
 
@@ -110,6 +114,7 @@ impl<E> Gather<E> {
             urgent: false,
             entries: Vec::with_capacity(agents),
             next: Vec::new(),
+            keep_expected: false,
             batches: 0,
         }
     }
@@ -120,26 +125,54 @@ impl<E> Gather<E> {
         let late = self.sent.is_some_and(|s| tick <= s);
         if must_go {
             // A stop never overtakes an entry held back: it goes after it.
-            self.entries.extend(self.next.drain(..).map(|(j, _, e, _)| (j, e)));
+            self.entries.extend(self.next.drain(..).map(|(j, r, e, _)| (j, r, e)));
+        } else if self.next.iter().any(|(m, ..)| *m == j) {
+            // Behind the agent's own entry held back, whatever it is.
+            self.urgent = true;
+            self.next.push((j, tick, e, now));
+            return;
         }
         self.urgent |= must_go || late;
         match self.open {
+            Some((t, at)) if tick < t && !far_ahead(t, tick) => self.before_open(j, tick, (t, at), (late, now)),
             _ if late => {}
             Some((t, _)) if tick > t && !must_go && !far_ahead(tick, t) => {
                 self.urgent = true;
                 self.next.push((j, tick, e, now));
                 return;
             }
-            None => {
-                self.open = Some((tick, now));
-                self.have[j] = true;
-            }
+            None => self.open_at(j, tick, now),
             Some((t, _)) if t == tick => self.have[j] = true,
-            // Older than the open tick and not sent, or too far ahead of it
-            // (a program's future tick): along with this batch, at once.
+            // The open tick is a program's future tick: this one is the batch's.
+            Some((t, at)) if far_ahead(t, tick) => self.open_at(j, tick, at),
+            // Too far ahead of the open tick: along with this batch, at once.
             Some(_) => self.urgent = true,
         }
-        self.entries.push((j, e));
+        self.entries.push((j, tick, e));
+    }
+
+    /// Opens the batch of `tick` (first entry at `at`) with agent `j`'s.
+    fn open_at(&mut self, j: usize, tick: u64, at: Instant) {
+        self.open = Some((tick, at));
+        self.have.fill(false);
+        self.have[j] = true;
+    }
+
+    /// Agent `j`'s entry of a tick older than the open one (`open`): late,
+    /// or not sent yet. It goes now, without the open tick's entries, which
+    /// are held back to reopen their batch as it was (sent along, they made
+    /// every later entry of their tick look late); who is expected stays.
+    fn before_open(&mut self, j: usize, tick: u64, open: (u64, Instant), (late, now): (bool, Instant)) {
+        let (held, rest): (Vec<_>, Vec<_>) =
+            std::mem::take(&mut self.entries).into_iter().partition(|(_, r, _)| *r == open.0);
+        self.entries = rest;
+        self.next.splice(0..0, held.into_iter().map(|(m, r, e)| (m, r, e, open.1)));
+        self.open = None;
+        self.have.fill(false);
+        if !late {
+            self.open_at(j, tick, now);
+        }
+        (self.urgent, self.keep_expected) = (true, true);
     }
 
     /// Agent `j` is gone: never waited for again.
@@ -171,8 +204,10 @@ impl<E> Gather<E> {
     pub fn take(&mut self) -> Vec<(usize, E)> {
         if let Some((tick, _)) = self.open.take() {
             let complete = self.complete();
-            for (e, h) in self.expected.iter_mut().zip(&self.have) {
-                *e = if complete { *e || *h } else { *h };
+            if !std::mem::take(&mut self.keep_expected) {
+                for (e, h) in self.expected.iter_mut().zip(&self.have) {
+                    *e = if complete { *e || *h } else { *h };
+                }
             }
             self.sent = Some(self.sent.map_or(tick, |s| s.max(tick)));
             self.batches += 1;
@@ -181,8 +216,8 @@ impl<E> Gather<E> {
             }
         }
         self.have.fill(false);
-        self.urgent = false;
-        let taken = std::mem::take(&mut self.entries);
+        (self.urgent, self.keep_expected) = (false, false);
+        let taken = std::mem::take(&mut self.entries).into_iter().map(|(j, _, e)| (j, e)).collect();
         let mut next = std::mem::take(&mut self.next);
         // The oldest tick first (stable: an agent's own entries keep their order).
         next.sort_by_key(|(_, tick, _, _)| *tick);
@@ -361,6 +396,78 @@ mod tests {
         g.offer(2, 21, (), t, false);
         assert_eq!(ids(&g.take()), [0], "tick 20 alone");
         assert_eq!(g.open.map(|o| o.0), Some(21), "tick 21 reopens first");
+    }
+
+    /// Everything `g` sends now, batch after batch (as the callers do).
+    fn drain<E>(g: &mut Gather<E>, t: Instant) -> Vec<Vec<(usize, E)>> {
+        let mut out = Vec::new();
+        while g.due(t) {
+            out.push(g.take());
+        }
+        out
+    }
+
+    /// An agent's entries leave in the order they came: ticks 11 and 12
+    /// held back, 13 (far ahead) behind them, not before.
+    #[test]
+    fn an_agents_entries_leave_in_their_order() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.offer(1, 10, 10, t, false);
+        for k in 10..=13 {
+            g.offer(0, k, k, t, false);
+        }
+        let of_0: Vec<u64> = drain(&mut g, t).concat().into_iter().filter(|(j, _)| *j == 0).map(|(_, k)| k).collect();
+        assert_eq!(of_0, [10, 11, 12, 13]);
+    }
+
+    /// A program's future tick that opened the batch does not become the
+    /// batch's tick: the next real tick is, and what was sent stays it.
+    #[test]
+    fn a_future_tick_that_opened_the_batch_gives_way_to_the_real_one() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.offer(0, 10, (), t, false);
+        g.offer(1, 10, (), t, false);
+        g.take();
+        g.offer(1, 500, (), t, false);
+        g.offer(0, 11, (), t, false);
+        assert!(!g.due(t), "tick 11 waits for agent 1");
+        g.offer(1, 11, (), t, false);
+        assert_eq!(ids(&g.take()), [1, 0, 1]);
+        assert_eq!(g.sent, Some(11));
+    }
+
+    /// Entries of older ticks (one not sent, one late) go alone and leave
+    /// the open tick's batch as it was: tick 11 goes whole, once, and every
+    /// agent is still expected.
+    #[test]
+    fn an_older_entry_goes_alone_and_the_open_batch_stays_whole() {
+        let (mut g, t) = (Gather::new(3), Instant::now());
+        for j in 0..3 {
+            g.offer(j, 9, (), t, false);
+        }
+        g.take();
+        g.offer(0, 11, (), t, false);
+        g.offer(1, 10, (), t, false);
+        assert_eq!(drain(&mut g, t).iter().map(|b| ids(b)).collect::<Vec<_>>(), [vec![1]]);
+        g.offer(2, 10, (), t, false);
+        assert_eq!(drain(&mut g, t).iter().map(|b| ids(b)).collect::<Vec<_>>(), [vec![2]], "late: alone");
+        g.offer(1, 11, (), t, false);
+        assert!(!g.due(t), "tick 11 waits for agent 2");
+        g.offer(2, 11, (), t, false);
+        assert_eq!(drain(&mut g, t).iter().map(|b| ids(b)).collect::<Vec<_>>(), [vec![0, 1, 2]]);
+        g.offer(0, 12, (), t, false);
+        assert!(!g.due(t), "every agent still expected at tick 12");
+    }
+
+    /// The run's first tick after the floor's echoes is not "far ahead" of
+    /// an echo (another phase): it is held back and opens its own batch.
+    #[test]
+    fn a_new_phase_is_no_tick_ahead() {
+        let (mut g, t) = (Gather::new(2), Instant::now());
+        g.offer(0, Phase::Echo.round(900), (), t, false);
+        g.offer(1, Phase::Run.round(0), (), t, false);
+        assert_eq!(ids(&g.take()), [0], "the echo alone");
+        assert_eq!(g.open.map(|o| o.0), Some(Phase::Run.round(0)));
     }
 
     /// Both agents' entries of tick 11 came while tick 10 waited for agent

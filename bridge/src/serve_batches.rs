@@ -63,10 +63,11 @@ impl StopsSent {
                 self.0[*n] = Some(*s);
             }
         }
-        // Carried again unless this batch has the agent's stop itself: a
-        // batch with only a tick entry of the agent would leave that entry
-        // newest on the joined host, the stop before it.
-        let carried = |n: usize| entries.iter().any(|(m, s)| *m == n && s.kind == SensingKind::Stop as u32);
+        // Carried again unless the agent's last entry in this batch is its
+        // stop: a tick entry after it would be newest on the joined host.
+        let carried = |n: usize| {
+            entries.iter().rev().find(|(m, _)| *m == n).is_some_and(|(_, s)| s.kind == SensingKind::Stop as u32)
+        };
         self.0.iter().enumerate().filter(|(n, _)| !carried(*n)).filter_map(|(n, s)| s.map(|s| (n, s))).collect()
     }
 
@@ -118,9 +119,14 @@ impl SensingOut {
                 self.place[j] = Some((h.number as usize, n));
             }
             if let Some(out) = self.hosts.iter_mut().find(|o| o.number == h.number) {
-                out.gather = Gather::new(slots.len());
-                out.stops = StopsSent::new(slots.len());
-                out.slots = slots;
+                // Another host's join changes nothing here: what this host's
+                // batch holds (in lockstep, entries it must not lose) and
+                // the stops it was sent stay.
+                if out.slots != slots {
+                    out.gather = Gather::new(slots.len());
+                    out.stops = StopsSent::new(slots.len());
+                    out.slots = slots;
+                }
                 continue;
             }
             let p = session.declare_publisher(k.sensing_batch(h.number)).congestion_control(self.congestion);
@@ -227,5 +233,6 @@ mod tests {
         // A tick entry of agent 0 after its stop (held back, then sent):
         // the stop goes again after it, so the newest is still the stop.
         assert_eq!(agents(&s.again(&[(0, tick(9))])), [0, 1, 2, 3]);
+        assert_eq!(agents(&s.again(&[(1, stop), (1, tick(9))])), [0, 1, 2, 3], "a tick after the stop");
     }
 }
