@@ -7,18 +7,13 @@ agent asks for (``os/src/rt.rs``), once connected: the CPUs first, then
 locked memory, then ``SCHED_FIFO`` at the agents' priority, below the
 world's so that the world's deadline handling preempts an agent's compute.
 Each is asked for; a refusal is a warning (the run goes on at the normal
-policy), never an error.
+policy), never an error. The request is the Rust one (``safeswarm._native``).
 """
 
-import ctypes
-import os
-import resource
+from . import _native
 
-#: ``SCHED_FIFO`` priority of an agent: ``AGENT_PRIORITY`` of os/src/rt.rs
-#: (tests/python_rt.rs checks the two agree).
-AGENT_PRIORITY = 10
-#: mlockall(2)'s flags (Linux).
-MCL_CURRENT, MCL_FUTURE = 1, 2
+#: ``SCHED_FIFO`` priority of an agent (``AGENT_PRIORITY`` of os/src/rt.rs).
+AGENT_PRIORITY: int = _native.AGENT_PRIORITY
 
 
 def parse_cpus(text: str) -> list[int]:
@@ -32,34 +27,8 @@ def parse_cpus(text: str) -> list[int]:
     return cpus
 
 
-def _lock_memory() -> str | None:
-    """Locks the process's memory: its future mappings too only when the
-    lock limit cannot make them fail (unlimited, or root); what was refused."""
-    soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
-    unlimited = soft == resource.RLIM_INFINITY or os.geteuid() == 0
-    flags = MCL_CURRENT | MCL_FUTURE if unlimited else MCL_CURRENT
-    libc = ctypes.CDLL(None, use_errno=True)
-    if libc.mlockall(flags) != 0:
-        return f"locked memory (mlockall): {os.strerror(ctypes.get_errno())} (see `ulimit -l`)"
-    if not unlimited:
-        return f"locking future mappings: the lock limit is {soft // 1024} KiB (`ulimit -l`); only current memory is locked"
-    return None
-
-
-def request(cpus: list[int], priority: int = AGENT_PRIORITY) -> list[str]:
+def request(cpus: list[int]) -> list[str]:
     """Asks, for the calling process, for ``cpus`` (none: unchanged),
-    locked memory and ``SCHED_FIFO`` at ``priority``; one line per refusal."""
-    refused = []
-    if cpus:
-        try:
-            os.sched_setaffinity(0, cpus)
-        except OSError as e:
-            refused.append(f"CPU affinity {', '.join(map(str, cpus))}: {e.strerror}")
-    locked = _lock_memory()
-    if locked:
-        refused.append(locked)
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except OSError as e:
-        refused.append(f"SCHED_FIFO priority {priority}: {e.strerror} (needs CAP_SYS_NICE or `ulimit -r`)")
-    return refused
+    locked memory and ``SCHED_FIFO`` at :data:`AGENT_PRIORITY`, as the
+    world's own agent does (the same Rust code); one line per refusal."""
+    return list(_native.request_real_time(cpus))

@@ -16,6 +16,7 @@ mod env_step;
 mod mode;
 mod outputs;
 mod plain;
+mod realtime;
 mod scenario;
 mod swarm;
 mod wire;
@@ -46,5 +47,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env_core::EnvCore>()?;
     m.add_class::<env_core::EnvStep>()?;
     m.add_function(wrap_pyfunction!(plain::safety_filter, m)?)?;
+    realtime::register(m)?;
     wire::register(m)
 }

@@ -138,8 +138,10 @@ def test_a_python_agent_runs_under_world_stress_rt(world: Path, tmp_path: Path, 
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     assert report["safety_held"] is True, report
-    py = report["rt"]["agents"][0]
+    py, rust = report["rt"]["agents"][0], report["rt"]["agents"][1]
     assert len(py["cpus"]) == 1, py
+    # Ranked as the world's own agent, below the bridge and the world.
+    assert (py["policy"], py["priority"]) == (rust["policy"], rust["priority"]), report["rt"]
     if os.geteuid() == 0:
         assert (py["policy"], py["priority"]) == ("SCHED_FIFO", realtime.AGENT_PRIORITY), py
         assert py["locked_kib"] > 0, py
