@@ -34,6 +34,19 @@ pub fn flag(name: &str, value: impl AsRef<OsStr>) -> OsString {
     s
 }
 
+/// Real time for a child on `cpus` (none: the CPUs it inherits), as
+/// `world stress --rt` hands it to agents and to the bridge: `--rt` and
+/// `--rt-cpus=1,3`.
+#[must_use]
+pub fn rt_args(cpus: &[usize]) -> Vec<OsString> {
+    let mut v = vec![OsString::from("--rt")];
+    if !cpus.is_empty() {
+        let list: Vec<String> = cpus.iter().map(ToString::to_string).collect();
+        v.push(flag("rt-cpus", list.join(",")));
+    }
+    v
+}
+
 /// The launched processes.
 #[derive(Debug)]
 pub struct Children {
@@ -111,11 +124,7 @@ impl Children {
             cmd.arg(flag("inject", f));
         }
         if let Some(cpus) = self.agent_rt.as_ref().and_then(|c| c.get(i)) {
-            cmd.arg("--rt");
-            if !cpus.is_empty() {
-                let list: Vec<String> = cpus.iter().map(ToString::to_string).collect();
-                cmd.arg(flag("rt-cpus", list.join(",")));
-            }
+            cmd.args(rt_args(cpus));
         }
         if let Some(d) = &self.sensing_log_dir {
             cmd.arg(flag("sensing-log", d.join(format!("agent-{i}.csv"))));

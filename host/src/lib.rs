@@ -7,6 +7,6 @@ pub mod children;
 pub mod latency;
 pub mod namespace;
 
-pub use children::{Children, flag};
+pub use children::{Children, flag, rt_args};
 pub use latency::Latency;
 pub use namespace::{Namespace, NamespaceError};

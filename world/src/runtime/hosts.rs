@@ -104,11 +104,7 @@ pub fn spawn(remote: &Remote, run: &RunName, keys: &[Key], rt_cpus: Option<&[usi
         .arg(flag("stats", &stats))
         .args(remote.security.bridge_args());
     if let Some(cpus) = rt_cpus {
-        cmd.arg("--rt");
-        if !cpus.is_empty() {
-            let list: Vec<String> = cpus.iter().map(ToString::to_string).collect();
-            cmd.arg(flag("rt-cpus", list.join(",")));
-        }
+        cmd.args(safeswarm_host::rt_args(cpus));
     }
     let child = cmd
         .stdin(Stdio::from(OwnedFd::from(theirs)))
