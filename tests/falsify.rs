@@ -72,17 +72,24 @@ fn the_json_report_has_its_keys_and_does_not_depend_on_the_thread_count() {
         v
     };
     let one = report("1");
-    for key in ["runs", "unsafe", "missed_goals", "nominal_kinds", "delays_ms", "counterexamples", "per_mode", "seed"] {
+    let keys = ["runs", "unsafe", "missed_goals", "nominal_kinds", "delays_ms", "silences_ms", "counterexamples"];
+    for key in keys.into_iter().chain(["per_mode", "per_mode_silence", "seed"]) {
         assert!(!one[key].is_null(), "{key} missing in {one}");
     }
     assert_eq!((one["runs"].as_u64(), one["seed"].as_u64()), (Some(6), Some(11)));
     assert!(one["unsafe"].as_u64().is_some_and(|u| u > 0));
     let first = &one["counterexamples"][0];
-    for key in ["file", "command", "mode", "nominal", "delay_ms", "first_violation"] {
+    for key in ["file", "command", "mode", "nominal", "delay_ms", "silence_ms", "first_violation"] {
         assert!(!first[key].is_null(), "{key} missing in {first}");
     }
     assert_eq!(first["mode"], "paper");
     assert!(one["per_mode"]["paper"]["0"]["runs"].as_u64().is_some(), "mode → delay → counts");
+    // Six cases over four delays: the first four without silences, the
+    // last two with silences of up to 100 ms (the defaults).
+    let silences = &one["per_mode_silence"]["paper"];
+    assert_eq!((silences["0"]["runs"].as_u64(), silences["100"]["runs"].as_u64()), (Some(4), Some(2)), "{silences}");
+    let silence_of = |k: usize| one["cases"][k]["silence_ms"].as_f64();
+    assert_eq!((silence_of(3), silence_of(4)), (Some(0.0), Some(100.0)));
     assert_eq!(one, report("2"), "the same campaign with two threads");
 }
 
@@ -91,12 +98,14 @@ fn bad_input_exits_2_naming_the_flag() {
     let dir = Scratch::new("falsify-bad");
     let missing = dir.path("missing.toml");
     let m = missing.to_str().expect("UTF-8");
-    let table: [(&[&str], &str); 5] = [
+    let table: [(&[&str], &str); 7] = [
         (&["falsify", "--reproduce", m, "--nominal", "chase:speed=3"], "--nominal `chase:speed=3`"),
         (&["falsify", "--reproduce", m, "--nominal", "sprint"], "is not an adversary kind"),
         (&["falsify", "--runs", "1", "--safety", "paper,careful"], "--safety: "),
         (&["falsify", "--reproduce", m], "--reproduce: "),
         (&["falsify", "--runs", "1", "--delay-ms", "0,-5"], "--delay-ms: "),
+        (&["falsify", "--runs", "1", "--silence-ms", "100,20000"], "--silence-ms: every silence must be"),
+        (&["falsify", "--reproduce", m, "--silence-ms", "0,100"], "--silence-ms: --reproduce runs one case"),
     ];
     for (k, (args, says)) in table.iter().enumerate() {
         let (code, _, stderr) = run(&dir, &format!("bad-{k}"), world().args(*args));
@@ -106,8 +115,8 @@ fn bad_input_exits_2_naming_the_flag() {
 }
 
 /// The same kind of budget in the guarded mode, the default (docs/design.md
-/// §21): no run is unsafe at any delay, exit 0, and the JSON says so per
-/// delay; paper mode on the same cases is unsafe (the campaign can fail).
+/// §21): no run is unsafe at any delay or silence, exit 0, and the JSON
+/// says so; paper mode on the same cases is unsafe (the campaign can fail).
 #[test]
 fn the_guarded_mode_survives_a_campaign_that_breaks_the_papers() {
     let dir = Scratch::new("falsify-guarded");
@@ -129,6 +138,7 @@ fn the_guarded_mode_survives_a_campaign_that_breaks_the_papers() {
     let report = json(&stdout);
     assert_eq!(report["unsafe"], 0, "{report}");
     assert_eq!(report["runs"], 12, "{report}");
+    assert_eq!(report["per_mode_silence"]["guarded"]["100"]["runs"], 4, "cases 4–7 have silences: {report}");
     assert!(report["counterexamples"].as_array().is_some_and(Vec::is_empty), "{report}");
     let (code, stdout, err) = run(&dir, "paper", world().args(args).args(["--safety", "paper"]));
     assert_eq!(code, 3, "{err}");

@@ -14,7 +14,9 @@ macro_rules! eprintln {
     };
 }
 
-pub mod age;
+/// The estimate of a sample's age and a command's hold (in `safeswarm_control`, which
+/// the falsifier shares).
+pub use safeswarm_control::age;
 pub mod args;
 pub mod delay;
 pub mod error;

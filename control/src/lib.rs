@@ -13,6 +13,7 @@
 //! difference.
 #![forbid(unsafe_code)]
 
+pub mod age;
 pub mod assumption;
 pub mod barrier;
 pub mod certificate;

@@ -18,7 +18,9 @@ use safeswarm_control::sampled::SafetyMode;
 use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{Neighbor, Vec3};
 use safeswarm_scenario::Scenario;
+use safeswarm_verify::Ledger;
 
+use crate::drive::Controls;
 use crate::truth::Truth;
 
 /// Whether the stage applies to `scenario`: in sampled mode only.
@@ -55,6 +57,29 @@ pub fn check(
         Some(detail) => Err(format!("the held command's stage of agent {i}: {detail}")),
         None => Ok(Some(o)),
     }
+}
+
+/// The stage on agent i's held command in `controls` (not computed on
+/// this tick's sample): when it fails [`check`], the rule's control from
+/// the truth replaces it for this tick, flagged and counted in `ledger`
+/// (`guard_overrides`). The world's agent processes and the falsifier's
+/// silent agents (docs/falsify.md §3) go through this one function.
+///
+/// # Errors
+/// As [`check`]: the rule's control ran away.
+pub fn apply(
+    scenario: &Scenario,
+    truth: &Truth,
+    i: usize,
+    controls: &mut Controls,
+    ledger: &mut Ledger,
+    scratch: &mut Vec<Neighbor>,
+) -> Result<(), String> {
+    if let Some(o) = check(scenario, truth, i, &controls.u[i], scratch)? {
+        (controls.u[i], controls.nominal[i], controls.replaced[i]) = (o.u, o.u_nominal, true);
+        ledger.guard_overrides(1);
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -271,8 +271,8 @@ pub struct SweepArgs {
 /// The arguments of `world falsify`.
 #[derive(clap::Args)]
 pub struct FalsifyArgs {
-    /// Cases to draw: each a scenario, an adversary and a delay, run once
-    /// in every mode.
+    /// Cases to draw: each a scenario, an adversary, a delay and a longest
+    /// silence, run once in every mode.
     #[arg(long, default_value_t = config::DEFAULT_RUNS, conflicts_with = "reproduce")]
     pub runs: usize,
     /// The seed of every draw (the same seed gives the same campaign).
@@ -285,6 +285,11 @@ pub struct FalsifyArgs {
     /// (default 0,5,20,100).
     #[arg(long, value_delimiter = ',', value_name = "MS[,MS...]")]
     pub delay_ms: Option<Vec<f64>>,
+    /// Longest silences of an agent [ms], comma-separated: an agent that
+    /// answers a tick may miss the next ones, up to this long, its last
+    /// command in force (default 0,100).
+    #[arg(long, value_delimiter = ',', value_name = "MS[,MS...]")]
+    pub silence_ms: Option<Vec<f64>>,
     /// Worker threads (default: every core).
     #[arg(long, conflicts_with = "reproduce")]
     pub threads: Option<usize>,

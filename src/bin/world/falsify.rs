@@ -14,7 +14,8 @@ use super::error::{WorldError, json_error};
 /// `world falsify`: exit 0 when no run of any mode is unsafe, 3 otherwise.
 pub fn falsify_cmd(args: FalsifyArgs) -> Result<ExitCode, WorldError> {
     if let Some(file) = args.reproduce {
-        let request = Reproduce { file, nominal: args.nominal, delay_ms: args.delay_ms, safety: args.safety };
+        let (nominal, delay_ms, silence_ms, safety) = (args.nominal, args.delay_ms, args.silence_ms, args.safety);
+        let request = Reproduce { file, nominal, delay_ms, silence_ms, safety };
         return reproduce_cmd(&request, args.json);
     }
     let config = Config::check(Request {
@@ -22,6 +23,7 @@ pub fn falsify_cmd(args: FalsifyArgs) -> Result<ExitCode, WorldError> {
         seed: args.seed,
         safety: args.safety,
         delays_ms: args.delay_ms,
+        silences_ms: args.silence_ms,
         threads: args.threads,
         out: args.out,
         duration: args.duration,
@@ -53,5 +55,9 @@ fn line(r: &Reproduced) -> String {
         _ if r.unsafe_run => "UNSAFE".into(),
         _ => "safe".into(),
     };
-    format!("{}: {} mode, {}, {} ms: {verdict}; min d/r {d}", r.file, r.mode, r.nominal, r.delay_ms)
+    let (delay, silence) = (r.delay_ms, r.silence_ms);
+    format!(
+        "{}: {} mode, {}, {delay} ms delay, {silence} ms silence: {verdict}; min d/r {d}",
+        r.file, r.mode, r.nominal
+    )
 }

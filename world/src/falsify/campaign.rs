@@ -11,6 +11,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use safeswarm_control::sampled::SafetyMode;
 use safeswarm_scenario::Scenario;
 
 use super::config::Config;
@@ -31,7 +32,8 @@ pub const SHRUNK_PER_MODE: usize = 10;
 /// significant digits.
 pub const MAGNITUDE: (f64, f64) = (0.5, 50.0);
 
-/// One case: a scene, its scenario, an adversary and a delay.
+/// One case: a scene, its scenario, an adversary, a delay and a longest
+/// silence.
 pub(super) struct Case {
     /// The scene drawn.
     pub(super) scene: Scene,
@@ -41,10 +43,23 @@ pub(super) struct Case {
     pub(super) adversary: Adversary,
     /// The delay [ms].
     pub(super) delay_ms: f64,
+    /// The longest silence [ms].
+    pub(super) silence_ms: f64,
 }
 
-/// Case k of the campaign.
+impl Case {
+    /// The case in `mode`, filtered.
+    pub(super) fn setting(&self, mode: SafetyMode) -> Setting {
+        let (adversary, delay_ms, silence_ms) = (self.adversary, self.delay_ms, self.silence_ms);
+        Setting { mode, safety: true, adversary, delay_ms, silence_ms }
+    }
+}
+
+/// Case k of the campaign: its delay the (k mod L)-th of the L delays, its
+/// longest silence the (⌊k / L⌋ mod M)-th of the M silences (so every pair
+/// comes equally often).
 fn case(config: &Config, k: usize) -> Result<Case, FalsifyError> {
+    let delays = config.delays_ms.len();
     let scene = generate::scene(config.seed, k, config.duration);
     let scenario = scene
         .resolve(Path::new(&format!("{}.toml", scene.name)))
@@ -53,7 +68,8 @@ fn case(config: &Config, k: usize) -> Result<Case, FalsifyError> {
         scene,
         scenario,
         adversary: adversary(config.seed, k),
-        delay_ms: config.delays_ms[k % config.delays_ms.len()],
+        delay_ms: config.delays_ms[k % delays],
+        silence_ms: config.silences_ms[(k / delays) % config.silences_ms.len()],
     })
 }
 
@@ -119,9 +135,7 @@ fn run_all(config: &Config, cases: &[Case]) -> Result<Verdicts, FalsifyError> {
         .map(|j| {
             let c = &cases[j.case];
             let setting = match j.mode {
-                Some(m) => {
-                    Setting { mode: config.modes[m], safety: true, adversary: c.adversary, delay_ms: c.delay_ms }
-                }
+                Some(m) => c.setting(config.modes[m]),
                 None => Setting::reference(c.adversary.seed),
             };
             let v = run(&c.scenario, &setting);
@@ -170,8 +184,7 @@ fn shrink_first(config: &Config, cases: &[Case], v: &Verdicts) -> Result<Vec<(Ta
         .par_iter()
         .map(|&(m, k)| {
             let c = &cases[k];
-            let setting = Setting { mode: config.modes[m], safety: true, adversary: c.adversary, delay_ms: c.delay_ms };
-            let s = shrink(&c.scene, &setting, &v.modes[m][k]);
+            let s = shrink(&c.scene, &c.setting(config.modes[m]), &v.modes[m][k]);
             bar.inc(1);
             s.map(|s| ((m, k), s))
         })
@@ -190,18 +203,13 @@ fn report(
     wall_time_s: f64,
 ) -> Report {
     let names: Vec<String> = config.modes.iter().map(|m| m.name().to_owned()).collect();
-    let mut per_mode: BTreeMap<String, BTreeMap<String, Counts>> = BTreeMap::new();
+    let per_mode = counts_by(&names, &config.delays_ms, cases, v, |c| c.delay_ms);
+    let per_mode_silence = counts_by(&names, &config.silences_ms, cases, v, |c| c.silence_ms);
     let mut per_mode_total: BTreeMap<String, Counts> = BTreeMap::new();
     for (m, name) in names.iter().enumerate() {
-        let by_delay = per_mode.entry(name.clone()).or_default();
         let total = per_mode_total.entry(name.clone()).or_default();
-        for d in &config.delays_ms {
-            by_delay.insert(d.to_string(), Counts::default());
-        }
-        for (k, c) in cases.iter().enumerate() {
-            let reference = v.reference[k].as_ref();
-            by_delay.entry(c.delay_ms.to_string()).or_default().add(&v.modes[m][k], reference);
-            total.add(&v.modes[m][k], reference);
+        for k in 0..cases.len() {
+            total.add(&v.modes[m][k], v.reference[k].as_ref());
         }
     }
     let unsafe_per_mode: BTreeMap<String, usize> =
@@ -215,12 +223,14 @@ fn report(
         runs: cases.len(),
         duration_s: config.duration,
         delays_ms: config.delays_ms.clone(),
+        silences_ms: config.silences_ms.clone(),
         nominal_kinds: Kind::ALL.iter().map(|k| k.name()).collect(),
         cases_per_kind,
         unsafe_runs: unsafe_total(v),
         unsafe_per_mode,
         missed_goals: per_mode_total.values().map(|c| c.missed_goals).sum(),
         per_mode,
+        per_mode_silence,
         per_mode_total,
         counterexamples,
         not_shrunk,
@@ -228,6 +238,26 @@ fn report(
         wall_time_s,
         modes: names,
     }
+}
+
+/// Mode → value (as text) of `key` → counts: every one of `values` listed,
+/// each case counted under its own.
+fn counts_by(
+    names: &[String],
+    values: &[f64],
+    cases: &[Case],
+    v: &Verdicts,
+    key: impl Fn(&Case) -> f64,
+) -> BTreeMap<String, BTreeMap<String, Counts>> {
+    let mut out: BTreeMap<String, BTreeMap<String, Counts>> = BTreeMap::new();
+    for (m, name) in names.iter().enumerate() {
+        let by = out.entry(name.clone()).or_default();
+        by.extend(values.iter().map(|d| (d.to_string(), Counts::default())));
+        for (k, c) in cases.iter().enumerate() {
+            by.entry(key(c).to_string()).or_default().add(&v.modes[m][k], v.reference[k].as_ref());
+        }
+    }
+    out
 }
 
 /// One line per case.
@@ -243,6 +273,7 @@ fn case_lines(names: &[String], cases: &[Case], v: &Verdicts) -> Vec<CaseLine> {
             obstacles: c.scene.obstacles.len(),
             nominal: c.adversary.to_string(),
             delay_ms: c.delay_ms,
+            silence_ms: c.silence_ms,
             unsafe_in: (0..names.len()).filter(|&m| v.modes[m][k].is_unsafe()).map(|m| names[m].clone()).collect(),
         })
         .collect()
@@ -262,6 +293,7 @@ mod tests {
             seed: 3,
             safety: None,
             delays_ms: None,
+            silences_ms: None,
             threads: Some(1),
             out: PathBuf::from("unused"),
             duration: 2.0,
@@ -272,7 +304,8 @@ mod tests {
         for k in 0..2 {
             let (a, b) = (case(&few, k), case(&many, k));
             let (Ok(a), Ok(b)) = (a, b) else { panic!("case {k} generates") };
-            assert_eq!((a.scene.render(), a.adversary, a.delay_ms), (b.scene.render(), b.adversary, b.delay_ms));
+            let (da, db) = ((a.delay_ms, a.silence_ms), (b.delay_ms, b.silence_ms));
+            assert_eq!((a.scene.render(), a.adversary, da), (b.scene.render(), b.adversary, db));
             assert!((MAGNITUDE.0..=MAGNITUDE.1).contains(&a.adversary.mag));
         }
         assert!(Config::check(request(0)).is_err_and(|e| e.to_string().starts_with("--runs: ")));

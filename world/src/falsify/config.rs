@@ -18,6 +18,12 @@ pub const DEFAULT_SEED: u64 = 1;
 pub const DEFAULT_DELAYS_MS: [f64; 4] = [0.0, 5.0, 20.0, 100.0];
 /// Longest delay [ms] (10 000).
 pub const MAX_DELAY_MS: f64 = 10_000.0;
+/// Default longest silences [ms] (`--silence-ms`, 0 and 100: half the
+/// cases with every agent answering every tick, half with silences of up to
+/// 100 ms, docs/falsify.md §3).
+pub const DEFAULT_SILENCES_MS: [f64; 2] = [0.0, 100.0];
+/// Longest silence [ms] (10 000).
+pub const MAX_SILENCE_MS: f64 = 10_000.0;
 /// Default duration of a run [s] (`--duration`, 10).
 pub const DEFAULT_DURATION: f64 = 10.0;
 /// Longest duration of a run [s] (3600).
@@ -35,6 +41,8 @@ pub struct Request {
     pub safety: Option<Vec<String>>,
     /// `--delay-ms` (None: [`DEFAULT_DELAYS_MS`]).
     pub delays_ms: Option<Vec<f64>>,
+    /// `--silence-ms` (None: [`DEFAULT_SILENCES_MS`]).
+    pub silences_ms: Option<Vec<f64>>,
     /// `--threads` (None: every core).
     pub threads: Option<usize>,
     /// `--out`.
@@ -56,6 +64,8 @@ pub struct Config {
     pub modes: Vec<SafetyMode>,
     /// The delays [ms], each once.
     pub delays_ms: Vec<f64>,
+    /// The longest silences [ms], each once.
+    pub silences_ms: Vec<f64>,
     /// Worker threads.
     pub threads: usize,
     /// Where the counterexamples go.
@@ -86,6 +96,7 @@ impl Config {
             seed: r.seed,
             modes: parse_modes(r.safety.as_deref())?,
             delays_ms: check_delays(r.delays_ms.as_deref().unwrap_or(&DEFAULT_DELAYS_MS))?,
+            silences_ms: check_silences(r.silences_ms.as_deref().unwrap_or(&DEFAULT_SILENCES_MS))?,
             threads,
             out: r.out,
             duration: r.duration,
@@ -138,21 +149,33 @@ pub fn parse_modes(names: Option<&[String]>) -> Result<Vec<SafetyMode>, FalsifyE
 /// # Errors
 /// A delay out of range, or an empty list.
 pub fn check_delays(delays: &[f64]) -> Result<Vec<f64>, FalsifyError> {
+    check_ms(("--delay-ms", "delay"), delays, MAX_DELAY_MS)
+}
+
+/// The longest silences of `--silence-ms` [ms], each once, in order:
+/// finite, in [0, [`MAX_SILENCE_MS`]].
+///
+/// # Errors
+/// A silence out of range, or an empty list.
+pub fn check_silences(silences: &[f64]) -> Result<Vec<f64>, FalsifyError> {
+    check_ms(("--silence-ms", "silence"), silences, MAX_SILENCE_MS)
+}
+
+/// A list of milliseconds of `flag` (a `what` each), each once, in order:
+/// finite, in [0, `max`].
+fn check_ms((flag, what): (&'static str, &str), values: &[f64], max: f64) -> Result<Vec<f64>, FalsifyError> {
     let mut out: Vec<f64> = Vec::new();
-    for &d in delays {
-        if !(0.0..=MAX_DELAY_MS).contains(&d) {
-            return Err(FalsifyError::Usage {
-                flag: "--delay-ms",
-                rule: format!("every delay must be a number of milliseconds in [0, {}]", MAX_DELAY_MS),
-                value: d.to_string(),
-            });
+    for &d in values {
+        if !(0.0..=max).contains(&d) {
+            let rule = format!("every {what} must be a number of milliseconds in [0, {max}]");
+            return Err(FalsifyError::Usage { flag, rule, value: d.to_string() });
         }
         if !out.contains(&d) {
             out.push(d);
         }
     }
     if out.is_empty() {
-        return Err(FalsifyError::Usage { flag: "--delay-ms", rule: "must give a delay".into(), value: "none".into() });
+        return Err(FalsifyError::Usage { flag, rule: format!("must give a {what}"), value: "none".into() });
     }
     Ok(out)
 }
@@ -180,5 +203,11 @@ mod tests {
             assert!(e.to_string().starts_with("--delay-ms: "), "{e}");
         }
         assert_eq!(check_delays(&[5.0, 0.0, 5.0]).ok(), Some(vec![5.0, 0.0]));
+        for d in [-1.0, f64::NAN, 2e4] {
+            let e = check_silences(&[d]).map(|_| ()).unwrap_err();
+            assert!(e.to_string().starts_with("--silence-ms: every silence must be"), "{e}");
+        }
+        let none = check_silences(&[]).map(|_| ()).unwrap_err();
+        assert_eq!(none.to_string(), "--silence-ms: must give a silence (got none)");
     }
 }

@@ -1,14 +1,14 @@
 //! `world falsify`: search for unsafe runs (docs/falsify.md). Scenarios
 //! are generated from documented ranges ([`generate`]) as scenario text
 //! ([`scene`]); each case pairs one with an adversarial nominal controller
-//! ([`adversary`], named by a SPEC, [`spec`]) and a delay with jitter; the
-//! case runs in process in every requested safety mode through the
-//! world's tick loop ([`source`], [`run`]) and is judged from the
-//! verifier's summary ([`judge`]); unsafe runs are shrunk ([`shrink`]) to
-//! small files ([`write`]) that `--reproduce` runs again ([`reproduce`]),
-//! and the counts reported ([`report`]). The whole campaign
-//! ([`campaign`], set up by [`config`]) is deterministic in `--seed`,
-//! whatever the thread count; its draws are hashes ([`draw`]).
+//! ([`adversary`], named by a SPEC, [`spec`]), a delay with jitter and
+//! silences ([`silence`]); the case runs in process in every requested
+//! safety mode through the world's tick loop ([`source`], [`run`]) and is
+//! judged from the verifier's summary ([`judge`]); unsafe runs are shrunk
+//! ([`shrink`]) to small files ([`write`]) that `--reproduce` runs again
+//! ([`reproduce`]), and the counts reported ([`report`]). The whole
+//! campaign ([`campaign`], set up by [`config`]) is deterministic in
+//! `--seed`, whatever the thread count; its draws are hashes ([`draw`]).
 
 pub mod adversary;
 pub mod campaign;
@@ -21,6 +21,7 @@ pub mod reproduce;
 pub mod run;
 pub mod scene;
 pub mod shrink;
+pub mod silence;
 pub mod source;
 pub mod spec;
 pub mod write;

@@ -1,4 +1,5 @@
-//! What a campaign found: counts per mode and delay, the counterexamples
+//! What a campaign found: counts per mode and delay, per mode and longest
+//! silence, the counterexamples
 //! written, and the report for people ([`table`]) or as JSON (`Report`'s
 //! `Serialize`; docs/falsify.md §6 lists the keys).
 
@@ -9,7 +10,8 @@ use serde::Serialize;
 
 use super::judge::{FirstViolation, Verdict};
 
-/// The counts of one mode at one delay (or over every delay).
+/// The counts of one mode at one delay, or at one longest silence (or
+/// over every case).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Counts {
     /// Runs.
@@ -88,6 +90,8 @@ pub struct Counterexample {
     pub nominal: String,
     /// The delay [ms].
     pub delay_ms: f64,
+    /// The longest silence [ms].
+    pub silence_ms: f64,
     /// The shrunk run's first violation.
     pub first_violation: FirstViolation,
     /// The case it came from.
@@ -119,6 +123,8 @@ pub struct CaseLine {
     pub nominal: String,
     /// The delay [ms].
     pub delay_ms: f64,
+    /// The longest silence [ms].
+    pub silence_ms: f64,
     /// The modes it was unsafe in.
     pub unsafe_in: Vec<String>,
 }
@@ -136,6 +142,8 @@ pub struct Report {
     pub modes: Vec<String>,
     /// The delays [ms].
     pub delays_ms: Vec<f64>,
+    /// The longest silences [ms].
+    pub silences_ms: Vec<f64>,
     /// The adversary kinds cases are drawn from.
     pub nominal_kinds: Vec<&'static str>,
     /// Cases per adversary kind.
@@ -147,8 +155,10 @@ pub struct Report {
     pub unsafe_per_mode: BTreeMap<String, usize>,
     /// Liveness runs that missed goals the nominal alone reached, over every mode.
     pub missed_goals: usize,
-    /// Mode → delay [ms, as text] → counts.
+    /// Mode → delay [ms, as text] → counts (over every silence).
     pub per_mode: BTreeMap<String, BTreeMap<String, Counts>>,
+    /// Mode → longest silence [ms, as text] → counts (over every delay).
+    pub per_mode_silence: BTreeMap<String, BTreeMap<String, Counts>>,
     /// Mode → counts over every delay.
     pub per_mode_total: BTreeMap<String, Counts>,
     /// The counterexamples written.
@@ -161,26 +171,32 @@ pub struct Report {
     pub wall_time_s: f64,
 }
 
-/// The report for people: one line per mode and delay, a total per mode,
-/// then every counterexample with its command.
+/// The report for people: one line per mode and delay, one per mode and
+/// longest silence, a total per mode, then every counterexample with its
+/// command.
 #[must_use]
 pub fn table(r: &Report) -> String {
+    let list = |v: &[f64]| v.iter().map(f64::to_string).collect::<Vec<_>>().join(", ");
     let mut s = format!(
-        "world falsify: {} cases (seed {}, {} s each) in {} mode(s): {}; delays {} ms; {:.1} s\n",
+        "world falsify: {} cases (seed {}, {} s each) in {} mode(s): {}; delays {} ms; silences {} ms; {:.1} s\n",
         r.runs,
         r.seed,
         r.duration_s,
         r.modes.len(),
         r.modes.join(", "),
-        r.delays_ms.iter().map(f64::to_string).collect::<Vec<_>>().join(", "),
+        list(&r.delays_ms),
+        list(&r.silences_ms),
         r.wall_time_s,
     );
-    s.push_str("mode      delay    runs  unsafe  collision  constraint  runaway  worst d/r");
+    s.push_str("mode      cases             runs  unsafe  collision  constraint  runaway  worst d/r");
     s.push_str("  goals (alone)  stalls  t goals (alone)\n");
     for mode in &r.modes {
-        for d in &r.delays_ms {
-            if let Some(c) = r.per_mode.get(mode).and_then(|m| m.get(&d.to_string())) {
-                row(&mut s, mode, &format!("{d} ms"), c);
+        let rows = [("delay", &r.delays_ms, &r.per_mode), ("silence", &r.silences_ms, &r.per_mode_silence)];
+        for (what, values, counts) in rows {
+            for d in values {
+                if let Some(c) = counts.get(mode).and_then(|m| m.get(&d.to_string())) {
+                    row(&mut s, mode, &format!("{what} {d} ms"), c);
+                }
             }
         }
         if let Some(c) = r.per_mode_total.get(mode) {
@@ -193,8 +209,8 @@ pub fn table(r: &Report) -> String {
     s
 }
 
-/// One line of the table.
-fn row(s: &mut String, mode: &str, delay: &str, c: &Counts) {
+/// One line of the table: `cases` names the cases it counts.
+fn row(s: &mut String, mode: &str, cases: &str, c: &Counts) {
     let worst = c.worst_min_distance_over_r.map_or("-".into(), |w| format!("{w:.3}"));
     let goals = format!("{}/{} ({}/{})", c.goals_reached, c.liveness_runs, c.goals_reached_nominal, c.liveness_runs);
     let time = match (c.mean_time_to_goals, c.mean_time_to_goals_nominal) {
@@ -203,7 +219,7 @@ fn row(s: &mut String, mode: &str, delay: &str, c: &Counts) {
     };
     let _ = writeln!(
         s,
-        "{mode:<8}  {delay:>6}  {:>6}  {:>6}  {:>9}  {:>10}  {:>7}  {worst:>9}  {goals:<13}  {:>6}  {time}",
+        "{mode:<8}  {cases:<14}  {:>6}  {:>6}  {:>9}  {:>10}  {:>7}  {worst:>9}  {goals:<13}  {:>6}  {time}",
         c.runs, c.unsafe_runs, c.collisions, c.constraint_breaches, c.runaways, c.stalls,
     );
 }
@@ -217,11 +233,12 @@ fn counterexamples(s: &mut String, r: &Report) {
     for c in &r.counterexamples {
         let _ = writeln!(
             s,
-            "  {}: {} mode, {}, {} ms; {} → {} agents, {} → {} obstacles, {} → {} s{}\n    {}\n    {}",
+            "  {}: {} mode, {}, {} ms delay, {} ms silence; {} → {} agents, {} → {} obstacles, {} → {} s{}\n    {}\n    {}",
             c.file,
             c.mode,
             c.nominal,
             c.delay_ms,
+            c.silence_ms,
             c.agents.0,
             c.agents.1,
             c.obstacles.0,

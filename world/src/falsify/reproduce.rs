@@ -1,12 +1,13 @@
 //! `world falsify --reproduce FILE`: one case from its file, in one mode
-//! under one adversary and one delay (exit 3 when unsafe, 0 when safe).
+//! under one adversary, one delay and one longest silence (exit 3 when
+//! unsafe, 0 when safe).
 
 use std::path::PathBuf;
 
 use safeswarm_scenario::Scenario;
 use serde::Serialize;
 
-use super::config::{check_delays, parse_modes};
+use super::config::{check_delays, check_silences, parse_modes};
 use super::judge::FirstViolation;
 use super::run::{Setting, run};
 use super::{FalsifyError, spec};
@@ -20,6 +21,8 @@ pub struct Reproduce {
     pub nominal: Option<String>,
     /// `--delay-ms`: one delay (None: 0).
     pub delay_ms: Option<Vec<f64>>,
+    /// `--silence-ms`: one longest silence (None: 0).
+    pub silence_ms: Option<Vec<f64>>,
     /// `--safety`: one mode (None: the file's own).
     pub safety: Option<Vec<String>>,
 }
@@ -35,6 +38,8 @@ pub struct Reproduced {
     pub nominal: String,
     /// The delay [ms].
     pub delay_ms: f64,
+    /// The longest silence [ms].
+    pub silence_ms: f64,
     /// A safety violation or a runaway was seen.
     #[serde(rename = "unsafe")]
     pub unsafe_run: bool,
@@ -49,20 +54,23 @@ pub struct Reproduced {
 /// Runs one case from its file.
 ///
 /// # Errors
-/// The SPEC does not parse, more than one mode or delay is given (all
+/// The SPEC does not parse, more than one mode, delay or silence is given (all
 /// checked before the file is read), or the file does not load.
 pub fn reproduce(r: &Reproduce) -> Result<Reproduced, FalsifyError> {
     let adversary = spec::parse(r.nominal.as_deref().unwrap_or("own"))?;
     let mode = r.safety.as_ref().map(|names| one("--safety", parse_modes(Some(names))?)).transpose()?;
     let delay_ms = r.delay_ms.as_ref().map(|d| one("--delay-ms", check_delays(d)?)).transpose()?.unwrap_or(0.0);
+    let silence = r.silence_ms.as_ref().map(|d| one("--silence-ms", check_silences(d)?)).transpose()?;
+    let silence_ms = silence.unwrap_or(0.0);
     let scenario = Scenario::load(&r.file).map_err(FalsifyError::Reproduce)?;
     let mode = mode.unwrap_or(scenario.system.safety.mode);
-    let verdict = run(&scenario, &Setting { mode, safety: true, adversary, delay_ms })?;
+    let verdict = run(&scenario, &Setting { mode, safety: true, adversary, delay_ms, silence_ms })?;
     Ok(Reproduced {
         file: r.file.display().to_string(),
         mode: mode.name(),
         nominal: adversary.to_string(),
         delay_ms,
+        silence_ms,
         unsafe_run: verdict.is_unsafe(),
         first_violation: verdict.first.clone(),
         min_distance_over_r: verdict.min_distance_over_r,

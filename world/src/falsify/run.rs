@@ -1,12 +1,14 @@
 //! One run of the falsifier: a scenario in one safety mode (or with no
-//! safety at all, the liveness reference) under one adversary and one
-//! delay, through the world's tick loop ([`crate::drive::drive`]) with the
-//! falsifier's [`Adversarial`] source, judged from the verifier's summary.
+//! safety at all, the liveness reference) under one adversary, one delay
+//! and one longest silence, through the world's tick loop
+//! ([`crate::drive::drive`]) with the falsifier's [`Adversarial`] source,
+//! judged from the verifier's summary.
 
 use safeswarm_control::sampled::SafetyMode;
 use safeswarm_scenario::Scenario;
 
 use super::judge::Verdict;
+use super::silence::Silence;
 use super::source::{Adversarial, Delay, SourceError};
 use super::spec::{Adversary, Kind};
 use crate::drive::{DriveOptions, Judges, drive};
@@ -22,14 +24,18 @@ pub struct Setting {
     pub adversary: Adversary,
     /// The mean delay of a sample [ms] (0: fresh; jitter ±50 %).
     pub delay_ms: f64,
+    /// The longest silence of an agent [ms] (0: none; [`Silence`]).
+    pub silence_ms: f64,
 }
 
 impl Setting {
     /// The liveness reference of a case: the scenario's own nominal alone,
-    /// no delay, in paper mode with no filter (so no mode's stage acts).
+    /// no delay, no silence, in paper mode with no filter (so no mode's
+    /// stage acts).
     #[must_use]
     pub fn reference(seed: u64) -> Self {
-        Self { mode: SafetyMode::Paper, safety: false, adversary: Adversary::new(Kind::Own, seed), delay_ms: 0.0 }
+        let adversary = Adversary::new(Kind::Own, seed);
+        Self { mode: SafetyMode::Paper, safety: false, adversary, delay_ms: 0.0, silence_ms: 0.0 }
     }
 }
 
@@ -41,7 +47,8 @@ pub fn run(scenario: &Scenario, setting: &Setting) -> Result<Verdict, SourceErro
     let mut sc = scenario.clone();
     sc.system.safety.mode = setting.mode;
     let delay = Delay::of_ms(setting.delay_ms, sc.dt, setting.adversary.seed);
-    let mut source = Adversarial::new(&sc, setting.adversary, setting.safety, delay);
+    let silence = Silence::of_ms(setting.silence_ms, sc.dt, setting.adversary.seed);
+    let mut source = Adversarial::new(&sc, setting.adversary, setting.safety, (delay, silence));
     let mut judges = Judges::new(&sc);
     drive(&sc, &mut source, &mut judges, &DriveOptions::default())?;
     let summary = judges.ledger.merged(judges.verifier.summary(0.0));

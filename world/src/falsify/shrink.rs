@@ -152,7 +152,7 @@ mod tests {
     #[test]
     fn an_unsafe_run_keeps_only_what_it_needs_and_stays_unsafe() {
         let adversary = parse("rush:mag=50:seed=1").unwrap_or_else(|e| panic!("{e}"));
-        let setting = Setting { mode: SafetyMode::Paper, safety: true, adversary, delay_ms: 100.0 };
+        let setting = Setting { mode: SafetyMode::Paper, safety: true, adversary, delay_ms: 100.0, silence_ms: 0.0 };
         let scene = head_on();
         let scenario = scene.resolve(Path::new("head-on.toml")).unwrap_or_else(|e| panic!("{e}"));
         let verdict = run(&scenario, &setting).unwrap_or_else(|e| panic!("{e}"));

@@ -5,8 +5,12 @@
 //! handed it; with a delay of D ticks agent i's command at tick k is
 //! computed from its perception at tick k − d_i(k), d_i(k) drawn from a
 //! hash of (seed, i, k) uniformly in [⌊D/2⌋, 2D − ⌊D/2⌋] (mean D), and at
-//! the first ticks from its oldest perception.
+//! the first ticks from its oldest perception. An agent may fall silent
+//! ([`Silence`]): its last command stays in force, and in sampled mode the
+//! world's held-command stage checks it each tick (`sampled_stage::apply`),
+//! as for an agent process.
 
+use safeswarm_control::age::AgeEstimator;
 use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{AgentState, Neighbor, Perception, System, Vec3};
 use safeswarm_scenario::Scenario;
@@ -16,6 +20,7 @@ use safeswarm_verify::stall::{GOAL_TOLERANCE, STALL_SPEED, STALL_WINDOW};
 
 use super::adversary::{Agent, View};
 use super::draw::mix;
+use super::silence::Silence;
 use super::spec::Adversary;
 use crate::drive::{Collected, Controls, Source, Tick};
 
@@ -123,17 +128,26 @@ pub struct Adversarial<'a> {
     adversary: Adversary,
     safety: bool,
     delay: Delay,
+    silence: Silence,
     history: Vec<History>,
     outputs: Vec<ControlOutput>,
     applied: Vec<Vec3>,
+    /// Per agent: the hold it estimates from the gaps between its answers,
+    /// as an agent process does (`safeswarm_control::age`).
+    holds: Vec<AgeEstimator>,
+    /// Per agent: the first tick it answers again after a silence.
+    quiet_until: Vec<u64>,
+    /// Per agent: silent this tick, its last command held.
+    held: Vec<bool>,
+    scratch: Vec<Neighbor>,
     watch: EndWatch,
 }
 
 impl<'a> Adversarial<'a> {
     /// Controls of `scenario` (its mode set) from `adversary`, filtered by
-    /// the mode when `safety`, under `delay`.
+    /// the mode when `safety`, under `delay` and `silence`.
     #[must_use]
-    pub fn new(scenario: &'a Scenario, adversary: Adversary, safety: bool, delay: Delay) -> Self {
+    pub fn new(scenario: &'a Scenario, adversary: Adversary, safety: bool, (delay, silence): (Delay, Silence)) -> Self {
         let n = scenario.system.n_agents();
         Self {
             scenario,
@@ -141,9 +155,14 @@ impl<'a> Adversarial<'a> {
             adversary,
             safety,
             delay,
+            silence,
             history: vec![History::new(delay.bounds().1); n],
             outputs: vec![ControlOutput::default(); n],
             applied: vec![Vec3::zeros(); n],
+            holds: vec![AgeEstimator::new(true); n],
+            quiet_until: vec![0; n],
+            held: vec![false; n],
+            scratch: Vec::new(),
             watch: EndWatch { moved: vec![0; n], distance: vec![None; n], last: 0 },
         }
     }
@@ -160,12 +179,13 @@ impl<'a> Adversarial<'a> {
             .collect()
     }
 
-    /// Agent i's command at tick k from its sample `age` ticks old.
-    fn command(&mut self, i: usize, k: u64, age: u64) -> Result<ControlOutput, String> {
+    /// Agent i's command at tick k from its sample `age` ticks old, for a
+    /// hold of `hold` ticks.
+    fn command(&mut self, i: usize, k: u64, age: u64, hold: u32) -> Result<ControlOutput, String> {
         let sample = self.history[i].get(k.saturating_sub(age), k);
         let safety = &mut self.system.safety;
         safety.age_ticks = u32::try_from(k - sample.k).unwrap_or(u32::MAX);
-        safety.hold_ticks = 1;
+        safety.hold_ticks = hold;
         safety.u_in_force = self.applied[i];
         let view = Perception { own: sample.own, neighbors: &sample.neighbors, leader: sample.leader, t: sample.t };
         let agent = Agent { index: i, target: self.scenario.targets[i], dim: self.system.dim };
@@ -202,10 +222,10 @@ impl Source for Adversarial<'_> {
     /// At 0 ms every command is computed from this tick's truth, as in
     /// `world run --in-process`, which skips the actuator stage: so does
     /// this source, and the agents' own rule alone is what those runs test.
-    /// Under delay the stage acts (docs/design.md §21); the liveness
-    /// reference (no safety) never has it.
+    /// Under delay or silences the stage acts (docs/design.md §21); the
+    /// liveness reference (no safety) never has it.
     fn actuator_guard(&self) -> bool {
-        self.safety && self.delay.base_ticks > 0
+        self.safety && (self.delay.base_ticks > 0 || self.silence.longest_ticks > 0)
     }
 
     fn begin(&mut self, _k: u64) -> Result<(), SourceError> {
@@ -219,17 +239,38 @@ impl Source for Adversarial<'_> {
         view: &Perception<'_>,
         controls: &mut Controls,
     ) -> Result<(), String> {
-        self.history[i].store(tick.k, view);
+        let k = tick.k;
+        self.history[i].store(k, view);
         self.watch(tick, i);
-        let o = self.command(i, tick.k, self.delay.age(i, tick.k))?;
+        self.held[i] = k < self.quiet_until[i];
+        if self.held[i] {
+            // Silent: its last command stays in force (collect checks it).
+            controls.u[i] = self.applied[i];
+            controls.nominal[i] = self.outputs[i].u_nominal;
+            return Ok(());
+        }
+        let hold = self.holds[i].on_sample(k, true).hold_ticks;
+        let o = self.command(i, k, self.delay.age(i, k), hold)?;
         controls.u[i] = o.u;
         controls.nominal[i] = o.u_nominal;
         self.applied[i] = o.u;
         self.outputs[i] = o;
+        self.quiet_until[i] = k + 1 + self.silence.after(i, k);
         Ok(())
     }
 
-    fn collect(&mut self, _: Tick<'_>, _: &mut Ledger, _: &mut Controls) -> Result<Collected, SourceError> {
+    /// In sampled mode each held command passes the world's held-command
+    /// stage, as an agent process's does (docs/design.md §20, (S16)).
+    fn collect(&mut self, tick: Tick<'_>, ledger: &mut Ledger, c: &mut Controls) -> Result<Collected, SourceError> {
+        if !self.safety || !crate::sampled_stage::applies(self.scenario) {
+            return Ok(Collected::Go);
+        }
+        for i in (0..self.held.len()).filter(|&i| self.held[i]) {
+            let staged = crate::sampled_stage::apply(self.scenario, tick.truth, i, c, ledger, &mut self.scratch);
+            if let Err(detail) = staged {
+                return Ok(Collected::Runaway { agent: i, detail });
+            }
+        }
         Ok(Collected::Go)
     }
 
@@ -240,7 +281,11 @@ impl Source for Adversarial<'_> {
 
 #[cfg(test)]
 mod tests {
+    use safeswarm_control::sampled::SafetyMode;
+    use safeswarm_verify::Summary;
+
     use super::*;
+    use crate::drive::{DriveOptions, Judges, drive};
 
     #[test]
     fn a_delay_has_mean_d_within_half_of_it_either_way() {
@@ -253,6 +298,68 @@ mod tests {
         let mean = ages.iter().sum::<u64>() as f64 / ages.len() as f64;
         assert!((mean - 100.0).abs() < 2.0, "mean {mean}");
         assert_eq!(d.age(2, 77), Delay::of_ms(100.0, 0.001, 3).age(2, 77));
+    }
+
+    /// `scenarios/two-agents.toml` in `mode` for `seconds`, under a `rush`
+    /// of 30 m/s² and `silence_ms` of silences: (the verifier's summary
+    /// with the ledger merged in, the controls of every tick).
+    fn silenced(mode: SafetyMode, silence_ms: f64, seconds: f64) -> (Summary, Vec<Vec<Vec3>>) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/two-agents.toml");
+        let mut sc = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        sc.system.safety.mode = mode;
+        sc.duration = seconds;
+        let adversary = crate::falsify::spec::parse("rush:mag=30:seed=4").unwrap_or_else(|e| panic!("{e}"));
+        let silence = Silence::of_ms(silence_ms, sc.dt, adversary.seed);
+        let mut source = Recorded {
+            inner: Adversarial::new(&sc, adversary, true, (Delay::of_ms(0.0, sc.dt, 4), silence)),
+            u: Vec::new(),
+        };
+        let mut judges = Judges::new(&sc);
+        drive(&sc, &mut source, &mut judges, &DriveOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+        (judges.ledger.merged(judges.verifier.summary(0.0)), source.u)
+    }
+
+    /// The source, with each tick's collected controls kept.
+    struct Recorded<'a> {
+        inner: Adversarial<'a>,
+        u: Vec<Vec<Vec3>>,
+    }
+
+    impl Source for Recorded<'_> {
+        type Error = SourceError;
+        fn actuator_guard(&self) -> bool {
+            self.inner.actuator_guard()
+        }
+        fn begin(&mut self, k: u64) -> Result<(), SourceError> {
+            self.inner.begin(k)
+        }
+        fn sensed(&mut self, t: Tick<'_>, i: usize, v: &Perception<'_>, c: &mut Controls) -> Result<(), String> {
+            self.inner.sensed(t, i, v, c)
+        }
+        fn collect(&mut self, t: Tick<'_>, l: &mut Ledger, c: &mut Controls) -> Result<Collected, SourceError> {
+            let got = self.inner.collect(t, l, c);
+            self.u.push(c.u.clone());
+            got
+        }
+        fn outputs(&self) -> Option<&[ControlOutput]> {
+            self.inner.outputs()
+        }
+    }
+
+    #[test]
+    fn a_silent_agents_command_is_held_and_sampled_mode_checks_it_on_the_truth() {
+        // Paper mode has no held-command stage: a silence holds the last
+        // command unchanged for whole runs of ticks.
+        let (_, quiet) = silenced(SafetyMode::Paper, 0.0, 2.0);
+        let (_, held) = silenced(SafetyMode::Paper, 100.0, 2.0);
+        let repeats = |u: &[Vec<Vec3>]| u.windows(2).filter(|w| w[0][0] == w[1][0]).count();
+        assert!(repeats(&held) > repeats(&quiet) + 100, "{} vs {}", repeats(&held), repeats(&quiet));
+        // Sampled mode: without silences every command is this tick's and
+        // none is checked; with them the stage replaces held ones.
+        let (fresh, _) = silenced(SafetyMode::Sampled, 0.0, 2.0);
+        let (staged, _) = silenced(SafetyMode::Sampled, 100.0, 2.0);
+        assert_eq!(fresh.beyond.guard_overrides, 0);
+        assert!(staged.beyond.guard_overrides > 0, "the stage acted on held commands");
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The counterexample files: each shrunk run written as DIR/case-NNN.toml
 //! (the scenario text under a comment header naming the mode, the SPEC,
-//! the delay, the first violation and the command), then run again from
+//! the delay, the silence, the first violation and the command), then run again from
 //! the file as `--reproduce` would (docs/falsify.md §5).
 
 use std::path::{Path, PathBuf};
@@ -32,12 +32,13 @@ pub(super) fn write_all(
         let c = &cases[*k];
         let file = config.out.join(format!("case-{:03}.toml", n + 1));
         let mode = config.modes[*m].name();
-        let command = command(&file, &c.adversary, c.delay_ms, mode);
+        let command = command(&file, &c.adversary, (c.delay_ms, c.silence_ms), mode);
         let first = s.verdict.first.clone().unwrap_or_else(|| unknown_violation(&s.verdict));
         let header = header(&[
             ("mode", mode.to_owned()),
             ("nominal", c.adversary.to_string()),
             ("delay_ms", c.delay_ms.to_string()),
+            ("silence_ms", c.silence_ms.to_string()),
             ("first violation", first.to_string()),
             ("shrunk from", format!("case {k} of seed {} ({} family)", config.seed, c.scene.family.name())),
             ("reproduce", command.clone()),
@@ -50,6 +51,7 @@ pub(super) fn write_all(
             mode: mode.into(),
             nominal: c.adversary.to_string(),
             delay_ms: c.delay_ms,
+            silence_ms: c.silence_ms,
             first_violation: first,
             case: *k,
             agents: (c.scene.agents.len(), s.scene.agents.len()),
@@ -71,6 +73,7 @@ fn confirm(config: &Config, written: &mut [Counterexample]) -> Result<(), Falsif
             file: PathBuf::from(&c.file),
             nominal: Some(c.nominal.clone()),
             delay_ms: Some(vec![c.delay_ms]),
+            silence_ms: Some(vec![c.silence_ms]),
             safety: mode.map(|m| vec![m.name().to_owned()]),
         };
         c.confirmed = reproduce(&request)?.unsafe_run;
@@ -100,11 +103,12 @@ fn header(lines: &[(&str, String)]) -> String {
     s
 }
 
-/// The one command that reproduces a counterexample.
+/// The one command that reproduces a counterexample: its file under
+/// `adversary` at (delay, longest silence) [ms] in `mode`.
 #[must_use]
-pub fn command(file: &Path, adversary: &Adversary, delay_ms: f64, mode: &str) -> String {
+pub fn command(file: &Path, adversary: &Adversary, (delay_ms, silence_ms): (f64, f64), mode: &str) -> String {
     format!(
-        "world falsify --reproduce {} --nominal {} --delay-ms {delay_ms} --safety {mode}",
+        "world falsify --reproduce {} --nominal {} --delay-ms {delay_ms} --silence-ms {silence_ms} --safety {mode}",
         shell_word(&file.display().to_string()),
         shell_word(&adversary.to_string()),
     )
@@ -125,11 +129,11 @@ mod tests {
     #[test]
     fn the_command_is_one_line_of_shell_words() {
         let a = spec::parse("random:mag=5:seed=7").unwrap_or_else(|e| panic!("{e}"));
-        let c = command(Path::new("runs/falsify/case-001.toml"), &a, 20.0, "paper");
+        let c = command(Path::new("runs/falsify/case-001.toml"), &a, (20.0, 100.0), "paper");
         assert_eq!(
             c,
             "world falsify --reproduce runs/falsify/case-001.toml --nominal random:mag=5:seed=7:hold=0.2 \
-             --delay-ms 20 --safety paper"
+             --delay-ms 20 --silence-ms 100 --safety paper"
         );
         assert_eq!(shell_word("a b"), "'a b'");
         assert_eq!(shell_word("it's"), "'it'\\''s'");

@@ -467,12 +467,7 @@ impl Remote<'_> {
         if !self.o.safety || !crate::sampled_stage::applies(self.scenario) {
             return Ok(());
         }
-        let held = controls.u[i];
-        if let Some(o) = crate::sampled_stage::check(self.scenario, tick.truth, i, &held, &mut self.held_scratch)? {
-            (controls.u[i], controls.nominal[i], controls.replaced[i]) = (o.u, o.u_nominal, true);
-            ledger.guard_overrides(1);
-        }
-        Ok(())
+        crate::sampled_stage::apply(self.scenario, tick.truth, i, controls, ledger, &mut self.held_scratch)
     }
 
     /// Applies faulty agent i's fallback; `Ok(true)`: it ends the run after

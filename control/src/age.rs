@@ -10,8 +10,8 @@
 //! each other every k' − k ticks: the hold. Lockstep is age 0, hold 1 by
 //! construction (the world waits for every command).
 
-use safeswarm_control::Vec3;
-use safeswarm_control::hold::MAX_TICKS;
+use crate::Vec3;
+use crate::hold::MAX_TICKS;
 
 /// Samples over which the largest age and hold are kept: one late sample
 /// (jitter) keeps the estimate up for this many commands.
