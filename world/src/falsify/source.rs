@@ -6,9 +6,11 @@
 //! computed from its perception at tick k − d_i(k), d_i(k) drawn from a
 //! hash of (seed, i, k) uniformly in [⌊D/2⌋, 2D − ⌊D/2⌋] (mean D), and at
 //! the first ticks from its oldest perception. An agent may fall silent
-//! ([`Silence`]): its last command stays in force, and in sampled mode the
-//! world's held-command stage checks it each tick (`sampled_stage::apply`),
-//! as for an agent process.
+//! ([`Silence`]): its last command stays in force. In sampled mode every
+//! command in force that was not computed on the tick's own sample (a
+//! delayed one, a held one) passes the world's held-command stage each
+//! tick (`sampled_stage::apply`), as a real-time world's agent processes'
+//! late and held commands do.
 
 use safeswarm_control::age::AgeEstimator;
 use safeswarm_control::system::ControlOutput;
@@ -137,8 +139,9 @@ pub struct Adversarial<'a> {
     holds: Vec<AgeEstimator>,
     /// Per agent: the first tick it answers again after a silence.
     quiet_until: Vec<u64>,
-    /// Per agent: silent this tick, its last command held.
-    held: Vec<bool>,
+    /// Per agent: the tick of the sample its command in force was computed
+    /// on (a real-time world's `applied_tick`).
+    sampled_at: Vec<u64>,
     scratch: Vec<Neighbor>,
     watch: EndWatch,
 }
@@ -161,7 +164,7 @@ impl<'a> Adversarial<'a> {
             applied: vec![Vec3::zeros(); n],
             holds: vec![AgeEstimator::new(true); n],
             quiet_until: vec![0; n],
-            held: vec![false; n],
+            sampled_at: vec![0; n],
             scratch: Vec::new(),
             watch: EndWatch { moved: vec![0; n], distance: vec![None; n], last: 0 },
         }
@@ -180,9 +183,10 @@ impl<'a> Adversarial<'a> {
     }
 
     /// Agent i's command at tick k from its sample `age` ticks old, for a
-    /// hold of `hold` ticks.
+    /// hold of `hold` ticks; notes the sample's tick.
     fn command(&mut self, i: usize, k: u64, age: u64, hold: u32) -> Result<ControlOutput, String> {
         let sample = self.history[i].get(k.saturating_sub(age), k);
+        self.sampled_at[i] = sample.k;
         let safety = &mut self.system.safety;
         safety.age_ticks = u32::try_from(k - sample.k).unwrap_or(u32::MAX);
         safety.hold_ticks = hold;
@@ -242,8 +246,7 @@ impl Source for Adversarial<'_> {
         let k = tick.k;
         self.history[i].store(k, view);
         self.watch(tick, i);
-        self.held[i] = k < self.quiet_until[i];
-        if self.held[i] {
+        if k < self.quiet_until[i] {
             // Silent: its last command stays in force (collect checks it).
             controls.u[i] = self.applied[i];
             controls.nominal[i] = self.outputs[i].u_nominal;
@@ -259,13 +262,15 @@ impl Source for Adversarial<'_> {
         Ok(())
     }
 
-    /// In sampled mode each held command passes the world's held-command
-    /// stage, as an agent process's does (docs/design.md §20, (S16)).
+    /// In sampled mode each command not computed on this tick's sample
+    /// (delayed or held) passes the world's held-command stage, as a
+    /// real-time world's late and held commands do (docs/design.md §20,
+    /// (S16): `applied_tick != k`).
     fn collect(&mut self, tick: Tick<'_>, ledger: &mut Ledger, c: &mut Controls) -> Result<Collected, SourceError> {
         if !self.safety || !crate::sampled_stage::applies(self.scenario) {
             return Ok(Collected::Go);
         }
-        for i in (0..self.held.len()).filter(|&i| self.held[i]) {
+        for i in (0..self.sampled_at.len()).filter(|&i| self.sampled_at[i] != tick.k) {
             let staged = crate::sampled_stage::apply(self.scenario, tick.truth, i, c, ledger, &mut self.scratch);
             if let Err(detail) = staged {
                 return Ok(Collected::Runaway { agent: i, detail });
@@ -280,96 +285,5 @@ impl Source for Adversarial<'_> {
 }
 
 #[cfg(test)]
-mod tests {
-    use safeswarm_control::sampled::SafetyMode;
-    use safeswarm_verify::Summary;
-
-    use super::*;
-    use crate::drive::{DriveOptions, Judges, drive};
-
-    #[test]
-    fn a_delay_has_mean_d_within_half_of_it_either_way() {
-        assert_eq!(Delay::of_ms(20.0, 0.001, 1).bounds(), (10, 30));
-        assert_eq!(Delay::of_ms(5.0, 0.001, 1).bounds(), (2, 8));
-        assert_eq!(Delay::of_ms(0.0, 0.001, 1).bounds(), (0, 0));
-        let d = Delay::of_ms(100.0, 0.001, 3);
-        let ages: Vec<u64> = (0..10_000).map(|k| d.age(2, k)).collect();
-        assert!(ages.iter().all(|a| (50..=150).contains(a)));
-        let mean = ages.iter().sum::<u64>() as f64 / ages.len() as f64;
-        assert!((mean - 100.0).abs() < 2.0, "mean {mean}");
-        assert_eq!(d.age(2, 77), Delay::of_ms(100.0, 0.001, 3).age(2, 77));
-    }
-
-    /// `scenarios/two-agents.toml` in `mode` for `seconds`, under a `rush`
-    /// of 30 m/s² and `silence_ms` of silences: (the verifier's summary
-    /// with the ledger merged in, the controls of every tick).
-    fn silenced(mode: SafetyMode, silence_ms: f64, seconds: f64) -> (Summary, Vec<Vec<Vec3>>) {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/two-agents.toml");
-        let mut sc = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
-        sc.system.safety.mode = mode;
-        sc.duration = seconds;
-        let adversary = crate::falsify::spec::parse("rush:mag=30:seed=4").unwrap_or_else(|e| panic!("{e}"));
-        let silence = Silence::of_ms(silence_ms, sc.dt, adversary.seed);
-        let mut source = Recorded {
-            inner: Adversarial::new(&sc, adversary, true, (Delay::of_ms(0.0, sc.dt, 4), silence)),
-            u: Vec::new(),
-        };
-        let mut judges = Judges::new(&sc);
-        drive(&sc, &mut source, &mut judges, &DriveOptions::default()).unwrap_or_else(|e| panic!("{e}"));
-        (judges.ledger.merged(judges.verifier.summary(0.0)), source.u)
-    }
-
-    /// The source, with each tick's collected controls kept.
-    struct Recorded<'a> {
-        inner: Adversarial<'a>,
-        u: Vec<Vec<Vec3>>,
-    }
-
-    impl Source for Recorded<'_> {
-        type Error = SourceError;
-        fn actuator_guard(&self) -> bool {
-            self.inner.actuator_guard()
-        }
-        fn begin(&mut self, k: u64) -> Result<(), SourceError> {
-            self.inner.begin(k)
-        }
-        fn sensed(&mut self, t: Tick<'_>, i: usize, v: &Perception<'_>, c: &mut Controls) -> Result<(), String> {
-            self.inner.sensed(t, i, v, c)
-        }
-        fn collect(&mut self, t: Tick<'_>, l: &mut Ledger, c: &mut Controls) -> Result<Collected, SourceError> {
-            let got = self.inner.collect(t, l, c);
-            self.u.push(c.u.clone());
-            got
-        }
-        fn outputs(&self) -> Option<&[ControlOutput]> {
-            self.inner.outputs()
-        }
-    }
-
-    #[test]
-    fn a_silent_agents_command_is_held_and_sampled_mode_checks_it_on_the_truth() {
-        // Paper mode has no held-command stage: a silence holds the last
-        // command unchanged for whole runs of ticks.
-        let (_, quiet) = silenced(SafetyMode::Paper, 0.0, 2.0);
-        let (_, held) = silenced(SafetyMode::Paper, 100.0, 2.0);
-        let repeats = |u: &[Vec<Vec3>]| u.windows(2).filter(|w| w[0][0] == w[1][0]).count();
-        assert!(repeats(&held) > repeats(&quiet) + 100, "{} vs {}", repeats(&held), repeats(&quiet));
-        // Sampled mode: without silences every command is this tick's and
-        // none is checked; with them the stage replaces held ones.
-        let (fresh, _) = silenced(SafetyMode::Sampled, 0.0, 2.0);
-        let (staged, _) = silenced(SafetyMode::Sampled, 100.0, 2.0);
-        assert_eq!(fresh.beyond.guard_overrides, 0);
-        assert!(staged.beyond.guard_overrides > 0, "the stage acted on held commands");
-    }
-
-    #[test]
-    fn the_history_gives_the_wanted_tick_or_the_oldest_kept() {
-        let mut h = History::new(3);
-        for k in 0..10 {
-            let own = AgentState::new(Vec3::new(k as f64, 0.0, 0.0), Vec3::zeros());
-            h.store(k, &Perception { own, neighbors: &[], leader: None, t: k as f64 });
-            assert_eq!(h.get(k.saturating_sub(2), k).k, k.saturating_sub(2));
-            assert_eq!(h.get(0, k).k, k.saturating_sub(3), "clamped to the oldest");
-        }
-    }
-}
+#[path = "source_tests.rs"]
+mod tests;
