@@ -59,6 +59,32 @@ fn paper_mode_is_falsified_and_the_counterexample_command_reproduces_it() {
     assert!(text.contains("UNSAFE: "), "{text}");
 }
 
+/// A campaign where every case has silences: its counterexample is
+/// confirmed, its command carries the silence and exits 3, and the same
+/// shrunk file without the silence is safe (exit 0): the silence is what
+/// breaks it, and `--reproduce` reproduces it.
+#[test]
+fn a_silent_counterexample_reproduces_only_with_its_silence() {
+    let dir = Scratch::new("falsify-silent");
+    let out = dir.path("cases");
+    let args = ["falsify", "--runs", "4", "--seed", "11", "--duration", "3", "--safety", "paper", "--json"];
+    let (code, stdout, stderr) =
+        run(&dir, "campaign", world().args(args).args(["--silence-ms", "100", "--out"]).arg(&out));
+    assert_eq!(code, 3, "{stderr}");
+    let report = json(&stdout);
+    let first = &report["counterexamples"][0];
+    assert_eq!((first["silence_ms"].as_f64(), first["confirmed"].as_bool()), (Some(100.0), Some(true)), "{first}");
+    let command = first["command"].as_str().expect("a command");
+    assert!(command.contains(" --silence-ms 100 "), "{command}");
+    let words: Vec<&str> = command.split_whitespace().collect();
+    let (again, text, err) = run(&dir, "silent", world().args(&words[1..]));
+    assert_eq!(again, 3, "{command}: {text}\n{err}");
+    let quiet_command = command.replace("--silence-ms 100", "--silence-ms 0");
+    let quiet: Vec<&str> = quiet_command.split_whitespace().collect();
+    let (code, text, err) = run(&dir, "quiet", world().args(&quiet[1..]));
+    assert_eq!(code, 0, "the same file without silences is safe: {text}\n{err}");
+}
+
 #[test]
 fn the_json_report_has_its_keys_and_does_not_depend_on_the_thread_count() {
     let dir = Scratch::new("falsify-json");
@@ -98,13 +124,14 @@ fn bad_input_exits_2_naming_the_flag() {
     let dir = Scratch::new("falsify-bad");
     let missing = dir.path("missing.toml");
     let m = missing.to_str().expect("UTF-8");
-    let table: [(&[&str], &str); 7] = [
+    let table: [(&[&str], &str); 8] = [
         (&["falsify", "--reproduce", m, "--nominal", "chase:speed=3"], "--nominal `chase:speed=3`"),
         (&["falsify", "--reproduce", m, "--nominal", "sprint"], "is not an adversary kind"),
         (&["falsify", "--runs", "1", "--safety", "paper,careful"], "--safety: "),
         (&["falsify", "--reproduce", m], "--reproduce: "),
         (&["falsify", "--runs", "1", "--delay-ms", "0,-5"], "--delay-ms: "),
         (&["falsify", "--runs", "1", "--silence-ms", "100,20000"], "--silence-ms: every silence must be"),
+        (&["falsify", "--runs", "1", "--silence-ms", "-1"], "--silence-ms: every silence must be"),
         (&["falsify", "--reproduce", m, "--silence-ms", "0,100"], "--silence-ms: --reproduce runs one case"),
     ];
     for (k, (args, says)) in table.iter().enumerate() {

@@ -36,7 +36,7 @@ pub enum Command {
     /// smallest that keeps it safe (exit 0; 3 when none of the list does).
     SweepUmax(SweepArgs),
     /// Search for unsafe runs: generated scenarios, adversarial nominal
-    /// controllers, delays, every safety mode; shrink each unsafe run to a
+    /// controllers, delays, silences, every safety mode; shrink each unsafe run to a
     /// file that reproduces it (exit 0 none found, 3 some).
     Falsify(FalsifyArgs),
     /// Run agents of a world on another host here, over Zenoh (that world
@@ -282,13 +282,13 @@ pub struct FalsifyArgs {
     #[arg(long, value_delimiter = ',', value_name = "MODE[,MODE...]")]
     pub safety: Option<Vec<String>>,
     /// Mean delays of the agents' samples [ms], comma-separated; jitter ±50 %
-    /// (default 0,5,20,100).
-    #[arg(long, value_delimiter = ',', value_name = "MS[,MS...]")]
+    /// (default 0,5,20,100; with --reproduce one, default 0).
+    #[arg(long, value_delimiter = ',', value_name = "MS[,MS...]", allow_negative_numbers = true)]
     pub delay_ms: Option<Vec<f64>>,
     /// Longest silences of an agent [ms], comma-separated: an agent that
     /// answers a tick may miss the next ones, up to this long, its last
-    /// command in force (default 0,100).
-    #[arg(long, value_delimiter = ',', value_name = "MS[,MS...]")]
+    /// command in force (default 0,100; with --reproduce one, default 0).
+    #[arg(long, value_delimiter = ',', value_name = "MS[,MS...]", allow_negative_numbers = true)]
     pub silence_ms: Option<Vec<f64>>,
     /// Worker threads (default: every core).
     #[arg(long, conflicts_with = "reproduce")]

@@ -310,4 +310,43 @@ mod tests {
         }
         assert!(Config::check(request(0)).is_err_and(|e| e.to_string().starts_with("--runs: ")));
     }
+
+    #[test]
+    fn the_table_lists_delays_then_silences_then_all_and_their_counts_agree() {
+        let out = std::env::temp_dir().join(format!("safeswarm-falsify-table-{}", std::process::id()));
+        let request = Request {
+            runs: 4,
+            seed: 3,
+            safety: Some(vec!["paper".into()]),
+            delays_ms: Some(vec![0.0, 5.0]),
+            silences_ms: Some(vec![0.0, 1000.0]),
+            threads: Some(1),
+            out: out.clone(),
+            duration: 1.0,
+            progress: false,
+        };
+        let report =
+            Config::check(request).map_err(|e| e.to_string()).and_then(|c| falsify(&c).map_err(|e| e.to_string()));
+        let _ = std::fs::remove_dir_all(&out);
+        let report = report.unwrap_or_else(|e| panic!("{e}"));
+        let text = super::super::table(&report);
+        let rows: Vec<&str> = text.lines().skip(2).take(5).collect();
+        let end = text.lines().nth(1).and_then(|h| h.find("runs")).unwrap_or_default() + "runs".len();
+        let labels = [("delay 0 ms", 2), ("delay 5 ms", 2), ("silence 0 ms", 2), ("silence 1000 ms", 2), ("all", 4)];
+        for (row, (label, runs)) in rows.iter().zip(labels) {
+            assert!(row.starts_with(&format!("paper     {label} ")), "{text}");
+            assert_eq!(
+                row.get(end - 6..end).map(str::trim),
+                Some(runs.to_string().as_str()),
+                "runs under its header: {text}"
+            );
+        }
+        let sum = |by: &BTreeMap<String, Counts>| {
+            by.values().map(|c| (c.runs, c.unsafe_runs)).fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+        };
+        let total = &report.per_mode_total["paper"];
+        assert_eq!(sum(&report.per_mode["paper"]), (total.runs, total.unsafe_runs));
+        assert_eq!(sum(&report.per_mode_silence["paper"]), (total.runs, total.unsafe_runs));
+        assert_eq!((report.per_mode_silence["paper"]["1000"].runs, total.runs), (2, 4), "cases 2 and 3 are silent");
+    }
 }

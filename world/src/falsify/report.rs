@@ -1,7 +1,7 @@
-//! What a campaign found: counts per mode and delay, per mode and longest
-//! silence, the counterexamples
-//! written, and the report for people ([`table`]) or as JSON (`Report`'s
-//! `Serialize`; docs/falsify.md §6 lists the keys).
+//! What a campaign found: counts per mode and delay and per mode and
+//! longest silence, the counterexamples written, and the report for people
+//! ([`table`]) or as JSON (`Report`'s `Serialize`; docs/falsify.md §6 lists
+//! the keys).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -159,7 +159,7 @@ pub struct Report {
     pub per_mode: BTreeMap<String, BTreeMap<String, Counts>>,
     /// Mode → longest silence [ms, as text] → counts (over every delay).
     pub per_mode_silence: BTreeMap<String, BTreeMap<String, Counts>>,
-    /// Mode → counts over every delay.
+    /// Mode → counts over every case.
     pub per_mode_total: BTreeMap<String, Counts>,
     /// The counterexamples written.
     pub counterexamples: Vec<Counterexample>,
@@ -188,7 +188,7 @@ pub fn table(r: &Report) -> String {
         list(&r.silences_ms),
         r.wall_time_s,
     );
-    s.push_str("mode      cases             runs  unsafe  collision  constraint  runaway  worst d/r");
+    s.push_str("mode      cases                runs  unsafe  collision  constraint  runaway  worst d/r");
     s.push_str("  goals (alone)  stalls  t goals (alone)\n");
     for mode in &r.modes {
         let rows = [("delay", &r.delays_ms, &r.per_mode), ("silence", &r.silences_ms, &r.per_mode_silence)];
@@ -219,7 +219,7 @@ fn row(s: &mut String, mode: &str, cases: &str, c: &Counts) {
     };
     let _ = writeln!(
         s,
-        "{mode:<8}  {cases:<14}  {:>6}  {:>6}  {:>9}  {:>10}  {:>7}  {worst:>9}  {goals:<13}  {:>6}  {time}",
+        "{mode:<8}  {cases:<17}  {:>6}  {:>6}  {:>9}  {:>10}  {:>7}  {worst:>9}  {goals:<13}  {:>6}  {time}",
         c.runs, c.unsafe_runs, c.collisions, c.constraint_breaches, c.runaways, c.stalls,
     );
 }

@@ -1,7 +1,7 @@
 //! The counterexample files: each shrunk run written as DIR/case-NNN.toml
 //! (the scenario text under a comment header naming the mode, the SPEC,
-//! the delay, the silence, the first violation and the command), then run again from
-//! the file as `--reproduce` would (docs/falsify.md §5).
+//! the delay, the silence, the first violation and the command), then run
+//! again from the file as `--reproduce` would (docs/falsify.md §5).
 
 use std::path::{Path, PathBuf};
 
