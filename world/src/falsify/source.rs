@@ -13,6 +13,7 @@
 //! late and held commands do.
 
 use safeswarm_control::age::AgeEstimator;
+use safeswarm_control::sampled::SafetyMode;
 use safeswarm_control::system::ControlOutput;
 use safeswarm_control::{AgentState, Neighbor, Perception, System, Vec3};
 use safeswarm_scenario::Scenario;
@@ -188,9 +189,13 @@ impl<'a> Adversarial<'a> {
         let sample = self.history[i].get(k.saturating_sub(age), k);
         self.sampled_at[i] = sample.k;
         let safety = &mut self.system.safety;
-        safety.age_ticks = u32::try_from(k - sample.k).unwrap_or(u32::MAX);
-        safety.hold_ticks = hold;
-        safety.u_in_force = self.applied[i];
+        // As in an agent process (agent/src/node.rs): the sample's age and
+        // the hold enter the rule in sampled mode only.
+        if safety.mode == SafetyMode::Sampled {
+            safety.age_ticks = u32::try_from(k - sample.k).unwrap_or(u32::MAX);
+            safety.hold_ticks = hold;
+            safety.u_in_force = self.applied[i];
+        }
         let view = Perception { own: sample.own, neighbors: &sample.neighbors, leader: sample.leader, t: sample.t };
         let agent = Agent { index: i, target: self.scenario.targets[i], dim: self.system.dim };
         let own = self.system.agents[i].nominal;

@@ -1,6 +1,5 @@
 //! Tests of the falsifier's source: delays, silences and the stage.
 
-use safeswarm_control::sampled::SafetyMode;
 use safeswarm_verify::Summary;
 
 use super::*;
@@ -30,6 +29,8 @@ struct Run {
     /// Each tick: agent 0's hold estimate when it answered, `None` when it
     /// was silent.
     hold0: Vec<Option<u32>>,
+    /// Each tick: the age its rule was given when agent 0 answered.
+    age0: Vec<u32>,
 }
 
 /// `scenarios/two-agents.toml` in `mode` for `seconds`, under a `rush` of
@@ -42,11 +43,11 @@ fn silenced(mode: SafetyMode, (delay_ms, silence_ms): (f64, f64), seconds: f64) 
     let adversary = crate::falsify::spec::parse("rush:mag=30:seed=4").unwrap_or_else(|e| panic!("{e}"));
     let lags = (Delay::of_ms(delay_ms, sc.dt, 4), Silence::of_ms(silence_ms, sc.dt, adversary.seed));
     let inner = Adversarial::new(&sc, adversary, true, lags);
-    let mut source = Recorded { inner, own: Vec::new(), applied: Vec::new(), hold0: Vec::new() };
+    let mut source = Recorded { inner, own: Vec::new(), applied: Vec::new(), hold0: Vec::new(), age0: Vec::new() };
     let mut judges = Judges::new(&sc);
     drive(&sc, &mut source, &mut judges, &DriveOptions::default()).unwrap_or_else(|e| panic!("{e}"));
     let summary = judges.ledger.merged(judges.verifier.summary(0.0));
-    Run { summary, own: source.own, applied: source.applied, hold0: source.hold0 }
+    Run { summary, own: source.own, applied: source.applied, hold0: source.hold0, age0: source.age0 }
 }
 
 /// The source, with what each tick did kept.
@@ -55,6 +56,7 @@ struct Recorded<'a> {
     own: Vec<Vec<Vec3>>,
     applied: Vec<Vec<Vec3>>,
     hold0: Vec<Option<u32>>,
+    age0: Vec<u32>,
 }
 
 impl Source for Recorded<'_> {
@@ -70,6 +72,7 @@ impl Source for Recorded<'_> {
         if i == 0 {
             let answered = self.inner.sampled_at[0] == t.k;
             self.hold0.push(answered.then_some(self.inner.system.safety.hold_ticks));
+            self.age0.push(self.inner.system.safety.age_ticks);
         }
         got
     }
@@ -113,6 +116,11 @@ fn a_delayed_command_passes_the_stage_as_a_late_one_does_in_real_time() {
     assert!(delayed.summary.beyond.guard_overrides > 0);
     let paper = silenced(SafetyMode::Paper, (20.0, 0.0), 2.0);
     assert_eq!(paper.summary.beyond.guard_overrides, 0, "paper mode has no stage");
+    // The sample's age enters the rule in sampled mode only, as in an
+    // agent process: the guarded rule acts on the old sample as it is.
+    assert!(delayed.age0.iter().any(|&a| a >= 10), "ages of 10–30 ticks at 20 ms");
+    let guarded = silenced(SafetyMode::Guarded, (20.0, 0.0), 2.0);
+    assert!(guarded.age0.iter().all(|&a| a == 0));
 }
 
 #[test]
