@@ -124,7 +124,7 @@ fn bad_input_exits_2_naming_the_flag() {
     let dir = Scratch::new("falsify-bad");
     let missing = dir.path("missing.toml");
     let m = missing.to_str().expect("UTF-8");
-    let table: [(&[&str], &str); 8] = [
+    let table: [(&[&str], &str); 9] = [
         (&["falsify", "--reproduce", m, "--nominal", "chase:speed=3"], "--nominal `chase:speed=3`"),
         (&["falsify", "--reproduce", m, "--nominal", "sprint"], "is not an adversary kind"),
         (&["falsify", "--runs", "1", "--safety", "paper,careful"], "--safety: "),
@@ -132,6 +132,10 @@ fn bad_input_exits_2_naming_the_flag() {
         (&["falsify", "--runs", "1", "--delay-ms", "0,-5"], "--delay-ms: "),
         (&["falsify", "--runs", "1", "--silence-ms", "100,20000"], "--silence-ms: every silence must be"),
         (&["falsify", "--runs", "1", "--silence-ms", "-1"], "--silence-ms: every silence must be"),
+        (
+            &["falsify", "--runs", "1", "--silence-ms", "0.4"],
+            "--silence-ms: a nonzero value must be at least half a tick",
+        ),
         (&["falsify", "--reproduce", m, "--silence-ms", "0,100"], "--silence-ms: --reproduce runs one case"),
     ];
     for (k, (args, says)) in table.iter().enumerate() {

@@ -91,12 +91,16 @@ impl Config {
             let value = r.threads.map_or_else(String::new, |t| t.to_string());
             usage("--threads", &format!("must be in [1, {MAX_THREADS}]"), value)
         })?;
+        let delays_ms = check_delays(r.delays_ms.as_deref().unwrap_or(&DEFAULT_DELAYS_MS))?;
+        let silences_ms = check_silences(r.silences_ms.as_deref().unwrap_or(&DEFAULT_SILENCES_MS))?;
+        check_ticks("--delay-ms", &delays_ms, super::scene::DT)?;
+        check_ticks("--silence-ms", &silences_ms, super::scene::DT)?;
         Ok(Config {
             runs: r.runs,
             seed: r.seed,
             modes: parse_modes(r.safety.as_deref())?,
-            delays_ms: check_delays(r.delays_ms.as_deref().unwrap_or(&DEFAULT_DELAYS_MS))?,
-            silences_ms: check_silences(r.silences_ms.as_deref().unwrap_or(&DEFAULT_SILENCES_MS))?,
+            delays_ms,
+            silences_ms,
             threads,
             out: r.out,
             duration: r.duration,
@@ -161,6 +165,23 @@ pub fn check_silences(silences: &[f64]) -> Result<Vec<f64>, FalsifyError> {
     check_ms(("--silence-ms", "silence"), silences, MAX_SILENCE_MS)
 }
 
+/// A nonzero delay or silence of `flag` [ms] must last at least half a
+/// tick of `dt` [s]: it is taken as round(ms / (1000 dt)) ticks, and a
+/// shorter one would be none under its own name.
+///
+/// # Errors
+/// The first such value.
+pub fn check_ticks(flag: &'static str, values: &[f64], dt: f64) -> Result<(), FalsifyError> {
+    match values.iter().find(|&&v| v > 0.0 && (v / (1000.0 * dt)).round() < 1.0) {
+        Some(v) => Err(FalsifyError::Usage {
+            flag,
+            rule: format!("a nonzero value must be at least half a tick ({} ms at dt = {dt} s)", 500.0 * dt),
+            value: v.to_string(),
+        }),
+        None => Ok(()),
+    }
+}
+
 /// A list of milliseconds of `flag` (a `what` each), each once, in order:
 /// finite, in [0, `max`].
 fn check_ms((flag, what): (&'static str, &str), values: &[f64], max: f64) -> Result<Vec<f64>, FalsifyError> {
@@ -207,6 +228,13 @@ mod tests {
             let e = check_silences(&[d]).map(|_| ()).unwrap_err();
             assert!(e.to_string().starts_with("--silence-ms: every silence must be"), "{e}");
         }
+        let short = check_ticks("--silence-ms", &[0.0, 0.4, 100.0], 0.001).unwrap_err();
+        assert_eq!(
+            short.to_string(),
+            "--silence-ms: a nonzero value must be at least half a tick (0.5 ms at dt = 0.001 s) (got 0.4)"
+        );
+        assert!(check_ticks("--delay-ms", &[0.0, 0.5, 5.0], 0.001).is_ok());
+        assert!(check_ticks("--delay-ms", &[5.0], 0.02).is_err_and(|e| e.to_string().contains("10 ms at dt = 0.02 s")));
         let none = check_silences(&[]).map(|_| ()).unwrap_err();
         assert_eq!(none.to_string(), "--silence-ms: must give a silence (got none)");
     }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use safeswarm_scenario::Scenario;
 use serde::Serialize;
 
-use super::config::{check_delays, check_silences, parse_modes};
+use super::config::{check_delays, check_silences, check_ticks, parse_modes};
 use super::judge::FirstViolation;
 use super::run::{Setting, run};
 use super::{FalsifyError, spec};
@@ -55,7 +55,8 @@ pub struct Reproduced {
 ///
 /// # Errors
 /// The SPEC does not parse, more than one mode, delay or silence is given (all
-/// checked before the file is read), or the file does not load.
+/// checked before the file is read), the file does not load, or a delay or
+/// silence is shorter than half of its tick.
 pub fn reproduce(r: &Reproduce) -> Result<Reproduced, FalsifyError> {
     let adversary = spec::parse(r.nominal.as_deref().unwrap_or("own"))?;
     let mode = r.safety.as_ref().map(|names| one("--safety", parse_modes(Some(names))?)).transpose()?;
@@ -63,6 +64,8 @@ pub fn reproduce(r: &Reproduce) -> Result<Reproduced, FalsifyError> {
     let silence = r.silence_ms.as_ref().map(|d| one("--silence-ms", check_silences(d)?)).transpose()?;
     let silence_ms = silence.unwrap_or(0.0);
     let scenario = Scenario::load(&r.file).map_err(FalsifyError::Reproduce)?;
+    check_ticks("--delay-ms", &[delay_ms], scenario.dt)?;
+    check_ticks("--silence-ms", &[silence_ms], scenario.dt)?;
     let mode = mode.unwrap_or(scenario.system.safety.mode);
     let verdict = run(&scenario, &Setting { mode, safety: true, adversary, delay_ms, silence_ms })?;
     Ok(Reproduced {
