@@ -311,6 +311,13 @@ fn the_undirected_flocking_runaway_is_caught_by_the_monitor() {
         assert_eq!(m["runaway"][k], w["runaway"][k], "{k}: monitor {} world {}", m["runaway"], w["runaway"]);
     }
     assert!(m["violations"].as_array().unwrap().iter().any(|v| v["kind"] == "runaway"));
-    assert_eq!(m["ticks"], w["ticks"], "the monitor saw every tick the world observed");
+    // A lockstep world does not wait for its monitor: one that falls behind
+    // (a loaded machine) skips the oldest ticks, counting those after its
+    // first, so the ticks before its first, the ticks seen and those lost
+    // are every tick the world observed (from tick 0).
+    let count = |k: &str| m[k].as_u64().unwrap_or_else(|| panic!("{k} in {m}"));
+    assert_eq!(w["first_tick"], 0, "{w}");
+    let accounted = count("first_tick") + count("ticks") + count("lost_samples");
+    assert_eq!(Some(accounted), w["ticks"].as_u64(), "the monitor accounted for every tick: {m}");
     assert_clean(&name);
 }
