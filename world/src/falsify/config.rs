@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use safeswarm_control::sampled::SafetyMode;
 
+use super::source::ticks_of_ms;
 use super::{FalsifyError, MODES};
 use crate::parallel::{MAX_THREADS, thread_count};
 
@@ -166,13 +167,13 @@ pub fn check_silences(silences: &[f64]) -> Result<Vec<f64>, FalsifyError> {
 }
 
 /// A nonzero delay or silence of `flag` [ms] must last at least half a
-/// tick of `dt` [s]: it is taken as round(ms / (1000 dt)) ticks, and a
-/// shorter one would be none under its own name.
+/// tick of `dt` [s]: it is taken as [`ticks_of_ms`] ticks, and a shorter
+/// one would be none under its own name.
 ///
 /// # Errors
 /// The first such value.
 pub fn check_ticks(flag: &'static str, values: &[f64], dt: f64) -> Result<(), FalsifyError> {
-    match values.iter().find(|&&v| v > 0.0 && (v / (1000.0 * dt)).round() < 1.0) {
+    match values.iter().find(|&&v| v > 0.0 && ticks_of_ms(v, dt) == 0) {
         Some(v) => Err(FalsifyError::Usage {
             flag,
             rule: format!("a nonzero value must be at least half a tick ({} ms at dt = {dt} s)", 500.0 * dt),

@@ -10,6 +10,7 @@
 //! process's.
 
 use super::draw::{mix, unit};
+use super::source::ticks_of_ms;
 
 /// The chance that an agent falls silent after one of its answers (0.02:
 /// with a longest silence of 100 ticks, silences of 50 ticks on average
@@ -30,10 +31,10 @@ pub struct Silence {
 
 impl Silence {
     /// A longest silence of `ms` milliseconds at a tick of `dt` seconds,
-    /// round(ms / (1000 dt)) ticks.
+    /// [`ticks_of_ms`] ticks.
     #[must_use]
     pub fn of_ms(ms: f64, dt: f64, seed: u64) -> Self {
-        Self { longest_ticks: (ms / (1000.0 * dt)).round().max(0.0) as u64, seed }
+        Self { longest_ticks: ticks_of_ms(ms, dt), seed }
     }
 
     /// How many ticks agent i answers none of after answering at tick k

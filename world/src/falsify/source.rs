@@ -47,11 +47,18 @@ pub struct Delay {
     pub seed: u64,
 }
 
+/// `ms` milliseconds as whole ticks of `dt` seconds: round(ms / (1000 dt))
+/// (a delay's D, a silence's longest L).
+#[must_use]
+pub fn ticks_of_ms(ms: f64, dt: f64) -> u64 {
+    (ms / (1000.0 * dt)).round().max(0.0) as u64
+}
+
 impl Delay {
-    /// `ms` milliseconds at a tick of `dt` seconds, D = round(ms / (1000 dt)).
+    /// `ms` milliseconds at a tick of `dt` seconds, D = [`ticks_of_ms`].
     #[must_use]
     pub fn of_ms(ms: f64, dt: f64, seed: u64) -> Self {
-        Self { base_ticks: (ms / (1000.0 * dt)).round().max(0.0) as u64, seed }
+        Self { base_ticks: ticks_of_ms(ms, dt), seed }
     }
 
     /// The shortest and longest age [ticks]: ⌊D/2⌋ and 2D − ⌊D/2⌋.
