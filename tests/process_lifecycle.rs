@@ -420,6 +420,39 @@ fn run_files_are_private_to_their_user() {
     assert_clean(&run);
 }
 
+/// The world's agents do not look through the run's files themselves (at
+/// N = 256 their looks made the start O(N²)): the world looks once they
+/// have connected. A file of another user made while they connect (here
+/// by agent 1's program, a script, just before it starts the agent) ends
+/// the run with exit 2 naming the file and its owner, and nothing is left.
+#[test]
+fn a_file_of_another_user_made_while_the_agents_connect_is_refused() {
+    if my_uid() != 0 {
+        eprintln!("skipped: a file of another user needs root to make");
+        return;
+    }
+    let run = run_name("squat");
+    let dir = Scratch::new("squat");
+    let prefix = safeswarm_wire::RunName::new(&run).unwrap().shm_prefix();
+    let squat = format!("/dev/shm/{prefix}squat");
+    let script = format!(
+        "#!/bin/bash\ntouch {squat} && chown 65534 {squat}\nexec -a agent \"{}\" \"$@\"\n",
+        env!("CARGO_BIN_EXE_world")
+    );
+    common::install_script(&script, &dir.path("squatter"));
+    let text = std::fs::read_to_string(scenario("cross.toml")).unwrap();
+    let at = text.match_indices("[[agents]]\n").nth(1).expect("a second agent").0;
+    let text = format!("{}[[agents]]\nagent_bin = \"squatter\"\n{}", &text[..at], &text[at + 11..]);
+    let sc = dir.path("cross-squat.toml");
+    std::fs::write(&sc, text).unwrap();
+    let out = world().arg("run").arg(&sc).args(["--run-name", &run, "--duration", "0.2"]).output().unwrap();
+    let _ = std::fs::remove_file(&squat);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains(&format!("{squat} belongs to uid 65534")), "{}", stderr(&out));
+    assert!(processes_of(&run).is_empty());
+    assert_clean(&run);
+}
+
 /// Item 9: a run directory planted as a symbolic link, or left open to
 /// others, is refused with exit 2 naming it; nothing is written through it.
 #[test]

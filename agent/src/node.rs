@@ -21,7 +21,7 @@ use safeswarm_scenario::Scenario;
 use safeswarm_wire::RunName;
 use safeswarm_wire::auth::{KEY_TIMEOUT, Key};
 use safeswarm_wire::messages::{Command, CommandStatus, Mode, RunInfo, Sensing};
-use safeswarm_wire::naming::{agent_node, create_node};
+use safeswarm_wire::naming::{agent_node, create_agent_node, restrict_shared_memory};
 use safeswarm_wire::run_info::{injection, overrides};
 use safeswarm_wire::wake::WakePath;
 
@@ -148,8 +148,13 @@ impl AgentNode {
     pub fn connect_with_key(run: &RunName, id: usize, key: Key) -> Result<Self, ConnectError> {
         let config = agent_config(run)?;
         let name = agent_node(id).as_str().try_into().map_err(ConnectError::NodeName)?;
-        let node = create_node(run, &config, &name)?;
+        let node = create_agent_node(run, &config, &name)?;
         let (info, scenario, world) = crate::startup::static_data(&node, run)?;
+        // The process that spawned this one looks through the run's files
+        // once its agents have connected; anyone else's agent looks itself.
+        if !world.is_parent() {
+            restrict_shared_memory(run)?;
+        }
         let n = scenario.system.n_agents();
         if id >= n {
             return Err(ConnectError::NoSuchAgent { n });

@@ -29,14 +29,16 @@ pub(crate) fn static_data(
     run: &RunName,
 ) -> Result<(RunInfo, Scenario, WorldWatch), ConnectError> {
     let start = Instant::now();
-    let mut watch = WorldWatch::find(node.config());
+    // No scan of the node registry yet: the static data names the world,
+    // usually within the first look; only a longer wait looks for it.
+    let mut watch = WorldWatch::default();
     let no_world = |why| ConnectError::NoWorld { run: run.to_string(), why, waited: start.elapsed() };
-    let gone = || {
+    let mut gone = || {
         if signals::requested().is_some() {
             Some("interrupted while waiting for it")
         } else if start.elapsed() >= STARTUP_TIMEOUT {
             Some("no static data")
-        } else if start.elapsed() > POLL && !watch.alive(node.config(), None) {
+        } else if start.elapsed() > POLL && !watch.alive_or_find(node.config()) {
             Some("no world process in the run")
         } else {
             None

@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
+use safeswarm_os::child_exit;
 use safeswarm_wire::RunName;
 use safeswarm_wire::auth::{Credential, Key};
 use safeswarm_wire::messages::Sensing;
@@ -239,15 +240,37 @@ impl Children {
     pub fn stop_agents(&mut self, timeout: Duration) {
         let start = Instant::now();
         while self.agents.iter().any(Option::is_some) && start.elapsed() < timeout {
-            for c in &mut self.agents {
-                if c.as_mut().is_some_and(|ch| matches!(ch.try_wait(), Ok(Some(_)))) {
-                    *c = None;
-                }
-            }
+            self.reap_exited_agents();
             std::thread::sleep(Duration::from_millis(5));
         }
         let mut rest: Vec<Child> = self.agents.iter_mut().filter_map(Option::take).collect();
         stop_all(&mut rest);
+    }
+
+    /// Reaps the agents that have exited. One `waitid` names each exited
+    /// child, so a look costs a system call or two per exit; looking at
+    /// every agent with `wait4` instead cost 256 calls every 5 ms at the
+    /// end of a run of N = 256 (docs/runtime.md §24). An exited child that
+    /// is not an agent (the monitor) makes it look at every agent.
+    fn reap_exited_agents(&mut self) {
+        while let Some(pid) = child_exit::exited_child() {
+            let Some(slot) = self.agents.iter_mut().find(|c| c.as_ref().is_some_and(|ch| ch.id() == pid)) else {
+                return self.reap_each_agent();
+            };
+            if !slot.as_mut().is_some_and(|ch| matches!(ch.try_wait(), Ok(Some(_)))) {
+                return;
+            }
+            *slot = None;
+        }
+    }
+
+    /// Reaps the agents that have exited, looking at each.
+    fn reap_each_agent(&mut self) {
+        for c in &mut self.agents {
+            if c.as_mut().is_some_and(|ch| matches!(ch.try_wait(), Ok(Some(_)))) {
+                *c = None;
+            }
+        }
     }
 
     /// Waits up to `timeout` for the monitor to finish, then stops it.

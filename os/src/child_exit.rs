@@ -12,14 +12,30 @@
 /// true: the caller then looks at each child, as it would without this.
 #[must_use]
 pub fn any_child_exited() -> bool {
+    match look() {
+        Ok(pid) => pid.is_some(),
+        Err(e) => e.raw_os_error() != Some(libc::ECHILD),
+    }
+}
+
+/// The process id of some child that has exited and not been reaped yet
+/// (it stays waitable); `None` when none has, or `waitid` fails.
+#[must_use]
+pub fn exited_child() -> Option<u32> {
+    look().ok().flatten()
+}
+
+/// One `waitid(P_ALL, …, WEXITED | WNOHANG | WNOWAIT)`.
+fn look() -> std::io::Result<Option<u32>> {
     // SAFETY: a zeroed siginfo_t is valid; waitid writes at most one into it.
     let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
     // SAFETY: valid pointer to `info`; WNOWAIT leaves the child waitable,
     // so no other reaper in this process loses its status.
     let rc = unsafe { libc::waitid(libc::P_ALL, 0, &raw mut info, libc::WEXITED | libc::WNOHANG | libc::WNOWAIT) };
     if rc != 0 {
-        return std::io::Error::last_os_error().raw_os_error() != Some(libc::ECHILD);
+        return Err(std::io::Error::last_os_error());
     }
     // SAFETY: waitid filled `info` (si_pid stays 0 when no child is waitable).
-    unsafe { info.si_pid() != 0 }
+    let pid = unsafe { info.si_pid() };
+    Ok(u32::try_from(pid).ok().filter(|&p| p != 0))
 }

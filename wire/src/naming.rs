@@ -219,7 +219,9 @@ impl From<crate::global_mgmt::SegmentError> for NodeError {
 
 /// Creates node `name` in the run's namespace, with iceoryx2's signal
 /// handling disabled ([`crate::signals`]), the run's shared memory
-/// owner-only from its creation ([`crate::global_mgmt`]).
+/// owner-only from its creation ([`crate::global_mgmt`]); the run's
+/// shared-memory files are looked through before and after
+/// ([`restrict_shared_memory`]).
 ///
 /// The run's directory is made first; a node of another process created
 /// while a leaving process removes an empty namespace finds its directory
@@ -236,8 +238,27 @@ pub fn create_node(
     config: &Config,
     name: &iceoryx2::prelude::NodeName,
 ) -> Result<iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>, NodeError> {
-    let root = run.root_dir()?;
     restrict_shared_memory(run)?;
+    let node = create_agent_node(run, config, name)?;
+    restrict_shared_memory(run)?;
+    Ok(node)
+}
+
+/// [`create_node`] without its two looks through the run's shared-memory
+/// files ([`restrict_shared_memory`]), for an agent: N agents each reading
+/// every file of the run (about nine per agent) made a start O(N²). The
+/// process that spawned the agents (the world, a joining host's bridge)
+/// looks once they have connected; an agent that process did not spawn
+/// looks itself once it knows its world (`safeswarm_agent`'s connect).
+///
+/// # Errors
+/// As [`create_node`].
+pub fn create_agent_node(
+    run: &RunName,
+    config: &Config,
+    name: &iceoryx2::prelude::NodeName,
+) -> Result<iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>, NodeError> {
+    let root = run.root_dir()?;
     if let Some(user_root) = root.parent() {
         use_as_global(config, user_root);
     }
@@ -254,7 +275,6 @@ pub fn create_node(
             }
         }
     };
-    restrict_shared_memory(run)?;
     Ok(node)
 }
 

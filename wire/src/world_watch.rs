@@ -2,8 +2,9 @@
 //! number of agents (docs/runtime.md §24): the world's pid is found once
 //! in iceoryx2's node registry (a scan over every node of the run) and
 //! then watched by a pidfd ([`ProcessExit`]), one `poll(2)` per check.
-//! Where a pidfd cannot be opened (a kernel older than 5.3), every check
-//! scans the registry, as all checks did before.
+//! An agent whose parent is the world needs no scan at all: it watches its
+//! parent. Where a pidfd cannot be opened (a kernel older than 5.3), every
+//! check scans the registry, as all checks did before.
 
 use crate::naming::{WORLD_NODE, presence};
 use iceoryx2::config::Config;
@@ -16,6 +17,8 @@ pub struct WorldWatch {
     watched: Vec<ProcessExit>,
     /// A pidfd could not be opened on a live world: scan every time.
     scan: bool,
+    /// The one world watched is this process's parent ([`WorldWatch::pin`]).
+    parent: bool,
 }
 
 impl WorldWatch {
@@ -28,13 +31,29 @@ impl WorldWatch {
         w
     }
 
-    /// Keeps watching `pid` alone (the world of the static data): opened
-    /// now if the first scan did not see it.
+    /// Keeps watching `pid` alone (the world of the static data). When
+    /// it is this process's parent (the world or a joining host's bridge
+    /// spawned it), its pidfd is opened without a scan; otherwise it is
+    /// opened only if the registry names `pid` as a live world.
     pub fn pin(&mut self, config: &Config, pid: u32) {
+        if let Some(parent) = parent_watch(pid) {
+            self.watched = vec![parent];
+            self.parent = true;
+            return;
+        }
+        self.parent = false;
         self.watched.retain(|p| p.pid() == pid);
         if self.watched.is_empty() && presence(config, WORLD_NODE).alive.contains(&pid) {
             self.add(pid);
         }
+    }
+
+    /// Whether the world watched is this process's parent: it spawned this
+    /// process, and checks the run's files once its agents have connected
+    /// (`naming::restrict_shared_memory`).
+    #[must_use]
+    pub const fn is_parent(&self) -> bool {
+        self.parent
     }
 
     /// Whether a watched world is alive. With nothing watched (no world
@@ -51,6 +70,20 @@ impl WorldWatch {
         self.watched.iter().any(|p| !p.exited())
     }
 
+    /// Whether a watched world is alive, as [`WorldWatch::alive`]; a scan
+    /// that finds live worlds watches them from then on, so a process
+    /// that asks again and again scans once, not every time.
+    pub fn alive_or_find(&mut self, config: &Config) -> bool {
+        if self.watched.is_empty() && !self.scan {
+            let alive = presence(config, WORLD_NODE).alive;
+            for &pid in &alive {
+                self.add(pid);
+            }
+            return !alive.is_empty();
+        }
+        self.alive(config, None)
+    }
+
     fn add(&mut self, pid: u32) {
         match ProcessExit::open(pid) {
             Ok(p) => self.watched.push(p),
@@ -59,4 +92,17 @@ impl WorldWatch {
             Err(WatchError::Unwatchable { .. }) => self.scan = true,
         }
     }
+}
+
+/// A watch on this process's parent when it is process `pid`: the pidfd
+/// is opened, then the parent asked again, so the watch names the parent
+/// even if it exited meanwhile (an orphan's parent is the reaper, never
+/// `pid` again).
+fn parent_watch(pid: u32) -> Option<ProcessExit> {
+    let parent = std::os::unix::process::parent_id;
+    if parent() != pid {
+        return None;
+    }
+    let watch = ProcessExit::open(pid).ok()?;
+    (parent() == pid).then_some(watch)
 }

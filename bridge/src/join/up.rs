@@ -10,7 +10,9 @@ use iceoryx2::prelude::{CallbackProgression, ipc};
 use safeswarm_host::Children;
 use safeswarm_os::clock::now_ns;
 use safeswarm_os::signals;
+use safeswarm_wire::RunName;
 use safeswarm_wire::messages::{Command, RunInfo};
+use safeswarm_wire::naming::restrict_shared_memory;
 use zenoh::Wait as _;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
@@ -36,6 +38,9 @@ struct UpBatch {
     host: ThisHost,
     gather: Gather<Command>,
     stamped: Stamped,
+    /// Which agents have sent a command (their hello first), until all
+    /// have and the run's files were looked through ([`UpBatch::check_files`]).
+    heard: Option<Vec<bool>>,
 }
 
 impl Up {
@@ -51,7 +56,8 @@ impl Up {
         let p = session.declare_publisher(k.command_batch(host.number));
         let out = p.congestion_control(CongestionControl::Block).express(true).wait().map_err(z)?;
         let gather = Gather::new(o.ids.len());
-        Ok(Self { ins, batch: UpBatch { ids: o.ids.clone(), out, host, gather, stamped: stamped.clone() } })
+        let heard = Some(vec![false; o.ids.len()]);
+        Ok(Self { ins, batch: UpBatch { ids: o.ids.clone(), out, host, gather, stamped: stamped.clone(), heard } })
     }
 }
 
@@ -63,6 +69,9 @@ impl UpBatch {
             let _ = c.done.try_wait(|_| {});
             while let Ok(Some(sample)) = c.sub.receive() {
                 let cmd = *sample.payload();
+                if let Some(h) = self.heard.as_mut() {
+                    h[j] = true;
+                }
                 self.gather.offer(j, Phase::of_command(&cmd).round(cmd.tick), cmd, now, false);
             }
         }
@@ -71,6 +80,18 @@ impl UpBatch {
         while self.gather.due(now) {
             self.send_batch();
         }
+    }
+
+    /// Once every agent here has sent a command, looks through host B's
+    /// files of the run for another user's (`naming::restrict_shared_memory`):
+    /// the agents this bridge spawned do not look themselves
+    /// (`naming::create_agent_node`).
+    fn check_files(&mut self, run: &RunName) -> Result<(), BridgeError> {
+        if self.heard.as_ref().is_some_and(|h| h.iter().all(|&x| x)) {
+            self.heard = None;
+            restrict_shared_memory(run).map_err(|e| BridgeError::Namespace(e.to_string()))?;
+        }
+        Ok(())
     }
 
     /// The entries gathered, as one batch to host A.
@@ -121,6 +142,7 @@ impl Up {
             // Late joiners (agents, monitors) get the static data on a connection update.
             let _ = info.update_connections();
             self.batch.forward(&self.ins);
+            self.batch.check_files(&o.local)?;
             while let Ok(Some(s)) = peer.try_recv() {
                 lost_since = match s.kind() {
                     SampleKind::Delete => Some(Instant::now()),

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::service::port_factory::PortFactory as _;
 use safeswarm_verify::Ledger;
+use safeswarm_wire::naming::restrict_shared_memory;
 
 use super::agent_link::{AgentLink, LinkEvent};
 use super::error::RunError;
@@ -42,6 +43,9 @@ impl Wire<'_> {
                 return Err(RunError::Interrupted("the agents were connecting"));
             }
             self.update_connections();
+            // One system call says whether any child has exited; only then
+            // is each agent not yet greeted looked at.
+            let some_exited = safeswarm_os::child_exit::any_child_exited();
             for (i, link) in links.iter_mut().enumerate() {
                 self.waiter.drain(i);
                 while let Some(c) = self.receive(i, 0, ledger) {
@@ -49,7 +53,8 @@ impl Wire<'_> {
                         link.on(LinkEvent::Hello);
                     }
                 }
-                if !link.greeted()
+                if some_exited
+                    && !link.greeted()
                     && let Some(status) = self.children.exited(i)
                 {
                     let run = self.children.run().to_string();
@@ -57,7 +62,18 @@ impl Wire<'_> {
                 }
             }
         }
-        Ok(())
+        self.check_files()
+    }
+
+    /// Looks through the run's shared-memory files for another user's
+    /// (`naming::restrict_shared_memory`), for the agents this world
+    /// spawned: they do not look themselves (`naming::create_agent_node`).
+    ///
+    /// # Errors
+    /// A file of the run belongs to another user (exit 2, naming it).
+    pub fn check_files(&self) -> Result<(), RunError> {
+        let run = self.children.run();
+        restrict_shared_memory(run).map_err(|source| RunError::Files { run: run.to_string(), source })
     }
 
     /// A monitor the world spawned sees the run from tick 0: waits (up to

@@ -59,6 +59,15 @@ pub enum RunError {
         /// The run.
         run: String,
     },
+    /// A shared-memory file of the run belongs to another user, found once
+    /// the agents had connected (exit 2).
+    #[error("run {run}: {source}")]
+    Files {
+        /// The run.
+        run: String,
+        /// The file and its owner.
+        source: safeswarm_wire::naming::NodeError,
+    },
     /// A terminating signal came before the ticks began.
     #[error("interrupted while {0}")]
     Interrupted(&'static str),
@@ -82,6 +91,7 @@ impl HasExitCode for RunError {
         match self {
             RunError::Namespace(e) => e.exit_code(),
             RunError::RunInfo(e) => e.exit_code(),
+            RunError::Files { source, .. } => source.exit_code(),
             RunError::WakeForeign(_) => exit::USAGE,
             RunError::Bridge(b) if b.code == Some(i32::from(exit::USAGE)) => exit::USAGE,
             _ => exit::RUNTIME,
