@@ -68,8 +68,9 @@ pub fn report(
     Ok(outcome.into())
 }
 
-/// The run's round trip (over the wake path `wake`) beside the raw
-/// floor's and, on the futex path, how many of its `agents` answered on
+/// The run's round trip (over the wake path `wake`), the ticks' own wall
+/// time and rate (without start-up and tear-down), beside the raw floor's
+/// and, on the futex path, how many of its `agents` answered on
 /// the wake segment, on stderr.
 pub fn print_timing(t: &runtime::Timing, wake: WakePath, agents: usize) {
     let line = |what: &str, l: &safeswarm_host::Latency| {
@@ -78,6 +79,11 @@ pub fn print_timing(t: &runtime::Timing, wake: WakePath, agents: usize) {
         p
     };
     let run = line(&format!("round trip ({} wake)", wake.name()), &t.run.round_trip);
+    let ticks = t.run.round_trip.len();
+    if t.ticks_wall_s > 0.0 {
+        let rate = ticks as f64 / t.ticks_wall_s;
+        eprintln!("{:>22}: {ticks} in {:.2} s, {rate:.0} ticks/s", "ticks", t.ticks_wall_s);
+    }
     if wake == WakePath::Futex {
         let on = t.run.segment_agents;
         let rest = if (on as usize) < agents { " (the others on their events)" } else { "" };

@@ -128,7 +128,9 @@ fn run_session(
         observe: Observe::Beside,
         run_meta: o.run_meta.clone(),
     };
+    let ticks_start = Instant::now();
     let ended = drive(scenario, &mut remote, &mut judges, &drive_options)?;
+    remote.timing.ticks_wall_s = ticks_start.elapsed().as_secs_f64();
     remote.read_agent_grants();
     remote.timing.run.skipped_periods = remote.skipped_periods();
     remote.timing.run.segment_agents = remote.agents_on_segment();
