@@ -131,12 +131,18 @@ fn run_session(
     let ticks_start = Instant::now();
     let ended = drive(scenario, &mut remote, &mut judges, &drive_options)?;
     remote.timing.ticks_wall_s = ticks_start.elapsed().as_secs_f64();
+    read_back(&mut remote);
+    let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
+    Ok(conclude(o, ended, summary, std::mem::take(&mut remote.timing)))
+}
+
+/// What the run's timing takes from the agents and the kernel once the
+/// ticks are over.
+fn read_back(remote: &mut Remote<'_>) {
     remote.read_agent_grants();
     remote.timing.run.skipped_periods = remote.skipped_periods();
     remote.timing.run.segment_agents = remote.agents_on_segment();
     remote.timing.cpu = remote.cpu_figures();
-    let summary = judges.ledger.merged(judges.verifier.summary(start.elapsed().as_secs_f64()));
-    Ok(conclude(o, ended, summary, std::mem::take(&mut remote.timing)))
 }
 
 /// The outcome and summary of a driven run (an interrupted one is degraded).
