@@ -106,6 +106,11 @@ fn join(args: &AgentArgs) -> Result<AgentNode, AgentError> {
         for r in &g.refused {
             eprintln!("agent {}: warning: real time: {r}", args.id);
         }
+    } else {
+        // Without real time too: lockstep N = 256 ran faster in every
+        // pair measured (docs/runtime.md §25). A refusal costs only speed
+        // and is said under `--rt` alone.
+        let _ = safeswarm_os::huge_text::map_code_on_huge_pages();
     }
     Ok(node.with_test_hooks(args.inject, args.sensing_log.as_deref())?)
 }
