@@ -419,6 +419,37 @@ fn a_program_that_cannot_be_on_huge_pages_says_so_once() {
     assert_huge_code("wake-huge-off", true, false);
 }
 
+/// Without `--rt` the world's own agents put their code on 2 MiB pages too
+/// (docs/runtime.md §25), once connected and without a word; the world
+/// itself asks under `--rt` only.
+#[test]
+fn without_real_time_the_agents_code_is_on_huge_pages_too() {
+    let exe = std::path::Path::new(env!("CARGO_BIN_EXE_world"));
+    let can = huge_pages_on_request(exe);
+    let name = run_name("wake-huge-lockstep");
+    let mut cmd = world();
+    cmd.arg("run").arg(scenario("stress.toml")).args(["--run-name", &name, "--agents", "2"]);
+    cmd.args(["--mode", "realtime", "--rate-hz", "200", "--duration", "2"]);
+    let mut run =
+        common::Killed(cmd.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped()).spawn().unwrap());
+    let huge = |id: &str| agent_pid(&name, id).map_or(0, safeswarm_os::huge_text::code_on_huge_pages_kib);
+    if can {
+        let both = || huge("0") >= 2048 && huge("1") >= 2048;
+        assert!(
+            wait_for(Duration::from_secs(20), both),
+            "agents' code on huge pages: {} / {} KiB",
+            huge("0"),
+            huge("1")
+        );
+    }
+    assert!(wait_for(Duration::from_secs(60), || matches!(run.0.try_wait(), Ok(Some(_)))), "the run never ended");
+    let mut err = String::new();
+    let _ = std::io::Read::read_to_string(&mut run.0.stderr.take().expect("stderr"), &mut err);
+    assert_eq!(run.0.try_wait().ok().flatten().and_then(|s| s.code()), Some(0), "{err}");
+    assert!(!err.contains("2 MiB pages"), "nothing is said without --rt: {err}");
+    assert_clean(&name);
+}
+
 /// Runs `world stress --rt` with four agents (`disabled`: with huge pages
 /// disabled for the world and its children) and checks each grant
 /// against `can`, whether the kernel maps the code on 2 MiB pages.
