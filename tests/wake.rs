@@ -421,13 +421,20 @@ fn a_program_that_cannot_be_on_huge_pages_says_so_once() {
 
 /// Without `--rt` the world's own agents put their code on 2 MiB pages too
 /// (docs/runtime.md §25), once connected and without a word; the world
-/// itself asks under `--rt` only.
+/// itself asks under `--rt` only. The run is of a fresh copy of the
+/// program, the probe of another: a file whose page cache holds 2 MiB
+/// folios is mapped so by every process that maps it afterwards, asked or
+/// not, so the run's copy is on huge pages only if its agents asked.
 #[test]
 fn without_real_time_the_agents_code_is_on_huge_pages_too() {
-    let exe = std::path::Path::new(env!("CARGO_BIN_EXE_world"));
-    let can = huge_pages_on_request(exe);
+    let dir = Scratch::new("wake-huge-lockstep");
+    let (probe, exe) = (dir.path("probe"), dir.path("world"));
+    for copy in [&probe, &exe] {
+        common::install_executable(std::path::Path::new(env!("CARGO_BIN_EXE_world")), copy, 0o700);
+    }
+    let can = huge_pages_on_request(&probe);
     let name = run_name("wake-huge-lockstep");
-    let mut cmd = world();
+    let mut cmd = common::binary(&exe);
     cmd.arg("run").arg(scenario("stress.toml")).args(["--run-name", &name, "--agents", "2"]);
     cmd.args(["--mode", "realtime", "--rate-hz", "200", "--duration", "2"]);
     let mut run =
