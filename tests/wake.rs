@@ -419,12 +419,14 @@ fn a_program_that_cannot_be_on_huge_pages_says_so_once() {
     assert_huge_code("wake-huge-off", true, false);
 }
 
-/// Without `--rt` the world's own agents put their code on 2 MiB pages too
-/// (docs/runtime.md §25), once connected and without a word; the world
-/// itself asks under `--rt` only. The run is of a fresh copy of the
-/// program, the probe of another: a file whose page cache holds 2 MiB
-/// folios is mapped so by every process that maps it afterwards, asked or
-/// not, so the run's copy is on huge pages only if its agents asked.
+/// Without `--rt` the world and its own agents put their code on 2 MiB
+/// pages too (docs/runtime.md §25), without a word. The run is of a fresh
+/// copy of the program, the probe of another: a file whose page cache
+/// holds 2 MiB folios is mapped so by every process that maps it
+/// afterwards, asked or not, so the world (which maps its code before any
+/// agent starts) is on huge pages only if it asked. Its agents then map
+/// what it collapsed; their own ask is for agents a joining host's bridge
+/// spawns.
 #[test]
 fn without_real_time_the_agents_code_is_on_huge_pages_too() {
     let dir = Scratch::new("wake-huge-lockstep");
@@ -448,6 +450,8 @@ fn without_real_time_the_agents_code_is_on_huge_pages_too() {
             huge("0"),
             huge("1")
         );
+        let world_kib = safeswarm_os::huge_text::code_on_huge_pages_kib(run.0.id());
+        assert!(world_kib >= 2048, "the world's code on huge pages: {world_kib} KiB");
     }
     assert!(wait_for(Duration::from_secs(60), || matches!(run.0.try_wait(), Ok(Some(_)))), "the run never ended");
     let mut err = String::new();

@@ -107,8 +107,8 @@ fn join(args: &AgentArgs) -> Result<AgentNode, AgentError> {
             eprintln!("agent {}: warning: real time: {r}", args.id);
         }
     } else {
-        // Without real time too: lockstep N = 256 ran faster in every
-        // pair measured (docs/runtime.md §25). A refusal costs only speed
+        // Without real time too, as the world: lockstep N = 256 ran
+        // faster in every pair measured (docs/runtime.md §25). A refusal costs only speed
         // and is said under `--rt` alone.
         let _ = safeswarm_os::huge_text::map_code_on_huge_pages();
     }

@@ -103,6 +103,10 @@ impl Session {
         if o.rt {
             s.world_rt = Some(s.place(n, o.rt_place));
             s.hold_idle(o.rt_idle);
+        } else {
+            // Without real time too, as its agents (docs/runtime.md §25):
+            // a refusal costs only speed, and is said under `--rt` alone.
+            let _ = safeswarm_os::huge_text::map_code_on_huge_pages();
         }
         if let Some(summary) = &o.monitor {
             s.children.spawn_monitor(summary.as_deref()).map_err(RunError::Spawn)?;
