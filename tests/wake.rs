@@ -422,11 +422,12 @@ fn a_program_that_cannot_be_on_huge_pages_says_so_once() {
 /// Without `--rt` the world and its own agents put their code on 2 MiB
 /// pages too (docs/runtime.md §25), without a word. The run is of a fresh
 /// copy of the program, the probe of another: a file whose page cache
-/// holds 2 MiB folios is mapped so by every process that maps it
-/// afterwards, asked or not, so the world (which maps its code before any
-/// agent starts) is on huge pages only if it asked. Its agents then map
-/// what it collapsed; their own ask is for agents a joining host's bridge
-/// spawns.
+/// holds 2 MiB folios is mapped so by every process that maps it, asked
+/// or not (a collapse re-maps it in the processes mapping it already), so
+/// one ask, the world's or an agent's, puts every process of the run on
+/// them: the test fails with neither (0 KiB), not without one of them.
+/// The world's ask is for runs of a user's agent program, the agents'
+/// for agents a joining host's bridge spawns.
 #[test]
 fn without_real_time_the_agents_code_is_on_huge_pages_too() {
     let dir = Scratch::new("wake-huge-lockstep");
