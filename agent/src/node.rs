@@ -21,7 +21,7 @@ use safeswarm_scenario::Scenario;
 use safeswarm_wire::RunName;
 use safeswarm_wire::auth::{KEY_TIMEOUT, Key};
 use safeswarm_wire::messages::{Command, CommandStatus, Mode, RunInfo, Sensing};
-use safeswarm_wire::naming::{agent_node, create_agent_node, restrict_shared_memory};
+use safeswarm_wire::naming::{LOOK_ENV, agent_node, create_agent_node, restrict_shared_memory};
 use safeswarm_wire::run_info::{injection, overrides};
 use safeswarm_wire::wake::WakePath;
 
@@ -151,8 +151,9 @@ impl AgentNode {
         let node = create_agent_node(run, &config, &name)?;
         let (info, scenario, world) = crate::startup::static_data(&node, run)?;
         // The process that spawned this one looks through the run's files
-        // once its agents have connected; anyone else's agent looks itself.
-        if !world.is_parent() {
+        // once its agents have connected; anyone else's agent, and one it
+        // spawned after that (a restart), looks itself.
+        if !world.is_parent() || std::env::var_os(LOOK_ENV).is_some() {
             restrict_shared_memory(run)?;
         }
         let n = scenario.system.n_agents();

@@ -21,6 +21,7 @@ use safeswarm_os::child_exit;
 use safeswarm_wire::RunName;
 use safeswarm_wire::auth::{Credential, Key};
 use safeswarm_wire::messages::Sensing;
+use safeswarm_wire::naming;
 
 /// How long stopped children get to exit before SIGKILL.
 pub const GRACE: Duration = Duration::from_millis(800);
@@ -69,6 +70,10 @@ pub struct Children {
     /// The program started for agent i instead of `exe` named `agent`
     /// (`--agent-bin`, `agent_bin`), with the same arguments and key.
     pub agent_bins: Vec<Option<PathBuf>>,
+    /// The agents spawned from now on look through the run's files
+    /// themselves ([`naming::LOOK_ENV`]): set once the world's own look
+    /// after the connection is done, so that a restarted agent looks.
+    pub agents_look: bool,
 }
 
 fn signal(child: &Child, sig: i32) {
@@ -94,6 +99,7 @@ impl Children {
             sensing_log_dir: None,
             agent_rt: None,
             agent_bins: vec![None; n],
+            agents_look: false,
         }
     }
 
@@ -126,6 +132,9 @@ impl Children {
         }
         if let Some(cpus) = self.agent_rt.as_ref().and_then(|c| c.get(i)) {
             cmd.args(rt_args(cpus));
+        }
+        if self.agents_look {
+            cmd.env(naming::LOOK_ENV, "1");
         }
         if let Some(d) = &self.sensing_log_dir {
             cmd.arg(flag("sensing-log", d.join(format!("agent-{i}.csv"))));

@@ -244,12 +244,20 @@ pub fn create_node(
     Ok(node)
 }
 
+/// Set (to anything) in the environment of an agent its spawner has already
+/// looked for (a restarted one): it looks through the run's files itself,
+/// as an agent its world did not spawn does.
+pub const LOOK_ENV: &str = "SAFESWARM_LOOK_AT_FILES";
+
 /// [`create_node`] without its two looks through the run's shared-memory
 /// files ([`restrict_shared_memory`]), for an agent: N agents each reading
 /// every file of the run (about nine per agent) made a start O(N²). The
 /// process that spawned the agents (the world, a joining host's bridge)
-/// looks once they have connected; an agent that process did not spawn
-/// looks itself once it knows its world (`safeswarm_agent`'s connect).
+/// looks once they have connected; an agent that process did not spawn,
+/// or spawned after its look ([`LOOK_ENV`]), looks itself once it knows
+/// its world (`safeswarm_agent`'s connect). Each process still lists
+/// `/dev/shm` once for another management segment
+/// (`global_mgmt::Pinned::check_alone`: names only, no `stat`).
 ///
 /// # Errors
 /// As [`create_node`].

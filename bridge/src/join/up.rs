@@ -69,9 +69,7 @@ impl UpBatch {
             let _ = c.done.try_wait(|_| {});
             while let Ok(Some(sample)) = c.sub.receive() {
                 let cmd = *sample.payload();
-                if let Some(h) = self.heard.as_mut() {
-                    h[j] = true;
-                }
+                self.heard_or_gone(j);
                 self.gather.offer(j, Phase::of_command(&cmd).round(cmd.tick), cmd, now, false);
             }
         }
@@ -82,7 +80,15 @@ impl UpBatch {
         }
     }
 
-    /// Once every agent here has sent a command, looks through host B's
+    /// Agent `j` has sent a command, or exited without (so one agent that
+    /// never speaks does not keep the look below from ever happening).
+    fn heard_or_gone(&mut self, j: usize) {
+        if let Some(h) = self.heard.as_mut() {
+            h[j] = true;
+        }
+    }
+
+    /// Once every agent here has sent a command or exited, looks through host B's
     /// files of the run for another user's (`naming::restrict_shared_memory`):
     /// the agents this bridge spawned do not look themselves
     /// (`naming::create_agent_node`).
@@ -157,6 +163,7 @@ impl Up {
                     clean &= status.success();
                     if let Some(j) = self.batch.ids.iter().position(|&x| x == i) {
                         self.batch.gather.gone(j);
+                        self.batch.heard_or_gone(j);
                     }
                     false
                 }

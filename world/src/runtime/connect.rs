@@ -35,6 +35,8 @@ impl Wire<'_> {
                 (greeted, start) = (now, Instant::now());
             }
             if start.elapsed() > timeout {
+                // A name another user planted can be why: say so first.
+                self.check_files()?;
                 let missing = (0..links.len()).filter(|&i| !links[i].greeted()).collect();
                 let run = self.children.run().to_string();
                 return Err(RunError::NotConnected { missing, seconds: timeout.as_secs_f64(), run });
@@ -57,6 +59,7 @@ impl Wire<'_> {
                     && !link.greeted()
                     && let Some(status) = self.children.exited(i)
                 {
+                    self.check_files()?;
                     let run = self.children.run().to_string();
                     return Err(RunError::ExitedBeforeConnecting { agent: i, status, run });
                 }
@@ -67,13 +70,17 @@ impl Wire<'_> {
 
     /// Looks through the run's shared-memory files for another user's
     /// (`naming::restrict_shared_memory`), for the agents this world
-    /// spawned: they do not look themselves (`naming::create_agent_node`).
+    /// spawned: they do not look themselves (`naming::create_agent_node`),
+    /// but those spawned after it (restarted ones) will.
     ///
     /// # Errors
     /// A file of the run belongs to another user (exit 2, naming it).
-    pub fn check_files(&self) -> Result<(), RunError> {
+    fn check_files(&mut self) -> Result<(), RunError> {
         let run = self.children.run();
-        restrict_shared_memory(run).map_err(|source| RunError::Files { run: run.to_string(), source })
+        restrict_shared_memory(run).map_err(|source| RunError::Files { run: run.to_string(), source })?;
+        // A restarted agent looks itself.
+        self.children.agents_look = true;
+        Ok(())
     }
 
     /// A monitor the world spawned sees the run from tick 0: waits (up to

@@ -178,10 +178,6 @@ impl<'s> Remote<'s> {
             if self.o.mode == Mode::Lockstep && self.wire.await_hello(i, k, ledger, self.o.connect_timeout) {
                 self.on(k, i, LinkEvent::Rejoined { at: k + 1 }, ledger);
             }
-            // The new process does not look through the run's files itself.
-            if let Err(e) = self.wire.check_files() {
-                eprintln!("world: tick {k}: after restarting agent {i}: {e}");
-            }
         }
     }
 }

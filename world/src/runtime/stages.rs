@@ -128,8 +128,9 @@ pub struct Timing {
     pub bridge: Option<serde_json::Value>,
     /// Real time: each process's CPU per tick (`world stress`'s `cpu`).
     pub cpu: Option<super::CpuFigures>,
-    /// The wall time of the ticks alone [s]: from the first tick's start
-    /// to the last tick's end, without the start-up and the tear-down.
+    /// The wall time of the tick loop [s] (`drive`): the ticks, with a
+    /// recording's opening and closing and the verifier's last ticks;
+    /// without the start-up and the tear-down.
     pub ticks_wall_s: f64,
 }
 
