@@ -427,20 +427,15 @@ fn run_files_are_private_to_their_user() {
 /// the run with exit 2 naming the file and its owner, and nothing is left.
 #[test]
 fn a_file_of_another_user_made_while_the_agents_connect_is_refused() {
-    if my_uid() != 0 {
-        eprintln!("skipped: a file of another user needs root to make");
+    if !root_or_skip() {
         return;
     }
     let run = run_name("squat");
     let dir = Scratch::new("squat");
     let squat = squat_path(&run);
-    let sc = cross_with_agent_1(&dir, &format!("touch {squat} && chown 65534 {squat}"));
+    let sc = common::cross_with_agent_1_script(&dir, &format!("touch {squat} && chown 65534 {squat}"));
     let out = world().arg("run").arg(&sc).args(["--run-name", &run, "--duration", "0.2"]).output().unwrap();
-    let _ = std::fs::remove_file(&squat);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains(&format!("{squat} belongs to uid 65534")), "{}", stderr(&out));
-    assert!(processes_of(&run).is_empty());
-    assert_clean(&run);
+    assert_squat_named(&out, 2, &squat, &run);
 }
 
 /// An agent the world restarts after its look looks itself: agent 1's
@@ -449,8 +444,7 @@ fn a_file_of_another_user_made_while_the_agents_connect_is_refused() {
 /// agent refuses to run naming it (its later restarts exit at once).
 #[test]
 fn a_restarted_agent_looks_for_another_users_files_itself() {
-    if my_uid() != 0 {
-        eprintln!("skipped: a file of another user needs root to make");
+    if !root_or_skip() {
         return;
     }
     let run = run_name("squat-again");
@@ -459,32 +453,35 @@ fn a_restarted_agent_looks_for_another_users_files_itself() {
     let starts = dir.path("starts");
     let count = format!("n=$(cat {0} 2>/dev/null || echo 0); echo $((n + 1)) > {0}", starts.display());
     let second = format!("[ $n -ge 2 ] && exit 1\n[ $n -eq 1 ] && touch {squat} && chown 65534 {squat}");
-    let sc = cross_with_agent_1(&dir, &format!("{count}\n{second}"));
+    let sc = common::cross_with_agent_1_script(&dir, &format!("{count}\n{second}"));
     let args = ["--run-name", &run, "--duration", "0.3", "--inject", "1:exit@50", "--restart-dead"];
     let out = world().arg("run").arg(&sc).args(args).output().unwrap();
-    let _ = std::fs::remove_file(&squat);
-    assert_eq!(out.status.code(), Some(4), "degraded: {}", stderr(&out));
-    assert!(stderr(&out).contains(&format!("{squat} belongs to uid 65534")), "{}", stderr(&out));
-    assert!(processes_of(&run).is_empty());
-    assert_clean(&run);
+    assert_squat_named(&out, 4, &squat, &run);
+}
+
+/// Removes the planted file `squat`, then: the run ended with `code`, its
+/// stderr names the file and its owner, and nothing of run `run` is left.
+fn assert_squat_named(out: &Output, code: i32, squat: &str, run: &str) {
+    let _ = std::fs::remove_file(squat);
+    assert_eq!(out.status.code(), Some(code), "{}", stderr(out));
+    assert!(stderr(out).contains(&format!("{squat} belongs to uid 65534")), "{}", stderr(out));
+    assert!(processes_of(run).is_empty());
+    assert_clean(run);
+}
+
+/// Whether the tests run as root (making a file of another user needs it);
+/// says the test is skipped otherwise.
+fn root_or_skip() -> bool {
+    let root = my_uid() == 0;
+    if !root {
+        eprintln!("skipped: a file of another user needs root to make");
+    }
+    root
 }
 
 /// A file of the run's shared-memory prefix, in /dev/shm.
 fn squat_path(run: &str) -> String {
     format!("/dev/shm/{}squat", safeswarm_wire::RunName::new(run).unwrap().shm_prefix())
-}
-
-/// cross.toml with agent 1 started by a script that runs `before` and
-/// then starts the agent program.
-fn cross_with_agent_1(dir: &Scratch, before: &str) -> std::path::PathBuf {
-    let script = format!("#!/bin/bash\n{before}\nexec -a agent \"{}\" \"$@\"\n", env!("CARGO_BIN_EXE_world"));
-    common::install_script(&script, &dir.path("squatter"));
-    let text = std::fs::read_to_string(scenario("cross.toml")).unwrap();
-    let at = text.match_indices("[[agents]]\n").nth(1).expect("a second agent").0;
-    let text = format!("{}[[agents]]\nagent_bin = \"squatter\"\n{}", &text[..at], &text[at + 11..]);
-    let sc = dir.path("cross-squat.toml");
-    std::fs::write(&sc, text).unwrap();
-    sc
 }
 
 /// Item 9: a run directory planted as a symbolic link, or left open to

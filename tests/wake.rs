@@ -210,7 +210,7 @@ fn futex_refuses_a_run_with_none_of_the_worlds_own_agents_here() {
 #[test]
 fn one_users_program_leaves_the_other_agents_on_the_segment() {
     let dir = Scratch::new("wake-mixed");
-    let sc = mixed_cross(&dir);
+    let sc = common::cross_with_agent_1_script(&dir, "");
     let lockstep: &[&str] = &["--mode", "lockstep"];
     let realtime: &[&str] = &["--mode", "realtime", "--rate-hz", "200"];
     // (mode, --inject, the one fault and its agent, the exit code)
@@ -249,19 +249,6 @@ fn one_users_program_leaves_the_other_agents_on_the_segment() {
         assert!((0..4).filter(sound).all(|i| misses[i] < 250), "{case}: an agent missed half of 501 ticks: {misses:?}");
         assert_clean(&name);
     }
-}
-
-/// cross.toml with agent 1 started by a script (`theirs`, beside it) that
-/// starts the agent program.
-fn mixed_cross(dir: &Scratch) -> std::path::PathBuf {
-    let script = format!("#!/bin/bash\nexec -a agent \"{}\" \"$@\"\n", env!("CARGO_BIN_EXE_world"));
-    common::install_script(&script, &dir.path("theirs"));
-    let text = std::fs::read_to_string(scenario("cross.toml")).expect("scenario");
-    let at = text.match_indices("[[agents]]\n").nth(1).expect("a second agent").0;
-    let text = format!("{}[[agents]]\nagent_bin = \"theirs\"\n{}", &text[..at], &text[at + 11..]);
-    let sc = dir.path("cross-mixed.toml");
-    std::fs::write(&sc, text).expect("scenario copy");
-    sc
 }
 
 /// `--rt --rt-place shared`: agents 0..4 run off the world's CPU and are

@@ -35,6 +35,10 @@ pub enum ConnectError {
     /// The agent's node could not be created.
     #[error("creating the agent's node: {0}")]
     Node(#[from] NodeError),
+    /// The run's shared-memory files, looked through by an agent its world
+    /// did not spawn, or spawned after its own look (a file of another user).
+    #[error("the run's shared memory: {0}")]
+    Files(NodeError),
     /// The node's name.
     #[error("naming the agent's node: {0:?}")]
     NodeName(SemanticStringError),
@@ -133,7 +137,8 @@ impl HasExitCode for ConnectError {
             Self::Name(_)
             | Self::Key(_)
             | Self::Root(_)
-            | Self::Node(NodeError::Root(_) | NodeError::Foreign { .. }) => EXIT_USAGE,
+            | Self::Node(NodeError::Root(_) | NodeError::Foreign { .. })
+            | Self::Files(NodeError::Root(_) | NodeError::Foreign { .. }) => EXIT_USAGE,
             _ => EXIT_RUNTIME,
         }
     }

@@ -154,7 +154,7 @@ impl AgentNode {
         // once its agents have connected; anyone else's agent, and one it
         // spawned after that (a restart), looks itself.
         if !world.is_parent() || std::env::var_os(LOOK_ENV).is_some() {
-            restrict_shared_memory(run)?;
+            restrict_shared_memory(run).map_err(ConnectError::Files)?;
         }
         let n = scenario.system.n_agents();
         if id >= n {

@@ -317,6 +317,20 @@ pub fn install_script(text: &str, to: &Path) {
     install_executable(&source, to, 0o700);
 }
 
+/// scenarios/cross.toml with agent 1 started by a script (`theirs`, in
+/// `dir`) that runs the shell lines `before` and then starts the agent
+/// program: a user's program, to the world.
+pub fn cross_with_agent_1_script(dir: &Scratch, before: &str) -> PathBuf {
+    let script = format!("#!/bin/bash\n{before}\nexec -a agent \"{}\" \"$@\"\n", env!("CARGO_BIN_EXE_world"));
+    install_script(&script, &dir.path("theirs"));
+    let text = std::fs::read_to_string(scenario("cross.toml")).expect("scenario");
+    let at = text.match_indices("[[agents]]\n").nth(1).expect("a second agent").0;
+    let text = format!("{}[[agents]]\nagent_bin = \"theirs\"\n{}", &text[..at], &text[at + 11..]);
+    let sc = dir.path("cross-theirs.toml");
+    std::fs::write(&sc, text).expect("scenario copy");
+    sc
+}
+
 /// The recorded (û_x, û_y) of `agent` at tick 0.
 pub fn nominal_at_start(csv: &Path, agent: usize) -> (f64, f64) {
     let text = std::fs::read_to_string(csv).expect("recording");
